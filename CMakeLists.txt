@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(fleetpick VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(FLEETPICK_WERROR "Treat warnings as errors" OFF)
+option(FLEETPICK_BUILD_TESTS "Build the tests" ON)
+option(FLEETPICK_BUILD_BENCH "Build the benchmarks" ON)
+option(FLEETPICK_BUILD_WEB "Build the web bundle with npm (else use the committed fallback)" ON)
+
+find_package(nlohmann_json 3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Threads REQUIRED)
+
+include(cmake/fleetpick.cmake)
+
+add_subdirectory(src/fleetpick/core)
+add_subdirectory(src/fleetpick/geometry)
+add_subdirectory(src/fleetpick/warehouse)
+add_subdirectory(src/fleetpick/routing)
+add_subdirectory(src/fleetpick/orders)
+add_subdirectory(src/fleetpick/dwell)
+add_subdirectory(src/fleetpick/sim)
+add_subdirectory(src/fleetpick/report)
+add_subdirectory(apps/fleetpick)
+
+if(FLEETPICK_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+
+if(FLEETPICK_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,18 @@
+// Each CLI subcommand registers itself on the root CLI11 app. A command's
+// callback returns through the exit code it stores; errors go to stderr.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace fleetpick::cli {
+
+// Where subcommands leave their process exit code (0 = success).
+struct ExitCode {
+  int value = 0;
+};
+
+void add_layout_command(CLI::App& app, ExitCode& exit_code);
+void add_simulate_command(CLI::App& app, ExitCode& exit_code);
+void add_compare_command(CLI::App& app, ExitCode& exit_code);
+
+}  // namespace fleetpick::cli

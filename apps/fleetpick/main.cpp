@@ -1,0 +1,13 @@
+// fleetpick: warehouse order picking with AMRs and human pickers.
+#include <CLI/CLI.hpp>
+
+#include "commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"fleetpick: collaborative AMR order picking - layouts, simulation, reports"};
+  app.require_subcommand(1);
+  fleetpick::cli::ExitCode exit_code;
+  fleetpick::cli::add_layout_command(app, exit_code);
+  CLI11_PARSE(app, argc, argv);
+  return exit_code.value;
+}

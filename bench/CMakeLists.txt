@@ -1,0 +1,8 @@
+# Benchmarks (Google Benchmark). Run with `make bench`; figures go to docs/benchmarks.md.
+file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(source ${bench_sources})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE fleetpick::sim fleetpick::routing fleetpick::warehouse fleetpick::dwell fleetpick::orders benchmark::benchmark)
+  fleetpick_warnings(${name})
+endforeach()

@@ -1,0 +1,171 @@
+#include "fleetpick/core/csv.h"
+
+#include <fmt/format.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+namespace fleetpick {
+
+std::optional<size_t> CsvTable::find_column(std::string_view name) const {
+  for (size_t i = 0; i < header.size(); ++i)
+    if (header[i] == name) return i;
+  return std::nullopt;
+}
+
+Result<size_t> CsvTable::column(std::string_view name) const {
+  if (auto i = find_column(name)) return *i;
+  return Error{fmt::format("{}:1: missing column '{}' in header", source, name)};
+}
+
+Result<double> CsvTable::number(const CsvRow& row, size_t column) const {
+  const std::string& f = row.fields[column];
+  double value = 0;
+  const char* end = f.data() + f.size();
+  auto [ptr, ec] = std::from_chars(f.data(), end, value);
+  if (f.empty() || ec != std::errc{} || ptr != end || !std::isfinite(value)) {
+    return Error{fmt::format("{}:{}: column '{}': expected a number, got '{}'", source, row.line,
+                             header[column], f)};
+  }
+  return value;
+}
+
+Result<int64_t> CsvTable::integer(const CsvRow& row, size_t column) const {
+  const std::string& f = row.fields[column];
+  int64_t value = 0;
+  const char* end = f.data() + f.size();
+  auto [ptr, ec] = std::from_chars(f.data(), end, value);
+  if (f.empty() || ec != std::errc{} || ptr != end) {
+    return Error{fmt::format("{}:{}: column '{}': expected an integer, got '{}'", source, row.line,
+                             header[column], f)};
+  }
+  return value;
+}
+
+Result<CsvTable> parse_csv(std::string_view text, std::string source) {
+  CsvTable table;
+  table.source = std::move(source);
+  std::vector<std::vector<std::string>> records;
+  std::vector<size_t> record_lines;
+
+  size_t line = 1;
+  size_t i = 0;
+  const size_t n = text.size();
+  if (n >= 3 && static_cast<unsigned char>(text[0]) == 0xEF) i = 3;  // UTF-8 BOM
+  while (i < n) {
+    std::vector<std::string> fields;
+    const size_t record_line = line;
+    std::string field;
+    bool in_record = true;
+    while (in_record) {
+      field.clear();
+      if (i < n && text[i] == '"') {
+        ++i;
+        bool closed = false;
+        while (i < n) {
+          if (text[i] == '"') {
+            if (i + 1 < n && text[i + 1] == '"') {
+              field += '"';
+              i += 2;
+            } else {
+              ++i;
+              closed = true;
+              break;
+            }
+          } else {
+            if (text[i] == '\n') ++line;
+            field += text[i++];
+          }
+        }
+        if (!closed)
+          return Error{fmt::format("{}:{}: unterminated quoted field", table.source, record_line)};
+        if (i < n && text[i] != ',' && text[i] != '\n' && text[i] != '\r')
+          return Error{fmt::format("{}:{}: unexpected character after closing quote",
+                                   table.source, line)};
+      } else {
+        while (i < n && text[i] != ',' && text[i] != '\n' && text[i] != '\r') {
+          if (text[i] == '"')
+            return Error{fmt::format("{}:{}: stray quote inside an unquoted field", table.source,
+                                     line)};
+          field += text[i++];
+        }
+      }
+      fields.push_back(field);
+      if (i < n && text[i] == ',') {
+        ++i;
+        continue;
+      }
+      if (i < n && text[i] == '\r') ++i;
+      if (i < n && text[i] == '\n') {
+        ++i;
+        ++line;
+      }
+      in_record = false;
+    }
+    // Blank lines carry no record.
+    if (fields.size() == 1 && fields[0].empty()) continue;
+    records.push_back(std::move(fields));
+    record_lines.push_back(record_line);
+  }
+  if (records.empty()) return Error{fmt::format("{}:1: empty file, expected a header row", table.source)};
+  table.header = std::move(records[0]);
+  for (auto& h : table.header) {
+    while (!h.empty() && (h.back() == ' ' || h.back() == '\t')) h.pop_back();
+    while (!h.empty() && (h.front() == ' ' || h.front() == '\t')) h.erase(h.begin());
+  }
+  for (size_t c = 0; c < table.header.size(); ++c) {
+    if (table.header[c].empty())
+      return Error{fmt::format("{}:1: header column {} is empty", table.source, c + 1)};
+    for (size_t d = 0; d < c; ++d)
+      if (table.header[d] == table.header[c])
+        return Error{fmt::format("{}:1: duplicate header column '{}'", table.source, table.header[c])};
+  }
+  for (size_t r = 1; r < records.size(); ++r) {
+    if (records[r].size() != table.header.size()) {
+      return Error{fmt::format("{}:{}: expected {} fields (as in the header), got {}", table.source,
+                               record_lines[r], table.header.size(), records[r].size())};
+    }
+    table.rows.push_back(CsvRow{record_lines[r], std::move(records[r])});
+  }
+  return table;
+}
+
+Result<std::string> read_text_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Error{fmt::format("{}: cannot open file: {}", path, std::strerror(errno))};
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return Error{fmt::format("{}: read error", path)};
+  return ss.str();
+}
+
+Status write_text_file(const std::string& path, std::string_view content) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return Error{fmt::format("{}: cannot write file: {}", path, std::strerror(errno))};
+  out.write(content.data(), static_cast<std::streamsize>(content.size()));
+  out.close();
+  if (!out) return Error{fmt::format("{}: write error", path)};
+  return {};
+}
+
+Result<CsvTable> read_csv_file(const std::string& path) {
+  auto text = read_text_file(path);
+  if (!text) return text.error();
+  return parse_csv(*text, path);
+}
+
+std::string csv_escape(std::string_view field) {
+  if (field.find_first_of(",\"\n\r") == std::string_view::npos) return std::string(field);
+  std::string out = "\"";
+  for (char c : field) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  out += '"';
+  return out;
+}
+
+}  // namespace fleetpick

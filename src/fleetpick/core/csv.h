@@ -1,0 +1,47 @@
+// RFC 4180 CSV with a header row. Every error names the source (file name),
+// the 1-based line and, where it applies, the column and what was expected.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fleetpick/core/result.h"
+
+namespace fleetpick {
+
+struct CsvRow {
+  size_t line = 0;  // 1-based line where the record starts
+  std::vector<std::string> fields;
+};
+
+class CsvTable {
+ public:
+  std::string source;
+  std::vector<std::string> header;
+  std::vector<CsvRow> rows;
+
+  // Index of a header column, or an error naming the source and column.
+  Result<size_t> column(std::string_view name) const;
+  std::optional<size_t> find_column(std::string_view name) const;
+
+  // Typed field access; errors read "source:line: column 'x': expected ..., got '...'".
+  Result<double> number(const CsvRow& row, size_t column) const;
+  Result<int64_t> integer(const CsvRow& row, size_t column) const;
+  const std::string& text(const CsvRow& row, size_t column) const { return row.fields[column]; }
+};
+
+// Parses text; every record must have as many fields as the header.
+Result<CsvTable> parse_csv(std::string_view text, std::string source);
+Result<CsvTable> read_csv_file(const std::string& path);
+
+// Quotes a field if it needs it.
+std::string csv_escape(std::string_view field);
+
+// Whole-file helpers that name the path in their errors.
+Result<std::string> read_text_file(const std::string& path);
+Status write_text_file(const std::string& path, std::string_view content);
+
+}  // namespace fleetpick

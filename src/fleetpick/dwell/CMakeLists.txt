@@ -1,0 +1,3 @@
+fleetpick_module(NAME dwell
+  SOURCES policy.cpp
+  DEPS fleetpick::geometry fleetpick::core)

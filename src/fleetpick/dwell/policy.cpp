@@ -1,0 +1,1 @@
+#include "fleetpick/dwell/policy.h"

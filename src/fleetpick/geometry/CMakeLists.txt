@@ -1,0 +1,1 @@
+fleetpick_module(NAME geometry SOURCES geometry.cpp DEPS fleetpick::core)

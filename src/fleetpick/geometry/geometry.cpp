@@ -1,0 +1,1 @@
+#include "fleetpick/geometry/geometry.h"

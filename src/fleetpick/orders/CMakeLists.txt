@@ -1,0 +1,3 @@
+fleetpick_module(NAME orders
+  SOURCES orders.cpp
+  DEPS fleetpick::warehouse fleetpick::core fmt::fmt)

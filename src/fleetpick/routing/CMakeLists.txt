@@ -1,0 +1,3 @@
+fleetpick_module(NAME routing
+  SOURCES routing.cpp
+  DEPS fleetpick::warehouse fmt::fmt)

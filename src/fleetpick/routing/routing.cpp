@@ -1,0 +1,1 @@
+#include "fleetpick/routing/routing.h"

@@ -1,0 +1,3 @@
+fleetpick_module(NAME sim
+  SOURCES engine.cpp
+  DEPS fleetpick::dwell fleetpick::orders fleetpick::routing fleetpick::warehouse fleetpick::core yaml-cpp nlohmann_json::nlohmann_json fmt::fmt Threads::Threads)

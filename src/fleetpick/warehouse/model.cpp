@@ -1,0 +1,1 @@
+#include "fleetpick/warehouse/model.h"

@@ -1,0 +1,1 @@
+fleetpick_test(NAME core_test SOURCES rng_test.cpp distribution_test.cpp csv_test.cpp DEPS fleetpick::core)

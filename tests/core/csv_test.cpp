@@ -1,0 +1,57 @@
+#include "fleetpick/core/csv.h"
+
+#include <gtest/gtest.h>
+
+namespace fleetpick {
+namespace {
+
+TEST(Csv, ParsesHeaderRowsAndQuotes) {
+  auto t = parse_csv("id,name,x\n1,\"a, b\",2.5\r\n2,\"say \"\"hi\"\"\",3\n", "t.csv");
+  ASSERT_TRUE(t.ok()) << t.error().message;
+  ASSERT_EQ(t->rows.size(), 2u);
+  EXPECT_EQ(t->rows[0].fields[1], "a, b");
+  EXPECT_EQ(t->rows[1].fields[1], "say \"hi\"");
+  EXPECT_EQ(t->rows[1].line, 3u);
+  auto x = t->number(t->rows[0], 2);
+  ASSERT_TRUE(x.ok());
+  EXPECT_DOUBLE_EQ(*x, 2.5);
+}
+
+TEST(Csv, WrongFieldCountNamesFileAndLine) {
+  auto t = parse_csv("a,b\n1,2\n3\n", "tables/fiducials.csv");
+  ASSERT_FALSE(t.ok());
+  EXPECT_EQ(t.error().message, "tables/fiducials.csv:3: expected 2 fields (as in the header), got 1");
+}
+
+TEST(Csv, BadNumberNamesColumn) {
+  auto t = parse_csv("id,x\n1,abc\n", "f.csv");
+  ASSERT_TRUE(t.ok());
+  auto x = t->number(t->rows[0], 1);
+  ASSERT_FALSE(x.ok());
+  EXPECT_EQ(x.error().message, "f.csv:2: column 'x': expected a number, got 'abc'");
+  auto i = t->integer(t->rows[0], 1);
+  ASSERT_FALSE(i.ok());
+}
+
+TEST(Csv, BrokenInputsAreRejected) {
+  EXPECT_FALSE(parse_csv("", "e.csv").ok());
+  EXPECT_FALSE(parse_csv("a,b\n\"unterminated,1\n", "q.csv").ok());
+  EXPECT_FALSE(parse_csv("a,a\n1,2\n", "d.csv").ok());
+  EXPECT_FALSE(parse_csv("a,b\n1,x\"y\n", "s.csv").ok());
+  EXPECT_FALSE(parse_csv("a,,b\n1,2,3\n", "h.csv").ok());
+  auto missing = parse_csv("a\n1\n", "m.csv");
+  ASSERT_TRUE(missing.ok());
+  auto col = missing->column("pose_x");
+  ASSERT_FALSE(col.ok());
+  EXPECT_EQ(col.error().message, "m.csv:1: missing column 'pose_x' in header");
+}
+
+TEST(Csv, EscapeRoundTrips) {
+  const std::string text = "v\n" + csv_escape("x,\"y\"") + "\n";
+  auto t = parse_csv(text, "r.csv");
+  ASSERT_TRUE(t.ok());
+  EXPECT_EQ(t->rows[0].fields[0], "x,\"y\"");
+}
+
+}  // namespace
+}  // namespace fleetpick
