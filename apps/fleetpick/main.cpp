@@ -8,6 +8,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   fleetpick::cli::ExitCode exit_code;
   fleetpick::cli::add_layout_command(app, exit_code);
+  fleetpick::cli::add_simulate_command(app, exit_code);
+  fleetpick::cli::add_compare_command(app, exit_code);
+  fleetpick::cli::add_report_command(app, exit_code);
   CLI11_PARSE(app, argc, argv);
   return exit_code.value;
 }

@@ -1,3 +1,3 @@
 fleetpick_module(NAME orders
-  SOURCES orders.cpp
+  SOURCES stream.cpp sequencing.cpp
   DEPS fleetpick::warehouse fleetpick::core fmt::fmt)

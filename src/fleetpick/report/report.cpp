@@ -1,1 +1,233 @@
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
 
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "fleetpick/report/report_data.h"
+#include "fleetpick/sim/output.h"
+
+namespace fleetpick::report {
+namespace {
+
+using json = nlohmann::ordered_json;
+
+json rect_json(const Rect& r) { return json::array({r.min_x, r.min_y, r.max_x, r.max_y}); }
+
+// YAML (our resolved scenario) to JSON, scalars typed where they look typed.
+json yaml_to_json(const YAML::Node& node) {
+  switch (node.Type()) {
+    case YAML::NodeType::Map: {
+      json j = json::object();
+      for (const auto& kv : node) j[kv.first.Scalar()] = yaml_to_json(kv.second);
+      return j;
+    }
+    case YAML::NodeType::Sequence: {
+      json j = json::array();
+      for (const auto& item : node) j.push_back(yaml_to_json(item));
+      return j;
+    }
+    case YAML::NodeType::Scalar: {
+      const std::string& s = node.Scalar();
+      if (s == "true") return true;
+      if (s == "false") return false;
+      char* end = nullptr;
+      const double d = std::strtod(s.c_str(), &end);
+      if (!s.empty() && end == s.c_str() + s.size() && std::isfinite(d)) return d;
+      return s;
+    }
+    default:
+      return nullptr;
+  }
+}
+
+json kpi_meta() {
+  json meta = json::array();
+  for (const auto& d : sim::kpi_definitions())
+    meta.push_back({{"key", d.key}, {"label", d.label}, {"unit", d.unit}, {"higher_is_better", d.higher_is_better}});
+  return meta;
+}
+
+json common(const sim::Scenario& scenario, const sim::SiteModel& site, const char* kind, const std::string& title) {
+  json j;
+  j["schema"] = "fleetpick.report/1";
+  j["kind"] = kind;
+  j["title"] = title;
+  j["generated_by"] = "fleetpick 0.1.0";
+  j["scenario"] = yaml_to_json(YAML::Load(sim::scenario_to_yaml(scenario)));
+  j["seed"] = scenario.seed;
+  j["layout"] = layout_json(site);
+  j["kpi_meta"] = kpi_meta();
+  return j;
+}
+
+}  // namespace
+
+json cdf_points(std::vector<double> values, size_t max_points) {
+  json points = json::array();
+  if (values.empty()) return points;
+  std::sort(values.begin(), values.end());
+  const size_t n = values.size();
+  const size_t step = std::max<size_t>(1, n / max_points);
+  for (size_t i = step - 1; i < n; i += step) {
+    // Last index of a run of equal values, so each point is a true CDF value.
+    size_t k = i;
+    while (k + 1 < n && values[k + 1] == values[k]) ++k;
+    points.push_back(json::array({values[k], static_cast<double>(k + 1) / static_cast<double>(n)}));
+    i = k;
+  }
+  if (points.back()[1].get<double>() < 1.0) points.push_back(json::array({values.back(), 1.0}));
+  return points;
+}
+
+json layout_json(const sim::SiteModel& site) {
+  const Warehouse& w = site.warehouse();
+  json layout;
+  layout["name"] = w.name;
+  layout["bounds"] = {{"min_x", w.bounds.min_x}, {"min_y", w.bounds.min_y}, {"max_x", w.bounds.max_x}, {"max_y", w.bounds.max_y}};
+  for (const char* key : {"shelves", "walls", "obstacles"}) layout[key] = json::array();
+  for (const auto& r : w.shelves) layout["shelves"].push_back(rect_json(r));
+  for (const auto& r : w.walls) layout["walls"].push_back(rect_json(r));
+  for (const auto& r : w.obstacles) layout["obstacles"].push_back(rect_json(r));
+  layout["aisles"] = json::array();
+  for (const auto& a : w.aisles) layout["aisles"].push_back({{"number", a.number}, {"corridor", rect_json(a.corridor)}});
+  layout["stations"] = json::array();
+  for (const auto& st : w.stations) {
+    auto pose = w.fiducials.pose(st.fiducial);
+    layout["stations"].push_back({{"name", st.name}, {"kind", std::string(to_string(st.kind))},
+                                  {"x", pose ? pose->x : 0.0}, {"y", pose ? pose->y : 0.0}});
+  }
+  layout["fiducials"] = json::array();
+  for (const auto& f : w.fiducials.all())
+    layout["fiducials"].push_back({{"id", f.id.value}, {"x", f.pose.x}, {"y", f.pose.y}});
+  if (w.raster) {
+    // Imported SLAM maps have no shelf rectangles: send the routing grid.
+    const OccupancyGrid& g = site.grid();
+    json runs = json::array();
+    bool blocked = false;
+    int64_t run = 0;
+    for (int row = 0; row < g.height(); ++row)
+      for (int col = 0; col < g.width(); ++col) {
+        const bool b = !g.is_free(Cell{col, row});
+        if (b != blocked) {
+          runs.push_back(run);
+          run = 0;
+          blocked = b;
+        }
+        ++run;
+      }
+    runs.push_back(run);
+    layout["grid"] = {{"resolution", g.resolution()}, {"origin", json::array({g.origin().x, g.origin().y})},
+                      {"width", g.width()}, {"height", g.height()}, {"blocked_runs", runs}};
+  }
+  return layout;
+}
+
+json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& site, const sim::SimResult& r) {
+  json j = common(scenario, site, "simulate", fmt::format("fleetpick simulate: {}", scenario.name));
+  const sim::Kpis kpis = sim::compute_kpis(r);
+  const auto& defs = sim::kpi_definitions();
+  for (size_t i = 0; i < defs.size(); ++i) j["kpis"][defs[i].key] = kpis.values[i];
+
+  const std::vector<double> dwells = sim::visit_dwells_s(r);
+  // Histogram: 10 s bins up to the p99.5 (at least 60 s), the tail in the last bin.
+  double top = 60;
+  if (!dwells.empty()) {
+    std::vector<double> sorted = dwells;
+    std::sort(sorted.begin(), sorted.end());
+    top = std::max(top, sorted[std::min(sorted.size() - 1, sorted.size() * 995 / 1000)]);
+  }
+  const double width = std::max(5.0, std::ceil(top / 40.0 / 5.0) * 5.0);
+  const size_t nbins = static_cast<size_t>(std::ceil(top / width)) + 1;
+  json edges = json::array(), counts = json::array();
+  std::vector<int64_t> c(nbins, 0);
+  for (double d : dwells) ++c[std::min(nbins - 1, static_cast<size_t>(d / width))];
+  for (size_t b = 0; b <= nbins; ++b) edges.push_back(static_cast<double>(b) * width);
+  for (auto v : c) counts.push_back(v);
+  j["dwell"] = {{"histogram", {{"bin_edges_s", edges}, {"counts", counts}}}, {"cdf", cdf_points(dwells)}};
+
+  const sim::TimeSeries& ts = r.series;
+  json series;
+  series["interval_s"] = to_seconds(ts.interval);
+  json t = json::array(), units = json::array(), lines = json::array(), orders = json::array(), putil = json::array();
+  const char* names[sim::kRobotStates] = {"driving", "dwelling", "served", "station", "idle"};
+  json states = json::object();
+  for (const char* n : names) states[n] = json::array();
+  for (size_t b = 0; b < ts.bins(); ++b) {
+    const int64_t start = static_cast<int64_t>(b) * ts.interval.count();
+    const double span = static_cast<double>(std::min(ts.interval.count(), r.horizon.count() - start));
+    t.push_back(static_cast<double>(start) / 1000.0);
+    units.push_back(ts.units[b]);
+    lines.push_back(ts.lines[b]);
+    orders.push_back(ts.orders[b]);
+    for (int s = 0; s < sim::kRobotStates; ++s)
+      states[names[s]].push_back(r.robots ? static_cast<double>(ts.robot_state_ms[static_cast<size_t>(s)][b]) / (r.robots * span) : 0.0);
+    const double idle = static_cast<double>(ts.picker_state_ms[static_cast<size_t>(sim::PickerState::kIdle)][b]);
+    putil.push_back(r.pickers ? 1.0 - idle / (r.pickers * span) : 0.0);
+  }
+  series["t_s"] = t;
+  series["units"] = units;
+  series["lines"] = lines;
+  series["orders"] = orders;
+  series["robot_states"] = states;
+  series["picker_utilisation"] = putil;
+  j["time_series"] = series;
+
+  const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
+  for (int s = 0; s < sim::kRobotStates; ++s)
+    j["robot_time"][names[s]] = robot_time > 0 ? static_cast<double>(r.robot_state_ms[static_cast<size_t>(s)]) / robot_time : 0.0;
+  const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
+  const char* pnames[sim::kPickerStates] = {"walking", "picking", "idle"};
+  for (int s = 0; s < sim::kPickerStates; ++s)
+    j["picker_time"][pnames[s]] = picker_time > 0 ? static_cast<double>(r.picker_state_ms[static_cast<size_t>(s)]) / picker_time : 0.0;
+  j["picker_time"]["distance_m"] = r.picker_distance_m;
+
+  struct FidStats {
+    int64_t visits = 0, skips = 0;
+    double dwell_sum = 0, dwell_max = 0;
+  };
+  std::map<uint32_t, FidStats> by_site;
+  for (const auto& v : r.visits) {
+    FidStats& f = by_site[v.site];
+    ++f.visits;
+    const double d = to_seconds(v.dwell());
+    f.dwell_sum += d;
+    f.dwell_max = std::max(f.dwell_max, d);
+    if (!v.served) ++f.skips;
+  }
+  json fd = json::array(), skips = json::array();
+  for (const auto& [s, f] : by_site) {
+    fd.push_back({{"fiducial", site.fiducial(s).value}, {"visits", f.visits},
+                  {"mean_dwell_s", f.dwell_sum / static_cast<double>(f.visits)}, {"max_dwell_s", f.dwell_max},
+                  {"skips", f.skips}});
+    if (f.skips > 0)
+      skips.push_back({{"fiducial", site.fiducial(s).value}, {"x", site.point(s).x}, {"y", site.point(s).y}, {"count", f.skips}});
+  }
+  j["fiducial_dwell"] = fd;
+  j["skips"] = skips;
+  return j;
+}
+
+json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& site, const sim::CompareResult& result) {
+  json j = common(scenario, site, "compare", fmt::format("fleetpick compare: {}", scenario.name));
+  j["replications"] = result.replications;
+  j["baseline"] = result.policies.empty() ? "" : result.policies[0].variant.name;
+  json policies = json::array();
+  const auto& defs = sim::kpi_definitions();
+  for (const auto& p : result.policies) {
+    json pj;
+    pj["name"] = p.variant.name;
+    pj["description"] = p.variant.description;
+    for (size_t k = 0; k < defs.size(); ++k) {
+      pj["kpis"][defs[k].key] = {{"mean", p.kpis[k].mean}, {"ci95", p.kpis[k].ci95}};
+      pj["diff_vs_baseline"][defs[k].key] = {{"mean", p.diff_vs_baseline[k].mean}, {"ci95", p.diff_vs_baseline[k].ci95}};
+    }
+    pj["dwell_cdf"] = cdf_points(p.dwell_samples_s, 300);
+    policies.push_back(pj);
+  }
+  j["policies"] = policies;
+  return j;
+}
+
+}  // namespace fleetpick::report

@@ -1,0 +1,206 @@
+#include "fleetpick/orders/stream.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "fleetpick/core/csv.h"
+
+namespace fleetpick {
+
+std::string_view to_string(LineFunction f) {
+  switch (f) {
+    case LineFunction::kPick: return "pick";
+    case LineFunction::kPlace: return "place";
+    case LineFunction::kMaintenance: return "maintenance";
+  }
+  return "pick";
+}
+
+Result<LineFunction> parse_line_function(std::string_view text) {
+  if (text == "pick") return LineFunction::kPick;
+  if (text == "place") return LineFunction::kPlace;
+  if (text == "maintenance") return LineFunction::kMaintenance;
+  return Error{fmt::format("expected one of pick, place, maintenance, got '{}'", text)};
+}
+
+AliasTable::AliasTable(const std::vector<double>& weights) {
+  const size_t n = weights.size();
+  prob_.assign(n, 0.0);
+  alias_.assign(n, 0);
+  if (n == 0) return;
+  double total = 0;
+  for (double w : weights) total += std::max(w, 0.0);
+  std::vector<double> scaled(n);
+  std::vector<uint32_t> small, large;
+  for (size_t i = 0; i < n; ++i) {
+    scaled[i] = total > 0 ? std::max(weights[i], 0.0) * static_cast<double>(n) / total : 1.0;
+    (scaled[i] < 1.0 ? small : large).push_back(static_cast<uint32_t>(i));
+  }
+  while (!small.empty() && !large.empty()) {
+    const uint32_t s = small.back();
+    small.pop_back();
+    const uint32_t l = large.back();
+    prob_[s] = scaled[s];
+    alias_[s] = l;
+    scaled[l] = (scaled[l] + scaled[s]) - 1.0;
+    if (scaled[l] < 1.0) {
+      large.pop_back();
+      small.push_back(l);
+    }
+  }
+  for (uint32_t i : large) prob_[i] = 1.0;
+  for (uint32_t i : small) prob_[i] = 1.0;  // rounding leftovers
+}
+
+size_t AliasTable::sample(Rng& rng) const {
+  const auto n = static_cast<int64_t>(prob_.size());
+  const auto column = static_cast<size_t>(rng.uniform_int(0, n - 1));
+  return rng.uniform01() < prob_[column] ? column : alias_[column];
+}
+
+namespace {
+
+LineFunction draw_function(const FunctionMix& mix, Rng& rng) {
+  const double total = mix.pick + mix.place + mix.maintenance;
+  if (total <= 0) return LineFunction::kPick;
+  const double u = rng.uniform01() * total;
+  if (u < mix.pick) return LineFunction::kPick;
+  if (u < mix.pick + mix.place) return LineFunction::kPlace;
+  return LineFunction::kMaintenance;
+}
+
+}  // namespace
+
+Result<std::vector<Order>> generate_orders(const OrderStreamDef& def, const Warehouse& warehouse,
+                                           Millis horizon, uint64_t seed) {
+  const auto& skus = warehouse.slotting.skus();
+  if (skus.empty()) return Error{"order generation: the slotting table has no SKUs"};
+  if (!(def.orders_per_hour >= 0)) return Error{"orders.rate_per_hour: expected a number >= 0"};
+  std::vector<double> weights(skus.size());
+  for (size_t i = 0; i < skus.size(); ++i) weights[i] = warehouse.slotting.popularity(i);
+  const AliasTable popularity(weights);
+
+  std::vector<RatePiece> pieces = def.profile;
+  if (pieces.empty()) pieces.push_back(RatePiece{Millis{0}, 1.0});
+
+  std::vector<Order> orders;
+  Rng arrivals(seed, StreamKind::kOrderArrivals, 0);
+  // Exact non-homogeneous Poisson process for a piecewise-constant rate:
+  // exponential gaps, restarted at each piece boundary (memorylessness).
+  for (size_t p = 0; p < pieces.size(); ++p) {
+    const Millis begin = pieces[p].from;
+    const Millis end = p + 1 < pieces.size() ? pieces[p + 1].from : horizon;
+    const double rate_per_ms = def.orders_per_hour * pieces[p].factor / 3.6e6;
+    if (rate_per_ms <= 0 || begin >= horizon) continue;
+    double t = static_cast<double>(begin.count());
+    while (true) {
+      t += -std::log(arrivals.uniform_open0()) / rate_per_ms;
+      if (t >= static_cast<double>(std::min(end, horizon).count())) break;
+      Order order;
+      order.id = OrderId{static_cast<uint32_t>(orders.size())};
+      order.release = Millis{static_cast<int64_t>(t)};
+      orders.push_back(std::move(order));
+    }
+  }
+
+  const size_t distinct_skus = skus.size();
+  for (Order& order : orders) {
+    Rng content(seed, StreamKind::kOrderContent, order.id.value);
+    order.external_id = fmt::format("O{:07}", order.id.value + 1);
+    if (def.due_after.count() > 0) order.due = order.release + def.due_after;
+    order.priority = content.uniform01() < def.priority_share ? 1 : 0;
+    int64_t lines = sample(def.lines_per_order, content);
+    lines = std::clamp<int64_t>(lines, 1, static_cast<int64_t>(distinct_skus));
+    std::vector<size_t> chosen;
+    for (int64_t l = 0; l < lines; ++l) {
+      // Distinct SKUs per order: redraw duplicates (bounded, then accept).
+      size_t sku = popularity.sample(content);
+      for (int attempt = 0; attempt < 32 &&
+                            std::find(chosen.begin(), chosen.end(), sku) != chosen.end();
+           ++attempt) {
+        sku = popularity.sample(content);
+      }
+      if (std::find(chosen.begin(), chosen.end(), sku) != chosen.end()) continue;
+      chosen.push_back(sku);
+      OrderLine line;
+      line.sku = skus[sku];
+      line.quantity = std::max<int64_t>(1, sample(def.units_per_line, content));
+      line.function = draw_function(def.functions, content);
+      order.lines.push_back(std::move(line));
+    }
+  }
+  return orders;
+}
+
+Result<std::vector<Order>> read_orders_csv(const std::string& path, const Warehouse& warehouse) {
+  auto table = read_csv_file(path);
+  if (!table) return table.error();
+  auto c_order = table->column("order_id");
+  auto c_release = table->column("release_s");
+  auto c_sku = table->column("sku");
+  auto c_qty = table->column("quantity");
+  for (const auto* c : {&c_order, &c_release, &c_sku, &c_qty})
+    if (!c->ok()) return c->error();
+  const auto c_function = table->find_column("function");
+  const auto c_priority = table->find_column("priority");
+  const auto c_due = table->find_column("due_s");
+
+  std::vector<Order> orders;
+  std::unordered_map<std::string, size_t> by_external;
+  for (const CsvRow& row : table->rows) {
+    const std::string& external = row.fields[*c_order];
+    if (external.empty())
+      return Error{fmt::format("{}:{}: column 'order_id': expected a non-empty id", path, row.line)};
+    auto release = table->number(row, *c_release);
+    if (!release) return release.error();
+    if (*release < 0)
+      return Error{fmt::format("{}:{}: column 'release_s': expected >= 0, got {}", path, row.line,
+                               *release)};
+    const std::string& sku = row.fields[*c_sku];
+    if (!warehouse.slotting.sku_index(sku))
+      return Error{fmt::format("{}:{}: SKU '{}' not found in the slotting table", path, row.line, sku)};
+    auto qty = table->integer(row, *c_qty);
+    if (!qty) return qty.error();
+    if (*qty < 1)
+      return Error{fmt::format("{}:{}: column 'quantity': expected an integer >= 1, got {}", path,
+                               row.line, *qty)};
+    OrderLine line{sku, *qty, LineFunction::kPick};
+    if (c_function) {
+      auto f = parse_line_function(row.fields[*c_function]);
+      if (!f) return Error{fmt::format("{}:{}: column 'function': {}", path, row.line, f.error().message)};
+      line.function = *f;
+    }
+    auto [it, inserted] = by_external.try_emplace(external, orders.size());
+    if (inserted) {
+      Order order;
+      order.external_id = external;
+      order.release = from_seconds(*release);
+      if (c_priority) {
+        auto p = table->integer(row, *c_priority);
+        if (!p) return p.error();
+        order.priority = static_cast<int>(*p);
+      }
+      if (c_due && !row.fields[*c_due].empty()) {
+        auto d = table->number(row, *c_due);
+        if (!d) return d.error();
+        order.due = from_seconds(*d);
+      }
+      orders.push_back(std::move(order));
+    } else if (orders[it->second].release != from_seconds(*release)) {
+      return Error{fmt::format("{}:{}: order '{}' has lines with different release_s", path,
+                               row.line, external)};
+    }
+    orders[it->second].lines.push_back(std::move(line));
+  }
+  std::stable_sort(orders.begin(), orders.end(),
+                   [](const Order& a, const Order& b) { return a.release < b.release; });
+  for (size_t i = 0; i < orders.size(); ++i) orders[i].id = OrderId{static_cast<uint32_t>(i)};
+  return orders;
+}
+
+}  // namespace fleetpick

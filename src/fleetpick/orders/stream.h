@@ -1,0 +1,65 @@
+// The WMS order stream: orders released over a shift, either generated
+// (Poisson arrivals with a piecewise-constant rate profile, lines per order,
+// units per line and SKU choice by popularity) or read from a CSV export.
+//
+// Generation is deterministic: arrivals draw from the (seed, kOrderArrivals, 0)
+// stream; the content of order i from (seed, kOrderContent, i), so changing
+// the arrival rate does not change what the k-th order contains.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "fleetpick/core/distribution.h"
+#include "fleetpick/orders/order.h"
+#include "fleetpick/warehouse/model.h"
+
+namespace fleetpick {
+
+struct RatePiece {
+  Millis from{0};  // start of the piece, relative to shift start
+  double factor = 1.0;  // multiplies the base rate
+};
+
+struct FunctionMix {
+  double pick = 1.0, place = 0.0, maintenance = 0.0;
+};
+
+struct OrderStreamDef {
+  double orders_per_hour = 400;
+  // Piecewise-constant multipliers of orders_per_hour; empty = flat. Pieces
+  // must start in increasing order; the first piece starts at 0.
+  std::vector<RatePiece> profile;
+  DiscreteDist lines_per_order = GeometricCount{1.6, 1};
+  DiscreteDist units_per_line = GeometricCount{1.4, 1};
+  FunctionMix functions;
+  Millis due_after{Millis{4 * 3600 * 1000}};  // 0 = no due time
+  double priority_share = 0.0;  // share of orders with priority 1 (rush)
+};
+
+// Orders released in [0, horizon), ids dense in release order.
+// REQUIRES: the warehouse slotting has at least one SKU.
+Result<std::vector<Order>> generate_orders(const OrderStreamDef& def, const Warehouse& warehouse,
+                                           Millis horizon, uint64_t seed);
+
+// A WMS export: columns order_id, release_s, sku, quantity, and optionally
+// function (pick|place|maintenance), priority, due_s. One row per line; rows of
+// one order are consecutive or not, they are grouped by order_id; orders are
+// sorted by release (then first appearance). Every SKU must be in the
+// slotting table: errors name file, line and SKU.
+Result<std::vector<Order>> read_orders_csv(const std::string& path, const Warehouse& warehouse);
+
+// Walker's alias table for O(1) draws from a discrete distribution given by
+// non-negative weights (our own code; deterministic).
+class AliasTable {
+ public:
+  explicit AliasTable(const std::vector<double>& weights);
+  size_t sample(Rng& rng) const;
+  size_t size() const { return prob_.size(); }
+
+ private:
+  std::vector<double> prob_;
+  std::vector<uint32_t> alias_;
+};
+
+}  // namespace fleetpick

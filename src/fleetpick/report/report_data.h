@@ -1,0 +1,22 @@
+// Builds the report data document (docs/report-data.md, schema
+// fleetpick.report/1) that the HTML report renders. Pure: no I/O.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "fleetpick/sim/compare.h"
+#include "fleetpick/sim/metrics.h"
+#include "fleetpick/sim/simulator.h"
+
+namespace fleetpick::report {
+
+nlohmann::ordered_json layout_json(const sim::SiteModel& site);
+nlohmann::ordered_json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& site,
+                                            const sim::SimResult& result);
+nlohmann::ordered_json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& site,
+                                           const sim::CompareResult& result);
+
+// An empirical CDF of at most max_points points [(x, p)], p in (0, 1].
+nlohmann::ordered_json cdf_points(std::vector<double> values, size_t max_points = 400);
+
+}  // namespace fleetpick::report

@@ -1,0 +1,141 @@
+#include "fleetpick/sim/compare.h"
+
+#include <fmt/format.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+namespace fleetpick::sim {
+
+std::vector<PolicyVariant> standard_policy_variants(const DwellPolicyDef& base) {
+  std::vector<PolicyVariant> variants;
+  DwellPolicyDef baseline = base;
+  baseline.skipping_enabled = false;
+  variants.push_back({"baseline", "never skip: wait until served", baseline});
+  const std::vector<std::pair<NextItemRule, std::string>> rules = {
+      {NextItemRule::kNextInSequence, "skip to the next item in sequence"},
+      {NextItemRule::kPopulation, "skip to the most robots + pickers within R"},
+      {NextItemRule::kDensity, "skip to the highest population per free m2"},
+      {NextItemRule::kPickerRobotRatio, "skip to the highest pickers / (robots + 1)"},
+      {NextItemRule::kActiveLocations, "skip to the most active locations within R"},
+      {NextItemRule::kWeighted, "skip by the weighted, normalised combination"},
+      {NextItemRule::kPopulationThenRatio, "skip to the most population, ratio breaks ties"},
+  };
+  for (const auto& [rule, description] : rules) {
+    DwellPolicyDef def = base;
+    def.skipping_enabled = true;
+    def.rule = rule;
+    variants.push_back({std::string(to_string(rule)), description, def});
+  }
+  return variants;
+}
+
+namespace {
+double t975(size_t df) {
+  static const double table[] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+                                 2.201,  2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+                                 2.080,  2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042};
+  if (df == 0) return 0;
+  if (df <= 30) return table[df - 1];
+  return 1.96;
+}
+}  // namespace
+
+MeanCi mean_ci(const std::vector<double>& values) {
+  MeanCi m;
+  if (values.empty()) return m;
+  double sum = 0;
+  for (double v : values) sum += v;
+  m.mean = sum / static_cast<double>(values.size());
+  if (values.size() < 2) return m;
+  double ss = 0;
+  for (double v : values) ss += (v - m.mean) * (v - m.mean);
+  const double sd = std::sqrt(ss / static_cast<double>(values.size() - 1));
+  m.ci95 = t975(values.size() - 1) * sd / std::sqrt(static_cast<double>(values.size()));
+  return m;
+}
+
+Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel& site,
+                                       const std::vector<PolicyVariant>& variants, int replications,
+                                       int threads) {
+  const auto start = std::chrono::steady_clock::now();
+  const size_t jobs = variants.size() * static_cast<size_t>(replications);
+  std::vector<std::optional<Result<SimResult>>> results(jobs);
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    for (size_t j = next++; j < jobs; j = next++) {
+      Scenario s = scenario;
+      s.policy = variants[j / static_cast<size_t>(replications)].policy;
+      s.output.event_log = false;
+      results[j] = simulate(s, site, static_cast<uint32_t>(j % static_cast<size_t>(replications)));
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+
+  CompareResult out;
+  out.replications = replications;
+  const size_t nk = kpi_definitions().size();
+  for (size_t v = 0; v < variants.size(); ++v) {
+    PolicyOutcome outcome;
+    outcome.variant = variants[v];
+    for (int r = 0; r < replications; ++r) {
+      auto& res = *results[v * static_cast<size_t>(replications) + static_cast<size_t>(r)];
+      if (!res) return Error{fmt::format("policy {}, replication {}: {}", variants[v].name, r, res.error().message)};
+      outcome.replications.push_back(compute_kpis(*res));
+      auto dwells = visit_dwells_s(*res);
+      outcome.dwell_samples_s.insert(outcome.dwell_samples_s.end(), dwells.begin(), dwells.end());
+    }
+    for (size_t k = 0; k < nk; ++k) {
+      std::vector<double> values, diffs;
+      for (int r = 0; r < replications; ++r) {
+        values.push_back(outcome.replications[static_cast<size_t>(r)].values[k]);
+        if (v > 0) diffs.push_back(values.back() - out.policies[0].replications[static_cast<size_t>(r)].values[k]);
+      }
+      outcome.kpis.push_back(mean_ci(values));
+      outcome.diff_vs_baseline.push_back(v > 0 ? mean_ci(diffs) : MeanCi{});
+    }
+    out.policies.push_back(std::move(outcome));
+  }
+  out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+std::string compare_table(const CompareResult& result) {
+  const std::vector<std::string> keys = {"units_per_hour", "orders_per_hour", "dwell_mean_s", "dwell_p95_s",
+                                         "skips", "picker_utilisation", "order_cycle_mean_s"};
+  const auto& defs = kpi_definitions();
+  auto index = [&](const std::string& key) {
+    for (size_t i = 0; i < defs.size(); ++i)
+      if (defs[i].key == key) return i;
+    return size_t{0};
+  };
+  std::string out = fmt::format("{} replications per policy, mean ± 95% CI; Δ = paired difference to baseline\n\n",
+                                result.replications);
+  out += fmt::format("{:<24}", "policy");
+  for (const auto& key : keys) out += fmt::format(" {:>22}", key);
+  out += "\n";
+  for (const auto& p : result.policies) {
+    out += fmt::format("{:<24}", p.variant.name);
+    for (const auto& key : keys) {
+      const MeanCi& m = p.kpis[index(key)];
+      out += fmt::format(" {:>22}", fmt::format("{:.4g} ± {:.2g}", m.mean, m.ci95));
+    }
+    out += "\n";
+    if (&p != &result.policies.front()) {
+      out += fmt::format("{:<24}", "  Δ vs baseline");
+      for (const auto& key : keys) {
+        const MeanCi& d = p.diff_vs_baseline[index(key)];
+        out += fmt::format(" {:>22}", fmt::format("{:+.3g} ± {:.2g}", d.mean, d.ci95));
+      }
+      out += "\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace fleetpick::sim

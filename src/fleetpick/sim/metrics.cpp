@@ -1,0 +1,139 @@
+#include "fleetpick/sim/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace fleetpick::sim {
+
+Summary summarize(std::vector<double> v) {
+  Summary s;
+  s.count = v.size();
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  auto rank = [&](double q) {
+    // Nearest rank: the smallest value with at least q of the sample at or below.
+    size_t k = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())));
+    k = std::clamp<size_t>(k, 1, v.size());
+    return v[k - 1];
+  };
+  s.p50 = rank(0.50);
+  s.p90 = rank(0.90);
+  s.p95 = rank(0.95);
+  s.p99 = rank(0.99);
+  s.max = v.back();
+  return s;
+}
+
+const std::vector<KpiDef>& kpi_definitions() {
+  static const std::vector<KpiDef> defs = {
+      {"units_per_hour", "Units per hour", "units/h", true},
+      {"lines_per_hour", "Lines per hour", "lines/h", true},
+      {"orders_per_hour", "Orders per hour", "orders/h", true},
+      {"dwell_mean_s", "Mean dwell", "s", false},
+      {"dwell_p50_s", "Dwell p50", "s", false},
+      {"dwell_p90_s", "Dwell p90", "s", false},
+      {"dwell_p95_s", "Dwell p95", "s", false},
+      {"dwell_p99_s", "Dwell p99", "s", false},
+      {"dwell_max_s", "Dwell max", "s", false},
+      {"dwell_total_h", "Total robot dwell", "robot-h", false},
+      {"skips", "Skips", "visits", false},
+      {"returns", "Return visits", "visits", false},
+      {"skipped_twice", "Items skipped twice", "items", false},
+      {"return_dwell_mean_s", "Mean dwell on return visits", "s", false},
+      {"robot_utilisation", "Robot utilisation", "share", true},
+      {"picker_utilisation", "Picker utilisation", "share", true},
+      {"order_cycle_mean_s", "Order cycle time, mean", "s", false},
+      {"order_cycle_p95_s", "Order cycle time, p95", "s", false},
+      {"visits", "Visits", "visits", true},
+      {"units", "Units picked", "units", true},
+      {"lines", "Lines picked", "lines", true},
+      {"orders_completed", "Orders completed", "orders", true},
+      {"orders_released", "Orders released", "orders", true},
+      {"orders_open", "Orders open at end", "orders", false},
+      {"picker_distance_km", "Picker distance walked", "km", false},
+      {"robot_distance_km", "Robot distance driven", "km", false},
+  };
+  return defs;
+}
+
+double Kpis::get(const std::string& key) const {
+  const auto& defs = kpi_definitions();
+  for (size_t i = 0; i < defs.size(); ++i)
+    if (defs[i].key == key) return values[i];
+  return 0;
+}
+
+std::vector<double> visit_dwells_s(const SimResult& r, bool served_only) {
+  std::vector<double> out;
+  out.reserve(r.visits.size());
+  for (const auto& v : r.visits)
+    if (!served_only || v.served) out.push_back(to_seconds(v.dwell()));
+  return out;
+}
+
+std::vector<double> order_cycle_times_s(const SimResult& r) {
+  std::vector<double> out;
+  for (const auto& o : r.orders)
+    if (o.packed) out.push_back(to_seconds(*o.packed - o.release));
+  return out;
+}
+
+Kpis compute_kpis(const SimResult& r) {
+  const double hours = to_seconds(r.horizon) / 3600.0;
+  const Summary dwell = summarize(visit_dwells_s(r));
+  const Summary cycle = summarize(order_cycle_times_s(r));
+  int64_t skips = 0, returns = 0, twice = 0, completed = 0;
+  double return_dwell = 0, dwell_total_s = 0;
+  for (const auto& v : r.visits) {
+    dwell_total_s += to_seconds(v.dwell());
+    if (!v.served) ++skips;
+    if (!v.served && v.skips_before == 1) ++twice;
+    if (v.return_visit) {
+      ++returns;
+      return_dwell += to_seconds(v.dwell());
+    }
+  }
+  for (const auto& o : r.orders)
+    if (o.packed) ++completed;
+  const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
+  const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
+  const double robot_idle = static_cast<double>(r.robot_state_ms[static_cast<size_t>(RobotState::kIdle)]);
+  const double picker_idle = static_cast<double>(r.picker_state_ms[static_cast<size_t>(PickerState::kIdle)]);
+  const double per_hour = hours > 0 ? 1.0 / hours : 0.0;
+  Kpis k;
+  k.values = {
+      static_cast<double>(r.units_picked) * per_hour,
+      static_cast<double>(r.lines_picked) * per_hour,
+      static_cast<double>(completed) * per_hour,
+      dwell.mean,
+      dwell.p50,
+      dwell.p90,
+      dwell.p95,
+      dwell.p99,
+      dwell.max,
+      dwell_total_s / 3600.0,
+      static_cast<double>(skips),
+      static_cast<double>(returns),
+      static_cast<double>(twice),
+      returns > 0 ? return_dwell / static_cast<double>(returns) : 0.0,
+      robot_time > 0 ? 1.0 - robot_idle / robot_time : 0.0,
+      picker_time > 0 ? 1.0 - picker_idle / picker_time : 0.0,
+      cycle.mean,
+      cycle.p95,
+      static_cast<double>(r.visits.size()),
+      static_cast<double>(r.units_picked),
+      static_cast<double>(r.lines_picked),
+      static_cast<double>(completed),
+      static_cast<double>(r.orders.size()),
+      static_cast<double>(static_cast<int64_t>(r.orders.size()) - completed),
+      r.picker_distance_m / 1000.0,
+      r.robot_distance_m / 1000.0,
+  };
+  return k;
+}
+
+}  // namespace fleetpick::sim

@@ -1,0 +1,44 @@
+// Key performance indicators of a run, computed from SimResult (pure).
+//
+// Conventions (docs/model.md): dwell is measured per visit, from arrival at
+// the stop until a picker arrives (served) or the robot leaves (skipped);
+// visits still open at the end of the shift are excluded. Percentiles are
+// nearest-rank. Rates are per hour of the shift.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "fleetpick/sim/simulator.h"
+
+namespace fleetpick::sim {
+
+struct Summary {
+  double mean = 0, p50 = 0, p90 = 0, p95 = 0, p99 = 0, max = 0;
+  size_t count = 0;
+};
+// REQUIRES nothing; an empty sample gives zeros.
+Summary summarize(std::vector<double> values);
+
+struct KpiDef {
+  std::string key;
+  std::string label;
+  std::string unit;
+  bool higher_is_better = true;
+};
+
+// Ordered list of the KPI keys every run reports (the report's kpi_meta).
+const std::vector<KpiDef>& kpi_definitions();
+
+struct Kpis {
+  std::vector<double> values;  // in kpi_definitions() order
+  double get(const std::string& key) const;
+};
+
+Kpis compute_kpis(const SimResult& result);
+
+// Dwell (s) of every closed visit; served_only restricts to served visits.
+std::vector<double> visit_dwells_s(const SimResult& result, bool served_only = false);
+std::vector<double> order_cycle_times_s(const SimResult& result);
+
+}  // namespace fleetpick::sim

@@ -1,0 +1,110 @@
+// A scenario: everything a simulation run depends on (layout, demand, fleet,
+// pickers, policy, output), with documented defaults (docs/scenario.md).
+//
+// Loading is strict: an unknown key, a wrong type or an impossible value is an
+// error naming the key path (and file and line for YAML input) and what was
+// expected. Durations accept "250ms", "90s", "1.5min", "8h" or a bare number
+// of seconds; distances "10m" or a bare number of metres; speeds "1.2m/s".
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fleetpick/core/distribution.h"
+#include "fleetpick/dwell/policy.h"
+#include "fleetpick/orders/sequencing.h"
+#include "fleetpick/orders/stream.h"
+#include "fleetpick/warehouse/generator.h"
+
+namespace fleetpick::sim {
+
+enum class LayoutSource { kGenerate, kFolder, kRosMap };
+enum class PickerDispatch { kNearest, kLongestWaiting };
+enum class PickerAwareness { kAll, kZone, kVisibility };
+enum class OrderSource { kPoisson, kCsv };
+
+struct LayoutSection {
+  LayoutSource source = LayoutSource::kGenerate;
+  LayoutParams generate;            // for kGenerate
+  std::string path;                 // layout folder/yaml, or ROS map yaml
+  std::string fiducials, bins, stations;  // CSV tables for kRosMap
+  SlottingParams slotting;          // generated unless the layout has slotting
+  double routing_resolution_m = 0.5;
+};
+
+struct OrdersSection {
+  OrderSource source = OrderSource::kPoisson;
+  OrderStreamDef stream;
+  std::string csv;  // for kCsv
+};
+
+struct OrderServerSection {
+  int totes_per_robot = 4;  // K: orders per order set
+  SequencingMethod sequencing = SequencingMethod::kNearestNeighbor2Opt;
+};
+
+struct StationSection {
+  int lanes = 2;  // robots served at once per station
+  ContinuousDist time_s = Fixed{20};
+};
+
+struct RobotSection {
+  int count = 60;
+  double speed_mps = 1.0;
+};
+
+struct PickerSection {
+  int count = 20;
+  double speed_mps = 1.2;
+  PickerDispatch dispatch = PickerDispatch::kNearest;
+  PickerAwareness awareness = PickerAwareness::kAll;
+  int zones = 1;                         // for awareness: zone
+  double visibility_radius_m = 15.0;     // for awareness: visibility
+  Millis visibility_fallback{Millis{120'000}};  // then any idle picker is directed
+  ContinuousDist pick_time_per_line_s = Lognormal{6.0, 3.0};
+  ContinuousDist pick_time_per_unit_s = Lognormal{2.5, 1.0};
+  ContinuousDist place_time_per_line_s = Lognormal{10.0, 4.0};
+  ContinuousDist maintenance_time_per_line_s = Lognormal{20.0, 8.0};
+};
+
+struct OutputSection {
+  Millis time_series_interval{Millis{15 * 60 * 1000}};
+  bool event_log = false;
+};
+
+struct Scenario {
+  std::string name = "default";
+  uint64_t seed = 1;
+  Millis shift{Millis{8 * 3600 * 1000}};
+  // Orders still open at the end of the shift are reported, not completed.
+  LayoutSection layout;
+  OrdersSection orders;
+  OrderServerSection order_server;
+  StationSection induction{4, Fixed{15}};
+  StationSection packing{4, Fixed{15}};
+  RobotSection robots;
+  PickerSection pickers;
+  DwellPolicyDef policy;
+  OutputSection output;
+};
+
+// The embedded default: the default layout, 60 robots, 20 pickers, 8 h, 1500
+// orders/h on average with a morning ramp, a lunch dip and an afternoon peak.
+Scenario default_scenario();
+
+// Applies a YAML document on top of `base`. `source` names the file in errors.
+Result<Scenario> apply_scenario_yaml(const Scenario& base, const std::string& yaml_text,
+                                     const std::string& source);
+Result<Scenario> load_scenario_file(const std::string& path);
+// `--set a.b.c=value`: value is read as a YAML scalar/flow node.
+Result<Scenario> apply_override(const Scenario& base, const std::string& assignment);
+// Checks cross-field constraints (counts, speeds, distributions...).
+Status validate_scenario(const Scenario& scenario);
+// The fully resolved scenario as YAML (loadable again).
+std::string scenario_to_yaml(const Scenario& scenario);
+
+Result<Millis> parse_duration(const std::string& text);
+std::string format_duration(Millis d);
+
+}  // namespace fleetpick::sim

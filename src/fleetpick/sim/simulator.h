@@ -1,0 +1,147 @@
+// The digital twin: a discrete-event simulation of a collaborative picking
+// site (patent FIG. 1, FIG. 10). Robots are inducted with an order set at an
+// induction station, drive along grid distances to each stop, signal and
+// dwell until a picker arrives, are served, and unload at a packing station.
+// Pickers walk the same grid distances and are directed to waiting robots by
+// a dispatch rule. The dwell policy (fleetpick/dwell) decides at max dwell
+// whether a robot leaves without service, and where it goes next.
+//
+// docs/model.md states precisely what is modelled and what is not.
+//
+// Determinism: the same Scenario and SiteModel give identical results, bit
+// for bit, on any machine and thread count. Each robot, picker and station has
+// its own random stream; all tie-breaks are by id.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fleetpick/routing/routing.h"
+#include "fleetpick/sim/scenario.h"
+#include "fleetpick/warehouse/model.h"
+
+namespace fleetpick::sim {
+
+// The immutable part of a run: the warehouse, its grid and distances between
+// all sites (fiducials, in FiducialTable order). Built once, shared read-only
+// by concurrent runs (compare, replications).
+class SiteModel {
+ public:
+  static Result<std::unique_ptr<SiteModel>> build(const Scenario& scenario, int threads = 2);
+
+  const Warehouse& warehouse() const { return warehouse_; }
+  const OccupancyGrid& grid() const { return *grid_; }
+  size_t site_count() const { return points_.size(); }
+  Point2 point(size_t site) const { return points_[site]; }
+  FiducialId fiducial(size_t site) const { return warehouse_.fiducials.all()[site].id; }
+  const StopPlace& place(size_t site) const { return places_[site]; }
+  // Metres between two sites. REQUIRES: both reachable (validated at build).
+  double distance(size_t a, size_t b) const { return matrix_[a * points_.size() + b]; }
+  size_t induction_site() const { return induction_site_; }
+  size_t packing_site() const { return packing_site_; }
+  // Site of each SKU index of the slotting (first bin holding it).
+  size_t site_of_sku(size_t sku_index) const { return sku_sites_[sku_index]; }
+  std::optional<size_t> site_of_sku(std::string_view sku) const;
+  double build_seconds() const { return build_seconds_; }
+
+ private:
+  Warehouse warehouse_;
+  std::unique_ptr<OccupancyGrid> grid_;
+  std::vector<Point2> points_;
+  std::vector<StopPlace> places_;
+  std::vector<float> matrix_;
+  std::vector<size_t> sku_sites_;
+  size_t induction_site_ = 0;
+  size_t packing_site_ = 0;
+  double build_seconds_ = 0;
+};
+
+enum class RobotState : uint8_t { kDriving, kDwelling, kServed, kStation, kIdle };
+enum class PickerState : uint8_t { kWalking, kPicking, kIdle };
+constexpr int kRobotStates = 5;
+constexpr int kPickerStates = 3;
+
+struct VisitRecord {
+  uint32_t robot = 0;
+  uint32_t site = 0;
+  FiducialId fiducial;
+  Millis arrival{0};
+  Millis dwell_end{0};     // picker arrival, or departure when skipped
+  Millis service_end{0};   // = dwell_end when skipped
+  bool served = false;
+  bool return_visit = false;  // the stop had been skipped before
+  int skips_before = 0;
+  int lines = 0;
+  int64_t units = 0;
+  int32_t picker = -1;
+  Millis dwell() const { return dwell_end - arrival; }
+};
+
+struct OrderRecord {
+  std::string external_id;
+  Millis release{0};
+  std::optional<Millis> inducted;
+  std::optional<Millis> packed;
+  int32_t robot = -1;
+  int lines = 0;
+  int64_t units = 0;
+  int lines_picked = 0;
+};
+
+struct TimeSeries {
+  Millis interval{0};
+  std::vector<int64_t> units, lines, orders, visits, skips;
+  // [state][bin] milliseconds of robot (picker) time in the bin.
+  std::vector<std::vector<int64_t>> robot_state_ms;
+  std::vector<std::vector<int64_t>> picker_state_ms;
+  size_t bins() const { return units.size(); }
+};
+
+struct EventLogEntry {
+  Millis at{0};
+  std::string event;
+  int32_t robot = -1;
+  int32_t picker = -1;
+  int64_t site = -1;
+};
+
+struct SimResult {
+  Millis horizon{0};
+  int robots = 0, pickers = 0;
+  std::vector<VisitRecord> visits;   // completed visits (served or skipped)
+  std::vector<OrderRecord> orders;   // every released order
+  TimeSeries series;
+  std::vector<int64_t> robot_state_ms;   // totals by RobotState
+  std::vector<int64_t> picker_state_ms;  // totals by PickerState
+  double picker_distance_m = 0;
+  double robot_distance_m = 0;
+  int64_t lines_total = 0, lines_picked = 0, units_total = 0, units_picked = 0;
+  int64_t visits_open_at_end = 0;  // robots still dwelling when the shift ended
+  // Time-integral of orders in the system (released, not packed), order-ms.
+  double order_wip_area = 0;
+  uint64_t events = 0;
+  uint64_t policy_decisions = 0;
+  std::vector<EventLogEntry> event_log;
+  double wall_seconds = 0;
+};
+
+using ProgressFn = std::function<void(double fraction_of_shift)>;
+
+// Runs one replication. `replication` selects independent random streams
+// (0 = the scenario seed itself); the same replication index under two
+// policies uses common random numbers.
+// REQUIRES: site was built from a scenario with the same layout section.
+Result<SimResult> simulate(const Scenario& scenario, const SiteModel& site, uint32_t replication = 0,
+                           const ProgressFn& progress = nullptr);
+
+// Checks the run's invariants; returns the first violation.
+// Every unit picked at most once (and picked + open = ordered), time never
+// goes back within each robot's visits, a robot serves one stop at a time, a
+// picker serves one robot at a time.
+Status check_invariants(const SimResult& result);
+
+}  // namespace fleetpick::sim

@@ -1,0 +1,36 @@
+#include "fleetpick/sim/site_loader.h"
+
+#include "fleetpick/warehouse/generator.h"
+#include "fleetpick/warehouse/layout_io.h"
+#include "fleetpick/warehouse/ros_map.h"
+
+namespace fleetpick::sim {
+
+Result<Warehouse> load_site_warehouse(const Scenario& scenario) {
+  const LayoutSection& layout = scenario.layout;
+  Result<Warehouse> warehouse = Error{"no layout"};
+  switch (layout.source) {
+    case LayoutSource::kGenerate:
+      warehouse = generate_layout(layout.generate);
+      break;
+    case LayoutSource::kFolder:
+      warehouse = load_layout(layout.path);
+      break;
+    case LayoutSource::kRosMap: {
+      RosMapSources sources;
+      sources.map_yaml = layout.path;
+      sources.fiducials = layout.fiducials;
+      sources.bins = layout.bins;
+      sources.stations = layout.stations;
+      warehouse = import_ros_map(sources);
+      break;
+    }
+  }
+  if (!warehouse) return warehouse.error();
+  if (warehouse->slotting.all().empty()) {
+    if (auto st = generate_slotting(*warehouse, layout.slotting); !st) return st.error();
+  }
+  return warehouse;
+}
+
+}  // namespace fleetpick::sim
