@@ -17,16 +17,30 @@
 //                     and monotone in both counts;
 //   kActiveLocations  other robots' active locations in the region;
 //   kWeighted         sum of weight_i * score_i / max_j score_j over the
-//                     candidates (each criterion normalised to [0, 1]).
-// Ties break towards the item that comes first in the current sequence.
+//                     candidates (each criterion normalised to [0, 1]);
+//                     the criteria are population, density, ratio and active
+//                     locations; a criterion whose max is 0 adds nothing;
+//   kPopulationThenRatio  lexicographic: population first, the picker:robot
+//                     ratio breaks population ties (the argument of ¶0059,
+//                     "region 746, having a 2:3 ratio as compared to the 2:4
+//                     ratio of region 740"). Scored as
+//                     population + pickers / (population + 1), which is < 1
+//                     above the population and, at equal population, grows
+//                     with the ratio.
+// Ties (exactly equal scores) break towards the item that comes first in the
+// current sequence. See docs/dwell-policy.md for the FIG. 9 reading.
 //
 // The deciding robot itself is never counted: callers pass *other* robots.
-// A position on the circle counts as inside (distance <= R).
+// A position on the circle counts as inside (distance <= R, with a 1e-9 m
+// allowance so that rounding in the coordinates cannot push it out).
 //
 // Everything here is a pure function of its arguments: no I/O, no clocks, no
-// randomness.
+// randomness. Thread safety: every function may be called concurrently.
+// Cost: a keep-waiting decision allocates nothing; a skip allocates only the
+// new sequence (up to 64 remaining items; more fall back to heap scratch).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <string_view>
@@ -46,6 +60,7 @@ enum class NextItemRule {
   kPickerRobotRatio,
   kActiveLocations,
   kWeighted,
+  kPopulationThenRatio,  // added after the first six; keep the order stable
 };
 
 enum class Resequence {
@@ -69,7 +84,7 @@ struct RuleWeights {
 struct DwellPolicyDef {
   // false: the baseline, never skip (today's practice).
   bool skipping_enabled = true;
-  // 90 s: inside the patent's 1-5 min range (¶0055); see docs/model.md.
+  // 90 s: inside the patent's 1-5 min range (¶0055); see docs/dwell-policy.md.
   Millis max_dwell = Millis{90'000};
   double region_radius_m = 10.0;
   NextItemRule rule = NextItemRule::kPickerRobotRatio;
@@ -80,9 +95,15 @@ struct DwellPolicyDef {
   int max_skips_per_item = 0;
 };
 
+// Ok, or an Error naming the first bad field of DwellPolicyDef and what was
+// expected (max_dwell >= 0; region_radius_m finite and > 0; weights finite and
+// >= 0, not all 0 when rule is kWeighted; max_skips_per_item >= 0). Callers
+// that read the def from a file prefix the message with the file and key.
+Status validate(const DwellPolicyDef& def);
+
 struct PolicyItem {
-  uint32_t key = 0;             // the caller's handle (e.g. a line index)
-  Point2 position;              // the item's fiducial pose
+  uint32_t key = 0;                // the caller's handle (e.g. a line index)
+  Point2 position;                 // the item's fiducial pose
   double region_free_area_m2 = 0;  // free area within R of the item (for density)
   int times_skipped = 0;
 };
@@ -115,8 +136,8 @@ struct KeepWaiting {
   friend bool operator==(const KeepWaiting&, const KeepWaiting&) = default;
 };
 struct SkipTo {
-  size_t chosen = 0;                  // index into snapshot.remaining (never 0)
-  std::vector<size_t> new_sequence;   // a permutation of 0..remaining.size()-1, chosen first
+  size_t chosen = 0;                 // index into snapshot.remaining (never 0)
+  std::vector<size_t> new_sequence;  // a permutation of 0..remaining.size()-1, chosen first
   friend bool operator==(const SkipTo&, const SkipTo&) = default;
 };
 using DwellDecision = std::variant<KeepWaiting, SkipTo>;
@@ -131,6 +152,8 @@ std::vector<double> score_candidates(const DwellPolicyDef& def, std::span<const 
 DwellDecision decide(const DwellPolicyDef& def, const DwellSnapshot& snapshot);
 
 // Same decision from precomputed region statistics (stats[i] for remaining[i+1]).
+// REQUIRES: stats.size() + 1 == snapshot.remaining.size() whenever
+// remaining.size() > 1 (the snapshot's point spans are not read).
 DwellDecision decide_from_stats(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
                                 std::span<const RegionStats> stats);
 
