@@ -1,0 +1,55 @@
+#include "fleetpick/sim/engine.h"
+
+#include <gtest/gtest.h>
+
+#include "fleetpick/core/rng.h"
+
+namespace fleetpick::sim {
+namespace {
+
+TEST(EventQueue, OrdersByTimeThenPriorityThenInsertion) {
+  EventQueue q;
+  q.schedule(Millis{10}, 5, 1, 0);
+  q.schedule(Millis{5}, 9, 2, 0);
+  q.schedule(Millis{10}, 1, 3, 0);
+  q.schedule(Millis{10}, 5, 4, 0);  // same time and priority as kind 1: after it
+  std::vector<uint32_t> kinds;
+  while (auto e = q.pop()) kinds.push_back(e->kind);
+  EXPECT_EQ(kinds, (std::vector<uint32_t>{2, 3, 1, 4}));
+  EXPECT_EQ(q.now(), Millis{10});
+}
+
+TEST(EventQueue, CancelledEventsAreDropped) {
+  EventQueue q;
+  const EventId a = q.schedule(Millis{1}, 0, 1, 0);
+  q.schedule(Millis{2}, 0, 2, 0);
+  const EventId c = q.schedule(Millis{3}, 0, 3, 0);
+  q.cancel(a);
+  q.cancel(a);  // twice is harmless
+  EXPECT_EQ(q.size(), 2u);
+  auto first = q.pop();
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->kind, 2u);
+  q.cancel(c);
+  EXPECT_TRUE(q.empty());
+  EXPECT_FALSE(q.pop());
+  q.cancel(first->id);  // already ran: harmless
+  EXPECT_EQ(q.events_processed(), 1u);
+}
+
+TEST(EventQueue, TimeNeverGoesBackUnderRandomLoad) {
+  EventQueue q;
+  Rng rng(3);
+  for (int i = 0; i < 1000; ++i) q.schedule(Millis{rng.uniform_int(0, 1000)}, static_cast<uint8_t>(rng.uniform_int(0, 3)), 0, 0);
+  Millis last{0};
+  int64_t popped = 0;
+  while (auto e = q.pop()) {
+    ASSERT_GE(e->at, last);
+    last = e->at;
+    if (++popped < 5000) q.schedule(e->at + Millis{rng.uniform_int(0, 50)}, 0, 0, 0);
+  }
+  EXPECT_EQ(popped, 1000 + 4999);
+}
+
+}  // namespace
+}  // namespace fleetpick::sim

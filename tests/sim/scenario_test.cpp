@@ -1,0 +1,77 @@
+#include "fleetpick/sim/scenario.h"
+
+#include <gtest/gtest.h>
+
+namespace fleetpick::sim {
+namespace {
+
+TEST(Scenario, DurationsParseWithUnits) {
+  EXPECT_EQ(*parse_duration("90s"), Millis{90'000});
+  EXPECT_EQ(*parse_duration("1.5min"), Millis{90'000});
+  EXPECT_EQ(*parse_duration("8h"), Millis{8 * 3'600'000});
+  EXPECT_EQ(*parse_duration("250ms"), Millis{250});
+  EXPECT_EQ(*parse_duration("12"), Millis{12'000});
+  EXPECT_FALSE(parse_duration("12 parsecs").ok());
+  EXPECT_FALSE(parse_duration("-3s").ok());
+  EXPECT_FALSE(parse_duration("").ok());
+}
+
+TEST(Scenario, PrintedScenarioLoadsBackToTheSameScenario) {
+  const Scenario base = default_scenario();
+  const std::string yaml = scenario_to_yaml(base);
+  auto again = apply_scenario_yaml(Scenario{}, yaml, "printed.yaml");
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  EXPECT_EQ(scenario_to_yaml(*again), yaml);
+}
+
+TEST(Scenario, SetOverridesAKey) {
+  auto s = apply_override(default_scenario(), "policy.max_dwell=120s");
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_EQ(s->policy.max_dwell, Millis{120'000});
+  auto d = apply_override(*s, "pickers.pick_time_per_line={dist: uniform, lo: 2s, hi: 4s}");
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_TRUE(std::holds_alternative<Uniform>(d->pickers.pick_time_per_line_s));
+}
+
+TEST(Scenario, UnknownKeyIsNamedWithFileAndLine) {
+  auto s = apply_scenario_yaml(default_scenario(), "robots:\n  count: 3\n  speeed: 2\n", "site.yaml");
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find("site.yaml:3:3: robots.speeed: unknown key"), std::string::npos)
+      << s.error().message;
+}
+
+TEST(Scenario, WrongTypesAndValuesNameTheKey) {
+  struct Case {
+    const char* yaml;
+    const char* expected;
+  };
+  const Case cases[] = {
+      {"robots:\n  count: many\n", "site.yaml:2:10: robots.count: expected an integer, got 'many'"},
+      {"policy:\n  max_dwell: soon\n", "policy.max_dwell: expected a duration"},
+      {"policy:\n  rule: fastest\n", "policy.rule:"},
+      {"pickers:\n  pick_time_per_line: {dist: gamma, mean: 3s}\n", "pickers.pick_time_per_line.dist: expected one of"},
+      {"pickers:\n  pick_time_per_line: {dist: triangular, lo: 5s, mode: 1s, hi: 9s}\n", "triangular needs"},
+      {"orders:\n  profile: [{from: 1h, factor: 1}]\n", "orders.profile[0].from: the first piece must start at 0"},
+      {"robots: [1, 2]\n", "robots: expected a mapping"},
+      {"shift: 8h\n  bad indent: [\n", "site.yaml:2:"},
+      {"order_server:\n  totes_per_robot: 0\n", "order_server.totes_per_robot: expected an integer in 1..64"},
+      {"robots:\n  speed: -1\n", "robots.speed: expected a speed > 0"},
+  };
+  for (const auto& c : cases) {
+    auto s = apply_scenario_yaml(default_scenario(), c.yaml, "site.yaml");
+    ASSERT_FALSE(s.ok()) << c.yaml;
+    EXPECT_NE(s.error().message.find(c.expected), std::string::npos) << "got: " << s.error().message;
+  }
+}
+
+TEST(Scenario, BadOverridesAreRejected) {
+  EXPECT_FALSE(apply_override(default_scenario(), "policy.max_dwell").ok());
+  EXPECT_FALSE(apply_override(default_scenario(), "policy.nope=1").ok());
+  EXPECT_FALSE(apply_override(default_scenario(), "=3").ok());
+  auto bad = apply_override(default_scenario(), "robots.count=0");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("robots.count"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fleetpick::sim
