@@ -26,15 +26,33 @@ TEST(EventQueue, CancelledEventsAreDropped) {
   const EventId c = q.schedule(Millis{3}, 0, 3, 0);
   q.cancel(a);
   q.cancel(a);  // twice is harmless
-  EXPECT_EQ(q.size(), 2u);
+  EXPECT_EQ(q.queued(), 3u);  // dropped lazily
   auto first = q.pop();
   ASSERT_TRUE(first);
   EXPECT_EQ(first->kind, 2u);
   q.cancel(c);
-  EXPECT_TRUE(q.empty());
   EXPECT_FALSE(q.pop());
+  EXPECT_EQ(q.queued(), 0u);
   q.cancel(first->id);  // already ran: harmless
   EXPECT_EQ(q.events_processed(), 1u);
+}
+
+TEST(EventQueue, PacksKindAndTargetWithoutLoss) {
+  EventQueue q;
+  q.schedule(Millis{EventQueue::kMaxTime}, 255, EventQueue::kMaxKind, EventQueue::kMaxTarget);
+  q.schedule(Millis{7}, 3, 9, 123456);
+  auto a = q.pop();
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->at, Millis{7});
+  EXPECT_EQ(a->priority, 3);
+  EXPECT_EQ(a->kind, 9u);
+  EXPECT_EQ(a->target, 123456u);
+  auto b = q.pop();
+  ASSERT_TRUE(b);
+  EXPECT_EQ(b->at, Millis{EventQueue::kMaxTime});
+  EXPECT_EQ(b->priority, 255);
+  EXPECT_EQ(b->kind, EventQueue::kMaxKind);
+  EXPECT_EQ(b->target, EventQueue::kMaxTarget);
 }
 
 TEST(EventQueue, TimeNeverGoesBackUnderRandomLoad) {

@@ -5,30 +5,23 @@
 namespace fleetpick::sim {
 namespace {
 constexpr size_t kArity = 4;
-constexpr uint64_t kSeqMask = (uint64_t{1} << 56) - 1;
 }  // namespace
-
-void EventQueue::assign(std::vector<uint64_t>& bits, uint64_t seq, bool value) {
-  const size_t word = seq >> 6;
-  if (bits.size() <= word) bits.resize(word + 1 + bits.size() / 2, 0);
-  const uint64_t mask = uint64_t{1} << (seq & 63);
-  bits[word] = value ? (bits[word] | mask) : (bits[word] & ~mask);
-}
 
 EventId EventQueue::schedule(Millis at, uint8_t priority, uint32_t kind, uint32_t target) {
   assert(at >= now_ && "time never goes back");
+  assert(at.count() <= kMaxTime && kind <= kMaxKind && target <= kMaxTarget);
   const uint64_t seq = next_seq_++;
-  heap_.push_back(Entry{at.count(), (static_cast<uint64_t>(priority) << 56) | seq, kind, target});
+  heap_.push_back(Entry{(static_cast<uint64_t>(at.count()) << 16) | (static_cast<uint64_t>(priority) << 8),
+                        (seq << 24) | (static_cast<uint64_t>(kind) << 20) | target});
   sift_up(heap_.size() - 1);
-  assign(pending_, seq, true);
-  ++live_;
   return EventId{seq};
 }
 
 void EventQueue::cancel(EventId id) {
-  if (!test(pending_, id.seq) || test(cancelled_, id.seq)) return;
-  assign(cancelled_, id.seq, true);
-  --live_;
+  if (id.seq >= next_seq_) return;
+  const size_t word = id.seq >> 6;
+  if (cancelled_.size() <= word) cancelled_.resize(word + 1 + cancelled_.size() / 2, 0);
+  cancelled_[word] |= uint64_t{1} << (id.seq & 63);
 }
 
 std::optional<Event> EventQueue::pop() {
@@ -37,13 +30,12 @@ std::optional<Event> EventQueue::pop() {
     heap_.front() = heap_.back();
     heap_.pop_back();
     if (!heap_.empty()) sift_down(0);
-    const uint64_t seq = top.order & kSeqMask;
-    assign(pending_, seq, false);
-    if (test(cancelled_, seq)) continue;
-    --live_;
-    now_ = Millis{top.at};
+    const uint64_t seq = top.order >> 24;
+    if (is_cancelled(seq)) continue;
+    now_ = Millis{static_cast<int64_t>(top.when >> 16)};
     ++processed_;
-    return Event{now_, static_cast<uint8_t>(top.order >> 56), top.kind, top.target, EventId{seq}};
+    return Event{now_, static_cast<uint8_t>(top.when >> 8), static_cast<uint32_t>(top.order >> 20) & kMaxKind,
+                 static_cast<uint32_t>(top.order) & kMaxTarget, EventId{seq}};
   }
   return std::nullopt;
 }

@@ -4,7 +4,9 @@
 // marked and dropped when they reach the front.
 //
 // The queue stores only small PODs (an event kind and a target entity); the
-// model owns the behaviour and dispatches on the kind. Single-threaded.
+// model owns the behaviour and dispatches on the kind. An entry is 16 bytes:
+// time (48 bits) | priority (8) in one word, sequence (40) | kind (4) |
+// target (20) in the other, compared as a pair. Single-threaded.
 #pragma once
 
 #include <cstdint>
@@ -22,7 +24,7 @@ struct EventId {
 
 struct Event {
   Millis at{0};
-  uint8_t priority = 0;  // lower runs first at the same instant
+  uint8_t priority = 0;
   uint32_t kind = 0;
   uint32_t target = 0;
   EventId id;
@@ -30,40 +32,40 @@ struct Event {
 
 class EventQueue {
  public:
-  // REQUIRES: at >= now() (time never goes back).
+  static constexpr uint32_t kMaxKind = 15;
+  static constexpr uint32_t kMaxTarget = (1u << 20) - 1;
+  static constexpr int64_t kMaxTime = (int64_t{1} << 47) - 1;  // ~4400 years in ms
+
+  // REQUIRES: now() <= at <= kMaxTime, kind <= kMaxKind, target <= kMaxTarget.
+  // Lower priority runs first at the same instant.
   EventId schedule(Millis at, uint8_t priority, uint32_t kind, uint32_t target);
-  // Marks the event; it is dropped when popped. Cancelling twice or cancelling
-  // an event that already ran is harmless.
+  // Marks the event; it is dropped when it reaches the front. Cancelling twice,
+  // or an event that already ran, is harmless.
   void cancel(EventId id);
-  // The next live event, advancing now(); nullopt when empty.
+  // The next event that is not cancelled, advancing now(); nullopt when none.
   std::optional<Event> pop();
-  bool empty() const { return live_ == 0; }
-  size_t size() const { return live_; }
+  // Entries still queued, cancelled ones included until they are dropped.
+  size_t queued() const { return heap_.size(); }
   Millis now() const { return now_; }
   uint64_t events_processed() const { return processed_; }
 
  private:
   struct Entry {
-    int64_t at;
-    uint64_t order;  // priority << 56 | sequence
-    uint32_t kind;
-    uint32_t target;
+    uint64_t when;   // time << 16 | priority << 8
+    uint64_t order;  // sequence << 24 | kind << 20 | target
   };
   static bool before(const Entry& a, const Entry& b) {
-    return a.at < b.at || (a.at == b.at && a.order < b.order);
+    return a.when < b.when || (a.when == b.when && a.order < b.order);
   }
-  static bool test(const std::vector<uint64_t>& bits, uint64_t seq) {
-    return seq < bits.size() * 64 && (bits[seq >> 6] >> (seq & 63) & 1);
+  bool is_cancelled(uint64_t seq) const {
+    return seq < cancelled_.size() * 64 && (cancelled_[seq >> 6] >> (seq & 63) & 1);
   }
-  static void assign(std::vector<uint64_t>& bits, uint64_t seq, bool value);
   void sift_up(size_t i);
   void sift_down(size_t i);
 
-  std::vector<Entry> heap_;  // 4-ary min-heap
-  std::vector<uint64_t> cancelled_;  // bitsets by sequence number
-  std::vector<uint64_t> pending_;    // scheduled and not yet popped
+  std::vector<Entry> heap_;          // 4-ary min-heap
+  std::vector<uint64_t> cancelled_;  // bitset by sequence number
   uint64_t next_seq_ = 0;
-  size_t live_ = 0;  // pending and not cancelled
   Millis now_{0};
   uint64_t processed_ = 0;
 };

@@ -889,11 +889,10 @@ Result<SimResult> Model::run() {
     last = event->at;
     switch (event->kind) {
       case kOrderRelease: {
-        const uint32_t o = event->target;
-        ++next_release_;
+        // Releases are chained one at a time, in release order.
+        const auto o = static_cast<uint32_t>(next_release_++);
         if (next_release_ < orders_.size())
-          q_.schedule(orders_[next_release_].release, kPrioOrderRelease, kOrderRelease,
-                      static_cast<uint32_t>(next_release_));
+          q_.schedule(orders_[next_release_].release, kPrioOrderRelease, kOrderRelease, 0);
         release(o);
         break;
       }
