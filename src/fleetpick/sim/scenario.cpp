@@ -842,6 +842,22 @@ Result<Scenario> apply_node(const Scenario& base, const YAML::Node& user, const 
   return scenario;
 }
 
+// yaml-cpp writes doubles with 17 digits (1.3999999999999999); rewrite them
+// in the shortest form that reads back to the same double (1.4).
+void tidy_numbers(YAML::Node node) {
+  if (node.IsMap()) {
+    for (auto kv : node) tidy_numbers(kv.second);
+  } else if (node.IsSequence()) {
+    for (auto item : node) tidy_numbers(item);
+  } else if (node.IsScalar()) {
+    const std::string text = node.Scalar();
+    if (text.find('.') == std::string::npos && text.find('e') == std::string::npos) return;
+    double value = 0;
+    auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (ec == std::errc{} && ptr == text.data() + text.size()) node = fmt::format("{}", value);
+  }
+}
+
 }  // namespace
 
 Scenario default_scenario() {
@@ -950,8 +966,10 @@ Status validate_scenario(const Scenario& s) {
 }
 
 std::string scenario_to_yaml(const Scenario& scenario) {
+  YAML::Node root = to_node(scenario);
+  tidy_numbers(root);
   YAML::Emitter out;
-  out << to_node(scenario);
+  out << root;
   return std::string(out.c_str()) + "\n";
 }
 
