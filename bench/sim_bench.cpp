@@ -37,7 +37,9 @@ void BM_HoldModel(benchmark::State& state) {
   for (int i = 0; i < pending; ++i) q.schedule(Millis{increments[k++ & 4095]}, 0, 0, 0);
   for (auto _ : state) {
     auto e = q.pop();
-    q.schedule(e->at + Millis{increments[k++ & 4095]}, static_cast<uint8_t>(k & 3), 0, 0);
+    const int64_t increment = increments[k & 4095];
+    q.schedule(e->at + Millis{increment}, static_cast<uint8_t>(k & 3), 0, 0);
+    ++k;
   }
   state.SetItemsProcessed(state.iterations());
   state.counters["events_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);

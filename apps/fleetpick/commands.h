@@ -14,5 +14,6 @@ struct ExitCode {
 void add_layout_command(CLI::App& app, ExitCode& exit_code);
 void add_simulate_command(CLI::App& app, ExitCode& exit_code);
 void add_compare_command(CLI::App& app, ExitCode& exit_code);
+void add_report_command(CLI::App& app, ExitCode& exit_code);
 
 }  // namespace fleetpick::cli

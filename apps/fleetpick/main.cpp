@@ -11,6 +11,11 @@ int main(int argc, char** argv) {
   fleetpick::cli::add_simulate_command(app, exit_code);
   fleetpick::cli::add_compare_command(app, exit_code);
   fleetpick::cli::add_report_command(app, exit_code);
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version exit 0; every other parse error is a usage error.
+    return app.exit(e) == 0 ? 0 : 2;
+  }
   return exit_code.value;
 }

@@ -79,7 +79,7 @@ int fail(const Error& e) {
 }
 
 Status write_report(const nlohmann::ordered_json& data, const std::string& path) {
-  return write_html_report(nlohmann::json::parse(data.dump()), path);
+  return write_html_report(data, path);
 }
 
 }  // namespace

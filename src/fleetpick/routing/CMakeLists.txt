@@ -1,3 +1,3 @@
 fleetpick_module(NAME routing
-  SOURCES routing.cpp
-  DEPS fleetpick::warehouse fmt::fmt)
+  SOURCES grid.cpp search.cpp oracle.cpp validate.cpp
+  DEPS fleetpick::warehouse fmt::fmt Threads::Threads)

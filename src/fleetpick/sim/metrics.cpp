@@ -54,6 +54,7 @@ const std::vector<KpiDef>& kpi_definitions() {
       {"orders_completed", "Orders completed", "orders", true},
       {"orders_released", "Orders released", "orders", true},
       {"orders_open", "Orders open at end", "orders", false},
+      {"orders_late", "Orders late (packed after due, or open past due)", "orders", false},
       {"picker_distance_km", "Picker distance walked", "km", false},
       {"robot_distance_km", "Robot distance driven", "km", false},
   };
@@ -97,8 +98,11 @@ Kpis compute_kpis(const SimResult& r) {
       return_dwell += to_seconds(v.dwell());
     }
   }
-  for (const auto& o : r.orders)
+  int64_t late = 0;
+  for (const auto& o : r.orders) {
     if (o.packed) ++completed;
+    if (o.due.count() > 0 && (o.packed ? *o.packed > o.due : r.horizon > o.due)) ++late;
+  }
   const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
   const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
   const double robot_idle = static_cast<double>(r.robot_state_ms[static_cast<size_t>(RobotState::kIdle)]);
@@ -130,6 +134,7 @@ Kpis compute_kpis(const SimResult& r) {
       static_cast<double>(completed),
       static_cast<double>(r.orders.size()),
       static_cast<double>(static_cast<int64_t>(r.orders.size()) - completed),
+      static_cast<double>(late),
       r.picker_distance_m / 1000.0,
       r.robot_distance_m / 1000.0,
   };

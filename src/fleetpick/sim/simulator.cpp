@@ -65,15 +65,21 @@ Result<std::unique_ptr<SiteModel>> SiteModel::build(const Scenario& scenario, in
                              n * n * sizeof(float) >> 20, kMatrixLimitBytes >> 20)};
   site->matrix_.assign(n * n, std::numeric_limits<float>::infinity());
   {
-    DistanceOracle oracle(*site->grid_, site->points_, n * n * sizeof(float) + (size_t{64} << 20));
-    std::vector<size_t> all(n);
-    for (size_t i = 0; i < n; ++i) all[i] = i;
-    oracle.warm_parallel(all, std::max(1, threads));
-    for (size_t a = 0; a < n; ++a)
-      for (size_t b = 0; b < n; ++b) {
-        const auto d = oracle.distance(a, b);
-        site->matrix_[a * n + b] = d ? static_cast<float>(*d) : std::numeric_limits<float>::infinity();
-      }
+    // Rows are computed in parallel chunks and copied out, so that the oracle
+    // never holds more than one chunk next to the matrix.
+    constexpr size_t kChunk = 256;
+    const size_t row_bytes = n * sizeof(float) + 128;
+    DistanceOracle oracle(*site->grid_, site->points_, (kChunk + 1) * row_bytes);
+    for (size_t first = 0; first < n; first += kChunk) {
+      std::vector<size_t> chunk;
+      for (size_t a = first; a < std::min(n, first + kChunk); ++a) chunk.push_back(a);
+      oracle.warm_parallel(chunk, std::max(1, threads));
+      for (size_t a : chunk)
+        for (size_t b = 0; b < n; ++b) {
+          const auto d = oracle.distance(a, b);
+          site->matrix_[a * n + b] = d ? static_cast<float>(*d) : std::numeric_limits<float>::infinity();
+        }
+    }
   }
   site->build_seconds_ =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -267,6 +273,7 @@ Status Model::load_orders() {
     OrderRecord& rec = out_.orders[o];
     rec.external_id = orders_[o].external_id;
     rec.release = orders_[o].release;
+    rec.due = orders_[o].due;
     for (const OrderLine& line : orders_[o].lines) {
       const auto site = site_.site_of_sku(line.sku);
       if (!site) return Error{fmt::format("order {}: SKU '{}' not found in the slotting table",

@@ -84,6 +84,7 @@ struct VisitRecord {
 struct OrderRecord {
   std::string external_id;
   Millis release{0};
+  Millis due{0};  // 0 = none
   std::optional<Millis> inducted;
   std::optional<Millis> packed;
   int32_t robot = -1;

@@ -40,6 +40,7 @@ Result<BinCode> parse_bin_code(std::string_view text);
 struct Fiducial {
   FiducialId id;
   Pose pose;
+  friend bool operator==(const Fiducial&, const Fiducial&) = default;
 };
 
 // FIG. 6: fiducial id -> pose. Keeps insertion order; index_of() gives the
@@ -52,6 +53,10 @@ class FiducialTable {
   std::optional<size_t> index_of(FiducialId id) const;
   const std::vector<Fiducial>& all() const { return fiducials_; }
   size_t size() const { return fiducials_.size(); }
+  // Same fiducials with the same poses, in the same order.
+  friend bool operator==(const FiducialTable& a, const FiducialTable& b) {
+    return a.fiducials_ == b.fiducials_;
+  }
 
  private:
   std::vector<Fiducial> fiducials_;
@@ -61,6 +66,7 @@ class FiducialTable {
 struct BinLocation {
   BinCode code;
   FiducialId fiducial;
+  friend bool operator==(const BinLocation&, const BinLocation&) = default;
 };
 
 // FIG. 7: bin location -> fiducial id; many bins share one fiducial.
@@ -71,6 +77,7 @@ class BinTable {
   const BinLocation* find(std::string_view bin_code) const;
   const std::vector<BinLocation>& all() const { return bins_; }
   size_t size() const { return bins_.size(); }
+  friend bool operator==(const BinTable& a, const BinTable& b) { return a.bins_ == b.bins_; }
 
  private:
   std::vector<BinLocation> bins_;
@@ -81,6 +88,7 @@ struct SlotEntry {
   std::string sku;
   std::string bin;  // bin location code
   int64_t quantity = 0;
+  friend bool operator==(const SlotEntry&, const SlotEntry&) = default;
 };
 
 // SKU -> the bin location(s) holding it, with quantities. Keeps insertion
@@ -98,6 +106,10 @@ class Slotting {
   const std::vector<std::string>& skus() const { return skus_; }
   double popularity(size_t sku_index) const { return popularity_[sku_index]; }
   std::optional<size_t> sku_index(std::string_view sku) const;
+  // Same entries, SKU order and popularity weights.
+  friend bool operator==(const Slotting& a, const Slotting& b) {
+    return a.entries_ == b.entries_ && a.skus_ == b.skus_ && a.popularity_ == b.popularity_;
+  }
 
  private:
   std::vector<SlotEntry> entries_;
@@ -115,13 +127,15 @@ struct Station {
   std::string name;  // unique, e.g. "induction-1"
   StationKind kind = StationKind::kInduction;
   FiducialId fiducial;
+  friend bool operator==(const Station&, const Station&) = default;
 };
 
 // A pick aisle: the free corridor between two shelf faces. S-shape routing
 // and reports use it; imported maps may have none.
 struct Aisle {
-  int number = 0;     // as in bin codes (1-based)
-  Rect corridor;      // the free space of the aisle
+  int number = 0;  // as in bin codes (1-based)
+  Rect corridor;   // the free space of the aisle
+  friend bool operator==(const Aisle&, const Aisle&) = default;
 };
 
 // A raster base map (from a ROS map_server import): occupancy in the map's
@@ -133,6 +147,7 @@ struct RasterMap {
   // 0 = free, 100 = occupied, -1 = unknown (trinary).
   std::vector<int8_t> cells;
   int8_t at(int col, int row) const { return cells[static_cast<size_t>(row) * width + col]; }
+  friend bool operator==(const RasterMap&, const RasterMap&) = default;
 };
 
 struct Warehouse {
@@ -155,6 +170,10 @@ struct Warehouse {
 
   std::vector<const Station*> stations_of(StationKind kind) const;
   const Station* station(std::string_view name) const;
+
+  // Every field equal (tables compared in order). For the round-trip test;
+  // describe_difference() (layout_io.h) says where two models differ.
+  friend bool operator==(const Warehouse&, const Warehouse&) = default;
 };
 
 }  // namespace fleetpick

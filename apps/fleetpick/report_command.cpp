@@ -1,0 +1,48 @@
+// `fleetpick report --data report.json --out report.html`: renders a report
+// data file (docs/report-data.md) as a self-contained HTML page.
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <string>
+
+#include "commands.h"
+#include "fleetpick/report/html_report.h"
+
+namespace fleetpick::cli {
+
+void add_report_command(CLI::App& app, ExitCode& exit_code) {
+  auto* cmd = app.add_subcommand(
+      "report",
+      "Render a report data file (JSON, docs/report-data.md) as a self-contained HTML page");
+  struct Options {
+    std::string data;
+    std::string out;
+  };
+  // Lives as long as the callback: CLI11 keeps the subcommand (and so this
+  // shared state) alive until the app is destroyed.
+  auto options = std::make_shared<Options>();
+  cmd->add_option("--data", options->data, "Report data JSON (from simulate/compare)")->required();
+  cmd->add_option("--out", options->out, "HTML file to write")->required();
+  cmd->callback([options, &exit_code] {
+    auto data = load_report_data(options->data);
+    if (!data.ok()) {
+      fmt::print(stderr, "fleetpick report: {}\n", data.error().message);
+      exit_code.value = 1;
+      return;
+    }
+    if (Status s = write_html_report(*data, options->out); !s.ok()) {
+      fmt::print(stderr, "fleetpick report: {}\n", s.error().message);
+      exit_code.value = 1;
+      return;
+    }
+    if (!html_report_has_bundle()) {
+      fmt::print(stderr,
+                 "fleetpick report: note: built without the web bundle (FLEETPICK_BUILD_WEB=OFF); "
+                 "{} has no charts\n",
+                 options->out);
+    }
+    exit_code.value = 0;
+  });
+}
+
+}  // namespace fleetpick::cli

@@ -1,1 +1,0 @@
-#include "fleetpick/routing/routing.h"

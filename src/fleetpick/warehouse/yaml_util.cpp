@@ -1,0 +1,156 @@
+#include "fleetpick/warehouse/yaml_util.h"
+
+#include <fmt/format.h>
+
+#include <charconv>
+#include <cmath>
+
+namespace fleetpick::yaml_util {
+
+std::string where(std::string_view source, const YAML::Node& node) {
+  if (!node.IsDefined()) return std::string(source);
+  const YAML::Mark m = node.Mark();
+  if (m.is_null()) return std::string(source);
+  return fmt::format("{}:{}:{}", source, m.line + 1, m.column + 1);
+}
+
+Error error_at(std::string_view source, const YAML::Node& node, std::string_view key,
+               std::string_view what) {
+  if (key.empty()) return Error{fmt::format("{}: {}", where(source, node), what)};
+  return Error{fmt::format("{}: {}: {}", where(source, node), key, what)};
+}
+
+Result<YAML::Node> parse(std::string_view text, std::string_view source) {
+  try {
+    return YAML::Load(std::string(text));
+  } catch (const YAML::Exception& e) {
+    if (e.mark.is_null()) return Error{fmt::format("{}: malformed YAML: {}", source, e.msg)};
+    return Error{fmt::format("{}:{}:{}: malformed YAML: {}", source, e.mark.line + 1,
+                             e.mark.column + 1, e.msg)};
+  }
+}
+
+std::string describe(const YAML::Node& node) {
+  switch (node.Type()) {
+    case YAML::NodeType::Undefined:
+      return "nothing";
+    case YAML::NodeType::Null:
+      return "null";
+    case YAML::NodeType::Scalar:
+      return fmt::format("'{}'", node.Scalar());
+    case YAML::NodeType::Sequence:
+      return "a list";
+    case YAML::NodeType::Map:
+      return "a map";
+  }
+  return "?";
+}
+
+Result<double> number(std::string_view source, const YAML::Node& node, std::string_view key) {
+  if (node.IsScalar()) {
+    std::string_view s = node.Scalar();
+    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+    double v = 0;
+    auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (!s.empty() && ec == std::errc{} && ptr == s.data() + s.size() && std::isfinite(v)) return v;
+  }
+  return error_at(source, node, key, fmt::format("expected a number, got {}", describe(node)));
+}
+
+Result<int64_t> integer(std::string_view source, const YAML::Node& node, std::string_view key) {
+  if (node.IsScalar()) {
+    std::string_view s = node.Scalar();
+    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+    int64_t v = 0;
+    auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (!s.empty() && ec == std::errc{} && ptr == s.data() + s.size()) return v;
+  }
+  return error_at(source, node, key, fmt::format("expected an integer, got {}", describe(node)));
+}
+
+Result<std::string> string(std::string_view source, const YAML::Node& node, std::string_view key) {
+  if (node.IsScalar()) return node.Scalar();
+  return error_at(source, node, key, fmt::format("expected a string, got {}", describe(node)));
+}
+
+Result<bool> boolean(std::string_view source, const YAML::Node& node, std::string_view key) {
+  if (node.IsScalar()) {
+    const std::string& s = node.Scalar();
+    for (const char* t : {"true", "True", "TRUE", "yes", "Yes", "on", "1"})
+      if (s == t) return true;
+    for (const char* f : {"false", "False", "FALSE", "no", "No", "off", "0"})
+      if (s == f) return false;
+  }
+  return error_at(source, node, key,
+                  fmt::format("expected true/false (or 1/0), got {}", describe(node)));
+}
+
+Result<Rect> rect(std::string_view source, const YAML::Node& node, std::string_view key) {
+  Rect r;
+  if (node.IsSequence() && node.size() == 4) {
+    double v[4];
+    for (size_t i = 0; i < 4; ++i) {
+      auto n = number(source, node[i], index(key, i));
+      if (!n) return n.error();
+      v[i] = *n;
+    }
+    r = Rect{v[0], v[1], v[2], v[3]};
+  } else if (node.IsMap()) {
+    if (auto s = check_keys(source, node, key, {"min_x", "min_y", "max_x", "max_y"}); !s)
+      return s.error();
+    double* fields[4] = {&r.min_x, &r.min_y, &r.max_x, &r.max_y};
+    const char* names[4] = {"min_x", "min_y", "max_x", "max_y"};
+    for (int i = 0; i < 4; ++i) {
+      auto child = required(source, node, key, names[i]);
+      if (!child) return child.error();
+      auto n = number(source, *child, join(key, names[i]));
+      if (!n) return n.error();
+      *fields[i] = *n;
+    }
+  } else {
+    return error_at(source, node, key,
+                    fmt::format("expected a rectangle [min_x, min_y, max_x, max_y] or "
+                                "{{min_x, min_y, max_x, max_y}}, got {}",
+                                describe(node)));
+  }
+  if (!(r.min_x < r.max_x) || !(r.min_y < r.max_y))
+    return error_at(source, node, key,
+                    fmt::format("expected min_x < max_x and min_y < max_y, got [{}, {}, {}, {}]",
+                                r.min_x, r.min_y, r.max_x, r.max_y));
+  return r;
+}
+
+Status check_keys(std::string_view source, const YAML::Node& node, std::string_view key,
+                  std::initializer_list<std::string_view> allowed) {
+  if (!node.IsMap())
+    return error_at(source, node, key, fmt::format("expected a map, got {}", describe(node)));
+  for (const auto& kv : node) {
+    const std::string& name = kv.first.Scalar();
+    bool ok = false;
+    for (std::string_view a : allowed) ok = ok || a == name;
+    if (!ok) {
+      std::string list;
+      for (std::string_view a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+      return error_at(source, kv.first, join(key, name),
+                      fmt::format("unknown key (expected one of {})", list));
+    }
+  }
+  return {};
+}
+
+Result<YAML::Node> required(std::string_view source, const YAML::Node& parent,
+                            std::string_view parent_key, const char* child) {
+  YAML::Node n = parent[child];
+  if (!n.IsDefined() || n.IsNull())
+    return error_at(source, parent, join(parent_key, child), "missing key");
+  return n;
+}
+
+std::string join(std::string_view parent, std::string_view child) {
+  if (parent.empty()) return std::string(child);
+  return fmt::format("{}.{}", parent, child);
+}
+
+std::string index(std::string_view parent, size_t i) { return fmt::format("{}[{}]", parent, i); }
+
+}  // namespace fleetpick::yaml_util
