@@ -19,7 +19,8 @@ TEST(Scenario, DurationsParseWithUnits) {
 TEST(Scenario, PrintedScenarioLoadsBackToTheSameScenario) {
   const Scenario base = default_scenario();
   const std::string yaml = scenario_to_yaml(base);
-  auto again = apply_scenario_yaml(Scenario{}, yaml, "printed.yaml");
+  const Scenario fresh = default_scenario();
+  auto again = apply_scenario_yaml(fresh, yaml, "printed.yaml");
   ASSERT_TRUE(again.ok()) << again.error().message;
   EXPECT_EQ(scenario_to_yaml(*again), yaml);
 }

@@ -20,3 +20,27 @@ foreach(kind simulate compare)
     TIMEOUT 120
     ENVIRONMENT "FLEETPICK_WEB_DIR=${PROJECT_SOURCE_DIR}/web")
 endforeach()
+
+# The same checks on reports the simulator writes itself: the default
+# scenario's full 8-hour shift (the size and render-time targets of issue 4
+# apply to it), and a short compare of every policy.
+set(real_cases
+  "simulate_default|simulate -q --report"
+  "compare_default|compare -n 2 --set shift=1h --report")
+foreach(case ${real_cases})
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 name)
+  list(GET parts 1 render)
+  add_test(NAME web.report_${name}
+    COMMAND ${CMAKE_COMMAND}
+      -DFLEETPICK=$<TARGET_FILE:fleetpick>
+      -DNODE=${FLEETPICK_NODE}
+      "-DRENDER=${render}"
+      -DOUT=${artifacts}/report-${name}.html
+      -DSCREENSHOT=${artifacts}/report-${name}.png
+      -DTEST_SCRIPT=${CMAKE_CURRENT_SOURCE_DIR}/report_test.mjs
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/run_report_test.cmake)
+  set_tests_properties(web.report_${name} PROPERTIES
+    TIMEOUT 600
+    ENVIRONMENT "FLEETPICK_WEB_DIR=${PROJECT_SOURCE_DIR}/web")
+endforeach()
