@@ -257,7 +257,7 @@ std::string render_svg(const Warehouse& w, const RenderOptions& opt) {
   for (const Station& s : w.stations) {
     auto pose = w.fiducials.pose(s.fiducial);
     if (!pose) continue;  // validation reports it
-    drawn.push_back({Point2{v.x(pose->x), v.y(pose->y)}, &s});
+    drawn.emplace_back(Point2{v.x(pose->x), v.y(pose->y)}, &s);
   }
   for (size_t i = 0; i < drawn.size();) {
     size_t j = i + 1;
@@ -278,7 +278,7 @@ std::string render_svg(const Warehouse& w, const RenderOptions& opt) {
         const bool same_prefix = dash != std::string::npos && last.size() > dash &&
                                  last.compare(0, dash + 1, first, 0, dash + 1) == 0;
         const std::string label =
-            same_prefix ? first + ".." + last.substr(dash + 1) : first + ".." + last;
+            fmt::format("{}..{}", first, same_prefix ? last.substr(dash + 1) : last);
         place_label((drawn[i].first.x + drawn[j - 1].first.x) / 2, drawn[i].first.y, label);
       } else {
         for (size_t k = i; k < j; ++k)
