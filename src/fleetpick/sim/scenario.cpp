@@ -445,6 +445,7 @@ YAML::Node to_node(const Scenario& s) {
   layout["fiducials"] = s.layout.fiducials;
   layout["bins"] = s.layout.bins;
   layout["stations"] = s.layout.stations;
+  layout["slotting_csv"] = s.layout.slotting_csv;
   layout["routing_resolution"] = s.layout.routing_resolution_m;
   const LayoutParams& g = s.layout.generate;
   YAML::Node gen;
@@ -630,6 +631,8 @@ Result<Scenario> from_node(const Reader& r, const YAML::Node& root) {
   s.layout.bins = bins;
   FP_TRY(stations, r.scalar(layout["stations"], "layout.stations"));
   s.layout.stations = stations;
+  FP_TRY(slotting_csv, r.scalar(layout["slotting_csv"], "layout.slotting_csv"));
+  s.layout.slotting_csv = slotting_csv;
   FP_TRY(res, r.distance(layout["routing_resolution"], "layout.routing_resolution"));
   s.layout.routing_resolution_m = res;
 
@@ -888,14 +891,13 @@ Result<Scenario> apply_scenario_yaml(const Scenario& base, const std::string& ya
       if (!p.empty() && std::filesystem::path(p).is_relative() && user.IsMap()) p = (folder / p).string();
     };
     if (user["layout"]) {
-      for (const char* key : {"path", "fiducials", "bins", "stations"})
-        if (user["layout"][key]) {
-          std::string* target = key == std::string("path")        ? &s.layout.path
-                                : key == std::string("fiducials") ? &s.layout.fiducials
-                                : key == std::string("bins")      ? &s.layout.bins
-                                                                  : &s.layout.stations;
-          resolve(*target);
-        }
+      const std::pair<const char*, std::string*> paths[] = {{"path", &s.layout.path},
+                                                            {"fiducials", &s.layout.fiducials},
+                                                            {"bins", &s.layout.bins},
+                                                            {"stations", &s.layout.stations},
+                                                            {"slotting_csv", &s.layout.slotting_csv}};
+      for (const auto& [key, target] : paths)
+        if (user["layout"][key]) resolve(*target);
     }
     if (user["orders"] && user["orders"]["csv"]) resolve(s.orders.csv);
     return s;

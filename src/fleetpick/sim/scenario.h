@@ -29,6 +29,7 @@ struct LayoutSection {
   LayoutParams generate;            // for kGenerate
   std::string path;                 // layout folder/yaml, or ROS map yaml
   std::string fiducials, bins, stations;  // CSV tables for kRosMap
+  std::string slotting_csv;               // optional for kRosMap
   SlottingParams slotting;          // generated unless the layout has slotting
   double routing_resolution_m = 0.5;
 };

@@ -22,6 +22,7 @@ Result<Warehouse> load_site_warehouse(const Scenario& scenario) {
       sources.fiducials = layout.fiducials;
       sources.bins = layout.bins;
       sources.stations = layout.stations;
+      if (!layout.slotting_csv.empty()) sources.slotting = layout.slotting_csv;
       warehouse = import_ros_map(sources);
       break;
     }
