@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include "cli_runner.h"
 #include "fleetpick/warehouse/layout_io.h"
 
 namespace fleetpick {
@@ -19,52 +20,11 @@ namespace {
 
 using ::testing::HasSubstr;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out, err;
-};
+using clitest::CliRun;
+using clitest::slurp;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class LayoutCli : public ::testing::Test {
+class LayoutCli : public clitest::CliTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = std::filesystem::temp_directory_path() /
-           (std::string("fleetpick-cli-") + info->name() + "-" + std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
-  }
-
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string write(const std::string& name, const std::string& content) const {
-    const auto p = dir_ / name;
-    std::filesystem::create_directories(p.parent_path());
-    std::ofstream(p, std::ios::binary) << content;
-    return p.string();
-  }
-
-  // Runs `fleetpick <args>` (args are shell words; our temp paths need no quoting).
-  CliRun run(const std::string& args) const {
-    const std::string out = path("stdout.txt"), err = path("stderr.txt");
-    const std::string cmd = std::string(FLEETPICK_BIN) + " " + args + " >" + out + " 2>" + err;
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
-
   // A small valid layout folder; tests break one thing each.
   std::string yaml_ =
       "name: cli\n"
@@ -107,8 +67,6 @@ class LayoutCli : public ::testing::Test {
       "  - [7.5, 11.3, 9.5, 11.5]\n"
       "  - [7.5, 9.5, 7.7, 11.5]\n"
       "  - [9.3, 9.5, 9.5, 11.5]\n";
-
-  std::filesystem::path dir_;
 };
 
 TEST_F(LayoutCli, ValidLayoutValidates) {

@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+
+#include "cli_runner.h"
 #include <sstream>
 #include <string>
 
@@ -18,50 +20,18 @@ namespace {
 
 using ::testing::HasSubstr;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out, err;
-};
+using clitest::CliRun;
+using clitest::slurp;
 
-std::string slurp(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class SimulateCli : public ::testing::Test {
+class SimulateCli : public clitest::CliTest {
  protected:
   void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = std::filesystem::temp_directory_path() /
-           (std::string("fleetpick-sim-cli-") + info->name() + "-" + std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
+    CliTest::SetUp();
     small_ = write("small.yaml",
                    "name: cli-small\nshift: 1h\nlayout:\n  generate:\n    aisles: 4\n    bays_per_side: 10\n"
                    "orders:\n  rate_per_hour: 150\nrobots:\n  count: 6\npickers:\n  count: 2\n");
   }
-  void TearDown() override {
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
-  }
-  std::filesystem::path path(const std::string& name) const { return dir_ / name; }
-  std::string write(const std::string& name, const std::string& content) const {
-    std::ofstream(dir_ / name, std::ios::binary) << content;
-    return (dir_ / name).string();
-  }
-  CliRun run(const std::string& args) const {
-    const auto out = path("stdout.txt"), err = path("stderr.txt");
-    const std::string cmd = std::string(FLEETPICK_BIN) + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
-  std::filesystem::path dir_;
+  std::filesystem::path file(const std::string& name) const { return dir_ / name; }
   std::string small_;
 };
 
@@ -76,7 +46,7 @@ TEST_F(SimulateCli, BadOverrideAndMissingFileFail) {
   CliRun r = run("simulate --set robots.count=lots");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err, HasSubstr("robots.count: expected an integer, got 'lots'"));
-  r = run("simulate --scenario " + path("nope.yaml").string());
+  r = run("simulate --scenario " + path("nope.yaml"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err, HasSubstr("nope.yaml: cannot open file"));
   r = run("simulate --no-such-flag");
@@ -91,24 +61,24 @@ TEST_F(SimulateCli, PrintScenarioShowsResolvedKeys) {
 }
 
 TEST_F(SimulateCli, OutputFilesAreIdenticalAcrossRunsAndThreads) {
-  ASSERT_EQ(run("simulate -q --scenario " + small_ + " --out " + path("a").string()).exit_code, 0);
-  ASSERT_EQ(run("simulate -q --threads 1 --scenario " + small_ + " --out " + path("b").string()).exit_code, 0);
+  ASSERT_EQ(run("simulate -q --scenario " + small_ + " --out " + path("a")).exit_code, 0);
+  ASSERT_EQ(run("simulate -q --threads 1 --scenario " + small_ + " --out " + path("b")).exit_code, 0);
   for (const char* f : {"summary.json", "visits.csv", "orders.csv", "timeseries.csv"}) {
-    const std::string a = slurp(path("a") / f);
+    const std::string a = slurp(file("a") / f);
     EXPECT_FALSE(a.empty()) << f;
-    EXPECT_EQ(a, slurp(path("b") / f)) << f;
+    EXPECT_EQ(a, slurp(file("b") / f)) << f;
   }
-  const auto summary = nlohmann::json::parse(slurp(path("a") / "summary.json"));
+  const auto summary = nlohmann::json::parse(slurp(file("a") / "summary.json"));
   EXPECT_GT(summary["kpis"]["lines"].get<double>(), 0);
 }
 
 TEST_F(SimulateCli, CompareListsPoliciesWithIntervals) {
   const CliRun r = run("compare -n 2 --policies ratio --policies density --scenario " + small_ + " --out " +
-                       path("cmp").string());
+                       path("cmp"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("baseline"));
   EXPECT_THAT(r.out, HasSubstr("ratio"));
-  const auto data = nlohmann::json::parse(slurp(path("cmp") / "compare.json"));
+  const auto data = nlohmann::json::parse(slurp(file("cmp") / "compare.json"));
   ASSERT_EQ(data["policies"].size(), 3u);
   EXPECT_EQ(data["policies"][0]["name"], "baseline");
   EXPECT_TRUE(data["policies"][1]["kpis"]["dwell_mean_s"].contains("ci95"));

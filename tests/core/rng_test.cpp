@@ -55,7 +55,7 @@ TEST(Rng, UniformIntCoversRangeWithoutBias) {
     ASSERT_LE(v, 6);
     ++counts[static_cast<size_t>(v - 1)];
   }
-  for (int c : counts) EXPECT_NEAR(c, n / 6, 400);
+  for (int c : counts) EXPECT_NEAR(c, n / 6.0, 400);
 }
 
 TEST(Rng, NormalHasUnitMoments) {

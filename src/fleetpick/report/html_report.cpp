@@ -1,5 +1,7 @@
 #include "fleetpick/report/html_report.h"
 
+#include "fleetpick/core/text.h"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -364,32 +366,6 @@ class Checker {
   }
 };
 
-std::string html_escape(std::string_view text) {
-  std::string out;
-  out.reserve(text.size());
-  for (char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      case '\'':
-        out += "&#39;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
 
 // Replaces the first occurrence; the build checks each marker occurs once.
 void replace_marker(std::string& page, std::string_view marker, std::string_view with) {
@@ -477,7 +453,7 @@ std::string render_impl(const Json& report_data) {
   // page, so find() hits it even if the data holds the same text, and a title
   // holding the data marker's text is inserted after that marker is gone.
   replace_marker(page, kDataMarker, data);
-  replace_marker(page, kTitleMarker, html_escape(title));
+  replace_marker(page, kTitleMarker, markup_escape(title));
   return page;
 }
 

@@ -220,6 +220,8 @@ class Model {
   Point2 robot_position(const RobotRec& robot, Millis now) const;
   void send_picker(uint32_t p, uint32_t r);
   void remove_waiting(uint32_t r);
+  // The record of robot r's visit to its current stop, dwell ending now.
+  VisitRecord close_dwell(uint32_t r, bool served) const;
   // Accounting
   void add_segment(std::vector<std::vector<int64_t>>& bins, std::vector<int64_t>& totals, int state,
                    Millis from, Millis to);
@@ -435,6 +437,7 @@ void Model::begin_order_set(uint32_t r) {
     }
   }
   std::vector<size_t> sites;
+  sites.reserve(stops.size());
   for (const Stop& st : stops) sites.push_back(st.site);
   std::vector<size_t> order;
   switch (s_.order_server.sequencing) {
@@ -445,6 +448,7 @@ void Model::begin_order_set(uint32_t r) {
       break;
     case SequencingMethod::kSShape: {
       std::vector<StopPlace> places;
+      places.reserve(sites.size());
       for (size_t st : sites) places.push_back(site_.place(st));
       order = sequence_s_shape(sites, places);
       break;
@@ -652,6 +656,25 @@ void Model::picker_free(uint32_t p) {
   set_picker_state(p, PickerState::kIdle);
 }
 
+VisitRecord Model::close_dwell(uint32_t r, bool served) const {
+  const RobotRec& robot = robots_[r];
+  const Stop& stop = robot.stops.front();
+  VisitRecord visit;
+  visit.robot = r;
+  visit.site = stop.site;
+  visit.fiducial = site_.fiducial(stop.site);
+  visit.arrival = robot.dwell_start;
+  visit.dwell_end = q_.now();
+  visit.served = served;
+  visit.return_visit = stop.times_skipped > 0;
+  visit.skips_before = stop.times_skipped;
+  for (uint32_t l : stop.lines) {
+    ++visit.lines;
+    visit.units += lines_[l].units;
+  }
+  return visit;
+}
+
 void Model::on_picker_arrive(uint32_t p) {
   PickerRec& picker = pickers_[p];
   out_.picker_distance_m += picker.total_m;
@@ -671,21 +694,11 @@ void Model::on_picker_arrive(uint32_t p) {
   q_.cancel(robot.timeout);
   q_.cancel(robot.fallback);
   Stop& stop = robot.stops.front();
-  VisitRecord visit;
-  visit.robot = r;
-  visit.site = stop.site;
-  visit.fiducial = site_.fiducial(stop.site);
-  visit.arrival = robot.dwell_start;
-  visit.dwell_end = q_.now();
-  visit.served = true;
-  visit.return_visit = stop.times_skipped > 0;
-  visit.skips_before = stop.times_skipped;
+  VisitRecord visit = close_dwell(r, /*served=*/true);
   visit.picker = static_cast<int32_t>(p);
   Millis service{0};
   for (uint32_t l : stop.lines) {
     const LineRec& line = lines_[l];
-    ++visit.lines;
-    visit.units += line.units;
     switch (line.function) {
       case LineFunction::kPick:
         service += sample_duration(s_.pickers.pick_time_per_line_s, picker.rng);
@@ -784,20 +797,8 @@ void Model::on_dwell_timeout(uint32_t r) {
   // Leave without service.
   q_.cancel(robot.fallback);
   Stop& current = robot.stops.front();
-  VisitRecord visit;
-  visit.robot = r;
-  visit.site = current.site;
-  visit.fiducial = site_.fiducial(current.site);
-  visit.arrival = robot.dwell_start;
-  visit.dwell_end = now;
+  VisitRecord visit = close_dwell(r, /*served=*/false);
   visit.service_end = now;
-  visit.served = false;
-  visit.return_visit = current.times_skipped > 0;
-  visit.skips_before = current.times_skipped;
-  for (uint32_t l : current.lines) {
-    ++visit.lines;
-    visit.units += lines_[l].units;
-  }
   out_.visits.push_back(visit);
   const int64_t bin = now.count() / s_.output.time_series_interval.count();
   ++out_.series.skips[static_cast<size_t>(bin)];

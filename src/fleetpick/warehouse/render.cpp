@@ -1,5 +1,7 @@
 #include "fleetpick/warehouse/render.h"
 
+#include "fleetpick/core/text.h"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -14,28 +16,6 @@ namespace fleetpick {
 
 namespace {
 
-std::string xml_escape(std::string_view s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
 
 // World (metres) to SVG pixels; y flipped.
 struct View {
@@ -177,7 +157,7 @@ std::string render_svg(const Warehouse& w, const RenderOptions& opt) {
 
   const std::string title = opt.title.empty() ? (w.name.empty() ? "warehouse" : w.name) : opt.title;
   fmt::format_to(std::back_inserter(out), "<text class=\"title\" x=\"{}\" y=\"24\">{}</text>\n",
-                 margin, xml_escape(title));
+                 margin, markup_escape(title));
   fmt::format_to(
       std::back_inserter(out),
       "<text class=\"subtitle\" x=\"{}\" y=\"42\">{:.1f} m x {:.1f} m, {} aisles, {} bay "
@@ -227,7 +207,7 @@ std::string render_svg(const Warehouse& w, const RenderOptions& opt) {
   };
   const auto place_label = [&](double cx, double cy, const std::string& text) {
     const double tw = 6.0 * static_cast<double>(text.size()), th = 10, gap = sr * 1.4 + 2;
-    const std::string name = xml_escape(text);
+    const std::string name = markup_escape(text);
     const Rect above{cx - tw / 2, cy - gap - th, cx + tw / 2, cy - gap};
     const Rect below{cx - tw / 2, cy + gap, cx + tw / 2, cy + gap + th};
     const Rect up{cx - th / 2, cy - gap - tw, cx + th / 2, cy - gap};
