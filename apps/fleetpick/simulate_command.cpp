@@ -173,7 +173,10 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
         auto it = std::find_if(variants.begin(), variants.end(), [&](const auto& v) { return v.name == name; });
         if (it == variants.end()) {
           std::string names;
-          for (const auto& v : variants) names += (names.empty() ? "" : ", ") + v.name;
+          for (const auto& v : variants) {
+            if (!names.empty()) names += ", ";
+            names += v.name;
+          }
           exit_code.value = fail(Error{fmt::format("--policies: unknown policy '{}' (expected one of {})", name, names)});
           return;
         }

@@ -160,16 +160,21 @@ struct Reader {
     std::string names;
     for (const auto& [name, value] : options) {
       if (*s == name) return value;
-      names += (names.empty() ? "" : ", ") + name;
+      if (!names.empty()) names += ", ";
+      names += name;
     }
     return error(node, path, fmt::format("expected one of {}, got '{}'", names, *s));
   }
 };
 
-#define FP_TRY(var, expr)          \
-  auto var##_result = (expr);      \
+// Declares `var` from a Result, or returns its error. (var names a variable,
+// so it cannot be parenthesised.)
+// NOLINTBEGIN(bugprone-macro-parentheses)
+#define FP_TRY(var, expr)                         \
+  auto var##_result = (expr);                     \
   if (!var##_result) return var##_result.error(); \
   auto var = *var##_result
+// NOLINTEND(bugprone-macro-parentheses)
 
 // Reads a node that must be a map with exactly the allowed keys.
 Status check_keys(const Reader& r, const YAML::Node& node, const std::string& path,
@@ -179,8 +184,11 @@ Status check_keys(const Reader& r, const YAML::Node& node, const std::string& pa
     const std::string key = kv.first.Scalar();
     if (!allowed.count(key)) {
       std::string names;
-      for (const auto& a : allowed) names += (names.empty() ? "" : ", ") + a;
-      return r.error(kv.first, path.empty() ? key : path + "." + key,
+      for (const auto& a : allowed) {
+        if (!names.empty()) names += ", ";
+        names += a;
+      }
+      return r.error(kv.first, path.empty() ? key : fmt::format("{}.{}", path, key),
                      fmt::format("unknown key (expected one of {})", names));
     }
   }
@@ -320,6 +328,7 @@ Result<DiscreteDist> read_count_dist(const Reader& r, const YAML::Node& node, co
     if (auto s = check_keys(r, node, path, {"dist", "values", "csv", "column"}); !s) return s.error();
     FP_TRY(values, read_empirical_values(r, node, path));
     std::vector<int64_t> counts;
+    counts.reserve(values.size());
     for (double v : values) counts.push_back(static_cast<int64_t>(std::llround(v)));
     dist = EmpiricalCount{counts};
   } else {
@@ -589,10 +598,13 @@ Result<YAML::Node> merge(const Reader& r, const YAML::Node& defaults, const YAML
   for (const auto& kv : defaults) result[kv.first.Scalar()] = kv.second;
   for (const auto& kv : user) {
     const std::string key = kv.first.Scalar();
-    const std::string child = path.empty() ? key : path + "." + key;
+    const std::string child = path.empty() ? key : fmt::format("{}.{}", path, key);
     if (!defaults[key]) {
       std::string names;
-      for (const auto& d : defaults) names += (names.empty() ? "" : ", ") + d.first.Scalar();
+      for (const auto& d : defaults) {
+        if (!names.empty()) names += ", ";
+        names += d.first.Scalar();
+      }
       return r.error(kv.first, child, fmt::format("unknown key (expected one of {})", names));
     }
     auto merged = merge(r, defaults[key], kv.second, child);
