@@ -117,6 +117,21 @@ Result<FiducialTable> inline_fiducials(const std::string& src, const YAML::Node&
   return table;
 }
 
+// The entry's `fiducial` key: present, a valid id, and in the fiducial table.
+// `what` names the entry in the message (e.g. "bin 'L01001A'").
+Result<FiducialId> known_fiducial(const std::string& src, const YAML::Node& entry,
+                                  const std::string& key, const std::string& what,
+                                  const FiducialTable& fiducials, const std::string& fsrc) {
+  auto fn = yu::required(src, entry, key, "fiducial");
+  if (!fn) return fn.error();
+  auto fid = fiducial_id(src, *fn, yu::join(key, "fiducial"));
+  if (!fid) return fid.error();
+  if (!fiducials.index_of(*fid))
+    return yu::error_at(src, *fn, yu::join(key, "fiducial"),
+                        fmt::format("{}: unknown fiducial {} (not in {})", what, fid->value, fsrc));
+  return *fid;
+}
+
 Result<BinTable> inline_bins(const std::string& src, const YAML::Node& list,
                              const FiducialTable& fiducials, const std::string& fsrc) {
   BinTable table;
@@ -134,14 +149,8 @@ Result<BinTable> inline_bins(const std::string& src, const YAML::Node& list,
     if (auto [it, inserted] = first.emplace(*text, i); !inserted)
       return yu::error_at(src, *bn, yu::join(key, "bin"),
                           fmt::format("duplicate bin '{}' (first at bins[{}])", *text, it->second));
-    auto fn = yu::required(src, b, key, "fiducial");
-    if (!fn) return fn.error();
-    auto fid = fiducial_id(src, *fn, yu::join(key, "fiducial"));
+    auto fid = known_fiducial(src, b, key, fmt::format("bin '{}'", *text), fiducials, fsrc);
     if (!fid) return fid.error();
-    if (!fiducials.index_of(*fid))
-      return yu::error_at(
-          src, *fn, yu::join(key, "fiducial"),
-          fmt::format("bin '{}': unknown fiducial {} (not in {})", *text, fid->value, fsrc));
     if (auto s = table.add(BinLocation{*code, *fid}); !s)
       return yu::error_at(src, b, key, s.error().message);
   }
@@ -173,14 +182,8 @@ Result<std::vector<Station>> inline_stations(const std::string& src, const YAML:
     if (!kind_text) return kind_text.error();
     auto kind = parse_station_kind(*kind_text);
     if (!kind) return yu::error_at(src, *kn, yu::join(key, "kind"), kind.error().message);
-    auto fn = yu::required(src, s, key, "fiducial");
-    if (!fn) return fn.error();
-    auto fid = fiducial_id(src, *fn, yu::join(key, "fiducial"));
+    auto fid = known_fiducial(src, s, key, fmt::format("station '{}'", *name), fiducials, fsrc);
     if (!fid) return fid.error();
-    if (!fiducials.index_of(*fid))
-      return yu::error_at(
-          src, *fn, yu::join(key, "fiducial"),
-          fmt::format("station '{}': unknown fiducial {} (not in {})", *name, fid->value, fsrc));
     out.push_back(Station{*name, *kind, *fid});
   }
   return out;
