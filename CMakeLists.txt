@@ -22,6 +22,7 @@ include(cmake/fleetpick.cmake)
 
 add_subdirectory(src/fleetpick/core)
 add_subdirectory(src/fleetpick/geometry)
+add_subdirectory(src/fleetpick/config)
 add_subdirectory(src/fleetpick/warehouse)
 add_subdirectory(src/fleetpick/routing)
 add_subdirectory(src/fleetpick/orders)

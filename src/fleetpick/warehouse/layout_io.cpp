@@ -9,11 +9,11 @@
 #include "fleetpick/core/csv.h"
 #include "fleetpick/warehouse/ros_map.h"
 #include "fleetpick/warehouse/tables.h"
-#include "fleetpick/warehouse/yaml_util.h"
+#include "fleetpick/config/yaml.h"
 
 namespace fleetpick {
 
-namespace yu = yaml_util;
+namespace yu = yaml;
 namespace fs = std::filesystem;
 
 namespace {

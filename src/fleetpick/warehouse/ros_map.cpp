@@ -7,7 +7,7 @@
 
 #include "fleetpick/core/csv.h"
 #include "fleetpick/warehouse/tables.h"
-#include "fleetpick/warehouse/yaml_util.h"
+#include "fleetpick/config/yaml.h"
 
 namespace fleetpick {
 
@@ -113,7 +113,7 @@ std::string pgm_to_bytes(const PgmImage& image) {
 }
 
 Result<RosMapInfo> parse_ros_map_yaml(std::string_view text, std::string_view source) {
-  namespace yu = yaml_util;
+  namespace yu = yaml;
   auto doc = yu::parse(text, source);
   if (!doc) return doc.error();
   const YAML::Node& root = *doc;

@@ -12,7 +12,7 @@
 #include "fleetpick/core/result.h"
 #include "fleetpick/geometry/geometry.h"
 
-namespace fleetpick::yaml_util {
+namespace fleetpick::yaml {
 
 // "source:line:col" for a node from a file (1-based), or just "source".
 std::string where(std::string_view source, const YAML::Node& node);
@@ -47,4 +47,4 @@ Result<YAML::Node> required(std::string_view source, const YAML::Node& parent,
 std::string join(std::string_view parent, std::string_view child);
 std::string index(std::string_view parent, size_t i);
 
-}  // namespace fleetpick::yaml_util
+}  // namespace fleetpick::yaml

@@ -1,11 +1,11 @@
-#include "fleetpick/warehouse/yaml_util.h"
+#include "fleetpick/config/yaml.h"
 
 #include <fmt/format.h>
 
 #include <charconv>
 #include <cmath>
 
-namespace fleetpick::yaml_util {
+namespace fleetpick::yaml {
 
 std::string where(std::string_view source, const YAML::Node& node) {
   if (!node.IsDefined()) return std::string(source);
@@ -153,4 +153,4 @@ std::string join(std::string_view parent, std::string_view child) {
 
 std::string index(std::string_view parent, size_t i) { return fmt::format("{}[{}]", parent, i); }
 
-}  // namespace fleetpick::yaml_util
+}  // namespace fleetpick::yaml
