@@ -7,7 +7,7 @@ ifeq ($(CI),true)
 endif
 BIN = build/$(PRESET)/apps/fleetpick/fleetpick
 
-.PHONY: all setup configure build run test test-asan bench format tidy clean
+.PHONY: all setup configure build run test test-asan bench fuzz format tidy clean
 
 all: build
 
@@ -31,6 +31,13 @@ test-asan:
 
 bench: build
 	./scripts/bench
+
+# libFuzzer targets (clang, the fuzz preset), each run for FUZZ_SECONDS.
+FUZZ_SECONDS ?= 60
+fuzz: setup
+	cmake --preset fuzz $(CMAKE_ARGS) >/dev/null
+	cmake --build --preset fuzz
+	./scripts/fuzz --seconds $(FUZZ_SECONDS)
 
 format:
 	find src apps tests bench fuzz -name '*.cpp' -o -name '*.h' | xargs clang-format -i

@@ -27,8 +27,7 @@ function(fleetpick_test)
   target_link_libraries(${T_NAME} PRIVATE ${T_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${T_NAME} PRIVATE
-    FLEETPICK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    FLEETPICK_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+    FLEETPICK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   fleetpick_warnings(${T_NAME})
   gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()

@@ -1,11 +1,12 @@
 # The AWS RoboMaker small warehouse: a real SLAM map (ROS map_server output,
-# ../shared/reference/maps) with hand-placed fiducials, bins and stations.
+# data/maps/aws-robomaker-small-warehouse-002, MIT-0, see its SOURCE.md) with
+# hand-placed fiducials, bins and stations.
 name: aws-small-warehouse
 seed: 4
 shift: 2h
 layout:
   source: ros_map
-  path: ../../shared/reference/maps/aws-robomaker-small-warehouse-002/map.yaml
+  path: ../data/maps/aws-robomaker-small-warehouse-002/map.yaml
   fiducials: maps/aws-small-warehouse/fiducials.csv
   bins: maps/aws-small-warehouse/bins.csv
   stations: maps/aws-small-warehouse/stations.csv

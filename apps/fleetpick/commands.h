@@ -15,5 +15,9 @@ void add_layout_command(CLI::App& app, ExitCode& exit_code);
 void add_simulate_command(CLI::App& app, ExitCode& exit_code);
 void add_compare_command(CLI::App& app, ExitCode& exit_code);
 void add_report_command(CLI::App& app, ExitCode& exit_code);
+void add_verify_run_command(CLI::App& app, ExitCode& exit_code);
+void add_keys_command(CLI::App& app, ExitCode& exit_code);
+void add_sweep_command(CLI::App& app, ExitCode& exit_code);
+void add_size_command(CLI::App& app, ExitCode& exit_code);
 
 }  // namespace fleetpick::cli

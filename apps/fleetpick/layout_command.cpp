@@ -6,6 +6,7 @@
 
 #include <charconv>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -20,6 +21,7 @@
 #include "fleetpick/warehouse/summary.h"
 #include "fleetpick/warehouse/tables.h"
 #include "fleetpick/warehouse/validate.h"
+#include "output_paths.h"
 
 namespace fleetpick::cli {
 namespace {
@@ -33,7 +35,30 @@ constexpr int kUsage = 2;
 struct SourceOptions {
   std::string path;
   std::string ros_map, fiducials, bins, stations, slotting;
+  bool force = false;  // outputs may overwrite the source's files
 };
+
+// The files a source reads (none for the embedded default).
+InputFiles source_inputs(const SourceOptions& o) {
+  InputFiles inputs;
+  if (!o.path.empty()) add_layout_inputs(o.path, "the layout", inputs);
+  if (!o.ros_map.empty()) add_ros_map_inputs(o.ros_map, "the ROS map (--ros-map)", inputs);
+  for (auto [flag, value] :
+       {std::pair{"--fiducials", &o.fiducials}, std::pair{"--bins", &o.bins},
+        std::pair{"--stations", &o.stations}, std::pair{"--slotting", &o.slotting}}) {
+    if (!value->empty()) inputs.push_back({fmt::format("the table {}", flag), *value});
+  }
+  return inputs;
+}
+
+void print_error(std::string_view message);
+
+// Output checks made before anything is written; prints the error.
+bool outputs_ok(const Status& status) {
+  if (status) return true;
+  print_error(status.error().message);
+  return false;
+}
 
 void add_source_options(CLI::App* cmd, SourceOptions& o) {
   cmd->add_option("path", o.path,
@@ -161,6 +186,7 @@ int run_generate(GenerateOptions& o) {
   if (o.skus > 0) o.slotting.sku_count = o.skus;
   o.slotting.fast_movers_near_front = !o.random_slotting;
 
+  if (!outputs_ok(check_output_folder("--out", o.out))) return kInvalidInput;
   auto w = generate_layout(o.layout);
   if (!w) {
     print_error(w.error().message);
@@ -188,6 +214,10 @@ int run_validate(const SourceOptions& src, double resolution) {
   if (!loaded) return code;
   const Warehouse& w = loaded->warehouse;
   if (auto s = validate_geometry(w, loaded->source); !s) {
+    print_error(s.error().message);
+    return kInvalidInput;
+  }
+  if (auto s = check_grid_size(w.bounds, resolution, loaded->source); !s) {
     print_error(s.error().message);
     return kInvalidInput;
   }
@@ -223,6 +253,14 @@ int run_export(const SourceOptions& src, const std::string& out) {
   int code = kOk;
   auto loaded = load_source(src, code);
   if (!loaded) return code;
+  if (!outputs_ok(check_output_folder("--out", out))) return kInvalidInput;
+  if (!src.force) {
+    const InputFiles inputs = source_inputs(src);
+    for (const char* name : {"fiducials.csv", "bins.csv", "stations.csv", "slotting.csv"}) {
+      const std::string file = (std::filesystem::path(out) / name).string();
+      if (!outputs_ok(check_not_an_input("--out " + out, file, inputs))) return kInvalidInput;
+    }
+  }
   if (auto s = export_tables(loaded->warehouse, out); !s) {
     print_error(s.error().message);
     return kInvalidInput;
@@ -235,6 +273,9 @@ int run_render(const SourceOptions& src, const RenderOptions& options, const std
   int code = kOk;
   auto loaded = load_source(src, code);
   if (!loaded) return code;
+  if (!outputs_ok(check_output_file("--out", out))) return kInvalidInput;
+  if (!src.force && !outputs_ok(check_not_an_input("--out", out, source_inputs(src))))
+    return kInvalidInput;
   const std::string svg = render_svg(loaded->warehouse, options);
   if (auto s = write_text_file(out, svg); !s) {
     print_error(s.error().message);
@@ -330,6 +371,7 @@ void add_layout_command(CLI::App& app, ExitCode& exit_code) {
                                    "Write the fiducial, bin, station and slotting tables as CSV");
   add_source_options(e, *esrc);
   e->add_option("--out", *eout, "Output folder")->required();
+  e->add_flag("--force", esrc->force, "Allow the tables to overwrite the source's files");
   e->callback([esrc, eout, &exit_code] { exit_code.value = run_export(*esrc, *eout); });
 
   // render
@@ -340,6 +382,7 @@ void add_layout_command(CLI::App& app, ExitCode& exit_code) {
   auto* r = layout->add_subcommand("render", "Draw a layout as SVG");
   add_source_options(r, *rsrc);
   r->add_option("--out", *rout, "Output SVG file")->required();
+  r->add_flag("--force", rsrc->force, "Allow the SVG to overwrite one of the source's files");
   r->add_option("--scale", ropt->pixels_per_metre, "Pixels per metre (default: fit ~1200 px)");
   r->add_option("--title", ropt->title, "Title (default: the layout name)");
   r->add_flag("--no-fiducials", *no_fiducials, "Do not draw fiducial dots");

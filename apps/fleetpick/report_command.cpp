@@ -6,7 +6,9 @@
 #include <string>
 
 #include "commands.h"
+#include "fleetpick/core/csv.h"
 #include "fleetpick/report/html_report.h"
+#include "output_paths.h"
 
 namespace fleetpick::cli {
 
@@ -17,20 +19,31 @@ void add_report_command(CLI::App& app, ExitCode& exit_code) {
   struct Options {
     std::string data;
     std::string out;
+    bool force = false;
   };
   // Lives as long as the callback: CLI11 keeps the subcommand (and so this
   // shared state) alive until the app is destroyed.
   auto options = std::make_shared<Options>();
   cmd->add_option("--data", options->data, "Report data JSON (from simulate/compare)")->required();
   cmd->add_option("--out", options->out, "HTML file to write")->required();
+  cmd->add_flag("--force", options->force, "Allow --out to overwrite the --data file");
   cmd->callback([options, &exit_code] {
+    Status checked = check_output_file("--out", options->out);
+    if (checked && !options->force)
+      checked =
+          check_not_an_input("--out", options->out, {{"the report data (--data)", options->data}});
+    if (!checked) {
+      fmt::print(stderr, "fleetpick report: {}\n", checked.error().message);
+      exit_code.value = 1;
+      return;
+    }
     auto data = load_report_data(options->data);
     if (!data.ok()) {
       fmt::print(stderr, "fleetpick report: {}\n", data.error().message);
       exit_code.value = 1;
       return;
     }
-    if (Status s = write_html_report(*data, options->out); !s.ok()) {
+    if (Status s = write_text_file(options->out, render_html_report(*data)); !s.ok()) {
       fmt::print(stderr, "fleetpick report: {}\n", s.error().message);
       exit_code.value = 1;
       return;

@@ -1,11 +1,11 @@
-// `fleetpick simulate` and `fleetpick compare`: parse options, build the
-// scenario and site, call the simulator, write files. Logic lives in sim/.
+// `fleetpick simulate`, `fleetpick compare` and `fleetpick verify-run`: parse
+// options, check the output paths, build the scenario and site, call the
+// simulator, write files (run folders by the commit protocol of
+// sim/run_folder.h). Logic lives in sim/.
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 
@@ -15,10 +15,15 @@
 #include "fleetpick/report/report_data.h"
 #include "fleetpick/sim/compare.h"
 #include "fleetpick/sim/output.h"
+#include "fleetpick/sim/run_folder.h"
 #include "fleetpick/sim/simulator.h"
+#include "output_paths.h"
+#include "progress.h"
 
 namespace fleetpick::cli {
 namespace {
+
+using Clock = std::chrono::steady_clock;
 
 struct ScenarioOptions {
   std::string scenario_file;
@@ -27,79 +32,84 @@ struct ScenarioOptions {
 };
 
 void add_scenario_options(CLI::App* cmd, ScenarioOptions& o) {
-  cmd->add_option("--scenario", o.scenario_file, "Scenario YAML (default: the embedded default scenario)");
-  cmd->add_option("--set", o.sets, "Override a scenario key, e.g. --set policy.max_dwell=120s (repeatable)");
-  cmd->add_option("--threads", o.threads, "Worker threads (results do not depend on it)")->check(CLI::Range(1, 64));
+  cmd->add_option("--scenario", o.scenario_file,
+                  "Scenario YAML (default: the embedded default scenario)");
+  cmd->add_option("--set", o.sets,
+                  "Override a scenario key, e.g. --set policy.max_dwell=120s (repeatable)");
+  cmd->add_option("--threads", o.threads, "Worker threads (results do not depend on it)")
+      ->check(CLI::Range(1, 64));
 }
 
 Result<sim::Scenario> resolve_scenario(const ScenarioOptions& o) {
-  Result<sim::Scenario> scenario = o.scenario_file.empty() ? Result<sim::Scenario>(sim::default_scenario())
-                                                           : sim::load_scenario_file(o.scenario_file);
-  if (!scenario) return scenario.error();
-  for (const auto& set : o.sets) {
-    scenario = sim::apply_override(*scenario, set);
-    if (!scenario) return scenario.error();
-  }
-  return scenario;
+  return sim::resolve_scenario(o.scenario_file, o.sets);
 }
-
-// Progress on stderr, only on a terminal (ninja-style: one line rewritten).
-class ProgressBar {
- public:
-  explicit ProgressBar(const char* label) : label_(label) {
-    const char* term = std::getenv("TERM");
-    enabled_ = isatty(STDERR_FILENO) && term && std::string(term) != "dumb";
-  }
-  ~ProgressBar() {
-    if (enabled_ && shown_) std::fprintf(stderr, "\r\x1b[K");
-  }
-  void update(double fraction) {
-    if (!enabled_) return;
-    const auto now = std::chrono::steady_clock::now();
-    if (shown_ && fraction < 1.0 && now - last_ < std::chrono::milliseconds(100)) return;
-    last_ = now;
-    shown_ = true;
-    const int width = 40;
-    const int filled = static_cast<int>(fraction * width);
-    std::fprintf(stderr, "\r%s [%s%s] %3.0f%%\x1b[K", label_, std::string(static_cast<size_t>(filled), '#').c_str(),
-                 std::string(static_cast<size_t>(width - filled), '.').c_str(), 100 * fraction);
-    std::fflush(stderr);
-  }
-
- private:
-  const char* label_;
-  bool enabled_ = false;
-  bool shown_ = false;
-  std::chrono::steady_clock::time_point last_;
-};
 
 int fail(const Error& e) {
   std::cerr << "error: " << e.message << "\n";
   return 1;
 }
 
+// The checks every run makes before it starts: its outputs can be written,
+// replace none of its inputs (unless --force) and do not collide.
+Status check_outputs(const std::string& out_dir, const std::string& report, bool force,
+                     const InputFiles& inputs) {
+  if (!out_dir.empty()) {
+    if (auto st = check_output_folder("--out", out_dir); !st) return st;
+    for (const auto& name : sim::run_folder_file_names()) {
+      const std::string file = (std::filesystem::path(out_dir) / name).string();
+      if (!force)
+        if (auto st = check_not_an_input("--out " + out_dir, file, inputs); !st) return st;
+      if (!report.empty())
+        if (auto st = check_distinct_outputs("--report", report, "--out", file); !st) return st;
+    }
+  }
+  if (!report.empty()) {
+    if (auto st = check_output_file("--report", report); !st) return st;
+    if (!force)
+      if (auto st = check_not_an_input("--report", report, inputs); !st) return st;
+  }
+  return {};
+}
+
 Status write_report(const nlohmann::ordered_json& data, const std::string& path) {
-  return write_html_report(data, path);
+  return write_text_file(path, render_html_report(data));
+}
+
+Result<std::unique_ptr<sim::SiteModel>> build_site(const sim::Scenario& scenario, int threads,
+                                                   Clock::duration& elapsed) {
+  const auto start = Clock::now();
+  Progress progress("building site");
+  auto site =
+      sim::SiteModel::build(scenario, threads, [&progress](double f) { progress.update(f); });
+  elapsed = Clock::now() - start;
+  return site;
 }
 
 }  // namespace
 
 void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
-  auto* cmd = app.add_subcommand("simulate", "Run the digital twin on a scenario (default: the embedded default)");
+  auto* cmd = app.add_subcommand(
+      "simulate", "Run the digital twin on a scenario (default: the embedded default)");
   struct Options {
     ScenarioOptions scenario;
     std::string out, report;
     bool print_scenario = false;
     bool quiet = false;
+    bool force = false;
     uint32_t replication = 0;
   };
   auto o = std::make_shared<Options>();
   add_scenario_options(cmd, o->scenario);
-  cmd->add_option("--out", o->out, "Write summary.json, visits.csv, orders.csv, timeseries.csv here");
+  cmd->add_option("--out", o->out,
+                  "Write summary.json, visits.csv, orders.csv, timeseries.csv and manifest.json "
+                  "here (docs/output.md)");
   cmd->add_option("--report", o->report, "Write a self-contained HTML report to this file");
-  cmd->add_flag("--print-scenario", o->print_scenario, "Print the fully resolved scenario as YAML and exit");
-  cmd->add_option("--replication", o->replication, "Replication index (independent random streams)");
+  cmd->add_flag("--print-scenario", o->print_scenario,
+                "Print the fully resolved scenario as YAML and exit");
+  cmd->add_option("--replication", o->replication,
+                  "Replication index (independent random streams)");
   cmd->add_flag("--quiet,-q", o->quiet, "Do not print the summary table");
+  cmd->add_flag("--force", o->force, "Allow an output to overwrite an input file");
   cmd->callback([o, &exit_code] {
     auto scenario = resolve_scenario(o->scenario);
     if (!scenario) {
@@ -110,13 +120,30 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
       std::cout << sim::scenario_to_yaml(*scenario);
       return;
     }
-    auto site = sim::SiteModel::build(*scenario, o->scenario.threads);
+    const InputFiles inputs = scenario_inputs(o->scenario.scenario_file, *scenario);
+    if (auto st = check_outputs(o->out, o->report, o->force, inputs); !st) {
+      exit_code.value = fail(st.error());
+      return;
+    }
+    Clock::duration build_time{};
+    auto site = build_site(*scenario, o->scenario.threads, build_time);
     if (!site) {
       exit_code.value = fail(site.error());
       return;
     }
-    ProgressBar bar("simulating");
-    auto result = sim::simulate(*scenario, **site, o->replication, [&bar](double f) { bar.update(f); });
+    const Millis shift = scenario->shift;
+    const auto sim_start = Clock::now();
+    Result<sim::SimResult> result = Error{"not run"};
+    {
+      Progress progress("simulating", [shift](double f) {
+        return format_sim_time(
+                   Millis{static_cast<int64_t>(f * static_cast<double>(shift.count()))}) +
+               " of " + format_sim_time(shift);
+      });
+      result = sim::simulate(*scenario, **site, o->replication,
+                             [&progress](double f) { progress.update(f); });
+    }
+    const auto sim_time = Clock::now() - sim_start;
     if (!result) {
       exit_code.value = fail(result.error());
       return;
@@ -128,17 +155,20 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
     const sim::Kpis kpis = sim::compute_kpis(*result);
     if (!o->quiet) {
       std::cout << sim::summary_table(*scenario, *result, kpis);
-      std::cout << fmt::format("\n  site built in {:.2f} s, simulated {} events in {:.2f} s\n",
-                               (*site)->build_seconds(), result->events, result->wall_seconds);
+      std::cout << fmt::format("\n  site built in {}, simulated {} events in {}\n",
+                               format_wall_time(build_time), group_digits(result->events),
+                               format_wall_time(sim_time));
     }
     if (!o->out.empty()) {
-      if (auto st = sim::write_run_files(o->out, *scenario, **site, *result); !st) {
+      if (auto st = sim::write_run_files(o->out, *scenario, **site, *result, o->replication); !st) {
         exit_code.value = fail(st.error());
         return;
       }
     }
     if (!o->report.empty()) {
-      if (auto st = write_report(report::simulate_report_data(*scenario, **site, *result), o->report); !st) {
+      if (auto st =
+              write_report(report::simulate_report_data(*scenario, **site, *result), o->report);
+          !st) {
         exit_code.value = fail(st.error());
         return;
       }
@@ -147,19 +177,23 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
 }
 
 void add_compare_command(CLI::App& app, ExitCode& exit_code) {
-  auto* cmd = app.add_subcommand("compare", "Compare the baseline and every skip rule with replications and CIs");
+  auto* cmd = app.add_subcommand(
+      "compare", "Compare the baseline and every skip rule with replications and CIs");
   struct Options {
     ScenarioOptions scenario;
     int replications = 5;
     std::vector<std::string> policies;
     std::string out, report;
+    bool force = false;
   };
   auto o = std::make_shared<Options>();
   add_scenario_options(cmd, o->scenario);
-  cmd->add_option("--replications,-n", o->replications, "Replications per policy")->check(CLI::Range(1, 1000));
+  cmd->add_option("--replications,-n", o->replications, "Replications per policy")
+      ->check(CLI::Range(1, 1000));
   cmd->add_option("--policies", o->policies, "Subset of policies by name (default: all)");
-  cmd->add_option("--out", o->out, "Write compare.json here");
+  cmd->add_option("--out", o->out, "Write compare.json and manifest.json here (docs/output.md)");
   cmd->add_option("--report", o->report, "Write a self-contained HTML report to this file");
+  cmd->add_flag("--force", o->force, "Allow an output to overwrite an input file");
   cmd->callback([o, &exit_code] {
     auto scenario = resolve_scenario(o->scenario);
     if (!scenario) {
@@ -170,38 +204,66 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
     if (!o->policies.empty()) {
       std::vector<sim::PolicyVariant> chosen{variants.front()};
       for (const auto& name : o->policies) {
-        auto it = std::find_if(variants.begin(), variants.end(), [&](const auto& v) { return v.name == name; });
+        auto it = std::find_if(variants.begin(), variants.end(),
+                               [&](const auto& v) { return v.name == name; });
         if (it == variants.end()) {
           std::string names;
           for (const auto& v : variants) {
             if (!names.empty()) names += ", ";
             names += v.name;
           }
-          exit_code.value = fail(Error{fmt::format("--policies: unknown policy '{}' (expected one of {})", name, names)});
+          exit_code.value = fail(Error{
+              fmt::format("--policies: unknown policy '{}' (expected one of {})", name, names)});
           return;
         }
         if (it != variants.begin()) chosen.push_back(*it);
       }
       variants = chosen;
     }
-    auto site = sim::SiteModel::build(*scenario, o->scenario.threads);
+    const InputFiles inputs = scenario_inputs(o->scenario.scenario_file, *scenario);
+    if (auto st = check_outputs(o->out, o->report, o->force, inputs); !st) {
+      exit_code.value = fail(st.error());
+      return;
+    }
+    Clock::duration build_time{};
+    auto site = build_site(*scenario, o->scenario.threads, build_time);
     if (!site) {
       exit_code.value = fail(site.error());
       return;
     }
-    auto result = sim::compare_policies(*scenario, **site, variants, o->replications, o->scenario.threads);
+    const auto compare_start = Clock::now();
+    Result<sim::CompareResult> result = Error{"not run"};
+    {
+      const size_t total = variants.size() * static_cast<size_t>(o->replications);
+      Progress progress("comparing", [total](double f) {
+        return fmt::format("{} of {} runs", std::llround(f * static_cast<double>(total)), total);
+      });
+      result = sim::compare_policies(
+          *scenario, **site, variants, o->replications, o->scenario.threads,
+          [&progress](size_t done, size_t total) {
+            progress.update(static_cast<double>(done) / static_cast<double>(total));
+          });
+    }
+    const auto compare_time = Clock::now() - compare_start;
     if (!result) {
       exit_code.value = fail(result.error());
       return;
     }
     std::cout << sim::compare_table(*result);
-    std::cout << fmt::format("\n  {} runs in {:.2f} s on {} threads\n", variants.size() * static_cast<size_t>(o->replications),
-                             result->wall_seconds, o->scenario.threads);
+    std::cout << fmt::format("\n  site built in {}, {} runs in {} on {} threads\n",
+                             format_wall_time(build_time),
+                             variants.size() * static_cast<size_t>(o->replications),
+                             format_wall_time(compare_time), o->scenario.threads);
     const auto data = report::compare_report_data(*scenario, **site, *result);
     if (!o->out.empty()) {
-      std::error_code ec;
-      std::filesystem::create_directories(o->out, ec);
-      if (auto st = write_text_file((std::filesystem::path(o->out) / "compare.json").string(), data.dump(2) + "\n"); !st) {
+      nlohmann::ordered_json policies = nlohmann::ordered_json::array();
+      for (const auto& v : variants) policies.push_back(v.name);
+      const sim::RunIdentity identity{"compare",
+                                      sim::scenario_sha256(*scenario),
+                                      {{"replications", o->replications}, {"policies", policies}}};
+      if (auto st =
+              sim::write_run_folder(o->out, identity, {{"compare.json", data.dump(2) + "\n"}});
+          !st) {
         exit_code.value = fail(st.error());
         return;
       }
@@ -212,6 +274,31 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
         return;
       }
     }
+  });
+}
+
+void add_verify_run_command(CLI::App& app, ExitCode& exit_code) {
+  auto* cmd = app.add_subcommand(
+      "verify-run",
+      "Check that a run folder (simulate/compare --out) is complete: every file of its "
+      "manifest.json present with its size and SHA-256");
+  auto dir = std::make_shared<std::string>();
+  cmd->add_option("dir", *dir, "Run folder")->required();
+  cmd->callback([dir, &exit_code] {
+    auto run = sim::verify_run_folder(*dir);
+    if (!run) {
+      std::string message = run.error().message;
+      for (size_t start = 0; start <= message.size();) {
+        size_t end = message.find('\n', start);
+        if (end == std::string::npos) end = message.size();
+        std::cerr << "error: " << message.substr(start, end - start) << "\n";
+        start = end + 1;
+      }
+      exit_code.value = 1;
+      return;
+    }
+    std::cout << fmt::format("ok: {}: complete {} run {}, {} files as in its manifest\n", *dir,
+                             run->command, run->run_id, run->files);
   });
 }
 

@@ -6,3 +6,27 @@ add_dependencies(layout_cli_test fleetpick)
 fleetpick_test(NAME simulate_cli_test SOURCES simulate_cli_test.cpp DEPS nlohmann_json::nlohmann_json)
 target_compile_definitions(simulate_cli_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
 add_dependencies(simulate_cli_test fleetpick)
+
+# Run folders, manifests, verify-run, input/output checks, internal errors.
+fleetpick_test(NAME output_cli_test SOURCES output_cli_test.cpp DEPS nlohmann_json::nlohmann_json)
+target_compile_definitions(output_cli_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
+add_dependencies(output_cli_test fleetpick)
+
+# SIGINT at 20 moments of a run: the folder holds one complete run, never a mix.
+fleetpick_test(NAME run_interrupt_test SOURCES run_interrupt_test.cpp)
+target_compile_definitions(run_interrupt_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
+add_dependencies(run_interrupt_test fleetpick)
+
+# The CLI's progress lines and time formats (compiled from apps/fleetpick).
+fleetpick_test(NAME cli_progress_test SOURCES progress_test.cpp ${PROJECT_SOURCE_DIR}/apps/fleetpick/progress.cpp
+  DEPS fleetpick::core fmt::fmt)
+target_include_directories(cli_progress_test PRIVATE ${PROJECT_SOURCE_DIR}/apps/fleetpick)
+
+fleetpick_test(NAME scenario_cli_test SOURCES scenario_cli_test.cpp DEPS)
+target_compile_definitions(scenario_cli_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
+add_dependencies(scenario_cli_test fleetpick)
+
+# `fleetpick sweep` and `fleetpick size`: option checks, run folder, size search.
+fleetpick_test(NAME sweep_cli_test SOURCES sweep_cli_test.cpp DEPS nlohmann_json::nlohmann_json)
+target_compile_definitions(sweep_cli_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
+add_dependencies(sweep_cli_test fleetpick)

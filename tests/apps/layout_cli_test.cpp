@@ -266,7 +266,7 @@ TEST_F(LayoutCli, GenerateThenValidateShowExportRender) {
 TEST_F(LayoutCli, GenerateRejectsBadParameters) {
   const CliRun r = run("layout generate --aisles 100 --out " + path("g"));
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("layout parameter aisles: expected 1..99"));
+  EXPECT_THAT(r.err, HasSubstr("layout.generate.aisles: expected 1..99"));
   EXPECT_FALSE(std::filesystem::exists(path("g/layout.yaml")));
 }
 

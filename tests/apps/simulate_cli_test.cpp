@@ -45,7 +45,7 @@ TEST_F(SimulateCli, UnknownScenarioKeyNamesFileLineAndKeyAndFails) {
 TEST_F(SimulateCli, BadOverrideAndMissingFileFail) {
   CliRun r = run("simulate --set robots.count=lots");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("robots.count: expected an integer, got 'lots'"));
+  EXPECT_THAT(r.err, HasSubstr("--set robots.count=lots: robots.count: expected an integer in 1..100000, got 'lots'"));
   r = run("simulate --scenario " + path("nope.yaml"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err, HasSubstr("nope.yaml: cannot open file"));

@@ -17,9 +17,16 @@ namespace fleetpick {
 namespace {
 
 constexpr NextItemRule kAllRules[] = {
-    NextItemRule::kNextInSequence,      NextItemRule::kPopulation,      NextItemRule::kDensity,
-    NextItemRule::kPickerRobotRatio,    NextItemRule::kActiveLocations, NextItemRule::kWeighted,
+    NextItemRule::kNextInSequence,
+    NextItemRule::kPopulation,
+    NextItemRule::kDensity,
+    NextItemRule::kPickerRobotRatio,
+    NextItemRule::kActiveLocations,
+    NextItemRule::kWeighted,
     NextItemRule::kPopulationThenRatio,
+    NextItemRule::kRobotPopulation,
+    NextItemRule::kOperatorPopulation,
+    NextItemRule::kLiteralRatio,
 };
 constexpr Resequence kAllResequences[] = {Resequence::kSkippedLast, Resequence::kReturnAfterChosen,
                                           Resequence::kRerankAll};
@@ -202,9 +209,9 @@ TEST(Validate, BadFieldsAreNamed) {
   EXPECT_NE(message_of(d).find("max_dwell"), std::string::npos);
   d = {};
   d.region_radius_m = 0;
-  EXPECT_NE(message_of(d).find("region_radius_m"), std::string::npos);
+  EXPECT_NE(message_of(d).find("radius: expected"), std::string::npos);
   d.region_radius_m = std::numeric_limits<double>::infinity();
-  EXPECT_NE(message_of(d).find("region_radius_m"), std::string::npos);
+  EXPECT_NE(message_of(d).find("radius: expected"), std::string::npos);
   d = {};
   d.weights.ratio = -1;
   EXPECT_NE(message_of(d).find("weights.ratio"), std::string::npos);
@@ -256,6 +263,9 @@ DwellPolicyDef def_for(NextItemRule rule, Resequence resequence) {
   def.rule = rule;
   def.resequence = resequence;
   def.weights = RuleWeights{.population = 0.5, .density = 1, .ratio = 2, .active_locations = 1};
+  // The scenes skip items up to twice; these properties are about the rules,
+  // the skip limit has its own tests.
+  def.max_skips_per_item = 0;
   return def;
 }
 
@@ -319,7 +329,7 @@ TEST(DwellProperties, SkipsAreValidPermutationsThatMatchTheResequenceRule) {
       }
     }
   }
-  EXPECT_EQ(skips, 40 * 7 * 3);
+  EXPECT_EQ(skips, 40 * 10 * 3);
 }
 
 TEST(DwellProperties, NextInSequenceChoosesTheNextItem) {

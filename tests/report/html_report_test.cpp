@@ -137,7 +137,7 @@ TEST(HtmlReport, WriteToAMissingDirectoryNamesThePath) {
 // ---- Validation and loading.
 
 TEST(ReportData, FixturesValidate) {
-  for (const char* name : {"simulate.json", "compare.json"}) {
+  for (const char* name : {"simulate.json", "compare.json", "sweep.json"}) {
     const Status s = validate_report_data(fixture(name), name);
     EXPECT_TRUE(s.ok()) << s.error().message;
   }
@@ -174,8 +174,9 @@ INSTANTIATE_TEST_SUITE_P(
             R"(r.json: key 'schema': expected "fleetpick.report/1", got "fleetpick.report/2")"},
         BrokenCase{"MissingSchema", "simulate.json", json::json_pointer("/schema"), nullptr,
                    "r.json: key 'schema': missing"},
-        BrokenCase{"UnknownKind", "simulate.json", json::json_pointer("/kind"), "summary",
-                   R"(r.json: key 'kind': expected "simulate" or "compare", got "summary")"},
+        BrokenCase{
+            "UnknownKind", "simulate.json", json::json_pointer("/kind"), "summary",
+            R"(r.json: key 'kind': expected "simulate", "compare" or "sweep", got "summary")"},
         BrokenCase{"FiducialXNotANumber", "simulate.json",
                    json::json_pointer("/layout/fiducials/3/x"), "1.5",
                    "r.json: key 'layout.fiducials[3].x': expected a number, got a string"},
@@ -209,7 +210,16 @@ INSTANTIATE_TEST_SUITE_P(
         BrokenCase{"MissingMean", "compare.json", json::json_pointer("/policies/1/kpis/skips/mean"),
                    nullptr, "r.json: key 'policies[1].kpis.skips.mean': missing"},
         BrokenCase{"NoPolicies", "compare.json", json::json_pointer("/policies"), json::array(),
-                   "r.json: key 'policies': expected at least one policy"}),
+                   "r.json: key 'policies': expected at least one policy"},
+        BrokenCase{"SweepBadDirection", "sweep.json", json::json_pointer("/objective/direction"),
+                   "up", R"(r.json: key 'objective.direction': expected "max" or "min", got "up")"},
+        BrokenCase{"SweepNoAxes", "sweep.json", json::json_pointer("/axes"), json::array(),
+                   "r.json: key 'axes': expected at least one swept key"},
+        BrokenCase{"SweepPointMissesAKey", "sweep.json",
+                   json::json_pointer("/points/3/values/pickers.count"), nullptr,
+                   "r.json: key 'points[3].values.pickers.count': missing"},
+        BrokenCase{"SweepBestOutOfRange", "sweep.json", json::json_pointer("/best/runner_up"), 12,
+                   "r.json: key 'best.runner_up': expected a point index below 12, got 12"}),
     [](const ::testing::TestParamInfo<BrokenCase>& info) { return info.param.name; });
 
 TEST(ReportData, TopLevelMustBeAnObject) {

@@ -1,3 +1,18 @@
 fleetpick_test(NAME sim_test
-  SOURCES engine_test.cpp scenario_test.cpp simulator_test.cpp queueing_test.cpp compare_test.cpp
+  SOURCES engine_test.cpp scenario_test.cpp scenario_schema_test.cpp simulator_test.cpp queueing_test.cpp compare_test.cpp
   DEPS fleetpick::sim fleetpick::report)
+
+# Byte-for-byte golden outputs (tests/sim/golden, scripts/update-golden), in
+# process and through the CLI.
+fleetpick_test(NAME golden_test SOURCES golden_test.cpp DEPS fleetpick::sim)
+target_compile_definitions(golden_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
+add_dependencies(golden_test fleetpick)
+
+# check_invariants on hand-built results, and Kpis lookup.
+fleetpick_test(NAME sim_checks_test SOURCES invariants_test.cpp kpis_test.cpp DEPS fleetpick::sim)
+
+# Run folders: manifest, commit protocol, verify (sim/run_folder.h).
+fleetpick_test(NAME run_folder_test SOURCES run_folder_test.cpp DEPS fleetpick::sim)
+
+# Sweeps and sizing (sim/sweep.h, sim/sizing.h) on a small, short scenario.
+fleetpick_test(NAME sweep_test SOURCES sweep_test.cpp DEPS fleetpick::sim fleetpick::report)

@@ -47,16 +47,16 @@ TEST(Scenario, WrongTypesAndValuesNameTheKey) {
     const char* expected;
   };
   const Case cases[] = {
-      {"robots:\n  count: many\n", "site.yaml:2:10: robots.count: expected an integer, got 'many'"},
+      {"robots:\n  count: many\n", "site.yaml:2:10: robots.count: expected an integer in 1..100000, got 'many'"},
       {"policy:\n  max_dwell: soon\n", "policy.max_dwell: expected a duration"},
       {"policy:\n  rule: fastest\n", "policy.rule:"},
       {"pickers:\n  pick_time_per_line: {dist: gamma, mean: 3s}\n", "pickers.pick_time_per_line.dist: expected one of"},
       {"pickers:\n  pick_time_per_line: {dist: triangular, lo: 5s, mode: 1s, hi: 9s}\n", "triangular needs"},
-      {"orders:\n  profile: [{from: 1h, factor: 1}]\n", "orders.profile[0].from: the first piece must start at 0"},
+      {"orders:\n  profile: [{from: 1h, factor: 1}]\n", "orders.profile[0].from: expected 0s: the first piece starts at the shift start"},
       {"robots: [1, 2]\n", "robots: expected a mapping"},
       {"shift: 8h\n  bad indent: [\n", "site.yaml:2:"},
       {"order_server:\n  totes_per_robot: 0\n", "order_server.totes_per_robot: expected an integer in 1..64"},
-      {"robots:\n  speed: -1\n", "robots.speed: expected a speed > 0"},
+      {"robots:\n  speed: -1\n", "site.yaml:2:10: robots.speed: expected a speed in 0.05..5 m/s, got '-1'"},
   };
   for (const auto& c : cases) {
     auto s = apply_scenario_yaml(default_scenario(), c.yaml, "site.yaml");

@@ -129,14 +129,14 @@ TEST(GenerateLayout, RejectsOutOfRangeParametersByName) {
     return w.ok() ? std::string("ok") : w.error().message;
   };
   EXPECT_THAT(error_of([](LayoutParams& p) { p.aisles = 100; }),
-              HasSubstr("layout parameter aisles: expected 1..99"));
+              HasSubstr("layout.generate.aisles: expected 1..99"));
   EXPECT_THAT(error_of([](LayoutParams& p) { p.bays_per_side = 500; }),
-              HasSubstr("layout parameter bays_per_side"));
+              HasSubstr("layout.generate.bays_per_side"));
   EXPECT_THAT(error_of([](LayoutParams& p) { p.bins_per_face = 27; }), HasSubstr("bins_per_face"));
   EXPECT_THAT(error_of([](LayoutParams& p) { p.aisle_width_m = 0; }),
-              HasSubstr("aisle_width_m: expected a number > 0"));
+              HasSubstr("layout.generate.aisle_width: expected a number > 0"));
   EXPECT_THAT(error_of([](LayoutParams& p) { p.fiducial_offset_m = 1.6; }),
-              HasSubstr("fiducial_offset_m"));
+              HasSubstr("layout.generate.fiducial_offset"));
   EXPECT_THAT(error_of([](LayoutParams& p) {
                 p.packing_at = Point2{500, 4};
               }),

@@ -311,6 +311,22 @@ TEST(LoadLayout, NonUnitQuaternion) {
   EXPECT_THAT(load_error(f), StartsWith("fiducials.csv:3: fiducial 2: expected a unit quaternion"));
 }
 
+TEST(LoadLayout, CsvNumbersOutsideTheirRangeNameFileLineAndColumn) {
+  Folder f;
+  f.fiducials = "fiducial_id,x,y,yaw\n1,2,1.5,0\n2,1e300,1.5,0\n";
+  EXPECT_THAT(load_error(f),
+              StartsWith("fiducials.csv:3: column 'x': expected a coordinate (m) in -100000..100000, got 1e+300"));
+  f = Folder{};
+  f.fiducials = "fiducial_id,x,y,yaw\n1,2,1.5,0\n2,6,1.5,1e9\n";
+  EXPECT_THAT(load_error(f), StartsWith("fiducials.csv:3: column 'yaw': expected a yaw (rad) in -1000..1000"));
+}
+
+TEST(LoadLayout, DuplicateYamlKeysAreRefused) {
+  auto w = parse_layout_yaml("name: a\nname: b\nbounds: [0, 0, 10, 10]\n", "site.yaml", "");
+  ASSERT_FALSE(w.ok());
+  EXPECT_THAT(w.error().message, HasSubstr("site.yaml:2:1: name: duplicate key"));
+}
+
 TEST(LoadLayout, TheExampleFolderInScenariosLoads) {
   auto w = load_layout(FLEETPICK_SOURCE_DIR "/scenarios/layouts/small");
   ASSERT_TRUE(w.ok()) << w.error().message;

@@ -6,7 +6,7 @@ if(NOT FLEETPICK_BUILD_WEB)
 endif()
 find_program(FLEETPICK_NODE node REQUIRED)
 set(artifacts ${PROJECT_BINARY_DIR}/test-artifacts)
-foreach(kind simulate compare)
+foreach(kind simulate compare sweep)
   add_test(NAME web.report_${kind}
     COMMAND ${CMAKE_COMMAND}
       -DFLEETPICK=$<TARGET_FILE:fleetpick>
@@ -23,10 +23,12 @@ endforeach()
 
 # The same checks on reports the simulator writes itself: the default
 # scenario's full 8-hour shift (the size and render-time targets of issue 4
-# apply to it), and a short compare of every policy.
+# apply to it), a short compare of every policy, and the 5 x 5 sweep of
+# max dwell and picker count with 5 replications (issue 10).
 set(real_cases
   "simulate_default|simulate -q --report"
-  "compare_default|compare -n 2 --set shift=1h --report")
+  "compare_default|compare -n 2 --set shift=1h --report"
+  "sweep_default|sweep --grid policy.max_dwell=30s,60s,90s,120s,180s --grid pickers.count=10,15,20,25,30 -n 5 --threads 2 --report")
 foreach(case ${real_cases})
   string(REPLACE "|" ";" parts "${case}")
   list(GET parts 0 name)

@@ -35,6 +35,7 @@ const REQUIRED = {
   simulate: ['kpi-cards', 'chart-dwell-hist', 'chart-dwell-cdf', 'chart-throughput',
     'chart-robot-states', 'chart-picker-util', 'map', 'kpi-table', 'params'],
   compare: ['compare-kpis', 'chart-cdf-overlay', 'diff-table', 'params'],
+  sweep: ['sweep-best', 'sweep-curves-0', 'sweep-table', 'params'],
 };
 
 function parseArgs(argv) {
@@ -143,6 +144,24 @@ async function main() {
       check(kpiCharts.length > 0, 'no per-KPI bar charts');
       for (const c of kpiCharts) {
         check(c.points === data.policies.length, `#${c.id} drew ${c.points} bars for ${data.policies.length} policies`);
+      }
+    }
+    if (data.kind === 'sweep') {
+      // Per swept key: response charts of the headline KPIs and a chooser
+      // of every KPI. With one or two keys each chart draws a marker per
+      // point (the curves partition the points).
+      const curves = found.charts.filter((c) => c.id.startsWith('chart-sweep-'));
+      const kpis = (data.kpi_meta ?? []).length;
+      const axes = (data.axes ?? []).length;
+      check(curves.length > axes, `${curves.length} response charts for ${axes} swept keys`);
+      const choices = await page.evaluate(() => [...document.querySelectorAll('select[id^="sweep-select-"]')].map((s) => s.options.length));
+      check(choices.length === axes && choices.every((n) => n === kpis),
+        `KPI choosers list ${JSON.stringify(choices)} KPIs for ${axes} swept keys, the data has ${kpis}`);
+      if (axes <= 2) {
+        for (const [i] of (data.axes ?? []).entries()) {
+          const drawn = curves.filter((c) => c.id.startsWith(`chart-sweep-${i}-`));
+          for (const c of drawn) check(c.points === data.points.length, `#${c.id} drew ${c.points} markers for ${data.points.length} points`);
+        }
       }
     }
     if (args.screenshot) {

@@ -4,12 +4,14 @@
 import { drawPending, h, resizeAll } from './charts.js';
 import { renderCompare } from './compare.js';
 import { renderSimulate } from './simulate.js';
+import { renderSweep } from './sweep.js';
 import './style.css';
 
 const SCHEMA = 'fleetpick.report/1';
 
 function header(data) {
-  const facts = [data.kind === 'compare' ? 'Policy comparison' : 'Simulation run'];
+  const kindNames = { compare: 'Policy comparison', sweep: 'Parameter sweep' };
+  const facts = [kindNames[data.kind] ?? 'Simulation run'];
   if (data.seed !== undefined && data.seed !== null) facts.push(`seed ${data.seed}`);
   if (data.generated_by) facts.push(data.generated_by);
   return h('header', { class: 'page-header' }, h('h1', { text: data.title ?? 'fleetpick report' }),
@@ -41,7 +43,8 @@ function main() {
   try {
     if (data.kind === 'simulate') renderSimulate(root, data);
     else if (data.kind === 'compare') renderCompare(root, data);
-    else throw new Error(`unknown report kind "${data.kind}" (expected "simulate" or "compare")`);
+    else if (data.kind === 'sweep') renderSweep(root, data);
+    else throw new Error(`unknown report kind "${data.kind}" (expected "simulate", "compare" or "sweep")`);
     const domMs = performance.now();
     const draws = drawPending();
     window.__reportTimings = { script_start_ms: Math.round(startMs), dom_built_ms: Math.round(domMs), draws };

@@ -4,6 +4,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <set>
 
 namespace fleetpick::yaml {
 
@@ -20,9 +21,33 @@ Error error_at(std::string_view source, const YAML::Node& node, std::string_view
   return Error{fmt::format("{}: {}: {}", where(source, node), key, what)};
 }
 
+namespace {
+
+// yaml-cpp keeps both entries of a repeated key and lookups see the first:
+// a file that says a thing twice is ambiguous, so it is refused. (yaml-cpp
+// bounds the nesting depth while parsing, so this recursion is bounded too.)
+Status reject_duplicate_keys(std::string_view source, const YAML::Node& node) {
+  if (node.IsMap()) {
+    std::set<std::string> seen;
+    for (const auto& kv : node) {
+      if (kv.first.IsScalar() && !seen.insert(kv.first.Scalar()).second)
+        return error_at(source, kv.first, kv.first.Scalar(), "duplicate key");
+      if (auto st = reject_duplicate_keys(source, kv.second); !st) return st;
+    }
+  } else if (node.IsSequence()) {
+    for (const auto& item : node)
+      if (auto st = reject_duplicate_keys(source, item); !st) return st;
+  }
+  return {};
+}
+
+}  // namespace
+
 Result<YAML::Node> parse(std::string_view text, std::string_view source) {
   try {
-    return YAML::Load(std::string(text));
+    YAML::Node doc = YAML::Load(std::string(text));
+    if (auto st = reject_duplicate_keys(source, doc); !st) return st.error();
+    return doc;
   } catch (const YAML::Exception& e) {
     if (e.mark.is_null()) return Error{fmt::format("{}: malformed YAML: {}", source, e.msg)};
     return Error{fmt::format("{}:{}:{}: malformed YAML: {}", source, e.mark.line + 1,

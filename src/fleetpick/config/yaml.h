@@ -1,7 +1,8 @@
-// Internal to the warehouse module: typed access to yaml-cpp nodes with error
-// messages of the form "file:line:col: key.path: expected ..., got '...'".
-// yaml-cpp reports problems by throwing; parse() converts its exceptions into
-// Errors so none escape the module.
+// The one YAML reader of fleetpick (layouts, ROS map YAML, scenarios): typed
+// access to yaml-cpp nodes with error messages of the form
+// "file:line:col: key.path: expected ..., got '...'". yaml-cpp reports
+// problems by throwing; parse() converts its exceptions into Errors so none
+// escape, and refuses a mapping that repeats a key.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -21,7 +22,8 @@ std::string where(std::string_view source, const YAML::Node& node);
 Error error_at(std::string_view source, const YAML::Node& node, std::string_view key,
                std::string_view what);
 
-// Parses a whole document. Syntax errors read "source:line:col: message".
+// Parses a whole document. Syntax errors read "source:line:col: message";
+// a repeated key anywhere reads "source:line:col: key: duplicate key".
 Result<YAML::Node> parse(std::string_view text, std::string_view source);
 
 // A short description of what a node holds, for "got ..." in messages.

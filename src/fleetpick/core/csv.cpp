@@ -8,6 +8,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "fleetpick/core/safe_file.h"
+
 namespace fleetpick {
 
 std::optional<size_t> CsvTable::find_column(std::string_view name) const {
@@ -143,12 +145,7 @@ Result<std::string> read_text_file(const std::string& path) {
 }
 
 Status write_text_file(const std::string& path, std::string_view content) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return Error{fmt::format("{}: cannot write file: {}", path, std::strerror(errno))};
-  out.write(content.data(), static_cast<std::streamsize>(content.size()));
-  out.close();
-  if (!out) return Error{fmt::format("{}: write error", path)};
-  return {};
+  return write_file_atomically(path, content);
 }
 
 Result<CsvTable> read_csv_file(const std::string& path) {

@@ -42,6 +42,9 @@ std::string csv_escape(std::string_view field);
 
 // Whole-file helpers that name the path in their errors.
 Result<std::string> read_text_file(const std::string& path);
+// Replaces the file atomically (safe_file.h): a reader, a crash or a signal
+// sees the old content or the new, never a truncated file; a failure leaves
+// no temporary behind. The folder must exist.
 Status write_text_file(const std::string& path, std::string_view content);
 
 }  // namespace fleetpick

@@ -52,7 +52,25 @@ constexpr std::array kRuleNames{
     NamedRule{"active_locations", NextItemRule::kActiveLocations},
     NamedRule{"weighted", NextItemRule::kWeighted},
     NamedRule{"population_then_ratio", NextItemRule::kPopulationThenRatio},
+    NamedRule{"robot_population", NextItemRule::kRobotPopulation},
+    NamedRule{"operator_population", NextItemRule::kOperatorPopulation},
+    NamedRule{"literal_ratio", NextItemRule::kLiteralRatio},
+    NamedRule{"expected_gain", NextItemRule::kExpectedGain},
 };
+
+// kLiteralRatio scores: a finite ratio is at most INT_MAX pickers / 1 robot,
+// below 2^32, so 2^32 + pickers ranks every robot-free region with pickers
+// above it (and more pickers higher); 0 / 0 ranks below every ratio (0 / n
+// included): it promises no picker at all.
+constexpr double kRobotFreeBase = 4294967296.0;
+constexpr double kEmptyRegionScore = -1.0;
+
+// The ratio rho of adaptive_max_dwell() is capped here: near saturation the
+// 1 / (1 - rho) factor would otherwise explode; the upper bound clamps anyway.
+constexpr double kMaxLoad = 0.9;
+
+constexpr Millis kSecond{1000};
+constexpr Millis kHourMs{3'600'000};
 
 struct NamedResequence {
   std::string_view name;
@@ -118,6 +136,22 @@ void score_into(const DwellPolicyDef& def, std::span<const RegionStats> stats,
         return pop + double(s.pickers) / (pop + 1);
       });
       return;
+    case NextItemRule::kRobotPopulation:
+      for_each([](const RegionStats& s) { return double(s.robots); });
+      return;
+    case NextItemRule::kOperatorPopulation:
+      for_each([](const RegionStats& s) { return double(s.pickers); });
+      return;
+    case NextItemRule::kLiteralRatio:
+      for_each([](const RegionStats& s) {
+        if (s.robots > 0) return double(s.pickers) / s.robots;
+        return s.pickers > 0 ? kRobotFreeBase + s.pickers : kEmptyRegionScore;
+      });
+      return;
+    case NextItemRule::kExpectedGain:
+      // Not a region score: it needs the snapshot (expected_gains()).
+      for_each([](const RegionStats&) { return 0.0; });
+      return;
     case NextItemRule::kWeighted: {
       double max_pop = 0, max_density = 0, max_ratio = 0, max_active = 0;
       for (const RegionStats& s : stats) {
@@ -144,25 +178,65 @@ void score_into(const DwellPolicyDef& def, std::span<const RegionStats> stats,
   for_each([](const RegionStats&) { return 0.0; });
 }
 
-// The FIG. 10 checks before any assessment (steps 808-810, ¶0065, and the
-// skip limit). Cheap, so the common keep-waiting case costs no region scan.
-bool may_skip(const DwellPolicyDef& def, const DwellSnapshot& snapshot) {
+// Gates that no later dwell can open: skipping off, nothing else to go to
+// (step 810, ¶0065), the skip limit reached.
+bool ever_skippable(const DwellPolicyDef& def, size_t remaining_items, int times_skipped) {
   if (!def.skipping_enabled) return false;
-  if (snapshot.dwell < def.max_dwell) return false;
-  if (snapshot.remaining.size() <= 1) return false;
-  if (def.max_skips_per_item > 0 && snapshot.remaining[0].times_skipped >= def.max_skips_per_item) {
-    return false;
+  if (remaining_items <= 1) return false;
+  if (def.max_skips_per_item > 0 && times_skipped >= def.max_skips_per_item) return false;
+  return true;
+}
+
+// The FIG. 10 checks before any assessment (steps 808-810, ¶0065, the skip
+// limit, a picker en route). Cheap, so the common keep-waiting case costs no
+// region scan. nullopt: go on to assess the candidates.
+std::optional<KeepWaiting> gate(const DwellPolicyDef& def, const DwellSnapshot& snapshot) {
+  const size_t n = snapshot.remaining.size();
+  if (!ever_skippable(def, n, n > 0 ? snapshot.remaining[0].times_skipped : 0)) {
+    return KeepWaiting{std::nullopt};
+  }
+  const Millis limit = effective_max_dwell(def, snapshot.load);
+  if (snapshot.dwell < limit) return KeepWaiting{limit - snapshot.dwell};
+  if (snapshot.picker_eta &&
+      !(def.skip_if_picker_en_route && *snapshot.picker_eta > def.en_route_eta_threshold)) {
+    return KeepWaiting{def.recheck_interval};
+  }
+  return std::nullopt;
+}
+
+double manhattan(Point2 a, Point2 b) { return std::abs(a.x - b.x) + std::abs(a.y - b.y); }
+
+// Gains (ms) of expected_gain for candidates remaining[1..] into out; false
+// if its inputs are missing (then it must not skip).
+bool expected_gains_into(const DwellSnapshot& snapshot, std::span<const RegionStats> stats,
+                         std::span<double> out) {
+  const std::span<const PolicyItem> remaining = snapshot.remaining;
+  if (snapshot.picker_states.empty()) return false;
+  if (snapshot.travel_m.size() != remaining.size()) return false;
+  if (!(snapshot.robot_speed_mps > 0) || !std::isfinite(snapshot.robot_speed_mps)) return false;
+  if (snapshot.mean_service_time < Millis{0}) return false;
+  const double here = snapshot.picker_eta
+                          ? double(snapshot.picker_eta->count())
+                          : expected_picker_wait_ms(remaining[0].position, snapshot.picker_states);
+  const double service_ms = double(snapshot.mean_service_time.count());
+  for (size_t i = 0; i < stats.size(); ++i) {
+    const double travel = snapshot.travel_m[i + 1];
+    if (!std::isfinite(travel) || travel < 0) return false;
+    const double detour_ms = 2.0 * travel / snapshot.robot_speed_mps * 1000.0;
+    // The other robots in the candidate's region are assumed ahead of this
+    // one, shared among the pickers there.
+    const double queue_ms = stats[i].robots * service_ms / std::max(1, stats[i].pickers);
+    const double there =
+        expected_picker_wait_ms(remaining[i + 1].position, snapshot.picker_states) + queue_ms;
+    out[i] = sanitized(here - (detour_ms + there));
   }
   return true;
 }
 
-// REQUIRES: may_skip(def, snapshot), stats.size() + 1 == remaining.size().
-SkipTo choose(const DwellPolicyDef& def, size_t n_remaining, std::span<const RegionStats> stats) {
-  assert(stats.size() + 1 == n_remaining);
-  Scratch<double> scratch(stats.size());
-  const std::span<double> scores = scratch.span();
-  score_into(def, stats, scores);
-
+// Builds the SkipTo for the best of the scores (scores[i] for remaining[i+1]).
+SkipTo choose_by_scores(const DwellPolicyDef& def, size_t n_remaining,
+                        std::span<const double> scores) {
+  assert(scores.size() + 1 == n_remaining);
   // Strictly greater: on equal scores the earlier item stays chosen.
   size_t best = 0;
   for (size_t i = 1; i < scores.size(); ++i) {
@@ -188,6 +262,39 @@ SkipTo choose(const DwellPolicyDef& def, size_t n_remaining, std::span<const Reg
   }
   if (def.resequence != Resequence::kReturnAfterChosen) seq.push_back(0);
   return skip;
+}
+
+// REQUIRES: gate(def, snapshot) is nullopt, stats.size() + 1 == remaining.size().
+DwellDecision choose(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
+                     std::span<const RegionStats> stats) {
+  const size_t n_remaining = snapshot.remaining.size();
+  assert(stats.size() + 1 == n_remaining);
+  Scratch<double> scratch(stats.size());
+  const std::span<double> scores = scratch.span();
+  if (def.rule == NextItemRule::kExpectedGain) {
+    if (!expected_gains_into(snapshot, stats, scores)) return KeepWaiting{def.recheck_interval};
+    // Skip only for a strictly positive gain.
+    if (*std::max_element(scores.begin(), scores.end()) <= 0)
+      return KeepWaiting{def.recheck_interval};
+  } else {
+    score_into(def, stats, scores);
+  }
+  return choose_by_scores(def, n_remaining, scores);
+}
+
+Status check_duration(std::string_view key, Millis value, Millis lo, Millis hi) {
+  if (value < lo || value > hi) {
+    return Error{fmt::format("{}: expected a duration in {}s..{}s, got {} ms", key,
+                             lo.count() / 1000, hi.count() / 1000, value.count())};
+  }
+  return Status::Ok();
+}
+
+Status check_positive(std::string_view key, double value) {
+  if (!std::isfinite(value) || value <= 0) {
+    return Error{fmt::format("{}: expected a finite number > 0, got {}", key, value)};
+  }
+  return Status::Ok();
 }
 
 Status check_weight(std::string_view name, double weight) {
@@ -230,13 +337,11 @@ Result<Resequence> parse_resequence(std::string_view text) {
 }
 
 Status validate(const DwellPolicyDef& def) {
-  if (def.max_dwell < Millis{0}) {
-    return Error{
-        fmt::format("max_dwell: expected a duration >= 0, got {} ms", def.max_dwell.count())};
-  }
+  // Ranges as in the scenario schema, so that both checks agree.
+  if (Status s = check_duration("max_dwell", def.max_dwell, kSecond, kHourMs); !s.ok()) return s;
   if (!std::isfinite(def.region_radius_m) || def.region_radius_m <= 0) {
-    return Error{fmt::format("region_radius_m: expected a finite number of metres > 0, got {}",
-                             def.region_radius_m)};
+    return Error{
+        fmt::format("radius: expected a finite number of metres > 0, got {}", def.region_radius_m)};
   }
   const RuleWeights& w = def.weights;
   for (const auto& [name, weight] :
@@ -254,6 +359,35 @@ Status validate(const DwellPolicyDef& def) {
     return Error{fmt::format("max_skips_per_item: expected an integer >= 0 (0 = no limit), got {}",
                              def.max_skips_per_item)};
   }
+  if (Status s = check_duration("recheck_interval", def.recheck_interval, kSecond, kHourMs);
+      !s.ok()) {
+    return s;
+  }
+  if (Status s =
+          check_duration("en_route_eta_threshold", def.en_route_eta_threshold, Millis{0}, kHourMs);
+      !s.ok()) {
+    return s;
+  }
+  const AdaptiveDwellDef& a = def.adaptive;
+  if (Status s = check_duration("adaptive.min_dwell", a.min_dwell, kSecond, kHourMs); !s.ok()) {
+    return s;
+  }
+  if (Status s = check_duration("adaptive.max_dwell", a.max_dwell, kSecond, kHourMs); !s.ok()) {
+    return s;
+  }
+  if (a.min_dwell > a.max_dwell) {
+    return Error{fmt::format(
+        "adaptive.max_dwell: expected a duration >= adaptive.min_dwell ({} ms), got {} ms",
+        a.min_dwell.count(), a.max_dwell.count())};
+  }
+  if (Status s = check_duration("adaptive.picker_cycle", a.picker_cycle, kSecond, kHourMs);
+      !s.ok()) {
+    return s;
+  }
+  if (Status s = check_positive("adaptive.wait_multiple", a.wait_multiple); !s.ok()) return s;
+  if (Status s = check_positive("adaptive.picker_capacity", a.picker_capacity_per_hour); !s.ok()) {
+    return s;
+  }
   return Status::Ok();
 }
 
@@ -263,6 +397,57 @@ double RegionStats::density() const {
 }
 
 double RegionStats::picker_robot_ratio() const { return pickers / (robots + 1.0); }
+
+double RegionStats::literal_ratio() const {
+  if (robots > 0) return double(pickers) / robots;
+  return pickers > 0 ? std::numeric_limits<double>::infinity()
+                     : std::numeric_limits<double>::quiet_NaN();
+}
+
+Millis adaptive_max_dwell(const AdaptiveDwellDef& def, int pickers, int robots_waiting,
+                          double orders_per_hour) {
+  if (pickers <= 0) return def.max_dwell;
+  const double waiting = std::max(0, robots_waiting);
+  const double rate = std::isfinite(orders_per_hour) ? std::max(0.0, orders_per_hour) : 0.0;
+  const double capacity = pickers * def.picker_capacity_per_hour;
+  // !(capacity > 0) also catches NaN: no load figure, no inflation.
+  const double rho = capacity > 0 ? std::min(rate / capacity, kMaxLoad) : 0.0;
+  const double wait_ms = double(def.picker_cycle.count()) * (waiting + 1) / pickers / (1 - rho);
+  const double limit_ms = def.wait_multiple * wait_ms;
+  const double lo = double(def.min_dwell.count()), hi = double(def.max_dwell.count());
+  // Clamp in double before rounding, so that a huge value cannot overflow.
+  if (!(limit_ms >= lo)) return def.min_dwell;
+  if (limit_ms >= hi) return def.max_dwell;
+  return Millis{std::llround(limit_ms)};
+}
+
+Millis effective_max_dwell(const DwellPolicyDef& def, const std::optional<SiteLoad>& load) {
+  if (!def.adaptive.enabled || !load) return def.max_dwell;
+  return adaptive_max_dwell(def.adaptive, load->pickers, load->robots_waiting,
+                            load->orders_per_hour);
+}
+
+std::optional<Millis> first_check(const DwellPolicyDef& def, const ArrivalContext& arrival) {
+  if (!ever_skippable(def, arrival.remaining_items, arrival.times_skipped)) return std::nullopt;
+  return effective_max_dwell(def, arrival.load);
+}
+
+double expected_picker_wait_ms(Point2 at, std::span<const PickerState> pickers) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const PickerState& p : pickers) {
+    const double walk_m = manhattan(p.position, at);
+    double walk_ms;
+    if (walk_m == 0) {
+      walk_ms = 0;
+    } else if (p.speed_mps > 0 && std::isfinite(p.speed_mps)) {
+      walk_ms = walk_m / p.speed_mps * 1000.0;
+    } else {
+      continue;  // cannot walk there
+    }
+    best = std::min(best, double(std::max(Millis{0}, p.time_until_free).count()) + walk_ms);
+  }
+  return best;
+}
 
 RegionStats region_stats(Point2 center, double radius_m, double free_area_m2,
                          std::span<const Point2> robots, std::span<const Point2> pickers,
@@ -286,7 +471,7 @@ std::vector<double> score_candidates(const DwellPolicyDef& def,
 }
 
 DwellDecision decide(const DwellPolicyDef& def, const DwellSnapshot& snapshot) {
-  if (!may_skip(def, snapshot)) return KeepWaiting{};
+  if (std::optional<KeepWaiting> wait = gate(def, snapshot)) return *wait;
   const std::span<const PolicyItem> remaining = snapshot.remaining;
   Scratch<RegionStats> scratch(remaining.size() - 1);
   const std::span<RegionStats> stats = scratch.span();
@@ -295,13 +480,13 @@ DwellDecision decide(const DwellPolicyDef& def, const DwellSnapshot& snapshot) {
         region_stats(remaining[i].position, def.region_radius_m, remaining[i].region_free_area_m2,
                      snapshot.other_robots, snapshot.pickers, snapshot.active_locations);
   }
-  return choose(def, remaining.size(), stats);
+  return choose(def, snapshot, stats);
 }
 
 DwellDecision decide_from_stats(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
                                 std::span<const RegionStats> stats) {
-  if (!may_skip(def, snapshot)) return KeepWaiting{};
-  return choose(def, snapshot.remaining.size(), stats);
+  if (std::optional<KeepWaiting> wait = gate(def, snapshot)) return *wait;
+  return choose(def, snapshot, stats);
 }
 
 }  // namespace fleetpick

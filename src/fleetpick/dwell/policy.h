@@ -27,12 +27,26 @@
 //                     population + pickers / (population + 1), which is < 1
 //                     above the population and, at equal population, grows
 //                     with the ratio.
+//   kRobotPopulation  robots in the region (claim 4 lists it on its own);
+//   kOperatorPopulation pickers in the region (likewise);
+//   kLiteralRatio     pickers / robots, the ratio as the patent writes it.
+//                     Zero robots: pickers > 0 ranks above every finite
+//                     ratio (more pickers higher), 0 / 0 ranks lowest;
+//   kExpectedGain     not a region score: skips only when the expected
+//                     remaining wait here exceeds the detour plus the
+//                     expected wait at the candidate, choosing the largest
+//                     gain; keeps waiting if its inputs are absent (see
+//                     DwellSnapshot and docs/dwell-policy.md).
 // Ties (exactly equal scores) break towards the item that comes first in the
 // current sequence. See docs/dwell-policy.md for the FIG. 9 reading.
 //
 // The deciding robot itself is never counted: callers pass *other* robots.
 // A position on the circle counts as inside (distance <= R, with a 1e-9 m
 // allowance so that rounding in the coordinates cannot push it out).
+//
+// When to ask (the policy owns every gate): first_check() says at which dwell
+// time to ask first (or never); decide() returns KeepWaiting with the time
+// until the next question (or never). Callers ask at those times only.
 //
 // Everything here is a pure function of its arguments: no I/O, no clocks, no
 // randomness. Thread safety: every function may be called concurrently.
@@ -42,6 +56,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <variant>
@@ -61,6 +76,10 @@ enum class NextItemRule {
   kActiveLocations,
   kWeighted,
   kPopulationThenRatio,  // added after the first six; keep the order stable
+  kRobotPopulation,      // issue 10: append new rules here, never reorder
+  kOperatorPopulation,
+  kLiteralRatio,
+  kExpectedGain,
 };
 
 enum class Resequence {
@@ -81,6 +100,22 @@ struct RuleWeights {
   double active_locations = 1;
 };
 
+// Adaptive maximum dwell (¶0055: the limit may be set from the numbers of
+// robots and operators and the order volume). See adaptive_max_dwell().
+struct AdaptiveDwellDef {
+  bool enabled = false;               // false: the fixed DwellPolicyDef::max_dwell
+  Millis min_dwell = Millis{60'000};  // bounds: the patent's 1-5 min (¶0055)
+  Millis max_dwell = Millis{300'000};
+  // Mean time a picker spends on one robot (walk to it + pick), the service
+  // time of the queue of waiting robots.
+  Millis picker_cycle = Millis{40'000};
+  // Skip after this many expected waits: a robot that waited longer than
+  // that is likely overlooked, not merely queued.
+  double wait_multiple = 2.0;
+  // Orders one picker completes per hour when always busy (the load basis).
+  double picker_capacity_per_hour = 60.0;
+};
+
 struct DwellPolicyDef {
   // false: the baseline, never skip (today's practice).
   bool skipping_enabled = true;
@@ -91,14 +126,28 @@ struct DwellPolicyDef {
   Resequence resequence = Resequence::kSkippedLast;
   RuleWeights weights;
   // 0 = no limit. An item already skipped this many times is not skipped again:
-  // the robot waits for it.
-  int max_skips_per_item = 0;
+  // the robot waits for it. 1: a second skip of the same item only moves the
+  // robot's wait around (docs/dwell-policy.md).
+  int max_skips_per_item = 1;
+  // After a KeepWaiting past the maximum (a picker en route, no gain), ask
+  // again after this long.
+  Millis recheck_interval = Millis{15'000};
+  // false: a robot whose picker is already on the way waits for it (claim 1
+  // skips items "without being assisted"). true: it skips anyway if the
+  // picker's ETA exceeds en_route_eta_threshold.
+  bool skip_if_picker_en_route = false;
+  Millis en_route_eta_threshold = Millis{30'000};
+  AdaptiveDwellDef adaptive;
 };
 
-// Ok, or an Error naming the first bad field of DwellPolicyDef and what was
-// expected (max_dwell >= 0; region_radius_m finite and > 0; weights finite and
-// >= 0, not all 0 when rule is kWeighted; max_skips_per_item >= 0). Callers
-// that read the def from a file prefix the message with the file and key.
+// Ok, or an Error naming the first bad field by its scenario key below
+// `policy.` (e.g. "radius: expected ...", "adaptive.min_dwell: ...") and what
+// was expected: max_dwell in 1s..1h; radius finite and > 0; weights finite and
+// >= 0, not all 0 when rule is kWeighted; max_skips_per_item >= 0;
+// recheck_interval in 1s..1h; en_route_eta_threshold in 0s..1h; adaptive
+// bounds in 1s..1h with min <= max, picker_cycle in 1s..1h, wait_multiple
+// and picker_capacity finite and > 0. Callers that read the def from a file
+// prefix the message with the file and `policy.`.
 Status validate(const DwellPolicyDef& def);
 
 struct PolicyItem {
@@ -108,6 +157,22 @@ struct PolicyItem {
   int times_skipped = 0;
 };
 
+// The live load the adaptive limit is derived from.
+struct SiteLoad {
+  int pickers = 0;             // pickers on shift
+  int robots_waiting = 0;      // other robots dwelling without service
+  double orders_per_hour = 0;  // current order arrival rate
+};
+
+// A picker as expected_gain sees it.
+struct PickerState {
+  Point2 position;
+  // Until it can walk to a new robot: the rest of its current service plus
+  // the service of the robots already assigned to it.
+  Millis time_until_free{0};
+  double speed_mps = 0;  // walking speed; <= 0: cannot walk
+};
+
 struct DwellSnapshot {
   Millis dwell{0};  // time since the robot arrived at remaining[0]
   // remaining[0]: the item the robot dwells at; then the rest in sequence order.
@@ -115,6 +180,29 @@ struct DwellSnapshot {
   std::span<const Point2> other_robots;
   std::span<const Point2> pickers;
   std::span<const Point2> active_locations;
+  // --- Issue 10. Left empty, every decision is the one without them. ---
+  // A picker already dispatched to this robot, and its estimated time to
+  // arrive (nullopt: none on the way).
+  std::optional<Millis> picker_eta = std::nullopt;
+  // For the adaptive maximum dwell; nullopt: use max_dwell.
+  std::optional<SiteLoad> load = std::nullopt;
+  // For kExpectedGain (it keeps waiting if any is missing):
+  std::span<const PickerState> picker_states = {};
+  // travel_m[i]: driving distance (m) from remaining[0] to remaining[i];
+  // size remaining.size() (travel_m[0] is not read). The detour of a skip
+  // to i is the out-and-back 2 * travel_m[i].
+  std::span<const double> travel_m = {};
+  double robot_speed_mps = 0;
+  // Mean service time of one robot: at a candidate, each other robot in its
+  // region is assumed ahead of this one.
+  Millis mean_service_time{0};
+};
+
+// What first_check needs about a robot arriving at its next item.
+struct ArrivalContext {
+  size_t remaining_items = 0;  // including the item it arrives at
+  int times_skipped = 0;       // of the item it arrives at
+  std::optional<SiteLoad> load = std::nullopt;
 };
 
 struct RegionStats {
@@ -126,6 +214,8 @@ struct RegionStats {
   // Population per m^2 of free area; 0 if the region has no free area.
   double density() const;
   double picker_robot_ratio() const;  // pickers / (robots + 1)
+  // pickers / robots; +infinity if robots == 0 < pickers; NaN for 0 / 0.
+  double literal_ratio() const;
 };
 
 RegionStats region_stats(Point2 center, double radius_m, double free_area_m2,
@@ -133,6 +223,9 @@ RegionStats region_stats(Point2 center, double radius_m, double free_area_m2,
                          std::span<const Point2> active_locations);
 
 struct KeepWaiting {
+  // Ask again after this much more dwell; nullopt: do not ask again (wait
+  // until served).
+  std::optional<Millis> recheck_after = std::nullopt;
   friend bool operator==(const KeepWaiting&, const KeepWaiting&) = default;
 };
 struct SkipTo {
@@ -143,17 +236,46 @@ struct SkipTo {
 using DwellDecision = std::variant<KeepWaiting, SkipTo>;
 
 // Scores of candidates remaining[1..] under a rule (higher is better);
-// result[i] belongs to remaining[i + 1].
+// result[i] belongs to remaining[i + 1]. kExpectedGain is not a region score
+// and gives 0 for all (its gains need the snapshot; see decide()).
 std::vector<double> score_candidates(const DwellPolicyDef& def, std::span<const RegionStats> stats);
 
-// The FIG. 10 decision (steps 804-816). Keeps waiting if skipping is
-// disabled, the dwell is below max_dwell, no other item remains (¶0065), or
-// the current item reached max_skips_per_item.
+// The dwell limit in force: adaptive_max_dwell() if def.adaptive.enabled and
+// a load is given, else def.max_dwell.
+Millis effective_max_dwell(const DwellPolicyDef& def, const std::optional<SiteLoad>& load);
+
+// The adaptive limit: clamp(wait_multiple * W, min_dwell, max_dwell) with the
+// expected wait W = picker_cycle * (robots_waiting + 1) / pickers / (1 - rho)
+// and the load rho = min(orders_per_hour / (pickers * capacity), 0.9).
+// pickers <= 0 gives max_dwell (nobody can serve; skipping cannot help).
+// Non-increasing in pickers, non-decreasing in robots_waiting and
+// orders_per_hour; negative or NaN counts and rates count as 0.
+Millis adaptive_max_dwell(const AdaptiveDwellDef& def, int pickers, int robots_waiting,
+                          double orders_per_hour);
+
+// At which dwell time to ask decide() first for a robot arriving at an item;
+// nullopt: never (skipping disabled, last item, or its skip limit reached).
+std::optional<Millis> first_check(const DwellPolicyDef& def, const ArrivalContext& arrival);
+
+// Expected wait (ms) for a picker at a point: min over pickers that can walk
+// of time_until_free + Manhattan distance / speed; +infinity if none can.
+double expected_picker_wait_ms(Point2 at, std::span<const PickerState> pickers);
+
+// The FIG. 10 decision (steps 804-816), in this order:
+//   skipping disabled, no other item (¶0065), skip limit reached
+//                                     -> KeepWaiting{nullopt};
+//   dwell below the limit in force    -> KeepWaiting{limit - dwell};
+//   a picker en route (unless skip_if_picker_en_route and its ETA exceeds
+//   en_route_eta_threshold)           -> KeepWaiting{recheck_interval};
+//   kExpectedGain without a positive gain or its inputs
+//                                     -> KeepWaiting{recheck_interval};
+//   otherwise                         -> SkipTo.
 DwellDecision decide(const DwellPolicyDef& def, const DwellSnapshot& snapshot);
 
 // Same decision from precomputed region statistics (stats[i] for remaining[i+1]).
 // REQUIRES: stats.size() + 1 == snapshot.remaining.size() whenever
-// remaining.size() > 1 (the snapshot's point spans are not read).
+// remaining.size() > 1 (the snapshot's point spans are not read; the
+// expected_gain spans are).
 DwellDecision decide_from_stats(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
                                 std::span<const RegionStats> stats);
 

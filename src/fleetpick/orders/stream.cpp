@@ -14,9 +14,12 @@ namespace fleetpick {
 
 std::string_view to_string(LineFunction f) {
   switch (f) {
-    case LineFunction::kPick: return "pick";
-    case LineFunction::kPlace: return "place";
-    case LineFunction::kMaintenance: return "maintenance";
+    case LineFunction::kPick:
+      return "pick";
+    case LineFunction::kPlace:
+      return "place";
+    case LineFunction::kMaintenance:
+      return "maintenance";
   }
   return "pick";
 }
@@ -120,8 +123,8 @@ Result<std::vector<Order>> generate_orders(const OrderStreamDef& def, const Ware
     for (int64_t l = 0; l < lines; ++l) {
       // Distinct SKUs per order: redraw duplicates (bounded, then accept).
       size_t sku = popularity.sample(content);
-      for (int attempt = 0; attempt < 32 &&
-                            std::find(chosen.begin(), chosen.end(), sku) != chosen.end();
+      for (int attempt = 0;
+           attempt < 32 && std::find(chosen.begin(), chosen.end(), sku) != chosen.end();
            ++attempt) {
         sku = popularity.sample(content);
       }
@@ -130,12 +133,46 @@ Result<std::vector<Order>> generate_orders(const OrderStreamDef& def, const Ware
       OrderLine line;
       line.sku = skus[sku];
       line.quantity = std::max<int64_t>(1, sample(def.units_per_line, content));
+      if (line.quantity > kMaxLineQuantity)
+        return Error{fmt::format(
+            "orders.units_per_line: order {} drew {} units for one line, above the ceiling of {}; "
+            "expected a distribution of at most {} units per line",
+            order.external_id, line.quantity, kMaxLineQuantity, kMaxLineQuantity)};
       line.function = draw_function(def.functions, content);
       order.lines.push_back(std::move(line));
     }
   }
   return orders;
 }
+
+namespace {
+
+// "file:line: column 'x': expected <what>, got '<field>'": the raw text, so a
+// value that overflowed or was rounded is shown as the user wrote it.
+Error column_error(const CsvTable& table, const CsvRow& row, size_t column, std::string_view what) {
+  return Error{fmt::format("{}:{}: column '{}': expected {}, got '{}'", table.source, row.line,
+                           table.header[column], what, row.fields[column])};
+}
+
+// A finite number in [lo, hi]; checked before any conversion to Millis,
+// which would overflow for e.g. 1e300.
+Result<double> number_in(const CsvTable& table, const CsvRow& row, size_t column, double lo,
+                         double hi, std::string_view unit) {
+  auto v = table.number(row, column);
+  if (!v || !(*v >= lo && *v <= hi))
+    return column_error(table, row, column, fmt::format("{} in [{}, {}]", unit, lo, hi));
+  return *v;
+}
+
+Result<int64_t> integer_in(const CsvTable& table, const CsvRow& row, size_t column, int64_t lo,
+                           int64_t hi) {
+  auto v = table.integer(row, column);
+  if (!v || *v < lo || *v > hi)
+    return column_error(table, row, column, fmt::format("an integer in [{}, {}]", lo, hi));
+  return *v;
+}
+
+}  // namespace
 
 Result<std::vector<Order>> read_orders_csv(const std::string& path, const Warehouse& warehouse) {
   auto table = read_csv_file(path);
@@ -154,42 +191,49 @@ Result<std::vector<Order>> read_orders_csv(const std::string& path, const Wareho
   std::unordered_map<std::string, size_t> by_external;
   for (const CsvRow& row : table->rows) {
     const std::string& external = row.fields[*c_order];
-    if (external.empty())
-      return Error{fmt::format("{}:{}: column 'order_id': expected a non-empty id", path, row.line)};
-    auto release = table->number(row, *c_release);
+    if (external.empty() || external.size() > kMaxOrderIdLength)
+      return column_error(*table, row, *c_order,
+                          fmt::format("a non-empty id of at most {} bytes", kMaxOrderIdLength));
+    auto release = number_in(*table, row, *c_release, 0, kMaxOrderTimeS, "seconds");
     if (!release) return release.error();
-    if (*release < 0)
-      return Error{fmt::format("{}:{}: column 'release_s': expected >= 0, got {}", path, row.line,
-                               *release)};
     const std::string& sku = row.fields[*c_sku];
     if (!warehouse.slotting.sku_index(sku))
-      return Error{fmt::format("{}:{}: SKU '{}' not found in the slotting table", path, row.line, sku)};
-    auto qty = table->integer(row, *c_qty);
+      return column_error(*table, row, *c_sku, "a SKU of the slotting table");
+    auto qty = integer_in(*table, row, *c_qty, 1, kMaxLineQuantity);
     if (!qty) return qty.error();
-    if (*qty < 1)
-      return Error{fmt::format("{}:{}: column 'quantity': expected an integer >= 1, got {}", path,
-                               row.line, *qty)};
     OrderLine line{sku, *qty, LineFunction::kPick};
     if (c_function) {
       auto f = parse_line_function(row.fields[*c_function]);
-      if (!f) return Error{fmt::format("{}:{}: column 'function': {}", path, row.line, f.error().message)};
+      if (!f) return column_error(*table, row, *c_function, "one of pick, place, maintenance");
       line.function = *f;
+    }
+    // Every row's priority and due time are checked; an order takes those of
+    // its first row (WMS exports repeat them per line, not always equal).
+    int priority = 0;
+    if (c_priority && !row.fields[*c_priority].empty()) {
+      auto p = integer_in(*table, row, *c_priority, -kMaxOrderPriority, kMaxOrderPriority);
+      if (!p) return p.error();
+      priority = static_cast<int>(*p);
+    }
+    Millis due{0};
+    if (c_due && !row.fields[*c_due].empty()) {
+      auto d = number_in(*table, row, *c_due, 0, kMaxOrderTimeS, "seconds");
+      if (!d) return d.error();
+      // 0 keeps its meaning "no due time"; any other due time before the
+      // release is a data error, not an order that is late from birth.
+      if (*d != 0 && *d < *release)
+        return column_error(
+            *table, row, *c_due,
+            fmt::format("0 (none) or seconds in [release_s = {}, {}]", *release, kMaxOrderTimeS));
+      due = from_seconds(*d);
     }
     auto [it, inserted] = by_external.try_emplace(external, orders.size());
     if (inserted) {
       Order order;
       order.external_id = external;
       order.release = from_seconds(*release);
-      if (c_priority) {
-        auto p = table->integer(row, *c_priority);
-        if (!p) return p.error();
-        order.priority = static_cast<int>(*p);
-      }
-      if (c_due && !row.fields[*c_due].empty()) {
-        auto d = table->number(row, *c_due);
-        if (!d) return d.error();
-        order.due = from_seconds(*d);
-      }
+      order.priority = priority;
+      order.due = due;
       orders.push_back(std::move(order));
     } else if (orders[it->second].release != from_seconds(*release)) {
       return Error{fmt::format("{}:{}: order '{}' has lines with different release_s", path,

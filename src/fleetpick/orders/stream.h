@@ -7,6 +7,8 @@
 // the arrival rate does not change what the k-th order contains.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -17,7 +19,7 @@
 namespace fleetpick {
 
 struct RatePiece {
-  Millis from{0};  // start of the piece, relative to shift start
+  Millis from{0};       // start of the piece, relative to shift start
   double factor = 1.0;  // multiplies the base rate
 };
 
@@ -34,19 +36,38 @@ struct OrderStreamDef {
   DiscreteDist units_per_line = GeometricCount{1.4, 1};
   FunctionMix functions;
   Millis due_after{Millis{4 * 3600 * 1000}};  // 0 = no due time
-  double priority_share = 0.0;  // share of orders with priority 1 (rush)
+  double priority_share = 0.0;                // share of orders with priority 1 (rush)
 };
 
-// Orders released in [0, horizon), ids dense in release order.
+// Orders released in [0, horizon), ids dense in release order. A draw of more
+// than kMaxLineQuantity units for one line is an error naming
+// orders.units_per_line (the same ceiling as for the CSV).
 // REQUIRES: the warehouse slotting has at least one SKU.
 Result<std::vector<Order>> generate_orders(const OrderStreamDef& def, const Warehouse& warehouse,
                                            Millis horizon, uint64_t seed);
 
+// Ceilings of the orders CSV columns (docs/orders-csv.md). They keep every
+// value far from integer overflow once converted to Millis and sums of
+// units, and bound the per-unit work of the simulator.
+inline constexpr double kMaxOrderTimeS = 365.0 * 24 * 3600;  // release_s, due_s: one year
+inline constexpr int64_t kMaxLineQuantity = 100'000;         // units on one line
+inline constexpr int kMaxOrderPriority = 1000;               // priority in [-1000, 1000]
+inline constexpr size_t kMaxOrderIdLength = 256;             // bytes of order_id
+
 // A WMS export: columns order_id, release_s, sku, quantity, and optionally
 // function (pick|place|maintenance), priority, due_s. One row per line; rows of
 // one order are consecutive or not, they are grouped by order_id; orders are
-// sorted by release (then first appearance). Every SKU must be in the
-// slotting table: errors name file, line and SKU.
+// sorted by release (then first appearance). Every field is range-checked:
+//   order_id   non-empty, at most kMaxOrderIdLength bytes
+//   release_s  number of seconds in [0, kMaxOrderTimeS]
+//   sku        a SKU of the slotting table
+//   quantity   integer in [1, kMaxLineQuantity]
+//   function   pick | place | maintenance
+//   priority   integer in [-kMaxOrderPriority, kMaxOrderPriority]; empty = 0
+//   due_s      empty or 0 = no due time, else seconds in [release_s, kMaxOrderTimeS]
+// An order's rows must share release_s; its priority and due_s are those of
+// its first row (every row's are checked).
+// Errors read "file:line: column 'x': expected ..., got '...'".
 Result<std::vector<Order>> read_orders_csv(const std::string& path, const Warehouse& warehouse);
 
 // Walker's alias table for O(1) draws from a discrete distribution given by

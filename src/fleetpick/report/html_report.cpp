@@ -1,17 +1,18 @@
 #include "fleetpick/report/html_report.h"
 
-#include "fleetpick/core/text.h"
-
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <vector>
 
+#include "fleetpick/core/text.h"
 #include "fleetpick/report/html_bundle.h"
 
 namespace fleetpick {
@@ -335,6 +336,58 @@ class Checker {
     }
   }
 
+  // kind "sweep" (docs/report-data.md): axes, points with per-KPI mean ± CI,
+  // and the best point; index references must point at existing entries.
+  void sweep(const json& d) {
+    if (const json* r = member(d, "", "replications", false)) integer(*r, "replications");
+    if (const json* o = member(d, "", "objective", true); o != nullptr && object(*o, "objective")) {
+      if (const json* k = member(*o, "objective", "kpi", true)) string(*k, "objective.kpi");
+      if (const json* dir = member(*o, "objective", "direction", true);
+          dir != nullptr && string(*dir, "objective.direction") && *dir != "max" && *dir != "min") {
+        fail("objective.direction",
+             fmt::format("expected \"max\" or \"min\", got \"{}\"", dir->get<std::string>()));
+      }
+    }
+    std::vector<std::string> keys;
+    objects(d, "", "axes", true, [&](const json& a, const std::string& ap) {
+      if (const json* k = member(a, ap, "key", true); k != nullptr && string(*k, join(ap, "key"))) {
+        keys.push_back(k->get<std::string>());
+      }
+      if (const json* v = member(a, ap, "values", true);
+          v != nullptr && array(*v, join(ap, "values"))) {
+        if (v->empty()) fail(join(ap, "values"), "expected at least one value");
+        for (size_t i = 0; i < v->size(); ++i) string((*v)[i], index(join(ap, "values"), i));
+      }
+      if (const json* n = member(a, ap, "numeric", false)) numbers(*n, join(ap, "numeric"));
+    });
+    if (const json* a = member(d, "", "axes", true); a != nullptr && a->is_array() && a->empty()) {
+      fail("axes", "expected at least one swept key");
+    }
+    objects(d, "", "points", true, [&](const json& pt, const std::string& pp) {
+      if (const json* v = member(pt, pp, "values", true);
+          v != nullptr && object(*v, join(pp, "values"))) {
+        for (const auto& key : keys) {
+          const json* x = member(*v, join(pp, "values"), key, true);
+          if (x != nullptr) string(*x, join(join(pp, "values"), key));
+        }
+      }
+      mean_ci(pt, pp, "kpis");
+    });
+    const json* pts = member(d, "", "points", true);
+    const size_t n = pts != nullptr && pts->is_array() ? pts->size() : 0;
+    if (pts != nullptr && pts->is_array() && n == 0) fail("points", "expected at least one point");
+    if (const json* b = member(d, "", "best", false); b != nullptr && object(*b, "best")) {
+      for (const char* key : {"point", "runner_up"}) {
+        const json* i = member(*b, "best", key, std::string_view(key) == "point");
+        if (i != nullptr && integer(*i, join("best", key)) && n > 0 &&
+            (i->get<int64_t>() < 0 || static_cast<size_t>(i->get<int64_t>()) >= n)) {
+          fail(join("best", key),
+               fmt::format("expected a point index below {}, got {}", n, i->get<int64_t>()));
+        }
+      }
+    }
+  }
+
   void document(const json& d) {
     if (!d.is_object()) {
       problems.push_back(
@@ -360,8 +413,10 @@ class Checker {
       simulate(d);
     } else if (k == "compare") {
       compare(d);
+    } else if (k == "sweep") {
+      sweep(d);
     } else {
-      fail("kind", fmt::format("expected \"simulate\" or \"compare\", got \"{}\"", k));
+      fail("kind", fmt::format("expected \"simulate\", \"compare\" or \"sweep\", got \"{}\"", k));
     }
   }
 };
@@ -394,28 +449,212 @@ Status validate_report_data(const nlohmann::json& data, std::string_view source)
   return Error{message};
 }
 
+namespace {
+
+// Deeper documents are refused before the parser sees them: the DOM and the
+// recursive dump() of the page would otherwise overflow the stack on e.g.
+// 100k nested arrays. The real documents nest at most 6 levels.
+constexpr size_t kMaxReportDepth = 64;
+
+struct TextPosition {
+  size_t line = 1, column = 1;
+};
+
+// 1-based line and column of byte `at` (0-based) of text.
+TextPosition position_of(std::string_view text, size_t at) {
+  TextPosition p;
+  size_t line_start = 0;
+  for (size_t i = 0; i < std::min(at, text.size()); ++i) {
+    if (text[i] == '\n') {
+      ++p.line;
+      line_start = i + 1;
+    }
+  }
+  p.column = at - line_start + 1;
+  return p;
+}
+
+// Byte offset of the first '[' or '{' (outside strings) that opens level
+// limit + 1. A linear scan with no recursion, so it is safe on any input;
+// malformed JSON is left for the parser to report.
+std::optional<size_t> nesting_exceeds(std::string_view text, size_t limit) {
+  size_t depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') {
+        ++i;  // the escaped character cannot end the string
+      } else if (c == '"') {
+        in_string = false;
+      }
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > limit) return i;
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return std::nullopt;
+}
+
+// "[json.exception.parse_error.101] parse error at line 3, column 5: syntax
+// error ..." -> "syntax error ..."; "[json.exception.out_of_range.406] number
+// overflow parsing '1e400'" -> "number overflow parsing '1e400'".
+std::string exception_reason(const std::string& what) {
+  std::string reason = what;
+  if (reason.rfind("[json.exception.", 0) == 0) {
+    const size_t close = reason.find("] ");
+    if (close != std::string::npos) reason = reason.substr(close + 2);
+  }
+  if (reason.rfind("parse error", 0) == 0) return parse_reason(reason);
+  return reason;
+}
+
+// Builds the DOM through nlohmann's SAX interface so that every parser
+// error (syntax, and number overflow, which json::parse throws as
+// out_of_range) arrives here with its position and the key path being read,
+// instead of as an exception. No recursion: containers are kept on a stack.
+class ReportDomBuilder : public nlohmann::json_sax<json> {
+ public:
+  explicit ReportDomBuilder(json& root) : root_(root) {}
+
+  bool null() override { return put(nullptr); }
+  bool boolean(bool v) override { return put(v); }
+  bool number_integer(number_integer_t v) override { return put(v); }
+  bool number_unsigned(number_unsigned_t v) override { return put(v); }
+  bool number_float(number_float_t v, const string_t& text) override {
+    if (!std::isfinite(v)) return fail(fmt::format("expected a finite number, got '{}'", text));
+    return put(v);
+  }
+  bool string(string_t& v) override { return put(std::move(v)); }
+  bool binary(binary_t& v) override { return put(json::binary(std::move(v))); }
+  bool start_object(std::size_t) override { return open(json::object()); }
+  bool key(string_t& k) override {
+    if (stack_.back().value->contains(k)) return fail("the key appears twice", k);
+    stack_.back().key = std::move(k);
+    return true;
+  }
+  bool end_object() override { return close(); }
+  bool start_array(std::size_t) override { return open(json::array()); }
+  bool end_array() override { return close(); }
+  bool parse_error(std::size_t position, const std::string&,
+                   const nlohmann::json::exception& ex) override {
+    position_ = position;
+    path_ = current_path("");
+    reason_ = exception_reason(ex.what());
+    return false;
+  }
+
+  bool failed() const { return !reason_.empty(); }
+  // 1-based offset of the character being read when the parser reported the
+  // error, or 0 for errors found by the builder (which has no position).
+  size_t position() const { return position_; }
+  // The error, followed by the key path when inside the document.
+  std::string message() const {
+    return path_.empty() ? reason_ : fmt::format("{} (at key '{}')", reason_, path_);
+  }
+
+ private:
+  struct Level {
+    json* value;
+    std::string key;  // the pending key of an object
+  };
+
+  // The path of the value being read, e.g. "layout.fiducials[3].x".
+  std::string current_path(const std::string& last_key) const {
+    std::string path;
+    for (size_t i = 0; i < stack_.size(); ++i) {
+      const Level& level = stack_[i];
+      if (level.value->is_array()) {
+        path += fmt::format("[{}]", level.value->size() - (i + 1 < stack_.size() ? 1 : 0));
+      } else {
+        const std::string& k = i + 1 == stack_.size() && !last_key.empty() ? last_key : level.key;
+        if (k.empty()) continue;  // between members
+        if (!path.empty()) path += '.';
+        path += k;
+      }
+    }
+    return path;
+  }
+
+  bool fail(std::string reason, const std::string& key = "") {
+    path_ = current_path(key);
+    reason_ = std::move(reason);
+    return false;
+  }
+
+  // Stores v at the current place; returns where it went.
+  json* store(json v) {
+    if (stack_.empty()) {
+      root_ = std::move(v);
+      return &root_;
+    }
+    Level& top = stack_.back();
+    if (top.value->is_array()) {
+      top.value->push_back(std::move(v));
+      return &top.value->back();
+    }
+    json& slot = (*top.value)[top.key];
+    slot = std::move(v);
+    return &slot;
+  }
+  bool put(json v) {
+    store(std::move(v));
+    if (!stack_.empty()) stack_.back().key.clear();  // the member is complete
+    return true;
+  }
+  bool open(json container) {
+    // The pre-scan refuses deeper input; this guards direct callers.
+    if (stack_.size() >= kMaxReportDepth)
+      return fail(fmt::format("nested deeper than {} levels", kMaxReportDepth));
+    json* at = store(std::move(container));
+    stack_.push_back(Level{at, {}});
+    return true;
+  }
+  bool close() {
+    stack_.pop_back();
+    if (!stack_.empty()) stack_.back().key.clear();
+    return true;
+  }
+
+  json& root_;
+  std::vector<Level> stack_;
+  std::string path_, reason_;
+  size_t position_ = 0;
+};
+
+}  // namespace
+
 Result<nlohmann::json> load_report_data(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Error{fmt::format("{}: cannot open: {}", path, std::strerror(errno))};
   std::ostringstream buffer;
   buffer << in.rdbuf();
   const std::string text = buffer.str();
+  if (const auto at = nesting_exceeds(text, kMaxReportDepth)) {
+    const TextPosition p = position_of(text, *at);
+    return Error{fmt::format("{}:{}:{}: invalid report data: nested deeper than {} levels", path,
+                             p.line, p.column, kMaxReportDepth)};
+  }
   nlohmann::json data;
+  ReportDomBuilder builder(data);
+  bool parsed = false;
   try {
-    data = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    // e.byte is 1-based: the position of the character that failed.
-    const size_t at = e.byte == 0 ? 0 : std::min(e.byte - 1, text.size());
-    size_t line = 1;
-    size_t line_start = 0;
-    for (size_t i = 0; i < at; ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        line_start = i + 1;
-      }
-    }
-    return Error{fmt::format("{}:{}:{}: invalid JSON: {}", path, line, at - line_start + 1,
-                             parse_reason(e.what()))};
+    parsed = nlohmann::json::sax_parse(text, &builder);
+  } catch (const nlohmann::json::exception& e) {
+    // Not expected (the builder turns errors into a result), kept so that no
+    // library exception can escape with a bare what().
+    return Error{fmt::format("{}: invalid JSON: {}", path, exception_reason(e.what()))};
+  }
+  if (!parsed || builder.failed()) {
+    if (builder.position() == 0)
+      return Error{fmt::format("{}: invalid JSON: {}", path, builder.message())};
+    // The parser's position is 1-based: the character that failed.
+    const TextPosition p = position_of(text, std::min(builder.position() - 1, text.size()));
+    return Error{
+        fmt::format("{}:{}:{}: invalid JSON: {}", path, p.line, p.column, builder.message())};
   }
   if (Status s = validate_report_data(data, path); !s.ok()) return s.error();
   return data;

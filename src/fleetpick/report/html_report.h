@@ -30,7 +30,10 @@ inline constexpr std::string_view kReportSchema = "fleetpick.report/1";
 Status validate_report_data(const nlohmann::json& data, std::string_view source);
 
 // Reads and validates a report data file. Errors name the file, and for bad
-// JSON the line and column.
+// JSON the line, column and key path being read. Refused before parsing:
+// nesting deeper than 64 levels (the DOM and page rendering would exhaust
+// the stack); refused while parsing: numbers outside the range of double
+// (e.g. 1e400) and an object key given twice. No exception escapes.
 Result<nlohmann::json> load_report_data(const std::string& path);
 
 // The whole page. Does not validate: call validate_report_data first for

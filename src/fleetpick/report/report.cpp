@@ -230,4 +230,58 @@ json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& si
   return j;
 }
 
+json sweep_report_data(const sim::Scenario& scenario, const sim::SweepResult& result) {
+  json j;
+  j["schema"] = "fleetpick.report/1";
+  j["kind"] = "sweep";
+  j["title"] = fmt::format("fleetpick sweep: {}", scenario.name);
+  j["generated_by"] = "fleetpick 0.1.0";
+  j["scenario"] = yaml_to_json(YAML::Load(sim::scenario_to_yaml(scenario)));
+  j["seed"] = scenario.seed;
+  j["kpi_meta"] = kpi_meta();
+  const auto& defs = sim::kpi_definitions();
+  auto number_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  j["replications"] = result.replications;
+  j["objective"] = {{"kpi", defs[result.objective.kpi].key},
+                    {"direction", result.objective.maximize ? "max" : "min"}};
+  json axes = json::array();
+  for (size_t a = 0; a < result.axes.size(); ++a) {
+    json values = json::array(), numeric = json::array();
+    for (const auto& v : result.axes[a].values) {
+      values.push_back(v);
+      json num = nullptr;
+      for (const auto& p : result.points)
+        if (p.values[a] == v && p.numeric[a]) num = *p.numeric[a];
+      numeric.push_back(num);
+    }
+    axes.push_back({{"key", result.axes[a].key}, {"values", values}, {"numeric", numeric}});
+  }
+  j["axes"] = axes;
+  json points = json::array();
+  for (size_t i = 0; i < result.points.size(); ++i) {
+    json pj;
+    pj["index"] = i;
+    for (size_t a = 0; a < result.axes.size(); ++a)
+      pj["values"][result.axes[a].key] = result.points[i].values[a];
+    for (size_t a = 0; a < result.axes.size(); ++a)
+      pj["numeric"][result.axes[a].key] =
+          result.points[i].numeric[a] ? json(*result.points[i].numeric[a]) : json(nullptr);
+    const auto& r = result.results[i];
+    for (size_t k = 0; k < defs.size(); ++k)
+      pj["kpis"][defs[k].key] = {{"mean", number_or_null(r.kpis[k].mean)},
+                                 {"ci95", number_or_null(r.kpis[k].ci95)},
+                                 {"n", r.replications.size()}};
+    points.push_back(pj);
+  }
+  j["points"] = points;
+  json best;
+  best["point"] = result.best.point;
+  best["runner_up"] = result.best.runner_up ? json(*result.best.runner_up) : json(nullptr);
+  best["diff"] = {{"mean", number_or_null(result.best.diff.mean)},
+                  {"ci95", number_or_null(result.best.diff.ci95)}};
+  best["significant"] = result.best.significant;
+  j["best"] = best;
+  return j;
+}
+
 }  // namespace fleetpick::report

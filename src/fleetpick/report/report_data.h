@@ -7,6 +7,7 @@
 #include "fleetpick/sim/compare.h"
 #include "fleetpick/sim/metrics.h"
 #include "fleetpick/sim/simulator.h"
+#include "fleetpick/sim/sweep.h"
 
 namespace fleetpick::report {
 
@@ -15,6 +16,10 @@ nlohmann::ordered_json simulate_report_data(const sim::Scenario& scenario, const
                                             const sim::SimResult& result);
 nlohmann::ordered_json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& site,
                                            const sim::CompareResult& result);
+
+// kind "sweep": the swept axes, per-point KPI means with CIs and the best
+// point; no layout (points may differ in it). Also the run folder's sweep.json.
+nlohmann::ordered_json sweep_report_data(const sim::Scenario& scenario, const sim::SweepResult& result);
 
 // An empirical CDF of at most max_points points [(x, p)], p in (0, 1].
 nlohmann::ordered_json cdf_points(std::vector<double> values, size_t max_points = 400);

@@ -1,5 +1,7 @@
 // OccupancyGrid: construction and rasterisation of a Warehouse.
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -155,6 +157,17 @@ double OccupancyGrid::free_area_within(Point2 p, double radius) const {
     }
   }
   return static_cast<double>(count) * resolution_ * resolution_;
+}
+
+Status check_grid_size(const Rect& bounds, double resolution, std::string_view source) {
+  const double cells =
+      std::ceil(bounds.width() / resolution) * std::ceil(bounds.height() / resolution);
+  if (!(resolution > 0) || !std::isfinite(cells) || cells > kMaxGridCells)
+    return Error{fmt::format(
+        "{}: the site is {:.6g} m x {:.6g} m; at a routing resolution of {} m that is {:.3g} grid "
+        "cells, over the limit of {:.3g}: shrink the bounds or coarsen the resolution",
+        source, bounds.width(), bounds.height(), resolution, cells, kMaxGridCells)};
+  return {};
 }
 
 OccupancyGrid OccupancyGrid::from_warehouse(const Warehouse& warehouse, double resolution) {

@@ -102,6 +102,16 @@ std::vector<float> distance_field(const OccupancyGrid& grid, Cell source);
 // value exactly. One search per call: for repeated queries use DistanceOracle.
 Result<double> shortest_distance(const OccupancyGrid& grid, Point2 from, Point2 to);
 
+// The most grid cells a site may need: a grid costs about 1 byte per cell plus
+// about 9 bytes of search scratch per worker thread, so 50 million cells stay
+// near 1 GB with two workers. A 1 km x 1 km site at 0.5 m needs 4 million.
+inline constexpr double kMaxGridCells = 50e6;
+
+// Ok when a grid over `bounds` at `resolution` stays within kMaxGridCells, or
+// an error naming `source`, the size and the cells it would need. Call it
+// before OccupancyGrid::from_warehouse on bounds that come from user input.
+Status check_grid_size(const Rect& bounds, double resolution, std::string_view source);
+
 // Checks that every fiducial and station lies in a free cell and can be
 // reached from every induction and packing station. Errors name the fiducial
 // id (and the station name) and what is wrong; `source` (a file or layout

@@ -5,7 +5,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <thread>
+
+#include "fleetpick/sim/stats.h"
 
 namespace fleetpick::sim {
 
@@ -32,17 +35,6 @@ std::vector<PolicyVariant> standard_policy_variants(const DwellPolicyDef& base) 
   return variants;
 }
 
-namespace {
-double t975(size_t df) {
-  static const double table[] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
-                                 2.201,  2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
-                                 2.080,  2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042};
-  if (df == 0) return 0;
-  if (df <= 30) return table[df - 1];
-  return 1.96;
-}
-}  // namespace
-
 MeanCi mean_ci(const std::vector<double>& values) {
   MeanCi m;
   if (values.empty()) return m;
@@ -59,17 +51,23 @@ MeanCi mean_ci(const std::vector<double>& values) {
 
 Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel& site,
                                        const std::vector<PolicyVariant>& variants, int replications,
-                                       int threads) {
+                                       int threads, const CompareProgressFn& progress) {
   const auto start = std::chrono::steady_clock::now();
   const size_t jobs = variants.size() * static_cast<size_t>(replications);
   std::vector<std::optional<Result<SimResult>>> results(jobs);
   std::atomic<size_t> next{0};
+  std::mutex progress_mutex;
+  size_t done = 0;
   auto worker = [&] {
     for (size_t j = next++; j < jobs; j = next++) {
       Scenario s = scenario;
       s.policy = variants[j / static_cast<size_t>(replications)].policy;
       s.output.event_log = false;
       results[j] = simulate(s, site, static_cast<uint32_t>(j % static_cast<size_t>(replications)));
+      if (progress) {
+        std::lock_guard lock(progress_mutex);
+        progress(++done, jobs);
+      }
     }
   };
   std::vector<std::thread> pool;

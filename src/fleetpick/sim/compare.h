@@ -5,6 +5,7 @@
 // replication) job writes only its own slot.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -44,10 +45,14 @@ struct CompareResult {
   double wall_seconds = 0;
 };
 
+// Called after each finished run with (runs done, runs in all); calls come
+// from the worker threads but never two at once.
+using CompareProgressFn = std::function<void(size_t done, size_t total)>;
+
 // REQUIRES: variants non-empty; variants[0] is the reference for differences.
 Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel& site,
                                        const std::vector<PolicyVariant>& variants, int replications,
-                                       int threads);
+                                       int threads, const CompareProgressFn& progress = nullptr);
 
 std::string compare_table(const CompareResult& result);
 

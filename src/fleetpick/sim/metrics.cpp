@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
 
 namespace fleetpick::sim {
 
@@ -31,6 +32,7 @@ Summary summarize(std::vector<double> v) {
 const std::vector<KpiDef>& kpi_definitions() {
   static const std::vector<KpiDef> defs = {
       {"units_per_hour", "Units per hour", "units/h", true},
+      {"units_per_picker_hour", "Units per picker-hour", "units/picker-h", true},
       {"lines_per_hour", "Lines per hour", "lines/h", true},
       {"orders_per_hour", "Orders per hour", "orders/h", true},
       {"dwell_mean_s", "Mean dwell", "s", false},
@@ -40,6 +42,7 @@ const std::vector<KpiDef>& kpi_definitions() {
       {"dwell_p99_s", "Dwell p99", "s", false},
       {"dwell_max_s", "Dwell max", "s", false},
       {"dwell_total_h", "Total robot dwell", "robot-h", false},
+      {"dwell_h_per_1000_units", "Robot dwell per 1,000 units", "robot-h", false},
       {"skips", "Skips", "visits", false},
       {"returns", "Return visits", "visits", false},
       {"skipped_twice", "Items skipped twice", "items", false},
@@ -61,11 +64,16 @@ const std::vector<KpiDef>& kpi_definitions() {
   return defs;
 }
 
-double Kpis::get(const std::string& key) const {
+std::optional<double> Kpis::find(const std::string& key) const {
   const auto& defs = kpi_definitions();
-  for (size_t i = 0; i < defs.size(); ++i)
+  for (size_t i = 0; i < defs.size() && i < values.size(); ++i)
     if (defs[i].key == key) return values[i];
-  return 0;
+  return std::nullopt;
+}
+
+double Kpis::get(const std::string& key) const {
+  if (const std::optional<double> v = find(key)) return *v;
+  throw std::out_of_range("Kpis::get: no KPI has the key '" + key + "'");
 }
 
 std::vector<double> visit_dwells_s(const SimResult& r, bool served_only) {
@@ -111,6 +119,7 @@ Kpis compute_kpis(const SimResult& r) {
   Kpis k;
   k.values = {
       static_cast<double>(r.units_picked) * per_hour,
+      r.pickers > 0 ? static_cast<double>(r.units_picked) * per_hour / r.pickers : 0.0,
       static_cast<double>(r.lines_picked) * per_hour,
       static_cast<double>(completed) * per_hour,
       dwell.mean,
@@ -120,6 +129,7 @@ Kpis compute_kpis(const SimResult& r) {
       dwell.p99,
       dwell.max,
       dwell_total_s / 3600.0,
+      r.units_picked > 0 ? dwell_total_s / 3600.0 / (static_cast<double>(r.units_picked) / 1000.0) : 0.0,
       static_cast<double>(skips),
       static_cast<double>(returns),
       static_cast<double>(twice),

@@ -6,6 +6,7 @@
 // nearest-rank. Rates are per hour of the shift.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,11 @@ const std::vector<KpiDef>& kpi_definitions();
 
 struct Kpis {
   std::vector<double> values;  // in kpi_definitions() order
+  // The value of a KPI, or nullopt when no KPI has that key (e.g. one read
+  // from user input).
+  std::optional<double> find(const std::string& key) const;
+  // For keys named in code: an unknown key is a bug (a renamed KPI), so it
+  // throws std::out_of_range naming the key rather than reading as 0.
   double get(const std::string& key) const;
 };
 

@@ -2,19 +2,21 @@
 
 #include <fmt/format.h>
 
-#include <filesystem>
-
 #include "fleetpick/core/csv.h"
+#include "fleetpick/core/sha256.h"
 
 namespace fleetpick::sim {
 namespace {
 const char* kRobotStateNames[kRobotStates] = {"driving", "dwelling", "served", "station", "idle"};
 const char* kPickerStateNames[kPickerStates] = {"walking", "picking", "idle"};
 
-double share(int64_t part, double whole) { return whole > 0 ? static_cast<double>(part) / whole : 0.0; }
+double share(int64_t part, double whole) {
+  return whole > 0 ? static_cast<double>(part) / whole : 0.0;
+}
 }  // namespace
 
-nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r, const Kpis& kpis) {
+nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r,
+                                    const Kpis& kpis) {
   nlohmann::ordered_json j;
   j["schema"] = "fleetpick.summary/1";
   j["scenario"] = scenario.name;
@@ -26,20 +28,28 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   const auto& defs = kpi_definitions();
   for (size_t i = 0; i < defs.size(); ++i) k[defs[i].key] = kpis.values[i];
   const Summary dwell_served = summarize(visit_dwells_s(r, true));
-  j["dwell_served_s"] = {{"mean", dwell_served.mean}, {"p50", dwell_served.p50}, {"p90", dwell_served.p90},
-                         {"p99", dwell_served.p99}, {"max", dwell_served.max}, {"count", dwell_served.count}};
+  j["dwell_served_s"] = {{"mean", dwell_served.mean}, {"p50", dwell_served.p50},
+                         {"p90", dwell_served.p90},   {"p99", dwell_served.p99},
+                         {"max", dwell_served.max},   {"count", dwell_served.count}};
   const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
-  const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
+  const double picker_time =
+      static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
   for (int s = 0; s < kRobotStates; ++s)
-    j["robot_time"][kRobotStateNames[s]] = share(r.robot_state_ms[static_cast<size_t>(s)], robot_time);
+    j["robot_time"][kRobotStateNames[s]] =
+        share(r.robot_state_ms[static_cast<size_t>(s)], robot_time);
   for (int s = 0; s < kPickerStates; ++s)
-    j["picker_time"][kPickerStateNames[s]] = share(r.picker_state_ms[static_cast<size_t>(s)], picker_time);
+    j["picker_time"][kPickerStateNames[s]] =
+        share(r.picker_state_ms[static_cast<size_t>(s)], picker_time);
   j["picker_time"]["distance_m"] = r.picker_distance_m;
-  j["totals"] = {{"lines_ordered", r.lines_total},   {"lines_picked", r.lines_picked},
-                 {"units_ordered", r.units_total},   {"units_picked", r.units_picked},
-                 {"visits_open_at_end", r.visits_open_at_end}, {"events", r.events},
+  j["totals"] = {{"lines_ordered", r.lines_total},
+                 {"lines_picked", r.lines_picked},
+                 {"units_ordered", r.units_total},
+                 {"units_picked", r.units_picked},
+                 {"visits_open_at_end", r.visits_open_at_end},
+                 {"events", r.events},
                  {"policy_decisions", r.policy_decisions}};
-  j["little"] = {{"orders_in_system_mean", r.order_wip_area / static_cast<double>(r.horizon.count())}};
+  j["little"] = {
+      {"orders_in_system_mean", r.order_wip_area / static_cast<double>(r.horizon.count())}};
   auto& hourly = j["per_hour"];
   hourly = nlohmann::ordered_json::array();
   const int64_t per_hour_bins = std::max<int64_t>(1, 3'600'000 / r.series.interval.count());
@@ -50,31 +60,38 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
       lines += r.series.lines[i];
       orders += r.series.orders[i];
     }
-    hourly.push_back({{"hour", b / static_cast<size_t>(per_hour_bins)}, {"units", units}, {"lines", lines}, {"orders", orders}});
+    hourly.push_back({{"hour", b / static_cast<size_t>(per_hour_bins)},
+                      {"units", units},
+                      {"lines", lines},
+                      {"orders", orders}});
   }
   return j;
 }
 
 std::string visits_csv(const SiteModel& site, const SimResult& r) {
-  std::string out = "robot,fiducial,x,y,arrival_s,dwell_end_s,service_end_s,dwell_s,served,return_visit,skips_before,lines,units,picker\n";
+  std::string out =
+      "robot,fiducial,x,y,arrival_s,dwell_end_s,service_end_s,dwell_s,served,return_visit,skips_"
+      "before,lines,units,picker\n";
   for (const auto& v : r.visits) {
     const Point2 p = site.point(v.site);
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", v.robot, v.fiducial.value, p.x, p.y,
-                       to_seconds(v.arrival), to_seconds(v.dwell_end), to_seconds(v.service_end),
-                       to_seconds(v.dwell()), v.served ? 1 : 0, v.return_visit ? 1 : 0, v.skips_before, v.lines,
-                       v.units, v.picker);
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", v.robot, v.fiducial.value,
+                       p.x, p.y, to_seconds(v.arrival), to_seconds(v.dwell_end),
+                       to_seconds(v.service_end), to_seconds(v.dwell()), v.served ? 1 : 0,
+                       v.return_visit ? 1 : 0, v.skips_before, v.lines, v.units, v.picker);
   }
   return out;
 }
 
 std::string orders_csv(const SimResult& r) {
-  std::string out = "order_id,release_s,inducted_s,packed_s,cycle_s,robot,lines,units,lines_picked\n";
+  std::string out =
+      "order_id,release_s,inducted_s,packed_s,cycle_s,robot,lines,units,lines_picked\n";
   for (const auto& o : r.orders) {
-    out += fmt::format("{},{},{},{},{},{},{},{},{}\n", csv_escape(o.external_id), to_seconds(o.release),
+    out += fmt::format("{},{},{},{},{},{},{},{},{}\n", csv_escape(o.external_id),
+                       to_seconds(o.release),
                        o.inducted ? fmt::format("{}", to_seconds(*o.inducted)) : "",
                        o.packed ? fmt::format("{}", to_seconds(*o.packed)) : "",
-                       o.packed ? fmt::format("{}", to_seconds(*o.packed - o.release)) : "", o.robot, o.lines,
-                       o.units, o.lines_picked);
+                       o.packed ? fmt::format("{}", to_seconds(*o.packed - o.release)) : "",
+                       o.robot, o.lines, o.units, o.lines_picked);
   }
   return out;
 }
@@ -88,8 +105,8 @@ std::string timeseries_csv(const SimResult& r) {
   for (size_t b = 0; b < ts.bins(); ++b) {
     const int64_t start = static_cast<int64_t>(b) * ts.interval.count();
     const int64_t width = std::min(ts.interval.count(), r.horizon.count() - start);
-    out += fmt::format("{},{},{},{},{},{}", static_cast<double>(start) / 1000.0, ts.units[b], ts.lines[b],
-                       ts.orders[b], ts.visits[b], ts.skips[b]);
+    out += fmt::format("{},{},{},{},{},{}", static_cast<double>(start) / 1000.0, ts.units[b],
+                       ts.lines[b], ts.orders[b], ts.visits[b], ts.skips[b]);
     for (int s = 0; s < kRobotStates; ++s)
       out += fmt::format(",{}", share(ts.robot_state_ms[static_cast<size_t>(s)][b],
                                       static_cast<double>(r.robots) * static_cast<double>(width)));
@@ -108,46 +125,58 @@ std::string events_csv(const SimResult& r) {
   return out;
 }
 
-Status write_run_files(const std::string& dir, const Scenario& scenario, const SiteModel& site,
-                       const SimResult& result) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return Error{fmt::format("{}: cannot create directory: {}", dir, ec.message())};
+std::vector<RunFile> run_files(const Scenario& scenario, const SiteModel& site,
+                               const SimResult& result) {
   const Kpis kpis = compute_kpis(result);
-  const auto path = [&](const char* name) { return (std::filesystem::path(dir) / name).string(); };
-  if (auto st = write_text_file(path("summary.json"), summary_json(scenario, result, kpis).dump(2) + "\n"); !st) return st;
-  if (auto st = write_text_file(path("visits.csv"), visits_csv(site, result)); !st) return st;
-  if (auto st = write_text_file(path("orders.csv"), orders_csv(result)); !st) return st;
-  if (auto st = write_text_file(path("timeseries.csv"), timeseries_csv(result)); !st) return st;
-  if (scenario.output.event_log)
-    if (auto st = write_text_file(path("events.csv"), events_csv(result)); !st) return st;
-  return {};
+  std::vector<RunFile> files;
+  files.push_back({"summary.json", summary_json(scenario, result, kpis).dump(2) + "\n"});
+  files.push_back({"visits.csv", visits_csv(site, result)});
+  files.push_back({"orders.csv", orders_csv(result)});
+  files.push_back({"timeseries.csv", timeseries_csv(result)});
+  if (scenario.output.event_log) files.push_back({"events.csv", events_csv(result)});
+  return files;
+}
+
+std::string scenario_sha256(const Scenario& scenario) {
+  return sha256_hex(scenario_to_yaml(scenario));
+}
+
+Status write_run_files(const std::string& dir, const Scenario& scenario, const SiteModel& site,
+                       const SimResult& result, uint32_t replication) {
+  RunIdentity identity{"simulate", scenario_sha256(scenario), {{"replication", replication}}};
+  return write_run_folder(dir, identity, run_files(scenario, site, result));
 }
 
 std::string summary_table(const Scenario& scenario, const SimResult& r, const Kpis& k) {
   std::string out;
-  out += fmt::format("fleetpick simulate: {} (seed {}), {} robots, {} pickers, {:.1f} h shift\n", scenario.name,
-                     scenario.seed, r.robots, r.pickers, to_seconds(r.horizon) / 3600.0);
-  out += fmt::format("policy: {}\n\n",
-                     scenario.policy.skipping_enabled
-                         ? fmt::format("skip after {} to {} ({}), radius {} m", format_duration(scenario.policy.max_dwell),
-                                       to_string(scenario.policy.rule), to_string(scenario.policy.resequence),
-                                       scenario.policy.region_radius_m)
-                         : std::string("baseline (never skip)"));
+  out += fmt::format("fleetpick simulate: {} (seed {}), {} robots, {} pickers, {:.1f} h shift\n",
+                     scenario.name, scenario.seed, r.robots, r.pickers,
+                     to_seconds(r.horizon) / 3600.0);
+  out += fmt::format(
+      "policy: {}\n\n",
+      scenario.policy.skipping_enabled
+          ? fmt::format("skip after {} to {} ({}), radius {} m",
+                        format_duration(scenario.policy.max_dwell), to_string(scenario.policy.rule),
+                        to_string(scenario.policy.resequence), scenario.policy.region_radius_m)
+          : std::string("baseline (never skip)"));
   auto row = [&](const std::string& label, const std::string& value) {
     out += fmt::format("  {:<30} {:>14}\n", label, value);
   };
   row("Units per hour", fmt::format("{:.1f}", k.get("units_per_hour")));
   row("Lines per hour", fmt::format("{:.1f}", k.get("lines_per_hour")));
   row("Orders per hour", fmt::format("{:.1f}", k.get("orders_per_hour")));
-  row("Orders completed / released", fmt::format("{:.0f} / {:.0f}", k.get("orders_completed"), k.get("orders_released")));
+  row("Orders completed / released",
+      fmt::format("{:.0f} / {:.0f}", k.get("orders_completed"), k.get("orders_released")));
   row("Visits", fmt::format("{:.0f}", k.get("visits")));
-  row("Dwell mean / p50 (s)", fmt::format("{:.1f} / {:.1f}", k.get("dwell_mean_s"), k.get("dwell_p50_s")));
-  row("Dwell p90 / p99 / max (s)",
-      fmt::format("{:.1f} / {:.1f} / {:.1f}", k.get("dwell_p90_s"), k.get("dwell_p99_s"), k.get("dwell_max_s")));
-  row("Skips / returns / twice", fmt::format("{:.0f} / {:.0f} / {:.0f}", k.get("skips"), k.get("returns"), k.get("skipped_twice")));
+  row("Dwell mean / p50 (s)",
+      fmt::format("{:.1f} / {:.1f}", k.get("dwell_mean_s"), k.get("dwell_p50_s")));
+  row("Dwell p90 / p99 / max (s)", fmt::format("{:.1f} / {:.1f} / {:.1f}", k.get("dwell_p90_s"),
+                                               k.get("dwell_p99_s"), k.get("dwell_max_s")));
+  row("Skips / returns / twice", fmt::format("{:.0f} / {:.0f} / {:.0f}", k.get("skips"),
+                                             k.get("returns"), k.get("skipped_twice")));
   row("Order cycle mean / p95 (min)",
-      fmt::format("{:.1f} / {:.1f}", k.get("order_cycle_mean_s") / 60, k.get("order_cycle_p95_s") / 60));
+      fmt::format("{:.1f} / {:.1f}", k.get("order_cycle_mean_s") / 60,
+                  k.get("order_cycle_p95_s") / 60));
   row("Robot utilisation", fmt::format("{:.1f} %", 100 * k.get("robot_utilisation")));
   row("Picker utilisation", fmt::format("{:.1f} %", 100 * k.get("picker_utilisation")));
   const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
@@ -156,12 +185,14 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
     states += fmt::format("{}{} {:.0f}%", s ? ", " : "", kRobotStateNames[s],
                           100 * share(r.robot_state_ms[static_cast<size_t>(s)], robot_time));
   out += fmt::format("  {:<30} {}\n", "Robot time", states);
-  const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
+  const double picker_time =
+      static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
   std::string pstates;
   for (int s = 0; s < kPickerStates; ++s)
     pstates += fmt::format("{}{} {:.0f}%", s ? ", " : "", kPickerStateNames[s],
                            100 * share(r.picker_state_ms[static_cast<size_t>(s)], picker_time));
-  out += fmt::format("  {:<30} {}, {:.1f} km walked\n", "Picker time", pstates, r.picker_distance_m / 1000);
+  out += fmt::format("  {:<30} {}, {:.1f} km walked\n", "Picker time", pstates,
+                     r.picker_distance_m / 1000);
   return out;
 }
 

@@ -1,9 +1,10 @@
 // A scenario: everything a simulation run depends on (layout, demand, fleet,
 // pickers, policy, output), with documented defaults (docs/scenario.md).
 //
-// Loading is strict: an unknown key, a wrong type or an impossible value is an
-// error naming the key path (and file and line for YAML input) and what was
-// expected. Durations accept "250ms", "90s", "1.5min", "8h" or a bare number
+// Loading is strict: an unknown or duplicate key, a wrong type or a value out
+// of its documented range is an error naming the key path (and file, line and
+// column for YAML input) and what was expected. Every key is declared once in
+// scenario_schema.h. Durations accept "250ms", "90s", "1.5min", "8h" or a bare number
 // of seconds; distances "10m" or a bare number of metres; speeds "1.2m/s".
 #pragma once
 
@@ -26,11 +27,11 @@ enum class OrderSource { kPoisson, kCsv };
 
 struct LayoutSection {
   LayoutSource source = LayoutSource::kGenerate;
-  LayoutParams generate;            // for kGenerate
-  std::string path;                 // layout folder/yaml, or ROS map yaml
+  LayoutParams generate;                  // for kGenerate
+  std::string path;                       // layout folder/yaml, or ROS map yaml
   std::string fiducials, bins, stations;  // CSV tables for kRosMap
   std::string slotting_csv;               // optional for kRosMap
-  SlottingParams slotting;          // generated unless the layout has slotting
+  SlottingParams slotting;                // generated unless the layout has slotting
   double routing_resolution_m = 0.5;
 };
 
@@ -60,8 +61,8 @@ struct PickerSection {
   double speed_mps = 1.2;
   PickerDispatch dispatch = PickerDispatch::kNearest;
   PickerAwareness awareness = PickerAwareness::kAll;
-  int zones = 1;                         // for awareness: zone
-  double visibility_radius_m = 15.0;     // for awareness: visibility
+  int zones = 1;                                // for awareness: zone
+  double visibility_radius_m = 15.0;            // for awareness: visibility
   Millis visibility_fallback{Millis{120'000}};  // then any idle picker is directed
   ContinuousDist pick_time_per_line_s = Lognormal{6.0, 3.0};
   ContinuousDist pick_time_per_unit_s = Lognormal{2.5, 1.0};
@@ -100,7 +101,14 @@ Result<Scenario> apply_scenario_yaml(const Scenario& base, const std::string& ya
 Result<Scenario> load_scenario_file(const std::string& path);
 // `--set a.b.c=value`: value is read as a YAML scalar/flow node.
 Result<Scenario> apply_override(const Scenario& base, const std::string& assignment);
-// Checks cross-field constraints (counts, speeds, distributions...).
+// The scenario a command runs: the default, or `scenario_file` (if not empty)
+// on top of it, then each `--set` in order; the cross-key checks run once at
+// the end, so they judge the combination, not a half-applied step.
+Result<Scenario> resolve_scenario(const std::string& scenario_file,
+                                  const std::vector<std::string>& overrides);
+// Checks cross-key constraints (a path a source needs, shares with a positive
+// sum, the memory a run would need); each key's own type and range is checked
+// when it is read (scenario_schema.h).
 Status validate_scenario(const Scenario& scenario);
 // The fully resolved scenario as YAML (loadable again).
 std::string scenario_to_yaml(const Scenario& scenario);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <set>
+#include <utility>
 
 #include "fleetpick/core/rng.h"
 #include "fleetpick/dwell/policy.h"
@@ -20,13 +21,17 @@ namespace fleetpick::sim {
 
 // ------------------------------------------------------------ SiteModel ----
 
-Result<std::unique_ptr<SiteModel>> SiteModel::build(const Scenario& scenario, int threads) {
+Result<std::unique_ptr<SiteModel>> SiteModel::build(const Scenario& scenario, int threads,
+                                                    const std::function<void(double)>& progress) {
   const auto start = std::chrono::steady_clock::now();
   auto site = std::unique_ptr<SiteModel>(new SiteModel());
   auto warehouse = load_site_warehouse(scenario);
   if (!warehouse) return warehouse.error();
   site->warehouse_ = std::move(warehouse).value();
   const Warehouse& w = site->warehouse_;
+  if (auto st = check_grid_size(w.bounds, scenario.layout.routing_resolution_m, w.name + " (layout.routing_resolution)");
+      !st)
+    return st.error();
   site->grid_ = std::make_unique<OccupancyGrid>(
       OccupancyGrid::from_warehouse(w, scenario.layout.routing_resolution_m));
   if (auto st = validate_reachability(w, *site->grid_, w.name); !st) return st.error();
@@ -71,6 +76,7 @@ Result<std::unique_ptr<SiteModel>> SiteModel::build(const Scenario& scenario, in
     const size_t row_bytes = n * sizeof(float) + 128;
     DistanceOracle oracle(*site->grid_, site->points_, (kChunk + 1) * row_bytes);
     for (size_t first = 0; first < n; first += kChunk) {
+      if (progress) progress(static_cast<double>(first) / static_cast<double>(n));
       std::vector<size_t> chunk;
       for (size_t a = first; a < std::min(n, first + kChunk); ++a) chunk.push_back(a);
       oracle.warm_parallel(chunk, std::max(1, threads));
@@ -161,6 +167,7 @@ struct PickerRec {
   Millis walk_start{0}, walk_end{0};
   int32_t target = -1;  // robot; -1 walking with nobody to serve
   EventId arrival = kNoEvent;
+  Millis busy_until{0};  // end of the service in progress (kPicking)
 };
 
 struct LineRec {
@@ -254,7 +261,38 @@ class Model {
   // Scratch for policy snapshots.
   std::vector<PolicyItem> items_;
   std::vector<Point2> other_robots_, picker_points_, active_points_;
+  std::vector<fleetpick::PickerState> picker_states_;
+  std::vector<double> travel_m_;
+  Millis mean_stop_service_{0};  // one pick line with its mean units
+
+  // What the policy may know of the site's load when robot r asks.
+  SiteLoad site_load(uint32_t r) const;
+  Millis picker_time_until_free(const PickerRec& picker, Millis now) const;
 };
+
+SiteLoad Model::site_load(uint32_t r) const {
+  SiteLoad load;
+  load.pickers = s_.pickers.count;
+  load.robots_waiting = static_cast<int>(waiting_.size()) - (robots_[r].waiting ? 1 : 0);
+  double factor = 1.0;
+  for (const RatePiece& piece : s_.orders.stream.profile)
+    if (piece.from <= q_.now()) factor = piece.factor;
+  load.orders_per_hour = s_.orders.source == OrderSource::kPoisson ? s_.orders.stream.orders_per_hour * factor : 0.0;
+  return load;
+}
+
+Millis Model::picker_time_until_free(const PickerRec& picker, Millis now) const {
+  switch (picker.state) {
+    case PickerState::kPicking:
+      return std::max(Millis{0}, picker.busy_until - now);
+    case PickerState::kWalking:
+      // Walking to a robot: it serves that one first.
+      return picker.target >= 0 ? std::max(Millis{0}, picker.walk_end - now) + mean_stop_service_ : Millis{0};
+    case PickerState::kIdle:
+      break;
+  }
+  return Millis{0};
+}
 
 Status Model::load_orders() {
   const Warehouse& w = site_.warehouse();
@@ -506,12 +544,9 @@ void Model::on_robot_arrive(uint32_t r) {
   robot.claimed_by = -1;
   log("arrive_stop", static_cast<int32_t>(r), -1, robot.site);
   const Stop& stop = robot.stops.front();
-  if (s_.policy.skipping_enabled && robot.stops.size() > 1 &&
-      (s_.policy.max_skips_per_item == 0 || stop.times_skipped < s_.policy.max_skips_per_item)) {
-    robot.timeout = q_.schedule(q_.now() + s_.policy.max_dwell, kPrioDwellTimeout, kDwellTimeout, r);
-  } else {
-    robot.timeout = kNoEvent;
-  }
+  // The policy owns the gates: whether and when to ask it (dwell/policy.h).
+  const auto first = first_check(s_.policy, ArrivalContext{robot.stops.size(), stop.times_skipped, site_load(r)});
+  robot.timeout = first ? q_.schedule(q_.now() + *first, kPrioDwellTimeout, kDwellTimeout, r) : kNoEvent;
   if (s_.pickers.awareness == PickerAwareness::kVisibility)
     robot.fallback = q_.schedule(q_.now() + s_.pickers.visibility_fallback, kPrioFallback, kVisibilityFallback, r);
   robot.waiting = true;
@@ -713,6 +748,7 @@ void Model::on_picker_arrive(uint32_t p) {
     }
   }
   visit.service_end = q_.now() + service;
+  picker.busy_until = visit.service_end;
   out_.visits.push_back(visit);
   set_robot_state(r, RobotState::kServed);
   set_picker_state(p, PickerState::kPicking);
@@ -787,12 +823,35 @@ void Model::on_dwell_timeout(uint32_t r) {
     for (const Stop& st : robots_[o].stops) active_points_.push_back(site_.point(st.site));
   }
   picker_points_.clear();
-  for (const PickerRec& picker : pickers_) picker_points_.push_back(picker_position(picker, now));
+  picker_states_.clear();
+  for (const PickerRec& picker : pickers_) {
+    const Point2 at = picker_position(picker, now);
+    picker_points_.push_back(at);
+    picker_states_.push_back(fleetpick::PickerState{at, picker_time_until_free(picker, now), s_.pickers.speed_mps});
+  }
+  travel_m_.clear();
+  for (const Stop& st : robot.stops) travel_m_.push_back(site_.distance(robot.stops.front().site, st.site));
   DwellSnapshot snapshot{now - robot.dwell_start, items_, other_robots_, picker_points_, active_points_};
+  if (robot.claimed_by >= 0) {
+    const PickerRec& walker = pickers_[static_cast<size_t>(robot.claimed_by)];
+    snapshot.picker_eta = std::max(Millis{0}, walker.walk_end - now);
+  }
+  snapshot.load = site_load(r);
+  snapshot.picker_states = picker_states_;
+  snapshot.travel_m = travel_m_;
+  snapshot.robot_speed_mps = s_.robots.speed_mps;
+  snapshot.mean_service_time = mean_stop_service_;
   ++out_.policy_decisions;
   const DwellDecision decision = decide(s_.policy, snapshot);
   const auto* skip = std::get_if<SkipTo>(&decision);
-  if (!skip) return;  // keep waiting until served (¶0065)
+  if (!skip) {
+    // Keep waiting; the policy says when to ask again, if ever (¶0064-0065).
+    const auto& wait = std::get<KeepWaiting>(decision);
+    robot.timeout = wait.recheck_after
+                        ? q_.schedule(now + std::max(Millis{1}, *wait.recheck_after), kPrioDwellTimeout, kDwellTimeout, r)
+                        : kNoEvent;
+    return;
+  }
 
   // Leave without service.
   q_.cancel(robot.fallback);
@@ -840,6 +899,8 @@ Result<SimResult> Model::run() {
   out_.robot_state_ms.assign(kRobotStates, 0);
   out_.picker_state_ms.assign(kPickerStates, 0);
   region_area_.assign(site_.site_count(), -1.0);
+  mean_stop_service_ = from_seconds(mean_of(s_.pickers.pick_time_per_line_s) +
+                                    mean_of(s_.orders.stream.units_per_line) * mean_of(s_.pickers.pick_time_per_unit_s));
 
   // Zones: contiguous blocks of aisles.
   int max_aisle = 0;
@@ -978,14 +1039,23 @@ Status check_invariants(const SimResult& result) {
     return Error{fmt::format("{} lines served in visits but {} picked", served_lines - unfinished, result.lines_picked)};
   for (size_t r = 0; r < by_robot.size(); ++r) {
     auto& list = by_robot[r];
-    std::sort(list.begin(), list.end(), [](auto* a, auto* b) { return a->arrival < b->arrival; });
+    // By start, then end: a zero-length visit sharing its start with the next
+    // one must come first, or the longer one would seem to overlap it.
+    std::sort(list.begin(), list.end(), [](auto* a, auto* b) {
+      return std::pair(a->arrival, a->service_end) < std::pair(b->arrival, b->service_end);
+    });
+    // Intervals are half-open [start, end): touching ones do not overlap.
     for (size_t i = 1; i < list.size(); ++i)
       if (list[i]->arrival < list[i - 1]->service_end)
         return Error{fmt::format("robot {} is at two stops at once (t={} ms)", r, list[i]->arrival.count())};
   }
   for (size_t p = 0; p < by_picker.size(); ++p) {
     auto& list = by_picker[p];
-    std::sort(list.begin(), list.end(), [](auto* a, auto* b) { return a->dwell_end < b->dwell_end; });
+    // Service is [dwell_end, service_end); ordered as for robots above, since a
+    // pick time that rounds to 0 ms gives a zero-length service.
+    std::sort(list.begin(), list.end(), [](auto* a, auto* b) {
+      return std::pair(a->dwell_end, a->service_end) < std::pair(b->dwell_end, b->service_end);
+    });
     for (size_t i = 1; i < list.size(); ++i)
       if (list[i]->dwell_end < list[i - 1]->service_end)
         return Error{fmt::format("picker {} serves two robots at once (t={} ms)", p, list[i]->dwell_end.count())};

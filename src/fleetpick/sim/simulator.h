@@ -31,7 +31,11 @@ namespace fleetpick::sim {
 // by concurrent runs (compare, replications).
 class SiteModel {
  public:
-  static Result<std::unique_ptr<SiteModel>> build(const Scenario& scenario, int threads = 2);
+  // `progress`, if given, is called on this thread with the fraction of the
+  // distance matrix done (0 to 1), once per chunk of 256 sites.
+  static Result<std::unique_ptr<SiteModel>> build(
+      const Scenario& scenario, int threads = 2,
+      const std::function<void(double)>& progress = nullptr);
 
   const Warehouse& warehouse() const { return warehouse_; }
   const OccupancyGrid& grid() const { return *grid_; }

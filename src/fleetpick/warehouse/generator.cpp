@@ -15,28 +15,28 @@ namespace {
 
 Status check_positive(double value, std::string_view name) {
   if (!(value > 0) || !std::isfinite(value))
-    return Error{fmt::format("layout parameter {}: expected a number > 0, got {}", name, value)};
+    return Error{fmt::format("layout.generate.{}: expected a number > 0, got {}", name, value)};
   return {};
 }
 
 Status check_range(int value, int lo, int hi, std::string_view name, std::string_view why = "") {
   if (value < lo || value > hi)
     return Error{
-        fmt::format("layout parameter {}: expected {}..{}{}, got {}", name, lo, hi, why, value)};
+        fmt::format("layout.generate.{}: expected {}..{}{}, got {}", name, lo, hi, why, value)};
   return {};
 }
 
 Status check_params(const LayoutParams& p) {
   for (auto [value, name] :
-       {std::pair{p.bay_width_m, "bay_width_m"}, std::pair{p.shelf_depth_m, "shelf_depth_m"},
-        std::pair{p.aisle_width_m, "aisle_width_m"},
-        std::pair{p.front_cross_aisle_m, "front_cross_aisle_m"},
-        std::pair{p.back_cross_aisle_m, "back_cross_aisle_m"},
-        std::pair{p.middle_cross_aisle_m, "middle_cross_aisle_m"},
-        std::pair{p.fiducial_offset_m, "fiducial_offset_m"},
-        std::pair{p.station_zone_depth_m, "station_zone_depth_m"},
-        std::pair{p.station_spacing_m, "station_spacing_m"},
-        std::pair{p.charger_spacing_m, "charger_spacing_m"}}) {
+       {std::pair{p.bay_width_m, "bay_width"}, std::pair{p.shelf_depth_m, "shelf_depth"},
+        std::pair{p.aisle_width_m, "aisle_width"},
+        std::pair{p.front_cross_aisle_m, "front_cross_aisle"},
+        std::pair{p.back_cross_aisle_m, "back_cross_aisle"},
+        std::pair{p.middle_cross_aisle_m, "middle_cross_aisle_width"},
+        std::pair{p.fiducial_offset_m, "fiducial_offset"},
+        std::pair{p.station_zone_depth_m, "station_zone_depth"},
+        std::pair{p.station_spacing_m, "station_spacing"},
+        std::pair{p.charger_spacing_m, "charger_spacing"}}) {
     if (auto s = check_positive(value, name); !s) return s;
   }
   if (auto s = check_range(p.aisles, 1, 99, "aisles", " (bin codes have a 2-digit aisle)"); !s)
@@ -53,7 +53,7 @@ Status check_params(const LayoutParams& p) {
     return s;
   if (p.fiducial_offset_m >= p.aisle_width_m / 2)
     return Error{fmt::format(
-        "layout parameter fiducial_offset_m: expected less than half the aisle width ({}), got {}",
+        "layout.generate.fiducial_offset: expected less than half the aisle width ({}), got {}",
         p.aisle_width_m / 2, p.fiducial_offset_m)};
   if (auto s = check_range(p.induction_stations, 0, 300, "induction_stations"); !s) return s;
   if (auto s = check_range(p.packing_stations, 0, 300, "packing_stations"); !s) return s;
@@ -139,14 +139,14 @@ Result<Warehouse> generate_layout(const LayoutParams& p) {
         fmt::format("{}-{}", to_string(s.kind), ++counter[static_cast<int>(s.kind)]);
     if (!w.bounds.contains_strictly(s.at))
       return Error{
-          fmt::format("layout parameters: station {} at ({}, {}) is outside the site "
+          fmt::format("layout.generate: station {} at ({}, {}) is outside the site "
                       "({} x {} m); move it or use fewer stations",
                       name, s.at.x, s.at.y, width, height)};
     for (const auto* list : {&w.shelves, &w.obstacles}) {
       for (const Rect& r : *list)
         if (r.contains(s.at))
           return Error{
-              fmt::format("layout parameters: station {} at ({}, {}) is inside a shelf "
+              fmt::format("layout.generate: station {} at ({}, {}) is inside a shelf "
                           "or station desk [{}, {}, {}, {}]",
                           name, s.at.x, s.at.y, r.min_x, r.min_y, r.max_x, r.max_y)};
     }
@@ -201,18 +201,18 @@ Result<std::vector<double>> popularity_weights(const SlottingParams& p, size_t n
   std::vector<double> w(n);
   if (p.popularity == PopularityModel::kZipf) {
     if (!(p.zipf_exponent >= 0) || !std::isfinite(p.zipf_exponent))
-      return Error{fmt::format("slotting parameter zipf_exponent: expected a number >= 0, got {}",
+      return Error{fmt::format("layout.slotting.zipf_exponent: expected a number >= 0, got {}",
                                p.zipf_exponent)};
     for (size_t r = 0; r < n; ++r) w[r] = std::pow(static_cast<double>(r + 1), -p.zipf_exponent);
   } else {
     if (p.abc_classes.empty())
-      return Error{"slotting parameter abc_classes: expected at least one class"};
+      return Error{"layout.slotting.abc_classes: expected at least one class"};
     double sku_sum = 0, demand_sum = 0;
     for (size_t c = 0; c < p.abc_classes.size(); ++c) {
       const AbcClass& k = p.abc_classes[c];
       if (!(k.sku_share > 0) || !(k.demand_share >= 0))
         return Error{
-            fmt::format("slotting parameter abc_classes[{}]: expected sku_share > 0 and "
+            fmt::format("layout.slotting.abc_classes[{}]: expected sku_share > 0 and "
                         "demand_share >= 0, got {} and {}",
                         c, k.sku_share, k.demand_share)};
       sku_sum += k.sku_share;
@@ -220,7 +220,7 @@ Result<std::vector<double>> popularity_weights(const SlottingParams& p, size_t n
     }
     if (std::abs(sku_sum - 1) > 1e-6 || std::abs(demand_sum - 1) > 1e-6)
       return Error{
-          fmt::format("slotting parameter abc_classes: sku_share and demand_share must "
+          fmt::format("layout.slotting.abc_classes: sku_share and demand_share must "
                       "each sum to 1, got {} and {}",
                       sku_sum, demand_sum)};
     // Class c takes the next round(share * n) ranks; the last takes the rest.
@@ -248,13 +248,13 @@ Status generate_slotting(Warehouse& w, const SlottingParams& p) {
   const size_t bins = w.bins.size();
   const size_t n = p.sku_count.value_or(std::max<size_t>(1, bins * 8 / 10));
   if (bins == 0) return Error{"slotting: the bin table is empty"};
-  if (n == 0) return Error{"slotting parameter sku_count: expected at least 1"};
+  if (n == 0) return Error{"layout.slotting.sku_count: expected at least 1"};
   if (n > bins)
     return Error{fmt::format(
-        "slotting parameter sku_count: {} SKUs do not fit {} bins (one SKU per bin)", n, bins)};
+        "layout.slotting.sku_count: {} SKUs do not fit {} bins (one SKU per bin)", n, bins)};
   if (p.min_quantity < 1 || p.max_quantity < p.min_quantity)
     return Error{
-        fmt::format("slotting parameters min_quantity/max_quantity: expected 1 <= min <= "
+        fmt::format("layout.slotting.min_quantity, max_quantity: expected 1 <= min <= "
                     "max, got {} and {}",
                     p.min_quantity, p.max_quantity)};
   auto weights = popularity_weights(p, n);

@@ -1,13 +1,17 @@
 #include "fleetpick/warehouse/ros_map.h"
 
 #include <fmt/format.h>
+#include <png.h>
 
 #include <cmath>
+#include <csetjmp>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 
+#include "fleetpick/config/yaml.h"
 #include "fleetpick/core/csv.h"
 #include "fleetpick/warehouse/tables.h"
-#include "fleetpick/config/yaml.h"
 
 namespace fleetpick {
 
@@ -54,6 +58,130 @@ std::optional<long> parse_long(std::string_view s) {
   return v;
 }
 
+// Refuses an empty image or one over kMaxImagePixels, from the header alone.
+Status check_image_size(int64_t width, int64_t height, std::string_view source,
+                        std::string_view header) {
+  if (width < 1 || height < 1)
+    return Error{fmt::format("{}: {}: image size {} x {}: expected at least 1 x 1 pixel", source,
+                             header, width, height)};
+  if (width * height > kMaxImagePixels)
+    return Error{fmt::format(
+        "{}: {}: image size {} x {} = {} pixels is over the limit of {} ({} megapixels)", source,
+        header, width, height, width * height, kMaxImagePixels, kMaxImagePixels / 1'000'000)};
+  return {};
+}
+
+constexpr unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+
+bool has_png_signature(std::string_view bytes) {
+  return bytes.size() >= sizeof kPngSignature &&
+         std::memcmp(bytes.data(), kPngSignature, sizeof kPngSignature) == 0;
+}
+
+// Deflate cannot expand data by more than 1032:1, so a PNG of n bytes holds
+// at most about 1032 n bytes of filtered rows; a header declaring more is a
+// truncated or forged file, refused before its buffer is allocated.
+constexpr uint64_t kMaxDeflateRatio = 1032;
+
+// What the libpng callbacks share with parse_png. A libpng error longjmps
+// out of them, so everything a longjmp can skip over holds plain data only;
+// the pixel and row buffers live in the caller, outside the setjmp frame.
+struct PngState {
+  std::string_view bytes;
+  size_t pos = 0;
+  char libpng_message[200] = {};
+  char libpng_warning[200] = {};  // the first one: it often says why an error followed
+  // Our own refusals, formatted after libpng has let go.
+  enum class Refusal {
+    kNone,
+    kPalette,
+    kGreyDepth,
+    kSize,
+    kTooBigForFile
+  } refusal = Refusal::kNone;
+  uint32_t width = 0, height = 0;
+  int bit_depth = 0;
+  MapImage* image = nullptr;
+  std::vector<png_bytep>* rows = nullptr;
+};
+
+[[noreturn]] void on_png_error(png_structp png, png_const_charp message) {
+  auto* st = static_cast<PngState*>(png_get_error_ptr(png));
+  std::snprintf(st->libpng_message, sizeof st->libpng_message, "%s", message);
+  png_longjmp(png, 1);
+}
+
+// Warnings (a bad CRC on an ancillary chunk, an unknown chunk, ...) mean libpng
+// skipped something map_server ignores as well: not fatal and not printed, but
+// kept, since libpng also warns with the detail of an error it raises next
+// ("Image width is zero in IHDR", then "Invalid IHDR data").
+void on_png_warning(png_structp png, png_const_charp message) {
+  auto* st = static_cast<PngState*>(png_get_error_ptr(png));
+  if (st->libpng_warning[0] == '\0')
+    std::snprintf(st->libpng_warning, sizeof st->libpng_warning, "%s", message);
+}
+
+void on_png_read(png_structp png, png_bytep out, size_t n) {
+  auto* st = static_cast<PngState*>(png_get_io_ptr(png));
+  if (n > st->bytes.size() - st->pos) png_error(png, "truncated file: unexpected end of data");
+  std::memcpy(out, st->bytes.data() + st->pos, n);
+  st->pos += n;
+}
+
+// The decoding proper. libpng may longjmp out of any png_* call here: no local
+// with a destructor may be alive across one.
+bool decode_png_body(png_structp png, png_infop info, PngState* st) {
+  png_read_info(png, info);
+  st->width = png_get_image_width(png, info);
+  st->height = png_get_image_height(png, info);
+  st->bit_depth = png_get_bit_depth(png, info);
+  const int colour_type = png_get_color_type(png, info);
+  if (colour_type == PNG_COLOR_TYPE_PALETTE) {
+    st->refusal = PngState::Refusal::kPalette;
+    return false;
+  }
+  if (colour_type == PNG_COLOR_TYPE_GRAY && st->bit_depth < 8) {
+    st->refusal = PngState::Refusal::kGreyDepth;
+    return false;
+  }
+  if (!check_image_size(st->width, st->height, "", "").ok()) {
+    st->refusal = PngState::Refusal::kSize;
+    return false;
+  }
+  // Before png_read_update_info, which allocates row buffers for the
+  // declared width (a forged 268M x 1 RGBA16 header asked for 2 GB there).
+  const uint64_t filtered =
+      uint64_t{st->height} *
+      (uint64_t{st->width} * png_get_channels(png, info) * (st->bit_depth / 8) + 1);
+  if (filtered > kMaxDeflateRatio * st->bytes.size()) {
+    st->refusal = PngState::Refusal::kTooBigForFile;
+    return false;
+  }
+  if (st->bit_depth == 16) png_set_strip_16(png);
+  png_set_interlace_handling(png);
+  png_read_update_info(png, info);
+  const int channels = png_get_channels(png, info);
+  const size_t row_bytes = png_get_rowbytes(png, info);
+  if (channels < 1 || channels > 4 || row_bytes != size_t{st->width} * channels)
+    png_error(png, "unexpected row layout after decoding");
+  st->image->width = static_cast<int>(st->width);
+  st->image->height = static_cast<int>(st->height);
+  st->image->channels = channels;
+  st->image->pixels.resize(row_bytes * st->height);
+  st->rows->resize(st->height);
+  for (uint32_t y = 0; y < st->height; ++y)
+    (*st->rows)[y] = st->image->pixels.data() + row_bytes * y;
+  png_read_image(png, st->rows->data());
+  png_read_end(png, nullptr);
+  return true;
+}
+
+// The setjmp frame: no locals at all, so a longjmp back here skips nothing.
+bool decode_png_guarded(png_structp png, png_infop info, PngState* st) {
+  if (setjmp(png_jmpbuf(png))) return false;
+  return decode_png_body(png, info, st);
+}
+
 }  // namespace
 
 Result<PgmImage> parse_pgm(std::string_view bytes, std::string_view source) {
@@ -76,9 +204,7 @@ Result<PgmImage> parse_pgm(std::string_view bytes, std::string_view source) {
                                source, names[i], t.empty() ? "end of file" : std::string(t))};
     v[i] = *n;
   }
-  if (v[0] < 1 || v[1] < 1 || v[0] > 100000 || v[1] > 100000)
-    return Error{fmt::format("{}: PGM header: image size {} x {} out of range (1..100000)", source,
-                             v[0], v[1])};
+  if (auto s = check_image_size(v[0], v[1], source, "PGM header"); !s) return s.error();
   if (v[2] < 1 || v[2] > 255)
     return Error{fmt::format("{}: PGM header: maxval {} not supported; expected 1..255 (8-bit)",
                              source, v[2])};
@@ -110,6 +236,87 @@ std::string pgm_to_bytes(const PgmImage& image) {
       fmt::format("P5\n# CREATOR: fleetpick\n{} {}\n{}\n", image.width, image.height, image.maxval);
   out.append(image.pixels.begin(), image.pixels.end());
   return out;
+}
+
+MapImage map_image_from_pgm(const PgmImage& image) {
+  MapImage m;
+  m.width = image.width;
+  m.height = image.height;
+  m.channels = 1;
+  m.pixels = image.pixels;
+  // SDL_image (which map_server reads through) scales low-maxval images up.
+  if (image.maxval != 255) {
+    for (uint8_t& p : m.pixels) p = static_cast<uint8_t>(std::lround(p * 255.0 / image.maxval));
+  }
+  return m;
+}
+
+Result<MapImage> parse_png(std::string_view bytes, std::string_view source) {
+  if (!has_png_signature(bytes))
+    return Error{fmt::format("{}: not a PNG: the 8-byte PNG signature is missing", source)};
+  PngState st;
+  st.bytes = bytes;
+  MapImage image;
+  std::vector<png_bytep> rows;
+  st.image = &image;
+  st.rows = &rows;
+  png_structp png =
+      png_create_read_struct(PNG_LIBPNG_VER_STRING, &st, on_png_error, on_png_warning);
+  if (png == nullptr) return Error{fmt::format("{}: PNG: cannot start libpng", source)};
+  png_infop info = png_create_info_struct(png);
+  if (info == nullptr) {
+    png_destroy_read_struct(&png, nullptr, nullptr);
+    return Error{fmt::format("{}: PNG: cannot start libpng", source)};
+  }
+  // Frees libpng's state on every way out, a bad_alloc from resize included.
+  struct Release {
+    png_structp* png;
+    png_infop* info;
+    ~Release() { png_destroy_read_struct(png, info, nullptr); }
+  } release{&png, &info};
+  png_set_read_fn(png, &st, on_png_read);
+  // Our own ceiling (kMaxImagePixels) applies, with our message; libpng's
+  // default per-side limit would otherwise answer first for long thin images.
+  png_set_user_limits(png, PNG_UINT_31_MAX, PNG_UINT_31_MAX);
+  if (decode_png_guarded(png, info, &st)) return image;
+  switch (st.refusal) {
+    case PngState::Refusal::kPalette:
+      return Error{fmt::format(
+          "{}: palette (indexed-colour) PNG not supported; expected greyscale, grey+alpha, RGB "
+          "or RGBA",
+          source)};
+    case PngState::Refusal::kGreyDepth:
+      return Error{
+          fmt::format("{}: {}-bit greyscale PNG not supported; expected 8 or 16 bits per sample",
+                      source, st.bit_depth)};
+    case PngState::Refusal::kSize:
+      return check_image_size(st.width, st.height, source, "PNG header").error();
+    case PngState::Refusal::kTooBigForFile:
+      return Error{fmt::format("{}: truncated PNG: {} bytes cannot hold a {} x {} image", source,
+                               bytes.size(), st.width, st.height)};
+    case PngState::Refusal::kNone:
+      break;
+  }
+  if (st.libpng_warning[0] != '\0')
+    return Error{
+        fmt::format("{}: invalid PNG: {} ({})", source, st.libpng_message, st.libpng_warning)};
+  return Error{fmt::format("{}: invalid PNG: {}", source, st.libpng_message)};
+}
+
+Result<MapImage> decode_map_image(std::string_view bytes, std::string_view source) {
+  if (has_png_signature(bytes)) return parse_png(bytes, source);
+  if (bytes.size() >= 2 && bytes[0] == 'P' && bytes[1] >= '1' && bytes[1] <= '7') {
+    auto pgm = parse_pgm(bytes, source);
+    if (!pgm) return pgm.error();
+    return map_image_from_pgm(*pgm);
+  }
+  std::string start;
+  for (char c : bytes.substr(0, 8))
+    start += (c >= 0x20 && c < 0x7f) ? std::string(1, c)
+                                     : fmt::format("\\x{:02x}", static_cast<unsigned char>(c));
+  return Error{fmt::format(
+      "{}: unknown image format: expected a PNG or a binary PGM (P5), file starts with '{}'",
+      source, start)};
 }
 
 Result<RosMapInfo> parse_ros_map_yaml(std::string_view text, std::string_view source) {
@@ -188,31 +395,36 @@ Result<RosMapInfo> parse_ros_map_yaml(std::string_view text, std::string_view so
   return info;
 }
 
-RasterMap raster_from_pgm(const PgmImage& image, const RosMapInfo& info) {
+RasterMap raster_from_image(const MapImage& image, const RosMapInfo& info) {
   RasterMap m;
   m.resolution = info.resolution;
   m.origin = info.origin;
   m.width = image.width;
   m.height = image.height;
-  m.cells.resize(image.pixels.size());
+  m.cells.resize(static_cast<size_t>(image.width) * image.height);
+  const int ch = image.channels;
+  const bool has_alpha = ch == 2 || ch == 4;
   for (int row = 0; row < image.height; ++row) {
     const size_t src = static_cast<size_t>(image.height - 1 - row) * image.width;
     const size_t dst = static_cast<size_t>(row) * image.width;
     for (int col = 0; col < image.width; ++col) {
-      int raw = image.pixels[src + col];
-      // SDL_image (which map_server reads through) scales low-maxval images up.
-      const int v =
-          image.maxval == 255 ? raw : static_cast<int>(std::lround(raw * 255.0 / image.maxval));
+      const uint8_t* px = &image.pixels[(src + col) * ch];
+      // Grey+alpha counts as RGBA with R = G = B, as SDL_image hands it over.
+      const int colour_sum = ch <= 2 ? 3 * px[0] : px[0] + px[1] + px[2];
+      const int alpha = has_alpha ? px[ch - 1] : 255;
+      const double v = info.mode == RosMapMode::kTrinary && has_alpha ? (colour_sum + alpha) / 4.0
+                                                                      : colour_sum / 3.0;
       int8_t cell;
       if (info.mode == RosMapMode::kRaw) {
-        cell = v <= 100 ? static_cast<int8_t>(v) : int8_t{-1};
+        const int vi = static_cast<int>(v);
+        cell = vi <= 100 ? static_cast<int8_t>(vi) : int8_t{-1};
       } else {
         const double p = info.negate ? v / 255.0 : (255 - v) / 255.0;
         if (p > info.occupied_thresh) {
           cell = 100;
         } else if (p < info.free_thresh) {
           cell = 0;
-        } else if (info.mode == RosMapMode::kTrinary) {
+        } else if (info.mode == RosMapMode::kTrinary || alpha == 0) {
           cell = -1;
         } else {
           const double ratio = (p - info.free_thresh) / (info.occupied_thresh - info.free_thresh);
@@ -223,6 +435,10 @@ RasterMap raster_from_pgm(const PgmImage& image, const RosMapInfo& info) {
     }
   }
   return m;
+}
+
+RasterMap raster_from_pgm(const PgmImage& image, const RosMapInfo& info) {
+  return raster_from_image(map_image_from_pgm(image), info);
 }
 
 Rect raster_bounds(const RasterMap& raster) {
@@ -240,9 +456,9 @@ Result<RasterMap> load_ros_map(const std::string& yaml_path) {
   auto bytes = read_text_file(image.string());
   if (!bytes)
     return Error{fmt::format("{}: image '{}': {}", yaml_path, info->image, bytes.error().message)};
-  auto pgm = parse_pgm(*bytes, image.string());
-  if (!pgm) return pgm.error();
-  return raster_from_pgm(*pgm, *info);
+  auto decoded = decode_map_image(*bytes, image.string());
+  if (!decoded) return decoded.error();
+  return raster_from_image(*decoded, *info);
 }
 
 Status save_ros_map(const RasterMap& raster, const std::string& yaml_path,

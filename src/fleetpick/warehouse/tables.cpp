@@ -14,6 +14,23 @@ namespace {
 // "{}" is fmt's shortest representation that parses back to the same double.
 void append_number(std::string& out, double v) { fmt::format_to(std::back_inserter(out), "{}", v); }
 
+// Coordinates beyond 100 km (and yaw beyond +-1000 rad) are typing errors, not
+// sites: refused with the column named, like any bad number.
+constexpr double kMaxCoordinateM = 100'000;
+constexpr double kMaxYawRad = 1000;
+constexpr int64_t kMaxBinQuantity = 1'000'000'000;
+constexpr double kMaxPopularity = 1e12;
+
+Result<double> number_in(const CsvTable& csv, const CsvRow& row, size_t col, double lo, double hi,
+                         std::string_view what) {
+  auto v = csv.number(row, col);
+  if (!v) return v.error();
+  if (*v < lo || *v > hi)
+    return Error{fmt::format("{}:{}: column '{}': expected {} in {}..{}, got {}", csv.source,
+                             row.line, csv.header[col], what, lo, hi, *v)};
+  return v;
+}
+
 Result<FiducialId> fiducial_id_field(const CsvTable& csv, const CsvRow& row, size_t col) {
   auto v = csv.integer(row, col);
   if (!v) return v.error();
@@ -101,21 +118,21 @@ Result<FiducialTable> fiducials_from_csv(const CsvTable& csv) {
       return Error{fmt::format("{}:{}: duplicate fiducial id {} (first defined on line {})",
                                csv.source, row.line, id->value, it->second)};
     Pose pose;
-    auto x = csv.number(row, *x_col);
+    auto x = number_in(csv, row, *x_col, -kMaxCoordinateM, kMaxCoordinateM, "a coordinate (m)");
     if (!x) return x.error();
-    auto y = csv.number(row, *y_col);
+    auto y = number_in(csv, row, *y_col, -kMaxCoordinateM, kMaxCoordinateM, "a coordinate (m)");
     if (!y) return y.error();
     pose.x = *x;
     pose.y = *y;
     if (z_col) {
-      auto z = csv.number(row, *z_col);
+      auto z = number_in(csv, row, *z_col, -kMaxCoordinateM, kMaxCoordinateM, "a coordinate (m)");
       if (!z) return z.error();
       pose.z = *z;
     }
     if (q_present == 4) {
       double v[4];
       for (int k = 0; k < 4; ++k) {
-        auto n = csv.number(row, *q[k]);
+        auto n = number_in(csv, row, *q[k], -2, 2, "a quaternion component");
         if (!n) return n.error();
         v[k] = *n;
       }
@@ -127,7 +144,7 @@ Result<FiducialTable> fiducials_from_csv(const CsvTable& csv) {
                         csv.source, row.line, id->value, norm)};
       pose.orientation = Quaternion{v[0], v[1], v[2], v[3]};
     } else if (yaw_col) {
-      auto yaw = csv.number(row, *yaw_col);
+      auto yaw = number_in(csv, row, *yaw_col, -kMaxYawRad, kMaxYawRad, "a yaw (rad)");
       if (!yaw) return yaw.error();
       pose.orientation = quaternion_from_yaw(*yaw);
     }
@@ -231,16 +248,16 @@ Result<Slotting> slotting_from_csv(const CsvTable& csv, const BinTable& bins,
                                csv.source, row.line, sku, bin, bsrc)};
     auto qty = csv.integer(row, *qty_col);
     if (!qty) return qty.error();
-    if (*qty < 0)
-      return Error{fmt::format("{}:{}: column 'quantity': expected a count >= 0, got {}",
-                               csv.source, row.line, *qty)};
+    if (*qty < 0 || *qty > kMaxBinQuantity)
+      return Error{fmt::format("{}:{}: column 'quantity': expected a count in 0..{}, got {}",
+                               csv.source, row.line, kMaxBinQuantity, *qty)};
     double popularity = 1.0;
     if (pop_col) {
       auto p = csv.number(row, *pop_col);
       if (!p) return p.error();
-      if (*p < 0)
-        return Error{fmt::format("{}:{}: column 'popularity': expected a weight >= 0, got {}",
-                                 csv.source, row.line, *p)};
+      if (*p < 0 || *p > kMaxPopularity)
+        return Error{fmt::format("{}:{}: column 'popularity': expected a weight in 0..{}, got {}",
+                                 csv.source, row.line, kMaxPopularity, *p)};
       popularity = *p;
     }
     auto [it, inserted] = seen.emplace(sku, Seen{popularity, row.line});

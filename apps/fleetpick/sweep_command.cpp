@@ -1,0 +1,287 @@
+// `fleetpick sweep` and `fleetpick size` (docs/sweep.md): parse and check
+// every option and grid value before any run, check the output paths, run,
+// print, and write the run folder (sim/run_folder.h) and the report. Logic
+// lives in sim/sweep.h and sim/sizing.h.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+
+#include "commands.h"
+#include "fleetpick/core/csv.h"
+#include "fleetpick/report/html_report.h"
+#include "fleetpick/report/report_data.h"
+#include "fleetpick/sim/output.h"
+#include "fleetpick/sim/run_folder.h"
+#include "fleetpick/sim/sizing.h"
+#include "fleetpick/sim/sweep.h"
+#include "output_paths.h"
+#include "progress.h"
+
+namespace fleetpick::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+int fail(const Error& e) {
+  std::cerr << "error: " << e.message << "\n";
+  return 1;
+}
+
+Status check_sweep_outputs(const std::string& out_dir, const std::string& report, bool force,
+                           const InputFiles& inputs) {
+  if (!out_dir.empty()) {
+    if (auto st = check_output_folder("--out", out_dir); !st) return st;
+    for (const auto& name : sim::run_folder_file_names()) {
+      const std::string file = (std::filesystem::path(out_dir) / name).string();
+      if (!force)
+        if (auto st = check_not_an_input("--out " + out_dir, file, inputs); !st) return st;
+      if (!report.empty())
+        if (auto st = check_distinct_outputs("--report", report, "--out", file); !st) return st;
+    }
+  }
+  if (!report.empty()) {
+    if (auto st = check_output_file("--report", report); !st) return st;
+    if (!force)
+      if (auto st = check_not_an_input("--report", report, inputs); !st) return st;
+  }
+  return {};
+}
+
+}  // namespace
+
+void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
+  auto* cmd = app.add_subcommand(
+      "sweep",
+      "Run a grid of scenario values with replications; response curves and the best point");
+  struct Options {
+    std::string scenario_file;
+    std::vector<std::string> sets, grids;
+    int replications = 5;
+    int threads = 2;
+    std::string objective = "units_per_hour";
+    std::string out, report;
+    bool force = false;
+  };
+  auto o = std::make_shared<Options>();
+  cmd->add_option("--scenario", o->scenario_file,
+                  "Scenario YAML (default: the embedded default scenario)");
+  cmd->add_option("--set", o->sets, "Override a scenario key at every point (repeatable)");
+  cmd->add_option("--grid", o->grids,
+                  "A swept key and its values: key=v1,v2,... (repeatable: cartesian product)")
+      ->required();
+  cmd->add_option("--replications,-n", o->replications,
+                  "Replications per point (common random numbers)")
+      ->check(CLI::Range(1, 1000));
+  cmd->add_option("--threads", o->threads, "Worker threads (results do not depend on it)")
+      ->check(CLI::Range(1, 64));
+  cmd->add_option("--objective", o->objective,
+                  "KPI[:max|min] that picks the best point (default units_per_hour)");
+  cmd->add_option("--out", o->out,
+                  "Write sweep.csv, sweep.json and manifest.json here (docs/sweep.md)");
+  cmd->add_option("--report", o->report, "Write a self-contained HTML report with response curves");
+  cmd->add_flag("--force", o->force, "Allow an output to overwrite an input file");
+  cmd->callback([o, &exit_code] {
+    std::vector<sim::GridAxis> axes;
+    for (const auto& g : o->grids) {
+      auto axis = sim::parse_grid(g);
+      if (!axis) {
+        exit_code.value = fail(axis.error());
+        return;
+      }
+      axes.push_back(std::move(axis).value());
+    }
+    auto objective = sim::parse_objective(o->objective);
+    if (!objective) {
+      exit_code.value = fail(objective.error());
+      return;
+    }
+    auto base = sim::resolve_scenario(o->scenario_file, o->sets);
+    if (!base) {
+      exit_code.value = fail(base.error());
+      return;
+    }
+    auto points = sim::expand_grid(o->scenario_file, o->sets, axes);
+    if (!points) {
+      exit_code.value = fail(points.error());
+      return;
+    }
+    InputFiles inputs = scenario_inputs(o->scenario_file, *base);
+    for (const auto& p : *points) {
+      InputFiles more = scenario_inputs("", p.scenario);
+      inputs.insert(inputs.end(), more.begin(), more.end());
+    }
+    if (auto st = check_sweep_outputs(o->out, o->report, o->force, inputs); !st) {
+      exit_code.value = fail(st.error());
+      return;
+    }
+    const size_t n_points = points->size();
+    const auto start = Clock::now();
+    Result<sim::SweepResult> result = Error{"not run"};
+    {
+      const size_t total = n_points * static_cast<size_t>(o->replications);
+      Progress progress("sweeping", [total](double f) {
+        return fmt::format("{} of {} runs", std::llround(f * static_cast<double>(total)), total);
+      });
+      result =
+          sim::run_sweep(axes, std::move(points).value(), o->replications, o->threads, *objective,
+                         [&progress](size_t done, size_t total) {
+                           progress.update(static_cast<double>(done) / static_cast<double>(total));
+                         });
+    }
+    const auto elapsed = Clock::now() - start;
+    if (!result) {
+      exit_code.value = fail(result.error());
+      return;
+    }
+    std::cout << sim::sweep_table(*result);
+    std::cout << fmt::format("\n  {} sites built, {} runs in {} on {} threads\n",
+                             result->site_builds, n_points * static_cast<size_t>(o->replications),
+                             format_wall_time(elapsed), o->threads);
+    const auto data = report::sweep_report_data(*base, *result);
+    if (!o->out.empty()) {
+      nlohmann::ordered_json grid = nlohmann::ordered_json::array();
+      for (const auto& a : result->axes) grid.push_back({{"key", a.key}, {"values", a.values}});
+      const sim::RunIdentity identity{
+          "sweep",
+          sim::scenario_sha256(*base),
+          {{"replications", o->replications}, {"grid", grid}, {"objective", o->objective}}};
+      if (auto st = sim::write_run_folder(
+              o->out, identity,
+              {{"sweep.csv", sim::sweep_csv(*result)}, {"sweep.json", data.dump(2) + "\n"}});
+          !st) {
+        exit_code.value = fail(st.error());
+        return;
+      }
+    }
+    if (!o->report.empty()) {
+      if (auto st = write_text_file(o->report, render_html_report(data)); !st) {
+        exit_code.value = fail(st.error());
+        return;
+      }
+    }
+  });
+}
+
+void add_size_command(CLI::App& app, ExitCode& exit_code) {
+  auto* cmd = app.add_subcommand(
+      "size",
+      "Find the cheapest robots + pickers mix that meets every --target with 95 % confidence");
+  struct Options {
+    std::string scenario_file;
+    std::vector<std::string> sets, targets, costs;
+    std::string robots, pickers;
+    int replications = 5;
+    int threads = 2;
+  };
+  auto o = std::make_shared<Options>();
+  cmd->add_option("--scenario", o->scenario_file,
+                  "Scenario YAML (default: the embedded default scenario)");
+  cmd->add_option("--set", o->sets, "Override a scenario key (repeatable)");
+  cmd->add_option("--target", o->targets,
+                  "KPI>=value or KPI<=value, e.g. units_per_hour>=3000 (repeatable)")
+      ->required();
+  cmd->add_option("--cost", o->costs,
+                  "robot_hour=COST and picker_hour=COST (cost per hour of each)");
+  cmd->add_option("--robots", o->robots,
+                  "Robot counts to search, lo..hi (default 1..2x the scenario's)");
+  cmd->add_option("--pickers", o->pickers,
+                  "Picker counts to search, lo..hi (default 1..2x the scenario's)");
+  cmd->add_option("--replications,-n", o->replications,
+                  "Replications per mix (at least 2, for the CI)")
+      ->check(CLI::Range(2, 1000));
+  cmd->add_option("--threads", o->threads, "Worker threads (results do not depend on it)")
+      ->check(CLI::Range(1, 64));
+  cmd->callback([o, &exit_code] {
+    sim::SizingRequest request;
+    request.replications = o->replications;
+    request.threads = o->threads;
+    for (const auto& t : o->targets) {
+      auto target = sim::parse_target(t);
+      if (!target) {
+        exit_code.value = fail(target.error());
+        return;
+      }
+      request.targets.push_back(*target);
+    }
+    request.costs = {1.0, 1.0};
+    for (const auto& c : o->costs) {
+      if (auto st = sim::parse_cost(c, request.costs); !st) {
+        exit_code.value = fail(st.error());
+        return;
+      }
+    }
+    auto scenario = sim::resolve_scenario(o->scenario_file, o->sets);
+    if (!scenario) {
+      exit_code.value = fail(scenario.error());
+      return;
+    }
+    auto robots = o->robots.empty()
+                      ? Result<sim::CountRange>(sim::CountRange{1, 2 * scenario->robots.count})
+                      : sim::parse_count_range(o->robots, "--robots", 1);
+    auto pickers = o->pickers.empty()
+                       ? Result<sim::CountRange>(sim::CountRange{1, 2 * scenario->pickers.count})
+                       : sim::parse_count_range(o->pickers, "--pickers", 0);
+    if (!robots || !pickers) {
+      exit_code.value = fail(!robots ? robots.error() : pickers.error());
+      return;
+    }
+    request.robots = *robots;
+    request.pickers = *pickers;
+    Progress building("building site");
+    auto site =
+        sim::SiteModel::build(*scenario, o->threads, [&building](double f) { building.update(f); });
+    if (!site) {
+      exit_code.value = fail(site.error());
+      return;
+    }
+    std::cout << fmt::format(
+        "sizing: robots {}..{}, pickers {}..{}, {} replications per mix, cost {}/robot-hour + "
+        "{}/picker-hour\n",
+        request.robots.lo, request.robots.hi, request.pickers.lo, request.pickers.hi,
+        request.replications, request.costs.robot_hour, request.costs.picker_hour);
+    const auto start = Clock::now();
+    size_t step = 0;
+    auto result = sim::size_fleet(*scenario, **site, request, [&](const sim::MixEvaluation& m) {
+      std::cout << fmt::format("step {:>3}  {}\n", ++step, sim::format_mix(m, request.targets))
+                << std::flush;
+    });
+    if (!result) {
+      exit_code.value = fail(result.error());
+      return;
+    }
+    const auto elapsed = Clock::now() - start;
+    if (!result->best) {
+      std::cout << fmt::format("\n  {} mixes evaluated, {} runs in {}\n", result->steps.size(),
+                               result->runs, format_wall_time(elapsed));
+      exit_code.value =
+          fail(Error{fmt::format("no mix meets the targets within robots {}..{} and pickers {}..{} "
+                                 "(with {} replications at 95 % "
+                                 "confidence)",
+                                 request.robots.lo, request.robots.hi, request.pickers.lo,
+                                 request.pickers.hi, request.replications)});
+      return;
+    }
+    const auto& best = *result->best;
+    const auto& confirm = *result->confirmation;
+    const size_t full_grid = static_cast<size_t>(request.robots.hi - request.robots.lo + 1) *
+                             static_cast<size_t>(request.pickers.hi - request.pickers.lo + 1);
+    std::cout << fmt::format("\ncheapest mix: robots {}, pickers {}, cost {:.6g}/h\n", best.robots,
+                             best.pickers, best.cost_per_hour);
+    std::cout << fmt::format("confirming run (fresh replications {}..{}):\n  {}\n",
+                             request.replications, 2 * request.replications - 1,
+                             sim::format_mix(confirm, request.targets));
+    std::cout << fmt::format(
+        "\n  {} mixes evaluated of {} in the full grid, {} runs in {} on {} threads\n",
+        result->steps.size(), full_grid, result->runs, format_wall_time(elapsed), o->threads);
+    if (!confirm.pass) {
+      exit_code.value =
+          fail(Error{"the confirming run does not meet every target: the mix is marginal; try more "
+                     "replications (-n)"});
+    }
+  });
+}
+
+}  // namespace fleetpick::cli

@@ -1,0 +1,2 @@
+robots: &r {count: 3}
+pickers: *r

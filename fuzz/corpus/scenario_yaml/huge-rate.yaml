@@ -1,0 +1,2 @@
+orders:
+  rate_per_hour: 1e12

@@ -1,0 +1,2 @@
+robots:
+  speed: 1e-300

@@ -1,0 +1,2 @@
+induction:
+  lanes: 0

@@ -1,0 +1,2 @@
+pickers:
+  zones: 4294967296

@@ -1,0 +1,237 @@
+#include "fleetpick/sim/sizing.h"
+
+#include <fmt/format.h>
+
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include "fleetpick/sim/stats.h"
+#include "fleetpick/sim/sweep.h"
+
+namespace fleetpick::sim {
+namespace {
+
+std::optional<double> parse_number(const std::string& s) {
+  if (s.empty()) return std::nullopt;
+  char* end = nullptr;
+  const double d = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size() || !std::isfinite(d)) return std::nullopt;
+  return d;
+}
+
+std::optional<int> parse_int(std::string_view s) {
+  int v = 0;
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || ptr != s.data() + s.size()) return std::nullopt;
+  return v;
+}
+
+double mix_cost(const Costs& c, int robots, int pickers) {
+  return robots * c.robot_hour + pickers * c.picker_hour;
+}
+
+}  // namespace
+
+Result<Target> parse_target(const std::string& text) {
+  Target t;
+  t.text = text;
+  size_t op = text.find(">=");
+  if (op != std::string::npos) {
+    t.at_least = true;
+  } else if ((op = text.find("<=")) != std::string::npos) {
+    t.at_least = false;
+  } else {
+    return Error{fmt::format(
+        "--target {}: expected KPI>=value or KPI<=value (e.g. units_per_hour>=3000)", text)};
+  }
+  const std::string key = text.substr(0, op);
+  const std::string value = text.substr(op + 2);
+  const auto& defs = kpi_definitions();
+  bool found = false;
+  for (size_t i = 0; i < defs.size(); ++i) {
+    if (defs[i].key == key) {
+      t.kpi = i;
+      found = true;
+    }
+  }
+  if (!found)
+    return Error{fmt::format("--target {}: unknown KPI '{}' (expected one of {})", text, key,
+                             kpi_key_list())};
+  const KpiDef& def = defs[t.kpi];
+  if (def.unit == "s") {
+    auto d = parse_duration(value);
+    if (!d)
+      return Error{fmt::format(
+          "--target {}: {} is a time: expected a duration such as 10min, 90s or 600, got '{}'",
+          text, key, value)};
+    t.threshold = to_seconds(*d);
+  } else {
+    auto n = parse_number(value);
+    if (!n)
+      return Error{fmt::format("--target {}: expected a number in {} after the operator, got '{}'",
+                               text, def.unit.empty() ? "the KPI's unit" : def.unit, value)};
+    t.threshold = *n;
+  }
+  return t;
+}
+
+Status parse_cost(const std::string& text, Costs& costs) {
+  const size_t eq = text.find('=');
+  const std::string key = eq == std::string::npos ? text : text.substr(0, eq);
+  double* field = key == "robot_hour"    ? &costs.robot_hour
+                  : key == "picker_hour" ? &costs.picker_hour
+                                         : nullptr;
+  if (eq == std::string::npos || field == nullptr)
+    return Error{fmt::format("--cost {}: expected robot_hour=COST or picker_hour=COST", text)};
+  auto v = parse_number(text.substr(eq + 1));
+  if (!v || *v < 0)
+    return Error{fmt::format("--cost {}: expected a cost per hour >= 0, got '{}'", text,
+                             text.substr(eq + 1))};
+  *field = *v;
+  return {};
+}
+
+Result<CountRange> parse_count_range(const std::string& text, const std::string& flag,
+                                     int min_value) {
+  const size_t dots = text.find("..");
+  std::optional<int> lo, hi;
+  if (dots == std::string::npos) {
+    lo = hi = parse_int(text);
+  } else {
+    lo = parse_int(std::string_view(text).substr(0, dots));
+    hi = parse_int(std::string_view(text).substr(dots + 2));
+  }
+  if (!lo || !hi || *lo < min_value || *hi < *lo || *hi > 100'000)
+    return Error{fmt::format("{} {}: expected lo..hi with {} <= lo <= hi <= 100000 (e.g. 10..80)",
+                             flag, text, min_value)};
+  return CountRange{*lo, *hi};
+}
+
+std::vector<TargetCheck> check_targets(const std::vector<Target>& targets,
+                                       const std::vector<Kpis>& replications) {
+  std::vector<TargetCheck> checks;
+  for (const auto& t : targets) {
+    std::vector<double> values;
+    for (const auto& r : replications) values.push_back(r.values[t.kpi]);
+    const SampleStats s = sample_stats(values);
+    TargetCheck c;
+    c.value = mean_ci(values);
+    const double margin = t95(s.n > 0 ? s.n - 1 : 0) * s.standard_error();
+    c.bound = t.at_least ? s.mean - margin : s.mean + margin;
+    c.pass =
+        std::isfinite(c.bound) && (t.at_least ? c.bound >= t.threshold : c.bound <= t.threshold);
+    checks.push_back(c);
+  }
+  return checks;
+}
+
+Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
+                                const SizingRequest& request, const SizingStepFn& on_step) {
+  SizingResult out;
+  std::vector<uint32_t> reps, fresh;
+  for (int r = 0; r < request.replications; ++r) {
+    reps.push_back(static_cast<uint32_t>(r));
+    fresh.push_back(static_cast<uint32_t>(request.replications + r));
+  }
+  std::map<std::pair<int, int>, MixEvaluation> cache;
+  auto run_mix = [&](int robots, int pickers,
+                     const std::vector<uint32_t>& indices) -> Result<MixEvaluation> {
+    Scenario s = scenario;
+    s.robots.count = robots;
+    s.pickers.count = pickers;
+    if (auto st = validate_scenario(s); !st)
+      return Error{fmt::format("robots {}, pickers {}: {}", robots, pickers, st.error().message)};
+    auto kpis = run_replications({s}, site, indices, request.threads);
+    if (!kpis)
+      return Error{fmt::format("robots {}, pickers {}: {}", robots, pickers, kpis.error().message)};
+    out.runs += indices.size();
+    MixEvaluation m;
+    m.robots = robots;
+    m.pickers = pickers;
+    m.cost_per_hour = mix_cost(request.costs, robots, pickers);
+    m.checks = check_targets(request.targets, (*kpis)[0]);
+    m.pass = true;
+    for (const auto& c : m.checks) m.pass = m.pass && c.pass;
+    return m;
+  };
+  auto evaluate = [&](int robots, int pickers) -> Result<bool> {
+    if (auto it = cache.find({robots, pickers}); it != cache.end()) return it->second.pass;
+    auto m = run_mix(robots, pickers, reps);
+    if (!m) return m.error();
+    cache.emplace(std::make_pair(robots, pickers), *m);
+    out.steps.push_back(*m);
+    if (on_step) on_step(*m);
+    return m->pass;
+  };
+
+  const CountRange R = request.robots, P = request.pickers;
+  // The fewest pickers that can pass at all (with the most robots): below
+  // it no robot count helps, so the walk starts there.
+  auto top = evaluate(R.hi, P.hi);
+  if (!top) return top.error();
+  if (!*top) return out;
+  int p_lo = P.lo, p_hi = P.hi;
+  while (p_lo < p_hi) {
+    const int mid = p_lo + (p_hi - p_lo) / 2;
+    auto ok = evaluate(R.hi, mid);
+    if (!ok) return ok.error();
+    if (*ok) {
+      p_hi = mid;
+    } else {
+      p_lo = mid + 1;
+    }
+  }
+  double best_cost = std::numeric_limits<double>::infinity();
+  int robot_cap = R.hi;  // more pickers never need more robots
+  for (int p = p_hi; p <= P.hi; ++p) {
+    if (mix_cost(request.costs, R.lo, p) >= best_cost) break;
+    int hi = robot_cap;
+    // Cost pruning: only robot counts that would beat the best so far.
+    while (hi >= R.lo && mix_cost(request.costs, hi, p) >= best_cost) --hi;
+    if (hi < R.lo) break;
+    auto ok = evaluate(hi, p);
+    if (!ok) return ok.error();
+    if (!*ok) continue;
+    int lo = R.lo;
+    while (lo < hi) {
+      const int mid = lo + (hi - lo) / 2;
+      auto pass = evaluate(mid, p);
+      if (!pass) return pass.error();
+      if (*pass) {
+        hi = mid;
+      } else {
+        lo = mid + 1;
+      }
+    }
+    robot_cap = hi;
+    const MixEvaluation& m = cache.at({hi, p});
+    if (m.cost_per_hour < best_cost) {
+      best_cost = m.cost_per_hour;
+      out.best = m;
+    }
+  }
+  if (out.best) {
+    auto confirm = run_mix(out.best->robots, out.best->pickers, fresh);
+    if (!confirm) return confirm.error();
+    out.confirmation = *confirm;
+  }
+  return out;
+}
+
+std::string format_mix(const MixEvaluation& mix, const std::vector<Target>& targets) {
+  const auto& defs = kpi_definitions();
+  std::string out = fmt::format("robots {:>4}, pickers {:>4}:", mix.robots, mix.pickers);
+  for (size_t i = 0; i < targets.size() && i < mix.checks.size(); ++i) {
+    const auto& c = mix.checks[i];
+    out += fmt::format("  {} {:.5g} ± {:.3g} (target {} {:.5g}, one-sided 95% bound {:.5g}: {})",
+                       defs[targets[i].kpi].key, c.value.mean, c.value.ci95,
+                       targets[i].at_least ? ">=" : "<=", targets[i].threshold, c.bound,
+                       c.pass ? "pass" : "FAIL");
+  }
+  out += fmt::format("  cost {:.6g}/h  {}", mix.cost_per_hour, mix.pass ? "PASS" : "FAIL");
+  return out;
+}
+
+}  // namespace fleetpick::sim

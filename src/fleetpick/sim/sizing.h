@@ -1,0 +1,96 @@
+// Fleet sizing (`fleetpick size`, docs/sweep.md): the cheapest mix of robots
+// and pickers whose KPIs meet every target with 95 % confidence, one-sided:
+// for "KPI>=x" the lower bound mean - t(0.95, n-1) * s / sqrt(n) must be at
+// least x; for "KPI<=x" the upper bound at most x.
+//
+// Search (far fewer runs than the full grid): pickers ascending; for each,
+// a binary search for the fewest robots that pass, assuming that adding
+// robots never makes a target fail (monotonicity). The robot range searched
+// is capped by the cheapest mix found so far (cost pruning) and by the
+// answer for one picker fewer (more pickers never need more robots); the
+// walk stops at the first picker count whose cheapest mix already costs
+// more than the best. Every evaluated mix is reported as a step.
+// All mixes use replication indices 0..n-1 (common random numbers); the
+// confirming run uses fresh ones, n..2n-1.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fleetpick/sim/compare.h"
+#include "fleetpick/sim/metrics.h"
+#include "fleetpick/sim/simulator.h"
+
+namespace fleetpick::sim {
+
+struct Target {
+  size_t kpi = 0;  // index into kpi_definitions()
+  bool at_least = true;
+  double threshold = 0;  // in the KPI's unit (seconds for time KPIs)
+  std::string text;      // as given
+};
+// "KPI>=value" or "KPI<=value". Time KPIs (unit "s") take durations
+// ("10min", "90s", or bare seconds). An unknown KPI is an error listing
+// the valid keys.
+Result<Target> parse_target(const std::string& text);
+
+struct Costs {
+  double robot_hour = 0;
+  double picker_hour = 0;
+};
+// Applies one "robot_hour=C" or "picker_hour=C" (C >= 0) to costs.
+Status parse_cost(const std::string& text, Costs& costs);
+
+struct CountRange {
+  int lo = 1, hi = 1;
+};
+// "lo..hi" with 0 <= lo <= hi (or a single number); `flag` names the option.
+Result<CountRange> parse_count_range(const std::string& text, const std::string& flag,
+                                     int min_value);
+
+struct TargetCheck {
+  MeanCi value;      // two-sided 95 % CI, for display
+  double bound = 0;  // the one-sided 95 % bound that is compared
+  bool pass = false;
+};
+
+struct MixEvaluation {
+  int robots = 0, pickers = 0;
+  double cost_per_hour = 0;
+  std::vector<TargetCheck> checks;  // one per target
+  bool pass = false;
+};
+
+// The checks of `targets` on replications' KPIs.
+std::vector<TargetCheck> check_targets(const std::vector<Target>& targets,
+                                       const std::vector<Kpis>& replications);
+
+struct SizingRequest {
+  std::vector<Target> targets;
+  Costs costs;
+  CountRange robots, pickers;
+  int replications = 5;
+  int threads = 2;
+};
+
+struct SizingResult {
+  std::vector<MixEvaluation> steps;  // in evaluation order
+  std::optional<MixEvaluation> best;
+  std::optional<MixEvaluation> confirmation;  // of best, fresh replications
+  size_t runs = 0;                            // simulations, confirmation included
+};
+
+// Called with each evaluated mix, as it is evaluated.
+using SizingStepFn = std::function<void(const MixEvaluation&)>;
+
+// REQUIRES: targets non-empty, replications >= 2.
+Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
+                                const SizingRequest& request,
+                                const SizingStepFn& on_step = nullptr);
+
+// "robots 40, pickers 12: units_per_hour 3012 ± 25 (>= 3000: bound 2991, FAIL) ... cost 1234/h".
+std::string format_mix(const MixEvaluation& mix, const std::vector<Target>& targets);
+
+}  // namespace fleetpick::sim

@@ -1,0 +1,27 @@
+// Small-sample statistics shared by compare, sweep and size: Student t
+// quantiles for confidence intervals over replications. Pure.
+//
+// The tables cover 1..30 degrees of freedom; beyond that the normal quantile
+// is used (at most 2 % narrower than the exact t at 31 df).
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+namespace fleetpick::sim {
+
+// Two-sided 95 % (the 0.975 quantile). df = 0 gives 0 (no interval).
+double t975(size_t df);
+// One-sided 95 % (the 0.95 quantile). df = 0 gives 0 (no interval).
+double t95(size_t df);
+
+struct SampleStats {
+  double mean = 0;
+  double sd = 0;  // sample standard deviation (n - 1); 0 when n < 2
+  size_t n = 0;
+  double standard_error() const;
+};
+// REQUIRES nothing; an empty sample gives zeros.
+SampleStats sample_stats(const std::vector<double>& values);
+
+}  // namespace fleetpick::sim

@@ -1,0 +1,383 @@
+#include "fleetpick/sim/sweep.h"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "fleetpick/core/csv.h"
+#include "fleetpick/sim/scenario_schema.h"
+
+namespace fleetpick::sim {
+namespace {
+
+std::string trim(std::string_view s) {
+  const size_t b = s.find_first_not_of(" \t");
+  if (b == std::string_view::npos) return {};
+  const size_t e = s.find_last_not_of(" \t");
+  return std::string(s.substr(b, e - b + 1));
+}
+
+// Splits on commas outside brackets, braces and quotes.
+std::vector<std::string> split_top_level(std::string_view text) {
+  std::vector<std::string> out;
+  int depth = 0;
+  char quote = 0;
+  std::string current;
+  for (char c : text) {
+    if (quote != 0) {
+      if (c == quote) quote = 0;
+    } else if (c == '"' || c == '\'') {
+      quote = c;
+    } else if (c == '[' || c == '{') {
+      ++depth;
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    } else if (c == ',' && depth == 0) {
+      out.push_back(trim(current));
+      current.clear();
+      continue;
+    }
+    current += c;
+  }
+  out.push_back(trim(current));
+  return out;
+}
+
+std::optional<double> full_number(const std::string& s) {
+  if (s.empty()) return std::nullopt;
+  char* end = nullptr;
+  const double d = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size() || !std::isfinite(d)) return std::nullopt;
+  return d;
+}
+
+// The canonical value as a number where it has an obvious one: durations in
+// seconds, distances in metres, speeds in m/s.
+std::optional<double> numeric_value(const KeyDef& def, const std::string& text) {
+  if (auto d = full_number(text)) return d;
+  if (def.type == "duration") {
+    if (auto ms = parse_duration(text)) return to_seconds(*ms);
+    return std::nullopt;
+  }
+  for (std::string_view suffix : {"m/s", "m"}) {
+    if (text.size() > suffix.size() && text.ends_with(suffix))
+      return full_number(trim(std::string_view(text).substr(0, text.size() - suffix.size())));
+  }
+  return std::nullopt;
+}
+
+std::string canonical_text(const KeyDef& def, const Scenario& s) {
+  YAML::Emitter e;
+  e << YAML::Flow << def.write(s);
+  return e.c_str();
+}
+
+std::string number_text(double v) {
+  if (!std::isfinite(v)) return "";
+  return fmt::format("{}", v);
+}
+
+}  // namespace
+
+Result<GridAxis> parse_grid(const std::string& spec) {
+  const size_t eq = spec.find('=');
+  if (eq == std::string::npos)
+    return Error{fmt::format(
+        "--grid {}: expected key=v1,v2,... (e.g. --grid pickers.count=10,20,30)", spec)};
+  GridAxis axis;
+  axis.key = trim(std::string_view(spec).substr(0, eq));
+  if (axis.key.empty())
+    return Error{fmt::format("--grid {}: expected a scenario key before '='", spec)};
+  if (find_scenario_key(axis.key) == nullptr)
+    return Error{fmt::format("--grid {}: unknown scenario key '{}' (`fleetpick keys` lists them)",
+                             spec, axis.key)};
+  axis.values = split_top_level(std::string_view(spec).substr(eq + 1));
+  std::set<std::string> seen;
+  for (size_t i = 0; i < axis.values.size(); ++i) {
+    if (axis.values[i].empty())
+      return Error{fmt::format("--grid {}: value {} is empty, expected a value for {}", spec, i + 1,
+                               axis.key)};
+    if (!seen.insert(axis.values[i]).second)
+      return Error{fmt::format("--grid {}: value '{}' is given twice", spec, axis.values[i])};
+  }
+  return axis;
+}
+
+bool is_layout_key(const std::string& key) { return key.starts_with("layout."); }
+
+Result<std::vector<SweepPoint>> expand_grid(const std::string& scenario_file,
+                                            const std::vector<std::string>& sets,
+                                            const std::vector<GridAxis>& axes) {
+  if (axes.empty()) return Error{"--grid: expected at least one --grid key=v1,v2,..."};
+  std::set<std::string> keys;
+  std::vector<const KeyDef*> defs;
+  size_t total = 1;
+  for (const auto& axis : axes) {
+    if (!keys.insert(axis.key).second)
+      return Error{fmt::format(
+          "--grid {}: the key is swept twice; give all its values in one --grid", axis.key)};
+    const KeyDef* def = find_scenario_key(axis.key);
+    if (def == nullptr) return Error{fmt::format("--grid {}: unknown scenario key", axis.key)};
+    if (axis.values.empty())
+      return Error{fmt::format("--grid {}: expected at least one value", axis.key)};
+    defs.push_back(def);
+    total *= axis.values.size();
+    if (total > 100'000) return Error{"--grid: more than 100000 points; sweep fewer values"};
+  }
+  // Each value alone first, so that a bad value is reported as such rather
+  // than as whichever combination happens to come first.
+  for (size_t a = 0; a < axes.size(); ++a) {
+    for (const auto& v : axes[a].values) {
+      std::vector<std::string> all = sets;
+      all.push_back(axes[a].key + "=" + v);
+      auto s = resolve_scenario(scenario_file, all);
+      if (!s)
+        return Error{fmt::format("--grid {}: value '{}': {}", axes[a].key, v, s.error().message)};
+    }
+  }
+  std::vector<SweepPoint> points;
+  points.reserve(total);
+  std::vector<size_t> index(axes.size(), 0);
+  for (size_t p = 0; p < total; ++p) {
+    std::vector<std::string> all = sets;
+    std::string where;
+    for (size_t a = 0; a < axes.size(); ++a) {
+      const std::string assignment = axes[a].key + "=" + axes[a].values[index[a]];
+      all.push_back(assignment);
+      where += (a ? ", " : "") + assignment;
+    }
+    auto s = resolve_scenario(scenario_file, all);
+    if (!s) return Error{fmt::format("--grid point {}: {}", where, s.error().message)};
+    SweepPoint point;
+    point.scenario = std::move(s).value();
+    for (size_t a = 0; a < axes.size(); ++a) {
+      point.values.push_back(canonical_text(*defs[a], point.scenario));
+      point.numeric.push_back(numeric_value(*defs[a], point.values.back()));
+    }
+    points.push_back(std::move(point));
+    for (size_t a = axes.size(); a-- > 0;) {
+      if (++index[a] < axes[a].values.size()) break;
+      index[a] = 0;
+    }
+  }
+  return points;
+}
+
+std::string kpi_key_list() {
+  std::string out;
+  for (const auto& d : kpi_definitions()) out += (out.empty() ? "" : ", ") + d.key;
+  return out;
+}
+
+Result<Objective> parse_objective(const std::string& text) {
+  std::string key = text;
+  std::optional<bool> maximize;
+  if (const size_t colon = text.rfind(':'); colon != std::string::npos) {
+    key = text.substr(0, colon);
+    const std::string dir = text.substr(colon + 1);
+    if (dir == "max") {
+      maximize = true;
+    } else if (dir == "min") {
+      maximize = false;
+    } else {
+      return Error{fmt::format(
+          "--objective {}: expected KPI, KPI:max or KPI:min, got direction '{}'", text, dir)};
+    }
+  }
+  const auto& defs = kpi_definitions();
+  for (size_t i = 0; i < defs.size(); ++i) {
+    if (defs[i].key == key) return Objective{i, maximize.value_or(defs[i].higher_is_better)};
+  }
+  return Error{fmt::format("--objective {}: unknown KPI '{}' (expected one of {})", text, key,
+                           kpi_key_list())};
+}
+
+Result<std::vector<std::vector<Kpis>>> run_replications(const std::vector<Scenario>& scenarios,
+                                                        const SiteModel& site,
+                                                        const std::vector<uint32_t>& replications,
+                                                        int threads,
+                                                        const SweepProgressFn& progress) {
+  const size_t nr = replications.size();
+  const size_t jobs = scenarios.size() * nr;
+  std::vector<std::optional<Result<Kpis>>> results(jobs);
+  std::atomic<size_t> next{0};
+  std::mutex progress_mutex;
+  size_t done = 0;
+  auto worker = [&] {
+    for (size_t j = next++; j < jobs; j = next++) {
+      Scenario s = scenarios[j / nr];
+      s.output.event_log = false;
+      auto r = simulate(s, site, replications[j % nr]);
+      results[j] = r ? Result<Kpis>(compute_kpis(*r)) : Result<Kpis>(r.error());
+      if (progress) {
+        std::lock_guard lock(progress_mutex);
+        progress(++done, jobs);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  std::vector<std::vector<Kpis>> out(scenarios.size());
+  for (size_t j = 0; j < jobs; ++j) {
+    auto& r = *results[j];
+    if (!r)
+      return Error{fmt::format("replication {}: {}", replications[j % nr], r.error().message)};
+    out[j / nr].push_back(std::move(r).value());
+  }
+  return out;
+}
+
+BestPoint best_point(const std::vector<SweepPointResult>& results, const Objective& objective) {
+  std::vector<size_t> order(results.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  auto value = [&](size_t i) {
+    const double m = results[i].kpis[objective.kpi].mean;
+    return std::isfinite(m) ? (objective.maximize ? m : -m) : -HUGE_VAL;
+  };
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return value(a) > value(b); });
+  BestPoint best;
+  best.point = order.front();
+  if (order.size() < 2) return best;
+  best.runner_up = order[1];
+  const auto& a = results[best.point].replications;
+  const auto& b = results[order[1]].replications;
+  std::vector<double> diffs;
+  for (size_t r = 0; r < std::min(a.size(), b.size()); ++r)
+    diffs.push_back(a[r].values[objective.kpi] - b[r].values[objective.kpi]);
+  best.diff = mean_ci(diffs);
+  best.significant = diffs.size() >= 2 && std::abs(best.diff.mean) > best.diff.ci95;
+  return best;
+}
+
+Result<SweepResult> run_sweep(std::vector<GridAxis> axes, std::vector<SweepPoint> points,
+                              int replications, int threads, Objective objective,
+                              const SweepProgressFn& progress) {
+  SweepResult out;
+  out.replications = replications;
+  out.objective = objective;
+  // Canonical values, in the order they were given.
+  for (size_t a = 0; a < axes.size(); ++a) {
+    std::vector<std::string> values;
+    for (const auto& p : points)
+      if (std::find(values.begin(), values.end(), p.values[a]) == values.end())
+        values.push_back(p.values[a]);
+    axes[a].values = values;
+  }
+  // Points grouped by their layout values: one site per group.
+  std::map<std::string, std::vector<size_t>> groups;
+  std::vector<std::string> group_order;
+  for (size_t i = 0; i < points.size(); ++i) {
+    std::string signature;
+    for (size_t a = 0; a < axes.size(); ++a)
+      if (is_layout_key(axes[a].key)) signature += axes[a].key + "=" + points[i].values[a] + "\n";
+    if (!groups.contains(signature)) group_order.push_back(signature);
+    groups[signature].push_back(i);
+  }
+  std::vector<uint32_t> reps;
+  for (int r = 0; r < replications; ++r) reps.push_back(static_cast<uint32_t>(r));
+  out.results.resize(points.size());
+  const size_t total = points.size() * reps.size();
+  size_t done_before = 0;
+  for (const auto& signature : group_order) {
+    const auto& members = groups[signature];
+    auto site = SiteModel::build(points[members.front()].scenario, threads);
+    if (!site)
+      return Error{fmt::format("{}{}", signature.empty() ? "" : "layout " + signature,
+                               site.error().message)};
+    ++out.site_builds;
+    std::vector<Scenario> scenarios;
+    for (size_t i : members) scenarios.push_back(points[i].scenario);
+    auto kpis = run_replications(scenarios, **site, reps, threads, [&](size_t done, size_t) {
+      if (progress) progress(done_before + done, total);
+    });
+    if (!kpis)
+      return Error{fmt::format("sweep point {}: {}", members.front() + 1, kpis.error().message)};
+    for (size_t m = 0; m < members.size(); ++m)
+      out.results[members[m]].replications = std::move((*kpis)[m]);
+    done_before += members.size() * reps.size();
+  }
+  const size_t nk = kpi_definitions().size();
+  for (auto& res : out.results) {
+    for (size_t k = 0; k < nk; ++k) {
+      std::vector<double> values;
+      for (const auto& r : res.replications) values.push_back(r.values[k]);
+      res.kpis.push_back(mean_ci(values));
+    }
+  }
+  out.best = best_point(out.results, objective);
+  out.axes = std::move(axes);
+  out.points = std::move(points);
+  return out;
+}
+
+std::string sweep_csv(const SweepResult& result) {
+  const auto& defs = kpi_definitions();
+  std::string out;
+  for (const auto& axis : result.axes) out += csv_escape(axis.key) + ",";
+  out += "replication";
+  for (const auto& d : defs) {
+    out += ',';
+    out += csv_escape(d.key);
+  }
+  out += "\n";
+  for (size_t p = 0; p < result.points.size(); ++p) {
+    const auto& point = result.points[p];
+    for (size_t r = 0; r < result.results[p].replications.size(); ++r) {
+      for (size_t a = 0; a < point.values.size(); ++a)
+        out +=
+            (point.numeric[a] ? number_text(*point.numeric[a]) : csv_escape(point.values[a])) + ",";
+      out += std::to_string(r);
+      for (double v : result.results[p].replications[r].values) {
+        out += ',';
+        out += number_text(v);
+      }
+      out += "\n";
+    }
+  }
+  return out;
+}
+
+std::string sweep_table(const SweepResult& result) {
+  const auto& def = kpi_definitions()[result.objective.kpi];
+  std::string out =
+      fmt::format("{} points x {} replications (common random numbers); objective: {} ({})\n\n",
+                  result.points.size(), result.replications, def.key,
+                  result.objective.maximize ? "max" : "min");
+  size_t width = 5;
+  std::vector<std::string> labels;
+  for (const auto& p : result.points) {
+    std::string label;
+    for (size_t a = 0; a < result.axes.size(); ++a)
+      label += (a ? " " : "") + result.axes[a].key + "=" + p.values[a];
+    width = std::max(width, label.size());
+    labels.push_back(label);
+  }
+  out += fmt::format("  {:<{}}  {:>24}\n", "point", width, def.key + " (mean ± 95% CI)");
+  for (size_t i = 0; i < labels.size(); ++i) {
+    const MeanCi& m = result.results[i].kpis[result.objective.kpi];
+    out += fmt::format("{} {:<{}}  {:>24}\n", i == result.best.point ? "*" : " ", labels[i], width,
+                       fmt::format("{:.6g} ± {:.3g}", m.mean, m.ci95));
+  }
+  out += fmt::format("\nbest: {}", labels[result.best.point]);
+  if (result.best.runner_up) {
+    out += fmt::format("\n  vs runner-up {}: paired difference {:+.4g} ± {:.3g} ({})\n",
+                       labels[*result.best.runner_up], result.best.diff.mean, result.best.diff.ci95,
+                       result.best.significant ? "significant at 95 %" : "not significant at 95 %");
+  } else {
+    out += " (the only point)\n";
+  }
+  return out;
+}
+
+}  // namespace fleetpick::sim

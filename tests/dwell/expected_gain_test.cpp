@@ -1,0 +1,207 @@
+// The expected_gain rule on hand-built snapshots.
+//
+// The robot dwells at item 0 = (0, 0); candidates: item 1 at (10, 0), item 2
+// at (40, 0), driving distances 10 m and 40 m. Picker A stands at (45, 0),
+// free now, walking 1 m/s. Expected waits (Manhattan walk / speed):
+//   here: 45 s; at item 1: 35 s; at item 2: 5 s.
+// Detour = out-and-back = 2 * travel / robot speed. At 4 m/s: 5 s and 20 s,
+// gains 45 - (5 + 35) = 5 s and 45 - (20 + 5) = 20 s: skip to item 2.
+// At 1 m/s: 20 s and 80 s, gains -10 s and -40 s: keep waiting.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <variant>
+#include <vector>
+
+#include "fleetpick/dwell/policy.h"
+
+namespace fleetpick {
+namespace {
+
+struct GainScene {
+  std::vector<PolicyItem> items{PolicyItem{0, {0, 0}, 200, 0}, PolicyItem{1, {10, 0}, 200, 0},
+                                PolicyItem{2, {40, 0}, 200, 0}};
+  std::vector<Point2> robots;
+  std::vector<PickerState> picker_states{PickerState{{45, 0}, Millis{0}, 1.0}};
+  std::vector<Point2> picker_points{{45, 0}};
+  std::vector<Point2> active;
+  std::vector<double> travel{0, 10, 40};
+  double robot_speed = 4.0;
+  Millis service{10'000};
+  std::optional<Millis> eta;
+
+  DwellSnapshot snapshot(Millis dwell) const {
+    DwellSnapshot s{dwell, items, robots, picker_points, active};
+    s.picker_eta = eta;
+    s.picker_states = picker_states;
+    s.travel_m = travel;
+    s.robot_speed_mps = robot_speed;
+    s.mean_service_time = service;
+    return s;
+  }
+};
+
+DwellPolicyDef gain_def() {
+  DwellPolicyDef def;
+  def.rule = NextItemRule::kExpectedGain;
+  return def;
+}
+
+const Millis kPast{120'000};
+
+size_t chosen_of(const DwellDecision& d) {
+  const auto* skip = std::get_if<SkipTo>(&d);
+  if (skip == nullptr) {
+    ADD_FAILURE() << "kept waiting";
+    return 0;
+  }
+  return skip->chosen;
+}
+
+std::vector<RegionStats> stats_of(const DwellPolicyDef& def, const GainScene& g) {
+  std::vector<RegionStats> stats;
+  for (size_t i = 1; i < g.items.size(); ++i) {
+    stats.push_back(region_stats(g.items[i].position, def.region_radius_m,
+                                 g.items[i].region_free_area_m2, g.robots, g.picker_points,
+                                 g.active));
+  }
+  return stats;
+}
+
+TEST(ExpectedPickerWait, ManhattanWalkPlusTimeUntilFree) {
+  const std::vector<PickerState> pickers{PickerState{{3, 4}, Millis{0}, 1.0},
+                                         PickerState{{1, 0}, Millis{20'000}, 1.0}};
+  // 7 m at 1 m/s (not the 5 m straight line) vs 20 s + 1 m.
+  EXPECT_DOUBLE_EQ(expected_picker_wait_ms({0, 0}, pickers), 7'000.0);
+  EXPECT_DOUBLE_EQ(expected_picker_wait_ms({1, 0}, pickers), 6'000.0);
+  const std::vector<PickerState> fast{PickerState{{3, 4}, Millis{2'000}, 2.0}};
+  EXPECT_DOUBLE_EQ(expected_picker_wait_ms({0, 0}, fast), 5'500.0);
+}
+
+TEST(ExpectedPickerWait, PickersThatCannotWalkOnlyServeWhereTheyStand) {
+  const std::vector<PickerState> still{PickerState{{5, 5}, Millis{3'000}, 0.0}};
+  EXPECT_TRUE(std::isinf(expected_picker_wait_ms({0, 0}, still)));
+  EXPECT_DOUBLE_EQ(expected_picker_wait_ms({5, 5}, still), 3'000.0);
+  EXPECT_TRUE(std::isinf(expected_picker_wait_ms({0, 0}, {})));
+}
+
+TEST(ExpectedGain, SkipsToTheLargestGain) {
+  const GainScene g;
+  const DwellPolicyDef def = gain_def();
+  const DwellDecision d = decide(def, g.snapshot(kPast));
+  EXPECT_EQ(chosen_of(d), 2u);
+  EXPECT_EQ(decide_from_stats(def, g.snapshot(kPast), stats_of(def, g)), d);
+}
+
+TEST(ExpectedGain, RerankAllOrdersTheRestByGain) {
+  GainScene g;
+  g.items.push_back(PolicyItem{3, {25, 0}, 200, 0});  // wait 20 s, detour 12.5 s: gain 12.5 s
+  g.travel.push_back(25);
+  DwellPolicyDef def = gain_def();
+  def.resequence = Resequence::kRerankAll;
+  const DwellDecision d = decide(def, g.snapshot(kPast));
+  ASSERT_TRUE(std::holds_alternative<SkipTo>(d));
+  EXPECT_EQ(std::get<SkipTo>(d).new_sequence, (std::vector<size_t>{2, 3, 1, 0}));
+}
+
+TEST(ExpectedGain, WaitsWhenTheDetourOutweighsTheGain) {
+  GainScene g;
+  g.robot_speed = 1.0;  // detours 20 s and 80 s
+  const DwellPolicyDef def = gain_def();
+  const DwellDecision d = decide(def, g.snapshot(kPast));
+  ASSERT_TRUE(std::holds_alternative<KeepWaiting>(d));
+  EXPECT_EQ(std::get<KeepWaiting>(d).recheck_after, def.recheck_interval);
+}
+
+TEST(ExpectedGain, AZeroGainIsNoReasonToSkip) {
+  GainScene g;
+  g.robot_speed = 2.0;  // detours 10 s and 40 s: gains exactly 0 and 0
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(gain_def(), g.snapshot(kPast))));
+}
+
+TEST(ExpectedGain, RobotsQueuedAtTheCandidateCount) {
+  GainScene g;
+  // Two robots in item 2's region, one picker there: 2 * 10 s queue ahead,
+  // gain 20 - 20 = 0; item 1's gain of 5 s wins.
+  g.robots = {{40, 2}, {38, 0}};
+  EXPECT_EQ(chosen_of(decide(gain_def(), g.snapshot(kPast))), 1u);
+}
+
+TEST(ExpectedGain, ABusyPickerIsFurtherAway) {
+  GainScene g;
+  // A is busy for 100 s; B at (0, 30) is free: here 30 s, item 1 40 s, item 2 70 s.
+  g.picker_states = {PickerState{{45, 0}, Millis{100'000}, 1.0},
+                     PickerState{{0, 30}, Millis{0}, 1.0}};
+  g.picker_points = {{45, 0}, {0, 30}};
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(gain_def(), g.snapshot(kPast))));
+}
+
+TEST(ExpectedGain, APickerEnRoute) {
+  GainScene g;
+  DwellPolicyDef def = gain_def();
+  // By default the robot waits for a dispatched picker, however positive the gain.
+  g.eta = Millis{45'000};
+  EXPECT_EQ(std::get<KeepWaiting>(decide(def, g.snapshot(kPast))).recheck_after,
+            def.recheck_interval);
+  // Allowed to leave a slow picker: the ETA is the wait here (45 s): skip to 2.
+  def.skip_if_picker_en_route = true;
+  def.en_route_eta_threshold = Millis{30'000};
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 2u);
+  // A picker within the threshold is waited for.
+  g.eta = Millis{25'000};
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(def, g.snapshot(kPast))));
+  // Past the threshold but arriving soon: the gain itself says wait
+  // (12 s here < 20 s + 5 s at item 2), although picker A, 45 m away, would
+  // make staying look worse.
+  def.en_route_eta_threshold = Millis{5'000};
+  g.eta = Millis{12'000};
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(def, g.snapshot(kPast))));
+}
+
+TEST(ExpectedGain, WithoutItsInputsItNeverSkips) {
+  const DwellPolicyDef def = gain_def();
+  const auto waits = [&](const GainScene& g) {
+    const DwellDecision d = decide(def, g.snapshot(kPast));
+    return std::holds_alternative<KeepWaiting>(d) &&
+           std::get<KeepWaiting>(d).recheck_after == def.recheck_interval;
+  };
+  GainScene g;
+  g.picker_states.clear();
+  EXPECT_TRUE(waits(g));
+  g = {};
+  g.travel.pop_back();  // wrong size
+  EXPECT_TRUE(waits(g));
+  g = {};
+  g.robot_speed = 0;
+  EXPECT_TRUE(waits(g));
+  g = {};
+  g.travel[2] = std::nan("");
+  EXPECT_TRUE(waits(g));
+  g = {};
+  g.service = Millis{-1};
+  EXPECT_TRUE(waits(g));
+  // The legacy snapshot (no issue-10 fields at all).
+  g = {};
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(
+      decide(def, DwellSnapshot{kPast, g.items, g.robots, g.picker_points, g.active})));
+}
+
+TEST(ExpectedGain, NoPickerCanReachHereButOneCanReachACandidate) {
+  GainScene g;
+  g.picker_states = {PickerState{{40, 0}, Millis{0}, 0.0}};  // stands at item 2
+  EXPECT_EQ(chosen_of(decide(gain_def(), g.snapshot(kPast))), 2u);
+}
+
+TEST(ExpectedGain, TheOtherGatesStillComeFirst) {
+  GainScene g;
+  DwellPolicyDef def = gain_def();
+  EXPECT_EQ(std::get<KeepWaiting>(decide(def, g.snapshot(Millis{30'000}))).recheck_after,
+            Millis{60'000});
+  g.items[0].times_skipped = 1;
+  EXPECT_EQ(std::get<KeepWaiting>(decide(def, g.snapshot(kPast))).recheck_after, std::nullopt);
+}
+
+}  // namespace
+}  // namespace fleetpick

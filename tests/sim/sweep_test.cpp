@@ -1,0 +1,321 @@
+// Sweeps and sizing (sim/sweep.h, sim/sizing.h): grid parsing and
+// expansion, the tidy CSV, thread independence, the best point, target and
+// cost parsing, and the size search on a small, short scenario.
+#include "fleetpick/sim/sweep.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "fleetpick/core/csv.h"
+#include "fleetpick/report/html_report.h"
+#include "fleetpick/report/report_data.h"
+#include "fleetpick/sim/sizing.h"
+
+namespace fleetpick::sim {
+namespace {
+
+const std::string kSmall = std::string(FLEETPICK_SOURCE_DIR) + "/scenarios/small-site.yaml";
+const std::vector<std::string> kShort = {"shift=30min"};
+
+size_t kpi_index(const std::string& key) {
+  const auto& defs = kpi_definitions();
+  for (size_t i = 0; i < defs.size(); ++i)
+    if (defs[i].key == key) return i;
+  ADD_FAILURE() << "no KPI " << key;
+  return 0;
+}
+
+TEST(ParseGrid, SplitsValuesOutsideBrackets) {
+  auto a = parse_grid("pickers.count=2,4, 6");
+  ASSERT_TRUE(a) << a.error().message;
+  EXPECT_EQ(a->key, "pickers.count");
+  EXPECT_EQ(a->values, (std::vector<std::string>{"2", "4", "6"}));
+  auto d = parse_grid("pickers.pick_time_per_line={fixed: 5},{lognormal: [6, 3]}");
+  ASSERT_TRUE(d) << d.error().message;
+  EXPECT_EQ(d->values, (std::vector<std::string>{"{fixed: 5}", "{lognormal: [6, 3]}"}));
+}
+
+TEST(ParseGrid, RejectsMalformedSpecsNamingThem) {
+  for (const std::string bad :
+       {"pickers.count", "=1,2", "no.such.key=1,2", "pickers.count=1,,2", "pickers.count=1,1"}) {
+    auto a = parse_grid(bad);
+    ASSERT_FALSE(a) << bad;
+    EXPECT_NE(a.error().message.find("--grid " + bad), std::string::npos) << a.error().message;
+  }
+  EXPECT_NE(parse_grid("no.such.key=1").error().message.find("unknown scenario key 'no.such.key'"),
+            std::string::npos);
+}
+
+TEST(ExpandGrid, CartesianRowMajorWithCanonicalValues) {
+  auto a = parse_grid("pickers.count=2,3");
+  auto b = parse_grid("policy.max_dwell=30s,1min,90");
+  ASSERT_TRUE(a && b);
+  auto points = expand_grid(kSmall, kShort, {*a, *b});
+  ASSERT_TRUE(points) << points.error().message;
+  ASSERT_EQ(points->size(), 6u);
+  EXPECT_EQ((*points)[0].values, (std::vector<std::string>{"2", "30s"}));
+  EXPECT_EQ((*points)[1].values, (std::vector<std::string>{"2", "1min"}));
+  EXPECT_EQ((*points)[2].values, (std::vector<std::string>{"2", "90s"}));
+  EXPECT_EQ((*points)[3].values, (std::vector<std::string>{"3", "30s"}));
+  EXPECT_EQ((*points)[5].scenario.pickers.count, 3);
+  EXPECT_EQ((*points)[5].scenario.policy.max_dwell, Millis{90'000});
+  EXPECT_EQ((*points)[4].scenario.shift, Millis{30 * 60'000});  // --set applies at every point
+  ASSERT_TRUE((*points)[1].numeric[1]);
+  EXPECT_DOUBLE_EQ(*(*points)[1].numeric[1], 60.0);
+}
+
+TEST(ExpandGrid, BadValueIsReportedBeforeAnyRunNamingKeyAndValue) {
+  auto a = parse_grid("pickers.count=2,lots");
+  ASSERT_TRUE(a);
+  auto points = expand_grid(kSmall, kShort, {*a});
+  ASSERT_FALSE(points);
+  EXPECT_NE(points.error().message.find("--grid pickers.count: value 'lots'"), std::string::npos)
+      << points.error().message;
+  auto r = parse_grid("robots.count=0,5");
+  auto bad_range = expand_grid(kSmall, kShort, {*r});
+  ASSERT_FALSE(bad_range);
+  EXPECT_NE(bad_range.error().message.find("robots.count"), std::string::npos)
+      << bad_range.error().message;
+  auto twice = expand_grid(kSmall, kShort, {*a, *a});
+  ASSERT_FALSE(twice);
+  EXPECT_NE(twice.error().message.find("swept twice"), std::string::npos);
+}
+
+TEST(Objective, ParsesDirectionAndListsValidKpis) {
+  auto o = parse_objective("dwell_mean_s");
+  ASSERT_TRUE(o);
+  EXPECT_FALSE(o->maximize);  // lower is better
+  auto m = parse_objective("dwell_mean_s:max");
+  ASSERT_TRUE(m);
+  EXPECT_TRUE(m->maximize);
+  auto bad = parse_objective("speed");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("units_per_hour"), std::string::npos);
+  EXPECT_FALSE(parse_objective("units_per_hour:up"));
+}
+
+TEST(IsLayoutKey, ByPrefix) {
+  EXPECT_TRUE(is_layout_key("layout.generate.aisles"));
+  EXPECT_FALSE(is_layout_key("pickers.count"));
+}
+
+SweepResult small_sweep(int threads) {
+  auto a = parse_grid("pickers.count=2,4");
+  auto b = parse_grid("layout.generate.aisles=4,6");
+  auto points = expand_grid(kSmall, kShort, {*a, *b});
+  EXPECT_TRUE(points) << points.error().message;
+  auto r = run_sweep({*a, *b}, *points, 3, threads, *parse_objective("units_per_hour"));
+  EXPECT_TRUE(r) << r.error().message;
+  return *r;
+}
+
+TEST(RunSweep, TidyCsvAndOneSitePerLayout) {
+  const SweepResult r = small_sweep(2);
+  EXPECT_EQ(r.site_builds, 2u);  // aisles is a layout key; pickers.count is not
+  const std::string csv = sweep_csv(r);
+  auto table = parse_csv(csv, "sweep.csv");
+  ASSERT_TRUE(table) << table.error().message;
+  const auto& defs = kpi_definitions();
+  ASSERT_EQ(table->header.size(), 3 + defs.size());
+  EXPECT_EQ(table->header[0], "pickers.count");
+  EXPECT_EQ(table->header[1], "layout.generate.aisles");
+  EXPECT_EQ(table->header[2], "replication");
+  EXPECT_EQ(table->header[3], defs[0].key);
+  ASSERT_EQ(table->rows.size(), 4u * 3u);
+  std::set<std::string> combos;
+  for (const auto& row : table->rows)
+    combos.insert(row.fields[0] + "/" + row.fields[1] + "/" + row.fields[2]);
+  EXPECT_EQ(combos.size(), 12u);
+  // The CSV rows are the replications the statistics were computed from.
+  const size_t u = kpi_index("units_per_hour");
+  double sum = 0;
+  for (int rep = 0; rep < 3; ++rep)
+    sum += *table->number(table->rows[static_cast<size_t>(rep)], 3 + u);
+  EXPECT_NEAR(sum / 3, r.results[0].kpis[u].mean, 1e-6 * std::max(1.0, sum));
+}
+
+TEST(RunSweep, ByteIdenticalAtAnyThreadCount) {
+  const SweepResult one = small_sweep(1);
+  const SweepResult two = small_sweep(2);
+  EXPECT_EQ(sweep_csv(one), sweep_csv(two));
+  Scenario base = one.points[0].scenario;
+  EXPECT_EQ(report::sweep_report_data(base, one).dump(),
+            report::sweep_report_data(base, two).dump());
+}
+
+TEST(RunSweep, ReportDataValidatesAndNamesTheBestPoint) {
+  const SweepResult r = small_sweep(2);
+  const auto data = report::sweep_report_data(r.points[0].scenario, r);
+  auto st = validate_report_data(nlohmann::json::parse(data.dump()), "sweep");
+  EXPECT_TRUE(st) << st.error().message;
+  EXPECT_EQ(data["kind"], "sweep");
+  ASSERT_EQ(data["points"].size(), 4u);
+  EXPECT_EQ(data["axes"][0]["key"], "pickers.count");
+  EXPECT_EQ(data["points"][0]["kpis"]["units_per_hour"]["n"], 3);
+  const size_t u = kpi_index("units_per_hour");
+  for (size_t i = 0; i < r.results.size(); ++i)
+    EXPECT_LE(r.results[i].kpis[u].mean, r.results[r.best.point].kpis[u].mean);
+  // A broken reference is caught.
+  auto broken = nlohmann::json::parse(data.dump());
+  broken["best"]["point"] = 99;
+  auto bad = validate_report_data(broken, "sweep");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("best.point"), std::string::npos);
+}
+
+Kpis kpis_with(size_t k, double v) {
+  Kpis out;
+  out.values.assign(kpi_definitions().size(), 0.0);
+  out.values[k] = v;
+  return out;
+}
+
+SweepPointResult point_of(size_t k, std::vector<double> values) {
+  SweepPointResult p;
+  for (double v : values) p.replications.push_back(kpis_with(k, v));
+  for (size_t i = 0; i < kpi_definitions().size(); ++i) {
+    std::vector<double> col;
+    for (const auto& r : p.replications) col.push_back(r.values[i]);
+    p.kpis.push_back(mean_ci(col));
+  }
+  return p;
+}
+
+TEST(BestPoint, PairedDifferenceDecidesSignificance) {
+  const size_t u = kpi_index("units_per_hour");
+  const Objective max{u, true};
+  // Noisy across replications but consistently 1 apart: paired, significant.
+  auto paired =
+      best_point({point_of(u, {100, 200, 300, 400}), point_of(u, {101, 201, 301, 401.5})}, max);
+  EXPECT_EQ(paired.point, 1u);
+  EXPECT_EQ(paired.runner_up, 0u);
+  EXPECT_TRUE(paired.significant);
+  EXPECT_GT(paired.diff.mean, 0);
+  // Differences of changing sign: not significant.
+  auto mixed = best_point({point_of(u, {100, 200, 300}), point_of(u, {110, 190, 305})}, max);
+  EXPECT_FALSE(mixed.significant);
+  // Minimising picks the lower mean.
+  auto min = best_point({point_of(u, {5, 6}), point_of(u, {1, 2})}, Objective{u, false});
+  EXPECT_EQ(min.point, 1u);
+}
+
+TEST(Targets, ParseUnitsAndRejectUnknownKpis) {
+  auto t = parse_target("units_per_hour>=3000");
+  ASSERT_TRUE(t) << t.error().message;
+  EXPECT_TRUE(t->at_least);
+  EXPECT_DOUBLE_EQ(t->threshold, 3000);
+  auto c = parse_target("order_cycle_p95_s<=10min");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_FALSE(c->at_least);
+  EXPECT_DOUBLE_EQ(c->threshold, 600);
+  auto bad = parse_target("speed>=3");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("unknown KPI 'speed'"), std::string::npos);
+  EXPECT_NE(bad.error().message.find("units_per_hour"), std::string::npos);
+  EXPECT_FALSE(parse_target("units_per_hour=3000"));
+  EXPECT_FALSE(parse_target("units_per_hour>=lots"));
+  EXPECT_FALSE(parse_target("order_cycle_p95_s<=soon"));
+}
+
+TEST(Targets, OneSidedBound) {
+  const size_t u = kpi_index("units_per_hour");
+  Target t{u, true, 100, "units_per_hour>=100"};
+  // mean 102, sd 1, n 4: lower bound 102 - 2.353 * 0.5 = 100.82.
+  std::vector<Kpis> reps = {kpis_with(u, 101), kpis_with(u, 103), kpis_with(u, 101.5),
+                            kpis_with(u, 102.5)};
+  auto checks = check_targets({t}, reps);
+  ASSERT_EQ(checks.size(), 1u);
+  EXPECT_TRUE(checks[0].pass);
+  EXPECT_LT(checks[0].bound, 102);
+  t.threshold = 101.5;  // above the lower bound although below the mean
+  EXPECT_FALSE(check_targets({t}, reps)[0].pass);
+}
+
+TEST(Costs, ParseAndReject) {
+  Costs c;
+  ASSERT_TRUE(parse_cost("robot_hour=12.5", c));
+  ASSERT_TRUE(parse_cost("picker_hour=30", c));
+  EXPECT_DOUBLE_EQ(c.robot_hour, 12.5);
+  EXPECT_DOUBLE_EQ(c.picker_hour, 30);
+  EXPECT_FALSE(parse_cost("truck_hour=3", c));
+  EXPECT_FALSE(parse_cost("robot_hour=-1", c));
+  EXPECT_FALSE(parse_cost("robot_hour", c));
+  auto r = parse_count_range("3..9", "--robots", 1);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->lo, 3);
+  EXPECT_EQ(r->hi, 9);
+  EXPECT_FALSE(parse_count_range("9..3", "--robots", 1));
+  EXPECT_FALSE(parse_count_range("0..3", "--robots", 1));
+}
+
+struct SizingFixture : ::testing::Test {
+  void SetUp() override {
+    auto s = resolve_scenario(kSmall, kShort);
+    ASSERT_TRUE(s) << s.error().message;
+    scenario = *s;
+    auto built = SiteModel::build(scenario, 2);
+    ASSERT_TRUE(built) << built.error().message;
+    site = std::move(built).value();
+  }
+  Scenario scenario;
+  std::unique_ptr<SiteModel> site;
+};
+
+TEST_F(SizingFixture, FindsTheCheapestPassingMixWithFewerRunsThanTheGrid) {
+  SizingRequest req;
+  // Half of what the scenario's own fleet achieves: reachable.
+  auto own = run_replications({scenario}, *site, {0, 1, 2}, 2);
+  ASSERT_TRUE(own);
+  const size_t u = kpi_index("units_per_hour");
+  double mean = 0;
+  for (const auto& k : (*own)[0]) mean += k.values[u] / 3;
+  req.targets = {Target{u, true, 0.5 * mean, "units_per_hour>=half"}};
+  req.costs = {10, 30};
+  req.robots = {1, 16};
+  req.pickers = {1, 6};
+  req.replications = 3;
+  req.threads = 2;
+  auto r = size_fleet(scenario, *site, req);
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_TRUE(r->best);
+  EXPECT_TRUE(r->best->pass);
+  ASSERT_TRUE(r->confirmation);
+  EXPECT_LT(r->steps.size(), 16u * 6u / 2);
+  // Every passing step costs at least the answer: it is the cheapest seen.
+  for (const auto& s : r->steps) {
+    if (s.pass) {
+      EXPECT_GE(s.cost_per_hour, r->best->cost_per_hour);
+    }
+  }
+  // The binary search has tried one robot fewer at the chosen picker count,
+  // and it failed.
+  if (r->best->robots > req.robots.lo) {
+    bool tried = false;
+    for (const auto& s : r->steps) {
+      if (s.pickers == r->best->pickers && s.robots == r->best->robots - 1) {
+        tried = true;
+        EXPECT_FALSE(s.pass);
+      }
+    }
+    EXPECT_TRUE(tried);
+  }
+  EXPECT_EQ(r->runs, (r->steps.size() + 1) * 3);
+}
+
+TEST_F(SizingFixture, ImpossibleTargetGivesNoMix) {
+  SizingRequest req;
+  req.targets = {*parse_target("units_per_hour>=1000000")};
+  req.costs = {1, 1};
+  req.robots = {1, 8};
+  req.pickers = {1, 4};
+  req.replications = 2;
+  auto r = size_fleet(scenario, *site, req);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_FALSE(r->best);
+  EXPECT_FALSE(r->confirmation);
+  EXPECT_EQ(r->steps.size(), 1u);  // the largest mix fails: nothing smaller is tried
+}
+
+}  // namespace
+}  // namespace fleetpick::sim
