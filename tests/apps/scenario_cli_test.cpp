@@ -41,7 +41,7 @@ const Finding kFindings[] = {
     {"orders.lines_per_order={dist: geometric, mean: 1e300}",
      "orders.lines_per_order.mean: expected a mean in 1..1000"},
     {"orders.units_per_line={dist: uniform, lo: 1, hi: 9223372036854775807}",
-     "orders.units_per_line.hi: expected an integer in 1..10000"},
+     "orders.units_per_line.hi: expected an integer in 1..100000, got"},
     {"policy.radius=0", "policy.radius: expected a distance in 0.1..1000 m, got '0'"},
 };
 

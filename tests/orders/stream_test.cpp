@@ -241,19 +241,33 @@ TEST(OrderStream, Errors) {
   EXPECT_EQ(r.error().message, "order generation: the slotting table has no SKUs");
 }
 
-TEST(OrderStream, UnitsAboveTheCeilingAreAnErrorNotAHang) {
+TEST(OrderStream, DrawsAboveTheLineCeilingAreClippedNotAHang) {
   // A line of INT64_MAX units used to make the simulator's per-unit pick
-  // time loop run forever.
+  // time loop run forever; a long-tailed draw must not fail the run either.
   const Warehouse w = ten_skus();
   OrderStreamDef def;
+  def.orders_per_hour = 200;
   def.units_per_line = FixedCount{kMaxLineQuantity + 1};
   auto r = generate_orders(def, w, Millis{kHour}, 1);
-  ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error().message.find("orders.units_per_line"), std::string::npos)
-      << r.error().message;
-  EXPECT_NE(r.error().message.find("100000"), std::string::npos) << r.error().message;
-  def.units_per_line = FixedCount{kMaxLineQuantity};
-  EXPECT_TRUE(generate_orders(def, w, Millis{kHour}, 1).ok());
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  ASSERT_FALSE(r->empty());
+  for (const Order& o : *r)
+    for (const OrderLine& line : o.lines) EXPECT_EQ(line.quantity, kMaxLineQuantity);
+  def.units_per_line = GeometricCount{kMaxLineQuantity / 2.0, 1};
+  r = generate_orders(def, w, Millis{kHour}, 1);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  int64_t clipped = 0, lines = 0;
+  for (const Order& o : *r) {
+    for (const OrderLine& line : o.lines) {
+      EXPECT_GE(line.quantity, 1);
+      EXPECT_LE(line.quantity, kMaxLineQuantity);
+      clipped += line.quantity == kMaxLineQuantity;
+      ++lines;
+    }
+  }
+  // P(geometric with mean C/2 > C) = (1 - 2/C)^C, about e^-2 = 13.5 %.
+  EXPECT_GT(clipped, 0);
+  EXPECT_LT(clipped, lines / 3);
 }
 
 }  // namespace

@@ -118,7 +118,7 @@ TEST(ScenarioSchema, NumbersAndDurationsHaveCeilingsAndFloors) {
       {"orders.lines_per_order={dist: geometric, mean: 1e300}",
        "orders.lines_per_order.mean: expected a mean in 1..1000"},
       {"orders.units_per_line={dist: uniform, lo: 1, hi: 9223372036854775807}",
-       "orders.units_per_line.hi: expected an integer in 1..10000"},
+       "orders.units_per_line.hi: expected an integer in 1..100000, got"},
       {"pickers.pick_time_per_line={dist: exponential, mean: 1e9}",
        "pickers.pick_time_per_line.mean: expected a duration in 0s..1h"},
       {"layout.generate.induction_at=[1e9, 0]",

@@ -132,12 +132,9 @@ Result<std::vector<Order>> generate_orders(const OrderStreamDef& def, const Ware
       chosen.push_back(sku);
       OrderLine line;
       line.sku = skus[sku];
-      line.quantity = std::max<int64_t>(1, sample(def.units_per_line, content));
-      if (line.quantity > kMaxLineQuantity)
-        return Error{fmt::format(
-            "orders.units_per_line: order {} drew {} units for one line, above the ceiling of {}; "
-            "expected a distribution of at most {} units per line",
-            order.external_id, line.quantity, kMaxLineQuantity, kMaxLineQuantity)};
+      // Clipped to the ceiling a WMS line may have too: a long-tailed draw
+      // (geometric, Poisson) must not fail a run or loop for ages per unit.
+      line.quantity = std::clamp<int64_t>(sample(def.units_per_line, content), 1, kMaxLineQuantity);
       line.function = draw_function(def.functions, content);
       order.lines.push_back(std::move(line));
     }

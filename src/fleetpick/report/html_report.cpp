@@ -12,6 +12,7 @@
 #include <sstream>
 #include <vector>
 
+#include "fleetpick/core/safe_file.h"
 #include "fleetpick/core/text.h"
 #include "fleetpick/report/html_bundle.h"
 
@@ -696,13 +697,9 @@ std::string render_impl(const Json& report_data) {
   return page;
 }
 
+// Atomic (temporary + rename, core/safe_file.h): a reader never sees half a page.
 Status write_page(const std::string& page, const std::string& path) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return Error{fmt::format("{}: cannot write: {}", path, std::strerror(errno))};
-  out.write(page.data(), static_cast<std::streamsize>(page.size()));
-  out.close();
-  if (!out) return Error{fmt::format("{}: write failed: {}", path, std::strerror(errno))};
-  return Status::Ok();
+  return write_file_atomically(path, page);
 }
 
 }  // namespace

@@ -920,15 +920,15 @@ std::vector<KeyDef> build_schema() {
                  {{"poisson", OrderSource::kPoisson}, {"csv", OrderSource::kCsv}},
                  "`poisson` (generated) or `csv` (a WMS export)"));
   add(string_key("orders.csv", FP_FIELD(orders.csv), true,
-                 "CSV with `order_id, release_s, sku, quantity[, function, priority, due_s]`"));
+                 "CSV with `order_id, release_s, sku, quantity[, function, priority, due_s]` (docs/orders-csv.md)"));
   add(number_key("orders.rate_per_hour", FP_FIELD(orders.stream.orders_per_hour), Dim::kNone, 0,
                  1'000'000, "orders/h",
                  "base arrival rate (the orders a shift releases are also bounded, see below)"));
   add(profile_key());
   add(count_dist_key("orders.lines_per_order", FP_FIELD(orders.stream.lines_per_order), 1, 1000,
                      "lines", "lines per generated order"));
-  add(count_dist_key("orders.units_per_line", FP_FIELD(orders.stream.units_per_line), 1, 10'000,
-                     "units", "units per generated line"));
+  add(count_dist_key("orders.units_per_line", FP_FIELD(orders.stream.units_per_line), 1, 100'000,
+                     "units", "units per generated line; a draw is clipped to 1..100000 like a WMS line"));
   add(number_key("orders.functions.pick", FP_FIELD(orders.stream.functions.pick), Dim::kNone, 0,
                  1e6, "share", "weight of pick lines (claim 2)"));
   add(number_key("orders.functions.place", FP_FIELD(orders.stream.functions.place), Dim::kNone, 0,
