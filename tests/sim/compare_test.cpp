@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include "fleetpick/report/report_data.h"
 #include "sim_test_util.h"
 
@@ -10,10 +12,18 @@ namespace {
 
 TEST(Compare, StandardVariantsAreBaselineAndEverySkipRule) {
   const auto variants = standard_policy_variants(DwellPolicyDef{});
-  ASSERT_EQ(variants.size(), 8u);
+  // The baseline, then one variant per rule of the dwell module, each once.
+  ASSERT_EQ(variants.size(), 12u);
   EXPECT_EQ(variants[0].name, "baseline");
   EXPECT_FALSE(variants[0].policy.skipping_enabled);
-  for (size_t i = 1; i < variants.size(); ++i) EXPECT_TRUE(variants[i].policy.skipping_enabled);
+  std::set<NextItemRule> rules;
+  for (size_t i = 1; i < variants.size(); ++i) {
+    EXPECT_TRUE(variants[i].policy.skipping_enabled);
+    EXPECT_EQ(variants[i].name, to_string(variants[i].policy.rule));
+    EXPECT_TRUE(rules.insert(variants[i].policy.rule).second) << variants[i].name;
+  }
+  EXPECT_TRUE(rules.count(NextItemRule::kExpectedGain));
+  EXPECT_TRUE(rules.count(NextItemRule::kLiteralRatio));
 }
 
 TEST(Compare, ResultsDoNotDependOnThreadCount) {

@@ -199,3 +199,49 @@ TEST(Simulator, SkipReasonsAppearInTheEventLog) {
 
 }  // namespace
 }  // namespace fleetpick::sim
+
+namespace fleetpick::sim {
+namespace {
+
+TEST(Saturation, TheBacklogNeverRunsDryAndOnlyTakenOrdersCount) {
+  Scenario demand = simtest::small_scenario();
+  Scenario saturated = demand;
+  saturated.orders.saturation = true;
+  const SimRun d = simtest::run_scenario(demand);
+  const SimRun s = simtest::run_scenario(saturated);
+  ASSERT_TRUE(check_invariants(s.result).ok()) << check_invariants(s.result).error().message;
+  const SimResult& r = s.result;
+  // Every order in the result was taken by a robot, and released then.
+  ASSERT_FALSE(r.orders.empty());
+  int64_t lines = 0;
+  for (const OrderRecord& o : r.orders) {
+    ASSERT_TRUE(o.inducted.has_value());
+    EXPECT_EQ(o.release, *o.inducted);
+    lines += o.lines;
+  }
+  EXPECT_EQ(lines, r.lines_total);
+  EXPECT_LT(r.orders.size(), saturation_order_count(saturated));  // the pool was not exhausted
+  // No robot ever parks idle for want of work, so the maximum sustainable
+  // rate is above the demand-bound one.
+  EXPECT_EQ(r.robot_state_ms[static_cast<size_t>(RobotState::kIdle)], 0);
+  EXPECT_GT(compute_kpis(r).get("units_per_hour"), compute_kpis(d.result).get("units_per_hour"));
+  // Little's law on the window holds with the order entering when taken.
+  const double T = static_cast<double>(r.horizon.count());
+  double in_system = 0;
+  for (const auto& o : r.orders)
+    in_system += static_cast<double>((o.packed ? *o.packed : r.horizon).count() - o.release.count());
+  EXPECT_NEAR(r.order_wip_area / T, in_system / T, 1e-6 * in_system / T);
+}
+
+TEST(Saturation, NeedsGeneratedOrders) {
+  Scenario s = simtest::small_scenario();
+  s.orders.saturation = true;
+  s.orders.source = OrderSource::kCsv;
+  s.orders.csv = "orders.csv";
+  ASSERT_FALSE(validate_scenario(s).ok());
+  EXPECT_NE(validate_scenario(s).error().message.find("orders.saturation: needs orders.source poisson"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace fleetpick::sim

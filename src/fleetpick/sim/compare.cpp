@@ -25,6 +25,10 @@ std::vector<PolicyVariant> standard_policy_variants(const DwellPolicyDef& base) 
       {NextItemRule::kActiveLocations, "skip to the most active locations within R"},
       {NextItemRule::kWeighted, "skip by the weighted, normalised combination"},
       {NextItemRule::kPopulationThenRatio, "skip to the most population, ratio breaks ties"},
+      {NextItemRule::kRobotPopulation, "skip to the most robots within R (claim 4)"},
+      {NextItemRule::kOperatorPopulation, "skip to the most pickers within R (claim 4)"},
+      {NextItemRule::kLiteralRatio, "skip to the highest pickers / robots (claim 5, literal)"},
+      {NextItemRule::kExpectedGain, "skip only when the expected wait here exceeds detour + wait there"},
   };
   for (const auto& [rule, description] : rules) {
     DwellPolicyDef def = base;

@@ -352,10 +352,13 @@ Status validate_scenario(const Scenario& s) {
   if (!(f.pick + f.place + f.maintenance > 0))
     return Error{
         "orders.functions: expected pick, place and maintenance shares with a positive sum"};
+  if (s.orders.saturation && s.orders.source != OrderSource::kPoisson)
+    return Error{"orders.saturation: needs orders.source poisson (generated orders)"};
   if (s.orders.source == OrderSource::kPoisson) {
     // Orders are generated up front: bound what a run may hold in memory.
     constexpr double kMaxOrders = 2'000'000, kMaxLines = 20'000'000, kMaxUnits = 200'000'000;
-    const double orders = expected_orders(s);
+    const double orders =
+        s.orders.saturation ? static_cast<double>(saturation_order_count(s)) : expected_orders(s);
     const double lines = orders * mean_of(s.orders.stream.lines_per_order);
     const double units = lines * mean_of(s.orders.stream.units_per_line);
     if (orders > kMaxOrders)
@@ -389,6 +392,17 @@ Status validate_scenario(const Scenario& s) {
       return Error{"policy.weights: the weighted rule needs at least one weight > 0"};
   }
   return {};
+}
+
+size_t saturation_order_count(const Scenario& s) {
+  const auto& p = s.pickers;
+  const double lines_per_order = std::max(1.0, mean_of(s.orders.stream.lines_per_order));
+  const double line_s = std::max(
+      0.1, mean_of(p.pick_time_per_line_s) + mean_of(s.orders.stream.units_per_line) * mean_of(p.pick_time_per_unit_s));
+  const double servable_lines = static_cast<double>(std::max(1, p.count)) * to_seconds(s.shift) / line_s;
+  const double orders = 1.5 * servable_lines / lines_per_order +
+                        static_cast<double>(s.robots.count) * s.order_server.totes_per_robot + 100;
+  return static_cast<size_t>(std::min(orders, 1e9));
 }
 
 std::string scenario_to_yaml(const Scenario& scenario) {

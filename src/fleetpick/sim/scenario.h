@@ -39,7 +39,15 @@ struct OrdersSection {
   OrderSource source = OrderSource::kPoisson;
   OrderStreamDef stream;
   std::string csv;  // for kCsv
+  // An infinite backlog: the order server always has generated orders, each
+  // released the moment it is taken; throughput is then the site's maximum
+  // sustainable rate. The rate and profile are not used.
+  bool saturation = false;
 };
+
+// Orders a saturated run generates: more than the pickers could serve in the
+// shift at the mean service time, plus a full order set for every robot.
+size_t saturation_order_count(const struct Scenario& scenario);
 
 struct OrderServerSection {
   int totes_per_robot = 4;  // K: orders per order set

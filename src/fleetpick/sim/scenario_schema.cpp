@@ -921,6 +921,9 @@ std::vector<KeyDef> build_schema() {
                  "`poisson` (generated) or `csv` (a WMS export)"));
   add(string_key("orders.csv", FP_FIELD(orders.csv), true,
                  "CSV with `order_id, release_s, sku, quantity[, function, priority, due_s]` (docs/orders-csv.md)"));
+  add(bool_key("orders.saturation", FP_FIELD(orders.saturation),
+               "an infinite backlog: each generated order is released when the order server takes it, so "
+               "units/h is the maximum sustainable rate; rate_per_hour and profile are not used"));
   add(number_key("orders.rate_per_hour", FP_FIELD(orders.stream.orders_per_hour), Dim::kNone, 0,
                  1'000'000, "orders/h",
                  "base arrival rate (the orders a shift releases are also bounded, see below)"));

@@ -203,6 +203,9 @@ class Model {
   // Orders and lines
   Status load_orders();
   void release(uint32_t order);
+  // orders.saturation: keep the backlog full; an order enters when taken.
+  void top_up_saturated();
+  void enter_saturated(uint32_t order);
   // Robot flow
   void set_robot_state(uint32_t r, RobotState st);
   void set_picker_state(uint32_t p, PickerState st);
@@ -246,6 +249,7 @@ class Model {
   std::vector<LineRec> lines_;
   std::vector<std::vector<uint32_t>> order_lines_;
   size_t next_release_ = 0;
+  std::vector<bool> taken_;  // orders.saturation: taken by a robot
   std::set<std::tuple<int, int64_t, uint32_t>> pending_;  // (-priority, release, order)
 
   std::vector<RobotRec> robots_;
@@ -303,7 +307,15 @@ Status Model::load_orders() {
     // Only orders released within the shift take part.
     std::erase_if(orders_, [&](const Order& o) { return o.release >= s_.shift; });
   } else {
-    auto orders = generate_orders(s_.orders.stream, w, s_.shift, seed_);
+    OrderStreamDef stream = s_.orders.stream;
+    if (s_.orders.saturation) {
+      // A pool larger than the shift can use, at a flat rate; each order is
+      // released when taken (take_saturated), so its release time is moot.
+      stream.profile.clear();
+      stream.orders_per_hour =
+          static_cast<double>(saturation_order_count(s_)) / (to_seconds(s_.shift) / 3600.0);
+    }
+    auto orders = generate_orders(stream, w, s_.shift, seed_);
     if (!orders) return orders.error();
     orders_ = std::move(orders).value();
   }
@@ -382,6 +394,27 @@ void Model::release(uint32_t o) {
   wake_idle_robots();
 }
 
+void Model::top_up_saturated() {
+  // Enough orders queued for every robot to take a full set.
+  const size_t want = robots_.size() * static_cast<size_t>(s_.order_server.totes_per_robot);
+  while (pending_.size() < want && next_release_ < orders_.size()) {
+    const auto o = static_cast<uint32_t>(next_release_++);
+    pending_.insert({-orders_[o].priority, 0, o});
+  }
+}
+
+void Model::enter_saturated(uint32_t o) {
+  // The order exists for the site from the moment it is taken.
+  OrderRecord& rec = out_.orders[o];
+  rec.release = q_.now();
+  if (s_.orders.stream.due_after.count() > 0) rec.due = q_.now() + s_.orders.stream.due_after;
+  taken_[o] = true;
+  out_.order_wip_area += static_cast<double>(orders_in_system_) * static_cast<double>((q_.now() - wip_since_).count());
+  wip_since_ = q_.now();
+  ++orders_in_system_;
+  top_up_saturated();
+}
+
 void Model::wake_idle_robots() {
   // One parked robot per queued order set's worth of work, oldest parked first.
   size_t queued = stations_[0].queue.size() - stations_[0].head;
@@ -420,6 +453,7 @@ void Model::station_start_next(StationKindIdx k) {
       while (!pending_.empty() && robot.orders.size() < static_cast<size_t>(s_.order_server.totes_per_robot)) {
         const uint32_t o = std::get<2>(*pending_.begin());
         pending_.erase(pending_.begin());
+        if (s_.orders.saturation) enter_saturated(o);
         robot.orders.push_back(o);
         out_.orders[o].inducted = q_.now();
         out_.orders[o].robot = static_cast<int32_t>(r);
@@ -948,7 +982,13 @@ Result<SimResult> Model::run() {
     }
   }
 
-  if (!orders_.empty()) q_.schedule(orders_[0].release, kPrioOrderRelease, kOrderRelease, 0);
+  if (s_.orders.saturation) {
+    taken_.assign(orders_.size(), false);
+    top_up_saturated();
+    wake_idle_robots();
+  } else if (!orders_.empty()) {
+    q_.schedule(orders_[0].release, kPrioOrderRelease, kOrderRelease, 0);
+  }
   const int64_t progress_step = std::max<int64_t>(1, s_.shift.count() / 200);
   int64_t next_progress = progress_step;
   Millis last{0};
@@ -986,6 +1026,18 @@ Result<SimResult> Model::run() {
   for (uint32_t p = 0; p < pickers_.size(); ++p)
     add_segment(ts.picker_state_ms, out_.picker_state_ms, static_cast<int>(pickers_[p].state), pickers_[p].since, end);
   out_.order_wip_area += static_cast<double>(orders_in_system_) * static_cast<double>((end - wip_since_).count());
+  if (s_.orders.saturation) {
+    // Only the orders taken existed for the site; the rest of the pool did not.
+    std::vector<OrderRecord> taken;
+    out_.lines_total = out_.units_total = 0;
+    for (size_t o = 0; o < out_.orders.size(); ++o) {
+      if (!taken_[o]) continue;
+      out_.lines_total += out_.orders[o].lines;
+      out_.units_total += out_.orders[o].units;
+      taken.push_back(std::move(out_.orders[o]));
+    }
+    out_.orders = std::move(taken);
+  }
   out_.events = q_.events_processed();
   out_.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   if (progress_) progress_(1.0);
