@@ -9,6 +9,7 @@
 
 #include "fleetpick/config/yaml.h"
 #include "fleetpick/core/csv.h"
+#include "fleetpick/sim/run_folder.h"
 
 namespace fleetpick::cli {
 namespace fs = std::filesystem;
@@ -153,6 +154,26 @@ Status check_distinct_outputs(std::string_view flag, const std::string& output,
   if (!same_file(output, other)) return {};
   return Error{
       fmt::format("{} {}: the same file is written by {} ({})", flag, output, other_flag, other)};
+}
+
+Status check_run_outputs(const std::string& out_dir, const std::string& report, bool force,
+                         const InputFiles& inputs) {
+  if (!out_dir.empty()) {
+    if (auto st = check_output_folder("--out", out_dir); !st) return st;
+    for (const auto& name : sim::run_folder_file_names()) {
+      const std::string file = (std::filesystem::path(out_dir) / name).string();
+      if (!force)
+        if (auto st = check_not_an_input("--out " + out_dir, file, inputs); !st) return st;
+      if (!report.empty())
+        if (auto st = check_distinct_outputs("--report", report, "--out", file); !st) return st;
+    }
+  }
+  if (!report.empty()) {
+    if (auto st = check_output_file("--report", report); !st) return st;
+    if (!force)
+      if (auto st = check_not_an_input("--report", report, inputs); !st) return st;
+  }
+  return {};
 }
 
 }  // namespace fleetpick::cli

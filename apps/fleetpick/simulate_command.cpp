@@ -49,28 +49,6 @@ int fail(const Error& e) {
   return 1;
 }
 
-// The checks every run makes before it starts: its outputs can be written,
-// replace none of its inputs (unless --force) and do not collide.
-Status check_outputs(const std::string& out_dir, const std::string& report, bool force,
-                     const InputFiles& inputs) {
-  if (!out_dir.empty()) {
-    if (auto st = check_output_folder("--out", out_dir); !st) return st;
-    for (const auto& name : sim::run_folder_file_names()) {
-      const std::string file = (std::filesystem::path(out_dir) / name).string();
-      if (!force)
-        if (auto st = check_not_an_input("--out " + out_dir, file, inputs); !st) return st;
-      if (!report.empty())
-        if (auto st = check_distinct_outputs("--report", report, "--out", file); !st) return st;
-    }
-  }
-  if (!report.empty()) {
-    if (auto st = check_output_file("--report", report); !st) return st;
-    if (!force)
-      if (auto st = check_not_an_input("--report", report, inputs); !st) return st;
-  }
-  return {};
-}
-
 Status write_report(const nlohmann::ordered_json& data, const std::string& path) {
   return write_text_file(path, render_html_report(data));
 }
@@ -121,7 +99,7 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
       return;
     }
     const InputFiles inputs = scenario_inputs(o->scenario.scenario_file, *scenario);
-    if (auto st = check_outputs(o->out, o->report, o->force, inputs); !st) {
+    if (auto st = check_run_outputs(o->out, o->report, o->force, inputs); !st) {
       exit_code.value = fail(st.error());
       return;
     }
@@ -221,7 +199,7 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
       variants = chosen;
     }
     const InputFiles inputs = scenario_inputs(o->scenario.scenario_file, *scenario);
-    if (auto st = check_outputs(o->out, o->report, o->force, inputs); !st) {
+    if (auto st = check_run_outputs(o->out, o->report, o->force, inputs); !st) {
       exit_code.value = fail(st.error());
       return;
     }

@@ -30,26 +30,6 @@ int fail(const Error& e) {
   return 1;
 }
 
-Status check_sweep_outputs(const std::string& out_dir, const std::string& report, bool force,
-                           const InputFiles& inputs) {
-  if (!out_dir.empty()) {
-    if (auto st = check_output_folder("--out", out_dir); !st) return st;
-    for (const auto& name : sim::run_folder_file_names()) {
-      const std::string file = (std::filesystem::path(out_dir) / name).string();
-      if (!force)
-        if (auto st = check_not_an_input("--out " + out_dir, file, inputs); !st) return st;
-      if (!report.empty())
-        if (auto st = check_distinct_outputs("--report", report, "--out", file); !st) return st;
-    }
-  }
-  if (!report.empty()) {
-    if (auto st = check_output_file("--report", report); !st) return st;
-    if (!force)
-      if (auto st = check_not_an_input("--report", report, inputs); !st) return st;
-  }
-  return {};
-}
-
 }  // namespace
 
 void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
@@ -113,7 +93,7 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
       InputFiles more = scenario_inputs("", p.scenario);
       inputs.insert(inputs.end(), more.begin(), more.end());
     }
-    if (auto st = check_sweep_outputs(o->out, o->report, o->force, inputs); !st) {
+    if (auto st = check_run_outputs(o->out, o->report, o->force, inputs); !st) {
       exit_code.value = fail(st.error());
       return;
     }
