@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <map>
 #include <numeric>
 
 #include "fleetpick/sim/metrics.h"
@@ -241,6 +242,69 @@ TEST(Saturation, NeedsGeneratedOrders) {
   ASSERT_FALSE(validate_scenario(s).ok());
   EXPECT_NE(validate_scenario(s).error().message.find("orders.saturation: needs orders.source poisson"),
             std::string::npos);
+}
+
+}  // namespace
+}  // namespace fleetpick::sim
+
+namespace fleetpick::sim {
+namespace {
+
+// An understaffed site where pickers are often on their way when max dwell
+// passes: the gates the dwell module owns, seen through the simulator.
+Scenario en_route_scenario() {
+  Scenario s = simtest::small_scenario();
+  s.pickers.count = 2;
+  s.orders.stream.orders_per_hour = 400;
+  s.policy.max_dwell = Millis{30'000};
+  s.policy.max_skips_per_item = 0;
+  s.output.event_log = true;
+  return s;
+}
+
+int skips_with_picker_on_the_way(const SimResult& r) {
+  int n = 0;
+  for (const auto& e : r.event_log) n += std::string(e.event) == "skip" && e.picker >= 0;
+  return n;
+}
+
+TEST(DwellGates, ARobotWaitsForAPickerAlreadyOnTheWayAndIsAskedAgain) {
+  Scenario s = en_route_scenario();
+  s.policy.skip_if_picker_en_route = false;
+  const SimRun waits = simtest::run_scenario(s);
+  ASSERT_TRUE(check_invariants(waits.result).ok());
+  EXPECT_EQ(skips_with_picker_on_the_way(waits.result), 0);
+  // Keep-waiting answers are followed by new questions: some robot is asked
+  // twice at one stop, recheck_interval apart.
+  std::map<int32_t, Millis> last_ask;  // robot -> time of its last question
+  int asked_again = 0;
+  for (const auto& e : waits.result.event_log) {
+    if (e.event == "policy_ask") {
+      auto it = last_ask.find(e.robot);
+      if (it != last_ask.end() && e.at - it->second == s.policy.recheck_interval) ++asked_again;
+      last_ask[e.robot] = e.at;
+    } else if (e.event == "arrive_stop" || e.event == "service_start" || e.event == "skip") {
+      last_ask.erase(e.robot);
+    }
+  }
+  EXPECT_GT(asked_again, 0);
+
+  // Allowed to leave a walking picker behind (threshold 0), it does.
+  s.policy.skip_if_picker_en_route = true;
+  s.policy.en_route_eta_threshold = Millis{0};
+  const SimRun leaves = simtest::run_scenario(s);
+  ASSERT_TRUE(check_invariants(leaves.result).ok());
+  EXPECT_GT(skips_with_picker_on_the_way(leaves.result), 0);
+}
+
+TEST(DwellGates, TheSkipLimitHoldsInTheSimulator) {
+  Scenario s = en_route_scenario();
+  s.policy.max_skips_per_item = 1;
+  const SimRun run = simtest::run_scenario(s);
+  EXPECT_GT(compute_kpis(run.result).get("skips"), 0);
+  EXPECT_EQ(compute_kpis(run.result).get("skipped_twice"), 0);
+  s.policy.max_skips_per_item = 0;  // unlimited: the same site skips some items twice
+  EXPECT_GT(compute_kpis(simtest::run_scenario(s).result).get("skipped_twice"), 0);
 }
 
 }  // namespace

@@ -876,6 +876,7 @@ void Model::on_dwell_timeout(uint32_t r) {
   snapshot.robot_speed_mps = s_.robots.speed_mps;
   snapshot.mean_service_time = mean_stop_service_;
   ++out_.policy_decisions;
+  log("policy_ask", static_cast<int32_t>(r), robot.claimed_by, robot.stops.front().site);
   const DwellDecision decision = decide(s_.policy, snapshot);
   const auto* skip = std::get_if<SkipTo>(&decision);
   if (!skip) {
