@@ -7,7 +7,6 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <string>
 
 #include "cli_runner.h"
@@ -213,11 +212,10 @@ TEST_F(OutputCli, OutputPathsAreCheckedBeforeTheRun) {
 TEST_F(OutputCli, WallTimesAreInMillisecondsAndShortRunsLogNoProgress) {
   const CliRun r = run("simulate --scenario " + small_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_TRUE(std::regex_search(
-      r.out,
-      std::regex(
-          R"(site built in [0-9 ]+(\.[0-9]+)? ms, simulated [0-9 ]+ events in [0-9 ]+(\.[0-9]+)? ms)")))
-      << r.out;
+  // gtest's POSIX regex, not std::regex (whose GCC 12 code trips
+  // -Wmaybe-uninitialized under the sanitizers).
+  EXPECT_THAT(r.out, ::testing::ContainsRegex("site built in [0-9 ]+(\\.[0-9]+)? ms, simulated [0-9 ]+ "
+                                              "events in [0-9 ]+(\\.[0-9]+)? ms"));
   EXPECT_THAT(r.out, Not(HasSubstr("0.00 s")));
   // stderr is a file here: progress would be a log line, and a short run has none.
   EXPECT_EQ(r.err, "");
