@@ -2,11 +2,8 @@
 
 #include <fmt/format.h>
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <mutex>
-#include <thread>
 
 #include "fleetpick/sim/stats.h"
 
@@ -42,14 +39,10 @@ std::vector<PolicyVariant> standard_policy_variants(const DwellPolicyDef& base) 
 MeanCi mean_ci(const std::vector<double>& values) {
   MeanCi m;
   if (values.empty()) return m;
-  double sum = 0;
-  for (double v : values) sum += v;
-  m.mean = sum / static_cast<double>(values.size());
-  if (values.size() < 2) return m;
-  double ss = 0;
-  for (double v : values) ss += (v - m.mean) * (v - m.mean);
-  const double sd = std::sqrt(ss / static_cast<double>(values.size() - 1));
-  m.ci95 = t975(values.size() - 1) * sd / std::sqrt(static_cast<double>(values.size()));
+  const SampleStats st = sample_stats(values);
+  m.mean = st.mean;
+  if (st.n < 2) return m;
+  m.ci95 = t975(st.n - 1) * st.sd / std::sqrt(static_cast<double>(st.n));
   return m;
 }
 
@@ -59,25 +52,15 @@ Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel
   const auto start = std::chrono::steady_clock::now();
   const size_t jobs = variants.size() * static_cast<size_t>(replications);
   std::vector<std::optional<Result<SimResult>>> results(jobs);
-  std::atomic<size_t> next{0};
-  std::mutex progress_mutex;
-  size_t done = 0;
-  auto worker = [&] {
-    for (size_t j = next++; j < jobs; j = next++) {
-      Scenario s = scenario;
-      s.policy = variants[j / static_cast<size_t>(replications)].policy;
-      s.output.event_log = false;
-      results[j] = simulate(s, site, static_cast<uint32_t>(j % static_cast<size_t>(replications)));
-      if (progress) {
-        std::lock_guard lock(progress_mutex);
-        progress(++done, jobs);
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  run_jobs(
+      jobs, threads,
+      [&](size_t j) {
+        Scenario s = scenario;
+        s.policy = variants[j / static_cast<size_t>(replications)].policy;
+        s.output.event_log = false;
+        results[j] = simulate(s, site, static_cast<uint32_t>(j % static_cast<size_t>(replications)));
+      },
+      progress);
 
   CompareResult out;
   out.replications = replications;

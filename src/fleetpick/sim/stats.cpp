@@ -1,6 +1,10 @@
 #include "fleetpick/sim/stats.h"
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <mutex>
+#include <thread>
 
 namespace fleetpick::sim {
 
@@ -40,6 +44,26 @@ SampleStats sample_stats(const std::vector<double>& values) {
   for (double v : values) ss += (v - s.mean) * (v - s.mean);
   s.sd = std::sqrt(ss / static_cast<double>(values.size() - 1));
   return s;
+}
+
+void run_jobs(size_t jobs, int threads, const std::function<void(size_t)>& job,
+              const std::function<void(size_t, size_t)>& progress) {
+  std::atomic<size_t> next{0};
+  std::mutex progress_mutex;
+  size_t done = 0;
+  auto worker = [&] {
+    for (size_t j = next++; j < jobs; j = next++) {
+      job(j);
+      if (progress) {
+        std::lock_guard lock(progress_mutex);
+        progress(++done, jobs);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
 }
 
 }  // namespace fleetpick::sim

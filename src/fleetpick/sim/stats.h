@@ -1,11 +1,13 @@
 // Small-sample statistics shared by compare, sweep and size: Student t
-// quantiles for confidence intervals over replications. Pure.
+// quantiles for confidence intervals over replications (pure), and the worker
+// pool that runs their replications.
 //
 // The tables cover 1..30 degrees of freedom; beyond that the normal quantile
 // is used (at most 2 % narrower than the exact t at 31 df).
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <vector>
 
 namespace fleetpick::sim {
@@ -23,5 +25,12 @@ struct SampleStats {
 };
 // REQUIRES nothing; an empty sample gives zeros.
 SampleStats sample_stats(const std::vector<double>& values);
+
+// Runs job(0) .. job(jobs - 1) on `threads` threads (the caller's included),
+// each job once, in no fixed order; job j must write only its own slot, so
+// results do not depend on the thread count. `progress(done, jobs)`, if set,
+// is called after each job, one call at a time.
+void run_jobs(size_t jobs, int threads, const std::function<void(size_t)>& job,
+              const std::function<void(size_t, size_t)>& progress);
 
 }  // namespace fleetpick::sim

@@ -4,16 +4,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <map>
-#include <mutex>
 #include <set>
-#include <thread>
 
 #include "fleetpick/core/csv.h"
 #include "fleetpick/sim/scenario_schema.h"
+#include "fleetpick/sim/stats.h"
 
 namespace fleetpick::sim {
 namespace {
@@ -208,25 +206,15 @@ Result<std::vector<std::vector<Kpis>>> run_replications(const std::vector<Scenar
   const size_t nr = replications.size();
   const size_t jobs = scenarios.size() * nr;
   std::vector<std::optional<Result<Kpis>>> results(jobs);
-  std::atomic<size_t> next{0};
-  std::mutex progress_mutex;
-  size_t done = 0;
-  auto worker = [&] {
-    for (size_t j = next++; j < jobs; j = next++) {
-      Scenario s = scenarios[j / nr];
-      s.output.event_log = false;
-      auto r = simulate(s, site, replications[j % nr]);
-      results[j] = r ? Result<Kpis>(compute_kpis(*r)) : Result<Kpis>(r.error());
-      if (progress) {
-        std::lock_guard lock(progress_mutex);
-        progress(++done, jobs);
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  run_jobs(
+      jobs, threads,
+      [&](size_t j) {
+        Scenario s = scenarios[j / nr];
+        s.output.event_log = false;
+        auto r = simulate(s, site, replications[j % nr]);
+        results[j] = r ? Result<Kpis>(compute_kpis(*r)) : Result<Kpis>(r.error());
+      },
+      progress);
   std::vector<std::vector<Kpis>> out(scenarios.size());
   for (size_t j = 0; j < jobs; ++j) {
     auto& r = *results[j];
