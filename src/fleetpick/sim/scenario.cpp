@@ -178,15 +178,36 @@ Result<Scenario> apply_unvalidated(const Scenario& base, const ReadContext& ctx,
   return s;
 }
 
-Result<Scenario> apply_text_unvalidated(const Scenario& base, const std::string& yaml_text,
-                                        const std::string& source) {
-  auto doc = yaml::parse(yaml_text, source);
-  if (!doc) return doc.error();
+Result<Scenario> apply_document_unvalidated(const Scenario& base, const YAML::Node& doc,
+                                            const std::string& source) {
   ReadContext ctx;
   ctx.source = source;
   if (!source.empty() && source.front() != '<')
     ctx.base_dir = std::filesystem::path(source).parent_path();
-  return apply_unvalidated(base, ctx, *doc, "");
+  return apply_unvalidated(base, ctx, doc, "");
+}
+
+Result<Scenario> apply_text_unvalidated(const Scenario& base, const std::string& yaml_text,
+                                        const std::string& source) {
+  auto doc = yaml::parse(yaml_text, source);
+  if (!doc) return doc.error();
+  return apply_document_unvalidated(base, *doc, source);
+}
+
+// A scenario file's document. A folder, or a file with no mapping at all, is
+// a mistake, not a request for the default.
+Result<YAML::Node> read_scenario_document(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    return Error{fmt::format("{}: is a folder, expected a scenario YAML file", path)};
+  auto text = read_text_file(path);
+  if (!text) return text.error();
+  auto doc = yaml::parse(*text, path);
+  if (!doc) return doc.error();
+  if (doc->IsNull())
+    return Error{
+        fmt::format("{}: the file is empty, expected a scenario mapping (docs/scenario.md)", path)};
+  return doc;
 }
 
 Result<Scenario> override_unvalidated(const Scenario& base, const std::string& assignment) {
@@ -265,18 +286,13 @@ Result<Scenario> apply_scenario_yaml(const Scenario& base, const std::string& ya
 }
 
 Result<Scenario> load_scenario_file(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec))
-    return Error{fmt::format("{}: is a folder, expected a scenario YAML file", path)};
-  auto text = read_text_file(path);
-  if (!text) return text.error();
-  // A file with no mapping at all is a mistake, not a request for the default.
-  auto doc = yaml::parse(*text, path);
+  auto doc = read_scenario_document(path);
   if (!doc) return doc.error();
-  if (doc->IsNull())
-    return Error{
-        fmt::format("{}: the file is empty, expected a scenario mapping (docs/scenario.md)", path)};
-  return apply_scenario_yaml(default_scenario(), *text, path);
+  auto s = apply_document_unvalidated(default_scenario(), *doc, path);
+  if (!s) return s;
+  if (auto st = validate_scenario(*s); !st)
+    return Error{fmt::format("{}: {}", path, st.error().message)};
+  return s;
 }
 
 Result<Scenario> apply_override(const Scenario& base, const std::string& assignment) {
@@ -292,17 +308,9 @@ Result<Scenario> resolve_scenario(const std::string& scenario_file,
   Scenario s = default_scenario();
   std::string source = "the default scenario";
   if (!scenario_file.empty()) {
-    std::error_code ec;
-    if (std::filesystem::is_directory(scenario_file, ec))
-      return Error{fmt::format("{}: is a folder, expected a scenario YAML file", scenario_file)};
-    auto text = read_text_file(scenario_file);
-    if (!text) return text.error();
-    auto doc = yaml::parse(*text, scenario_file);
+    auto doc = read_scenario_document(scenario_file);
     if (!doc) return doc.error();
-    if (doc->IsNull())
-      return Error{fmt::format(
-          "{}: the file is empty, expected a scenario mapping (docs/scenario.md)", scenario_file)};
-    auto loaded = apply_text_unvalidated(s, *text, scenario_file);
+    auto loaded = apply_document_unvalidated(s, *doc, scenario_file);
     if (!loaded) return loaded.error();
     s = std::move(loaded).value();
     source = scenario_file;
@@ -397,9 +405,11 @@ Status validate_scenario(const Scenario& s) {
 size_t saturation_order_count(const Scenario& s) {
   const auto& p = s.pickers;
   const double lines_per_order = std::max(1.0, mean_of(s.orders.stream.lines_per_order));
-  const double line_s = std::max(
-      0.1, mean_of(p.pick_time_per_line_s) + mean_of(s.orders.stream.units_per_line) * mean_of(p.pick_time_per_unit_s));
-  const double servable_lines = static_cast<double>(std::max(1, p.count)) * to_seconds(s.shift) / line_s;
+  const double line_s =
+      std::max(0.1, mean_of(p.pick_time_per_line_s) +
+                        mean_of(s.orders.stream.units_per_line) * mean_of(p.pick_time_per_unit_s));
+  const double servable_lines =
+      static_cast<double>(std::max(1, p.count)) * to_seconds(s.shift) / line_s;
   const double orders = 1.5 * servable_lines / lines_per_order +
                         static_cast<double>(s.robots.count) * s.order_server.totes_per_robot + 100;
   return static_cast<size_t>(std::min(orders, 1e9));
