@@ -3,7 +3,12 @@ file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cp
 foreach(source ${bench_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE fleetpick::sim fleetpick::routing fleetpick::warehouse fleetpick::dwell fleetpick::orders benchmark::benchmark)
+  if(name STREQUAL "store_bench")
+    # The store depends on core only, and so does its benchmark.
+    target_link_libraries(${name} PRIVATE fleetpick::store benchmark::benchmark)
+  else()
+    target_link_libraries(${name} PRIVATE fleetpick::sim fleetpick::routing fleetpick::warehouse fleetpick::dwell fleetpick::orders benchmark::benchmark)
+  endif()
   target_compile_definitions(${name} PRIVATE FLEETPICK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   fleetpick_warnings(${name})
 endforeach()

@@ -224,10 +224,11 @@ TEST_F(OutputCli, WallTimesAreInMillisecondsAndShortRunsLogNoProgress) {
 // RLIMIT_AS cannot be combined with AddressSanitizer's shadow memory.
 #if !defined(__SANITIZE_ADDRESS__)
 TEST_F(OutputCli, UnexpectedFailureIsAnInternalErrorNotAnAbort) {
-  // A site whose distance matrix does not fit in a 96 MB address space: the
+  // A site whose distances (about 200 MB for 99 x 100 bays,
+  // routing/site_distances.h) do not fit in a 96 MB address space: the
   // allocation throws std::bad_alloc, which nothing in the program expects.
   const std::string big = write(
-      "big.yaml", "shift: 10min\nlayout:\n  generate:\n    aisles: 40\n    bays_per_side: 60\n");
+      "big.yaml", "shift: 10min\nlayout:\n  generate:\n    aisles: 99\n    bays_per_side: 100\n");
   const pid_t pid =
       clitest::spawn({FLEETPICK_BIN, "simulate", "-q", "--scenario", big, "--out", path("d")},
                      path("stdout.txt"), path("stderr.txt"), rlim_t{96} << 20);

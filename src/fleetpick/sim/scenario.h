@@ -12,28 +12,23 @@
 #include <string>
 #include <vector>
 
+#include "fleetpick/controller/config.h"
 #include "fleetpick/core/distribution.h"
 #include "fleetpick/dwell/policy.h"
 #include "fleetpick/orders/sequencing.h"
 #include "fleetpick/orders/stream.h"
+#include "fleetpick/site/layout.h"
 #include "fleetpick/warehouse/generator.h"
 
 namespace fleetpick::sim {
 
-enum class LayoutSource { kGenerate, kFolder, kRosMap };
-enum class PickerDispatch { kNearest, kLongestWaiting };
-enum class PickerAwareness { kAll, kZone, kVisibility };
+// The layout section lives with the site (site/layout.h), the picker rules
+// with the controller that applies them (controller/config.h).
+using controller::PickerAwareness;
+using controller::PickerDispatch;
+using fleetpick::LayoutSection;
+using fleetpick::LayoutSource;
 enum class OrderSource { kPoisson, kCsv };
-
-struct LayoutSection {
-  LayoutSource source = LayoutSource::kGenerate;
-  LayoutParams generate;                  // for kGenerate
-  std::string path;                       // layout folder/yaml, or ROS map yaml
-  std::string fiducials, bins, stations;  // CSV tables for kRosMap
-  std::string slotting_csv;               // optional for kRosMap
-  SlottingParams slotting;                // generated unless the layout has slotting
-  double routing_resolution_m = 0.5;
-};
 
 struct OrdersSection {
   OrderSource source = OrderSource::kPoisson;

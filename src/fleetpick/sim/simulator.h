@@ -6,6 +6,12 @@
 // a dispatch rule. The dwell policy (fleetpick/dwell) decides at max dwell
 // whether a robot leaves without service, and where it goes next.
 //
+// Every decision is the controller's (controller/controller.h), the same code
+// the live server runs; this module is the simulated world around it, on the
+// event clock: motion and walking times, service-time draws, the stations'
+// lanes and queues, and the accounting (visits, orders, time series, state
+// times, the event log). docs/server.md, "Controller", draws the line.
+//
 // docs/model.md states precisely what is modelled and what is not.
 //
 // Determinism: the same Scenario and SiteModel give identical results, bit
@@ -20,49 +26,16 @@
 #include <string>
 #include <vector>
 
-#include "fleetpick/routing/routing.h"
+#include "fleetpick/controller/config.h"
 #include "fleetpick/sim/scenario.h"
+#include "fleetpick/site/site_model.h"
 #include "fleetpick/warehouse/model.h"
 
 namespace fleetpick::sim {
 
-// The immutable part of a run: the warehouse, its grid and distances between
-// all sites (fiducials, in FiducialTable order). Built once, shared read-only
-// by concurrent runs (compare, replications).
-class SiteModel {
- public:
-  // `progress`, if given, is called on this thread with the fraction of the
-  // distance matrix done (0 to 1), once per chunk of 256 sites.
-  static Result<std::unique_ptr<SiteModel>> build(
-      const Scenario& scenario, int threads = 2,
-      const std::function<void(double)>& progress = nullptr);
-
-  const Warehouse& warehouse() const { return warehouse_; }
-  const OccupancyGrid& grid() const { return *grid_; }
-  size_t site_count() const { return points_.size(); }
-  Point2 point(size_t site) const { return points_[site]; }
-  FiducialId fiducial(size_t site) const { return warehouse_.fiducials.all()[site].id; }
-  const StopPlace& place(size_t site) const { return places_[site]; }
-  // Metres between two sites. REQUIRES: both reachable (validated at build).
-  double distance(size_t a, size_t b) const { return matrix_[a * points_.size() + b]; }
-  size_t induction_site() const { return induction_site_; }
-  size_t packing_site() const { return packing_site_; }
-  // Site of each SKU index of the slotting (first bin holding it).
-  size_t site_of_sku(size_t sku_index) const { return sku_sites_[sku_index]; }
-  std::optional<size_t> site_of_sku(std::string_view sku) const;
-  double build_seconds() const { return build_seconds_; }
-
- private:
-  Warehouse warehouse_;
-  std::unique_ptr<OccupancyGrid> grid_;
-  std::vector<Point2> points_;
-  std::vector<StopPlace> places_;
-  std::vector<float> matrix_;
-  std::vector<size_t> sku_sites_;
-  size_t induction_site_ = 0;
-  size_t packing_site_ = 0;
-  double build_seconds_ = 0;
-};
+// The site (site/site_model.h) and the controller (controller/controller.h)
+// are shared with the live server; the simulator is the world around them.
+using fleetpick::SiteModel;
 
 enum class RobotState : uint8_t { kDriving, kDwelling, kServed, kStation, kIdle };
 enum class PickerState : uint8_t { kWalking, kPicking, kIdle };
@@ -74,8 +47,8 @@ struct VisitRecord {
   uint32_t site = 0;
   FiducialId fiducial;
   Millis arrival{0};
-  Millis dwell_end{0};     // picker arrival, or departure when skipped
-  Millis service_end{0};   // = dwell_end when skipped
+  Millis dwell_end{0};    // picker arrival, or departure when skipped
+  Millis service_end{0};  // = dwell_end when skipped
   bool served = false;
   bool return_visit = false;  // the stop had been skipped before
   int skips_before = 0;
@@ -117,8 +90,8 @@ struct EventLogEntry {
 struct SimResult {
   Millis horizon{0};
   int robots = 0, pickers = 0;
-  std::vector<VisitRecord> visits;   // completed visits (served or skipped)
-  std::vector<OrderRecord> orders;   // every released order
+  std::vector<VisitRecord> visits;  // completed visits (served or skipped)
+  std::vector<OrderRecord> orders;  // every released order
   TimeSeries series;
   std::vector<int64_t> robot_state_ms;   // totals by RobotState
   std::vector<int64_t> picker_state_ms;  // totals by PickerState
@@ -140,8 +113,13 @@ using ProgressFn = std::function<void(double fraction_of_shift)>;
 // (0 = the scenario seed itself); the same replication index under two
 // policies uses common random numbers.
 // REQUIRES: site was built from a scenario with the same layout section.
-Result<SimResult> simulate(const Scenario& scenario, const SiteModel& site, uint32_t replication = 0,
-                           const ProgressFn& progress = nullptr);
+Result<SimResult> simulate(const Scenario& scenario, const SiteModel& site,
+                           uint32_t replication = 0, const ProgressFn& progress = nullptr);
+
+// The controller's configuration for a scenario: order_server.*, policy.*,
+// pickers.* (dispatch, awareness, zones, visibility) and the speeds and mean
+// stop service the policy's estimates use.
+controller::ControllerConfig controller_config(const Scenario& scenario);
 
 // Checks the run's invariants; returns the first violation.
 // Every unit picked at most once (and picked + open = ordered), time never

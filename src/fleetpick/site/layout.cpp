@@ -1,13 +1,12 @@
-#include "fleetpick/sim/site_loader.h"
+#include "fleetpick/site/layout.h"
 
 #include "fleetpick/warehouse/generator.h"
 #include "fleetpick/warehouse/layout_io.h"
 #include "fleetpick/warehouse/ros_map.h"
 
-namespace fleetpick::sim {
+namespace fleetpick {
 
-Result<Warehouse> load_site_warehouse(const Scenario& scenario) {
-  const LayoutSection& layout = scenario.layout;
+Result<Warehouse> load_site_warehouse(const LayoutSection& layout) {
   Result<Warehouse> warehouse = Error{"no layout"};
   switch (layout.source) {
     case LayoutSource::kGenerate:
@@ -34,4 +33,4 @@ Result<Warehouse> load_site_warehouse(const Scenario& scenario) {
   return warehouse;
 }
 
-}  // namespace fleetpick::sim
+}  // namespace fleetpick

@@ -1,0 +1,1295 @@
+openapi: 3.1.0
+info:
+  title: fleetpick live order server
+  version: 1.0.0
+  summary: The HTTP/JSON API of `fleetpick serve`.
+  description: |
+    The order server of a robot-assisted picking site (WO2020/160219A1): the
+    WMS submits orders, pickers fetch tasks and confirm picks, dashboards read
+    robots, pickers, visits and KPIs and follow the live event stream, admins
+    tune the dwell policy. docs/server.md describes the architecture.
+
+    Conventions:
+    - Every route but /healthz and /v1/openapi.yaml needs a bearer token
+      (`Authorization: Bearer <token>`). Each token has a role; the roles
+      that may call an operation are listed in `x-fleetpick-roles` (admin
+      may call every operation). No token, or an unknown one, gives 401 with
+      `WWW-Authenticate: Bearer`; a role not listed gives 403.
+    - Request bodies are JSON (`Content-Type: application/json`, else 415),
+      at most 1 MiB by default (else 413). They are validated completely
+      before anything is applied; unknown members are errors.
+    - Every error is `application/problem+json` (RFC 9457, schema Problem):
+      it names the bad field by JSON pointer (or the query, path or header
+      parameter) and says what was expected; `errors` lists every bad field.
+      Nothing is half-applied: a request that gets an error changed nothing.
+    - Timestamps are RFC 3339 date-times with an offset; replies give them in
+      UTC with milliseconds. They are on the site clock, which runs faster
+      than the wall clock under `--speed`. Durations are integer
+      milliseconds in members named `*_ms`.
+    - Ids are non-negative integers below 2^32.
+  license:
+    name: see the repository
+servers:
+  - url: http://127.0.0.1:8080
+    description: a local `fleetpick serve`
+security:
+  - bearer: []
+tags:
+  - name: wms
+    description: Order intake and queries for the warehouse management system.
+  - name: picker
+    description: The picker's device.
+  - name: site
+    description: Robots, pickers, visits, KPIs and the event stream, for everyone.
+  - name: admin
+    description: Live changes to the site.
+  - name: ops
+    description: Health, metrics and this document.
+
+paths:
+  /healthz:
+    get:
+      operationId: getHealth
+      tags: [ops]
+      summary: Liveness and readiness
+      security: []
+      x-fleetpick-roles: []
+      responses:
+        '200':
+          description: The server and its site are working.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status]
+                properties:
+                  status: {const: ok}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /metrics:
+    get:
+      operationId: getMetrics
+      tags: [ops]
+      summary: Prometheus metrics
+      description: |
+        Text exposition format 0.0.4: fleetpick_http_requests_total{method,route,status},
+        fleetpick_http_request_duration_seconds{method,route} (histogram),
+        fleetpick_http_event_streams, fleetpick_http_undeclared_responses_total,
+        and the site's own gauges.
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The metrics.
+          content:
+            text/plain:
+              schema: {type: string}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /v1/openapi.yaml:
+    get:
+      operationId: getOpenApi
+      tags: [ops]
+      summary: This document
+      security: []
+      x-fleetpick-roles: []
+      responses:
+        '200':
+          description: The OpenAPI document the server was built with.
+          content:
+            application/yaml:
+              schema: {type: string}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /v1/site:
+    get:
+      operationId: getSite
+      tags: [site]
+      summary: The site, its clock and its modes
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The site.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Site'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /v1/orders:
+    post:
+      operationId: submitOrder
+      tags: [wms]
+      summary: Submit one order
+      description: |
+        Acknowledged (201) only once the order is durable. A resubmission
+        with the same Idempotency-Key returns the original order with
+        created = false (200) and creates nothing. An external_id already
+        submitted under another key is a conflict (409).
+      x-fleetpick-roles: [wms, admin]
+      parameters:
+        - $ref: '#/components/parameters/IdempotencyKey'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/NewOrder'}
+            example:
+              external_id: SO-10023
+              priority: 1
+              due: '2025-06-01T17:00:00Z'
+              lines:
+                - {sku: SKU-00017, quantity: 2}
+                - {sku: SKU-00342, quantity: 1}
+      responses:
+        '200':
+          description: Submitted before under this key; nothing was created.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SubmittedOrder'}
+        '201':
+          description: Created and durable.
+          headers:
+            Location:
+              description: /v1/orders/{order_id}
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SubmittedOrder'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '422': {$ref: '#/components/responses/UnknownSku'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/order-batches:
+    post:
+      operationId: submitOrderBatch
+      tags: [wms]
+      summary: Submit a batch of orders, all or nothing
+      description: |
+        Like submitOrder for up to 1000 orders in one transaction: one bad
+        order (pointer /orders/i/...) creates none. 201 if any order was
+        created now, 200 if the key was seen before.
+      x-fleetpick-roles: [wms, admin]
+      parameters:
+        - $ref: '#/components/parameters/IdempotencyKey'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [orders]
+              properties:
+                orders:
+                  type: array
+                  minItems: 1
+                  maxItems: 1000
+                  description: external_id unique within the batch.
+                  items: {$ref: '#/components/schemas/NewOrder'}
+      responses:
+        '200':
+          description: Submitted before under this key; nothing was created.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SubmittedBatch'}
+        '201':
+          description: Created and durable.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SubmittedBatch'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '422': {$ref: '#/components/responses/UnknownSku'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/orders/{order_id}:
+    parameters:
+      - $ref: '#/components/parameters/OrderId'
+    get:
+      operationId: getOrder
+      tags: [wms]
+      summary: An order and the state of each line
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The order.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Order'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+    patch:
+      operationId: updateOrder
+      tags: [wms]
+      summary: Change an order's priority or due time
+      description: due null removes the due time. 409 once packed or cancelled.
+      x-fleetpick-roles: [wms, admin]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              minProperties: 1
+              properties:
+                priority: {$ref: '#/components/schemas/Priority'}
+                due:
+                  oneOf:
+                    - {type: string, format: date-time}
+                    - {type: 'null'}
+      responses:
+        '200':
+          description: The order as changed.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Order'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/orders/{order_id}/cancel:
+    parameters:
+      - $ref: '#/components/parameters/OrderId'
+    post:
+      operationId: cancelOrder
+      tags: [wms]
+      summary: Cancel an order that has not started
+      description: 409 once any of its lines is on a robot, or when packed or cancelled already.
+      x-fleetpick-roles: [wms, admin]
+      responses:
+        '200':
+          description: The cancelled order.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Order'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/pickers/{picker_id}/session:
+    parameters:
+      - $ref: '#/components/parameters/PickerId'
+    post:
+      operationId: logIn
+      tags: [picker]
+      summary: Log a picker in to a zone
+      description: An empty body (or zone null) logs in to the whole site. 409 if logged in already.
+      x-fleetpick-roles: [picker, admin]
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                zone: {$ref: '#/components/schemas/NullableId'}
+      responses:
+        '201':
+          description: The new session.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/PickerSession'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+    delete:
+      operationId: logOut
+      tags: [picker]
+      summary: Log a picker out
+      x-fleetpick-roles: [picker, admin]
+      responses:
+        '204':
+          description: Logged out.
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/pickers/{picker_id}/task:
+    parameters:
+      - $ref: '#/components/parameters/PickerId'
+    get:
+      operationId: getTask
+      tags: [picker]
+      summary: The picker's next task
+      description: |
+        Which robot to go to, where it is and what to pick into it; or none,
+        with where robots wait. Asking again returns the same task until its
+        lines are confirmed or reported short. 409 if not logged in.
+      x-fleetpick-roles: [picker, admin]
+      responses:
+        '200':
+          description: A task, or none.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/NextTask'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/pickers/{picker_id}/picks:
+    parameters:
+      - $ref: '#/components/parameters/PickerId'
+    post:
+      operationId: confirmPick
+      tags: [picker]
+      summary: Confirm a pick with what was scanned
+      description: |
+        bin, sku and quantity must match the line's task (quantity: all that
+        is still to pick; fewer is a short report). A mismatch is refused
+        (422, type urn:fleetpick:problem:mismatch) naming the field and the
+        expected value; a SKU the site does not hold is 422 unknown-sku; a
+        line not in this picker's task is 403; one already done is 409.
+      x-fleetpick-roles: [picker, admin]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [line_id, bin, sku, quantity]
+              properties:
+                line_id: {$ref: '#/components/schemas/Id'}
+                bin: {$ref: '#/components/schemas/Text'}
+                sku: {$ref: '#/components/schemas/Text'}
+                quantity: {$ref: '#/components/schemas/Quantity'}
+      responses:
+        '200':
+          description: Confirmed.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/PickReceipt'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '422': {$ref: '#/components/responses/Mismatch'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/pickers/{picker_id}/shorts:
+    parameters:
+      - $ref: '#/components/parameters/PickerId'
+    post:
+      operationId: reportShort
+      tags: [picker]
+      summary: Report a short pick
+      description: The line is marked short with what was picked, and its order goes on without the rest.
+      x-fleetpick-roles: [picker, admin]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [line_id, reason]
+              properties:
+                line_id: {$ref: '#/components/schemas/Id'}
+                picked_quantity:
+                  type: integer
+                  minimum: 0
+                  maximum: 99999
+                  default: 0
+                  description: Below the line's quantity (else 400).
+                reason: {type: string, minLength: 1, maxLength: 200}
+      responses:
+        '200':
+          description: Recorded.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/PickReceipt'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/robots:
+    get:
+      operationId: listRobots
+      tags: [site]
+      summary: Every robot
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The robots.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [robots]
+                properties:
+                  robots:
+                    type: array
+                    items: {$ref: '#/components/schemas/Robot'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /v1/robots/{robot_id}:
+    parameters:
+      - $ref: '#/components/parameters/RobotId'
+    get:
+      operationId: getRobot
+      tags: [site]
+      summary: One robot
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The robot.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Robot'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/robots/{robot_id}/pause:
+    parameters:
+      - $ref: '#/components/parameters/RobotId'
+    post:
+      operationId: pauseRobot
+      tags: [admin]
+      summary: Pause a robot
+      description: It finishes its current move and takes no new stop. Pausing a paused robot is not an error.
+      x-fleetpick-roles: [admin]
+      responses:
+        '200':
+          description: The robot.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Robot'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/robots/{robot_id}/resume:
+    parameters:
+      - $ref: '#/components/parameters/RobotId'
+    post:
+      operationId: resumeRobot
+      tags: [admin]
+      summary: Resume a paused robot
+      x-fleetpick-roles: [admin]
+      responses:
+        '200':
+          description: The robot.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Robot'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/pickers:
+    get:
+      operationId: listPickers
+      tags: [site]
+      summary: Every picker
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The pickers.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [pickers]
+                properties:
+                  pickers:
+                    type: array
+                    items: {$ref: '#/components/schemas/Picker'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /v1/pickers/{picker_id}:
+    parameters:
+      - $ref: '#/components/parameters/PickerId'
+    get:
+      operationId: getPicker
+      tags: [site]
+      summary: One picker
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The picker.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Picker'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/pickers/{picker_id}/zone:
+    parameters:
+      - $ref: '#/components/parameters/PickerId'
+    put:
+      operationId: setPickerZone
+      tags: [admin]
+      summary: Move a picker to a zone
+      description: zone null is the whole site; a zone the site lacks is 400.
+      x-fleetpick-roles: [admin]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [zone]
+              properties:
+                zone: {$ref: '#/components/schemas/NullableId'}
+      responses:
+        '200':
+          description: The picker.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Picker'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/visits:
+    get:
+      operationId: listVisits
+      tags: [site]
+      summary: Recent robot visits to stops, newest first
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      parameters:
+        - name: limit
+          in: query
+          schema: {type: integer, minimum: 1, maximum: 1000, default: 100}
+        - name: robot
+          in: query
+          description: Only this robot's visits (404 if there is no such robot).
+          schema: {$ref: '#/components/schemas/Id'}
+      responses:
+        '200':
+          description: The visits.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [visits]
+                properties:
+                  visits:
+                    type: array
+                    items: {$ref: '#/components/schemas/Visit'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/kpis:
+    get:
+      operationId: getKpis
+      tags: [site]
+      summary: Key figures over the last 15 minutes
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The KPIs.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Kpis'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /v1/settings/dwell:
+    get:
+      operationId: getDwellSettings
+      tags: [site]
+      summary: The dwell policy's live settings
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The settings.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/DwellSettings'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+    patch:
+      operationId: updateDwellSettings
+      tags: [admin]
+      summary: Change the maximum dwell or the skip rule, live
+      description: Robots already dwelling are asked by the new settings from their next question on.
+      x-fleetpick-roles: [admin]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              minProperties: 1
+              properties:
+                skipping_enabled: {type: boolean}
+                max_dwell_ms: {type: integer, minimum: 1000, maximum: 3600000}
+                rule: {$ref: '#/components/schemas/SkipRule'}
+      responses:
+        '200':
+          description: The settings now in force.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/DwellSettings'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+  /v1/events:
+    get:
+      operationId: streamEvents
+      tags: [site]
+      summary: The live event stream (server-sent events)
+      description: |
+        A text/event-stream. Each event has `id` (its sequence number),
+        `event` (its type, below) and `data` (one JSON object, the schema
+        named after the type: SkipEvent for skip, and so on). A comment line
+        comes every 15 s without events. A subscriber that falls behind
+        loses its oldest events rather than slowing the site: it then gets
+        an event `dropped` (DroppedEvent) before the next one, and should
+        rebuild its state from the next snapshot. At most a few streams are
+        served at once (8 by default); more get 503 with Retry-After.
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      parameters:
+        - name: types
+          in: query
+          description: Comma-separated event types to receive (default all).
+          schema:
+            type: string
+            examples: ['skip,pick_confirmed']
+      responses:
+        '200':
+          description: The stream; it ends when the server stops.
+          content:
+            text/event-stream:
+              schema:
+                type: string
+                description: |
+                  Event types and their data: snapshot (SnapshotEvent),
+                  assignment (AssignmentEvent), dispatch (DispatchEvent),
+                  skip (SkipEvent), pick_confirmed (PickConfirmedEvent),
+                  short_reported (ShortReportedEvent), robot_state
+                  (RobotStateEvent), order_state (OrderStateEvent), and
+                  dropped (DroppedEvent).
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+
+components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: A token from the token file, FLEETPICK_TOKENS, or the file a first run generates.
+
+  parameters:
+    OrderId:
+      name: order_id
+      in: path
+      required: true
+      schema: {$ref: '#/components/schemas/Id'}
+    PickerId:
+      name: picker_id
+      in: path
+      required: true
+      schema: {$ref: '#/components/schemas/Id'}
+    RobotId:
+      name: robot_id
+      in: path
+      required: true
+      schema: {$ref: '#/components/schemas/Id'}
+    IdempotencyKey:
+      name: Idempotency-Key
+      in: header
+      required: true
+      description: Names the submission; a retry with the same key creates nothing twice.
+      schema: {type: string, minLength: 1, maxLength: 200, pattern: '^[!-~]+$'}
+
+  responses:
+    BadRequest:
+      description: Malformed JSON, a wrong type, a missing or unknown member, or a bad parameter.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+          example:
+            type: urn:fleetpick:problem:invalid-request
+            title: Invalid request
+            status: 400
+            detail: '/lines/0/quantity: expected an integer in 1..100000, got 0'
+            instance: /v1/orders
+            pointer: /lines/0/quantity
+            expected: integer in 1..100000
+            errors:
+              - pointer: /lines/0/quantity
+                detail: '/lines/0/quantity: expected an integer in 1..100000, got 0'
+                expected: an integer in 1..100000
+    Unauthorized:
+      description: No bearer token, or one the server does not know.
+      headers:
+        WWW-Authenticate:
+          schema: {type: string}
+          description: Bearer realm="fleetpick"
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Forbidden:
+      description: The token's role may not call this operation, or not on this entity.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    NotFound:
+      description: No entity with that id.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Conflict:
+      description: The entity's state does not allow it (e.g. cancel a started order, an external_id under another key).
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    PayloadTooLarge:
+      description: The body is over the server's limit (1 MiB by default).
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    UnsupportedMediaType:
+      description: A body that is not application/json.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    UnknownSku:
+      description: A SKU the site's slotting does not hold (type urn:fleetpick:problem:unknown-sku).
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Mismatch:
+      description: The scan does not match the task (type urn:fleetpick:problem:mismatch), or an unknown SKU.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+          example:
+            type: urn:fleetpick:problem:mismatch
+            title: Scan does not match the task
+            status: 422
+            detail: 'scanned SKU SKU-00018, but line 41 is SKU-00017'
+            instance: /v1/pickers/3/picks
+            pointer: /sku
+            expected: SKU-00017
+            errors:
+              - pointer: /sku
+                detail: 'scanned SKU SKU-00018, but line 41 is SKU-00017'
+                expected: SKU-00017
+    Internal:
+      description: A fault in the server; the detail is logged, not sent.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Unavailable:
+      description: The site cannot serve now (store down, shutting down, no event stream slot).
+      headers:
+        Retry-After:
+          schema: {type: integer}
+          description: Seconds, when known.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+
+  schemas:
+    Id:
+      type: integer
+      minimum: 0
+      maximum: 4294967295
+    NullableId:
+      oneOf:
+        - {$ref: '#/components/schemas/Id'}
+        - {type: 'null'}
+    Text:
+      type: string
+      minLength: 1
+      maxLength: 100
+      description: No control characters.
+    Quantity:
+      type: integer
+      minimum: 1
+      maximum: 100000
+    Priority:
+      type: integer
+      minimum: -1000000
+      maximum: 1000000
+      description: Higher first.
+    Timestamp:
+      type: string
+      format: date-time
+    NullableTimestamp:
+      oneOf:
+        - {$ref: '#/components/schemas/Timestamp'}
+        - {type: 'null'}
+    SkipRule:
+      type: string
+      description: |
+        The dwell policy's next-item rule (docs/dwell-policy.md); replies use
+        the first spelling, ratio, of picker_robot_ratio.
+      enum: [next_in_sequence, population, density, ratio, picker_robot_ratio, active_locations,
+             weighted, population_then_ratio, robot_population, operator_population, literal_ratio,
+             expected_gain]
+
+    Problem:
+      type: object
+      description: RFC 9457 problem details, with where the fault is and what was expected.
+      required: [type, title, status, detail, instance]
+      properties:
+        type:
+          type: string
+          description: urn:fleetpick:problem:<slug>
+          examples: [urn:fleetpick:problem:invalid-request]
+        title: {type: string}
+        status: {type: integer}
+        detail: {type: string, description: For a person; names the field and what was wrong.}
+        instance: {type: string, description: The request path.}
+        pointer: {type: string, description: 'JSON pointer (RFC 6901) to the first bad member of the body ("" is the body).'}
+        parameter: {type: string, description: The first bad query, path or header parameter.}
+        in: {type: string, enum: [query, path, header]}
+        expected: {type: string, description: What would have been accepted.}
+        errors:
+          type: array
+          description: Every bad field found (up to 50).
+          items: {$ref: '#/components/schemas/FieldProblem'}
+    FieldProblem:
+      type: object
+      required: [detail, expected]
+      properties:
+        pointer: {type: string}
+        parameter: {type: string}
+        in: {type: string, enum: [query, path, header]}
+        detail: {type: string}
+        expected: {type: string}
+
+    Site:
+      type: object
+      required: [name, now, started_at, speed, robots, pickers, zones, robots_mode, pickers_mode]
+      properties:
+        name: {type: string}
+        now: {$ref: '#/components/schemas/Timestamp'}
+        started_at:
+          $ref: '#/components/schemas/Timestamp'
+          description: When site time 0 was, on the site clock; WMS release times count from it.
+        speed: {type: number, description: Site clock rate relative to the wall clock.}
+        robots: {type: integer}
+        pickers: {type: integer}
+        zones:
+          type: array
+          items: {$ref: '#/components/schemas/Id'}
+        robots_mode: {type: string, enum: [sim, vda5050]}
+        pickers_mode: {type: string, enum: [sim, people]}
+
+    NewOrder:
+      type: object
+      additionalProperties: false
+      required: [external_id, lines]
+      properties:
+        external_id:
+          allOf: [{$ref: '#/components/schemas/Text'}]
+          description: The WMS's order number, unique per site.
+        priority: {$ref: '#/components/schemas/Priority'}
+        due:
+          oneOf:
+            - {$ref: '#/components/schemas/Timestamp'}
+            - {type: 'null'}
+        lines:
+          type: array
+          minItems: 1
+          maxItems: 1000
+          items:
+            type: object
+            additionalProperties: false
+            required: [sku, quantity]
+            properties:
+              sku: {$ref: '#/components/schemas/Text'}
+              quantity: {$ref: '#/components/schemas/Quantity'}
+              function:
+                type: string
+                enum: [pick, place, maintenance]
+                default: pick
+    SubmittedOrder:
+      type: object
+      required: [order_id, external_id, created]
+      properties:
+        order_id: {$ref: '#/components/schemas/Id'}
+        external_id: {type: string}
+        created: {type: boolean, description: false if it existed before this call.}
+    SubmittedBatch:
+      type: object
+      required: [orders]
+      properties:
+        orders:
+          type: array
+          description: In request order.
+          items: {$ref: '#/components/schemas/SubmittedOrder'}
+
+    OrderState:
+      type: string
+      enum: [queued, assigned, picking, picked, packed, cancelled]
+    LineState:
+      type: string
+      enum: [queued, assigned, picking, picked, short, packed]
+    Order:
+      type: object
+      required: [order_id, external_id, priority, due, state, robot_id, received_at, packed_at, lines]
+      properties:
+        order_id: {$ref: '#/components/schemas/Id'}
+        external_id: {type: string}
+        priority: {type: integer}
+        due: {$ref: '#/components/schemas/NullableTimestamp'}
+        state: {$ref: '#/components/schemas/OrderState'}
+        robot_id: {$ref: '#/components/schemas/NullableId'}
+        received_at: {$ref: '#/components/schemas/Timestamp'}
+        packed_at: {$ref: '#/components/schemas/NullableTimestamp'}
+        lines:
+          type: array
+          items:
+            type: object
+            required: [line_id, sku, quantity, function, state, picked_quantity, short_reason]
+            properties:
+              line_id: {$ref: '#/components/schemas/Id'}
+              sku: {type: string}
+              quantity: {type: integer}
+              function: {type: string, enum: [pick, place, maintenance]}
+              state: {$ref: '#/components/schemas/LineState'}
+              picked_quantity: {type: integer}
+              short_reason: {type: ['string', 'null']}
+
+    Location:
+      type: object
+      description: A robot stop (fiducial) with its pose in the site frame (m, rad) and shelf address.
+      required: [fiducial, aisle, bay, side, pose]
+      properties:
+        fiducial: {$ref: '#/components/schemas/Id'}
+        aisle: {type: integer, description: 0 when not in an aisle.}
+        bay: {type: integer, description: 0 when not at a bay.}
+        side: {type: string, enum: [left, right, '']}
+        pose: {$ref: '#/components/schemas/Pose'}
+    Pose:
+      type: object
+      required: [x, y, theta]
+      properties:
+        x: {type: number}
+        y: {type: number}
+        theta: {type: number}
+
+    PickerSession:
+      type: object
+      required: [picker_id, label, zone, since]
+      properties:
+        picker_id: {$ref: '#/components/schemas/Id'}
+        label: {type: string}
+        zone: {$ref: '#/components/schemas/NullableId'}
+        since: {$ref: '#/components/schemas/Timestamp'}
+    NextTask:
+      oneOf:
+        - type: object
+          required: [status, task]
+          properties:
+            status: {const: task}
+            task: {$ref: '#/components/schemas/PickTask'}
+        - type: object
+          required: [status, reason, waiting]
+          properties:
+            status: {const: none}
+            reason: {type: string}
+            waiting:
+              type: array
+              description: Where robots wait now (possibly outside the picker's zone).
+              items:
+                type: object
+                required: [robot_id, robot_label, location, waiting_since]
+                properties:
+                  robot_id: {$ref: '#/components/schemas/Id'}
+                  robot_label: {type: string}
+                  location: {$ref: '#/components/schemas/Location'}
+                  waiting_since: {$ref: '#/components/schemas/Timestamp'}
+    PickTask:
+      type: object
+      required: [robot_id, robot_label, location, walk_m, lines]
+      properties:
+        robot_id: {$ref: '#/components/schemas/Id'}
+        robot_label: {type: string, description: As printed on the robot.}
+        location: {$ref: '#/components/schemas/Location'}
+        walk_m: {type: number, description: Walking distance from the picker's position estimate.}
+        lines:
+          type: array
+          minItems: 1
+          description: Every line of the robot's orders at this stop.
+          items:
+            type: object
+            required: [line_id, order_id, external_order_id, bin, sku, description, quantity]
+            properties:
+              line_id: {$ref: '#/components/schemas/Id'}
+              order_id: {$ref: '#/components/schemas/Id'}
+              external_order_id: {type: string}
+              bin: {type: string, description: 'Bin location code, e.g. L01001A.'}
+              sku: {type: string}
+              description: {type: string}
+              quantity: {type: integer, description: Still to pick.}
+    PickReceipt:
+      type: object
+      required: [line_id, line_state, order_id, order_state, lines_left_at_stop]
+      properties:
+        line_id: {$ref: '#/components/schemas/Id'}
+        line_state: {$ref: '#/components/schemas/LineState'}
+        order_id: {$ref: '#/components/schemas/Id'}
+        order_state: {$ref: '#/components/schemas/OrderState'}
+        lines_left_at_stop: {type: integer}
+
+    Robot:
+      type: object
+      required: [robot_id, label, state, pose, current_stop, dwell_started_at, orders, stops_left, paused]
+      properties:
+        robot_id: {$ref: '#/components/schemas/Id'}
+        label: {type: string}
+        state:
+          type: string
+          enum: [idle, inducting, driving, waiting, picking, packing, paused, offline]
+        pose: {$ref: '#/components/schemas/Pose'}
+        current_stop:
+          oneOf:
+            - {$ref: '#/components/schemas/Location'}
+            - {type: 'null'}
+        dwell_started_at: {$ref: '#/components/schemas/NullableTimestamp'}
+        orders:
+          type: array
+          items: {$ref: '#/components/schemas/Id'}
+        stops_left: {type: integer}
+        paused: {type: boolean}
+    Picker:
+      type: object
+      required: [picker_id, label, state, zone, position, heading_to]
+      properties:
+        picker_id: {$ref: '#/components/schemas/Id'}
+        label: {type: string}
+        state: {type: string, enum: [logged_out, idle, walking, picking]}
+        zone: {$ref: '#/components/schemas/NullableId'}
+        position:
+          description: An estimate on a live site (docs/server.md); source says how it is known.
+          oneOf:
+            - type: object
+              required: [x, y, source, at]
+              properties:
+                x: {type: number}
+                y: {type: number}
+                source: {type: string, enum: [exact, feed, last_pick, dispatch]}
+                at: {$ref: '#/components/schemas/Timestamp'}
+            - {type: 'null'}
+        heading_to:
+          allOf: [{$ref: '#/components/schemas/NullableId'}]
+          description: The robot the picker was sent to.
+    Visit:
+      type: object
+      required: [robot_id, robot_label, location, arrived_at, left_at, dwell_ms, picker_id, outcome, units]
+      properties:
+        robot_id: {$ref: '#/components/schemas/Id'}
+        robot_label: {type: string}
+        location: {$ref: '#/components/schemas/Location'}
+        arrived_at: {$ref: '#/components/schemas/Timestamp'}
+        left_at: {$ref: '#/components/schemas/NullableTimestamp'}
+        dwell_ms: {type: integer, description: Until served, skipped, or now.}
+        picker_id: {$ref: '#/components/schemas/NullableId'}
+        outcome: {type: string, enum: [in_progress, picked, skipped]}
+        units: {type: integer}
+    Kpis:
+      type: object
+      required: [at, window_ms, units_per_hour, units_per_picker_hour, dwell_mean_ms, dwell_p95_ms,
+                 skips_per_hour, robots_waiting, backlog_orders, late_orders]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        window_ms: {type: integer, description: The trailing window (15 min).}
+        units_per_hour: {type: number}
+        units_per_picker_hour: {type: number}
+        dwell_mean_ms: {type: integer}
+        dwell_p95_ms: {type: integer}
+        skips_per_hour: {type: number}
+        robots_waiting: {type: integer}
+        backlog_orders: {type: integer, description: Acknowledged, not yet on a robot.}
+        late_orders: {type: integer, description: Past due, not packed.}
+    DwellSettings:
+      type: object
+      required: [skipping_enabled, max_dwell_ms, rule]
+      properties:
+        skipping_enabled: {type: boolean}
+        max_dwell_ms: {type: integer}
+        rule: {$ref: '#/components/schemas/SkipRule'}
+
+    SnapshotEvent:
+      type: object
+      required: [at, kpis, robots, pickers]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        kpis: {$ref: '#/components/schemas/Kpis'}
+        robots:
+          type: array
+          items: {$ref: '#/components/schemas/Robot'}
+        pickers:
+          type: array
+          items: {$ref: '#/components/schemas/Picker'}
+    AssignmentEvent:
+      type: object
+      required: [at, robot_id, robot_label, orders, stops]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        robot_id: {$ref: '#/components/schemas/Id'}
+        robot_label: {type: string}
+        orders:
+          type: array
+          items: {$ref: '#/components/schemas/Id'}
+        stops: {type: integer}
+    DispatchEvent:
+      type: object
+      required: [at, picker_id, picker_label, robot_id, robot_label, walk_m, reason]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        picker_id: {$ref: '#/components/schemas/Id'}
+        picker_label: {type: string}
+        robot_id: {$ref: '#/components/schemas/Id'}
+        robot_label: {type: string}
+        walk_m: {type: number}
+        reason: {type: string}
+    SkipEvent:
+      type: object
+      required: [at, robot_id, robot_label, from, to, dwell_ms, max_dwell_ms, rule, reason, candidates]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        robot_id: {$ref: '#/components/schemas/Id'}
+        robot_label: {type: string}
+        from: {$ref: '#/components/schemas/Location'}
+        to: {$ref: '#/components/schemas/Location'}
+        dwell_ms: {type: integer}
+        max_dwell_ms: {type: integer}
+        rule: {$ref: '#/components/schemas/SkipRule'}
+        reason: {type: string}
+        candidates:
+          type: array
+          items:
+            type: object
+            required: [fiducial, score]
+            properties:
+              fiducial: {$ref: '#/components/schemas/Id'}
+              score: {type: ['number', 'null']}
+    PickConfirmedEvent:
+      type: object
+      required: [at, picker_id, robot_id, order_id, line_id, sku, quantity, dwell_ms]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        picker_id: {$ref: '#/components/schemas/Id'}
+        robot_id: {$ref: '#/components/schemas/Id'}
+        order_id: {$ref: '#/components/schemas/Id'}
+        line_id: {$ref: '#/components/schemas/Id'}
+        sku: {type: string}
+        quantity: {type: integer}
+        dwell_ms: {type: integer}
+    ShortReportedEvent:
+      type: object
+      required: [at, picker_id, robot_id, order_id, line_id, sku, quantity, picked_quantity, reason]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        picker_id: {$ref: '#/components/schemas/Id'}
+        robot_id: {$ref: '#/components/schemas/Id'}
+        order_id: {$ref: '#/components/schemas/Id'}
+        line_id: {$ref: '#/components/schemas/Id'}
+        sku: {type: string}
+        quantity: {type: integer}
+        picked_quantity: {type: integer}
+        reason: {type: string}
+    RobotStateEvent:
+      type: object
+      required: [at, robot_id, robot_label, from, to]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        robot_id: {$ref: '#/components/schemas/Id'}
+        robot_label: {type: string}
+        from: {type: string}
+        to: {type: string}
+    OrderStateEvent:
+      type: object
+      required: [at, order_id, external_id, from, to]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        order_id: {$ref: '#/components/schemas/Id'}
+        external_id: {type: string}
+        from: {$ref: '#/components/schemas/OrderState'}
+        to: {$ref: '#/components/schemas/OrderState'}
+    DroppedEvent:
+      type: object
+      required: [dropped]
+      properties:
+        dropped: {type: integer, description: Events this subscriber lost just before the next one.}

@@ -1,0 +1,240 @@
+// The controller's protocol: the events a world reports (each handled at a
+// time `now` the world stamps it with) and the commands the controller emits
+// in reply. A world applies the commands of one event in the order given;
+// applying one may produce further events (a robot queued at a free lane is
+// at the induction station at once), which the world reports before it
+// applies the next command.
+//
+// Ids are the world's: RobotId, PickerId and OrderId values are dense indices
+// chosen by whoever creates the entities (core/ids.h); LineId values are the
+// controller's (dense, in the order lines were received). Sites are SiteModel
+// sites (site/site_model.h).
+//
+// Timers are the controller's own: SetTimer asks the world to report
+// TimerFired{key} at `at` (not before); a later SetTimer with the same key
+// replaces it, CancelTimer withdraws it. A timer that fires after it was
+// replaced or cancelled (a race on a live site) is ignored.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <type_traits>
+#include <variant>
+#include <vector>
+
+#include "fleetpick/core/ids.h"
+#include "fleetpick/core/time.h"
+#include "fleetpick/dwell/policy.h"
+#include "fleetpick/orders/order.h"
+#include "fleetpick/site/site_model.h"
+
+namespace fleetpick::controller {
+
+enum class TimerKind : uint8_t {
+  kDwellCheck,          // ask the dwell policy (first_check, then each recheck)
+  kVisibilityFallback,  // a robot nobody saw: any free picker may be sent
+};
+struct TimerKey {
+  TimerKind kind = TimerKind::kDwellCheck;
+  RobotId robot;
+  friend bool operator==(const TimerKey&, const TimerKey&) = default;
+};
+
+// ------------------------------------------------------------------ events --
+
+// The WMS released an order to the queue. order.id is new; order.release is
+// not read (the queue orders by priority, then by `now`, then by id).
+struct OrderReceived {
+  Order order;
+};
+// Orders the WMS holds back (a saturated site, pull release): the controller
+// moves them into its queue one at a time, in the given order, keeping
+// robots x totes_per_robot orders queued. An order enters the queue when it
+// is moved; it counts as received then.
+struct BacklogReceived {
+  std::vector<Order> orders;
+};
+// Refused unless the order is still queued (not on a robot).
+struct OrderCancelled {
+  OrderId order;
+};
+// A new priority (reorders the queue while the order is queued) and/or due
+// time. Refused for a packed or cancelled order.
+struct OrderChanged {
+  OrderId order;
+  std::optional<int> priority;
+  std::optional<Millis> due;  // Millis{0}: no due time
+};
+
+// A robot joins the fleet, parked at the induction station with no work.
+struct RobotIdle {
+  RobotId robot;
+};
+// A robot the controller queued for induction reached a free induction lane:
+// it is given an order set (LoadOrderSet) or, if the queue ran dry, parked.
+struct RobotAtInduction {
+  RobotId robot;
+};
+// Its totes are loaded: it sets off (DriveTo its first stop, or packing).
+struct InductionDone {
+  RobotId robot;
+};
+// A robot reached the site it was sent to by DriveTo.
+struct RobotArrived {
+  RobotId robot;
+  SiteId site;
+};
+// Unloaded at packing: its orders are packed; it returns to induction.
+struct RobotUnloaded {
+  RobotId robot;
+};
+// A robot left the stop it dwelt at without service and without being told
+// to (an operator moved it, a fault): handled as a skip of that stop, which
+// goes last in its sequence.
+struct RobotLeft {
+  RobotId robot;
+};
+
+// A picker starts work in a zone (ZoneId{0} unless awareness is kZone),
+// standing at `site` (the site nearest to where it stands); unknown: taken
+// to be at the induction station until it is first sent somewhere.
+struct PickerLoggedIn {
+  PickerId picker;
+  ZoneId zone;
+  std::optional<SiteId> site;
+};
+// Refused while the picker is picking. A robot it was walking to waits for
+// another picker.
+struct PickerLoggedOut {
+  PickerId picker;
+};
+// A position report for an idle picker (a site with a position feed, or a
+// picker who walked off by itself): it stands at `site` now. Refused for a
+// picker walking or picking (the WorldView tracks those).
+struct PickerSeen {
+  PickerId picker;
+  SiteId site;
+};
+// The picker reached where it was sent: the robot (picking starts), or the
+// end of the walk it was finishing after a StandBy.
+struct PickerArrived {
+  PickerId picker;
+};
+// Every open line of the stop the picker serves was picked in full.
+struct StopServed {
+  PickerId picker;
+};
+// One line of that stop was picked in full.
+struct LineConfirmed {
+  PickerId picker;
+  LineId line;
+};
+// One line of that stop was short: fewer units found than ordered
+// (0 <= picked_quantity < quantity). The order goes on without them.
+struct LineShort {
+  PickerId picker;
+  LineId line;
+  int64_t picked_quantity = 0;
+};
+struct TimerFired {
+  TimerKey key;
+};
+
+using Event = std::variant<OrderReceived, BacklogReceived, OrderCancelled, OrderChanged, RobotIdle,
+                           RobotAtInduction, InductionDone, RobotArrived, RobotUnloaded, RobotLeft,
+                           PickerLoggedIn, PickerLoggedOut, PickerSeen, PickerArrived, StopServed,
+                           LineConfirmed, LineShort, TimerFired>;
+
+template <typename T, typename Variant>
+struct IsAlternativeOf : std::false_type {};
+template <typename T, typename... Ts>
+struct IsAlternativeOf<T, std::variant<Ts...>>
+    : std::bool_constant<(std::is_same_v<T, Ts> || ...)> {};
+// One of the Event types above.
+template <typename T>
+concept EventType = IsAlternativeOf<T, Event>::value;
+
+// ---------------------------------------------------------------- commands --
+
+enum class Destination : uint8_t { kStop, kPacking, kInduction };
+
+// Drive to `site`; report RobotArrived there.
+struct DriveTo {
+  RobotId robot;
+  SiteId site;
+  Destination destination = Destination::kStop;
+};
+// Leave the current stop now, unserved (a skip). A DriveTo follows. The
+// picker that was walking to the robot, if any, gets its own command.
+struct LeaveStop {
+  RobotId robot;
+  SiteId site;
+  std::optional<PickerId> picker_en_route;
+};
+// Join the induction queue (from parking, or on arrival); report
+// RobotAtInduction when a lane takes it.
+struct QueueForInduction {
+  RobotId robot;
+};
+// No work: stay parked at induction (out of the queue, no lane used).
+struct Park {
+  RobotId robot;
+};
+// Load these orders (one tote each) and report InductionDone.
+struct LoadOrderSet {
+  RobotId robot;
+  std::vector<OrderId> orders;
+};
+// Walk to `robot`, which waits at `site`, now (a picker already walking is
+// turned round). Report PickerArrived.
+struct SendPicker {
+  PickerId picker;
+  RobotId robot;
+  SiteId site;
+};
+// No robot for this picker: finish the walk in progress, if any (report
+// PickerArrived at its end), then wait.
+struct StandBy {
+  PickerId picker;
+};
+// The picker is at the robot: pick the lines of its stop (Controller::task);
+// report StopServed, or each line with LineConfirmed / LineShort.
+struct StartPicking {
+  PickerId picker;
+  RobotId robot;
+};
+struct SetTimer {
+  TimerKey key;
+  Millis at{0};
+};
+struct CancelTimer {
+  TimerKey key;
+};
+// A notice, for logs and counters; nothing to do: the dwell policy was asked
+// about `robot` at `site` (a LeaveStop in the same reply means it skipped).
+// A candidate the policy weighed for a skip, with its score under the rule
+// (higher is better; 0 for expected_gain, which is not a region score).
+struct CandidateScore {
+  SiteId site;
+  double score = 0;
+};
+struct PolicyDecision {
+  bool skipped = false;
+  std::optional<SiteId> chosen;  // skipped: the stop it goes to
+  Millis max_dwell{0};           // the limit in force (adaptive or fixed)
+  NextItemRule rule = NextItemRule::kPickerRobotRatio;
+  // Skipped: every other remaining stop, in the old sequence order. Empty
+  // when it keeps waiting (computing them costs a region count per stop).
+  std::vector<CandidateScore> candidates;
+};
+struct PolicyAsked {
+  RobotId robot;
+  SiteId site;
+  std::optional<PickerId> picker_en_route;
+  PolicyDecision decision;
+};
+
+using Command = std::variant<DriveTo, LeaveStop, QueueForInduction, Park, LoadOrderSet, SendPicker,
+                             StandBy, StartPicking, SetTimer, CancelTimer, PolicyAsked>;
+
+}  // namespace fleetpick::controller

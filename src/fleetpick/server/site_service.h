@@ -1,0 +1,469 @@
+// The domain interface of `fleetpick serve`: everything the HTTP API exposes,
+// as plain values. The HTTP layer (http_server.h) is transport only: it parses
+// and validates a request completely, calls one method of SiteService, and
+// renders the reply or the ServiceError. It decides nothing. The live runtime
+// implements SiteService by joining the controller, a world (simulated or
+// live) and the order store.
+//
+// Contract for implementations:
+// - Thread safety: every method may be called concurrently from the HTTP
+//   worker threads. Methods should not block for long (the worker pool is
+//   small; see HttpLimits::worker_threads), except submit_orders, which
+//   waits for the store's group commit.
+// - All or nothing: a call that returns an error has changed nothing. A
+//   batch with one unknown SKU creates no order; a refused pick confirms no
+//   quantity.
+// - Durability: submit_orders returns only after the orders are committed.
+//   An acknowledged order survives a crash.
+// - Errors: ServiceError::field is a JSON pointer into the request as the API
+//   documents it ("/orders/2/lines/0/sku"; request structs name their members
+//   as the JSON does, vectors by index), or "" when no single field is at
+//   fault. message is for a person: it names the entity and what was wrong;
+//   expected says what would have been accepted.
+// - Time: every Millis named *_at, due or since is milliseconds since the
+//   Unix epoch on the site clock, which the runtime owns (with --speed > 1 it
+//   runs faster than the wall clock). Durations are plain Millis.
+// - Ids are the service's dense ids (core/ids.h). Labels are what people
+//   read (a robot's label is the one printed on it).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "fleetpick/core/ids.h"
+#include "fleetpick/core/time.h"
+#include "fleetpick/dwell/policy.h"
+#include "fleetpick/orders/order.h"
+#include "fleetpick/server/event_hub.h"
+
+namespace fleetpick::server {
+
+// ---------------------------------------------------------------- errors --
+
+// Each kind maps to one HTTP status (problem.h): bad_input 400, forbidden
+// 403, not_found 404, conflict 409, unknown_sku 422, mismatch 422,
+// unavailable 503, internal 500.
+enum class ErrorKind {
+  kBadInput,     // well-formed but not acceptable (e.g. a zone the site lacks)
+  kForbidden,    // this caller may not do this to this entity
+  kNotFound,     // the entity named in the path does not exist
+  kConflict,     // the entity's state forbids it (cancel a started order)
+  kUnknownSku,   // a SKU the site's slotting does not hold
+  kMismatch,     // a scan that does not match the task (bin, SKU, quantity)
+  kUnavailable,  // the site cannot serve now (store down, shutting down)
+  kInternal,     // a bug; the message is logged, the client sees a summary
+};
+std::string_view to_string(ErrorKind kind);
+
+struct ServiceError {
+  ErrorKind kind = ErrorKind::kInternal;
+  std::string field;     // JSON pointer into the request, or ""
+  std::string message;   // names the entity and what was wrong
+  std::string expected;  // what would have been accepted, or ""
+};
+
+// Either a T or a ServiceError; the shape of core's Result<T>, with the
+// error kind the HTTP layer maps to a status.
+template <typename T>
+class [[nodiscard]] ServiceResult {
+ public:
+  ServiceResult(T value) : data_(std::move(value)) {}             // NOLINT: implicit by design
+  ServiceResult(ServiceError error) : data_(std::move(error)) {}  // NOLINT: implicit by design
+
+  bool ok() const { return std::holds_alternative<T>(data_); }
+  explicit operator bool() const { return ok(); }
+  // REQUIRES: ok().
+  T& value() & { return std::get<T>(data_); }
+  const T& value() const& { return std::get<T>(data_); }
+  T&& value() && { return std::get<T>(std::move(data_)); }
+  const T* operator->() const { return &value(); }
+  // REQUIRES: !ok().
+  const ServiceError& error() const { return std::get<ServiceError>(data_); }
+
+ private:
+  std::variant<T, ServiceError> data_;
+};
+
+// The value of a call that only succeeds or fails.
+struct Done {};
+
+// ----------------------------------------------------------------- callers --
+
+enum class Role : uint8_t { kWms, kPicker, kViewer, kAdmin };
+std::string_view to_string(Role role);
+
+// Who made a request, for the audit log and per-caller rules. Never holds the
+// token itself: name is the token's configured name.
+struct Caller {
+  Role role = Role::kViewer;
+  std::string name;
+};
+
+// ----------------------------------------------------------- shared views --
+
+// Where something is on the site: the fiducial (the robot's stop) with its
+// pose in the site frame (m, radians), and the shelf address people read.
+struct Location {
+  FiducialId fiducial;
+  int aisle = 0;     // as in bin codes (1-based); 0 = not in an aisle
+  int bay = 0;       // 0 = not at a bay
+  std::string side;  // "left", "right", or "" when the layout does not say
+  double x = 0, y = 0, theta = 0;
+};
+
+struct SiteInfo {
+  std::string name;
+  Millis now{0};       // the site clock
+  double speed = 1.0;  // site clock rate relative to the wall clock
+  int robots = 0, pickers = 0;
+  std::vector<ZoneId> zones;
+  std::string robots_mode;   // "sim" or "vda5050"
+  std::string pickers_mode;  // "sim" or "people"
+  Millis started_at{0};      // site time 0 (WMS release times count from it)
+};
+
+// ------------------------------------------------------------------- WMS --
+
+struct NewOrderLine {
+  std::string sku;
+  int64_t quantity = 1;
+  LineFunction function = LineFunction::kPick;
+};
+
+struct NewOrder {
+  std::string external_id;  // the WMS's order number, unique per site
+  int priority = 0;         // higher first
+  std::optional<Millis> due;
+  std::vector<NewOrderLine> lines;  // at least one
+};
+
+// One order (the single-order route sends a batch of one, and drops the
+// "/orders/0" prefix from error pointers) or a batch, applied all or
+// nothing. The idempotency key names the submission: the same key with the
+// same orders again returns the original reply, every order marked created
+// = false, and creates nothing (as the order store does); the same key with
+// other orders, or an external_id already held by another submission, is a
+// conflict naming that order.
+struct SubmitOrders {
+  std::string idempotency_key;
+  std::vector<NewOrder> orders;  // "/orders/i/..." in error pointers
+};
+
+struct SubmittedOrder {
+  OrderId id;
+  std::string external_id;
+  bool created = false;  // false: it existed before this call
+};
+
+struct SubmitReply {
+  std::vector<SubmittedOrder> orders;  // in request order
+};
+
+enum class OrderState { kQueued, kAssigned, kPicking, kPicked, kPacked, kCancelled };
+// A line's state; an order's cancellation does not change its lines. A short
+// line stays short after packing; picked lines become packed.
+enum class LineState { kQueued, kAssigned, kPicking, kPicked, kShort, kPacked };
+std::string_view to_string(OrderState state);
+std::string_view to_string(LineState state);
+
+struct OrderLineView {
+  LineId id;
+  std::string sku;
+  int64_t quantity = 0;
+  LineFunction function = LineFunction::kPick;
+  LineState state = LineState::kQueued;
+  int64_t picked_quantity = 0;
+  std::string short_reason;  // "" unless short
+};
+
+struct OrderView {
+  OrderId id;
+  std::string external_id;
+  int priority = 0;
+  std::optional<Millis> due;
+  OrderState state = OrderState::kQueued;
+  std::optional<RobotId> robot;  // once assigned
+  Millis received_at{0};
+  std::optional<Millis> packed_at;
+  std::vector<OrderLineView> lines;
+};
+
+// At least one member set. clear_due removes the due time; it excludes due.
+struct OrderUpdate {
+  std::optional<int> priority;
+  std::optional<Millis> due;
+  bool clear_due = false;
+};
+
+// ---------------------------------------------------------------- pickers --
+
+struct LogIn {
+  PickerId picker;
+  std::optional<ZoneId> zone;  // nullopt: the whole site
+};
+
+struct PickerSession {
+  PickerId picker;
+  std::string label;
+  std::optional<ZoneId> zone;
+  Millis since{0};
+};
+
+struct TaskLine {
+  LineId line;
+  OrderId order;
+  std::string external_order_id;
+  std::string bin;  // bin location code, e.g. L01001A
+  std::string sku;
+  std::string description;  // "" if the site has none
+  int64_t quantity = 0;     // still to pick
+};
+
+// Go to this robot at this place and pick these lines into it. A stop groups
+// every line of the robot's orders at one fiducial, so lines may be several.
+struct PickTask {
+  RobotId robot;
+  std::string robot_label;
+  Location location;
+  double walk_m = 0;  // from the picker's position estimate
+  std::vector<TaskLine> lines;
+};
+
+struct WaitingRobot {
+  RobotId robot;
+  std::string robot_label;
+  Location location;
+  Millis waiting_since{0};
+};
+
+// No task for this picker now; reason says why ("no robot waits in zone 2"),
+// waiting where robots wait elsewhere (possibly none).
+struct NoTask {
+  std::string reason;
+  std::vector<WaitingRobot> waiting;
+};
+
+using NextTask = std::variant<PickTask, NoTask>;
+
+// The scan of one line. Each of bin, sku and quantity must match the line's
+// task (quantity: all that is still to pick; less is a short report), else
+// kMismatch with field "/bin", "/sku" or "/quantity" and expected set. A SKU
+// the site does not hold is kUnknownSku.
+struct PickConfirmation {
+  PickerId picker;
+  LineId line;
+  std::string bin;
+  std::string sku;
+  int64_t quantity = 0;
+};
+
+// The line is marked short (picked_quantity < its quantity) and the order
+// goes on without the rest.
+struct ShortReport {
+  PickerId picker;
+  LineId line;
+  int64_t picked_quantity = 0;
+  std::string reason;
+};
+
+struct PickReceipt {
+  LineId line;
+  LineState line_state = LineState::kPicked;
+  OrderId order;
+  OrderState order_state = OrderState::kPicking;
+  int lines_left_at_stop = 0;  // for this picker at this robot
+};
+
+// --------------------------------------------------------------- everyone --
+
+enum class RobotState {
+  kIdle,
+  kInducting,
+  kDriving,
+  kWaiting,  // dwelling at a stop, no picker there yet
+  kPicking,  // a picker is serving it
+  kPacking,
+  kPaused,
+  kOffline,  // a live robot that stopped reporting
+};
+std::string_view to_string(RobotState state);
+
+struct RobotView {
+  RobotId id;
+  std::string label;
+  RobotState state = RobotState::kIdle;
+  double x = 0, y = 0, theta = 0;
+  std::optional<Location> current_stop;    // where it is or drives to
+  std::optional<Millis> dwell_started_at;  // while at a stop
+  std::vector<OrderId> orders;             // its order set
+  int stops_left = 0;
+  bool paused = false;
+};
+
+enum class PickerState { kLoggedOut, kIdle, kWalking, kPicking };
+std::string_view to_string(PickerState state);
+
+// How a picker's position is known (docs/server.md): exactly in the twin,
+// from a site's position feed, or estimated from the last confirmed pick or
+// along the walk to the robot it was sent to.
+enum class PositionSource { kExact, kFeed, kLastPick, kDispatch };
+std::string_view to_string(PositionSource source);
+
+struct PositionEstimate {
+  double x = 0, y = 0;
+  PositionSource source = PositionSource::kLastPick;
+  Millis at{0};  // when the estimate's basis was observed
+};
+
+struct PickerView {
+  PickerId id;
+  std::string label;
+  PickerState state = PickerState::kLoggedOut;
+  std::optional<ZoneId> zone;
+  std::optional<PositionEstimate> position;
+  std::optional<RobotId> heading_to;
+};
+
+enum class VisitOutcome { kInProgress, kPicked, kSkipped };
+std::string_view to_string(VisitOutcome outcome);
+
+// One robot stop: arrival to departure.
+struct VisitView {
+  RobotId robot;
+  std::string robot_label;
+  Location location;
+  Millis arrived_at{0};
+  std::optional<Millis> left_at;
+  Millis dwell{0};  // until served (or skipped, or now if in progress)
+  std::optional<PickerId> picker;
+  VisitOutcome outcome = VisitOutcome::kInProgress;
+  int64_t units = 0;
+};
+
+struct VisitQuery {
+  size_t limit = 100;  // newest first, 1..1000
+  std::optional<RobotId> robot;
+};
+
+// Rates over the trailing window (15 min) ending at `at`.
+struct Kpis {
+  Millis at{0};
+  Millis window{900'000};
+  double units_per_hour = 0;
+  double units_per_picker_hour = 0;
+  Millis dwell_mean{0};
+  Millis dwell_p95{0};
+  double skips_per_hour = 0;
+  int robots_waiting = 0;
+  int backlog_orders = 0;  // acknowledged, not yet on a robot
+  int late_orders = 0;     // past due, not packed
+};
+
+// ------------------------------------------------------------------ admin --
+
+struct DwellSettings {
+  bool skipping_enabled = true;
+  Millis max_dwell{90'000};
+  NextItemRule rule = NextItemRule::kPickerRobotRatio;
+};
+
+// At least one member set; validated like DwellPolicyDef (max_dwell 1 s..1 h).
+struct DwellSettingsPatch {
+  std::optional<bool> skipping_enabled;
+  std::optional<Millis> max_dwell;
+  std::optional<NextItemRule> rule;
+};
+
+// ---------------------------------------------------------- observability --
+
+struct Health {
+  bool ok = true;
+  std::string detail;  // why not, for /healthz
+};
+
+// A value the service exports on /metrics. name matches
+// [a-zA-Z_:][a-zA-Z0-9_:]*; label names match [a-zA-Z_][a-zA-Z0-9_]*.
+struct Gauge {
+  std::string name;
+  std::string help;
+  std::vector<std::pair<std::string, std::string>> labels;
+  double value = 0;
+};
+
+// ---------------------------------------------------------------- service --
+
+// The error kinds each method may return are listed with it; any method
+// returning a ServiceResult may also return unavailable and internal. The
+// HTTP layer documents exactly those per route (HttpServer::routes()) and
+// answers any other kind with a 500, logged as a contract breach.
+class SiteService {
+ public:
+  virtual ~SiteService() = default;
+
+  virtual SiteInfo site() = 0;
+  virtual Health health() = 0;
+
+  // WMS. submit: bad_input, unknown_sku, conflict, unavailable.
+  virtual ServiceResult<SubmitReply> submit_orders(const SubmitOrders& request,
+                                                   const Caller& caller) = 0;
+  // not_found.
+  virtual ServiceResult<OrderView> order(OrderId id) = 0;
+  // not_found; conflict once any line is assigned to a robot, or when packed
+  // or cancelled already.
+  virtual ServiceResult<OrderView> cancel_order(OrderId id, const Caller& caller) = 0;
+  // not_found; conflict when packed or cancelled.
+  virtual ServiceResult<OrderView> update_order(OrderId id, const OrderUpdate& update,
+                                                const Caller& caller) = 0;
+
+  // Pickers. Each of these but log_in: not_found (unknown picker), conflict
+  // (not logged in). log_in: not_found, bad_input (unknown zone), conflict
+  // (already logged in; log out first).
+  virtual ServiceResult<PickerSession> log_in(const LogIn& request, const Caller& caller) = 0;
+  virtual ServiceResult<Done> log_out(PickerId picker, const Caller& caller) = 0;
+  virtual ServiceResult<NextTask> next_task(PickerId picker) = 0;
+  // Also: not_found (unknown line), forbidden (a line not in this picker's
+  // task), mismatch, unknown_sku, conflict (line already picked or short).
+  virtual ServiceResult<PickReceipt> confirm_pick(const PickConfirmation& pick,
+                                                  const Caller& caller) = 0;
+  // Also: not_found (unknown line), forbidden (not this picker's task),
+  // bad_input (picked_quantity not below the line's quantity), conflict.
+  virtual ServiceResult<PickReceipt> report_short(const ShortReport& report,
+                                                  const Caller& caller) = 0;
+
+  // Everyone. robot/picker: not_found.
+  virtual std::vector<RobotView> robots() = 0;
+  virtual ServiceResult<RobotView> robot(RobotId id) = 0;
+  virtual std::vector<PickerView> pickers() = 0;
+  virtual ServiceResult<PickerView> picker(PickerId id) = 0;
+  // not_found for an unknown robot filter.
+  virtual ServiceResult<std::vector<VisitView>> visits(const VisitQuery& query) = 0;
+  virtual Kpis kpis() = 0;
+
+  // Admin. set_robot_paused: not_found (pausing a paused robot is not an
+  // error). set_picker_zone: not_found, bad_input (unknown zone).
+  // update_dwell_settings: bad_input (the field named).
+  virtual ServiceResult<RobotView> set_robot_paused(RobotId id, bool paused,
+                                                    const Caller& caller) = 0;
+  virtual ServiceResult<PickerView> set_picker_zone(PickerId id, std::optional<ZoneId> zone,
+                                                    const Caller& caller) = 0;
+  virtual DwellSettings dwell_settings() = 0;
+  virtual ServiceResult<DwellSettings> update_dwell_settings(const DwellSettingsPatch& patch,
+                                                             const Caller& caller) = 0;
+
+  // A new subscription to the event stream (event_hub.h), or unavailable
+  // when the site takes no more subscribers. Never blocks the site: each
+  // subscriber has a bounded queue that drops its oldest events when full.
+  virtual ServiceResult<std::unique_ptr<EventSubscription>> subscribe(
+      const EventFilter& filter) = 0;
+
+  // Values for /metrics beyond the HTTP layer's own.
+  virtual std::vector<Gauge> gauges() = 0;
+};
+
+}  // namespace fleetpick::server

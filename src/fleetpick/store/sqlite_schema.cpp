@@ -1,0 +1,65 @@
+// The SQLite schema's history. Append a step for every change; never edit a
+// step that has shipped, since databases out there are at its version.
+#include "fleetpick/store/sqlite_store.h"
+
+namespace fleetpick::store {
+
+const std::vector<SqliteMigration>& sqlite_migrations() {
+  static const std::vector<SqliteMigration> migrations = {
+      {1, "orders, their lines and the submissions (idempotency keys) that created them",
+       R"sql(
+CREATE TABLE submissions (
+  id INTEGER PRIMARY KEY,
+  idempotency_key TEXT NOT NULL UNIQUE,
+  fingerprint TEXT NOT NULL,          -- SHA-256 of the submitted orders
+  received_at INTEGER NOT NULL,       -- ms since the Unix epoch
+  first_order_id INTEGER NOT NULL,    -- its orders have consecutive ids
+  order_count INTEGER NOT NULL CHECK (order_count > 0)
+);
+CREATE TABLE orders (
+  id INTEGER PRIMARY KEY CHECK (id >= 0),   -- OrderId: dense from 0
+  external_id TEXT NOT NULL UNIQUE,
+  submission_id INTEGER NOT NULL REFERENCES submissions(id),
+  priority INTEGER NOT NULL,
+  due_at INTEGER,
+  received_at INTEGER NOT NULL,
+  state TEXT NOT NULL CHECK (state IN ('queued', 'assigned', 'packed', 'cancelled')),
+  robot INTEGER,
+  assigned_at INTEGER,
+  finished_at INTEGER,
+  updated_at INTEGER NOT NULL
+);
+CREATE TABLE order_lines (
+  order_id INTEGER NOT NULL REFERENCES orders(id),
+  line_no INTEGER NOT NULL CHECK (line_no >= 0),
+  sku TEXT NOT NULL CHECK (sku <> ''),
+  quantity INTEGER NOT NULL CHECK (quantity > 0),
+  function TEXT NOT NULL CHECK (function IN ('pick', 'place', 'maintenance')),
+  state TEXT NOT NULL DEFAULT 'open' CHECK (state IN ('open', 'picked', 'short')),
+  picked_quantity INTEGER NOT NULL DEFAULT 0 CHECK (picked_quantity BETWEEN 0 AND quantity),
+  picker INTEGER,
+  picked_at INTEGER,
+  short_at INTEGER,
+  short_reason TEXT,
+  PRIMARY KEY (order_id, line_no)
+) WITHOUT ROWID;
+)sql"},
+      {2, "audit log of admin actions; index of the unfinished orders for recovery",
+       R"sql(
+CREATE TABLE audit_log (
+  seq INTEGER PRIMARY KEY,
+  at INTEGER NOT NULL,
+  actor TEXT NOT NULL CHECK (actor <> ''),
+  action TEXT NOT NULL CHECK (action <> ''),
+  target TEXT NOT NULL,
+  detail TEXT NOT NULL
+);
+CREATE INDEX orders_unfinished ON orders(id) WHERE state IN ('queued', 'assigned');
+)sql"},
+  };
+  return migrations;
+}
+
+int sqlite_schema_version() { return sqlite_migrations().back().version; }
+
+}  // namespace fleetpick::store

@@ -1,0 +1,704 @@
+// The controller alone: hand-written event sequences on a small generated
+// site, a scripted WorldView, and assertions on the commands that come back.
+#include "fleetpick/controller/controller.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace fleetpick::controller {
+namespace {
+
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+using ::testing::IsEmpty;
+
+// A 4-aisle site with 6 bays per side: small enough to build in
+// milliseconds, big enough for stops far apart.
+const SiteModel& test_site() {
+  static const std::unique_ptr<SiteModel> site = [] {
+    LayoutSection layout;
+    layout.generate.aisles = 4;
+    layout.generate.bays_per_side = 6;
+    auto built = SiteModel::build(layout, 1);
+    EXPECT_TRUE(built.ok()) << (built.ok() ? "" : built.error().message);
+    return std::move(built).value();
+  }();
+  return *site;
+}
+
+// Where things are, as the test says.
+class ScriptedWorld : public WorldView {
+ public:
+  explicit ScriptedWorld(const SiteModel& site) : site_(site) {}
+
+  Point2 robot_position(RobotId robot, Millis) const override {
+    auto it = robot_site.find(robot.value);
+    return site_.point(it == robot_site.end() ? site_.induction_site() : it->second);
+  }
+  Point2 picker_position(PickerId picker, Millis) const override {
+    return site_.point(picker_site.at(picker.value));
+  }
+  double picker_distance_to(PickerId picker, SiteId site, Millis) const override {
+    return site_.distance(picker_site.at(picker.value), site.value);
+  }
+  Millis picker_time_to_arrival(PickerId picker, Millis) const override {
+    auto it = picker_eta.find(picker.value);
+    return it == picker_eta.end() ? Millis{0} : it->second;
+  }
+  Millis picker_service_remaining(PickerId, Millis) const override { return Millis{0}; }
+  double order_rate_per_hour(Millis) const override { return 0; }
+
+  std::map<uint32_t, size_t> robot_site, picker_site;
+  std::map<uint32_t, Millis> picker_eta;
+
+ private:
+  const SiteModel& site_;
+};
+
+// A SKU at each of `n` sites, one per aisle in turn (distinct sites, far
+// enough apart that no two share a policy region by accident).
+std::vector<std::string> skus_at_distinct_sites(size_t n) {
+  const SiteModel& site = test_site();
+  const auto& skus = site.warehouse().slotting.skus();
+  std::vector<std::string> chosen;
+  std::vector<size_t> sites;
+  for (int aisle = 1; chosen.size() < n && aisle <= 4; ++aisle)
+    for (size_t i = 0; i < skus.size(); ++i) {
+      const size_t s = site.site_of_sku(i);
+      if (site.place(s).aisle != aisle || std::find(sites.begin(), sites.end(), s) != sites.end())
+        continue;
+      chosen.push_back(skus[i]);
+      sites.push_back(s);
+      break;
+    }
+  EXPECT_EQ(chosen.size(), n);
+  return chosen;
+}
+
+size_t site_of(const std::string& sku) { return *test_site().site_of_sku(sku); }
+
+Order make_order(uint32_t id, const std::vector<std::string>& skus, int priority = 0) {
+  Order order;
+  order.id = OrderId{id};
+  order.external_id = "WMS-" + std::to_string(id);
+  order.priority = priority;
+  for (const std::string& sku : skus) order.lines.push_back(OrderLine{sku, 2, LineFunction::kPick});
+  return order;
+}
+
+ControllerConfig test_config() {
+  ControllerConfig c;
+  c.totes_per_robot = 2;
+  c.sequencing =
+      SequencingMethod::kAsGiven;  // stops in line order: the test knows which comes first
+  c.policy.max_dwell = Millis{60'000};
+  c.policy.rule = NextItemRule::kNextInSequence;
+  c.mean_stop_service = Millis{20'000};
+  return c;
+}
+
+// The controller with its world, and the commands of the last event.
+struct Harness {
+  explicit Harness(ControllerConfig config = test_config())
+      : world(test_site()), ctl(test_site(), config, world) {}
+
+  std::vector<Command> send(Millis at, const Event& event) {
+    std::vector<Command> out;
+    const Status st = ctl.handle(at, event, out);
+    EXPECT_TRUE(st.ok()) << st.error().message;
+    return out;
+  }
+  // A picker logging in where the world has it stand (world.picker_site).
+  PickerLoggedIn login(uint32_t picker, uint32_t zone) const {
+    auto it = world.picker_site.find(picker);
+    return PickerLoggedIn{
+        PickerId{picker}, ZoneId{zone},
+        SiteId{static_cast<uint32_t>(it == world.picker_site.end() ? 0 : it->second)}};
+  }
+  Status try_send(Millis at, const Event& event, std::vector<Command>& out) {
+    return ctl.handle(at, event, out);
+  }
+
+  // Robot r takes the queued orders at induction and sets off; returns the
+  // commands of InductionDone.
+  std::vector<Command> induct(Millis at, uint32_t r) {
+    auto load = send(at, RobotAtInduction{RobotId{r}});
+    EXPECT_EQ(load.size(), 1u);
+    EXPECT_TRUE(std::holds_alternative<LoadOrderSet>(load.at(0)));
+    return send(at + Millis{15'000}, InductionDone{RobotId{r}});
+  }
+
+  ScriptedWorld world;
+  Controller ctl;
+};
+
+template <typename T>
+std::vector<T> all_of(const std::vector<Command>& commands) {
+  std::vector<T> found;
+  for (const Command& c : commands)
+    if (const T* t = std::get_if<T>(&c)) found.push_back(*t);
+  return found;
+}
+
+template <typename T>
+T only(const std::vector<Command>& commands) {
+  const auto found = all_of<T>(commands);
+  EXPECT_EQ(found.size(), 1u);
+  return found.empty() ? T{} : found.front();
+}
+
+std::vector<uint32_t> ids(const std::vector<OrderId>& orders) {
+  std::vector<uint32_t> v;
+  for (OrderId o : orders) v.push_back(o.value);
+  return v;
+}
+
+// The orders of the order set a reply loads; the robot carries the same.
+std::vector<uint32_t> loaded(const Harness& h, const std::vector<Command>& commands) {
+  const auto load = only<LoadOrderSet>(commands);
+  const auto robot = h.ctl.robot(load.robot);
+  if (!robot) return {};
+  EXPECT_EQ(load.orders, robot->orders);
+  return ids(load.orders);
+}
+
+constexpr Millis t0{1'000};
+
+// ---------------------------------------------------------------- orders ----
+
+TEST(ControllerOrders, AnOrderSetTakesKOrdersByPriorityThenAge) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(3);
+  EXPECT_THAT(h.send(t0, RobotIdle{RobotId{0}}), IsEmpty());
+  // The first order calls the parked robot to induction.
+  EXPECT_THAT(all_of<QueueForInduction>(h.send(t0, OrderReceived{make_order(0, {skus[0]})})),
+              testing::SizeIs(1));
+  EXPECT_THAT(h.send(t0 + Millis{1}, OrderReceived{make_order(1, {skus[1]})}), IsEmpty());
+  EXPECT_THAT(h.send(t0 + Millis{2}, OrderReceived{make_order(2, {skus[2]}, /*priority=*/5)}),
+              IsEmpty());
+
+  const auto load = h.send(t0 + Millis{3}, RobotAtInduction{RobotId{0}});
+  EXPECT_EQ(only<LoadOrderSet>(load).robot, RobotId{0});
+  // K = 2: the rush order first, then the oldest.
+  EXPECT_THAT(loaded(h, load), ElementsAre(2u, 0u));
+  EXPECT_EQ(h.ctl.order(OrderId{2})->state, OrderState::kAssigned);
+  EXPECT_EQ(h.ctl.order(OrderId{0})->robot, RobotId{0});
+  EXPECT_EQ(h.ctl.order(OrderId{1})->state, OrderState::kQueued);
+  EXPECT_EQ(h.ctl.queued_orders(), 1u);
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kInducting);
+}
+
+TEST(ControllerOrders, ParkedRobotsAreCalledOnePerOrderSetOfWork) {
+  Harness h;  // K = 2
+  const auto skus = skus_at_distinct_sites(3);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  EXPECT_EQ(only<QueueForInduction>(h.send(t0, OrderReceived{make_order(0, {skus[0]})})).robot,
+            RobotId{0});
+  // Two orders are one set: robot 0, already called, takes both.
+  EXPECT_THAT(h.send(t0, OrderReceived{make_order(1, {skus[1]})}), IsEmpty());
+  // A third is more than robot 0 will take: robot 1 is called too.
+  EXPECT_EQ(only<QueueForInduction>(h.send(t0, OrderReceived{make_order(2, {skus[2]})})).robot,
+            RobotId{1});
+}
+
+TEST(ControllerOrders, ARobotWhoseWorkWentAheadIsParked) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(1);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0]})});
+  h.send(t0, OrderCancelled{OrderId{0}});
+  EXPECT_EQ(only<Park>(h.send(t0 + Millis{5}, RobotAtInduction{RobotId{0}})).robot, RobotId{0});
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kParked);
+}
+
+TEST(ControllerOrders, CancelIsRefusedOnceTheOrderIsOnARobot) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0]})});
+  h.send(t0, OrderReceived{make_order(1, {skus[1]})});
+  h.send(t0, OrderReceived{make_order(2, {skus[1]})});
+  h.send(t0 + Millis{1}, RobotAtInduction{RobotId{0}});  // takes 0 and 1
+
+  std::vector<Command> out;
+  const Status refused = h.try_send(t0 + Millis{2}, OrderCancelled{OrderId{1}}, out);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_THAT(refused.error().message, HasSubstr("only a queued order can be cancelled"));
+  EXPECT_THAT(refused.error().message, HasSubstr("on robot 0"));
+  EXPECT_THAT(out, IsEmpty());
+  EXPECT_EQ(h.ctl.order(OrderId{1})->state, OrderState::kAssigned);
+
+  // Still queued: cancelled, and no robot ever gets it.
+  EXPECT_TRUE(h.try_send(t0 + Millis{3}, OrderCancelled{OrderId{2}}, out).ok());
+  EXPECT_EQ(h.ctl.order(OrderId{2})->state, OrderState::kCancelled);
+  EXPECT_EQ(h.ctl.queued_orders(), 0u);
+  // Unknown orders are named.
+  const Status unknown = h.try_send(t0 + Millis{4}, OrderCancelled{OrderId{9}}, out);
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_THAT(unknown.error().message, HasSubstr("order 9 is unknown"));
+}
+
+TEST(ControllerOrders, APriorityChangeReordersTheQueue) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(3);
+  h.send(t0, RobotIdle{RobotId{0}});
+  for (uint32_t o = 0; o < 3; ++o) h.send(t0 + Millis{o}, OrderReceived{make_order(o, {skus[o]})});
+  h.send(t0 + Millis{5}, OrderChanged{OrderId{2}, 3, std::nullopt});
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{6}, RobotAtInduction{RobotId{0}})), ElementsAre(2u, 0u));
+}
+
+TEST(ControllerOrders, AnUnknownSkuIsRefusedAndNothingIsAdded) {
+  Harness h;
+  std::vector<Command> out;
+  const Status st = h.try_send(t0, OrderReceived{make_order(0, {"NO-SUCH-SKU"})}, out);
+  ASSERT_FALSE(st.ok());
+  EXPECT_THAT(st.error().message, HasSubstr("SKU 'NO-SUCH-SKU' not found"));
+  EXPECT_FALSE(h.ctl.order(OrderId{0}).has_value());
+  EXPECT_EQ(h.ctl.queued_orders(), 0u);
+}
+
+TEST(ControllerOrders, TheBacklogKeepsRobotsTimesKOrdersQueued) {
+  Harness h;  // K = 2
+  const auto skus = skus_at_distinct_sites(1);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  BacklogReceived backlog;
+  for (uint32_t o = 0; o < 10; ++o)
+    backlog.orders.push_back(make_order(o, {skus[0]}, o == 7 ? 1 : 0));
+  const auto out = h.send(t0, backlog);
+  EXPECT_EQ(h.ctl.queued_orders(), 4u);
+  EXPECT_EQ(h.ctl.backlog_orders(), 6u);
+  EXPECT_THAT(all_of<QueueForInduction>(out), testing::SizeIs(2));
+  // Each order taken pulls the next from the backlog at once: the rush
+  // order 7 is not in the queue yet, so robot 0 takes 0 and 1.
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{1}, RobotAtInduction{RobotId{0}})), ElementsAre(0u, 1u));
+  EXPECT_EQ(h.ctl.queued_orders(), 4u);
+  EXPECT_EQ(h.ctl.backlog_orders(), 4u);
+}
+
+// ----------------------------------------------------------------- dwell ----
+
+TEST(ControllerDwell, PastMaxDwellWithAnotherItemLeftTheRobotLeavesAndResequences) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(3);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  const auto drive = only<DriveTo>(h.induct(t0, 0));
+  const size_t a = site_of(skus[0]), b = site_of(skus[1]), c = site_of(skus[2]);
+  EXPECT_EQ(drive.site.value, a);
+  EXPECT_EQ(drive.destination, Destination::kStop);
+
+  // Nobody to send: only the dwell check, at max dwell.
+  const Millis arrive = t0 + Millis{40'000};
+  const auto arrival = h.send(arrive, RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(a)}});
+  const auto timer = only<SetTimer>(arrival);
+  EXPECT_EQ(timer.key, (TimerKey{TimerKind::kDwellCheck, RobotId{0}}));
+  EXPECT_EQ(timer.at, arrive + Millis{60'000});
+  EXPECT_THAT(all_of<SendPicker>(arrival), IsEmpty());
+  EXPECT_EQ(h.ctl.waiting_robots(), 1u);
+
+  const auto skip = h.send(timer.at, TimerFired{timer.key});
+  ASSERT_EQ(skip.size(), 3u);
+  const auto& asked = std::get<PolicyAsked>(skip[0]);
+  EXPECT_EQ(asked.robot, RobotId{0});
+  EXPECT_TRUE(asked.decision.skipped);
+  EXPECT_EQ(asked.decision.chosen, SiteId{static_cast<uint32_t>(b)});
+  EXPECT_EQ(asked.decision.max_dwell, Millis{60'000});
+  EXPECT_EQ(asked.decision.rule, NextItemRule::kNextInSequence);
+  // Every other remaining stop, in the old order (next_in_sequence scores
+  // them all 0 and takes the first).
+  ASSERT_EQ(asked.decision.candidates.size(), 2u);
+  EXPECT_EQ(asked.decision.candidates[0].site.value, b);
+  EXPECT_EQ(asked.decision.candidates[1].site.value, c);
+  const auto leave = std::get<LeaveStop>(skip[1]);
+  EXPECT_EQ(leave.site.value, a);
+  EXPECT_FALSE(leave.picker_en_route.has_value());
+  EXPECT_EQ(std::get<DriveTo>(skip[2]).site.value, b);
+  // kSkippedLast: the chosen item, the others in order, the skipped one last.
+  const auto robot = *h.ctl.robot(RobotId{0});
+  ASSERT_EQ(robot.stops.size(), 3u);
+  EXPECT_EQ(robot.stops[0].value, b);
+  EXPECT_EQ(robot.stops[1].value, c);
+  EXPECT_EQ(robot.stops[2].value, a);
+  EXPECT_EQ(robot.state, RobotState::kDrivingToStop);
+  EXPECT_EQ(h.ctl.waiting_robots(), 0u);
+  EXPECT_EQ(h.ctl.counters().skips, 1u);
+}
+
+TEST(ControllerDwell, ALastItemIsNeverAskedAbout) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(1);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  // ¶0065: with no other item, the robot waits; no timer at all.
+  EXPECT_THAT(h.send(t0 + Millis{30'000},
+                     RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}}),
+              IsEmpty());
+}
+
+TEST(ControllerDwell, KeepWaitingForAPickerOnTheWayGetsARecheckTimer) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  const size_t a = site_of(skus[0]);
+  h.world.picker_site[0] = site_of(skus[1]);
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  const Millis arrive = t0 + Millis{40'000};
+  const auto arrival = h.send(arrive, RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(a)}});
+  const auto send = only<SendPicker>(arrival);
+  EXPECT_EQ(send.picker, PickerId{0});
+  EXPECT_EQ(send.robot, RobotId{0});
+  EXPECT_EQ(send.site.value, a);
+  EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kWalking);
+
+  // At max dwell the picker is still 40 s away: it waits for it (claim 1
+  // skips only items without assistance) and asks again after recheck.
+  h.world.picker_eta[0] = Millis{40'000};
+  const Millis check = arrive + Millis{60'000};
+  const auto out = h.send(check, TimerFired{TimerKey{TimerKind::kDwellCheck, RobotId{0}}});
+  ASSERT_EQ(out.size(), 2u);
+  const auto& asked = std::get<PolicyAsked>(out[0]);
+  EXPECT_EQ(asked.picker_en_route, PickerId{0});
+  EXPECT_FALSE(asked.decision.skipped);
+  EXPECT_THAT(asked.decision.candidates, IsEmpty());
+  const auto recheck = std::get<SetTimer>(out[1]);
+  EXPECT_EQ(recheck.key.kind, TimerKind::kDwellCheck);
+  EXPECT_EQ(recheck.at, check + test_config().policy.recheck_interval);
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kDwelling);
+}
+
+TEST(ControllerDwell, ASkipRedirectsThePickerWalkingToTheRobot) {
+  ControllerConfig config = test_config();
+  config.policy.skip_if_picker_en_route = true;
+  config.policy.en_route_eta_threshold = Millis{10'000};
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(2);
+  h.world.picker_site[0] = site_of(skus[1]);
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  const Millis arrive = t0 + Millis{40'000};
+  h.send(arrive, RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}});
+  h.world.picker_eta[0] = Millis{50'000};
+  const auto out =
+      h.send(arrive + Millis{60'000}, TimerFired{TimerKey{TimerKind::kDwellCheck, RobotId{0}}});
+  EXPECT_EQ(only<LeaveStop>(out).picker_en_route, PickerId{0});
+  // No other robot waits: the picker finishes its walk and stands by.
+  EXPECT_EQ(only<StandBy>(out).picker, PickerId{0});
+  EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kFinishingWalk);
+  EXPECT_FALSE(h.ctl.task(PickerId{0}).has_value());
+  // At the end of its walk it is idle.
+  EXPECT_THAT(h.send(arrive + Millis{61'000}, PickerArrived{PickerId{0}}), IsEmpty());
+  EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kIdle);
+}
+
+TEST(ControllerDwell, AStaleTimerIsIgnored) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  h.world.picker_site[0] = site_of(skus[0]);
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  const Millis arrive = t0 + Millis{40'000};
+  h.send(arrive, RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}});
+  const auto served = h.send(arrive + Millis{1'000}, PickerArrived{PickerId{0}});
+  EXPECT_EQ(only<CancelTimer>(served).key.kind, TimerKind::kDwellCheck);
+  EXPECT_EQ(only<StartPicking>(served).robot, RobotId{0});
+  // Fired anyway (a live timer racing its cancel): nothing happens.
+  EXPECT_THAT(
+      h.send(arrive + Millis{60'000}, TimerFired{TimerKey{TimerKind::kDwellCheck, RobotId{0}}}),
+      IsEmpty());
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kBeingPicked);
+}
+
+// --------------------------------------------------------------- pickers ----
+
+// Two robots dwell, robot 1 arrived first but far from the picker; robot 0
+// is next to it. A picker logging in goes to robot 1 under longest_waiting,
+// to robot 0 under nearest.
+uint32_t first_dispatch(PickerDispatch dispatch) {
+  ControllerConfig config = test_config();
+  config.dispatch = dispatch;
+  config.totes_per_robot = 1;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(4);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0], skus[1]})});
+  h.send(t0, OrderReceived{make_order(1, {skus[3], skus[2]})});
+  h.induct(t0, 0);
+  h.induct(t0 + Millis{20'000}, 1);
+  h.send(t0 + Millis{40'000},
+         RobotArrived{RobotId{1}, SiteId{static_cast<uint32_t>(site_of(skus[3]))}});
+  h.send(t0 + Millis{50'000},
+         RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}});
+  EXPECT_EQ(h.ctl.waiting_robots(), 2u);
+  h.world.picker_site[0] = site_of(skus[0]);
+  const auto send = only<SendPicker>(h.send(t0 + Millis{55'000}, h.login(0, 0)));
+  EXPECT_EQ(h.ctl.waiting_robots(), 1u);
+  return send.robot.value;
+}
+
+TEST(ControllerPickers, AFreePickerGoesToTheLongestWaitingRobot) {
+  EXPECT_EQ(first_dispatch(PickerDispatch::kLongestWaiting), 1u);
+}
+
+TEST(ControllerPickers, UnderNearestItGoesToTheNearestRobot) {
+  EXPECT_EQ(first_dispatch(PickerDispatch::kNearest), 0u);
+}
+
+TEST(ControllerPickers, AnArrivingRobotGetsTheNearestIdlePicker) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(4);
+  h.world.picker_site[0] = site_of(skus[3]);  // far
+  h.world.picker_site[1] = site_of(skus[0]);  // at the stop
+  h.send(t0, h.login(0, 0));
+  h.send(t0, h.login(1, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0], skus[1]})});
+  h.induct(t0, 0);
+  const auto out =
+      h.send(t0 + Millis{30'000},
+             RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}});
+  EXPECT_EQ(only<SendPicker>(out).picker, PickerId{1});
+}
+
+TEST(ControllerPickers, ZonePickersServeOnlyTheirZone) {
+  ControllerConfig config = test_config();
+  config.awareness = PickerAwareness::kZone;
+  config.zones = 2;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(4);  // aisles 1..4: zones 0, 0, 1, 1
+  const SiteId first{static_cast<uint32_t>(site_of(skus[0]))};
+  ASSERT_EQ(h.ctl.zones().zone_of_site(first), ZoneId{0});
+  h.world.picker_site[0] = site_of(skus[0]);
+  h.send(t0, h.login(0, 1));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0], skus[3]})});
+  h.induct(t0, 0);
+  EXPECT_THAT(all_of<SendPicker>(h.send(t0 + Millis{30'000}, RobotArrived{RobotId{0}, first})),
+              IsEmpty());
+  // A zone-0 picker who logs in is sent.
+  h.world.picker_site[1] = site_of(skus[3]);
+  EXPECT_EQ(only<SendPicker>(h.send(t0 + Millis{31'000}, h.login(1, 0))).picker, PickerId{1});
+  std::vector<Command> out;
+  EXPECT_FALSE(h.try_send(t0 + Millis{32'000}, h.login(2, 2), out).ok());
+}
+
+TEST(ControllerPickers, AnUnseenRobotGetsAPickerAtTheVisibilityFallback) {
+  ControllerConfig config = test_config();
+  config.awareness = PickerAwareness::kVisibility;
+  config.visibility_radius_m = 1.0;
+  config.visibility_fallback = Millis{20'000};
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(4);
+  h.world.picker_site[0] = site_of(skus[3]);
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0], skus[1]})});
+  h.induct(t0, 0);
+  const Millis arrive = t0 + Millis{30'000};
+  const auto arrival =
+      h.send(arrive, RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}});
+  EXPECT_THAT(all_of<SendPicker>(arrival), IsEmpty());
+  const auto timers = all_of<SetTimer>(arrival);
+  ASSERT_EQ(timers.size(), 2u);
+  EXPECT_EQ(timers[1].key.kind, TimerKind::kVisibilityFallback);
+  EXPECT_EQ(timers[1].at, arrive + Millis{20'000});
+  EXPECT_EQ(only<SendPicker>(h.send(timers[1].at, TimerFired{timers[1].key})).picker, PickerId{0});
+}
+
+TEST(ControllerPickers, APickerLoggingOutOnTheWayLeavesTheRobotToAnother) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(3);
+  h.world.picker_site[0] = site_of(skus[0]);
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0], skus[1]})});
+  h.induct(t0, 0);
+  EXPECT_EQ(only<SendPicker>(
+                h.send(t0 + Millis{30'000},
+                       RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}}))
+                .picker,
+            PickerId{0});
+  EXPECT_THAT(h.send(t0 + Millis{31'000}, PickerLoggedOut{PickerId{0}}), IsEmpty());
+  EXPECT_EQ(h.ctl.waiting_robots(), 1u);
+  EXPECT_FALSE(h.ctl.robot(RobotId{0})->picker.has_value());
+  h.world.picker_site[1] = site_of(skus[2]);
+  EXPECT_EQ(only<SendPicker>(h.send(t0 + Millis{32'000}, h.login(1, 0))).picker, PickerId{1});
+}
+
+TEST(ControllerPickers, AnIdlePickerStandsWhereItWasLastSeen) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(4);
+  h.world.picker_site[0] = site_of(skus[3]);
+  h.world.picker_site[1] = site_of(skus[2]);
+  h.send(t0, h.login(0, 0));
+  h.send(t0, h.login(1, 0));
+  // Picker 0 reports in next to the first stop: it is now the nearest.
+  const SiteId first{static_cast<uint32_t>(site_of(skus[0]))};
+  EXPECT_THAT(h.send(t0, PickerSeen{PickerId{0}, first}), IsEmpty());
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0], skus[1]})});
+  h.induct(t0, 0);
+  const auto out = h.send(t0 + Millis{30'000}, RobotArrived{RobotId{0}, first});
+  EXPECT_EQ(only<SendPicker>(out).picker, PickerId{0});
+  // A walking picker's position is the world's to tell.
+  std::vector<Command> refused;
+  const Status st = h.try_send(t0 + Millis{31'000}, PickerSeen{PickerId{0}, first}, refused);
+  ASSERT_FALSE(st.ok());
+  EXPECT_THAT(st.error().message, HasSubstr("expected idle"));
+  // Logged in without a place: at the induction station.
+  h.send(t0 + Millis{32'000}, PickerLoggedIn{PickerId{2}, ZoneId{0}, std::nullopt});
+  EXPECT_EQ(h.ctl.picker(PickerId{2})->state, PickerState::kIdle);
+}
+
+// ------------------------------------------------------------ the stops ----
+
+TEST(ControllerStops, AShortLineCompletesTheOrderWithOneShortLine) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  const SiteId a{static_cast<uint32_t>(site_of(skus[0]))},
+      b{static_cast<uint32_t>(site_of(skus[1]))};
+  h.world.picker_site[0] = a.value;
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  Millis t = t0 + Millis{30'000};
+  h.send(t, RobotArrived{RobotId{0}, a});
+  EXPECT_EQ(only<StartPicking>(h.send(t += Millis{5'000}, PickerArrived{PickerId{0}})).robot,
+            RobotId{0});
+
+  // The picker's task names the robot, the place and what to pick.
+  const auto task = *h.ctl.task(PickerId{0});
+  EXPECT_EQ(task.robot, RobotId{0});
+  EXPECT_TRUE(task.at_robot);
+  EXPECT_EQ(task.site, a);
+  ASSERT_EQ(task.lines.size(), 1u);
+  EXPECT_EQ(task.lines[0].sku, skus[0]);
+  EXPECT_EQ(task.lines[0].quantity, 2);
+  EXPECT_EQ(task.lines[0].external_id, "WMS-0");
+  EXPECT_FALSE(task.lines[0].bin.empty());
+  EXPECT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kPicking);
+
+  const auto picked = h.send(t += Millis{10'000}, LineConfirmed{PickerId{0}, task.lines[0].line});
+  EXPECT_EQ(only<DriveTo>(picked).site, b);
+  EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kIdle);
+
+  h.world.picker_site[0] = a.value;
+  h.send(t += Millis{20'000}, RobotArrived{RobotId{0}, b});
+  h.send(t += Millis{20'000}, PickerArrived{PickerId{0}});
+  const LineId second = h.ctl.task(PickerId{0})->lines.at(0).line;
+  // Quantity 2 ordered, 1 found.
+  std::vector<Command> out;
+  EXPECT_FALSE(h.try_send(t, LineShort{PickerId{0}, second, 2}, out).ok());
+  const auto to_packing =
+      only<DriveTo>(h.send(t += Millis{5'000}, LineShort{PickerId{0}, second, 1}));
+  EXPECT_EQ(to_packing.destination, Destination::kPacking);
+  EXPECT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kPicked);
+
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, to_packing.site});
+  EXPECT_EQ(only<DriveTo>(h.send(t += Millis{15'000}, RobotUnloaded{RobotId{0}})).destination,
+            Destination::kInduction);
+  const auto order = *h.ctl.order(OrderId{0});
+  EXPECT_EQ(order.state, OrderState::kPacked);
+  EXPECT_EQ(order.packed_at, t);
+  ASSERT_EQ(order.lines.size(), 2u);
+  EXPECT_EQ(order.lines[0].state, LineState::kPacked);
+  EXPECT_EQ(order.lines[1].state, LineState::kShort);
+  EXPECT_EQ(order.lines[1].picked_quantity, 1);
+  // Back at induction with nothing queued: parked.
+  EXPECT_EQ(
+      only<Park>(h.send(t += Millis{30'000},
+                        RobotArrived{RobotId{0},
+                                     SiteId{static_cast<uint32_t>(test_site().induction_site())}}))
+          .robot,
+      RobotId{0});
+}
+
+TEST(ControllerStops, AServedStopFreesThePickerForTheNextWaitingRobot) {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 1;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(3);
+  h.world.picker_site[0] = site_of(skus[0]);
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0]})});
+  h.send(t0, OrderReceived{make_order(1, {skus[2]})});
+  h.induct(t0, 0);
+  h.induct(t0 + Millis{20'000}, 1);
+  Millis t = t0 + Millis{40'000};
+  h.send(t, RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}});
+  h.send(t, RobotArrived{RobotId{1}, SiteId{static_cast<uint32_t>(site_of(skus[2]))}});
+  h.send(t += Millis{1'000}, PickerArrived{PickerId{0}});
+  const auto out = h.send(t += Millis{9'000}, StopServed{PickerId{0}});
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(std::get<DriveTo>(out[0]).destination, Destination::kPacking);
+  EXPECT_EQ(std::get<SendPicker>(out[1]).robot, RobotId{1});
+  EXPECT_EQ(h.ctl.order(OrderId{0})->lines.at(0).state, LineState::kPicked);
+}
+
+TEST(ControllerStops, ARobotThatLeftByItselfGoesOnAndItsStopGoesLast) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(3);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  const SiteId a{static_cast<uint32_t>(site_of(skus[0]))};
+  h.send(t0 + Millis{30'000}, RobotArrived{RobotId{0}, a});
+  const auto out = h.send(t0 + Millis{40'000}, RobotLeft{RobotId{0}});
+  EXPECT_EQ(only<CancelTimer>(out).key.kind, TimerKind::kDwellCheck);
+  EXPECT_THAT(all_of<LeaveStop>(out), IsEmpty());  // it already left
+  EXPECT_EQ(only<DriveTo>(out).site.value, site_of(skus[1]));
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->stops.back(), a);
+}
+
+// ------------------------------------------------------------- refusals ----
+
+TEST(ControllerRefusals, AnEventThatDoesNotFitChangesNothing) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  std::vector<Command> out{StandBy{PickerId{7}}};  // kept: handle() only appends
+  const SiteId wrong{static_cast<uint32_t>(site_of(skus[1]))};
+  const Status st = h.try_send(t0 + Millis{30'000}, RobotArrived{RobotId{0}, wrong}, out);
+  ASSERT_FALSE(st.ok());
+  EXPECT_THAT(st.error().message, HasSubstr("where it was sent"));
+  EXPECT_EQ(out.size(), 1u);
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kDrivingToStop);
+  EXPECT_EQ(h.ctl.now(), t0 + Millis{15'000});
+
+  // Time never goes back.
+  const Status back = h.try_send(t0, InductionDone{RobotId{0}}, out);
+  ASSERT_FALSE(back.ok());
+  EXPECT_THAT(back.error().message, HasSubstr("time went back"));
+  // An unknown robot is named.
+  const Status unknown = h.try_send(t0 + Millis{30'000}, InductionDone{RobotId{5}}, out);
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_THAT(unknown.error().message, HasSubstr("robot 5 is unknown"));
+  ControllerConfig bad = test_config();
+  bad.totes_per_robot = 0;
+  const auto created = Controller::create(test_site(), bad, h.world);
+  ASSERT_FALSE(created.ok());
+  EXPECT_THAT(created.error().message, HasSubstr("totes_per_robot"));
+}
+
+}  // namespace
+}  // namespace fleetpick::controller

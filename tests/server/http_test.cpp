@@ -1,0 +1,634 @@
+// The HTTP layer in-process over loopback, against the recording test
+// double (fake_site_service.h): routing, problem+json for every error class
+// with the field named by JSON pointer, validation before any service call,
+// replies, metrics, the OpenAPI route and the event stream.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "fake_site_service.h"
+#include "fleetpick/server/openapi.h"
+#include "loopback.h"
+
+namespace fleetpick::server::testing {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kOrder =
+    R"({"external_id":"SO-1","priority":2,"due":"2025-06-01T17:00:00+02:00",)"
+    R"("lines":[{"sku":"SKU-1","quantity":2},{"sku":"SKU-2","quantity":1,"function":"pick"}]})";
+
+httplib::Headers key(const std::string& k) { return {{"Idempotency-Key", k}}; }
+
+// Every error reply is problem+json with the RFC 9457 members.
+void expect_problem(const HttpReply& r, int status, const std::string& slug) {
+  EXPECT_EQ(r.status, status) << r.body;
+  EXPECT_EQ(r.header("Content-Type"), "application/problem+json") << r.body;
+  const json p = r.json();
+  ASSERT_TRUE(p.is_object()) << r.body;
+  EXPECT_EQ(p.value("type", ""), "urn:fleetpick:problem:" + slug) << r.body;
+  EXPECT_EQ(p.value("status", 0), status);
+  EXPECT_FALSE(p.value("title", "").empty());
+  EXPECT_FALSE(p.value("detail", "").empty());
+  EXPECT_TRUE(p.contains("instance"));
+}
+
+class HttpTest : public ::testing::Test {
+ protected:
+  RecordingSiteService site;
+  LoopbackServer server{site};
+
+  void TearDown() override {
+    // Whatever a test did, the server answered only statuses its routes
+    // document.
+    EXPECT_EQ(server.server().undeclared_responses(), 0u);
+  }
+};
+
+TEST_F(HttpTest, SubmitCreatesThenResubmissionCreatesNothing) {
+  const HttpReply first =
+      server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("k-1"));
+  ASSERT_EQ(first.status, 201) << first.body;
+  EXPECT_EQ(first.json()["created"], true);
+  EXPECT_EQ(first.json()["external_id"], "SO-1");
+  EXPECT_EQ(first.header("Location"), "/v1/orders/0");
+
+  const HttpReply again =
+      server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("k-1"));
+  ASSERT_EQ(again.status, 200) << again.body;
+  EXPECT_EQ(again.json()["created"], false);
+  EXPECT_EQ(again.json()["order_id"], first.json()["order_id"]);
+
+  // The same key for another order is a conflict, not a replay.
+  const HttpReply reused =
+      server.request("POST", "/v1/orders", Tokens::kWms,
+                     R"({"external_id":"SO-9","lines":[{"sku":"SKU-1","quantity":1}]})",
+                     "application/json", key("k-1"));
+  expect_problem(reused, 409, "conflict");
+
+  const HttpReply order = server.request("GET", "/v1/orders/0", Tokens::kViewer);
+  ASSERT_EQ(order.status, 200) << order.body;
+  const json o = order.json();
+  EXPECT_EQ(o["state"], "queued");
+  EXPECT_EQ(o["priority"], 2);
+  EXPECT_EQ(o["due"], "2025-06-01T15:00:00.000Z");  // the offset applied
+  ASSERT_EQ(o["lines"].size(), 2u);
+  EXPECT_EQ(o["lines"][0]["sku"], "SKU-1");
+  EXPECT_EQ(o["lines"][0]["state"], "queued");
+  EXPECT_TRUE(o["lines"][0]["short_reason"].is_null());
+  EXPECT_TRUE(o["robot_id"].is_null());
+
+  const auto calls = site.calls();
+  ASSERT_GE(calls.size(), 2u);
+  EXPECT_EQ(calls[0], "submit_orders key=k-1 orders=1 caller=wms-main");
+}
+
+TEST_F(HttpTest, BatchIsOneCallAndNamesOrdersByIndex) {
+  const std::string batch = R"({"orders":[)" + std::string(kOrder) +
+                            R"(,{"external_id":"SO-2","lines":[{"sku":"SKU-3","quantity":5}]}]})";
+  const HttpReply r = server.request("POST", "/v1/order-batches", Tokens::kWms, batch,
+                                     "application/json", key("b-1"));
+  ASSERT_EQ(r.status, 201) << r.body;
+  ASSERT_EQ(r.json()["orders"].size(), 2u);
+  EXPECT_EQ(r.json()["orders"][1]["external_id"], "SO-2");
+  EXPECT_EQ(site.calls().front(), "submit_orders key=b-1 orders=2 caller=wms-main");
+
+  const std::string bad =
+      R"({"orders":[{"external_id":"SO-3","lines":[{"sku":"SKU-1","quantity":1}]},)"
+      R"({"external_id":"SO-4","lines":[{"sku":"SKU-9","quantity":1}]}]})";
+  const HttpReply unknown = server.request("POST", "/v1/order-batches", Tokens::kWms, bad,
+                                           "application/json", key("b-2"));
+  expect_problem(unknown, 422, "unknown-sku");
+  EXPECT_EQ(unknown.json()["pointer"], "/orders/1/lines/0/sku");
+  EXPECT_FALSE(unknown.json()["expected"].get<std::string>().empty());
+  // All or nothing: the good first order of the refused batch is not there.
+  EXPECT_EQ(server.request("GET", "/v1/orders/2", Tokens::kWms).status, 404);
+}
+
+TEST_F(HttpTest, BadBodiesNameEveryFieldByPointerAndCallNothing) {
+  const std::string body =
+      R"({"external_id":5,"priorty":1,"lines":[{"quantity":"2"},{"sku":"SKU-1","quantity":0,"function":"fly"}]})";
+  const HttpReply r =
+      server.request("POST", "/v1/orders", Tokens::kWms, body, "application/json", key("k"));
+  expect_problem(r, 400, "invalid-request");
+  const json p = r.json();
+  std::set<std::string> pointers;
+  for (const auto& e : p["errors"]) {
+    pointers.insert(e["pointer"].get<std::string>());
+    EXPECT_FALSE(e["expected"].get<std::string>().empty()) << e.dump();
+    EXPECT_NE(e["detail"].get<std::string>().find(e["pointer"].get<std::string>()),
+              std::string::npos);
+  }
+  EXPECT_EQ(pointers,
+            (std::set<std::string>{"/external_id", "/priorty", "/lines/0/sku", "/lines/0/quantity",
+                                   "/lines/1/quantity", "/lines/1/function"}));
+  EXPECT_EQ(p["pointer"], p["errors"][0]["pointer"]);
+  EXPECT_TRUE(site.calls().empty()) << "validation must finish before the service is called";
+}
+
+TEST_F(HttpTest, BatchPointersAndDuplicateExternalIds) {
+  const std::string body =
+      R"({"orders":[{"external_id":"A","lines":[{"sku":"SKU-1","quantity":1}]},)"
+      R"({"external_id":"A","lines":[{"sku":"SKU-1","quantity":-1}]}]})";
+  const HttpReply r =
+      server.request("POST", "/v1/order-batches", Tokens::kWms, body, "application/json", key("k"));
+  expect_problem(r, 400, "invalid-request");
+  const json p = r.json();  // kept: the loop below reads into it
+  std::set<std::string> pointers;
+  for (const auto& e : p["errors"]) pointers.insert(e["pointer"].get<std::string>());
+  EXPECT_EQ(pointers,
+            (std::set<std::string>{"/orders/1/lines/0/quantity", "/orders/1/external_id"}));
+  EXPECT_TRUE(site.calls().empty());
+}
+
+TEST_F(HttpTest, MalformedJsonNamesTheByte) {
+  const HttpReply r = server.request("POST", "/v1/orders", Tokens::kWms, R"({"external_id": )",
+                                     "application/json", key("k"));
+  expect_problem(r, 400, "malformed-json");
+  EXPECT_EQ(r.json()["pointer"], "");
+  EXPECT_NE(r.json()["detail"].get<std::string>().find("byte"), std::string::npos) << r.body;
+  EXPECT_TRUE(site.calls().empty());
+}
+
+TEST_F(HttpTest, WrongTopLevelTypeAndEmptyBody) {
+  const HttpReply array =
+      server.request("POST", "/v1/orders", Tokens::kWms, "[1,2]", "application/json", key("k"));
+  expect_problem(array, 400, "invalid-request");
+  EXPECT_EQ(array.json()["pointer"], "");
+  EXPECT_NE(array.json()["detail"].get<std::string>().find("expected an object"),
+            std::string::npos);
+
+  const HttpReply empty =
+      server.request("POST", "/v1/orders", Tokens::kWms, "", "application/json", key("k"));
+  expect_problem(empty, 400, "invalid-request");
+  EXPECT_TRUE(site.calls().empty());
+}
+
+TEST_F(HttpTest, MissingIdempotencyKeyIsAHeaderParameterError) {
+  const HttpReply r = server.request("POST", "/v1/orders", Tokens::kWms, kOrder);
+  expect_problem(r, 400, "invalid-request");
+  EXPECT_EQ(r.json()["parameter"], "Idempotency-Key");
+  EXPECT_EQ(r.json()["in"], "header");
+  EXPECT_FALSE(r.json().contains("pointer"));
+  EXPECT_TRUE(site.calls().empty());
+}
+
+TEST_F(HttpTest, BadPathAndQueryParametersAreNamed) {
+  const HttpReply path = server.request("GET", "/v1/orders/abc", Tokens::kWms);
+  expect_problem(path, 400, "invalid-request");
+  EXPECT_EQ(path.json()["parameter"], "order_id");
+  EXPECT_EQ(path.json()["in"], "path");
+
+  const HttpReply big = server.request("GET", "/v1/robots/4294967296", Tokens::kWms);
+  expect_problem(big, 400, "invalid-request");
+
+  const HttpReply query = server.request("GET", "/v1/visits?limit=0&robot=x", Tokens::kViewer);
+  expect_problem(query, 400, "invalid-request");
+  EXPECT_EQ(query.json()["parameter"], "limit");
+  EXPECT_EQ(query.json()["in"], "query");
+  ASSERT_EQ(query.json()["errors"].size(), 2u);
+  EXPECT_EQ(query.json()["errors"][1]["parameter"], "robot");
+
+  const HttpReply types = server.request("GET", "/v1/events?types=skip,nonsense", Tokens::kViewer);
+  expect_problem(types, 400, "invalid-request");
+  EXPECT_EQ(types.json()["parameter"], "types");
+  EXPECT_TRUE(site.calls().empty());
+}
+
+TEST_F(HttpTest, UnsupportedMediaType) {
+  const HttpReply r =
+      server.request("POST", "/v1/orders", Tokens::kWms, "external_id=1", "text/plain", key("k"));
+  expect_problem(r, 415, "unsupported-media-type");
+  EXPECT_NE(r.json()["detail"].get<std::string>().find("application/json"), std::string::npos);
+  // A parameter or a +json suffix is fine.
+  EXPECT_EQ(server
+                .request("POST", "/v1/orders", Tokens::kWms, kOrder,
+                         "application/json; charset=utf-8", key("k2"))
+                .status,
+            201);
+}
+
+TEST_F(HttpTest, NotFoundAndMethodNotAllowed) {
+  const HttpReply unknown = server.request("GET", "/v1/nothing-here", Tokens::kWms);
+  expect_problem(unknown, 404, "not-found");
+  const HttpReply order = server.request("GET", "/v1/orders/77", Tokens::kWms);
+  expect_problem(order, 404, "not-found");
+  EXPECT_EQ(order.json()["detail"], "no order 77");
+  const HttpReply method = server.request("DELETE", "/v1/orders/1", Tokens::kWms);
+  expect_problem(method, 405, "method-not-allowed");
+  EXPECT_EQ(method.header("Allow"), "GET, PATCH");
+}
+
+TEST_F(HttpTest, ConflictOnCancelOfAStartedOrder) {
+  ASSERT_EQ(server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("k"))
+                .status,
+            201);
+  site.mark_assigned(OrderId{0});
+  const HttpReply r = server.request("POST", "/v1/orders/0/cancel", Tokens::kWms);
+  expect_problem(r, 409, "conflict");
+  EXPECT_NE(r.json()["detail"].get<std::string>().find("assigned"), std::string::npos);
+  EXPECT_EQ(server.request("GET", "/v1/orders/0", Tokens::kWms).json()["state"], "assigned");
+}
+
+TEST_F(HttpTest, CancelAndUpdate) {
+  ASSERT_EQ(server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("k"))
+                .status,
+            201);
+  const HttpReply patch =
+      server.request("PATCH", "/v1/orders/0", Tokens::kWms, R"({"priority":9,"due":null})");
+  ASSERT_EQ(patch.status, 200) << patch.body;
+  EXPECT_EQ(patch.json()["priority"], 9);
+  EXPECT_TRUE(patch.json()["due"].is_null());
+  const HttpReply nothing = server.request("PATCH", "/v1/orders/0", Tokens::kWms, "{}");
+  expect_problem(nothing, 400, "invalid-request");
+  const HttpReply badtime =
+      server.request("PATCH", "/v1/orders/0", Tokens::kWms, R"({"due":"2025-02-30T10:00:00Z"})");
+  expect_problem(badtime, 400, "invalid-request");
+  EXPECT_EQ(badtime.json()["pointer"], "/due");
+
+  const HttpReply cancel = server.request("POST", "/v1/orders/0/cancel", Tokens::kWms);
+  ASSERT_EQ(cancel.status, 200) << cancel.body;
+  EXPECT_EQ(cancel.json()["state"], "cancelled");
+  expect_problem(server.request("PATCH", "/v1/orders/0", Tokens::kWms, R"({"priority":1})"), 409,
+                 "conflict");
+}
+
+TEST_F(HttpTest, PickerFlowThroughTheDouble) {
+  ASSERT_EQ(server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("k"))
+                .status,
+            201);
+  expect_problem(server.request("GET", "/v1/pickers/0/task", Tokens::kPicker), 409, "conflict");
+  const HttpReply login = server.request("POST", "/v1/pickers/0/session", Tokens::kPicker, "");
+  ASSERT_EQ(login.status, 201) << login.body;
+  EXPECT_TRUE(login.json()["zone"].is_null());
+  expect_problem(server.request("POST", "/v1/pickers/0/session", Tokens::kPicker, R"({"zone":1})"),
+                 409, "conflict");
+  const HttpReply badzone =
+      server.request("POST", "/v1/pickers/1/session", Tokens::kPicker, R"({"zone":7})");
+  expect_problem(badzone, 400, "invalid-request");
+  EXPECT_EQ(badzone.json()["pointer"], "/zone");
+
+  const HttpReply task = server.request("GET", "/v1/pickers/0/task", Tokens::kPicker);
+  ASSERT_EQ(task.status, 200) << task.body;
+  const json t = task.json();
+  ASSERT_EQ(t["status"], "task");
+  EXPECT_EQ(t["task"]["robot_label"], "R1");
+  EXPECT_EQ(t["task"]["location"]["aisle"], 1);
+  EXPECT_EQ(t["task"]["location"]["side"], "left");
+  const json line = t["task"]["lines"][0];
+  EXPECT_EQ(line["bin"], "L01001A");
+
+  // A wrong SKU is refused, naming the field and what was expected.
+  const json wrong = {
+      {"line_id", line["line_id"]}, {"bin", "L01001A"}, {"sku", "SKU-2"}, {"quantity", 2}};
+  const HttpReply refused =
+      server.request("POST", "/v1/pickers/0/picks", Tokens::kPicker, wrong.dump());
+  expect_problem(refused, 422, "mismatch");
+  EXPECT_EQ(refused.json()["pointer"], "/sku");
+  EXPECT_EQ(refused.json()["expected"], "SKU-1");
+  const json wrong_bin = {
+      {"line_id", line["line_id"]}, {"bin", "L09009A"}, {"sku", "SKU-1"}, {"quantity", 2}};
+  EXPECT_EQ(server.request("POST", "/v1/pickers/0/picks", Tokens::kPicker, wrong_bin.dump())
+                .json()["pointer"],
+            "/bin");
+  const json unknown = {
+      {"line_id", line["line_id"]}, {"bin", "L01001A"}, {"sku", "SKU-404"}, {"quantity", 2}};
+  expect_problem(server.request("POST", "/v1/pickers/0/picks", Tokens::kPicker, unknown.dump()),
+                 422, "unknown-sku");
+
+  const json right = {
+      {"line_id", line["line_id"]}, {"bin", "L01001A"}, {"sku", "SKU-1"}, {"quantity", 2}};
+  const HttpReply ok = server.request("POST", "/v1/pickers/0/picks", Tokens::kPicker, right.dump());
+  ASSERT_EQ(ok.status, 200) << ok.body;
+  EXPECT_EQ(ok.json()["line_state"], "picked");
+  expect_problem(server.request("POST", "/v1/pickers/0/picks", Tokens::kPicker, right.dump()), 409,
+                 "conflict");
+
+  const json next = server.request("GET", "/v1/pickers/0/task", Tokens::kPicker).json();
+  ASSERT_EQ(next["status"], "task");
+  const json short_pick = {{"line_id", next["task"]["lines"][0]["line_id"]},
+                           {"reason", "bin empty"}};
+  const HttpReply shorted =
+      server.request("POST", "/v1/pickers/0/shorts", Tokens::kPicker, short_pick.dump());
+  ASSERT_EQ(shorted.status, 200) << shorted.body;
+  EXPECT_EQ(shorted.json()["line_state"], "short");
+  EXPECT_EQ(shorted.json()["order_state"], "picked");
+
+  const json none = server.request("GET", "/v1/pickers/0/task", Tokens::kPicker).json();
+  EXPECT_EQ(none["status"], "none");
+  EXPECT_EQ(none["waiting"][0]["robot_label"], "R2");
+  const json order = server.request("GET", "/v1/orders/0", Tokens::kWms).json();
+  EXPECT_EQ(order["lines"][1]["state"], "short");
+  EXPECT_EQ(order["lines"][1]["short_reason"], "bin empty");
+
+  EXPECT_EQ(server.request("DELETE", "/v1/pickers/0/session", Tokens::kPicker).status, 204);
+  expect_problem(server.request("DELETE", "/v1/pickers/0/session", Tokens::kPicker), 409,
+                 "conflict");
+}
+
+TEST_F(HttpTest, ReadRoutes) {
+  const json site_info = server.request("GET", "/v1/site", Tokens::kViewer).json();
+  EXPECT_EQ(site_info["name"], "test-double");
+  EXPECT_EQ(site_info["now"], "2025-06-01T08:00:00.000Z");
+  const json robots = server.request("GET", "/v1/robots", Tokens::kPicker).json();
+  ASSERT_EQ(robots["robots"].size(), 2u);
+  EXPECT_EQ(robots["robots"][0]["state"], "waiting");
+  EXPECT_EQ(robots["robots"][0]["dwell_started_at"], "2025-06-01T07:59:48.000Z");
+  EXPECT_EQ(robots["robots"][0]["current_stop"]["fiducial"], 1001);
+  EXPECT_EQ(server.request("GET", "/v1/robots/1", Tokens::kWms).json()["label"], "R2");
+  const json pickers = server.request("GET", "/v1/pickers", Tokens::kViewer).json();
+  EXPECT_EQ(pickers["pickers"][0]["position"]["source"], "last_pick");
+  EXPECT_EQ(pickers["pickers"][0]["heading_to"], 0);
+  EXPECT_EQ(server.request("GET", "/v1/pickers/1", Tokens::kViewer).json()["state"], "logged_out");
+  const json visits = server.request("GET", "/v1/visits?limit=2", Tokens::kViewer).json();
+  EXPECT_EQ(visits["visits"].size(), 2u);
+  EXPECT_EQ(visits["visits"][0]["dwell_ms"], 12000);
+  expect_problem(server.request("GET", "/v1/visits?robot=9", Tokens::kViewer), 404, "not-found");
+  const json kpis = server.request("GET", "/v1/kpis", Tokens::kViewer).json();
+  EXPECT_EQ(kpis["dwell_p95_ms"], 61000);
+  EXPECT_EQ(kpis["window_ms"], 900000);
+  EXPECT_DOUBLE_EQ(kpis["units_per_hour"].get<double>(), 420.5);
+  EXPECT_EQ(server.request("GET", "/v1/settings/dwell", Tokens::kViewer).json()["rule"], "ratio");
+}
+
+TEST_F(HttpTest, AdminRoutes) {
+  const HttpReply pause = server.request("POST", "/v1/robots/1/pause", Tokens::kAdmin);
+  ASSERT_EQ(pause.status, 200) << pause.body;
+  EXPECT_EQ(pause.json()["state"], "paused");
+  EXPECT_EQ(server.request("POST", "/v1/robots/1/resume", Tokens::kAdmin).json()["paused"], false);
+  expect_problem(server.request("POST", "/v1/robots/5/pause", Tokens::kAdmin), 404, "not-found");
+  const HttpReply zone =
+      server.request("PUT", "/v1/pickers/1/zone", Tokens::kAdmin, R"({"zone":1})");
+  ASSERT_EQ(zone.status, 200) << zone.body;
+  EXPECT_EQ(zone.json()["zone"], 1);
+  expect_problem(server.request("PUT", "/v1/pickers/1/zone", Tokens::kAdmin, "{}"), 400,
+                 "invalid-request");
+  const HttpReply dwell = server.request("PATCH", "/v1/settings/dwell", Tokens::kAdmin,
+                                         R"({"max_dwell_ms":60000,"rule":"population"})");
+  ASSERT_EQ(dwell.status, 200) << dwell.body;
+  EXPECT_EQ(dwell.json()["max_dwell_ms"], 60000);
+  EXPECT_EQ(dwell.json()["rule"], "population");
+  const HttpReply bad = server.request("PATCH", "/v1/settings/dwell", Tokens::kAdmin,
+                                       R"({"max_dwell_ms":10,"rule":"coin_flip"})");
+  expect_problem(bad, 400, "invalid-request");
+  ASSERT_EQ(bad.json()["errors"].size(), 2u);
+  EXPECT_EQ(bad.json()["errors"][1]["pointer"], "/rule");
+  EXPECT_NE(bad.json()["errors"][1]["expected"].get<std::string>().find("expected_gain"),
+            std::string::npos);
+}
+
+TEST_F(HttpTest, ServiceErrorsMapToStatuses) {
+  site.fail_next({ErrorKind::kUnavailable, "", "the order store is not reachable", ""});
+  expect_problem(server.request("GET", "/v1/orders/0", Tokens::kWms), 503, "unavailable");
+  site.fail_next({ErrorKind::kInternal, "", "secret internal detail", ""});
+  const HttpReply internal = server.request("GET", "/v1/orders/0", Tokens::kWms);
+  expect_problem(internal, 500, "internal");
+  EXPECT_EQ(internal.body.find("secret internal detail"), std::string::npos);
+  site.fail_next({ErrorKind::kForbidden, "", "line 4 is picker 1's task", ""});
+  expect_problem(server.request("POST", "/v1/pickers/0/shorts", Tokens::kPicker,
+                                R"({"line_id":4,"reason":"x"})"),
+                 403, "forbidden");
+}
+
+TEST_F(HttpTest, HealthAndOpenApiArePublic) {
+  const HttpReply health = server.request("GET", "/healthz", nullptr);
+  EXPECT_EQ(health.status, 200);
+  EXPECT_EQ(health.json()["status"], "ok");
+  site.set_health({false, "store: disk full"});
+  const HttpReply sick = server.request("GET", "/healthz", nullptr);
+  expect_problem(sick, 503, "unavailable");
+  EXPECT_NE(sick.body.find("disk full"), std::string::npos);
+
+  const HttpReply doc = server.request("GET", "/v1/openapi.yaml", nullptr);
+  EXPECT_EQ(doc.status, 200);
+  EXPECT_EQ(doc.header("Content-Type"), "application/yaml");
+  EXPECT_EQ(doc.body, std::string(openapi_document()));
+}
+
+TEST_F(HttpTest, MetricsCountRoutesByTemplateAndShowServiceGauges) {
+  site.set_extra_gauges({{"bad name!", "skipped", {}, 1}});
+  for (int i = 0; i < 3; ++i) server.request("GET", "/v1/orders/9", Tokens::kWms);
+  server.request("GET", "/v1/nothing", Tokens::kWms);
+  const HttpReply r = server.request("GET", "/metrics", Tokens::kViewer);
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(r.header("Content-Type").rfind("text/plain; version=0.0.4", 0), 0u);
+  EXPECT_NE(
+      r.body.find(
+          R"(fleetpick_http_requests_total{method="GET",route="/v1/orders/{order_id}",status="404"} 3)"),
+      std::string::npos)
+      << r.body;
+  EXPECT_NE(
+      r.body.find(
+          R"(fleetpick_http_request_duration_seconds_count{method="GET",route="/v1/orders/{order_id}"} 3)"),
+      std::string::npos);
+  EXPECT_NE(r.body.find(R"(le="+Inf"} 3)"), std::string::npos);
+  EXPECT_NE(r.body.find(R"(route="unmatched")"), std::string::npos);
+  EXPECT_NE(r.body.find("fleetpick_site_robots{state=\"waiting\"} 1"), std::string::npos);
+  EXPECT_EQ(r.body.find("# TYPE fleetpick_site_robots gauge"),
+            r.body.rfind("# TYPE fleetpick_site_robots gauge"));
+  EXPECT_EQ(r.body.find("bad name!"), std::string::npos);
+  EXPECT_NE(r.body.find("fleetpick_http_event_streams 0"), std::string::npos);
+}
+
+TEST(HttpUndeclared, AStatusTheRouteDoesNotDocumentBecomesA500AndIsCounted) {
+  RecordingSiteService site;
+  LoopbackServer server(site);
+  // getOrder documents no 422: a mismatch from the service is a bug there.
+  site.fail_next({ErrorKind::kMismatch, "/sku", "nonsense", "x"});
+  const HttpReply r = server.request("GET", "/v1/orders/0", Tokens::kWms);
+  expect_problem(r, 500, "internal");
+  EXPECT_EQ(server.server().undeclared_responses(), 1u);
+}
+
+TEST(HttpLimits, OversizeBodyIsProblemJson413) {
+  RecordingSiteService site;
+  HttpLimits limits;
+  limits.max_body_bytes = 2048;
+  LoopbackServer server(site, limits);
+  const std::string big = R"({"external_id":")" + std::string(3000, 'x') + R"(","lines":[]})";
+  const HttpReply r =
+      server.request("POST", "/v1/orders", Tokens::kWms, big, "application/json", key("k"));
+  expect_problem(r, 413, "payload-too-large");
+  EXPECT_NE(r.json()["detail"].get<std::string>().find("2048"), std::string::npos);
+  EXPECT_TRUE(site.calls().empty());
+
+  // Chunked transfer encoding is held to the same limit.
+  httplib::Client c = server.client();
+  const auto chunked = c.Post(
+      "/v1/orders",
+      {{"Authorization", std::string("Bearer ") + Tokens::kWms}, {"Idempotency-Key", "k"}},
+      [&](size_t offset, httplib::DataSink& sink) {
+        if (offset < big.size()) {
+          sink.write(big.data() + offset, std::min<size_t>(512, big.size() - offset));
+        } else {
+          sink.done();
+        }
+        return true;
+      },
+      "application/json");
+  ASSERT_TRUE(chunked);
+  EXPECT_EQ(chunked->status, 413);
+  EXPECT_EQ(chunked->get_header_value("Content-Type"), "application/problem+json");
+  EXPECT_EQ(server.server().undeclared_responses(), 0u);
+}
+
+TEST(HttpLimits, ValidateNamesTheLimit) {
+  HttpLimits limits;
+  limits.max_event_streams = limits.worker_threads;
+  const Status st = validate(limits);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.error().message.find("max_event_streams"), std::string::npos);
+  RecordingSiteService site;
+  auto logger = std::make_shared<spdlog::logger>("t", std::make_shared<CapturingSink>());
+  HttpServer server(site, Tokens::config(), limits, *logger);
+  const Status bound = server.bind("127.0.0.1", 0);
+  ASSERT_FALSE(bound.ok());
+  EXPECT_NE(bound.error().message.find("max_event_streams"), std::string::npos);
+}
+
+TEST(HttpServerLifecycle, StopBeforeRunAndBindErrors) {
+  RecordingSiteService site;
+  auto logger = std::make_shared<spdlog::logger>("t", std::make_shared<CapturingSink>());
+  HttpServer a(site, Tokens::config(), {}, *logger);
+  ASSERT_TRUE(a.bind("127.0.0.1", 0).ok());
+  EXPECT_GT(a.port(), 0);
+  EXPECT_EQ(a.url(), "http://127.0.0.1:" + std::to_string(a.port()));
+  HttpServer b(site, Tokens::config(), {}, *logger);
+  const Status taken = b.bind("127.0.0.1", a.port());
+  ASSERT_FALSE(taken.ok());
+  EXPECT_NE(taken.error().message.find(std::to_string(a.port())), std::string::npos);
+  // stop() before run(): run() then returns at once instead of serving.
+  a.stop();
+  EXPECT_TRUE(a.run().ok());
+}
+
+// ------------------------------------------------------------ events --
+
+// Reads an event stream on its own thread; the test waits on what arrived.
+class StreamReader {
+ public:
+  StreamReader(int port, std::string path, const char* token) {
+    thread_ = std::thread([this, port, path = std::move(path), token] {
+      httplib::Client c("127.0.0.1", port);
+      c.set_read_timeout(std::chrono::seconds(20));
+      const auto r = c.Get(
+          path,
+          {{"Authorization", std::string("Bearer ") + token}, {"Accept-Encoding", "gzip, deflate"}},
+          [&](const httplib::Response& response) {
+            std::lock_guard lock(mu_);
+            status_ = response.status;
+            content_type_ = response.get_header_value("Content-Type");
+            cv_.notify_all();
+            return true;
+          },
+          [&](const char* data, size_t n) {
+            std::lock_guard lock(mu_);
+            text_.append(data, n);
+            cv_.notify_all();
+            return true;
+          });
+      std::lock_guard lock(mu_);
+      ended_ = true;
+      if (r && status_ == 0) status_ = r->status;
+      if (r && text_.empty()) text_ = r->body;
+      cv_.notify_all();
+    });
+  }
+  ~StreamReader() { thread_.join(); }
+
+  // True once the text contains `needle`, false after the deadline.
+  bool wait_for(const std::string& needle,
+                std::chrono::milliseconds deadline = std::chrono::seconds(10)) {
+    std::unique_lock lock(mu_);
+    return cv_.wait_for(lock, deadline, [&] { return text_.find(needle) != std::string::npos; });
+  }
+  bool wait_ended(std::chrono::milliseconds deadline = std::chrono::seconds(10)) {
+    std::unique_lock lock(mu_);
+    return cv_.wait_for(lock, deadline, [&] { return ended_; });
+  }
+  std::string text() {
+    std::lock_guard lock(mu_);
+    return text_;
+  }
+  int status() {
+    std::lock_guard lock(mu_);
+    return status_;
+  }
+  std::string content_type() {
+    std::lock_guard lock(mu_);
+    return content_type_;
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::string text_, content_type_;
+  int status_ = 0;
+  bool ended_ = false;
+  std::thread thread_;
+};
+
+TEST(HttpEvents, StreamsEventsInOrderAndEndsOnStop) {
+  RecordingSiteService site;
+  LoopbackServer server(site);
+  StreamReader reader(server.port(), "/v1/events?types=skip,pick_confirmed", Tokens::kViewer);
+  ASSERT_TRUE(reader.wait_for(": stream open")) << reader.text();
+  EXPECT_EQ(reader.status(), 200);
+  EXPECT_EQ(reader.content_type(), "text/event-stream");
+  EXPECT_EQ(server.server().open_event_streams(), 1);
+
+  site.hub().publish(Millis{1}, EventKind::kRobotState, R"({"filtered":"out"})");
+  site.hub().publish(Millis{2}, EventKind::kSkip, R"({"robot_id":1})");
+  site.hub().publish(Millis{3}, EventKind::kPickConfirmed, "{\"line_id\":2,\n\"sku\":\"A\"}");
+  ASSERT_TRUE(reader.wait_for("id: 3\n")) << reader.text();
+  const std::string text = reader.text();
+  EXPECT_NE(text.find("id: 2\nevent: skip\ndata: {\"robot_id\":1}\n\n"), std::string::npos) << text;
+  EXPECT_NE(
+      text.find("id: 3\nevent: pick_confirmed\ndata: {\"line_id\":2,\ndata: \"sku\":\"A\"}\n\n"),
+      std::string::npos)
+      << text;
+  EXPECT_EQ(text.find("filtered"), std::string::npos);
+  EXPECT_LT(text.find("id: 2"), text.find("id: 3"));
+
+  server.stop();
+  EXPECT_TRUE(reader.wait_ended());
+  EXPECT_EQ(site.hub().subscribers(), 0u);
+}
+
+TEST(HttpEvents, StreamSlotsAreLimitedWith503) {
+  RecordingSiteService site;
+  HttpLimits limits;
+  limits.worker_threads = 4;
+  limits.max_event_streams = 1;
+  LoopbackServer server(site, limits);
+  StreamReader reader(server.port(), "/v1/events", Tokens::kViewer);
+  ASSERT_TRUE(reader.wait_for(": stream open"));
+  const HttpReply second = server.request("GET", "/v1/events", Tokens::kViewer);
+  expect_problem(second, 503, "unavailable");
+  EXPECT_EQ(second.header("Retry-After"), "5");
+  // Requests are still served while the stream holds its thread.
+  EXPECT_EQ(server.request("GET", "/v1/kpis", Tokens::kViewer).status, 200);
+  server.stop();
+  EXPECT_TRUE(reader.wait_ended());
+  EXPECT_EQ(server.server().undeclared_responses(), 0u);
+}
+
+TEST(HttpEvents, HeartbeatWhenQuiet) {
+  RecordingSiteService site;
+  HttpLimits limits;
+  limits.event_heartbeat = Millis{20};
+  LoopbackServer server(site, limits);
+  StreamReader reader(server.port(), "/v1/events", Tokens::kViewer);
+  EXPECT_TRUE(reader.wait_for(": keep-alive\n\n")) << reader.text();
+  server.stop();
+  EXPECT_TRUE(reader.wait_ended());
+}
+
+}  // namespace
+}  // namespace fleetpick::server::testing

@@ -1,0 +1,165 @@
+// The JSON forms: RFC 3339 timestamps both ways, JSON pointers, and request
+// parsing that reports every bad member by pointer.
+#include "fleetpick/server/json_io.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+namespace fleetpick::server {
+namespace {
+
+using nlohmann::json;
+
+std::set<std::string> pointers(const std::vector<FieldError>& errors) {
+  std::set<std::string> out;
+  for (const auto& e : errors) out.insert(e.name);
+  return out;
+}
+
+TEST(Timestamp, ParsesOffsetsAndFractions) {
+  EXPECT_EQ(parse_timestamp("1970-01-01T00:00:00Z")->count(), 0);
+  EXPECT_EQ(parse_timestamp("2025-06-01T08:00:00Z")->count(), 1'748'764'800'000);
+  EXPECT_EQ(parse_timestamp("2025-06-01T10:00:00+02:00")->count(), 1'748'764'800'000);
+  EXPECT_EQ(parse_timestamp("2025-06-01T07:30:00-00:30")->count(), 1'748'764'800'000);
+  EXPECT_EQ(parse_timestamp("2025-06-01t08:00:00.5z")->count(), 1'748'764'800'500);
+  EXPECT_EQ(parse_timestamp("2025-06-01T08:00:00.123999Z")->count(), 1'748'764'800'123);
+  EXPECT_EQ(parse_timestamp("2024-02-29T00:00:00Z")->count(), 1'709'164'800'000);
+}
+
+TEST(Timestamp, RefusesWhatIsNotRfc3339) {
+  for (const char* bad : {"", "2025-06-01", "2025-06-01T08:00:00", "2025-06-01 08:00:00Z",
+                          "2025-13-01T00:00:00Z", "2025-02-29T00:00:00Z", "2025-04-31T00:00:00Z",
+                          "2025-06-01T24:00:00Z", "2025-06-01T08:60:00Z", "2025-06-01T08:00:60Z",
+                          "1969-12-31T23:59:59Z", "2025-06-01T08:00:00.Z", "2025-06-01T08:00:00+2",
+                          "2025-06-01T08:00:00Zjunk", "1748764800000"}) {
+    const auto t = parse_timestamp(bad);
+    ASSERT_FALSE(t.ok()) << bad;
+    EXPECT_NE(t.error().message.find("RFC 3339"), std::string::npos) << t.error().message;
+  }
+}
+
+TEST(Timestamp, FormatsUtcWithMillisAndRoundTrips) {
+  EXPECT_EQ(format_timestamp(Millis{0}), "1970-01-01T00:00:00.000Z");
+  EXPECT_EQ(format_timestamp(Millis{1'748'764'800'123}), "2025-06-01T08:00:00.123Z");
+  EXPECT_EQ(format_timestamp(Millis{-1}), "1969-12-31T23:59:59.999Z");
+  for (int64_t t : {int64_t{0}, int64_t{951'782'400'000}, int64_t{4'102'444'799'999},
+                    int64_t{1'709'164'800'001}}) {
+    EXPECT_EQ(parse_timestamp(format_timestamp(Millis{t}))->count(), t) << t;
+  }
+}
+
+TEST(JsonPointer, EscapesTildeAndSlash) {
+  EXPECT_EQ(pointer_escape("a/b~c"), "a~1b~0c");
+  EXPECT_EQ(pointer_escape("plain"), "plain");
+}
+
+TEST(ParseOrder, DefaultsAndAllMembers) {
+  const auto order = parse_order(json::parse(
+      R"({"external_id":"SO-1","lines":[{"sku":"A","quantity":3,"function":"place"},{"sku":"B","quantity":1}]})"));
+  ASSERT_TRUE(order.ok());
+  EXPECT_EQ(order.value().priority, 0);
+  EXPECT_FALSE(order.value().due);
+  EXPECT_EQ(order.value().lines[0].function, LineFunction::kPlace);
+  EXPECT_EQ(order.value().lines[1].function, LineFunction::kPick);
+}
+
+TEST(ParseOrder, ReportsEveryProblem) {
+  const auto order = parse_order(json::parse(
+      R"({"external_id":"","due":"tomorrow","priority":1.5,"lines":[{"sku":"A\u0001","quantity":100001},7],"x/y":1})"));
+  ASSERT_FALSE(order.ok());
+  EXPECT_EQ(pointers(order.errors()),
+            (std::set<std::string>{"/external_id", "/due", "/priority", "/lines/0/sku",
+                                   "/lines/0/quantity", "/lines/1", "/x~1y"}));
+  for (const auto& e : order.errors()) {
+    EXPECT_EQ(e.in, ParamIn::kBody);
+    EXPECT_EQ(e.message.rfind(e.name + ": ", 0), 0u) << e.message;
+    EXPECT_FALSE(e.expected.empty()) << e.message;
+  }
+}
+
+TEST(ParseOrder, LimitsOnLinesAndBatches) {
+  json lines = json::array();
+  for (size_t i = 0; i <= kMaxLinesPerOrder; ++i) lines.push_back({{"sku", "A"}, {"quantity", 1}});
+  const auto many = parse_order({{"external_id", "X"}, {"lines", lines}});
+  ASSERT_FALSE(many.ok());
+  EXPECT_EQ(many.errors()[0].name, "/lines");
+  EXPECT_NE(many.errors()[0].message.find("got 1001 lines"), std::string::npos);
+  const auto empty = parse_order_batch(json::parse(R"({"orders":[]})"));
+  ASSERT_FALSE(empty.ok());
+  EXPECT_EQ(empty.errors()[0].name, "/orders");
+}
+
+TEST(ParseOrder, CapsTheNumberOfErrors) {
+  json lines = json::array();
+  for (int i = 0; i < 200; ++i) lines.push_back({{"sku", 1}, {"quantity", 0}});
+  const auto order = parse_order({{"external_id", "X"}, {"lines", lines}});
+  ASSERT_FALSE(order.ok());
+  EXPECT_EQ(order.errors().size(), kMaxFieldErrors);
+}
+
+TEST(ParseRequests, PickShortZoneAndDwell) {
+  const auto pick = parse_pick(
+      json::parse(R"({"line_id":4,"bin":"L01001A","sku":"A","quantity":2})"), PickerId{3});
+  ASSERT_TRUE(pick.ok());
+  EXPECT_EQ(pick.value().picker, PickerId{3});
+  EXPECT_EQ(pick.value().line, LineId{4});
+  const auto bad_pick =
+      parse_pick(json::parse(R"({"line_id":-1,"bin":"","quantity":0})"), PickerId{0});
+  ASSERT_FALSE(bad_pick.ok());
+  EXPECT_EQ(pointers(bad_pick.errors()),
+            (std::set<std::string>{"/line_id", "/bin", "/sku", "/quantity"}));
+
+  const auto short_pick =
+      parse_short(json::parse(R"({"line_id":1,"reason":"empty bin"})"), PickerId{0});
+  ASSERT_TRUE(short_pick.ok());
+  EXPECT_EQ(short_pick.value().picked_quantity, 0);
+
+  EXPECT_FALSE(parse_login(json::object()).value().has_value());
+  EXPECT_EQ(parse_login(json::parse(R"({"zone":2})")).value()->value, 2u);
+  EXPECT_FALSE(parse_zone_change(json::object()).ok());
+  EXPECT_FALSE(parse_zone_change(json::parse(R"({"zone":null})")).value().has_value());
+
+  const auto dwell = parse_dwell_patch(json::parse(R"({"skipping_enabled":false,"rule":"ratio"})"));
+  ASSERT_TRUE(dwell.ok());
+  EXPECT_EQ(*dwell.value().rule, NextItemRule::kPickerRobotRatio);
+  EXPECT_FALSE(parse_dwell_patch(json::parse(R"({"skipping_enabled":"no"})")).ok());
+}
+
+TEST(ParseParams, IdsQueriesAndTheIdempotencyKey) {
+  EXPECT_EQ(parse_id_param("42", ParamIn::kPath, "order_id").value(), 42u);
+  EXPECT_EQ(parse_id_param("4294967295", ParamIn::kPath, "order_id").value(), 4294967295u);
+  for (const char* bad : {"", "-1", "4294967296", "1x", " 1", "+1"}) {
+    const auto id = parse_id_param(bad, ParamIn::kPath, "order_id");
+    ASSERT_FALSE(id.ok()) << bad;
+    EXPECT_EQ(id.errors()[0].in, ParamIn::kPath);
+    EXPECT_EQ(id.errors()[0].name, "order_id");
+  }
+  EXPECT_EQ(parse_visit_query(std::nullopt, std::nullopt).value().limit, 100u);
+  EXPECT_EQ(parse_visit_query(std::string("1000"), std::string("2")).value().robot, RobotId{2});
+  EXPECT_FALSE(parse_visit_query(std::string("1001"), std::nullopt).ok());
+
+  const auto filter = parse_event_types(std::string("skip,snapshot"));
+  ASSERT_TRUE(filter.ok());
+  EXPECT_TRUE(filter.value().accepts(EventKind::kSkip));
+  EXPECT_FALSE(filter.value().accepts(EventKind::kRobotState));
+  EXPECT_TRUE(parse_event_types(std::nullopt).value().accepts(EventKind::kRobotState));
+  EXPECT_FALSE(parse_event_types(std::string("")).ok());
+
+  EXPECT_EQ(parse_idempotency_key(std::string("abc-123")).value(), "abc-123");
+  EXPECT_FALSE(parse_idempotency_key(std::nullopt).ok());
+  EXPECT_FALSE(parse_idempotency_key(std::string("has space")).ok());
+  EXPECT_FALSE(parse_idempotency_key(std::string(201, 'k')).ok());
+}
+
+TEST(ParseJson, NamesTheByte) {
+  const auto r = parse_json_body("{\"a\": [1, 2,, 3]}");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("(byte 13)"), std::string::npos) << r.error().message;
+  EXPECT_TRUE(parse_json_body("{}").ok());
+}
+
+TEST(DumpJson, NeverThrowsOnBadUtf8) { EXPECT_EQ(dump_json(json("a\xff")), "\"a\xEF\xBF\xBD\""); }
+
+}  // namespace
+}  // namespace fleetpick::server

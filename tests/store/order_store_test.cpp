@@ -1,0 +1,558 @@
+// The OrderStore contract on the SQLite store: round trip, idempotent
+// resubmission, conflicts, atomic requests, group commit (one transaction for
+// what queued up, a refused request failing alone, a failed commit failing its
+// group only), the bounded queue, state changes with their refusals, recovery
+// of unfinished orders, fire-and-forget writes and the audit log.
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <future>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "store/store_test_util.h"
+
+namespace fleetpick::store {
+namespace {
+
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+using testing::make_order;
+using testing::make_submission;
+
+class OrderStoreTest : public testing::StoreFolder {};
+
+TEST_F(OrderStoreTest, RoundTripSurvivesReopen) {
+  NewOrder a = make_order("WMS-1", 2, 5);
+  a.due = Millis{1'700'000'600'000};
+  a.lines[1].function = LineFunction::kPlace;
+  NewOrder b = make_order("WMS-2", 1);
+  b.lines[0].function = LineFunction::kMaintenance;
+  {
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    auto r = store->submit(make_submission("key-1", {a, b}, Millis{1'700'000'000'123}));
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_FALSE(r->replayed);
+    ASSERT_EQ(r->orders.size(), 2u);
+    EXPECT_EQ(r->orders[0].id, OrderId{0});
+    EXPECT_EQ(r->orders[1].id, OrderId{1});
+    EXPECT_TRUE(r->orders[0].created);
+    EXPECT_EQ(r->orders[1].external_id, "WMS-2");
+  }
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  auto got = store->get(OrderId{0});
+  ASSERT_TRUE(got.ok()) << got.error().message;
+  EXPECT_EQ(got->external_id, "WMS-1");
+  EXPECT_EQ(got->idempotency_key, "key-1");
+  EXPECT_EQ(got->priority, 5);
+  EXPECT_EQ(got->due, Millis{1'700'000'600'000});
+  EXPECT_EQ(got->received_at, Millis{1'700'000'000'123});
+  EXPECT_EQ(got->state, OrderState::kQueued);
+  EXPECT_FALSE(got->robot.has_value());
+  ASSERT_EQ(got->lines.size(), 2u);
+  EXPECT_EQ(got->lines[0].line.sku, a.lines[0].sku);
+  EXPECT_EQ(got->lines[0].line.quantity, 1);
+  EXPECT_EQ(got->lines[1].line.quantity, 2);
+  EXPECT_EQ(got->lines[1].line.function, LineFunction::kPlace);
+  EXPECT_EQ(got->lines[0].state, LineState::kOpen);
+
+  auto by_external = store->find_order("WMS-2");
+  ASSERT_TRUE(by_external.ok()) << by_external.error().message;
+  EXPECT_EQ(by_external->id, OrderId{1});
+  EXPECT_FALSE(by_external->due.has_value());
+  ASSERT_EQ(by_external->lines.size(), 1u);
+  EXPECT_EQ(by_external->lines[0].line.function, LineFunction::kMaintenance);
+
+  auto missing = store->find_order("WMS-404");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.error().code, StoreErrc::kNotFound);
+  EXPECT_THAT(missing.error().message, HasSubstr("WMS-404"));
+  EXPECT_EQ(store->get(OrderId{2}).error().code, StoreErrc::kNotFound);
+
+  // Ids stay dense across a reopen.
+  auto next = store->submit(make_submission("key-2", {make_order("WMS-3")}));
+  ASSERT_TRUE(next.ok()) << next.error().message;
+  EXPECT_EQ(next->orders[0].id, OrderId{2});
+}
+
+TEST_F(OrderStoreTest, ResubmissionWithTheSameKeyReturnsTheFirstResultAndCreatesNothing) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  const auto batch = std::vector<NewOrder>{make_order("A"), make_order("B")};
+  auto first = store->submit(make_submission("k", batch, Millis{1000}));
+  ASSERT_TRUE(first.ok()) << first.error().message;
+  auto again = store->submit(make_submission("k", batch, Millis{5000}));
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  EXPECT_TRUE(again->replayed);
+  EXPECT_EQ(again->received_at, Millis{1000});
+  ASSERT_EQ(again->orders.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(again->orders[i].id, first->orders[i].id);
+    EXPECT_EQ(again->orders[i].external_id, first->orders[i].external_id);
+    EXPECT_FALSE(again->orders[i].created);
+  }
+  auto counts = store->count_orders();
+  ASSERT_TRUE(counts.ok()) << counts.error().message;
+  EXPECT_EQ(counts->total(), 2);
+  auto next = store->submit(make_submission("k2", {make_order("C")}));
+  ASSERT_TRUE(next.ok()) << next.error().message;
+  EXPECT_EQ(next->orders[0].id, OrderId{2});
+}
+
+TEST_F(OrderStoreTest, TheSameKeyWithDifferentOrdersIsAConflict) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->submit(make_submission("k", {make_order("A")})).ok());
+  NewOrder changed = make_order("A");
+  changed.lines[0].quantity = 7;
+  auto r = store->submit(make_submission("k", {changed}));
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, StoreErrc::kConflict);
+  EXPECT_THAT(r.error().message, HasSubstr("idempotency_key 'k'"));
+  EXPECT_EQ(store->get(OrderId{0})->lines[0].line.quantity, 1);
+}
+
+TEST_F(OrderStoreTest, AnExternalIdHeldByAnotherSubmissionIsAConflictAndNothingIsStored) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->submit(make_submission("k1", {make_order("X"), make_order("A")})).ok());
+  // C comes first, so it is inserted before A clashes: the whole batch goes.
+  auto r = store->submit(make_submission("k2", {make_order("C"), make_order("A")}));
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, StoreErrc::kConflict);
+  EXPECT_THAT(r.error().message, HasSubstr("orders[1].external_id: 'A' already exists as order 1"));
+  EXPECT_THAT(r.error().message, HasSubstr("'k1'"));
+  EXPECT_EQ(store->find_order("C").error().code, StoreErrc::kNotFound);
+  EXPECT_EQ(store->count_orders()->total(), 2);
+  // The refused submission used up neither its key nor an id.
+  auto retry = store->submit(make_submission("k2", {make_order("C")}));
+  ASSERT_TRUE(retry.ok()) << retry.error().message;
+  EXPECT_FALSE(retry->replayed);
+  EXPECT_EQ(retry->orders[0].id, OrderId{2});
+}
+
+TEST_F(OrderStoreTest, OneBadLineRefusesTheWholeBatch) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  std::vector<NewOrder> batch = {make_order("A"), make_order("B"), make_order("C")};
+  batch[2].lines[1].quantity = 0;
+  auto r = store->submit(make_submission("k", batch));
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, StoreErrc::kInvalidArgument);
+  EXPECT_THAT(r.error().message,
+              HasSubstr("orders[2].lines[1].quantity: expected a positive integer, got 0"));
+  EXPECT_EQ(store->count_orders()->total(), 0);
+  EXPECT_EQ(store->find_order("A").error().code, StoreErrc::kNotFound);
+}
+
+TEST_F(OrderStoreTest, ValidationErrorsNameTheField) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  struct Case {
+    Submission submission;
+    std::string expected;
+  };
+  std::vector<Case> cases;
+  cases.push_back(
+      {make_submission("", {make_order("A")}), "idempotency_key: expected a non-empty"});
+  cases.push_back({make_submission("k", {}), "orders: expected at least one order"});
+  cases.push_back({make_submission("k", {make_order("A"), make_order("A")}),
+                   "orders[1].external_id: 'A' appears twice"});
+  cases.push_back({make_submission("k", {make_order("")}), "orders[0].external_id: expected"});
+  cases.push_back(
+      {make_submission("k", {make_order("A", 0)}), "orders[0].lines: expected at least one line"});
+  NewOrder no_sku = make_order("A");
+  no_sku.lines[2].sku.clear();
+  cases.push_back({make_submission("k", {no_sku}), "orders[0].lines[2].sku: expected a non-empty"});
+  NewOrder early = make_order("A");
+  early.due = Millis{-1};
+  cases.push_back({make_submission("k", {early}), "orders[0].due: expected a time at or after"});
+  cases.push_back({make_submission(std::string(300, 'k'), {make_order("A")}),
+                   "idempotency_key: expected at most 256 bytes, got 300"});
+  for (auto& c : cases) {
+    auto r = store->submit(c.submission);
+    ASSERT_FALSE(r.ok()) << c.expected;
+    EXPECT_EQ(r.error().code, StoreErrc::kInvalidArgument);
+    EXPECT_THAT(r.error().message, HasSubstr(c.expected));
+  }
+  EXPECT_EQ(store->count_orders()->total(), 0);
+}
+
+// Holds the committer inside its first group's transaction until released, and
+// records how many requests each group held.
+class CommitGate {
+ public:
+  std::function<StoreStatus(size_t)> hook() {
+    return [this](size_t requests) -> StoreStatus {
+      std::unique_lock lock(mu_);
+      groups_.push_back(requests);
+      const size_t group = groups_.size();
+      if (group == 1) {
+        entered_.set_value();
+        cv_.wait(lock, [&] { return released_; });
+      }
+      if (group == fail_group_) return StoreError{StoreErrc::kIo, "injected commit failure"};
+      return {};
+    };
+  }
+  void wait_entered() {
+    ASSERT_EQ(entered_future_.wait_for(std::chrono::seconds(30)), std::future_status::ready);
+  }
+  void release() {
+    {
+      std::lock_guard lock(mu_);
+      released_ = true;
+    }
+    cv_.notify_all();
+  }
+  void fail_group(size_t n) {
+    std::lock_guard lock(mu_);
+    fail_group_ = n;
+  }
+  std::vector<size_t> groups() {
+    std::lock_guard lock(mu_);
+    return groups_;
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool released_ = false;
+  size_t fail_group_ = 0;
+  std::vector<size_t> groups_;
+  std::promise<void> entered_;
+  std::future<void> entered_future_ = entered_.get_future();
+};
+
+TEST_F(OrderStoreTest, WhatQueuesUpCommitsInOneTransactionAndARefusedRequestFailsAlone) {
+  CommitGate gate;
+  SqliteOptions options;
+  options.before_commit_for_testing = gate.hook();
+  auto store = open_store(options);
+  ASSERT_TRUE(store);
+  auto a = store->submit_async(make_submission("ka", {make_order("A")}));
+  gate.wait_entered();  // A's transaction is open; the rest queues up behind it
+  auto b = store->submit_async(make_submission("kb", {make_order("B")}));
+  auto c = store->submit_async(make_submission("kc", {make_order("B")}));  // clashes with B
+  auto b_again = store->submit_async(make_submission("kb", {make_order("B")}));
+  auto d = store->submit_async(make_submission("kd", {make_order("D")}));
+  gate.release();
+
+  auto ra = a.get(), rb = b.get(), rc = c.get(), rb2 = b_again.get(), rd = d.get();
+  ASSERT_TRUE(ra.ok()) << ra.error().message;
+  ASSERT_TRUE(rb.ok()) << rb.error().message;
+  ASSERT_FALSE(rc.ok());
+  EXPECT_EQ(rc.error().code, StoreErrc::kConflict);
+  EXPECT_THAT(rc.error().message, HasSubstr("'B' already exists as order 1"));
+  ASSERT_TRUE(rb2.ok()) << rb2.error().message;
+  EXPECT_TRUE(rb2->replayed);  // saw B's uncommitted insert in the same transaction
+  EXPECT_EQ(rb2->orders[0].id, OrderId{1});
+  ASSERT_TRUE(rd.ok()) << rd.error().message;
+  EXPECT_EQ(rd->orders[0].id, OrderId{2});  // C's refusal used no id
+
+  EXPECT_THAT(gate.groups(), ElementsAre(1u, 4u));
+  const StoreStats stats = store->stats();
+  EXPECT_EQ(stats.transactions, 2u);
+  EXPECT_EQ(stats.requests, 5u);
+  EXPECT_EQ(stats.orders_created, 3u);
+  EXPECT_EQ(stats.largest_group, 4u);
+  EXPECT_EQ(store->count_orders()->total(), 3);
+}
+
+TEST_F(OrderStoreTest, AFailedCommitFailsOnlyItsGroupAndAppliesNothingOfIt) {
+  CommitGate gate;
+  gate.fail_group(2);
+  SqliteOptions options;
+  options.before_commit_for_testing = gate.hook();
+  auto store = open_store(options);
+  ASSERT_TRUE(store);
+  auto a = store->submit_async(make_submission("ka", {make_order("A")}));
+  gate.wait_entered();
+  auto b = store->submit_async(make_submission("kb", {make_order("B")}));
+  auto c = store->submit_async(make_submission("kc", {make_order("C"), make_order("C2")}));
+  gate.release();
+  auto ra = a.get(), rb = b.get(), rc = c.get();
+  ASSERT_TRUE(ra.ok()) << ra.error().message;
+  for (auto* r : {&rb, &rc}) {
+    ASSERT_FALSE(r->ok());
+    EXPECT_EQ(r->error().code, StoreErrc::kIo);
+    EXPECT_THAT(r->error().message, HasSubstr("injected commit failure"));
+  }
+  EXPECT_EQ(store->find_order("B").error().code, StoreErrc::kNotFound);
+  EXPECT_EQ(store->find_order("C2").error().code, StoreErrc::kNotFound);
+  EXPECT_EQ(store->stats().failed_transactions, 1u);
+  // Nothing of the failed group stuck: the same submission goes through as new.
+  auto retry = store->submit(make_submission("kb", {make_order("B")}));
+  ASSERT_TRUE(retry.ok()) << retry.error().message;
+  EXPECT_FALSE(retry->replayed);
+  EXPECT_EQ(retry->orders[0].id, OrderId{1});
+}
+
+TEST_F(OrderStoreTest, AFullQueueRefusesWithUnavailable) {
+  CommitGate gate;
+  SqliteOptions options;
+  options.before_commit_for_testing = gate.hook();
+  options.max_queue = 2;
+  options.enqueue_timeout = Millis{0};
+  auto store = open_store(options);
+  ASSERT_TRUE(store);
+  auto a = store->submit_async(make_submission("ka", {make_order("A")}));
+  gate.wait_entered();
+  auto b = store->submit_async(make_submission("kb", {make_order("B")}));
+  auto c = store->submit_async(make_submission("kc", {make_order("C")}));
+  auto d = store->submit_async(make_submission("kd", {make_order("D")}));
+  ASSERT_EQ(d.wait_for(std::chrono::seconds(0)), std::future_status::ready);
+  auto rd = d.get();
+  ASSERT_FALSE(rd.ok());
+  EXPECT_EQ(rd.error().code, StoreErrc::kUnavailable);
+  EXPECT_THAT(rd.error().message, HasSubstr("write queue is full"));
+  EXPECT_EQ(store->stats().queue_depth, 2u);
+  gate.release();
+  EXPECT_TRUE(a.get().ok());
+  EXPECT_TRUE(b.get().ok());
+  EXPECT_TRUE(c.get().ok());
+}
+
+// Orders 0..4 with 2 lines each (quantities 1 and 2).
+class StateChanges : public testing::StoreFolder {
+ protected:
+  void SetUp() override {
+    StoreFolder::SetUp();
+    store_ = open_store();
+    ASSERT_TRUE(store_);
+    std::vector<NewOrder> batch;
+    batch.reserve(5);
+    for (int i = 0; i < 5; ++i) batch.push_back(make_order(fmt::format("O{}", i), 2));
+    auto r = store_->submit(make_submission("k", batch));
+    ASSERT_TRUE(r.ok()) << r.error().message;
+  }
+  StoreStatus record(OrderEvent e) { return store_->record(std::move(e)); }
+  StoredOrder order(uint32_t id) {
+    auto o = store_->get(OrderId{id});
+    EXPECT_TRUE(o.ok()) << o.error().message;
+    return o.ok() ? *o : StoredOrder{};
+  }
+  std::unique_ptr<OrderStore> store_;
+};
+
+TEST_F(StateChanges, RecoveryLoadsExactlyTheUnfinishedOrdersWithTheirLineStates) {
+  const OrderId o0{0}, o1{1}, o2{2}, o3{3};
+  ASSERT_TRUE(record(OrderAssigned{o0, RobotId{7}, Millis{10}}));
+  ASSERT_TRUE(record(LinePicked{o0, 0, PickerId{3}, 1, Millis{11}}));
+  ASSERT_TRUE(record(LineShort{o0, 1, PickerId{3}, "bin empty", Millis{12}}));
+  ASSERT_TRUE(record(OrderPacked{o0, Millis{13}}));
+  ASSERT_TRUE(record(OrderAssigned{o1, RobotId{8}, Millis{20}}));
+  ASSERT_TRUE(record(LinePicked{o1, 1, PickerId{4}, 1, Millis{21}}));  // 1 of 2
+  ASSERT_TRUE(record(OrderAssigned{o2, RobotId{9}, Millis{30}}));
+  ASSERT_TRUE(record(LinePicked{o2, 0, PickerId{4}, 1, Millis{31}}));
+  ASSERT_TRUE(record(LineShort{o2, 1, std::nullopt, "damaged", Millis{32}}));
+  ASSERT_TRUE(record(OrderCancelled{o3, Millis{40}}));
+  // Order 4 stays queued.
+
+  auto check = [&](OrderStore& store) {
+    auto unfinished = store.load_unfinished();
+    ASSERT_TRUE(unfinished.ok()) << unfinished.error().message;
+    ASSERT_EQ(unfinished->size(), 3u);
+    const auto& u1 = (*unfinished)[0];
+    const auto& u2 = (*unfinished)[1];
+    const auto& u4 = (*unfinished)[2];
+    EXPECT_EQ(u1.id, o1);
+    EXPECT_EQ(u1.state, OrderState::kAssigned);
+    EXPECT_EQ(u1.robot, RobotId{8});
+    EXPECT_EQ(u1.assigned_at, Millis{20});
+    ASSERT_EQ(u1.lines.size(), 2u);
+    EXPECT_EQ(u1.lines[0].state, LineState::kOpen);
+    EXPECT_EQ(u1.lines[0].picked_quantity, 0);
+    EXPECT_EQ(u1.lines[1].state, LineState::kOpen);
+    EXPECT_EQ(u1.lines[1].picked_quantity, 1);
+    EXPECT_EQ(u1.lines[1].picker, PickerId{4});
+    EXPECT_EQ(u1.lines[1].picked_at, Millis{21});
+    EXPECT_EQ(u2.id, o2);
+    ASSERT_EQ(u2.lines.size(), 2u);
+    EXPECT_EQ(u2.lines[0].state, LineState::kPicked);
+    EXPECT_EQ(u2.lines[1].state, LineState::kShort);
+    EXPECT_EQ(u2.lines[1].short_reason, "damaged");
+    EXPECT_EQ(u2.lines[1].short_at, Millis{32});
+    EXPECT_FALSE(u2.lines[1].picker.has_value());
+    EXPECT_EQ(u4.id, OrderId{4});
+    EXPECT_EQ(u4.state, OrderState::kQueued);
+    EXPECT_EQ(u4.lines.size(), 2u);
+  };
+  check(*store_);
+  store_->close();
+  auto reopened = open_store();
+  ASSERT_TRUE(reopened);
+  check(*reopened);
+
+  auto packed = reopened->get(o0);
+  ASSERT_TRUE(packed.ok());
+  EXPECT_EQ(packed->state, OrderState::kPacked);
+  EXPECT_EQ(packed->finished_at, Millis{13});
+  EXPECT_EQ(packed->robot, RobotId{7});
+  EXPECT_EQ(packed->lines[0].state, LineState::kPicked);
+  EXPECT_EQ(packed->lines[1].state, LineState::kShort);
+  EXPECT_EQ(packed->lines[1].short_reason, "bin empty");
+  auto cancelled = reopened->get(o3);
+  EXPECT_EQ(cancelled->state, OrderState::kCancelled);
+  EXPECT_EQ(cancelled->finished_at, Millis{40});
+  auto counts = reopened->count_orders();
+  ASSERT_TRUE(counts.ok());
+  EXPECT_EQ(counts->queued, 1);
+  EXPECT_EQ(counts->assigned, 2);
+  EXPECT_EQ(counts->packed, 1);
+  EXPECT_EQ(counts->cancelled, 1);
+}
+
+TEST_F(StateChanges, ImpossibleStepsAreRefusedAndNamed) {
+  const OrderId o0{0}, o1{1};
+  ASSERT_TRUE(record(OrderAssigned{o0, RobotId{2}, Millis{1}}));
+  struct Case {
+    OrderEvent event;
+    StoreErrc code;
+    std::string expected;
+  };
+  const std::vector<Case> cases = {
+      {OrderCancelled{o0, Millis{2}}, StoreErrc::kConflict,
+       "order 0 is assigned to robot 2: cannot cancel it"},
+      {OrderAssigned{o0, RobotId{3}, Millis{2}}, StoreErrc::kConflict,
+       "order 0 is assigned to robot 2: cannot assign it to robot 3"},
+      {LinePicked{o1, 0, PickerId{1}, 1, Millis{2}}, StoreErrc::kConflict,
+       "order 1 is queued: cannot pick line 0"},
+      {LinePicked{o0, 1, PickerId{1}, 3, Millis{2}}, StoreErrc::kConflict,
+       "order 0 line 1: picking 3 more would exceed its quantity 2 (0 already picked)"},
+      {LinePicked{o0, 9, PickerId{1}, 1, Millis{2}}, StoreErrc::kNotFound,
+       "order 0 line 9: no such line"},
+      {OrderPacked{o0, Millis{2}}, StoreErrc::kConflict, "lines 0, 1 are still open"},
+      {OrderPacked{o1, Millis{2}}, StoreErrc::kConflict, "order 1 is queued: cannot pack it"},
+      {OrderUnassigned{o1, Millis{2}}, StoreErrc::kConflict, "order 1 is queued"},
+      {OrderAssigned{OrderId{99}, RobotId{1}, Millis{2}}, StoreErrc::kNotFound,
+       "order 99: no such order"},
+      {LinePicked{o0, 0, PickerId{1}, 0, Millis{2}}, StoreErrc::kInvalidArgument,
+       "events[0].quantity: expected a positive integer, got 0"},
+      {LineShort{o0, 0, std::nullopt, "", Millis{2}}, StoreErrc::kInvalidArgument,
+       "events[0].reason"},
+  };
+  for (const auto& c : cases) {
+    auto st = record(c.event);
+    ASSERT_FALSE(st.ok()) << c.expected;
+    EXPECT_EQ(st.error().code, c.code) << st.error().message;
+    EXPECT_THAT(st.error().message, HasSubstr(c.expected));
+  }
+  // A refused pick left the line alone; a line once picked is closed.
+  ASSERT_TRUE(record(LinePicked{o0, 0, PickerId{1}, 1, Millis{3}}));
+  auto twice = record(LinePicked{o0, 0, PickerId{1}, 1, Millis{4}});
+  ASSERT_FALSE(twice.ok());
+  EXPECT_THAT(twice.error().message, HasSubstr("order 0 line 0 is picked: cannot pick it"));
+  EXPECT_EQ(order(0).lines[0].picked_quantity, 1);
+}
+
+TEST_F(StateChanges, SeveralEventsInOneCallAreAllOrNothing) {
+  const OrderId o0{0};
+  std::vector<OrderEvent> events = {OrderAssigned{o0, RobotId{1}, Millis{1}},
+                                    LinePicked{o0, 0, PickerId{1}, 1, Millis{2}},
+                                    LinePicked{o0, 5, PickerId{1}, 1, Millis{3}}};
+  auto st = store_->record(events);
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.error().code, StoreErrc::kNotFound);
+  EXPECT_THAT(st.error().message, HasSubstr("events[2]: order 0 line 5: no such line"));
+  EXPECT_EQ(order(0).state, OrderState::kQueued);
+  EXPECT_EQ(order(0).lines[0].picked_quantity, 0);
+  events.pop_back();
+  ASSERT_TRUE(store_->record(events));
+  EXPECT_EQ(order(0).state, OrderState::kAssigned);
+  EXPECT_EQ(order(0).lines[0].state, LineState::kPicked);
+}
+
+TEST_F(StateChanges, UnassignReturnsAnOrderToTheQueueKeepingItsPicks) {
+  const OrderId o0{0};
+  ASSERT_TRUE(record(OrderAssigned{o0, RobotId{1}, Millis{1}}));
+  ASSERT_TRUE(record(LinePicked{o0, 0, PickerId{1}, 1, Millis{2}}));
+  ASSERT_TRUE(record(OrderUnassigned{o0, Millis{3}}));
+  StoredOrder o = order(0);
+  EXPECT_EQ(o.state, OrderState::kQueued);
+  EXPECT_FALSE(o.robot.has_value());
+  EXPECT_EQ(o.lines[0].state, LineState::kPicked);
+  ASSERT_TRUE(record(OrderAssigned{o0, RobotId{4}, Millis{4}}));
+  EXPECT_EQ(order(0).robot, RobotId{4});
+}
+
+TEST_F(StateChanges, PriorityAndDueChanges) {
+  ASSERT_TRUE(record(PriorityChanged{OrderId{1}, 9, Millis{1}}));
+  ASSERT_TRUE(record(DueChanged{OrderId{1}, Millis{123'456}, Millis{2}}));
+  EXPECT_EQ(order(1).priority, 9);
+  EXPECT_EQ(order(1).due, Millis{123'456});
+  ASSERT_TRUE(record(DueChanged{OrderId{1}, std::nullopt, Millis{3}}));
+  EXPECT_FALSE(order(1).due.has_value());
+  ASSERT_TRUE(record(OrderCancelled{OrderId{1}, Millis{4}}));
+  auto st = record(PriorityChanged{OrderId{1}, 1, Millis{5}});
+  ASSERT_FALSE(st.ok());
+  EXPECT_THAT(st.error().message, HasSubstr("order 1 is cancelled: cannot change its priority"));
+}
+
+TEST_F(StateChanges, FireAndForgetWritesLandByFlushAndTheirFailuresAreReported) {
+  std::mutex mu;
+  std::vector<std::string> background;
+  store_->close();
+  SqliteOptions options;
+  options.on_background_error = [&](const StoreError& e) {
+    std::lock_guard lock(mu);
+    background.push_back(e.message);
+  };
+  auto store = open_store(options);
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->record(OrderAssigned{OrderId{0}, RobotId{1}, Millis{1}}, Ack::kQueued));
+  ASSERT_TRUE(store->record(OrderCancelled{OrderId{0}, Millis{2}}, Ack::kQueued));  // refused
+  ASSERT_TRUE(store->record(PriorityChanged{OrderId{0}, 3, Millis{3}}, Ack::kQueued));
+  ASSERT_TRUE(store->flush());
+  auto o = store->get(OrderId{0});
+  ASSERT_TRUE(o.ok());
+  EXPECT_EQ(o->state, OrderState::kAssigned);
+  EXPECT_EQ(o->priority, 3);
+  EXPECT_EQ(store->stats().background_failures, 1u);
+  std::lock_guard lock(mu);
+  ASSERT_EQ(background.size(), 1u);
+  EXPECT_THAT(background[0], HasSubstr("cannot cancel it"));
+}
+
+TEST_F(StateChanges, AuditEntriesCommitWithTheirChange) {
+  auto st = store_->record({OrderCancelled{OrderId{2}, Millis{50}},
+                            AuditEntry{Millis{50}, "admin-ann", "cancel", "order 2", "{}"}});
+  ASSERT_TRUE(st.ok()) << st.error().message;
+  // Refused change: its audit entry goes with it.
+  auto refused = store_->record({OrderCancelled{OrderId{2}, Millis{60}},
+                                 AuditEntry{Millis{60}, "admin-bob", "cancel", "order 2", ""}});
+  ASSERT_FALSE(refused.ok());
+  ASSERT_TRUE(store_->record(AuditEntry{Millis{70}, "admin-bob", "set-priority", "order 4", "7"}));
+  auto log = store_->audit_log(10);
+  ASSERT_TRUE(log.ok()) << log.error().message;
+  ASSERT_EQ(log->size(), 2u);
+  EXPECT_EQ((*log)[0].entry.actor, "admin-bob");
+  EXPECT_EQ((*log)[0].entry.action, "set-priority");
+  EXPECT_EQ((*log)[0].entry.at, Millis{70});
+  EXPECT_EQ((*log)[1].entry.actor, "admin-ann");
+  EXPECT_EQ((*log)[1].entry.target, "order 2");
+  EXPECT_GT((*log)[0].sequence, (*log)[1].sequence);
+  EXPECT_EQ(store_->audit_log(1)->size(), 1u);
+  auto bad = store_->record(AuditEntry{Millis{80}, "", "x", "", ""});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().code, StoreErrc::kInvalidArgument);
+}
+
+TEST_F(StateChanges, AClosedStoreRefusesEverything) {
+  store_->close();
+  store_->close();  // idempotent
+  auto r = store_->submit(make_submission("k9", {make_order("Z")}));
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, StoreErrc::kUnavailable);
+  EXPECT_EQ(store_->get(OrderId{0}).error().code, StoreErrc::kUnavailable);
+  EXPECT_EQ(store_->record(OrderCancelled{OrderId{0}, Millis{1}}).error().code,
+            StoreErrc::kUnavailable);
+}
+
+}  // namespace
+}  // namespace fleetpick::store
