@@ -37,6 +37,7 @@ add_subdirectory(src/fleetpick/controller)
 add_subdirectory(src/fleetpick/sim)
 add_subdirectory(src/fleetpick/report)
 add_subdirectory(src/fleetpick/server)
+add_subdirectory(src/fleetpick/live)
 add_subdirectory(apps/fleetpick)
 
 if(FLEETPICK_BUILD_TESTS)

@@ -12,3 +12,9 @@ foreach(source ${bench_sources})
   target_compile_definitions(${name} PRIVATE FLEETPICK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   fleetpick_warnings(${name})
 endforeach()
+
+# Load on a real `fleetpick serve` over loopback (our own open-loop
+# generator); scripts/bench runs it with the built binary.
+add_executable(serve_load serve_load.cpp)
+target_link_libraries(serve_load PRIVATE fleetpick::server nlohmann_json::nlohmann_json fmt::fmt Threads::Threads)
+fleetpick_warnings(serve_load)

@@ -19,5 +19,7 @@ void add_verify_run_command(CLI::App& app, ExitCode& exit_code);
 void add_keys_command(CLI::App& app, ExitCode& exit_code);
 void add_sweep_command(CLI::App& app, ExitCode& exit_code);
 void add_size_command(CLI::App& app, ExitCode& exit_code);
+void add_serve_command(CLI::App& app, ExitCode& exit_code);
+void add_replay_command(CLI::App& app, ExitCode& exit_code);
 
 }  // namespace fleetpick::cli

@@ -85,6 +85,8 @@ int run_cli(int argc, char** argv) {
   fleetpick::cli::add_keys_command(app, exit_code);
   fleetpick::cli::add_sweep_command(app, exit_code);
   fleetpick::cli::add_size_command(app, exit_code);
+  fleetpick::cli::add_serve_command(app, exit_code);
+  fleetpick::cli::add_replay_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

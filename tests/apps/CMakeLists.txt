@@ -30,3 +30,12 @@ add_dependencies(scenario_cli_test fleetpick)
 fleetpick_test(NAME sweep_cli_test SOURCES sweep_cli_test.cpp DEPS nlohmann_json::nlohmann_json)
 target_compile_definitions(sweep_cli_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
 add_dependencies(sweep_cli_test fleetpick)
+
+# `fleetpick serve` over loopback: every route, auth, errors, idempotency,
+# the picker flow; twin = live; kill -9 durability (tests/server's harness).
+pkg_check_modules(CPPHTTPLIB_TEST REQUIRED IMPORTED_TARGET cpp-httplib)
+foreach(t serve_api_test serve_twin_test)
+  fleetpick_test(NAME ${t} SOURCES ${t}.cpp DEPS fleetpick::core nlohmann_json::nlohmann_json fmt::fmt PkgConfig::CPPHTTPLIB_TEST)
+  target_compile_definitions(${t} PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
+  add_dependencies(${t} fleetpick)
+endforeach()

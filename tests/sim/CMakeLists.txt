@@ -16,3 +16,7 @@ fleetpick_test(NAME run_folder_test SOURCES run_folder_test.cpp DEPS fleetpick::
 
 # Sweeps and sizing (sim/sweep.h, sim/sizing.h) on a small, short scenario.
 fleetpick_test(NAME sweep_test SOURCES sweep_test.cpp DEPS fleetpick::sim fleetpick::report)
+
+# The steppable world (sim/world.h): stepping = simulate(), live orders,
+# external pickers, the observer.
+fleetpick_test(NAME world_test SOURCES world_test.cpp DEPS fleetpick::sim)

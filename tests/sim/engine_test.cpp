@@ -24,17 +24,32 @@ TEST(EventQueue, CancelledEventsAreDropped) {
   const EventId a = q.schedule(Millis{1}, 0, 1, 0);
   q.schedule(Millis{2}, 0, 2, 0);
   const EventId c = q.schedule(Millis{3}, 0, 3, 0);
+  q.cancel(c);
+  EXPECT_EQ(q.queued(), 3u);  // dropped lazily, when it reaches the front
   q.cancel(a);
   q.cancel(a);  // twice is harmless
-  EXPECT_EQ(q.queued(), 3u);  // dropped lazily
+  // The front is never a cancelled event: next_time() is the next pop's.
+  EXPECT_EQ(q.queued(), 2u);
+  EXPECT_EQ(q.next_time(), Millis{2});
   auto first = q.pop();
   ASSERT_TRUE(first);
   EXPECT_EQ(first->kind, 2u);
-  q.cancel(c);
+  EXPECT_EQ(q.next_time(), std::nullopt);
   EXPECT_FALSE(q.pop());
   EXPECT_EQ(q.queued(), 0u);
   q.cancel(first->id);  // already ran: harmless
   EXPECT_EQ(q.events_processed(), 1u);
+}
+
+TEST(EventQueue, AdvanceMovesNowWithoutAnEvent) {
+  EventQueue q;
+  q.schedule(Millis{50}, 0, 1, 0);
+  q.advance(Millis{20});
+  EXPECT_EQ(q.now(), Millis{20});
+  EXPECT_EQ(q.events_processed(), 0u);
+  q.schedule(Millis{20}, 0, 2, 0);  // at the new now: allowed
+  EXPECT_EQ(q.pop()->kind, 2u);
+  EXPECT_EQ(q.pop()->at, Millis{50});
 }
 
 TEST(EventQueue, PacksKindAndTargetWithoutLoss) {

@@ -227,6 +227,9 @@ struct PolicyDecision {
   // when it keeps waiting (computing them costs a region count per stop).
   std::vector<CandidateScore> candidates;
 };
+// The names the live runtime uses for the two.
+using CandidateScoreInfo = CandidateScore;
+using PolicyDecisionInfo = PolicyDecision;
 struct PolicyAsked {
   RobotId robot;
   SiteId site;

@@ -5,7 +5,7 @@
 // robot or a walking picker has got, how long a walk or a service still
 // takes, and the order rate, only the world knows.
 //
-// The simulated world answers exactly (sim/simulator.cpp). A live world
+// The simulated world answers exactly (sim/world.cpp). A live world
 // answers with estimates: a walking picker's position is typically
 // interpolated from where it set off towards the robot it was sent to, at the
 // configured walking speed (docs/server.md, "What a live world must supply").

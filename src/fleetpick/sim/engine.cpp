@@ -11,8 +11,9 @@ EventId EventQueue::schedule(Millis at, uint8_t priority, uint32_t kind, uint32_
   assert(at >= now_ && "time never goes back");
   assert(at.count() <= kMaxTime && kind <= kMaxKind && target <= kMaxTarget);
   const uint64_t seq = next_seq_++;
-  heap_.push_back(Entry{(static_cast<uint64_t>(at.count()) << 16) | (static_cast<uint64_t>(priority) << 8),
-                        (seq << 24) | (static_cast<uint64_t>(kind) << 20) | target});
+  heap_.push_back(
+      Entry{(static_cast<uint64_t>(at.count()) << 16) | (static_cast<uint64_t>(priority) << 8),
+            (seq << 24) | (static_cast<uint64_t>(kind) << 20) | target});
   sift_up(heap_.size() - 1);
   return EventId{seq};
 }
@@ -22,6 +23,20 @@ void EventQueue::cancel(EventId id) {
   const size_t word = id.seq >> 6;
   if (cancelled_.size() <= word) cancelled_.resize(word + 1 + cancelled_.size() / 2, 0);
   cancelled_[word] |= uint64_t{1} << (id.seq & 63);
+  drop_cancelled_front();
+}
+
+void EventQueue::drop_cancelled_front() {
+  while (!heap_.empty() && is_cancelled(heap_.front().order >> 24)) {
+    heap_.front() = heap_.back();
+    heap_.pop_back();
+    if (!heap_.empty()) sift_down(0);
+  }
+}
+
+void EventQueue::advance(Millis t) {
+  assert((heap_.empty() || next_time() >= t) && "no event is skipped");
+  if (t > now_) now_ = t;
 }
 
 std::optional<Event> EventQueue::pop() {
@@ -34,7 +49,9 @@ std::optional<Event> EventQueue::pop() {
     if (is_cancelled(seq)) continue;
     now_ = Millis{static_cast<int64_t>(top.when >> 16)};
     ++processed_;
-    return Event{now_, static_cast<uint8_t>(top.when >> 8), static_cast<uint32_t>(top.order >> 20) & kMaxKind,
+    drop_cancelled_front();
+    return Event{now_, static_cast<uint8_t>(top.when >> 8),
+                 static_cast<uint32_t>(top.order >> 20) & kMaxKind,
                  static_cast<uint32_t>(top.order) & kMaxTarget, EventId{seq}};
   }
   return std::nullopt;

@@ -44,6 +44,14 @@ class EventQueue {
   void cancel(EventId id);
   // The next event that is not cancelled, advancing now(); nullopt when none.
   std::optional<Event> pop();
+  // The time of the event pop() would return next; nullopt when none.
+  std::optional<Millis> next_time() const {
+    if (heap_.empty()) return std::nullopt;
+    return Millis{static_cast<int64_t>(heap_.front().when >> 16)};
+  }
+  // Moves now() on to `t` with no event popped (a stepped world standing at
+  // t between its events). REQUIRES: no event queued before t.
+  void advance(Millis t);
   // Entries still queued, cancelled ones included until they are dropped.
   size_t queued() const { return heap_.size(); }
   Millis now() const { return now_; }
@@ -60,6 +68,8 @@ class EventQueue {
   bool is_cancelled(uint64_t seq) const {
     return seq < cancelled_.size() * 64 && (cancelled_[seq >> 6] >> (seq & 63) & 1);
   }
+  // Keeps next_time() exact: a cancelled entry never stays at the front.
+  void drop_cancelled_front();
   void sift_up(size_t i);
   void sift_down(size_t i);
 

@@ -59,6 +59,11 @@ struct RobotSection {
   double speed_mps = 1.0;
 };
 
+// What the controller is told of where pickers are: `exact` (the simulated
+// world's truth) or `estimated` (controller/picker_estimator.h, as a live
+// site without a position feed knows it).
+enum class PositionKnowledge { kExact, kEstimated };
+
 struct PickerSection {
   int count = 20;
   double speed_mps = 1.2;
@@ -71,6 +76,7 @@ struct PickerSection {
   ContinuousDist pick_time_per_unit_s = Lognormal{2.5, 1.0};
   ContinuousDist place_time_per_line_s = Lognormal{10.0, 4.0};
   ContinuousDist maintenance_time_per_line_s = Lognormal{20.0, 8.0};
+  PositionKnowledge position_knowledge = PositionKnowledge::kExact;
 };
 
 struct OutputSection {

@@ -996,6 +996,13 @@ std::vector<KeyDef> build_schema() {
   add(duration_key(
       "pickers.visibility_fallback", FP_FIELD(pickers.visibility_fallback), Millis{0}, 24 * kHour,
       "after this, a waiting robot is known to every picker (a supervisor directs someone)"));
+  add(choice_key(
+      "pickers.position_knowledge", FP_FIELD(pickers.position_knowledge),
+      {{"exact", PositionKnowledge::kExact}, {"estimated", PositionKnowledge::kEstimated}},
+      "what the controller is told of walking and picking pickers: `exact`, or "
+      "`estimated` as on a live site without a position feed (from where a picker "
+      "was last, the robot it was sent to, the walking speed and the mean service; "
+      "docs/server.md)"));
   add(duration_dist_key("pickers.pick_time_per_line", FP_FIELD(pickers.pick_time_per_line_s),
                         Millis{0}, kHour, "per pick line"));
   add(duration_dist_key("pickers.pick_time_per_unit", FP_FIELD(pickers.pick_time_per_unit_s),

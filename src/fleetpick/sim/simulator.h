@@ -67,7 +67,8 @@ struct OrderRecord {
   int32_t robot = -1;
   int lines = 0;
   int64_t units = 0;
-  int lines_picked = 0;
+  int lines_picked = 0;  // picked or short (a short line is done, with fewer units)
+  bool cancelled = false;  // cancelled while queued (a live order)
 };
 
 struct TimeSeries {
@@ -98,6 +99,7 @@ struct SimResult {
   double picker_distance_m = 0;
   double robot_distance_m = 0;
   int64_t lines_total = 0, lines_picked = 0, units_total = 0, units_picked = 0;
+  int64_t lines_short = 0;  // of lines_picked: fewer units found (external pickers)
   int64_t visits_open_at_end = 0;  // robots still dwelling when the shift ended
   // Time-integral of orders in the system (released, not packed), order-ms.
   double order_wip_area = 0;

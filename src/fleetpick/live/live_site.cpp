@@ -1,0 +1,1169 @@
+#include "fleetpick/live/live_site.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <limits>
+#include <type_traits>
+#include <utility>
+
+#include "fleetpick/orders/stream.h"
+
+namespace fleetpick::live {
+
+namespace ctl = fleetpick::controller;
+namespace srv = fleetpick::server;
+using srv::ErrorKind;
+using srv::ServiceError;
+
+namespace {
+
+// Far enough that a live site never reaches it (about 292 years).
+constexpr Millis kEndless{std::numeric_limits<int64_t>::max() / 4};
+
+srv::OrderState to_service(ctl::OrderState s) {
+  switch (s) {
+    case ctl::OrderState::kQueued: return srv::OrderState::kQueued;
+    case ctl::OrderState::kAssigned: return srv::OrderState::kAssigned;
+    case ctl::OrderState::kPicking: return srv::OrderState::kPicking;
+    case ctl::OrderState::kPicked: return srv::OrderState::kPicked;
+    case ctl::OrderState::kPacked: return srv::OrderState::kPacked;
+    case ctl::OrderState::kCancelled: return srv::OrderState::kCancelled;
+  }
+  return srv::OrderState::kQueued;
+}
+
+srv::LineState to_service(ctl::LineState s) {
+  switch (s) {
+    case ctl::LineState::kQueued: return srv::LineState::kQueued;
+    case ctl::LineState::kAssigned: return srv::LineState::kAssigned;
+    case ctl::LineState::kPicking: return srv::LineState::kPicking;
+    case ctl::LineState::kPicked: return srv::LineState::kPicked;
+    case ctl::LineState::kShort: return srv::LineState::kShort;
+    case ctl::LineState::kPacked: return srv::LineState::kPacked;
+  }
+  return srv::LineState::kQueued;
+}
+
+srv::RobotState to_service(ctl::RobotState s) {
+  switch (s) {
+    case ctl::RobotState::kParked: return srv::RobotState::kIdle;
+    case ctl::RobotState::kQueuedForInduction:
+    case ctl::RobotState::kInducting: return srv::RobotState::kInducting;
+    case ctl::RobotState::kDrivingToStop:
+    case ctl::RobotState::kDrivingToPacking:
+    case ctl::RobotState::kDrivingToInduction: return srv::RobotState::kDriving;
+    case ctl::RobotState::kDwelling: return srv::RobotState::kWaiting;
+    case ctl::RobotState::kBeingPicked: return srv::RobotState::kPicking;
+    case ctl::RobotState::kAtPacking: return srv::RobotState::kPacking;
+  }
+  return srv::RobotState::kIdle;
+}
+
+srv::PickerState to_service(ctl::PickerState s) {
+  switch (s) {
+    case ctl::PickerState::kLoggedOut: return srv::PickerState::kLoggedOut;
+    case ctl::PickerState::kIdle: return srv::PickerState::kIdle;
+    case ctl::PickerState::kWalking:
+    case ctl::PickerState::kFinishingWalk: return srv::PickerState::kWalking;
+    case ctl::PickerState::kPicking: return srv::PickerState::kPicking;
+  }
+  return srv::PickerState::kIdle;
+}
+
+ServiceError from_store(const store::StoreError& e) {
+  switch (e.code) {
+    case store::StoreErrc::kInvalidArgument: return {ErrorKind::kBadInput, "", e.message, ""};
+    case store::StoreErrc::kNotFound: return {ErrorKind::kNotFound, "", e.message, ""};
+    case store::StoreErrc::kConflict: return {ErrorKind::kConflict, "", e.message, ""};
+    case store::StoreErrc::kUnavailable: return {ErrorKind::kUnavailable, "", e.message, ""};
+    case store::StoreErrc::kIo: break;
+  }
+  return {ErrorKind::kUnavailable, "", "the order store failed: " + e.message, ""};
+}
+
+ServiceError conflict(std::string message) {
+  return {ErrorKind::kConflict, "", std::move(message), ""};
+}
+
+ServiceError not_found(std::string message) {
+  return {ErrorKind::kNotFound, "", std::move(message), ""};
+}
+
+Millis percentile(std::vector<Millis> values, double q) {
+  if (values.empty()) return Millis{0};
+  std::sort(values.begin(), values.end());
+  // Nearest rank: the smallest value with at least q of the values at or below it.
+  const auto rank = static_cast<size_t>(std::ceil(q * static_cast<double>(values.size())));
+  return values[std::clamp<size_t>(rank, 1, values.size()) - 1];
+}
+
+}  // namespace
+
+Result<std::unique_ptr<LiveSite>> LiveSite::create(const sim::Scenario& scenario,
+                                                   const SiteModel& site,
+                                                   std::unique_ptr<store::OrderStore> store,
+                                                   LiveOptions options, spdlog::logger& logger) {
+  auto clock = SiteClock::create(options.speed);
+  if (!clock) return clock.error();
+  if (options.snapshot_interval < Millis{50})
+    return Error{"snapshot interval: expected at least 50 ms"};
+  std::unique_ptr<LiveSite> live(
+      new LiveSite(scenario, site, std::move(store), options, *clock, logger));
+  sim::WorldOptions world_options;
+  world_options.pickers = options.pickers;
+  world_options.scenario_orders = false;
+  world_options.horizon = options.duration.value_or(kEndless);
+  auto world = sim::World::create(scenario, site, world_options);
+  if (!world) return world.error();
+  live->world_ = std::move(world).value();
+  LiveSite* self = live.get();
+  live->world_->set_observer(
+      [self](Millis at, const ctl::Event* event, const ctl::Command* command) {
+        self->observe(at, event, command);
+      });
+  return live;
+}
+
+LiveSite::LiveSite(const sim::Scenario& scenario, const SiteModel& site,
+                   std::unique_ptr<store::OrderStore> store, LiveOptions options, SiteClock clock,
+                   spdlog::logger& logger)
+    : scenario_(scenario),
+      site_(site),
+      store_(std::move(store)),
+      options_(options),
+      clock_(clock),
+      logger_(logger),
+      hub_(options.hub),
+      recorder_(logger, hub_) {
+  const int width_r = scenario.robots.count >= 100 ? 3 : 2;
+  for (int r = 0; r < scenario.robots.count; ++r)
+    robot_labels_.push_back(fmt::format("R{:0{}}", r + 1, width_r));
+  const int width_p = scenario.pickers.count >= 100 ? 3 : 2;
+  for (int p = 0; p < scenario.pickers.count; ++p)
+    picker_labels_.push_back(fmt::format("P{:0{}}", p + 1, width_p));
+  people_logged_in_.assign(static_cast<size_t>(scenario.pickers.count), false);
+  people_zone_.assign(static_cast<size_t>(scenario.pickers.count), std::nullopt);
+  // The bay people read at a fiducial: that of the first bin there.
+  site_bay_number_.assign(site.site_count(), 0);
+  const Warehouse& w = site.warehouse();
+  for (const BinLocation& bin : w.bins.all()) {
+    const auto index = w.fiducials.index_of(bin.fiducial);
+    if (index && site_bay_number_[*index] == 0) site_bay_number_[*index] = bin.code.bay;
+  }
+}
+
+LiveSite::~LiveSite() { stop(); }
+
+// ------------------------------------------------------------- lifecycle ----
+
+Result<size_t> LiveSite::start() {
+  auto unfinished = store_->load_unfinished();
+  if (!unfinished) return Error{"order store: " + unfinished.error().message};
+  size_t recovered = 0;
+  {
+    std::lock_guard lock(mu_);
+    for (store::StoredOrder& order : *unfinished) {
+      if (order.state == store::OrderState::kAssigned) {
+        // Its simulated robot did not survive the restart: back to the queue.
+        if (auto st = store_->record(store::OrderUnassigned{order.id, Millis{clock_.epoch_ms(
+                                                                              world_->now())}});
+            !st)
+          return Error{"order store: " + st.error().message};
+        order.state = store::OrderState::kQueued;
+      }
+      if (auto st = admit(order); !st) return st.error();
+      ++recovered;
+    }
+  }
+  if (recovered > 0) logger_.info("event=recovered orders={}", recovered);
+  site_thread_ = std::thread([this] { site_thread(); });
+  if (options_.demo_orders) demo_thread_ = std::thread([this] { demo_feed_thread(); });
+  return recovered;
+}
+
+void LiveSite::stop() {
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_ && !site_thread_.joinable() && !demo_thread_.joinable()) return;
+    stopping_ = true;
+  }
+  wake_.notify_all();
+  if (demo_thread_.joinable()) demo_thread_.join();
+  if (site_thread_.joinable()) site_thread_.join();
+  hub_.close_all();
+  if (auto st = store_->flush(); !st) logger_.error("event=store_flush_failed detail={}",
+                                                     srv::log_value(st.error().message));
+}
+
+bool LiveSite::wait_until_done() {
+  std::unique_lock lock(mu_);
+  wake_.wait(lock, [this] { return done_ || stopping_; });
+  return done_ && !stopping_;
+}
+
+Result<sim::SimResult> LiveSite::finish() {
+  std::lock_guard lock(mu_);
+  if (!stopping_) return Error{"finish: stop the site first"};
+  if (finished_) return Error{"finish: the books are already closed"};
+  finished_ = true;
+  return world_->finish();
+}
+
+void LiveSite::catch_up() {
+  Millis t = clock_.now();
+  if (options_.duration && t > *options_.duration) t = *options_.duration;
+  // t == now() too: events a submit() scheduled at now() are due.
+  if (t < world_->now() || !world_failure_.ok()) return;
+  if (Status st = world_->advance_to(t); !st) {
+    world_failure_ = st;
+    logger_.error("event=world_failed detail={}", srv::log_value(st.error().message));
+  }
+}
+
+void LiveSite::site_thread() {
+  auto next_snapshot = SiteClock::Steady::now();
+  std::unique_lock lock(mu_);
+  while (!stopping_) {
+    catch_up();
+    if (options_.duration && world_->now() >= *options_.duration && !done_) {
+      done_ = true;
+      wake_.notify_all();
+    }
+    const auto wall_now = SiteClock::Steady::now();
+    if (wall_now >= next_snapshot) {
+      srv::SiteSnapshot snapshot;
+      snapshot.at = Millis{clock_.epoch_ms(world_->now())};
+      snapshot.kpis = kpis_locked();
+      for (uint32_t r = 0; r < robot_labels_.size(); ++r)
+        snapshot.robots.push_back(robot_view(RobotId{r}));
+      for (uint32_t p = 0; p < picker_labels_.size(); ++p)
+        snapshot.pickers.push_back(picker_view(PickerId{p}));
+      recorder_.record(snapshot);
+      next_snapshot = wall_now + options_.snapshot_interval;
+    }
+    auto wake_at = next_snapshot;
+    if (auto next = world_->next_event_time(); next && !done_)
+      wake_at = std::min(wake_at, clock_.wall_time(*next));
+    if (done_) {
+      wake_.wait_until(lock, next_snapshot, [this] { return stopping_; });
+    } else {
+      wake_.wait_until(lock, wake_at);
+    }
+  }
+}
+
+void LiveSite::demo_feed_thread() {
+  // The scenario's own order stream, one shift at a time, through the same
+  // intake as the API (durable first).
+  const Millis shift = scenario_.shift;
+  for (uint32_t round = 0;; ++round) {
+    std::vector<Order> orders;
+    if (scenario_.orders.source == sim::OrderSource::kCsv) {
+      if (round > 0) return;
+      auto read = read_orders_csv(scenario_.orders.csv, site_.warehouse());
+      if (!read) {
+        logger_.error("event=demo_orders_failed detail={}", srv::log_value(read.error().message));
+        return;
+      }
+      orders = std::move(read).value();
+    } else {
+      auto generated =
+          generate_orders(scenario_.orders.stream, site_.warehouse(), shift, scenario_.seed + round);
+      if (!generated) {
+        logger_.error("event=demo_orders_failed detail={}",
+                      srv::log_value(generated.error().message));
+        return;
+      }
+      orders = std::move(generated).value();
+    }
+    const Millis offset = shift * round;
+    for (const Order& order : orders) {
+      const Millis release = order.release + offset;
+      {
+        std::unique_lock lock(mu_);
+        wake_.wait_until(lock, clock_.wall_time(release), [this] { return stopping_; });
+        if (stopping_) return;
+        if (options_.duration && release >= *options_.duration) return;
+      }
+      srv::SubmitOrders request;
+      request.idempotency_key = fmt::format("demo-{}-{}", round, order.external_id);
+      srv::NewOrder& o = request.orders.emplace_back();
+      o.external_id = fmt::format("demo-{}-{}", round, order.external_id);
+      o.priority = order.priority;
+      if (order.due > Millis{0}) o.due = Millis{clock_.epoch_ms(order.due + offset)};
+      for (const OrderLine& line : order.lines)
+        o.lines.push_back(srv::NewOrderLine{line.sku, line.quantity, line.function});
+      auto reply = submit_orders(request, srv::Caller{srv::Role::kWms, "demo-feed"});
+      if (!reply && reply.error().kind != ErrorKind::kConflict)
+        logger_.warn("event=demo_order_refused order={} detail={}", o.external_id,
+                     srv::log_value(reply.error().message));
+    }
+  }
+}
+
+// ------------------------------------------------------------------ intake ----
+
+Status LiveSite::admit(const store::StoredOrder& stored) {
+  Order order;
+  order.id = stored.id;
+  order.external_id = stored.external_id;
+  order.priority = stored.priority;
+  if (stored.due) order.due = clock_.site_from_epoch(stored.due->count());
+  if (order.due <= Millis{0} && stored.due) order.due = Millis{1};  // due before start: late
+  std::vector<std::optional<LineId>> mapping(stored.lines.size());
+  std::vector<uint32_t> open;
+  for (uint32_t i = 0; i < stored.lines.size(); ++i)
+    if (stored.lines[i].state == store::LineState::kOpen) {
+      order.lines.push_back(stored.lines[i].line);
+      open.push_back(i);
+    }
+  if (order.lines.empty()) {
+    // Every line was picked or short, but the order was not packed before
+    // the restart: its totes are at the packing station now.
+    persist(store::OrderPacked{stored.id, Millis{clock_.epoch_ms(world_->now())}});
+    return {};
+  }
+  if (Status st = world_->submit(ctl::OrderReceived{order}); !st)
+    return Error{fmt::format("order {} ('{}'): {}", stored.id.value, stored.external_id,
+                             st.error().message)};
+  const auto view = world_->controller().order(stored.id);
+  if (!view || view->lines.size() != open.size())
+    return Error{fmt::format("order {}: the controller did not take its {} lines", stored.id.value,
+                             open.size())};
+  for (size_t k = 0; k < open.size(); ++k) {
+    const LineId id = view->lines[k].id;
+    if (store_line_.size() <= id.value) store_line_.resize(id.value + 1);
+    store_line_[id.value] = StoreLine{stored.id, open[k]};
+    mapping[open[k]] = id;
+  }
+  if (open.size() != stored.lines.size()) controller_lines_[stored.id.value] = std::move(mapping);
+  return {};
+}
+
+srv::ServiceResult<srv::SubmitReply> LiveSite::submit_orders(const srv::SubmitOrders& request,
+                                                             const srv::Caller& caller) {
+  // Everything is checked before anything is stored (all or nothing).
+  const Slotting& slotting = site_.warehouse().slotting;
+  store::Submission submission;
+  submission.idempotency_key = request.idempotency_key;
+  submission.received_at = Millis{clock_.epoch_ms(clock_.now())};
+  for (size_t i = 0; i < request.orders.size(); ++i) {
+    const srv::NewOrder& in = request.orders[i];
+    store::NewOrder& out = submission.orders.emplace_back();
+    out.external_id = in.external_id;
+    out.priority = in.priority;
+    out.due = in.due;
+    for (size_t j = 0; j < in.lines.size(); ++j) {
+      const srv::NewOrderLine& line = in.lines[j];
+      if (!slotting.sku_index(line.sku))
+        return ServiceError{ErrorKind::kUnknownSku, fmt::format("/orders/{}/lines/{}/sku", i, j),
+                            fmt::format("order '{}': SKU '{}' is not in the site's slotting",
+                                        in.external_id, line.sku),
+                            "a SKU of the site's slotting table"};
+      out.lines.push_back(OrderLine{line.sku, line.quantity, line.function});
+    }
+  }
+  auto result = store_->submit(std::move(submission));
+  if (!result) return from_store(result.error());
+  srv::SubmitReply reply;
+  for (const store::SubmittedOrder& o : result->orders)
+    reply.orders.push_back(srv::SubmittedOrder{o.id, o.external_id, o.created});
+  if (result->replayed) return reply;
+  std::lock_guard lock(mu_);
+  catch_up();
+  for (size_t i = 0; i < result->orders.size(); ++i) {
+    const srv::NewOrder& in = request.orders[i];
+    store::StoredOrder stored;
+    stored.id = result->orders[i].id;
+    stored.external_id = in.external_id;
+    stored.priority = in.priority;
+    stored.due = in.due;
+    stored.received_at = result->received_at;
+    for (const srv::NewOrderLine& line : in.lines)
+      stored.lines.push_back(
+          store::StoredLine{OrderLine{line.sku, line.quantity, line.function}, {}, 0, {}, {}, {}, ""});
+    if (Status st = admit(stored); !st) {
+      // Durable but not taken: the next start recovers it; say so loudly.
+      logger_.error("event=admit_failed order={} detail={}", stored.id.value,
+                    srv::log_value(st.error().message));
+      ++refused_events_;
+    }
+  }
+  logger_.info("event=orders_received by={} count={} first_id={}", srv::log_value(caller.name),
+               result->orders.size(), result->orders.empty() ? 0 : result->orders[0].id.value);
+  wake_.notify_all();
+  return reply;
+}
+
+void LiveSite::persist(store::OrderEvent event) {
+  if (auto st = store_->record(std::move(event), store::Ack::kQueued); !st)
+    logger_.error("event=store_write_failed detail={}", srv::log_value(st.error().message));
+}
+
+// --------------------------------------------------------------- observer ----
+
+void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* command) {
+  const ctl::Controller& c = world_->controller();
+  const Millis epoch{clock_.epoch_ms(at)};
+  if (event) {
+    // Events are observed before the controller handles them: the state
+    // they change is still there to read.
+    if (const auto* e = std::get_if<ctl::LineConfirmed>(event)) {
+      if (auto line = c.line(e->line); line && e->line.value < store_line_.size()) {
+        const StoreLine& where = store_line_[e->line.value];
+        persist(store::LinePicked{where.order, where.index, e->picker, line->quantity, epoch});
+      }
+    } else if (const auto* e = std::get_if<ctl::StopServed>(event)) {
+      if (auto task = c.task(e->picker)) {
+        for (const ctl::TaskLine& line : task->lines) {
+          if (line.state == ctl::LineState::kPicked || line.state == ctl::LineState::kShort)
+            continue;
+          if (line.line.value >= store_line_.size()) continue;
+          const StoreLine& where = store_line_[line.line.value];
+          persist(store::LinePicked{where.order, where.index, e->picker, line.quantity, epoch});
+          srv::PickConfirmed pick;
+          pick.at = epoch;
+          pick.picker = e->picker;
+          pick.robot = task->robot;
+          pick.line = line.line;
+          pick.order = line.order;
+          pick.sku = line.sku;
+          pick.quantity = line.quantity;
+          recorder_.record(pick);
+        }
+      }
+    } else if (const auto* e = std::get_if<ctl::RobotUnloaded>(event)) {
+      if (auto robot = c.robot(e->robot))
+        for (OrderId o : robot->orders) persist(store::OrderPacked{o, epoch});
+    }
+    return;
+  }
+  if (!command) return;
+  if (const auto* cmd = std::get_if<ctl::LoadOrderSet>(command)) {
+    std::vector<store::OrderEvent> events;
+    for (OrderId o : cmd->orders) events.push_back(store::OrderAssigned{o, cmd->robot, epoch});
+    if (auto st = store_->record(std::move(events), store::Ack::kQueued); !st)
+      logger_.error("event=store_write_failed detail={}", srv::log_value(st.error().message));
+    srv::OrderSetAssigned a;
+    a.at = epoch;
+    a.robot = cmd->robot;
+    a.robot_label = robot_labels_[cmd->robot.value];
+    a.orders = cmd->orders;
+    std::vector<uint32_t> sites;
+    for (OrderId o : cmd->orders)
+      if (auto view = c.order(o))
+        for (const ctl::LineView& line : view->lines) sites.push_back(line.site.value);
+    std::sort(sites.begin(), sites.end());
+    a.stops = static_cast<int>(std::unique(sites.begin(), sites.end()) - sites.begin());
+    recorder_.record(a);
+  } else if (const auto* cmd = std::get_if<ctl::SendPicker>(command)) {
+    srv::PickerDispatched d;
+    d.at = epoch;
+    d.picker = cmd->picker;
+    d.picker_label = picker_labels_[cmd->picker.value];
+    d.robot = cmd->robot;
+    d.robot_label = robot_labels_[cmd->robot.value];
+    d.walk_m = world_->picker_distance_to(cmd->picker, cmd->site, at);
+    d.reason = c.config().dispatch == ctl::PickerDispatch::kNearest ? "nearest" : "longest_waiting";
+    recorder_.record(d);
+  } else if (const auto* cmd = std::get_if<ctl::PolicyAsked>(command)) {
+    if (!cmd->decision.skipped) return;
+    srv::SkipDecision s;
+    s.at = epoch;
+    s.robot = cmd->robot;
+    s.robot_label = robot_labels_[cmd->robot.value];
+    s.from = location_of(cmd->site);
+    if (cmd->decision.chosen) s.to = location_of(*cmd->decision.chosen);
+    if (auto robot = c.robot(cmd->robot)) s.dwell = at - robot->dwell_start;
+    s.max_dwell = cmd->decision.max_dwell;
+    s.rule = cmd->decision.rule;
+    s.reason = cmd->picker_en_route ? "max dwell reached; the picker on the way is too far"
+                                    : "max dwell reached with no picker on the way";
+    for (const auto& candidate : cmd->decision.candidates)
+      s.candidates.push_back(srv::CandidateScore{site_.fiducial(candidate.site.value), candidate.score});
+    recorder_.record(s);
+  }
+}
+
+// ------------------------------------------------------------------ views ----
+
+srv::Location LiveSite::location_of(SiteId site) const {
+  srv::Location loc;
+  loc.fiducial = site_.fiducial(site.value);
+  loc.aisle = site_.place(site.value).aisle;
+  loc.bay = site_bay_number_[site.value];
+  const Warehouse& w = site_.warehouse();
+  if (const auto index = w.fiducials.index_of(loc.fiducial)) {
+    const Pose& pose = w.fiducials.all()[*index].pose;
+    loc.x = pose.x;
+    loc.y = pose.y;
+    loc.theta = pose.yaw();
+  }
+  return loc;
+}
+
+srv::OrderView LiveSite::order_view(const store::StoredOrder& stored) const {
+  srv::OrderView view;
+  view.id = stored.id;
+  view.external_id = stored.external_id;
+  view.priority = stored.priority;
+  view.due = stored.due;
+  view.received_at = stored.received_at;
+  switch (stored.state) {
+    case store::OrderState::kQueued: view.state = srv::OrderState::kQueued; break;
+    case store::OrderState::kAssigned: view.state = srv::OrderState::kAssigned; break;
+    case store::OrderState::kPacked: view.state = srv::OrderState::kPacked; break;
+    case store::OrderState::kCancelled: view.state = srv::OrderState::kCancelled; break;
+  }
+  view.robot = stored.robot;
+  if (stored.state == store::OrderState::kPacked) view.packed_at = stored.finished_at;
+  const auto mapping = controller_lines_.find(stored.id.value);
+  const ctl::Controller& c = world_->controller();
+  for (uint32_t i = 0; i < stored.lines.size(); ++i) {
+    const store::StoredLine& in = stored.lines[i];
+    srv::OrderLineView& line = view.lines.emplace_back();
+    line.sku = in.line.sku;
+    line.quantity = in.line.quantity;
+    line.function = in.line.function;
+    line.picked_quantity = in.picked_quantity;
+    line.short_reason = in.short_reason;
+    switch (in.state) {
+      case store::LineState::kOpen: line.state = srv::LineState::kQueued; break;
+      case store::LineState::kPicked:
+        line.state = stored.state == store::OrderState::kPacked ? srv::LineState::kPacked
+                                                                 : srv::LineState::kPicked;
+        break;
+      case store::LineState::kShort: line.state = srv::LineState::kShort; break;
+    }
+    std::optional<LineId> live;
+    if (mapping != controller_lines_.end()) live = mapping->second[i];
+    if (live) {
+      line.id = *live;
+      if (auto l = c.line(*live)) {
+        line.state = to_service(l->state);
+        line.picked_quantity = l->picked_quantity;
+      }
+    }
+  }
+  return view;
+}
+
+srv::ServiceResult<srv::OrderView> LiveSite::order(OrderId id) {
+  std::unique_lock lock(mu_);
+  catch_up();
+  const ctl::Controller& c = world_->controller();
+  auto live = c.order(id);
+  if (live && controller_lines_.find(id.value) == controller_lines_.end()) {
+    srv::OrderView view;
+    view.id = live->id;
+    view.external_id = live->external_id;
+    view.priority = live->priority;
+    if (live->due > Millis{0}) view.due = Millis{clock_.epoch_ms(live->due)};
+    view.state = to_service(live->state);
+    view.robot = live->robot;
+    view.received_at = Millis{clock_.epoch_ms(live->received_at)};
+    if (live->packed_at) view.packed_at = Millis{clock_.epoch_ms(*live->packed_at)};
+    for (const ctl::LineView& l : live->lines) {
+      srv::OrderLineView& line = view.lines.emplace_back();
+      line.id = l.id;
+      line.sku = l.sku;
+      line.quantity = l.quantity;
+      line.function = l.function;
+      line.state = to_service(l.state);
+      line.picked_quantity = l.picked_quantity;
+    }
+    lock.unlock();
+    // Reasons for short lines live in the store only.
+    bool any_short = false;
+    for (const auto& line : view.lines) any_short |= line.state == srv::LineState::kShort;
+    if (any_short)
+      if (auto stored = store_->get(id))
+        for (size_t i = 0; i < view.lines.size() && i < stored->lines.size(); ++i)
+          view.lines[i].short_reason = stored->lines[i].short_reason;
+    return view;
+  }
+  lock.unlock();
+  auto stored = store_->get(id);
+  if (!stored) {
+    if (stored.error().code == store::StoreErrc::kNotFound)
+      return not_found(fmt::format("order {}: no such order", id.value));
+    return from_store(stored.error());
+  }
+  std::lock_guard relock(mu_);
+  return order_view(*stored);
+}
+
+srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv::Caller& caller) {
+  {
+    std::lock_guard lock(mu_);
+    catch_up();
+    const ctl::Controller& c = world_->controller();
+    auto live = c.order(id);
+    if (live) {
+      if (live->state != ctl::OrderState::kQueued)
+        return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
+                                    id.value, live->external_id, ctl::to_string(live->state)));
+      // Durable first, under the lock, so that no robot takes it meanwhile.
+      const Millis epoch{clock_.epoch_ms(world_->now())};
+      std::vector<store::OrderEvent> events;
+      events.push_back(store::OrderCancelled{id, epoch});
+      events.push_back(store::AuditEntry{epoch, caller.name, "cancel",
+                                         fmt::format("order {}", id.value), ""});
+      if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
+      if (Status st = world_->submit(ctl::OrderCancelled{id}); !st)
+        logger_.error("event=cancel_not_applied order={} detail={}", id.value,
+                      srv::log_value(st.error().message));
+      logger_.info("event=order_cancelled order={} by={}", id.value, srv::log_value(caller.name));
+    }
+  }
+  auto view = order(id);
+  if (!view) return view;
+  if (view->state != srv::OrderState::kCancelled)
+    return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
+                                id.value, view->external_id, srv::to_string(view->state)));
+  return view;
+}
+
+srv::ServiceResult<srv::OrderView> LiveSite::update_order(OrderId id,
+                                                          const srv::OrderUpdate& update,
+                                                          const srv::Caller& caller) {
+  {
+    std::lock_guard lock(mu_);
+    catch_up();
+    auto live = world_->controller().order(id);
+    if (!live) {
+      // Not live: finished before this run, or unknown.
+      auto stored = store_->get(id);
+      if (!stored) return not_found(fmt::format("order {}: no such order", id.value));
+      return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
+                                  stored->external_id, store::to_string(stored->state)));
+    }
+    if (live->state == ctl::OrderState::kPacked || live->state == ctl::OrderState::kCancelled)
+      return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
+                                  live->external_id, ctl::to_string(live->state)));
+    const Millis epoch{clock_.epoch_ms(world_->now())};
+    std::vector<store::OrderEvent> events;
+    ctl::OrderChanged change{id, update.priority, std::nullopt};
+    if (update.priority) events.push_back(store::PriorityChanged{id, *update.priority, epoch});
+    if (update.due || update.clear_due) {
+      std::optional<Millis> due = update.clear_due ? std::nullopt : update.due;
+      events.push_back(store::DueChanged{id, due, epoch});
+      change.due = due ? std::max(Millis{1}, clock_.site_from_epoch(due->count())) : Millis{0};
+    }
+    events.push_back(store::AuditEntry{epoch, caller.name, "update",
+                                       fmt::format("order {}", id.value), ""});
+    if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
+    if (Status st = world_->submit(change); !st)
+      logger_.error("event=update_not_applied order={} detail={}", id.value,
+                    srv::log_value(st.error().message));
+  }
+  return order(id);
+}
+
+// ---------------------------------------------------------------- pickers ----
+
+srv::ServiceResult<srv::PickerSession> LiveSite::log_in(const srv::LogIn& request,
+                                                        const srv::Caller& caller) {
+  std::lock_guard lock(mu_);
+  catch_up();
+  const uint32_t p = request.picker.value;
+  if (p >= picker_labels_.size())
+    return not_found(fmt::format("picker {}: the site has pickers 0 to {}", p,
+                                 picker_labels_.size() - 1));
+  if (options_.pickers != sim::PickerMode::kExternal)
+    return conflict("pickers are simulated on this site: start it with --pickers people");
+  const int zones = world_->controller().zones().zones();
+  if (request.zone && request.zone->value >= static_cast<uint32_t>(zones))
+    return ServiceError{ErrorKind::kBadInput, "/zone",
+                        fmt::format("zone {}: the site has zones 0 to {}", request.zone->value,
+                                    zones - 1),
+                        fmt::format("a zone from 0 to {}", zones - 1)};
+  if (people_logged_in_[p])
+    return conflict(fmt::format("picker {} is logged in already: log out first", picker_labels_[p]));
+  if (Status st = world_->submit(ctl::PickerLoggedIn{request.picker, request.zone.value_or(ZoneId{0}), std::nullopt});
+      !st)
+    return conflict(st.error().message);
+  people_logged_in_[p] = true;
+  people_zone_[p] = request.zone;
+  logger_.info("event=picker_logged_in picker={} zone={} by={}", picker_labels_[p],
+               request.zone ? std::to_string(request.zone->value) : "all",
+               srv::log_value(caller.name));
+  wake_.notify_all();
+  return srv::PickerSession{request.picker, picker_labels_[p], request.zone,
+                            Millis{clock_.epoch_ms(world_->now())}};
+}
+
+srv::ServiceResult<srv::Done> LiveSite::log_out(PickerId picker, const srv::Caller& caller) {
+  std::lock_guard lock(mu_);
+  catch_up();
+  const uint32_t p = picker.value;
+  if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
+  if (!people_logged_in_[p]) return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]));
+  if (Status st = world_->submit(ctl::PickerLoggedOut{picker}); !st)
+    return conflict(st.error().message);
+  people_logged_in_[p] = false;
+  logger_.info("event=picker_logged_out picker={} by={}", picker_labels_[p],
+               srv::log_value(caller.name));
+  return srv::Done{};
+}
+
+std::optional<srv::PickTask> LiveSite::task_of(PickerId picker) const {
+  auto task = world_->controller().task(picker);
+  if (!task) return std::nullopt;
+  srv::PickTask out;
+  out.robot = task->robot;
+  out.robot_label = robot_labels_[task->robot.value];
+  out.location = location_of(task->site);
+  out.walk_m = task->at_robot ? 0.0 : world_->picker_distance_to(picker, task->site, world_->now());
+  for (const ctl::TaskLine& line : task->lines) {
+    if (line.state == ctl::LineState::kPicked || line.state == ctl::LineState::kShort) continue;
+    out.lines.push_back(
+        srv::TaskLine{line.line, line.order, line.external_id, line.bin, line.sku, "", line.quantity});
+  }
+  return out;
+}
+
+srv::ServiceResult<srv::NextTask> LiveSite::next_task(PickerId picker) {
+  std::lock_guard lock(mu_);
+  catch_up();
+  const uint32_t p = picker.value;
+  if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
+  if (options_.pickers == sim::PickerMode::kExternal && !people_logged_in_[p])
+    return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]));
+  if (auto task = task_of(picker); task && !task->lines.empty()) return srv::NextTask{*task};
+  srv::NoTask none;
+  const ctl::Controller& c = world_->controller();
+  for (uint32_t r = 0; r < robot_labels_.size(); ++r) {
+    auto robot = c.robot(RobotId{r});
+    if (!robot || robot->state != ctl::RobotState::kDwelling) continue;
+    none.waiting.push_back(srv::WaitingRobot{RobotId{r}, robot_labels_[r], location_of(robot->site),
+                                             Millis{clock_.epoch_ms(robot->dwell_start)}});
+  }
+  none.reason = none.waiting.empty() ? "no robot is waiting for a picker"
+                                     : "every waiting robot has a picker or is outside your zone";
+  return srv::NextTask{none};
+}
+
+srv::ServiceResult<ctl::Task> LiveSite::current_task(PickerId picker, LineId line) const {
+  const uint32_t p = picker.value;
+  if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
+  if (options_.pickers != sim::PickerMode::kExternal)
+    return conflict("pickers are simulated on this site: start it with --pickers people");
+  if (!people_logged_in_[p]) return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]));
+  const ctl::Controller& c = world_->controller();
+  auto l = c.line(line);
+  if (!l) return not_found(fmt::format("line {}: no such line", line.value));
+  if (l->state == ctl::LineState::kPicked || l->state == ctl::LineState::kShort ||
+      l->state == ctl::LineState::kPacked)
+    return conflict(fmt::format("line {} is {} already", line.value, ctl::to_string(l->state)));
+  auto task = c.task(picker);
+  if (!task) return ServiceError{ErrorKind::kForbidden, "/line",
+                                 fmt::format("line {} is not in picker {}'s task: it has none",
+                                             line.value, picker_labels_[p]),
+                                 ""};
+  const bool mine = std::any_of(task->lines.begin(), task->lines.end(),
+                                [&](const ctl::TaskLine& t) { return t.line == line; });
+  if (!mine)
+    return ServiceError{ErrorKind::kForbidden, "/line",
+                        fmt::format("line {} is not in picker {}'s task (robot {})", line.value,
+                                    picker_labels_[p], robot_labels_[task->robot.value]),
+                        "a line of GET /v1/pickers/{id}/task"};
+  return *task;
+}
+
+srv::ServiceResult<srv::PickReceipt> LiveSite::confirm_pick(const srv::PickConfirmation& pick,
+                                                            const srv::Caller& caller) {
+  std::lock_guard lock(mu_);
+  catch_up();
+  auto task = current_task(pick.picker, pick.line);
+  if (!task) return task.error();
+  const ctl::TaskLine& line = *std::find_if(task->lines.begin(), task->lines.end(),
+                                            [&](const ctl::TaskLine& t) { return t.line == pick.line; });
+  if (pick.bin != line.bin)
+    return ServiceError{ErrorKind::kMismatch, "/bin",
+                        fmt::format("scanned bin '{}' is not the task's bin for line {}", pick.bin,
+                                    pick.line.value),
+                        line.bin};
+  if (pick.sku != line.sku) {
+    if (!site_.warehouse().slotting.sku_index(pick.sku))
+      return ServiceError{ErrorKind::kUnknownSku, "/sku",
+                          fmt::format("scanned SKU '{}' is not in the site's slotting", pick.sku),
+                          line.sku};
+    return ServiceError{ErrorKind::kMismatch, "/sku",
+                        fmt::format("scanned SKU '{}' is not line {}'s SKU", pick.sku,
+                                    pick.line.value),
+                        line.sku};
+  }
+  if (pick.quantity != line.quantity)
+    return ServiceError{ErrorKind::kMismatch, "/quantity",
+                        fmt::format("quantity {} is not line {}'s {} (report a short pick for fewer)",
+                                    pick.quantity, pick.line.value, line.quantity),
+                        std::to_string(line.quantity)};
+  if (!task->at_robot)
+    if (Status st = world_->submit(ctl::PickerArrived{pick.picker}); !st)
+      return conflict(st.error().message);
+  if (Status st = world_->submit(ctl::LineConfirmed{pick.picker, pick.line}); !st)
+    return conflict(st.error().message);
+  srv::PickConfirmed event;
+  event.at = Millis{clock_.epoch_ms(world_->now())};
+  event.picker = pick.picker;
+  event.robot = task->robot;
+  event.line = pick.line;
+  event.order = line.order;
+  event.sku = line.sku;
+  event.quantity = line.quantity;
+  recorder_.record(event);
+  (void)caller;
+  srv::PickReceipt receipt;
+  receipt.line = pick.line;
+  receipt.line_state = srv::LineState::kPicked;
+  receipt.order = line.order;
+  if (auto o = world_->controller().order(line.order)) receipt.order_state = to_service(o->state);
+  if (auto left = task_of(pick.picker)) receipt.lines_left_at_stop = static_cast<int>(left->lines.size());
+  wake_.notify_all();
+  return receipt;
+}
+
+srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortReport& report,
+                                                            const srv::Caller& caller) {
+  std::lock_guard lock(mu_);
+  catch_up();
+  auto task = current_task(report.picker, report.line);
+  if (!task) return task.error();
+  const ctl::TaskLine& line = *std::find_if(task->lines.begin(), task->lines.end(),
+                                            [&](const ctl::TaskLine& t) { return t.line == report.line; });
+  if (report.picked_quantity < 0 || report.picked_quantity >= line.quantity)
+    return ServiceError{ErrorKind::kBadInput, "/picked_quantity",
+                        fmt::format("picked_quantity {}: a short pick of line {} finds fewer than "
+                                    "its {} units",
+                                    report.picked_quantity, report.line.value, line.quantity),
+                        fmt::format("0 to {}", line.quantity - 1)};
+  if (!task->at_robot)
+    if (Status st = world_->submit(ctl::PickerArrived{report.picker}); !st)
+      return conflict(st.error().message);
+  if (Status st = world_->submit(ctl::LineShort{report.picker, report.line, report.picked_quantity});
+      !st)
+    return conflict(st.error().message);
+  const Millis epoch{clock_.epoch_ms(world_->now())};
+  if (report.line.value < store_line_.size()) {
+    const StoreLine& where = store_line_[report.line.value];
+    std::vector<store::OrderEvent> events;
+    if (report.picked_quantity > 0)
+      events.push_back(
+          store::LinePicked{where.order, where.index, report.picker, report.picked_quantity, epoch});
+    events.push_back(store::LineShort{where.order, where.index, report.picker,
+                                      report.reason.empty() ? "short" : report.reason, epoch});
+    if (auto st = store_->record(std::move(events), store::Ack::kQueued); !st)
+      logger_.error("event=store_write_failed detail={}", srv::log_value(st.error().message));
+  }
+  srv::ShortReported event;
+  event.at = epoch;
+  event.picker = report.picker;
+  event.robot = task->robot;
+  event.line = report.line;
+  event.order = line.order;
+  event.sku = line.sku;
+  event.quantity = line.quantity;
+  event.picked_quantity = report.picked_quantity;
+  event.reason = report.reason;
+  recorder_.record(event);
+  (void)caller;
+  srv::PickReceipt receipt;
+  receipt.line = report.line;
+  receipt.line_state = srv::LineState::kShort;
+  receipt.order = line.order;
+  if (auto o = world_->controller().order(line.order)) receipt.order_state = to_service(o->state);
+  if (auto left = task_of(report.picker)) receipt.lines_left_at_stop = static_cast<int>(left->lines.size());
+  wake_.notify_all();
+  return receipt;
+}
+
+// --------------------------------------------------------------- everyone ----
+
+srv::RobotView LiveSite::robot_view(RobotId id) const {
+  srv::RobotView view;
+  view.id = id;
+  view.label = robot_labels_[id.value];
+  const ctl::Controller& c = world_->controller();
+  const auto robot = c.robot(id);
+  if (!robot) return view;
+  view.state = to_service(robot->state);
+  const Point2 at = world_->robot_position(id, world_->now());
+  view.x = at.x;
+  view.y = at.y;
+  if (auto stop = c.current_stop(id)) view.current_stop = location_of(stop->site);
+  if (robot->state == ctl::RobotState::kDwelling || robot->state == ctl::RobotState::kBeingPicked)
+    view.dwell_started_at = Millis{clock_.epoch_ms(robot->dwell_start)};
+  view.orders = robot->orders;
+  view.stops_left = static_cast<int>(robot->stops.size());
+  return view;
+}
+
+srv::PickerView LiveSite::picker_view(PickerId id) const {
+  srv::PickerView view;
+  view.id = id;
+  view.label = picker_labels_[id.value];
+  const auto picker = world_->controller().picker(id);
+  if (!picker) return view;
+  view.state = to_service(picker->state);
+  if (picker->state == ctl::PickerState::kLoggedOut) return view;
+  view.zone = options_.pickers == sim::PickerMode::kExternal ? people_zone_[id.value]
+                                                             : std::optional<ZoneId>(picker->zone);
+  const Point2 at = world_->picker_position(id, world_->now());
+  srv::PositionEstimate estimate;
+  estimate.x = at.x;
+  estimate.y = at.y;
+  estimate.at = Millis{clock_.epoch_ms(world_->now())};
+  estimate.source = options_.pickers == sim::PickerMode::kExternal
+                        ? (picker->robot ? srv::PositionSource::kDispatch
+                                         : srv::PositionSource::kLastPick)
+                        : srv::PositionSource::kExact;
+  view.position = estimate;
+  view.heading_to = picker->robot;
+  return view;
+}
+
+std::vector<srv::RobotView> LiveSite::robots() {
+  std::lock_guard lock(mu_);
+  catch_up();
+  std::vector<srv::RobotView> out;
+  for (uint32_t r = 0; r < robot_labels_.size(); ++r) out.push_back(robot_view(RobotId{r}));
+  return out;
+}
+
+srv::ServiceResult<srv::RobotView> LiveSite::robot(RobotId id) {
+  std::lock_guard lock(mu_);
+  catch_up();
+  if (id.value >= robot_labels_.size())
+    return not_found(fmt::format("robot {}: the site has robots 0 to {}", id.value,
+                                 robot_labels_.size() - 1));
+  return robot_view(id);
+}
+
+std::vector<srv::PickerView> LiveSite::pickers() {
+  std::lock_guard lock(mu_);
+  catch_up();
+  std::vector<srv::PickerView> out;
+  for (uint32_t p = 0; p < picker_labels_.size(); ++p) out.push_back(picker_view(PickerId{p}));
+  return out;
+}
+
+srv::ServiceResult<srv::PickerView> LiveSite::picker(PickerId id) {
+  std::lock_guard lock(mu_);
+  catch_up();
+  if (id.value >= picker_labels_.size())
+    return not_found(fmt::format("picker {}: the site has pickers 0 to {}", id.value,
+                                 picker_labels_.size() - 1));
+  return picker_view(id);
+}
+
+srv::ServiceResult<std::vector<srv::VisitView>> LiveSite::visits(const srv::VisitQuery& query) {
+  std::lock_guard lock(mu_);
+  catch_up();
+  if (query.robot && query.robot->value >= robot_labels_.size())
+    return not_found(fmt::format("robot {}: the site has robots 0 to {}", query.robot->value,
+                                 robot_labels_.size() - 1));
+  std::vector<srv::VisitView> out;
+  const ctl::Controller& c = world_->controller();
+  // Visits in progress first (newest), then completed ones, newest first.
+  for (uint32_t r = 0; r < robot_labels_.size() && out.size() < query.limit; ++r) {
+    if (query.robot && query.robot->value != r) continue;
+    auto robot = c.robot(RobotId{r});
+    if (!robot || robot->state != ctl::RobotState::kDwelling) continue;
+    srv::VisitView v;
+    v.robot = RobotId{r};
+    v.robot_label = robot_labels_[r];
+    v.location = location_of(robot->site);
+    v.arrived_at = Millis{clock_.epoch_ms(robot->dwell_start)};
+    v.dwell = world_->now() - robot->dwell_start;
+    out.push_back(v);
+  }
+  const auto& visits = world_->books().visits;
+  for (auto it = visits.rbegin(); it != visits.rend() && out.size() < query.limit; ++it) {
+    if (query.robot && query.robot->value != it->robot) continue;
+    srv::VisitView v;
+    v.robot = RobotId{it->robot};
+    v.robot_label = robot_labels_[it->robot];
+    v.location = location_of(SiteId{it->site});
+    v.arrived_at = Millis{clock_.epoch_ms(it->arrival)};
+    v.left_at = Millis{clock_.epoch_ms(it->service_end)};
+    v.dwell = it->dwell();
+    if (it->picker >= 0) v.picker = PickerId{static_cast<uint32_t>(it->picker)};
+    v.outcome = it->served ? srv::VisitOutcome::kPicked : srv::VisitOutcome::kSkipped;
+    v.units = it->served ? it->units : 0;
+    out.push_back(v);
+  }
+  return out;
+}
+
+srv::Kpis LiveSite::kpis_locked() const {
+  srv::Kpis k;
+  const Millis now = world_->now();
+  k.at = Millis{clock_.epoch_ms(now)};
+  const Millis from = std::max(Millis{0}, now - k.window);
+  const double hours = std::max(1.0, static_cast<double>((now - from).count())) / 3.6e6;
+  int64_t units = 0, skips = 0;
+  std::vector<Millis> dwells;
+  const auto& visits = world_->books().visits;
+  // Visits are booked as their dwell ends; a served visit's service may end
+  // a little later, so look back a little further than the window.
+  for (auto it = visits.rbegin(); it != visits.rend(); ++it) {
+    if (it->dwell_end < from - Millis{3'600'000}) break;
+    if (it->dwell_end >= from && it->dwell_end <= now) {
+      dwells.push_back(it->dwell());
+      if (!it->served) ++skips;
+    }
+    if (it->served && it->service_end >= from && it->service_end <= now) units += it->units;
+  }
+  k.units_per_hour = static_cast<double>(units) / hours;
+  int pickers = 0;
+  const ctl::Controller& c = world_->controller();
+  for (uint32_t p = 0; p < picker_labels_.size(); ++p)
+    if (auto v = c.picker(PickerId{p}); v && v->state != ctl::PickerState::kLoggedOut) ++pickers;
+  k.units_per_picker_hour = pickers > 0 ? k.units_per_hour / pickers : 0.0;
+  if (!dwells.empty()) {
+    int64_t sum = 0;
+    for (Millis d : dwells) sum += d.count();
+    k.dwell_mean = Millis{sum / static_cast<int64_t>(dwells.size())};
+    k.dwell_p95 = percentile(dwells, 0.95);
+  }
+  k.skips_per_hour = static_cast<double>(skips) / hours;
+  k.robots_waiting = static_cast<int>(c.waiting_robots());
+  k.backlog_orders = static_cast<int>(c.queued_orders());
+  for (const sim::OrderRecord& o : world_->books().orders)
+    if (o.due > Millis{0} && o.due < now && !o.packed) ++k.late_orders;
+  return k;
+}
+
+srv::Kpis LiveSite::kpis() {
+  std::lock_guard lock(mu_);
+  catch_up();
+  return kpis_locked();
+}
+
+srv::ServiceResult<srv::RobotView> LiveSite::set_robot_paused(RobotId id, bool paused,
+                                                              const srv::Caller& caller) {
+  std::lock_guard lock(mu_);
+  if (id.value >= robot_labels_.size())
+    return not_found(fmt::format("robot {}: the site has robots 0 to {}", id.value,
+                                 robot_labels_.size() - 1));
+  (void)paused;
+  (void)caller;
+  return conflict(fmt::format(
+      "robot {}: the simulated fleet cannot be paused yet (the robot adapter's pause comes with "
+      "the supervisor screen)",
+      robot_labels_[id.value]));
+}
+
+srv::ServiceResult<srv::PickerView> LiveSite::set_picker_zone(PickerId id, std::optional<ZoneId> zone,
+                                                              const srv::Caller& caller) {
+  std::lock_guard lock(mu_);
+  catch_up();
+  const uint32_t p = id.value;
+  if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
+  const int zones = world_->controller().zones().zones();
+  if (zone && zone->value >= static_cast<uint32_t>(zones))
+    return ServiceError{ErrorKind::kBadInput, "/zone",
+                        fmt::format("zone {}: the site has zones 0 to {}", zone->value, zones - 1),
+                        fmt::format("a zone from 0 to {}", zones - 1)};
+  if (options_.pickers != sim::PickerMode::kExternal)
+    return conflict("pickers are simulated on this site: their zones are the scenario's");
+  if (!people_logged_in_[p]) {
+    people_zone_[p] = zone;
+    return picker_view(id);
+  }
+  auto view = world_->controller().picker(id);
+  if (view && view->state != ctl::PickerState::kIdle)
+    return conflict(fmt::format("picker {} is busy: change the zone when it is idle",
+                                picker_labels_[p]));
+  if (Status st = world_->submit(ctl::PickerLoggedOut{id}); !st) return conflict(st.error().message);
+  if (Status st = world_->submit(ctl::PickerLoggedIn{id, zone.value_or(ZoneId{0}), std::nullopt}); !st)
+    return conflict(st.error().message);
+  people_zone_[p] = zone;
+  const Millis epoch{clock_.epoch_ms(world_->now())};
+  persist(store::AuditEntry{epoch, caller.name, "set_picker_zone", picker_labels_[p],
+                            zone ? std::to_string(zone->value) : "all"});
+  return picker_view(id);
+}
+
+srv::DwellSettings LiveSite::dwell_settings() {
+  std::lock_guard lock(mu_);
+  const DwellPolicyDef& policy = world_->controller().config().policy;
+  return srv::DwellSettings{policy.skipping_enabled, policy.max_dwell, policy.rule};
+}
+
+srv::ServiceResult<srv::DwellSettings> LiveSite::update_dwell_settings(
+    const srv::DwellSettingsPatch& patch, const srv::Caller& caller) {
+  (void)patch;
+  (void)caller;
+  return conflict(
+      "changing the dwell policy of a running site is not supported yet: restart it with "
+      "--set policy.max_dwell=... / --set policy.rule=...");
+}
+
+srv::ServiceResult<std::unique_ptr<srv::EventSubscription>> LiveSite::subscribe(
+    const srv::EventFilter& filter) {
+  auto sub = hub_.subscribe(filter);
+  if (!sub) return ServiceError{ErrorKind::kUnavailable, "", sub.error().message, ""};
+  return std::move(sub).value();
+}
+
+srv::SiteInfo LiveSite::site() {
+  std::lock_guard lock(mu_);
+  catch_up();
+  srv::SiteInfo info;
+  info.name = site_.warehouse().name;
+  info.now = Millis{clock_.epoch_ms(world_->now())};
+  info.started_at = Millis{clock_.epoch_ms(Millis{0})};
+  info.speed = clock_.speed();
+  info.robots = static_cast<int>(robot_labels_.size());
+  info.pickers = static_cast<int>(picker_labels_.size());
+  for (int z = 0; z < world_->controller().zones().zones(); ++z)
+    info.zones.push_back(ZoneId{static_cast<uint32_t>(z)});
+  info.robots_mode = "sim";
+  info.pickers_mode = options_.pickers == sim::PickerMode::kExternal ? "people" : "sim";
+  return info;
+}
+
+srv::Health LiveSite::health() {
+  std::lock_guard lock(mu_);
+  if (!world_failure_.ok()) return srv::Health{false, "the site stopped: " + world_failure_.error().message};
+  if (stopping_) return srv::Health{false, "shutting down"};
+  return srv::Health{true, ""};
+}
+
+std::vector<srv::Gauge> LiveSite::gauges() {
+  std::lock_guard lock(mu_);
+  catch_up();
+  std::vector<srv::Gauge> out;
+  const ctl::Controller& c = world_->controller();
+  std::vector<int> by_state(8, 0);
+  for (uint32_t r = 0; r < robot_labels_.size(); ++r)
+    if (auto robot = c.robot(RobotId{r})) ++by_state[static_cast<size_t>(to_service(robot->state))];
+  for (size_t s = 0; s < by_state.size(); ++s)
+    out.push_back(srv::Gauge{"fleetpick_robots", "Robots by state",
+                             {{"state", std::string(srv::to_string(static_cast<srv::RobotState>(s)))}},
+                             static_cast<double>(by_state[s])});
+  out.push_back(srv::Gauge{"fleetpick_orders_queued", "Orders waiting for a robot", {},
+                           static_cast<double>(c.queued_orders())});
+  out.push_back(srv::Gauge{"fleetpick_robots_waiting", "Robots dwelling without a picker", {},
+                           static_cast<double>(c.waiting_robots())});
+  out.push_back(srv::Gauge{"fleetpick_policy_decisions_total", "Dwell policy decisions", {},
+                           static_cast<double>(c.counters().policy_decisions)});
+  out.push_back(srv::Gauge{"fleetpick_skips_total", "Stops skipped", {},
+                           static_cast<double>(c.counters().skips)});
+  out.push_back(srv::Gauge{"fleetpick_site_time_seconds", "Site clock since start", {},
+                           to_seconds(world_->now())});
+  const store::StoreStats stats = store_->stats();
+  out.push_back(srv::Gauge{"fleetpick_store_queue_depth", "Store writes queued", {},
+                           static_cast<double>(stats.queue_depth)});
+  out.push_back(srv::Gauge{"fleetpick_store_transactions_total", "Store group commits", {},
+                           static_cast<double>(stats.transactions)});
+  out.push_back(srv::Gauge{"fleetpick_refused_events_total", "Events the site could not apply", {},
+                           static_cast<double>(refused_events_)});
+  return out;
+}
+
+}  // namespace fleetpick::live

@@ -1,0 +1,186 @@
+// The live site: `fleetpick serve`'s runtime. It joins the one controller
+// (controller/), a world that carries out its commands (sim::World: simulated
+// robots, and simulated pickers or people using the picker API), the durable
+// order store (store/) and the event stream, on the site clock (site_clock.h),
+// and offers all of it to the HTTP layer as a server::SiteService.
+//
+// Threads: the world and the controller are single-threaded, so one mutex
+// guards both. The site's own thread (start()) advances the world to the
+// site clock, sleeping until the next world event is due or something wakes
+// it; every API call takes the mutex, first advances the world to the site
+// clock itself (so that nobody sees a stale site), then acts. Store writes
+// for what happened (assignments, picks, packing) are queued to the store's
+// group commit without waiting; order intake waits for durability before it
+// touches the controller, so a 201 always means committed.
+//
+// Recovery: start() loads every acknowledged order not packed or cancelled
+// from the store. Simulated robots do not survive a restart (they start at
+// induction again), so an order that was on a robot goes back to the queue
+// with its picked and short lines kept (docs/server.md, "Recovery").
+//
+// Line ids: the API's LineId is the controller's, valid for the life of one
+// server process; after a restart, the open lines of recovered orders get new
+// ids. Orders finished before the restart are answered from the store.
+#pragma once
+
+#include <spdlog/spdlog.h>
+
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <unordered_map>
+#include <vector>
+
+#include "fleetpick/live/site_clock.h"
+#include "fleetpick/server/decisions.h"
+#include "fleetpick/server/event_hub.h"
+#include "fleetpick/server/log.h"
+#include "fleetpick/server/site_service.h"
+#include "fleetpick/sim/scenario.h"
+#include "fleetpick/sim/simulator.h"
+#include "fleetpick/sim/world.h"
+#include "fleetpick/site/site_model.h"
+#include "fleetpick/store/order_store.h"
+
+namespace fleetpick::live {
+
+struct LiveOptions {
+  double speed = 1.0;  // site clock rate (SiteClock)
+  sim::PickerMode pickers = sim::PickerMode::kSimulated;
+  // Feed the scenario's own order stream (Poisson or CSV) through the same
+  // intake as API orders (store first, then the controller), so that a new
+  // user sees a living site with no WMS attached. Off: only API orders.
+  bool demo_orders = true;
+  // Stop by itself once the site clock reaches this (nullopt: run until
+  // stop()).
+  std::optional<Millis> duration;
+  // A snapshot event (KPIs, robots, pickers) at this wall-clock interval.
+  Millis snapshot_interval{500};
+  server::EventHubLimits hub;
+};
+
+class LiveSite final : public server::SiteService {
+ public:
+  // `scenario` and `site` must outlive the LiveSite. Errors name the
+  // scenario key or store problem.
+  static Result<std::unique_ptr<LiveSite>> create(const sim::Scenario& scenario,
+                                                  const SiteModel& site,
+                                                  std::unique_ptr<store::OrderStore> store,
+                                                  LiveOptions options, spdlog::logger& logger);
+  ~LiveSite() override;
+
+  // Recovers unfinished orders from the store, then starts the site's
+  // thread (and the demo order feed). Returns the number of orders recovered.
+  Result<size_t> start();
+  // Stops the threads and flushes the store. Idempotent.
+  void stop();
+  // Blocks until options.duration is reached (true) or stop() is called
+  // (false).
+  bool wait_until_done();
+  // The world's books so far, closed at the current site time: what
+  // `fleetpick simulate` writes, for the same output files. REQUIRES:
+  // stop() was called.
+  Result<sim::SimResult> finish();
+
+  server::EventHub& hub() { return hub_; }
+  const SiteClock& clock() const { return clock_; }
+
+  // ---- SiteService ----
+  server::SiteInfo site() override;
+  server::Health health() override;
+  server::ServiceResult<server::SubmitReply> submit_orders(const server::SubmitOrders& request,
+                                                           const server::Caller& caller) override;
+  server::ServiceResult<server::OrderView> order(OrderId id) override;
+  server::ServiceResult<server::OrderView> cancel_order(OrderId id,
+                                                        const server::Caller& caller) override;
+  server::ServiceResult<server::OrderView> update_order(OrderId id,
+                                                        const server::OrderUpdate& update,
+                                                        const server::Caller& caller) override;
+  server::ServiceResult<server::PickerSession> log_in(const server::LogIn& request,
+                                                      const server::Caller& caller) override;
+  server::ServiceResult<server::Done> log_out(PickerId picker,
+                                              const server::Caller& caller) override;
+  server::ServiceResult<server::NextTask> next_task(PickerId picker) override;
+  server::ServiceResult<server::PickReceipt> confirm_pick(const server::PickConfirmation& pick,
+                                                          const server::Caller& caller) override;
+  server::ServiceResult<server::PickReceipt> report_short(const server::ShortReport& report,
+                                                          const server::Caller& caller) override;
+  std::vector<server::RobotView> robots() override;
+  server::ServiceResult<server::RobotView> robot(RobotId id) override;
+  std::vector<server::PickerView> pickers() override;
+  server::ServiceResult<server::PickerView> picker(PickerId id) override;
+  server::ServiceResult<std::vector<server::VisitView>> visits(
+      const server::VisitQuery& query) override;
+  server::Kpis kpis() override;
+  server::ServiceResult<server::RobotView> set_robot_paused(RobotId id, bool paused,
+                                                            const server::Caller& caller) override;
+  server::ServiceResult<server::PickerView> set_picker_zone(PickerId id,
+                                                            std::optional<ZoneId> zone,
+                                                            const server::Caller& caller) override;
+  server::DwellSettings dwell_settings() override;
+  server::ServiceResult<server::DwellSettings> update_dwell_settings(
+      const server::DwellSettingsPatch& patch, const server::Caller& caller) override;
+  server::ServiceResult<std::unique_ptr<server::EventSubscription>> subscribe(
+      const server::EventFilter& filter) override;
+  std::vector<server::Gauge> gauges() override;
+
+ private:
+  LiveSite(const sim::Scenario& scenario, const SiteModel& site,
+           std::unique_ptr<store::OrderStore> store, LiveOptions options, SiteClock clock,
+           spdlog::logger& logger);
+
+  // Where a controller line comes from in the store: (order, submitted index).
+  struct StoreLine {
+    OrderId order;
+    uint32_t index = 0;
+  };
+
+  // REQUIRES: mu_ held.
+  void catch_up();  // advance the world to the site clock
+  void observe(Millis at, const controller::Event* event, const controller::Command* command);
+  Status admit(const store::StoredOrder& order);  // hand an acknowledged order to the world
+  server::OrderView order_view(const store::StoredOrder& stored) const;
+  server::RobotView robot_view(RobotId id) const;
+  server::PickerView picker_view(PickerId id) const;
+  server::Location location_of(SiteId site) const;
+  server::Kpis kpis_locked() const;
+  std::optional<server::PickTask> task_of(PickerId picker) const;
+  server::ServiceResult<controller::Task> current_task(PickerId picker, LineId line) const;
+  void persist(store::OrderEvent event);
+
+  void site_thread();
+  void demo_feed_thread();
+
+  const sim::Scenario& scenario_;
+  const SiteModel& site_;
+  std::unique_ptr<store::OrderStore> store_;
+  LiveOptions options_;
+  SiteClock clock_;
+  spdlog::logger& logger_;
+  server::EventHub hub_;
+  server::DecisionRecorder recorder_;
+
+  mutable std::mutex mu_;
+  std::condition_variable wake_;
+  std::unique_ptr<sim::World> world_;
+  bool stopping_ = false, done_ = false, finished_ = false;
+  std::vector<std::string> robot_labels_, picker_labels_;
+  std::vector<std::string> site_bay_;  // per site: the first bin's bay, "" if none
+  std::vector<int> site_bay_number_;
+  // Per controller LineId: its store address.
+  std::vector<StoreLine> store_line_;
+  // Per order: the controller LineId of each submitted line, if the
+  // controller has it (recovered orders only have their open lines).
+  std::unordered_map<uint32_t, std::vector<std::optional<LineId>>> controller_lines_;
+  std::vector<bool> people_logged_in_;
+  std::vector<std::optional<ZoneId>> people_zone_;
+  uint64_t refused_events_ = 0;
+  Status world_failure_;
+
+  std::thread site_thread_, demo_thread_;
+};
+
+}  // namespace fleetpick::live

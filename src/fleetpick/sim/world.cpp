@@ -1,0 +1,1132 @@
+#include "fleetpick/sim/world.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cassert>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <type_traits>
+#include <unordered_map>
+#include <utility>
+
+#include "fleetpick/controller/picker_estimator.h"
+#include "fleetpick/core/rng.h"
+#include "fleetpick/orders/stream.h"
+#include "fleetpick/sim/engine.h"
+
+namespace fleetpick::sim {
+
+namespace ctl = fleetpick::controller;
+
+namespace {
+
+// Same-instant order: a robot leaving at max dwell goes before a picker
+// arriving at that instant (the picker then finds it gone, and does not pick).
+enum Priority : uint8_t {
+  kPrioDwellTimeout = 0,
+  kPrioPickerArrive = 1,
+  kPrioServiceDone = 2,
+  kPrioRobotArrive = 3,
+  kPrioStationDone = 4,
+  kPrioFallback = 5,
+  kPrioOrderRelease = 6,
+};
+
+enum EventKind : uint32_t {
+  kOrderRelease,
+  kRobotArrive,
+  kStationDone,
+  kDwellTimeout,
+  kVisibilityFallback,
+  kPickerArrive,
+  kServiceDone,
+};
+
+constexpr EventId kNoEvent{UINT64_MAX};
+
+enum class StationKindIdx : uint8_t { kInduction = 0, kPacking = 1 };
+
+struct RobotRec {
+  RobotState state = RobotState::kIdle;
+  Millis since{0};
+  Rng rng{0};
+  uint32_t site = 0;  // where it is, or where the current drive started
+  // Drive in progress.
+  uint32_t drive_to = 0;
+  Millis drive_start{0}, drive_end{0};
+  ctl::Destination leg = ctl::Destination::kStop;
+  std::vector<uint32_t> orders;  // loaded at induction (book indices), unloaded at packing
+  Millis dwell_start{0};
+  ctl::StopView stop;           // the stop it dwells at, as it arrived (its visit record)
+  EventId timeout = kNoEvent;   // the controller's dwell-check timer
+  EventId fallback = kNoEvent;  // the controller's visibility-fallback timer
+  StationKindIdx station = StationKindIdx::kInduction;  // while at a station
+};
+
+struct ServingLine {
+  LineId id;
+  uint32_t line = 0;  // in lines_
+  bool booked = false;
+};
+
+struct PickerRec {
+  bool on_shift = false;  // its state times count (external: logged in)
+  PickerState state = PickerState::kIdle;
+  Millis since{0};
+  Rng rng{0};
+  uint32_t site = 0;  // idle: where it stands; walking: the lead site
+  // Walk in progress: lead-in to `site`, then site -> dest. External
+  // pickers: the estimate of it.
+  uint32_t dest = 0;
+  double lead_m = 0, total_m = 0;
+  Millis walk_start{0}, walk_end{0};
+  int32_t target = -1;  // robot; -1 walking with nobody to serve
+  EventId arrival = kNoEvent;
+  Millis busy_until{0};              // end of the service in progress (kPicking)
+  std::vector<ServingLine> serving;  // lines of the service in progress
+  size_t visit = SIZE_MAX;           // external: its open visit in out_.visits
+};
+
+struct LineRec {
+  uint32_t order = 0;  // book index
+  int64_t units = 0;
+  bool picked = false;
+};
+
+struct StationRec {
+  int lanes = 1;
+  int busy = 0;
+  std::vector<uint32_t> queue;  // robots, FIFO
+  size_t head = 0;
+  Rng rng{0};
+};
+
+Millis travel_time(double metres, double speed) {
+  return Millis{static_cast<int64_t>(std::ceil(metres / speed * 1000.0 - 1e-9))};
+}
+
+}  // namespace
+
+// As the controller's WorldView it answers exactly for robots and simulated
+// pickers, and from the walk/service estimates for external pickers.
+class World::Impl final : public ctl::WorldView {
+ public:
+  Impl(const Scenario& s, const SiteModel& site, WorldOptions options, ProgressFn progress)
+      : s_(s),
+        site_(site),
+        options_(options),
+        progress_(std::move(progress)),
+        horizon_(options.horizon.value_or(s.shift)),
+        ctl_(site, controller_config(s), *this),
+        estimator_(site, s.pickers.speed_mps, controller_config(s).mean_stop_service),
+        estimating_(options.pickers == PickerMode::kExternal ||
+                    s.pickers.position_knowledge == PositionKnowledge::kEstimated) {
+    const uint32_t replication = options.replication;
+    seed_ = replication == 0 ? s.seed : splitmix64(s.seed ^ splitmix64(0xC0FFEEULL + replication));
+  }
+
+  Status init();
+  Status advance_to(Millis t);
+  Status submit(const ctl::Event& event);
+  Result<SimResult> finish();
+  std::optional<Millis> next_event_time() const {
+    auto next = q_.next_time();
+    if (!next || *next >= horizon_) return std::nullopt;
+    return next;
+  }
+
+  // WorldView
+  Point2 robot_position(RobotId robot, Millis now) const override;
+  Point2 picker_position(PickerId picker, Millis now) const override;
+  double picker_distance_to(PickerId picker, SiteId site, Millis now) const override;
+  Millis picker_time_to_arrival(PickerId picker, Millis now) const override;
+  Millis picker_service_remaining(PickerId picker, Millis now) const override;
+  double order_rate_per_hour(Millis now) const override;
+
+  const Scenario& s_;
+  const SiteModel& site_;
+  WorldOptions options_;
+  ProgressFn progress_;
+  Millis horizon_;
+  uint64_t seed_ = 0;
+  EventQueue q_;
+  SimResult out_;
+  ctl::Controller ctl_;
+  // Fed in every mode (cheap); answers the picker queries when estimating_.
+  ctl::PickerEstimator estimator_;
+  bool estimating_ = false;
+  Observer observer_;
+  bool finished_ = false;
+  std::chrono::steady_clock::time_point wall_start_ = std::chrono::steady_clock::now();
+  int64_t progress_step_ = 1, next_progress_ = 1;
+
+ private:
+  bool external() const { return options_.pickers == PickerMode::kExternal; }
+  // Reports an event to the controller and carries out its commands, each
+  // completely (with the events it causes) before the next. `booked` runs
+  // once the controller has accepted the event, before its commands are
+  // applied. A refusal is returned (nothing changed).
+  template <ctl::EventType E, typename Booked>
+  Status deliver(const E& event, Booked&& booked);
+  // An internal event: a refusal is a bug, kept in failure_.
+  template <ctl::EventType E>
+  void tell(const E& event) {
+    if (Status st = deliver(event, [] {}); !st && failure_.ok()) failure_ = st;
+  }
+  template <ctl::EventType E>
+  Status submit_typed(const E& event);
+  void apply(const ctl::DriveTo& c);
+  void apply(const ctl::LeaveStop& c);
+  void apply(const ctl::QueueForInduction& c);
+  void apply(const ctl::Park& c);
+  void apply(const ctl::LoadOrderSet& c);
+  void apply(const ctl::SendPicker& c);
+  void apply(const ctl::StandBy& c);
+  void apply(const ctl::StartPicking& c);
+  void apply(const ctl::SetTimer& c);
+  void apply(const ctl::CancelTimer& c);
+  void apply(const ctl::PolicyAsked& c);
+
+  // Orders
+  Status load_orders();
+  // Books a new order (its record and lines) released now; its book index.
+  uint32_t book_order(const Order& order, Millis release);
+  void release(uint32_t order);
+  // orders.saturation: the order exists for the site from when it is taken.
+  void enter_saturated(uint32_t order);
+  void count_wip(int64_t change);
+  // The book index of an order id, or nullopt.
+  std::optional<uint32_t> book_of(OrderId id) const;
+  // Robots and stations
+  void set_robot_state(uint32_t r, RobotState st);
+  void set_picker_state(uint32_t p, PickerState st);
+  void station_enqueue(StationKindIdx k, uint32_t r);
+  void station_start_next(StationKindIdx k);
+  void on_station_done(uint32_t r);
+  void drive(uint32_t r, uint32_t to, ctl::Destination leg);
+  void on_robot_arrive(uint32_t r);
+  // Pickers
+  void arrived(uint32_t p);
+  void on_picker_arrive(uint32_t p);
+  void on_service_done(uint32_t p);
+  // Books a picked line (short: fewer units) at now.
+  void book_line(uint32_t l, int64_t units, bool is_short);
+  // External: books the lines the controller now has picked or short, and
+  // closes the service when the controller has released the picker.
+  void book_external_service(uint32_t p);
+  PickerRec& picker_rec(uint32_t p);
+  // The record of robot r's visit to its current stop, dwell ending now.
+  VisitRecord close_dwell(uint32_t r, bool served) const;
+  // Accounting
+  size_t bin_of(Millis t);
+  void add_segment(std::vector<std::vector<int64_t>>& bins, std::vector<int64_t>& totals, int state,
+                   Millis from, Millis to);
+  void log(const char* event, int32_t robot, int32_t picker, int64_t site);
+  void handle(const Event& event);
+
+  // One per nesting depth: a command may cause an event (a robot queued at a
+  // free lane is at the induction station at once), never more than two deep.
+  static constexpr size_t kMaxDepth = 4;
+  std::array<std::vector<ctl::Command>, kMaxDepth> outboxes_;
+  size_t depth_ = 0;
+  Status failure_;  // the first event the controller refused (a bug)
+
+  std::vector<Order> orders_;  // the scenario's, until released
+  std::vector<LineRec> lines_;
+  std::vector<std::vector<uint32_t>> order_lines_;  // by book index
+  size_t next_release_ = 0;
+  std::vector<bool> taken_;  // orders.saturation: taken by a robot
+  // Submitted orders: OrderId -> book index (scenario orders: the identity).
+  std::unordered_map<uint32_t, uint32_t> submitted_;
+
+  std::vector<RobotRec> robots_;
+  std::vector<PickerRec> pickers_;
+  std::vector<StationRec> stations_;  // induction, packing
+  int64_t orders_in_system_ = 0;
+  Millis wip_since_{0};
+};
+
+// -------------------------------------------------------------- the view ----
+
+Point2 World::Impl::robot_position(RobotId id, Millis now) const {
+  const RobotRec& robot = robots_[id.value];
+  if (robot.state != RobotState::kDriving || robot.drive_end <= robot.drive_start)
+    return site_.point(robot.site);
+  const double f =
+      std::clamp(static_cast<double>((now - robot.drive_start).count()) /
+                     static_cast<double>((robot.drive_end - robot.drive_start).count()),
+                 0.0, 1.0);
+  const Point2 a = site_.point(robot.site), b = site_.point(robot.drive_to);
+  return Point2{a.x + (b.x - a.x) * f, a.y + (b.y - a.y) * f};
+}
+
+Point2 World::Impl::picker_position(PickerId id, Millis now) const {
+  if (estimating_) return estimator_.position(id, now);
+  const PickerRec& picker = pickers_[id.value];
+  if (picker.state != PickerState::kWalking) return site_.point(picker.site);
+  const double walked =
+      static_cast<double>((now - picker.walk_start).count()) / 1000.0 * s_.pickers.speed_mps;
+  const double along = walked - picker.lead_m;
+  const double leg = picker.total_m - picker.lead_m;
+  if (along <= 0 || leg <= 0) return site_.point(picker.site);
+  const double f = std::min(1.0, along / leg);
+  const Point2 a = site_.point(picker.site), b = site_.point(picker.dest);
+  return Point2{a.x + (b.x - a.x) * f, a.y + (b.y - a.y) * f};
+}
+
+// A feasible walking distance from where the picker is now to `site`: back
+// along its path through its lead site, or on through its destination.
+double World::Impl::picker_distance_to(PickerId id, SiteId to, Millis now) const {
+  if (estimating_) return estimator_.distance_to(id, to, now);
+  const PickerRec& picker = pickers_[id.value];
+  const size_t site = to.value;
+  if (picker.state != PickerState::kWalking) return site_.distance(picker.site, site);
+  const double walked =
+      std::min(picker.total_m, static_cast<double>((now - picker.walk_start).count()) / 1000.0 *
+                                   s_.pickers.speed_mps);
+  const double via_lead = std::abs(walked - picker.lead_m) + site_.distance(picker.site, site);
+  const double via_dest = (picker.total_m - walked) + site_.distance(picker.dest, site);
+  return std::min(via_lead, via_dest);
+}
+
+Millis World::Impl::picker_time_to_arrival(PickerId id, Millis now) const {
+  if (estimating_) return estimator_.time_to_arrival(id, now);
+  const PickerRec& picker = pickers_[id.value];
+  return picker.state == PickerState::kWalking ? std::max(Millis{0}, picker.walk_end - now)
+                                               : Millis{0};
+}
+
+Millis World::Impl::picker_service_remaining(PickerId id, Millis now) const {
+  if (estimating_) return estimator_.service_remaining(id, now);
+  const PickerRec& picker = pickers_[id.value];
+  return picker.state == PickerState::kPicking ? std::max(Millis{0}, picker.busy_until - now)
+                                               : Millis{0};
+}
+
+double World::Impl::order_rate_per_hour(Millis now) const {
+  if (s_.orders.source != OrderSource::kPoisson) return 0.0;
+  double factor = 1.0;
+  for (const RatePiece& piece : s_.orders.stream.profile)
+    if (piece.from <= now) factor = piece.factor;
+  return s_.orders.stream.orders_per_hour * factor;
+}
+
+// ------------------------------------------------------- the controller ----
+
+template <ctl::EventType E, typename Booked>
+Status World::Impl::deliver(const E& event, Booked&& booked) {
+  if (depth_ == kMaxDepth) return Error{"the controller's commands nest too deep"};
+  const Millis now = q_.now();
+  if (observer_) {
+    const ctl::Event copy{event};
+    observer_(now, &copy, nullptr);
+  }
+  std::vector<ctl::Command>& out = outboxes_[depth_++];
+  out.clear();
+  if (Status st = ctl_.handle(now, event, out); !st) {
+    --depth_;
+    return st;
+  }
+  booked();
+  for (const ctl::Command& command : out) {
+    if (observer_) observer_(now, nullptr, &command);
+    std::visit([this](const auto& c) { apply(c); }, command);
+  }
+  --depth_;
+  return {};
+}
+
+void World::Impl::apply(const ctl::DriveTo& c) {
+  drive(c.robot.value, c.site.value, c.destination);
+}
+
+void World::Impl::apply(const ctl::LeaveStop& c) {
+  // A skip: the visit ends unserved.
+  const uint32_t r = c.robot.value;
+  VisitRecord visit = close_dwell(r, /*served=*/false);
+  visit.service_end = q_.now();
+  out_.visits.push_back(visit);
+  ++out_.series.skips[bin_of(q_.now())];
+  log("skip", static_cast<int32_t>(r),
+      c.picker_en_route ? static_cast<int32_t>(c.picker_en_route->value) : -1, c.site.value);
+}
+
+void World::Impl::apply(const ctl::QueueForInduction& c) {
+  station_enqueue(StationKindIdx::kInduction, c.robot.value);
+}
+
+void World::Impl::apply(const ctl::Park& c) { set_robot_state(c.robot.value, RobotState::kIdle); }
+
+void World::Impl::apply(const ctl::LoadOrderSet& c) {
+  const uint32_t r = c.robot.value;
+  RobotRec& robot = robots_[r];
+  robot.orders.clear();
+  for (OrderId id : c.orders) {
+    const uint32_t o = *book_of(id);
+    if (s_.orders.saturation && options_.scenario_orders) enter_saturated(o);
+    robot.orders.push_back(o);
+    out_.orders[o].inducted = q_.now();
+    out_.orders[o].robot = static_cast<int32_t>(r);
+  }
+  StationRec& st = stations_[static_cast<size_t>(StationKindIdx::kInduction)];
+  ++st.busy;
+  q_.schedule(q_.now() + sample_duration(s_.induction.time_s, st.rng), kPrioStationDone,
+              kStationDone, r);
+  log("induction_start", static_cast<int32_t>(r), -1, robot.site);
+}
+
+void World::Impl::apply(const ctl::SendPicker& c) {
+  const uint32_t p = c.picker.value;
+  PickerRec& picker = pickers_[p];
+  const Millis now = q_.now();
+  const uint32_t target_site = c.site.value;
+  // From a standstill: lead-in 0 from its site. While walking: whichever of
+  // "back through the lead site" and "on through the destination" is shorter.
+  uint32_t lead_site = picker.site;
+  double lead_m = 0;
+  if (picker.state == PickerState::kWalking) {
+    const double walked =
+        std::min(picker.total_m, static_cast<double>((now - picker.walk_start).count()) / 1000.0 *
+                                     s_.pickers.speed_mps);
+    const double via_lead =
+        std::abs(walked - picker.lead_m) + site_.distance(picker.site, target_site);
+    const double via_dest = (picker.total_m - walked) + site_.distance(picker.dest, target_site);
+    if (via_dest < via_lead) {
+      lead_site = picker.dest;
+      lead_m = picker.total_m - walked;
+    } else {
+      lead_m = std::abs(walked - picker.lead_m);
+    }
+    // Account the distance actually walked on the abandoned walk.
+    out_.picker_distance_m += walked;
+    q_.cancel(picker.arrival);
+  }
+  set_picker_state(p, PickerState::kWalking);
+  picker.site = lead_site;
+  picker.dest = target_site;
+  picker.lead_m = lead_m;
+  picker.total_m = lead_m + site_.distance(lead_site, target_site);
+  picker.walk_start = now;
+  picker.walk_end = now + travel_time(picker.total_m, s_.pickers.speed_mps);
+  picker.target = static_cast<int32_t>(c.robot.value);
+  estimator_.sent(c.picker, c.site, now);
+  // External: the person walks; the world only estimates the walk.
+  picker.arrival =
+      external() ? kNoEvent : q_.schedule(picker.walk_end, kPrioPickerArrive, kPickerArrive, p);
+  log("picker_dispatch", static_cast<int32_t>(c.robot.value), static_cast<int32_t>(p), target_site);
+}
+
+void World::Impl::apply(const ctl::StandBy& c) {
+  // Walk on to where the robot was, then stand there.
+  pickers_[c.picker.value].target = -1;
+}
+
+void World::Impl::apply(const ctl::StartPicking& c) {
+  // Dwell ends: service of every line at this stop.
+  const uint32_t p = c.picker.value, r = c.robot.value;
+  PickerRec& picker = pickers_[p];
+  const ctl::StopView& stop = robots_[r].stop;
+  VisitRecord visit = close_dwell(r, /*served=*/true);
+  visit.picker = static_cast<int32_t>(p);
+  Millis service{0};
+  picker.serving.clear();
+  for (int i = 0; i < stop.lines; ++i) {
+    const ctl::StopLine line = *ctl_.stop_line(c.robot, static_cast<size_t>(i));
+    const uint32_t o = *book_of(line.order);
+    picker.serving.push_back(ServingLine{line.line, order_lines_[o][line.index], false});
+    if (external()) continue;
+    switch (line.function) {
+      case LineFunction::kPick:
+        service += sample_duration(s_.pickers.pick_time_per_line_s, picker.rng);
+        for (int64_t u = 0; u < line.quantity; ++u)
+          service += sample_duration(s_.pickers.pick_time_per_unit_s, picker.rng);
+        break;
+      case LineFunction::kPlace:
+        service += sample_duration(s_.pickers.place_time_per_line_s, picker.rng);
+        break;
+      case LineFunction::kMaintenance:
+        service += sample_duration(s_.pickers.maintenance_time_per_line_s, picker.rng);
+        break;
+    }
+  }
+  if (external()) {
+    // The service ends when the person confirms its last line (until then
+    // the estimator answers for it).
+    visit.service_end = q_.now();
+    picker.busy_until = q_.now();
+    picker.visit = out_.visits.size();
+  } else {
+    visit.service_end = q_.now() + service;
+    picker.busy_until = visit.service_end;
+  }
+  estimator_.picking_started(c.picker, stop.lines, q_.now());
+  out_.visits.push_back(visit);
+  set_robot_state(r, RobotState::kServed);
+  set_picker_state(p, PickerState::kPicking);
+  if (!external()) q_.schedule(visit.service_end, kPrioServiceDone, kServiceDone, p);
+  picker.target = static_cast<int32_t>(r);
+  log("service_start", static_cast<int32_t>(r), static_cast<int32_t>(p), stop.site.value);
+}
+
+void World::Impl::apply(const ctl::SetTimer& c) {
+  RobotRec& robot = robots_[c.key.robot.value];
+  if (c.key.kind == ctl::TimerKind::kDwellCheck) {
+    robot.timeout = q_.schedule(c.at, kPrioDwellTimeout, kDwellTimeout, c.key.robot.value);
+  } else {
+    robot.fallback = q_.schedule(c.at, kPrioFallback, kVisibilityFallback, c.key.robot.value);
+  }
+}
+
+void World::Impl::apply(const ctl::CancelTimer& c) {
+  RobotRec& robot = robots_[c.key.robot.value];
+  q_.cancel(c.key.kind == ctl::TimerKind::kDwellCheck ? robot.timeout : robot.fallback);
+}
+
+void World::Impl::apply(const ctl::PolicyAsked& c) {
+  ++out_.policy_decisions;
+  log("policy_ask", static_cast<int32_t>(c.robot.value),
+      c.picker_en_route ? static_cast<int32_t>(c.picker_en_route->value) : -1, c.site.value);
+}
+
+// ----------------------------------------------------------------- orders ----
+
+Status World::Impl::load_orders() {
+  const Warehouse& w = site_.warehouse();
+  if (s_.orders.source == OrderSource::kCsv) {
+    auto orders = read_orders_csv(s_.orders.csv, w);
+    if (!orders) return orders.error();
+    orders_ = std::move(orders).value();
+    // Only orders released within the shift take part.
+    std::erase_if(orders_, [&](const Order& o) { return o.release >= s_.shift; });
+  } else {
+    OrderStreamDef stream = s_.orders.stream;
+    if (s_.orders.saturation) {
+      // A pool larger than the shift can use, at a flat rate; each order is
+      // released when taken (enter_saturated), so its release time is moot.
+      stream.profile.clear();
+      stream.orders_per_hour =
+          static_cast<double>(saturation_order_count(s_)) / (to_seconds(s_.shift) / 3600.0);
+    }
+    auto orders = generate_orders(stream, w, s_.shift, seed_);
+    if (!orders) return orders.error();
+    orders_ = std::move(orders).value();
+  }
+  order_lines_.reserve(orders_.size());
+  out_.orders.reserve(orders_.size());
+  for (size_t o = 0; o < orders_.size(); ++o) {
+    orders_[o].id = OrderId{static_cast<uint32_t>(o)};  // the controller's id: the index here
+    // Every SKU is in the slotting: generate_orders draws from it and
+    // read_orders_csv checks it; the controller checks it again.
+    book_order(orders_[o], orders_[o].release);
+  }
+  ctl_.reserve(orders_.size(), lines_.size());
+  return {};
+}
+
+uint32_t World::Impl::book_order(const Order& order, Millis release) {
+  const auto o = static_cast<uint32_t>(out_.orders.size());
+  OrderRecord& rec = out_.orders.emplace_back();
+  rec.external_id = order.external_id;
+  rec.release = release;
+  rec.due = order.due;
+  std::vector<uint32_t>& lines = order_lines_.emplace_back();
+  for (const OrderLine& line : order.lines) {
+    lines.push_back(static_cast<uint32_t>(lines_.size()));
+    lines_.push_back(LineRec{o, line.quantity, false});
+    ++rec.lines;
+    rec.units += line.quantity;
+    out_.units_total += line.quantity;
+  }
+  out_.lines_total += rec.lines;
+  return o;
+}
+
+std::optional<uint32_t> World::Impl::book_of(OrderId id) const {
+  if (options_.scenario_orders) {
+    if (id.value < out_.orders.size()) return id.value;
+    return std::nullopt;
+  }
+  const auto it = submitted_.find(id.value);
+  if (it == submitted_.end()) return std::nullopt;
+  return it->second;
+}
+
+void World::Impl::count_wip(int64_t change) {
+  out_.order_wip_area +=
+      static_cast<double>(orders_in_system_) * static_cast<double>((q_.now() - wip_since_).count());
+  wip_since_ = q_.now();
+  orders_in_system_ += change;
+}
+
+void World::Impl::release(uint32_t o) {
+  count_wip(+1);
+  log("order_release", -1, -1, -1);
+  // The world keeps only what it accounts for (out_.orders, lines_).
+  tell(ctl::OrderReceived{std::move(orders_[o])});
+}
+
+void World::Impl::enter_saturated(uint32_t o) {
+  OrderRecord& rec = out_.orders[o];
+  rec.release = q_.now();
+  if (s_.orders.stream.due_after.count() > 0) rec.due = q_.now() + s_.orders.stream.due_after;
+  taken_[o] = true;
+  count_wip(+1);
+}
+
+// ------------------------------------------------------ robots, stations ----
+
+void World::Impl::log(const char* event, int32_t robot, int32_t picker, int64_t site) {
+  if (!s_.output.event_log) return;
+  out_.event_log.push_back(EventLogEntry{q_.now(), event, robot, picker, site});
+}
+
+size_t World::Impl::bin_of(Millis t) {
+  const auto bin = static_cast<size_t>(t.count() / out_.series.interval.count());
+  TimeSeries& ts = out_.series;
+  if (bin >= ts.units.size()) {
+    // A long live run: the series grow as time passes (simulate()'s are
+    // sized for the shift up front and never grow).
+    const size_t bins = bin + 1 + ts.units.size() / 2;
+    for (auto* v : {&ts.units, &ts.lines, &ts.orders, &ts.visits, &ts.skips}) v->resize(bins, 0);
+    for (auto& row : ts.robot_state_ms) row.resize(bins, 0);
+    for (auto& row : ts.picker_state_ms) row.resize(bins, 0);
+  }
+  return bin;
+}
+
+void World::Impl::add_segment(std::vector<std::vector<int64_t>>& bins, std::vector<int64_t>& totals,
+                              int state, Millis from, Millis to) {
+  to = std::min(to, horizon_);
+  if (to <= from) return;
+  totals[static_cast<size_t>(state)] += (to - from).count();
+  const int64_t w = s_.output.time_series_interval.count();
+  bin_of(to - Millis{1});
+  auto& row = bins[static_cast<size_t>(state)];
+  int64_t t = from.count();
+  while (t < to.count()) {
+    const int64_t bin = t / w;
+    const int64_t bin_end = std::min((bin + 1) * w, to.count());
+    row[static_cast<size_t>(bin)] += bin_end - t;
+    t = bin_end;
+  }
+}
+
+void World::Impl::set_robot_state(uint32_t r, RobotState st) {
+  RobotRec& robot = robots_[r];
+  add_segment(out_.series.robot_state_ms, out_.robot_state_ms, static_cast<int>(robot.state),
+              robot.since, q_.now());
+  robot.state = st;
+  robot.since = q_.now();
+}
+
+void World::Impl::set_picker_state(uint32_t p, PickerState st) {
+  PickerRec& picker = pickers_[p];
+  if (picker.on_shift)
+    add_segment(out_.series.picker_state_ms, out_.picker_state_ms, static_cast<int>(picker.state),
+                picker.since, q_.now());
+  picker.state = st;
+  picker.since = q_.now();
+}
+
+void World::Impl::station_enqueue(StationKindIdx k, uint32_t r) {
+  set_robot_state(r, RobotState::kStation);
+  robots_[r].station = k;
+  stations_[static_cast<size_t>(k)].queue.push_back(r);
+  station_start_next(k);
+}
+
+void World::Impl::station_start_next(StationKindIdx k) {
+  StationRec& st = stations_[static_cast<size_t>(k)];
+  while (st.busy < st.lanes && st.head < st.queue.size()) {
+    const uint32_t r = st.queue[st.head++];
+    if (st.head > 1024 && st.head * 2 > st.queue.size()) {
+      st.queue.erase(st.queue.begin(), st.queue.begin() + static_cast<std::ptrdiff_t>(st.head));
+      st.head = 0;
+    }
+    if (k == StationKindIdx::kInduction) {
+      // The controller loads an order set (taking the lane) or parks it.
+      tell(ctl::RobotAtInduction{RobotId{r}});
+    } else {
+      ++st.busy;
+      q_.schedule(q_.now() + sample_duration(s_.packing.time_s, st.rng), kPrioStationDone,
+                  kStationDone, r);
+      log("unload_start", static_cast<int32_t>(r), -1, robots_[r].site);
+    }
+  }
+}
+
+void World::Impl::on_station_done(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  if (robot.station == StationKindIdx::kInduction) {
+    --stations_[0].busy;
+    station_start_next(StationKindIdx::kInduction);
+    tell(ctl::InductionDone{RobotId{r}});
+    return;
+  }
+  // Unloaded at packing: the orders are complete.
+  --stations_[1].busy;
+  for (uint32_t o : robot.orders) {
+    out_.orders[o].packed = q_.now();
+    const size_t bin = bin_of(q_.now());
+    if (q_.now() < horizon_) ++out_.series.orders[bin];
+    count_wip(-1);
+  }
+  log("unload_done", static_cast<int32_t>(r), -1, robot.site);
+  robot.orders.clear();
+  station_start_next(StationKindIdx::kPacking);
+  tell(ctl::RobotUnloaded{RobotId{r}});
+}
+
+void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
+  RobotRec& robot = robots_[r];
+  const double metres = site_.distance(robot.site, to);
+  set_robot_state(r, RobotState::kDriving);
+  robot.drive_to = to;
+  robot.leg = leg;
+  robot.drive_start = q_.now();
+  robot.drive_end = q_.now() + travel_time(metres, s_.robots.speed_mps);
+  out_.robot_distance_m += metres;
+  q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
+}
+
+void World::Impl::on_robot_arrive(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  robot.site = robot.drive_to;
+  const ctl::RobotArrived arrived{RobotId{r}, SiteId{robot.site}};
+  switch (robot.leg) {
+    case ctl::Destination::kInduction:  // parked, or queued for induction
+      tell(arrived);
+      return;
+    case ctl::Destination::kPacking:
+      tell(arrived);
+      station_enqueue(StationKindIdx::kPacking, r);
+      return;
+    case ctl::Destination::kStop:
+      break;
+  }
+  set_robot_state(r, RobotState::kDwelling);
+  robot.dwell_start = q_.now();
+  log("arrive_stop", static_cast<int32_t>(r), -1, robot.site);
+  robot.stop = *ctl_.current_stop(RobotId{r});
+  tell(arrived);
+}
+
+VisitRecord World::Impl::close_dwell(uint32_t r, bool served) const {
+  const RobotRec& robot = robots_[r];
+  const ctl::StopView& stop = robot.stop;
+  VisitRecord visit;
+  visit.robot = r;
+  visit.site = stop.site.value;
+  visit.fiducial = stop.fiducial;
+  visit.arrival = robot.dwell_start;
+  visit.dwell_end = q_.now();
+  visit.served = served;
+  visit.return_visit = stop.times_skipped > 0;
+  visit.skips_before = stop.times_skipped;
+  visit.lines = stop.lines;
+  visit.units = stop.units;
+  return visit;
+}
+
+// ---------------------------------------------------------------- pickers ----
+
+PickerRec& World::Impl::picker_rec(uint32_t p) {
+  if (p >= pickers_.size()) {
+    pickers_.resize(p + 1);
+    out_.pickers = static_cast<int>(pickers_.size());
+  }
+  return pickers_[p];
+}
+
+void World::Impl::arrived(uint32_t p) {
+  PickerRec& picker = pickers_[p];
+  out_.picker_distance_m += picker.total_m;
+  picker.site = picker.dest;
+  picker.lead_m = picker.total_m = 0;
+  estimator_.arrived(PickerId{p});
+  const int32_t target = picker.target;
+  picker.target = -1;
+  // With a robot to serve, picking starts (StartPicking); else it stands here.
+  if (target < 0) set_picker_state(p, PickerState::kIdle);
+}
+
+void World::Impl::on_picker_arrive(uint32_t p) {
+  arrived(p);
+  tell(ctl::PickerArrived{PickerId{p}});
+}
+
+void World::Impl::book_line(uint32_t l, int64_t units, bool is_short) {
+  LineRec& line = lines_[l];
+  assert(!line.picked && "a unit is picked exactly once");
+  line.picked = true;
+  ++out_.lines_picked;
+  if (is_short) ++out_.lines_short;
+  out_.units_picked += units;
+  ++out_.orders[line.order].lines_picked;
+  if (q_.now() < horizon_) {
+    const size_t bin = bin_of(q_.now());
+    ++out_.series.lines[bin];
+    out_.series.units[bin] += units;
+  }
+}
+
+void World::Impl::on_service_done(uint32_t p) {
+  PickerRec& picker = pickers_[p];
+  const uint32_t r = static_cast<uint32_t>(picker.target);
+  picker.target = -1;
+  for (const ServingLine& s : picker.serving) book_line(s.line, lines_[s.line].units, false);
+  picker.serving.clear();
+  if (q_.now() < horizon_) ++out_.series.visits[bin_of(q_.now())];
+  log("service_done", static_cast<int32_t>(r), static_cast<int32_t>(p), robots_[r].stop.site.value);
+  set_picker_state(p, PickerState::kIdle);
+  estimator_.stop_served(PickerId{p});
+  tell(ctl::StopServed{PickerId{p}});
+}
+
+void World::Impl::book_external_service(uint32_t p) {
+  PickerRec& picker = pickers_[p];
+  if (picker.state != PickerState::kPicking) return;
+  for (ServingLine& s : picker.serving) {
+    if (s.booked) continue;
+    const auto line = ctl_.line(s.id);
+    if (!line || (line->state != ctl::LineState::kPicked && line->state != ctl::LineState::kShort &&
+                  line->state != ctl::LineState::kPacked))
+      continue;
+    s.booked = true;
+    book_line(s.line, line->picked_quantity, line->state == ctl::LineState::kShort);
+  }
+  const auto view = ctl_.picker(PickerId{p});
+  const bool still_there = view && view->state == ctl::PickerState::kPicking && view->robot &&
+                           static_cast<int32_t>(view->robot->value) == picker.target;
+  if (still_there) return;
+  // The stop is done: the visit's service ends now.
+  const uint32_t r = static_cast<uint32_t>(picker.target);
+  if (picker.visit < out_.visits.size()) out_.visits[picker.visit].service_end = q_.now();
+  picker.visit = SIZE_MAX;
+  picker.target = -1;
+  picker.serving.clear();
+  if (q_.now() < horizon_) ++out_.series.visits[bin_of(q_.now())];
+  log("service_done", static_cast<int32_t>(r), static_cast<int32_t>(p), robots_[r].stop.site.value);
+  set_picker_state(p, PickerState::kIdle);
+  estimator_.stop_served(PickerId{p});
+}
+
+// ----------------------------------------------------------------- the run ----
+
+Status World::Impl::init() {
+  if (auto st = ctl::validate(controller_config(s_)); !st)
+    return Error{"scenario: " + st.error().message};
+  if (options_.horizon && *options_.horizon < Millis{0})
+    return Error{"world: horizon: expected >= 0 ms"};
+  if (options_.scenario_orders)
+    if (auto st = load_orders(); !st) return st.error();
+  out_.horizon = horizon_;
+  out_.robots = s_.robots.count;
+  out_.pickers = s_.pickers.count;
+  const int64_t interval = s_.output.time_series_interval.count();
+  const Millis sized = std::min(horizon_, s_.shift);
+  const size_t bins = static_cast<size_t>((sized.count() + interval - 1) / interval);
+  TimeSeries& ts = out_.series;
+  ts.interval = s_.output.time_series_interval;
+  ts.units.assign(bins, 0);
+  ts.lines.assign(bins, 0);
+  ts.orders.assign(bins, 0);
+  ts.visits.assign(bins, 0);
+  ts.skips.assign(bins, 0);
+  ts.robot_state_ms.assign(kRobotStates, std::vector<int64_t>(bins, 0));
+  ts.picker_state_ms.assign(kPickerStates, std::vector<int64_t>(bins, 0));
+  out_.robot_state_ms.assign(kRobotStates, 0);
+  out_.picker_state_ms.assign(kPickerStates, 0);
+
+  stations_.resize(2);
+  stations_[0].lanes = s_.induction.lanes;
+  stations_[0].rng = Rng(seed_, StreamKind::kStation, 0);
+  stations_[1].lanes = s_.packing.lanes;
+  stations_[1].rng = Rng(seed_, StreamKind::kStation, 1);
+
+  // Robots start parked at induction.
+  robots_.resize(static_cast<size_t>(s_.robots.count));
+  for (uint32_t r = 0; r < robots_.size(); ++r) {
+    robots_[r].rng = Rng(seed_, StreamKind::kRobot, r);
+    robots_[r].site = static_cast<uint32_t>(site_.induction_site());
+    tell(ctl::RobotIdle{RobotId{r}});
+  }
+  pickers_.resize(static_cast<size_t>(s_.pickers.count));
+  for (uint32_t p = 0; p < pickers_.size(); ++p)
+    pickers_[p].rng = Rng(seed_, StreamKind::kPicker, p);
+  if (!external()) {
+    // Pickers start spread over the pick faces (every k-th site in aisle
+    // order), inside their own zone when there are zones.
+    const ctl::ZoneMap& zone_map = ctl_.zones();
+    const int zones = zone_map.zones();
+    std::vector<uint32_t> face_sites;
+    for (uint32_t i = 0; i < site_.site_count(); ++i)
+      if (site_.place(i).aisle > 0) face_sites.push_back(i);
+    for (uint32_t p = 0; p < pickers_.size(); ++p) {
+      PickerRec& picker = pickers_[p];
+      picker.on_shift = true;
+      const ZoneId zone{p % static_cast<uint32_t>(zones)};
+      if (face_sites.empty()) {
+        picker.site = static_cast<uint32_t>(site_.packing_site());
+      } else if (zones > 1) {
+        std::vector<uint32_t> own;
+        for (uint32_t f : face_sites)
+          if (zone_map.zone_of_site(SiteId{f}) == zone) own.push_back(f);
+        const auto& pool = own.empty() ? face_sites : own;
+        const uint32_t k = p / static_cast<uint32_t>(zones);
+        const uint32_t per_zone =
+            (static_cast<uint32_t>(pickers_.size()) + static_cast<uint32_t>(zones) - 1) /
+            static_cast<uint32_t>(zones);
+        picker.site =
+            pool[(static_cast<size_t>(k) * pool.size() + pool.size() / 2) / per_zone % pool.size()];
+      } else {
+        picker.site =
+            face_sites[(static_cast<size_t>(p) * face_sites.size() + face_sites.size() / 2) /
+                       pickers_.size()];
+      }
+      estimator_.logged_in(PickerId{p}, SiteId{picker.site});
+      tell(ctl::PickerLoggedIn{PickerId{p}, zone, SiteId{picker.site}});
+    }
+  }
+
+  if (options_.scenario_orders && s_.orders.saturation) {
+    // The whole pool is the WMS's backlog: the controller takes orders from
+    // it as it assigns them.
+    taken_.assign(orders_.size(), false);
+    tell(ctl::BacklogReceived{std::move(orders_)});
+  } else if (!orders_.empty()) {
+    q_.schedule(orders_[0].release, kPrioOrderRelease, kOrderRelease, 0);
+  }
+  progress_step_ = std::max<int64_t>(1, s_.shift.count() / 200);
+  next_progress_ = progress_step_;
+  if (!failure_.ok())
+    return Error{"simulator: the controller refused an event: " + failure_.error().message};
+  return {};
+}
+
+void World::Impl::handle(const Event& event) {
+  switch (event.kind) {
+    case kOrderRelease: {
+      // Releases are chained one at a time, in release order.
+      const auto o = static_cast<uint32_t>(next_release_++);
+      if (next_release_ < orders_.size())
+        q_.schedule(orders_[next_release_].release, kPrioOrderRelease, kOrderRelease, 0);
+      release(o);
+      break;
+    }
+    case kRobotArrive:
+      on_robot_arrive(event.target);
+      break;
+    case kStationDone:
+      on_station_done(event.target);
+      break;
+    case kDwellTimeout:
+      tell(ctl::TimerFired{ctl::TimerKey{ctl::TimerKind::kDwellCheck, RobotId{event.target}}});
+      break;
+    case kVisibilityFallback:
+      tell(ctl::TimerFired{
+          ctl::TimerKey{ctl::TimerKind::kVisibilityFallback, RobotId{event.target}}});
+      break;
+    case kPickerArrive:
+      on_picker_arrive(event.target);
+      break;
+    case kServiceDone:
+      on_service_done(event.target);
+      break;
+  }
+}
+
+Status World::Impl::advance_to(Millis t) {
+  if (finished_) return Error{"world: advance_to after finish"};
+  if (t < q_.now())
+    return Error{fmt::format("world: advance_to({} ms): expected a time >= now ({} ms)", t.count(),
+                             q_.now().count())};
+  while (failure_.ok()) {
+    const auto next = q_.next_time();
+    if (!next || *next > t || *next >= horizon_) break;
+    const auto event = q_.pop();
+    handle(*event);
+    if (progress_ && event->at.count() >= next_progress_) {
+      progress_(static_cast<double>(event->at.count()) / static_cast<double>(s_.shift.count()));
+      next_progress_ = event->at.count() + progress_step_;
+    }
+  }
+  if (!failure_.ok())
+    return Error{"simulator: the controller refused an event: " + failure_.error().message};
+  q_.advance(t);
+  return {};
+}
+
+template <ctl::EventType E>
+Status World::Impl::submit_typed(const E& e) {
+  using ctl::PickerLoggedIn, ctl::PickerLoggedOut, ctl::PickerSeen, ctl::PickerArrived,
+      ctl::LineConfirmed, ctl::LineShort, ctl::StopServed;
+  if constexpr (std::is_same_v<E, ctl::OrderReceived>) {
+    if (options_.scenario_orders)
+      return Error{"world: order_received: this world runs the scenario's orders"};
+    return deliver(e, [&] {
+      const uint32_t o = book_order(e.order, q_.now());
+      submitted_[e.order.id.value] = o;
+      count_wip(+1);
+      log("order_release", -1, -1, -1);
+    });
+  } else if constexpr (std::is_same_v<E, ctl::OrderCancelled>) {
+    return deliver(e, [&] {
+      if (const auto o = book_of(e.order)) {
+        OrderRecord& rec = out_.orders[*o];
+        rec.cancelled = true;
+        out_.lines_total -= rec.lines;
+        out_.units_total -= rec.units;
+        if (!options_.scenario_orders || !s_.orders.saturation || taken_[*o]) count_wip(-1);
+      }
+    });
+  } else if constexpr (std::is_same_v<E, ctl::OrderChanged>) {
+    return deliver(e, [&] {
+      if (const auto o = book_of(e.order); o && e.due) out_.orders[*o].due = *e.due;
+    });
+  } else if constexpr (std::is_same_v<E, PickerLoggedIn> || std::is_same_v<E, PickerLoggedOut> ||
+                       std::is_same_v<E, PickerSeen> || std::is_same_v<E, PickerArrived> ||
+                       std::is_same_v<E, LineConfirmed> || std::is_same_v<E, LineShort> ||
+                       std::is_same_v<E, StopServed>) {
+    if (!external())
+      return Error{
+          "world: picker events come from the simulated pickers on this site (start it "
+          "with external pickers)"};
+    const uint32_t p = e.picker.value;
+    if (p > EventQueue::kMaxTarget)
+      return Error{
+          fmt::format("world: picker {}: expected an id <= {}", p, EventQueue::kMaxTarget)};
+    if constexpr (std::is_same_v<E, PickerLoggedIn>) {
+      return deliver(e, [&] {
+        PickerRec& picker = picker_rec(p);
+        picker.state = PickerState::kIdle;
+        picker.site = e.site ? e.site->value : static_cast<uint32_t>(site_.induction_site());
+        picker.target = -1;
+        picker.since = q_.now();
+        picker.on_shift = true;
+        estimator_.logged_in(e.picker, e.site);
+      });
+    } else if constexpr (std::is_same_v<E, PickerLoggedOut>) {
+      return deliver(e, [&] {
+        PickerRec& picker = picker_rec(p);
+        set_picker_state(p, PickerState::kIdle);
+        picker.on_shift = false;
+        picker.target = -1;
+      });
+    } else if constexpr (std::is_same_v<E, PickerSeen>) {
+      return deliver(e, [&] {
+        picker_rec(p).site = e.site.value;
+        estimator_.seen(e.picker, e.site);
+      });
+    } else if constexpr (std::is_same_v<E, PickerArrived>) {
+      return deliver(e, [&] {
+        if (picker_rec(p).state == PickerState::kWalking) arrived(p);
+      });
+    } else {
+      return deliver(e, [&] { book_external_service(p); });
+    }
+  } else {
+    return Error{"world: this event comes from the simulated robots, not from outside"};
+  }
+}
+
+Status World::Impl::submit(const ctl::Event& event) {
+  if (finished_) return Error{"world: submit after finish"};
+  if (!failure_.ok())
+    return Error{"simulator: the controller refused an event: " + failure_.error().message};
+  return std::visit([this](const auto& e) { return submit_typed(e); }, event);
+}
+
+Result<SimResult> World::Impl::finish() {
+  if (finished_) return Error{"world: finish called twice"};
+  if (!failure_.ok())
+    return Error{"simulator: the controller refused an event: " + failure_.error().message};
+  finished_ = true;
+  // Close the books at the horizon, or now if that is earlier.
+  const Millis end = std::min(q_.now(), horizon_);
+  TimeSeries& ts = out_.series;
+  const int64_t interval = ts.interval.count();
+  const auto bins = static_cast<size_t>((end.count() + interval - 1) / interval);
+  for (auto* v : {&ts.units, &ts.lines, &ts.orders, &ts.visits, &ts.skips}) v->resize(bins, 0);
+  for (auto& row : ts.robot_state_ms) row.resize(bins, 0);
+  for (auto& row : ts.picker_state_ms) row.resize(bins, 0);
+  const Millis saved = horizon_;
+  horizon_ = end;
+  for (uint32_t r = 0; r < robots_.size(); ++r) {
+    add_segment(ts.robot_state_ms, out_.robot_state_ms, static_cast<int>(robots_[r].state),
+                robots_[r].since, end);
+    if (robots_[r].state == RobotState::kDwelling) ++out_.visits_open_at_end;
+  }
+  for (uint32_t p = 0; p < pickers_.size(); ++p)
+    if (pickers_[p].on_shift)
+      add_segment(ts.picker_state_ms, out_.picker_state_ms, static_cast<int>(pickers_[p].state),
+                  pickers_[p].since, end);
+  horizon_ = saved;
+  out_.horizon = end;
+  out_.pickers = static_cast<int>(pickers_.size());
+  out_.order_wip_area +=
+      static_cast<double>(orders_in_system_) * static_cast<double>((end - wip_since_).count());
+  if (options_.scenario_orders && s_.orders.saturation) {
+    // Only the orders taken existed for the site; the rest of the pool did not.
+    std::vector<OrderRecord> taken;
+    out_.lines_total = out_.units_total = 0;
+    for (size_t o = 0; o < out_.orders.size(); ++o) {
+      if (!taken_[o]) continue;
+      out_.lines_total += out_.orders[o].lines;
+      out_.units_total += out_.orders[o].units;
+      taken.push_back(std::move(out_.orders[o]));
+    }
+    out_.orders = std::move(taken);
+  }
+  // The event count includes the first event at or after the end, which the
+  // run looked at to know it was over (as simulate() always counted it).
+  out_.events = q_.events_processed() + (q_.next_time() ? 1 : 0);
+  out_.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start_).count();
+  if (progress_) progress_(1.0);
+  return std::move(out_);
+}
+
+// ------------------------------------------------------------------ World ----
+
+World::World(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+World::~World() = default;
+
+Result<std::unique_ptr<World>> World::create(const Scenario& scenario, const SiteModel& site,
+                                             WorldOptions options, ProgressFn progress) {
+  auto impl = std::make_unique<Impl>(scenario, site, options, std::move(progress));
+  if (Status st = impl->init(); !st) return st.error();
+  return std::unique_ptr<World>(new World(std::move(impl)));
+}
+
+Millis World::now() const { return impl_->q_.now(); }
+Millis World::horizon() const { return impl_->horizon_; }
+std::optional<Millis> World::next_event_time() const { return impl_->next_event_time(); }
+Status World::advance_to(Millis t) { return impl_->advance_to(t); }
+Status World::submit(const controller::Event& event) { return impl_->submit(event); }
+const controller::Controller& World::controller() const { return impl_->ctl_; }
+void World::set_observer(Observer observer) { impl_->observer_ = std::move(observer); }
+const SimResult& World::books() const { return impl_->out_; }
+Result<SimResult> World::finish() { return impl_->finish(); }
+
+Point2 World::robot_position(RobotId robot, Millis now) const {
+  return impl_->robot_position(robot, now);
+}
+Point2 World::picker_position(PickerId picker, Millis now) const {
+  return impl_->picker_position(picker, now);
+}
+double World::picker_distance_to(PickerId picker, SiteId site, Millis now) const {
+  return impl_->picker_distance_to(picker, site, now);
+}
+Millis World::picker_time_to_arrival(PickerId picker, Millis now) const {
+  return impl_->picker_time_to_arrival(picker, now);
+}
+Millis World::picker_service_remaining(PickerId picker, Millis now) const {
+  return impl_->picker_service_remaining(picker, now);
+}
+double World::order_rate_per_hour(Millis now) const { return impl_->order_rate_per_hour(now); }
+
+}  // namespace fleetpick::sim

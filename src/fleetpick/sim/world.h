@@ -1,0 +1,133 @@
+// The simulated world around the controller, steppable: robots drive and
+// stations serve on the event clock, and (PickerMode::kSimulated) pickers
+// walk and pick with drawn service times; the world reports what happens to
+// the controller (controller/controller.h), carries out its commands, and
+// keeps the books (visits, orders, time series, state times). It decides
+// nothing.
+//
+// simulate() (simulator.h) is create + advance_to(shift) + finish. The live
+// server (`fleetpick serve`) steps the same world on the wall clock with
+// advance_to(), feeds it orders and people's picks with submit(), and reads
+// the controller, the books and the WorldView between steps.
+//
+// Time: now() only goes forward. advance_to(t) handles every internal event
+// at or before t that is also before the horizon, then stands at t. Events
+// the world schedules while handling a submit() at now() (a zero-time lane,
+// a timer at now) are handled by the next advance_to(now() or later).
+//
+// External pickers (PickerMode::kExternal): people log in, arrive and
+// confirm through submit(); the world does not walk them or time their
+// service. Its picker answers (WorldView) are then the estimates of
+// controller/picker_estimator.h: a walk goes from the last site the picker
+// was known at towards the site it was sent to, at the configured walking
+// speed, ending there; a service takes ControllerConfig::mean_stop_service
+// per line from when picking started (floored at 0 remaining). A served
+// visit's service_end is the time its last line was confirmed or reported
+// short (or StopServed). With pickers.position_knowledge: estimated the
+// simulated pickers still move exactly, but the answers (the public ones
+// too) are the same estimates.
+//
+// Books: books().orders holds one record per order the world accounts for:
+// the scenario's orders (index = OrderId), or, with scenario_orders = false,
+// one per submitted OrderReceived in submission order (ids may be sparse and
+// out of order; the world maps them). A cancelled order keeps its record,
+// marked cancelled, and leaves the line and unit totals.
+//
+// Observer: every event is passed to it just before the controller handles
+// it (also one submit() passes that the controller then refuses: submit()
+// returns that Error), and every command just before the world applies it,
+// in order, each with its time. A command's own consequences (the events it
+// causes) follow it.
+//
+// Lifetime: the Scenario and SiteModel passed to create() must outlive the
+// World. Single-threaded: the caller serialises every call.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+
+#include "fleetpick/controller/controller.h"
+#include "fleetpick/controller/protocol.h"
+#include "fleetpick/controller/world_view.h"
+#include "fleetpick/core/result.h"
+#include "fleetpick/core/time.h"
+#include "fleetpick/sim/scenario.h"
+#include "fleetpick/sim/simulator.h"
+#include "fleetpick/site/site_model.h"
+
+namespace fleetpick::sim {
+
+// kExternal: people using the picker API drive the pickers through submit().
+enum class PickerMode { kSimulated, kExternal };
+
+struct WorldOptions {
+  uint32_t replication = 0;  // as simulate()'s
+  PickerMode pickers = PickerMode::kSimulated;
+  // false: no generated, CSV or saturation orders; only submit(OrderReceived).
+  bool scenario_orders = true;
+  // The books end here (nullopt: the scenario's shift). A live server may
+  // pass a large value: the time series grow as time passes.
+  std::optional<Millis> horizon;
+};
+
+class World final : public controller::WorldView {
+ public:
+  // Validates the controller configuration, loads the scenario's orders
+  // (scenario_orders), and brings the robots (parked at induction) and, for
+  // kSimulated, the pickers (spread over the pick faces) on shift at 0.
+  static Result<std::unique_ptr<World>> create(const Scenario& scenario, const SiteModel& site,
+                                               WorldOptions options, ProgressFn progress = {});
+  ~World() override;
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  Millis now() const;
+  Millis horizon() const;
+  // The next internal event, if it is before the horizon (nullopt: none).
+  std::optional<Millis> next_event_time() const;
+  // Handles, in time order, every internal event at or before t (and before
+  // the horizon), then now() = t. REQUIRES t >= now(). An Error if the
+  // controller refused an event (a bug); the world then stays failed.
+  Status advance_to(Millis t);
+  // An external event at now(): OrderReceived (a live order, booked like a
+  // released order with release = now()), OrderCancelled, OrderChanged; for
+  // PickerMode::kExternal also PickerLoggedIn, PickerLoggedOut, PickerSeen,
+  // PickerArrived, LineConfirmed, LineShort, StopServed. The controller's
+  // refusal (or an event this world does not take) comes back as the Error,
+  // with nothing changed. The commands are applied before it returns.
+  Status submit(const controller::Event& event);
+
+  const controller::Controller& controller() const;
+  using Observer =
+      std::function<void(Millis, const controller::Event*, const controller::Command*)>;
+  void set_observer(Observer observer);
+
+  // The accounting so far. Before finish(): horizon() is the configured
+  // horizon, open dwells and state times since the last change are not yet
+  // counted, and under orders.saturation every pool order has a record.
+  const SimResult& books() const;
+  // Closes the books at min(now(), horizon()) (it does not advance: a caller
+  // wanting the full horizon calls advance_to(horizon()) first) and returns
+  // them, with result.horizon that time. The world is done: every later call
+  // but now()/books() is an Error or a no-op.
+  Result<SimResult> finish();
+
+  // WorldView: exact for robots and simulated pickers, estimates for
+  // external pickers. Callable between steps with now().
+  Point2 robot_position(RobotId robot, Millis now) const override;
+  Point2 picker_position(PickerId picker, Millis now) const override;
+  double picker_distance_to(PickerId picker, SiteId site, Millis now) const override;
+  Millis picker_time_to_arrival(PickerId picker, Millis now) const override;
+  Millis picker_service_remaining(PickerId picker, Millis now) const override;
+  double order_rate_per_hour(Millis now) const override;
+
+  class Impl;
+
+ private:
+  explicit World(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace fleetpick::sim

@@ -1,0 +1,320 @@
+// The API of the real `fleetpick serve` process over loopback: every route's
+// happy path, auth (401/403), the error cases (400, 404, 409, 413, 422),
+// idempotent resubmission, and the picker flow (a wrong scan refused, a
+// short line, the order packed with one short line).
+//
+// Waiting: the tests wait for the site by asking the API again until a
+// condition holds or a deadline passes (the site clock runs at --speed 50,
+// so robots reach their stops in well under a second); they never sleep.
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "server/serve_process.h"
+
+namespace {
+
+using fleetpick::server::testing::ServeProcess;
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+const std::string kWms = "wms-token-0123456789abcdef";
+const std::string kPicker = "picker-token-0123456789abcdef";
+const std::string kViewer = "viewer-token-0123456789abcdef";
+const std::string kAdmin = "admin-token-0123456789abcdef";
+
+std::string scenario() { return std::string(FLEETPICK_SOURCE_DIR) + "/scenarios/wms-orders.yaml"; }
+
+class ServeApi : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    state_ = fs::temp_directory_path() / ("fleetpick-serve-api-" + std::to_string(::getpid()));
+    fs::remove_all(state_);
+    ServeProcess::Options options;
+    options.env["FLEETPICK_TOKENS"] = "wms:wms:" + kWms + ",picker:picker:" + kPicker +
+                                      ",viewer:viewer:" + kViewer + ",admin:admin:" + kAdmin;
+    auto server = ServeProcess::start(
+        FLEETPICK_BIN,
+        {"serve", "--port", "0", "--scenario", scenario(), "--orders", "api", "--pickers",
+         "people", "--speed", "50", "--state-dir", state_.string(), "--max-body", "65536"},
+        options);
+    ASSERT_TRUE(server.ok()) << server.error().message;
+    server_ = std::move(server).value().release();
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+    fs::remove_all(state_);
+  }
+
+  static httplib::Client client() {
+    httplib::Client c("127.0.0.1", server_->port());
+    c.set_read_timeout(10, 0);
+    return c;
+  }
+  static httplib::Headers bearer(const std::string& token) {
+    return {{"Authorization", "Bearer " + token}};
+  }
+  static httplib::Headers submit_headers(const std::string& key) {
+    return {{"Authorization", "Bearer " + kWms}, {"Idempotency-Key", key}};
+  }
+  static json order_body(const std::string& id, std::vector<std::pair<std::string, int>> lines) {
+    json l = json::array();
+    for (auto& [sku, q] : lines) l.push_back({{"sku", sku}, {"quantity", q}});
+    return {{"external_id", id}, {"lines", l}};
+  }
+  // Asks again until `done` holds for the body of GET path, or the deadline.
+  static json poll(const std::string& path, const std::string& token,
+                   const std::function<bool(const json&)>& done,
+                   std::chrono::seconds deadline = std::chrono::seconds(30)) {
+    auto c = client();
+    const auto until = std::chrono::steady_clock::now() + deadline;
+    json last;
+    while (std::chrono::steady_clock::now() < until) {
+      auto res = c.Get(path, bearer(token));
+      if (res && res->status == 200) {
+        last = json::parse(res->body);
+        if (done(last)) return last;
+      }
+    }
+    ADD_FAILURE() << "timed out waiting on " << path << "; last: " << last.dump();
+    return last;
+  }
+
+  static inline fs::path state_;
+  static inline ServeProcess* server_ = nullptr;
+};
+
+TEST_F(ServeApi, HealthAndDocumentNeedNoToken) {
+  auto c = client();
+  auto health = c.Get("/healthz");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+  auto doc = c.Get("/v1/openapi.yaml");
+  ASSERT_TRUE(doc);
+  EXPECT_EQ(doc->status, 200);
+  EXPECT_NE(doc->body.find("openapi: 3.1"), std::string::npos);
+}
+
+TEST_F(ServeApi, NoTokenIs401AndWrongRoleIs403) {
+  auto c = client();
+  auto none = c.Get("/v1/robots");
+  ASSERT_TRUE(none);
+  EXPECT_EQ(none->status, 401);
+  EXPECT_NE(none->get_header_value("WWW-Authenticate").find("Bearer"), std::string::npos);
+  EXPECT_EQ(none->get_header_value("Content-Type"), "application/problem+json");
+  auto bad = c.Get("/v1/robots", bearer("not-a-token-0123456789abcdef"));
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 401);
+  auto headers = bearer(kPicker);
+  headers.emplace("Idempotency-Key", "role-test");
+  auto wrong = c.Post("/v1/orders", headers, order_body("R-1", {{"SKU000370", 1}}).dump(),
+                      "application/json");
+  ASSERT_TRUE(wrong);
+  EXPECT_EQ(wrong->status, 403);
+  auto metrics = c.Get("/metrics", bearer(kViewer));
+  ASSERT_TRUE(metrics);
+  EXPECT_EQ(metrics->status, 200);
+  EXPECT_NE(metrics->body.find("fleetpick_robots"), std::string::npos);
+  // The tokens never reach the log.
+  const std::string log = server_->stderr_text();
+  for (const std::string& t : {kWms, kPicker, kViewer, kAdmin})
+    EXPECT_EQ(log.find(t), std::string::npos) << "token in the log";
+}
+
+TEST_F(ServeApi, SubmitIsIdempotentAndQueryable) {
+  auto c = client();
+  const std::string body = order_body("IDEM-1", {{"SKU000370", 1}, {"SKU000149", 2}}).dump();
+  auto first = c.Post("/v1/orders", submit_headers("idem-1"), body, "application/json");
+  ASSERT_TRUE(first);
+  ASSERT_EQ(first->status, 201) << first->body;
+  const json created = json::parse(first->body);
+  auto again = c.Post("/v1/orders", submit_headers("idem-1"), body, "application/json");
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 200) << again->body;
+  const json replayed = json::parse(again->body);
+  EXPECT_EQ(replayed.dump().find("\"created\":true"), std::string::npos);
+  EXPECT_NE(created.dump().find("\"created\":true"), std::string::npos);
+  // Same key, other orders: a conflict, nothing created.
+  auto other = c.Post("/v1/orders", submit_headers("idem-1"),
+                      order_body("IDEM-2", {{"SKU000370", 1}}).dump(), "application/json");
+  ASSERT_TRUE(other);
+  EXPECT_EQ(other->status, 409);
+  // The order and its lines.
+  const std::string location = first->get_header_value("Location");
+  ASSERT_FALSE(location.empty());
+  auto got = c.Get(location, bearer(kViewer));
+  ASSERT_TRUE(got);
+  ASSERT_EQ(got->status, 200);
+  const json order = json::parse(got->body);
+  EXPECT_EQ(order["external_id"], "IDEM-1");
+  EXPECT_EQ(order["lines"].size(), 2u);
+  // A batch, all or nothing: one unknown SKU refuses the whole batch.
+  json batch = {{"orders",
+                 {order_body("B-1", {{"SKU000370", 1}}), order_body("B-2", {{"NOPE", 1}})}}};
+  auto refused = c.Post("/v1/order-batches", submit_headers("batch-1"), batch.dump(),
+                        "application/json");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 422);
+  EXPECT_NE(refused->body.find("/orders/1/lines/0/sku"), std::string::npos) << refused->body;
+  batch["orders"][1] = order_body("B-2", {{"SKU000149", 1}});
+  auto accepted = c.Post("/v1/order-batches", submit_headers("batch-2"), batch.dump(),
+                         "application/json");
+  ASSERT_TRUE(accepted);
+  EXPECT_EQ(accepted->status, 201) << accepted->body;
+}
+
+TEST_F(ServeApi, MalformedOversizeUnknownAndMissing) {
+  auto c = client();
+  auto malformed = c.Post("/v1/orders", submit_headers("bad-json"), "{\"external_id\": ",
+                          "application/json");
+  ASSERT_TRUE(malformed);
+  EXPECT_EQ(malformed->status, 400);
+  EXPECT_EQ(malformed->get_header_value("Content-Type"), "application/problem+json");
+  auto wrong_type = c.Post("/v1/orders", submit_headers("bad-type"),
+                           json{{"external_id", "T-1"}, {"lines", {{{"sku", "SKU000370"},
+                                                                    {"quantity", "two"}}}}}
+                               .dump(),
+                           "application/json");
+  ASSERT_TRUE(wrong_type);
+  EXPECT_EQ(wrong_type->status, 400);
+  EXPECT_NE(wrong_type->body.find("/lines/0/quantity"), std::string::npos) << wrong_type->body;
+  auto unknown = c.Post("/v1/orders", submit_headers("unknown-sku"),
+                        order_body("U-1", {{"NO-SUCH-SKU", 1}}).dump(), "application/json");
+  ASSERT_TRUE(unknown);
+  EXPECT_EQ(unknown->status, 422);
+  auto big = c.Post("/v1/orders", submit_headers("big"), std::string(70000, ' '),
+                    "application/json");
+  ASSERT_TRUE(big);
+  EXPECT_EQ(big->status, 413);
+  auto missing = c.Get("/v1/orders/999999", bearer(kViewer));
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  auto no_robot = c.Get("/v1/robots/999", bearer(kViewer));
+  ASSERT_TRUE(no_robot);
+  EXPECT_EQ(no_robot->status, 404);
+}
+
+TEST_F(ServeApi, CancelQueuedOnlyAndChangePriority) {
+  auto c = client();
+  // No picker is logged in yet in this test's order, so an order the robots
+  // take stays on its robot: cancel one at once, while it is queued.
+  json batch = json::array();
+  auto res = c.Post("/v1/orders", submit_headers("cancel-1"),
+                    order_body("C-1", {{"SKU000392", 1}}).dump(), "application/json");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 201);
+  const std::string location = res->get_header_value("Location");
+  auto patch = c.Patch(location, bearer(kWms), json{{"priority", 5}}.dump(), "application/json");
+  ASSERT_TRUE(patch);
+  EXPECT_EQ(patch->status, 200) << patch->body;
+  EXPECT_EQ(json::parse(patch->body)["priority"], 5);
+  auto cancel = c.Post(location + "/cancel", bearer(kWms), "", "application/json");
+  ASSERT_TRUE(cancel);
+  // A robot may have taken it in the moment between: then 409, else 200.
+  ASSERT_TRUE(cancel->status == 200 || cancel->status == 409) << cancel->body;
+  if (cancel->status == 200) {
+    EXPECT_EQ(json::parse(cancel->body)["state"], "cancelled");
+    auto twice = c.Post(location + "/cancel", bearer(kWms), "", "application/json");
+    ASSERT_TRUE(twice);
+    EXPECT_EQ(twice->status, 409);
+  }
+  // An order on a robot cannot be cancelled.
+  auto taken = c.Post("/v1/orders", submit_headers("cancel-2"),
+                      order_body("C-2", {{"SKU000392", 1}}).dump(), "application/json");
+  ASSERT_TRUE(taken);
+  const std::string taken_at = taken->get_header_value("Location");
+  poll(taken_at, kViewer, [](const json& o) { return o["state"] != "queued"; });
+  auto refused = c.Post(taken_at + "/cancel", bearer(kWms), "", "application/json");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 409) << refused->body;
+}
+
+TEST_F(ServeApi, PickerFlowWithWrongScanAndShort) {
+  auto c = client();
+  auto login = c.Post("/v1/pickers/0/session", bearer(kPicker), json{{"zone", nullptr}}.dump(),
+                      "application/json");
+  ASSERT_TRUE(login);
+  ASSERT_EQ(login->status, 201) << login->body;
+  auto twice = c.Post("/v1/pickers/0/session", bearer(kPicker), json::object().dump(),
+                      "application/json");
+  ASSERT_TRUE(twice);
+  EXPECT_EQ(twice->status, 409);
+  auto res = c.Post("/v1/orders", submit_headers("flow-1"),
+                    order_body("FLOW-1", {{"SKU000329", 2}, {"SKU000149", 3}}).dump(),
+                    "application/json");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 201);
+  const std::string location = res->get_header_value("Location");
+  const int64_t order_id = json::parse(res->body)["order_id"];
+  int confirmed = 0, shorted = 0, refused = 0;
+  // Serve every task this picker gets until our order is done: other
+  // tests' orders may come first.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < until) {
+    auto order = c.Get(location, bearer(kViewer));
+    ASSERT_TRUE(order);
+    if (json::parse(order->body)["state"] == "packed") break;
+    auto task = c.Get("/v1/pickers/0/task", bearer(kPicker));
+    ASSERT_TRUE(task);
+    ASSERT_EQ(task->status, 200) << task->body;
+    const json next = json::parse(task->body);
+    if (next["status"] != "task") continue;
+    for (const json& line : next["task"]["lines"]) {
+      const bool ours = line["order_id"] == order_id;
+      if (ours && refused == 0) {
+        json wrong = {{"line_id", line["line_id"]},
+                      {"bin", line["bin"]},
+                      {"sku", line["sku"] == "SKU000370" ? "SKU000392" : "SKU000370"},
+                      {"quantity", line["quantity"]}};
+        auto no = c.Post("/v1/pickers/0/picks", bearer(kPicker), wrong.dump(), "application/json");
+        ASSERT_TRUE(no);
+        EXPECT_EQ(no->status, 422) << no->body;
+        EXPECT_NE(no->body.find("/sku"), std::string::npos) << no->body;
+        ++refused;
+      }
+      if (ours && line["sku"] == "SKU000149") {
+        json s = {{"line_id", line["line_id"]}, {"picked_quantity", 1}, {"reason", "bin empty"}};
+        auto ok = c.Post("/v1/pickers/0/shorts", bearer(kPicker), s.dump(), "application/json");
+        ASSERT_TRUE(ok);
+        ASSERT_EQ(ok->status, 200) << ok->body;
+        ++shorted;
+        continue;
+      }
+      json pick = {{"line_id", line["line_id"]},
+                   {"bin", line["bin"]},
+                   {"sku", line["sku"]},
+                   {"quantity", line["quantity"]}};
+      auto ok = c.Post("/v1/pickers/0/picks", bearer(kPicker), pick.dump(), "application/json");
+      ASSERT_TRUE(ok);
+      ASSERT_EQ(ok->status, 200) << ok->body;
+      if (ours) ++confirmed;
+    }
+  }
+  EXPECT_EQ(refused, 1);
+  EXPECT_EQ(confirmed, 1);
+  EXPECT_EQ(shorted, 1);
+  const json done = poll(location, kViewer, [](const json& o) { return o["state"] == "packed"; });
+  ASSERT_EQ(done["lines"].size(), 2u);
+  int shorts = 0;
+  for (const json& line : done["lines"]) shorts += line["state"] == "short";
+  EXPECT_EQ(shorts, 1) << done.dump();
+  // Everyone's views.
+  for (const std::string path : {"/v1/robots", "/v1/pickers", "/v1/visits", "/v1/kpis",
+                                 "/v1/site", "/v1/settings/dwell", "/v1/robots/0",
+                                 "/v1/pickers/0"}) {
+    auto view = c.Get(path, bearer(kViewer));
+    ASSERT_TRUE(view) << path;
+    EXPECT_EQ(view->status, 200) << path << ": " << view->body;
+  }
+  auto out = c.Delete("/v1/pickers/0/session", bearer(kPicker));
+  ASSERT_TRUE(out);
+  EXPECT_TRUE(out->status == 200 || out->status == 204) << out->body;
+}
+
+}  // namespace

@@ -1,0 +1,310 @@
+// The steppable world (sim/world.h): stepping it in small or random steps
+// gives exactly simulate()'s results; live orders submitted with
+// scenario_orders = false are picked and packed; external pickers driven by
+// hand complete an order with a short line; the observer sees events before
+// the controller handles them.
+#include "fleetpick/sim/world.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "fleetpick/sim/output.h"
+#include "sim_test_util.h"
+
+namespace fleetpick::sim {
+namespace {
+
+namespace ctl = fleetpick::controller;
+
+std::vector<std::string> files_of(const Scenario& s, const SiteModel& site, const SimResult& r) {
+  std::vector<std::string> out;
+  for (const RunFile& f : run_files(s, site, r)) out.push_back(f.name + "\n" + f.content);
+  return out;
+}
+
+struct Fixture {
+  Scenario scenario;
+  std::unique_ptr<SiteModel> site;
+};
+
+Fixture make(Scenario s) {
+  auto site = SiteModel::build(s, 2);
+  EXPECT_TRUE(site.ok()) << (site.ok() ? "" : site.error().message);
+  return Fixture{std::move(s), site ? std::move(site).value() : nullptr};
+}
+
+std::unique_ptr<World> make_world(const Fixture& f, WorldOptions options) {
+  auto world = World::create(f.scenario, *f.site, options);
+  EXPECT_TRUE(world.ok()) << (world.ok() ? "" : world.error().message);
+  return world ? std::move(world).value() : nullptr;
+}
+
+TEST(World, SteppingEverySecondGivesSimulatesResultsByteForByte) {
+  Scenario s = default_scenario();
+  s.output.event_log = true;  // every event, in order, is compared too
+  const Fixture f = make(s);
+  ASSERT_TRUE(f.site);
+  auto reference = simulate(f.scenario, *f.site);
+  ASSERT_TRUE(reference.ok()) << reference.error().message;
+
+  auto world = make_world(f, {});
+  ASSERT_TRUE(world);
+  // An observer must not change anything; it also checks that an event is
+  // seen before the controller handles it (the robot still has its orders).
+  uint64_t events = 0, commands = 0, unloaded_with_orders = 0, unloaded = 0;
+  world->set_observer([&](Millis, const ctl::Event* e, const ctl::Command* c) {
+    if (e) {
+      ++events;
+      if (const auto* u = std::get_if<ctl::RobotUnloaded>(e)) {
+        ++unloaded;
+        if (!world->controller().robot(u->robot)->orders.empty()) ++unloaded_with_orders;
+      }
+    }
+    if (c) ++commands;
+  });
+  for (Millis t{0}; t < s.shift; t += Millis{1000}) {
+    ASSERT_TRUE(world->advance_to(t).ok());
+    ASSERT_EQ(world->now(), t);
+    // The books are readable between steps.
+    ASSERT_LE(world->books().visits.size(), reference->visits.size());
+  }
+  ASSERT_TRUE(world->advance_to(s.shift).ok());
+  auto stepped = world->finish();
+  ASSERT_TRUE(stepped.ok()) << stepped.error().message;
+  EXPECT_EQ(files_of(s, *f.site, *stepped), files_of(s, *f.site, *reference));
+  EXPECT_EQ(stepped->events, reference->events);
+  EXPECT_GT(events, 1000u);
+  EXPECT_GT(commands, events / 2);
+  EXPECT_GT(unloaded, 0u);
+  EXPECT_EQ(unloaded_with_orders, unloaded);
+}
+
+TEST(World, SteppingAtRandomTimesGivesSimulatesResults) {
+  const Fixture f = make(simtest::small_scenario());
+  ASSERT_TRUE(f.site);
+  auto reference = simulate(f.scenario, *f.site, /*replication=*/3);
+  ASSERT_TRUE(reference.ok());
+  WorldOptions options;
+  options.replication = 3;
+  auto world = make_world(f, options);
+  ASSERT_TRUE(world);
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<int64_t> step(0, 20'000);
+  size_t steps = 0;
+  while (world->now() < f.scenario.shift) {
+    // Half the steps land exactly on the next event.
+    Millis t = world->now() + Millis{step(rng)};
+    if (auto next = world->next_event_time(); next && rng() % 2 == 0) t = *next;
+    ASSERT_TRUE(world->advance_to(std::min(t, f.scenario.shift)).ok());
+    ++steps;
+  }
+  auto stepped = world->finish();
+  ASSERT_TRUE(stepped.ok());
+  EXPECT_GT(steps, 100u);
+  EXPECT_EQ(files_of(f.scenario, *f.site, *stepped), files_of(f.scenario, *f.site, *reference));
+}
+
+TEST(World, AdvanceBackwardsIsRefused) {
+  const Fixture f = make(simtest::small_scenario());
+  ASSERT_TRUE(f.site);
+  auto world = make_world(f, {});
+  ASSERT_TRUE(world);
+  ASSERT_TRUE(world->advance_to(Millis{10'000}).ok());
+  const Status st = world->advance_to(Millis{5'000});
+  ASSERT_FALSE(st.ok());
+  EXPECT_THAT(st.error().message, ::testing::HasSubstr("expected a time >= now"));
+}
+
+Order live_order(const SiteModel& site, uint32_t id, size_t first_sku, int lines) {
+  const auto& skus = site.warehouse().slotting.skus();
+  Order o;
+  o.id = OrderId{id};
+  o.external_id = "LIVE-" + std::to_string(id);
+  for (int i = 0; i < lines; ++i)
+    o.lines.push_back(OrderLine{skus[(first_sku + static_cast<size_t>(i) * 37) % skus.size()],
+                                1 + i, LineFunction::kPick});
+  return o;
+}
+
+TEST(World, SubmittedOrdersWithSparseIdsArePickedAndPacked) {
+  const Fixture f = make(simtest::small_scenario());
+  ASSERT_TRUE(f.site);
+  WorldOptions options;
+  options.scenario_orders = false;
+  options.horizon = Millis{3 * 3'600'000};
+  auto world = make_world(f, options);
+  ASSERT_TRUE(world);
+  // After a restart only unfinished orders come back: sparse, out of order.
+  const std::vector<std::pair<Millis, uint32_t>> plan = {
+      {Millis{60'000}, 13}, {Millis{60'000}, 7}, {Millis{300'000}, 12}, {Millis{900'000}, 2}};
+  for (const auto& [at, id] : plan) {
+    ASSERT_TRUE(world->advance_to(at).ok());
+    ASSERT_TRUE(world->submit(ctl::OrderReceived{live_order(*f.site, id, id * 11, 3)}).ok());
+  }
+  // The same id twice is the controller's refusal; nothing is booked.
+  EXPECT_FALSE(world->submit(ctl::OrderReceived{live_order(*f.site, 7, 1, 1)}).ok());
+  EXPECT_EQ(world->books().orders.size(), plan.size());
+  ASSERT_TRUE(world->advance_to(Millis{2 * 3'600'000}).ok());
+  for (const auto& [at, id] : plan) {
+    const auto view = world->controller().order(OrderId{id});
+    ASSERT_TRUE(view);
+    EXPECT_EQ(view->state, ctl::OrderState::kPacked) << "order " << id;
+  }
+  auto books = world->finish();
+  ASSERT_TRUE(books.ok());
+  ASSERT_EQ(books->orders.size(), plan.size());
+  for (size_t i = 0; i < plan.size(); ++i) {
+    const OrderRecord& rec = books->orders[i];
+    EXPECT_EQ(rec.external_id, "LIVE-" + std::to_string(plan[i].second));
+    EXPECT_EQ(rec.release, plan[i].first);
+    ASSERT_TRUE(rec.packed);
+    EXPECT_EQ(rec.lines_picked, 3);
+  }
+  EXPECT_EQ(books->lines_total, 12);
+  EXPECT_EQ(books->lines_picked, 12);
+  EXPECT_EQ(books->horizon, Millis{2 * 3'600'000});  // finished before the horizon: at now()
+  const Status invariants = check_invariants(*books);
+  EXPECT_TRUE(invariants.ok()) << invariants.error().message;
+}
+
+TEST(World, ExternalPickersDrivenByHandCompleteAnOrderWithAShortLine) {
+  Scenario s = simtest::small_scenario();
+  s.pickers.count = 2;
+  const Fixture f = make(s);
+  ASSERT_TRUE(f.site);
+  WorldOptions options;
+  options.scenario_orders = false;
+  options.pickers = PickerMode::kExternal;
+  auto world = make_world(f, options);
+  ASSERT_TRUE(world);
+  std::vector<ctl::Command> seen;
+  world->set_observer([&](Millis, const ctl::Event*, const ctl::Command* c) {
+    if (c && (std::holds_alternative<ctl::SendPicker>(*c) ||
+              std::holds_alternative<ctl::StartPicking>(*c)))
+      seen.push_back(*c);
+  });
+  // Picker events are the people's: a simulated-picker world refuses them.
+  ASSERT_TRUE(world->submit(ctl::PickerLoggedIn{PickerId{0}, ZoneId{0}, std::nullopt}).ok());
+  const OrderId order{5};
+  ASSERT_TRUE(world->submit(ctl::OrderReceived{live_order(*f.site, order.value, 3, 3)}).ok());
+  bool shorted = false;
+  int stops = 0;
+  Millis walk_estimate{-1};
+  for (int step = 0;
+       step < 4 * 3600 && world->controller().order(order)->state != ctl::OrderState::kPacked;
+       ++step) {
+    ASSERT_TRUE(world->advance_to(world->now() + Millis{1000}).ok());
+    const auto task = world->controller().task(PickerId{0});
+    if (!task) continue;
+    if (!task->at_robot) {
+      // Walking (an estimate): arrive once the estimate says so.
+      const Millis eta = world->picker_time_to_arrival(PickerId{0}, world->now());
+      if (walk_estimate < Millis{0}) walk_estimate = eta;
+      if (eta > Millis{0}) continue;
+      ASSERT_TRUE(world->submit(ctl::PickerArrived{PickerId{0}}).ok());
+      continue;
+    }
+    // At the robot: one line now, each step.
+    for (const ctl::TaskLine& line : task->lines) {
+      if (line.state != ctl::LineState::kAssigned && line.state != ctl::LineState::kPicking)
+        continue;
+      if (!shorted && line.quantity > 1) {
+        ASSERT_TRUE(world->submit(ctl::LineShort{PickerId{0}, line.line, line.quantity - 1}).ok());
+        shorted = true;
+      } else {
+        ASSERT_TRUE(world->submit(ctl::LineConfirmed{PickerId{0}, line.line}).ok());
+      }
+      if (!world->controller().task(PickerId{0}) ||
+          world->controller().task(PickerId{0})->robot != task->robot)
+        ++stops;
+      break;
+    }
+  }
+  const auto view = world->controller().order(order);
+  ASSERT_EQ(view->state, ctl::OrderState::kPacked);
+  int short_lines = 0;
+  for (const ctl::LineView& line : view->lines) short_lines += line.state == ctl::LineState::kShort;
+  EXPECT_EQ(short_lines, 1);
+  EXPECT_GE(stops, 1);
+  EXPECT_GT(walk_estimate, Millis{0});
+  // Not simulated: the world sent the picker and started picking, nothing more.
+  EXPECT_FALSE(seen.empty());
+  EXPECT_TRUE(std::holds_alternative<ctl::SendPicker>(seen.front()));
+
+  const SimResult& books = world->books();
+  ASSERT_EQ(books.orders.size(), 1u);
+  EXPECT_TRUE(books.orders[0].packed);
+  EXPECT_EQ(books.lines_picked, 3);
+  EXPECT_EQ(books.lines_short, 1);
+  EXPECT_EQ(books.units_picked, 1 + 2 + 3 - 1);
+  int served = 0;
+  for (const VisitRecord& v : books.visits) {
+    if (!v.served) continue;
+    ++served;
+    EXPECT_EQ(v.picker, 0);
+    EXPECT_GE(v.service_end, v.dwell_end);
+  }
+  EXPECT_EQ(served, stops);
+  auto result = world->finish();
+  ASSERT_TRUE(result.ok());
+  const Status invariants = check_invariants(*result);
+  EXPECT_TRUE(invariants.ok()) << invariants.error().message;
+}
+
+TEST(World, EstimatedPickerKnowledgeAnswersFromTheEstimatesAndKeepsTheInvariants) {
+  Scenario s = simtest::small_scenario();
+  // The rule that weighs walks and services still to go: the estimates
+  // matter to it (a region rule sees only positions, which the estimate
+  // has exactly while nobody is turned round).
+  s.policy.rule = NextItemRule::kExpectedGain;
+  const Fixture f = make(s);
+  ASSERT_TRUE(f.site);
+  auto exact = simulate(s, *f.site);
+  ASSERT_TRUE(exact.ok());
+  s.pickers.position_knowledge = PositionKnowledge::kEstimated;
+  auto estimated = simulate(s, *f.site);
+  ASSERT_TRUE(estimated.ok()) << estimated.error().message;
+  const Status invariants = check_invariants(*estimated);
+  EXPECT_TRUE(invariants.ok()) << invariants.error().message;
+  EXPECT_GT(estimated->lines_picked, 0);
+  // The controller is answered from the estimates: a picking picker's
+  // service remaining is the mean per line, not its drawn service.
+  WorldOptions options;
+  auto exact_world = World::create(simtest::small_scenario(), *f.site, options);
+  auto estimated_world = World::create(s, *f.site, options);
+  ASSERT_TRUE(exact_world.ok() && estimated_world.ok());
+  int differ = 0, picking = 0;
+  for (Millis t{0}; t < Millis{1'800'000}; t += Millis{5'000}) {
+    ASSERT_TRUE((*exact_world)->advance_to(t).ok());
+    ASSERT_TRUE((*estimated_world)->advance_to(t).ok());
+    for (uint32_t p = 0; p < static_cast<uint32_t>(s.pickers.count); ++p) {
+      const auto view = (*estimated_world)->controller().picker(PickerId{p});
+      if (view->state != ctl::PickerState::kPicking) continue;
+      ++picking;
+      const Millis est = (*estimated_world)->picker_service_remaining(PickerId{p}, t);
+      EXPECT_LE(est.count(), (*estimated_world)->controller().config().mean_stop_service.count() *
+                                 (*estimated_world)->controller().task(PickerId{p})->lines.size());
+      differ += est != (*exact_world)->picker_service_remaining(PickerId{p}, t);
+    }
+  }
+  EXPECT_GT(picking, 10);
+  EXPECT_GT(differ, picking / 2);
+}
+
+TEST(World, PickerEventsAreRefusedWhenPickersAreSimulated) {
+  const Fixture f = make(simtest::small_scenario());
+  ASSERT_TRUE(f.site);
+  auto world = make_world(f, {});
+  ASSERT_TRUE(world);
+  const Status st = world->submit(ctl::PickerArrived{PickerId{0}});
+  ASSERT_FALSE(st.ok());
+  EXPECT_THAT(st.error().message, ::testing::HasSubstr("simulated pickers"));
+  EXPECT_FALSE(world->submit(ctl::RobotIdle{RobotId{0}}).ok());
+}
+
+}  // namespace
+}  // namespace fleetpick::sim
