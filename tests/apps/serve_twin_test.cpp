@@ -11,7 +11,7 @@
 // killed with SIGKILL after a seeded random number of acknowledgements, five
 // times on one database. After each restart every acknowledged order is
 // there exactly once (its id answers with its external id, and resubmitting
-// it creates nothing). How many are packed at the end is printed.
+// it creates nothing); at the end every order has been packed.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -211,15 +211,18 @@ TEST_F(ServeTwin, KillNineLosesNoAcknowledgedOrder) {
         json::parse(again->body)["created"] == false)
       ++once;
   }
-  // Completion is printed, not yet asserted: after five kills not every
-  // recovered order completes within the deadline (issue 7, open).
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  for (const auto& [id, external, sku] : acked) {
-    while (std::chrono::steady_clock::now() < until) {
-      auto got = c.Get("/v1/orders/" + std::to_string(id), {{"Authorization", "Bearer " + kViewer}});
+  // Every order completes: ask about each until it is packed, all within
+  // one deadline.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  std::vector<bool> done(acked.size(), false);
+  while (packed < acked.size() && std::chrono::steady_clock::now() < until) {
+    for (size_t i = 0; i < acked.size(); ++i) {
+      if (done[i]) continue;
+      auto got = c.Get("/v1/orders/" + std::to_string(std::get<0>(acked[i])),
+                       {{"Authorization", "Bearer " + kViewer}});
       if (got && got->status == 200 && json::parse(got->body)["state"] == "packed") {
+        done[i] = true;
         ++packed;
-        break;
       }
     }
   }
@@ -227,6 +230,7 @@ TEST_F(ServeTwin, KillNineLosesNoAcknowledgedOrder) {
                            acked.size(), present, once, packed);
   EXPECT_EQ(present, acked.size());
   EXPECT_EQ(once, acked.size());
+  EXPECT_EQ(packed, acked.size());
 }
 
 }  // namespace

@@ -165,6 +165,20 @@ Result<size_t> LiveSite::start() {
   {
     std::lock_guard lock(mu_);
     for (store::StoredOrder& order : *unfinished) {
+      const bool any_open =
+          std::any_of(order.lines.begin(), order.lines.end(), [](const store::StoredLine& l) {
+            return l.state == store::LineState::kOpen;
+          });
+      if (!any_open && order.state == store::OrderState::kAssigned) {
+        // Every line was picked or short: its totes were on the way to
+        // packing when the server stopped. Packed now (still assigned, as
+        // the store's state machine asks).
+        if (auto st = store_->record(store::OrderPacked{order.id, Millis{clock_.epoch_ms(
+                                                                      world_->now())}});
+            !st)
+          return Error{"order store: " + st.error().message};
+        continue;
+      }
       if (order.state == store::OrderState::kAssigned) {
         // Its simulated robot did not survive the restart: back to the queue.
         if (auto st = store_->record(store::OrderUnassigned{order.id, Millis{clock_.epoch_ms(
