@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
       threads.emplace_back([&, t] {
         httplib::Client c("127.0.0.1", port);
         c.set_keep_alive(true);
+        c.set_tcp_nodelay(true);
         for (int i = 0; Clock::now() < end; ++i) {
           const std::string id = fmt::format("L-{}-{}", t, i);
           httplib::Headers h = auth;
@@ -135,6 +136,7 @@ int main(int argc, char** argv) {
       threads.emplace_back([&, t] {
         httplib::Client c("127.0.0.1", port);
         c.set_keep_alive(true);
+        c.set_tcp_nodelay(true);
         for (int i = 0; i < per_thread; ++i) {
           // Request i of thread t is due at start + (i * connections + t) / rate.
           const auto due = start + std::chrono::microseconds(

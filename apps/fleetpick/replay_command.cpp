@@ -106,6 +106,7 @@ void add_replay_command(CLI::App& app, ExitCode& exit_code) {
     client.set_connection_timeout(5, 0);
     client.set_read_timeout(30, 0);
     client.set_keep_alive(true);
+    client.set_tcp_nodelay(true);
     const httplib::Headers auth{{"Authorization", "Bearer " + token}};
     auto clock = read_site_clock(client, auth);
     if (!clock) {

@@ -1107,6 +1107,9 @@ void HttpServer::Impl::install() {
   server.set_logger(
       [this](const httplib::Request& req, const httplib::Response& res) { log_request(req, res); });
   server.set_payload_max_length(limits.max_body_bytes);
+  // A response goes out as headers and body in two writes; without
+  // TCP_NODELAY the second waits for the client's delayed ACK (~40 ms).
+  server.set_tcp_nodelay(true);
   // cpp-httplib's default sets SO_REUSEPORT, with which a second server on
   // the same port would bind too and silently share the traffic; only
   // SO_REUSEADDR (restart without waiting out TIME_WAIT).
