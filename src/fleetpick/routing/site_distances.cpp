@@ -113,10 +113,13 @@ struct Analysis {
 std::vector<RegionPlan> candidates(const OccupancyGrid& grid, const Rect& corridor) {
   std::vector<RegionPlan> out;
   if (grid.width() == 0 || grid.height() == 0) return out;
-  const auto [c0, c1] =
+  // Plain ints, not structured bindings: lambdas below capture them, which
+  // clang 14 does not allow for bindings.
+  const std::pair<int, int> cols =
       centre_span(corridor.min_x, corridor.max_x, grid.origin().x, grid.resolution(), grid.width());
-  const auto [r0, r1] = centre_span(corridor.min_y, corridor.max_y, grid.origin().y,
-                                    grid.resolution(), grid.height());
+  const std::pair<int, int> rows = centre_span(corridor.min_y, corridor.max_y, grid.origin().y,
+                                               grid.resolution(), grid.height());
+  const int c0 = cols.first, c1 = cols.second, r0 = rows.first, r1 = rows.second;
   if (c0 > c1 || r0 > r1) return out;
   const bool along_y = (r1 - r0) >= (c1 - c0);
   const int lines_begin = along_y ? r0 : c0, lines_end = along_y ? r1 : c1;

@@ -1059,7 +1059,7 @@ void HttpServer::Impl::install() {
   server.Delete(".*", reading_handler);
   // A GET or OPTIONS takes no body; cpp-httplib would buffer a chunked one
   // whole before routing. Refused before it is read.
-  server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+  server.set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
     if ((req.method == "GET" || req.method == "HEAD" || req.method == "OPTIONS") &&
         req.has_header("Transfer-Encoding")) {
       res.status = 400;

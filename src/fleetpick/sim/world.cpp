@@ -333,7 +333,7 @@ Status World::Impl::deliver(const E& event, Booked&& booked) {
   booked();
   for (const ctl::Command& command : out) {
     if (observer_) observer_(now, nullptr, &command);
-    std::visit([this](const auto& c) { apply(c); }, command);
+    std::visit([&](const auto& c) { apply(c); }, command);
   }
   --depth_;
   return {};
