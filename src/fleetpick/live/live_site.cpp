@@ -164,6 +164,7 @@ Result<size_t> LiveSite::start() {
   size_t recovered = 0;
   {
     std::lock_guard lock(mu_);
+    std::vector<store::OrderEvent> unassigned;
     for (store::StoredOrder& order : *unfinished) {
       const bool any_open =
           std::any_of(order.lines.begin(), order.lines.end(), [](const store::StoredLine& l) {
@@ -180,16 +181,18 @@ Result<size_t> LiveSite::start() {
         continue;
       }
       if (order.state == store::OrderState::kAssigned) {
-        // Its simulated robot did not survive the restart: back to the queue.
-        if (auto st = store_->record(store::OrderUnassigned{order.id, Millis{clock_.epoch_ms(
-                                                                              world_->now())}});
-            !st)
-          return Error{"order store: " + st.error().message};
+        // Its simulated robot did not survive the restart: back to the queue
+        // (written below, in one transaction for all of them).
+        unassigned.push_back(
+            store::OrderUnassigned{order.id, Millis{clock_.epoch_ms(world_->now())}});
         order.state = store::OrderState::kQueued;
       }
       if (auto st = admit(order); !st) return st.error();
       ++recovered;
     }
+    if (!unassigned.empty())
+      if (auto st = store_->record(std::move(unassigned)); !st)
+        return Error{"order store: " + st.error().message};
   }
   if (recovered > 0) logger_.info("event=recovered orders={}", recovered);
   site_thread_ = std::thread([this] { site_thread(); });
