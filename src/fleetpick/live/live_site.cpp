@@ -22,30 +22,6 @@ namespace {
 // Far enough that a live site never reaches it (about 292 years).
 constexpr Millis kEndless{std::numeric_limits<int64_t>::max() / 4};
 
-srv::OrderState to_service(ctl::OrderState s) {
-  switch (s) {
-    case ctl::OrderState::kQueued: return srv::OrderState::kQueued;
-    case ctl::OrderState::kAssigned: return srv::OrderState::kAssigned;
-    case ctl::OrderState::kPicking: return srv::OrderState::kPicking;
-    case ctl::OrderState::kPicked: return srv::OrderState::kPicked;
-    case ctl::OrderState::kPacked: return srv::OrderState::kPacked;
-    case ctl::OrderState::kCancelled: return srv::OrderState::kCancelled;
-  }
-  return srv::OrderState::kQueued;
-}
-
-srv::LineState to_service(ctl::LineState s) {
-  switch (s) {
-    case ctl::LineState::kQueued: return srv::LineState::kQueued;
-    case ctl::LineState::kAssigned: return srv::LineState::kAssigned;
-    case ctl::LineState::kPicking: return srv::LineState::kPicking;
-    case ctl::LineState::kPicked: return srv::LineState::kPicked;
-    case ctl::LineState::kShort: return srv::LineState::kShort;
-    case ctl::LineState::kPacked: return srv::LineState::kPacked;
-  }
-  return srv::LineState::kQueued;
-}
-
 srv::RobotState to_service(ctl::RobotState s) {
   switch (s) {
     case ctl::RobotState::kParked: return srv::RobotState::kIdle;
@@ -559,7 +535,7 @@ srv::OrderView LiveSite::order_view(const store::StoredOrder& stored) const {
     if (live) {
       line.id = *live;
       if (auto l = c.line(*live)) {
-        line.state = to_service(l->state);
+        line.state = l->state;
         line.picked_quantity = l->picked_quantity;
       }
     }
@@ -578,7 +554,7 @@ srv::ServiceResult<srv::OrderView> LiveSite::order(OrderId id) {
     view.external_id = live->external_id;
     view.priority = live->priority;
     if (live->due > Millis{0}) view.due = Millis{clock_.epoch_ms(live->due)};
-    view.state = to_service(live->state);
+    view.state = live->state;
     view.robot = live->robot;
     view.received_at = Millis{clock_.epoch_ms(live->received_at)};
     if (live->packed_at) view.packed_at = Millis{clock_.epoch_ms(*live->packed_at)};
@@ -588,7 +564,7 @@ srv::ServiceResult<srv::OrderView> LiveSite::order(OrderId id) {
       line.sku = l.sku;
       line.quantity = l.quantity;
       line.function = l.function;
-      line.state = to_service(l.state);
+      line.state = l.state;
       line.picked_quantity = l.picked_quantity;
     }
     lock.unlock();
@@ -639,7 +615,7 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
   if (!view) return view;
   if (view->state != srv::OrderState::kCancelled)
     return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
-                                id.value, view->external_id, srv::to_string(view->state)));
+                                id.value, view->external_id, to_string(view->state)));
   return view;
 }
 
@@ -837,7 +813,7 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::confirm_pick(const srv::PickConfi
   receipt.line = pick.line;
   receipt.line_state = srv::LineState::kPicked;
   receipt.order = line.order;
-  if (auto o = world_->controller().order(line.order)) receipt.order_state = to_service(o->state);
+  if (auto o = world_->controller().order(line.order)) receipt.order_state = o->state;
   if (auto left = task_of(pick.picker)) receipt.lines_left_at_stop = static_cast<int>(left->lines.size());
   wake_.notify_all();
   return receipt;
@@ -891,7 +867,7 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
   receipt.line = report.line;
   receipt.line_state = srv::LineState::kShort;
   receipt.order = line.order;
-  if (auto o = world_->controller().order(line.order)) receipt.order_state = to_service(o->state);
+  if (auto o = world_->controller().order(line.order)) receipt.order_state = o->state;
   if (auto left = task_of(report.picker)) receipt.lines_left_at_stop = static_cast<int>(left->lines.size());
   wake_.notify_all();
   return receipt;

@@ -18,6 +18,6 @@ add_custom_command(
 fleetpick_module(NAME server
   SOURCES site_service.cpp event_hub.cpp json_io.cpp problem.cpp auth.cpp log.cpp decisions.cpp
           metrics.cpp http_server.cpp ${openapi_cpp}
-  DEPS fleetpick::config fleetpick::orders fleetpick::dwell fleetpick::core
+  DEPS fleetpick::controller fleetpick::config fleetpick::orders fleetpick::dwell fleetpick::core
        PkgConfig::CPPHTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt OpenSSL::Crypto
        Threads::Threads)

@@ -38,42 +38,6 @@ std::string_view to_string(Role role) {
   return "viewer";
 }
 
-std::string_view to_string(OrderState state) {
-  switch (state) {
-    case OrderState::kQueued:
-      return "queued";
-    case OrderState::kAssigned:
-      return "assigned";
-    case OrderState::kPicking:
-      return "picking";
-    case OrderState::kPicked:
-      return "picked";
-    case OrderState::kPacked:
-      return "packed";
-    case OrderState::kCancelled:
-      return "cancelled";
-  }
-  return "queued";
-}
-
-std::string_view to_string(LineState state) {
-  switch (state) {
-    case LineState::kQueued:
-      return "queued";
-    case LineState::kAssigned:
-      return "assigned";
-    case LineState::kPicking:
-      return "picking";
-    case LineState::kPicked:
-      return "picked";
-    case LineState::kShort:
-      return "short";
-    case LineState::kPacked:
-      return "packed";
-  }
-  return "queued";
-}
-
 std::string_view to_string(RobotState state) {
   switch (state) {
     case RobotState::kIdle:

@@ -36,6 +36,7 @@
 #include <variant>
 #include <vector>
 
+#include "fleetpick/controller/views.h"
 #include "fleetpick/core/ids.h"
 #include "fleetpick/core/time.h"
 #include "fleetpick/dwell/policy.h"
@@ -165,12 +166,12 @@ struct SubmitReply {
   std::vector<SubmittedOrder> orders;  // in request order
 };
 
-enum class OrderState { kQueued, kAssigned, kPicking, kPicked, kPacked, kCancelled };
-// A line's state; an order's cancellation does not change its lines. A short
-// line stays short after packing; picked lines become packed.
-enum class LineState { kQueued, kAssigned, kPicking, kPicked, kShort, kPacked };
-std::string_view to_string(OrderState state);
-std::string_view to_string(LineState state);
+// The controller's state machines (controller/views.h), with its names
+// (to_string found by argument-dependent lookup). A line's state; an order's
+// cancellation does not change its lines. A short line stays short after
+// packing; picked lines become packed.
+using OrderState = controller::OrderState;
+using LineState = controller::LineState;
 
 struct OrderLineView {
   LineId id;
