@@ -21,8 +21,8 @@
 #include <filesystem>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -85,9 +85,10 @@ int main(int argc, char** argv) {
   // The ready line names the port.
   std::string text;
   char buf[256];
-  std::smatch m;
-  const std::regex ready("listening on http://127\\.0\\.0\\.1:(\\d+)");
-  while (!std::regex_search(text, m, ready)) {
+  // Hand-parsed: GCC 12's std::regex trips -Wmaybe-uninitialized under ASan.
+  constexpr std::string_view kReady = "listening on http://127.0.0.1:";
+  while (text.find(kReady) == std::string::npos ||
+         text.find('\n', text.find(kReady)) == std::string::npos) {
     const ssize_t n = read(out[0], buf, sizeof buf);
     if (n <= 0) {
       std::fprintf(stderr, "serve exited before it was ready\n");
@@ -95,7 +96,7 @@ int main(int argc, char** argv) {
     }
     text.append(buf, static_cast<size_t>(n));
   }
-  const int port = std::stoi(m[1]);
+  const int port = std::stoi(text.substr(text.find(kReady) + kReady.size()));
   const httplib::Headers auth{{"Authorization", "Bearer " + kToken}};
 
   // 1. Durable intake, closed loop.

@@ -27,8 +27,8 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <regex>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -37,6 +37,24 @@
 extern char** environ;
 
 namespace fleetpick::server::testing {
+
+// The port of the first complete "listening on http://127.0.0.1:PORT" line
+// in `out`. Hand-parsed: GCC 12's std::regex trips -Wmaybe-uninitialized
+// under the ASan preset.
+inline std::optional<int> listening_port(std::string_view out) {
+  constexpr std::string_view kPrefix = "listening on http://127.0.0.1:";
+  const size_t at = out.find(kPrefix);
+  if (at == std::string_view::npos) return std::nullopt;
+  size_t end = at + kPrefix.size();
+  int port = 0;
+  const size_t digits_from = end;
+  while (end < out.size() && out[end] >= '0' && out[end] <= '9' && end - digits_from < 6)
+    port = port * 10 + (out[end++] - '0');
+  if (end == digits_from || end >= out.size()) return std::nullopt;
+  if (out[end] == '\r') ++end;
+  if (end >= out.size() || out[end] != '\n') return std::nullopt;
+  return port;
+}
 
 class ServeProcess {
  public:
@@ -94,14 +112,14 @@ class ServeProcess {
 
     // Ready when stdout has the line; failed when stdout ends first (the
     // process exited) or at the deadline.
-    static const std::regex kReady(R"(listening on http://127\.0\.0\.1:(\d+)\r?\n)");
     std::unique_lock lock(p->mu_);
-    std::smatch m;
+    std::optional<int> port;
     const bool ready = p->cv_.wait_for(lock, options.ready_timeout, [&] {
-      return std::regex_search(p->out_, m, kReady) || p->out_eof_;
+      port = listening_port(p->out_);
+      return port.has_value() || p->out_eof_;
     });
-    if (ready && std::regex_search(p->out_, m, kReady)) {
-      p->port_ = std::stoi(m[1].str());
+    if (port) {
+      p->port_ = *port;
       return p;
     }
     const std::string why =

@@ -10,6 +10,17 @@
 namespace fleetpick::server::testing {
 namespace {
 
+TEST(ListeningPort, NeedsTheWholeLine) {
+  EXPECT_EQ(listening_port("fleetpick: listening on http://127.0.0.1:8080\n"), 8080);
+  EXPECT_EQ(listening_port("x\nlistening on http://127.0.0.1:41235\r\nmore"), 41235);
+  // A line still being written is not ready yet: the port may be cut short.
+  EXPECT_EQ(listening_port("listening on http://127.0.0.1:412"), std::nullopt);
+  EXPECT_EQ(listening_port("listening on http://127.0.0.1:\n"), std::nullopt);
+  EXPECT_EQ(listening_port("listening on http://127.0.0.1:80x\n"), std::nullopt);
+  EXPECT_EQ(listening_port("listening on http://0.0.0.0:8080\n"), std::nullopt);
+  EXPECT_EQ(listening_port(""), std::nullopt);
+}
+
 TEST(ServeProcess, StartsServesAndStopsCleanly) {
   ServeProcess::Options options;
   options.env["FLEETPICK_TOKENS"] = "viewer:harness-viewer-token-1";
