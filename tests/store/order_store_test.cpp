@@ -104,6 +104,35 @@ TEST_F(OrderStoreTest, ResubmissionWithTheSameKeyReturnsTheFirstResultAndCreates
   EXPECT_EQ(next->orders[0].id, OrderId{2});
 }
 
+TEST_F(OrderStoreTest, AReleaseTimeIsKeptAndIsPartOfTheSubmission) {
+  NewOrder held = make_order("HELD");
+  held.release_at = Millis{1'700'000'900'000};
+  {
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->submit(make_submission("k", {held, make_order("NOW")})).ok());
+  }
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  auto unfinished = store->load_unfinished();
+  ASSERT_TRUE(unfinished.ok()) << unfinished.error().message;
+  ASSERT_EQ(unfinished->size(), 2u);
+  EXPECT_EQ((*unfinished)[0].release_at, Millis{1'700'000'900'000});
+  EXPECT_FALSE((*unfinished)[1].release_at.has_value());
+  // The same body again is a replay; another release time is another body.
+  auto again = store->submit(make_submission("k", {held, make_order("NOW")}));
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  EXPECT_TRUE(again->replayed);
+  held.release_at = Millis{1'700'000'900'001};
+  auto changed = store->submit(make_submission("k", {held, make_order("NOW")}));
+  ASSERT_FALSE(changed.ok());
+  EXPECT_EQ(changed.error().code, StoreErrc::kConflict);
+  held.release_at = Millis{-1};
+  auto negative = store->submit(make_submission("k2", {held}));
+  ASSERT_FALSE(negative.ok());
+  EXPECT_THAT(negative.error().message, HasSubstr("orders[0].release_at"));
+}
+
 TEST_F(OrderStoreTest, TheSameKeyWithDifferentOrdersIsAConflict) {
   auto store = open_store();
   ASSERT_TRUE(store);

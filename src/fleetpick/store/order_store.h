@@ -111,6 +111,9 @@ struct NewOrder {
   std::string external_id;       // the WMS's order number; unique in the store
   int priority = 0;              // higher first
   std::optional<Millis> due;     // since the Unix epoch; none = no due time
+  // Not before (since the Unix epoch): the order is held, queued, until
+  // then; none = at once.
+  std::optional<Millis> release_at;
   std::vector<OrderLine> lines;  // at least one; sku non-empty, quantity > 0
 };
 
@@ -219,6 +222,7 @@ struct StoredOrder {
   std::string idempotency_key;
   int priority = 0;
   std::optional<Millis> due;
+  std::optional<Millis> release_at;  // NewOrder::release_at
   Millis received_at{0};
   OrderState state = OrderState::kQueued;
   std::optional<RobotId> robot;       // while assigned

@@ -56,6 +56,10 @@ CREATE TABLE audit_log (
 );
 CREATE INDEX orders_unfinished ON orders(id) WHERE state IN ('queued', 'assigned');
 )sql"},
+      {3, "release times: an order may be held until a given time",
+       R"sql(
+ALTER TABLE orders ADD COLUMN release_at INTEGER;
+)sql"},
   };
   return migrations;
 }

@@ -70,7 +70,7 @@ enum Stmt : size_t {
 #define FLEETPICK_ORDER_COLUMNS                                                                   \
   "SELECT o.id, o.external_id, s.idempotency_key, o.priority, o.due_at, o.received_at, o.state, " \
   "o.robot, o.assigned_at, o.finished_at, l.line_no, l.sku, l.quantity, l.function, l.state, "    \
-  "l.picked_quantity, l.picker, l.picked_at, l.short_at, l.short_reason "                         \
+  "l.picked_quantity, l.picker, l.picked_at, l.short_at, l.short_reason, o.release_at "                         \
   "FROM orders o JOIN submissions s ON s.id = o.submission_id "                                   \
   "LEFT JOIN order_lines l ON l.order_id = o.id "
 
@@ -87,7 +87,7 @@ constexpr const char* kSql[kStmtCount] = {
     "INSERT INTO submissions(idempotency_key, fingerprint, received_at, first_order_id, "
     "order_count) VALUES (?1, ?2, ?3, ?4, ?5)",
     "INSERT INTO orders(id, external_id, submission_id, priority, due_at, received_at, state, "
-    "updated_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'queued', ?6)",
+    "updated_at, release_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'queued', ?6, ?7)",
     "INSERT INTO order_lines(order_id, line_no, sku, quantity, function) VALUES (?1, ?2, ?3, ?4, "
     "?5)",
     "SELECT id, external_id FROM orders WHERE id BETWEEN ?1 AND ?2 ORDER BY id",
@@ -189,6 +189,12 @@ std::string fingerprint(const Submission& s) {
     } else {
       canonical += "-;";
     }
+    // Only when given: submissions from before release times keep their
+    // fingerprints.
+    if (o.release_at) {
+      canonical += "r";
+      number(o.release_at->count());
+    }
     number(static_cast<int64_t>(o.lines.size()));
     for (const auto& l : o.lines) {
       text(l.sku);
@@ -232,6 +238,11 @@ StoreStatus validate(const Submission& s, const SqliteOptions& o) {
       return invalid(
           fmt::format("orders[{}].due: expected a time at or after the Unix epoch, got {} ms", i,
                       order.due->count()));
+    }
+    if (order.release_at && order.release_at->count() < 0) {
+      return invalid(fmt::format(
+          "orders[{}].release_at: expected a time at or after the Unix epoch, got {} ms", i,
+          order.release_at->count()));
     }
     if (order.lines.empty()) {
       return invalid(fmt::format("orders[{}].lines: expected at least one line", i));
@@ -880,6 +891,8 @@ StoreResult<SubmitResult> SqliteOrderStore::apply(const SubmitJob& job) {
       insert->bind(4, static_cast<int64_t>(order.priority));
       insert->bind(5, order.due ? std::optional<int64_t>(order.due->count()) : std::nullopt);
       insert->bind(6, sub.received_at.count());
+      insert->bind(7, order.release_at ? std::optional<int64_t>(order.release_at->count())
+                                       : std::nullopt);
       const int rc = insert->step();
       if (rc == SQLITE_CONSTRAINT_UNIQUE) {
         insert->reset();
@@ -1185,6 +1198,7 @@ StoreResult<std::vector<StoredOrder>> SqliteOrderStore::read_orders(
       o.idempotency_key = q->text(2);
       o.priority = static_cast<int>(q->int64(3));
       if (auto due = q->optional_int64(4)) o.due = Millis{*due};
+      if (auto release = q->optional_int64(20)) o.release_at = Millis{*release};
       o.received_at = Millis{q->int64(5)};
       const std::string state = q->text(6);
       auto parsed = parse_order_state(state);
