@@ -21,5 +21,7 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code);
 void add_size_command(CLI::App& app, ExitCode& exit_code);
 void add_serve_command(CLI::App& app, ExitCode& exit_code);
 void add_replay_command(CLI::App& app, ExitCode& exit_code);
+void add_vda5050_command(CLI::App& app, ExitCode& exit_code);
+void add_agv_sim_command(CLI::App& app, ExitCode& exit_code);
 
 }  // namespace fleetpick::cli

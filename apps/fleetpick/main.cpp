@@ -87,6 +87,8 @@ int run_cli(int argc, char** argv) {
   fleetpick::cli::add_size_command(app, exit_code);
   fleetpick::cli::add_serve_command(app, exit_code);
   fleetpick::cli::add_replay_command(app, exit_code);
+  fleetpick::cli::add_vda5050_command(app, exit_code);
+  fleetpick::cli::add_agv_sim_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
