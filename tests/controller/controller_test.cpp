@@ -700,5 +700,174 @@ TEST(ControllerRefusals, AnEventThatDoesNotFitChangesNothing) {
   EXPECT_THAT(created.error().message, HasSubstr("totes_per_robot"));
 }
 
+// --------------------------------------------------------- out of service ----
+
+SiteId site_id(const std::string& sku) { return SiteId{static_cast<uint32_t>(site_of(sku))}; }
+
+TEST(ControllerOutOfService, ItsOpenLinesGoToAnotherRobotAndPickedLinesStayPicked) {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 1;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(2);
+  const SiteId a = site_id(skus[0]), b = site_id(skus[1]);
+  h.world.picker_site[0] = a.value;
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  EXPECT_EQ(only<QueueForInduction>(h.send(t0, OrderReceived{make_order(0, skus)})).robot,
+            RobotId{0});
+  // Another order of the same priority: the re-queued one stays ahead of it.
+  h.send(t0, OrderReceived{make_order(1, {skus[1]})});
+  EXPECT_EQ(only<DriveTo>(h.induct(t0, 0)).site, a);
+  Millis t = t0 + Millis{30'000};
+  h.send(t, RobotArrived{RobotId{0}, a});
+  h.send(t += Millis{5'000}, PickerArrived{PickerId{0}});
+  const LineId first = h.ctl.task(PickerId{0})->lines.at(0).line;
+  EXPECT_EQ(only<DriveTo>(h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, first})).site, b);
+
+  // On its way to b, robot 0 is gone.
+  const auto out = h.send(t += Millis{3'000}, RobotOutOfService{RobotId{0}});
+  EXPECT_EQ(only<RobotTakenOut>(out).robot, RobotId{0});
+  EXPECT_THAT(ids(only<RobotTakenOut>(out).requeued), ElementsAre(0u));
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kOutOfService);
+  EXPECT_THAT(h.ctl.robot(RobotId{0})->orders, IsEmpty());
+  const auto order = *h.ctl.order(OrderId{0});
+  EXPECT_EQ(order.state, OrderState::kQueued);
+  EXPECT_FALSE(order.robot.has_value());
+  EXPECT_EQ(order.lines[0].state, LineState::kPicked);
+  EXPECT_EQ(order.lines[1].state, LineState::kQueued);
+  EXPECT_EQ(h.ctl.counters().orders_requeued, 1u);
+  // Its reports are refused meanwhile, naming its state.
+  std::vector<Command> refused;
+  const Status late = h.try_send(t, RobotArrived{RobotId{0}, b}, refused);
+  ASSERT_FALSE(late.ok());
+  EXPECT_THAT(late.error().message, HasSubstr("out_of_service"));
+  EXPECT_THAT(refused, IsEmpty());
+
+  // Robot 1 takes order 0 (ahead of order 1) and drives to its open line only.
+  const auto load = h.send(t, RobotAtInduction{RobotId{1}});
+  EXPECT_THAT(loaded(h, load), ElementsAre(0u));
+  EXPECT_EQ(only<DriveTo>(h.send(t += Millis{15'000}, InductionDone{RobotId{1}})).site, b);
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{1}, b});
+  EXPECT_EQ(h.ctl.robot(RobotId{1})->picker, PickerId{0});
+  h.send(t += Millis{20'000}, PickerArrived{PickerId{0}});
+  const auto task = *h.ctl.task(PickerId{0});
+  ASSERT_EQ(task.lines.size(), 1u);
+  EXPECT_EQ(task.lines[0].sku, skus[1]);
+  const auto to_packing =
+      only<DriveTo>(h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, task.lines[0].line}));
+  EXPECT_EQ(to_packing.destination, Destination::kPacking);
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{1}, to_packing.site});
+  h.send(t += Millis{15'000}, RobotUnloaded{RobotId{1}});
+  const auto packed = *h.ctl.order(OrderId{0});
+  EXPECT_EQ(packed.state, OrderState::kPacked);
+  EXPECT_EQ(packed.lines[0].state, LineState::kPacked);
+  EXPECT_EQ(packed.lines[1].state, LineState::kPacked);
+
+  // Back in service with nothing on board: to induction.
+  const auto back = only<DriveTo>(h.send(t, RobotBackInService{RobotId{0}, b}));
+  EXPECT_EQ(back.destination, Destination::kInduction);
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kDrivingToInduction);
+}
+
+TEST(ControllerOutOfService, ThePickerWalkingToItIsSentElsewhere) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  const SiteId a = site_id(skus[0]);
+  h.world.picker_site[0] = site_id(skus[1]).value;
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  const Millis t = t0 + Millis{30'000};
+  EXPECT_EQ(only<SendPicker>(h.send(t, RobotArrived{RobotId{0}, a})).robot, RobotId{0});
+  const auto out = h.send(t + Millis{2'000}, RobotOutOfService{RobotId{0}});
+  // Its dwell timer goes, the order is re-queued, the picker stands by.
+  EXPECT_EQ(only<CancelTimer>(out).key.robot, RobotId{0});
+  EXPECT_THAT(ids(only<RobotTakenOut>(out).requeued), ElementsAre(0u));
+  EXPECT_EQ(only<StandBy>(out).picker, PickerId{0});
+  EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kFinishingWalk);
+  EXPECT_EQ(h.ctl.waiting_robots(), 0u);
+  // No robot in service is parked: nobody is called for the order.
+  EXPECT_THAT(all_of<QueueForInduction>(out), IsEmpty());
+  EXPECT_EQ(h.ctl.queued_orders(), 1u);
+  // A second report is refused.
+  std::vector<Command> refused;
+  EXPECT_FALSE(h.try_send(t + Millis{3'000}, RobotOutOfService{RobotId{0}}, refused).ok());
+}
+
+TEST(ControllerOutOfService, ARobotBeingPickedLeavesOnceItsStopIsServed) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  const SiteId a = site_id(skus[0]);
+  h.world.picker_site[0] = a.value;
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  Millis t = t0 + Millis{30'000};
+  h.send(t, RobotArrived{RobotId{0}, a});
+  h.send(t += Millis{1'000}, PickerArrived{PickerId{0}});
+  EXPECT_THAT(h.send(t += Millis{1'000}, RobotOutOfService{RobotId{0}}), IsEmpty());  // not yet
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kBeingPicked);
+  std::vector<Command> refused;
+  EXPECT_FALSE(h.try_send(t, RobotOutOfService{RobotId{0}}, refused).ok());
+  const LineId line = h.ctl.task(PickerId{0})->lines.at(0).line;
+  const auto out = h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, line});
+  // No DriveTo for it: it is out, with its other line re-queued.
+  EXPECT_THAT(all_of<DriveTo>(out), IsEmpty());
+  EXPECT_THAT(ids(only<RobotTakenOut>(out).requeued), ElementsAre(0u));
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kOutOfService);
+  EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kIdle);
+  const auto order = *h.ctl.order(OrderId{0});
+  EXPECT_EQ(order.lines[0].state, LineState::kPicked);
+  EXPECT_EQ(order.lines[1].state, LineState::kQueued);
+}
+
+TEST(ControllerOutOfService, FinishedOrdersStayOnItAndArePackedWhenItIsBack) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(1);
+  const SiteId a = site_id(skus[0]);
+  h.world.picker_site[0] = a.value;
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  Millis t = t0 + Millis{30'000};
+  h.send(t, RobotArrived{RobotId{0}, a});
+  h.send(t += Millis{1'000}, PickerArrived{PickerId{0}});
+  const LineId line = h.ctl.task(PickerId{0})->lines.at(0).line;
+  const auto to_packing =
+      only<DriveTo>(h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, line}));
+  EXPECT_EQ(to_packing.destination, Destination::kPacking);
+  // Out on the way to packing: nothing to re-queue, the goods are on board.
+  const auto out = h.send(t += Millis{5'000}, RobotOutOfService{RobotId{0}});
+  EXPECT_THAT(only<RobotTakenOut>(out).requeued, IsEmpty());
+  EXPECT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kPicked);
+  EXPECT_THAT(ids(h.ctl.robot(RobotId{0})->orders), ElementsAre(0u));
+  const auto back = only<DriveTo>(h.send(t += Millis{60'000}, RobotBackInService{RobotId{0}, {}}));
+  EXPECT_EQ(back.destination, Destination::kPacking);
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, back.site});
+  h.send(t += Millis{15'000}, RobotUnloaded{RobotId{0}});
+  EXPECT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kPacked);
+}
+
+TEST(ControllerOutOfService, AParkedRobotOutOfServiceIsGivenNoWorkUntilBack) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(1);
+  h.send(t0, RobotIdle{RobotId{0}});
+  EXPECT_THAT(only<RobotTakenOut>(h.send(t0, RobotOutOfService{RobotId{0}})).requeued, IsEmpty());
+  EXPECT_THAT(h.send(t0 + Millis{1'000}, OrderReceived{make_order(0, skus)}), IsEmpty());
+  std::vector<Command> refused;
+  EXPECT_FALSE(h.try_send(t0 + Millis{1'000}, RobotAtInduction{RobotId{0}}, refused).ok());
+  EXPECT_FALSE(h.try_send(t0 + Millis{1'000}, RobotBackInService{RobotId{1}, {}}, refused).ok());
+  const auto back = only<DriveTo>(h.send(t0 + Millis{2'000}, RobotBackInService{RobotId{0}, {}}));
+  EXPECT_EQ(back.destination, Destination::kInduction);
+  EXPECT_FALSE(h.try_send(t0 + Millis{2'000}, RobotBackInService{RobotId{0}, {}}, refused).ok());
+  EXPECT_EQ(only<QueueForInduction>(h.send(t0 + Millis{3'000}, RobotArrived{RobotId{0}, back.site}))
+                .robot,
+            RobotId{0});
+}
+
 }  // namespace
 }  // namespace fleetpick::controller

@@ -8,6 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <numeric>
 #include <random>
 #include <string>
 #include <vector>
@@ -274,7 +275,8 @@ TEST(World, EstimatedPickerKnowledgeAnswersFromTheEstimatesAndKeepsTheInvariants
   // The controller is answered from the estimates: a picking picker's
   // service remaining is the mean per line, not its drawn service.
   WorldOptions options;
-  auto exact_world = World::create(simtest::small_scenario(), *f.site, options);
+  const Scenario exact_scenario = simtest::small_scenario();  // outlives its world
+  auto exact_world = World::create(exact_scenario, *f.site, options);
   auto estimated_world = World::create(s, *f.site, options);
   ASSERT_TRUE(exact_world.ok() && estimated_world.ok());
   int differ = 0, picking = 0;
@@ -304,6 +306,101 @@ TEST(World, PickerEventsAreRefusedWhenPickersAreSimulated) {
   ASSERT_FALSE(st.ok());
   EXPECT_THAT(st.error().message, ::testing::HasSubstr("simulated pickers"));
   EXPECT_FALSE(world->submit(ctl::RobotIdle{RobotId{0}}).ok());
+}
+
+TEST(World, ExternalRobotsAreDrivenThroughTheSinkAndBookedFromTheirReports) {
+  Scenario s = simtest::small_scenario();
+  s.robots.count = 2;
+  s.pickers.count = 1;
+  s.order_server.totes_per_robot = 1;
+  const Fixture f = make(s);
+  ASSERT_TRUE(f.site);
+  {
+    // A simulated fleet takes no reports from outside.
+    auto simulated = make_world(f, {});
+    ASSERT_TRUE(simulated);
+    const Status st = simulated->submit(ctl::RobotAtInduction{RobotId{0}});
+    ASSERT_FALSE(st.ok());
+    EXPECT_THAT(st.error().message, ::testing::HasSubstr("simulated robots"));
+  }
+  WorldOptions options;
+  options.scenario_orders = false;
+  options.robots = RobotMode::kExternal;
+  options.horizon = Millis{3'600'000};
+  auto world = make_world(f, options);
+  ASSERT_TRUE(world);
+  std::vector<ctl::Command> sent;
+  world->set_robot_sink([&](Millis, const ctl::Command& c) { sent.push_back(c); });
+  const Point2 reported{1.5, 2.5};
+  world->set_robot_locator([&](RobotId robot, Millis) -> std::optional<Point2> {
+    if (robot.value == 1) return reported;
+    return std::nullopt;
+  });
+  EXPECT_EQ(world->robot_position(RobotId{1}, world->now()).x, reported.x);
+  ASSERT_TRUE(world->submit(ctl::OrderReceived{live_order(*f.site, 0, 5, 3)}).ok());
+  // The fleet by hand: every command answered a fixed time later.
+  size_t handled = 0;
+  while (handled < sent.size() || world->next_event_time()) {
+    if (handled == sent.size()) {
+      ASSERT_TRUE(world->advance_to(*world->next_event_time()).ok());
+      continue;
+    }
+    const ctl::Command c = sent[handled++];
+    const Millis t = world->now();
+    Status st;
+    if (const auto* q = std::get_if<ctl::QueueForInduction>(&c)) {
+      st = world->submit(ctl::RobotAtInduction{q->robot});
+    } else if (const auto* load = std::get_if<ctl::LoadOrderSet>(&c)) {
+      ASSERT_TRUE(world->advance_to(t + Millis{5'000}).ok());
+      st = world->submit(ctl::InductionDone{load->robot});
+    } else if (const auto* drive = std::get_if<ctl::DriveTo>(&c)) {
+      ASSERT_TRUE(world->advance_to(t + Millis{20'000}).ok());
+      st = world->submit(ctl::RobotArrived{drive->robot, drive->site});
+      if (st.ok() && drive->destination == ctl::Destination::kPacking) {
+        ASSERT_TRUE(world->advance_to(t + Millis{25'000}).ok());
+        st = world->submit(ctl::RobotUnloaded{drive->robot});
+      }
+    }
+    ASSERT_TRUE(st.ok()) << st.error().message;
+    ASSERT_LT(handled, 200u);
+  }
+  // A report that does not fit is the controller's refusal.
+  EXPECT_FALSE(world->submit(ctl::InductionDone{RobotId{0}}).ok());
+  EXPECT_FALSE(world->submit(ctl::RobotArrived{RobotId{9}, SiteId{0}}).ok());
+  EXPECT_EQ(world->controller().order(OrderId{0})->state, ctl::OrderState::kPacked);
+  // Robot 0 went out, home, and parked.
+  EXPECT_TRUE(std::holds_alternative<ctl::Park>(sent.back()));
+  auto books = world->finish();
+  ASSERT_TRUE(books.ok()) << books.error().message;
+  EXPECT_EQ(books->lines_picked, 3);
+  ASSERT_FALSE(books->visits.empty());
+  for (const VisitRecord& v : books->visits) EXPECT_TRUE(v.served);
+  EXPECT_TRUE(books->orders.at(0).packed);
+  EXPECT_GT(books->robot_distance_m, 0);
+  const int64_t robot_ms =
+      std::accumulate(books->robot_state_ms.begin(), books->robot_state_ms.end(), int64_t{0});
+  EXPECT_EQ(robot_ms, 2 * books->horizon.count());  // every robot's time is booked
+  const Status invariants = check_invariants(*books);
+  EXPECT_TRUE(invariants.ok()) << invariants.error().message;
+}
+
+TEST(World, TimesOneDecisionPerControllerCallOnlyWhenAsked) {
+  const Fixture f = make(simtest::small_scenario());
+  for (const bool timed : {false, true}) {
+    WorldOptions options;
+    options.time_decisions = timed;
+    auto world = make_world(f, options);
+    ASSERT_NE(world, nullptr);
+    // create() already brought the fleet on shift, unobserved.
+    const size_t at_create = world->decision_nanos().size();
+    EXPECT_EQ(at_create > 0, timed);
+    size_t events = 0;
+    world->set_observer(
+        [&](Millis, const ctl::Event* e, const ctl::Command*) { events += e != nullptr; });
+    ASSERT_TRUE(world->advance_to(Millis{30 * 60 * 1000}).ok());
+    ASSERT_GT(events, 100u);
+    EXPECT_EQ(world->decision_nanos().size() - at_create, timed ? events : 0u);
+  }
 }
 
 }  // namespace

@@ -19,10 +19,11 @@ namespace {
 constexpr uint32_t kMaxId = 1u << 26;
 
 constexpr const char* kEventNames[] = {
-    "order_received",     "backlog_received",  "order_cancelled", "order_changed",  "robot_idle",
-    "robot_at_induction", "induction_done",    "robot_arrived",   "robot_unloaded", "robot_left",
-    "picker_logged_in",   "picker_logged_out", "picker_seen",     "picker_arrived", "stop_served",
-    "line_confirmed",     "line_short",        "timer_fired"};
+    "order_received", "backlog_received",   "order_cancelled",      "order_changed",
+    "robot_idle",     "robot_at_induction", "induction_done",       "robot_arrived",
+    "robot_unloaded", "robot_left",         "picker_logged_in",     "picker_logged_out",
+    "picker_seen",    "picker_arrived",     "stop_served",          "line_confirmed",
+    "line_short",     "timer_fired",        "robot_out_of_service", "robot_back_in_service"};
 static_assert(std::size(kEventNames) == std::variant_size_v<Event>);
 
 template <typename E, typename Variant>
@@ -101,6 +102,8 @@ std::string_view to_string(RobotState state) {
       return "at_packing";
     case RobotState::kDrivingToInduction:
       return "driving_to_induction";
+    case RobotState::kOutOfService:
+      return "out_of_service";
   }
   return "?";
 }
@@ -198,6 +201,12 @@ Status Controller::handle(Millis now, const E& event, std::vector<Command>& out)
   return st;
 }
 
+Status Controller::set_policy(const DwellPolicyDef& policy) {
+  if (auto st = validate(policy); !st) return Error{"policy." + st.error().message};
+  config_.policy = policy;
+  return {};
+}
+
 Status Controller::handle(Millis now, const Event& event, std::vector<Command>& out) {
   return std::visit([&](const auto& e) { return handle(now, e, out); }, event);
 }
@@ -223,8 +232,10 @@ FLEETPICK_HANDLE(StopServed)
 FLEETPICK_HANDLE(LineConfirmed)
 FLEETPICK_HANDLE(LineShort)
 FLEETPICK_HANDLE(TimerFired)
+FLEETPICK_HANDLE(RobotOutOfService)
+FLEETPICK_HANDLE(RobotBackInService)
 #undef FLEETPICK_HANDLE
-static_assert(std::variant_size_v<Event> == 18, "instantiate handle() for every event type");
+static_assert(std::variant_size_v<Event> == 20, "instantiate handle() for every event type");
 
 Error Controller::unknown_robot(RobotId id, const char* event) {
   return Error{fmt::format("{}: robot {} is unknown (expected a robot reported by robot_idle)",
@@ -438,8 +449,10 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
     rec.state = OrderState::kAssigned;
     rec.robot = static_cast<int32_t>(r);
     rec.assigned_at = now_;
+    // Only open lines: an order re-queued from a robot out of service keeps
+    // its picked and short lines.
     for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l)
-      lines_[l].state = LineState::kAssigned;
+      if (lines_[l].state == LineState::kQueued) lines_[l].state = LineState::kAssigned;
   }
   robot.state = RobotState::kInducting;
   ++counters_.order_sets;
@@ -456,6 +469,7 @@ void Controller::build_stops(RobotRec& robot) {
   for (uint32_t o : robot.orders) {
     const OrderRec& rec = orders_[o];
     for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l) {
+      if (lines_[l].state != LineState::kAssigned) continue;  // picked before a re-queue
       const uint32_t site = lines_[l].site;
       auto it =
           std::find_if(stops.begin(), stops.end(), [&](const Stop& st) { return st.site == site; });
@@ -809,6 +823,104 @@ void Controller::leave_unserved(uint32_t r, const std::vector<size_t>& new_seque
   }
 }
 
+// -------------------------------------------------------- out of service ----
+
+Status Controller::on(const RobotOutOfService& e, std::vector<Command>& out) {
+  if (!known(e.robot)) return unknown_robot(e.robot, "robot_out_of_service");
+  const uint32_t r = e.robot.value;
+  RobotRec& robot = robots_[r];
+  if (robot.state == RobotState::kOutOfService || robot.out_pending)
+    return Error{fmt::format("robot_out_of_service: robot {} is {}: expected a robot in service", r,
+                             robot.out_pending ? "already leaving service once its stop is served"
+                                               : "already out of service")};
+  if (robot.state == RobotState::kBeingPicked) {
+    // The picker is at its totes: the stop is finished first.
+    robot.out_pending = true;
+    return {};
+  }
+  take_out(r, out);
+  return {};
+}
+
+void Controller::take_out(uint32_t r, std::vector<Command>& out) {
+  RobotRec& robot = robots_[r];
+  switch (robot.state) {
+    case RobotState::kParked:
+      idle_robots_.erase(std::find(idle_robots_.begin(), idle_robots_.end(), r));
+      break;
+    case RobotState::kQueuedForInduction:
+      --induction_queued_;
+      break;
+    case RobotState::kDwelling:
+      cancel_timers(r, out);
+      remove_waiting(r);
+      break;
+    default:
+      break;
+  }
+  const int32_t walker = robot.claimed_by;
+  robot.claimed_by = -1;
+  robot.out_pending = false;
+  robot.visible_to_all = false;
+  robot.stops.clear();
+  // Orders with open lines go back to the queue under their old key (received
+  // time), so ahead of every order of their priority received since.
+  RobotTakenOut notice{RobotId{r}, {}};
+  std::vector<uint32_t> kept;
+  for (uint32_t o : robot.orders) {
+    OrderRec& rec = orders_[o];
+    if (rec.lines_open == 0) {
+      kept.push_back(o);
+      continue;
+    }
+    for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l)
+      if (lines_[l].state == LineState::kAssigned || lines_[l].state == LineState::kPicking)
+        lines_[l].state = LineState::kQueued;
+    rec.state = OrderState::kQueued;
+    rec.robot = -1;
+    rec.assigned_at.reset();
+    pending_.insert({-rec.priority, rec.received.count(), o});
+    notice.requeued.push_back(OrderId{o});
+  }
+  robot.orders = std::move(kept);
+  robot.state = RobotState::kOutOfService;
+  ++counters_.robots_out_of_service;
+  counters_.orders_requeued += notice.requeued.size();
+  out.emplace_back(std::move(notice));
+  if (walker >= 0) {
+    // The picker walking to it is redirected, as after a skip.
+    pickers_[static_cast<size_t>(walker)].robot = -1;
+    picker_free(static_cast<uint32_t>(walker), out);
+  }
+  wake_idle_robots(out);
+}
+
+Status Controller::on(const RobotBackInService& e, std::vector<Command>& out) {
+  if (!known(e.robot)) return unknown_robot(e.robot, "robot_back_in_service");
+  const uint32_t r = e.robot.value;
+  RobotRec& robot = robots_[r];
+  if (robot.out_pending) {
+    // Back before its stop was served: it never left service.
+    robot.out_pending = false;
+    return {};
+  }
+  if (robot.state != RobotState::kOutOfService)
+    return Error{fmt::format("robot_back_in_service: robot {} is {}: expected out_of_service", r,
+                             to_string(robot.state))};
+  if (e.site && e.site->value >= site_->site_count())
+    return Error{fmt::format("robot_back_in_service: robot {}: site {}: expected a site below {}",
+                             r, e.site->value, site_->site_count())};
+  if (e.site) robot.site = e.site->value;
+  if (!robot.orders.empty()) {
+    proceed(r, out);  // no stops: to packing, with the finished orders it carries
+  } else {
+    robot.state = RobotState::kDrivingToInduction;
+    robot.site = static_cast<uint32_t>(site_->induction_site());
+    out.emplace_back(DriveTo{e.robot, SiteId{robot.site}, Destination::kInduction});
+  }
+  return {};
+}
+
 // ---------------------------------------------------------------- pickers ----
 
 int Controller::zone_of(uint32_t site) const {
@@ -1087,7 +1199,11 @@ void Controller::complete_stop(uint32_t p, std::vector<Command>& out) {
   RobotRec& robot = robots_[r];
   robot.claimed_by = -1;
   robot.stops.erase(robot.stops.begin());
-  proceed(r, out);
+  if (robot.out_pending) {
+    take_out(r, out);
+  } else {
+    proceed(r, out);
+  }
   picker.state = PickerState::kIdle;
   picker.robot = -1;
   picker_free(p, out);

@@ -21,6 +21,9 @@
 //   - picker dispatch: a robot arriving at a stop gets the nearest eligible
 //     idle picker; a picker becoming free goes to the nearest (or the
 //     longest-waiting) eligible waiting robot. Eligible: config.awareness.
+//   - robots out of service (RobotOutOfService): their unfinished orders go
+//     back to the queue with their picked and short lines kept, and they get
+//     no work until RobotBackInService.
 //
 // It reads no clock and does no I/O. Time comes only from the `now` each
 // event is handled at (which must not go back); where robots and pickers are
@@ -77,6 +80,8 @@ struct ControllerCounters {
   uint64_t skips = 0;
   uint64_t dispatches = 0;
   uint64_t order_sets = 0;
+  uint64_t robots_out_of_service = 0;  // RobotOutOfService taken effect
+  uint64_t orders_requeued = 0;        // sent back to the queue by them
 };
 
 class Controller {
@@ -118,6 +123,12 @@ class Controller {
   size_t waiting_robots() const { return waiting_.size(); }
   const ControllerCounters& counters() const { return counters_; }
   const ControllerConfig& config() const { return config_; }
+  // Replaces the dwell policy while the site runs (the supervisor's change,
+  // PATCH /v1/settings/dwell): every later policy decision uses it; a timer
+  // already set fires when it was set for, and is then decided by the new
+  // policy. An Error naming the field ("policy.max_dwell: ...") if
+  // validate(policy) fails; then nothing has changed.
+  Status set_policy(const DwellPolicyDef& policy);
   const ZoneMap& zones() const { return zones_; }
   // The last `now` handled.
   Millis now() const { return now_; }
@@ -160,6 +171,7 @@ class Controller {
     int32_t claimed_by = -1;                            // the picker walking to it or picking at it
     bool visible_to_all = false;                        // the visibility fallback was reached
     bool waiting = false;                               // dwelling, in waiting_
+    bool out_pending = false;  // taken out of service once its stop is served
   };
   struct PickerRec {
     bool known = false;
@@ -190,6 +202,8 @@ class Controller {
   Status on(const LineConfirmed& e, std::vector<Command>& out);
   Status on(const LineShort& e, std::vector<Command>& out);
   Status on(const TimerFired& e, std::vector<Command>& out);
+  Status on(const RobotOutOfService& e, std::vector<Command>& out);
+  Status on(const RobotBackInService& e, std::vector<Command>& out);
 
   // Orders
   // Appends the slotting index of each line's SKU to `skus`, or returns an
@@ -214,6 +228,9 @@ class Controller {
   void leave_unserved(uint32_t r, const std::vector<size_t>& new_sequence, bool tell,
                       std::vector<Command>& out);
   void cancel_timers(uint32_t r, std::vector<Command>& out);
+  // RobotOutOfService takes effect: its unfinished orders go back to the
+  // queue, a picker walking to it goes elsewhere.
+  void take_out(uint32_t r, std::vector<Command>& out);
   // What the adaptive dwell limit may know of the site's load (nullopt when
   // the limit is fixed).
   std::optional<SiteLoad> site_load(uint32_t r) const;

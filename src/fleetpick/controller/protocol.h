@@ -139,11 +139,33 @@ struct LineShort {
 struct TimerFired {
   TimerKey key;
 };
+// A robot can no longer work (its connection is lost, a fatal error, an
+// operator took it off the floor). Every order on it that still has open
+// lines goes back to the queue, ahead of orders received after it (its
+// picked and short lines stay so; only the open ones are picked by the next
+// robot), announced by RobotTakenOut; a picker walking to it is sent
+// elsewhere; it is given no work until RobotBackInService. Orders whose
+// lines are all picked or short stay on it (the goods are in its totes):
+// they are packed when it is back and unloads. A robot being picked is taken
+// out once that stop is served (the picker finishes the totes in front of
+// them). Refused for a robot already out (or about to be).
+struct RobotOutOfService {
+  RobotId robot;
+};
+// It works again, standing at `site` (nullopt: where it was last known to
+// be): it drives to packing if it still carries orders, else to induction.
+// Refused unless it is out of service (a robot still being picked when it
+// was taken out simply stays in service).
+struct RobotBackInService {
+  RobotId robot;
+  std::optional<SiteId> site;
+};
 
-using Event = std::variant<OrderReceived, BacklogReceived, OrderCancelled, OrderChanged, RobotIdle,
-                           RobotAtInduction, InductionDone, RobotArrived, RobotUnloaded, RobotLeft,
-                           PickerLoggedIn, PickerLoggedOut, PickerSeen, PickerArrived, StopServed,
-                           LineConfirmed, LineShort, TimerFired>;
+using Event =
+    std::variant<OrderReceived, BacklogReceived, OrderCancelled, OrderChanged, RobotIdle,
+                 RobotAtInduction, InductionDone, RobotArrived, RobotUnloaded, RobotLeft,
+                 PickerLoggedIn, PickerLoggedOut, PickerSeen, PickerArrived, StopServed,
+                 LineConfirmed, LineShort, TimerFired, RobotOutOfService, RobotBackInService>;
 
 template <typename T, typename Variant>
 struct IsAlternativeOf : std::false_type {};
@@ -237,7 +259,18 @@ struct PolicyAsked {
   PolicyDecision decision;
 };
 
-using Command = std::variant<DriveTo, LeaveStop, QueueForInduction, Park, LoadOrderSet, SendPicker,
-                             StandBy, StartPicking, SetTimer, CancelTimer, PolicyAsked>;
+// A notice, for the books and the order store; nothing for a robot to do:
+// RobotOutOfService took effect for `robot` (at once, or once the stop it
+// was being picked at was served). `requeued`: the orders of its order set
+// that went back to the queue, in order-set order (it carries them no
+// longer); the others, all picked, stay on it.
+struct RobotTakenOut {
+  RobotId robot;
+  std::vector<OrderId> requeued;
+};
+
+using Command =
+    std::variant<DriveTo, LeaveStop, QueueForInduction, Park, LoadOrderSet, SendPicker, StandBy,
+                 StartPicking, SetTimer, CancelTimer, PolicyAsked, RobotTakenOut>;
 
 }  // namespace fleetpick::controller

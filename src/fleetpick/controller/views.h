@@ -8,7 +8,10 @@
 //          (a short line stays short)
 //   robot  parked -> queued_for_induction -> inducting -> driving_to_stop ->
 //          dwelling -> being_picked -> driving_to_stop ... -> driving_to_packing
-//          -> at_packing -> driving_to_induction -> queued_for_induction | parked
+//          -> at_packing -> driving_to_induction -> queued_for_induction | parked;
+//          any state -> out_of_service (being_picked: once served) ->
+//          driving_to_packing (still carrying finished orders) |
+//          driving_to_induction
 //   picker logged_out -> idle -> walking -> picking -> idle; walking ->
 //          finishing_walk (its robot left; no other robot for it) -> idle
 #pragma once
@@ -38,6 +41,7 @@ enum class RobotState : uint8_t {
   kDrivingToPacking,
   kAtPacking,
   kDrivingToInduction,
+  kOutOfService,  // RobotOutOfService: no work until RobotBackInService
 };
 enum class PickerState : uint8_t { kLoggedOut, kIdle, kWalking, kPicking, kFinishingWalk };
 

@@ -33,6 +33,7 @@ srv::RobotState to_service(ctl::RobotState s) {
     case ctl::RobotState::kDwelling: return srv::RobotState::kWaiting;
     case ctl::RobotState::kBeingPicked: return srv::RobotState::kPicking;
     case ctl::RobotState::kAtPacking: return srv::RobotState::kPacking;
+    case ctl::RobotState::kOutOfService: return srv::RobotState::kOffline;
   }
   return srv::RobotState::kIdle;
 }
@@ -85,12 +86,17 @@ Result<std::unique_ptr<LiveSite>> LiveSite::create(const sim::Scenario& scenario
   if (!clock) return clock.error();
   if (options.snapshot_interval < Millis{50})
     return Error{"snapshot interval: expected at least 50 ms"};
-  std::unique_ptr<LiveSite> live(
-      new LiveSite(scenario, site, std::move(store), options, *clock, logger));
+  if (options.adapter && options.adapter->robot_count() != scenario.robots.count)
+    return Error{fmt::format(
+        "robots.count: the scenario has {} robots, the {} fleet {}: expected the same number",
+        scenario.robots.count, options.adapter->name(), options.adapter->robot_count())};
   sim::WorldOptions world_options;
   world_options.pickers = options.pickers;
+  world_options.robots = options.adapter ? sim::RobotMode::kExternal : sim::RobotMode::kSimulated;
   world_options.scenario_orders = false;
   world_options.horizon = options.duration.value_or(kEndless);
+  std::unique_ptr<LiveSite> live(
+      new LiveSite(scenario, site, std::move(store), std::move(options), *clock, logger));
   auto world = sim::World::create(scenario, site, world_options);
   if (!world) return world.error();
   live->world_ = std::move(world).value();
@@ -99,6 +105,23 @@ Result<std::unique_ptr<LiveSite>> LiveSite::create(const sim::Scenario& scenario
       [self](Millis at, const ctl::Event* event, const ctl::Command* command) {
         self->observe(at, event, command);
       });
+  if (RobotAdapter* adapter = live->options_.adapter.get()) {
+    // Commands go out under mu_ (every world call holds it); wake the site's
+    // thread so that it sees the adapter's new next_report_time().
+    live->world_->set_robot_sink([self, adapter](Millis at, const ctl::Command& command) {
+      adapter->apply(at, command);
+      self->wake_.notify_all();
+    });
+    live->world_->set_robot_locator([adapter](RobotId robot, Millis now) -> std::optional<Point2> {
+      return adapter->robot_position(robot, now);
+    });
+    adapter->set_notify([self] {
+      // Taking mu_ orders this after the site thread's wait began (or before
+      // its next poll), so no wake-up is lost.
+      { std::lock_guard lock(self->mu_); }
+      self->wake_.notify_all();
+    });
+  }
   return live;
 }
 
@@ -108,10 +131,10 @@ LiveSite::LiveSite(const sim::Scenario& scenario, const SiteModel& site,
     : scenario_(scenario),
       site_(site),
       store_(std::move(store)),
-      options_(options),
+      options_(std::move(options)),
       clock_(clock),
       logger_(logger),
-      hub_(options.hub),
+      hub_(options_.hub),
       recorder_(logger, hub_) {
   const int width_r = scenario.robots.count >= 100 ? 3 : 2;
   for (int r = 0; r < scenario.robots.count; ++r)
@@ -121,6 +144,7 @@ LiveSite::LiveSite(const sim::Scenario& scenario, const SiteModel& site,
     picker_labels_.push_back(fmt::format("P{:0{}}", p + 1, width_p));
   people_logged_in_.assign(static_cast<size_t>(scenario.pickers.count), false);
   people_zone_.assign(static_cast<size_t>(scenario.pickers.count), std::nullopt);
+  robot_paused_.assign(static_cast<size_t>(scenario.robots.count), false);
   // The bay people read at a fiducial: that of the first bin there.
   site_bay_number_.assign(site.site_count(), 0);
   const Warehouse& w = site.warehouse();
@@ -130,7 +154,15 @@ LiveSite::LiveSite(const sim::Scenario& scenario, const SiteModel& site,
   }
 }
 
-LiveSite::~LiveSite() { stop(); }
+LiveSite::~LiveSite() {
+  stop();
+  if (options_.adapter) {
+    // Before mu_ and wake_ go: the adapter's own threads (joined by its
+    // destructor) may still call notify until then.
+    options_.adapter->set_notify({});
+    options_.adapter.reset();
+  }
+}
 
 // ------------------------------------------------------------- lifecycle ----
 
@@ -163,7 +195,7 @@ Result<size_t> LiveSite::start() {
             store::OrderUnassigned{order.id, Millis{clock_.epoch_ms(world_->now())}});
         order.state = store::OrderState::kQueued;
       }
-      if (auto st = admit(order); !st) return st.error();
+      if (auto st = hold_or_admit(order); !st) return st.error();
       ++recovered;
     }
     if (!unassigned.empty())
@@ -209,9 +241,46 @@ void LiveSite::catch_up() {
   if (options_.duration && t > *options_.duration) t = *options_.duration;
   // t == now() too: events a submit() scheduled at now() are due.
   if (t < world_->now() || !world_failure_.ok()) return;
+  release_held(t);
+  if (!world_failure_.ok()) return;
   if (Status st = world_->advance_to(t); !st) {
     world_failure_ = st;
     logger_.error("event=world_failed detail={}", srv::log_value(st.error().message));
+  }
+}
+
+Status LiveSite::hold_or_admit(const store::StoredOrder& order) {
+  if (order.release_at) {
+    const Millis release = clock_.site_from_epoch(order.release_at->count());
+    if (release > world_->now()) {
+      held_by_time_.emplace(release, order.id);
+      held_[order.id.value] = order;
+      return {};
+    }
+  }
+  return admit(order);
+}
+
+void LiveSite::release_held(Millis until) {
+  while (!held_by_time_.empty() && held_by_time_.begin()->first <= until) {
+    const auto [release, id] = *held_by_time_.begin();
+    held_by_time_.erase(held_by_time_.begin());
+    const auto it = held_.find(id.value);
+    if (it == held_.end()) continue;  // cancelled while held
+    const store::StoredOrder order = std::move(it->second);
+    held_.erase(it);
+    // At its release time exactly, as the simulator releases orders.
+    if (release > world_->now())
+      if (Status st = world_->advance_to(release); !st) {
+        world_failure_ = st;
+        logger_.error("event=world_failed detail={}", srv::log_value(st.error().message));
+        return;
+      }
+    if (Status st = admit(order); !st) {
+      logger_.error("event=admit_failed order={} detail={}", order.id.value,
+                    srv::log_value(st.error().message));
+      ++refused_events_;
+    }
   }
 }
 
@@ -220,6 +289,7 @@ void LiveSite::site_thread() {
   std::unique_lock lock(mu_);
   while (!stopping_) {
     catch_up();
+    if (options_.adapter) pump_adapter();
     if (options_.duration && world_->now() >= *options_.duration && !done_) {
       done_ = true;
       wake_.notify_all();
@@ -239,11 +309,74 @@ void LiveSite::site_thread() {
     auto wake_at = next_snapshot;
     if (auto next = world_->next_event_time(); next && !done_)
       wake_at = std::min(wake_at, clock_.wall_time(*next));
+    if (!held_by_time_.empty() && !done_)
+      wake_at = std::min(wake_at, clock_.wall_time(held_by_time_.begin()->first));
+    if (options_.adapter && !done_)
+      if (auto next = options_.adapter->next_report_time())
+        wake_at = std::min(wake_at, clock_.wall_time(*next));
     if (done_) {
       wake_.wait_until(lock, next_snapshot, [this] { return stopping_; });
     } else {
       wake_.wait_until(lock, wake_at);
     }
+  }
+}
+
+namespace {
+
+std::optional<RobotId> robot_of(const ctl::Event& event) {
+  return std::visit(
+      [](const auto& e) -> std::optional<RobotId> {
+        if constexpr (requires { e.robot; }) {
+          return e.robot;
+        } else {
+          return std::nullopt;
+        }
+      },
+      event);
+}
+
+}  // namespace
+
+void LiveSite::pump_adapter() {
+  RobotAdapter& adapter = *options_.adapter;
+  if (finished_ || !world_failure_.ok()) return;
+  Millis site_now = clock_.now();
+  if (options_.duration) site_now = std::min(site_now, *options_.duration);
+  site_now = std::max(site_now, world_->now());
+  const auto submit = [this](const ctl::Event& event, const char* what) {
+    if (Status st = world_->submit(event); !st) {
+      // A report that does not fit the robot's state: dropped, counted.
+      ++refused_events_;
+      const auto robot = robot_of(event);
+      logger_.warn("event=robot_report_refused robot={} report={} detail={}",
+                   robot && robot->value < robot_labels_.size() ? robot_labels_[robot->value] : "?",
+                   what, srv::log_value(st.error().message));
+    }
+  };
+  for (const TimedEvent& report : adapter.poll(site_now)) {
+    // Reports are handled at their own time (timers due before them first),
+    // never before the site's now.
+    const Millis at = std::clamp(report.at, world_->now(), site_now);
+    release_held(at);
+    if (!world_failure_.ok()) return;
+    if (at > world_->now())
+      if (Status st = world_->advance_to(at); !st) {
+        world_failure_ = st;
+        logger_.error("event=world_failed detail={}", srv::log_value(st.error().message));
+        return;
+      }
+    submit(report.event, "report");
+    if (const auto* back = std::get_if<ctl::RobotBackInService>(&report.event))
+      logger_.info("event=robot_back_in_service robot={}", robot_labels_[back->robot.value]);
+  }
+  for (RobotId robot : adapter.out_of_service()) {
+    if (robot.value >= robot_labels_.size()) continue;
+    const auto view = world_->controller().robot(robot);
+    if (view && view->state == ctl::RobotState::kOutOfService) continue;
+    logger_.warn("event=robot_out_of_service robot={} state={}", robot_labels_[robot.value],
+                 view ? ctl::to_string(view->state) : "?");
+    submit(ctl::RobotOutOfService{robot}, "out_of_service");
   }
 }
 
@@ -348,6 +481,7 @@ srv::ServiceResult<srv::SubmitReply> LiveSite::submit_orders(const srv::SubmitOr
     out.external_id = in.external_id;
     out.priority = in.priority;
     out.due = in.due;
+    out.release_at = in.release_at;
     for (size_t j = 0; j < in.lines.size(); ++j) {
       const srv::NewOrderLine& line = in.lines[j];
       if (!slotting.sku_index(line.sku))
@@ -373,11 +507,17 @@ srv::ServiceResult<srv::SubmitReply> LiveSite::submit_orders(const srv::SubmitOr
     stored.external_id = in.external_id;
     stored.priority = in.priority;
     stored.due = in.due;
+    stored.release_at = in.release_at;
     stored.received_at = result->received_at;
     for (const srv::NewOrderLine& line : in.lines)
       stored.lines.push_back(
           store::StoredLine{OrderLine{line.sku, line.quantity, line.function}, {}, 0, {}, {}, {}, ""});
-    if (Status st = admit(stored); !st) {
+    // For the dashboard's order list: a new order is queued -> queued,
+    // published before admit(), which may assign it at once.
+    recorder_.record(srv::OrderStateChanged{Millis{clock_.epoch_ms(world_->now())}, stored.id,
+                                            stored.external_id, srv::OrderState::kQueued,
+                                            srv::OrderState::kQueued});
+    if (Status st = hold_or_admit(stored); !st) {
       // Durable but not taken: the next start recovers it; say so loudly.
       logger_.error("event=admit_failed order={} detail={}", stored.id.value,
                     srv::log_value(st.error().message));
@@ -429,7 +569,12 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
       }
     } else if (const auto* e = std::get_if<ctl::RobotUnloaded>(event)) {
       if (auto robot = c.robot(e->robot))
-        for (OrderId o : robot->orders) persist(store::OrderPacked{o, epoch});
+        for (OrderId o : robot->orders) {
+          persist(store::OrderPacked{o, epoch});
+          if (auto view = c.order(o))
+            recorder_.record(srv::OrderStateChanged{epoch, o, view->external_id, view->state,
+                                                    srv::OrderState::kPacked});
+        }
     }
     return;
   }
@@ -451,6 +596,20 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
     std::sort(sites.begin(), sites.end());
     a.stops = static_cast<int>(std::unique(sites.begin(), sites.end()) - sites.begin());
     recorder_.record(a);
+    for (OrderId o : cmd->orders)
+      if (auto view = c.order(o))
+        recorder_.record(srv::OrderStateChanged{epoch, o, view->external_id,
+                                                srv::OrderState::kQueued, view->state});
+  } else if (const auto* cmd = std::get_if<ctl::RobotTakenOut>(command)) {
+    // Its unfinished orders are queued again (picked and short lines stay
+    // so); the next LoadOrderSet assigns them anew.
+    std::vector<store::OrderEvent> events;
+    for (OrderId o : cmd->requeued) events.push_back(store::OrderUnassigned{o, epoch});
+    if (!events.empty())
+      if (auto st = store_->record(std::move(events), store::Ack::kQueued); !st)
+        logger_.error("event=store_write_failed detail={}", srv::log_value(st.error().message));
+    logger_.info("event=robot_taken_out robot={} requeued_orders={}",
+                 robot_labels_[cmd->robot.value], cmd->requeued.size());
   } else if (const auto* cmd = std::get_if<ctl::SendPicker>(command)) {
     srv::PickerDispatched d;
     d.at = epoch;
@@ -609,6 +768,22 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
         logger_.error("event=cancel_not_applied order={} detail={}", id.value,
                       srv::log_value(st.error().message));
       logger_.info("event=order_cancelled order={} by={}", id.value, srv::log_value(caller.name));
+      recorder_.record(srv::OrderStateChanged{epoch, id, live->external_id,
+                                              srv::OrderState::kQueued,
+                                              srv::OrderState::kCancelled});
+    } else if (const auto held = held_.find(id.value); held != held_.end()) {
+      // Held for its release time: the controller never had it.
+      const Millis epoch{clock_.epoch_ms(world_->now())};
+      std::vector<store::OrderEvent> events;
+      events.push_back(store::OrderCancelled{id, epoch});
+      events.push_back(store::AuditEntry{epoch, caller.name, "cancel",
+                                         fmt::format("order {}", id.value), ""});
+      if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
+      logger_.info("event=order_cancelled order={} by={}", id.value, srv::log_value(caller.name));
+      recorder_.record(srv::OrderStateChanged{epoch, id, held->second.external_id,
+                                              srv::OrderState::kQueued,
+                                              srv::OrderState::kCancelled});
+      held_.erase(held);
     }
   }
   auto view = order(id);
@@ -625,32 +800,42 @@ srv::ServiceResult<srv::OrderView> LiveSite::update_order(OrderId id,
   {
     std::lock_guard lock(mu_);
     catch_up();
+    const Millis epoch{clock_.epoch_ms(world_->now())};
+    std::vector<store::OrderEvent> events;
+    std::optional<Millis> due;
+    if (update.priority) events.push_back(store::PriorityChanged{id, *update.priority, epoch});
+    if (update.due || update.clear_due) {
+      due = update.clear_due ? std::nullopt : update.due;
+      events.push_back(store::DueChanged{id, due, epoch});
+    }
+    events.push_back(store::AuditEntry{epoch, caller.name, "update",
+                                       fmt::format("order {}", id.value), ""});
     auto live = world_->controller().order(id);
-    if (!live) {
+    const auto held = held_.find(id.value);
+    if (!live && held != held_.end()) {
+      // Held for its release time: the change is stored, and the held copy
+      // carries it to the controller then.
+      if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
+      if (update.priority) held->second.priority = *update.priority;
+      if (update.due || update.clear_due) held->second.due = due;
+    } else if (!live) {
       // Not live: finished before this run, or unknown.
       auto stored = store_->get(id);
       if (!stored) return not_found(fmt::format("order {}: no such order", id.value));
       return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
                                   stored->external_id, store::to_string(stored->state)));
+    } else {
+      if (live->state == ctl::OrderState::kPacked || live->state == ctl::OrderState::kCancelled)
+        return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
+                                    live->external_id, ctl::to_string(live->state)));
+      ctl::OrderChanged change{id, update.priority, std::nullopt};
+      if (update.due || update.clear_due)
+        change.due = due ? std::max(Millis{1}, clock_.site_from_epoch(due->count())) : Millis{0};
+      if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
+      if (Status st = world_->submit(change); !st)
+        logger_.error("event=update_not_applied order={} detail={}", id.value,
+                      srv::log_value(st.error().message));
     }
-    if (live->state == ctl::OrderState::kPacked || live->state == ctl::OrderState::kCancelled)
-      return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
-                                  live->external_id, ctl::to_string(live->state)));
-    const Millis epoch{clock_.epoch_ms(world_->now())};
-    std::vector<store::OrderEvent> events;
-    ctl::OrderChanged change{id, update.priority, std::nullopt};
-    if (update.priority) events.push_back(store::PriorityChanged{id, *update.priority, epoch});
-    if (update.due || update.clear_due) {
-      std::optional<Millis> due = update.clear_due ? std::nullopt : update.due;
-      events.push_back(store::DueChanged{id, due, epoch});
-      change.due = due ? std::max(Millis{1}, clock_.site_from_epoch(due->count())) : Millis{0};
-    }
-    events.push_back(store::AuditEntry{epoch, caller.name, "update",
-                                       fmt::format("order {}", id.value), ""});
-    if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
-    if (Status st = world_->submit(change); !st)
-      logger_.error("event=update_not_applied order={} detail={}", id.value,
-                    srv::log_value(st.error().message));
   }
   return order(id);
 }
@@ -725,6 +910,16 @@ srv::ServiceResult<srv::NextTask> LiveSite::next_task(PickerId picker) {
   if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
   if (options_.pickers == sim::PickerMode::kExternal && !people_logged_in_[p])
     return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]));
+  if (options_.pickers == sim::PickerMode::kExternal)
+    if (auto view = world_->controller().picker(picker);
+        view && view->state == ctl::PickerState::kFinishingWalk) {
+      // The robot this person walked to left (a skip, or out of service):
+      // asking for the next task says they have stopped walking, so the
+      // controller may send them to another robot now.
+      if (Status st = world_->submit(ctl::PickerArrived{picker}); !st)
+        logger_.warn("event=picker_arrival_refused picker={} detail={}", picker_labels_[p],
+                     srv::log_value(st.error().message));
+    }
   if (auto task = task_of(picker); task && !task->lines.empty()) return srv::NextTask{*task};
   srv::NoTask none;
   const ctl::Controller& c = world_->controller();
@@ -891,6 +1086,10 @@ srv::RobotView LiveSite::robot_view(RobotId id) const {
     view.dwell_started_at = Millis{clock_.epoch_ms(robot->dwell_start)};
   view.orders = robot->orders;
   view.stops_left = static_cast<int>(robot->stops.size());
+  if (robot_paused_[id.value]) {
+    view.paused = true;
+    if (robot->state != ctl::RobotState::kOutOfService) view.state = srv::RobotState::kPaused;
+  }
   return view;
 }
 
@@ -1042,11 +1241,24 @@ srv::ServiceResult<srv::RobotView> LiveSite::set_robot_paused(RobotId id, bool p
   if (id.value >= robot_labels_.size())
     return not_found(fmt::format("robot {}: the site has robots 0 to {}", id.value,
                                  robot_labels_.size() - 1));
+  if (RobotAdapter* adapter = options_.adapter.get()) {
+    catch_up();
+    if (robot_paused_[id.value] == paused) return robot_view(id);
+    if (Status st = adapter->pause(id, paused); !st) return conflict(st.error().message);
+    robot_paused_[id.value] = paused;
+    const Millis epoch{clock_.epoch_ms(world_->now())};
+    persist(store::AuditEntry{epoch, caller.name, paused ? "pause_robot" : "resume_robot",
+                              robot_labels_[id.value], ""});
+    logger_.info("event=robot_{} robot={} by={}", paused ? "paused" : "resumed",
+                 robot_labels_[id.value], srv::log_value(caller.name));
+    wake_.notify_all();
+    return robot_view(id);
+  }
   (void)paused;
   (void)caller;
   return conflict(fmt::format(
-      "robot {}: the simulated fleet cannot be paused yet (the robot adapter's pause comes with "
-      "the supervisor screen)",
+      "robot {}: pausing is not supported for the simulated fleet yet (its robots have no "
+      "pause; a real fleet's robot adapter carries it)",
       robot_labels_[id.value]));
 }
 
@@ -1089,11 +1301,33 @@ srv::DwellSettings LiveSite::dwell_settings() {
 
 srv::ServiceResult<srv::DwellSettings> LiveSite::update_dwell_settings(
     const srv::DwellSettingsPatch& patch, const srv::Caller& caller) {
-  (void)patch;
-  (void)caller;
-  return conflict(
-      "changing the dwell policy of a running site is not supported yet: restart it with "
-      "--set policy.max_dwell=... / --set policy.rule=...");
+  std::lock_guard lock(mu_);
+  catch_up();
+  // The controller's policy with the patch applied; the rest of the policy
+  // (gates, adaptive limits, weights) stays as the scenario set it.
+  DwellPolicyDef policy = world_->controller().config().policy;
+  const srv::DwellSettings before{policy.skipping_enabled, policy.max_dwell, policy.rule};
+  if (patch.skipping_enabled) policy.skipping_enabled = *patch.skipping_enabled;
+  if (patch.max_dwell) policy.max_dwell = *patch.max_dwell;
+  if (patch.rule) policy.rule = *patch.rule;
+  if (Status st = world_->set_dwell_policy(policy); !st) {
+    const std::string& message = st.error().message;
+    const std::string field = message.find("max_dwell") != std::string::npos ? "/max_dwell_ms"
+                              : message.find("rule") != std::string::npos    ? "/rule"
+                                                                             : "";
+    return ServiceError{ErrorKind::kBadInput, field, message,
+                        "settings the dwell policy accepts (docs/dwell-policy.md)"};
+  }
+  const srv::DwellSettings after{policy.skipping_enabled, policy.max_dwell, policy.rule};
+  const std::string change =
+      fmt::format("skipping {}->{} max_dwell_ms {}->{} rule {}->{}", before.skipping_enabled,
+                  after.skipping_enabled, before.max_dwell.count(), after.max_dwell.count(),
+                  to_string(before.rule), to_string(after.rule));
+  persist(store::AuditEntry{Millis{clock_.epoch_ms(world_->now())}, caller.name,
+                            "update_dwell_settings", "policy", change});
+  logger_.info("event=dwell_settings_changed by={} {}", srv::log_value(caller.name), change);
+  wake_.notify_all();
+  return after;
 }
 
 srv::ServiceResult<std::unique_ptr<srv::EventSubscription>> LiveSite::subscribe(
@@ -1115,7 +1349,7 @@ srv::SiteInfo LiveSite::site() {
   info.pickers = static_cast<int>(picker_labels_.size());
   for (int z = 0; z < world_->controller().zones().zones(); ++z)
     info.zones.push_back(ZoneId{static_cast<uint32_t>(z)});
-  info.robots_mode = "sim";
+  info.robots_mode = options_.adapter ? std::string(options_.adapter->name()) : "sim";
   info.pickers_mode = options_.pickers == sim::PickerMode::kExternal ? "people" : "sim";
   return info;
 }

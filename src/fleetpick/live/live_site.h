@@ -18,6 +18,15 @@
 // induction again), so an order that was on a robot goes back to the queue
 // with its picked and short lines kept (docs/server.md, "Recovery").
 //
+// Robots: simulated by the world (the default), or a real fleet behind a
+// RobotAdapter (LiveOptions::adapter; robot_adapter.h): the world then runs
+// sim::RobotMode::kExternal, robot commands go to adapter->apply(), and the
+// site's thread polls the adapter whenever it wakes (the adapter's notify,
+// its next_report_time(), or anything else) and submits what it reports;
+// robots it lists out_of_service() become RobotOutOfService, whose re-queued
+// orders are written to the store as unassigned (assigned again when another
+// robot takes them). Pausing a robot is forwarded to the adapter.
+//
 // Line ids: the API's LineId is the controller's, valid for the life of one
 // server process; after a restart, the open lines of recovered orders get new
 // ids. Orders finished before the restart are answered from the store.
@@ -26,6 +35,7 @@
 #include <spdlog/spdlog.h>
 
 #include <condition_variable>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -34,6 +44,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "fleetpick/live/robot_adapter.h"
 #include "fleetpick/live/site_clock.h"
 #include "fleetpick/server/decisions.h"
 #include "fleetpick/server/event_hub.h"
@@ -60,6 +71,9 @@ struct LiveOptions {
   // A snapshot event (KPIs, robots, pickers) at this wall-clock interval.
   Millis snapshot_interval{500};
   server::EventHubLimits hub;
+  // A real fleet (nullptr: the world simulates the robots). Its
+  // robot_count() must be the scenario's robots.count.
+  std::unique_ptr<RobotAdapter> adapter;
 };
 
 class LiveSite final : public server::SiteService {
@@ -117,8 +131,7 @@ class LiveSite final : public server::SiteService {
   server::Kpis kpis() override;
   server::ServiceResult<server::RobotView> set_robot_paused(RobotId id, bool paused,
                                                             const server::Caller& caller) override;
-  server::ServiceResult<server::PickerView> set_picker_zone(PickerId id,
-                                                            std::optional<ZoneId> zone,
+  server::ServiceResult<server::PickerView> set_picker_zone(PickerId id, std::optional<ZoneId> zone,
                                                             const server::Caller& caller) override;
   server::DwellSettings dwell_settings() override;
   server::ServiceResult<server::DwellSettings> update_dwell_settings(
@@ -142,6 +155,11 @@ class LiveSite final : public server::SiteService {
   void catch_up();  // advance the world to the site clock
   void observe(Millis at, const controller::Event* event, const controller::Command* command);
   Status admit(const store::StoredOrder& order);  // hand an acknowledged order to the world
+  // admit() now, or hold it until its release time (NewOrder::release_at).
+  Status hold_or_admit(const store::StoredOrder& order);
+  // Admits every held order released at or before `until`, each at its
+  // release time.
+  void release_held(Millis until);
   server::OrderView order_view(const store::StoredOrder& stored) const;
   server::RobotView robot_view(RobotId id) const;
   server::PickerView picker_view(PickerId id) const;
@@ -150,6 +168,8 @@ class LiveSite final : public server::SiteService {
   std::optional<server::PickTask> task_of(PickerId picker) const;
   server::ServiceResult<controller::Task> current_task(PickerId picker, LineId line) const;
   void persist(store::OrderEvent event);
+  // Submits what the adapter reported (REQUIRES: mu_ held, an adapter).
+  void pump_adapter();
 
   void site_thread();
   void demo_feed_thread();
@@ -175,8 +195,13 @@ class LiveSite final : public server::SiteService {
   // Per order: the controller LineId of each submitted line, if the
   // controller has it (recovered orders only have their open lines).
   std::unordered_map<uint32_t, std::vector<std::optional<LineId>>> controller_lines_;
+  // Acknowledged orders waiting for their release time: by site time (then
+  // submission order), and by id (a cancel erases it here only).
+  std::multimap<Millis, OrderId> held_by_time_;
+  std::unordered_map<uint32_t, store::StoredOrder> held_;
   std::vector<bool> people_logged_in_;
   std::vector<std::optional<ZoneId>> people_zone_;
+  std::vector<bool> robot_paused_;  // by an operator, through the adapter
   uint64_t refused_events_ = 0;
   Status world_failure_;
 

@@ -3,26 +3,55 @@
 // what the robots report comes back through it as controller events.
 //
 // The simulated fleet (--robots sim) is the robot half of sim::World, which
-// the live site drives on the site clock; it already speaks this protocol
+// the live site drives on the site clock; it speaks the controller's protocol
 // directly (controller/protocol.h). A real fleet (the VDA 5050 master
-// control, its own issue) implements RobotAdapter:
+// control, its own issue; live::ScriptedFleet, scripted_fleet.h, in tests)
+// implements RobotAdapter, and the live site then runs the world with
+// sim::RobotMode::kExternal (docs/server.md, "Robot adapters"):
 //   - apply() is given every robot command (DriveTo, LeaveStop,
-//     QueueForInduction, Park, LoadOrderSet) in the order the controller
-//     emitted them, on the site's thread; it must not block (publish and
-//     return).
+//     QueueForInduction, Park, LoadOrderSet, and the RobotTakenOut notice) in
+//     the order the controller emitted them, stamped with the site time; it
+//     must not block (publish and return). It is called under the site's
+//     lock, from the site's thread or an API thread.
 //   - poll() returns what the robots reported since the last call, as
-//     controller events stamped with the site time they happened at
-//     (RobotArrived, RobotAtInduction, InductionDone, RobotUnloaded,
-//     RobotLeft), in order. Time must not go back across calls.
-//   - robot_position() is the last reported position: the WorldView answer.
-//   - An out-of-service robot (connection lost, fatal error) is reported by
-//     out_of_service(); the live site then re-queues its unpicked lines.
-//   - pause()/resume() forward an operator's request; the controller sees
-//     the robot's reports as usual.
-// Thread safety: all members are called from the site's thread only.
+//     controller events stamped with the site time they happened at, in
+//     order (time must not go back across calls; a report stamped before the
+//     site's now is handled at now):
+//       QueueForInduction -> RobotAtInduction (a lane took it)
+//       LoadOrderSet      -> InductionDone (totes loaded)
+//       DriveTo           -> RobotArrived{robot, that site} (only there)
+//       arrival at packing -> RobotUnloaded (totes off)
+//       a robot that leaves a stop unbidden -> RobotLeft
+//       RobotOutOfService / RobotBackInService, as out_of_service() below.
+//     An event the controller refuses (it does not fit the robot's state) is
+//     logged and counted (fleetpick_refused_events_total), and dropped.
+//   - robot_position() is the last reported position (the WorldView answer,
+//     and the dashboard's).
+//   - out_of_service() lists robots that went out of service since the last
+//     call (connection lost, silent past a timeout, a fatal error): the
+//     controller re-queues their unpicked lines (controller/protocol.h,
+//     RobotOutOfService). A robot that comes back is reported by a
+//     RobotBackInService event from poll(); the controller then sends it to
+//     packing or induction, and its earlier commands are void.
+//   - pause() forwards an operator's request; the controller sees the robot's
+//     reports as usual (a paused robot simply arrives later).
+//   - Waking the site: an adapter with its own threads (MQTT callbacks) calls
+//     the notify function it was given (set_notify) whenever poll() has
+//     something new; an adapter without threads says when it will have
+//     something by next_report_time(). The site's thread polls after every
+//     wake-up and never busy-waits.
+// Thread safety: all members but the notify function are called with the
+// site's lock held, one at a time. notify() may be called from any thread
+// but must not be called from inside apply(), poll() or pause() (they run
+// under that lock; the site polls right after them anyway), nor while
+// holding a lock that those take. Lifetime: the live site owns the adapter
+// and destroys it before itself; the adapter's destructor stops its threads,
+// and no notify() runs after it returns.
 #pragma once
 
+#include <functional>
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include "fleetpick/controller/protocol.h"
@@ -42,7 +71,8 @@ class RobotAdapter {
  public:
   virtual ~RobotAdapter() = default;
 
-  // Robots the fleet has: their ids are 0..robot_count()-1.
+  // Robots the fleet has: their ids are 0..robot_count()-1 (the scenario's
+  // robots.count must match).
   virtual int robot_count() const = 0;
   virtual void apply(Millis now, const controller::Command& command) = 0;
   virtual std::vector<TimedEvent> poll(Millis now) = 0;
@@ -51,6 +81,12 @@ class RobotAdapter {
   virtual std::vector<RobotId> out_of_service() = 0;
   // An error naming the robot if it cannot be paused (e.g. offline).
   virtual Status pause(RobotId robot, bool paused) = 0;
+
+  // Optional (see the contract above).
+  virtual void set_notify(std::function<void()> notify) { (void)notify; }
+  virtual std::optional<Millis> next_report_time() const { return std::nullopt; }
+  // For GET /v1/site's robots_mode ("vda5050", "scripted").
+  virtual std::string_view name() const { return "external"; }
 };
 
 }  // namespace fleetpick::live

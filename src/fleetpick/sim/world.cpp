@@ -159,12 +159,25 @@ class World::Impl final : public ctl::WorldView {
   ctl::PickerEstimator estimator_;
   bool estimating_ = false;
   Observer observer_;
+  RobotSink robot_sink_;
+  RobotLocator robot_locator_;
+  std::vector<uint32_t> decision_nanos_;  // WorldOptions::time_decisions
   bool finished_ = false;
   std::chrono::steady_clock::time_point wall_start_ = std::chrono::steady_clock::now();
   int64_t progress_step_ = 1, next_progress_ = 1;
 
  private:
   bool external() const { return options_.pickers == PickerMode::kExternal; }
+  bool external_robots() const { return options_.robots == RobotMode::kExternal; }
+  // External robots: the command goes to the fleet (after it is booked).
+  void to_fleet(const ctl::Command& c) {
+    if (external_robots() && robot_sink_) robot_sink_(q_.now(), c);
+  }
+  // Books robot r's unserved visit to its stop, ending now (a skip).
+  void book_skip(uint32_t r, std::optional<PickerId> picker_en_route);
+  // External robots: books a robot's report the controller accepted.
+  template <ctl::EventType E>
+  void book_robot_report(const E& e);
   // Reports an event to the controller and carries out its commands, each
   // completely (with the events it causes) before the next. `booked` runs
   // once the controller has accepted the event, before its commands are
@@ -189,6 +202,7 @@ class World::Impl final : public ctl::WorldView {
   void apply(const ctl::SetTimer& c);
   void apply(const ctl::CancelTimer& c);
   void apply(const ctl::PolicyAsked& c);
+  void apply(const ctl::RobotTakenOut& c);
 
   // Orders
   Status load_orders();
@@ -214,6 +228,8 @@ class World::Impl final : public ctl::WorldView {
   void on_service_done(uint32_t p);
   // Books a picked line (short: fewer units) at now.
   void book_line(uint32_t l, int64_t units, bool is_short);
+  // Books robot r's orders packed at now (its totes are off at packing).
+  void book_packed(uint32_t r);
   // External: books the lines the controller now has picked or short, and
   // closes the service when the controller has released the picker.
   void book_external_service(uint32_t p);
@@ -252,6 +268,8 @@ class World::Impl final : public ctl::WorldView {
 // -------------------------------------------------------------- the view ----
 
 Point2 World::Impl::robot_position(RobotId id, Millis now) const {
+  if (external_robots() && robot_locator_)
+    if (const auto reported = robot_locator_(id, now)) return *reported;
   const RobotRec& robot = robots_[id.value];
   if (robot.state != RobotState::kDriving || robot.drive_end <= robot.drive_start)
     return site_.point(robot.site);
@@ -326,9 +344,18 @@ Status World::Impl::deliver(const E& event, Booked&& booked) {
   }
   std::vector<ctl::Command>& out = outboxes_[depth_++];
   out.clear();
-  if (Status st = ctl_.handle(now, event, out); !st) {
+  const auto started = options_.time_decisions ? std::chrono::steady_clock::now()
+                                               : std::chrono::steady_clock::time_point{};
+  const Status handled = ctl_.handle(now, event, out);
+  if (options_.time_decisions) {
+    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                        std::chrono::steady_clock::now() - started)
+                        .count();
+    decision_nanos_.push_back(static_cast<uint32_t>(std::min<int64_t>(ns, UINT32_MAX)));
+  }
+  if (!handled) {
     --depth_;
-    return st;
+    return handled;
   }
   booked();
   for (const ctl::Command& command : out) {
@@ -341,24 +368,49 @@ Status World::Impl::deliver(const E& event, Booked&& booked) {
 
 void World::Impl::apply(const ctl::DriveTo& c) {
   drive(c.robot.value, c.site.value, c.destination);
+  to_fleet(c);
 }
 
-void World::Impl::apply(const ctl::LeaveStop& c) {
+void World::Impl::book_skip(uint32_t r, std::optional<PickerId> picker_en_route) {
   // A skip: the visit ends unserved.
-  const uint32_t r = c.robot.value;
   VisitRecord visit = close_dwell(r, /*served=*/false);
   visit.service_end = q_.now();
   out_.visits.push_back(visit);
   ++out_.series.skips[bin_of(q_.now())];
   log("skip", static_cast<int32_t>(r),
-      c.picker_en_route ? static_cast<int32_t>(c.picker_en_route->value) : -1, c.site.value);
+      picker_en_route ? static_cast<int32_t>(picker_en_route->value) : -1, visit.site);
+}
+
+void World::Impl::apply(const ctl::LeaveStop& c) {
+  book_skip(c.robot.value, c.picker_en_route);
+  to_fleet(c);
 }
 
 void World::Impl::apply(const ctl::QueueForInduction& c) {
+  if (external_robots()) {
+    // The fleet queues it; its lane is its own business.
+    set_robot_state(c.robot.value, RobotState::kStation);
+    robots_[c.robot.value].station = StationKindIdx::kInduction;
+    to_fleet(c);
+    return;
+  }
   station_enqueue(StationKindIdx::kInduction, c.robot.value);
 }
 
-void World::Impl::apply(const ctl::Park& c) { set_robot_state(c.robot.value, RobotState::kIdle); }
+void World::Impl::apply(const ctl::Park& c) {
+  set_robot_state(c.robot.value, RobotState::kIdle);
+  to_fleet(c);
+}
+
+void World::Impl::apply(const ctl::RobotTakenOut& c) {
+  // Re-queued orders leave its totes; out-of-service time books as idle.
+  RobotRec& robot = robots_[c.robot.value];
+  for (OrderId id : c.requeued)
+    if (const auto o = book_of(id)) std::erase(robot.orders, *o);
+  set_robot_state(c.robot.value, RobotState::kIdle);
+  log("out_of_service", static_cast<int32_t>(c.robot.value), -1, robot.site);
+  to_fleet(c);
+}
 
 void World::Impl::apply(const ctl::LoadOrderSet& c) {
   const uint32_t r = c.robot.value;
@@ -370,6 +422,11 @@ void World::Impl::apply(const ctl::LoadOrderSet& c) {
     robot.orders.push_back(o);
     out_.orders[o].inducted = q_.now();
     out_.orders[o].robot = static_cast<int32_t>(r);
+  }
+  if (external_robots()) {
+    log("induction_start", static_cast<int32_t>(r), -1, robot.site);
+    to_fleet(c);
+    return;
   }
   StationRec& st = stations_[static_cast<size_t>(StationKindIdx::kInduction)];
   ++st.busy;
@@ -668,14 +725,7 @@ void World::Impl::on_station_done(uint32_t r) {
   }
   // Unloaded at packing: the orders are complete.
   --stations_[1].busy;
-  for (uint32_t o : robot.orders) {
-    out_.orders[o].packed = q_.now();
-    const size_t bin = bin_of(q_.now());
-    if (q_.now() < horizon_) ++out_.series.orders[bin];
-    count_wip(-1);
-  }
-  log("unload_done", static_cast<int32_t>(r), -1, robot.site);
-  robot.orders.clear();
+  book_packed(r);
   station_start_next(StationKindIdx::kPacking);
   tell(ctl::RobotUnloaded{RobotId{r}});
 }
@@ -689,7 +739,8 @@ void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
   robot.drive_start = q_.now();
   robot.drive_end = q_.now() + travel_time(metres, s_.robots.speed_mps);
   out_.robot_distance_m += metres;
-  q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
+  // External: the fleet reports the arrival; drive_end is only the estimate.
+  if (!external_robots()) q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
 }
 
 void World::Impl::on_robot_arrive(uint32_t r) {
@@ -756,6 +807,18 @@ void World::Impl::arrived(uint32_t p) {
 void World::Impl::on_picker_arrive(uint32_t p) {
   arrived(p);
   tell(ctl::PickerArrived{PickerId{p}});
+}
+
+void World::Impl::book_packed(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  for (uint32_t o : robot.orders) {
+    out_.orders[o].packed = q_.now();
+    const size_t bin = bin_of(q_.now());
+    if (q_.now() < horizon_) ++out_.series.orders[bin];
+    count_wip(-1);
+  }
+  log("unload_done", static_cast<int32_t>(r), -1, robot.site);
+  robot.orders.clear();
 }
 
 void World::Impl::book_line(uint32_t l, int64_t units, bool is_short) {
@@ -1028,8 +1091,55 @@ Status World::Impl::submit_typed(const E& e) {
     } else {
       return deliver(e, [&] { book_external_service(p); });
     }
+  } else if constexpr (std::is_same_v<E, ctl::RobotAtInduction> ||
+                       std::is_same_v<E, ctl::InductionDone> ||
+                       std::is_same_v<E, ctl::RobotArrived> ||
+                       std::is_same_v<E, ctl::RobotUnloaded> || std::is_same_v<E, ctl::RobotLeft> ||
+                       std::is_same_v<E, ctl::RobotOutOfService> ||
+                       std::is_same_v<E, ctl::RobotBackInService>) {
+    if (!external_robots())
+      return Error{
+          "world: robot reports come from the simulated robots on this site (start it with "
+          "an external fleet)"};
+    if (e.robot.value >= robots_.size())
+      return Error{fmt::format("world: robot {}: the site has robots 0 to {}", e.robot.value,
+                               robots_.size() - 1)};
+    return deliver(e, [&] { book_robot_report(e); });
   } else {
     return Error{"world: this event comes from the simulated robots, not from outside"};
+  }
+}
+
+template <ctl::EventType E>
+void World::Impl::book_robot_report(const E& e) {
+  // What the simulated robots book as they act (on_robot_arrive,
+  // on_station_done), booked from the report; the commands that follow
+  // (applied after this) book the rest.
+  const uint32_t r = e.robot.value;
+  RobotRec& robot = robots_[r];
+  if constexpr (std::is_same_v<E, ctl::RobotArrived>) {
+    robot.site = robot.drive_to;
+    switch (robot.leg) {
+      case ctl::Destination::kInduction:  // Park or QueueForInduction follows
+        return;
+      case ctl::Destination::kPacking:
+        set_robot_state(r, RobotState::kStation);
+        robot.station = StationKindIdx::kPacking;
+        log("unload_start", static_cast<int32_t>(r), -1, robot.site);
+        return;
+      case ctl::Destination::kStop:
+        break;
+    }
+    set_robot_state(r, RobotState::kDwelling);
+    robot.dwell_start = q_.now();
+    log("arrive_stop", static_cast<int32_t>(r), -1, robot.site);
+    robot.stop = *ctl_.current_stop(e.robot);
+  } else if constexpr (std::is_same_v<E, ctl::RobotUnloaded>) {
+    book_packed(r);
+  } else if constexpr (std::is_same_v<E, ctl::RobotLeft>) {
+    book_skip(r, std::nullopt);
+  } else if constexpr (std::is_same_v<E, ctl::RobotBackInService>) {
+    if (e.site) robot.site = e.site->value;
   }
 }
 
@@ -1108,8 +1218,14 @@ std::optional<Millis> World::next_event_time() const { return impl_->next_event_
 Status World::advance_to(Millis t) { return impl_->advance_to(t); }
 Status World::submit(const controller::Event& event) { return impl_->submit(event); }
 const controller::Controller& World::controller() const { return impl_->ctl_; }
+Status World::set_dwell_policy(const DwellPolicyDef& policy) {
+  return impl_->ctl_.set_policy(policy);
+}
 void World::set_observer(Observer observer) { impl_->observer_ = std::move(observer); }
+void World::set_robot_sink(RobotSink sink) { impl_->robot_sink_ = std::move(sink); }
+void World::set_robot_locator(RobotLocator locator) { impl_->robot_locator_ = std::move(locator); }
 const SimResult& World::books() const { return impl_->out_; }
+const std::vector<uint32_t>& World::decision_nanos() const { return impl_->decision_nanos_; }
 Result<SimResult> World::finish() { return impl_->finish(); }
 
 Point2 World::robot_position(RobotId robot, Millis now) const {

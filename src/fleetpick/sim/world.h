@@ -27,6 +27,20 @@
 // simulated pickers still move exactly, but the answers (the public ones
 // too) are the same estimates.
 //
+// External robots (RobotMode::kExternal): a real fleet (live/robot_adapter.h)
+// drives them. The world does not move robots or serve stations: every robot
+// command (DriveTo, LeaveStop, QueueForInduction, Park, LoadOrderSet, and the
+// RobotTakenOut notice) is booked, then handed to the robot sink, in order;
+// the robots' reports come back through submit() (RobotAtInduction,
+// InductionDone, RobotArrived, RobotUnloaded, RobotLeft, RobotOutOfService,
+// RobotBackInService) and are booked as the simulated ones are (visits,
+// dwell, skips, state times: a drive from DriveTo to RobotArrived, a station
+// from QueueForInduction or arrival at packing to what follows; time out of
+// service counts as idle; a dwell cut short by it is no visit). Where a robot
+// is: the robot locator's answer (its last reported position); without one,
+// or when it has none, an estimate along the drive at robots.speed_mps.
+// Controller timers and pickers stay the world's.
+//
 // Books: books().orders holds one record per order the world accounts for:
 // the scenario's orders (index = OrderId), or, with scenario_orders = false,
 // one per submitted OrderReceived in submission order (ids may be sparse and
@@ -47,6 +61,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "fleetpick/controller/controller.h"
 #include "fleetpick/controller/protocol.h"
@@ -61,15 +76,22 @@ namespace fleetpick::sim {
 
 // kExternal: people using the picker API drive the pickers through submit().
 enum class PickerMode { kSimulated, kExternal };
+// kExternal: a real fleet drives the robots (set_robot_sink, submit()).
+enum class RobotMode { kSimulated, kExternal };
 
 struct WorldOptions {
   uint32_t replication = 0;  // as simulate()'s
   PickerMode pickers = PickerMode::kSimulated;
+  RobotMode robots = RobotMode::kSimulated;
   // false: no generated, CSV or saturation orders; only submit(OrderReceived).
   bool scenario_orders = true;
   // The books end here (nullopt: the scenario's shift). A live server may
   // pass a large value: the time series grow as time passes.
   std::optional<Millis> horizon;
+  // Time every Controller::handle call (steady clock, ns) into
+  // decision_nanos(): the controller's own decision latency, for benchmarks
+  // and the live server's metrics. Off: no clock is read.
+  bool time_decisions = false;
 };
 
 class World final : public controller::WorldView {
@@ -94,20 +116,35 @@ class World final : public controller::WorldView {
   // An external event at now(): OrderReceived (a live order, booked like a
   // released order with release = now()), OrderCancelled, OrderChanged; for
   // PickerMode::kExternal also PickerLoggedIn, PickerLoggedOut, PickerSeen,
-  // PickerArrived, LineConfirmed, LineShort, StopServed. The controller's
+  // PickerArrived, LineConfirmed, LineShort, StopServed; for
+  // RobotMode::kExternal the robot reports listed above. The controller's
   // refusal (or an event this world does not take) comes back as the Error,
   // with nothing changed. The commands are applied before it returns.
   Status submit(const controller::Event& event);
 
   const controller::Controller& controller() const;
+  // The supervisor's live change of the dwell policy
+  // (Controller::set_policy; its Error, and then nothing changed).
+  Status set_dwell_policy(const DwellPolicyDef& policy);
   using Observer =
       std::function<void(Millis, const controller::Event*, const controller::Command*)>;
   void set_observer(Observer observer);
+  // RobotMode::kExternal: where robot commands go, each after the observer
+  // saw it and the world booked it. It must not call back into the world.
+  using RobotSink = std::function<void(Millis, const controller::Command&)>;
+  void set_robot_sink(RobotSink sink);
+  // RobotMode::kExternal: the last reported position of a robot (nullopt:
+  // none yet); answers the WorldView's robot_position. Cheap; no call back.
+  using RobotLocator = std::function<std::optional<Point2>(RobotId, Millis)>;
+  void set_robot_locator(RobotLocator locator);
 
   // The accounting so far. Before finish(): horizon() is the configured
   // horizon, open dwells and state times since the last change are not yet
   // counted, and under orders.saturation every pool order has a record.
   const SimResult& books() const;
+  // With WorldOptions::time_decisions: the wall time of each
+  // Controller::handle call so far, in ns, in call order (else empty).
+  const std::vector<uint32_t>& decision_nanos() const;
   // Closes the books at min(now(), horizon()) (it does not advance: a caller
   // wanting the full horizon calls advance_to(horizon()) first) and returns
   // them, with result.horizon that time. The world is done: every later call

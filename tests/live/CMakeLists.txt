@@ -1,0 +1,4 @@
+# The live site (src/fleetpick/live) in process: a LiveSite whose robots are a
+# RobotAdapter (live::ScriptedFleet), not the world's simulated fleet.
+fleetpick_test(NAME live_adapter_test SOURCES scripted_fleet_test.cpp live_adapter_test.cpp
+  DEPS fleetpick::live fleetpick::store fleetpick::sim spdlog::spdlog)

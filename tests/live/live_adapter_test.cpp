@@ -1,0 +1,366 @@
+// A LiveSite whose robots are a real second fleet (live::ScriptedFleet behind
+// the RobotAdapter seam), not the world's simulated robots: orders complete
+// end to end; a robot taken out of service mid-order has its open lines
+// completed by another robot, each line picked once; pausing is forwarded.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fleetpick/live/live_site.h"
+#include "fleetpick/live/scripted_fleet.h"
+#include "fleetpick/store/sqlite_store.h"
+
+namespace fleetpick::live {
+namespace {
+
+namespace srv = fleetpick::server;
+using std::chrono::steady_clock;
+
+const srv::Caller kWms{srv::Role::kWms, "test-wms"};
+const srv::Caller kPicker{srv::Role::kPicker, "test-picker"};
+const srv::Caller kAdmin{srv::Role::kAdmin, "test-admin"};
+
+class TempDir {
+ public:
+  TempDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = std::filesystem::temp_directory_path() /
+            (std::string("fleetpick-live-") + info->name() + "-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+sim::Scenario small_scenario(int robots, int pickers) {
+  sim::Scenario s = sim::default_scenario();
+  s.name = "live-adapter";
+  s.layout.generate.aisles = 4;
+  s.layout.generate.bays_per_side = 6;
+  s.robots.count = robots;
+  s.pickers.count = pickers;
+  s.order_server.totes_per_robot = 1;
+  s.policy.skipping_enabled = false;  // the tests decide when a robot leaves
+  return s;
+}
+
+// A running site with a scripted fleet, and a stream to wait on.
+struct Site {
+  TempDir dir;
+  sim::Scenario scenario;
+  std::unique_ptr<SiteModel> model;
+  spdlog::logger logger{"live-adapter-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
+  ScriptedFleet* fleet = nullptr;  // owned by live
+  std::unique_ptr<LiveSite> live;
+  std::unique_ptr<srv::EventSubscription> events;
+
+  Site(int robots, int pickers, sim::PickerMode mode) : scenario(small_scenario(robots, pickers)) {
+    auto built = SiteModel::build(scenario, 1);
+    EXPECT_TRUE(built.ok()) << (built.ok() ? "" : built.error().message);
+    model = std::move(built).value();
+    ScriptedFleetOptions fleet_options;
+    fleet_options.speed_mps = 1.5;
+    fleet_options.induction_time = Millis{5'000};
+    fleet_options.unload_time = Millis{5'000};
+    auto made = ScriptedFleet::create(*model, robots, fleet_options);
+    EXPECT_TRUE(made.ok());
+    fleet = made->get();
+    auto store = store::open_sqlite_store(dir.file("orders.db"));
+    EXPECT_TRUE(store.ok()) << (store.ok() ? "" : store.error().message);
+    LiveOptions options;
+    options.speed = 100;
+    options.pickers = mode;
+    options.demo_orders = false;
+    options.snapshot_interval = Millis{50};
+    options.adapter = std::move(made).value();
+    auto created =
+        LiveSite::create(scenario, *model, std::move(store).value(), std::move(options), logger);
+    EXPECT_TRUE(created.ok()) << (created.ok() ? "" : created.error().message);
+    live = std::move(created).value();
+    auto sub = live->subscribe(srv::EventFilter{});
+    EXPECT_TRUE(sub.ok());
+    events = std::move(sub).value();
+    auto started = live->start();
+    EXPECT_TRUE(started.ok()) << (started.ok() ? "" : started.error().message);
+  }
+  ~Site() {
+    events.reset();
+    if (live) live->stop();
+  }
+
+  // Waits on the site's event stream (snapshots every 50 ms) until `done`
+  // holds, for at most `limit` of wall time.
+  template <typename Done>
+  bool wait_for(Done done, std::chrono::seconds limit = std::chrono::seconds{30}) {
+    const auto deadline = steady_clock::now() + limit;
+    while (!done()) {
+      if (steady_clock::now() > deadline) return false;
+      events->next(Millis{100});
+    }
+    return true;
+  }
+
+  OrderId submit(const std::string& external_id, const std::vector<std::string>& skus) {
+    srv::SubmitOrders request;
+    request.idempotency_key = "key-" + external_id;
+    srv::NewOrder& order = request.orders.emplace_back();
+    order.external_id = external_id;
+    for (const std::string& sku : skus) order.lines.push_back(srv::NewOrderLine{sku, 2, {}});
+    auto reply = live->submit_orders(request, kWms);
+    EXPECT_TRUE(reply.ok()) << (reply.ok() ? "" : reply.error().message);
+    return reply.ok() ? reply->orders.at(0).id : OrderId{0};
+  }
+
+  bool packed(OrderId id) {
+    auto view = live->order(id);
+    return view.ok() && view->state == srv::OrderState::kPacked;
+  }
+
+  double gauge(const std::string& name) {
+    for (const srv::Gauge& g : live->gauges())
+      if (g.name == name) return g.value;
+    return -1;
+  }
+
+  // SKUs at `n` distinct sites, in different aisles where possible.
+  std::vector<std::string> skus_at_distinct_sites(size_t n) const {
+    const auto& skus = model->warehouse().slotting.skus();
+    std::vector<std::string> chosen;
+    std::vector<size_t> sites;
+    for (int pass = 0; pass < 2 && chosen.size() < n; ++pass)
+      for (size_t i = 0; i < skus.size() && chosen.size() < n; ++i) {
+        const size_t s = model->site_of_sku(i);
+        const int aisle = model->place(s).aisle;
+        const bool aisle_used = std::any_of(
+            sites.begin(), sites.end(), [&](size_t t) { return model->place(t).aisle == aisle; });
+        if (std::find(sites.begin(), sites.end(), s) != sites.end() || (pass == 0 && aisle_used))
+          continue;
+        chosen.push_back(skus[i]);
+        sites.push_back(s);
+      }
+    EXPECT_EQ(chosen.size(), n);
+    return chosen;
+  }
+};
+
+std::optional<srv::PickTask> task_of(LiveSite& live, PickerId picker) {
+  auto next = live.next_task(picker);
+  if (!next.ok()) return std::nullopt;
+  if (const auto* task = std::get_if<srv::PickTask>(&next.value())) return *task;
+  return std::nullopt;
+}
+
+srv::PickConfirmation confirmation(PickerId picker, const srv::TaskLine& line) {
+  return srv::PickConfirmation{picker, line.line, line.bin, line.sku, line.quantity};
+}
+
+TEST(LiveSiteAdapter, OrdersCompleteEndToEndThroughTheAdapter) {
+  Site s(3, 2, sim::PickerMode::kSimulated);
+  EXPECT_EQ(s.live->site().robots_mode, "scripted");
+  const auto skus = s.skus_at_distinct_sites(4);
+  std::vector<OrderId> orders;
+  for (int i = 0; i < 6; ++i)
+    orders.push_back(s.submit("E2E-" + std::to_string(i), {skus[i % 4], skus[(i + 1) % 4]}));
+  ASSERT_TRUE(s.wait_for([&] {
+    return std::all_of(orders.begin(), orders.end(), [&](OrderId o) { return s.packed(o); });
+  })) << "orders not packed in time";
+  for (OrderId o : orders) {
+    const auto view = s.live->order(o);
+    ASSERT_TRUE(view.ok());
+    for (const auto& line : view->lines) EXPECT_EQ(line.state, srv::LineState::kPacked);
+  }
+  EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
+  size_t commands = 0;
+  for (uint32_t r = 0; r < 3; ++r) commands += s.fleet->commands_applied(RobotId{r});
+  EXPECT_GE(commands, 6u * 4u);  // queue, load, drive to stops and packing, home
+  s.live->stop();
+  auto books = s.live->finish();
+  ASSERT_TRUE(books.ok()) << books.error().message;
+  EXPECT_EQ(books->lines_picked, 12);
+  EXPECT_EQ(books->units_picked, 24);
+  EXPECT_GE(books->visits.size(), 6u);
+  EXPECT_TRUE(std::all_of(books->visits.begin(), books->visits.end(),
+                          [](const sim::VisitRecord& v) { return v.served; }));
+  EXPECT_GT(books->robot_distance_m, 0);
+}
+
+TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderHasItsOpenLinesPickedByAnother) {
+  Site s(2, 1, sim::PickerMode::kExternal);
+  const PickerId picker{0};
+  ASSERT_TRUE(s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok());
+  const auto skus = s.skus_at_distinct_sites(2);
+  const OrderId order = s.submit("OOS-1", skus);
+
+  // The first stop: picked by the person.
+  std::optional<srv::PickTask> first;
+  ASSERT_TRUE(s.wait_for([&] { return (first = task_of(*s.live, picker)).has_value(); }));
+  const RobotId gone = first->robot;
+  ASSERT_EQ(first->lines.size(), 1u);
+  const LineId first_line = first->lines[0].line;
+  ASSERT_TRUE(s.live->confirm_pick(confirmation(picker, first->lines[0]), kPicker).ok());
+  // On its way to the second stop (or, on a slow machine, there already).
+  const auto after_pick = s.live->robot(gone)->state;
+  EXPECT_TRUE(after_pick == srv::RobotState::kDriving || after_pick == srv::RobotState::kWaiting)
+      << srv::to_string(after_pick);
+
+  // Now its link drops.
+  const auto dropped = steady_clock::now();
+  ASSERT_TRUE(s.fleet->take_out(gone).ok());
+  ASSERT_TRUE(s.wait_for([&] {
+    auto view = s.live->order(order);
+    return view.ok() && view->robot && *view->robot != gone;
+  }));
+  const double requeue_ms =
+      std::chrono::duration<double, std::milli>(steady_clock::now() - dropped).count();
+  std::printf("out of service -> order on another robot: %.1f ms wall\n", requeue_ms);
+  EXPECT_LT(requeue_ms, 5'000);
+  EXPECT_EQ(s.live->robot(gone)->state, srv::RobotState::kOffline);
+  {
+    const auto view = s.live->order(order);
+    ASSERT_TRUE(view.ok());
+    // The line picked first stays picked; the other is open again.
+    for (const auto& line : view->lines)
+      if (line.sku == first->lines[0].sku) {
+        EXPECT_EQ(line.state, srv::LineState::kPicked);
+      } else {
+        EXPECT_NE(line.state, srv::LineState::kPicked);
+        EXPECT_NE(line.state, srv::LineState::kPicking);
+      }
+  }
+
+  // The other robot brings the open line only.
+  std::optional<srv::PickTask> second;
+  ASSERT_TRUE(s.wait_for([&] {
+    second = task_of(*s.live, picker);
+    return second && second->robot != gone;
+  }));
+  ASSERT_EQ(second->lines.size(), 1u);
+  EXPECT_NE(second->lines[0].sku, first->lines[0].sku);
+  EXPECT_NE(second->lines[0].line, first_line);
+  ASSERT_TRUE(s.live->confirm_pick(confirmation(picker, second->lines[0]), kPicker).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.packed(order); }));
+  {
+    const auto view = s.live->order(order);
+    ASSERT_TRUE(view.ok());
+    ASSERT_EQ(view->lines.size(), 2u);
+    for (const auto& line : view->lines) {
+      EXPECT_EQ(line.state, srv::LineState::kPacked);
+      EXPECT_EQ(line.picked_quantity, 2);
+    }
+  }
+  // Picked once: a second confirmation of the first line is refused.
+  EXPECT_FALSE(s.live->confirm_pick(confirmation(picker, first->lines[0]), kPicker).ok());
+  EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
+
+  // It comes back, and is sent home.
+  ASSERT_TRUE(s.fleet->bring_back(gone).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state != srv::RobotState::kOffline; }));
+
+  s.live->stop();
+  auto books = s.live->finish();
+  ASSERT_TRUE(books.ok()) << books.error().message;
+  EXPECT_EQ(books->lines_picked, 2);
+  EXPECT_EQ(books->units_picked, 4);
+  s.events.reset();
+  s.live.reset();
+  // The store agrees: re-queued, assigned again, packed with both lines.
+  auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));
+  ASSERT_TRUE(reopened.ok()) << reopened.error().message;
+  auto stored = (*reopened)->get(order);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->state, store::OrderState::kPacked);
+  for (const auto& line : stored->lines) {
+    EXPECT_EQ(line.state, store::LineState::kPicked);
+    EXPECT_EQ(line.picked_quantity, 2);
+  }
+  EXPECT_NE(stored->robot, std::optional<RobotId>(gone));
+}
+
+TEST(LiveSiteAdapter, APersonWalkingToARobotThatGoesOutOfServiceIsSentToAnother) {
+  Site s(2, 1, sim::PickerMode::kExternal);
+  const PickerId picker{0};
+  ASSERT_TRUE(s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok());
+  const OrderId order = s.submit("WALK-1", s.skus_at_distinct_sites(1));
+  // Sent to the robot dwelling at the stop; not there yet.
+  std::optional<srv::PickTask> first;
+  ASSERT_TRUE(s.wait_for([&] { return (first = task_of(*s.live, picker)).has_value(); }));
+  const RobotId gone = first->robot;
+  EXPECT_EQ(s.live->robot(gone)->state, srv::RobotState::kWaiting);
+  ASSERT_TRUE(s.fleet->take_out(gone).ok());
+  // Asking for the next task ends the wasted walk; the other robot brings
+  // the order and this person is sent to it.
+  std::optional<srv::PickTask> second;
+  ASSERT_TRUE(s.wait_for([&] {
+    second = task_of(*s.live, picker);
+    return second && second->robot != gone;
+  }));
+  ASSERT_EQ(second->lines.size(), 1u);
+  EXPECT_EQ(second->lines[0].sku, first->lines[0].sku);
+  ASSERT_TRUE(s.live->confirm_pick(confirmation(picker, second->lines[0]), kPicker).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.packed(order); }));
+  EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
+}
+
+TEST(LiveSiteAdapter, PauseIsForwardedToTheFleet) {
+  Site s(1, 1, sim::PickerMode::kSimulated);
+  const RobotId robot{0};
+  EXPECT_FALSE(s.live->set_robot_paused(RobotId{7}, true, kAdmin).ok());
+  auto paused = s.live->set_robot_paused(robot, true, kAdmin);
+  ASSERT_TRUE(paused.ok()) << paused.error().message;
+  EXPECT_TRUE(paused->paused);
+  EXPECT_EQ(paused->state, srv::RobotState::kPaused);
+  EXPECT_TRUE(s.fleet->paused(robot));
+  const OrderId order = s.submit("PAUSE-1", s.skus_at_distinct_sites(1));
+  // A paused robot stands still: ten snapshots later (about 50 s of site
+  // time) the order has not moved on.
+  int snapshots = 0;
+  ASSERT_TRUE(s.wait_for([&] { return ++snapshots > 10; }));
+  EXPECT_FALSE(s.packed(order));
+  EXPECT_TRUE(s.live->robot(robot)->paused);
+  auto resumed = s.live->set_robot_paused(robot, false, kAdmin);
+  ASSERT_TRUE(resumed.ok());
+  EXPECT_FALSE(resumed->paused);
+  EXPECT_FALSE(s.fleet->paused(robot));
+  ASSERT_TRUE(s.wait_for([&] { return s.packed(order); }));
+  // An offline robot cannot be paused: the fleet's refusal is a conflict.
+  ASSERT_TRUE(s.fleet->take_out(robot).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(robot)->state == srv::RobotState::kOffline; }));
+  auto refused = s.live->set_robot_paused(robot, true, kAdmin);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().kind, srv::ErrorKind::kConflict);
+}
+
+TEST(LiveSiteAdapter, AFleetOfTheWrongSizeIsRefused) {
+  const sim::Scenario scenario = small_scenario(3, 1);
+  auto model = SiteModel::build(scenario, 1);
+  ASSERT_TRUE(model.ok());
+  TempDir dir;
+  auto store = store::open_sqlite_store(dir.file("orders.db"));
+  ASSERT_TRUE(store.ok());
+  spdlog::logger logger{"live-adapter-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
+  LiveOptions options;
+  options.adapter = std::move(ScriptedFleet::create(**model, 2, {})).value();
+  auto created =
+      LiveSite::create(scenario, **model, std::move(store).value(), std::move(options), logger);
+  ASSERT_FALSE(created.ok());
+  EXPECT_THAT(created.error().message, ::testing::HasSubstr("robots.count"));
+}
+
+}  // namespace
+}  // namespace fleetpick::live
