@@ -17,6 +17,7 @@
 
 #include "commands.h"
 #include "fleetpick/live/live_site.h"
+#include "fleetpick/report/report_data.h"
 #include "fleetpick/server/auth.h"
 #include "fleetpick/server/http_server.h"
 #include "fleetpick/server/log.h"
@@ -155,7 +156,8 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(site.error().message);
       return;
     }
-    auto live = live::LiveSite::create(*scenario, **site, std::move(store).value(), options, *logger);
+    auto live = live::LiveSite::create(*scenario, **site, std::move(store).value(),
+                                       std::move(options), *logger);
     if (!live) {
       exit_code.value = fail(live.error().message);
       return;
@@ -163,6 +165,8 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     server::HttpLimits limits;
     limits.max_body_bytes = o->max_body;
     server::HttpServer http(**live, *auth, limits, *logger);
+    // The dashboard draws the site with the report's map (docs/ui.md).
+    http.set_layout_json(report::layout_json(**site).dump());
     if (auto st = http.bind(o->host, o->port); !st) {
       exit_code.value = fail(st.error().message);
       return;

@@ -45,6 +45,14 @@ tags:
     description: Live changes to the site.
   - name: ops
     description: Health, metrics and this document.
+  - name: screens
+    description: |
+      The browser screens (docs/ui.md): the live dashboard and the picker's
+      screen. Each is one self-contained HTML page; the page itself is
+      public and holds no site data: it asks for a token, keeps it in the
+      tab's sessionStorage and sends it as a bearer header on every API call
+      it makes (the event stream is read with fetch, not EventSource, so it
+      carries the same header).
 
 paths:
   /healthz:
@@ -100,6 +108,99 @@ paths:
           content:
             application/yaml:
               schema: {type: string}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /:
+    get:
+      operationId: getDashboard
+      tags: [screens]
+      summary: The live dashboard (a viewer or admin token signs in)
+      description: |
+        Served with Cache-Control no-cache and an ETag: a browser revalidates
+        on each load and gets 304 while the binary is the same. A
+        Content-Security-Policy allows only the page's own inline script (by
+        its hash) and connections to this origin.
+      security: []
+      x-fleetpick-roles: []
+      parameters:
+        - {name: If-None-Match, in: header, required: false, schema: {type: string}}
+      responses:
+        '200':
+          description: The page.
+          headers:
+            ETag: {schema: {type: string}}
+            Cache-Control: {schema: {type: string, const: no-cache}}
+          content:
+            text/html:
+              schema: {type: string}
+        '304':
+          description: The browser's copy (its If-None-Match) is current.
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /picker:
+    get:
+      operationId: getPickerScreen
+      tags: [screens]
+      summary: The picker's screen, for a phone or tablet (a picker token signs in)
+      description: Cached and secured as the dashboard is.
+      security: []
+      x-fleetpick-roles: []
+      parameters:
+        - {name: If-None-Match, in: header, required: false, schema: {type: string}}
+      responses:
+        '200':
+          description: The page.
+          headers:
+            ETag: {schema: {type: string}}
+            Cache-Control: {schema: {type: string, const: no-cache}}
+          content:
+            text/html:
+              schema: {type: string}
+        '304':
+          description: The browser's copy (its If-None-Match) is current.
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /v1/layout:
+    get:
+      operationId: getLayout
+      tags: [site]
+      summary: The site's layout, for drawing it
+      description: |
+        Shelves, aisles, walls, obstacles, stations, fiducials and the
+        occupancy grid in the site frame (metres, y up): the layout object of
+        the report data (docs/report-data.md), which the dashboard's map
+        draws.
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The layout.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [bounds, fiducials]
+                properties:
+                  name: {type: string}
+                  bounds:
+                    type: object
+                    required: [min_x, min_y, max_x, max_y]
+                    properties:
+                      min_x: {type: number}
+                      min_y: {type: number}
+                      max_x: {type: number}
+                      max_y: {type: number}
+                  fiducials:
+                    type: array
+                    items:
+                      type: object
+                      required: [id, x, y]
+                      properties:
+                        id: {type: integer}
+                        x: {type: number}
+                        y: {type: number}
+                additionalProperties: true
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
         '500': {$ref: '#/components/responses/Internal'}
 
   /v1/site:
@@ -502,7 +603,10 @@ paths:
       operationId: pauseRobot
       tags: [admin]
       summary: Pause a robot
-      description: It finishes its current move and takes no new stop. Pausing a paused robot is not an error.
+      description: |
+        It finishes its current move and takes no new stop. Pausing a paused
+        robot is not an error. 409 when its fleet cannot pause it (the
+        simulated fleet cannot pause yet).
       x-fleetpick-roles: [admin]
       responses:
         '200':
@@ -514,6 +618,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
 
@@ -524,6 +629,7 @@ paths:
       operationId: resumeRobot
       tags: [admin]
       summary: Resume a paused robot
+      description: 409 when its fleet cannot pause or resume it (the simulated fleet cannot yet).
       x-fleetpick-roles: [admin]
       responses:
         '200':
@@ -535,6 +641,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
 
@@ -740,8 +847,9 @@ paths:
                   assignment (AssignmentEvent), dispatch (DispatchEvent),
                   skip (SkipEvent), pick_confirmed (PickConfirmedEvent),
                   short_reported (ShortReportedEvent), robot_state
-                  (RobotStateEvent), order_state (OrderStateEvent), and
-                  dropped (DroppedEvent).
+                  (RobotStateEvent), order_state (OrderStateEvent), fleet
+                  (FleetEvent: the snapshot in compact columns, for
+                  dashboards) and dropped (DroppedEvent).
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '500': {$ref: '#/components/responses/Internal'}
@@ -964,6 +1072,14 @@ components:
           description: The WMS's order number, unique per site.
         priority: {$ref: '#/components/schemas/Priority'}
         due:
+          oneOf:
+            - {$ref: '#/components/schemas/Timestamp'}
+            - {type: 'null'}
+        release_at:
+          description: |
+            Not before this site time: the order is stored (and acknowledged)
+            now, held as queued, and handed to the order server at this time.
+            Absent, null or past: at once. Survives a restart.
           oneOf:
             - {$ref: '#/components/schemas/Timestamp'}
             - {type: 'null'}
@@ -1281,6 +1397,10 @@ components:
         to: {type: string}
     OrderStateEvent:
       type: object
+      description: |
+        An order changed state: queued -> assigned when a robot takes it,
+        -> packed when its robot unloads, queued -> cancelled. A new order is
+        reported once as queued -> queued, so that a dashboard can list it.
       required: [at, order_id, external_id, from, to]
       properties:
         at: {$ref: '#/components/schemas/Timestamp'}
@@ -1288,6 +1408,43 @@ components:
         external_id: {type: string}
         from: {$ref: '#/components/schemas/OrderState'}
         to: {$ref: '#/components/schemas/OrderState'}
+    FleetEvent:
+      type: object
+      description: |
+        Published with every snapshot: the same robots and pickers in
+        columns, in id order (index i is robot or picker i), about 20 bytes a
+        robot, so that a dashboard of a 1,000-robot site streams well under
+        200 kB/s. Positions are in decimetres in the site frame; state[i]
+        indexes states; dwell_ms is how long the robot has dwelt at `at` (-1:
+        not dwelling); stop (a fiducial id), zone and heading_to (a robot id)
+        are -1 when none; a picker's x_dm and y_dm are null when its position
+        is unknown. Labels, orders and the rest: GET /v1/robots, /v1/pickers.
+      required: [at, kpis, robots, pickers]
+      properties:
+        at: {$ref: '#/components/schemas/Timestamp'}
+        kpis: {$ref: '#/components/schemas/Kpis'}
+        robots:
+          type: object
+          required: [states, state, x_dm, y_dm, dwell_ms, stop]
+          properties:
+            states:
+              type: array
+              items: {type: string, enum: [idle, inducting, driving, waiting, picking, packing, paused, offline]}
+            state: {type: array, items: {type: integer, minimum: 0}}
+            x_dm: {type: array, items: {type: integer}}
+            y_dm: {type: array, items: {type: integer}}
+            dwell_ms: {type: array, items: {type: integer, minimum: -1}}
+            stop: {type: array, items: {type: integer, minimum: -1}}
+        pickers:
+          type: object
+          required: [states, state, x_dm, y_dm, zone, heading_to]
+          properties:
+            states: {type: array, items: {type: string, enum: [logged_out, idle, walking, picking]}}
+            state: {type: array, items: {type: integer, minimum: 0}}
+            x_dm: {type: array, items: {type: [integer, 'null']}}
+            y_dm: {type: array, items: {type: [integer, 'null']}}
+            zone: {type: array, items: {type: integer, minimum: -1}}
+            heading_to: {type: array, items: {type: integer, minimum: -1}}
     DroppedEvent:
       type: object
       required: [dropped]

@@ -3,7 +3,7 @@
 # docs/api/openapi.yaml.
 fleetpick_test(NAME server_test
   SOURCES openapi_test.cpp http_test.cpp auth_test.cpp json_io_test.cpp event_hub_test.cpp
-          log_test.cpp
+          log_test.cpp screens_test.cpp
   DEPS fleetpick::server yaml-cpp)
 
 # The real-process harness (serve_process.h) for the API tests against

@@ -168,7 +168,7 @@ TEST(OpenApi, ErrorResponsesAreProblemJsonAndSuccessesHaveContent) {
             resolve(doc, response["content"]["application/problem+json"]["schema"]);
         ASSERT_TRUE(schema.IsMap()) << route.path << " " << status << ": not problem+json";
         EXPECT_EQ(schema["required"].size(), 5u);
-      } else if (status != 204) {
+      } else if (status != 204 && status != 304) {
         EXPECT_TRUE(response["content"]) << route.path << " " << status;
       }
     }

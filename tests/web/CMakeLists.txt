@@ -46,3 +46,14 @@ foreach(case ${real_cases})
     TIMEOUT 600
     ENVIRONMENT "FLEETPICK_WEB_DIR=${PROJECT_SOURCE_DIR}/web")
 endforeach()
+
+# The live screens (docs/ui.md) against the real `fleetpick serve`, which the
+# script starts itself (port 0) twice: a picker on a phone-sized page with a
+# dashboard beside it, then the dashboard at 1,000 simulated robots (frame
+# rate and stream size printed). Screenshots go to <build>/test-artifacts/.
+add_test(NAME web.live_ui
+  COMMAND ${FLEETPICK_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/live_ui_test.mjs
+    --fleetpick $<TARGET_FILE:fleetpick> --artifacts ${artifacts}/live-ui)
+set_tests_properties(web.live_ui PROPERTIES
+  TIMEOUT 900
+  ENVIRONMENT "FLEETPICK_WEB_DIR=${PROJECT_SOURCE_DIR}/web")

@@ -20,6 +20,8 @@ if(FLEETPICK_BUILD_WEB)
     WORKING_DIRECTORY ${web_dir}
     COMMENT "web: npm ci (package-lock.json changed)"
     VERBATIM)
+  # For other modules that bundle from web/ (server's screens).
+  add_custom_target(fleetpick_web_deps DEPENDS ${web_out}/npm-ci.stamp)
   add_custom_command(
     OUTPUT ${web_out}/report.html
     COMMAND ${FLEETPICK_NODE} ${web_dir}/build.mjs --outdir ${web_out}

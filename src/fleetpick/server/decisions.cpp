@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "fleetpick/server/json_io.h"
@@ -179,6 +180,57 @@ void DecisionRecorder::record(const SiteSnapshot& s) {
                           {"kpis", to_json(s.kpis)},
                           {"robots", std::move(robots)},
                           {"pickers", std::move(pickers)}}));
+  hub_.publish(s.at, EventKind::kFleet, fleet_json(s));
+}
+
+// The snapshot in columns (FleetEvent in docs/api/openapi.yaml): what the
+// dashboard draws, about 20 bytes a robot instead of some 300, so that a
+// 1,000-robot site streams well under 200 kB/s at two snapshots a second.
+// Positions in decimetres; dwell_ms is how long the robot has dwelt at `at`
+// (-1: not dwelling); stop and heading_to are ids or -1.
+std::string fleet_json(const SiteSnapshot& s) {
+  const auto dm = [](double metres) { return static_cast<int64_t>(std::lround(metres * 10.0)); };
+  json states = json::array();
+  for (int i = 0; i <= static_cast<int>(RobotState::kOffline); ++i)
+    states.push_back(to_string(static_cast<RobotState>(i)));
+  json r_state = json::array(), r_x = json::array(), r_y = json::array(), r_dwell = json::array(),
+       r_stop = json::array();
+  for (const RobotView& r : s.robots) {
+    r_state.push_back(static_cast<int>(r.state));
+    r_x.push_back(dm(r.x));
+    r_y.push_back(dm(r.y));
+    r_dwell.push_back(r.dwell_started_at ? (s.at - *r.dwell_started_at).count() : int64_t{-1});
+    r_stop.push_back(r.current_stop ? static_cast<int64_t>(r.current_stop->fiducial.value)
+                                    : int64_t{-1});
+  }
+  json picker_states = json::array();
+  for (int i = 0; i <= static_cast<int>(PickerState::kPicking); ++i)
+    picker_states.push_back(to_string(static_cast<PickerState>(i)));
+  json p_state = json::array(), p_x = json::array(), p_y = json::array(), p_zone = json::array(),
+       p_to = json::array();
+  for (const PickerView& p : s.pickers) {
+    p_state.push_back(static_cast<int>(p.state));
+    p_x.push_back(p.position ? json(dm(p.position->x)) : json(nullptr));
+    p_y.push_back(p.position ? json(dm(p.position->y)) : json(nullptr));
+    p_zone.push_back(p.zone ? static_cast<int64_t>(p.zone->value) : int64_t{-1});
+    p_to.push_back(p.heading_to ? static_cast<int64_t>(p.heading_to->value) : int64_t{-1});
+  }
+  return dump_json({{"at", format_timestamp(s.at)},
+                    {"kpis", to_json(s.kpis)},
+                    {"robots",
+                     {{"states", std::move(states)},
+                      {"state", std::move(r_state)},
+                      {"x_dm", std::move(r_x)},
+                      {"y_dm", std::move(r_y)},
+                      {"dwell_ms", std::move(r_dwell)},
+                      {"stop", std::move(r_stop)}}},
+                    {"pickers",
+                     {{"states", std::move(picker_states)},
+                      {"state", std::move(p_state)},
+                      {"x_dm", std::move(p_x)},
+                      {"y_dm", std::move(p_y)},
+                      {"zone", std::move(p_zone)},
+                      {"heading_to", std::move(p_to)}}}});
 }
 
 }  // namespace fleetpick::server

@@ -3,7 +3,8 @@
 // (event_hub.h), from the same values, so the log and the live stream never
 // disagree. Skips, assignments, dispatches, confirmed picks and shorts log at
 // info; robot and order state changes at debug (they are frequent); the
-// periodic snapshot is published only.
+// periodic snapshot is published only, twice: as a snapshot event (whole
+// views) and as a fleet event (the same in compact columns, for dashboards).
 //
 // Event payloads are the JSON objects documented under components/schemas/
 // *Event in docs/api/openapi.yaml.
@@ -101,6 +102,10 @@ struct SiteSnapshot {
   std::vector<RobotView> robots;
   std::vector<PickerView> pickers;
 };
+
+// The FleetEvent payload of a snapshot (docs/api/openapi.yaml): robots and
+// pickers in columns, in id order. Pure.
+std::string fleet_json(const SiteSnapshot& snapshot);
 
 class DecisionRecorder {
  public:

@@ -11,7 +11,7 @@ namespace {
 
 constexpr std::array<std::string_view, kEventKindCount> kKindNames = {
     "snapshot",       "assignment",     "dispatch",    "skip",
-    "pick_confirmed", "short_reported", "robot_state", "order_state"};
+    "pick_confirmed", "short_reported", "robot_state", "order_state", "fleet"};
 
 }  // namespace
 

@@ -41,8 +41,9 @@ enum class EventKind : uint8_t {
   kShortReported,  // a line marked short
   kRobotState,     // a robot changed state
   kOrderState,     // an order changed state
+  kFleet,          // periodic, with the snapshot: the same in columns, compact
 };
-inline constexpr int kEventKindCount = 8;
+inline constexpr int kEventKindCount = 9;
 std::string_view to_string(EventKind kind);
 // The names of to_string; errors list them.
 Result<EventKind> parse_event_kind(std::string_view text);

@@ -18,6 +18,7 @@
 #include "fleetpick/server/metrics.h"
 #include "fleetpick/server/openapi.h"
 #include "fleetpick/server/problem.h"
+#include "fleetpick/server/ui_pages.h"
 
 namespace fleetpick::server {
 
@@ -187,6 +188,7 @@ struct HttpServer::Impl {
   HttpMetrics metrics;
   std::string host;
   int bound_port = -1;
+  std::string layout_json;  // set_layout_json(); "" = none
 
   std::mutex run_mu;
   std::condition_variable run_cv;
@@ -276,6 +278,39 @@ struct HttpServer::Impl {
   }
 
   Reply get_site(Call&) { return json_reply(200, to_json(service.site())); }
+
+  // The screens (docs/ui.md). Public: the page holds no site data and no
+  // token; everything it shows comes from API calls that carry the token
+  // the user typed in. Revalidated on every load (no-cache + ETag), so a
+  // new binary's page is picked up at once and an unchanged one costs a 304.
+  Reply ui(Call& call, std::string_view name) {
+    const auto page = ui_internal::ui_page(name);
+    if (!page)  // a route naming a page the build does not embed: a bug
+      return fail(call, ServiceError{ErrorKind::kInternal, "",
+                                     fmt::format("no embedded page '{}'", name), ""});
+    Reply reply{200, "text/html; charset=utf-8", std::string(page->html), {}, false};
+    reply.headers = {{"Cache-Control", "no-cache"},
+                     {"ETag", std::string(page->etag)},
+                     {"Content-Security-Policy", std::string(page->content_security_policy)},
+                     {"X-Content-Type-Options", "nosniff"},
+                     {"Referrer-Policy", "no-referrer"},
+                     {"X-Frame-Options", "DENY"}};
+    if (const auto match = call.header("If-None-Match");
+        match && match->find(page->etag) != std::string::npos) {
+      reply.status = 304;
+      reply.content_type.clear();
+      reply.body.clear();
+    }
+    return reply;
+  }
+  Reply get_dashboard(Call& call) { return ui(call, "dashboard"); }
+  Reply get_picker_ui(Call& call) { return ui(call, "picker"); }
+
+  Reply get_layout(Call& call) {
+    if (layout_json.empty())
+      return fail(call, problem(404, "this server has no site layout to show"));
+    return {200, "application/json", layout_json, {{"Cache-Control", "no-cache"}}, false};
+  }
 
   Reply submit_order(Call& call) {
     std::vector<FieldError> errors;
@@ -600,6 +635,27 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          {},
          &Impl::get_openapi},
         {"GET", "/v1/site", "getSite", kAnyRole, false, false, false, {200}, {}, &Impl::get_site},
+        {"GET", "/", "getDashboard", 0, false, false, false, {200, 304}, {}, &Impl::get_dashboard},
+        {"GET",
+         "/picker",
+         "getPickerScreen",
+         0,
+         false,
+         false,
+         false,
+         {200, 304},
+         {},
+         &Impl::get_picker_ui},
+        {"GET",
+         "/v1/layout",
+         "getLayout",
+         kAnyRole,
+         false,
+         false,
+         false,
+         {200, 404},
+         {},
+         &Impl::get_layout},
         {"POST",
          "/v1/orders",
          "submitOrder",
@@ -728,7 +784,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {200},
-         {K::kNotFound},
+         {K::kNotFound, K::kConflict},
          &Impl::pause_robot},
         {"POST",
          "/v1/robots/{robot_id}/resume",
@@ -738,7 +794,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {200},
-         {K::kNotFound},
+         {K::kNotFound, K::kConflict},
          &Impl::resume_robot},
         {"GET",
          "/v1/pickers",
@@ -1224,6 +1280,8 @@ const std::vector<RouteSpec>& HttpServer::routes() {
   }();
   return specs;
 }
+
+void HttpServer::set_layout_json(std::string layout) { impl_->layout_json = std::move(layout); }
 
 uint64_t HttpServer::undeclared_responses() const { return impl_->metrics.undeclared(); }
 

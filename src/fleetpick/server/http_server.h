@@ -98,6 +98,12 @@ class HttpServer {
 
   static const std::vector<RouteSpec>& routes();
 
+  // The site layout the dashboard draws (GET /v1/layout): a JSON object in
+  // the report data's layout format (docs/report-data.md), which the app
+  // builds (report::layout_json). Unset: the route answers 404.
+  // REQUIRES: called before run().
+  void set_layout_json(std::string layout);
+
   // Responses replaced by a 500 because their route does not declare them.
   uint64_t undeclared_responses() const;
   int open_event_streams() const;

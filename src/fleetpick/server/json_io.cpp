@@ -155,7 +155,8 @@ class Validator {
 };
 
 std::optional<NewOrder> read_order(Validator& check, const json& v, const std::string& pointer) {
-  if (!check.object(v, pointer, {"external_id", "priority", "due", "lines"})) return std::nullopt;
+  if (!check.object(v, pointer, {"external_id", "priority", "due", "release_at", "lines"}))
+    return std::nullopt;
   NewOrder order;
   if (const json* m = check.member(v, pointer, "external_id", true)) {
     if (auto s = check.text(*m, pointer + "/external_id", kMaxTextLength)) order.external_id = *s;
@@ -167,6 +168,9 @@ std::optional<NewOrder> read_order(Validator& check, const json& v, const std::s
   }
   if (const json* m = check.member(v, pointer, "due", false)) {
     if (!m->is_null()) order.due = check.timestamp(*m, pointer + "/due");
+  }
+  if (const json* m = check.member(v, pointer, "release_at", false)) {
+    if (!m->is_null()) order.release_at = check.timestamp(*m, pointer + "/release_at");
   }
   if (const json* m = check.member(v, pointer, "lines", true)) {
     const std::string lines_pointer = pointer + "/lines";

@@ -141,6 +141,11 @@ struct NewOrder {
   std::string external_id;  // the WMS's order number, unique per site
   int priority = 0;         // higher first
   std::optional<Millis> due;
+  // Held (queued, but not yet given to the controller) until this site time
+  // (ms since the Unix epoch, as `due`); none or past: at once. A WMS that
+  // releases waves on a schedule submits them ahead; the order then starts at
+  // its release time exactly, however late the request came.
+  std::optional<Millis> release_at;
   std::vector<NewOrderLine> lines;  // at least one
 };
 
@@ -446,7 +451,8 @@ class SiteService {
   virtual ServiceResult<std::vector<VisitView>> visits(const VisitQuery& query) = 0;
   virtual Kpis kpis() = 0;
 
-  // Admin. set_robot_paused: not_found (pausing a paused robot is not an
+  // Admin. set_robot_paused: not_found, conflict (the robot cannot be
+  // paused now, or its fleet cannot pause; pausing a paused robot is not an
   // error). set_picker_zone: not_found, bad_input (unknown zone).
   // update_dwell_settings: bad_input (the field named).
   virtual ServiceResult<RobotView> set_robot_paused(RobotId id, bool paused,

@@ -1,0 +1,279 @@
+// The picker's screen (/picker; docs/ui.md): sign in with a picker token, log
+// in as a picker to a zone, then one task at a time in big type: which robot,
+// where, and the line to pick; confirm by scanning the bin, then the SKU (a
+// scanner types and ends with Enter; typing works the same). The server
+// checks every scan: a refusal shows its message. "Short" reports a line
+// with fewer units than asked. Made for one thumb on a phone: every control
+// is a large button or field, nothing depends on hover.
+import './live.css';
+import { api, forgetToken, h, place, savedToken, tokenForm } from './api.js';
+
+const SESSION_KEY = 'fleetpick.picker';
+const POLL_MS = 1500;
+const REASONS = ['Bin empty', 'Damaged', 'Wrong item in bin', 'Cannot reach'];
+
+const app = document.getElementById('app');
+let site = null;
+let picker = null;  // {id, label, zone}
+let task = null;    // the task reply's task
+let step = 'bin';   // 'bin' then 'sku'
+let scannedBin = '';
+let busy = false;
+let pollTimer = null;
+let shortOpen = false;
+let noTask = null;  // the reply when there is no task: reason and waiting robots
+
+function message(text, kind = 'error') {
+  const el = document.getElementById('message');
+  if (!el) return;
+  el.textContent = text;
+  el.className = `message ${kind}`;
+}
+
+function currentLine() {
+  return task?.lines?.[0] ?? null;
+}
+
+async function start(siteInfo) {
+  site = siteInfo;
+  const saved = JSON.parse(sessionStorage.getItem(SESSION_KEY) ?? 'null');
+  if (saved) {
+    picker = saved;
+    renderWork();
+    await refresh();
+  } else {
+    await renderLogin();
+  }
+}
+
+async function renderLogin(note = '') {
+  stopPolling();
+  let pickers = [];
+  try {
+    pickers = (await api('GET', '/v1/pickers')).pickers;
+  } catch (err) {
+    app.replaceChildren(h('p', { class: 'message error', role: 'alert', text: err.message }));
+    return;
+  }
+  const who = h('select', { id: 'picker-id', class: 'big' },
+    pickers.map((p) => h('option', { value: String(p.picker_id), text: p.label })));
+  const zone = h('select', { id: 'zone', class: 'big' },
+    h('option', { value: '', text: 'Whole site' }),
+    (site.zones ?? []).map((z) => h('option', { value: String(z), text: `Zone ${z}` })));
+  const form = h('form', { class: 'card login', id: 'login' },
+    h('h1', { text: 'Start picking' }),
+    h('label', { for: 'picker-id', text: 'Picker' }), who,
+    h('label', { for: 'zone', text: 'Zone' }), zone,
+    h('button', { type: 'submit', class: 'primary big', id: 'login-button', text: 'Log in' }),
+    h('p', { id: 'message', class: 'message', role: 'alert', text: note }),
+    h('button', { type: 'button', class: 'plain', text: 'Use another token', onclick: () => { forgetToken(); location.reload(); } }));
+  form.addEventListener('submit', async (e) => {
+    e.preventDefault();
+    const id = Number(who.value);
+    const body = zone.value === '' ? { zone: null } : { zone: Number(zone.value) };
+    try {
+      const session = await api('POST', `/v1/pickers/${id}/session`, body);
+      picker = { id, label: session.label, zone: session.zone ?? null };
+      sessionStorage.setItem(SESSION_KEY, JSON.stringify(picker));
+      renderWork();
+      await refresh();
+    } catch (err) {
+      message(err.message);
+    }
+  });
+  app.replaceChildren(form);
+}
+
+function renderWork() {
+  const header = h('header', { class: 'picker-bar' },
+    h('span', { class: 'who', id: 'who', text: `${picker.label} · ${picker.zone === null ? 'whole site' : `zone ${picker.zone}`}` }),
+    h('button', { type: 'button', class: 'plain', id: 'logout', text: 'Log out', onclick: logOut }));
+  const form = h('form', { id: 'scan-form', class: 'scan' },
+    h('label', { for: 'scan', id: 'scan-label', text: 'Scan the bin' }),
+    h('input', { id: 'scan', class: 'big', type: 'text', autocomplete: 'off', autocapitalize: 'characters', spellcheck: 'false', enterkeyhint: 'enter' }),
+    h('button', { type: 'submit', class: 'primary big', id: 'scan-button', text: 'Enter' }));
+  form.addEventListener('submit', (e) => {
+    e.preventDefault();
+    onScan();
+  });
+  app.replaceChildren(header,
+    h('section', { id: 'task', class: 'task', 'aria-live': 'polite' }),
+    h('p', { id: 'message', class: 'message', role: 'alert' }),
+    form,
+    h('div', { class: 'actions' },
+      h('button', { type: 'button', class: 'warn big', id: 'short', text: 'Short…', onclick: openShort })),
+    h('section', { id: 'short-panel', class: 'card short', hidden: true }));
+  renderTask();
+}
+
+function renderTask() {
+  const box = document.getElementById('task');
+  if (!box) return;
+  const line = currentLine();
+  const form = document.getElementById('scan-form');
+  const shortButton = document.getElementById('short');
+  box.dataset.lineId = line ? String(line.line_id) : '';
+  box.dataset.robot = task ? task.robot_label : '';
+  if (!task || !line) {
+    form.hidden = true;
+    shortButton.hidden = true;
+    const waiting = noTask?.waiting ?? [];
+    box.replaceChildren(...[
+      h('h1', { class: 'none', text: 'No task for you right now' }),
+      h('p', { class: 'sub', id: 'no-task-reason', text: noTask?.reason ?? '' }),
+      waiting.length ? h('h2', { text: 'Robots waiting' }) : null,
+      waiting.length ? h('ul', { class: 'waiting', id: 'waiting' }, waiting.slice(0, 12).map((w) => h('li', {},
+        h('b', { text: w.robot_label }), ` ${place(w.location)} · waiting since ${w.waiting_since.slice(11, 19)}`))) : null,
+    ].filter(Boolean));
+    return;
+  }
+  form.hidden = false;
+  shortButton.hidden = false;
+  const more = task.lines.length - 1;
+  box.replaceChildren(
+    h('div', { class: 'robot' }, h('span', { class: 'label', text: 'Robot' }), h('span', { class: 'value', id: 'task-robot', text: task.robot_label })),
+    h('div', { class: 'where', id: 'task-where', text: place(task.location) }),
+    h('div', { class: 'walk', id: 'task-walk', text: task.walk_m > 0.5 ? `${Math.round(task.walk_m)} m walk` : 'You are at the robot' }),
+    h('dl', { class: 'line' },
+      h('dt', { text: 'Bin' }), h('dd', { id: 'task-bin', class: step === 'bin' ? 'next' : 'done', text: line.bin }),
+      h('dt', { text: 'SKU' }), h('dd', { id: 'task-sku', class: step === 'sku' ? 'next' : '', text: line.sku }),
+      h('dt', { text: 'Item' }), h('dd', { id: 'task-description', text: line.description || '—' }),
+      h('dt', { text: 'Quantity' }), h('dd', { id: 'task-quantity', class: 'qty', text: `× ${line.quantity}` })),
+    h('p', { class: 'sub', text: `Order ${line.external_order_id}${more > 0 ? ` · ${more} more line${more > 1 ? 's' : ''} at this robot` : ''}` }));
+  document.getElementById('scan-label').textContent = step === 'bin' ? `Scan the bin (${line.bin})` : `Scan the SKU (${line.sku})`;
+}
+
+async function refresh() {
+  if (!picker) return;
+  stopPolling();
+  try {
+    const reply = await api('GET', `/v1/pickers/${picker.id}/task`);
+    const before = currentLine()?.line_id;
+    if (reply.status === 'task') {
+      task = reply.task;
+      noTask = null;
+    } else {
+      task = null;
+      noTask = reply;
+    }
+    if (currentLine()?.line_id !== before) {
+      step = 'bin';
+      scannedBin = '';
+      closeShort();
+    }
+    renderTask();
+  } catch (err) {
+    if (err.status === 409 || err.status === 404) {
+      // Not logged in any more (a server restart, or logged out elsewhere).
+      sessionStorage.removeItem(SESSION_KEY);
+      picker = null;
+      await renderLogin(err.message);
+      return;
+    }
+    message(err.message);
+  }
+  pollTimer = setTimeout(refresh, POLL_MS);
+}
+
+function stopPolling() {
+  if (pollTimer) clearTimeout(pollTimer);
+  pollTimer = null;
+}
+
+async function onScan() {
+  const input = document.getElementById('scan');
+  const value = input.value.trim();
+  input.value = '';
+  input.focus();
+  const line = currentLine();
+  if (!value || !line || busy) return;
+  if (step === 'bin') {
+    scannedBin = value;
+    step = 'sku';
+    message('', 'info');
+    renderTask();
+    return;
+  }
+  busy = true;
+  try {
+    await api('POST', `/v1/pickers/${picker.id}/picks`,
+      { line_id: line.line_id, bin: scannedBin, sku: value, quantity: line.quantity });
+    message(`Picked ${line.quantity} × ${line.sku}`, 'ok');
+    task = null;
+    step = 'bin';
+    scannedBin = '';
+    await refresh();
+  } catch (err) {
+    // The server's own words: which scan was wrong and what it expected.
+    message(`Refused: ${err.message}`);
+    step = 'bin';
+    scannedBin = '';
+    renderTask();
+  } finally {
+    busy = false;
+  }
+}
+
+function openShort() {
+  const line = currentLine();
+  const panel = document.getElementById('short-panel');
+  if (!line || !panel) return;
+  shortOpen = true;
+  const found = h('input', { id: 'short-found', class: 'big', type: 'number', min: '0', max: String(line.quantity - 1), value: '0', inputmode: 'numeric' });
+  panel.replaceChildren(
+    h('h2', { text: `Short: ${line.sku} in ${line.bin}` }),
+    h('label', { for: 'short-found', text: `Units found (of ${line.quantity})` }), found,
+    h('p', { class: 'sub', text: 'Why?' }),
+    h('div', { class: 'reasons' }, REASONS.map((reason) => h('button', {
+      type: 'button', class: 'big', 'data-reason': reason, text: reason,
+      onclick: () => reportShort(line, Number(found.value), reason),
+    }))),
+    h('button', { type: 'button', class: 'plain big', id: 'short-cancel', text: 'Back', onclick: closeShort }));
+  panel.hidden = false;
+}
+
+function closeShort() {
+  shortOpen = false;
+  const panel = document.getElementById('short-panel');
+  if (panel) panel.hidden = true;
+}
+
+async function reportShort(line, found, reason) {
+  if (busy) return;
+  busy = true;
+  try {
+    await api('POST', `/v1/pickers/${picker.id}/shorts`, { line_id: line.line_id, picked_quantity: found, reason });
+    message(`Reported short: ${line.sku} (${found} of ${line.quantity}, ${reason.toLowerCase()})`, 'ok');
+    closeShort();
+    task = null;
+    await refresh();
+  } catch (err) {
+    message(`Refused: ${err.message}`);
+  } finally {
+    busy = false;
+  }
+}
+
+async function logOut() {
+  stopPolling();
+  try {
+    await api('DELETE', `/v1/pickers/${picker.id}/session`);
+  } catch (err) {
+    // Logged out already: fine.
+    if (err.status !== 409) message(err.message);
+  }
+  sessionStorage.removeItem(SESSION_KEY);
+  picker = null;
+  task = null;
+  await renderLogin();
+}
+
+window.__fleetpickPicker = { state: () => ({ picker, task, step, shortOpen }) };
+if (savedToken()) {
+  api('GET', '/v1/site').then(start, () => {
+    forgetToken();
+    tokenForm(app, 'fleetpick picker', 'Sign in with your picker token.', start);
+  });
+} else {
+  tokenForm(app, 'fleetpick picker', 'Sign in with your picker token.', start);
+}
