@@ -7,9 +7,9 @@
 //      (coordinated omission).
 // Usage: serve_load FLEETPICK_BIN [seconds]. Prints one line per phase.
 // Loopback only; bounded in time; it stops the server itself.
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <httplib.h>
-#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -44,15 +44,18 @@ struct Latencies {
     std::lock_guard lock(mu);
     if (ms.empty()) return "no samples";
     std::sort(ms.begin(), ms.end());
-    auto q = [&](double p) { return ms[std::min(ms.size() - 1, static_cast<size_t>(p * ms.size()))]; };
+    auto q = [&](double p) {
+      return ms[std::min(ms.size() - 1, static_cast<size_t>(p * ms.size()))];
+    };
     return fmt::format("p50 {:.2f} ms, p99 {:.2f} ms, max {:.2f} ms ({} requests)", q(0.5), q(0.99),
                        ms.back(), ms.size());
   }
 };
 
 std::string order_body(const std::string& id) {
-  return json{{"external_id", id},
-              {"lines", {{{"sku", "SKU000001"}, {"quantity", 1}}, {{"sku", "SKU000002"}, {"quantity", 2}}}}}
+  return json{
+      {"external_id", id},
+      {"lines", {{{"sku", "SKU000001"}, {"quantity", 1}}, {{"sku", "SKU000002"}, {"quantity", 2}}}}}
       .dump();
 }
 
@@ -64,9 +67,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   const int seconds = argc > 2 ? std::max(1, std::atoi(argv[2])) : 5;
-  const std::string state =
-      (std::filesystem::temp_directory_path() / ("fleetpick-serve-load-" + std::to_string(getpid())))
-          .string();
+  const std::string state = (std::filesystem::temp_directory_path() /
+                             ("fleetpick-serve-load-" + std::to_string(getpid())))
+                                .string();
   std::filesystem::remove_all(state);
   int out[2];
   if (pipe(out) != 0) return 1;
@@ -125,6 +128,38 @@ int main(int argc, char** argv) {
     std::printf("serve_load intake: %.0f durable orders/s over %d connections; %s\n",
                 static_cast<double>(created) / seconds, kConnections, lat.summary().c_str());
   }
+  // 1b. Durable intake in batches (how a WMS releases a wave): one
+  // transaction per batch, all or nothing.
+  {
+    constexpr int kConnections = 4, kBatch = 100;
+    Latencies lat;
+    std::atomic<int64_t> created{0};
+    const auto end = Clock::now() + std::chrono::seconds(seconds);
+    std::vector<std::thread> threads;
+    for (int t = 0; t < kConnections; ++t)
+      threads.emplace_back([&, t] {
+        httplib::Client c("127.0.0.1", port);
+        c.set_keep_alive(true);
+        c.set_tcp_nodelay(true);
+        for (int i = 0; Clock::now() < end; ++i) {
+          json orders = json::array();
+          for (int k = 0; k < kBatch; ++k)
+            orders.push_back(json::parse(order_body(fmt::format("B-{}-{}-{}", t, i, k))));
+          httplib::Headers h = auth;
+          h.emplace("Idempotency-Key", fmt::format("B-{}-{}", t, i));
+          const std::string body = json{{"orders", std::move(orders)}}.dump();
+          const auto t0 = Clock::now();
+          auto res = c.Post("/v1/order-batches", h, body, "application/json");
+          lat.add(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+          if (res && res->status == 201) created += kBatch;
+        }
+      });
+    for (auto& t : threads) t.join();
+    std::printf(
+        "serve_load batch intake: %.0f durable orders/s in batches of %d over %d connections; per "
+        "batch %s\n",
+        static_cast<double>(created) / seconds, kBatch, kConnections, lat.summary().c_str());
+  }
   // 2. Fixed rate, open loop.
   {
     constexpr int kRate = 1000, kConnections = 8;
@@ -140,14 +175,18 @@ int main(int argc, char** argv) {
         c.set_tcp_nodelay(true);
         for (int i = 0; i < per_thread; ++i) {
           // Request i of thread t is due at start + (i * connections + t) / rate.
-          const auto due = start + std::chrono::microseconds(
-                                       (static_cast<int64_t>(i) * kConnections + t) * 1'000'000 / kRate);
+          const auto due =
+              start + std::chrono::microseconds((static_cast<int64_t>(i) * kConnections + t) *
+                                                1'000'000 / kRate);
           std::this_thread::sleep_until(due);
           auto send = [&]() -> httplib::Result {
             switch (i % 4) {
-              case 0: return c.Get("/v1/kpis", auth);
-              case 1: return c.Get("/v1/robots/0", auth);
-              case 2: return c.Get("/v1/orders/0", auth);
+              case 0:
+                return c.Get("/v1/kpis", auth);
+              case 1:
+                return c.Get("/v1/robots/0", auth);
+              case 2:
+                return c.Get("/v1/orders/0", auth);
               default: {
                 const std::string id = fmt::format("R-{}-{}", t, i);
                 httplib::Headers h = auth;

@@ -7,7 +7,10 @@
 //
 // It prints one line at the end: orders submitted, created, already present
 // and refused, and how late against their release the submissions were
-// (site time), so a user sees whether the server kept up.
+// (site time), so a user sees whether the server kept up. With --lead, each
+// order goes that much before its release, carrying release_at: the server
+// holds it and starts it at its release time exactly, so a loaded client or
+// network costs nothing as long as it is less late than the lead.
 #include <fmt/format.h>
 #include <httplib.h>
 
@@ -66,6 +69,7 @@ void add_replay_command(CLI::App& app, ExitCode& exit_code) {
     std::string scenario_file;
     std::vector<std::string> sets;
     std::string key_prefix = "replay";
+    std::string lead = "0s";
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--url", o->url, "The server, e.g. http://127.0.0.1:8080")->required();
@@ -75,6 +79,10 @@ void add_replay_command(CLI::App& app, ExitCode& exit_code) {
                   "The server's scenario, whose slotting the CSV's SKUs are checked against");
   cmd->add_option("--set", o->sets, "Override a scenario key (repeatable)");
   cmd->add_option("--key-prefix", o->key_prefix, "Idempotency key prefix")->capture_default_str();
+  cmd->add_option("--lead", o->lead,
+                  "Submit each order this much site time before its release, with release_at: "
+                  "the server holds it and starts it at its release time exactly")
+      ->capture_default_str();
   cmd->callback([o, &exit_code] {
     std::string token = o->token;
     if (token.empty())
@@ -96,6 +104,12 @@ void add_replay_command(CLI::App& app, ExitCode& exit_code) {
     auto orders = read_orders_csv(o->orders, *warehouse);
     if (!orders) {
       exit_code.value = fail(orders.error().message);
+      return;
+    }
+    const auto lead = sim::parse_duration(o->lead);
+    if (!lead || *lead < Millis{0}) {
+      exit_code.value =
+          fail(fmt::format("--lead: expected a duration like 0s or 60s, got '{}'", o->lead));
       return;
     }
     httplib::Client client(o->url);
@@ -133,7 +147,7 @@ void add_replay_command(CLI::App& app, ExitCode& exit_code) {
           read_at = std::chrono::steady_clock::now();
         }
       }
-      const Millis ahead = order.release - site_now();
+      const Millis ahead = order.release - *lead - site_now();
       if (ahead > Millis{0})
         // Waiting for the site clock (not for a result): the WMS releases
         // orders at their times.
@@ -149,6 +163,8 @@ void add_replay_command(CLI::App& app, ExitCode& exit_code) {
                    {"lines", std::move(lines)}};
       if (order.due > Millis{0})
         body["due"] = server::format_timestamp(reading.started_at + order.due);
+      if (*lead > Millis{0})
+        body["release_at"] = server::format_timestamp(reading.started_at + order.release);
       httplib::Headers headers = auth;
       headers.emplace("Idempotency-Key", o->key_prefix + "-" + order.external_id);
       auto res = client.Post("/v1/orders", headers, body.dump(), "application/json");
@@ -169,9 +185,10 @@ void add_replay_command(CLI::App& app, ExitCode& exit_code) {
       }
     }
     std::sort(late.begin(), late.end());
-    const Millis p99 = late.empty() ? Millis{0} : late[(late.size() * 99) / 100 == late.size()
-                                                           ? late.size() - 1
-                                                           : (late.size() * 99) / 100];
+    const Millis p99 =
+        late.empty() ? Millis{0}
+                     : late[(late.size() * 99) / 100 == late.size() ? late.size() - 1
+                                                                    : (late.size() * 99) / 100];
     std::cout << fmt::format(
         "replay: {} orders: {} created, {} already present, {} refused; submitted after their "
         "release by p99 {} ms site time\n",

@@ -35,7 +35,7 @@ add_dependencies(sweep_cli_test fleetpick)
 # the picker flow; twin = live; kill -9 durability (tests/server's harness).
 pkg_check_modules(CPPHTTPLIB_TEST REQUIRED IMPORTED_TARGET cpp-httplib)
 foreach(t serve_api_test serve_twin_test)
-  fleetpick_test(NAME ${t} SOURCES ${t}.cpp DEPS fleetpick::core nlohmann_json::nlohmann_json fmt::fmt PkgConfig::CPPHTTPLIB_TEST)
+  fleetpick_test(NAME ${t} SOURCES ${t}.cpp DEPS fleetpick::core fleetpick::server nlohmann_json::nlohmann_json fmt::fmt PkgConfig::CPPHTTPLIB_TEST)
   target_compile_definitions(${t} PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
   add_dependencies(${t} fleetpick)
 endforeach()

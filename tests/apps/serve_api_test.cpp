@@ -15,10 +15,12 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "fleetpick/server/json_io.h"
 #include "server/serve_process.h"
 
 namespace {
 
+using fleetpick::Millis;
 using fleetpick::server::testing::ServeProcess;
 using json = nlohmann::json;
 namespace fs = std::filesystem;
@@ -40,8 +42,8 @@ class ServeApi : public ::testing::Test {
                                       ",viewer:viewer:" + kViewer + ",admin:admin:" + kAdmin;
     auto server = ServeProcess::start(
         FLEETPICK_BIN,
-        {"serve", "--port", "0", "--scenario", scenario(), "--orders", "api", "--pickers",
-         "people", "--speed", "50", "--state-dir", state_.string(), "--max-body", "65536"},
+        {"serve", "--port", "0", "--scenario", scenario(), "--orders", "api", "--pickers", "people",
+         "--speed", "50", "--state-dir", state_.string(), "--max-body", "65536"},
         options);
     ASSERT_TRUE(server.ok()) << server.error().message;
     server_ = std::move(server).value().release();
@@ -155,32 +157,31 @@ TEST_F(ServeApi, SubmitIsIdempotentAndQueryable) {
   EXPECT_EQ(order["external_id"], "IDEM-1");
   EXPECT_EQ(order["lines"].size(), 2u);
   // A batch, all or nothing: one unknown SKU refuses the whole batch.
-  json batch = {{"orders",
-                 {order_body("B-1", {{"SKU000370", 1}}), order_body("B-2", {{"NOPE", 1}})}}};
-  auto refused = c.Post("/v1/order-batches", submit_headers("batch-1"), batch.dump(),
-                        "application/json");
+  json batch = {
+      {"orders", {order_body("B-1", {{"SKU000370", 1}}), order_body("B-2", {{"NOPE", 1}})}}};
+  auto refused =
+      c.Post("/v1/order-batches", submit_headers("batch-1"), batch.dump(), "application/json");
   ASSERT_TRUE(refused);
   EXPECT_EQ(refused->status, 422);
   EXPECT_NE(refused->body.find("/orders/1/lines/0/sku"), std::string::npos) << refused->body;
   batch["orders"][1] = order_body("B-2", {{"SKU000149", 1}});
-  auto accepted = c.Post("/v1/order-batches", submit_headers("batch-2"), batch.dump(),
-                         "application/json");
+  auto accepted =
+      c.Post("/v1/order-batches", submit_headers("batch-2"), batch.dump(), "application/json");
   ASSERT_TRUE(accepted);
   EXPECT_EQ(accepted->status, 201) << accepted->body;
 }
 
 TEST_F(ServeApi, MalformedOversizeUnknownAndMissing) {
   auto c = client();
-  auto malformed = c.Post("/v1/orders", submit_headers("bad-json"), "{\"external_id\": ",
-                          "application/json");
+  auto malformed =
+      c.Post("/v1/orders", submit_headers("bad-json"), "{\"external_id\": ", "application/json");
   ASSERT_TRUE(malformed);
   EXPECT_EQ(malformed->status, 400);
   EXPECT_EQ(malformed->get_header_value("Content-Type"), "application/problem+json");
-  auto wrong_type = c.Post("/v1/orders", submit_headers("bad-type"),
-                           json{{"external_id", "T-1"}, {"lines", {{{"sku", "SKU000370"},
-                                                                    {"quantity", "two"}}}}}
-                               .dump(),
-                           "application/json");
+  auto wrong_type = c.Post(
+      "/v1/orders", submit_headers("bad-type"),
+      json{{"external_id", "T-1"}, {"lines", {{{"sku", "SKU000370"}, {"quantity", "two"}}}}}.dump(),
+      "application/json");
   ASSERT_TRUE(wrong_type);
   EXPECT_EQ(wrong_type->status, 400);
   EXPECT_NE(wrong_type->body.find("/lines/0/quantity"), std::string::npos) << wrong_type->body;
@@ -188,8 +189,8 @@ TEST_F(ServeApi, MalformedOversizeUnknownAndMissing) {
                         order_body("U-1", {{"NO-SUCH-SKU", 1}}).dump(), "application/json");
   ASSERT_TRUE(unknown);
   EXPECT_EQ(unknown->status, 422);
-  auto big = c.Post("/v1/orders", submit_headers("big"), std::string(70000, ' '),
-                    "application/json");
+  auto big =
+      c.Post("/v1/orders", submit_headers("big"), std::string(70000, ' '), "application/json");
   ASSERT_TRUE(big);
   EXPECT_EQ(big->status, 413);
   auto missing = c.Get("/v1/orders/999999", bearer(kViewer));
@@ -235,19 +236,67 @@ TEST_F(ServeApi, CancelQueuedOnlyAndChangePriority) {
   EXPECT_EQ(refused->status, 409) << refused->body;
 }
 
+TEST_F(ServeApi, AHeldOrderStartsAtItsReleaseTimeAndCanBeChangedOrCancelledMeanwhile) {
+  auto c = client();
+  auto site = c.Get("/v1/site", bearer(kViewer));
+  ASSERT_TRUE(site && site->status == 200);
+  const auto site_now = [&] {
+    auto res = c.Get("/v1/site", bearer(kViewer));
+    EXPECT_TRUE(res && res->status == 200);
+    return fleetpick::server::parse_timestamp(json::parse(res->body)["now"].get<std::string>())
+        .value();
+  };
+  const Millis now = site_now();
+  // --speed 50: two site minutes are 2.4 s; an hour is 72 s.
+  const Millis soon = now + Millis{2 * 60 * 1000}, later = now + Millis{3600 * 1000};
+  json soon_order = order_body("H-SOON", {{"SKU000149", 1}});
+  soon_order["release_at"] = fleetpick::server::format_timestamp(soon);
+  json later_order = order_body("H-LATER", {{"SKU000149", 1}});
+  later_order["release_at"] = fleetpick::server::format_timestamp(later);
+  auto res = c.Post("/v1/order-batches", submit_headers("held-1"),
+                    json{{"orders", {soon_order, later_order}}}.dump(), "application/json");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 201) << res->body;
+  const json created = json::parse(res->body)["orders"];
+  const std::string soon_at = "/v1/orders/" + std::to_string(created[0]["order_id"].get<int>());
+  const std::string later_at = "/v1/orders/" + std::to_string(created[1]["order_id"].get<int>());
+
+  // Held: queued, and its changes and its cancel apply (no robot can have
+  // taken it meanwhile, so the cancel is certain).
+  auto patch = c.Patch(later_at, bearer(kWms), json{{"priority", 7}}.dump(), "application/json");
+  ASSERT_TRUE(patch);
+  EXPECT_EQ(patch->status, 200) << patch->body;
+  EXPECT_EQ(json::parse(patch->body)["priority"], 7);
+  auto cancel = c.Post(later_at + "/cancel", bearer(kWms), "", "application/json");
+  ASSERT_TRUE(cancel);
+  EXPECT_EQ(cancel->status, 200) << cancel->body;
+  EXPECT_EQ(json::parse(cancel->body)["state"], "cancelled");
+
+  // The other one is not given to a robot before its release time.
+  poll(soon_at, kViewer, [](const json& o) { return o["state"] != "queued"; });
+  EXPECT_GE(site_now(), soon);
+
+  json bad = order_body("H-BAD", {{"SKU000149", 1}});
+  bad["release_at"] = "tomorrow";
+  auto refused = c.Post("/v1/orders", submit_headers("held-bad"), bad.dump(), "application/json");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 400);
+  EXPECT_NE(refused->body.find("/release_at"), std::string::npos) << refused->body;
+}
+
 TEST_F(ServeApi, PickerFlowWithWrongScanAndShort) {
   auto c = client();
   auto login = c.Post("/v1/pickers/0/session", bearer(kPicker), json{{"zone", nullptr}}.dump(),
                       "application/json");
   ASSERT_TRUE(login);
   ASSERT_EQ(login->status, 201) << login->body;
-  auto twice = c.Post("/v1/pickers/0/session", bearer(kPicker), json::object().dump(),
-                      "application/json");
+  auto twice =
+      c.Post("/v1/pickers/0/session", bearer(kPicker), json::object().dump(), "application/json");
   ASSERT_TRUE(twice);
   EXPECT_EQ(twice->status, 409);
-  auto res = c.Post("/v1/orders", submit_headers("flow-1"),
-                    order_body("FLOW-1", {{"SKU000329", 2}, {"SKU000149", 3}}).dump(),
-                    "application/json");
+  auto res =
+      c.Post("/v1/orders", submit_headers("flow-1"),
+             order_body("FLOW-1", {{"SKU000329", 2}, {"SKU000149", 3}}).dump(), "application/json");
   ASSERT_TRUE(res);
   ASSERT_EQ(res->status, 201);
   const std::string location = res->get_header_value("Location");
@@ -305,9 +354,8 @@ TEST_F(ServeApi, PickerFlowWithWrongScanAndShort) {
   for (const json& line : done["lines"]) shorts += line["state"] == "short";
   EXPECT_EQ(shorts, 1) << done.dump();
   // Everyone's views.
-  for (const std::string path : {"/v1/robots", "/v1/pickers", "/v1/visits", "/v1/kpis",
-                                 "/v1/site", "/v1/settings/dwell", "/v1/robots/0",
-                                 "/v1/pickers/0"}) {
+  for (const std::string path : {"/v1/robots", "/v1/pickers", "/v1/visits", "/v1/kpis", "/v1/site",
+                                 "/v1/settings/dwell", "/v1/robots/0", "/v1/pickers/0"}) {
     auto view = c.Get(path, bearer(kViewer));
     ASSERT_TRUE(view) << path;
     EXPECT_EQ(view->status, 200) << path << ": " << view->body;

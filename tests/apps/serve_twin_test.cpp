@@ -2,7 +2,10 @@
 //
 // Twin = live: `fleetpick serve` runs a scenario for a simulated hour at
 // --speed 100 with its simulated fleet and pickers, while `fleetpick replay`
-// submits the scenario's WMS orders through the API at their release times.
+// submits the scenario's WMS orders through the API a minute (site time)
+// ahead of their release times, with release_at: the server holds each one
+// and starts it at its release exactly, so a loaded machine that delays the
+// requests does not change when orders start.
 // Its KPIs (units/h, mean dwell, skips) must lie within the 95 % prediction
 // interval of `fleetpick simulate` replications of the same scenario: the
 // live server runs the same controller, so it is one more replication.
@@ -17,16 +20,16 @@
 #include <httplib.h>
 
 #include <atomic>
-#include <condition_variable>
-#include <mutex>
-#include <tuple>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <filesystem>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "apps/cli_runner.h"
@@ -73,17 +76,19 @@ TEST_F(ServeTwin, LiveKpisAgreeWithSimulateReplications) {
     skips.push_back(kpis["skips"]);
   }
   const std::string live_out = path("live");
-  std::vector<std::string> args = {"serve", "--port", "0", "--scenario",
-                                   source("scenarios/wms-orders.yaml"), "--orders", "api",
-                                   "--speed", "100", "--duration", "1h", "--out", live_out,
-                                   "--state-dir", path("state")};
+  std::vector<std::string> args = {
+      "serve",    "--port", "0",       "--scenario",  source("scenarios/wms-orders.yaml"),
+      "--orders", "api",    "--speed", "100",         "--duration",
+      "1h",       "--out",  live_out,  "--state-dir", path("state")};
   args.insert(args.end(), kSets.begin(), kSets.end());
   auto server = ServeProcess::start(FLEETPICK_BIN, args, token_env());
   ASSERT_TRUE(server.ok()) << server.error().message;
-  std::vector<std::string> replay = {FLEETPICK_BIN, "replay", "--url", (*server)->base_url(),
-                                     "--token", kWms, "--orders",
-                                     source("scenarios/orders/wms-export.csv"), "--scenario",
-                                     source("scenarios/wms-orders.yaml")};
+  std::vector<std::string> replay = {FLEETPICK_BIN, "replay",
+                                     "--url",       (*server)->base_url(),
+                                     "--token",     kWms,
+                                     "--orders",    source("scenarios/orders/wms-export.csv"),
+                                     "--scenario",  source("scenarios/wms-orders.yaml"),
+                                     "--lead",      "60s"};
   const pid_t pid = fleetpick::clitest::spawn(replay, path("replay.out"), path("replay.err"));
   const int status = fleetpick::clitest::wait_for(pid);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
@@ -104,8 +109,9 @@ TEST_F(ServeTwin, LiveKpisAgreeWithSimulateReplications) {
     const double sd = std::sqrt(ss / (values.size() - 1));
     // Student t, 4 degrees of freedom, 97.5 %; a new observation's interval.
     const double half = 2.7764 * sd * std::sqrt(1.0 + 1.0 / values.size());
-    std::cout << fmt::format("twin=live {}: simulate {:.2f} ± {:.2f} (95 % prediction), serve {:.2f}\n",
-                             name, mean, half, observed);
+    std::cout << fmt::format(
+        "twin=live {}: simulate {:.2f} ± {:.2f} (95 % prediction), serve {:.2f}\n", name, mean,
+        half, observed);
     EXPECT_LE(std::abs(observed - mean), std::max(half, 1e-9)) << name;
   };
   check("units_per_hour", units, live["units_per_hour"]);
@@ -118,15 +124,18 @@ TEST_F(ServeTwin, LiveKpisAgreeWithSimulateReplications) {
 
 int durability_seconds() {
   if (const char* s = std::getenv("FLEETPICK_DURABILITY_SECONDS")) return std::max(1, std::atoi(s));
-  return 3;
+  // The acceptance run: 30 s of steady submissions per round, killed at a
+  // random moment in it. The ASan preset asks for less (CMakePresets.json):
+  // it is there for memory errors, at a fraction of the speed.
+  return 30;
 }
 
 TEST_F(ServeTwin, KillNineLosesNoAcknowledgedOrder) {
   const std::string state = path("state");
   // The default site (60 robots, 20 pickers) at 400 x: it packs orders
   // faster than they are submitted, so the last start finishes them soon.
-  const std::vector<std::string> args = {"serve", "--port", "0", "--orders", "api",
-                                         "--speed", "400", "--state-dir", state};
+  const std::vector<std::string> args = {"serve",   "--port", "0",           "--orders", "api",
+                                         "--speed", "400",    "--state-dir", state};
   const std::vector<std::string> skus = {"SKU000370", "SKU000149", "SKU000392", "SKU000329"};
   constexpr int kRate = 100;  // orders per second, paced
   std::mt19937_64 rng(20261215);
@@ -139,7 +148,8 @@ TEST_F(ServeTwin, KillNineLosesNoAcknowledgedOrder) {
     c.set_read_timeout(10, 0);
     // Every acknowledged order of the earlier rounds is there, once.
     for (const auto& [id, external, sku] : acked) {
-      auto got = c.Get("/v1/orders/" + std::to_string(id), {{"Authorization", "Bearer " + kViewer}});
+      auto got =
+          c.Get("/v1/orders/" + std::to_string(id), {{"Authorization", "Bearer " + kViewer}});
       ASSERT_TRUE(got);
       ASSERT_EQ(got->status, 200) << "order " << id << " lost after kill -9";
       ASSERT_EQ(json::parse(got->body)["external_id"], external);
@@ -180,9 +190,8 @@ TEST_F(ServeTwin, KillNineLosesNoAcknowledgedOrder) {
     });
     {
       std::unique_lock lock(mu);
-      ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(120), [&] {
-        return acked_now >= kill_after || submitter_done;
-      }));
+      ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(120),
+                              [&] { return acked_now >= kill_after || submitter_done; }));
     }
     (*server)->kill();
     stop = true;
@@ -204,8 +213,9 @@ TEST_F(ServeTwin, KillNineLosesNoAcknowledgedOrder) {
     if (got->status == 200 && json::parse(got->body)["external_id"] == external) ++present;
     json body = {{"external_id", external}, {"lines", {{{"sku", sku}, {"quantity", 1}}}}};
     // The same submission again creates nothing and names the same order.
-    auto again = c.Post("/v1/orders", {{"Authorization", "Bearer " + kWms}, {"Idempotency-Key", external}},
-                        body.dump(), "application/json");
+    auto again =
+        c.Post("/v1/orders", {{"Authorization", "Bearer " + kWms}, {"Idempotency-Key", external}},
+               body.dump(), "application/json");
     ASSERT_TRUE(again);
     if (again->status == 200 && json::parse(again->body)["order_id"] == id &&
         json::parse(again->body)["created"] == false)

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <set>
 
 #include "fleetpick/report/report_data.h"
@@ -45,6 +46,41 @@ TEST(Compare, ResultsDoNotDependOnThreadCount) {
   bool some_spread = false;
   for (const auto& k : one->policies[0].kpis) some_spread |= k.ci95 > 0;
   EXPECT_TRUE(some_spread);
+}
+
+// Issue 10's acceptance on the default site: expected_gain is never
+// significantly worse than never skipping, on units/h or on p95 order cycle
+// (paired differences over common random numbers, 95 % CI).
+TEST(Compare, ExpectedGainIsNeverSignificantlyWorseThanTheBaselineOnTheDefault) {
+  const Scenario s = default_scenario();
+  auto site = SiteModel::build(s, 2);
+  ASSERT_TRUE(site.ok()) << site.error().message;
+  std::vector<PolicyVariant> variants;
+  for (const PolicyVariant& v : standard_policy_variants(s.policy))
+    if (v.name == "baseline" ||
+        (v.policy.skipping_enabled && v.policy.rule == NextItemRule::kExpectedGain))
+      variants.push_back(v);
+  ASSERT_EQ(variants.size(), 2u);
+  ASSERT_EQ(variants[0].name, "baseline");
+  auto result = compare_policies(s, **site, variants, 5, 2);
+  ASSERT_TRUE(result.ok()) << result.error().message;
+  const auto& defs = kpi_definitions();
+  const auto at = [&](const std::string& key) {
+    for (size_t i = 0; i < defs.size(); ++i)
+      if (defs[i].key == key) return i;
+    ADD_FAILURE() << "no KPI " << key;
+    return size_t{0};
+  };
+  const PolicyOutcome& gain = result->policies[1];
+  const MeanCi units = gain.diff_vs_baseline[at("units_per_hour")];
+  const MeanCi cycle = gain.diff_vs_baseline[at("order_cycle_p95_s")];
+  std::cout << "expected_gain - baseline on the default, 5 replications: units/h " << units.mean
+            << " +- " << units.ci95 << ", p95 cycle " << cycle.mean << " +- " << cycle.ci95
+            << " s\n";
+  EXPECT_GE(units.mean + units.ci95, 0.0) << "units/h significantly lower";
+  EXPECT_LE(cycle.mean - cycle.ci95, 0.0) << "p95 order cycle significantly longer";
+  // The comparison is not empty: both ran the default's whole shift.
+  EXPECT_GT(result->policies[0].kpis[at("units_per_hour")].mean, 1000.0);
 }
 
 TEST(Compare, MeanCiUsesStudentT) {
