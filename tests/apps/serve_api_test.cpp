@@ -284,6 +284,65 @@ TEST_F(ServeApi, AHeldOrderStartsAtItsReleaseTimeAndCanBeChangedOrCancelledMeanw
   EXPECT_NE(refused->body.find("/release_at"), std::string::npos) << refused->body;
 }
 
+TEST_F(ServeApi, SupervisorRoutesAndTheEventStream) {
+  auto c = client();
+  // Pausing a simulated robot is refused with the reason (the simulated
+  // fleet cannot pause); only admin may ask.
+  auto pause = c.Post("/v1/robots/0/pause", bearer(kAdmin), "", "application/json");
+  ASSERT_TRUE(pause);
+  EXPECT_EQ(pause->status, 409) << pause->body;
+  EXPECT_EQ(pause->get_header_value("Content-Type"), "application/problem+json");
+  auto viewer_pause = c.Post("/v1/robots/0/resume", bearer(kViewer), "", "application/json");
+  ASSERT_TRUE(viewer_pause);
+  EXPECT_EQ(viewer_pause->status, 403);
+
+  // Dwell settings: read by anyone, changed live by admin, checked.
+  auto before = c.Get("/v1/settings/dwell", bearer(kViewer));
+  ASSERT_TRUE(before);
+  ASSERT_EQ(before->status, 200) << before->body;
+  auto patch = c.Patch("/v1/settings/dwell", bearer(kAdmin), json{{"max_dwell_ms", 45000}}.dump(),
+                       "application/json");
+  ASSERT_TRUE(patch);
+  EXPECT_EQ(patch->status, 200) << patch->body;
+  auto after = c.Get("/v1/settings/dwell", bearer(kViewer));
+  ASSERT_TRUE(after);
+  EXPECT_EQ(json::parse(after->body)["max_dwell_ms"], 45000) << after->body;
+  auto too_short = c.Patch("/v1/settings/dwell", bearer(kAdmin), json{{"max_dwell_ms", 5}}.dump(),
+                           "application/json");
+  ASSERT_TRUE(too_short);
+  EXPECT_EQ(too_short->status, 400);
+  EXPECT_NE(too_short->body.find("max_dwell_ms"), std::string::npos) << too_short->body;
+  auto wms_patch = c.Patch("/v1/settings/dwell", bearer(kWms), json{{"max_dwell_ms", 30000}}.dump(),
+                           "application/json");
+  ASSERT_TRUE(wms_patch);
+  EXPECT_EQ(wms_patch->status, 403);
+  EXPECT_EQ(json::parse(c.Get("/v1/settings/dwell", bearer(kViewer))->body)["max_dwell_ms"], 45000);
+
+  // A picker's zone: admin only; a zone the site lacks is 400.
+  auto zone = c.Put("/v1/pickers/1/zone", bearer(kAdmin), json{{"zone", nullptr}}.dump(),
+                    "application/json");
+  ASSERT_TRUE(zone);
+  EXPECT_EQ(zone->status, 200) << zone->body;
+  auto no_zone =
+      c.Put("/v1/pickers/1/zone", bearer(kAdmin), json{{"zone", 999}}.dump(), "application/json");
+  ASSERT_TRUE(no_zone);
+  EXPECT_EQ(no_zone->status, 400) << no_zone->body;
+  auto wms_zone =
+      c.Put("/v1/pickers/1/zone", bearer(kWms), json{{"zone", nullptr}}.dump(), "application/json");
+  ASSERT_TRUE(wms_zone);
+  EXPECT_EQ(wms_zone->status, 403);
+
+  // The event stream: a snapshot arrives (every 500 ms), then we hang up.
+  std::string stream;
+  auto events =
+      c.Get("/v1/events?types=snapshot", bearer(kViewer), [&](const char* data, size_t n) {
+        stream.append(data, n);
+        return stream.find("event: snapshot") == std::string::npos;
+      });
+  EXPECT_NE(stream.find("event: snapshot"), std::string::npos) << stream.substr(0, 300);
+  EXPECT_EQ(c.Get("/v1/events")->status, 401);
+}
+
 TEST_F(ServeApi, PickerFlowWithWrongScanAndShort) {
   auto c = client();
   auto login = c.Post("/v1/pickers/0/session", bearer(kPicker), json{{"zone", nullptr}}.dump(),
