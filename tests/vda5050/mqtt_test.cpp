@@ -56,6 +56,9 @@ TEST(Mqtt, PublishSubscribeAndRetain) {
 
   // Retained QoS 1: a later subscriber gets it, flagged retained.
   ASSERT_TRUE((*pub)->publish("uagv/v2/acme/a1/connection", "online", 1, true));
+  // Acknowledged, so stored as retained: a subscriber that came earlier
+  // would get it live, unflagged.
+  ASSERT_TRUE((*pub)->flush(5s));
   auto late = MqttClient::create(options_for(**broker, "late"));
   ASSERT_TRUE(late.ok());
   ASSERT_TRUE((*late)->subscribe("uagv/v2/acme/+/connection", 1));
