@@ -500,6 +500,7 @@ struct SiteDistances::Builder {
     if (ref.region == kInvalid) return kInf;
     if (ref.region == kOpen) return saturate(s.dist[an.site_cell[b]]);
     const Region& reg = out.regions_[static_cast<size_t>(ref.region)];
+    if (reg.cut_count == 0) return kInf;  // no way into its region
     const uint64_t* cd = &s.cut_dist[reg.first_cut];
     const uint64_t* l =
         &out.local_[reg.local_begin + static_cast<size_t>(ref.slot) * reg.cut_count];
@@ -530,12 +531,16 @@ struct SiteDistances::Builder {
         continue;
       }
       ri::dijkstra(lg.padded, lg.local(an, cell), scratch, [](uint32_t) { return true; });
-      const uint64_t* l = &out.local_[reg.local_begin + a * k];
+      // A region without cuts (an aisle that covers the whole site) has no
+      // local rows and no cut rows: the in-region search is the distance.
+      const uint64_t* l = k > 0 ? out.local_.data() + reg.local_begin + a * k : nullptr;
       for (size_t b = a; b < m; ++b) {
         uint64_t best = saturate(scratch.dist[lg.local(an, an.site_cell[rp.sites[b]])]);
-        const uint64_t* t =
-            rows + static_cast<size_t>(rp.sites[b]) * out.cut_stride_ + reg.first_cut;
-        for (size_t i = 0; i < k; ++i) best = std::min(best, l[i] + t[i]);
+        if (k > 0) {
+          const uint64_t* t =
+              rows + static_cast<size_t>(rp.sites[b]) * out.cut_stride_ + reg.first_cut;
+          for (size_t i = 0; i < k; ++i) best = std::min(best, l[i] + t[i]);
+        }
         table[a * m + b] = table[b * m + a] = metres(best, out.resolution_);
       }
     }
@@ -734,6 +739,7 @@ float SiteDistances::distance(size_t a, size_t b) const {
   if (sa.region == sb.region)
     return direct_[r.direct_begin + static_cast<size_t>(sa.slot) * r.site_count + sb.slot];
   // Every path out of a's region passes one of its cut cells.
+  if (r.cut_count == 0) return std::numeric_limits<float>::infinity();
   const uint64_t* l = &local_[r.local_begin + static_cast<size_t>(sa.slot) * r.cut_count];
   const uint64_t* t = cut_rows_.get() + b * cut_stride_ + r.first_cut;
   uint64_t best = kInf;
