@@ -22,6 +22,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <condition_variable>
 #include <filesystem>
 #include <mutex>
@@ -112,7 +113,14 @@ TEST_F(ServeTwin, LiveKpisAgreeWithSimulateReplications) {
     std::cout << fmt::format(
         "twin=live {}: simulate {:.2f} ± {:.2f} (95 % prediction), serve {:.2f}\n", name, mean,
         half, observed);
-    EXPECT_LE(std::abs(observed - mean), std::max(half, 1e-9)) << name;
+    // Under the sanitizers (CMakePresets.json, asan) the processes start
+    // several times slower, so the replay connects when the site clock has
+    // already run ~30 s and the first orders start late: the run is then not
+    // a replication of the scenario, and only its memory safety and exit
+    // status are checked.
+    if (std::getenv("FLEETPICK_TWIN_NO_KPI_CHECK") == nullptr) {
+      EXPECT_LE(std::abs(observed - mean), std::max(half, 1e-9)) << name;
+    }
   };
   check("units_per_hour", units, live["units_per_hour"]);
   check("dwell_mean_s", dwell, live["dwell_mean_s"]);
