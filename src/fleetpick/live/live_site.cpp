@@ -1004,13 +1004,18 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::confirm_pick(const srv::PickConfi
   event.quantity = line.quantity;
   recorder_.record(event);
   (void)caller;
-  srv::PickReceipt receipt;
-  receipt.line = pick.line;
-  receipt.line_state = srv::LineState::kPicked;
-  receipt.order = line.order;
-  if (auto o = world_->controller().order(line.order)) receipt.order_state = o->state;
-  if (auto left = task_of(pick.picker)) receipt.lines_left_at_stop = static_cast<int>(left->lines.size());
   wake_.notify_all();
+  return receipt_for(pick.picker, pick.line, line.order, srv::LineState::kPicked);
+}
+
+srv::PickReceipt LiveSite::receipt_for(PickerId picker, LineId line, OrderId order,
+                                       srv::LineState state) const {
+  srv::PickReceipt receipt;
+  receipt.line = line;
+  receipt.line_state = state;
+  receipt.order = order;
+  if (auto o = world_->controller().order(order)) receipt.order_state = o->state;
+  if (auto left = task_of(picker)) receipt.lines_left_at_stop = static_cast<int>(left->lines.size());
   return receipt;
 }
 
@@ -1058,14 +1063,8 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
   event.reason = report.reason;
   recorder_.record(event);
   (void)caller;
-  srv::PickReceipt receipt;
-  receipt.line = report.line;
-  receipt.line_state = srv::LineState::kShort;
-  receipt.order = line.order;
-  if (auto o = world_->controller().order(line.order)) receipt.order_state = o->state;
-  if (auto left = task_of(report.picker)) receipt.lines_left_at_stop = static_cast<int>(left->lines.size());
   wake_.notify_all();
-  return receipt;
+  return receipt_for(report.picker, report.line, line.order, srv::LineState::kShort);
 }
 
 // --------------------------------------------------------------- everyone ----
