@@ -39,6 +39,7 @@ add_subdirectory(src/fleetpick/report)
 add_subdirectory(src/fleetpick/server)
 add_subdirectory(src/fleetpick/live)
 add_subdirectory(src/fleetpick/vda5050)
+add_subdirectory(src/fleetpick/master)
 add_subdirectory(apps/fleetpick)
 
 if(FLEETPICK_BUILD_TESTS)

@@ -16,7 +16,9 @@
 #include <thread>
 
 #include "commands.h"
+#include "fleetpick/core/csv.h"
 #include "fleetpick/live/live_site.h"
+#include "fleetpick/master/master.h"
 #include "fleetpick/report/report_data.h"
 #include "fleetpick/server/auth.h"
 #include "fleetpick/server/http_server.h"
@@ -24,6 +26,8 @@
 #include "fleetpick/sim/metrics.h"
 #include "fleetpick/sim/output.h"
 #include "fleetpick/store/sqlite_store.h"
+#include "fleetpick/vda5050/broker_config.h"
+#include "fleetpick/vda5050/codec.h"
 #include "output_paths.h"
 
 namespace fleetpick::cli {
@@ -32,6 +36,79 @@ namespace {
 int fail(const std::string& message) {
   std::cerr << "error: " << message << "\n";
   return 1;
+}
+
+template <typename Options>
+Result<std::unique_ptr<master::Master>> make_master(const Options& o, const sim::Scenario& scenario,
+                                                    const SiteModel& site, spdlog::logger& logger) {
+  master::MasterOptions m;
+  const size_t colon = o.vda_broker.rfind(':');
+  m.mqtt.host = colon == std::string::npos ? o.vda_broker : o.vda_broker.substr(0, colon);
+  if (colon != std::string::npos) {
+    const std::string port = o.vda_broker.substr(colon + 1);
+    char* end = nullptr;
+    const long value = std::strtol(port.c_str(), &end, 10);
+    if (port.empty() || *end != '\0' || value < 1 || value > 65535)
+      return Error{fmt::format("--vda-broker {}: expected HOST:PORT", o.vda_broker)};
+    m.mqtt.port = static_cast<int>(value);
+  }
+  m.mqtt.tls_ca_file = o.vda_tls_ca;
+  const int robots = scenario.robots.count;
+  if (!o.vda_credentials.empty()) {
+    auto text = read_text_file(o.vda_credentials);
+    if (!text) return Error{fmt::format("--vda-credentials: {}", text.error().message)};
+    auto site_config = vda5050::parse_credentials_json(*text, o.vda_credentials);
+    if (!site_config) return site_config.error();
+    m.mqtt.username = site_config->master.username;
+    m.mqtt.password = site_config->master.password;
+    m.manufacturer = site_config->manufacturer;
+    m.interface_name = site_config->interface_name;
+    m.major_version = site_config->major_version;
+    if (site_config->vehicles.size() < static_cast<size_t>(robots))
+      return Error{
+          fmt::format("--vda-credentials {}: {} vehicles, but the scenario's "
+                      "robots.count is {}",
+                      o.vda_credentials, site_config->vehicles.size(), robots)};
+    for (int k = 0; k < robots; ++k)
+      m.serials.push_back(site_config->vehicles[static_cast<size_t>(k)].serial_number);
+  } else {
+    m.serials = master::default_serials(robots, o.vda_serial_prefix);
+  }
+  if (!o.vda_manufacturer.empty()) m.manufacturer = o.vda_manufacturer;
+  auto version = vda5050::parse_version(o.vda_protocol);
+  if (!version || (o.vda_protocol != "2.0.0" && o.vda_protocol != "2.1.0"))
+    return Error{fmt::format("--vda-protocol {}: expected 2.0.0 or 2.1.0", o.vda_protocol)};
+  m.protocol = *version;
+  m.map_id = o.vda_map_id;
+  auto timeout = sim::parse_duration(o.vda_state_timeout);
+  if (!timeout || *timeout <= Millis{0})
+    return Error{fmt::format("--vda-state-timeout: expected a positive duration like 5s, got '{}'",
+                             o.vda_state_timeout)};
+  m.state_timeout = std::chrono::milliseconds{timeout->count()};
+  m.speed = o.speed;
+  m.induction_s = scenario.induction.time_s;
+  m.packing_s = scenario.packing.time_s;
+  m.seed = scenario.seed;
+  return master::Master::create(site, std::move(m), logger);
+}
+
+void log_master_summary(const master::Master& vda, spdlog::logger& logger) {
+  const auto decision = vda.state_to_decision();
+  const auto publish = vda.command_publish();
+  const auto requeue = vda.requeue();
+  uint64_t bad = 0;
+  std::string reasons;
+  for (const auto& [reason, n] : vda.bad_messages()) {
+    bad += n;
+    reasons += fmt::format("{}{}={}", reasons.empty() ? "" : ",", reason, n);
+  }
+  logger.info(
+      "event=vda_summary received={} sent={} resent={} bad={} bad_reasons=\"{}\" "
+      "state_to_decision_p50_ms={:.3f} state_to_decision_p99_ms={:.3f} decisions={} "
+      "publish_p50_ms={:.3f} publish_p99_ms={:.3f} requeues={} requeue_max_ms={:.1f}",
+      vda.messages_received(), vda.messages_sent(), vda.resent(), bad, reasons, decision.p50_ms,
+      decision.p99_ms, decision.count, publish.p50_ms, publish.p99_ms, requeue.count,
+      requeue.max_ms);
 }
 
 }  // namespace
@@ -55,6 +132,15 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     std::string out;
     size_t max_body = size_t{1} << 20;
     int threads = 2;
+    // --robots vda5050
+    std::string vda_broker = "127.0.0.1:1883";
+    std::string vda_credentials;
+    std::string vda_manufacturer;
+    std::string vda_serial_prefix = "amr";
+    std::string vda_protocol = "2.1.0";
+    std::string vda_map_id = "site";
+    std::string vda_state_timeout = "5s";
+    std::string vda_tls_ca;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--scenario", o->scenario_file,
@@ -78,8 +164,7 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
                   "orders submitted to the API")
       ->check(CLI::IsMember({"demo", "api"}))
       ->capture_default_str();
-  cmd->add_option("--state-dir", o->state_dir,
-                  "Folder for the order database and generated tokens")
+  cmd->add_option("--state-dir", o->state_dir, "Folder for the order database and generated tokens")
       ->capture_default_str();
   cmd->add_option("--db", o->db, "SQLite order database (default: STATE_DIR/orders.db)");
   cmd->add_option("--tokens", o->tokens,
@@ -94,6 +179,26 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       ->capture_default_str();
   cmd->add_option("--threads", o->threads, "Threads for building the site")
       ->check(CLI::Range(1, 64));
+  cmd->add_option("--vda-broker", o->vda_broker, "vda5050: MQTT broker HOST:PORT")
+      ->capture_default_str();
+  cmd->add_option("--vda-credentials", o->vda_credentials,
+                  "vda5050: credentials.json of `fleetpick vda5050 broker-config` (the master's "
+                  "login, the manufacturer and the robots' serials in scenario order)");
+  cmd->add_option("--vda-manufacturer", o->vda_manufacturer,
+                  "vda5050: manufacturer topic level (default: the credentials', else fleetpick)");
+  cmd->add_option(
+         "--vda-serial-prefix", o->vda_serial_prefix,
+         "vda5050 without --vda-credentials: robot k is PREFIX-00k (as agv-sim names them)")
+      ->capture_default_str();
+  cmd->add_option("--vda-protocol", o->vda_protocol, "vda5050: protocol version, 2.1.0 or 2.0.0")
+      ->capture_default_str();
+  cmd->add_option("--vda-map-id", o->vda_map_id, "vda5050: the site's mapId in orders")
+      ->capture_default_str();
+  cmd->add_option("--vda-state-timeout", o->vda_state_timeout,
+                  "vda5050: a robot whose state stops this long (wall time) is out of service")
+      ->capture_default_str();
+  cmd->add_option("--vda-tls-ca", o->vda_tls_ca,
+                  "vda5050: CA file; turns on TLS to the broker (docs/vda5050.md)");
   cmd->callback([o, &exit_code] {
     // Signals go to a waiting thread, not to a handler: the server stops
     // cleanly instead of exiting mid-write.
@@ -103,12 +208,6 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     sigaddset(&stop_signals, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
-    if (o->robots == "vda5050") {
-      exit_code.value =
-          fail("--robots vda5050: the VDA 5050 adapter is not built yet (docs/server.md, "
-               "\"Robot adapters\"); use --robots sim");
-      return;
-    }
     auto scenario = sim::resolve_scenario(o->scenario_file, o->sets);
     if (!scenario) {
       exit_code.value = fail(scenario.error().message);
@@ -116,15 +215,14 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     }
     live::LiveOptions options;
     options.speed = o->speed;
-    options.pickers = o->pickers == "people" ? sim::PickerMode::kExternal
-                                             : sim::PickerMode::kSimulated;
+    options.pickers =
+        o->pickers == "people" ? sim::PickerMode::kExternal : sim::PickerMode::kSimulated;
     options.demo_orders = o->orders == "demo";
     if (!o->duration.empty()) {
       auto d = sim::parse_duration(o->duration);
       if (!d || *d <= Millis{0}) {
-        exit_code.value =
-            fail(fmt::format("--duration: expected a positive duration like 90s or 1h, got '{}'",
-                             o->duration));
+        exit_code.value = fail(fmt::format(
+            "--duration: expected a positive duration like 90s or 1h, got '{}'", o->duration));
         return;
       }
       options.duration = *d;
@@ -156,6 +254,16 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(site.error().message);
       return;
     }
+    master::Master* vda = nullptr;
+    if (o->robots == "vda5050") {
+      auto made = make_master(*o, *scenario, **site, *logger);
+      if (!made) {
+        exit_code.value = fail(made.error().message);
+        return;
+      }
+      vda = made->get();
+      options.adapter = std::move(made).value();
+    }
     auto live = live::LiveSite::create(*scenario, **site, std::move(store).value(),
                                        std::move(options), *logger);
     if (!live) {
@@ -177,8 +285,8 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       return;
     }
     std::thread http_thread([&http, &logger] {
-      if (auto st = http.run(); !st) logger->error("event=http_failed detail={}",
-                                                    server::log_value(st.error().message));
+      if (auto st = http.run(); !st)
+        logger->error("event=http_failed detail={}", server::log_value(st.error().message));
     });
     logger->info("event=serving url={} speed={} pickers={} orders={} recovered={} db={}",
                  http.url(), o->speed, o->pickers, o->orders, *recovered, db);
@@ -199,6 +307,7 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     http_thread.join();
     (*live)->stop();
     duration_watch.join();
+    if (vda) log_master_summary(*vda, *logger);
     if (!o->out.empty()) {
       auto result = (*live)->finish();
       if (!result) {

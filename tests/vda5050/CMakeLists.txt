@@ -55,3 +55,22 @@ if(FLEETPICK_BUILD_WEB)
     add_dependencies(vda5050_interop_test fleetpick_web_deps)
   endif()
 endif()
+
+# End to end: `fleetpick serve --robots vda5050` (our master) drives 20
+# agv-sim vehicles through mosquitto; the wire is validated by ajv.
+if(FLEETPICK_BUILD_WEB)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(CPPHTTPLIB_VDA REQUIRED IMPORTED_TARGET cpp-httplib)
+  fleetpick_test(NAME vda5050_serve_test SOURCES serve_vda_test.cpp
+    DEPS fleetpick::vda5050 fleetpick::core nlohmann_json::nlohmann_json PkgConfig::CPPHTTPLIB_VDA)
+  target_compile_definitions(vda5050_serve_test PRIVATE
+    MOSQUITTO_BIN="${FLEETPICK_MOSQUITTO}"
+    FLEETPICK_BIN="$<TARGET_FILE:fleetpick>"
+    NODE_BIN="${FLEETPICK_NODE}"
+    VALIDATE_MJS="${CMAKE_CURRENT_SOURCE_DIR}/validate.mjs"
+    WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+  add_dependencies(vda5050_serve_test fleetpick)
+  if(TARGET fleetpick_web_deps)
+    add_dependencies(vda5050_serve_test fleetpick_web_deps)
+  endif()
+endif()

@@ -115,6 +115,10 @@ Result<std::unique_ptr<LiveSite>> LiveSite::create(const sim::Scenario& scenario
     live->world_->set_robot_locator([adapter](RobotId robot, Millis now) -> std::optional<Point2> {
       return adapter->robot_position(robot, now);
     });
+    adapter->set_plan_source([self](RobotId robot) {
+      const auto view = self->world_->controller().robot(robot);
+      return view ? view->stops : std::vector<SiteId>{};
+    });
     adapter->set_notify([self] {
       // Taking mu_ orders this after the site thread's wait began (or before
       // its next poll), so no wake-up is lost.

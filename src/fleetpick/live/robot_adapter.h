@@ -62,6 +62,11 @@
 
 namespace fleetpick::live {
 
+// A robot's remaining stops as the controller plans them (RobotView::stops,
+// the current or next one first), for a fleet that is sent whole routes
+// (the VDA 5050 horizon). Called under the site's lock.
+using PlanSource = std::function<std::vector<SiteId>(RobotId)>;
+
 struct TimedEvent {
   Millis at{0};
   controller::Event event;
@@ -84,6 +89,7 @@ class RobotAdapter {
 
   // Optional (see the contract above).
   virtual void set_notify(std::function<void()> notify) { (void)notify; }
+  virtual void set_plan_source(PlanSource plan) { (void)plan; }
   virtual std::optional<Millis> next_report_time() const { return std::nullopt; }
   // For GET /v1/site's robots_mode ("vda5050", "scripted").
   virtual std::string_view name() const { return "external"; }

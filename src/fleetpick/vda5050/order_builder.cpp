@@ -30,8 +30,8 @@ Status append_stops(std::vector<Node>& nodes, std::vector<Edge>& edges,
     if (stop.at.node_id == prev.node_id)
       return Error{fmt::format("order: stop {} repeats the node before it (a zero-length edge)",
                                stop.at.node_id)};
-    const double length =
-        std::hypot(stop.at.x - prev.node_position->x, stop.at.y - prev.node_position->y);
+    const double length = stop.length.value_or(
+        std::hypot(stop.at.x - prev.node_position->x, stop.at.y - prev.node_position->y));
     Edge e;
     e.edge_id = edge_id(prev.node_id, stop.at.node_id);
     e.sequence_id = prev.sequence_id + 1;
@@ -57,6 +57,8 @@ Status append_stops(std::vector<Node>& nodes, std::vector<Edge>& edges,
 }
 
 }  // namespace
+
+std::string fiducial_node_id(uint32_t fiducial) { return fmt::format("F{}", fiducial); }
 
 std::string edge_id(std::string_view from_node, std::string_view to_node) {
   return fmt::format("e-{}-{}", from_node, to_node);

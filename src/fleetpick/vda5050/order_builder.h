@@ -48,6 +48,9 @@ struct Stop {
   bool pick = false;        // a pick stop gets a waitForTrigger action
   std::string action_id;    // its actionId (REQUIRED when pick), unique per order
   std::string description;  // e.g. "line L17"; empty: none
+  // The edge's length from the node before (the route's, e.g. the grid
+  // route between the fiducials); nullopt: the straight line.
+  std::optional<double> length;
 };
 
 struct OrderSpec {
@@ -59,6 +62,9 @@ struct OrderSpec {
   double allowed_deviation_xy = 0.1;  // metres; how close counts as "on the node"
 };
 
+// The node id of a fiducial: "F" + its id (F12). The master and agv-sim
+// (--scenario) name the site's nodes this way.
+std::string fiducial_node_id(uint32_t fiducial);
 std::string edge_id(std::string_view from_node, std::string_view to_node);
 Action wait_for_trigger(const std::string& action_id);
 Action trigger_action(const std::string& trigger_action_id, const std::string& wait_action_id);
