@@ -520,6 +520,34 @@ TEST(ControllerPickers, AnUnseenRobotGetsAPickerAtTheVisibilityFallback) {
   EXPECT_EQ(only<SendPicker>(h.send(timers[1].at, TimerFired{timers[1].key})).picker, PickerId{0});
 }
 
+// A patrolling picker (sim/world.cpp) is reported at each look point: seen
+// next to a robot it could not see before, it is sent to it there and then.
+TEST(ControllerPickers, AnIdlePickerSeenNearAnUnseenRobotIsSentToIt) {
+  ControllerConfig config = test_config();
+  config.awareness = PickerAwareness::kVisibility;
+  config.visibility_radius_m = 1.0;
+  config.visibility_fallback = Millis{600'000};
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(4);
+  h.world.picker_site[0] = site_of(skus[3]);
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0], skus[1]})});
+  h.induct(t0, 0);
+  const SiteId stop{static_cast<uint32_t>(site_of(skus[0]))};
+  EXPECT_THAT(all_of<SendPicker>(h.send(t0 + Millis{30'000}, RobotArrived{RobotId{0}, stop})),
+              IsEmpty());
+  // Seen somewhere else out of sight: still nobody sent.
+  const SiteId elsewhere{static_cast<uint32_t>(site_of(skus[2]))};
+  EXPECT_THAT(h.send(t0 + Millis{35'000}, PickerSeen{PickerId{0}, elsewhere}), IsEmpty());
+  // Seen at the robot's stop: sent to it.
+  const SendPicker sent =
+      only<SendPicker>(h.send(t0 + Millis{40'000}, PickerSeen{PickerId{0}, stop}));
+  EXPECT_EQ(sent.picker, PickerId{0});
+  EXPECT_EQ(sent.robot, RobotId{0});
+  EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kWalking);
+}
+
 TEST(ControllerPickers, APickerLoggingOutOnTheWayLeavesTheRobotToAnother) {
   Harness h;
   const auto skus = skus_at_distinct_sites(3);

@@ -20,3 +20,8 @@ fleetpick_test(NAME sweep_test SOURCES sweep_test.cpp DEPS fleetpick::sim fleetp
 # The steppable world (sim/world.h): stepping = simulate(), live orders,
 # external pickers, the observer.
 fleetpick_test(NAME world_test SOURCES world_test.cpp DEPS fleetpick::sim)
+
+# Idle pickers patrolling their beat (pickers.patrol), and the warm-up window
+# of the KPIs (warm_up).
+fleetpick_test(NAME patrol_test SOURCES patrol_test.cpp DEPS fleetpick::sim)
+fleetpick_test(NAME warm_up_test SOURCES warm_up_test.cpp DEPS fleetpick::sim)

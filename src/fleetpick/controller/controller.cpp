@@ -1075,7 +1075,7 @@ Status Controller::on(const PickerLoggedOut& e, std::vector<Command>& out) {
   return {};
 }
 
-Status Controller::on(const PickerSeen& e, std::vector<Command>&) {
+Status Controller::on(const PickerSeen& e, std::vector<Command>& out) {
   if (!known(e.picker)) return unknown_picker(e.picker, "picker_seen");
   const uint32_t p = e.picker.value;
   PickerRec& picker = pickers_[p];
@@ -1088,6 +1088,9 @@ Status Controller::on(const PickerSeen& e, std::vector<Command>&) {
     return Error{fmt::format("picker_seen: picker {}: site {}: expected a site below {}", p,
                              e.site.value, site_->site_count())};
   picker.site = e.site.value;
+  // From where it stands now it may see a robot it did not see before
+  // (awareness: visibility; elsewhere an idle picker knows of no waiting robot).
+  picker_free(p, out);
   return {};
 }
 

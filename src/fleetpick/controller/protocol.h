@@ -108,9 +108,12 @@ struct PickerLoggedIn {
 struct PickerLoggedOut {
   PickerId picker;
 };
-// A position report for an idle picker (a site with a position feed, or a
-// picker who walked off by itself): it stands at `site` now. Refused for a
-// picker walking or picking (the WorldView tracks those).
+// A position report for an idle picker (a site with a position feed, a
+// picker who walked off by itself, or the simulator's patrolling pickers):
+// it stands at `site` now, and is directed, as when it becomes free, to a
+// waiting robot it now knows of (with visibility awareness, one it can see
+// from there). Refused for a picker walking or picking (the WorldView tracks
+// those).
 struct PickerSeen {
   PickerId picker;
   SiteId site;

@@ -80,24 +80,41 @@ std::vector<double> visit_dwells_s(const SimResult& r, bool served_only) {
   std::vector<double> out;
   out.reserve(r.visits.size());
   for (const auto& v : r.visits)
-    if (!served_only || v.served) out.push_back(to_seconds(v.dwell()));
+    if ((!served_only || v.served) && v.dwell_end >= r.warm_up)
+      out.push_back(to_seconds(v.dwell()));
   return out;
 }
 
 std::vector<double> order_cycle_times_s(const SimResult& r) {
   std::vector<double> out;
   for (const auto& o : r.orders)
-    if (o.packed) out.push_back(to_seconds(*o.packed - o.release));
+    if (o.packed && *o.packed >= r.warm_up) out.push_back(to_seconds(*o.packed - o.release));
   return out;
 }
 
+namespace {
+int64_t at_state(const std::vector<int64_t>& snapshot, size_t state) {
+  return state < snapshot.size() ? snapshot[state] : 0;
+}
+}  // namespace
+
 Kpis compute_kpis(const SimResult& r) {
-  const double hours = to_seconds(r.horizon) / 3600.0;
+  // The window [warm_up, horizon): visits by when their dwell ended, orders
+  // by when they were packed (released: by release), running totals less
+  // their value at warm_up. With no warm-up every record and total counts.
+  const Millis from = r.warm_up;
+  const Millis window = std::max(Millis{0}, r.horizon - from);
+  const CounterSnapshot& at = r.at_warm_up;
+  const int64_t units_picked = r.units_picked - at.units_picked;
+  const int64_t lines_picked = r.lines_picked - at.lines_picked;
+  const double hours = to_seconds(window) / 3600.0;
   const Summary dwell = summarize(visit_dwells_s(r));
   const Summary cycle = summarize(order_cycle_times_s(r));
-  int64_t skips = 0, returns = 0, twice = 0, completed = 0;
+  int64_t skips = 0, returns = 0, twice = 0, completed = 0, visits = 0;
   double return_dwell = 0, dwell_total_s = 0;
   for (const auto& v : r.visits) {
+    if (v.dwell_end < from) continue;
+    ++visits;
     dwell_total_s += to_seconds(v.dwell());
     if (!v.served) ++skips;
     if (!v.served && v.skips_before == 1) ++twice;
@@ -106,21 +123,29 @@ Kpis compute_kpis(const SimResult& r) {
       return_dwell += to_seconds(v.dwell());
     }
   }
-  int64_t late = 0;
+  int64_t late = 0, released = 0, open = 0;
   for (const auto& o : r.orders) {
-    if (o.packed) ++completed;
-    if (o.due.count() > 0 && (o.packed ? *o.packed > o.due : r.horizon > o.due)) ++late;
+    const bool packed_in_window = o.packed && *o.packed >= from;
+    if (packed_in_window) ++completed;
+    if (o.release >= from) ++released;
+    if (!o.packed) ++open;  // open at the end, whenever released
+    if (o.due.count() > 0 && (o.packed ? packed_in_window && *o.packed > o.due : r.horizon > o.due))
+      ++late;
   }
-  const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
-  const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
-  const double robot_idle = static_cast<double>(r.robot_state_ms[static_cast<size_t>(RobotState::kIdle)]);
-  const double picker_idle = static_cast<double>(r.picker_state_ms[static_cast<size_t>(PickerState::kIdle)]);
+  const double robot_time = static_cast<double>(r.robots) * static_cast<double>(window.count());
+  const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(window.count());
+  const auto idle_robot = static_cast<size_t>(RobotState::kIdle);
+  const auto idle_picker = static_cast<size_t>(PickerState::kIdle);
+  const double robot_idle =
+      static_cast<double>(r.robot_state_ms[idle_robot] - at_state(at.robot_state_ms, idle_robot));
+  const double picker_idle = static_cast<double>(r.picker_state_ms[idle_picker] -
+                                                 at_state(at.picker_state_ms, idle_picker));
   const double per_hour = hours > 0 ? 1.0 / hours : 0.0;
   Kpis k;
   k.values = {
-      static_cast<double>(r.units_picked) * per_hour,
-      r.pickers > 0 ? static_cast<double>(r.units_picked) * per_hour / r.pickers : 0.0,
-      static_cast<double>(r.lines_picked) * per_hour,
+      static_cast<double>(units_picked) * per_hour,
+      r.pickers > 0 ? static_cast<double>(units_picked) * per_hour / r.pickers : 0.0,
+      static_cast<double>(lines_picked) * per_hour,
       static_cast<double>(completed) * per_hour,
       dwell.mean,
       dwell.p50,
@@ -129,7 +154,8 @@ Kpis compute_kpis(const SimResult& r) {
       dwell.p99,
       dwell.max,
       dwell_total_s / 3600.0,
-      r.units_picked > 0 ? dwell_total_s / 3600.0 / (static_cast<double>(r.units_picked) / 1000.0) : 0.0,
+      units_picked > 0 ? dwell_total_s / 3600.0 / (static_cast<double>(units_picked) / 1000.0)
+                       : 0.0,
       static_cast<double>(skips),
       static_cast<double>(returns),
       static_cast<double>(twice),
@@ -138,15 +164,15 @@ Kpis compute_kpis(const SimResult& r) {
       picker_time > 0 ? 1.0 - picker_idle / picker_time : 0.0,
       cycle.mean,
       cycle.p95,
-      static_cast<double>(r.visits.size()),
-      static_cast<double>(r.units_picked),
-      static_cast<double>(r.lines_picked),
+      static_cast<double>(visits),
+      static_cast<double>(units_picked),
+      static_cast<double>(lines_picked),
       static_cast<double>(completed),
-      static_cast<double>(r.orders.size()),
-      static_cast<double>(static_cast<int64_t>(r.orders.size()) - completed),
+      static_cast<double>(released),
+      static_cast<double>(open),
       static_cast<double>(late),
-      r.picker_distance_m / 1000.0,
-      r.robot_distance_m / 1000.0,
+      (r.picker_distance_m - at.picker_distance_m) / 1000.0,
+      (r.robot_distance_m - at.robot_distance_m) / 1000.0,
   };
   return k;
 }

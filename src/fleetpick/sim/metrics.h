@@ -3,7 +3,15 @@
 // Conventions (docs/model.md): dwell is measured per visit, from arrival at
 // the stop until a picker arrives (served) or the robot leaves (skipped);
 // visits still open at the end of the shift are excluded. Percentiles are
-// nearest-rank. Rates are per hour of the shift.
+// nearest-rank. Rates are per hour of the measured window.
+//
+// The window is [result.warm_up, result.horizon) (the scenario's `warm_up`,
+// docs/model.md "Warm-up"): a visit counts if its dwell ended in it, an order
+// is completed (and its cycle time counted) if it was packed in it and
+// released if it was released in it; units, lines, state times and
+// distances are the running totals less their value at warm_up
+// (SimResult::at_warm_up). Orders open at the end count whenever released.
+// With warm_up 0 the window is the whole run.
 #pragma once
 
 #include <optional>
@@ -43,8 +51,10 @@ struct Kpis {
 
 Kpis compute_kpis(const SimResult& result);
 
-// Dwell (s) of every closed visit; served_only restricts to served visits.
+// Dwell (s) of every visit closed in the window; served_only restricts to
+// served visits.
 std::vector<double> visit_dwells_s(const SimResult& result, bool served_only = false);
+// Release to packing (s) of every order packed in the window.
 std::vector<double> order_cycle_times_s(const SimResult& result);
 
 }  // namespace fleetpick::sim

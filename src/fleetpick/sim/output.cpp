@@ -22,6 +22,8 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   j["scenario"] = scenario.name;
   j["seed"] = scenario.seed;
   j["shift_s"] = to_seconds(r.horizon);
+  // Only with a warm-up: the outputs of a run without one stay as they were.
+  if (r.warm_up > Millis{0}) j["warm_up_s"] = to_seconds(r.warm_up);
   j["robots"] = r.robots;
   j["pickers"] = r.pickers;
   auto& k = j["kpis"];
@@ -159,6 +161,9 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
                         format_duration(scenario.policy.max_dwell), to_string(scenario.policy.rule),
                         to_string(scenario.policy.resequence), scenario.policy.region_radius_m)
           : std::string("baseline (never skip)"));
+  if (r.warm_up > Millis{0})
+    out += fmt::format("KPIs over {} .. {} (warm-up {} left out)\n\n", format_duration(r.warm_up),
+                       format_duration(r.horizon), format_duration(r.warm_up));
   auto row = [&](const std::string& label, const std::string& value) {
     out += fmt::format("  {:<30} {:>14}\n", label, value);
   };

@@ -331,6 +331,9 @@ Result<Scenario> resolve_scenario(const std::string& scenario_file,
 
 Status validate_scenario(const Scenario& s) {
   if (s.shift.count() <= 0) return Error{"shift: expected a duration > 0"};
+  if (s.warm_up < Millis{0} || s.warm_up >= s.shift)
+    return Error{fmt::format("warm_up: expected a duration >= 0 and less than shift ({}), got {}",
+                             format_duration(s.shift), format_duration(s.warm_up))};
   if (s.layout.routing_resolution_m < 0.05 || s.layout.routing_resolution_m > 5)
     return Error{"layout.routing_resolution: expected 0.05 .. 5 m"};
   if (s.layout.source != LayoutSource::kGenerate && s.layout.path.empty())
@@ -400,6 +403,18 @@ Status validate_scenario(const Scenario& s) {
       return Error{"policy.weights: the weighted rule needs at least one weight > 0"};
   }
   return {};
+}
+
+bool pickers_patrol(const PickerSection& pickers) {
+  switch (pickers.patrol) {
+    case PatrolMode::kOn:
+      return true;
+    case PatrolMode::kOff:
+      return false;
+    case PatrolMode::kAuto:
+      break;
+  }
+  return pickers.awareness == PickerAwareness::kVisibility;
 }
 
 size_t saturation_order_count(const Scenario& s) {

@@ -64,6 +64,12 @@ struct RobotSection {
 // site without a position feed knows it).
 enum class PositionKnowledge { kExact, kEstimated };
 
+// Whether idle simulated pickers walk a beat looking for waiting robots
+// (docs/model.md, "Patrol"): `auto` patrols exactly when awareness is
+// `visibility`, the one mode in which where an idle picker stands decides
+// which robots it knows of.
+enum class PatrolMode { kAuto, kOn, kOff };
+
 struct PickerSection {
   int count = 20;
   double speed_mps = 1.2;
@@ -77,7 +83,13 @@ struct PickerSection {
   ContinuousDist place_time_per_line_s = Lognormal{10.0, 4.0};
   ContinuousDist maintenance_time_per_line_s = Lognormal{20.0, 8.0};
   PositionKnowledge position_knowledge = PositionKnowledge::kExact;
+  PatrolMode patrol = PatrolMode::kAuto;
+  Millis patrol_pause{0};  // a patrolling picker stands this long at each look point
 };
+
+// Whether the scenario's idle simulated pickers patrol (PatrolMode::kAuto
+// resolved against the awareness).
+bool pickers_patrol(const PickerSection& pickers);
 
 struct OutputSection {
   Millis time_series_interval{Millis{15 * 60 * 1000}};
@@ -89,6 +101,8 @@ struct Scenario {
   uint64_t seed = 1;
   Millis shift{Millis{8 * 3600 * 1000}};
   // Orders still open at the end of the shift are reported, not completed.
+  // Every KPI is measured over [warm_up, shift) (sim/metrics.h); 0 = all.
+  Millis warm_up{0};
   LayoutSection layout;
   OrdersSection orders;
   OrderServerSection order_server;

@@ -829,6 +829,9 @@ std::vector<KeyDef> build_schema() {
       "shift", FP_FIELD(shift), Millis{1000}, kMaxShift,
       "simulated horizon; orders released after it are ignored, work in progress at the end is "
       "reported as open"));
+  add(duration_key("warm_up", FP_FIELD(warm_up), Millis{0}, kMaxShift,
+                   "every KPI is measured over [warm_up, shift): the start-up is left out; less "
+                   "than `shift`"));
 
   // layout
   add(choice_key("layout.source", FP_FIELD(layout.source),
@@ -1003,6 +1006,14 @@ std::vector<KeyDef> build_schema() {
       "`estimated` as on a live site without a position feed (from where a picker "
       "was last, the robot it was sent to, the walking speed and the mean service; "
       "docs/server.md)"));
+  add(choice_key(
+      "pickers.patrol", FP_FIELD(pickers.patrol),
+      {{"auto", PatrolMode::kAuto}, {"on", PatrolMode::kOn}, {"off", PatrolMode::kOff}},
+      "idle pickers walk their beat of aisles looking for waiting robots (docs/model.md, "
+      "\"Patrol\"); `auto` = on with `awareness: visibility`"));
+  add(duration_key("pickers.patrol_pause", FP_FIELD(pickers.patrol_pause), Millis{0}, kHour,
+                   "with patrol: a picker stands this long at each look point (a face) of its "
+                   "beat"));
   add(duration_dist_key("pickers.pick_time_per_line", FP_FIELD(pickers.pick_time_per_line_s),
                         Millis{0}, kHour, "per pick line"));
   add(duration_dist_key("pickers.pick_time_per_unit", FP_FIELD(pickers.pick_time_per_unit_s),

@@ -88,8 +88,24 @@ struct EventLogEntry {
   int64_t site = -1;
 };
 
+// Counters the world keeps as running totals, as they stood at a moment
+// (the scenario's warm_up): the KPIs subtract them (sim/metrics.h). State
+// times are exact at that moment (open segments cut there); a distance is
+// booked whole when its drive starts or its walk ends.
+struct CounterSnapshot {
+  int64_t lines_picked = 0, units_picked = 0;
+  std::vector<int64_t> robot_state_ms;   // by RobotState; empty = all 0
+  std::vector<int64_t> picker_state_ms;  // by PickerState; empty = all 0
+  double picker_distance_m = 0;
+  double robot_distance_m = 0;
+};
+
 struct SimResult {
   Millis horizon{0};
+  // The KPIs' window is [warm_up, horizon); the counters at warm_up (all 0
+  // without a warm-up, or before the world reached it).
+  Millis warm_up{0};
+  CounterSnapshot at_warm_up;
   int robots = 0, pickers = 0;
   std::vector<VisitRecord> visits;  // completed visits (served or skipped)
   std::vector<OrderRecord> orders;  // every released order

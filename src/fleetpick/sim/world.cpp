@@ -33,6 +33,7 @@ enum Priority : uint8_t {
   kPrioStationDone = 4,
   kPrioFallback = 5,
   kPrioOrderRelease = 6,
+  kPrioPatrol = 7,  // a patrolling picker reaches a look point
 };
 
 enum EventKind : uint32_t {
@@ -43,6 +44,7 @@ enum EventKind : uint32_t {
   kVisibilityFallback,
   kPickerArrive,
   kServiceDone,
+  kPatrolStep,
 };
 
 constexpr EventId kNoEvent{UINT64_MAX};
@@ -88,6 +90,15 @@ struct PickerRec {
   Millis busy_until{0};              // end of the service in progress (kPicking)
   std::vector<ServingLine> serving;  // lines of the service in progress
   size_t visit = SIZE_MAX;           // external: its open visit in out_.visits
+  // Patrol (pickers.patrol): its beat (-1: none), the look point of the
+  // beat's route it last reached or walks to, and which way it goes along
+  // the route. While `patrolling` the picker is idle and on a patrol leg
+  // from `site` (the last look point) to `dest`, starting at walk_start
+  // (after a pause at `site`), with lead_m = 0.
+  int32_t beat = -1;
+  uint32_t patrol_at = 0;
+  int32_t patrol_dir = 1;
+  bool patrolling = false;
 };
 
 struct LineRec {
@@ -226,6 +237,15 @@ class World::Impl final : public ctl::WorldView {
   void arrived(uint32_t p);
   void on_picker_arrive(uint32_t p);
   void on_service_done(uint32_t p);
+  // Patrol: builds the beats and places the pickers on them (init).
+  void build_beats();
+  // An idle picker with a beat walks on: to the next look point of its
+  // route, or back to the route's nearest one. `pause`: stand first.
+  void patrol_on(uint32_t p, bool pause);
+  void on_patrol_step(uint32_t p);
+  // The counters at s_.warm_up (SimResult::at_warm_up), once, when every
+  // event before it has been handled and none at or after it.
+  void take_warm_up_snapshot();
   // Books a picked line (short: fewer units) at now.
   void book_line(uint32_t l, int64_t units, bool is_short);
   // Books robot r's orders packed at now (its totes are off at packing).
@@ -263,6 +283,9 @@ class World::Impl final : public ctl::WorldView {
   std::vector<StationRec> stations_;  // induction, packing
   int64_t orders_in_system_ = 0;
   Millis wip_since_{0};
+  // pickers.patrol: each beat's route, the look points in walking order.
+  std::vector<std::vector<uint32_t>> beats_;
+  bool warm_up_taken_ = false;
 };
 
 // -------------------------------------------------------------- the view ----
@@ -284,7 +307,7 @@ Point2 World::Impl::robot_position(RobotId id, Millis now) const {
 Point2 World::Impl::picker_position(PickerId id, Millis now) const {
   if (estimating_) return estimator_.position(id, now);
   const PickerRec& picker = pickers_[id.value];
-  if (picker.state != PickerState::kWalking) return site_.point(picker.site);
+  if (picker.state != PickerState::kWalking && !picker.patrolling) return site_.point(picker.site);
   const double walked =
       static_cast<double>((now - picker.walk_start).count()) / 1000.0 * s_.pickers.speed_mps;
   const double along = walked - picker.lead_m;
@@ -301,10 +324,12 @@ double World::Impl::picker_distance_to(PickerId id, SiteId to, Millis now) const
   if (estimating_) return estimator_.distance_to(id, to, now);
   const PickerRec& picker = pickers_[id.value];
   const size_t site = to.value;
-  if (picker.state != PickerState::kWalking) return site_.distance(picker.site, site);
-  const double walked =
-      std::min(picker.total_m, static_cast<double>((now - picker.walk_start).count()) / 1000.0 *
-                                   s_.pickers.speed_mps);
+  if (picker.state != PickerState::kWalking && !picker.patrolling)
+    return site_.distance(picker.site, site);
+  // A patrol leg may not have started yet (a pause at its look point).
+  const double walked = std::clamp(
+      static_cast<double>((now - picker.walk_start).count()) / 1000.0 * s_.pickers.speed_mps, 0.0,
+      picker.total_m);
   const double via_lead = std::abs(walked - picker.lead_m) + site_.distance(picker.site, site);
   const double via_dest = (picker.total_m - walked) + site_.distance(picker.dest, site);
   return std::min(via_lead, via_dest);
@@ -442,12 +467,13 @@ void World::Impl::apply(const ctl::SendPicker& c) {
   const uint32_t target_site = c.site.value;
   // From a standstill: lead-in 0 from its site. While walking: whichever of
   // "back through the lead site" and "on through the destination" is shorter.
+  // A patrolling picker is on a leg from its last look point too.
   uint32_t lead_site = picker.site;
   double lead_m = 0;
-  if (picker.state == PickerState::kWalking) {
-    const double walked =
-        std::min(picker.total_m, static_cast<double>((now - picker.walk_start).count()) / 1000.0 *
-                                     s_.pickers.speed_mps);
+  if (picker.state == PickerState::kWalking || picker.patrolling) {
+    const double walked = std::clamp(
+        static_cast<double>((now - picker.walk_start).count()) / 1000.0 * s_.pickers.speed_mps, 0.0,
+        picker.total_m);
     const double via_lead =
         std::abs(walked - picker.lead_m) + site_.distance(picker.site, target_site);
     const double via_dest = (picker.total_m - walked) + site_.distance(picker.dest, target_site);
@@ -460,6 +486,7 @@ void World::Impl::apply(const ctl::SendPicker& c) {
     // Account the distance actually walked on the abandoned walk.
     out_.picker_distance_m += walked;
     q_.cancel(picker.arrival);
+    picker.patrolling = false;
   }
   set_picker_state(p, PickerState::kWalking);
   picker.site = lead_site;
@@ -807,6 +834,8 @@ void World::Impl::arrived(uint32_t p) {
 void World::Impl::on_picker_arrive(uint32_t p) {
   arrived(p);
   tell(ctl::PickerArrived{PickerId{p}});
+  // Stood down with nobody to serve: back to its beat.
+  if (pickers_[p].state == PickerState::kIdle) patrol_on(p, /*pause=*/false);
 }
 
 void World::Impl::book_packed(uint32_t r) {
@@ -847,6 +876,135 @@ void World::Impl::on_service_done(uint32_t p) {
   set_picker_state(p, PickerState::kIdle);
   estimator_.stop_served(PickerId{p});
   tell(ctl::StopServed{PickerId{p}});
+  // Nobody it knows of waits: back to its beat.
+  if (pickers_[p].state == PickerState::kIdle) patrol_on(p, /*pause=*/false);
+}
+
+// A beat is a block of contiguous aisles (aisle a of A in beat
+// (a - 1) * beats / A, as zones are cut): one per picker, at most one per
+// aisle, or the pickers' zones under `awareness: zone`. Its route visits the
+// look points of its aisles, one per position along the aisle (the faces of
+// both sides at one position are one look point), aisle after aisle, the
+// direction alternating (serpentine); a picker walks it to the end and back
+// (so no leg crosses the site unseen).
+void World::Impl::build_beats() {
+  int max_aisle = 0;
+  for (uint32_t i = 0; i < site_.site_count(); ++i)
+    max_aisle = std::max(max_aisle, site_.place(i).aisle);
+  if (max_aisle <= 0 || pickers_.empty()) return;
+  const bool zoned = s_.pickers.awareness == PickerAwareness::kZone;
+  const int beats =
+      zoned ? ctl_.zones().zones() : std::min(max_aisle, static_cast<int>(pickers_.size()));
+  // Look points by aisle, along the aisle (ties by site).
+  std::vector<std::vector<uint32_t>> by_aisle(static_cast<size_t>(max_aisle) + 1);
+  for (uint32_t i = 0; i < site_.site_count(); ++i)
+    if (site_.place(i).aisle > 0) by_aisle[static_cast<size_t>(site_.place(i).aisle)].push_back(i);
+  beats_.assign(static_cast<size_t>(beats), {});
+  std::vector<int> aisles_in_beat(static_cast<size_t>(beats), 0);
+  for (int a = 1; a <= max_aisle; ++a) {
+    std::vector<uint32_t>& sites = by_aisle[static_cast<size_t>(a)];
+    if (sites.empty()) continue;
+    std::sort(sites.begin(), sites.end(), [&](uint32_t x, uint32_t y) {
+      return std::pair(site_.place(x).along, x) < std::pair(site_.place(y).along, y);
+    });
+    std::vector<uint32_t> looks;
+    for (uint32_t site : sites)
+      if (looks.empty() || site_.place(site).along - site_.place(looks.back()).along > 1e-6)
+        looks.push_back(site);
+    const auto b = static_cast<size_t>((a - 1) * beats / max_aisle);
+    if (aisles_in_beat[b]++ % 2 == 1) std::reverse(looks.begin(), looks.end());
+    beats_[b].insert(beats_[b].end(), looks.begin(), looks.end());
+  }
+  // Picker p walks beat p mod beats; the k-th of n on a beat starts at
+  // (k + 1/2) / n of its route.
+  for (uint32_t p = 0; p < pickers_.size(); ++p) {
+    PickerRec& picker = pickers_[p];
+    const auto b = static_cast<uint32_t>(p % static_cast<uint32_t>(beats));
+    const std::vector<uint32_t>& route = beats_[b];
+    if (route.size() < 2) continue;
+    const uint32_t k = p / static_cast<uint32_t>(beats);
+    const uint32_t n =
+        (static_cast<uint32_t>(pickers_.size()) - b + static_cast<uint32_t>(beats) - 1) /
+        static_cast<uint32_t>(beats);
+    picker.beat = static_cast<int32_t>(b);
+    picker.patrol_at = static_cast<uint32_t>((2 * static_cast<size_t>(k) + 1) * route.size() /
+                                             (2 * static_cast<size_t>(n)));
+    picker.patrol_dir = 1;
+    if (picker.site != route[picker.patrol_at]) {
+      // It starts its shift at its place on the beat (the controller is told).
+      picker.site = route[picker.patrol_at];
+      estimator_.seen(PickerId{p}, SiteId{picker.site});
+      tell(ctl::PickerSeen{PickerId{p}, SiteId{picker.site}});
+    }
+  }
+}
+
+void World::Impl::patrol_on(uint32_t p, bool pause) {
+  PickerRec& picker = pickers_[p];
+  if (picker.beat < 0 || picker.state != PickerState::kIdle || picker.patrolling) return;
+  const std::vector<uint32_t>& route = beats_[static_cast<size_t>(picker.beat)];
+  uint32_t next = picker.patrol_at;
+  if (route[next] == picker.site) {
+    // At its look point: on along the route, turning at either end.
+    const int64_t ahead = static_cast<int64_t>(next) + picker.patrol_dir;
+    if (ahead < 0 || ahead >= static_cast<int64_t>(route.size()))
+      picker.patrol_dir = -picker.patrol_dir;
+    next = static_cast<uint32_t>(static_cast<int64_t>(next) + picker.patrol_dir);
+  } else {
+    // Off its route (it served a robot): to the nearest look point (ties:
+    // earlier on the route), then on in the direction it was going.
+    double best = std::numeric_limits<double>::infinity();
+    for (uint32_t i = 0; i < route.size(); ++i) {
+      const double d = site_.distance(picker.site, route[i]);
+      if (d < best) {
+        best = d;
+        next = i;
+      }
+    }
+  }
+  const Millis now = q_.now();
+  picker.patrolling = true;
+  picker.patrol_at = next;
+  picker.dest = route[next];
+  picker.lead_m = 0;
+  picker.total_m = site_.distance(picker.site, picker.dest);
+  picker.walk_start = now + (pause ? s_.pickers.patrol_pause : Millis{0});
+  picker.walk_end = picker.walk_start + travel_time(picker.total_m, s_.pickers.speed_mps);
+  picker.arrival = q_.schedule(picker.walk_end, kPrioPatrol, kPatrolStep, p);
+}
+
+void World::Impl::on_patrol_step(uint32_t p) {
+  PickerRec& picker = pickers_[p];
+  out_.picker_distance_m += picker.total_m;
+  picker.patrolling = false;
+  picker.site = picker.dest;
+  picker.lead_m = picker.total_m = 0;
+  log("patrol_look", -1, static_cast<int32_t>(p), picker.site);
+  // It looks around: the controller directs it to a robot it now sees.
+  estimator_.seen(PickerId{p}, SiteId{picker.site});
+  tell(ctl::PickerSeen{PickerId{p}, SiteId{picker.site}});
+  patrol_on(p, /*pause=*/true);
+}
+
+void World::Impl::take_warm_up_snapshot() {
+  if (warm_up_taken_ || s_.warm_up <= Millis{0}) return;
+  warm_up_taken_ = true;
+  // Every event before warm_up is handled and none after: the state each
+  // robot and picker is in lasts until warm_up at least.
+  const Millis at = std::min(s_.warm_up, horizon_);
+  CounterSnapshot& snap = out_.at_warm_up;
+  snap.lines_picked = out_.lines_picked;
+  snap.units_picked = out_.units_picked;
+  snap.picker_distance_m = out_.picker_distance_m;
+  snap.robot_distance_m = out_.robot_distance_m;
+  snap.robot_state_ms = out_.robot_state_ms;
+  snap.picker_state_ms = out_.picker_state_ms;
+  for (const RobotRec& robot : robots_)
+    if (robot.since < at)
+      snap.robot_state_ms[static_cast<size_t>(robot.state)] += (at - robot.since).count();
+  for (const PickerRec& picker : pickers_)
+    if (picker.on_shift && picker.since < at)
+      snap.picker_state_ms[static_cast<size_t>(picker.state)] += (at - picker.since).count();
 }
 
 void World::Impl::book_external_service(uint32_t p) {
@@ -887,6 +1045,7 @@ Status World::Impl::init() {
   if (options_.scenario_orders)
     if (auto st = load_orders(); !st) return st.error();
   out_.horizon = horizon_;
+  out_.warm_up = s_.warm_up;
   out_.robots = s_.robots.count;
   out_.pickers = s_.pickers.count;
   const int64_t interval = s_.output.time_series_interval.count();
@@ -953,6 +1112,11 @@ Status World::Impl::init() {
       estimator_.logged_in(PickerId{p}, SiteId{picker.site});
       tell(ctl::PickerLoggedIn{PickerId{p}, zone, SiteId{picker.site}});
     }
+    if (pickers_patrol(s_.pickers)) {
+      build_beats();
+      for (uint32_t p = 0; p < pickers_.size(); ++p)
+        if (pickers_[p].state == PickerState::kIdle) patrol_on(p, /*pause=*/false);
+    }
   }
 
   if (options_.scenario_orders && s_.orders.saturation) {
@@ -999,6 +1163,9 @@ void World::Impl::handle(const Event& event) {
     case kServiceDone:
       on_service_done(event.target);
       break;
+    case kPatrolStep:
+      on_patrol_step(event.target);
+      break;
   }
 }
 
@@ -1010,6 +1177,7 @@ Status World::Impl::advance_to(Millis t) {
   while (failure_.ok()) {
     const auto next = q_.next_time();
     if (!next || *next > t || *next >= horizon_) break;
+    if (*next >= s_.warm_up) take_warm_up_snapshot();
     const auto event = q_.pop();
     handle(*event);
     if (progress_ && event->at.count() >= next_progress_) {
@@ -1019,6 +1187,7 @@ Status World::Impl::advance_to(Millis t) {
   }
   if (!failure_.ok())
     return Error{"simulator: the controller refused an event: " + failure_.error().message};
+  if (t >= s_.warm_up) take_warm_up_snapshot();
   q_.advance(t);
   return {};
 }
@@ -1157,6 +1326,7 @@ Result<SimResult> World::Impl::finish() {
   finished_ = true;
   // Close the books at the horizon, or now if that is earlier.
   const Millis end = std::min(q_.now(), horizon_);
+  if (end >= s_.warm_up) take_warm_up_snapshot();
   TimeSeries& ts = out_.series;
   const int64_t interval = ts.interval.count();
   const auto bins = static_cast<size_t>((end.count() + interval - 1) / interval);

@@ -15,6 +15,16 @@
 // the world schedules while handling a submit() at now() (a zero-time lane,
 // a timer at now) are handled by the next advance_to(now() or later).
 //
+// Patrol (pickers.patrol, docs/model.md "Patrol"): idle simulated pickers
+// walk their beat's look points and the world reports each one reached to
+// the controller as PickerSeen, which directs the picker as when it becomes
+// free; between look points the controller places it at the last one and
+// picker_position() interpolates the leg. Patrol time books as idle.
+//
+// Warm-up: with the scenario's warm_up > 0 the world records its running
+// totals as they stand at warm_up (SimResult::at_warm_up), once it has
+// handled every event before it, whatever the steps; the KPIs subtract them.
+//
 // External pickers (PickerMode::kExternal): people log in, arrive and
 // confirm through submit(); the world does not walk them or time their
 // service. Its picker answers (WorldView) are then the estimates of

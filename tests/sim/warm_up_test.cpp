@@ -1,0 +1,183 @@
+// The warm-up (`warm_up`, docs/model.md "Warm-up"): every KPI is measured
+// over [warm_up, end). With a warm-up the KPIs equal what the run's own
+// visit and order records and time series give over that window, computed
+// here independently of the world's counter snapshot; the run itself does not
+// change; a world stepped at any times (the live server's way) gives the same
+// KPIs; and the key is checked at load time. (warm_up 0 leaving every output
+// as it was is the golden tests' job: tests/sim/golden_test.cpp.)
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "fleetpick/sim/metrics.h"
+#include "fleetpick/sim/output.h"
+#include "fleetpick/sim/world.h"
+#include "sim_test_util.h"
+
+namespace fleetpick::sim {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr Millis kWarmUp{30 * 60'000};  // two 15 min time-series bins
+
+Scenario warm_scenario() {
+  Scenario s = simtest::small_scenario();  // 2 h
+  s.orders.stream.due_after = Millis{6 * 60'000};
+  s.warm_up = kWarmUp;
+  return s;
+}
+
+double nearest_rank(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const auto k = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())));
+  return v[std::clamp<size_t>(k, 1, v.size()) - 1];
+}
+
+TEST(WarmUp, KpisAreThoseOfTheWindowsRecords) {
+  const Scenario s = warm_scenario();
+  const simtest::SimRun run = simtest::run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  ASSERT_EQ(r.warm_up, kWarmUp);
+  const Kpis k = compute_kpis(r);
+  const Millis end = r.horizon;
+  const double hours = to_seconds(end - kWarmUp) / 3600.0;
+
+  // Units and lines: served visits whose service ended in the window.
+  int64_t units = 0, lines = 0, visits = 0, skips = 0;
+  std::vector<double> dwells;
+  for (const VisitRecord& v : r.visits) {
+    if (v.served && v.service_end >= kWarmUp && v.service_end < end) {
+      units += v.units;
+      lines += v.lines;
+    }
+    if (v.dwell_end < kWarmUp) continue;
+    ++visits;
+    skips += !v.served;
+    dwells.push_back(to_seconds(v.dwell()));
+  }
+  int64_t units_all = 0;
+  for (const VisitRecord& v : r.visits)
+    if (v.served && v.service_end < end) units_all += v.units;
+  ASSERT_GT(units, 0);
+  ASSERT_LT(units, units_all) << "the warm-up left some units out";
+  EXPECT_EQ(k.get("units"), static_cast<double>(units));
+  EXPECT_EQ(k.get("lines"), static_cast<double>(lines));
+  EXPECT_NEAR(k.get("units_per_hour"), static_cast<double>(units) / hours, 1e-9);
+  EXPECT_NEAR(k.get("units_per_picker_hour"), static_cast<double>(units) / hours / s.pickers.count,
+              1e-9);
+  EXPECT_EQ(k.get("visits"), static_cast<double>(visits));
+  EXPECT_EQ(k.get("skips"), static_cast<double>(skips));
+  double dwell_sum = 0;
+  for (double d : dwells) dwell_sum += d;
+  EXPECT_NEAR(k.get("dwell_mean_s"), dwell_sum / static_cast<double>(dwells.size()), 1e-9);
+  EXPECT_EQ(k.get("dwell_p95_s"), nearest_rank(dwells, 0.95));
+  EXPECT_NEAR(k.get("dwell_total_h"), dwell_sum / 3600.0, 1e-9);
+
+  // Orders: packed in the window (cycle times too), released in it, late.
+  int64_t completed = 0, released = 0, late = 0, open = 0;
+  std::vector<double> cycles;
+  for (const OrderRecord& o : r.orders) {
+    if (o.release >= kWarmUp) ++released;
+    if (!o.packed) ++open;
+    if (o.packed && *o.packed >= kWarmUp) {
+      ++completed;
+      cycles.push_back(to_seconds(*o.packed - o.release));
+      late += *o.packed > o.due;
+    } else if (!o.packed) {
+      late += end > o.due;
+    }
+  }
+  ASSERT_GT(completed, 0);
+  EXPECT_EQ(k.get("orders_completed"), static_cast<double>(completed));
+  EXPECT_NEAR(k.get("orders_per_hour"), static_cast<double>(completed) / hours, 1e-9);
+  EXPECT_EQ(k.get("orders_released"), static_cast<double>(released));
+  EXPECT_EQ(k.get("orders_open"), static_cast<double>(open));
+  EXPECT_EQ(k.get("orders_late"), static_cast<double>(late));
+  EXPECT_EQ(k.get("order_cycle_p95_s"), nearest_rank(cycles, 0.95));
+
+  // State times: the time-series bins from the warm-up on (it falls on a
+  // bin edge here), which the world books apart from its snapshot.
+  const auto first_bin = static_cast<size_t>(kWarmUp / r.series.interval);
+  auto share_from = [&](const std::vector<std::vector<int64_t>>& bins, size_t idle, int count) {
+    int64_t idle_ms = 0;
+    for (size_t b = first_bin; b < bins[idle].size(); ++b) idle_ms += bins[idle][b];
+    return 1.0 - static_cast<double>(idle_ms) /
+                     (static_cast<double>(count) * static_cast<double>((end - kWarmUp).count()));
+  };
+  EXPECT_NEAR(
+      k.get("robot_utilisation"),
+      share_from(r.series.robot_state_ms, static_cast<size_t>(RobotState::kIdle), s.robots.count),
+      1e-12);
+  EXPECT_NEAR(k.get("picker_utilisation"),
+              share_from(r.series.picker_state_ms, static_cast<size_t>(PickerState::kIdle),
+                         s.pickers.count),
+              1e-12);
+}
+
+TEST(WarmUp, LeavesTheRunAsItWas) {
+  Scenario without = warm_scenario();
+  without.warm_up = Millis{0};
+  const Scenario with = warm_scenario();
+  auto site = SiteModel::build(with, 2);
+  ASSERT_TRUE(site.ok()) << site.error().message;
+  auto a = simulate(without, **site);
+  auto b = simulate(with, **site);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(visits_csv(**site, *a), visits_csv(**site, *b));
+  EXPECT_EQ(orders_csv(*a), orders_csv(*b));
+  EXPECT_EQ(timeseries_csv(*a), timeseries_csv(*b));
+  EXPECT_EQ(a->events, b->events);
+  // Over the whole run, the KPIs are the totals'.
+  EXPECT_EQ(compute_kpis(*a).get("units"), static_cast<double>(a->units_picked));
+  EXPECT_LT(compute_kpis(*b).get("units"), static_cast<double>(b->units_picked));
+}
+
+TEST(WarmUp, AWorldSteppedAtAnyTimesGivesTheSameKpis) {
+  // Not on a bin edge, and in saturation mode (orders released when taken).
+  Scenario s = warm_scenario();
+  s.warm_up = Millis{1'234'567};
+  s.orders.saturation = true;
+  auto site = SiteModel::build(s, 2);
+  ASSERT_TRUE(site.ok()) << site.error().message;
+  auto reference = simulate(s, **site);
+  ASSERT_TRUE(reference.ok()) << reference.error().message;
+  auto world = World::create(s, **site, {});
+  ASSERT_TRUE(world.ok()) << world.error().message;
+  std::mt19937 gen(5);
+  std::uniform_int_distribution<int64_t> step(1, 400'000);
+  for (Millis t{0}; t < s.shift; t += Millis{step(gen)}) {
+    ASSERT_TRUE((*world)->advance_to(t).ok());
+    // The books stay readable, the KPIs computable, before and after.
+    EXPECT_GE(compute_kpis((*world)->books()).get("units"), 0);
+  }
+  ASSERT_TRUE((*world)->advance_to(s.shift).ok());
+  auto stepped = (*world)->finish();
+  ASSERT_TRUE(stepped.ok()) << stepped.error().message;
+  EXPECT_EQ(compute_kpis(*stepped).values, compute_kpis(*reference).values);
+  EXPECT_GT(stepped->at_warm_up.units_picked, 0);
+}
+
+TEST(WarmUp, IsCheckedAtLoadTimeWithTheKeyInTheMessage) {
+  auto fine = resolve_scenario("", {"warm_up=30min"});
+  ASSERT_TRUE(fine.ok()) << fine.error().message;
+  EXPECT_EQ(fine->warm_up, kWarmUp);
+  for (const char* bad : {"warm_up=8h", "warm_up=9h", "warm_up=-1s"}) {
+    SCOPED_TRACE(bad);
+    auto s = resolve_scenario("", {bad});
+    ASSERT_FALSE(s.ok());
+    EXPECT_THAT(s.error().message, HasSubstr("warm_up"));
+  }
+  auto shorter = resolve_scenario("", {"warm_up=1h", "shift=1h"});
+  ASSERT_FALSE(shorter.ok());
+  EXPECT_THAT(shorter.error().message, HasSubstr("less than shift"));
+}
+
+}  // namespace
+}  // namespace fleetpick::sim
