@@ -1059,7 +1059,7 @@ components:
         zones:
           type: array
           items: {$ref: '#/components/schemas/Id'}
-        robots_mode: {type: string, enum: [sim, vda5050]}
+        robots_mode: {type: string, enum: [sim, vda5050, scripted]}
         pickers_mode: {type: string, enum: [sim, people]}
 
     NewOrder:
@@ -1230,7 +1230,7 @@ components:
 
     Robot:
       type: object
-      required: [robot_id, label, state, pose, current_stop, dwell_started_at, orders, stops_left, paused]
+      required: [robot_id, label, state, pose, current_stop, dwell_started_at, orders, stops_left, paused, vehicle]
       properties:
         robot_id: {$ref: '#/components/schemas/Id'}
         label: {type: string}
@@ -1248,6 +1248,29 @@ components:
           items: {$ref: '#/components/schemas/Id'}
         stops_left: {type: integer}
         paused: {type: boolean}
+        vehicle:
+          description: What a real vehicle reports of itself (robots_mode vda5050); null for simulated robots.
+          oneOf:
+            - {$ref: '#/components/schemas/VehicleLink'}
+            - {type: 'null'}
+    VehicleLink:
+      type: object
+      required: [serial, connection, in_service, out_reason, battery_percent, charging, driving, paused, warnings, fatal, last_heard_at]
+      properties:
+        serial: {type: string}
+        connection: {type: string, enum: [online, offline, connection_broken, not_seen]}
+        in_service: {type: boolean}
+        out_reason: {type: string}
+        battery_percent:
+          oneOf:
+            - {type: number}
+            - {type: 'null'}
+        charging: {type: boolean}
+        driving: {type: boolean}
+        paused: {type: boolean}
+        warnings: {type: array, items: {type: string}}
+        fatal: {type: array, items: {type: string}}
+        last_heard_at: {$ref: '#/components/schemas/NullableTimestamp'}
     Picker:
       type: object
       required: [picker_id, label, state, zone, position, heading_to]

@@ -276,6 +276,22 @@ void run_shift(const Faults& faults, RunResult& r) {
     r.lines_submitted += n;
   }
 
+  {
+    // Each robot shows what its vehicle reports (GET /v1/robots' vehicle).
+    auto res = c.Get("/v1/robots", {{"Authorization", "Bearer " + kWms}});
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    const json robots = json::parse(res->body)["robots"];
+    ASSERT_EQ(robots.size(), static_cast<size_t>(kRobots)) << robots.dump();
+    std::set<std::string> serials;
+    for (const auto& robot : robots) {
+      ASSERT_TRUE(robot["vehicle"].is_object()) << robot.dump();
+      serials.insert(robot["vehicle"]["serial"].get<std::string>());
+    }
+    EXPECT_EQ(serials.size(), static_cast<size_t>(kRobots));
+    EXPECT_TRUE(serials.count("amr-001") && serials.count("amr-020"));
+  }
+
   if (faults.restart_broker) {
     // Mid-shift (about 10 min of site time in), while robots are busy.
     ASSERT_TRUE((*server)->wait_for_output("event=vda_robot_back robot=amr-020", 30s));

@@ -1089,6 +1089,7 @@ srv::RobotView LiveSite::robot_view(RobotId id) const {
     view.dwell_started_at = Millis{clock_.epoch_ms(robot->dwell_start)};
   view.orders = robot->orders;
   view.stops_left = static_cast<int>(robot->stops.size());
+  if (options_.adapter) view.vehicle = options_.adapter->vehicle_link(id);
   if (robot_paused_[id.value]) {
     view.paused = true;
     if (robot->state != ctl::RobotState::kOutOfService) view.state = srv::RobotState::kPaused;
@@ -1393,6 +1394,8 @@ std::vector<srv::Gauge> LiveSite::gauges() {
                            static_cast<double>(stats.transactions)});
   out.push_back(srv::Gauge{"fleetpick_refused_events_total", "Events the site could not apply", {},
                            static_cast<double>(refused_events_)});
+  if (options_.adapter)
+    for (srv::Gauge& g : options_.adapter->metrics()) out.push_back(std::move(g));
   return out;
 }
 

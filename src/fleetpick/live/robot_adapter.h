@@ -59,6 +59,7 @@
 #include "fleetpick/core/result.h"
 #include "fleetpick/core/time.h"
 #include "fleetpick/geometry/geometry.h"
+#include "fleetpick/server/site_service.h"
 
 namespace fleetpick::live {
 
@@ -91,6 +92,14 @@ class RobotAdapter {
   virtual void set_notify(std::function<void()> notify) { (void)notify; }
   virtual void set_plan_source(PlanSource plan) { (void)plan; }
   virtual std::optional<Millis> next_report_time() const { return std::nullopt; }
+  // What the vehicle reports of itself (GET /v1/robots' `vehicle`), if the
+  // fleet knows.
+  virtual std::optional<server::VehicleLink> vehicle_link(RobotId robot) const {
+    (void)robot;
+    return std::nullopt;
+  }
+  // Extra /metrics gauges of the fleet (message counters and the like).
+  virtual std::vector<server::Gauge> metrics() const { return {}; }
   // For GET /v1/site's robots_mode ("vda5050", "scripted").
   virtual std::string_view name() const { return "external"; }
 };

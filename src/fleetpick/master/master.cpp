@@ -484,6 +484,9 @@ void Master::handle(const Received& received, Millis now) {
 void Master::handle_connection(RobotId id, const v5::Connection& c, Millis now,
                                Steady::time_point received_at) {
   Vehicle& v = vehicles_[id.value];
+  v.connection = c.connection_state == v5::ConnectionState::kOnline    ? "online"
+                 : c.connection_state == v5::ConnectionState::kOffline ? "offline"
+                                                                       : "connection_broken";
   if (c.connection_state == v5::ConnectionState::kOnline) {
     if (!v.online) logger_.info("event=vda_robot_online robot={}", v.serial);
     v.online = true;
@@ -535,6 +538,7 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
   }
   v.last_heard = now;
   v.online = true;  // a vehicle that talks is connected, announced or not
+  v.connection = "online";
   if (state->agv_position) v.position = Point2{state->agv_position->x, state->agv_position->y};
   const auto events = v.tracker.fold(*state);
   if (events.empty() && v.have_state) {
@@ -551,6 +555,8 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
   v.driving = state->driving;
   v.paused = state->paused.value_or(false);
   v.battery = state->battery_state.battery_charge;
+  v.charging = state->battery_state.charging;
+  v.errors = state->errors;
 
   bool fatal = false;
   for (const auto& e : state->errors) fatal = fatal || e.error_level == v5::ErrorLevel::kFatal;
@@ -711,6 +717,67 @@ std::optional<Millis> Master::next_report_time() const {
     if (!v.out) consider(v.last_heard + timeout + Millis{1});
   }
   return next;
+}
+
+std::optional<server::VehicleLink> Master::vehicle_link(RobotId robot) const {
+  if (robot.value >= vehicles_.size()) return std::nullopt;
+  const Vehicle& v = vehicles_[robot.value];
+  server::VehicleLink link;
+  link.serial = v.serial;
+  link.connection = v.connection;
+  link.in_service = !v.out;
+  if (v.out) link.out_reason = v.out_reason;
+  link.battery_percent = v.battery;
+  link.charging = v.charging;
+  link.driving = v.driving;
+  link.paused = v.paused;
+  for (const auto& e : v.errors) {
+    std::string text = e.error_type;
+    if (e.error_description) text += ": " + *e.error_description;
+    (e.error_level == v5::ErrorLevel::kFatal ? link.fatal : link.warnings).push_back(text);
+  }
+  if (v.have_state) link.last_heard = v.last_heard;
+  return link;
+}
+
+std::vector<server::Gauge> Master::metrics() const {
+  std::lock_guard lock(stats_mu_);
+  std::vector<server::Gauge> out;
+  out.push_back({"fleetpick_vda5050_messages_total",
+                 "VDA 5050 messages",
+                 {{"direction", "in"}},
+                 static_cast<double>(received_)});
+  out.push_back({"fleetpick_vda5050_messages_total",
+                 "VDA 5050 messages",
+                 {{"direction", "out"}},
+                 static_cast<double>(sent_)});
+  out.push_back({"fleetpick_vda5050_resent_total",
+                 "Commands sent again (not seen taken)",
+                 {},
+                 static_cast<double>(resent_)});
+  for (const auto& [reason, n] : bad_)
+    out.push_back({"fleetpick_vda5050_bad_messages_total",
+                   "VDA 5050 messages ignored, by reason",
+                   {{"reason", reason}},
+                   static_cast<double>(n)});
+  int online = 0, in_service = 0;
+  for (const Vehicle& v : vehicles_) {
+    online += v.online ? 1 : 0;
+    in_service += v.out ? 0 : 1;
+  }
+  out.push_back({"fleetpick_vda5050_vehicles",
+                 "Vehicles by link",
+                 {{"link", "online"}},
+                 static_cast<double>(online)});
+  out.push_back({"fleetpick_vda5050_vehicles",
+                 "Vehicles by link",
+                 {{"link", "in_service"}},
+                 static_cast<double>(in_service)});
+  out.push_back({"fleetpick_vda5050_broker_connected",
+                 "1 while the master is connected",
+                 {},
+                 client_ && client_->connected() ? 1.0 : 0.0});
+  return out;
 }
 
 std::map<std::string, uint64_t> Master::bad_messages() const {

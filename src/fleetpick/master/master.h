@@ -125,6 +125,8 @@ class Master final : public live::RobotAdapter {
   void set_plan_source(live::PlanSource plan) override { plan_ = std::move(plan); }
   std::optional<Millis> next_report_time() const override;
   std::string_view name() const override { return "vda5050"; }
+  std::optional<server::VehicleLink> vehicle_link(RobotId robot) const override;
+  std::vector<server::Gauge> metrics() const override;
 
   // ---- observability ----
   // Bad messages by reason ("malformed state", "unknown robot", ...).
@@ -173,7 +175,10 @@ class Master final : public live::RobotAdapter {
     std::optional<uint32_t> at_site;  // the last node it reported
     std::string last_node_id;
     bool driving = false, paused = false;
-    double battery = 100;
+    std::optional<double> battery;
+    bool charging = false;
+    std::string connection = "not_seen";
+    std::vector<vda5050::VehicleError> errors;  // as its last state lists them
     // The order as last sent, and what happens to it.
     std::optional<vda5050::Order> order;
     uint32_t trip = 0, order_serial = 0;

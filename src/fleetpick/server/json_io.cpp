@@ -743,6 +743,20 @@ json to_json(const PickReceipt& receipt) {
           {"lines_left_at_stop", receipt.lines_left_at_stop}};
 }
 
+json to_json(const VehicleLink& v) {
+  return {{"serial", v.serial},
+          {"connection", v.connection},
+          {"in_service", v.in_service},
+          {"out_reason", v.out_reason},
+          {"battery_percent", v.battery_percent ? json(*v.battery_percent) : json(nullptr)},
+          {"charging", v.charging},
+          {"driving", v.driving},
+          {"paused", v.paused},
+          {"warnings", v.warnings},
+          {"fatal", v.fatal},
+          {"last_heard_at", nullable_timestamp(v.last_heard)}};
+}
+
 json to_json(const RobotView& robot) {
   json orders = json::array();
   for (const OrderId id : robot.orders) orders.push_back(id.value);
@@ -754,7 +768,8 @@ json to_json(const RobotView& robot) {
           {"dwell_started_at", nullable_timestamp(robot.dwell_started_at)},
           {"orders", std::move(orders)},
           {"stops_left", robot.stops_left},
-          {"paused", robot.paused}};
+          {"paused", robot.paused},
+          {"vehicle", robot.vehicle ? to_json(*robot.vehicle) : json(nullptr)}};
 }
 
 json to_json(const PickerView& picker) {

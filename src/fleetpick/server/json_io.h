@@ -113,6 +113,7 @@ nlohmann::json to_json(const PickerSession& session);
 nlohmann::json to_json(const NextTask& task);
 nlohmann::json to_json(const PickReceipt& receipt);
 nlohmann::json to_json(const Location& location);
+nlohmann::json to_json(const VehicleLink& vehicle);
 nlohmann::json to_json(const RobotView& robot);
 nlohmann::json to_json(const PickerView& picker);
 nlohmann::json to_json(const VisitView& visit);

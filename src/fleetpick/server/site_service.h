@@ -300,6 +300,23 @@ enum class RobotState {
 };
 std::string_view to_string(RobotState state);
 
+// What a real fleet's vehicle reports of itself (robots_mode vda5050; absent
+// for simulated robots): its link, battery and errors, as the master control
+// last heard them.
+struct VehicleLink {
+  std::string serial;      // e.g. "amr-007"
+  std::string connection;  // online, offline, connection_broken, not_seen
+  bool in_service = true;
+  std::string out_reason;  // why it is out of service ("" when in)
+  std::optional<double> battery_percent;
+  bool charging = false;
+  bool driving = false;
+  bool paused = false;
+  std::vector<std::string> warnings;  // errors of level WARNING: "type: description"
+  std::vector<std::string> fatal;     // errors of level FATAL
+  std::optional<Millis> last_heard;   // site time of its last state
+};
+
 struct RobotView {
   RobotId id;
   std::string label;
@@ -310,6 +327,7 @@ struct RobotView {
   std::vector<OrderId> orders;             // its order set
   int stops_left = 0;
   bool paused = false;
+  std::optional<VehicleLink> vehicle;
 };
 
 enum class PickerState { kLoggedOut, kIdle, kWalking, kPicking };
