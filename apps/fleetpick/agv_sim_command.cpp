@@ -7,7 +7,22 @@
 //
 // Each vehicle publishes connection ONLINE (retained, QoS 1; its last will
 // is CONNECTIONBROKEN) and its factsheet (retained) on every (re)connect,
-// and its state every --state-interval and on every change.
+// its state every --state-interval and on every change, and with
+// --visualization-interval its position and velocity on `visualization`.
+//
+// --scenario FILE [--set key=value]: the vehicles stand on the scenario's
+// induction station (its fiducial's node id "F<id>" and pose), one per
+// scenario robot unless --robots says otherwise; robot k is serial
+// amr-(k+1), as the master control expects.
+//
+// Scale: the clients share a few network threads (vda5050/mqtt_pool.h,
+// --network-threads), since libmosquitto's own per-client loop is
+// select()-based and stops at descriptor 1024 (about 340 vehicles); the
+// soft RLIMIT_NOFILE is raised to the hard limit (3 descriptors a vehicle).
+//
+// Command latency: for every order and instantActions message, receipt wall
+// time minus its header timestamp (same machine clock), summarised at the
+// end as "command latency p50 X ms p99 Y ms (n=N)".
 //
 // Output: "agv-sim: N vehicles online on HOST:PORT" once all are connected
 // (tests wait for it), event lines with --verbose, and a summary at the end.
@@ -15,6 +30,7 @@
 #include <fmt/format.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/signalfd.h>
 #include <unistd.h>
 
@@ -33,9 +49,12 @@
 
 #include "commands.h"
 #include "fleetpick/core/rng.h"
+#include "fleetpick/sim/scenario.h"
+#include "fleetpick/site/site_model.h"
 #include "fleetpick/vda5050/broker_config.h"
 #include "fleetpick/vda5050/codec.h"
-#include "fleetpick/vda5050/mqtt_client.h"
+#include "fleetpick/vda5050/latency.h"
+#include "fleetpick/vda5050/mqtt_pool.h"
 #include "fleetpick/vda5050/topics.h"
 #include "fleetpick/vda5050/vehicle_sim.h"
 
@@ -53,6 +72,10 @@ struct AgvSimOptions {
   std::string serial_prefix = "amr";
   std::string map_id = "site";
   std::string start_file;
+  std::string scenario_file;
+  std::vector<std::string> sets;
+  double visualization_interval = 0;
+  int network_threads = 0;
   std::string protocol = "2.1.0";
   double velocity = 1.0;
   double speed = 1.0;
@@ -102,17 +125,23 @@ Result<Fault> parse_fault(const std::string& flag, const std::string& text, bool
   return f;
 }
 
+struct Received {
+  MqttMessage message;
+  std::chrono::system_clock::time_point at;  // wall time of receipt (latency)
+};
+
 struct Vehicle {
   std::unique_ptr<VehicleSim> sim;
   std::unique_ptr<HeaderStamper> stamp;
-  std::unique_ptr<MqttClient> client;
+  std::unique_ptr<PooledMqttClient> client;
   std::string serial;
   std::string prefix;  // uagv/v2/M/serial/
   Rng rng{0};
   std::mutex mu;
-  std::deque<MqttMessage> inbox;
+  std::deque<Received> inbox;
   std::atomic<bool> announce{false};  // (re)connected: publish ONLINE + factsheet
   Clock::time_point next_state{};
+  Clock::time_point next_visualization{};
   std::vector<std::pair<std::string, Millis>> picks;  // waitForTrigger -> due
   bool dropped = false;
   bool killed = false;
@@ -123,7 +152,37 @@ struct Vehicle {
 
 struct Counters {
   uint64_t in = 0, bad_in = 0, out = 0, publish_failed = 0, orders = 0, rejected = 0, triggers = 0;
+  uint64_t bad_timestamps = 0;
+  LatencySamples latency;
 };
+
+// Lifts the soft descriptor limit to the hard one: every vehicle holds three
+// (its socket and libmosquitto's internal socket pair).
+void raise_fd_limit(size_t vehicles) {
+  rlimit r{};
+  if (::getrlimit(RLIMIT_NOFILE, &r) != 0) return;
+  if (r.rlim_cur < r.rlim_max) {
+    r.rlim_cur = r.rlim_max;
+    (void)::setrlimit(RLIMIT_NOFILE, &r);
+    (void)::getrlimit(RLIMIT_NOFILE, &r);
+  }
+  const rlim_t need = 3 * vehicles + 64;
+  if (r.rlim_cur != RLIM_INFINITY && r.rlim_cur < need)
+    std::cerr << fmt::format(
+        "fleetpick agv-sim: warning: {} vehicles need about {} file descriptors, the limit is {} "
+        "(raise `ulimit -Hn`)\n",
+        vehicles, need, static_cast<uint64_t>(r.rlim_cur));
+}
+
+// Where --scenario's vehicles stand: the induction station's fiducial, named
+// and placed as the master control names and places nodes.
+Result<Waypoint> scenario_start(const sim::Scenario& scenario) {
+  auto site = SiteModel::build(scenario, 2);
+  if (!site) return site.error();
+  const size_t s = (*site)->induction_site();
+  const Fiducial& f = (*site)->warehouse().fiducials.all()[s];
+  return Waypoint{fiducial_node_id(f.id.value), f.pose.x, f.pose.y, f.pose.yaw()};
+}
 
 Factsheet make_factsheet(const AgvSimOptions& o) {
   Factsheet f;
@@ -187,6 +246,32 @@ int run_agv_sim(const AgvSimOptions& o) {
     return fail(fmt::format("--pickers {}: expected sim or master", o.pickers));
   if (!(o.speed > 0) || !(o.velocity > 0) || !(o.state_interval > 0) || !(o.pick_time >= 0))
     return fail("--speed, --velocity and --state-interval must be > 0, --pick-time >= 0");
+  if (!(o.visualization_interval >= 0) || !std::isfinite(o.visualization_interval))
+    return fail(fmt::format("--visualization-interval {}: expected seconds >= 0 (0: off)",
+                            o.visualization_interval));
+  if (o.network_threads < 0 || o.network_threads > 64)
+    return fail(
+        fmt::format("--network-threads {}: expected 0 (automatic) to 64", o.network_threads));
+
+  // --scenario / --set: every vehicle starts on the induction station.
+  const bool with_scenario = !o.scenario_file.empty() || !o.sets.empty();
+  std::optional<Waypoint> scenario_pose;
+  int scenario_robots = 0;
+  if (with_scenario) {
+    if (!o.start_file.empty()) return fail("--start and --scenario/--set exclude each other");
+    auto scenario = sim::resolve_scenario(o.scenario_file, o.sets);
+    if (!scenario)
+      return fail(o.scenario_file.empty() ? scenario.error().message
+                                          : fmt::format("--scenario {}: {}", o.scenario_file,
+                                                        scenario.error().message));
+    auto pose = scenario_start(*scenario);
+    if (!pose)
+      return fail(fmt::format("--scenario {}: {}",
+                              o.scenario_file.empty() ? "(default)" : o.scenario_file,
+                              pose.error().message));
+    scenario_pose = *pose;
+    scenario_robots = scenario->robots.count;
+  }
 
   // Who the vehicles are.
   BrokerSite site;
@@ -205,8 +290,9 @@ int run_agv_sim(const AgvSimOptions& o) {
       site.vehicles.resize(static_cast<size_t>(o.robots));
     }
   } else {
-    if (o.robots <= 0) return fail("--robots N is required without --credentials");
-    for (int i = 1; i <= o.robots; ++i) {
+    const int robots = o.robots > 0 ? o.robots : scenario_robots;
+    if (robots <= 0) return fail("--robots N is required without --credentials or --scenario");
+    for (int i = 1; i <= robots; ++i) {
       const std::string serial = fmt::format("{}-{:03}", o.serial_prefix, i);
       site.vehicles.push_back({"", "", serial});
     }
@@ -224,6 +310,7 @@ int run_agv_sim(const AgvSimOptions& o) {
       return fail(fmt::format("--start {}: {} positions for {} vehicles", o.start_file,
                               starts.size(), site.vehicles.size()));
   }
+  if (scenario_pose) starts.assign(site.vehicles.size(), *scenario_pose);
   std::vector<Fault> drops, kills;
   for (const auto& d : o.drop_robot) {
     auto f = parse_fault("--drop-robot", d, false);
@@ -243,6 +330,14 @@ int run_agv_sim(const AgvSimOptions& o) {
   sigaddset(&mask, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &mask, nullptr);
   const int sfd = ::signalfd(-1, &mask, SFD_CLOEXEC);
+
+  raise_fd_limit(site.vehicles.size());
+  const int threads =
+      o.network_threads > 0
+          ? o.network_threads
+          : static_cast<int>(std::clamp<size_t>((site.vehicles.size() + 249) / 250, 1, 4));
+  auto pool = MqttPool::create(threads);
+  if (!pool) return fail(pool.error().message);
 
   const Factsheet factsheet_template = make_factsheet(o);
   const auto t0 = Clock::now();
@@ -284,11 +379,12 @@ int run_agv_sim(const AgvSimOptions& o) {
     Connection will{v->stamp->next(Topic::kConnection), ConnectionState::kConnectionBroken};
     mo.will = MqttWill{v->prefix + "connection", to_json(will).dump(), 1, true};
     Vehicle* raw = v;
-    auto client = MqttClient::create(
+    auto client = (*pool)->add(
         mo,
         [raw](MqttMessage m) {
+          const auto at = std::chrono::system_clock::now();
           std::lock_guard lock(raw->mu);
-          raw->inbox.push_back(std::move(m));
+          raw->inbox.push_back({std::move(m), at});
         },
         [raw] { raw->announce = true; });
     if (!client) return fail(client.error().message);
@@ -304,6 +400,16 @@ int run_agv_sim(const AgvSimOptions& o) {
     else
       ++n.publish_failed;
   };
+  // Receipt minus the header's timestamp: the master's publish to our
+  // receipt, through the broker (same machine clock).
+  const auto record_latency = [&n](const Header& h, std::chrono::system_clock::time_point at) {
+    const auto sent = parse_iso8601_utc(h.timestamp);
+    if (!sent) {
+      ++n.bad_timestamps;
+      return;
+    }
+    n.latency.add(std::chrono::duration_cast<std::chrono::microseconds>(at - *sent));
+  };
   const auto log = [&o](const Vehicle& v, const std::string& what) {
     if (o.verbose) std::cout << fmt::format("agv-sim: {} {}\n", v.serial, what) << std::flush;
   };
@@ -311,6 +417,8 @@ int run_agv_sim(const AgvSimOptions& o) {
   bool announced_all = false;
   const auto interval =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.state_interval));
+  const auto visualization_interval = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(o.visualization_interval));
   int exit_signal = 0;
   while (true) {
     const Millis now = sim_now();
@@ -354,7 +462,7 @@ int run_agv_sim(const AgvSimOptions& o) {
     for (auto& vp : vehicles) {
       Vehicle& v = *vp;
       online += v.client->connected() ? 1 : 0;
-      std::deque<MqttMessage> inbox;
+      std::deque<Received> inbox;
       {
         std::lock_guard lock(v.mu);
         inbox.swap(v.inbox);
@@ -369,7 +477,8 @@ int run_agv_sim(const AgvSimOptions& o) {
         v.next_state = wall;  // and a state right away
         log(v, "online");
       }
-      for (const auto& m : inbox) {
+      for (const auto& r : inbox) {
+        const MqttMessage& m = r.message;
         ++n.in;
         if (m.topic == v.prefix + "order") {
           auto order = parse_order(m.payload);
@@ -378,6 +487,7 @@ int run_agv_sim(const AgvSimOptions& o) {
             v.sim->add_error({"validationError", {}, order.error().message, ErrorLevel::kWarning});
             continue;
           }
+          record_latency(order->header, r.at);
           if (v.sim->on_order(*order, now)) {
             ++n.orders;
             log(v, fmt::format("order {}/{} accepted", order->order_id, order->order_update_id));
@@ -392,6 +502,7 @@ int run_agv_sim(const AgvSimOptions& o) {
             v.sim->add_error({"validationError", {}, ia.error().message, ErrorLevel::kWarning});
             continue;
           }
+          record_latency(ia->header, r.at);
           for (const auto& a : ia->actions) log(v, "instant action " + a.action_type);
           v.sim->on_instant_actions(*ia, now);
         }
@@ -456,6 +567,14 @@ int run_agv_sim(const AgvSimOptions& o) {
         }
         if (wall >= v.next_state) v.next_state = wall + interval;
       }
+      if (o.visualization_interval > 0 && v.client->connected() && wall >= v.next_visualization) {
+        // Position and velocity only, QoS 0, not retained (spec 6.12).
+        const State s = v.sim->state();
+        publish(v, Topic::kVisualization,
+                to_json(Visualization{v.stamp->next(Topic::kVisualization), s.agv_position,
+                                      s.velocity}));
+        v.next_visualization = wall + visualization_interval;
+      }
     }
     if (!announced_all && online == vehicles.size()) {
       announced_all = true;
@@ -479,15 +598,24 @@ int run_agv_sim(const AgvSimOptions& o) {
       publish(*v, Topic::kConnection,
               to_json(Connection{v->stamp->next(Topic::kConnection), ConnectionState::kOffline}));
   }
-  for (auto& v : vehicles) {
-    (void)v->client->flush(std::chrono::milliseconds(2000));
-    v->client->disconnect();
-  }
+  // All at once: the acknowledgements of 1,000 goodbyes arrive in parallel.
+  const auto deadline = Clock::now() + std::chrono::seconds(3);
+  const auto left = [&deadline] {
+    return std::max(std::chrono::milliseconds(0),
+                    std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()));
+  };
+  for (auto& v : vehicles) (void)v->client->flush(left());
+  for (auto& v : vehicles) v->client->begin_disconnect();
+  for (auto& v : vehicles) (void)v->client->wait_disconnected(left());
   std::cout << fmt::format(
                    "agv-sim: done: {} vehicles, {} orders accepted, {} rejected, {} picker "
                    "triggers, {} messages in ({} bad), {} out ({} failed)\n",
                    vehicles.size(), n.orders, n.rejected, n.triggers, n.in, n.bad_in, n.out,
                    n.publish_failed)
+            << fmt::format("agv-sim: {}{}\n", n.latency.summary("command latency"),
+                           n.bad_timestamps > 0
+                               ? fmt::format(", {} without a readable timestamp", n.bad_timestamps)
+                               : "")
             << std::flush;
   if (sfd >= 0) ::close(sfd);
   if (exit_signal != 0 && o.verbose)
@@ -512,6 +640,16 @@ void add_agv_sim_command(CLI::App& app, ExitCode& exit_code) {
   cmd->add_option("--map-id", o.map_id, "mapId the vehicles report")->capture_default_str();
   cmd->add_option("--start", o.start_file,
                   "JSON array of start poses [{nodeId, x, y, theta}], one per vehicle");
+  cmd->add_option("--scenario", o.scenario_file,
+                  "Scenario YAML: the vehicles start on its induction station (node F<fiducial>), "
+                  "one per scenario robot unless --robots");
+  cmd->add_option("--set", o.sets, "Override a scenario key (repeatable), as `serve --set`");
+  cmd->add_option("--visualization-interval", o.visualization_interval,
+                  "Seconds of wall time between visualization messages (0: off)")
+      ->capture_default_str();
+  cmd->add_option("--network-threads", o.network_threads,
+                  "MQTT network threads shared by the vehicles (0: one per 250, at most 4)")
+      ->capture_default_str();
   cmd->add_option("--protocol", o.protocol, "VDA 5050 version: 2.1.0 or 2.0.0")
       ->capture_default_str();
   cmd->add_option("--velocity", o.velocity, "Driving speed, m/s")->capture_default_str();

@@ -4,10 +4,10 @@
 # (validate.mjs; web/node_modules from web/package-lock.json).
 find_program(FLEETPICK_MOSQUITTO mosquitto PATHS /usr/sbin REQUIRED)
 
-fleetpick_test(NAME vda5050_protocol_test SOURCES protocol_test.cpp vehicle_sim_test.cpp
+fleetpick_test(NAME vda5050_protocol_test SOURCES protocol_test.cpp vehicle_sim_test.cpp latency_test.cpp
   DEPS fleetpick::vda5050)
 
-fleetpick_test(NAME vda5050_mqtt_test SOURCES mqtt_test.cpp DEPS fleetpick::vda5050)
+fleetpick_test(NAME vda5050_mqtt_test SOURCES mqtt_test.cpp mqtt_pool_test.cpp DEPS fleetpick::vda5050)
 target_compile_definitions(vda5050_mqtt_test PRIVATE MOSQUITTO_BIN="${FLEETPICK_MOSQUITTO}")
 
 if(FLEETPICK_BUILD_WEB)
@@ -68,9 +68,40 @@ if(FLEETPICK_BUILD_WEB)
     FLEETPICK_BIN="$<TARGET_FILE:fleetpick>"
     NODE_BIN="${FLEETPICK_NODE}"
     VALIDATE_MJS="${CMAKE_CURRENT_SOURCE_DIR}/validate.mjs"
+    VDA_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     WEB_DIR="${PROJECT_SOURCE_DIR}/web")
   add_dependencies(vda5050_serve_test fleetpick)
   if(TARGET fleetpick_web_deps)
     add_dependencies(vda5050_serve_test fleetpick_web_deps)
+  endif()
+endif()
+
+# The independent vehicle fleet (npm vda-5050-lib virtual AGVs with our
+# waitForTrigger) driven by that library's master controller.
+if(FLEETPICK_BUILD_WEB)
+  fleetpick_test(NAME vda5050_virtual_fleet_test SOURCES virtual_fleet_test.cpp DEPS fleetpick::core)
+  target_compile_definitions(vda5050_virtual_fleet_test PRIVATE
+    MOSQUITTO_BIN="${FLEETPICK_MOSQUITTO}"
+    NODE_BIN="${FLEETPICK_NODE}"
+    VALIDATE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  if(TARGET fleetpick_web_deps)
+    add_dependencies(vda5050_virtual_fleet_test fleetpick_web_deps)
+  endif()
+endif()
+
+# agv-sim --scenario (start on the induction station), visualization and the
+# command latency summary, as a process against mosquitto.
+if(FLEETPICK_BUILD_WEB)
+  fleetpick_test(NAME vda5050_agv_sim_scenario_test SOURCES agv_sim_scenario_test.cpp
+    DEPS fleetpick::vda5050 fleetpick::sim fleetpick::site)
+  target_compile_definitions(vda5050_agv_sim_scenario_test PRIVATE
+    MOSQUITTO_BIN="${FLEETPICK_MOSQUITTO}"
+    FLEETPICK_BIN="$<TARGET_FILE:fleetpick>"
+    NODE_BIN="${FLEETPICK_NODE}"
+    VALIDATE_MJS="${CMAKE_CURRENT_SOURCE_DIR}/validate.mjs"
+    WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+  add_dependencies(vda5050_agv_sim_scenario_test fleetpick)
+  if(TARGET fleetpick_web_deps)
+    add_dependencies(vda5050_agv_sim_scenario_test fleetpick_web_deps)
   endif()
 endif()

@@ -3,13 +3,19 @@
 // implementation that validates every message it sends and receives against
 // its own 2.0.0 schemas).
 //
-//   node interop_master.mjs PORT MANUFACTURER SERIAL START_X START_Y START_NODE
+//   node interop_master.mjs PORT MANUFACTURER SERIAL START_X START_Y START_NODE [horizon]
 //
 // 1. An order with a waitForTrigger at F12 and a drive on to F40; the
 //    master triggers it with our fleetpick.trigger instant action once it
 //    runs; the order must end without error.
 // 2. A skip: a second order waits at F41; cancelOrder; the order must end
 //    "by cancelation"; then a new order from the vehicle's node completes.
+//    With `horizon` (for vda-5050-lib's own virtual AGV,
+//    virtual_agv_fleet.mjs) the second order goes on past F41 to F42 as
+//    unreleased horizon, as our master sends it (base up to the pick), and
+//    the skip counts when cancelOrder is FINISHED: that vehicle publishes the
+//    failed wait one state before cancelOrder FINISHED, and this library's
+//    master already calls the order processed, not canceled, on the first.
 // Prints "interop: ok" and exits 0, or "interop: FAILED ..." and exits 1.
 // Bounded: gives up after 60 s.
 import { createRequire } from 'node:module';
@@ -21,7 +27,8 @@ const webDir = process.env.FLEETPICK_WEB_DIR ?? resolve(here, '../../web');
 const require = createRequire(join(webDir, 'package.json'));
 const { MasterController, createUuid } = require('vda-5050-lib');
 
-const [port, manufacturer, serial, sx, sy, startNode] = process.argv.slice(2);
+const [port, manufacturer, serial, sx, sy, startNode, mode] = process.argv.slice(2);
+const withHorizon = mode === 'horizon';
 const agvId = { manufacturer, serialNumber: serial };
 const x0 = Number(sx);
 const y0 = Number(sy);
@@ -36,12 +43,12 @@ const mc = new MasterController(
   { interfaceName: 'uagv', transport: { brokerUrl: `mqtt://127.0.0.1:${port}` }, vdaVersion: '2.0.0' },
   { targetAgvs: agvId });
 
-const node = (nodeId, seq, x, y, actions = []) => ({
-  nodeId, sequenceId: seq, released: true,
+const node = (nodeId, seq, x, y, actions = [], released = true) => ({
+  nodeId, sequenceId: seq, released,
   nodePosition: { x, y, theta: 0, mapId: 'site', allowedDeviationXY: 0.2 }, actions,
 });
-const edge = (from, to, seq) => ({
-  edgeId: `e-${from}-${to}`, sequenceId: seq, released: true, startNodeId: from, endNodeId: to, actions: [],
+const edge = (from, to, seq, released = true) => ({
+  edgeId: `e-${from}-${to}`, sequenceId: seq, released, startNodeId: from, endNodeId: to, actions: [],
 });
 const wait = (id) => ({
   actionType: 'waitForTrigger', actionId: id, blockingType: 'HARD',
@@ -111,11 +118,23 @@ try {
     nodes: [node('F40', 0, x0 + 2, y0 + 1), node('F41', 2, x0 + 4, y0 + 1, [wait(createUuid())])],
     edges: [edge('F40', 'F41', 1)],
   };
+  if (withHorizon) {
+    second.nodes.push(node('F42', 4, x0 + 6, y0 + 1, [], false));
+    second.edges.push(edge('F41', 'F42', 3, false));
+  }
+  let canceled;
   const r2 = await runOrder(second, () => {
-    instant([{ actionType: 'cancelOrder', actionId: createUuid(), blockingType: 'NONE' }])
-      .catch((e) => fail(e.message));
+    canceled = instant([{ actionType: 'cancelOrder', actionId: createUuid(), blockingType: 'NONE' }]);
+    canceled.catch((e) => fail(e.message));
   });
-  if (!r2.byCancelation) fail('second order was not ended by cancelation');
+  if (withHorizon && canceled) {
+    await canceled;
+    if (r2.state.actionStates.find((a) => a.actionType === 'waitForTrigger')?.actionStatus !== 'FAILED') {
+      fail('second order: the canceled waitForTrigger did not fail');
+    }
+  } else if (!r2.byCancelation) {
+    fail('second order was not ended by cancelation');
+  }
   console.log('interop: order 2 canceled while waiting (skip)');
   const third = {
     orderId: createUuid(), orderUpdateId: 0,

@@ -16,6 +16,7 @@
 #include <httplib.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -399,6 +400,136 @@ TEST(ServeVda, AKilledVehicleABrokerRestartAndGarbageLoseNothing) {
   // The garbage was counted and ignored.
   EXPECT_NE(r.server_log.find("reason=\"malformed state\""), std::string::npos);
   EXPECT_NE(r.server_log.find("event=vda_broker_reconnected"), std::string::npos);
+}
+
+// Another implementation's vehicles: npm vda-5050-lib's virtual AGVs (VDA
+// 5050 2.0.0), with waitForTrigger added by tests/vda5050/virtual_agv_fleet.mjs,
+// driven by our master over 2.0.0. They complete order sets with picks and
+// with skips (cancelOrder, then a new order), and every state they send
+// parses: the master logs no bad message.
+TEST(ServeVda, OurMasterDrivesVdaLibVirtualAgvsThroughPicksAndSkips) {
+  auto broker = TestBroker::start();
+  ASSERT_TRUE(broker.ok()) << broker.error().message;
+  const fs::path dir = make_temp_dir("fleetpick-serve-vdalib");
+  const fs::path out = dir / "out";
+  const std::string broker_address = "127.0.0.1:" + std::to_string((*broker)->port());
+  ServeProcess::Options options;
+  options.env["FLEETPICK_TOKENS"] = "wms:wms:" + kWms;
+  constexpr int kVehicles = 3, kFewOrders = 9;
+  auto server =
+      ServeProcess::start(FLEETPICK_BIN,
+                          {"serve",
+                           "--port",
+                           "0",
+                           "--scenario",
+                           std::string(FLEETPICK_SOURCE_DIR) + "/scenarios/wms-orders.yaml",
+                           "--set",
+                           "robots.count=" + std::to_string(kVehicles),
+                           "--set",
+                           "pickers.count=1",
+                           "--set",
+                           "policy.max_dwell=20s",
+                           "--orders",
+                           "api",
+                           "--pickers",
+                           "sim",
+                           "--robots",
+                           "vda5050",
+                           "--vda-protocol",
+                           "2.0.0",
+                           "--vda-broker",
+                           broker_address,
+                           "--vda-state-timeout",
+                           "5s",
+                           "--speed",
+                           "20",
+                           "--duration",
+                           "15min",
+                           "--state-dir",
+                           (dir / "state").string(),
+                           "--out",
+                           out.string()},
+                          options);
+  ASSERT_TRUE(server.ok()) << server.error().message;
+
+  // The vehicles stand on the induction station's fiducial.
+  httplib::Client c("127.0.0.1", (*server)->port());
+  c.set_read_timeout(10, 0);
+  auto layout_res = c.Get("/v1/layout", {{"Authorization", "Bearer " + kWms}});
+  ASSERT_TRUE(layout_res);
+  ASSERT_EQ(layout_res->status, 200);
+  const json layout = json::parse(layout_res->body);
+  std::string node;
+  double x = 0, y = 0;
+  for (const auto& st : layout["stations"]) {
+    if (st["kind"] != "induction") continue;
+    for (const auto& f : layout["fiducials"])
+      if (std::abs(f["x"].get<double>() - st["x"].get<double>()) < 1e-6 &&
+          std::abs(f["y"].get<double>() - st["y"].get<double>()) < 1e-6) {
+        node = "F" + std::to_string(f["id"].get<int64_t>());
+        x = f["x"].get<double>();
+        y = f["y"].get<double>();
+      }
+    break;
+  }
+  ASSERT_FALSE(node.empty()) << "no induction fiducial in " << layout["stations"].dump();
+  auto fleet = ChildProcess::start(
+      NODE_BIN, {VDA_TEST_DIR "/virtual_agv_fleet.mjs", "--broker", broker_address, "--count",
+                 std::to_string(kVehicles), "--node", node, "--x", std::to_string(x), "--y",
+                 std::to_string(y), "--speed", "1.0", "--time-lapse", "20"});
+  ASSERT_TRUE(fleet.ok()) << fleet.error().message;
+  ASSERT_TRUE((*fleet)->wait_for_output("vehicles online", 30s)) << (*fleet)->output();
+
+  const auto skus = skus_of_wms_export();
+  for (int i = 0; i < kFewOrders; ++i) {
+    json lines = json::array();
+    for (int k = 0; k < 2; ++k)
+      lines.push_back(
+          {{"sku", skus[static_cast<size_t>(i * 11 + k * 29) % skus.size()]}, {"quantity", 1}});
+    const std::string id = "LIB-" + std::to_string(i);
+    auto res =
+        c.Post("/v1/orders", {{"Authorization", "Bearer " + kWms}, {"Idempotency-Key", "k-" + id}},
+               json{{"external_id", id}, {"lines", lines}}.dump(), "application/json");
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 201) << res->body;
+  }
+  ASSERT_TRUE((*server)->wait_for_output("event=stopped", 120s)) << (*server)->stderr_text();
+  EXPECT_EQ((*server)->terminate(), 0);
+  (*fleet)->terminate();
+  const std::string log = (*server)->stderr_text();
+
+  const auto orders = read_rows(out / "orders.csv");
+  int packed = 0, picked = 0;
+  for (const auto& o : orders) {
+    if (!o.at("packed_s").empty()) ++packed;
+    picked += std::stoi(o.at("lines_picked"));
+  }
+  int served = 0, skipped = 0, returns = 0;
+  for (const auto& v : read_rows(out / "visits.csv")) {
+    served += v.at("served") == "1";
+    skipped += v.at("served") == "0";
+    returns += v.at("served") == "1" && v.at("return_visit") == "1";
+  }
+  std::printf(
+      "[ serve-vdalib ] %d of %d orders packed, %d lines picked, %d served visits, "
+      "%d skips, %d return visits\n",
+      packed, kFewOrders, picked, served, skipped, returns);
+  EXPECT_EQ(static_cast<int>(orders.size()), kFewOrders);
+  EXPECT_EQ(packed, kFewOrders) << log.substr(log.size() > 6000 ? log.size() - 6000 : 0);
+  EXPECT_EQ(picked, 2 * kFewOrders);
+  EXPECT_GT(skipped, 0) << "one picker for three robots and max_dwell 20 s should skip";
+  EXPECT_GT(returns, 0);
+  EXPECT_EQ(log.find("vda_bad_message"), std::string::npos)
+      << log.substr(log.find("vda_bad_message"), 600);
+  // WARNINGs are fine (vda-5050-lib reports a cancelled wait as one); a
+  // refused order is not.
+  EXPECT_EQ(log.find("it refused order"), std::string::npos)
+      << log.substr(log.find("it refused order"), 600);
+  if (HasFailure()) {
+    std::ofstream(dir / "server.log") << log;
+    std::ofstream(dir / "fleet.log") << (*fleet)->output();
+    std::printf("[ serve-vdalib ] logs kept in %s\n", dir.c_str());
+  }
 }
 
 }  // namespace

@@ -223,5 +223,47 @@ TEST(VehicleSim, PauseHoldsTheVehicle) {
   EXPECT_FALSE(v.take_changed());
 }
 
+// The master gives each edge the grid route's length (longer than the
+// straight line, around corners): the vehicle takes length/speed for it,
+// moving along the straight line by the fraction of the length covered.
+TEST(VehicleSim, AnEdgeLongerThanTheStraightLineTakesLengthOverSpeed) {
+  VehicleConfig c = config();
+  c.speed = 2.0;
+  VehicleSim v(c);
+  v.advance(Millis{0});
+  Order o = order();  // F1 (0,0) -> F12 (3,0): 3 m straight
+  ASSERT_TRUE(o.edges[0].length.has_value());
+  EXPECT_DOUBLE_EQ(*o.edges[0].length, 3.0);
+  o.edges[0].length = 6.0;  // the route: twice the straight line
+  ASSERT_TRUE(v.on_order(o, Millis{0}));
+  // At 2 m/s, 6 m take 3 s: after 1.5 s half the length is covered, so the
+  // vehicle is half way along the straight line.
+  run(v, Millis{100}, Millis{1500});
+  EXPECT_NEAR(v.x(), 1.5, 1e-9);
+  EXPECT_NEAR(v.y(), 0.0, 1e-9);
+  EXPECT_NEAR(v.state().distance_since_last_node.value_or(-1), 3.0, 1e-9);
+  EXPECT_TRUE(v.state().driving);
+  run(v, Millis{1600}, Millis{2900});
+  EXPECT_EQ(v.state().last_node_id, "F1");  // 1.5 s at straight-line time, not there yet
+  EXPECT_NEAR(v.x(), 2.9, 1e-9);
+  v.advance(Millis{3000});
+  EXPECT_EQ(v.state().last_node_id, "F12");
+  EXPECT_NEAR(v.x(), 3.0, 1e-9);
+  EXPECT_EQ(status_of(v.state(), "pick-L1"), ActionStatus::kRunning);
+
+  // A length shorter than the straight line is not believed: the straight
+  // line is driven (F1 to F12, 3 m at 2 m/s: 1.5 s).
+  VehicleSim w(c);
+  w.advance(Millis{0});
+  Order p = order();
+  p.edges[0].length = 1.0;
+  ASSERT_TRUE(w.on_order(p, Millis{0}));
+  run(w, Millis{100}, Millis{1400});
+  EXPECT_EQ(w.state().last_node_id, "F1");
+  EXPECT_NEAR(w.x(), 2.8, 1e-9);
+  w.advance(Millis{1500});
+  EXPECT_EQ(w.state().last_node_id, "F12");
+}
+
 }  // namespace
 }  // namespace fleetpick::vda5050

@@ -278,6 +278,7 @@ void Master::apply(Millis now, const ctl::Command& command) {
 void Master::arrive(RobotId id, uint32_t site, Millis now,
                     std::optional<Steady::time_point> state_at) {
   Vehicle& v = vehicles_[id.value];
+  v.triggered_wait.clear();
   const ctl::Destination dest = v.goal->destination;
   v.goal.reset();
   v.wait_arrived = dest == ctl::Destination::kStop && !v.wait_id.empty();
@@ -344,6 +345,13 @@ void Master::dispatch(RobotId id, Millis now) {
   Result<v5::Order> order = Error{"no order"};
   if (can_update) {
     order = v5::build_update(*v.order, stops, options_.allowed_deviation_xy);
+    // 2.1.0 (6.6.2) resends the stitching node unchanged, actions included,
+    // and the vehicle does not run them again. 2.0.0 vehicles (npm
+    // vda-5050-lib 1.4.0) append a stitching node's actions to the node
+    // and run them again, so there a finished waitForTrigger would wait a
+    // second time: send the 2.0.0 stitching node without actions.
+    if (order && options_.protocol == v5::ProtocolVersion::kV2_0_0)
+      order->nodes.front().actions.clear();
   } else {
     const auto& last = v.tracker.last();
     if (last && !last->node_states.empty()) {
@@ -368,6 +376,11 @@ void Master::dispatch(RobotId id, Millis now) {
             : std::max(options_.allowed_deviation_xy,
                        std::hypot(spec.start.x - v.position.x, spec.start.y - v.position.y) + 0.1);
     order = v5::build_order(spec);
+    // Where it stands it may face any way: a theta on the first node would
+    // make a vehicle refuse the order until it turned (vda-5050-lib's
+    // virtual AGV does, with its default 0.35 rad tolerance).
+    if (order && order->nodes.front().node_position)
+      order->nodes.front().node_position->theta.reset();
   }
   if (!order) {
     logger_.error("event=vda_order_failed robot={} detail=\"{}\"", v.serial, order.error().message);
@@ -513,6 +526,7 @@ void Master::take_out(RobotId id, std::string reason, Steady::time_point at) {
   v.reports.clear();
   v.cancel_id.clear();
   v.wait_id.clear();
+  v.triggered_wait.clear();
   v.new_order_needed = true;
   v.have_state = false;
   v.tracker.resync();
@@ -568,7 +582,10 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
           reached->sequence_id == v.goal->target_sequence && !v.out) {
         const auto site = site_of_node(reached->node_id);
         if (!site || *site != v.goal->site.value) {
-          bad(v.serial, "unknown node", reached->node_id);
+          // The sequence id of a node of the previous order: a vehicle
+          // may report a new orderId before its new last node.
+          logger_.debug("event=vda_node_mismatch robot={} node={} sequence={}", v.serial,
+                        reached->node_id, reached->sequence_id);
           continue;
         }
         arrive(id, *site, now, received.at);
@@ -666,9 +683,10 @@ void Master::resend_lost(Vehicle& v) {
     const bool waiting =
         it != last->action_states.end() && (it->action_status == v5::ActionStatus::kRunning ||
                                             it->action_status == v5::ActionStatus::kWaiting);
-    if (!waiting) {
-      v.triggered_wait.clear();
-    } else if (overdue(v.trigger_sent_at)) {
+    // Kept until the robot leaves the node (dispatch of its next drive
+    // clears it on arrival): a vehicle that runs the wait again is
+    // triggered again.
+    if (waiting && overdue(v.trigger_sent_at)) {
       logger_.info("event=vda_resend robot={} what=trigger wait={}", v.serial, v.triggered_wait);
       v.trigger_sent_at = wall;
       send_instant(v, v5::trigger_action(next_action_id(v, 't'), v.triggered_wait));

@@ -10,3 +10,6 @@ fleetpick_module(NAME vda5050
           broker_config.cpp vehicle_sim.cpp
   DEPS fleetpick::geometry fleetpick::core nlohmann_json::nlohmann_json fmt::fmt
        PkgConfig::MOSQUITTO OpenSSL::Crypto Threads::Threads)
+# agv-sim's command latency (latency.h) and its polled MQTT clients
+# (mqtt_pool.h: many vehicles on a few network threads).
+target_sources(fleetpick_vda5050 PRIVATE latency.cpp mqtt_pool.cpp)

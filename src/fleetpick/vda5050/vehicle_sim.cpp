@@ -18,6 +18,8 @@ VehicleSim::VehicleSim(VehicleConfig config) : config_(std::move(config)) {
   x_ = config_.start.x;
   y_ = config_.start.y;
   theta_ = config_.start.theta;
+  from_x_ = x_;
+  from_y_ = y_;
   last_node_id_ = config_.start.node_id;
 }
 
@@ -68,6 +70,8 @@ void VehicleSim::arrive(const Node& node, Millis) {
   last_node_id_ = node.node_id;
   last_node_sequence_id_ = node.sequence_id;
   odometer_ = 0;
+  from_x_ = x_;
+  from_y_ = y_;
   for (auto& a : actions_) {
     if (a.instant || a.node_sequence != node.sequence_id || a.status != ActionStatus::kWaiting)
       continue;
@@ -300,24 +304,33 @@ void VehicleSim::advance(Millis now) {
     double speed = config_.speed;
     if (edge.max_speed && *edge.max_speed > 0) speed = std::min(speed, *edge.max_speed);
     if (speed <= 0 || !target.node_position) break;
-    const double dx = target.node_position->x - x_, dy = target.node_position->y - y_;
-    const double d = std::hypot(dx, dy);
+    // The edge runs from where the vehicle last stood on a node to the
+    // target. An edge `length` longer than the straight line (the grid
+    // route's corners) is driven in length/speed, the position moved along
+    // the straight line by the fraction of the length covered.
+    const double dx = target.node_position->x - from_x_, dy = target.node_position->y - from_y_;
+    const double straight = std::hypot(dx, dy);
+    const double length = edge.length && *edge.length > straight ? *edge.length : straight;
+    const double remaining = std::max(0.0, length - odometer_);
     const double step = speed * budget;
-    if (d > 1e-9) theta_ = std::atan2(dy, dx);
+    if (straight > 1e-9) theta_ = std::atan2(dy, dx);
     moved = true;
-    if (step >= d) {
-      budget -= d / speed;
-      odometer_ += d;
-      battery_used_m_ += d;
+    // 1e-9 m: the sum of many small steps must not leave a vehicle a
+    // rounding error short of its node.
+    if (step >= remaining - 1e-9) {
+      budget = std::max(0.0, budget - remaining / speed);
+      odometer_ += remaining;
+      battery_used_m_ += remaining;
       const Node reached = target;
       nodes_.erase(nodes_.begin());
       edges_.erase(edges_.begin());
       arrive(reached, now);
     } else {
-      x_ += dx / d * step;
-      y_ += dy / d * step;
       odometer_ += step;
       battery_used_m_ += step;
+      const double f = length > 1e-9 ? odometer_ / length : 1.0;
+      x_ = from_x_ + dx * f;
+      y_ = from_y_ + dy * f;
       budget = 0;
     }
   }

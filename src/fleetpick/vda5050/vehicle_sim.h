@@ -10,12 +10,16 @@
 //
 // Driving: from node to node along each edge's straight line at
 // config.speed (m/s, capped by the edge's maxSpeed), only over released
-// nodes and edges; the vehicle stops at the decision point (the last
-// released node) until an order update releases more. On arriving at a node
-// it runs the node's actions: waitForTrigger stays RUNNING until triggered
-// (trigger(), or the instant action fleetpick.trigger naming its actionId),
-// any other action finishes at once. HARD/SOFT actions hold the vehicle on
-// the node until they end.
+// nodes and edges. An edge whose `length` is longer than the straight line
+// (the master gives the grid route's length) takes length/speed to drive,
+// so a vehicle's travel times match the twin's routes; the position moves
+// along the straight line by the fraction of the length covered, and
+// distanceSinceLastNode counts along the length. The vehicle stops at the
+// decision point (the last released node) until an order update releases
+// more. On arriving at a node it runs the node's actions: waitForTrigger
+// stays RUNNING until triggered (trigger(), or the instant action
+// fleetpick.trigger naming its actionId), any other action finishes at once.
+// HARD/SOFT actions hold the vehicle on the node until they end.
 //
 // Orders (6.6.2, Figure 8): a new orderId is accepted when the vehicle has
 // no order running and stands within the first node's allowed deviation; an
@@ -99,8 +103,9 @@ class VehicleSim {
 
   VehicleConfig config_;
   double x_ = 0, y_ = 0, theta_ = 0;
-  double odometer_ = 0;        // since the last node
-  double battery_used_m_ = 0;  // since power-on
+  double odometer_ = 0;             // along the edge, since the last node
+  double from_x_ = 0, from_y_ = 0;  // where the current edge starts (the last node)
+  double battery_used_m_ = 0;       // since power-on
   Millis last_advance_{0};
   bool advanced_once_ = false;
 
