@@ -4,10 +4,18 @@
 # (default 30). Prints each process's CPU (utime+stime from /proc/PID/stat
 # over the measuring window, as % of one core) and its RSS at the end.
 #
-#   bench/vda5050_fleet.sh [-n VEHICLES] [-d SECONDS] [-b FLEETPICK_BIN] [-s] [-- AGV_SIM_ARGS...]
+#   bench/vda5050_fleet.sh [-n VEHICLES] [-d SECONDS] [-b FLEETPICK_BIN] [-s] [-m]
+#                          [-- AGV_SIM_ARGS...]
 #
 # -s adds a subscriber to every vehicle's state (mosquitto_sub, output
 # discarded), so the broker fans the states out as it would to a master.
+# -m adds the master: `fleetpick serve --robots vda5050` with robots.count =
+# VEHICLES, 300 simulated pickers and demo orders at 30,000 orders/h, the
+# site clock and agv-sim at --speed 5 (so robots drive, dwell, get picked and
+# skip while each vehicle still sends its state once a wall second). It
+# prints the master's CPU and RSS with the others, its event=vda_summary
+# (state-to-decision and publish latencies) and agv-sim's command latency
+# (the master's publish to the vehicle's receipt).
 #
 # Loopback only; it starts its own mosquitto on a free port with a temp conf
 # (max_connections -1, ulimit -n raised to the hard limit) and stops every
@@ -23,14 +31,16 @@ vehicles=1000
 duration=30
 bin=""
 subscriber=0
+master=0
 while [[ $# -gt 0 ]]; do
   case "$1" in
     -n) vehicles="$2"; shift 2 ;;
     -d) duration="$2"; shift 2 ;;
     -b) bin="$2"; shift 2 ;;
     -s) subscriber=1; shift ;;
+    -m) master=1; shift ;;
     --) shift; break ;;
-    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) echo "vda5050_fleet.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -66,6 +76,7 @@ stop_pid() {
 cleanup() {
   local p
   for p in "${pids[@]}"; do stop_pid "$p"; done
+  [[ -n "${FLEETPICK_BENCH_KEEP:-}" ]] && cp -r "$tmp" "$FLEETPICK_BENCH_KEEP"
   rm -rf "$tmp"
 }
 trap cleanup EXIT
@@ -130,9 +141,27 @@ if (( subscriber )); then
   pids+=("$sub_pid")
 fi
 
+# --- the master (-m) -------------------------------------------------------
+speed_args=()
+if (( master )); then
+  "$bin" serve --robots vda5050 --vda-broker "127.0.0.1:$port" --port 0 \
+    --state-dir "$tmp/state" --set "robots.count=$vehicles" --set pickers.count=300 \
+    --set orders.rate_per_hour=30000 --speed 5 --vda-state-timeout 10s \
+    > "$tmp/serve.out" 2> "$tmp/serve.log" &
+  serve_pid=$!
+  pids+=("$serve_pid")
+  for _ in $(seq 600); do
+    if grep -q "listening on" "$tmp/serve.out"; then break; fi
+    alive "$serve_pid" || { tail -20 "$tmp/serve.log" >&2; exit 1; }
+    sleep 0.1
+  done
+  grep -q "listening on" "$tmp/serve.out" || { echo "vda5050_fleet.sh: serve did not start" >&2; exit 1; }
+  speed_args=(--speed 5 --pickers master)
+fi
+
 # --- the vehicles -----------------------------------------------------------
 "$bin" agv-sim --broker "127.0.0.1:$port" --robots "$vehicles" --state-interval 1 \
-  "${extra_args[@]}" > "$tmp/agv-sim.log" 2>&1 &
+  "${speed_args[@]}" "${extra_args[@]}" > "$tmp/agv-sim.log" 2>&1 &
 sim_pid=$!
 pids+=("$sim_pid")
 t_start=$(date +%s.%N)
@@ -154,7 +183,15 @@ echo "vda5050_fleet.sh: $vehicles vehicles online after $(awk -v a="$t_start" -v
 start_measured agv-sim "$sim_pid"
 start_measured mosquitto "$mosq_pid"
 if (( subscriber )); then start_measured subscriber "$sub_pid"; fi
-# (the lead's master goes here: start_measured serve "$serve_pid")
+if (( master )); then
+  # The robots come in with their first states: wait until all are back.
+  for _ in $(seq 600); do
+    (( $(grep -c "event=vda_robot_back" "$tmp/serve.log" || true) >= vehicles )) && break
+    sleep 0.1
+  done
+  echo "vda5050_fleet.sh: master: $(grep -c "event=vda_robot_back" "$tmp/serve.log" || true) robots in service"
+  start_measured serve "$serve_pid"
+fi
 t0=$(date +%s.%N)
 sleep "$duration"
 t1=$(date +%s.%N)
@@ -167,5 +204,10 @@ t_stop=$(date +%s.%N)
 stop_pid "$sim_pid"
 echo "vda5050_fleet.sh: agv-sim stopped in $(awk -v a="$t_stop" -v b="$(date +%s.%N)" 'BEGIN{printf "%.1f", b-a}') s"
 grep -E "^agv-sim: (done|command latency)" "$tmp/agv-sim.log" || tail -5 "$tmp/agv-sim.log"
+if (( master )); then
+  stop_pid "$serve_pid"
+  grep -o "event=vda_summary.*" "$tmp/serve.log" || tail -5 "$tmp/serve.log"
+  echo "vda5050_fleet.sh: master: $(grep -c "event=pick_confirmed" "$tmp/serve.log" || true) picks, $(grep -c "event=skip " "$tmp/serve.log" || true) skips, $(grep -c "event=vda_robot_lost" "$tmp/serve.log" || true) robots lost"
+fi
 # Connections the broker saw go wrong (0 on a healthy run).
 echo "vda5050_fleet.sh: broker: $(grep -c 'exceeded timeout' "$tmp/mosquitto.log" || true) keepalive timeouts, $(grep -c 'closed its connection\|Socket error' "$tmp/mosquitto.log" || true) connections lost, $(grep -c 'New client connected' "$tmp/mosquitto.log" || true) connects"

@@ -207,6 +207,7 @@ void Master::send_order(Vehicle& v, v5::Order order) {
     logger_.warn("event=vda_publish_failed robot={} topic=order order={} detail=\"{}\"", v.serial,
                  order.order_id, st.error().message);
   v.tracker.expect_order(order.order_id, order.order_update_id);
+  if (!v.order || v.order->order_id != order.order_id) v.order_seen = false;
   v.order_sent_at = started;
   v.order = std::move(order);
   published(v, started);
@@ -507,8 +508,11 @@ void Master::handle_connection(RobotId id, const v5::Connection& c, Millis now,
     // It may have restarted: its headerIds begin again, and its order is
     // whatever its next state says.
     // A vehicle that kept its order (a broker restart) goes on; one that
-    // lost it says so in its next state (handle_state: OrderChanged).
-    v.tracker.resync();
+    // restarted counts its headerIds from 0 again (handle_state resyncs on
+    // that) and reports no order (OrderChanged: lost). An ONLINE that comes
+    // late (QoS 1 behind QoS 0 states in the broker's queue) changes
+    // nothing for a robot already talking.
+    if (!v.have_state) v.tracker.resync();
     return;
   }
   v.online = false;
@@ -533,6 +537,7 @@ void Master::take_out(RobotId id, std::string reason, Steady::time_point at) {
   if (!v.out_listed) {
     went_out_.push_back(id);
     v.out_listed = true;
+    v.out_reported = false;
   }
   logger_.warn("event=vda_robot_lost robot={} reason=\"{}\"", v.serial, v.out_reason);
 }
@@ -550,6 +555,13 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
     node = site_of_node(state->last_node_id);
     if (!node) return bad(v.serial, "unknown node", state->last_node_id);
   }
+  // A vehicle that restarted counts from 0 again: take its states afresh.
+  if (const auto& last = v.tracker.last();
+      last && state->header.header_id + 5 < last->header.header_id) {
+    logger_.info("event=vda_header_restart robot={} header_id={} was={}", v.serial,
+                 state->header.header_id, last->header.header_id);
+    v.tracker.resync();
+  }
   v.last_heard = now;
   v.online = true;  // a vehicle that talks is connected, announced or not
   v.connection = "online";
@@ -566,6 +578,7 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
     v.at_site = node;
     v.last_node_id = state->last_node_id;
   }
+  if (v.order && state->order_id == v.order->order_id) v.order_seen = true;
   v.driving = state->driving;
   v.paused = state->paused.value_or(false);
   v.battery = state->battery_state.battery_charge;
@@ -635,7 +648,9 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
       if (!ours && !v.out) {
         if (!changed_order->order_id.empty())
           bad(v.serial, "unknown order", changed_order->order_id);
-        if (v.order && v.goal && v.goal->sent)
+        // (Not before it ever showed our order: it may simply not have
+        // taken it yet, and resend_lost covers a lost one.)
+        if (v.order && v.order_seen)
           lost = fmt::format("it reports order '{}', not ours ({})", changed_order->order_id,
                              v.order->order_id);
       }
@@ -644,7 +659,9 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
 
   if (fatal && !v.out) take_out(id, "FATAL error", Steady::now());
   if (lost && !v.out) take_out(id, *lost, Steady::now());
-  if (v.out && v.online && !fatal) {
+  // Back only once the controller has been told it went out (it handles
+  // out_of_service() after this poll's reports).
+  if (v.out && v.online && !fatal && v.out_reported) {
     // Back: the controller sends it to packing or induction; an order it
     // still holds is cancelled by the next dispatch.
     v.out = false;
@@ -709,7 +726,10 @@ Point2 Master::robot_position(RobotId robot, Millis) const {
   return vehicles_[robot.value].position;
 }
 
-std::vector<RobotId> Master::out_of_service() { return std::exchange(went_out_, {}); }
+std::vector<RobotId> Master::out_of_service() {
+  for (RobotId id : went_out_) vehicles_[id.value].out_reported = true;
+  return std::exchange(went_out_, {});
+}
 
 Status Master::pause(RobotId id, bool paused) {
   if (id.value >= vehicles_.size())

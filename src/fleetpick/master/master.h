@@ -167,7 +167,9 @@ class Master final : public live::RobotAdapter {
     bool have_state = false;
     bool out = true;  // until connected with a state
     std::string out_reason = "not connected yet";
-    bool out_listed = false;  // reported through out_of_service()
+    bool out_listed = false;    // queued for out_of_service()
+    bool out_reported = false;  // out_of_service() returned it: it may come back
+    bool order_seen = false;    // its state showed the current order's id
     std::chrono::steady_clock::time_point lost_at{};
     bool lost_timed = false;
     Millis last_heard{0};
