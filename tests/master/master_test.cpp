@@ -1,0 +1,269 @@
+// The VDA 5050 master (src/fleetpick/master) in process, against a real
+// mosquitto (tests/vda5050/broker.h), with a vehicle the test plays by hand:
+// it publishes exactly the connection and state messages a case needs and
+// reads what the master sends. Site time is the test's: poll(now) is called
+// with chosen times, so timeouts are checked without waiting for them.
+//
+// Covers what the end-to-end test (tests/vda5050/serve_vda_test.cpp) cannot
+// provoke with agv-sim: a FATAL error and its clearing, a silent robot, a
+// state naming an unknown robot or node, a foreign order, and the first
+// order's shape.
+#include "fleetpick/master/master.h"
+
+#include <gtest/gtest.h>
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <variant>
+
+#include "fleetpick/sim/scenario.h"
+#include "fleetpick/vda5050/codec.h"
+#include "fleetpick/vda5050/order_builder.h"
+#include "vda5050/broker.h"
+
+namespace fleetpick::master {
+namespace {
+
+namespace ctl = fleetpick::controller;
+namespace v5 = fleetpick::vda5050;
+using namespace std::chrono_literals;
+
+sim::Scenario small_scenario() {
+  sim::Scenario s = sim::default_scenario();
+  s.layout.generate.aisles = 4;
+  s.layout.generate.bays_per_side = 6;
+  s.robots.count = 2;
+  return s;
+}
+
+// The master and a hand-played vehicle amr-001 (robot 0).
+class MasterTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto b = v5::testing::TestBroker::start();
+    ASSERT_TRUE(b.ok()) << b.error().message;
+    broker_ = std::move(b).value();
+    scenario_ = small_scenario();
+    auto built = SiteModel::build(scenario_, 1);
+    ASSERT_TRUE(built.ok());
+    site_ = std::move(built).value();
+    MasterOptions o;
+    o.mqtt.port = broker_->port();
+    o.serials = default_serials(2);
+    o.state_timeout = 1'000ms;
+    auto m = Master::create(*site_, o, logger_);
+    ASSERT_TRUE(m.ok()) << m.error().message;
+    master_ = std::move(m).value();
+    master_->set_notify([this] {
+      std::lock_guard lock(mu_);
+      ++notified_;
+      cv_.notify_all();
+    });
+    v5::MqttOptions vo;
+    vo.port = broker_->port();
+    vo.client_id = "hand-vehicle";
+    auto c = v5::MqttClient::create(vo);
+    ASSERT_TRUE(c.ok());
+    vehicle_ = std::move(c).value();
+    ASSERT_TRUE(vehicle_->subscribe("uagv/v2/fleetpick/amr-001/#", 0).ok());
+    ASSERT_TRUE(vehicle_->wait_subscribed(10s));
+    ASSERT_TRUE(wait_master_connected());
+  }
+
+  bool wait_master_connected() {
+    // The master's subscriptions are made on connect; its first poll sees
+    // the link.
+    for (int i = 0; i < 200 && !master_->broker_connected(); ++i) {
+      std::unique_lock lock(mu_);
+      cv_.wait_for(lock, 50ms);
+    }
+    return master_->broker_connected();
+  }
+
+  // Publishes, waits until the master is notified (it is, when its queue
+  // turns non-empty: every deliver ends with a poll that empties it), then
+  // polls at site time `now` and returns the reports.
+  std::vector<live::TimedEvent> deliver(const std::string& topic, const std::string& payload,
+                                        int qos, Millis now) {
+    uint64_t before;
+    {
+      std::lock_guard lock(mu_);
+      before = notified_;
+    }
+    EXPECT_TRUE(vehicle_->publish(topic, payload, qos, false).ok());
+    EXPECT_TRUE(vehicle_->flush(10s));
+    {
+      std::unique_lock lock(mu_);
+      EXPECT_TRUE(cv_.wait_for(lock, 10s, [&] { return notified_ > before; }))
+          << "the master never heard of " << topic;
+    }
+    return master_->poll(now);
+  }
+  v5::State state(uint32_t header_id, const std::string& node) {
+    v5::State s;
+    s.header = stamp_.next(v5::Topic::kState);
+    s.header.header_id = header_id;
+    s.last_node_id = node;
+    const size_t at = site_->induction_site();
+    s.agv_position = v5::AgvPosition{site_->point(at).x, site_->point(at).y, 0, "site", true, {}};
+    return s;
+  }
+  std::vector<live::TimedEvent> send_state(const v5::State& s, Millis now,
+                                           const std::string& serial = "amr-001") {
+    return deliver("uagv/v2/fleetpick/" + serial + "/state", v5::to_json(s).dump(), 0, now);
+  }
+  std::vector<live::TimedEvent> send_online(Millis now) {
+    v5::Connection c;
+    c.header = stamp_.next(v5::Topic::kConnection);
+    return deliver("uagv/v2/fleetpick/amr-001/connection", v5::to_json(c).dump(), 1, now);
+  }
+  std::string induction_node() const {
+    return v5::fiducial_node_id(site_->fiducial(site_->induction_site()).value);
+  }
+  template <typename E>
+  static int count(const std::vector<live::TimedEvent>& events) {
+    int n = 0;
+    for (const auto& e : events) n += std::holds_alternative<E>(e.event) ? 1 : 0;
+    return n;
+  }
+  bool listed_out(RobotId robot) {
+    for (RobotId r : master_->out_of_service())
+      if (r == robot) return true;
+    return false;
+  }
+
+  spdlog::logger logger_{"master-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
+  std::unique_ptr<v5::testing::TestBroker> broker_;
+  sim::Scenario scenario_;
+  std::unique_ptr<SiteModel> site_;
+  std::unique_ptr<Master> master_;
+  std::unique_ptr<v5::MqttClient> vehicle_;
+  v5::HeaderStamper stamp_{"fleetpick", "amr-001", v5::ProtocolVersion::kV2_1_0,
+                           v5::system_wall_clock()};
+  std::mutex mu_;
+  std::condition_variable cv_;
+  uint64_t notified_ = 0;
+};
+
+TEST_F(MasterTest, EveryRobotStartsOutAndComesBackWithItsFirstState) {
+  EXPECT_EQ(master_->out_of_service().size(), 2u) << "nobody is connected yet";
+  (void)master_->poll(Millis{0});
+  EXPECT_TRUE(send_online(Millis{50}).empty());
+  const auto events = send_state(state(0, induction_node()), Millis{100});
+  ASSERT_EQ(count<ctl::RobotBackInService>(events), 1);
+  const auto& back = std::get<ctl::RobotBackInService>(events.front().event);
+  EXPECT_EQ(back.robot, RobotId{0});
+  ASSERT_TRUE(back.site.has_value());
+  EXPECT_EQ(back.site->value, site_->induction_site());
+  const auto link = master_->vehicle_link(RobotId{0});
+  ASSERT_TRUE(link);
+  EXPECT_EQ(link->connection, "online");
+  EXPECT_TRUE(link->in_service);
+  EXPECT_FALSE(master_->vehicle_link(RobotId{1})->in_service);
+}
+
+TEST_F(MasterTest, AFatalErrorTakesTheRobotOutUntilItClears) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  (void)send_online(Millis{50});
+  ASSERT_EQ(count<ctl::RobotBackInService>(send_state(state(0, induction_node()), Millis{100})), 1);
+  EXPECT_FALSE(listed_out(RobotId{0}));
+
+  v5::State warn = state(1, induction_node());
+  warn.errors.push_back({"lowBattery", {}, "12 %", v5::ErrorLevel::kWarning});
+  (void)send_state(warn, Millis{200});
+  EXPECT_FALSE(listed_out(RobotId{0})) << "a WARNING does not take it out";
+  ASSERT_EQ(master_->vehicle_link(RobotId{0})->warnings.size(), 1u);
+  EXPECT_EQ(master_->vehicle_link(RobotId{0})->warnings[0], "lowBattery: 12 %");
+
+  v5::State fatal = state(2, induction_node());
+  fatal.errors.push_back({"laserScannerFailure", {}, std::nullopt, v5::ErrorLevel::kFatal});
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(fatal, Millis{300})), 0);
+  EXPECT_TRUE(listed_out(RobotId{0}));
+  EXPECT_EQ(master_->vehicle_link(RobotId{0})->out_reason, "FATAL error");
+  ASSERT_EQ(master_->vehicle_link(RobotId{0})->fatal.size(), 1u);
+  // Cleared: back.
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(3, induction_node()), Millis{400})), 1);
+}
+
+TEST_F(MasterTest, ASilentRobotIsOutAfterTheTimeoutInSiteTime) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  (void)send_online(Millis{500});
+  ASSERT_EQ(count<ctl::RobotBackInService>(send_state(state(0, induction_node()), Millis{1'000})),
+            1);
+  (void)master_->poll(Millis{1'900});
+  EXPECT_FALSE(listed_out(RobotId{0})) << "0.9 s of silence is within the 1 s timeout";
+  ASSERT_TRUE(master_->next_report_time().has_value());
+  EXPECT_LE(*master_->next_report_time(), Millis{2'001}) << "the site must wake for the timeout";
+  (void)master_->poll(Millis{2'100});
+  EXPECT_TRUE(listed_out(RobotId{0}));
+  // Talking again brings it back.
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(1, induction_node()), Millis{2'200})),
+            1);
+}
+
+TEST_F(MasterTest, UnknownRobotsNodesAndBadPayloadsAreCountedAndIgnored) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  EXPECT_TRUE(send_state(state(0, induction_node()), Millis{10}, "amr-777").empty());
+  EXPECT_TRUE(send_state(state(0, "F999999"), Millis{20}).empty());
+  EXPECT_TRUE(
+      deliver("uagv/v2/fleetpick/amr-001/state", "{\"headerId\": 1, not json", 0, Millis{30})
+          .empty());
+  v5::State foreign = state(2, induction_node());
+  foreign.header.serial_number = "amr-002";
+  EXPECT_TRUE(send_state(foreign, Millis{40}).empty());
+  const auto bad = master_->bad_messages();
+  EXPECT_EQ(bad.at("unknown robot"), 1u);
+  EXPECT_EQ(bad.at("unknown node"), 1u);
+  EXPECT_EQ(bad.at("malformed state"), 1u);
+  EXPECT_EQ(bad.at("header names another vehicle"), 1u);
+  EXPECT_FALSE(master_->vehicle_link(RobotId{0})->in_service) << "nothing valid came from it";
+}
+
+TEST_F(MasterTest, TheFirstDriveIsAnOrderFromTheRobotsNodeWithARouteLengthAndAWait) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  (void)send_online(Millis{50});
+  ASSERT_EQ(count<ctl::RobotBackInService>(send_state(state(0, induction_node()), Millis{100})), 1);
+  // A pick stop some way off.
+  const SiteId target{static_cast<uint32_t>(site_->site_count() / 2)};
+  ASSERT_NE(target.value, site_->induction_site());
+  master_->apply(Millis{100}, ctl::LoadOrderSet{RobotId{0}, {OrderId{0}}});
+  master_->apply(Millis{100}, ctl::DriveTo{RobotId{0}, target, ctl::Destination::kStop});
+  std::optional<v5::MqttMessage> got;
+  while (auto m = vehicle_->pop(10s)) {
+    if (m->topic.ends_with("/order")) {
+      got = m;
+      break;
+    }
+  }
+  ASSERT_TRUE(got) << "no order reached the vehicle";
+  auto order = v5::parse_order(got->payload);
+  ASSERT_TRUE(order.ok()) << order.error().message;
+  EXPECT_EQ(order->order_id, "amr-001-T1");
+  ASSERT_GE(order->nodes.size(), 2u);
+  EXPECT_EQ(order->nodes[0].node_id, induction_node());
+  EXPECT_FALSE(order->nodes[0].node_position->theta.has_value())
+      << "the start node must not make the vehicle turn first";
+  EXPECT_EQ(order->nodes[1].node_id, v5::fiducial_node_id(site_->fiducial(target.value).value));
+  ASSERT_EQ(order->nodes[1].actions.size(), 1u);
+  EXPECT_EQ(order->nodes[1].actions[0].action_type, "waitForTrigger");
+  EXPECT_TRUE(order->nodes[1].released);
+  ASSERT_TRUE(order->edges[0].length.has_value());
+  EXPECT_DOUBLE_EQ(*order->edges[0].length, site_->distance(site_->induction_site(), target.value));
+  // The state showing the robot on the target reports the arrival.
+  v5::State there = state(1, order->nodes[1].node_id);
+  there.order_id = order->order_id;
+  there.last_node_sequence_id = order->nodes[1].sequence_id;
+  const auto events = send_state(there, Millis{200});
+  ASSERT_EQ(count<ctl::RobotArrived>(events), 1);
+  EXPECT_EQ(std::get<ctl::RobotArrived>(events.front().event).site, target);
+}
+
+}  // namespace
+}  // namespace fleetpick::master
