@@ -17,6 +17,27 @@ void init_library_once() {
 std::string mosq_error(int rc) { return mosquitto_strerror(rc); }
 }  // namespace
 
+Status apply_login_will_tls(struct mosquitto* mosq, const MqttOptions& o) {
+  if (!o.username.empty()) {
+    const int rc = mosquitto_username_pw_set(mosq, o.username.c_str(),
+                                             o.password.empty() ? nullptr : o.password.c_str());
+    if (rc != MOSQ_ERR_SUCCESS) return Error{"mqtt: username: " + mosq_error(rc)};
+  }
+  if (o.will) {
+    const int rc =
+        mosquitto_will_set(mosq, o.will->topic.c_str(), static_cast<int>(o.will->payload.size()),
+                           o.will->payload.data(), o.will->qos, o.will->retain);
+    if (rc != MOSQ_ERR_SUCCESS) return Error{"mqtt: last will: " + mosq_error(rc)};
+  }
+  if (!o.tls_ca_file.empty()) {
+    const int rc =
+        mosquitto_tls_set(mosq, o.tls_ca_file.c_str(), nullptr, nullptr, nullptr, nullptr);
+    if (rc != MOSQ_ERR_SUCCESS)
+      return Error{fmt::format("mqtt: TLS CA file {}: {}", o.tls_ca_file, mosq_error(rc))};
+  }
+  return Status::Ok();
+}
+
 Result<std::unique_ptr<MqttClient>> MqttClient::create(MqttOptions options, OnMessage on_message,
                                                        OnConnect on_connect) {
   if (options.client_id.empty()) return Error{"mqtt: client id is required"};
@@ -39,24 +60,8 @@ Status MqttClient::configure() {
   mosquitto_message_callback_set(mosq_, &MqttClient::on_message_cb);
   mosquitto_publish_callback_set(mosq_, &MqttClient::on_publish_cb);
   mosquitto_subscribe_callback_set(mosq_, &MqttClient::on_subscribe_cb);
+  if (const Status st = apply_login_will_tls(mosq_, options_); !st) return st;
   const MqttOptions& o = options_;
-  if (!o.username.empty()) {
-    const int rc = mosquitto_username_pw_set(mosq_, o.username.c_str(),
-                                             o.password.empty() ? nullptr : o.password.c_str());
-    if (rc != MOSQ_ERR_SUCCESS) return Error{"mqtt: username: " + mosq_error(rc)};
-  }
-  if (o.will) {
-    const int rc =
-        mosquitto_will_set(mosq_, o.will->topic.c_str(), static_cast<int>(o.will->payload.size()),
-                           o.will->payload.data(), o.will->qos, o.will->retain);
-    if (rc != MOSQ_ERR_SUCCESS) return Error{"mqtt: last will: " + mosq_error(rc)};
-  }
-  if (!o.tls_ca_file.empty()) {
-    const int rc =
-        mosquitto_tls_set(mosq_, o.tls_ca_file.c_str(), nullptr, nullptr, nullptr, nullptr);
-    if (rc != MOSQ_ERR_SUCCESS)
-      return Error{fmt::format("mqtt: TLS CA file {}: {}", o.tls_ca_file, mosq_error(rc))};
-  }
   const auto secs = [](std::chrono::milliseconds ms) {
     return static_cast<unsigned>(std::max<int64_t>(1, (ms.count() + 999) / 1000));
   };

@@ -66,6 +66,10 @@ struct MqttOptions {
   std::string tls_ca_file;
 };
 
+// Credentials, last will and TLS from `options` on a libmosquitto handle
+// (both MqttClient and PooledMqttClient set them up this way).
+Status apply_login_will_tls(struct mosquitto* mosq, const MqttOptions& options);
+
 class MqttClient {
  public:
   using OnMessage = std::function<void(MqttMessage)>;

@@ -122,25 +122,7 @@ Status PooledMqttClient::configure() {
   mosquitto_disconnect_callback_set(mosq_, &PooledMqttClient::on_disconnect_cb);
   mosquitto_message_callback_set(mosq_, &PooledMqttClient::on_message_cb);
   mosquitto_publish_callback_set(mosq_, &PooledMqttClient::on_publish_cb);
-  const MqttOptions& o = options_;
-  if (!o.username.empty()) {
-    const int rc = mosquitto_username_pw_set(mosq_, o.username.c_str(),
-                                             o.password.empty() ? nullptr : o.password.c_str());
-    if (rc != MOSQ_ERR_SUCCESS) return Error{"mqtt: username: " + mosq_error(rc)};
-  }
-  if (o.will) {
-    const int rc =
-        mosquitto_will_set(mosq_, o.will->topic.c_str(), static_cast<int>(o.will->payload.size()),
-                           o.will->payload.data(), o.will->qos, o.will->retain);
-    if (rc != MOSQ_ERR_SUCCESS) return Error{"mqtt: last will: " + mosq_error(rc)};
-  }
-  if (!o.tls_ca_file.empty()) {
-    const int rc =
-        mosquitto_tls_set(mosq_, o.tls_ca_file.c_str(), nullptr, nullptr, nullptr, nullptr);
-    if (rc != MOSQ_ERR_SUCCESS)
-      return Error{fmt::format("mqtt: TLS CA file {}: {}", o.tls_ca_file, mosq_error(rc))};
-  }
-  return Status::Ok();
+  return apply_login_will_tls(mosq_, options_);
 }
 
 // Under io_mu_.
