@@ -172,6 +172,18 @@ Controller::Controller(const SiteModel& site, ControllerConfig config, const Wor
       world_(&world),
       zones_(site, config_.awareness == PickerAwareness::kZone ? config_.zones : 1) {
   region_area_.assign(site.site_count(), -1.0);
+  if (site.site_count() > 0) {
+    Point2 lo = site.point(0), hi = lo;
+    for (size_t i = 1; i < site.site_count(); ++i) {
+      const Point2 q = site.point(i);
+      lo = Point2{std::min(lo.x, q.x), std::min(lo.y, q.y)};
+      hi = Point2{std::max(hi.x, q.x), std::max(hi.y, q.y)};
+    }
+    bucket_origin_ = lo;
+    bucket_columns_ = static_cast<int>((hi.x - lo.x) / kBucketM) + 1;
+    bucket_rows_ = static_cast<int>((hi.y - lo.y) / kBucketM) + 1;
+  }
+  idle_buckets_.resize(static_cast<size_t>(bucket_columns_) * static_cast<size_t>(bucket_rows_));
 }
 
 void Controller::reserve(size_t orders, size_t lines) {
@@ -944,22 +956,96 @@ bool Controller::eligible(const PickerRec& picker, Point2 picker_pos, uint32_t r
   return true;
 }
 
+void Controller::set_picker_site(uint32_t p, uint32_t site) {
+  pickers_[p].site = site;
+  pickers_[p].point = site_->point(site);
+  index_picker(p);
+}
+
+std::pair<int, int> Controller::bucket_cell(Point2 point) const {
+  const int cx = static_cast<int>((point.x - bucket_origin_.x) / kBucketM);
+  const int cy = static_cast<int>((point.y - bucket_origin_.y) / kBucketM);
+  return {std::clamp(cx, 0, bucket_columns_ - 1), std::clamp(cy, 0, bucket_rows_ - 1)};
+}
+
+void Controller::index_picker(uint32_t p) {
+  PickerRec& picker = pickers_[p];
+  int32_t want = -1;
+  if (picker.known && picker.state == PickerState::kIdle) {
+    const auto [cx, cy] = bucket_cell(picker.point);
+    want = cy * bucket_columns_ + cx;
+  }
+  if (want == picker.bucket) return;
+  if (picker.bucket >= 0) {
+    std::vector<uint32_t>& from = idle_buckets_[static_cast<size_t>(picker.bucket)];
+    const uint32_t last = from.back();
+    from[picker.slot] = last;
+    pickers_[last].slot = picker.slot;
+    from.pop_back();
+    --idle_indexed_;
+  }
+  if (want >= 0) {
+    std::vector<uint32_t>& to = idle_buckets_[static_cast<size_t>(want)];
+    picker.slot = static_cast<uint32_t>(to.size());
+    to.push_back(p);
+    ++idle_indexed_;
+  }
+  picker.bucket = want;
+}
+
 void Controller::robot_needs_help(uint32_t r, std::vector<Command>& out) {
-  // Nearest eligible idle picker; ties by id.
+  // Nearest eligible idle picker by exact distance; ties by id; none if every
+  // one is unreachable. The straight line between the two sites' points, less
+  // the diagonal of a grid cell (each point lies in its cell, whose centre the
+  // search starts from), is at most the grid distance: a grid step costs at
+  // least its Euclidean length (kDiagonal rounds sqrt 2 up); the factor
+  // covers rounding. So only a picker whose bound is at most the best exact
+  // distance found so far can still be nearest, and the idle buckets are
+  // searched in rings around the robot's bucket: ring k is at least
+  // (k - 1) * kBucketM away, and the search ends at the first ring whose
+  // bound exceeds the best distance. Every picker that could win is read, so
+  // the answer is the scan of every idle picker's, whatever the order.
   const bool visibility = config_.awareness == PickerAwareness::kVisibility;
   const SiteId site{robots_[r].site};
+  const Point2 at = site_->point(site.value);
+  const double slack = site_->grid().resolution() * std::sqrt(2.0);
+  auto bound = [&](double metres) { return std::max(0.0, (metres - slack) * (1.0 - 1e-6)); };
   int32_t best = -1;
   double best_d = std::numeric_limits<double>::infinity();
-  for (uint32_t p = 0; p < pickers_.size(); ++p) {
+  auto consider = [&](uint32_t p) {
     const PickerRec& picker = pickers_[p];
-    if (picker.state != PickerState::kIdle) continue;
     // Idle: it stands where it was last sent (or logged in, or was seen).
-    const Point2 pos = visibility ? site_->point(picker.site) : Point2{};
-    if (!eligible(picker, pos, r)) continue;
+    if (!eligible(picker, visibility ? picker.point : Point2{}, r)) return;
+    if (bound(distance(picker.point, at)) > best_d) return;
     const double d = site_->distance(picker.site, site.value);
-    if (d < best_d) {
+    if (d < best_d || (best >= 0 && d == best_d && static_cast<int32_t>(p) < best)) {
       best_d = d;
       best = static_cast<int32_t>(p);
+    }
+  };
+  // Few idle pickers (a small site, a busy shift): reading them all is
+  // cheaper than visiting empty buckets.
+  if (idle_indexed_ * 8 < idle_buckets_.size()) {
+    for (uint32_t p = 0; p < pickers_.size(); ++p)
+      if (pickers_[p].bucket >= 0) consider(p);
+    if (best >= 0) send_picker(static_cast<uint32_t>(best), r, out);
+    return;
+  }
+  auto consider_bucket = [&](int cx, int cy) {
+    for (uint32_t p : idle_buckets_[static_cast<size_t>(cy * bucket_columns_ + cx)]) consider(p);
+  };
+  const auto [rx, ry] = bucket_cell(at);
+  const int rings = std::max({rx, ry, bucket_columns_ - 1 - rx, bucket_rows_ - 1 - ry});
+  for (int k = 0; k <= rings; ++k) {
+    if (bound((k - 1) * kBucketM) > best_d) break;
+    const int x0 = rx - k, x1 = rx + k, y0 = ry - k, y1 = ry + k;
+    for (int cx = std::max(x0, 0); cx <= std::min(x1, bucket_columns_ - 1); ++cx) {
+      if (y0 >= 0) consider_bucket(cx, y0);
+      if (k > 0 && y1 < bucket_rows_) consider_bucket(cx, y1);
+    }
+    for (int cy = std::max(y0 + 1, 0); cy <= std::min(y1 - 1, bucket_rows_ - 1); ++cy) {
+      if (x0 >= 0) consider_bucket(x0, cy);
+      if (k > 0 && x1 < bucket_columns_) consider_bucket(x1, cy);
     }
   }
   if (best >= 0) send_picker(static_cast<uint32_t>(best), r, out);
@@ -986,8 +1072,9 @@ void Controller::add_waiting(uint32_t r) {
 void Controller::send_picker(uint32_t p, uint32_t r, std::vector<Command>& out) {
   PickerRec& picker = pickers_[p];
   picker.state = PickerState::kWalking;
+  index_picker(p);
   picker.robot = static_cast<int32_t>(r);
-  picker.site = robots_[r].site;  // where it will stand
+  set_picker_site(p, robots_[r].site);  // where it will stand
   robots_[r].claimed_by = static_cast<int32_t>(p);
   remove_waiting(r);
   ++counters_.dispatches;
@@ -1018,6 +1105,7 @@ void Controller::picker_free(uint32_t p, std::vector<Command>& out) {
   if (picker.state == PickerState::kWalking) {
     // Nobody to serve: walk on to where the robot was, then stand there.
     picker.state = PickerState::kFinishingWalk;
+    index_picker(p);
     picker.robot = -1;
     out.emplace_back(StandBy{PickerId{p}});
   }
@@ -1042,9 +1130,10 @@ Status Controller::on(const PickerLoggedIn& e, std::vector<Command>& out) {
   PickerRec& picker = pickers_[e.picker.value];
   picker.known = true;
   picker.state = PickerState::kIdle;
+  index_picker(e.picker.value);
   picker.zone = static_cast<int>(e.zone.value);
   picker.robot = -1;
-  picker.site = site;
+  set_picker_site(e.picker.value, site);
   ++pickers_on_shift_;
   picker_free(e.picker.value, out);
   return {};
@@ -1063,6 +1152,7 @@ Status Controller::on(const PickerLoggedOut& e, std::vector<Command>& out) {
                     p, picker.robot)};
   const int32_t abandoned = picker.state == PickerState::kWalking ? picker.robot : -1;
   picker.state = PickerState::kLoggedOut;
+  index_picker(p);
   picker.robot = -1;
   --pickers_on_shift_;
   if (abandoned >= 0) {
@@ -1087,7 +1177,7 @@ Status Controller::on(const PickerSeen& e, std::vector<Command>& out) {
   if (e.site.value >= site_->site_count())
     return Error{fmt::format("picker_seen: picker {}: site {}: expected a site below {}", p,
                              e.site.value, site_->site_count())};
-  picker.site = e.site.value;
+  set_picker_site(p, e.site.value);
   // From where it stands now it may see a robot it did not see before
   // (awareness: visibility; elsewhere an idle picker knows of no waiting robot).
   picker_free(p, out);
@@ -1100,6 +1190,7 @@ Status Controller::on(const PickerArrived& e, std::vector<Command>& out) {
   PickerRec& picker = pickers_[p];
   if (picker.state == PickerState::kFinishingWalk) {
     picker.state = PickerState::kIdle;
+    index_picker(p);
     picker_free(p, out);
     return {};
   }
@@ -1117,6 +1208,7 @@ Status Controller::on(const PickerArrived& e, std::vector<Command>& out) {
   cancel_timers(r, out);
   robot.state = RobotState::kBeingPicked;
   picker.state = PickerState::kPicking;
+  index_picker(p);
   for (uint32_t l : robot.stops.front().lines) {
     lines_[l].state = LineState::kPicking;
     OrderRec& rec = orders_[lines_[l].order];
@@ -1208,6 +1300,7 @@ void Controller::complete_stop(uint32_t p, std::vector<Command>& out) {
     proceed(r, out);
   }
   picker.state = PickerState::kIdle;
+  index_picker(p);
   picker.robot = -1;
   picker_free(p, out);
 }

@@ -180,6 +180,10 @@ class Controller {
     int32_t robot = -1;  // walking to (kWalking) or picking at (kPicking)
     // Where it stands (idle, picking) or its walk ends (walking).
     uint32_t site = 0;
+    Point2 point{};  // site_->point(site), kept with it (set_picker_site)
+    // Its place in idle_buckets_ while idle (index_picker), else bucket -1.
+    int32_t bucket = -1;
+    uint32_t slot = 0;
   };
   // (-priority, queued at, order): begin() is the next order to assign.
   using QueueKey = std::tuple<int, int64_t, uint32_t>;
@@ -237,6 +241,11 @@ class Controller {
   // Pickers
   bool eligible(const PickerRec& picker, Point2 picker_pos, uint32_t r) const;
   void robot_needs_help(uint32_t r, std::vector<Command>& out);
+  void set_picker_site(uint32_t p, uint32_t site);
+  // After any change of a picker's state or site: moves it into, out of or
+  // between idle_buckets_.
+  void index_picker(uint32_t p);
+  std::pair<int, int> bucket_cell(Point2 point) const;
   void picker_free(uint32_t p, std::vector<Command>& out);
   void send_picker(uint32_t p, uint32_t r, std::vector<Command>& out);
   void remove_waiting(uint32_t r);
@@ -284,6 +293,14 @@ class Controller {
   std::vector<fleetpick::PickerState> picker_states_;
   std::vector<double> travel_m_;
   std::vector<uint32_t> sku_scratch_;
+  // Idle pickers by where they stand, on a square grid of kBucketM over the
+  // sites' bounding box (robot_needs_help searches it ring by ring). Order
+  // within a bucket is arbitrary: the search's answer does not depend on it.
+  static constexpr double kBucketM = 4.0;
+  Point2 bucket_origin_{};
+  int bucket_columns_ = 1, bucket_rows_ = 1;
+  std::vector<std::vector<uint32_t>> idle_buckets_;
+  size_t idle_indexed_ = 0;  // pickers in idle_buckets_
 };
 
 }  // namespace fleetpick::controller

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #ifdef __GLIBC__
 #include <malloc.h>
+#include <sys/mman.h>
 #endif
 
 #include <algorithm>
@@ -10,6 +11,8 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <utility>
 
@@ -45,12 +48,37 @@ controller::ControllerConfig controller_config(const Scenario& s) {
 // next run faults every page back in: measured on 40 default-site runs, 4x
 // the page faults and +50 % wall time, depending on which block happens to
 // end up at the top of the heap. Fixed thresholds keep freed memory for the
-// next run (up to 64 MB of it) whatever the allocation order.
+// next run (up to 128 MB of it) whatever the allocation order.
+//
+// The same kept memory is also backed by transparent huge pages where the
+// kernel gives them on request (THP "madvise", Debian's default): a run's
+// books, orders and queues are written once, page by page, and each 4 KiB
+// page faulted in costs about 5 us here (a third of an M/M/c run's wall
+// time: 15 000 faults for 70 MB). The first call grows the heap by
+// four blocks of 28 MB, advises them MADV_HUGEPAGE (what glibc's own
+// glibc.malloc.hugetlb=1 tunable does for each heap extension) and frees them;
+// the trim threshold keeps it at the heap top for the allocations that
+// follow: 2 MiB per fault. Nothing is touched, so nothing is resident until
+// used. Placement only; results do not depend on it.
 static void keep_freed_memory_for_the_next_run() {
 #ifdef __GLIBC__
   static const bool once = [] {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);  // the largest glibc accepts
-    mallopt(M_TRIM_THRESHOLD, 64 << 20);
+    mallopt(M_TRIM_THRESHOLD, 128 << 20);
+#ifdef MADV_HUGEPAGE
+    // Blocks below the mmap threshold come from the heap; together below
+    // the trim threshold, so freeing them keeps them.
+    constexpr size_t kBlock = size_t{28} << 20, kHuge = size_t{2} << 20;
+    std::array<void*, 4> blocks{};
+    for (void*& block : blocks) {
+      block = std::malloc(kBlock);
+      if (!block) continue;
+      const auto begin = (reinterpret_cast<uintptr_t>(block) + kHuge - 1) & ~(kHuge - 1);
+      const auto end = (reinterpret_cast<uintptr_t>(block) + kBlock) & ~(kHuge - 1);
+      if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+    }
+    for (void* block : blocks) std::free(block);
+#endif
     return true;
   }();
   (void)once;
