@@ -270,5 +270,74 @@ TEST(OrderStream, DrawsAboveTheLineCeilingAreClippedNotAHang) {
   EXPECT_LT(clipped, lines / 3);
 }
 
+// The generator draws each order when asked, yet gives exactly the orders of
+// one pass (generate_orders), whatever is done between the calls.
+TEST(OrderGenerator, OneAtATimeGivesTheOrdersOfOnePassThenNothing) {
+  const Warehouse w = ten_skus();
+  OrderStreamDef def;
+  def.orders_per_hour = 900;
+  def.profile = {{Millis{0}, 1.0}, {Millis{1800'000}, 0.0}, {Millis{2400'000}, 2.5}};
+  const Millis horizon{3 * 3600 * 1000};
+  const auto all = generate_orders(def, w, horizon, 42);
+  ASSERT_TRUE(all.ok()) << all.error().message;
+  ASSERT_GT(all->size(), 100u);
+  auto generator = OrderGenerator::create(def, w, horizon, 42);
+  ASSERT_TRUE(generator.ok()) << generator.error().message;
+  std::optional<OrderGenerator> copy;
+  size_t k = 0;
+  while (std::optional<Order> order = generator->next()) {
+    // A copy taken midway goes on exactly as the original.
+    if (k == all->size() / 2) copy = *generator;
+    ASSERT_LT(k, all->size());
+    const Order& expected = (*all)[k++];
+    EXPECT_EQ(order->id, expected.id);
+    EXPECT_EQ(order->release, expected.release);
+    EXPECT_EQ(order->external_id, expected.external_id);
+    ASSERT_EQ(order->lines.size(), expected.lines.size());
+    for (size_t l = 0; l < order->lines.size(); ++l) {
+      EXPECT_EQ(order->lines[l].sku, expected.lines[l].sku);
+      EXPECT_EQ(order->lines[l].quantity, expected.lines[l].quantity);
+    }
+    // Nothing is released in the zero-rate piece.
+    EXPECT_FALSE(order->release >= Millis{1800'000} && order->release < Millis{2400'000});
+  }
+  EXPECT_EQ(k, all->size());
+  EXPECT_FALSE(generator->next().has_value());
+  ASSERT_TRUE(copy.has_value());
+  for (size_t j = all->size() / 2 + 1; j < all->size(); ++j) {
+    const std::optional<Order> order = copy->next();
+    ASSERT_TRUE(order.has_value());
+    EXPECT_EQ(order->release, (*all)[j].release);
+    EXPECT_EQ(order->lines.size(), (*all)[j].lines.size());
+  }
+  EXPECT_FALSE(copy->next().has_value());
+}
+
+// Each generated line carries its SKU's slotting index, so the order server
+// need not look the string up.
+TEST(OrderGenerator, LinesCarryTheirSkusSlottingIndex) {
+  const Warehouse w = ten_skus();
+  OrderStreamDef def;
+  def.orders_per_hour = 2000;
+  const auto orders = generate_orders(def, w, Millis{3600'000}, 7);
+  ASSERT_TRUE(orders.ok());
+  size_t lines = 0;
+  for (const Order& order : *orders)
+    for (const OrderLine& line : order.lines) {
+      ASSERT_LT(line.sku_index, w.slotting.skus().size());
+      EXPECT_EQ(w.slotting.skus()[line.sku_index], line.sku);
+      ++lines;
+    }
+  EXPECT_GT(lines, 1000u);
+}
+
+TEST(OrderGenerator, RefusesAnEmptySlottingAndANegativeRate) {
+  Warehouse empty;
+  EXPECT_FALSE(OrderGenerator::create(OrderStreamDef{}, empty, Millis{3600'000}, 1).ok());
+  OrderStreamDef negative;
+  negative.orders_per_hour = -1;
+  EXPECT_FALSE(OrderGenerator::create(negative, ten_skus(), Millis{3600'000}, 1).ok());
+}
+
 }  // namespace
 }  // namespace fleetpick

@@ -8,11 +8,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <numeric>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "fleetpick/orders/stream.h"
 #include "fleetpick/sim/output.h"
 #include "sim_test_util.h"
 
@@ -400,6 +402,34 @@ TEST(World, TimesOneDecisionPerControllerCallOnlyWhenAsked) {
     ASSERT_TRUE(world->advance_to(Millis{30 * 60 * 1000}).ok());
     ASSERT_GT(events, 100u);
     EXPECT_EQ(world->decision_nanos().size() - at_create, timed ? events : 0u);
+  }
+}
+
+// Generated orders are drawn at their release: the books hold exactly the
+// orders released so far, in release order, and by the end every order of
+// the stream (generate_orders) with its own release time.
+TEST(World, GeneratedOrdersAreBookedAtTheirRelease) {
+  const Fixture f = make(simtest::small_scenario());
+  auto world = World::create(f.scenario, *f.site, WorldOptions{});
+  ASSERT_TRUE(world.ok()) << world.error().message;
+  auto all = generate_orders(f.scenario.orders.stream, f.site->warehouse(), f.scenario.shift,
+                             f.scenario.seed);
+  ASSERT_TRUE(all.ok());
+  ASSERT_GT(all->size(), 20u);
+  EXPECT_TRUE((*world)->books().orders.empty());
+  for (const Millis t : {Millis{60'000}, f.scenario.shift / 3, f.scenario.shift / 2}) {
+    ASSERT_TRUE((*world)->advance_to(t).ok());
+    const size_t released = static_cast<size_t>(
+        std::count_if(all->begin(), all->end(), [&](const Order& o) { return o.release <= t; }));
+    EXPECT_EQ((*world)->books().orders.size(), released) << "at " << t.count() << " ms";
+  }
+  ASSERT_TRUE((*world)->advance_to(f.scenario.shift).ok());
+  auto books = (*world)->finish();
+  ASSERT_TRUE(books.ok());
+  ASSERT_EQ(books->orders.size(), all->size());
+  for (size_t o = 0; o < all->size(); ++o) {
+    EXPECT_EQ(books->orders[o].external_id, (*all)[o].external_id);
+    EXPECT_EQ(books->orders[o].release, (*all)[o].release);
   }
 }
 

@@ -22,10 +22,16 @@ enum class LineFunction { kPick, kPlace, kMaintenance };
 std::string_view to_string(LineFunction f);
 Result<LineFunction> parse_line_function(std::string_view text);
 
+inline constexpr uint32_t kNoSkuIndex = UINT32_MAX;
+
 struct OrderLine {
   std::string sku;
   int64_t quantity = 1;
   LineFunction function = LineFunction::kPick;
+  // The SKU's index in the slotting table (Slotting::skus()), when whoever
+  // made the line knew it (the generator does); kNoSkuIndex: look the string
+  // up. A consumer uses it only after checking that skus()[sku_index] == sku.
+  uint32_t sku_index = kNoSkuIndex;
 };
 
 struct Order {

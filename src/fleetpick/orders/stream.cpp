@@ -79,66 +79,101 @@ LineFunction draw_function(const FunctionMix& mix, Rng& rng) {
 
 }  // namespace
 
+namespace {
+
+AliasTable popularity_table(const Warehouse& warehouse) {
+  std::vector<double> weights(warehouse.slotting.skus().size());
+  for (size_t i = 0; i < weights.size(); ++i) weights[i] = warehouse.slotting.popularity(i);
+  return AliasTable(weights);
+}
+
+}  // namespace
+
+Result<OrderGenerator> OrderGenerator::create(const OrderStreamDef& def, const Warehouse& warehouse,
+                                              Millis horizon, uint64_t seed) {
+  if (warehouse.slotting.skus().empty())
+    return Error{"order generation: the slotting table has no SKUs"};
+  if (!(def.orders_per_hour >= 0)) return Error{"orders.rate_per_hour: expected a number >= 0"};
+  return OrderGenerator(def, warehouse, horizon, seed);
+}
+
+OrderGenerator::OrderGenerator(const OrderStreamDef& def, const Warehouse& warehouse,
+                               Millis horizon, uint64_t seed)
+    : def_(def),
+      warehouse_(&warehouse),
+      horizon_(horizon),
+      seed_(seed),
+      popularity_(popularity_table(warehouse)),
+      pieces_(def.profile),
+      arrivals_(seed, StreamKind::kOrderArrivals, 0) {
+  if (pieces_.empty()) pieces_.push_back(RatePiece{Millis{0}, 1.0});
+}
+
+// Exact non-homogeneous Poisson process for a piecewise-constant rate:
+// exponential gaps, restarted at each piece boundary (memorylessness). The
+// draws are those of one pass over the pieces, whoever asks when.
+std::optional<Millis> OrderGenerator::next_arrival() {
+  for (; piece_ < pieces_.size(); ++piece_, piece_started_ = false) {
+    const Millis begin = pieces_[piece_].from;
+    const Millis end = piece_ + 1 < pieces_.size() ? pieces_[piece_ + 1].from : horizon_;
+    const double rate_per_ms = def_.orders_per_hour * pieces_[piece_].factor / 3.6e6;
+    if (rate_per_ms <= 0 || begin >= horizon_) continue;
+    if (!piece_started_) {
+      t_ = static_cast<double>(begin.count());
+      piece_started_ = true;
+    }
+    t_ += -std::log(arrivals_.uniform_open0()) / rate_per_ms;
+    if (t_ >= static_cast<double>(std::min(end, horizon_).count())) continue;
+    return Millis{static_cast<int64_t>(t_)};
+  }
+  return std::nullopt;
+}
+
+Order OrderGenerator::draw_content(uint32_t id, Millis release) const {
+  const auto& skus = warehouse_->slotting.skus();
+  Order order;
+  order.id = OrderId{id};
+  order.release = release;
+  Rng content(seed_, StreamKind::kOrderContent, id);
+  order.external_id = fmt::format("O{:07}", id + 1);
+  if (def_.due_after.count() > 0) order.due = order.release + def_.due_after;
+  order.priority = content.uniform01() < def_.priority_share ? 1 : 0;
+  int64_t lines = sample(def_.lines_per_order, content);
+  lines = std::clamp<int64_t>(lines, 1, static_cast<int64_t>(skus.size()));
+  order.lines.reserve(static_cast<size_t>(lines));
+  auto chosen = [&](size_t sku) {
+    return std::any_of(order.lines.begin(), order.lines.end(),
+                       [&](const OrderLine& line) { return line.sku_index == sku; });
+  };
+  for (int64_t l = 0; l < lines; ++l) {
+    // Distinct SKUs per order: redraw duplicates (bounded, then accept).
+    size_t sku = popularity_.sample(content);
+    for (int attempt = 0; attempt < 32 && chosen(sku); ++attempt) sku = popularity_.sample(content);
+    if (chosen(sku)) continue;
+    OrderLine line;
+    line.sku = skus[sku];
+    line.sku_index = static_cast<uint32_t>(sku);
+    // Clipped to the ceiling a WMS line may have too: a long-tailed draw
+    // (geometric, Poisson) must not fail a run or loop for ages per unit.
+    line.quantity = std::clamp<int64_t>(sample(def_.units_per_line, content), 1, kMaxLineQuantity);
+    line.function = draw_function(def_.functions, content);
+    order.lines.push_back(std::move(line));
+  }
+  return order;
+}
+
+std::optional<Order> OrderGenerator::next() {
+  const std::optional<Millis> release = next_arrival();
+  if (!release) return std::nullopt;
+  return draw_content(next_id_++, *release);
+}
+
 Result<std::vector<Order>> generate_orders(const OrderStreamDef& def, const Warehouse& warehouse,
                                            Millis horizon, uint64_t seed) {
-  const auto& skus = warehouse.slotting.skus();
-  if (skus.empty()) return Error{"order generation: the slotting table has no SKUs"};
-  if (!(def.orders_per_hour >= 0)) return Error{"orders.rate_per_hour: expected a number >= 0"};
-  std::vector<double> weights(skus.size());
-  for (size_t i = 0; i < skus.size(); ++i) weights[i] = warehouse.slotting.popularity(i);
-  const AliasTable popularity(weights);
-
-  std::vector<RatePiece> pieces = def.profile;
-  if (pieces.empty()) pieces.push_back(RatePiece{Millis{0}, 1.0});
-
+  auto generator = OrderGenerator::create(def, warehouse, horizon, seed);
+  if (!generator) return generator.error();
   std::vector<Order> orders;
-  Rng arrivals(seed, StreamKind::kOrderArrivals, 0);
-  // Exact non-homogeneous Poisson process for a piecewise-constant rate:
-  // exponential gaps, restarted at each piece boundary (memorylessness).
-  for (size_t p = 0; p < pieces.size(); ++p) {
-    const Millis begin = pieces[p].from;
-    const Millis end = p + 1 < pieces.size() ? pieces[p + 1].from : horizon;
-    const double rate_per_ms = def.orders_per_hour * pieces[p].factor / 3.6e6;
-    if (rate_per_ms <= 0 || begin >= horizon) continue;
-    double t = static_cast<double>(begin.count());
-    while (true) {
-      t += -std::log(arrivals.uniform_open0()) / rate_per_ms;
-      if (t >= static_cast<double>(std::min(end, horizon).count())) break;
-      Order order;
-      order.id = OrderId{static_cast<uint32_t>(orders.size())};
-      order.release = Millis{static_cast<int64_t>(t)};
-      orders.push_back(std::move(order));
-    }
-  }
-
-  const size_t distinct_skus = skus.size();
-  for (Order& order : orders) {
-    Rng content(seed, StreamKind::kOrderContent, order.id.value);
-    order.external_id = fmt::format("O{:07}", order.id.value + 1);
-    if (def.due_after.count() > 0) order.due = order.release + def.due_after;
-    order.priority = content.uniform01() < def.priority_share ? 1 : 0;
-    int64_t lines = sample(def.lines_per_order, content);
-    lines = std::clamp<int64_t>(lines, 1, static_cast<int64_t>(distinct_skus));
-    std::vector<size_t> chosen;
-    for (int64_t l = 0; l < lines; ++l) {
-      // Distinct SKUs per order: redraw duplicates (bounded, then accept).
-      size_t sku = popularity.sample(content);
-      for (int attempt = 0;
-           attempt < 32 && std::find(chosen.begin(), chosen.end(), sku) != chosen.end();
-           ++attempt) {
-        sku = popularity.sample(content);
-      }
-      if (std::find(chosen.begin(), chosen.end(), sku) != chosen.end()) continue;
-      chosen.push_back(sku);
-      OrderLine line;
-      line.sku = skus[sku];
-      // Clipped to the ceiling a WMS line may have too: a long-tailed draw
-      // (geometric, Poisson) must not fail a run or loop for ages per unit.
-      line.quantity = std::clamp<int64_t>(sample(def.units_per_line, content), 1, kMaxLineQuantity);
-      line.function = draw_function(def.functions, content);
-      order.lines.push_back(std::move(line));
-    }
-  }
+  while (std::optional<Order> order = generator->next()) orders.push_back(std::move(*order));
   return orders;
 }
 

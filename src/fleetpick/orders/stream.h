@@ -9,6 +9,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,50 @@ struct OrderStreamDef {
   FunctionMix functions;
   Millis due_after{Millis{4 * 3600 * 1000}};  // 0 = no due time
   double priority_share = 0.0;                // share of orders with priority 1 (rush)
+};
+
+// Walker's alias table for O(1) draws from a discrete distribution given by
+// non-negative weights (our own code; deterministic).
+class AliasTable {
+ public:
+  explicit AliasTable(const std::vector<double>& weights);
+  size_t sample(Rng& rng) const;
+  size_t size() const { return prob_.size(); }
+
+ private:
+  std::vector<double> prob_;
+  std::vector<uint32_t> alias_;
+};
+
+// The same orders one at a time, each drawn when asked for: a run keeps only
+// the next one instead of the shift's (generate_orders is this, collected).
+// Copyable; the warehouse must outlive it.
+class OrderGenerator {
+ public:
+  // REQUIRES: the warehouse slotting has at least one SKU (else an Error).
+  static Result<OrderGenerator> create(const OrderStreamDef& def, const Warehouse& warehouse,
+                                       Millis horizon, uint64_t seed);
+  // The next order by release time (ids dense from 0), or nullopt once the
+  // next arrival would be at or after the horizon.
+  std::optional<Order> next();
+
+ private:
+  OrderGenerator(const OrderStreamDef& def, const Warehouse& warehouse, Millis horizon,
+                 uint64_t seed);
+  std::optional<Millis> next_arrival();
+  Order draw_content(uint32_t id, Millis release) const;
+
+  OrderStreamDef def_;
+  const Warehouse* warehouse_;
+  Millis horizon_;
+  uint64_t seed_;
+  AliasTable popularity_;
+  std::vector<RatePiece> pieces_;
+  Rng arrivals_;
+  size_t piece_ = 0;
+  double t_ = 0;  // the last arrival in the current piece, ms
+  bool piece_started_ = false;
+  uint32_t next_id_ = 0;
 };
 
 // Orders released in [0, horizon), ids dense in release order. A draw of more
@@ -69,18 +114,5 @@ inline constexpr size_t kMaxOrderIdLength = 256;             // bytes of order_i
 // its first row (every row's are checked).
 // Errors read "file:line: column 'x': expected ..., got '...'".
 Result<std::vector<Order>> read_orders_csv(const std::string& path, const Warehouse& warehouse);
-
-// Walker's alias table for O(1) draws from a discrete distribution given by
-// non-negative weights (our own code; deterministic).
-class AliasTable {
- public:
-  explicit AliasTable(const std::vector<double>& weights);
-  size_t sample(Rng& rng) const;
-  size_t size() const { return prob_.size(); }
-
- private:
-  std::vector<double> prob_;
-  std::vector<uint32_t> alias_;
-};
 
 }  // namespace fleetpick

@@ -366,7 +366,8 @@ Status validate_scenario(const Scenario& s) {
   if (s.orders.saturation && s.orders.source != OrderSource::kPoisson)
     return Error{"orders.saturation: needs orders.source poisson (generated orders)"};
   if (s.orders.source == OrderSource::kPoisson) {
-    // Orders are generated up front: bound what a run may hold in memory.
+    // Every released order keeps its record in the books: bound what a run
+    // may hold in memory.
     constexpr double kMaxOrders = 2'000'000, kMaxLines = 20'000'000, kMaxUnits = 200'000'000;
     const double orders =
         s.orders.saturation ? static_cast<double>(saturation_order_count(s)) : expected_orders(s);

@@ -219,6 +219,9 @@ class World::Impl final : public ctl::WorldView {
   Status load_orders();
   // Books a new order (its record and lines) released now; its book index.
   uint32_t book_order(const Order& order, Millis release);
+  // Poisson orders: the next one's release (generator_).
+  void release_generated();
+  size_t expected_generated_orders() const;
   void release(uint32_t order);
   // orders.saturation: the order exists for the site from when it is taken.
   void enter_saturated(uint32_t order);
@@ -270,7 +273,11 @@ class World::Impl final : public ctl::WorldView {
   size_t depth_ = 0;
   Status failure_;  // the first event the controller refused (a bug)
 
-  std::vector<Order> orders_;  // the scenario's, until released
+  std::vector<Order> orders_;  // the scenario's CSV or saturation pool, until released
+  // Poisson orders are drawn one release at a time: the generator and the
+  // order it drew next, booked and handed over at its release.
+  std::optional<OrderGenerator> generator_;
+  std::optional<Order> next_generated_;
   std::vector<LineRec> lines_;
   std::vector<std::vector<uint32_t>> order_lines_;  // by book index
   size_t next_release_ = 0;
@@ -594,6 +601,18 @@ Status World::Impl::load_orders() {
       stream.orders_per_hour =
           static_cast<double>(saturation_order_count(s_)) / (to_seconds(s_.shift) / 3600.0);
     }
+    if (!s_.orders.saturation) {
+      auto generator = OrderGenerator::create(stream, w, s_.shift, seed_);
+      if (!generator) return generator.error();
+      generator_ = std::move(generator).value();
+      next_generated_ = generator_->next();
+      // Room for the orders the shift should bring: reserved, not touched.
+      const size_t expected = expected_generated_orders();
+      order_lines_.reserve(expected);
+      out_.orders.reserve(expected);
+      ctl_.reserve(expected, expected * 2);
+      return {};
+    }
     auto orders = generate_orders(stream, w, s_.shift, seed_);
     if (!orders) return orders.error();
     orders_ = std::move(orders).value();
@@ -608,6 +627,24 @@ Status World::Impl::load_orders() {
   }
   ctl_.reserve(orders_.size(), lines_.size());
   return {};
+}
+
+size_t World::Impl::expected_generated_orders() const {
+  const OrderStreamDef& stream = s_.orders.stream;
+  double hours = 0;
+  if (stream.profile.empty()) {
+    hours = to_seconds(s_.shift) / 3600.0;
+  } else {
+    for (size_t p = 0; p < stream.profile.size(); ++p) {
+      const Millis end = p + 1 < stream.profile.size() ? stream.profile[p + 1].from : s_.shift;
+      const Millis begin = std::min(stream.profile[p].from, s_.shift);
+      hours += stream.profile[p].factor * to_seconds(std::min(end, s_.shift) - begin) / 3600.0;
+    }
+  }
+  const double expected = stream.orders_per_hour * std::max(0.0, hours);
+  // Mean plus a few standard deviations of the Poisson count, capped: a
+  // reservation only bounds reallocations, it is never a limit.
+  return static_cast<size_t>(std::min(expected + 4 * std::sqrt(expected) + 16, 5e7));
 }
 
 uint32_t World::Impl::book_order(const Order& order, Millis release) {
@@ -650,6 +687,17 @@ void World::Impl::release(uint32_t o) {
   log("order_release", -1, -1, -1);
   // The world keeps only what it accounts for (out_.orders, lines_).
   tell(ctl::OrderReceived{std::move(orders_[o])});
+}
+
+void World::Impl::release_generated() {
+  Order order = std::move(*next_generated_);
+  next_generated_ = generator_->next();
+  if (next_generated_) q_.schedule(next_generated_->release, kPrioOrderRelease, kOrderRelease, 0);
+  // Books are dense in release order, as the generator's ids.
+  book_order(order, order.release);
+  count_wip(+1);
+  log("order_release", -1, -1, -1);
+  tell(ctl::OrderReceived{std::move(order)});
 }
 
 void World::Impl::enter_saturated(uint32_t o) {
@@ -1124,6 +1172,8 @@ Status World::Impl::init() {
     // it as it assigns them.
     taken_.assign(orders_.size(), false);
     tell(ctl::BacklogReceived{std::move(orders_)});
+  } else if (next_generated_) {
+    q_.schedule(next_generated_->release, kPrioOrderRelease, kOrderRelease, 0);
   } else if (!orders_.empty()) {
     q_.schedule(orders_[0].release, kPrioOrderRelease, kOrderRelease, 0);
   }
@@ -1137,6 +1187,10 @@ Status World::Impl::init() {
 void World::Impl::handle(const Event& event) {
   switch (event.kind) {
     case kOrderRelease: {
+      if (generator_) {
+        release_generated();
+        break;
+      }
       // Releases are chained one at a time, in release order.
       const auto o = static_cast<uint32_t>(next_release_++);
       if (next_release_ < orders_.size())

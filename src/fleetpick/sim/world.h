@@ -52,7 +52,8 @@
 // Controller timers and pickers stay the world's.
 //
 // Books: books().orders holds one record per order the world accounts for:
-// the scenario's orders (index = OrderId), or, with scenario_orders = false,
+// the scenario's orders (index = OrderId; generated orders are drawn and
+// booked at their release, CSV and saturation orders at create()), or, with scenario_orders = false,
 // one per submitted OrderReceived in submission order (ids may be sparse and
 // out of order; the world maps them). A cancelled order keeps its record,
 // marked cancelled, and leaves the line and unit totals.
