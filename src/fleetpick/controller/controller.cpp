@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <iterator>
 #include <limits>
@@ -277,7 +278,12 @@ Status Controller::check_new_id(OrderId id) const {
 Status Controller::resolve_skus(const Order& order, std::vector<uint32_t>& skus) const {
   for (size_t i = 0; i < order.lines.size(); ++i) {
     const OrderLine& line = order.lines[i];
-    const auto sku = site_->warehouse().slotting.sku_index(line.sku);
+    const Slotting& slotting = site_->warehouse().slotting;
+    // The generator's index saves a hash of the string per line.
+    const std::optional<size_t> sku =
+        line.sku_index < slotting.skus().size() && slotting.skus()[line.sku_index] == line.sku
+            ? std::optional<size_t>{line.sku_index}
+            : slotting.sku_index(line.sku);
     if (!sku)
       return Error{fmt::format("order {}: line {}: SKU '{}' not found in the slotting table",
                                order.external_id, i, line.sku)};
@@ -428,7 +434,7 @@ void Controller::wake_idle_robots(std::vector<Command>& out) {
   while (!idle_robots_.empty() &&
          pending_.size() > queued * static_cast<size_t>(config_.totes_per_robot)) {
     const uint32_t r = idle_robots_.front();
-    idle_robots_.erase(idle_robots_.begin());
+    idle_robots_.pop_front();
     robots_[r].state = RobotState::kQueuedForInduction;
     ++induction_queued_;
     out.emplace_back(QueueForInduction{RobotId{r}});
@@ -1055,7 +1061,14 @@ void Controller::remove_waiting(uint32_t r) {
   RobotRec& robot = robots_[r];
   if (!robot.waiting) return;
   robot.waiting = false;
-  waiting_.erase(std::find(waiting_.begin(), waiting_.end(), r));
+  // waiting_ is in dwell-start order (ties in any order): search, then scan
+  // the robots that started dwelling at the same instant.
+  auto it = std::lower_bound(waiting_.begin(), waiting_.end(), robot.dwell_start,
+                             [this](uint32_t a, Millis t) { return robots_[a].dwell_start < t; });
+  while (it != waiting_.end() && *it != r && robots_[*it].dwell_start == robot.dwell_start) ++it;
+  if (it == waiting_.end() || *it != r) it = std::find(waiting_.begin(), waiting_.end(), r);
+  assert(it != waiting_.end());
+  waiting_.erase(it);
 }
 
 void Controller::add_waiting(uint32_t r) {

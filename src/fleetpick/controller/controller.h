@@ -44,6 +44,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <set>
 #include <tuple>
@@ -281,10 +282,10 @@ class Controller {
   std::vector<RobotRec> robots_;    // by RobotId
   std::vector<PickerRec> pickers_;  // by PickerId
   size_t robot_count_ = 0, pickers_on_shift_ = 0;
-  std::vector<uint32_t> idle_robots_;  // parked at induction, FIFO
-  size_t induction_queued_ = 0;        // told to queue, not yet at a lane
-  std::vector<uint32_t> waiting_;      // dwelling without a picker, by dwell start
-  std::vector<double> region_area_;    // per site, lazily (-1 = not computed)
+  std::deque<uint32_t> idle_robots_;  // parked at induction, FIFO
+  size_t induction_queued_ = 0;       // told to queue, not yet at a lane
+  std::vector<uint32_t> waiting_;     // dwelling without a picker, by dwell start
+  std::vector<double> region_area_;   // per site, lazily (-1 = not computed)
   ControllerCounters counters_;
 
   // Scratch for policy snapshots.
