@@ -30,3 +30,7 @@ fleetpick_test(NAME warm_up_test SOURCES warm_up_test.cpp DEPS fleetpick::sim)
 fleetpick_test(NAME mmc_test SOURCES mmc_test.cpp DEPS fleetpick::sim)
 # Picker dispatch on arrival = the nearest idle picker (the idle index).
 fleetpick_test(NAME dispatch_test SOURCES dispatch_test.cpp DEPS fleetpick::sim)
+# Robots in aisles (traffic.model: zones): exact blocked time, deadlock
+# freedom on one-lane layouts, determinism, invariants on every shipped
+# scenario; per-stop dock and departure times.
+fleetpick_test(NAME traffic_test SOURCES traffic_test.cpp DEPS fleetpick::sim)

@@ -194,7 +194,8 @@ TEST(ScenarioSchema, GroupsCanBeSetWholeAndUnknownPathsListTheirSiblings) {
   EXPECT_EQ(s->policy.weights.ratio, 0);
   EXPECT_EQ(s->policy.weights.density, 1);  // untouched
   EXPECT_THAT(error_of(apply_override(default_scenario(), "robots.speeed=1")),
-              HasSubstr("robots.speeed: unknown key (expected one of count, speed)"));
+              HasSubstr("robots.speeed: unknown key (expected one of count, speed, dock_time, "
+                        "departure_time)"));
   EXPECT_THAT(error_of(apply_override(default_scenario(), "policy..radius=1")),
               HasSubstr("empty key component"));
   EXPECT_THAT(error_of(apply_override(default_scenario(), "robots=3")),

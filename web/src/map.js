@@ -2,13 +2,16 @@
 // (shelves, aisles, walls, obstacles, stations, fiducials, an optional
 // occupancy grid) in warehouse coordinates: metres, y up, equal scale on both
 // axes. On top of the layout it draws an optional per-fiducial heat value
-// (viridis), skip markers and robot positions.
+// (viridis), skip markers, robot positions and an optional congestion layer
+// (traffic.model: zones): each aisle tinted by the time robots waited at its
+// mouth, darker red = more.
 //
 // Used by the HTML report; meant to be reused by the live dashboard, which
 // calls update() with fresh values (cheap: only the overlay series change).
 //
 //   const map = createWarehouseMap(el, layout, {heat: {label, unit, values}})
-//   map.update({heat, skips, robots}); map.resize(); map.dispose();
+//   map.update({heat, skips, robots, congestion}); map.resize(); map.dispose();
+//   congestion: [{number, corridor: [x0, y0, x1, y1], blocked_s, blocks}]
 //
 // The container gets data-fiducials (fiducial points drawn) and
 // data-heat-fiducials (those with a heat value) for tests.
@@ -23,6 +26,7 @@ const COLORS = {
   grid: '#6e7781',
   fiducial: '#c9ced4',
   skip: '#D55E00',
+  congestion: [213, 94, 0],  // rgb; alpha grows with the aisle's blocked time
   robot: '#000000',
   station: { induction: '#0072B2', packing: '#009E73', charging: '#CC79A7' },
 };
@@ -110,7 +114,10 @@ export function createWarehouseMap(el, layout, options = {}) {
   const dx = b.max_x - b.min_x;
   const dy = b.max_y - b.min_y;
   const fiducials = layout.fiducials ?? [];
-  let state = { heat: options.heat ?? null, skips: options.skips ?? [], robots: options.robots ?? [] };
+  let state = {
+    heat: options.heat ?? null, skips: options.skips ?? [], robots: options.robots ?? [],
+    congestion: options.congestion ?? [],
+  };
 
   // Equal scale: the plot area keeps the map's aspect ratio. If the container
   // has no height of its own, the height follows from the width.
@@ -190,6 +197,25 @@ export function createWarehouseMap(el, layout, options = {}) {
     return min / box.metresPerPx;
   }
 
+  // Aisles tinted by blocked time (a share of the worst aisle's), over the
+  // aisle floor and under the shelves; only aisles with some blocked time.
+  function congestionSeries() {
+    const items = state.congestion.filter((a) => (a.blocked_s ?? 0) > 0);
+    if (!items.length) return [];
+    const worst = Math.max(...items.map((a) => a.blocked_s));
+    const [r, g, bl] = COLORS.congestion;
+    return [{
+      id: 'congestion', name: 'Aisle congestion (blocked time)', type: 'custom', z: 1.5,
+      renderItem: (params, api) => {
+        const alpha = 0.15 + 0.75 * (api.value(4) / worst);
+        return renderRect(`rgba(${r},${g},${bl},${alpha.toFixed(3)})`, null, 0)(params, api);
+      },
+      data: items.map((a) => [...rectItem(a.corridor), a.blocked_s, a.number, a.blocks ?? 0]),
+      itemStyle: { color: `rgb(${r},${g},${bl})` },
+      encode: { x: [0, 2], y: [1, 3] }, clip: true,
+    }];
+  }
+
   function baseSeries() {
     const series = [];
     const rects = (id, name, items, fill, stroke, lw, z) => items.length && series.push({
@@ -198,6 +224,7 @@ export function createWarehouseMap(el, layout, options = {}) {
       encode: { x: [0, 2], y: [1, 3] }, z, silent: true, clip: true,
     });
     rects('aisles', 'Aisle', (layout.aisles ?? []).map((a) => a.corridor), COLORS.aisle, null, 0, 1);
+    series.push(...congestionSeries());
     rects('grid', 'Occupied (map)', gridRects(layout.grid), COLORS.grid, null, 0, 2);
     rects('shelves', 'Shelf', layout.shelves ?? [], COLORS.shelf, COLORS.shelfEdge, 0.8, 2);
     rects('walls', 'Wall', layout.walls ?? [], COLORS.wall, null, 0, 3);
@@ -299,6 +326,9 @@ export function createWarehouseMap(el, layout, options = {}) {
           }
           if (p.seriesId === 'fiducials-plain') return `Fiducial ${p.value[3]}`;
           if (p.seriesId === 'skips') return `Skips at fiducial ${p.value[3]}: ${p.value[2]}`;
+          if (p.seriesId === 'congestion') {
+            return `Aisle ${p.value[5]}<br>Blocked at its mouth: ${fmtHeat(p.value[4])} s in ${p.value[6]} waits`;
+          }
           if (p.seriesId === 'robots') return `Robot ${p.value[2]} ${p.value[3]}`;
           if (String(p.seriesId).startsWith('stations-')) return p.value[2];
           return '';
@@ -311,6 +341,7 @@ export function createWarehouseMap(el, layout, options = {}) {
     el.dataset.fiducials = String((counts['fiducials-plain'] ?? 0) + (counts['fiducials-heat'] ?? 0));
     el.dataset.heatFiducials = String(counts['fiducials-heat'] ?? 0);
     el.dataset.skips = String(counts.skips ?? 0);
+    el.dataset.congestedAisles = String(counts.congestion ?? 0);
     el.dataset.shelves = String(counts.shelves ?? 0);
     el.dataset.points = String(Object.values(counts).reduce((a, c) => a + c, 0));
   }

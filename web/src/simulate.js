@@ -222,7 +222,7 @@ function mapSection(data) {
   const box = h('div', { class: 'fp-chart map', id: 'map', 'data-points': '0', 'data-fiducials': '0' });
   const card = h('section', { class: 'card' },
     h('h2', { text: 'Warehouse map: mean dwell per fiducial' }),
-    h('p', { class: 'sub', text: 'Each dot is a fiducial (a floor marker robots stop at), coloured by the mean dwell of visits there; grey dots had no visits. Triangles mark where robots left without being served (size grows with the count).' }),
+    h('p', { class: 'sub', text: 'Each dot is a fiducial (a floor marker robots stop at), coloured by the mean dwell of visits there; grey dots had no visits. Triangles mark where robots left without being served (size grows with the count).' + (data.traffic ? ' With traffic on, aisles are tinted red by the time robots waited at their mouth (darker = more).' : '') }),
     box);
   if (!data.layout?.bounds) {
     noData(box, 'No layout in this report.');
@@ -233,6 +233,7 @@ function mapSection(data) {
     const map = createWarehouseMap(box, data.layout, {
       heat: { label: 'Mean dwell', unit: 's', values },
       skips: data.skips ?? [],
+      congestion: data.traffic?.aisles ?? [],
     });
     registerChart(map);
   });

@@ -296,6 +296,18 @@ class Checker {
       req_number(s, sp, "y");
       req_number(s, sp, "count");
     });
+    if (const json* t = member(d, "", "traffic", false); t != nullptr && object(*t, "traffic")) {
+      opt_number(*t, "traffic", "blocked_total_h");
+      opt_number(*t, "traffic", "blocked_mean_per_robot_s");
+      objects(*t, "traffic", "aisles", false, [&](const json& a, const std::string& ap) {
+        req_integer(a, ap, "number");
+        if (const json* c = member(a, ap, "corridor", true)) rect(*c, join(ap, "corridor"));
+        req_number(a, ap, "blocked_s");
+        opt_number(a, ap, "lanes");
+        opt_number(a, ap, "blocks");
+        opt_number(a, ap, "entries");
+      });
+    }
   }
 
   void mean_ci(const json& obj, const std::string& p, std::string_view key) {

@@ -206,6 +206,26 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   }
   j["fiducial_dwell"] = fd;
   j["skips"] = skips;
+  // traffic.model: zones only (a report without it stays as it was): the
+  // congestion layer of the map, blocked time per aisle.
+  if (const sim::TrafficBooks& tb = r.traffic; tb.on()) {
+    int64_t blocked = 0;
+    for (int64_t ms : tb.robot_blocked_ms) blocked += ms;
+    json aisles = json::array();
+    const Warehouse& w = site.warehouse();
+    for (size_t a = 0; a < tb.aisle_number.size() && a < w.aisles.size(); ++a)
+      aisles.push_back({{"number", tb.aisle_number[a]},
+                        {"corridor", rect_json(w.aisles[a].corridor)},
+                        {"lanes", tb.aisle_lanes[a]},
+                        {"capacity", tb.aisle_capacity[a]},
+                        {"blocked_s", static_cast<double>(tb.aisle_blocked_ms[a]) / 1000.0},
+                        {"blocks", tb.aisle_blocks[a]},
+                        {"entries", tb.aisle_entries[a]}});
+    j["traffic"] = {{"blocked_total_h", static_cast<double>(blocked) / 3.6e6},
+                    {"blocked_mean_per_robot_s",
+                     r.robots > 0 ? static_cast<double>(blocked) / 1000.0 / r.robots : 0.0},
+                    {"aisles", aisles}};
+  }
   return j;
 }
 

@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <numeric>
+
 #include "fleetpick/core/csv.h"
 #include "fleetpick/core/sha256.h"
 
@@ -14,6 +17,17 @@ double share(int64_t part, double whole) {
   return whole > 0 ? static_cast<double>(part) / whole : 0.0;
 }
 }  // namespace
+
+std::vector<size_t> worst_aisles(const TrafficBooks& t, int n) {
+  std::vector<size_t> order(t.aisle_blocked_ms.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::erase_if(order, [&](size_t a) { return t.aisle_blocked_ms[a] <= 0; });
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return t.aisle_blocked_ms[a] > t.aisle_blocked_ms[b];
+  });
+  if (order.size() > static_cast<size_t>(std::max(0, n))) order.resize(static_cast<size_t>(n));
+  return order;
+}
 
 nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r,
                                     const Kpis& kpis) {
@@ -52,6 +66,29 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
                  {"policy_decisions", r.policy_decisions}};
   j["little"] = {
       {"orders_in_system_mean", r.order_wip_area / static_cast<double>(r.horizon.count())}};
+  // Only with traffic on: the outputs of a run without it stay as they were.
+  if (const TrafficBooks& t = r.traffic; t.on()) {
+    int64_t blocked = 0;
+    for (int64_t ms : t.robot_blocked_ms) blocked += ms;
+    auto& tj = j["traffic"];
+    tj["model"] = "zones";
+    tj["blocked_total_h"] = static_cast<double>(blocked) / 3.6e6;
+    tj["blocked_mean_per_robot_s"] =
+        r.robots > 0 ? static_cast<double>(blocked) / 1000.0 / r.robots : 0.0;
+    tj["blocked_share_of_robot_time"] =
+        share(blocked, static_cast<double>(r.robots) * static_cast<double>(r.horizon.count()));
+    tj["blocks"] = t.blocks;
+    tj["max_wait_s"] = static_cast<double>(t.max_wait_ms) / 1000.0;
+    auto& worst = tj["worst_aisles"];
+    worst = nlohmann::ordered_json::array();
+    for (size_t a : worst_aisles(t, scenario.traffic.report_aisles))
+      worst.push_back({{"aisle", t.aisle_number[a]},
+                       {"lanes", t.aisle_lanes[a]},
+                       {"capacity", t.aisle_capacity[a]},
+                       {"blocked_s", static_cast<double>(t.aisle_blocked_ms[a]) / 1000.0},
+                       {"blocks", t.aisle_blocks[a]},
+                       {"entries", t.aisle_entries[a]}});
+  }
   auto& hourly = j["per_hour"];
   hourly = nlohmann::ordered_json::array();
   const int64_t per_hour_bins = std::max<int64_t>(1, 3'600'000 / r.series.interval.count());
@@ -198,6 +235,19 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
                            100 * share(r.picker_state_ms[static_cast<size_t>(s)], picker_time));
   out += fmt::format("  {:<30} {}, {:.1f} km walked\n", "Picker time", pstates,
                      r.picker_distance_m / 1000);
+  if (const TrafficBooks& t = r.traffic; t.on()) {
+    int64_t blocked = 0;
+    for (int64_t ms : t.robot_blocked_ms) blocked += ms;
+    row("Blocked at aisle mouths (h)", fmt::format("{:.2f}", static_cast<double>(blocked) / 3.6e6));
+    row("Blocked per robot mean (s)",
+        fmt::format("{:.1f}",
+                    r.robots > 0 ? static_cast<double>(blocked) / 1000.0 / r.robots : 0.0));
+    std::string worst;
+    for (size_t a : worst_aisles(t, scenario.traffic.report_aisles))
+      worst += fmt::format("{}{} ({:.0f} s)", worst.empty() ? "" : ", ", t.aisle_number[a],
+                           static_cast<double>(t.aisle_blocked_ms[a]) / 1000.0);
+    out += fmt::format("  {:<30} {}\n", "Most blocked aisles", worst.empty() ? "none" : worst);
+  }
   return out;
 }
 

@@ -34,6 +34,11 @@ std::string scenario_sha256(const Scenario& scenario);
 Status write_run_files(const std::string& dir, const Scenario& scenario, const SiteModel& site,
                        const SimResult& result, uint32_t replication);
 
+// traffic.model: zones: the `n` aisles with the most blocked time (ties:
+// lower zone index), indices into TrafficBooks' per-aisle vectors; only
+// aisles with some blocked time.
+std::vector<size_t> worst_aisles(const TrafficBooks& traffic, int n);
+
 // A readable table of the main KPIs for the terminal.
 std::string summary_table(const Scenario& scenario, const SimResult& result, const Kpis& kpis);
 

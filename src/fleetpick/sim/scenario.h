@@ -57,6 +57,22 @@ struct StationSection {
 struct RobotSection {
   int count = 60;
   double speed_mps = 1.0;
+  // Per pick stop (docs/model.md "Other timings"): braking and aligning at
+  // the face before the dwell starts, and accelerating away after it.
+  Millis dock_time{0};
+  Millis departure_time{0};
+};
+
+// Robots in aisles (docs/model.md "Traffic"): `none` = robots pass through
+// each other; `zones` = each pick aisle holds at most `lanes` robots, lanes
+// from its corridor width, and a robot at a full aisle's mouth waits.
+enum class TrafficModel { kNone, kZones };
+
+struct TrafficSection {
+  TrafficModel model = TrafficModel::kNone;
+  double lane_width_m = 1.5;     // a 3 m aisle: 2 lanes; 1.5 to 2.99 m: 1
+  double robot_spacing_m = 1.5;  // along a lane: a robot's length and its gap
+  int report_aisles = 5;         // the worst aisles listed in the summary
 };
 
 // What the controller is told of where pickers are: `exact` (the simulated
@@ -109,6 +125,7 @@ struct Scenario {
   StationSection induction{4, Fixed{15}};
   StationSection packing{4, Fixed{15}};
   RobotSection robots;
+  TrafficSection traffic;
   PickerSection pickers;
   DwellPolicyDef policy;
   OutputSection output;

@@ -974,6 +974,24 @@ std::vector<KeyDef> build_schema() {
   add(integer_key("robots.count", FP_FIELD(robots.count), 1, 100'000, "", "robots in the fleet"));
   add(number_key("robots.speed", FP_FIELD(robots.speed_mps), Dim::kSpeed, 0.05, 5, "m/s",
                  "travel speed"));
+  add(duration_key("robots.dock_time", FP_FIELD(robots.dock_time), Millis{0}, kHour,
+                   "per pick stop: braking and aligning at the face, before the dwell starts"));
+  add(duration_key("robots.departure_time", FP_FIELD(robots.departure_time), Millis{0}, kHour,
+                   "per pick stop: accelerating away from the face, after the dwell"));
+
+  add(choice_key("traffic.model", FP_FIELD(traffic.model),
+                 {{"none", TrafficModel::kNone}, {"zones", TrafficModel::kZones}},
+                 "`none`: robots pass through each other; `zones`: a pick aisle holds a "
+                 "capacity of robots from its lanes and length, the next waits at its mouth "
+                 "(docs/model.md, \"Traffic\")"));
+  add(number_key("traffic.lane_width", FP_FIELD(traffic.lane_width_m), Dim::kDistance, 0.3, 100,
+                 "m", "with `zones`: an aisle's lanes = max(1, floor(corridor width / this))"));
+  add(number_key("traffic.robot_spacing", FP_FIELD(traffic.robot_spacing_m), Dim::kDistance, 0.3,
+                 100, "m",
+                 "with `zones`: robots per lane of aisle = floor(aisle length / this); an aisle "
+                 "of 2+ lanes holds (lanes - 1) lanes of them, 1 lane holds 1 robot"));
+  add(integer_key("traffic.report_aisles", FP_FIELD(traffic.report_aisles), 0, 1000, "",
+                  "with `zones`: the most blocked aisles listed in the summary"));
 
   add(integer_key("pickers.count", FP_FIELD(pickers.count), 0, 100'000, "", "pickers on shift"));
   add(number_key("pickers.speed", FP_FIELD(pickers.speed_mps), Dim::kSpeed, 0.05, 5, "m/s",
@@ -1136,6 +1154,7 @@ std::string scenario_reference_markdown() {
       {"induction.", "`induction`"},
       {"packing.", "`packing`"},
       {"robots.", "`robots`"},
+      {"traffic.", "`traffic` (robots in aisles, docs/model.md)"},
       {"pickers.", "`pickers`"},
       {"policy.", "`policy` (the dwell rule, docs/dwell-policy.md)"},
       {"output.", "`output`"}};

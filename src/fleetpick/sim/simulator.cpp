@@ -163,6 +163,23 @@ Status check_invariants(const SimResult& result) {
         return Error{fmt::format("picker {} serves two robots at once (t={} ms)", p,
                                  list[i]->dwell_end.count())};
   }
+  // Traffic: a robot waits at an aisle mouth only during a drive, so its
+  // blocked time is part of its driving time; aisle and robot totals agree.
+  const TrafficBooks& t = result.traffic;
+  if (t.on()) {
+    int64_t by_robots = 0, by_aisles = 0;
+    for (int64_t ms : t.robot_blocked_ms) {
+      if (ms < 0) return Error{"traffic: negative blocked time"};
+      by_robots += ms;
+    }
+    for (int64_t ms : t.aisle_blocked_ms) by_aisles += ms;
+    if (by_robots != by_aisles)
+      return Error{fmt::format("traffic: {} ms blocked by robots but {} ms by aisles", by_robots,
+                               by_aisles)};
+    const int64_t driving = result.robot_state_ms.empty() ? 0 : result.robot_state_ms[0];
+    if (by_robots > driving)
+      return Error{fmt::format("traffic: {} ms blocked exceeds {} ms driving", by_robots, driving)};
+  }
   return {};
 }
 

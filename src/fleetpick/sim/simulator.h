@@ -100,6 +100,19 @@ struct CounterSnapshot {
   double robot_distance_m = 0;
 };
 
+// traffic.model: zones (docs/model.md "Traffic"): time robots stood at a
+// full aisle's mouth. Whole-run totals (not cut at warm_up); a wait still
+// open at the end counts up to the horizon. Empty vectors: traffic off.
+struct TrafficBooks {
+  std::vector<int64_t> robot_blocked_ms;  // by robot
+  // By zone (a pick aisle of Warehouse::aisles, in that order).
+  std::vector<int> aisle_number, aisle_lanes, aisle_capacity;
+  std::vector<int64_t> aisle_blocked_ms, aisle_blocks, aisle_entries;
+  int64_t blocks = 0;  // waits at a mouth (of any length > 0)
+  int64_t max_wait_ms = 0;
+  bool on() const { return !aisle_number.empty() || !robot_blocked_ms.empty(); }
+};
+
 struct SimResult {
   Millis horizon{0};
   // The KPIs' window is [warm_up, horizon); the counters at warm_up (all 0
@@ -122,6 +135,7 @@ struct SimResult {
   uint64_t events = 0;
   uint64_t policy_decisions = 0;
   std::vector<EventLogEntry> event_log;
+  TrafficBooks traffic;
   double wall_seconds = 0;
 };
 

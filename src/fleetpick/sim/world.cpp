@@ -34,6 +34,10 @@ enum Priority : uint8_t {
   kPrioFallback = 5,
   kPrioOrderRelease = 6,
   kPrioPatrol = 7,  // a patrolling picker reaches a look point
+  // Traffic: a robot leaving an aisle frees its lane before one reaching a
+  // mouth at that instant asks for it (so the latter need not wait).
+  kPrioZoneExit = 8,
+  kPrioZoneMouth = 9,
 };
 
 enum EventKind : uint32_t {
@@ -45,6 +49,8 @@ enum EventKind : uint32_t {
   kPickerArrive,
   kServiceDone,
   kPatrolStep,
+  kZoneExit,   // target: the zone a robot leaves
+  kZoneMouth,  // target: the robot at the mouth of its destination's aisle
 };
 
 constexpr EventId kNoEvent{UINT64_MAX};
@@ -66,6 +72,27 @@ struct RobotRec {
   EventId timeout = kNoEvent;   // the controller's dwell-check timer
   EventId fallback = kNoEvent;  // the controller's visibility-fallback timer
   StationKindIdx station = StationKindIdx::kInduction;  // while at a station
+  // Traffic (zones): the aisle zone it holds (-1: in free space), the zone
+  // of its drive's destination it has not yet entered, when it reaches (or
+  // reached) that aisle's mouth, where the mouth is, and how long from the
+  // mouth to its arrival. `entered`: when it got in after waiting (-1: it
+  // did not wait on this drive).
+  int32_t zone = -1;
+  int32_t want_zone = -1;
+  bool blocked = false;
+  Millis mouth_at{0}, in_aisle{0}, entered{-1};
+  Point2 mouth;
+};
+
+// A pick aisle under traffic.model: zones. Robots inside hold one of its
+// `capacity` places; the rest wait at its mouth in arrival order.
+struct ZoneRec {
+  int capacity = 1;
+  int inside = 0;
+  std::vector<uint32_t> queue;  // robots, FIFO
+  size_t head = 0;
+  bool along_y = true;  // the aisle's axis
+  Point2 ends[2];       // its two mouths, on the axis
 };
 
 struct ServingLine {
@@ -233,6 +260,15 @@ class World::Impl final : public ctl::WorldView {
   void on_station_done(uint32_t r);
   void drive(uint32_t r, uint32_t to, ctl::Destination leg);
   void on_robot_arrive(uint32_t r);
+  // Traffic (zones)
+  bool traffic() const { return !zones_.empty(); }
+  void build_zones();
+  // Schedules the events of robot r's drive to `to`, due at drive_end
+  // without waiting: the exit from its aisle, the mouth of the next.
+  void schedule_zoned_drive(uint32_t r, uint32_t to, Millis lead_in, Millis lead_out);
+  void on_zone_mouth(uint32_t r);
+  void on_zone_exit(uint32_t z);
+  void enter_zone(uint32_t r);
   // Pickers
   void arrived(uint32_t p);
   void on_picker_arrive(uint32_t p);
@@ -286,6 +322,8 @@ class World::Impl final : public ctl::WorldView {
   // pickers.patrol: each beat's route, the look points in walking order.
   std::vector<std::vector<uint32_t>> beats_;
   bool warm_up_taken_ = false;
+  std::vector<ZoneRec> zones_;         // traffic: by Warehouse::aisles index
+  std::vector<int32_t> zone_of_site_;  // traffic: a site's zone, -1 none
 };
 
 // -------------------------------------------------------------- the view ----
@@ -294,6 +332,17 @@ Point2 World::Impl::robot_position(RobotId id, Millis now) const {
   if (external_robots() && robot_locator_)
     if (const auto reported = robot_locator_(id, now)) return *reported;
   const RobotRec& robot = robots_[id.value];
+  if (robot.state == RobotState::kDriving && robot.blocked) return robot.mouth;
+  if (robot.state == RobotState::kDriving && robot.entered >= Millis{0}) {
+    // In the aisle after waiting at its mouth: from the mouth on.
+    if (robot.drive_end <= robot.entered) return site_.point(robot.drive_to);
+    const double f = std::clamp(static_cast<double>((now - robot.entered).count()) /
+                                    static_cast<double>((robot.drive_end - robot.entered).count()),
+                                0.0, 1.0);
+    const Point2 b = site_.point(robot.drive_to);
+    return Point2{robot.mouth.x + (b.x - robot.mouth.x) * f,
+                  robot.mouth.y + (b.y - robot.mouth.y) * f};
+  }
   if (robot.state != RobotState::kDriving || robot.drive_end <= robot.drive_start)
     return site_.point(robot.site);
   const double f =
@@ -760,14 +809,172 @@ void World::Impl::on_station_done(uint32_t r) {
 void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
   RobotRec& robot = robots_[r];
   const double metres = site_.distance(robot.site, to);
+  // Accelerating away from a pick stop, docking at the next one.
+  const bool from_stop = robot.state == RobotState::kDwelling || robot.state == RobotState::kServed;
+  const Millis lead_in = from_stop ? s_.robots.departure_time : Millis{0};
+  const Millis lead_out = leg == ctl::Destination::kStop ? s_.robots.dock_time : Millis{0};
   set_robot_state(r, RobotState::kDriving);
   robot.drive_to = to;
   robot.leg = leg;
   robot.drive_start = q_.now();
-  robot.drive_end = q_.now() + travel_time(metres, s_.robots.speed_mps);
+  robot.drive_end = q_.now() + lead_in + travel_time(metres, s_.robots.speed_mps) + lead_out;
   out_.robot_distance_m += metres;
   // External: the fleet reports the arrival; drive_end is only the estimate.
-  if (!external_robots()) q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
+  if (external_robots()) return;
+  if (traffic()) {
+    schedule_zoned_drive(r, to, lead_in, lead_out);
+    return;
+  }
+  q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
+}
+
+// Zones are the pick aisles of Warehouse::aisles; a face site is in the zone
+// of its aisle number. lanes = max(1, floor(corridor width / lane width)).
+void World::Impl::build_zones() {
+  const Warehouse& w = site_.warehouse();
+  if (w.aisles.empty()) return;  // e.g. an imported map: no zones, no traffic
+  std::unordered_map<int, int32_t> by_number;
+  TrafficBooks& t = out_.traffic;
+  for (const Aisle& aisle : w.aisles) {
+    const Rect& c = aisle.corridor;
+    ZoneRec z;
+    z.along_y = c.height() >= c.width();
+    const double width = z.along_y ? c.width() : c.height();
+    const double length = z.along_y ? c.height() : c.width();
+    const int lanes =
+        std::max(1, static_cast<int>(std::floor(width / s_.traffic.lane_width_m + 1e-9)));
+    // One lane: a dweller blocks it, so one robot at a time. More: robots
+    // dwell in the face lanes, one robot length apart, and pass in the last.
+    const int slots =
+        std::max(1, static_cast<int>(std::floor(length / s_.traffic.robot_spacing_m + 1e-9)));
+    z.capacity = lanes == 1 ? 1 : (lanes - 1) * slots;
+    const double cx = (c.min_x + c.max_x) / 2, cy = (c.min_y + c.max_y) / 2;
+    z.ends[0] = z.along_y ? Point2{cx, c.min_y} : Point2{c.min_x, cy};
+    z.ends[1] = z.along_y ? Point2{cx, c.max_y} : Point2{c.max_x, cy};
+    by_number.emplace(aisle.number, static_cast<int32_t>(zones_.size()));
+    zones_.push_back(z);
+    t.aisle_number.push_back(aisle.number);
+    t.aisle_lanes.push_back(lanes);
+    t.aisle_capacity.push_back(z.capacity);
+  }
+  t.aisle_blocked_ms.assign(zones_.size(), 0);
+  t.aisle_blocks.assign(zones_.size(), 0);
+  t.aisle_entries.assign(zones_.size(), 0);
+  t.robot_blocked_ms.assign(robots_.size(), 0);
+  zone_of_site_.assign(site_.site_count(), -1);
+  for (size_t i = 0; i < site_.site_count(); ++i)
+    if (const auto it = by_number.find(site_.place(i).aisle); it != by_number.end())
+      zone_of_site_[i] = it->second;
+}
+
+void World::Impl::schedule_zoned_drive(uint32_t r, uint32_t to, Millis lead_in, Millis lead_out) {
+  RobotRec& robot = robots_[r];
+  robot.entered = Millis{-1};
+  const int32_t from_zone = robot.zone, to_zone = zone_of_site_[to];
+  if (to_zone >= 0 && to_zone == from_zone) {
+    // Along its own aisle: it keeps its lane.
+    q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
+    return;
+  }
+  // The route leaves (enters) an aisle by one of its mouths: the pair of
+  // mouths that makes the shortest straight-line path is taken as the route's.
+  const Point2 a = site_.point(robot.site), b = site_.point(to);
+  auto along = [](const ZoneRec& z, Point2 p, Point2 end) {
+    return z.along_y ? std::abs(p.y - end.y) : std::abs(p.x - end.x);
+  };
+  double d_exit = 0, d_in = 0, best = std::numeric_limits<double>::infinity();
+  Point2 mouth = b;
+  for (int i = 0; i < (from_zone >= 0 ? 2 : 1); ++i) {
+    const Point2 ea = from_zone >= 0 ? zones_[static_cast<size_t>(from_zone)].ends[i] : a;
+    const double out = from_zone >= 0 ? along(zones_[static_cast<size_t>(from_zone)], a, ea) : 0;
+    for (int j = 0; j < (to_zone >= 0 ? 2 : 1); ++j) {
+      const Point2 eb = to_zone >= 0 ? zones_[static_cast<size_t>(to_zone)].ends[j] : b;
+      const double in = to_zone >= 0 ? along(zones_[static_cast<size_t>(to_zone)], b, eb) : 0;
+      const double total = out + std::hypot(eb.x - ea.x, eb.y - ea.y) + in;
+      if (total < best - 1e-9) {
+        best = total;
+        d_exit = out;
+        d_in = in;
+        mouth = eb;
+      }
+    }
+  }
+  // The in-aisle legs are part of the route's length (scaled down if the
+  // straight-line estimate exceeds it).
+  const double metres = site_.distance(robot.site, to);
+  if (d_exit + d_in > metres && d_exit + d_in > 0) {
+    const double f = metres / (d_exit + d_in);
+    d_exit *= f;
+    d_in *= f;
+  }
+  const Millis now = q_.now();
+  Millis exit_at = now;
+  if (from_zone >= 0) {
+    exit_at = std::min(now + lead_in + travel_time(d_exit, s_.robots.speed_mps), robot.drive_end);
+    robot.zone = -1;
+    q_.schedule(exit_at, kPrioZoneExit, kZoneExit, static_cast<uint32_t>(from_zone));
+  }
+  if (to_zone < 0) {
+    q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
+    return;
+  }
+  robot.want_zone = to_zone;
+  robot.mouth = mouth;
+  robot.in_aisle =
+      std::min(travel_time(d_in, s_.robots.speed_mps) + lead_out, robot.drive_end - exit_at);
+  robot.mouth_at = robot.drive_end - robot.in_aisle;
+  q_.schedule(robot.mouth_at, kPrioZoneMouth, kZoneMouth, r);
+}
+
+void World::Impl::on_zone_mouth(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  ZoneRec& z = zones_[static_cast<size_t>(robot.want_zone)];
+  if (z.inside < z.capacity && z.head == z.queue.size()) {
+    enter_zone(r);
+    return;
+  }
+  robot.blocked = true;
+  z.queue.push_back(r);
+  log("traffic_wait", static_cast<int32_t>(r), -1, robot.want_zone);
+}
+
+void World::Impl::on_zone_exit(uint32_t zi) {
+  ZoneRec& z = zones_[zi];
+  --z.inside;
+  while (z.inside < z.capacity && z.head < z.queue.size()) {
+    const uint32_t r = z.queue[z.head++];
+    if (z.head > 1024 && z.head * 2 > z.queue.size()) {
+      z.queue.erase(z.queue.begin(), z.queue.begin() + static_cast<std::ptrdiff_t>(z.head));
+      z.head = 0;
+    }
+    enter_zone(r);
+  }
+}
+
+void World::Impl::enter_zone(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  const auto zi = static_cast<size_t>(robot.want_zone);
+  ZoneRec& z = zones_[zi];
+  ++z.inside;
+  TrafficBooks& t = out_.traffic;
+  ++t.aisle_entries[zi];
+  robot.zone = robot.want_zone;
+  robot.want_zone = -1;
+  const Millis now = q_.now();
+  if (robot.blocked) {
+    // Booked in the horizon's window, as the state times are.
+    const int64_t wait = (std::min(now, horizon_) - std::min(robot.mouth_at, horizon_)).count();
+    t.robot_blocked_ms[r] += wait;
+    t.aisle_blocked_ms[zi] += wait;
+    ++t.aisle_blocks[zi];
+    ++t.blocks;
+    t.max_wait_ms = std::max(t.max_wait_ms, (now - robot.mouth_at).count());
+    robot.blocked = false;
+    robot.entered = now;
+    robot.drive_end = now + robot.in_aisle;
+    log("traffic_enter", static_cast<int32_t>(r), -1, static_cast<int64_t>(zi));
+  }
+  q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
 }
 
 void World::Impl::on_robot_arrive(uint32_t r) {
@@ -1071,6 +1278,7 @@ Status World::Impl::init() {
 
   // Robots start parked at induction.
   robots_.resize(static_cast<size_t>(s_.robots.count));
+  if (s_.traffic.model == TrafficModel::kZones && !external_robots()) build_zones();
   for (uint32_t r = 0; r < robots_.size(); ++r) {
     robots_[r].rng = Rng(seed_, StreamKind::kRobot, r);
     robots_[r].site = static_cast<uint32_t>(site_.induction_site());
@@ -1165,6 +1373,12 @@ void World::Impl::handle(const Event& event) {
       break;
     case kPatrolStep:
       on_patrol_step(event.target);
+      break;
+    case kZoneExit:
+      on_zone_exit(event.target);
+      break;
+    case kZoneMouth:
+      on_zone_mouth(event.target);
       break;
   }
 }
@@ -1339,6 +1553,13 @@ Result<SimResult> World::Impl::finish() {
     add_segment(ts.robot_state_ms, out_.robot_state_ms, static_cast<int>(robots_[r].state),
                 robots_[r].since, end);
     if (robots_[r].state == RobotState::kDwelling) ++out_.visits_open_at_end;
+    if (robots_[r].blocked && robots_[r].mouth_at < end) {
+      // Still waiting at a mouth: its wait so far.
+      const int64_t wait = (end - robots_[r].mouth_at).count();
+      out_.traffic.robot_blocked_ms[r] += wait;
+      out_.traffic.aisle_blocked_ms[static_cast<size_t>(robots_[r].want_zone)] += wait;
+      out_.traffic.max_wait_ms = std::max(out_.traffic.max_wait_ms, wait);
+    }
   }
   for (uint32_t p = 0; p < pickers_.size(); ++p)
     if (pickers_[p].on_shift)
