@@ -37,6 +37,8 @@ packing:
   time: 1s
 robots:
   count: 300
+  dock_time: 0s       # negligible travel: no per-stop docking either
+  departure_time: 0s
 pickers:
   count: 10
   pick_time_per_line: {dist: exponential, mean: 60s}

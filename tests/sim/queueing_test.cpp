@@ -60,6 +60,8 @@ Scenario repairman_scenario(int robots, int pickers, double mean_service_s) {
   s.induction = StationSection{robots, Fixed{5}};
   s.packing = StationSection{robots, Fixed{5}};
   s.robots.count = robots;
+  // The theory's think time is distance / speed: no per-stop dock/departure.
+  s.robots.dock_time = s.robots.departure_time = Millis{0};
   s.pickers.count = pickers;
   s.pickers.pick_time_per_line_s = Exponential{mean_service_s};
   s.pickers.pick_time_per_unit_s = Fixed{0};

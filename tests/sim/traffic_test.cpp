@@ -230,6 +230,7 @@ TEST(Traffic, SameSeedSameBytes) {
 TEST(Traffic, DockAndDepartureTimesLengthenStopDrives) {
   Scenario s = simtest::small_scenario();
   s.shift = Millis{3'600'000};
+  s.robots.dock_time = s.robots.departure_time = Millis{0};
   const simtest::SimRun base = simtest::run_scenario(s);
   s.robots.dock_time = Millis{3'000};
   s.robots.departure_time = Millis{2'000};

@@ -59,8 +59,8 @@ struct RobotSection {
   double speed_mps = 1.0;
   // Per pick stop (docs/model.md "Other timings"): braking and aligning at
   // the face before the dwell starts, and accelerating away after it.
-  Millis dock_time{0};
-  Millis departure_time{0};
+  Millis dock_time{3000};
+  Millis departure_time{1000};
 };
 
 // Robots in aisles (docs/model.md "Traffic"): `none` = robots pass through
