@@ -125,12 +125,13 @@ class ServeProcess {
     const std::string why =
         ready ? "its stdout ended (it exited?)"
               : "no line within " + std::to_string(options.ready_timeout.count()) + " ms";
-    const std::string out_text = p->out_, err_text = p->err_;
     lock.unlock();
+    // The output is read once the readers are joined: stdout's end does not
+    // mean stderr's reader has read everything yet.
     const int status = p->terminate();
     return Error{binary + ": not ready: " + why +
                  "; expected 'listening on http://127.0.0.1:PORT'" + describe_status(status) +
-                 "\nstdout:\n" + out_text + "\nstderr:\n" + err_text};
+                 "\nstdout:\n" + p->out_ + "\nstderr:\n" + p->err_};
   }
 
   ~ServeProcess() { terminate(); }
