@@ -30,3 +30,7 @@ fleetpick_test(NAME warm_up_test SOURCES warm_up_test.cpp DEPS fleetpick::sim)
 fleetpick_test(NAME mmc_test SOURCES mmc_test.cpp DEPS fleetpick::sim)
 # Picker dispatch on arrival = the nearest idle picker (the idle index).
 fleetpick_test(NAME dispatch_test SOURCES dispatch_test.cpp DEPS fleetpick::sim)
+
+# Several induction and packing stations: the station rule, both stations
+# used, per-station KPIs, invariants on every shipped scenario.
+fleetpick_test(NAME stations_test SOURCES stations_test.cpp DEPS fleetpick::sim)

@@ -7,6 +7,7 @@
 // these fields one to one (sim/simulator.cpp, controller_config()).
 #pragma once
 
+#include "fleetpick/controller/station_choice.h"
 #include "fleetpick/core/result.h"
 #include "fleetpick/core/time.h"
 #include "fleetpick/dwell/policy.h"
@@ -35,6 +36,9 @@ struct ControllerConfig {
   double picker_speed_mps = 1.2;
   double robot_speed_mps = 1.0;
   Millis mean_stop_service{0};
+  // Which induction / packing station a robot goes to when the layout has
+  // several (station_choice.h); irrelevant with one of each.
+  StationRule station_rule = StationRule::kNearest;
 };
 
 // Ok, or an Error naming the first bad field and what was expected:

@@ -409,12 +409,16 @@ Status Controller::on(const RobotIdle& e, std::vector<Command>& out) {
   if (e.robot.value < robots_.size() && robots_[e.robot.value].known)
     return Error{fmt::format("robot_idle: robot {} is already in the fleet ({})", e.robot.value,
                              to_string(robots_[e.robot.value].state))};
+  if (e.site && e.site->value >= site_->site_count())
+    return Error{fmt::format("robot_idle: robot {}: site {}: expected a site below {}",
+                             e.robot.value, e.site->value, site_->site_count())};
   if (e.robot.value >= robots_.size()) robots_.resize(static_cast<size_t>(e.robot.value) + 1);
   RobotRec& robot = robots_[e.robot.value];
   robot = RobotRec{};
   robot.known = true;
   robot.state = RobotState::kParked;
-  robot.site = static_cast<uint32_t>(site_->induction_site());
+  robot.site = e.site ? e.site->value : static_cast<uint32_t>(site_->induction_site());
+  robot.packing = static_cast<uint32_t>(site_->packing_site());
   ++robot_count_;
   idle_robots_.push_back(e.robot.value);
   refill_from_backlog();
@@ -495,23 +499,43 @@ void Controller::build_stops(RobotRec& robot) {
   std::vector<size_t> sites;
   sites.reserve(stops.size());
   for (const Stop& st : stops) sites.push_back(st.site);
-  std::vector<size_t> order;
-  switch (config_.sequencing) {
-    case SequencingMethod::kNearestNeighbor2Opt:
-      order = sequence_nearest_neighbor_2opt(
-          site_->induction_site(), sites, site_->packing_site(),
-          [this](size_t a, size_t b) { return site_->distance(a, b); });
-      break;
-    case SequencingMethod::kSShape: {
-      std::vector<StopPlace> places;
-      places.reserve(sites.size());
-      for (size_t st : sites) places.push_back(site_->place(st));
-      order = sequence_s_shape(sites, places);
-      break;
+  // One induction and one packing station (every default layout): the tour
+  // runs between them, as it always did.
+  const auto& inductions = site_->induction_sites();
+  const bool at_induction =
+      std::find(inductions.begin(), inductions.end(), robot.site) != inductions.end();
+  const size_t start = inductions.size() > 1 && at_induction ? robot.site : site_->induction_site();
+  auto sequence = [&](size_t end) {
+    switch (config_.sequencing) {
+      case SequencingMethod::kNearestNeighbor2Opt:
+        return sequence_nearest_neighbor_2opt(
+            start, sites, end, [this](size_t a, size_t b) { return site_->distance(a, b); });
+      case SequencingMethod::kSShape: {
+        std::vector<StopPlace> places;
+        places.reserve(sites.size());
+        for (size_t st : sites) places.push_back(site_->place(st));
+        return sequence_s_shape(sites, places);
+      }
+      case SequencingMethod::kAsGiven:
+        break;
     }
-    case SequencingMethod::kAsGiven:
-      order = sites;
-      break;
+    return sites;
+  };
+  std::vector<size_t> order;
+  const auto& packings = site_->packing_sites();
+  if (packings.size() <= 1) {
+    robot.packing = static_cast<uint32_t>(site_->packing_site());
+    order = sequence(robot.packing);
+  } else {
+    // The tour is sequenced to end at each packing station in turn; the rule
+    // picks one of them (its length, or its load).
+    std::vector<std::vector<size_t>> orders;
+    orders.reserve(packings.size());
+    for (size_t end : packings) orders.push_back(sequence(end));
+    const uint32_t self = static_cast<uint32_t>(&robot - robots_.data());
+    const size_t j = choose_packing(self, orders, packings, start);
+    robot.packing = static_cast<uint32_t>(packings[j]);
+    order = std::move(orders[j]);
   }
   robot.stops.clear();
   for (size_t st : order) {
@@ -534,11 +558,62 @@ Status Controller::on(const InductionDone& e, std::vector<Command>& out) {
   return {};
 }
 
+size_t Controller::choose_packing(uint32_t r, const std::vector<std::vector<size_t>>& orders,
+                                  const std::vector<size_t>& sites, size_t start) const {
+  std::vector<StationCandidate> candidates(sites.size());
+  for (size_t j = 0; j < sites.size(); ++j) {
+    double metres = 0;
+    size_t at = start;
+    for (size_t st : orders[j]) {
+      metres += site_->distance(at, st);
+      at = st;
+    }
+    candidates[j].metres = metres + site_->distance(at, sites[j]);
+  }
+  if (config_.station_rule == StationRule::kLeastQueued) {
+    // Its load: every other robot whose order set ends there and is not yet
+    // unloaded (the robots it will meet there are among them).
+    for (uint32_t o = 0; o < robots_.size(); ++o) {
+      const RobotRec& other = robots_[o];
+      if (o == r || !other.known) continue;
+      const bool bound =
+          other.state == RobotState::kDrivingToStop || other.state == RobotState::kDwelling ||
+          other.state == RobotState::kBeingPicked || other.state == RobotState::kDrivingToPacking ||
+          other.state == RobotState::kAtPacking;
+      if (!bound) continue;
+      for (size_t j = 0; j < sites.size(); ++j)
+        if (other.packing == sites[j]) ++candidates[j].queued;
+    }
+  }
+  return choose_station(config_.station_rule, candidates);
+}
+
+uint32_t Controller::choose_induction(uint32_t r, uint32_t from) const {
+  const auto& sites = site_->induction_sites();
+  if (sites.size() <= 1) return static_cast<uint32_t>(site_->induction_site());
+  std::vector<StationCandidate> candidates(sites.size());
+  for (size_t j = 0; j < sites.size(); ++j) candidates[j].metres = site_->distance(from, sites[j]);
+  if (config_.station_rule == StationRule::kLeastQueued) {
+    // Robots driving to it, queued at it or being loaded there.
+    for (uint32_t o = 0; o < robots_.size(); ++o) {
+      const RobotRec& other = robots_[o];
+      if (o == r || !other.known) continue;
+      const bool bound = other.state == RobotState::kDrivingToInduction ||
+                         other.state == RobotState::kQueuedForInduction ||
+                         other.state == RobotState::kInducting;
+      if (!bound) continue;
+      for (size_t j = 0; j < sites.size(); ++j)
+        if (other.site == sites[j]) ++candidates[j].queued;
+    }
+  }
+  return static_cast<uint32_t>(sites[choose_station(config_.station_rule, candidates)]);
+}
+
 void Controller::proceed(uint32_t r, std::vector<Command>& out) {
   RobotRec& robot = robots_[r];
   if (robot.stops.empty()) {
     robot.state = RobotState::kDrivingToPacking;
-    robot.site = static_cast<uint32_t>(site_->packing_site());
+    robot.site = robot.packing;
     out.emplace_back(DriveTo{RobotId{r}, SiteId{robot.site}, Destination::kPacking});
   } else {
     robot.state = RobotState::kDrivingToStop;
@@ -629,7 +704,7 @@ Status Controller::on(const RobotUnloaded& e, std::vector<Command>& out) {
   }
   robot.orders.clear();
   robot.state = RobotState::kDrivingToInduction;
-  robot.site = static_cast<uint32_t>(site_->induction_site());
+  robot.site = choose_induction(r, robot.site);
   out.emplace_back(DriveTo{e.robot, SiteId{robot.site}, Destination::kInduction});
   return {};
 }
@@ -927,7 +1002,7 @@ Status Controller::on(const RobotBackInService& e, std::vector<Command>& out) {
     proceed(r, out);  // no stops: to packing, with the finished orders it carries
   } else {
     robot.state = RobotState::kDrivingToInduction;
-    robot.site = static_cast<uint32_t>(site_->induction_site());
+    robot.site = choose_induction(r, robot.site);
     out.emplace_back(DriveTo{e.robot, SiteId{robot.site}, Destination::kInduction});
   }
   return {};

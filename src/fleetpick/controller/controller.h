@@ -172,6 +172,7 @@ class Controller {
     bool visible_to_all = false;                        // the visibility fallback was reached
     bool waiting = false;                               // dwelling, in waiting_
     bool out_pending = false;  // taken out of service once its stop is served
+    uint32_t packing = 0;      // the packing station its order set ends at
   };
   struct PickerRec {
     bool known = false;
@@ -219,6 +220,12 @@ class Controller {
   void refill_from_backlog();
   void wake_idle_robots(std::vector<Command>& out);
   void build_stops(RobotRec& robot);
+  // Several stations of a kind (station_choice.h): the packing site robot r's
+  // tour should end at, given the candidate orders of its stops per packing
+  // station; the induction site it returns to from `from`.
+  size_t choose_packing(uint32_t r, const std::vector<std::vector<size_t>>& orders,
+                        const std::vector<size_t>& sites, size_t start) const;
+  uint32_t choose_induction(uint32_t r, uint32_t from) const;
   void finish_line(LineRec& line, LineState state, int64_t picked);
   // The stop's lines are all picked or short: the robot and picker move on.
   void complete_stop(uint32_t p, std::vector<Command>& out);

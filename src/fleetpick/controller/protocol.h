@@ -66,9 +66,12 @@ struct OrderChanged {
   std::optional<Millis> due;  // Millis{0}: no due time
 };
 
-// A robot joins the fleet, parked at the induction station with no work.
+// A robot joins the fleet, parked at an induction station with no work:
+// `site` (nullopt: the layout's first induction station, SiteModel::
+// induction_site()).
 struct RobotIdle {
   RobotId robot;
+  std::optional<SiteId> site = std::nullopt;
 };
 // A robot the controller queued for induction reached a free induction lane:
 // it is given an order set (LoadOrderSet) or, if the queue ran dry, parked.

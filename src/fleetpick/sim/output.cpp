@@ -10,6 +10,12 @@ namespace {
 const char* kRobotStateNames[kRobotStates] = {"driving", "dwelling", "served", "station", "idle"};
 const char* kPickerStateNames[kPickerStates] = {"walking", "picking", "idle"};
 
+bool several_stations(const SimResult& r) {
+  int inductions = 0;
+  for (const StationStats& s : r.stations) inductions += s.induction ? 1 : 0;
+  return inductions > 1 || r.stations.size() - static_cast<size_t>(inductions) > 1;
+}
+
 double share(int64_t part, double whole) {
   return whole > 0 ? static_cast<double>(part) / whole : 0.0;
 }
@@ -52,6 +58,20 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
                  {"policy_decisions", r.policy_decisions}};
   j["little"] = {
       {"orders_in_system_mean", r.order_wip_area / static_cast<double>(r.horizon.count())}};
+  // Only with several stations of a kind: one-station outputs stay as they
+  // were.
+  if (several_stations(r)) {
+    auto& st = j["stations"];
+    st = nlohmann::ordered_json::array();
+    for (const StationStats& s : r.stations)
+      st.push_back({{"name", s.name},
+                    {"kind", s.induction ? "induction" : "packing"},
+                    {"fiducial", s.fiducial},
+                    {"robots_served", s.served},
+                    {"queue_wait_mean_s", s.served > 0 ? static_cast<double>(s.wait_ms) / 1000.0 /
+                                                             static_cast<double>(s.served)
+                                                       : 0.0}});
+  }
   auto& hourly = j["per_hour"];
   hourly = nlohmann::ordered_json::array();
   const int64_t per_hour_bins = std::max<int64_t>(1, 3'600'000 / r.series.interval.count());
@@ -198,6 +218,13 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
                            100 * share(r.picker_state_ms[static_cast<size_t>(s)], picker_time));
   out += fmt::format("  {:<30} {}, {:.1f} km walked\n", "Picker time", pstates,
                      r.picker_distance_m / 1000);
+  if (several_stations(r))
+    for (const StationStats& s : r.stations)
+      out += fmt::format(
+          "  {:<30} {} robots, queue wait mean {:.1f} s\n",
+          fmt::format("Station {} ({})", s.name, s.induction ? "induction" : "packing"), s.served,
+          s.served > 0 ? static_cast<double>(s.wait_ms) / 1000.0 / static_cast<double>(s.served)
+                       : 0.0);
   return out;
 }
 

@@ -26,6 +26,7 @@ namespace fleetpick::sim {
 // with the controller that applies them (controller/config.h).
 using controller::PickerAwareness;
 using controller::PickerDispatch;
+using controller::StationRule;
 using fleetpick::LayoutSection;
 using fleetpick::LayoutSource;
 enum class OrderSource { kPoisson, kCsv };
@@ -52,6 +53,12 @@ struct OrderServerSection {
 struct StationSection {
   int lanes = 2;  // robots served at once per station
   ContinuousDist time_s = Fixed{20};
+};
+
+// Which induction / packing station a robot uses when the layout has
+// several (controller/station_choice.h).
+struct StationsSection {
+  StationRule rule = StationRule::kNearest;
 };
 
 struct RobotSection {
@@ -108,6 +115,7 @@ struct Scenario {
   OrderServerSection order_server;
   StationSection induction{4, Fixed{15}};
   StationSection packing{4, Fixed{15}};
+  StationsSection stations;
   RobotSection robots;
   PickerSection pickers;
   DwellPolicyDef policy;

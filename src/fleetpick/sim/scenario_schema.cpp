@@ -923,10 +923,12 @@ std::vector<KeyDef> build_schema() {
                  {{"poisson", OrderSource::kPoisson}, {"csv", OrderSource::kCsv}},
                  "`poisson` (generated) or `csv` (a WMS export)"));
   add(string_key("orders.csv", FP_FIELD(orders.csv), true,
-                 "CSV with `order_id, release_s, sku, quantity[, function, priority, due_s]` (docs/orders-csv.md)"));
-  add(bool_key("orders.saturation", FP_FIELD(orders.saturation),
-               "an infinite backlog: each generated order is released when the order server takes it, so "
-               "units/h is the maximum sustainable rate; rate_per_hour and profile are not used"));
+                 "CSV with `order_id, release_s, sku, quantity[, function, priority, due_s]` "
+                 "(docs/orders-csv.md)"));
+  add(bool_key(
+      "orders.saturation", FP_FIELD(orders.saturation),
+      "an infinite backlog: each generated order is released when the order server takes it, so "
+      "units/h is the maximum sustainable rate; rate_per_hour and profile are not used"));
   add(number_key("orders.rate_per_hour", FP_FIELD(orders.stream.orders_per_hour), Dim::kNone, 0,
                  1'000'000, "orders/h",
                  "base arrival rate (the orders a shift releases are also bounded, see below)"));
@@ -934,7 +936,8 @@ std::vector<KeyDef> build_schema() {
   add(count_dist_key("orders.lines_per_order", FP_FIELD(orders.stream.lines_per_order), 1, 1000,
                      "lines", "lines per generated order"));
   add(count_dist_key("orders.units_per_line", FP_FIELD(orders.stream.units_per_line), 1, 100'000,
-                     "units", "units per generated line; a draw is clipped to 1..100000 like a WMS line"));
+                     "units",
+                     "units per generated line; a draw is clipped to 1..100000 like a WMS line"));
   add(number_key("orders.functions.pick", FP_FIELD(orders.stream.functions.pick), Dim::kNone, 0,
                  1e6, "share", "weight of pick lines (claim 2)"));
   add(number_key("orders.functions.place", FP_FIELD(orders.stream.functions.place), Dim::kNone, 0,
@@ -970,6 +973,12 @@ std::vector<KeyDef> build_schema() {
         std::string(station) + ".time", time, Millis{0}, kHour,
         induction ? "per robot: totes and order set assigned" : "per robot: totes unloaded"));
   }
+
+  add(choice_key("stations.rule", FP_FIELD(stations.rule),
+                 {{"nearest", StationRule::kNearest}, {"least_queued", StationRule::kLeastQueued}},
+                 "with several induction or packing stations: `nearest` (packing: the shortest "
+                 "tour ending there; induction: the shortest drive from packing) or "
+                 "`least_queued` (fewest robots bound for it, then nearest)"));
 
   add(integer_key("robots.count", FP_FIELD(robots.count), 1, 100'000, "", "robots in the fleet"));
   add(number_key("robots.speed", FP_FIELD(robots.speed_mps), Dim::kSpeed, 0.05, 5, "m/s",
@@ -1135,6 +1144,7 @@ std::string scenario_reference_markdown() {
       {"order_server.", "`order_server`"},
       {"induction.", "`induction`"},
       {"packing.", "`packing`"},
+      {"stations.", "`stations` (several induction / packing stations)"},
       {"robots.", "`robots`"},
       {"pickers.", "`pickers`"},
       {"policy.", "`policy` (the dwell rule, docs/dwell-policy.md)"},

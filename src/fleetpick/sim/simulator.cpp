@@ -35,6 +35,7 @@ controller::ControllerConfig controller_config(const Scenario& s) {
   c.visibility_fallback = s.pickers.visibility_fallback;
   c.picker_speed_mps = s.pickers.speed_mps;
   c.robot_speed_mps = s.robots.speed_mps;
+  c.station_rule = s.stations.rule;
   // One pick line with its mean units.
   c.mean_stop_service = from_seconds(mean_of(s.pickers.pick_time_per_line_s) +
                                      mean_of(s.orders.stream.units_per_line) *

@@ -67,7 +67,7 @@ struct OrderRecord {
   int32_t robot = -1;
   int lines = 0;
   int64_t units = 0;
-  int lines_picked = 0;  // picked or short (a short line is done, with fewer units)
+  int lines_picked = 0;    // picked or short (a short line is done, with fewer units)
   bool cancelled = false;  // cancelled while queued (a live order)
 };
 
@@ -100,6 +100,17 @@ struct CounterSnapshot {
   double robot_distance_m = 0;
 };
 
+// One induction or packing station's books (the whole run, warm-up
+// included): robots it finished serving, and their total time queued for a
+// lane.
+struct StationStats {
+  std::string name;
+  bool induction = true;
+  uint64_t fiducial = 0;  // its printed marker number
+  int64_t served = 0;
+  int64_t wait_ms = 0;
+};
+
 struct SimResult {
   Millis horizon{0};
   // The KPIs' window is [warm_up, horizon); the counters at warm_up (all 0
@@ -114,8 +125,9 @@ struct SimResult {
   std::vector<int64_t> picker_state_ms;  // totals by PickerState
   double picker_distance_m = 0;
   double robot_distance_m = 0;
+  std::vector<StationStats> stations;  // every induction, then every packing station
   int64_t lines_total = 0, lines_picked = 0, units_total = 0, units_picked = 0;
-  int64_t lines_short = 0;  // of lines_picked: fewer units found (external pickers)
+  int64_t lines_short = 0;         // of lines_picked: fewer units found (external pickers)
   int64_t visits_open_at_end = 0;  // robots still dwelling when the shift ended
   // Time-integral of orders in the system (released, not packed), order-ms.
   double order_wip_area = 0;

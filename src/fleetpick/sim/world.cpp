@@ -49,8 +49,6 @@ enum EventKind : uint32_t {
 
 constexpr EventId kNoEvent{UINT64_MAX};
 
-enum class StationKindIdx : uint8_t { kInduction = 0, kPacking = 1 };
-
 struct RobotRec {
   RobotState state = RobotState::kIdle;
   Millis since{0};
@@ -65,7 +63,7 @@ struct RobotRec {
   ctl::StopView stop;           // the stop it dwells at, as it arrived (its visit record)
   EventId timeout = kNoEvent;   // the controller's dwell-check timer
   EventId fallback = kNoEvent;  // the controller's visibility-fallback timer
-  StationKindIdx station = StationKindIdx::kInduction;  // while at a station
+  uint32_t station = 0;         // while at a station: its index in stations_
 };
 
 struct ServingLine {
@@ -108,6 +106,8 @@ struct LineRec {
 };
 
 struct StationRec {
+  bool induction = true;
+  uint32_t site = 0;
   int lanes = 1;
   int busy = 0;
   std::vector<uint32_t> queue;  // robots, FIFO
@@ -228,8 +228,11 @@ class World::Impl final : public ctl::WorldView {
   // Robots and stations
   void set_robot_state(uint32_t r, RobotState st);
   void set_picker_state(uint32_t p, PickerState st);
-  void station_enqueue(StationKindIdx k, uint32_t r);
-  void station_start_next(StationKindIdx k);
+  // The station of a kind at `site` (a site of another kind or none: the
+  // kind's first station).
+  uint32_t station_at(uint32_t site, bool induction) const;
+  void station_enqueue(uint32_t k, uint32_t r);
+  void station_start_next(uint32_t k);
   void on_station_done(uint32_t r);
   void drive(uint32_t r, uint32_t to, ctl::Destination leg);
   void on_robot_arrive(uint32_t r);
@@ -280,7 +283,9 @@ class World::Impl final : public ctl::WorldView {
 
   std::vector<RobotRec> robots_;
   std::vector<PickerRec> pickers_;
-  std::vector<StationRec> stations_;  // induction, packing
+  // Every induction station, then every packing station, in layout order.
+  std::vector<StationRec> stations_;
+  size_t inductions_ = 1;  // how many of stations_ are induction stations
   int64_t orders_in_system_ = 0;
   Millis wip_since_{0};
   // pickers.patrol: each beat's route, the look points in walking order.
@@ -415,11 +420,11 @@ void World::Impl::apply(const ctl::QueueForInduction& c) {
   if (external_robots()) {
     // The fleet queues it; its lane is its own business.
     set_robot_state(c.robot.value, RobotState::kStation);
-    robots_[c.robot.value].station = StationKindIdx::kInduction;
+    robots_[c.robot.value].station = station_at(robots_[c.robot.value].site, true);
     to_fleet(c);
     return;
   }
-  station_enqueue(StationKindIdx::kInduction, c.robot.value);
+  station_enqueue(station_at(robots_[c.robot.value].site, true), c.robot.value);
 }
 
 void World::Impl::apply(const ctl::Park& c) {
@@ -453,7 +458,7 @@ void World::Impl::apply(const ctl::LoadOrderSet& c) {
     to_fleet(c);
     return;
   }
-  StationRec& st = stations_[static_cast<size_t>(StationKindIdx::kInduction)];
+  StationRec& st = stations_[robot.station];
   ++st.busy;
   q_.schedule(q_.now() + sample_duration(s_.induction.time_s, st.rng), kPrioStationDone,
               kStationDone, r);
@@ -715,22 +720,31 @@ void World::Impl::set_picker_state(uint32_t p, PickerState st) {
   picker.since = q_.now();
 }
 
-void World::Impl::station_enqueue(StationKindIdx k, uint32_t r) {
+uint32_t World::Impl::station_at(uint32_t site, bool induction) const {
+  const size_t first = induction ? 0 : inductions_;
+  const size_t last = induction ? inductions_ : stations_.size();
+  for (size_t k = first; k < last; ++k)
+    if (stations_[k].site == site) return static_cast<uint32_t>(k);
+  return static_cast<uint32_t>(first);
+}
+
+void World::Impl::station_enqueue(uint32_t k, uint32_t r) {
   set_robot_state(r, RobotState::kStation);
   robots_[r].station = k;
-  stations_[static_cast<size_t>(k)].queue.push_back(r);
+  stations_[k].queue.push_back(r);
   station_start_next(k);
 }
 
-void World::Impl::station_start_next(StationKindIdx k) {
-  StationRec& st = stations_[static_cast<size_t>(k)];
+void World::Impl::station_start_next(uint32_t k) {
+  StationRec& st = stations_[k];
   while (st.busy < st.lanes && st.head < st.queue.size()) {
     const uint32_t r = st.queue[st.head++];
     if (st.head > 1024 && st.head * 2 > st.queue.size()) {
       st.queue.erase(st.queue.begin(), st.queue.begin() + static_cast<std::ptrdiff_t>(st.head));
       st.head = 0;
     }
-    if (k == StationKindIdx::kInduction) {
+    out_.stations[k].wait_ms += (q_.now() - robots_[r].since).count();
+    if (st.induction) {
       // The controller loads an order set (taking the lane) or parks it.
       tell(ctl::RobotAtInduction{RobotId{r}});
     } else {
@@ -744,16 +758,17 @@ void World::Impl::station_start_next(StationKindIdx k) {
 
 void World::Impl::on_station_done(uint32_t r) {
   RobotRec& robot = robots_[r];
-  if (robot.station == StationKindIdx::kInduction) {
-    --stations_[0].busy;
-    station_start_next(StationKindIdx::kInduction);
+  const uint32_t k = robot.station;
+  --stations_[k].busy;
+  ++out_.stations[k].served;
+  if (stations_[k].induction) {
+    station_start_next(k);
     tell(ctl::InductionDone{RobotId{r}});
     return;
   }
   // Unloaded at packing: the orders are complete.
-  --stations_[1].busy;
   book_packed(r);
-  station_start_next(StationKindIdx::kPacking);
+  station_start_next(k);
   tell(ctl::RobotUnloaded{RobotId{r}});
 }
 
@@ -780,7 +795,7 @@ void World::Impl::on_robot_arrive(uint32_t r) {
       return;
     case ctl::Destination::kPacking:
       tell(arrived);
-      station_enqueue(StationKindIdx::kPacking, r);
+      station_enqueue(station_at(robot.site, false), r);
       return;
     case ctl::Destination::kStop:
       break;
@@ -1063,18 +1078,43 @@ Status World::Impl::init() {
   out_.robot_state_ms.assign(kRobotStates, 0);
   out_.picker_state_ms.assign(kPickerStates, 0);
 
-  stations_.resize(2);
-  stations_[0].lanes = s_.induction.lanes;
-  stations_[0].rng = Rng(seed_, StreamKind::kStation, 0);
-  stations_[1].lanes = s_.packing.lanes;
-  stations_[1].rng = Rng(seed_, StreamKind::kStation, 1);
+  // Station j of a kind draws from stream 2j (induction) or 2j + 1
+  // (packing): the first two are the streams of the one-station layout.
+  const auto& induction_sites = site_.induction_sites();
+  const auto& packing_sites = site_.packing_sites();
+  inductions_ = induction_sites.size();
+  for (size_t j = 0; j < induction_sites.size(); ++j) {
+    StationRec& st = stations_.emplace_back();
+    st.induction = true;
+    st.site = static_cast<uint32_t>(induction_sites[j]);
+    st.lanes = s_.induction.lanes;
+    st.rng = Rng(seed_, StreamKind::kStation, 2 * j);
+    out_.stations.push_back(
+        StationStats{site_.induction_names()[j], true, site_.fiducial(st.site).value});
+  }
+  for (size_t j = 0; j < packing_sites.size(); ++j) {
+    StationRec& st = stations_.emplace_back();
+    st.induction = false;
+    st.site = static_cast<uint32_t>(packing_sites[j]);
+    st.lanes = s_.packing.lanes;
+    st.rng = Rng(seed_, StreamKind::kStation, 2 * j + 1);
+    out_.stations.push_back(
+        StationStats{site_.packing_names()[j], false, site_.fiducial(st.site).value});
+  }
 
-  // Robots start parked at induction.
+  // Robots start parked at induction: simulated ones dealt round the
+  // induction stations, a real fleet's at the first (where live/ and
+  // master/ place them).
   robots_.resize(static_cast<size_t>(s_.robots.count));
+  const size_t homes = external_robots() ? 1 : induction_sites.size();
   for (uint32_t r = 0; r < robots_.size(); ++r) {
     robots_[r].rng = Rng(seed_, StreamKind::kRobot, r);
-    robots_[r].site = static_cast<uint32_t>(site_.induction_site());
-    tell(ctl::RobotIdle{RobotId{r}});
+    robots_[r].site = static_cast<uint32_t>(induction_sites[r % homes]);
+    if (homes > 1) {
+      tell(ctl::RobotIdle{RobotId{r}, SiteId{robots_[r].site}});
+    } else {
+      tell(ctl::RobotIdle{RobotId{r}});
+    }
   }
   pickers_.resize(static_cast<size_t>(s_.pickers.count));
   for (uint32_t p = 0; p < pickers_.size(); ++p)
@@ -1293,7 +1333,7 @@ void World::Impl::book_robot_report(const E& e) {
         return;
       case ctl::Destination::kPacking:
         set_robot_state(r, RobotState::kStation);
-        robot.station = StationKindIdx::kPacking;
+        robot.station = station_at(robot.site, false);
         log("unload_start", static_cast<int32_t>(r), -1, robot.site);
         return;
       case ctl::Destination::kStop:

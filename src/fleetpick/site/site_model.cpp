@@ -1,13 +1,13 @@
 #include "fleetpick/site/site_model.h"
 
-#include "fleetpick/routing/site_distances.h"
-
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <chrono>
 #include <limits>
 #include <utility>
+
+#include "fleetpick/routing/site_distances.h"
 
 namespace fleetpick {
 
@@ -45,6 +45,14 @@ Result<std::unique_ptr<SiteModel>> SiteModel::build(const LayoutSection& layout,
   if (packings.empty()) return Error{fmt::format("{}: the layout has no packing station", w.name)};
   site->induction_site_ = *w.fiducials.index_of(inductions.front()->fiducial);
   site->packing_site_ = *w.fiducials.index_of(packings.front()->fiducial);
+  for (const Station* st : inductions) {
+    site->induction_sites_.push_back(*w.fiducials.index_of(st->fiducial));
+    site->induction_names_.push_back(st->name);
+  }
+  for (const Station* st : packings) {
+    site->packing_sites_.push_back(*w.fiducials.index_of(st->fiducial));
+    site->packing_names_.push_back(st->name);
+  }
 
   const auto& skus = w.slotting.skus();
   site->sku_sites_.resize(skus.size());

@@ -17,6 +17,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -59,8 +60,16 @@ class SiteModel {
   const StopPlace& place(size_t site) const { return places_[site]; }
   // Metres between two sites. REQUIRES: both reachable (validated at build).
   double distance(size_t a, size_t b) const { return distances_->distance(a, b); }
+  // The layout's first station of each kind (the only one on a default
+  // layout).
   size_t induction_site() const { return induction_site_; }
   size_t packing_site() const { return packing_site_; }
+  // Every station of each kind, in layout order (front() is the site above);
+  // never empty. Station j of a kind is index j here.
+  const std::vector<size_t>& induction_sites() const { return induction_sites_; }
+  const std::vector<size_t>& packing_sites() const { return packing_sites_; }
+  const std::vector<std::string>& induction_names() const { return induction_names_; }
+  const std::vector<std::string>& packing_names() const { return packing_names_; }
   // Site of each SKU index of the slotting (first bin holding it).
   size_t site_of_sku(size_t sku_index) const { return sku_sites_[sku_index]; }
   std::optional<size_t> site_of_sku(std::string_view sku) const;
@@ -75,6 +84,8 @@ class SiteModel {
   std::vector<size_t> sku_sites_;
   size_t induction_site_ = 0;
   size_t packing_site_ = 0;
+  std::vector<size_t> induction_sites_, packing_sites_;
+  std::vector<std::string> induction_names_, packing_names_;
   double build_seconds_ = 0;
 };
 

@@ -1,0 +1,157 @@
+// Several induction and packing stations (docs/model.md "Stations"): the
+// station rule as a pure function (controller/station_choice.h) on hand-built
+// cases, and whole runs on two-station layouts: every station serves robots
+// and has its KPIs in the outputs, the invariants hold and the state times
+// add up on every shipped scenario, and a run is deterministic.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "fleetpick/controller/station_choice.h"
+#include "fleetpick/sim/metrics.h"
+#include "fleetpick/sim/output.h"
+#include "fleetpick/sim/simulator.h"
+#include "sim_test_util.h"
+
+namespace fleetpick::sim {
+namespace {
+
+using controller::choose_station;
+using controller::StationCandidate;
+using simtest::run_scenario;
+using simtest::small_scenario;
+
+TEST(StationChoice, NearestTakesTheShortestThenTheFirst) {
+  const std::vector<StationCandidate> c = {{30, 0}, {12, 5}, {12, 0}, {40, 0}};
+  EXPECT_EQ(choose_station(StationRule::kNearest, c), 1u);  // 12 m, first of the two
+  const std::vector<StationCandidate> one = {{7, 9}};
+  EXPECT_EQ(choose_station(StationRule::kNearest, one), 0u);
+}
+
+TEST(StationChoice, LeastQueuedTakesTheEmptiestThenTheNearest) {
+  const std::vector<StationCandidate> c = {{10, 2}, {50, 1}, {30, 1}, {5, 3}};
+  EXPECT_EQ(choose_station(StationRule::kLeastQueued, c), 2u);  // 1 queued, 30 m < 50 m
+  const std::vector<StationCandidate> tie = {{20, 1}, {20, 1}};
+  EXPECT_EQ(choose_station(StationRule::kLeastQueued, tie), 0u);
+}
+
+TEST(StationChoice, TheRulesDifferOnALoadedStation) {
+  // The near station has a queue, the far one none.
+  const std::vector<StationCandidate> c = {{8, 4}, {35, 0}};
+  EXPECT_EQ(choose_station(StationRule::kNearest, c), 0u);
+  EXPECT_EQ(choose_station(StationRule::kLeastQueued, c), 1u);
+}
+
+Scenario two_station_scenario(StationRule rule) {
+  Scenario s = small_scenario();
+  s.shift = Millis{3'600'000};
+  s.layout.generate.induction_stations = 2;
+  s.layout.generate.packing_stations = 2;
+  s.layout.generate.station_spacing_m = 5.0;
+  s.stations.rule = rule;
+  return s;
+}
+
+void expect_state_times_add_up(const SimResult& r) {
+  ASSERT_TRUE(check_invariants(r).ok()) << check_invariants(r).error().message;
+  const int64_t horizon = r.horizon.count();
+  EXPECT_EQ(std::accumulate(r.robot_state_ms.begin(), r.robot_state_ms.end(), int64_t{0}),
+            r.robots * horizon);
+  EXPECT_EQ(std::accumulate(r.picker_state_ms.begin(), r.picker_state_ms.end(), int64_t{0}),
+            r.pickers * horizon);
+}
+
+TEST(Stations, ATwoStationLayoutUsesEveryStationUnderEitherRule) {
+  for (StationRule rule : {StationRule::kNearest, StationRule::kLeastQueued}) {
+    SCOPED_TRACE(rule == StationRule::kNearest ? "nearest" : "least_queued");
+    const Scenario s = two_station_scenario(rule);
+    const auto run = run_scenario(s);
+    ASSERT_TRUE(run.site);
+    ASSERT_EQ(run.site->induction_sites().size(), 2u);
+    ASSERT_EQ(run.site->packing_sites().size(), 2u);
+    const SimResult& r = run.result;
+    expect_state_times_add_up(r);
+    ASSERT_EQ(r.stations.size(), 4u);
+    int64_t packed_robots = 0;
+    for (const StationStats& st : r.stations) {
+      SCOPED_TRACE(st.name);
+      EXPECT_GT(st.served, 0);
+      if (!st.induction) packed_robots += st.served;
+    }
+    EXPECT_GT(r.lines_picked, 0);
+    // Every order packed was unloaded at one of the two packing stations.
+    EXPECT_GT(packed_robots, 0);
+    // The per-station KPIs are in summary.json, one entry per station.
+    const auto j = summary_json(s, r, compute_kpis(r));
+    ASSERT_TRUE(j.contains("stations"));
+    ASSERT_EQ(j["stations"].size(), 4u);
+    EXPECT_EQ(j["stations"][0]["kind"], "induction");
+    EXPECT_EQ(j["stations"][3]["kind"], "packing");
+    EXPECT_EQ(j["stations"][2]["robots_served"], r.stations[2].served);
+  }
+}
+
+TEST(Stations, TheRuleChangesHowTheWorkIsSpread) {
+  const auto nearest = run_scenario(two_station_scenario(StationRule::kNearest));
+  const auto least = run_scenario(two_station_scenario(StationRule::kLeastQueued));
+  ASSERT_TRUE(nearest.site && least.site);
+  std::vector<int64_t> a, b;
+  for (const auto& st : nearest.result.stations) a.push_back(st.served);
+  for (const auto& st : least.result.stations) b.push_back(st.served);
+  EXPECT_NE(a, b);
+}
+
+TEST(Stations, OneStationOfEachKindWritesNoStationSection) {
+  const Scenario s = small_scenario();
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  ASSERT_EQ(run.result.stations.size(), 2u);
+  EXPECT_FALSE(summary_json(s, run.result, compute_kpis(run.result)).contains("stations"));
+}
+
+TEST(Stations, ARunIsDeterministic) {
+  const Scenario s = two_station_scenario(StationRule::kLeastQueued);
+  const auto a = run_scenario(s);
+  const auto b = run_scenario(s);
+  ASSERT_TRUE(a.site && b.site);
+  const auto fa = run_files(s, *a.site, a.result);
+  const auto fb = run_files(s, *b.site, b.result);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (size_t i = 0; i < fa.size(); ++i) {
+    SCOPED_TRACE(fa[i].name);
+    EXPECT_EQ(fa[i].content, fb[i].content);
+  }
+}
+
+// Every shipped scenario with a generated layout, given two stations of each
+// kind under each rule, for an hour: the invariants hold and the state times
+// add up.
+TEST(Stations, InvariantsHoldOnEveryShippedScenarioWithTwoStations) {
+  const std::filesystem::path dir = std::filesystem::path(FLEETPICK_SOURCE_DIR) / "scenarios";
+  int checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(entry.path().string());
+    auto s = load_scenario_file(entry.path().string());
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    if (s->layout.source != LayoutSource::kGenerate) continue;
+    s->shift = std::min(s->shift, Millis{3'600'000});
+    s->layout.generate.induction_stations = 2;
+    s->layout.generate.packing_stations = 2;
+    for (StationRule rule : {StationRule::kNearest, StationRule::kLeastQueued}) {
+      s->stations.rule = rule;
+      const auto run = run_scenario(*s);
+      ASSERT_TRUE(run.site);
+      expect_state_times_add_up(run.result);
+      EXPECT_GT(run.result.lines_picked, 0);
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 4);
+}
+
+}  // namespace
+}  // namespace fleetpick::sim
