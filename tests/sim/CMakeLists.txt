@@ -34,3 +34,7 @@ fleetpick_test(NAME dispatch_test SOURCES dispatch_test.cpp DEPS fleetpick::sim)
 # Several induction and packing stations: the station rule, both stations
 # used, per-station KPIs, invariants on every shipped scenario.
 fleetpick_test(NAME stations_test SOURCES stations_test.cpp DEPS fleetpick::sim)
+
+# Charging: hand-computed charge times, a charger queue, an 8 h shift with
+# the availability lost, determinism, invariants on every shipped scenario.
+fleetpick_test(NAME charging_test SOURCES charging_test.cpp DEPS fleetpick::sim)

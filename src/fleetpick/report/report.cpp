@@ -151,9 +151,11 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   json series;
   series["interval_s"] = to_seconds(ts.interval);
   json t = json::array(), units = json::array(), lines = json::array(), orders = json::array(), putil = json::array();
-  const char* names[sim::kRobotStates] = {"driving", "dwelling", "served", "station", "idle"};
+  const char* names[sim::kRobotStates] = {"driving", "dwelling", "served", "station", "idle", "charging"};
+  // "charging" only with charging.enabled: reports without it stay as they were.
+  const int robot_states = r.charging ? sim::kRobotStates : sim::kRobotStates - 1;
   json states = json::object();
-  for (const char* n : names) states[n] = json::array();
+  for (int s = 0; s < robot_states; ++s) states[names[s]] = json::array();
   for (size_t b = 0; b < ts.bins(); ++b) {
     const int64_t start = static_cast<int64_t>(b) * ts.interval.count();
     const double span = static_cast<double>(std::min(ts.interval.count(), r.horizon.count() - start));
@@ -161,7 +163,7 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
     units.push_back(ts.units[b]);
     lines.push_back(ts.lines[b]);
     orders.push_back(ts.orders[b]);
-    for (int s = 0; s < sim::kRobotStates; ++s)
+    for (int s = 0; s < robot_states; ++s)
       states[names[s]].push_back(r.robots ? static_cast<double>(ts.robot_state_ms[static_cast<size_t>(s)][b]) / (r.robots * span) : 0.0);
     const double idle = static_cast<double>(ts.picker_state_ms[static_cast<size_t>(sim::PickerState::kIdle)][b]);
     putil.push_back(r.pickers ? 1.0 - idle / (r.pickers * span) : 0.0);
@@ -175,7 +177,7 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   j["time_series"] = series;
 
   const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
-  for (int s = 0; s < sim::kRobotStates; ++s)
+  for (int s = 0; s < robot_states; ++s)
     j["robot_time"][names[s]] = robot_time > 0 ? static_cast<double>(r.robot_state_ms[static_cast<size_t>(s)]) / robot_time : 0.0;
   const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
   const char* pnames[sim::kPickerStates] = {"walking", "picking", "idle"};

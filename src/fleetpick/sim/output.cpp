@@ -7,7 +7,8 @@
 
 namespace fleetpick::sim {
 namespace {
-const char* kRobotStateNames[kRobotStates] = {"driving", "dwelling", "served", "station", "idle"};
+const char* kRobotStateNames[kRobotStates] = {"driving", "dwelling", "served",
+                                              "station", "idle",     "charging"};
 const char* kPickerStateNames[kPickerStates] = {"walking", "picking", "idle"};
 
 bool several_stations(const SimResult& r) {
@@ -15,6 +16,10 @@ bool several_stations(const SimResult& r) {
   for (const StationStats& s : r.stations) inductions += s.induction ? 1 : 0;
   return inductions > 1 || r.stations.size() - static_cast<size_t>(inductions) > 1;
 }
+
+// The robot states the outputs list: "charging" only with charging.enabled,
+// so the outputs of a run without it stay as they were.
+int robot_states(const SimResult& r) { return r.charging ? kRobotStates : kRobotStates - 1; }
 
 double share(int64_t part, double whole) {
   return whole > 0 ? static_cast<double>(part) / whole : 0.0;
@@ -42,7 +47,7 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
   const double picker_time =
       static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
-  for (int s = 0; s < kRobotStates; ++s)
+  for (int s = 0; s < robot_states(r); ++s)
     j["robot_time"][kRobotStateNames[s]] =
         share(r.robot_state_ms[static_cast<size_t>(s)], robot_time);
   for (int s = 0; s < kPickerStates; ++s)
@@ -71,6 +76,21 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
                     {"queue_wait_mean_s", s.served > 0 ? static_cast<double>(s.wait_ms) / 1000.0 /
                                                              static_cast<double>(s.served)
                                                        : 0.0}});
+  }
+  if (r.charging) {
+    const double charging_ms =
+        static_cast<double>(r.robot_state_ms[static_cast<size_t>(RobotState::kCharging)]);
+    j["charging"] = {
+        {"chargers", r.charging->chargers},
+        {"charges", r.charging->charges},
+        {"charge_time_share", robot_time > 0 ? charging_ms / robot_time : 0.0},
+        {"robots_unavailable_mean",
+         r.horizon.count() > 0 ? charging_ms / static_cast<double>(r.horizon.count()) : 0.0},
+        {"queue_wait_mean_s", r.charging->charges > 0
+                                  ? static_cast<double>(r.charging->queue_ms) / 1000.0 /
+                                        static_cast<double>(r.charging->charges)
+                                  : 0.0},
+        {"lowest_level_pct", r.charging->lowest_level}};
   }
   auto& hourly = j["per_hour"];
   hourly = nlohmann::ordered_json::array();
@@ -120,7 +140,7 @@ std::string orders_csv(const SimResult& r) {
 
 std::string timeseries_csv(const SimResult& r) {
   std::string out = "t_s,units,lines,orders,visits,skips";
-  for (const char* n : kRobotStateNames) out += fmt::format(",robot_{}", n);
+  for (int s = 0; s < robot_states(r); ++s) out += fmt::format(",robot_{}", kRobotStateNames[s]);
   for (const char* n : kPickerStateNames) out += fmt::format(",picker_{}", n);
   out += "\n";
   const TimeSeries& ts = r.series;
@@ -129,7 +149,7 @@ std::string timeseries_csv(const SimResult& r) {
     const int64_t width = std::min(ts.interval.count(), r.horizon.count() - start);
     out += fmt::format("{},{},{},{},{},{}", static_cast<double>(start) / 1000.0, ts.units[b],
                        ts.lines[b], ts.orders[b], ts.visits[b], ts.skips[b]);
-    for (int s = 0; s < kRobotStates; ++s)
+    for (int s = 0; s < robot_states(r); ++s)
       out += fmt::format(",{}", share(ts.robot_state_ms[static_cast<size_t>(s)][b],
                                       static_cast<double>(r.robots) * static_cast<double>(width)));
     for (int s = 0; s < kPickerStates; ++s)
@@ -206,7 +226,7 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
   row("Picker utilisation", fmt::format("{:.1f} %", 100 * k.get("picker_utilisation")));
   const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
   std::string states;
-  for (int s = 0; s < kRobotStates; ++s)
+  for (int s = 0; s < robot_states(r); ++s)
     states += fmt::format("{}{} {:.0f}%", s ? ", " : "", kRobotStateNames[s],
                           100 * share(r.robot_state_ms[static_cast<size_t>(s)], robot_time));
   out += fmt::format("  {:<30} {}\n", "Robot time", states);
@@ -218,6 +238,17 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
                            100 * share(r.picker_state_ms[static_cast<size_t>(s)], picker_time));
   out += fmt::format("  {:<30} {}, {:.1f} km walked\n", "Picker time", pstates,
                      r.picker_distance_m / 1000);
+  if (r.charging) {
+    const double charging_ms =
+        static_cast<double>(r.robot_state_ms[static_cast<size_t>(RobotState::kCharging)]);
+    out += fmt::format(
+        "  {:<30} {} charges at {} chargers, {:.1f} % of robot time, {:.2f} robots unavailable, "
+        "lowest level {:.1f} %\n",
+        "Charging", r.charging->charges, r.charging->chargers,
+        100 * share(r.robot_state_ms[static_cast<size_t>(RobotState::kCharging)], robot_time),
+        r.horizon.count() > 0 ? charging_ms / static_cast<double>(r.horizon.count()) : 0.0,
+        r.charging->lowest_level);
+  }
   if (several_stations(r))
     for (const StationStats& s : r.stations)
       out += fmt::format(

@@ -61,6 +61,19 @@ struct StationsSection {
   StationRule rule = StationRule::kNearest;
 };
 
+// Robot batteries and chargers (docs/model.md "Charging"). Levels are % of
+// a full charge. Off by default: the outputs are then as without it.
+struct ChargingSection {
+  bool enabled = false;
+  double drain_per_km = 0.5;    // % per km driven
+  double drain_per_hour = 8.0;  // % per hour on shift, any state but charging
+  double threshold = 30.0;      // below it, a robot charges before its next induction
+  double rate_per_hour = 60.0;  // % gained per hour on a charger
+  double leave_at = 90.0;       // it leaves the charger at this level
+  double initial = 100.0;       // robot 0's level at the shift's start
+  double initial_spread = 0.0;  // robot r starts at initial - spread * r / (robots - 1)
+};
+
 struct RobotSection {
   int count = 60;
   double speed_mps = 1.0;
@@ -117,6 +130,7 @@ struct Scenario {
   StationSection packing{4, Fixed{15}};
   StationsSection stations;
   RobotSection robots;
+  ChargingSection charging;
   PickerSection pickers;
   DwellPolicyDef policy;
   OutputSection output;

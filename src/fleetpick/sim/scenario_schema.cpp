@@ -984,6 +984,24 @@ std::vector<KeyDef> build_schema() {
   add(number_key("robots.speed", FP_FIELD(robots.speed_mps), Dim::kSpeed, 0.05, 5, "m/s",
                  "travel speed"));
 
+  add(bool_key("charging.enabled", FP_FIELD(charging.enabled),
+               "robots drain their batteries and charge at the layout's charging stations "
+               "(docs/model.md \"Charging\"); needs a layout with chargers"));
+  add(number_key("charging.drain_per_km", FP_FIELD(charging.drain_per_km), Dim::kNone, 0, 100,
+                 "%/km", "battery drained per km driven (booked when the drive starts)"));
+  add(number_key("charging.drain_per_hour", FP_FIELD(charging.drain_per_hour), Dim::kNone, 0, 100,
+                 "%/h", "battery drained per hour on shift, in any state but on a charger"));
+  add(number_key("charging.threshold", FP_FIELD(charging.threshold), Dim::kNone, 0, 100, "%",
+                 "a robot sent back to induction below it charges first"));
+  add(number_key("charging.rate_per_hour", FP_FIELD(charging.rate_per_hour), Dim::kNone, 0.1,
+                 10'000, "%/h", "battery gained per hour on a charger"));
+  add(number_key("charging.leave_at", FP_FIELD(charging.leave_at), Dim::kNone, 1, 100, "%",
+                 "a robot leaves the charger at this level"));
+  add(number_key("charging.initial", FP_FIELD(charging.initial), Dim::kNone, 0, 100, "%",
+                 "robot 0's level at the start of the shift"));
+  add(number_key("charging.initial_spread", FP_FIELD(charging.initial_spread), Dim::kNone, 0, 100,
+                 "%", "robot r of R starts at initial - spread * r / (R - 1) (floored at 0)"));
+
   add(integer_key("pickers.count", FP_FIELD(pickers.count), 0, 100'000, "", "pickers on shift"));
   add(number_key("pickers.speed", FP_FIELD(pickers.speed_mps), Dim::kSpeed, 0.05, 5, "m/s",
                  "walking speed"));
@@ -1146,6 +1164,7 @@ std::string scenario_reference_markdown() {
       {"packing.", "`packing`"},
       {"stations.", "`stations` (several induction / packing stations)"},
       {"robots.", "`robots`"},
+      {"charging.", "`charging` (robot batteries, docs/model.md \"Charging\")"},
       {"pickers.", "`pickers`"},
       {"policy.", "`policy` (the dwell rule, docs/dwell-policy.md)"},
       {"output.", "`output`"}};

@@ -37,9 +37,11 @@ namespace fleetpick::sim {
 // are shared with the live server; the simulator is the world around them.
 using fleetpick::SiteModel;
 
-enum class RobotState : uint8_t { kDriving, kDwelling, kServed, kStation, kIdle };
+// kCharging: at a charger, charging or queued for it (charging.enabled only;
+// the outputs list it only then).
+enum class RobotState : uint8_t { kDriving, kDwelling, kServed, kStation, kIdle, kCharging };
 enum class PickerState : uint8_t { kWalking, kPicking, kIdle };
-constexpr int kRobotStates = 5;
+constexpr int kRobotStates = 6;
 constexpr int kPickerStates = 3;
 
 struct VisitRecord {
@@ -111,6 +113,17 @@ struct StationStats {
   int64_t wait_ms = 0;
 };
 
+// The chargers' books with charging.enabled (the whole run, warm-up
+// included): charges started, robot time queued for a charger (part of the
+// charging state), and the lowest battery level any robot reached (%; a
+// drive's energy is booked when it starts).
+struct ChargingStats {
+  int chargers = 0;
+  int64_t charges = 0;
+  int64_t queue_ms = 0;
+  double lowest_level = 100.0;
+};
+
 struct SimResult {
   Millis horizon{0};
   // The KPIs' window is [warm_up, horizon); the counters at warm_up (all 0
@@ -125,7 +138,8 @@ struct SimResult {
   std::vector<int64_t> picker_state_ms;  // totals by PickerState
   double picker_distance_m = 0;
   double robot_distance_m = 0;
-  std::vector<StationStats> stations;  // every induction, then every packing station
+  std::vector<StationStats> stations;     // every induction, then every packing station
+  std::optional<ChargingStats> charging;  // only with charging.enabled
   int64_t lines_total = 0, lines_picked = 0, units_total = 0, units_picked = 0;
   int64_t lines_short = 0;         // of lines_picked: fewer units found (external pickers)
   int64_t visits_open_at_end = 0;  // robots still dwelling when the shift ended

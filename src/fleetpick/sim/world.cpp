@@ -34,6 +34,7 @@ enum Priority : uint8_t {
   kPrioFallback = 5,
   kPrioOrderRelease = 6,
   kPrioPatrol = 7,  // a patrolling picker reaches a look point
+  kPrioChargeDone = 8,
 };
 
 enum EventKind : uint32_t {
@@ -45,6 +46,7 @@ enum EventKind : uint32_t {
   kPickerArrive,
   kServiceDone,
   kPatrolStep,
+  kChargeDone,
 };
 
 constexpr EventId kNoEvent{UINT64_MAX};
@@ -64,6 +66,25 @@ struct RobotRec {
   EventId timeout = kNoEvent;   // the controller's dwell-check timer
   EventId fallback = kNoEvent;  // the controller's visibility-fallback timer
   uint32_t station = 0;         // while at a station: its index in stations_
+  // charging.enabled: the level (%) as of battery_since; the hourly drain
+  // since then is booked at the next touch_battery. Off a charger only.
+  double battery = 100.0;
+  Millis battery_since{0};
+  // The controller sent it to induction below the threshold: it drives to
+  // a charger first (kToCharger), queues and charges (kAtCharger), then
+  // drives on to `charge_then`, the induction site it was sent to.
+  enum class Charge : uint8_t { kNone, kToCharger, kAtCharger } charge = Charge::kNone;
+  uint32_t charge_then = 0;
+  uint32_t charger = 0;  // its index in chargers_
+};
+
+// One charging station: one robot charges at a time, the rest queue (FIFO).
+struct ChargerRec {
+  uint32_t site = 0;
+  int32_t occupant = -1;
+  std::vector<uint32_t> queue;
+  size_t head = 0;
+  size_t waiting() const { return queue.size() - head; }
 };
 
 struct ServingLine {
@@ -236,6 +257,16 @@ class World::Impl final : public ctl::WorldView {
   void on_station_done(uint32_t r);
   void drive(uint32_t r, uint32_t to, ctl::Destination leg);
   void on_robot_arrive(uint32_t r);
+  // Charging (charging.enabled, simulated robots)
+  bool charging() const { return s_.charging.enabled && !external_robots(); }
+  // Books the hourly drain since the last touch (none on a charger).
+  void touch_battery(uint32_t r);
+  void note_level(double level);
+  // The charger a robot at `site` goes to: the nearest free one, else the
+  // least queued (ties: the nearer, then the first).
+  uint32_t choose_charger(uint32_t site) const;
+  void charger_start_next(uint32_t k);
+  void on_charge_done(uint32_t r);
   // Pickers
   void arrived(uint32_t p);
   void on_picker_arrive(uint32_t p);
@@ -291,6 +322,7 @@ class World::Impl final : public ctl::WorldView {
   // pickers.patrol: each beat's route, the look points in walking order.
   std::vector<std::vector<uint32_t>> beats_;
   bool warm_up_taken_ = false;
+  std::vector<ChargerRec> chargers_;  // charging.enabled: the layout's charging stations
 };
 
 // -------------------------------------------------------------- the view ----
@@ -397,7 +429,23 @@ Status World::Impl::deliver(const E& event, Booked&& booked) {
 }
 
 void World::Impl::apply(const ctl::DriveTo& c) {
-  drive(c.robot.value, c.site.value, c.destination);
+  const uint32_t r = c.robot.value;
+  if (charging() && c.destination == ctl::Destination::kInduction) {
+    // Between order sets: below the threshold it charges on the way (the
+    // controller sees a longer drive to induction).
+    touch_battery(r);
+    RobotRec& robot = robots_[r];
+    if (robot.battery < s_.charging.threshold) {
+      robot.charge = RobotRec::Charge::kToCharger;
+      robot.charge_then = c.site.value;
+      robot.charger = choose_charger(robot.site);
+      chargers_[robot.charger].queue.push_back(r);  // bound for it: counts as queued
+      drive(r, chargers_[robot.charger].site, c.destination);
+      log("to_charger", static_cast<int32_t>(r), -1, chargers_[robot.charger].site);
+      return;
+    }
+  }
+  drive(r, c.site.value, c.destination);
   to_fleet(c);
 }
 
@@ -781,6 +829,11 @@ void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
   robot.drive_start = q_.now();
   robot.drive_end = q_.now() + travel_time(metres, s_.robots.speed_mps);
   out_.robot_distance_m += metres;
+  if (charging()) {
+    touch_battery(r);
+    robot.battery -= metres / 1000.0 * s_.charging.drain_per_km;
+    note_level(robot.battery);
+  }
   // External: the fleet reports the arrival; drive_end is only the estimate.
   if (!external_robots()) q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
 }
@@ -788,6 +841,14 @@ void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
 void World::Impl::on_robot_arrive(uint32_t r) {
   RobotRec& robot = robots_[r];
   robot.site = robot.drive_to;
+  if (robot.charge == RobotRec::Charge::kToCharger) {
+    // At its charger: the controller still sees the drive to induction.
+    robot.charge = RobotRec::Charge::kAtCharger;
+    set_robot_state(r, RobotState::kCharging);
+    log("charger_arrive", static_cast<int32_t>(r), -1, robot.site);
+    charger_start_next(robot.charger);
+    return;
+  }
   const ctl::RobotArrived arrived{RobotId{r}, SiteId{robot.site}};
   switch (robot.leg) {
     case ctl::Destination::kInduction:  // parked, or queued for induction
@@ -805,6 +866,82 @@ void World::Impl::on_robot_arrive(uint32_t r) {
   log("arrive_stop", static_cast<int32_t>(r), -1, robot.site);
   robot.stop = *ctl_.current_stop(RobotId{r});
   tell(arrived);
+}
+
+void World::Impl::touch_battery(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  const bool on_charger = robot.charge == RobotRec::Charge::kAtCharger &&
+                          chargers_[robot.charger].occupant == static_cast<int32_t>(r);
+  if (!on_charger) {
+    robot.battery -= s_.charging.drain_per_hour *
+                     static_cast<double>((q_.now() - robot.battery_since).count()) / 3'600'000.0;
+    note_level(robot.battery);
+  }
+  robot.battery_since = q_.now();
+}
+
+void World::Impl::note_level(double level) {
+  if (q_.now() < horizon_)
+    out_.charging->lowest_level = std::min(out_.charging->lowest_level, level);
+}
+
+uint32_t World::Impl::choose_charger(uint32_t site) const {
+  uint32_t best = 0;
+  for (uint32_t k = 1; k < chargers_.size(); ++k) {
+    const ChargerRec &a = chargers_[k], &b = chargers_[best];
+    const size_t load_a = a.waiting() + (a.occupant >= 0 ? 1 : 0);
+    const size_t load_b = b.waiting() + (b.occupant >= 0 ? 1 : 0);
+    // Free first; among busy ones the least queued; then the nearer.
+    const auto key_a = std::pair(load_a, site_.distance(site, a.site));
+    const auto key_b = std::pair(load_b, site_.distance(site, b.site));
+    const bool free_a = load_a == 0, free_b = load_b == 0;
+    if (free_a != free_b ? free_a : key_a < key_b) best = k;
+  }
+  return best;
+}
+
+void World::Impl::charger_start_next(uint32_t k) {
+  ChargerRec& ch = chargers_[k];
+  if (ch.occupant >= 0) return;
+  // The queue holds robots bound for the charger too; the first one there
+  // in queue order charges (a robot still driving keeps its place).
+  for (size_t i = ch.head; i < ch.queue.size(); ++i) {
+    const uint32_t r = ch.queue[i];
+    RobotRec& robot = robots_[r];
+    if (robot.charge != RobotRec::Charge::kAtCharger) continue;
+    // To the front, the others keeping their order.
+    std::rotate(ch.queue.begin() + static_cast<std::ptrdiff_t>(ch.head),
+                ch.queue.begin() + static_cast<std::ptrdiff_t>(i),
+                ch.queue.begin() + static_cast<std::ptrdiff_t>(i) + 1);
+    ++ch.head;
+    touch_battery(r);  // the drain while it queued
+    out_.charging->queue_ms += (q_.now() - robot.since).count();
+    ch.occupant = static_cast<int32_t>(r);
+    ++out_.charging->charges;
+    const double need = std::max(0.0, s_.charging.leave_at - robot.battery);
+    const Millis duration{
+        static_cast<int64_t>(std::ceil(need / s_.charging.rate_per_hour * 3'600'000.0 - 1e-9))};
+    q_.schedule(q_.now() + duration, kPrioChargeDone, kChargeDone, r);
+    log("charge_start", static_cast<int32_t>(r), -1, ch.site);
+    return;
+  }
+}
+
+void World::Impl::on_charge_done(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  ChargerRec& ch = chargers_[robot.charger];
+  robot.battery = std::max(robot.battery, s_.charging.leave_at);
+  robot.battery_since = q_.now();
+  ch.occupant = -1;
+  robot.charge = RobotRec::Charge::kNone;
+  log("charge_done", static_cast<int32_t>(r), -1, ch.site);
+  if (ch.head > 1024 && ch.head * 2 > ch.queue.size()) {
+    ch.queue.erase(ch.queue.begin(), ch.queue.begin() + static_cast<std::ptrdiff_t>(ch.head));
+    ch.head = 0;
+  }
+  charger_start_next(robot.charger);
+  // On to the induction site the controller sent it to.
+  drive(r, robot.charge_then, ctl::Destination::kInduction);
 }
 
 VisitRecord World::Impl::close_dwell(uint32_t r, bool served) const {
@@ -1105,7 +1242,28 @@ Status World::Impl::init() {
   // Robots start parked at induction: simulated ones dealt round the
   // induction stations, a real fleet's at the first (where live/ and
   // master/ place them).
+  if (charging()) {
+    if (s_.charging.leave_at <= s_.charging.threshold)
+      return Error{"scenario: charging.leave_at: expected more than charging.threshold"};
+    const Warehouse& w = site_.warehouse();
+    for (const Station* st : w.stations_of(StationKind::kCharging))
+      if (const auto site = w.fiducials.index_of(st->fiducial))
+        chargers_.push_back(ChargerRec{static_cast<uint32_t>(*site), -1, {}, 0});
+    if (chargers_.empty())
+      return Error{"scenario: charging.enabled: the layout has no charging stations"};
+    out_.charging = ChargingStats{};
+    out_.charging->chargers = static_cast<int>(chargers_.size());
+  }
   robots_.resize(static_cast<size_t>(s_.robots.count));
+  if (charging()) {
+    const double spread =
+        s_.robots.count > 1 ? s_.charging.initial_spread / static_cast<double>(s_.robots.count - 1)
+                            : 0.0;
+    for (uint32_t r = 0; r < robots_.size(); ++r) {
+      robots_[r].battery = std::max(0.0, s_.charging.initial - spread * r);
+      out_.charging->lowest_level = std::min(out_.charging->lowest_level, robots_[r].battery);
+    }
+  }
   const size_t homes = external_robots() ? 1 : induction_sites.size();
   for (uint32_t r = 0; r < robots_.size(); ++r) {
     robots_[r].rng = Rng(seed_, StreamKind::kRobot, r);
@@ -1205,6 +1363,9 @@ void World::Impl::handle(const Event& event) {
       break;
     case kPatrolStep:
       on_patrol_step(event.target);
+      break;
+    case kChargeDone:
+      on_charge_done(event.target);
       break;
   }
 }

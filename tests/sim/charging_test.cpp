@@ -1,0 +1,279 @@
+// Charging (docs/model.md "Charging"): robots below the threshold charge
+// between order sets at the layout's chargers and book the time as the
+// state "charging". Hand-computable charge times, an 8 h shift that shows
+// the availability lost, determinism, the invariants and state times on
+// every shipped scenario with charging on, and the outputs without it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "fleetpick/sim/metrics.h"
+#include "fleetpick/sim/output.h"
+#include "fleetpick/sim/simulator.h"
+#include "sim_test_util.h"
+
+namespace fleetpick::sim {
+namespace {
+
+using simtest::run_scenario;
+using simtest::small_scenario;
+
+constexpr auto kCharging = static_cast<size_t>(RobotState::kCharging);
+
+Scenario charging_scenario() {
+  Scenario s = small_scenario();
+  s.charging.enabled = true;
+  return s;
+}
+
+void expect_state_times_add_up(const SimResult& r) {
+  ASSERT_TRUE(check_invariants(r).ok()) << check_invariants(r).error().message;
+  const int64_t horizon = r.horizon.count();
+  EXPECT_EQ(std::accumulate(r.robot_state_ms.begin(), r.robot_state_ms.end(), int64_t{0}),
+            r.robots * horizon);
+  EXPECT_EQ(std::accumulate(r.picker_state_ms.begin(), r.picker_state_ms.end(), int64_t{0}),
+            r.pickers * horizon);
+  // The time series add up to the totals, the charging state too.
+  for (size_t st = 0; st < static_cast<size_t>(kRobotStates); ++st) {
+    const auto& bins = r.series.robot_state_ms[st];
+    EXPECT_EQ(std::accumulate(bins.begin(), bins.end(), int64_t{0}), r.robot_state_ms[st]);
+  }
+}
+
+struct LoggedCharge {
+  Millis start{0}, done{0};
+};
+
+std::vector<LoggedCharge> charges_of(const SimResult& r, int32_t robot) {
+  std::vector<LoggedCharge> out;
+  for (const EventLogEntry& e : r.event_log) {
+    if (e.robot != robot) continue;
+    if (e.event == "charge_start") out.push_back(LoggedCharge{e.at, Millis{-1}});
+    if (e.event == "charge_done") {
+      EXPECT_FALSE(out.empty());
+      if (!out.empty()) out.back().done = e.at;
+    }
+  }
+  return out;
+}
+
+// No drain: one robot at 20 % charges once, 60 % points at 60 %/h: exactly
+// one hour, then never again (it leaves at 80 %, above the threshold).
+TEST(Charging, OneRobotWithoutDrainChargesExactlyTheComputedTime) {
+  Scenario s = charging_scenario();
+  s.robots.count = 1;
+  s.shift = Millis{3 * 3'600'000};
+  s.output.event_log = true;
+  s.charging.drain_per_km = 0;
+  s.charging.drain_per_hour = 0;
+  s.charging.initial = 20;
+  s.charging.threshold = 30;
+  s.charging.leave_at = 80;
+  s.charging.rate_per_hour = 60;
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  ASSERT_TRUE(r.charging);
+  EXPECT_EQ(r.charging->charges, 1);
+  EXPECT_EQ(r.charging->queue_ms, 0);
+  EXPECT_DOUBLE_EQ(r.charging->lowest_level, 20.0);
+  EXPECT_EQ(r.robot_state_ms[kCharging], 3'600'000);
+  const auto logged = charges_of(r, 0);
+  ASSERT_EQ(logged.size(), 1u);
+  EXPECT_EQ((logged[0].done - logged[0].start).count(), 3'600'000);
+  // It went on working after the charge.
+  int64_t visits_after = 0;
+  for (const VisitRecord& v : r.visits) visits_after += v.arrival > logged[0].done ? 1 : 0;
+  EXPECT_GT(visits_after, 0);
+}
+
+// Drain per hour only: the level at the charge's start is initial - drain x
+// hours elapsed, and the charge lasts ceil((leave_at - level) / rate) ms.
+TEST(Charging, HourlyDrainGivesTheLevelAndTheChargeTime) {
+  Scenario s = charging_scenario();
+  s.robots.count = 1;
+  s.shift = Millis{3 * 3'600'000};
+  s.output.event_log = true;
+  s.charging.drain_per_km = 0;
+  s.charging.drain_per_hour = 10;
+  s.charging.initial = 33;
+  s.charging.threshold = 30;
+  s.charging.leave_at = 90;
+  s.charging.rate_per_hour = 45;
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  const auto logged = charges_of(r, 0);
+  ASSERT_GE(logged.size(), 1u);
+  const double hours = static_cast<double>(logged[0].start.count()) / 3'600'000.0;
+  const double level = 33.0 - 10.0 * hours;
+  EXPECT_LT(level, 30.0);
+  EXPECT_NEAR(r.charging->lowest_level, level, 1e-9);
+  const auto expected = static_cast<int64_t>(std::ceil((90.0 - level) / 45.0 * 3'600'000.0 - 1e-9));
+  ASSERT_GE(logged[0].done.count(), 0);
+  EXPECT_EQ((logged[0].done - logged[0].start).count(), expected);
+}
+
+// Two robots at one charger, both empty at once: the second queues for the
+// first's whole charge.
+TEST(Charging, OneChargerIsAQueue) {
+  Scenario s = charging_scenario();
+  s.robots.count = 2;
+  s.shift = Millis{4 * 3'600'000};
+  s.layout.generate.chargers = 1;
+  s.output.event_log = true;
+  s.charging.drain_per_km = 0;
+  s.charging.drain_per_hour = 0;
+  s.charging.initial = 10;
+  s.charging.threshold = 30;
+  s.charging.leave_at = 80;
+  s.charging.rate_per_hour = 70;  // exactly 1 h per charge
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  ASSERT_TRUE(r.charging);
+  EXPECT_EQ(r.charging->chargers, 1);
+  EXPECT_EQ(r.charging->charges, 2);
+  const auto a = charges_of(r, 0), b = charges_of(r, 1);
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  // One at a time, and whoever waited waited for the whole other charge.
+  const LoggedCharge& first = a[0].start < b[0].start ? a[0] : b[0];
+  const LoggedCharge& second = a[0].start < b[0].start ? b[0] : a[0];
+  EXPECT_GE(second.start, first.done);
+  EXPECT_GT(r.charging->queue_ms, 0);
+  EXPECT_EQ(r.robot_state_ms[kCharging], 2 * 3'600'000 + r.charging->queue_ms);
+}
+
+// An 8 h shift with low batteries: robots charge, and the fleet loses
+// availability (idle robot time) against the same shift without charging.
+TEST(Charging, AnEightHourShiftShowsRobotsChargingAndTheAvailabilityLost) {
+  Scenario off = small_scenario();
+  off.shift = Millis{8 * 3'600'000};
+  off.orders.saturation = true;
+  Scenario on = off;
+  on.charging.enabled = true;
+  on.charging.initial = 60;
+  on.charging.initial_spread = 30;
+  const auto a = run_scenario(off);
+  const auto b = run_scenario(on);
+  ASSERT_TRUE(a.site && b.site);
+  expect_state_times_add_up(b.result);
+  const SimResult& r = b.result;
+  ASSERT_TRUE(r.charging);
+  EXPECT_FALSE(a.result.charging);
+  EXPECT_GT(r.charging->charges, 0);
+  const auto j = summary_json(on, r, compute_kpis(r));
+  ASSERT_TRUE(j.contains("charging"));
+  EXPECT_GT(j["charging"]["charge_time_share"].get<double>(), 0.0);
+  EXPECT_GT(j["charging"]["robots_unavailable_mean"].get<double>(), 0.0);
+  EXPECT_EQ(j["charging"]["charges"], r.charging->charges);
+  EXPECT_GT(j["robot_time"]["charging"].get<double>(), 0.0);
+  // Nobody charges without it, and the robots working or waiting for work
+  // have less time with it.
+  EXPECT_EQ(a.result.robot_state_ms[kCharging], 0);
+  const auto idle = static_cast<size_t>(RobotState::kIdle);
+  EXPECT_LT(r.robot_state_ms[idle] + r.robot_state_ms[static_cast<size_t>(RobotState::kDriving)] +
+                r.robot_state_ms[static_cast<size_t>(RobotState::kDwelling)],
+            a.result.robot_state_ms[idle] +
+                a.result.robot_state_ms[static_cast<size_t>(RobotState::kDriving)] +
+                a.result.robot_state_ms[static_cast<size_t>(RobotState::kDwelling)]);
+  EXPECT_LE(r.lines_picked, a.result.lines_picked);
+  // The table and the time series name the state.
+  EXPECT_NE(summary_table(on, r, compute_kpis(r)).find("Charging"), std::string::npos);
+  EXPECT_NE(timeseries_csv(r).find("robot_charging"), std::string::npos);
+}
+
+TEST(Charging, OffWritesNoChargingOutputs) {
+  const Scenario s = small_scenario();
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  EXPECT_FALSE(run.result.charging);
+  EXPECT_EQ(run.result.robot_state_ms[kCharging], 0);
+  const auto j = summary_json(s, run.result, compute_kpis(run.result));
+  EXPECT_FALSE(j.contains("charging"));
+  EXPECT_FALSE(j["robot_time"].contains("charging"));
+  EXPECT_EQ(timeseries_csv(run.result).find("charging"), std::string::npos);
+}
+
+TEST(Charging, ARunIsDeterministic) {
+  Scenario s = charging_scenario();
+  s.charging.initial = 35;
+  s.charging.initial_spread = 10;
+  s.layout.generate.chargers = 2;
+  const auto a = run_scenario(s);
+  const auto b = run_scenario(s);
+  ASSERT_TRUE(a.site && b.site);
+  ASSERT_TRUE(a.result.charging);
+  EXPECT_GT(a.result.charging->charges, 0);
+  const auto fa = run_files(s, *a.site, a.result);
+  const auto fb = run_files(s, *b.site, b.result);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (size_t i = 0; i < fa.size(); ++i) {
+    SCOPED_TRACE(fa[i].name);
+    EXPECT_EQ(fa[i].content, fb[i].content);
+  }
+}
+
+TEST(Charging, KeysAreCheckedAndALayoutWithoutChargersIsAnError) {
+  const auto bad = apply_scenario_yaml(default_scenario(), "charging:\n  threshold: 150\n", "t");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("charging.threshold"), std::string::npos);
+  const auto ok =
+      apply_scenario_yaml(default_scenario(), "charging:\n  enabled: true\n  leave_at: 85\n", "t");
+  ASSERT_TRUE(ok.ok()) << ok.error().message;
+  EXPECT_TRUE(ok->charging.enabled);
+  EXPECT_DOUBLE_EQ(ok->charging.leave_at, 85.0);
+
+  Scenario s = charging_scenario();
+  s.layout.generate.chargers = 0;
+  auto site = SiteModel::build(s, 2);
+  ASSERT_TRUE(site.ok()) << site.error().message;
+  const auto r = simulate(s, **site);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("charging"), std::string::npos);
+  s.layout.generate.chargers = 2;
+  s.charging.leave_at = 20;  // not above the threshold
+  auto site2 = SiteModel::build(s, 2);
+  ASSERT_TRUE(site2.ok());
+  EXPECT_FALSE(simulate(s, **site2).ok());
+}
+
+// Every shipped scenario with a generated layout (and chargers), for an hour
+// from batteries just above the threshold: robots charge, the invariants
+// hold and the state times add up.
+TEST(Charging, InvariantsHoldOnEveryShippedScenarioWithCharging) {
+  const std::filesystem::path dir = std::filesystem::path(FLEETPICK_SOURCE_DIR) / "scenarios";
+  int checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(entry.path().string());
+    auto s = load_scenario_file(entry.path().string());
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    if (s->layout.source != LayoutSource::kGenerate || s->layout.generate.chargers == 0) continue;
+    s->shift = std::min(s->shift, Millis{3'600'000});
+    s->charging.enabled = true;
+    s->charging.initial = 32;
+    s->charging.initial_spread = 4;
+    s->charging.drain_per_hour = 12;
+    s->charging.rate_per_hour = 120;
+    const auto run = run_scenario(*s);
+    ASSERT_TRUE(run.site);
+    expect_state_times_add_up(run.result);
+    ASSERT_TRUE(run.result.charging);
+    EXPECT_GT(run.result.charging->charges, 0);
+    EXPECT_GT(run.result.lines_picked, 0);
+    ++checked;
+  }
+  EXPECT_GE(checked, 4);
+}
+
+}  // namespace
+}  // namespace fleetpick::sim
