@@ -152,6 +152,43 @@ TEST(Charging, OneChargerIsAQueue) {
   EXPECT_EQ(r.robot_state_ms[kCharging], 2 * 3'600'000 + r.charging->queue_ms);
 }
 
+// Below critical on arriving at its first stop: the robot leaves service
+// before it dwells (its orders go back to the queue), charges, comes back,
+// and every order is still picked once.
+TEST(Charging, BelowCriticalARobotLeavesServiceChargesAndComesBack) {
+  Scenario s = charging_scenario();
+  s.robots.count = 1;
+  s.shift = Millis{3 * 3'600'000};
+  s.output.event_log = true;
+  s.charging.drain_per_km = 0;
+  s.charging.drain_per_hour = 0;
+  s.charging.threshold = 30;
+  s.charging.critical = 15;
+  s.charging.initial = 14;
+  s.charging.leave_at = 80;
+  s.charging.rate_per_hour = 66;  // 14 -> 80 %: exactly 1 h
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  int out = 0, dwells_before_charge = 0;
+  const auto logged = charges_of(r, 0);
+  ASSERT_EQ(logged.size(), 1u);
+  for (const EventLogEntry& e : r.event_log) {
+    if (e.robot != 0) continue;
+    out += e.event == "out_of_service" ? 1 : 0;
+    if (e.event == "arrive_stop" && e.at < logged[0].start) ++dwells_before_charge;
+  }
+  EXPECT_EQ(out, 1);
+  EXPECT_EQ(dwells_before_charge, 0);
+  EXPECT_EQ((logged[0].done - logged[0].start).count(), 3'600'000);
+  // Robot 0 works again after the charge.
+  int64_t visits_after = 0;
+  for (const VisitRecord& v : r.visits) visits_after += v.arrival > logged[0].done ? 1 : 0;
+  EXPECT_GT(visits_after, 0);
+  EXPECT_GT(r.lines_picked, 0);
+}
+
 // An 8 h shift with low batteries: robots charge, and the fleet loses
 // availability (idle robot time) against the same shift without charging.
 TEST(Charging, AnEightHourShiftShowsRobotsChargingAndTheAvailabilityLost) {
@@ -264,6 +301,7 @@ TEST(Charging, InvariantsHoldOnEveryShippedScenarioWithCharging) {
     s->charging.initial_spread = 4;
     s->charging.drain_per_hour = 12;
     s->charging.rate_per_hour = 120;
+    s->charging.critical = 29;  // the robots starting below it leave service at their first stop
     const auto run = run_scenario(*s);
     ASSERT_TRUE(run.site);
     expect_state_times_add_up(run.result);

@@ -75,7 +75,8 @@ struct RobotRec {
   // drives on to `charge_then`, the induction site it was sent to.
   enum class Charge : uint8_t { kNone, kToCharger, kAtCharger } charge = Charge::kNone;
   uint32_t charge_then = 0;
-  uint32_t charger = 0;  // its index in chargers_
+  bool out_to_charge = false;  // below critical: out of service until charged
+  uint32_t charger = 0;        // its index in chargers_
 };
 
 // One charging station: one robot charges at a time, the rest queue (FIFO).
@@ -861,6 +862,21 @@ void World::Impl::on_robot_arrive(uint32_t r) {
     case ctl::Destination::kStop:
       break;
   }
+  if (charging()) {
+    touch_battery(r);
+    if (robot.battery < s_.charging.critical) {
+      // Critical: it leaves service before it dwells (the controller
+      // requeues its open orders), charges, and comes back in service.
+      tell(ctl::RobotOutOfService{RobotId{r}});
+      robot.out_to_charge = true;
+      robot.charge = RobotRec::Charge::kToCharger;
+      robot.charger = choose_charger(robot.site);
+      chargers_[robot.charger].queue.push_back(r);
+      drive(r, chargers_[robot.charger].site, ctl::Destination::kStop);
+      log("to_charger", static_cast<int32_t>(r), -1, chargers_[robot.charger].site);
+      return;
+    }
+  }
   set_robot_state(r, RobotState::kDwelling);
   robot.dwell_start = q_.now();
   log("arrive_stop", static_cast<int32_t>(r), -1, robot.site);
@@ -940,6 +956,13 @@ void World::Impl::on_charge_done(uint32_t r) {
     ch.head = 0;
   }
   charger_start_next(robot.charger);
+  if (robot.out_to_charge) {
+    // Back in service at the charger: the controller sends it on.
+    robot.out_to_charge = false;
+    set_robot_state(r, RobotState::kIdle);
+    tell(ctl::RobotBackInService{RobotId{r}, SiteId{robot.site}});
+    return;
+  }
   // On to the induction site the controller sent it to.
   drive(r, robot.charge_then, ctl::Destination::kInduction);
 }
@@ -1245,6 +1268,8 @@ Status World::Impl::init() {
   if (charging()) {
     if (s_.charging.leave_at <= s_.charging.threshold)
       return Error{"scenario: charging.leave_at: expected more than charging.threshold"};
+    if (s_.charging.critical > s_.charging.threshold)
+      return Error{"scenario: charging.critical: expected at most charging.threshold"};
     const Warehouse& w = site_.warehouse();
     for (const Station* st : w.stations_of(StationKind::kCharging))
       if (const auto site = w.fiducials.index_of(st->fiducial))
