@@ -25,6 +25,15 @@
 // totals as they stand at warm_up (SimResult::at_warm_up), once it has
 // handled every event before it, whatever the steps; the KPIs subtract them.
 //
+// Charging (charging.enabled, simulated robots only; docs/model.md
+// "Charging"): the world keeps each robot's battery and decides charging
+// itself, so the controller is unchanged. A DriveTo to induction below the
+// threshold becomes a drive to a charger, a charge (state kCharging) and a
+// drive on to that induction site, reported as one RobotArrived there. A
+// robot arriving at a stop below the critical level is reported
+// RobotOutOfService instead of arrived, charged, and reported
+// RobotBackInService at the charger.
+//
 // External pickers (PickerMode::kExternal): people log in, arrive and
 // confirm through submit(); the world does not walk them or time their
 // service. Its picker answers (WorldView) are then the estimates of
