@@ -428,7 +428,7 @@ TEST(ServeVda, OurMasterDrivesVdaLibVirtualAgvsThroughPicksAndSkips) {
                            "--set",
                            "pickers.count=1",
                            "--set",
-                           "policy.max_dwell=20s",
+                           "policy.max_dwell=10s",
                            "--orders",
                            "api",
                            "--pickers",
@@ -517,7 +517,7 @@ TEST(ServeVda, OurMasterDrivesVdaLibVirtualAgvsThroughPicksAndSkips) {
   EXPECT_EQ(static_cast<int>(orders.size()), kFewOrders);
   EXPECT_EQ(packed, kFewOrders) << log.substr(log.size() > 6000 ? log.size() - 6000 : 0);
   EXPECT_EQ(picked, 2 * kFewOrders);
-  EXPECT_GT(skipped, 0) << "one picker for three robots and max_dwell 20 s should skip";
+  EXPECT_GT(skipped, 0) << "one picker for three robots and max_dwell 10 s should skip";
   EXPECT_GT(returns, 0);
   EXPECT_EQ(log.find("vda_bad_message"), std::string::npos)
       << log.substr(log.find("vda_bad_message"), 600);

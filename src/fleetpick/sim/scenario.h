@@ -26,6 +26,7 @@ namespace fleetpick::sim {
 // with the controller that applies them (controller/config.h).
 using controller::PickerAwareness;
 using controller::PickerDispatch;
+using controller::StationRule;
 using fleetpick::LayoutSection;
 using fleetpick::LayoutSource;
 enum class OrderSource { kPoisson, kCsv };
@@ -52,6 +53,26 @@ struct OrderServerSection {
 struct StationSection {
   int lanes = 2;  // robots served at once per station
   ContinuousDist time_s = Fixed{20};
+};
+
+// Which induction / packing station a robot uses when the layout has
+// several (controller/station_choice.h).
+struct StationsSection {
+  StationRule rule = StationRule::kNearest;
+};
+
+// Robot batteries and chargers (docs/model.md "Charging"). Levels are % of
+// a full charge. Off by default: the outputs are then as without it.
+struct ChargingSection {
+  bool enabled = false;
+  double drain_per_km = 0.5;    // % per km driven
+  double drain_per_hour = 8.0;  // % per hour on shift, any state but charging
+  double threshold = 30.0;      // below it, a robot charges before its next induction
+  double critical = 10.0;  // below it on arriving at a stop, it leaves service to charge at once
+  double rate_per_hour = 60.0;  // % gained per hour on a charger
+  double leave_at = 90.0;       // it leaves the charger at this level
+  double initial = 100.0;       // robot 0's level at the shift's start
+  double initial_spread = 0.0;  // robot r starts at initial - spread * r / (robots - 1)
 };
 
 struct RobotSection {
@@ -124,8 +145,10 @@ struct Scenario {
   OrderServerSection order_server;
   StationSection induction{4, Fixed{15}};
   StationSection packing{4, Fixed{15}};
+  StationsSection stations;
   RobotSection robots;
   TrafficSection traffic;
+  ChargingSection charging;
   PickerSection pickers;
   DwellPolicyDef policy;
   OutputSection output;

@@ -923,10 +923,12 @@ std::vector<KeyDef> build_schema() {
                  {{"poisson", OrderSource::kPoisson}, {"csv", OrderSource::kCsv}},
                  "`poisson` (generated) or `csv` (a WMS export)"));
   add(string_key("orders.csv", FP_FIELD(orders.csv), true,
-                 "CSV with `order_id, release_s, sku, quantity[, function, priority, due_s]` (docs/orders-csv.md)"));
-  add(bool_key("orders.saturation", FP_FIELD(orders.saturation),
-               "an infinite backlog: each generated order is released when the order server takes it, so "
-               "units/h is the maximum sustainable rate; rate_per_hour and profile are not used"));
+                 "CSV with `order_id, release_s, sku, quantity[, function, priority, due_s]` "
+                 "(docs/orders-csv.md)"));
+  add(bool_key(
+      "orders.saturation", FP_FIELD(orders.saturation),
+      "an infinite backlog: each generated order is released when the order server takes it, so "
+      "units/h is the maximum sustainable rate; rate_per_hour and profile are not used"));
   add(number_key("orders.rate_per_hour", FP_FIELD(orders.stream.orders_per_hour), Dim::kNone, 0,
                  1'000'000, "orders/h",
                  "base arrival rate (the orders a shift releases are also bounded, see below)"));
@@ -934,7 +936,8 @@ std::vector<KeyDef> build_schema() {
   add(count_dist_key("orders.lines_per_order", FP_FIELD(orders.stream.lines_per_order), 1, 1000,
                      "lines", "lines per generated order"));
   add(count_dist_key("orders.units_per_line", FP_FIELD(orders.stream.units_per_line), 1, 100'000,
-                     "units", "units per generated line; a draw is clipped to 1..100000 like a WMS line"));
+                     "units",
+                     "units per generated line; a draw is clipped to 1..100000 like a WMS line"));
   add(number_key("orders.functions.pick", FP_FIELD(orders.stream.functions.pick), Dim::kNone, 0,
                  1e6, "share", "weight of pick lines (claim 2)"));
   add(number_key("orders.functions.place", FP_FIELD(orders.stream.functions.place), Dim::kNone, 0,
@@ -971,6 +974,12 @@ std::vector<KeyDef> build_schema() {
         induction ? "per robot: totes and order set assigned" : "per robot: totes unloaded"));
   }
 
+  add(choice_key("stations.rule", FP_FIELD(stations.rule),
+                 {{"nearest", StationRule::kNearest}, {"least_queued", StationRule::kLeastQueued}},
+                 "with several induction or packing stations: `nearest` (packing: the shortest "
+                 "tour ending there; induction: the shortest drive from packing) or "
+                 "`least_queued` (fewest robots bound for it, then nearest)"));
+
   add(integer_key("robots.count", FP_FIELD(robots.count), 1, 100'000, "", "robots in the fleet"));
   add(number_key("robots.speed", FP_FIELD(robots.speed_mps), Dim::kSpeed, 0.05, 5, "m/s",
                  "travel speed"));
@@ -992,6 +1001,27 @@ std::vector<KeyDef> build_schema() {
                  "of 2+ lanes holds (lanes - 1) lanes of them, 1 lane holds 1 robot"));
   add(integer_key("traffic.report_aisles", FP_FIELD(traffic.report_aisles), 0, 1000, "",
                   "with `zones`: the most blocked aisles listed in the summary"));
+
+  add(bool_key("charging.enabled", FP_FIELD(charging.enabled),
+               "robots drain their batteries and charge at the layout's charging stations "
+               "(docs/model.md \"Charging\"); needs a layout with chargers"));
+  add(number_key("charging.drain_per_km", FP_FIELD(charging.drain_per_km), Dim::kNone, 0, 100,
+                 "%/km", "battery drained per km driven (booked when the drive starts)"));
+  add(number_key("charging.drain_per_hour", FP_FIELD(charging.drain_per_hour), Dim::kNone, 0, 100,
+                 "%/h", "battery drained per hour on shift, in any state but on a charger"));
+  add(number_key("charging.threshold", FP_FIELD(charging.threshold), Dim::kNone, 0, 100, "%",
+                 "a robot sent back to induction below it charges first"));
+  add(number_key("charging.critical", FP_FIELD(charging.critical), Dim::kNone, 0, 100, "%",
+                 "a robot arriving at a stop below it leaves service at once (its open orders are "
+                 "requeued), charges, and comes back; at most threshold"));
+  add(number_key("charging.rate_per_hour", FP_FIELD(charging.rate_per_hour), Dim::kNone, 0.1,
+                 10'000, "%/h", "battery gained per hour on a charger"));
+  add(number_key("charging.leave_at", FP_FIELD(charging.leave_at), Dim::kNone, 1, 100, "%",
+                 "a robot leaves the charger at this level"));
+  add(number_key("charging.initial", FP_FIELD(charging.initial), Dim::kNone, 0, 100, "%",
+                 "robot 0's level at the start of the shift"));
+  add(number_key("charging.initial_spread", FP_FIELD(charging.initial_spread), Dim::kNone, 0, 100,
+                 "%", "robot r of R starts at initial - spread * r / (R - 1) (floored at 0)"));
 
   add(integer_key("pickers.count", FP_FIELD(pickers.count), 0, 100'000, "", "pickers on shift"));
   add(number_key("pickers.speed", FP_FIELD(pickers.speed_mps), Dim::kSpeed, 0.05, 5, "m/s",
@@ -1153,8 +1183,10 @@ std::string scenario_reference_markdown() {
       {"order_server.", "`order_server`"},
       {"induction.", "`induction`"},
       {"packing.", "`packing`"},
+      {"stations.", "`stations` (several induction / packing stations)"},
       {"robots.", "`robots`"},
       {"traffic.", "`traffic` (robots in aisles, docs/model.md)"},
+      {"charging.", "`charging` (robot batteries, docs/model.md \"Charging\")"},
       {"pickers.", "`pickers`"},
       {"policy.", "`policy` (the dwell rule, docs/dwell-policy.md)"},
       {"output.", "`output`"}};

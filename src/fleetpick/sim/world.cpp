@@ -38,6 +38,7 @@ enum Priority : uint8_t {
   // mouth at that instant asks for it (so the latter need not wait).
   kPrioZoneExit = 8,
   kPrioZoneMouth = 9,
+  kPrioChargeDone = 10,
 };
 
 enum EventKind : uint32_t {
@@ -51,11 +52,10 @@ enum EventKind : uint32_t {
   kPatrolStep,
   kZoneExit,   // target: the zone a robot leaves
   kZoneMouth,  // target: the robot at the mouth of its destination's aisle
+  kChargeDone,
 };
 
 constexpr EventId kNoEvent{UINT64_MAX};
-
-enum class StationKindIdx : uint8_t { kInduction = 0, kPacking = 1 };
 
 struct RobotRec {
   RobotState state = RobotState::kIdle;
@@ -71,7 +71,7 @@ struct RobotRec {
   ctl::StopView stop;           // the stop it dwells at, as it arrived (its visit record)
   EventId timeout = kNoEvent;   // the controller's dwell-check timer
   EventId fallback = kNoEvent;  // the controller's visibility-fallback timer
-  StationKindIdx station = StationKindIdx::kInduction;  // while at a station
+  uint32_t station = 0;         // while at a station: its index in stations_
   // Traffic (zones): the aisle zone it holds (-1: in free space), the zone
   // of its drive's destination it has not yet entered, when it reaches (or
   // reached) that aisle's mouth, where the mouth is, and how long from the
@@ -82,6 +82,17 @@ struct RobotRec {
   bool blocked = false;
   Millis mouth_at{0}, in_aisle{0}, entered{-1};
   Point2 mouth;
+  // charging.enabled: the level (%) as of battery_since; the hourly drain
+  // since then is booked at the next touch_battery. Off a charger only.
+  double battery = 100.0;
+  Millis battery_since{0};
+  // The controller sent it to induction below the threshold: it drives to
+  // a charger first (kToCharger), queues and charges (kAtCharger), then
+  // drives on to `charge_then`, the induction site it was sent to.
+  enum class Charge : uint8_t { kNone, kToCharger, kAtCharger } charge = Charge::kNone;
+  uint32_t charge_then = 0;
+  bool out_to_charge = false;  // below critical: out of service until charged
+  uint32_t charger = 0;        // its index in chargers_
 };
 
 // A pick aisle under traffic.model: zones. Robots inside hold one of its
@@ -93,6 +104,15 @@ struct ZoneRec {
   size_t head = 0;
   bool along_y = true;  // the aisle's axis
   Point2 ends[2];       // its two mouths, on the axis
+};
+
+// One charging station: one robot charges at a time, the rest queue (FIFO).
+struct ChargerRec {
+  uint32_t site = 0;
+  int32_t occupant = -1;
+  std::vector<uint32_t> queue;
+  size_t head = 0;
+  size_t waiting() const { return queue.size() - head; }
 };
 
 struct ServingLine {
@@ -135,6 +155,8 @@ struct LineRec {
 };
 
 struct StationRec {
+  bool induction = true;
+  uint32_t site = 0;
   int lanes = 1;
   int busy = 0;
   std::vector<uint32_t> queue;  // robots, FIFO
@@ -258,8 +280,11 @@ class World::Impl final : public ctl::WorldView {
   // Robots and stations
   void set_robot_state(uint32_t r, RobotState st);
   void set_picker_state(uint32_t p, PickerState st);
-  void station_enqueue(StationKindIdx k, uint32_t r);
-  void station_start_next(StationKindIdx k);
+  // The station of a kind at `site` (a site of another kind or none: the
+  // kind's first station).
+  uint32_t station_at(uint32_t site, bool induction) const;
+  void station_enqueue(uint32_t k, uint32_t r);
+  void station_start_next(uint32_t k);
   void on_station_done(uint32_t r);
   void drive(uint32_t r, uint32_t to, ctl::Destination leg);
   void on_robot_arrive(uint32_t r);
@@ -272,6 +297,16 @@ class World::Impl final : public ctl::WorldView {
   void on_zone_mouth(uint32_t r);
   void on_zone_exit(uint32_t z);
   void enter_zone(uint32_t r);
+  // Charging (charging.enabled, simulated robots)
+  bool charging() const { return s_.charging.enabled && !external_robots(); }
+  // Books the hourly drain since the last touch (none on a charger).
+  void touch_battery(uint32_t r);
+  void note_level(double level);
+  // The charger a robot at `site` goes to: the nearest free one, else the
+  // least queued (ties: the nearer, then the first).
+  uint32_t choose_charger(uint32_t site) const;
+  void charger_start_next(uint32_t k);
+  void on_charge_done(uint32_t r);
   // Pickers
   void arrived(uint32_t p);
   void on_picker_arrive(uint32_t p);
@@ -323,7 +358,9 @@ class World::Impl final : public ctl::WorldView {
 
   std::vector<RobotRec> robots_;
   std::vector<PickerRec> pickers_;
-  std::vector<StationRec> stations_;  // induction, packing
+  // Every induction station, then every packing station, in layout order.
+  std::vector<StationRec> stations_;
+  size_t inductions_ = 1;  // how many of stations_ are induction stations
   int64_t orders_in_system_ = 0;
   Millis wip_since_{0};
   // pickers.patrol: each beat's route, the look points in walking order.
@@ -331,6 +368,7 @@ class World::Impl final : public ctl::WorldView {
   bool warm_up_taken_ = false;
   std::vector<ZoneRec> zones_;         // traffic: by Warehouse::aisles index
   std::vector<int32_t> zone_of_site_;  // traffic: a site's zone, -1 none
+  std::vector<ChargerRec> chargers_;   // charging.enabled: the layout's charging stations
 };
 
 // -------------------------------------------------------------- the view ----
@@ -448,7 +486,23 @@ Status World::Impl::deliver(const E& event, Booked&& booked) {
 }
 
 void World::Impl::apply(const ctl::DriveTo& c) {
-  drive(c.robot.value, c.site.value, c.destination);
+  const uint32_t r = c.robot.value;
+  if (charging() && c.destination == ctl::Destination::kInduction) {
+    // Between order sets: below the threshold it charges on the way (the
+    // controller sees a longer drive to induction).
+    touch_battery(r);
+    RobotRec& robot = robots_[r];
+    if (robot.battery < s_.charging.threshold) {
+      robot.charge = RobotRec::Charge::kToCharger;
+      robot.charge_then = c.site.value;
+      robot.charger = choose_charger(robot.site);
+      chargers_[robot.charger].queue.push_back(r);  // bound for it: counts as queued
+      drive(r, chargers_[robot.charger].site, c.destination);
+      log("to_charger", static_cast<int32_t>(r), -1, chargers_[robot.charger].site);
+      return;
+    }
+  }
+  drive(r, c.site.value, c.destination);
   to_fleet(c);
 }
 
@@ -471,11 +525,11 @@ void World::Impl::apply(const ctl::QueueForInduction& c) {
   if (external_robots()) {
     // The fleet queues it; its lane is its own business.
     set_robot_state(c.robot.value, RobotState::kStation);
-    robots_[c.robot.value].station = StationKindIdx::kInduction;
+    robots_[c.robot.value].station = station_at(robots_[c.robot.value].site, true);
     to_fleet(c);
     return;
   }
-  station_enqueue(StationKindIdx::kInduction, c.robot.value);
+  station_enqueue(station_at(robots_[c.robot.value].site, true), c.robot.value);
 }
 
 void World::Impl::apply(const ctl::Park& c) {
@@ -509,7 +563,7 @@ void World::Impl::apply(const ctl::LoadOrderSet& c) {
     to_fleet(c);
     return;
   }
-  StationRec& st = stations_[static_cast<size_t>(StationKindIdx::kInduction)];
+  StationRec& st = stations_[robot.station];
   ++st.busy;
   q_.schedule(q_.now() + sample_duration(s_.induction.time_s, st.rng), kPrioStationDone,
               kStationDone, r);
@@ -812,22 +866,31 @@ void World::Impl::set_picker_state(uint32_t p, PickerState st) {
   picker.since = q_.now();
 }
 
-void World::Impl::station_enqueue(StationKindIdx k, uint32_t r) {
+uint32_t World::Impl::station_at(uint32_t site, bool induction) const {
+  const size_t first = induction ? 0 : inductions_;
+  const size_t last = induction ? inductions_ : stations_.size();
+  for (size_t k = first; k < last; ++k)
+    if (stations_[k].site == site) return static_cast<uint32_t>(k);
+  return static_cast<uint32_t>(first);
+}
+
+void World::Impl::station_enqueue(uint32_t k, uint32_t r) {
   set_robot_state(r, RobotState::kStation);
   robots_[r].station = k;
-  stations_[static_cast<size_t>(k)].queue.push_back(r);
+  stations_[k].queue.push_back(r);
   station_start_next(k);
 }
 
-void World::Impl::station_start_next(StationKindIdx k) {
-  StationRec& st = stations_[static_cast<size_t>(k)];
+void World::Impl::station_start_next(uint32_t k) {
+  StationRec& st = stations_[k];
   while (st.busy < st.lanes && st.head < st.queue.size()) {
     const uint32_t r = st.queue[st.head++];
     if (st.head > 1024 && st.head * 2 > st.queue.size()) {
       st.queue.erase(st.queue.begin(), st.queue.begin() + static_cast<std::ptrdiff_t>(st.head));
       st.head = 0;
     }
-    if (k == StationKindIdx::kInduction) {
+    out_.stations[k].wait_ms += (q_.now() - robots_[r].since).count();
+    if (st.induction) {
       // The controller loads an order set (taking the lane) or parks it.
       tell(ctl::RobotAtInduction{RobotId{r}});
     } else {
@@ -841,16 +904,17 @@ void World::Impl::station_start_next(StationKindIdx k) {
 
 void World::Impl::on_station_done(uint32_t r) {
   RobotRec& robot = robots_[r];
-  if (robot.station == StationKindIdx::kInduction) {
-    --stations_[0].busy;
-    station_start_next(StationKindIdx::kInduction);
+  const uint32_t k = robot.station;
+  --stations_[k].busy;
+  ++out_.stations[k].served;
+  if (stations_[k].induction) {
+    station_start_next(k);
     tell(ctl::InductionDone{RobotId{r}});
     return;
   }
   // Unloaded at packing: the orders are complete.
-  --stations_[1].busy;
   book_packed(r);
-  station_start_next(StationKindIdx::kPacking);
+  station_start_next(k);
   tell(ctl::RobotUnloaded{RobotId{r}});
 }
 
@@ -867,6 +931,11 @@ void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
   robot.drive_start = q_.now();
   robot.drive_end = q_.now() + lead_in + travel_time(metres, s_.robots.speed_mps) + lead_out;
   out_.robot_distance_m += metres;
+  if (charging()) {
+    touch_battery(r);
+    robot.battery -= metres / 1000.0 * s_.charging.drain_per_km;
+    note_level(robot.battery);
+  }
   // External: the fleet reports the arrival; drive_end is only the estimate.
   if (external_robots()) return;
   if (traffic()) {
@@ -1028,6 +1097,14 @@ void World::Impl::enter_zone(uint32_t r) {
 void World::Impl::on_robot_arrive(uint32_t r) {
   RobotRec& robot = robots_[r];
   robot.site = robot.drive_to;
+  if (robot.charge == RobotRec::Charge::kToCharger) {
+    // At its charger: the controller still sees the drive to induction.
+    robot.charge = RobotRec::Charge::kAtCharger;
+    set_robot_state(r, RobotState::kCharging);
+    log("charger_arrive", static_cast<int32_t>(r), -1, robot.site);
+    charger_start_next(robot.charger);
+    return;
+  }
   const ctl::RobotArrived arrived{RobotId{r}, SiteId{robot.site}};
   switch (robot.leg) {
     case ctl::Destination::kInduction:  // parked, or queued for induction
@@ -1035,16 +1112,114 @@ void World::Impl::on_robot_arrive(uint32_t r) {
       return;
     case ctl::Destination::kPacking:
       tell(arrived);
-      station_enqueue(StationKindIdx::kPacking, r);
+      station_enqueue(station_at(robot.site, false), r);
       return;
     case ctl::Destination::kStop:
       break;
+  }
+  if (charging()) {
+    touch_battery(r);
+    if (robot.battery < s_.charging.critical) {
+      // Critical: it leaves service before it dwells (the controller
+      // requeues its open orders), charges, and comes back in service.
+      tell(ctl::RobotOutOfService{RobotId{r}});
+      robot.out_to_charge = true;
+      robot.charge = RobotRec::Charge::kToCharger;
+      robot.charger = choose_charger(robot.site);
+      chargers_[robot.charger].queue.push_back(r);
+      drive(r, chargers_[robot.charger].site, ctl::Destination::kStop);
+      log("to_charger", static_cast<int32_t>(r), -1, chargers_[robot.charger].site);
+      return;
+    }
   }
   set_robot_state(r, RobotState::kDwelling);
   robot.dwell_start = q_.now();
   log("arrive_stop", static_cast<int32_t>(r), -1, robot.site);
   robot.stop = *ctl_.current_stop(RobotId{r});
   tell(arrived);
+}
+
+void World::Impl::touch_battery(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  const bool on_charger = robot.charge == RobotRec::Charge::kAtCharger &&
+                          chargers_[robot.charger].occupant == static_cast<int32_t>(r);
+  if (!on_charger) {
+    robot.battery -= s_.charging.drain_per_hour *
+                     static_cast<double>((q_.now() - robot.battery_since).count()) / 3'600'000.0;
+    note_level(robot.battery);
+  }
+  robot.battery_since = q_.now();
+}
+
+void World::Impl::note_level(double level) {
+  if (q_.now() < horizon_)
+    out_.charging->lowest_level = std::min(out_.charging->lowest_level, level);
+}
+
+uint32_t World::Impl::choose_charger(uint32_t site) const {
+  uint32_t best = 0;
+  for (uint32_t k = 1; k < chargers_.size(); ++k) {
+    const ChargerRec &a = chargers_[k], &b = chargers_[best];
+    const size_t load_a = a.waiting() + (a.occupant >= 0 ? 1 : 0);
+    const size_t load_b = b.waiting() + (b.occupant >= 0 ? 1 : 0);
+    // Free first; among busy ones the least queued; then the nearer.
+    const auto key_a = std::pair(load_a, site_.distance(site, a.site));
+    const auto key_b = std::pair(load_b, site_.distance(site, b.site));
+    const bool free_a = load_a == 0, free_b = load_b == 0;
+    if (free_a != free_b ? free_a : key_a < key_b) best = k;
+  }
+  return best;
+}
+
+void World::Impl::charger_start_next(uint32_t k) {
+  ChargerRec& ch = chargers_[k];
+  if (ch.occupant >= 0) return;
+  // The queue holds robots bound for the charger too; the first one there
+  // in queue order charges (a robot still driving keeps its place).
+  for (size_t i = ch.head; i < ch.queue.size(); ++i) {
+    const uint32_t r = ch.queue[i];
+    RobotRec& robot = robots_[r];
+    if (robot.charge != RobotRec::Charge::kAtCharger) continue;
+    // To the front, the others keeping their order.
+    std::rotate(ch.queue.begin() + static_cast<std::ptrdiff_t>(ch.head),
+                ch.queue.begin() + static_cast<std::ptrdiff_t>(i),
+                ch.queue.begin() + static_cast<std::ptrdiff_t>(i) + 1);
+    ++ch.head;
+    touch_battery(r);  // the drain while it queued
+    out_.charging->queue_ms += (q_.now() - robot.since).count();
+    ch.occupant = static_cast<int32_t>(r);
+    ++out_.charging->charges;
+    const double need = std::max(0.0, s_.charging.leave_at - robot.battery);
+    const Millis duration{
+        static_cast<int64_t>(std::ceil(need / s_.charging.rate_per_hour * 3'600'000.0 - 1e-9))};
+    q_.schedule(q_.now() + duration, kPrioChargeDone, kChargeDone, r);
+    log("charge_start", static_cast<int32_t>(r), -1, ch.site);
+    return;
+  }
+}
+
+void World::Impl::on_charge_done(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  ChargerRec& ch = chargers_[robot.charger];
+  robot.battery = std::max(robot.battery, s_.charging.leave_at);
+  robot.battery_since = q_.now();
+  ch.occupant = -1;
+  robot.charge = RobotRec::Charge::kNone;
+  log("charge_done", static_cast<int32_t>(r), -1, ch.site);
+  if (ch.head > 1024 && ch.head * 2 > ch.queue.size()) {
+    ch.queue.erase(ch.queue.begin(), ch.queue.begin() + static_cast<std::ptrdiff_t>(ch.head));
+    ch.head = 0;
+  }
+  charger_start_next(robot.charger);
+  if (robot.out_to_charge) {
+    // Back in service at the charger: the controller sends it on.
+    robot.out_to_charge = false;
+    set_robot_state(r, RobotState::kIdle);
+    tell(ctl::RobotBackInService{RobotId{r}, SiteId{robot.site}});
+    return;
+  }
+  // On to the induction site the controller sent it to.
+  drive(r, robot.charge_then, ctl::Destination::kInduction);
 }
 
 VisitRecord World::Impl::close_dwell(uint32_t r, bool served) const {
@@ -1318,19 +1493,67 @@ Status World::Impl::init() {
   out_.robot_state_ms.assign(kRobotStates, 0);
   out_.picker_state_ms.assign(kPickerStates, 0);
 
-  stations_.resize(2);
-  stations_[0].lanes = s_.induction.lanes;
-  stations_[0].rng = Rng(seed_, StreamKind::kStation, 0);
-  stations_[1].lanes = s_.packing.lanes;
-  stations_[1].rng = Rng(seed_, StreamKind::kStation, 1);
+  // Station j of a kind draws from stream 2j (induction) or 2j + 1
+  // (packing): the first two are the streams of the one-station layout.
+  const auto& induction_sites = site_.induction_sites();
+  const auto& packing_sites = site_.packing_sites();
+  inductions_ = induction_sites.size();
+  for (size_t j = 0; j < induction_sites.size(); ++j) {
+    StationRec& st = stations_.emplace_back();
+    st.induction = true;
+    st.site = static_cast<uint32_t>(induction_sites[j]);
+    st.lanes = s_.induction.lanes;
+    st.rng = Rng(seed_, StreamKind::kStation, 2 * j);
+    out_.stations.push_back(
+        StationStats{site_.induction_names()[j], true, site_.fiducial(st.site).value});
+  }
+  for (size_t j = 0; j < packing_sites.size(); ++j) {
+    StationRec& st = stations_.emplace_back();
+    st.induction = false;
+    st.site = static_cast<uint32_t>(packing_sites[j]);
+    st.lanes = s_.packing.lanes;
+    st.rng = Rng(seed_, StreamKind::kStation, 2 * j + 1);
+    out_.stations.push_back(
+        StationStats{site_.packing_names()[j], false, site_.fiducial(st.site).value});
+  }
 
-  // Robots start parked at induction.
+  // Robots start parked at induction: simulated ones dealt round the
+  // induction stations, a real fleet's at the first (where live/ and
+  // master/ place them).
+  if (charging()) {
+    if (s_.charging.leave_at <= s_.charging.threshold)
+      return Error{"scenario: charging.leave_at: expected more than charging.threshold"};
+    if (s_.charging.critical > s_.charging.threshold)
+      return Error{"scenario: charging.critical: expected at most charging.threshold"};
+    const Warehouse& w = site_.warehouse();
+    for (const Station* st : w.stations_of(StationKind::kCharging))
+      if (const auto site = w.fiducials.index_of(st->fiducial))
+        chargers_.push_back(ChargerRec{static_cast<uint32_t>(*site), -1, {}, 0});
+    if (chargers_.empty())
+      return Error{"scenario: charging.enabled: the layout has no charging stations"};
+    out_.charging = ChargingStats{};
+    out_.charging->chargers = static_cast<int>(chargers_.size());
+  }
   robots_.resize(static_cast<size_t>(s_.robots.count));
   if (s_.traffic.model == TrafficModel::kZones && !external_robots()) build_zones();
+  if (charging()) {
+    const double spread =
+        s_.robots.count > 1 ? s_.charging.initial_spread / static_cast<double>(s_.robots.count - 1)
+                            : 0.0;
+    for (uint32_t r = 0; r < robots_.size(); ++r) {
+      robots_[r].battery = std::max(0.0, s_.charging.initial - spread * r);
+      out_.charging->lowest_level = std::min(out_.charging->lowest_level, robots_[r].battery);
+    }
+  }
+  const size_t homes = external_robots() ? 1 : induction_sites.size();
   for (uint32_t r = 0; r < robots_.size(); ++r) {
     robots_[r].rng = Rng(seed_, StreamKind::kRobot, r);
-    robots_[r].site = static_cast<uint32_t>(site_.induction_site());
-    tell(ctl::RobotIdle{RobotId{r}});
+    robots_[r].site = static_cast<uint32_t>(induction_sites[r % homes]);
+    if (homes > 1) {
+      tell(ctl::RobotIdle{RobotId{r}, SiteId{robots_[r].site}});
+    } else {
+      tell(ctl::RobotIdle{RobotId{r}});
+    }
   }
   pickers_.resize(static_cast<size_t>(s_.pickers.count));
   for (uint32_t p = 0; p < pickers_.size(); ++p)
@@ -1433,6 +1656,9 @@ void World::Impl::handle(const Event& event) {
       break;
     case kZoneMouth:
       on_zone_mouth(event.target);
+      break;
+    case kChargeDone:
+      on_charge_done(event.target);
       break;
   }
 }
@@ -1561,7 +1787,7 @@ void World::Impl::book_robot_report(const E& e) {
         return;
       case ctl::Destination::kPacking:
         set_robot_state(r, RobotState::kStation);
-        robot.station = StationKindIdx::kPacking;
+        robot.station = station_at(robot.site, false);
         log("unload_start", static_cast<int32_t>(r), -1, robot.site);
         return;
       case ctl::Destination::kStop:
