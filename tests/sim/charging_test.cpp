@@ -31,12 +31,7 @@ Scenario charging_scenario() {
 }
 
 void expect_state_times_add_up(const SimResult& r) {
-  ASSERT_TRUE(check_invariants(r).ok()) << check_invariants(r).error().message;
-  const int64_t horizon = r.horizon.count();
-  EXPECT_EQ(std::accumulate(r.robot_state_ms.begin(), r.robot_state_ms.end(), int64_t{0}),
-            r.robots * horizon);
-  EXPECT_EQ(std::accumulate(r.picker_state_ms.begin(), r.picker_state_ms.end(), int64_t{0}),
-            r.pickers * horizon);
+  simtest::expect_state_times_add_up(r);
   // The time series add up to the totals, the charging state too.
   for (size_t st = 0; st < static_cast<size_t>(kRobotStates); ++st) {
     const auto& bins = r.series.robot_state_ms[st];
@@ -287,12 +282,10 @@ TEST(Charging, KeysAreCheckedAndALayoutWithoutChargersIsAnError) {
 // from batteries just above the threshold: robots charge, the invariants
 // hold and the state times add up.
 TEST(Charging, InvariantsHoldOnEveryShippedScenarioWithCharging) {
-  const std::filesystem::path dir = std::filesystem::path(FLEETPICK_SOURCE_DIR) / "scenarios";
   int checked = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-    if (entry.path().extension() != ".yaml") continue;
-    SCOPED_TRACE(entry.path().string());
-    auto s = load_scenario_file(entry.path().string());
+  for (const std::filesystem::path& file : simtest::shipped_scenario_files()) {
+    SCOPED_TRACE(file.string());
+    auto s = load_scenario_file(file.string());
     ASSERT_TRUE(s.ok()) << s.error().message;
     if (s->layout.source != LayoutSource::kGenerate || s->layout.generate.chargers == 0) continue;
     s->shift = std::min(s->shift, Millis{3'600'000});

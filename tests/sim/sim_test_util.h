@@ -1,7 +1,13 @@
-// Shared helpers for simulator tests: small scenarios and a run wrapper.
+// Shared helpers for simulator tests: small scenarios, a run wrapper, the
+// shipped scenario files, and the check that state times add up.
 #pragma once
 
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <numeric>
+#include <vector>
 
 #include "fleetpick/sim/simulator.h"
 
@@ -34,6 +40,28 @@ inline SimRun run_scenario(const Scenario& s, uint32_t replication = 0, int thre
   EXPECT_TRUE(result.ok()) << (result.ok() ? "" : result.error().message);
   if (!result) return {};
   return SimRun{std::move(site).value(), std::move(result).value()};
+}
+
+// Every scenarios/*.yaml of the source tree, sorted (the invariant tests run
+// each new mechanism on all of them).
+inline std::vector<std::filesystem::path> shipped_scenario_files() {
+  std::vector<std::filesystem::path> files;
+  for (const auto& entry : std::filesystem::directory_iterator(
+           std::filesystem::path(FLEETPICK_SOURCE_DIR) / "scenarios"))
+    if (entry.path().extension() == ".yaml") files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// The invariants hold, and robot and picker state times add up to the
+// headcount times the horizon.
+inline void expect_state_times_add_up(const SimResult& r) {
+  ASSERT_TRUE(check_invariants(r).ok()) << check_invariants(r).error().message;
+  const int64_t horizon = r.horizon.count();
+  EXPECT_EQ(std::accumulate(r.robot_state_ms.begin(), r.robot_state_ms.end(), int64_t{0}),
+            r.robots * horizon);
+  EXPECT_EQ(std::accumulate(r.picker_state_ms.begin(), r.picker_state_ms.end(), int64_t{0}),
+            r.pickers * horizon);
 }
 
 }  // namespace fleetpick::sim::simtest

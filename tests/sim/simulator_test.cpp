@@ -69,12 +69,10 @@ void expect_consistent_accounting(const Scenario& s, const SimResult& r) {
 }
 
 TEST(Simulator, InvariantsHoldOnEveryShippedScenario) {
-  const std::filesystem::path dir = std::filesystem::path(FLEETPICK_SOURCE_DIR) / "scenarios";
   int checked = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-    if (entry.path().extension() != ".yaml") continue;
-    SCOPED_TRACE(entry.path().string());
-    auto s = load_scenario_file(entry.path().string());
+  for (const std::filesystem::path& file : simtest::shipped_scenario_files()) {
+    SCOPED_TRACE(file.string());
+    auto s = load_scenario_file(file.string());
     ASSERT_TRUE(s.ok()) << s.error().message;
     if (s->name == "default") s->shift = Millis{3'600'000};  // the full shift is the benchmark's job
     const SimRun run = run_scenario(*s);

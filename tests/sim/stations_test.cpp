@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <numeric>
 #include <string>
 #include <vector>
 
@@ -21,6 +20,7 @@ namespace {
 
 using controller::choose_station;
 using controller::StationCandidate;
+using simtest::expect_state_times_add_up;
 using simtest::run_scenario;
 using simtest::small_scenario;
 
@@ -53,15 +53,6 @@ Scenario two_station_scenario(StationRule rule) {
   s.layout.generate.station_spacing_m = 5.0;
   s.stations.rule = rule;
   return s;
-}
-
-void expect_state_times_add_up(const SimResult& r) {
-  ASSERT_TRUE(check_invariants(r).ok()) << check_invariants(r).error().message;
-  const int64_t horizon = r.horizon.count();
-  EXPECT_EQ(std::accumulate(r.robot_state_ms.begin(), r.robot_state_ms.end(), int64_t{0}),
-            r.robots * horizon);
-  EXPECT_EQ(std::accumulate(r.picker_state_ms.begin(), r.picker_state_ms.end(), int64_t{0}),
-            r.pickers * horizon);
 }
 
 TEST(Stations, ATwoStationLayoutUsesEveryStationUnderEitherRule) {
@@ -130,12 +121,10 @@ TEST(Stations, ARunIsDeterministic) {
 // kind under each rule, for an hour: the invariants hold and the state times
 // add up.
 TEST(Stations, InvariantsHoldOnEveryShippedScenarioWithTwoStations) {
-  const std::filesystem::path dir = std::filesystem::path(FLEETPICK_SOURCE_DIR) / "scenarios";
   int checked = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-    if (entry.path().extension() != ".yaml") continue;
-    SCOPED_TRACE(entry.path().string());
-    auto s = load_scenario_file(entry.path().string());
+  for (const std::filesystem::path& file : simtest::shipped_scenario_files()) {
+    SCOPED_TRACE(file.string());
+    auto s = load_scenario_file(file.string());
     ASSERT_TRUE(s.ok()) << s.error().message;
     if (s->layout.source != LayoutSource::kGenerate) continue;
     s->shift = std::min(s->shift, Millis{3'600'000});

@@ -246,13 +246,8 @@ TEST(Traffic, DockAndDepartureTimesLengthenStopDrives) {
 
 // Invariants with traffic on, on every shipped scenario (short shifts).
 TEST(Traffic, InvariantsHoldOnEveryShippedScenario) {
-  const fs::path dir = fs::path(FLEETPICK_SOURCE_DIR) / "scenarios";
   int ran = 0;
-  std::vector<fs::path> files;
-  for (const auto& entry : fs::directory_iterator(dir))
-    if (entry.path().extension() == ".yaml") files.push_back(entry.path());
-  std::sort(files.begin(), files.end());
-  for (const fs::path& file : files) {
+  for (const fs::path& file : simtest::shipped_scenario_files()) {
     auto loaded = resolve_scenario(file.string(), {"traffic.model=zones", "shift=1800s"});
     ASSERT_TRUE(loaded.ok()) << file << ": " << loaded.error().message;
     Scenario s = *loaded;
