@@ -1063,13 +1063,20 @@ void Controller::index_picker(uint32_t p) {
     from[picker.slot] = last;
     pickers_[last].slot = picker.slot;
     from.pop_back();
-    --idle_indexed_;
+    if (want < 0) {
+      const uint32_t last_idle = idle_list_.back();
+      idle_list_[picker.list_slot] = last_idle;
+      pickers_[last_idle].list_slot = picker.list_slot;
+      idle_list_.pop_back();
+    }
+  } else {
+    picker.list_slot = static_cast<uint32_t>(idle_list_.size());
+    idle_list_.push_back(p);
   }
   if (want >= 0) {
     std::vector<uint32_t>& to = idle_buckets_[static_cast<size_t>(want)];
     picker.slot = static_cast<uint32_t>(to.size());
     to.push_back(p);
-    ++idle_indexed_;
   }
   picker.bucket = want;
 }
@@ -1097,7 +1104,10 @@ void Controller::robot_needs_help(uint32_t r, std::vector<Command>& out) {
     const PickerRec& picker = pickers_[p];
     // Idle: it stands where it was last sent (or logged in, or was seen).
     if (!eligible(picker, visibility ? picker.point : Point2{}, r)) return;
-    if (bound(distance(picker.point, at)) > best_d) return;
+    // sqrt, not hypot (several times slower): it only prunes, and the
+    // bound's factor covers any last-place difference.
+    const double dx = picker.point.x - at.x, dy = picker.point.y - at.y;
+    if (bound(std::sqrt(dx * dx + dy * dy)) > best_d) return;
     const double d = site_->distance(picker.site, site.value);
     if (d < best_d || (best >= 0 && d == best_d && static_cast<int32_t>(p) < best)) {
       best_d = d;
@@ -1106,9 +1116,8 @@ void Controller::robot_needs_help(uint32_t r, std::vector<Command>& out) {
   };
   // Few idle pickers (a small site, a busy shift): reading them all is
   // cheaper than visiting empty buckets.
-  if (idle_indexed_ * 8 < idle_buckets_.size()) {
-    for (uint32_t p = 0; p < pickers_.size(); ++p)
-      if (pickers_[p].bucket >= 0) consider(p);
+  if (idle_list_.size() * 8 < idle_buckets_.size()) {
+    for (uint32_t p : idle_list_) consider(p);
     if (best >= 0) send_picker(static_cast<uint32_t>(best), r, out);
     return;
   }

@@ -183,9 +183,10 @@ class Controller {
     // Where it stands (idle, picking) or its walk ends (walking).
     uint32_t site = 0;
     Point2 point{};  // site_->point(site), kept with it (set_picker_site)
-    // Its place in idle_buckets_ while idle (index_picker), else bucket -1.
+    // Its place in idle_buckets_ and idle_list_ while idle (index_picker),
+    // else bucket -1.
     int32_t bucket = -1;
-    uint32_t slot = 0;
+    uint32_t slot = 0, list_slot = 0;
   };
   // (-priority, queued at, order): begin() is the next order to assign.
   using QueueKey = std::tuple<int, int64_t, uint32_t>;
@@ -308,7 +309,9 @@ class Controller {
   Point2 bucket_origin_{};
   int bucket_columns_ = 1, bucket_rows_ = 1;
   std::vector<std::vector<uint32_t>> idle_buckets_;
-  size_t idle_indexed_ = 0;  // pickers in idle_buckets_
+  // The same pickers in one list, arbitrary order: with few idle pickers,
+  // reading them is cheaper than visiting mostly empty buckets.
+  std::vector<uint32_t> idle_list_;
 };
 
 }  // namespace fleetpick::controller
