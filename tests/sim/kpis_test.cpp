@@ -1,9 +1,12 @@
 // Kpis lookup: an unknown key is never read as 0.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
+#include "fleetpick/core/rng.h"
 #include "fleetpick/sim/metrics.h"
 #include "fleetpick/sim/output.h"
 #include "sim/sim_test_util.h"
@@ -51,6 +54,53 @@ TEST(Kpis, EveryKeyTheTerminalTableReadsExists) {
   EXPECT_NO_THROW(table = summary_table(simtest::small_scenario(), run.result, k));
   EXPECT_NE(table.find("Units per hour"), std::string::npos);
   EXPECT_GT(k.get("units_per_hour"), 0);
+}
+
+}  // namespace
+}  // namespace fleetpick::sim
+
+namespace fleetpick::sim {
+namespace {
+
+// summarize() against the plain definition (std::sort, then the nearest
+// rank), on samples large enough for its radix sort: mixed signs, ties,
+// a constant run, and the integer-millisecond values a run produces.
+Summary reference_summary(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  Summary s;
+  s.count = v.size();
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  auto rank = [&](double q) {
+    size_t k = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())));
+    return v[std::clamp<size_t>(k, 1, v.size()) - 1];
+  };
+  s.p50 = rank(0.5), s.p90 = rank(0.9), s.p95 = rank(0.95), s.p99 = rank(0.99);
+  s.max = v.back();
+  return s;
+}
+
+TEST(Summarize, MatchesSortAndNearestRankOnLargeSamples) {
+  Rng rng(7, StreamKind::kOrderContent, 0);
+  std::vector<std::vector<double>> samples;
+  std::vector<double> mixed, millis, constant(5000, 42.5);
+  for (int i = 0; i < 20000; ++i) mixed.push_back((rng.uniform01() - 0.3) * 1e6);
+  for (int i = 0; i < 50000; ++i)
+    millis.push_back(static_cast<double>(static_cast<int64_t>(rng.uniform01() * 900000)) / 1000);
+  for (int i = 0; i < 300; ++i) mixed.push_back(mixed[static_cast<size_t>(i) * 7]);  // ties
+  samples = {mixed, millis, constant, {3.0, -1.0, 2.0}};
+  for (const auto& sample : samples) {
+    SCOPED_TRACE(sample.size());
+    const Summary got = summarize(sample), want = reference_summary(sample);
+    EXPECT_EQ(got.count, want.count);
+    EXPECT_EQ(got.mean, want.mean);  // the same order of summation: the same bits
+    EXPECT_EQ(got.p50, want.p50);
+    EXPECT_EQ(got.p90, want.p90);
+    EXPECT_EQ(got.p95, want.p95);
+    EXPECT_EQ(got.p99, want.p99);
+    EXPECT_EQ(got.max, want.max);
+  }
 }
 
 }  // namespace
