@@ -24,9 +24,12 @@ endforeach()
 # The same checks on reports the simulator writes itself: the default
 # scenario's full 8-hour shift (the size and render-time targets of issue 4
 # apply to it), a short compare of every policy, and the 5 x 5 sweep of
-# max dwell and picker count with 5 replications (issue 10).
+# max dwell and picker count with 5 replications (issue 10); and 2 hours of
+# the default with aisle traffic in one-lane aisles (lane width 3 m), whose
+# map has the congestion layer.
 set(real_cases
   "simulate_default|simulate -q --report"
+  "simulate_traffic|simulate -q --set traffic.model=zones --set traffic.lane_width=3m --set shift=2h --report"
   "compare_default|compare -n 2 --set shift=1h --report"
   "sweep_default|sweep --grid policy.max_dwell=30s,60s,90s,120s,180s --grid pickers.count=10,15,20,25,30 -n 5 --threads 2 --report")
 foreach(case ${real_cases})

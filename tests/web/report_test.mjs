@@ -12,7 +12,8 @@
 //     requires exists and reports data-points > 0;
 //   - the map draws as many fiducials as the layout embedded in the file has,
 //     and as many heat values as fiducial_dwell entries that name a layout
-//     fiducial;
+//     fiducial; with traffic (data.traffic), one congestion tint per aisle
+//     with blocked time, and at least one;
 //   - the file is smaller than 5 MB.
 // The expectations come from the report data embedded in the file, read here
 // independently of the page's own code.
@@ -117,7 +118,7 @@ async function main() {
       return {
         required: ids.map((id) => { const el = document.getElementById(id); return el ? info(el) : { id, missing: true }; }),
         charts: [...document.querySelectorAll('.fp-chart')].map(info),
-        map: (() => { const m = document.getElementById('map'); return m && { fiducials: Number(m.dataset.fiducials), heat: Number(m.dataset.heatFiducials), skips: Number(m.dataset.skips) }; })(),
+        map: (() => { const m = document.getElementById('map'); return m && { fiducials: Number(m.dataset.fiducials), heat: Number(m.dataset.heatFiducials), skips: Number(m.dataset.skips), congested: Number(m.dataset.congestedAisles ?? '0') }; })(),
         error: document.querySelector('.error')?.textContent ?? null,
       };
     }, required);
@@ -138,6 +139,12 @@ async function main() {
       check(found.map?.heat === heat, `map coloured ${found.map?.heat} fiducials, fiducial_dwell has ${heat}`);
       check(found.map?.skips === (data.skips ?? []).length,
         `map marked ${found.map?.skips} skip locations, the data has ${(data.skips ?? []).length}`);
+      if (data.traffic) {
+        const congested = (data.traffic.aisles ?? []).filter((a) => (a.blocked_s ?? 0) > 0).length;
+        check(congested > 0, 'traffic is on but no aisle has blocked time: the congestion layer is untested');
+        check(found.map?.congested === congested,
+          `map tinted ${found.map?.congested} congested aisles, the data has ${congested}`);
+      }
     }
     if (data.kind === 'compare') {
       const kpiCharts = found.charts.filter((c) => c.id.startsWith('chart-kpi-'));
@@ -175,7 +182,7 @@ async function main() {
     const summary = found.charts.map((c) => `${c.id}=${c.points}`).join(' ');
     if (timings) console.log(`report_test: last load: script start ${timings.script_start_ms} ms, DOM built ${timings.dom_built_ms} ms, draws ${JSON.stringify(timings.draws)}`);
     console.log(`report_test: ${data.kind}, ${(size / 1024).toFixed(0)} KiB, ready in ${loads.map((ms) => ms.toFixed(0)).join('/')} ms; ${summary}` +
-      (found.map ? `; map fiducials=${found.map.fiducials} heat=${found.map.heat} skips=${found.map.skips}` : ''));
+      (found.map ? `; map fiducials=${found.map.fiducials} heat=${found.map.heat} skips=${found.map.skips} congested=${found.map.congested}` : ''));
   } finally {
     await browser.close();
     rmSync(profile, { recursive: true, force: true });
