@@ -35,6 +35,7 @@ sim::Scenario small_scenario() {
   sim::Scenario s = sim::default_scenario();
   s.layout.generate.aisles = 4;
   s.layout.generate.bays_per_side = 6;
+  s.layout.generate.packing_stations = 2;  // the horizon names the chosen one
   s.robots.count = 2;
   return s;
 }
@@ -263,6 +264,43 @@ TEST_F(MasterTest, TheFirstDriveIsAnOrderFromTheRobotsNodeWithARouteLengthAndAWa
   const auto events = send_state(there, Millis{200});
   ASSERT_EQ(count<ctl::RobotArrived>(events), 1);
   EXPECT_EQ(std::get<ctl::RobotArrived>(events.front().event).site, target);
+}
+
+// With several packing stations the horizon after the pick stops ends at the
+// one the controller chose for the tour (RoutePlan::packing), here the
+// layout's second, not at the first.
+TEST_F(MasterTest, TheHorizonEndsAtThePackingStationOfTheTour) {
+  ASSERT_EQ(site_->packing_sites().size(), 2u);
+  const SiteId chosen{static_cast<uint32_t>(site_->packing_sites()[1])};
+  ASSERT_NE(chosen.value, site_->packing_site());
+  const SiteId first{static_cast<uint32_t>(site_->site_count() / 2)};
+  const SiteId second{static_cast<uint32_t>(site_->site_count() / 3)};
+  master_->set_plan_source([=](RobotId) { return live::RoutePlan{{first, second}, chosen}; });
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  (void)send_online(Millis{50});
+  ASSERT_EQ(count<ctl::RobotBackInService>(send_state(state(0, induction_node()), Millis{100})), 1);
+  master_->apply(Millis{100}, ctl::LoadOrderSet{RobotId{0}, {OrderId{0}}});
+  master_->apply(Millis{100}, ctl::DriveTo{RobotId{0}, first, ctl::Destination::kStop});
+  std::optional<v5::MqttMessage> got;
+  while (auto m = vehicle_->pop(10s)) {
+    if (m->topic.ends_with("/order")) {
+      got = m;
+      break;
+    }
+  }
+  ASSERT_TRUE(got) << "no order reached the vehicle";
+  auto order = v5::parse_order(got->payload);
+  ASSERT_TRUE(order.ok()) << order.error().message;
+  std::vector<std::string> nodes;
+  for (const auto& node : order->nodes) nodes.push_back(node.node_id);
+  const auto node_of = [&](SiteId s) {
+    return v5::fiducial_node_id(site_->fiducial(s.value).value);
+  };
+  ASSERT_EQ(nodes.size(), 4u) << "start, two pick stops, packing";
+  EXPECT_EQ(nodes[1], node_of(first));
+  EXPECT_EQ(nodes[2], node_of(second));
+  EXPECT_EQ(nodes[3], node_of(chosen));
 }
 
 }  // namespace

@@ -1439,6 +1439,7 @@ std::optional<RobotView> Controller::robot(RobotId id) const {
   view.site = SiteId{rec.site};
   for (uint32_t o : rec.orders) view.orders.push_back(OrderId{o});
   for (const Stop& st : rec.stops) view.stops.push_back(SiteId{st.site});
+  view.packing = SiteId{rec.packing};
   view.picker = id_if<PickerId>(rec.claimed_by);
   view.dwell_start = rec.dwell_start;
   return view;

@@ -122,6 +122,7 @@ struct RobotView {
   SiteId site;
   std::vector<OrderId> orders;
   std::vector<SiteId> stops;       // remaining, the current or next one first
+  SiteId packing;                  // the packing station its tour ends at
   std::optional<PickerId> picker;  // walking to it, or picking at it
   Millis dwell_start{0};           // when dwelling or being picked
 };

@@ -117,7 +117,7 @@ Result<std::unique_ptr<LiveSite>> LiveSite::create(const sim::Scenario& scenario
     });
     adapter->set_plan_source([self](RobotId robot) {
       const auto view = self->world_->controller().robot(robot);
-      return view ? view->stops : std::vector<SiteId>{};
+      return view ? RoutePlan{view->stops, view->packing} : RoutePlan{};
     });
     adapter->set_notify([self] {
       // Taking mu_ orders this after the site thread's wait began (or before

@@ -64,9 +64,14 @@
 namespace fleetpick::live {
 
 // A robot's remaining stops as the controller plans them (RobotView::stops,
-// the current or next one first), for a fleet that is sent whole routes
+// the current or next one first) and the packing station its tour ends at
+// (one of several, by stations.rule), for a fleet that is sent whole routes
 // (the VDA 5050 horizon). Called under the site's lock.
-using PlanSource = std::function<std::vector<SiteId>(RobotId)>;
+struct RoutePlan {
+  std::vector<SiteId> stops;
+  std::optional<SiteId> packing;  // none: the robot is unknown
+};
+using PlanSource = std::function<RoutePlan(RobotId)>;
 
 struct TimedEvent {
   Millis at{0};

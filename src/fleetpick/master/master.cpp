@@ -326,14 +326,17 @@ void Master::dispatch(RobotId id, Millis now) {
   const std::string wait_id = stops.empty() ? std::string() : stops.front().action_id;
   if (v.goal->destination == ctl::Destination::kStop && plan_) {
     bool after_target = false;
-    for (SiteId s : plan_(id)) {
+    const live::RoutePlan plan = plan_(id);
+    for (SiteId s : plan.stops) {
       if (!after_target) {
         after_target = s.value == target;
         continue;
       }
       add(s.value, true);
     }
-    add(static_cast<uint32_t>(site_.packing_site()), false);
+    // The packing station the controller chose for this tour (stations.rule),
+    // not the layout's first one.
+    add(plan.packing ? plan.packing->value : static_cast<uint32_t>(site_.packing_site()), false);
   }
 
   const bool can_update = !v.new_order_needed && v.order && [&] {
