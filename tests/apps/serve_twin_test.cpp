@@ -22,12 +22,11 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <condition_variable>
+#include <cstdlib>
 #include <filesystem>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <string>
 #include <thread>
 #include <tuple>
@@ -35,6 +34,7 @@
 
 #include "apps/cli_runner.h"
 #include "apps/process.h"
+#include "fleetpick/core/rng.h"
 #include "server/serve_process.h"
 
 namespace {
@@ -145,8 +145,8 @@ TEST_F(ServeTwin, KillNineLosesNoAcknowledgedOrder) {
   const std::vector<std::string> args = {"serve",   "--port", "0",           "--orders", "api",
                                          "--speed", "400",    "--state-dir", state};
   const std::vector<std::string> skus = {"SKU000370", "SKU000149", "SKU000392", "SKU000329"};
-  constexpr int kRate = 100;  // orders per second, paced
-  std::mt19937_64 rng(20261215);
+  constexpr int kRate = 100;     // orders per second, paced
+  fleetpick::Rng rng(20261215);  // ours: the same moments on every standard library
   std::vector<std::tuple<int64_t, std::string, std::string>> acked;  // (id, external id, sku)
   int next_order = 0;
   for (int round = 0; round < 5; ++round) {
@@ -164,8 +164,8 @@ TEST_F(ServeTwin, KillNineLosesNoAcknowledgedOrder) {
     }
     const size_t before = acked.size();
     // Kill after a random number of acknowledgements in this round.
-    std::uniform_int_distribution<int> when(kRate / 10, kRate * durability_seconds());
-    const int kill_after = when(rng);
+    const int kill_after =
+        static_cast<int>(rng.uniform_int(kRate / 10, kRate * durability_seconds()));
     std::mutex mu;
     std::condition_variable cv;
     int acked_now = 0;

@@ -10,9 +10,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
 #include <vector>
 
+#include "fleetpick/core/rng.h"
 #include "fleetpick/sim/metrics.h"
 #include "fleetpick/sim/output.h"
 #include "fleetpick/sim/world.h"
@@ -150,9 +150,8 @@ TEST(WarmUp, AWorldSteppedAtAnyTimesGivesTheSameKpis) {
   ASSERT_TRUE(reference.ok()) << reference.error().message;
   auto world = World::create(s, **site, {});
   ASSERT_TRUE(world.ok()) << world.error().message;
-  std::mt19937 gen(5);
-  std::uniform_int_distribution<int64_t> step(1, 400'000);
-  for (Millis t{0}; t < s.shift; t += Millis{step(gen)}) {
+  Rng gen(5);  // our own generator: the same steps on every standard library
+  for (Millis t{0}; t < s.shift; t += Millis{gen.uniform_int(1, 400'000)}) {
     ASSERT_TRUE((*world)->advance_to(t).ok());
     // The books stay readable, the KPIs computable, before and after.
     EXPECT_GE(compute_kpis((*world)->books()).get("units"), 0);

@@ -10,10 +10,10 @@
 
 #include <algorithm>
 #include <numeric>
-#include <random>
 #include <string>
 #include <vector>
 
+#include "fleetpick/core/rng.h"
 #include "fleetpick/orders/stream.h"
 #include "fleetpick/sim/output.h"
 #include "sim_test_util.h"
@@ -95,13 +95,12 @@ TEST(World, SteppingAtRandomTimesGivesSimulatesResults) {
   options.replication = 3;
   auto world = make_world(f, options);
   ASSERT_TRUE(world);
-  std::mt19937_64 rng(7);
-  std::uniform_int_distribution<int64_t> step(0, 20'000);
+  Rng rng(7);  // our own generator: the same steps on every standard library
   size_t steps = 0;
   while (world->now() < f.scenario.shift) {
     // Half the steps land exactly on the next event.
-    Millis t = world->now() + Millis{step(rng)};
-    if (auto next = world->next_event_time(); next && rng() % 2 == 0) t = *next;
+    Millis t = world->now() + Millis{rng.uniform_int(0, 20'000)};
+    if (auto next = world->next_event_time(); next && rng.uniform_int(0, 1) == 0) t = *next;
     ASSERT_TRUE(world->advance_to(std::min(t, f.scenario.shift)).ok());
     ++steps;
   }

@@ -15,12 +15,12 @@
 #include <cstring>
 #include <iostream>
 #include <map>
-#include <random>
 #include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "fleetpick/core/rng.h"
 #include "store/store_test_util.h"
 
 namespace fleetpick::store {
@@ -151,10 +151,10 @@ constexpr uint32_t kChildMaxSubmits = 20000;  // per thread; the kill comes long
 
 TEST_F(Durability, EveryAcknowledgedOrderSurvivesSigkillAtASeededRandomMoment) {
   constexpr int kRounds = 5;
-  std::mt19937 rng(20261215);
+  Rng rng(20261215);  // our own generator: the same moments on every standard library
   std::map<std::string, OrderId> acked;  // over all rounds: one store file throughout
   for (int round = 0; round < kRounds; ++round) {
-    const int kill_after = std::uniform_int_distribution<int>(20, 400)(rng);
+    const int kill_after = static_cast<int>(rng.uniform_int(20, 400));
     int fds[2];
     ASSERT_EQ(::pipe(fds), 0);
     const pid_t pid = ::fork();
