@@ -1122,7 +1122,7 @@ components:
       enum: [queued, assigned, picking, picked, short, packed]
     Order:
       type: object
-      required: [order_id, external_id, priority, due, state, robot_id, received_at, packed_at, lines]
+      required: [order_id, external_id, priority, due, state, robot_id, received_at, release_at, packed_at, lines]
       properties:
         order_id: {$ref: '#/components/schemas/Id'}
         external_id: {type: string}
@@ -1131,6 +1131,9 @@ components:
         state: {$ref: '#/components/schemas/OrderState'}
         robot_id: {$ref: '#/components/schemas/NullableId'}
         received_at: {$ref: '#/components/schemas/Timestamp'}
+        release_at:
+          description: The release time the order was submitted with (held as queued until then); null if none.
+          allOf: [{$ref: '#/components/schemas/NullableTimestamp'}]
         packed_at: {$ref: '#/components/schemas/NullableTimestamp'}
         lines:
           type: array

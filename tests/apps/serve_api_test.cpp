@@ -156,6 +156,7 @@ TEST_F(ServeApi, SubmitIsIdempotentAndQueryable) {
   const json order = json::parse(got->body);
   EXPECT_EQ(order["external_id"], "IDEM-1");
   EXPECT_EQ(order["lines"].size(), 2u);
+  EXPECT_TRUE(order.contains("release_at") && order["release_at"].is_null()) << order.dump();
   // A batch, all or nothing: one unknown SKU refuses the whole batch.
   json batch = {
       {"orders", {order_body("B-1", {{"SKU000370", 1}}), order_body("B-2", {{"NOPE", 1}})}}};
@@ -267,6 +268,8 @@ TEST_F(ServeApi, AHeldOrderStartsAtItsReleaseTimeAndCanBeChangedOrCancelledMeanw
   ASSERT_TRUE(patch);
   EXPECT_EQ(patch->status, 200) << patch->body;
   EXPECT_EQ(json::parse(patch->body)["priority"], 7);
+  // The order shows the release time it is held until; one without shows null.
+  EXPECT_EQ(json::parse(patch->body)["release_at"], fleetpick::server::format_timestamp(later));
   auto cancel = c.Post(later_at + "/cancel", bearer(kWms), "", "application/json");
   ASSERT_TRUE(cancel);
   EXPECT_EQ(cancel->status, 200) << cancel->body;

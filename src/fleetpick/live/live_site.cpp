@@ -667,6 +667,7 @@ srv::OrderView LiveSite::order_view(const store::StoredOrder& stored) const {
   view.priority = stored.priority;
   view.due = stored.due;
   view.received_at = stored.received_at;
+  view.release_at = stored.release_at;
   switch (stored.state) {
     case store::OrderState::kQueued: view.state = srv::OrderState::kQueued; break;
     case store::OrderState::kAssigned: view.state = srv::OrderState::kAssigned; break;

@@ -685,6 +685,7 @@ json to_json(const OrderView& order) {
           {"state", to_string(order.state)},
           {"robot_id", nullable_id(order.robot)},
           {"received_at", format_timestamp(order.received_at)},
+          {"release_at", nullable_timestamp(order.release_at)},
           {"packed_at", nullable_timestamp(order.packed_at)},
           {"lines", std::move(lines)}};
 }

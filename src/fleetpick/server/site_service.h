@@ -196,6 +196,8 @@ struct OrderView {
   OrderState state = OrderState::kQueued;
   std::optional<RobotId> robot;  // once assigned
   Millis received_at{0};
+  // The release time it was submitted with (held until then), if any.
+  std::optional<Millis> release_at;
   std::optional<Millis> packed_at;
   std::vector<OrderLineView> lines;
 };
