@@ -1,6 +1,12 @@
 #include "fleetpick/core/csv.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "fleetpick/core/rng.h"
 
 namespace fleetpick {
 namespace {
@@ -20,7 +26,8 @@ TEST(Csv, ParsesHeaderRowsAndQuotes) {
 TEST(Csv, WrongFieldCountNamesFileAndLine) {
   auto t = parse_csv("a,b\n1,2\n3\n", "tables/fiducials.csv");
   ASSERT_FALSE(t.ok());
-  EXPECT_EQ(t.error().message, "tables/fiducials.csv:3: expected 2 fields (as in the header), got 1");
+  EXPECT_EQ(t.error().message,
+            "tables/fiducials.csv:3: expected 2 fields (as in the header), got 1");
 }
 
 TEST(Csv, BadNumberNamesColumn) {
@@ -51,6 +58,53 @@ TEST(Csv, EscapeRoundTrips) {
   auto t = parse_csv(text, "r.csv");
   ASSERT_TRUE(t.ok());
   EXPECT_EQ(t->rows[0].fields[0], "x,\"y\"");
+}
+
+}  // namespace
+}  // namespace fleetpick
+
+namespace fleetpick {
+namespace {
+
+// append_seconds against what it replaces: fmt's "{}" of ms / 1000.0, on
+// edges and a million values at every magnitude a run's times take.
+TEST(Csv, AppendSecondsWritesWhatFmtWritesForTheDouble) {
+  std::vector<int64_t> cases = {0,
+                                1,
+                                9,
+                                10,
+                                99,
+                                100,
+                                999,
+                                1000,
+                                1001,
+                                1010,
+                                1100,
+                                -1,
+                                -1000,
+                                -1234,
+                                86'400'000,
+                                604'800'000,
+                                999'999'999'999'999,
+                                -999'999'999'999'999};
+  Rng rng(11);
+  for (int i = 0; i < 1'000'000; ++i) {
+    const int magnitude = static_cast<int>(rng.uniform_int(0, 14));
+    int64_t limit = 1;
+    for (int m = 0; m < magnitude; ++m) limit *= 10;
+    cases.push_back(rng.uniform_int(-limit, limit));
+  }
+  size_t mismatches = 0;
+  std::string first_mismatch;
+  std::string got;
+  for (const int64_t ms : cases) {
+    got.clear();
+    append_seconds(got, ms);
+    const std::string want = fmt::format("{}", static_cast<double>(ms) / 1000.0);
+    if (got != want && mismatches++ == 0)
+      first_mismatch = fmt::format("{} ms: got '{}', fmt writes '{}'", ms, got, want);
+  }
+  EXPECT_EQ(mismatches, 0u) << first_mismatch;
 }
 
 }  // namespace

@@ -85,13 +85,13 @@ Result<CsvTable> parse_csv(std::string_view text, std::string source) {
         if (!closed)
           return Error{fmt::format("{}:{}: unterminated quoted field", table.source, record_line)};
         if (i < n && text[i] != ',' && text[i] != '\n' && text[i] != '\r')
-          return Error{fmt::format("{}:{}: unexpected character after closing quote",
-                                   table.source, line)};
+          return Error{
+              fmt::format("{}:{}: unexpected character after closing quote", table.source, line)};
       } else {
         while (i < n && text[i] != ',' && text[i] != '\n' && text[i] != '\r') {
           if (text[i] == '"')
-            return Error{fmt::format("{}:{}: stray quote inside an unquoted field", table.source,
-                                     line)};
+            return Error{
+                fmt::format("{}:{}: stray quote inside an unquoted field", table.source, line)};
           field += text[i++];
         }
       }
@@ -112,7 +112,8 @@ Result<CsvTable> parse_csv(std::string_view text, std::string source) {
     records.push_back(std::move(fields));
     record_lines.push_back(record_line);
   }
-  if (records.empty()) return Error{fmt::format("{}:1: empty file, expected a header row", table.source)};
+  if (records.empty())
+    return Error{fmt::format("{}:1: empty file, expected a header row", table.source)};
   table.header = std::move(records[0]);
   for (auto& h : table.header) {
     while (!h.empty() && (h.back() == ' ' || h.back() == '\t')) h.pop_back();
@@ -123,7 +124,8 @@ Result<CsvTable> parse_csv(std::string_view text, std::string source) {
       return Error{fmt::format("{}:1: header column {} is empty", table.source, c + 1)};
     for (size_t d = 0; d < c; ++d)
       if (table.header[d] == table.header[c])
-        return Error{fmt::format("{}:1: duplicate header column '{}'", table.source, table.header[c])};
+        return Error{
+            fmt::format("{}:1: duplicate header column '{}'", table.source, table.header[c])};
   }
   for (size_t r = 1; r < records.size(); ++r) {
     if (records[r].size() != table.header.size()) {
@@ -152,6 +154,30 @@ Result<CsvTable> read_csv_file(const std::string& path) {
   auto text = read_text_file(path);
   if (!text) return text.error();
   return parse_csv(*text, path);
+}
+
+void append_seconds(std::string& out, int64_t ms) {
+  if (ms < 0) {
+    out += '-';
+    ms = -ms;
+  }
+  char digits[24];
+  char* end = digits + sizeof digits;
+  char* p = end;
+  int64_t whole = ms / 1000;
+  int fraction = static_cast<int>(ms % 1000);
+  do {
+    *--p = static_cast<char>('0' + whole % 10);
+    whole /= 10;
+  } while (whole > 0);
+  out.append(p, end);
+  if (fraction == 0) return;
+  char tail[4] = {'.', static_cast<char>('0' + fraction / 100),
+                  static_cast<char>('0' + fraction / 10 % 10),
+                  static_cast<char>('0' + fraction % 10)};
+  size_t length = 4;
+  while (tail[length - 1] == '0') --length;
+  out.append(tail, length);
 }
 
 std::string csv_escape(std::string_view field) {
