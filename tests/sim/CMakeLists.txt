@@ -42,3 +42,8 @@ fleetpick_test(NAME stations_test SOURCES stations_test.cpp DEPS fleetpick::sim)
 # Charging: hand-computed charge times, a charger queue, an 8 h shift with
 # the availability lost, determinism, invariants on every shipped scenario.
 fleetpick_test(NAME charging_test SOURCES charging_test.cpp DEPS fleetpick::sim)
+
+# Staffed stations: a staff member away picking serves after its pick and
+# the walk back, staff 0 = no keys, fewer staff = longer queues, determinism,
+# the staff's books, invariants on every shipped scenario, the refusals.
+fleetpick_test(NAME station_staff_test SOURCES station_staff_test.cpp DEPS fleetpick::sim)

@@ -93,6 +93,8 @@ TEST(ScenarioSchema, IntegersOutsideTheirRangeNeverNarrowIntoTheField) {
       {"pickers.zones=2147483647", "pickers.zones: expected an integer in 1..1000"},
       {"induction.lanes=4294967296", "induction.lanes: expected an integer in 1..1000"},
       {"packing.lanes=0", "packing.lanes: expected an integer in 1..1000"},
+      {"induction.staff=-1", "induction.staff: expected an integer in 0..1000"},
+      {"packing.staff=1001", "packing.staff: expected an integer in 0..1000"},
       {"layout.generate.aisles=4294967297", "layout.generate.aisles: expected an integer in 1..99"},
       {"policy.max_skips_per_item=4294967296",
        "policy.max_skips_per_item: expected an integer in 0..1000"},

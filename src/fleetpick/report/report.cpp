@@ -180,8 +180,10 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   for (int s = 0; s < robot_states; ++s)
     j["robot_time"][names[s]] = robot_time > 0 ? static_cast<double>(r.robot_state_ms[static_cast<size_t>(s)]) / robot_time : 0.0;
   const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
-  const char* pnames[sim::kPickerStates] = {"walking", "picking", "idle"};
-  for (int s = 0; s < sim::kPickerStates; ++s)
+  const char* pnames[sim::kPickerStates] = {"walking", "picking", "idle", "station"};
+  // "station" only with staffed stations: reports without them stay as they were.
+  const int picker_states = r.staff.empty() ? sim::kPickerStates - 1 : sim::kPickerStates;
+  for (int s = 0; s < picker_states; ++s)
     j["picker_time"][pnames[s]] = picker_time > 0 ? static_cast<double>(r.picker_state_ms[static_cast<size_t>(s)]) / picker_time : 0.0;
   j["picker_time"]["distance_m"] = r.picker_distance_m;
 

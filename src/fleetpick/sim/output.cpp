@@ -12,7 +12,7 @@ namespace fleetpick::sim {
 namespace {
 const char* kRobotStateNames[kRobotStates] = {"driving", "dwelling", "served",
                                               "station", "idle",     "charging"};
-const char* kPickerStateNames[kPickerStates] = {"walking", "picking", "idle"};
+const char* kPickerStateNames[kPickerStates] = {"walking", "picking", "idle", "station"};
 
 bool several_stations(const SimResult& r) {
   int inductions = 0;
@@ -23,6 +23,10 @@ bool several_stations(const SimResult& r) {
 // The robot states the outputs list: "charging" only with charging.enabled,
 // so the outputs of a run without it stay as they were.
 int robot_states(const SimResult& r) { return r.charging ? kRobotStates : kRobotStates - 1; }
+// The picker states they list: "station" only with staffed stations.
+int picker_states(const SimResult& r) {
+  return r.staff.empty() ? kPickerStates - 1 : kPickerStates;
+}
 
 double share(int64_t part, double whole) {
   return whole > 0 ? static_cast<double>(part) / whole : 0.0;
@@ -64,7 +68,7 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   for (int s = 0; s < robot_states(r); ++s)
     j["robot_time"][kRobotStateNames[s]] =
         share(r.robot_state_ms[static_cast<size_t>(s)], robot_time);
-  for (int s = 0; s < kPickerStates; ++s)
+  for (int s = 0; s < picker_states(r); ++s)
     j["picker_time"][kPickerStateNames[s]] =
         share(r.picker_state_ms[static_cast<size_t>(s)], picker_time);
   j["picker_time"]["distance_m"] = r.picker_distance_m;
@@ -129,6 +133,26 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
                                   : 0.0},
         {"lowest_level_pct", r.charging->lowest_level}};
   }
+  // Only with staffed stations, per kind: the staff's time serving, walking
+  // back, picking, and the robots' wait for staff with a lane free.
+  if (!r.staff.empty()) {
+    auto& sj = j["staff"];
+    sj = nlohmann::ordered_json::array();
+    for (const StaffStats& st : r.staff) {
+      const double time = static_cast<double>(st.staff) * static_cast<double>(r.horizon.count());
+      sj.push_back(
+          {{"kind", st.induction ? "induction" : "packing"},
+           {"staff", st.staff},
+           {"serving_share", share(st.state_ms[static_cast<size_t>(PickerState::kStation)], time)},
+           {"to_station_share", share(st.to_station_ms, time)},
+           {"picking_share", share(st.state_ms[static_cast<size_t>(PickerState::kPicking)], time)},
+           {"recalls", st.recalls},
+           {"robots_taken", st.taken},
+           {"staff_wait_mean_s", st.taken > 0 ? static_cast<double>(st.staff_wait_ms) / 1000.0 /
+                                                    static_cast<double>(st.taken)
+                                              : 0.0}});
+    }
+  }
   auto& hourly = j["per_hour"];
   hourly = nlohmann::ordered_json::array();
   const int64_t per_hour_bins = std::max<int64_t>(1, 3'600'000 / r.series.interval.count());
@@ -178,7 +202,7 @@ std::string orders_csv(const SimResult& r) {
 std::string timeseries_csv(const SimResult& r) {
   std::string out = "t_s,units,lines,orders,visits,skips";
   for (int s = 0; s < robot_states(r); ++s) out += fmt::format(",robot_{}", kRobotStateNames[s]);
-  for (const char* n : kPickerStateNames) out += fmt::format(",picker_{}", n);
+  for (int s = 0; s < picker_states(r); ++s) out += fmt::format(",picker_{}", kPickerStateNames[s]);
   out += "\n";
   const TimeSeries& ts = r.series;
   for (size_t b = 0; b < ts.bins(); ++b) {
@@ -189,7 +213,7 @@ std::string timeseries_csv(const SimResult& r) {
     for (int s = 0; s < robot_states(r); ++s)
       out += fmt::format(",{}", share(ts.robot_state_ms[static_cast<size_t>(s)][b],
                                       static_cast<double>(r.robots) * static_cast<double>(width)));
-    for (int s = 0; s < kPickerStates; ++s)
+    for (int s = 0; s < picker_states(r); ++s)
       out += fmt::format(",{}", share(ts.picker_state_ms[static_cast<size_t>(s)][b],
                                       static_cast<double>(r.pickers) * static_cast<double>(width)));
     out += "\n";
@@ -270,7 +294,7 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
   const double picker_time =
       static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
   std::string pstates;
-  for (int s = 0; s < kPickerStates; ++s)
+  for (int s = 0; s < picker_states(r); ++s)
     pstates += fmt::format("{}{} {:.0f}%", s ? ", " : "", kPickerStateNames[s],
                            100 * share(r.picker_state_ms[static_cast<size_t>(s)], picker_time));
   out += fmt::format("  {:<30} {}, {:.1f} km walked\n", "Picker time", pstates,
@@ -298,6 +322,19 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
         100 * share(r.robot_state_ms[static_cast<size_t>(RobotState::kCharging)], robot_time),
         r.horizon.count() > 0 ? charging_ms / static_cast<double>(r.horizon.count()) : 0.0,
         r.charging->lowest_level);
+  }
+  for (const StaffStats& st : r.staff) {
+    const double time = static_cast<double>(st.staff) * static_cast<double>(r.horizon.count());
+    out += fmt::format(
+        "  {:<30} {} staff: serving {:.1f} %, walking back {:.1f} %, picking {:.1f} %; robots' "
+        "wait for staff mean {:.1f} s\n",
+        fmt::format("Staff ({})", st.induction ? "induction" : "packing"), st.staff,
+        100 * share(st.state_ms[static_cast<size_t>(PickerState::kStation)], time),
+        100 * share(st.to_station_ms, time),
+        100 * share(st.state_ms[static_cast<size_t>(PickerState::kPicking)], time),
+        st.taken > 0
+            ? static_cast<double>(st.staff_wait_ms) / 1000.0 / static_cast<double>(st.taken)
+            : 0.0);
   }
   if (several_stations(r))
     for (const StationStats& s : r.stations)

@@ -390,6 +390,13 @@ Status validate_scenario(const Scenario& s) {
           "lower orders.units_per_line, orders.rate_per_hour or shift",
           units, kMaxUnits)};
   }
+  // Every layout has at least one station of each kind; the world checks
+  // the layout's real counts (staff per station times stations).
+  if (s.induction.staff + s.packing.staff > s.pickers.count)
+    return Error{fmt::format(
+        "induction.staff, packing.staff: {} + {} staff per station are drawn from pickers.count "
+        "({}): expected at most that many",
+        s.induction.staff, s.packing.staff, s.pickers.count)};
   if (auto st = validate(s.policy); !st) return Error{"policy." + st.error().message};
   if (s.output.time_series_interval.count() < 1000)
     return Error{"output.time_series_interval: expected at least 1s"};

@@ -53,6 +53,11 @@ struct OrderServerSection {
 struct StationSection {
   int lanes = 2;  // robots served at once per station
   ContinuousDist time_s = Fixed{20};
+  // Pickers of pickers.count assigned to each station of the kind
+  // (docs/model.md "Staffed stations"): a staffed station serves a robot only
+  // with one of its staff there; between robots they pick. 0: no staff
+  // needed, the station serves on its own.
+  int staff = 0;
 };
 
 // Which induction / packing station a robot uses when the layout has
@@ -143,8 +148,8 @@ struct Scenario {
   LayoutSection layout;
   OrdersSection orders;
   OrderServerSection order_server;
-  StationSection induction{4, Fixed{15}};
-  StationSection packing{4, Fixed{15}};
+  StationSection induction{4, Fixed{15}, 0};
+  StationSection packing{4, Fixed{15}, 0};
   StationsSection stations;
   RobotSection robots;
   TrafficSection traffic;

@@ -972,6 +972,12 @@ std::vector<KeyDef> build_schema() {
     add(duration_dist_key(
         std::string(station) + ".time", time, Millis{0}, kHour,
         induction ? "per robot: totes and order set assigned" : "per robot: totes unloaded"));
+    auto staff = [induction](auto& s) -> auto& {
+      return induction ? s.induction.staff : s.packing.staff;
+    };
+    add(integer_key(std::string(station) + ".staff", staff, 0, 1000, "pickers",
+                    "per station: pickers of pickers.count who serve it, picking between robots "
+                    "(docs/model.md \"Staffed stations\"); 0 = it needs nobody"));
   }
 
   add(choice_key("stations.rule", FP_FIELD(stations.rule),

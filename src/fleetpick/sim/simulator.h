@@ -40,9 +40,12 @@ using fleetpick::SiteModel;
 // kCharging: at a charger, charging or queued for it (charging.enabled only;
 // the outputs list it only then).
 enum class RobotState : uint8_t { kDriving, kDwelling, kServed, kStation, kIdle, kCharging };
-enum class PickerState : uint8_t { kWalking, kPicking, kIdle };
+// kStation: a staffed station's picker at its station, serving it
+// (induction.staff / packing.staff > 0 only; the outputs list it only then).
+// Its walk back there books as kWalking.
+enum class PickerState : uint8_t { kWalking, kPicking, kIdle, kStation };
 constexpr int kRobotStates = 6;
-constexpr int kPickerStates = 3;
+constexpr int kPickerStates = 4;
 
 struct VisitRecord {
   uint32_t robot = 0;
@@ -137,6 +140,22 @@ struct ChargingStats {
   double lowest_level = 100.0;
 };
 
+// The staff of one kind of station (induction.staff / packing.staff > 0;
+// docs/model.md "Staffed stations"), over the whole run (the warm-up is not
+// left out), as StationStats: every station of the kind together.
+struct StaffStats {
+  bool induction = true;
+  int staff = 0;                  // pickers on the kind's stations, all of them
+  std::vector<int64_t> state_ms;  // their time by PickerState (serving: kStation)
+  int64_t to_station_ms = 0;      // of kWalking: walking back to their station
+  int64_t recalls = 0;            // walks back to their station
+  int64_t taken =
+      0;  // robots its staff took from the queues (inducted, or parked for want of work)
+  // Robot time queued with a lane free but none of the station's staff
+  // there to serve it (part of StationStats::wait_ms).
+  int64_t staff_wait_ms = 0;
+};
+
 struct SimResult {
   Millis horizon{0};
   // The KPIs' window is [warm_up, horizon); the counters at warm_up (all 0
@@ -153,6 +172,7 @@ struct SimResult {
   double robot_distance_m = 0;
   std::vector<StationStats> stations;     // every induction, then every packing station
   std::optional<ChargingStats> charging;  // only with charging.enabled
+  std::vector<StaffStats> staff;          // one per kind with staff; empty: none
   int64_t lines_total = 0, lines_picked = 0, units_total = 0, units_picked = 0;
   int64_t lines_short = 0;         // of lines_picked: fewer units found (external pickers)
   int64_t visits_open_at_end = 0;  // robots still dwelling when the shift ended

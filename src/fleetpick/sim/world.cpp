@@ -53,6 +53,7 @@ enum EventKind : uint32_t {
   kZoneExit,   // target: the zone a robot leaves
   kZoneMouth,  // target: the robot at the mouth of its destination's aisle
   kChargeDone,
+  kStaffArrive,  // target: a staffed station's picker back at its station
 };
 
 constexpr EventId kNoEvent{UINT64_MAX};
@@ -93,6 +94,10 @@ struct RobotRec {
   uint32_t charge_then = 0;
   bool out_to_charge = false;  // below critical: out of service until charged
   uint32_t charger = 0;        // its index in chargers_
+  // Staffed stations: since when it has stood in its station's queue with a
+  // lane free but no staff there (-1: not so), and who serves it.
+  Millis lane_free_since{-1};
+  int32_t served_by = -1;
 };
 
 // A pick aisle under traffic.model: zones. Robots inside hold one of its
@@ -146,6 +151,15 @@ struct PickerRec {
   uint32_t patrol_at = 0;
   int32_t patrol_dir = 1;
   bool patrolling = false;
+  // Staffed stations: the station it serves (-1: an ordinary picker), its
+  // entry in SimResult::staff, and its duty: kPicker (logged in with the
+  // controller, which may send it to robots), kToStation (walking back,
+  // logged out), kAtStation (there, logged out; serving `serving_robot` or about
+  // to be released).
+  int32_t station = -1;
+  int32_t staff_book = -1;
+  enum class Duty : uint8_t { kPicker, kToStation, kAtStation } duty = Duty::kPicker;
+  int32_t serving_robot = -1;
 };
 
 struct LineRec {
@@ -162,6 +176,7 @@ struct StationRec {
   std::vector<uint32_t> queue;  // robots, FIFO
   size_t head = 0;
   Rng rng{0};
+  std::vector<uint32_t> staff;  // its pickers, by id (empty: unstaffed)
 };
 
 Millis travel_time(double metres, double speed) {
@@ -286,6 +301,23 @@ class World::Impl final : public ctl::WorldView {
   void station_enqueue(uint32_t k, uint32_t r);
   void station_start_next(uint32_t k);
   void on_station_done(uint32_t r);
+  // Staffed stations (docs/model.md "Staffed stations").
+  bool staffed(uint32_t k) const { return !stations_[k].staff.empty(); }
+  // Staff station k needs (min(lanes, serving + waiting)) less those it has
+  // (there or walking back).
+  int staff_deficit(uint32_t k) const;
+  // Its staff there and free (lowest id), or -1.
+  int32_t free_staff_at(uint32_t k) const;
+  // Calls free staff back while the station needs more: idle ones (also
+  // patrolling or finishing a walk), lowest id first; one walking to or
+  // picking at a robot comes when that stop is served.
+  void recall_staff(uint32_t k);
+  // Logs picker p out with the controller and walks it back to its station.
+  void send_to_station(uint32_t p);
+  void on_staff_arrive(uint32_t p);
+  // Staff there with nobody they can serve now go back to picking.
+  void release_staff(uint32_t k);
+  void add_staff_time(uint32_t p, PickerState st, Millis from, Millis to);
   void drive(uint32_t r, uint32_t to, ctl::Destination leg);
   void on_robot_arrive(uint32_t r);
   // Traffic (zones)
@@ -307,7 +339,14 @@ class World::Impl final : public ctl::WorldView {
   uint32_t choose_charger(uint32_t site) const;
   void charger_start_next(uint32_t k);
   void on_charge_done(uint32_t r);
+  // Staffed stations: picker ids 0, 1, ... go to the stations in order
+  // (every induction station, then every packing one), `staff` each.
+  Status assign_staff();
   // Pickers
+  // Starts picker p's walk from where it is now to `site`: from a standstill,
+  // or on a walk (back through its lead site or on through its destination,
+  // whichever is shorter), booking the metres of an abandoned walk.
+  void start_walk(uint32_t p, uint32_t site);
   void arrived(uint32_t p);
   void on_picker_arrive(uint32_t p);
   void on_service_done(uint32_t p);
@@ -567,7 +606,15 @@ void World::Impl::apply(const ctl::LoadOrderSet& c) {
   ++st.busy;
   q_.schedule(q_.now() + sample_duration(s_.induction.time_s, st.rng), kPrioStationDone,
               kStationDone, r);
-  log("induction_start", static_cast<int32_t>(r), -1, robot.site);
+  int32_t by = -1;
+  if (staffed(robot.station)) {
+    // It was told RobotAtInduction only with one of the staff free there.
+    by = free_staff_at(robot.station);
+    assert(by >= 0);
+    pickers_[static_cast<uint32_t>(by)].serving_robot = static_cast<int32_t>(r);
+    robot.served_by = by;
+  }
+  log("induction_start", static_cast<int32_t>(r), by, robot.site);
 }
 
 void World::Impl::apply(const ctl::SendPicker& c) {
@@ -575,6 +622,18 @@ void World::Impl::apply(const ctl::SendPicker& c) {
   PickerRec& picker = pickers_[p];
   const Millis now = q_.now();
   const uint32_t target_site = c.site.value;
+  start_walk(p, target_site);
+  picker.target = static_cast<int32_t>(c.robot.value);
+  estimator_.sent(c.picker, c.site, now);
+  // External: the person walks; the world only estimates the walk.
+  picker.arrival =
+      external() ? kNoEvent : q_.schedule(picker.walk_end, kPrioPickerArrive, kPickerArrive, p);
+  log("picker_dispatch", static_cast<int32_t>(c.robot.value), static_cast<int32_t>(p), target_site);
+}
+
+void World::Impl::start_walk(uint32_t p, uint32_t target_site) {
+  PickerRec& picker = pickers_[p];
+  const Millis now = q_.now();
   // From a standstill: lead-in 0 from its site. While walking: whichever of
   // "back through the lead site" and "on through the destination" is shorter.
   // A patrolling picker is on a leg from its last look point too.
@@ -605,17 +664,15 @@ void World::Impl::apply(const ctl::SendPicker& c) {
   picker.total_m = lead_m + site_.distance(lead_site, target_site);
   picker.walk_start = now;
   picker.walk_end = now + travel_time(picker.total_m, s_.pickers.speed_mps);
-  picker.target = static_cast<int32_t>(c.robot.value);
-  estimator_.sent(c.picker, c.site, now);
-  // External: the person walks; the world only estimates the walk.
-  picker.arrival =
-      external() ? kNoEvent : q_.schedule(picker.walk_end, kPrioPickerArrive, kPickerArrive, p);
-  log("picker_dispatch", static_cast<int32_t>(c.robot.value), static_cast<int32_t>(p), target_site);
 }
 
 void World::Impl::apply(const ctl::StandBy& c) {
-  // Walk on to where the robot was, then stand there.
-  pickers_[c.picker.value].target = -1;
+  // Walk on to where the robot was, then stand there; staff whose station
+  // waits for them go back to it instead.
+  const uint32_t p = c.picker.value;
+  pickers_[p].target = -1;
+  if (const int32_t k = pickers_[p].station; k >= 0 && staff_deficit(static_cast<uint32_t>(k)) > 0)
+    send_to_station(p);
 }
 
 void World::Impl::apply(const ctl::StartPicking& c) {
@@ -862,6 +919,8 @@ void World::Impl::set_picker_state(uint32_t p, PickerState st) {
   if (picker.on_shift)
     add_segment(out_.series.picker_state_ms, out_.picker_state_ms, static_cast<int>(picker.state),
                 picker.since, q_.now());
+  if (picker.on_shift && picker.staff_book >= 0)
+    add_staff_time(p, picker.state, picker.since, q_.now());
   picker.state = st;
   picker.since = q_.now();
 }
@@ -877,34 +936,147 @@ uint32_t World::Impl::station_at(uint32_t site, bool induction) const {
 void World::Impl::station_enqueue(uint32_t k, uint32_t r) {
   set_robot_state(r, RobotState::kStation);
   robots_[r].station = k;
+  robots_[r].lane_free_since = Millis{-1};
   stations_[k].queue.push_back(r);
   station_start_next(k);
 }
 
 void World::Impl::station_start_next(uint32_t k) {
   StationRec& st = stations_[k];
+  const bool with_staff = staffed(k);
   while (st.busy < st.lanes && st.head < st.queue.size()) {
+    int32_t by = -1;
+    if (with_staff) {
+      by = free_staff_at(k);
+      if (by < 0) {
+        // The robots a free lane waits for wait for staff from now.
+        const size_t lanes_free = static_cast<size_t>(st.lanes - st.busy);
+        for (size_t i = st.head; i < std::min(st.queue.size(), st.head + lanes_free); ++i)
+          if (RobotRec& waiting = robots_[st.queue[i]]; waiting.lane_free_since < Millis{0})
+            waiting.lane_free_since = q_.now();
+        break;
+      }
+    }
     const uint32_t r = st.queue[st.head++];
     if (st.head > 1024 && st.head * 2 > st.queue.size()) {
       st.queue.erase(st.queue.begin(), st.queue.begin() + static_cast<std::ptrdiff_t>(st.head));
       st.head = 0;
     }
     out_.stations[k].wait_ms += (q_.now() - robots_[r].since).count();
+    if (with_staff) {
+      StaffStats& books =
+          out_.staff[static_cast<size_t>(pickers_[static_cast<uint32_t>(by)].staff_book)];
+      ++books.taken;
+      if (robots_[r].lane_free_since >= Millis{0})
+        books.staff_wait_ms += (q_.now() - robots_[r].lane_free_since).count();
+      robots_[r].lane_free_since = Millis{-1};
+    }
     if (st.induction) {
-      // The controller loads an order set (taking the lane) or parks it.
+      // The controller loads an order set (taking the lane and the staff
+      // member) or parks it.
       tell(ctl::RobotAtInduction{RobotId{r}});
     } else {
       ++st.busy;
       q_.schedule(q_.now() + sample_duration(s_.packing.time_s, st.rng), kPrioStationDone,
                   kStationDone, r);
-      log("unload_start", static_cast<int32_t>(r), -1, robots_[r].site);
+      if (with_staff) {
+        pickers_[static_cast<uint32_t>(by)].serving_robot = static_cast<int32_t>(r);
+        robots_[r].served_by = by;
+      }
+      log("unload_start", static_cast<int32_t>(r), by, robots_[r].site);
     }
   }
+  if (with_staff) {
+    recall_staff(k);
+    release_staff(k);
+  }
+}
+
+int World::Impl::staff_deficit(uint32_t k) const {
+  const StationRec& st = stations_[k];
+  const auto waiting = static_cast<int>(st.queue.size() - st.head);
+  int have = 0;
+  for (uint32_t p : st.staff) have += pickers_[p].duty != PickerRec::Duty::kPicker ? 1 : 0;
+  return std::min(st.lanes, st.busy + waiting) - have;
+}
+
+int32_t World::Impl::free_staff_at(uint32_t k) const {
+  for (uint32_t p : stations_[k].staff)
+    if (pickers_[p].duty == PickerRec::Duty::kAtStation && pickers_[p].serving_robot < 0)
+      return static_cast<int32_t>(p);
+  return -1;
+}
+
+void World::Impl::recall_staff(uint32_t k) {
+  const std::vector<uint32_t>& staff = stations_[k].staff;
+  for (size_t i = 0; i < staff.size() && staff_deficit(k) > 0; ++i) {
+    const PickerRec& picker = pickers_[staff[i]];
+    const bool free = picker.duty == PickerRec::Duty::kPicker &&
+                      (picker.state == PickerState::kIdle ||
+                       (picker.state == PickerState::kWalking && picker.target < 0));
+    if (free) send_to_station(staff[i]);
+  }
+}
+
+void World::Impl::send_to_station(uint32_t p) {
+  PickerRec& picker = pickers_[p];
+  assert(picker.duty == PickerRec::Duty::kPicker && picker.state != PickerState::kPicking);
+  const auto k = static_cast<uint32_t>(picker.station);
+  // Logged out, the controller sends it nowhere (a robot it was just sent
+  // to waits for another picker).
+  tell(ctl::PickerLoggedOut{PickerId{p}});
+  log("staff_recall", -1, static_cast<int32_t>(p), picker.site);
+  picker.duty = PickerRec::Duty::kToStation;
+  picker.target = -1;
+  ++out_.staff[static_cast<size_t>(picker.staff_book)].recalls;
+  start_walk(p, stations_[k].site);
+  picker.arrival = q_.schedule(picker.walk_end, kPrioPickerArrive, kStaffArrive, p);
+}
+
+void World::Impl::on_staff_arrive(uint32_t p) {
+  PickerRec& picker = pickers_[p];
+  out_.picker_distance_m += picker.total_m;
+  out_.staff[static_cast<size_t>(picker.staff_book)].to_station_ms +=
+      (std::min(q_.now(), horizon_) - std::min(picker.walk_start, horizon_)).count();
+  picker.site = picker.dest;
+  picker.lead_m = picker.total_m = 0;
+  picker.duty = PickerRec::Duty::kAtStation;
+  set_picker_state(p, PickerState::kStation);
+  log("staff_arrive", -1, static_cast<int32_t>(p), picker.site);
+  station_start_next(static_cast<uint32_t>(picker.station));
+}
+
+void World::Impl::release_staff(uint32_t k) {
+  const StationRec& st = stations_[k];
+  const ctl::ZoneMap& zone_map = ctl_.zones();
+  for (uint32_t p : st.staff) {
+    PickerRec& picker = pickers_[p];
+    if (picker.duty != PickerRec::Duty::kAtStation || picker.serving_robot >= 0) continue;
+    if (st.head < st.queue.size() && st.busy < st.lanes) continue;  // it serves next
+    picker.duty = PickerRec::Duty::kPicker;
+    set_picker_state(p, PickerState::kIdle);
+    log("staff_release", -1, static_cast<int32_t>(p), picker.site);
+    estimator_.logged_in(PickerId{p}, SiteId{picker.site});
+    tell(ctl::PickerLoggedIn{PickerId{p}, ZoneId{p % static_cast<uint32_t>(zone_map.zones())},
+                             SiteId{picker.site}});
+    if (pickers_[p].state == PickerState::kIdle) patrol_on(p, /*pause=*/false);
+  }
+}
+
+void World::Impl::add_staff_time(uint32_t p, PickerState state, Millis from, Millis to) {
+  to = std::min(to, horizon_);
+  if (to <= from) return;
+  StaffStats& books = out_.staff[static_cast<size_t>(pickers_[p].staff_book)];
+  books.state_ms[static_cast<size_t>(state)] += (to - from).count();
 }
 
 void World::Impl::on_station_done(uint32_t r) {
   RobotRec& robot = robots_[r];
   const uint32_t k = robot.station;
+  if (robot.served_by >= 0) {
+    pickers_[static_cast<uint32_t>(robot.served_by)].serving_robot = -1;
+    robot.served_by = -1;
+  }
   --stations_[k].busy;
   ++out_.stations[k].served;
   if (stations_[k].induction) {
@@ -1306,6 +1478,14 @@ void World::Impl::on_service_done(uint32_t p) {
   set_picker_state(p, PickerState::kIdle);
   estimator_.stop_served(PickerId{p});
   tell(ctl::StopServed{PickerId{p}});
+  // Staff whose station waits for them go back to it now, whatever the
+  // controller just asked of them (it is told they logged out).
+  if (const int32_t k = pickers_[p].station; k >= 0 &&
+                                             pickers_[p].duty == PickerRec::Duty::kPicker &&
+                                             staff_deficit(static_cast<uint32_t>(k)) > 0) {
+    send_to_station(p);
+    return;
+  }
   // Nobody it knows of waits: back to its beat.
   if (pickers_[p].state == PickerState::kIdle) patrol_on(p, /*pause=*/false);
 }
@@ -1467,6 +1647,43 @@ void World::Impl::book_external_service(uint32_t p) {
 
 // ----------------------------------------------------------------- the run ----
 
+Status World::Impl::assign_staff() {
+  if (s_.induction.staff == 0 && s_.packing.staff == 0) return {};
+  if (external() || external_robots())
+    return Error{
+        "scenario: induction.staff, packing.staff: staffed stations need simulated pickers and "
+        "robots (the world walks the staff and serves the stations): expected 0 here"};
+  const size_t inductions = inductions_, packings = stations_.size() - inductions_;
+  const size_t needed = static_cast<size_t>(s_.induction.staff) * inductions +
+                        static_cast<size_t>(s_.packing.staff) * packings;
+  if (needed > pickers_.size())
+    return Error{fmt::format(
+        "scenario: induction.staff, packing.staff: {} per induction station x {} + {} per packing "
+        "station x {} = {} staff are drawn from pickers.count ({}): expected at most that many",
+        s_.induction.staff, inductions, s_.packing.staff, packings, needed, pickers_.size())};
+  uint32_t next = 0;
+  for (uint32_t k = 0; k < stations_.size(); ++k) {
+    StationRec& st = stations_[k];
+    const int staff = st.induction ? s_.induction.staff : s_.packing.staff;
+    if (staff == 0) continue;
+    // One books entry per kind, in the order induction, packing.
+    size_t book = 0;
+    while (book < out_.staff.size() && out_.staff[book].induction != st.induction) ++book;
+    if (book == out_.staff.size()) {
+      StaffStats& books = out_.staff.emplace_back();
+      books.induction = st.induction;
+      books.state_ms.assign(kPickerStates, 0);
+    }
+    for (int i = 0; i < staff; ++i, ++next) {
+      st.staff.push_back(next);
+      pickers_[next].station = static_cast<int32_t>(k);
+      pickers_[next].staff_book = static_cast<int32_t>(book);
+      ++out_.staff[book].staff;
+    }
+  }
+  return {};
+}
+
 Status World::Impl::init() {
   if (auto st = ctl::validate(controller_config(s_)); !st)
     return Error{"scenario: " + st.error().message};
@@ -1558,6 +1775,7 @@ Status World::Impl::init() {
   pickers_.resize(static_cast<size_t>(s_.pickers.count));
   for (uint32_t p = 0; p < pickers_.size(); ++p)
     pickers_[p].rng = Rng(seed_, StreamKind::kPicker, p);
+  if (Status st = assign_staff(); !st) return st;
   if (!external()) {
     // Pickers start spread over the pick faces (every k-th site in aisle
     // order), inside their own zone when there are zones.
@@ -1570,7 +1788,10 @@ Status World::Impl::init() {
       PickerRec& picker = pickers_[p];
       picker.on_shift = true;
       const ZoneId zone{p % static_cast<uint32_t>(zones)};
-      if (face_sites.empty()) {
+      if (picker.station >= 0) {
+        // Staff start their shift at their station (picking until it needs them).
+        picker.site = stations_[static_cast<size_t>(picker.station)].site;
+      } else if (face_sites.empty()) {
         picker.site = static_cast<uint32_t>(site_.packing_site());
       } else if (zones > 1) {
         std::vector<uint32_t> own;
@@ -1659,6 +1880,9 @@ void World::Impl::handle(const Event& event) {
       break;
     case kChargeDone:
       on_charge_done(event.target);
+      break;
+    case kStaffArrive:
+      on_staff_arrive(event.target);
       break;
   }
 }
@@ -1841,10 +2065,17 @@ Result<SimResult> World::Impl::finish() {
       out_.traffic.max_wait_ms = std::max(out_.traffic.max_wait_ms, wait);
     }
   }
-  for (uint32_t p = 0; p < pickers_.size(); ++p)
-    if (pickers_[p].on_shift)
-      add_segment(ts.picker_state_ms, out_.picker_state_ms, static_cast<int>(pickers_[p].state),
-                  pickers_[p].since, end);
+  for (uint32_t p = 0; p < pickers_.size(); ++p) {
+    const PickerRec& picker = pickers_[p];
+    if (!picker.on_shift) continue;
+    add_segment(ts.picker_state_ms, out_.picker_state_ms, static_cast<int>(picker.state),
+                picker.since, end);
+    if (picker.staff_book < 0) continue;
+    add_staff_time(p, picker.state, picker.since, end);
+    if (picker.duty == PickerRec::Duty::kToStation && picker.walk_start < end)
+      out_.staff[static_cast<size_t>(picker.staff_book)].to_station_ms +=
+          (end - picker.walk_start).count();
+  }
   horizon_ = saved;
   out_.horizon = end;
   out_.pickers = static_cast<int>(pickers_.size());

@@ -1,0 +1,272 @@
+// Staffed stations (docs/model.md "Staffed stations"): induction.staff /
+// packing.staff pickers serve their station and pick between robots. An
+// exact case (a staff member away picking serves once its pick is done and
+// it has walked back), staff 0 = the run without the keys, fewer staff =
+// longer queues at the station, determinism, the staff's books, the
+// invariants and state times on every shipped scenario with staff, and the
+// refusals.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "fleetpick/sim/metrics.h"
+#include "fleetpick/sim/output.h"
+#include "fleetpick/sim/simulator.h"
+#include "fleetpick/sim/world.h"
+#include "sim_test_util.h"
+
+namespace fleetpick::sim {
+namespace {
+
+using simtest::run_scenario;
+using simtest::small_scenario;
+using ::testing::HasSubstr;
+
+constexpr auto kStation = static_cast<size_t>(PickerState::kStation);
+constexpr auto kPicking = static_cast<size_t>(PickerState::kPicking);
+
+template <typename T>
+std::string error_of(const Result<T>& r) {
+  return r.ok() ? std::string("<ok>") : r.error().message;
+}
+
+// State times add up, the time series to the totals, and each kind's staff
+// to its headcount times the horizon.
+void expect_books_add_up(const SimResult& r) {
+  simtest::expect_state_times_add_up(r);
+  for (size_t st = 0; st < static_cast<size_t>(kPickerStates); ++st) {
+    const auto& bins = r.series.picker_state_ms[st];
+    EXPECT_EQ(std::accumulate(bins.begin(), bins.end(), int64_t{0}), r.picker_state_ms[st]) << st;
+  }
+  int64_t station_ms = 0;
+  for (const StaffStats& staff : r.staff) {
+    SCOPED_TRACE(staff.induction ? "induction staff" : "packing staff");
+    EXPECT_EQ(std::accumulate(staff.state_ms.begin(), staff.state_ms.end(), int64_t{0}),
+              staff.staff * r.horizon.count());
+    EXPECT_LE(staff.to_station_ms, staff.state_ms[static_cast<size_t>(PickerState::kWalking)]);
+    EXPECT_GE(staff.staff_wait_ms, 0);
+    station_ms += staff.state_ms[kStation];
+  }
+  // Only staff are ever at a station.
+  EXPECT_EQ(station_ms, r.picker_state_ms[kStation]);
+}
+
+Millis walk_time(double metres, double speed) {
+  return Millis{static_cast<int64_t>(std::ceil(metres / speed * 1000.0 - 1e-9))};
+}
+
+// Two robots, one picker who is also the induction station's staff: while
+// it picks at one robot the other queues at induction, so it is recalled as
+// that pick ends, walks back over the site's distance, and inducts the
+// waiting robot on arrival.
+TEST(StationStaff, AStaffMemberAwayPickingServesAfterItsPickAndTheWalkBack) {
+  Scenario s = small_scenario();
+  s.shift = Millis{3'600'000};
+  s.robots.count = 2;
+  s.pickers.count = 1;
+  s.induction.staff = 1;
+  s.induction.lanes = 1;
+  s.output.event_log = true;
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_books_add_up(r);
+  const uint32_t station = static_cast<uint32_t>(run.site->induction_site());
+  const auto& log = r.event_log;
+  int exact = 0;
+  for (size_t i = 0; i < log.size(); ++i) {
+    if (log[i].event != "staff_recall") continue;
+    // Recalled as a pick ended: the service_done logged at that instant.
+    const auto done = std::find_if(
+        log.begin(), log.begin() + static_cast<std::ptrdiff_t>(i), [&](const EventLogEntry& e) {
+          return e.event == "service_done" && e.picker == 0 && e.at == log[i].at;
+        });
+    if (done == log.begin() + static_cast<std::ptrdiff_t>(i)) continue;
+    const Millis expected_arrival =
+        log[i].at + walk_time(run.site->distance(static_cast<size_t>(done->site), station),
+                              s.pickers.speed_mps);
+    const auto arrive =
+        std::find_if(log.begin() + static_cast<std::ptrdiff_t>(i), log.end(),
+                     [](const EventLogEntry& e) { return e.event == "staff_arrive"; });
+    if (arrive == log.end() || arrive->at >= r.horizon) continue;  // the shift ended first
+    EXPECT_EQ(arrive->at, expected_arrival);
+    EXPECT_EQ(arrive->site, station);
+    // The robot that waited for it is inducted by it the moment it is back.
+    const auto start = std::find_if(
+        arrive, log.end(), [](const EventLogEntry& e) { return e.event == "induction_start"; });
+    ASSERT_NE(start, log.end());
+    EXPECT_EQ(start->at, expected_arrival);
+    EXPECT_EQ(start->picker, 0);
+    ++exact;
+  }
+  EXPECT_GT(exact, 0) << "no recall at the end of a pick";
+  ASSERT_EQ(r.staff.size(), 1u);
+  EXPECT_TRUE(r.staff[0].induction);
+  EXPECT_EQ(r.staff[0].staff, 1);
+  EXPECT_GT(r.staff[0].recalls, 0);
+  EXPECT_GT(r.staff[0].state_ms[kStation], 0);
+  EXPECT_GT(r.staff[0].state_ms[kPicking], 0);
+  EXPECT_GT(r.staff[0].staff_wait_ms, 0);
+}
+
+TEST(StationStaff, ZeroStaffIsTheRunWithoutTheKeys) {
+  const Scenario plain = small_scenario();
+  auto zero = apply_scenario_yaml(plain, "induction:\n  staff: 0\npacking:\n  staff: 0\n", "t");
+  ASSERT_TRUE(zero.ok()) << error_of(zero);
+  const auto a = run_scenario(plain);
+  const auto b = run_scenario(*zero);
+  ASSERT_TRUE(a.site && b.site);
+  const auto fa = run_files(plain, *a.site, a.result);
+  const auto fb = run_files(*zero, *b.site, b.result);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (size_t i = 0; i < fa.size(); ++i) {
+    SCOPED_TRACE(fa[i].name);
+    EXPECT_EQ(fa[i].content, fb[i].content);
+  }
+  // Without staff the outputs list neither the state nor the section.
+  EXPECT_TRUE(a.result.staff.empty());
+  EXPECT_EQ(a.result.picker_state_ms[kStation], 0);
+  const auto j = summary_json(plain, a.result, compute_kpis(a.result));
+  EXPECT_FALSE(j.contains("staff"));
+  EXPECT_FALSE(j["picker_time"].contains("station"));
+  EXPECT_EQ(timeseries_csv(a.result).find("picker_station"), std::string::npos);
+  // With staff they do.
+  Scenario staffed = plain;
+  staffed.packing.staff = 1;
+  const auto c = run_scenario(staffed);
+  ASSERT_TRUE(c.site);
+  const auto jc = summary_json(staffed, c.result, compute_kpis(c.result));
+  ASSERT_TRUE(jc.contains("staff"));
+  ASSERT_EQ(jc["staff"].size(), 1u);
+  EXPECT_EQ(jc["staff"][0]["kind"], "packing");
+  EXPECT_GT(jc["staff"][0]["serving_share"].get<double>(), 0.0);
+  EXPECT_TRUE(jc["picker_time"].contains("station"));
+  EXPECT_NE(timeseries_csv(c.result).find("picker_station"), std::string::npos);
+  EXPECT_NE(summary_table(staffed, c.result, compute_kpis(c.result)).find("Staff (packing)"),
+            std::string::npos);
+  EXPECT_NE(fa[0].content, run_files(staffed, *c.site, c.result)[0].content);
+}
+
+// A slow packing station with four lanes: one staff member serves one robot
+// at a time, three serve three.
+TEST(StationStaff, FewerStaffQueueRobotsLongerAtTheStation) {
+  auto packing_wait_s = [](int staff) {
+    Scenario s = small_scenario();
+    s.robots.count = 12;
+    s.pickers.count = 6;
+    s.orders.stream.orders_per_hour = 400;
+    s.packing.lanes = 4;
+    s.packing.time_s = Fixed{60};
+    s.packing.staff = staff;
+    const auto run = run_scenario(s);
+    EXPECT_TRUE(run.site);
+    expect_books_add_up(run.result);
+    const StationStats& packing = run.result.stations.back();
+    EXPECT_FALSE(packing.induction);
+    EXPECT_GT(packing.served, 0);
+    struct Out {
+      double wait_s, staff_wait_s;
+      double packed;
+    } out{static_cast<double>(packing.wait_ms) / 1000.0 / static_cast<double>(packing.served),
+          run.result.staff.empty() ? 0.0
+                                   : static_cast<double>(run.result.staff[0].staff_wait_ms) /
+                                         1000.0 / static_cast<double>(run.result.staff[0].taken),
+          static_cast<double>(packing.served)};
+    return out;
+  };
+  const auto none = packing_wait_s(0), one = packing_wait_s(1), three = packing_wait_s(3);
+  EXPECT_GT(one.wait_s, three.wait_s);
+  EXPECT_GT(one.wait_s, none.wait_s);
+  EXPECT_GT(one.staff_wait_s, three.staff_wait_s);
+  EXPECT_GT(one.staff_wait_s, 0.0);
+  EXPECT_EQ(none.staff_wait_s, 0.0);
+}
+
+TEST(StationStaff, ARunIsDeterministic) {
+  Scenario s = small_scenario();
+  s.induction.staff = 1;
+  s.packing.staff = 1;
+  s.output.event_log = true;
+  const auto a = run_scenario(s);
+  const auto b = run_scenario(s);
+  ASSERT_TRUE(a.site && b.site);
+  const auto fa = run_files(s, *a.site, a.result);
+  const auto fb = run_files(s, *b.site, b.result);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (size_t i = 0; i < fa.size(); ++i) {
+    SCOPED_TRACE(fa[i].name);
+    EXPECT_EQ(fa[i].content, fb[i].content);
+  }
+}
+
+// Every shipped scenario, an hour of it, one staff member per station of
+// each kind (and enough pickers for them): the invariants hold, the state
+// times and the staff's books add up, and the staff both serve and pick.
+TEST(StationStaff, InvariantsHoldOnEveryShippedScenarioWithStaff) {
+  int checked = 0;
+  for (const std::filesystem::path& file : simtest::shipped_scenario_files()) {
+    SCOPED_TRACE(file.string());
+    auto s = load_scenario_file(file.string());
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    s->shift = std::min(s->shift, Millis{3'600'000});
+    s->warm_up = std::min(s->warm_up, Millis{600'000});
+    s->induction.staff = 1;
+    s->packing.staff = 1;
+    s->pickers.count = std::max(s->pickers.count, 8);
+    const auto run = run_scenario(*s);
+    ASSERT_TRUE(run.site);
+    const SimResult& r = run.result;
+    expect_books_add_up(r);
+    EXPECT_GT(r.lines_picked, 0);
+    ASSERT_EQ(r.staff.size(), 2u);
+    for (const StaffStats& staff : r.staff) {
+      SCOPED_TRACE(staff.induction ? "induction" : "packing");
+      EXPECT_GT(staff.state_ms[kStation], 0);
+      EXPECT_GT(staff.taken, 0);
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 6);
+}
+
+TEST(StationStaff, BadStaffIsRefusedNamingTheKeys) {
+  EXPECT_THAT(error_of(apply_override(default_scenario(), "induction.staff=-1")),
+              HasSubstr("induction.staff: expected an integer in 0..1000"));
+  EXPECT_THAT(error_of(apply_override(default_scenario(), "packing.staff=two")),
+              HasSubstr("packing.staff: expected an integer in 0..1000"));
+  // More staff than pickers, judged on the combination.
+  EXPECT_THAT(
+      error_of(resolve_scenario("", {"pickers.count=2", "induction.staff=2", "packing.staff=1"})),
+      HasSubstr("induction.staff, packing.staff: 2 + 1 staff per station are drawn from "
+                "pickers.count (2)"));
+  EXPECT_TRUE(resolve_scenario("", {"pickers.count=3", "induction.staff=2", "packing.staff=1"}));
+  // The layout's stations count: two of each kind need twice the staff.
+  Scenario s = small_scenario();
+  s.layout.generate.induction_stations = 2;
+  s.layout.generate.packing_stations = 2;
+  s.layout.generate.station_spacing_m = 5.0;
+  s.pickers.count = 3;
+  s.induction.staff = 1;
+  s.packing.staff = 1;
+  ASSERT_TRUE(validate_scenario(s));
+  auto site = SiteModel::build(s, 2);
+  ASSERT_TRUE(site.ok()) << error_of(site);
+  EXPECT_THAT(error_of(simulate(s, **site)),
+              HasSubstr("1 per induction station x 2 + 1 per packing station x 2 = 4 staff are "
+                        "drawn from pickers.count (3)"));
+  // People and a real fleet walk and serve themselves: no staff there.
+  s.pickers.count = 4;
+  WorldOptions people;
+  people.pickers = PickerMode::kExternal;
+  EXPECT_THAT(error_of(World::create(s, **site, people)),
+              HasSubstr("staffed stations need simulated pickers and robots"));
+}
+
+}  // namespace
+}  // namespace fleetpick::sim
