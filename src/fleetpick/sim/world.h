@@ -34,6 +34,13 @@
 // RobotOutOfService instead of arrived, charged, and reported
 // RobotBackInService at the charger.
 //
+// Staffed stations (induction.staff / packing.staff > 0, simulated pickers
+// and robots only; docs/model.md "Staffed stations"): the world decides the
+// staff's duty itself, so the controller is unchanged. A staff member the
+// station needs is reported PickerLoggedOut (at once if free, else as its
+// stop is served), walked back and serves (picker state kStation); with
+// nobody left for it there it is reported PickerLoggedIn at the station.
+//
 // External pickers (PickerMode::kExternal): people log in, arrive and
 // confirm through submit(); the world does not walk them or time their
 // service. Its picker answers (WorldView) are then the estimates of
