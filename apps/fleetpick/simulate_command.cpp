@@ -109,6 +109,30 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(site.error());
       return;
     }
+    // The records stream to the run folder's temporaries as they finish
+    // (sim/records.h), or are only counted: the run keeps none in memory.
+    sim::DiscardRecords discard;
+    sim::RecordSink* records = &discard;
+    std::unique_ptr<sim::StreamedRunFiles> streamed;
+    std::error_code ec;
+    const bool out_is_new = !o->out.empty() && !std::filesystem::exists(o->out, ec);
+    // A failed run leaves the folder as it was: its temporaries go with the
+    // sink, and a folder this run created goes if nothing else is in it.
+    const auto abandon_out = [&] {
+      streamed.reset();
+      std::error_code ignored;
+      if (out_is_new) std::filesystem::remove(o->out, ignored);
+    };
+    if (!o->out.empty()) {
+      auto files = sim::StreamedRunFiles::open(o->out, **site);
+      if (!files) {
+        exit_code.value = fail(files.error());
+        abandon_out();
+        return;
+      }
+      streamed = std::move(*files);
+      records = streamed.get();
+    }
     const Millis shift = scenario->shift;
     const auto sim_start = Clock::now();
     Result<sim::SimResult> result = Error{"not run"};
@@ -118,16 +142,19 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
                    Millis{static_cast<int64_t>(f * static_cast<double>(shift.count()))}) +
                " of " + format_sim_time(shift);
       });
-      result = sim::simulate(*scenario, **site, o->replication,
-                             [&progress](double f) { progress.update(f); });
+      result = sim::simulate(
+          *scenario, **site, o->replication, [&progress](double f) { progress.update(f); },
+          records);
     }
     const auto sim_time = Clock::now() - sim_start;
     if (!result) {
       exit_code.value = fail(result.error());
+      abandon_out();
       return;
     }
     if (auto st = sim::check_invariants(*result); !st) {
       exit_code.value = fail(Error{"internal invariant violated: " + st.error().message});
+      abandon_out();
       return;
     }
     const sim::Kpis kpis = sim::compute_kpis(*result);
@@ -137,8 +164,9 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
                                format_wall_time(build_time), group_digits(result->events),
                                format_wall_time(sim_time));
     }
-    if (!o->out.empty()) {
-      if (auto st = sim::write_run_files(o->out, *scenario, **site, *result, o->replication); !st) {
+    if (streamed) {
+      if (auto st = sim::write_streamed_run_files(*streamed, *scenario, *result, o->replication);
+          !st) {
         exit_code.value = fail(st.error());
         return;
       }

@@ -42,3 +42,8 @@ fleetpick_test(NAME stations_test SOURCES stations_test.cpp DEPS fleetpick::sim)
 # Charging: hand-computed charge times, a charger queue, an 8 h shift with
 # the availability lost, determinism, invariants on every shipped scenario.
 fleetpick_test(NAME charging_test SOURCES charging_test.cpp DEPS fleetpick::sim)
+
+# Records streamed as they finish (sim/records.h): the reorder buffer, the
+# in-memory outputs byte for byte on every shipped scenario and with
+# traffic, charging and two stations, the streamed run folder, the peak.
+fleetpick_test(NAME streaming_test SOURCES streaming_test.cpp DEPS fleetpick::sim fleetpick::report)

@@ -109,7 +109,7 @@ std::string error_text(int err) { return std::strerror(err); }
 
 }  // namespace
 
-Result<PendingFile> PendingFile::write(const std::string& path, std::string_view content) {
+Result<PendingFile> PendingFile::open(const std::string& path) {
   const std::filesystem::path target(path);
   const std::string name = target.filename().string();
   if (name.empty() || name == "." || name == "..")
@@ -136,29 +136,49 @@ Result<PendingFile> PendingFile::write(const std::string& path, std::string_view
     file.slot_ = -1;
     return Error{fmt::format("{}: cannot write file: {}", path, error_text(err))};
   }
+  file.fd_ = fd;
+  return file;
+}
+
+Status PendingFile::append(std::string_view content) {
+  if (fd_ < 0) return Error{fmt::format("{}: write error: the file is not open", path_)};
   const char* data = content.data();
   size_t left = content.size();
-  int err = 0;
   while (left > 0) {
-    const ssize_t n = ::write(fd, data, left);
+    const ssize_t n = ::write(fd_, data, left);
     if (n < 0) {
       if (errno == EINTR) continue;
-      err = errno;
-      break;
+      return Error{fmt::format("{}: write error: {}", path_, error_text(errno))};
     }
     data += n;
     left -= static_cast<size_t>(n);
   }
-  if (err == 0 && ::fsync(fd) != 0) err = errno;
-  if (::close(fd) != 0 && err == 0) err = errno;
-  if (err != 0) return Error{fmt::format("{}: write error: {}", path, error_text(err))};
-  return file;  // the destructor of a failed `file` deletes the temporary
+  return {};
+}
+
+Status PendingFile::close() {
+  if (fd_ < 0) return Error{fmt::format("{}: write error: the file is not open", path_)};
+  int err = ::fsync(fd_) == 0 ? 0 : errno;
+  if (::close(fd_) != 0 && err == 0) err = errno;
+  fd_ = -1;
+  if (err != 0) return Error{fmt::format("{}: write error: {}", path_, error_text(err))};
+  return {};
+}
+
+Result<PendingFile> PendingFile::write(const std::string& path, std::string_view content) {
+  auto file = open(path);
+  if (!file) return file.error();
+  // On an error the destructor of `file` deletes the temporary.
+  if (auto st = file->append(content); !st) return st.error();
+  if (auto st = file->close(); !st) return st.error();
+  return file;
 }
 
 PendingFile::PendingFile(PendingFile&& other) noexcept
     : path_(std::move(other.path_)),
       temp_path_(std::move(other.temp_path_)),
-      slot_(std::exchange(other.slot_, -1)) {}
+      slot_(std::exchange(other.slot_, -1)),
+      fd_(std::exchange(other.fd_, -1)) {}
 
 PendingFile& PendingFile::operator=(PendingFile&& other) noexcept {
   if (this != &other) {
@@ -166,6 +186,7 @@ PendingFile& PendingFile::operator=(PendingFile&& other) noexcept {
     path_ = std::move(other.path_);
     temp_path_ = std::move(other.temp_path_);
     slot_ = std::exchange(other.slot_, -1);
+    fd_ = std::exchange(other.fd_, -1);
   }
   return *this;
 }
@@ -173,6 +194,7 @@ PendingFile& PendingFile::operator=(PendingFile&& other) noexcept {
 PendingFile::~PendingFile() { discard(); }
 
 void PendingFile::discard() {
+  if (fd_ >= 0) ::close(std::exchange(fd_, -1));
   if (slot_ < 0) return;
   ::unlink(temp_path_.c_str());
   release_slot(slot_);
@@ -181,6 +203,7 @@ void PendingFile::discard() {
 
 Status PendingFile::commit() {
   if (slot_ < 0) return Error{fmt::format("{}: nothing pending to commit", path_)};
+  if (fd_ >= 0) return Error{fmt::format("{}: cannot commit a file still being written", path_)};
   if (::rename(temp_path_.c_str(), path_.c_str()) != 0) {
     const int err = errno;
     discard();

@@ -29,6 +29,13 @@ class PendingFile {
  public:
   // Writes content to a fresh temporary beside `path`. Errors name `path`.
   static Result<PendingFile> write(const std::string& path, std::string_view content);
+  // A file written in pieces (streamed during a run): open() creates the
+  // temporary, append() writes to it, close() fsyncs and closes it. Only a
+  // closed file can be committed; a failed or abandoned one is deleted like
+  // any other (destructor, interrupt).
+  static Result<PendingFile> open(const std::string& path);
+  Status append(std::string_view data);
+  Status close();
 
   PendingFile(PendingFile&& other) noexcept;
   PendingFile& operator=(PendingFile&& other) noexcept;
@@ -49,6 +56,7 @@ class PendingFile {
 
   std::string path_, temp_path_;
   int slot_ = -1;  // registry slot, -1 when nothing is pending
+  int fd_ = -1;    // open() until close()
 };
 
 // PendingFile::write + commit + sync_folder: `path` holds either its old

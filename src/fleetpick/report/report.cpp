@@ -185,23 +185,15 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
     j["picker_time"][pnames[s]] = picker_time > 0 ? static_cast<double>(r.picker_state_ms[static_cast<size_t>(s)]) / picker_time : 0.0;
   j["picker_time"]["distance_m"] = r.picker_distance_m;
 
-  struct FidStats {
-    int64_t visits = 0, skips = 0;
-    double dwell_sum = 0, dwell_max = 0;
-  };
-  std::map<uint32_t, FidStats> by_site;
-  for (const auto& v : r.visits) {
-    FidStats& f = by_site[v.site];
-    ++f.visits;
-    const double d = to_seconds(v.dwell());
-    f.dwell_sum += d;
-    f.dwell_max = std::max(f.dwell_max, d);
-    if (!v.served) ++f.skips;
-  }
+  // From the records' figures (sim/records.h): the same sums, in record
+  // order, whether the records were kept or streamed.
+  const sim::RunStats stats = sim::run_stats(r);
   json fd = json::array(), skips = json::array();
-  for (const auto& [s, f] : by_site) {
+  for (size_t s = 0; s < stats.by_site().size(); ++s) {
+    const sim::RunStats::SiteStats& f = stats.by_site()[s];
+    if (f.visits == 0) continue;
     fd.push_back({{"fiducial", site.fiducial(s).value}, {"visits", f.visits},
-                  {"mean_dwell_s", f.dwell_sum / static_cast<double>(f.visits)}, {"max_dwell_s", f.dwell_max},
+                  {"mean_dwell_s", f.dwell_sum_s / static_cast<double>(f.visits)}, {"max_dwell_s", f.dwell_max_s},
                   {"skips", f.skips}});
     if (f.skips > 0)
       skips.push_back({{"fiducial", site.fiducial(s).value}, {"x", site.point(s).x}, {"y", site.point(s).y}, {"count", f.skips}});

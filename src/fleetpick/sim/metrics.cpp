@@ -76,20 +76,20 @@ double Kpis::get(const std::string& key) const {
   throw std::out_of_range("Kpis::get: no KPI has the key '" + key + "'");
 }
 
+RunStats run_stats(const SimResult& r) {
+  if (r.stats) return *r.stats;
+  RunStats stats(r.warm_up);
+  for (const auto& v : r.visits) stats.add(v);
+  for (const auto& o : r.orders) stats.add(o);
+  return stats;
+}
+
 std::vector<double> visit_dwells_s(const SimResult& r, bool served_only) {
-  std::vector<double> out;
-  out.reserve(r.visits.size());
-  for (const auto& v : r.visits)
-    if ((!served_only || v.served) && v.dwell_end >= r.warm_up)
-      out.push_back(to_seconds(v.dwell()));
-  return out;
+  return r.stats ? r.stats->dwells_s(served_only) : run_stats(r).dwells_s(served_only);
 }
 
 std::vector<double> order_cycle_times_s(const SimResult& r) {
-  std::vector<double> out;
-  for (const auto& o : r.orders)
-    if (o.packed && *o.packed >= r.warm_up) out.push_back(to_seconds(*o.packed - o.release));
-  return out;
+  return r.stats ? r.stats->cycle_times_s() : run_stats(r).cycle_times_s();
 }
 
 namespace {
@@ -108,30 +108,15 @@ Kpis compute_kpis(const SimResult& r) {
   const int64_t units_picked = r.units_picked - at.units_picked;
   const int64_t lines_picked = r.lines_picked - at.lines_picked;
   const double hours = to_seconds(window) / 3600.0;
-  const Summary dwell = summarize(visit_dwells_s(r));
-  const Summary cycle = summarize(order_cycle_times_s(r));
-  int64_t skips = 0, returns = 0, twice = 0, completed = 0, visits = 0;
-  double return_dwell = 0, dwell_total_s = 0;
-  for (const auto& v : r.visits) {
-    if (v.dwell_end < from) continue;
-    ++visits;
-    dwell_total_s += to_seconds(v.dwell());
-    if (!v.served) ++skips;
-    if (!v.served && v.skips_before == 1) ++twice;
-    if (v.return_visit) {
-      ++returns;
-      return_dwell += to_seconds(v.dwell());
-    }
-  }
-  int64_t late = 0, released = 0, open = 0;
-  for (const auto& o : r.orders) {
-    const bool packed_in_window = o.packed && *o.packed >= from;
-    if (packed_in_window) ++completed;
-    if (o.release >= from) ++released;
-    if (!o.packed) ++open;  // open at the end, whenever released
-    if (o.due.count() > 0 && (o.packed ? packed_in_window && *o.packed > o.due : r.horizon > o.due))
-      ++late;
-  }
+  std::optional<RunStats> from_records;
+  const RunStats& stats = r.stats ? *r.stats : from_records.emplace(run_stats(r));
+  const Summary dwell = summarize(stats.dwells_s(false));
+  const Summary cycle = summarize(stats.cycle_times_s());
+  const int64_t skips = stats.skips, returns = stats.returns, twice = stats.skipped_twice;
+  const int64_t completed = stats.orders_completed, visits = stats.visits;
+  const double return_dwell = stats.return_dwell_s, dwell_total_s = stats.dwell_total_s;
+  const int64_t late = stats.orders_late(r.horizon), released = stats.orders_released;
+  const int64_t open = stats.orders_open;
   const double robot_time = static_cast<double>(r.robots) * static_cast<double>(window.count());
   const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(window.count());
   const auto idle_robot = static_cast<size_t>(RobotState::kIdle);

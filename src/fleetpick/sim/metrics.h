@@ -51,10 +51,14 @@ struct Kpis {
 
 Kpis compute_kpis(const SimResult& result);
 
-// Dwell (s) of every visit closed in the window; served_only restricts to
-// served visits.
+// The record figures of a run: its streamed stats, or those of its
+// in-memory records taken in file order (the same numbers either way).
+RunStats run_stats(const SimResult& result);
+
+// Dwell (s) of every visit closed in the window, ascending; served_only
+// restricts to served visits.
 std::vector<double> visit_dwells_s(const SimResult& result, bool served_only = false);
-// Release to packing (s) of every order packed in the window.
+// Release to packing (s) of every order packed in the window, ascending.
 std::vector<double> order_cycle_times_s(const SimResult& result);
 
 }  // namespace fleetpick::sim

@@ -3,7 +3,11 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <filesystem>
+#include <iterator>
 #include <numeric>
+#include <optional>
+#include <tuple>
 
 #include "fleetpick/core/csv.h"
 #include "fleetpick/core/sha256.h"
@@ -147,30 +151,114 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   return j;
 }
 
+namespace {
+constexpr const char* kVisitsHeader =
+    "robot,fiducial,x,y,arrival_s,dwell_end_s,service_end_s,dwell_s,served,return_visit,skips_"
+    "before,lines,units,picker\n";
+constexpr const char* kOrdersHeader =
+    "order_id,release_s,inducted_s,packed_s,cycle_s,robot,lines,units,lines_picked\n";
+}  // namespace
+
+void append_visit_row(std::string& out, const SiteModel& site, const VisitRecord& v) {
+  const Point2 p = site.point(v.site);
+  fmt::format_to(std::back_inserter(out), "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", v.robot,
+                 v.fiducial.value, p.x, p.y, to_seconds(v.arrival), to_seconds(v.dwell_end),
+                 to_seconds(v.service_end), to_seconds(v.dwell()), v.served ? 1 : 0,
+                 v.return_visit ? 1 : 0, v.skips_before, v.lines, v.units, v.picker);
+}
+
+void append_order_row(std::string& out, const OrderRecord& o) {
+  fmt::format_to(std::back_inserter(out), "{},{},{},{},{},{},{},{},{}\n", csv_escape(o.external_id),
+                 to_seconds(o.release),
+                 o.inducted ? fmt::format("{}", to_seconds(*o.inducted)) : "",
+                 o.packed ? fmt::format("{}", to_seconds(*o.packed)) : "",
+                 o.packed ? fmt::format("{}", to_seconds(*o.packed - o.release)) : "", o.robot,
+                 o.lines, o.units, o.lines_picked);
+}
+
 std::string visits_csv(const SiteModel& site, const SimResult& r) {
-  std::string out =
-      "robot,fiducial,x,y,arrival_s,dwell_end_s,service_end_s,dwell_s,served,return_visit,skips_"
-      "before,lines,units,picker\n";
-  for (const auto& v : r.visits) {
-    const Point2 p = site.point(v.site);
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", v.robot, v.fiducial.value,
-                       p.x, p.y, to_seconds(v.arrival), to_seconds(v.dwell_end),
-                       to_seconds(v.service_end), to_seconds(v.dwell()), v.served ? 1 : 0,
-                       v.return_visit ? 1 : 0, v.skips_before, v.lines, v.units, v.picker);
-  }
+  std::string out = kVisitsHeader;
+  for (const auto& v : r.visits) append_visit_row(out, site, v);
   return out;
 }
 
 std::string orders_csv(const SimResult& r) {
-  std::string out =
-      "order_id,release_s,inducted_s,packed_s,cycle_s,robot,lines,units,lines_picked\n";
-  for (const auto& o : r.orders) {
-    out += fmt::format("{},{},{},{},{},{},{},{},{}\n", csv_escape(o.external_id),
-                       to_seconds(o.release),
-                       o.inducted ? fmt::format("{}", to_seconds(*o.inducted)) : "",
-                       o.packed ? fmt::format("{}", to_seconds(*o.packed)) : "",
-                       o.packed ? fmt::format("{}", to_seconds(*o.packed - o.release)) : "",
-                       o.robot, o.lines, o.units, o.lines_picked);
+  std::string out = kOrdersHeader;
+  for (const auto& o : r.orders) append_order_row(out, o);
+  return out;
+}
+
+namespace {
+// One streamed file: rows gather in `buffer` and go to the temporary in
+// blocks, through the digest.
+struct StreamedFile {
+  std::string name;
+  PendingFile file;
+  Sha256 sha;
+  uint64_t size = 0;
+  std::string buffer;
+  Status status;
+
+  static constexpr size_t kBlock = size_t{1} << 20;
+  void flush() {
+    if (buffer.empty()) return;
+    sha.update(buffer);
+    size += buffer.size();
+    if (status) status = file.append(buffer);
+    buffer.clear();
+  }
+  void maybe_flush() {
+    if (buffer.size() >= kBlock) flush();
+  }
+};
+}  // namespace
+
+struct StreamedRunFiles::Impl {
+  std::string dir;
+  const SiteModel* site = nullptr;
+  std::optional<StreamedFile> visits, orders;
+  bool closed = false;
+};
+
+Result<std::unique_ptr<StreamedRunFiles>> StreamedRunFiles::open(const std::string& dir,
+                                                                 const SiteModel& site) {
+  if (auto st = prepare_run_folder(dir); !st) return st.error();
+  auto impl = std::make_unique<Impl>();
+  impl->dir = dir;
+  impl->site = &site;
+  for (auto [slot, name, header] : {std::tuple{&impl->visits, "visits.csv", kVisitsHeader},
+                                    std::tuple{&impl->orders, "orders.csv", kOrdersHeader}}) {
+    auto file = PendingFile::open((std::filesystem::path(dir) / name).string());
+    if (!file) return file.error();
+    slot->emplace(StreamedFile{name, std::move(*file), Sha256{}, 0, header, {}});
+  }
+  return std::unique_ptr<StreamedRunFiles>(new StreamedRunFiles(std::move(impl)));
+}
+
+StreamedRunFiles::StreamedRunFiles(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+StreamedRunFiles::~StreamedRunFiles() = default;
+const std::string& StreamedRunFiles::dir() const { return impl_->dir; }
+
+void StreamedRunFiles::visit(const VisitRecord& v) {
+  append_visit_row(impl_->visits->buffer, *impl_->site, v);
+  impl_->visits->maybe_flush();
+}
+
+void StreamedRunFiles::order(const OrderRecord& o) {
+  append_order_row(impl_->orders->buffer, o);
+  impl_->orders->maybe_flush();
+}
+
+Result<std::vector<PreparedRunFile>> StreamedRunFiles::close() {
+  if (impl_->closed) return Error{"streamed run files: closed twice"};
+  impl_->closed = true;
+  std::vector<PreparedRunFile> out;
+  for (std::optional<StreamedFile>* slot : {&impl_->visits, &impl_->orders}) {
+    StreamedFile& f = **slot;
+    f.flush();
+    if (!f.status) return f.status.error();
+    if (auto st = f.file.close(); !st) return st.error();
+    out.push_back(PreparedRunFile{f.name, std::move(f.file), f.size, f.sha.hex()});
   }
   return out;
 }
@@ -224,6 +312,30 @@ Status write_run_files(const std::string& dir, const Scenario& scenario, const S
                        const SimResult& result, uint32_t replication) {
   RunIdentity identity{"simulate", scenario_sha256(scenario), {{"replication", replication}}};
   return write_run_folder(dir, identity, run_files(scenario, site, result));
+}
+
+Status write_streamed_run_files(StreamedRunFiles& streamed, const Scenario& scenario,
+                                const SimResult& result, uint32_t replication) {
+  const std::string& dir = streamed.dir();
+  auto records = streamed.close();
+  if (!records) return records.error();
+  const Kpis kpis = compute_kpis(result);
+  std::vector<RunFile> at_hand = {
+      {"summary.json", summary_json(scenario, result, kpis).dump(2) + "\n"},
+      {"timeseries.csv", timeseries_csv(result)}};
+  if (scenario.output.event_log) at_hand.push_back({"events.csv", events_csv(result)});
+  // The manifest's order, as write_run_files: summary, visits, orders,
+  // time series, events.
+  std::vector<PreparedRunFile> files;
+  for (size_t i = 0; i < at_hand.size(); ++i) {
+    auto p = prepare_run_file(dir, at_hand[i]);
+    if (!p) return p.error();
+    files.push_back(std::move(*p));
+    if (i == 0)
+      for (auto& r : *records) files.push_back(std::move(r));
+  }
+  RunIdentity identity{"simulate", scenario_sha256(scenario), {{"replication", replication}}};
+  return commit_run_folder(dir, identity, std::move(files));
 }
 
 std::string summary_table(const Scenario& scenario, const SimResult& r, const Kpis& k) {

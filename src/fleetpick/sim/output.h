@@ -4,6 +4,7 @@
 // round-trip number formatting, no timestamps or wall times in files).
 #pragma once
 
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -17,6 +18,9 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
                                     const Kpis& kpis);
 std::string visits_csv(const SiteModel& site, const SimResult& result);
 std::string orders_csv(const SimResult& result);
+// One row of each (what the two above write per record).
+void append_visit_row(std::string& out, const SiteModel& site, const VisitRecord& v);
+void append_order_row(std::string& out, const OrderRecord& o);
 std::string timeseries_csv(const SimResult& result);
 std::string events_csv(const SimResult& result);
 
@@ -33,6 +37,35 @@ std::string scenario_sha256(const Scenario& scenario);
 // protocol of run_folder.h: dir holds this complete run or its previous one.
 Status write_run_files(const std::string& dir, const Scenario& scenario, const SiteModel& site,
                        const SimResult& result, uint32_t replication);
+
+// visits.csv and orders.csv written as the run goes (simulate() with this
+// as its RecordSink), to temporaries in a run folder: open() prepares the
+// folder (prepare_run_folder) and writes the headers; rows are buffered and
+// appended in blocks, digested as they go. Nothing in the folder changes
+// until write_streamed_run_files() commits; a sink destroyed before that
+// deletes its temporaries. A write error is kept and returned by close().
+class StreamedRunFiles final : public RecordSink {
+ public:
+  static Result<std::unique_ptr<StreamedRunFiles>> open(const std::string& dir,
+                                                        const SiteModel& site);
+  ~StreamedRunFiles() override;
+  void visit(const VisitRecord& v) override;
+  void order(const OrderRecord& o) override;
+  const std::string& dir() const;
+  // Flushes and closes both files: visits.csv then orders.csv.
+  Result<std::vector<PreparedRunFile>> close();
+
+  struct Impl;
+
+ private:
+  explicit StreamedRunFiles(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// write_run_files for a result whose records went to `streamed` (its
+// folder): the same files, bytes and manifest.
+Status write_streamed_run_files(StreamedRunFiles& streamed, const Scenario& scenario,
+                                const SimResult& result, uint32_t replication);
 
 // traffic.model: zones: the `n` aisles with the most blocked time (ties:
 // lower zone index), indices into TrafficBooks' per-aisle vectors; only

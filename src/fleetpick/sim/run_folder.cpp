@@ -66,15 +66,9 @@ bool is_hex_digest(const std::string& s) {
 }  // namespace
 
 const std::vector<std::string>& run_folder_file_names() {
-  static const std::vector<std::string> names = {"summary.json",
-                                                 "visits.csv",
-                                                 "orders.csv",
-                                                 "timeseries.csv",
-                                                 "events.csv",
-                                                 "compare.json",
-                                                 "sweep.csv",
-                                                 "sweep.json",
-                                                 std::string(kManifestName)};
+  static const std::vector<std::string> names = {
+      "summary.json", "visits.csv", "orders.csv", "timeseries.csv",          "events.csv",
+      "compare.json", "sweep.csv",  "sweep.json", std::string(kManifestName)};
   return names;
 }
 
@@ -83,6 +77,23 @@ std::string run_id(const RunIdentity& identity) {
                                 identity.scenario_sha256, identity.parameters.dump()))
       .substr(0, 16);
 }
+
+namespace {
+nlohmann::ordered_json manifest_of(const RunIdentity& identity,
+                                   const std::vector<PreparedRunFile>& files) {
+  nlohmann::ordered_json j;
+  j["schema"] = kManifestSchema;
+  j["run_id"] = run_id(identity);
+  j["command"] = identity.command;
+  j["scenario_sha256"] = identity.scenario_sha256;
+  j["parameters"] = identity.parameters;
+  auto& list = j["files"];
+  list = nlohmann::ordered_json::array();
+  for (const auto& f : files)
+    list.push_back({{"name", f.name}, {"size", f.size}, {"sha256", f.sha256}});
+  return j;
+}
+}  // namespace
 
 nlohmann::ordered_json manifest_json(const RunIdentity& identity,
                                      const std::vector<RunFile>& files) {
@@ -100,8 +111,7 @@ nlohmann::ordered_json manifest_json(const RunIdentity& identity,
   return j;
 }
 
-Status write_run_folder(const std::string& dir, const RunIdentity& identity,
-                        const std::vector<RunFile>& files) {
+Status prepare_run_folder(const std::string& dir) {
   const fs::path d(dir);
   std::error_code ec;
   fs::create_directories(d, ec);
@@ -110,16 +120,33 @@ Status write_run_folder(const std::string& dir, const RunIdentity& identity,
                              ec ? ec.message() : "a file of that name exists")};
   }
   remove_dead_temporaries(d);
+  return {};
+}
 
+Result<PreparedRunFile> prepare_run_file(const std::string& dir, const RunFile& file) {
+  auto p = PendingFile::write((fs::path(dir) / file.name).string(), file.content);
+  if (!p) return p.error();
+  return PreparedRunFile{file.name, std::move(*p), file.content.size(), sha256_hex(file.content)};
+}
+
+Status write_run_folder(const std::string& dir, const RunIdentity& identity,
+                        const std::vector<RunFile>& files) {
+  if (auto st = prepare_run_folder(dir); !st) return st;
   // Phase 1, interruptible: everything goes to temporaries.
-  std::vector<PendingFile> pending;
+  std::vector<PreparedRunFile> prepared;
   for (const auto& f : files) {
-    auto p = PendingFile::write((d / f.name).string(), f.content);
+    auto p = prepare_run_file(dir, f);
     if (!p) return p.error();
-    pending.push_back(std::move(*p));
+    prepared.push_back(std::move(*p));
   }
-  auto manifest = PendingFile::write((d / kManifestName).string(),
-                                     manifest_json(identity, files).dump(2) + "\n");
+  return commit_run_folder(dir, identity, std::move(prepared));
+}
+
+Status commit_run_folder(const std::string& dir, const RunIdentity& identity,
+                         std::vector<PreparedRunFile> files) {
+  const fs::path d(dir);
+  auto manifest =
+      PendingFile::write((d / kManifestName).string(), manifest_of(identity, files).dump(2) + "\n");
   if (!manifest) return manifest.error();
 
   // Phase 2, the commit: a signal now takes effect once it is over.
@@ -131,11 +158,12 @@ Status write_run_folder(const std::string& dir, const RunIdentity& identity,
   if (auto st = remove_if_file(d / kManifestName); !st) return st;
   // The old run stops being complete before any of its files changes.
   if (auto st = sync_folder(dir); !st) return incomplete(st.error());
-  for (auto& p : pending)
-    if (auto st = p.commit(); !st) return incomplete(st.error());
+  for (auto& p : files)
+    if (auto st = p.file.commit(); !st) return incomplete(st.error());
   for (const auto& name : run_folder_file_names()) {
     if (name == kManifestName) continue;
-    if (std::any_of(files.begin(), files.end(), [&](const RunFile& f) { return f.name == name; }))
+    if (std::any_of(files.begin(), files.end(),
+                    [&](const PreparedRunFile& f) { return f.name == name; }))
       continue;
     if (auto st = remove_if_file(d / name); !st) return incomplete(st.error());
   }

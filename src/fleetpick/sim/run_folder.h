@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "fleetpick/core/result.h"
+#include "fleetpick/core/safe_file.h"
 
 namespace fleetpick::sim {
 
@@ -53,6 +54,26 @@ nlohmann::ordered_json manifest_json(const RunIdentity& identity,
 // other than manifest.json, each at most once.
 Status write_run_folder(const std::string& dir, const RunIdentity& identity,
                         const std::vector<RunFile>& files);
+
+// The same protocol in steps, for files streamed during a run (visits.csv,
+// orders.csv): prepare_run_folder() creates dir and clears dead temporaries
+// before anything is written; each file is then a closed PendingFile in dir
+// (prepare_run_file() for one whose content is at hand); commit_run_folder()
+// writes the manifest and commits them all. Until the commit, dir holds its
+// previous run untouched (and the temporaries, deleted on failure or
+// interrupt).
+struct PreparedRunFile {
+  std::string name;  // a name from run_folder_file_names()
+  PendingFile file;  // closed, beside dir/name
+  uint64_t size = 0;
+  std::string sha256;
+};
+Status prepare_run_folder(const std::string& dir);
+Result<PreparedRunFile> prepare_run_file(const std::string& dir, const RunFile& file);
+// REQUIRES: prepare_run_folder(dir) succeeded; the names as for
+// write_run_folder. The manifest lists the files in the given order.
+Status commit_run_folder(const std::string& dir, const RunIdentity& identity,
+                         std::vector<PreparedRunFile> files);
 
 struct VerifiedRun {
   std::string run_id;

@@ -87,17 +87,19 @@ static void keep_freed_memory_for_the_next_run() {
 }
 
 Result<SimResult> simulate(const Scenario& scenario, const SiteModel& site, uint32_t replication,
-                           const ProgressFn& progress) {
+                           const ProgressFn& progress, RecordSink* records) {
   keep_freed_memory_for_the_next_run();
   WorldOptions options;
   options.replication = replication;
+  options.stream_records = records;
   auto world = World::create(scenario, site, options, progress ? progress : ProgressFn{});
   if (!world) return world.error();
   if (Status st = (*world)->advance_to(scenario.shift); !st) return st.error();
   return (*world)->finish();
 }
 
-Status check_invariants(const SimResult& result) {
+namespace {
+Status check_records(const SimResult& result) {
   // Lines: picked at most once is asserted in the model; here the totals.
   int64_t picked_lines = 0;
   for (const auto& o : result.orders) {
@@ -115,8 +117,6 @@ Status check_invariants(const SimResult& result) {
   }
   if (picked_lines != result.lines_picked)
     return Error{"line counts disagree between orders and totals"};
-  if (result.lines_picked > result.lines_total || result.units_picked > result.units_total)
-    return Error{"more picked than ordered"};
   int64_t served_lines = 0;
   // Per robot and per picker, visits must not overlap and must move forward.
   std::vector<std::vector<const VisitRecord*>> by_robot(static_cast<size_t>(result.robots));
@@ -164,6 +164,17 @@ Status check_invariants(const SimResult& result) {
         return Error{fmt::format("picker {} serves two robots at once (t={} ms)", p,
                                  list[i]->dwell_end.count())};
   }
+  return {};
+}
+}  // namespace
+
+Status check_invariants(const SimResult& result) {
+  if (Status st = result.stats ? result.stats->check(result.horizon, result.lines_picked)
+                               : check_records(result);
+      !st)
+    return st;
+  if (result.lines_picked > result.lines_total || result.units_picked > result.units_total)
+    return Error{"more picked than ordered"};
   // Traffic: a robot waits at an aisle mouth only during a drive, so its
   // blocked time is part of its driving time; aisle and robot totals agree.
   const TrafficBooks& t = result.traffic;

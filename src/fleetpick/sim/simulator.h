@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "fleetpick/controller/config.h"
+#include "fleetpick/sim/records.h"
 #include "fleetpick/sim/scenario.h"
 #include "fleetpick/site/site_model.h"
 #include "fleetpick/warehouse/model.h"
@@ -43,35 +44,6 @@ enum class RobotState : uint8_t { kDriving, kDwelling, kServed, kStation, kIdle,
 enum class PickerState : uint8_t { kWalking, kPicking, kIdle };
 constexpr int kRobotStates = 6;
 constexpr int kPickerStates = 3;
-
-struct VisitRecord {
-  uint32_t robot = 0;
-  uint32_t site = 0;
-  FiducialId fiducial;
-  Millis arrival{0};
-  Millis dwell_end{0};    // picker arrival, or departure when skipped
-  Millis service_end{0};  // = dwell_end when skipped
-  bool served = false;
-  bool return_visit = false;  // the stop had been skipped before
-  int skips_before = 0;
-  int lines = 0;
-  int64_t units = 0;
-  int32_t picker = -1;
-  Millis dwell() const { return dwell_end - arrival; }
-};
-
-struct OrderRecord {
-  std::string external_id;
-  Millis release{0};
-  Millis due{0};  // 0 = none
-  std::optional<Millis> inducted;
-  std::optional<Millis> packed;
-  int32_t robot = -1;
-  int lines = 0;
-  int64_t units = 0;
-  int lines_picked = 0;    // picked or short (a short line is done, with fewer units)
-  bool cancelled = false;  // cancelled while queued (a live order)
-};
 
 struct TimeSeries {
   Millis interval{0};
@@ -144,8 +116,14 @@ struct SimResult {
   Millis warm_up{0};
   CounterSnapshot at_warm_up;
   int robots = 0, pickers = 0;
+  // The records (sim/records.h), unless they were streamed to a sink:
+  // then both are empty and `stats` holds what is computed from them.
   std::vector<VisitRecord> visits;  // completed visits (served or skipped)
   std::vector<OrderRecord> orders;  // every released order
+  std::optional<RunStats> stats;    // set only when streamed
+  // Streamed: the most records held at once waiting to be final (visits
+  // and orders), the measure of what streaming keeps in memory.
+  size_t records_buffered_peak = 0;
   TimeSeries series;
   std::vector<int64_t> robot_state_ms;   // totals by RobotState
   std::vector<int64_t> picker_state_ms;  // totals by PickerState
@@ -170,16 +148,20 @@ using ProgressFn = std::function<void(double fraction_of_shift)>;
 // Runs one replication. `replication` selects independent random streams
 // (0 = the scenario seed itself); the same replication index under two
 // policies uses common random numbers.
+// `records`: where visit and order records go as they finish (then not
+// kept in the result; sim/records.h), or nullptr to keep them in memory.
 // REQUIRES: site was built from a scenario with the same layout section.
 Result<SimResult> simulate(const Scenario& scenario, const SiteModel& site,
-                           uint32_t replication = 0, const ProgressFn& progress = nullptr);
+                           uint32_t replication = 0, const ProgressFn& progress = nullptr,
+                           RecordSink* records = nullptr);
 
 // The controller's configuration for a scenario: order_server.*, policy.*,
 // pickers.* (dispatch, awareness, zones, visibility) and the speeds and mean
 // stop service the policy's estimates use.
 controller::ControllerConfig controller_config(const Scenario& scenario);
 
-// Checks the run's invariants; returns the first violation.
+// Checks the run's invariants; returns the first violation. On streamed
+// records, the checks RunStats::check made as they came.
 // Every unit picked at most once (and picked + open = ordered), time never
 // goes back within each robot's visits, a robot serves one stop at a time, a
 // picker serves one robot at a time.

@@ -136,7 +136,7 @@ struct PickerRec {
   EventId arrival = kNoEvent;
   Millis busy_until{0};              // end of the service in progress (kPicking)
   std::vector<ServingLine> serving;  // lines of the service in progress
-  size_t visit = SIZE_MAX;           // external: its open visit in out_.visits
+  size_t visit = SIZE_MAX;           // external: its open visit (index in the books)
   // Patrol (pickers.patrol): its beat (-1: none), the look point of the
   // beat's route it last reached or walks to, and which way it goes along
   // the route. While `patrolling` the picker is idle and on a patrol leg
@@ -184,6 +184,7 @@ class World::Impl final : public ctl::WorldView {
         estimator_(site, s.pickers.speed_mps, controller_config(s).mean_stop_service),
         estimating_(options.pickers == PickerMode::kExternal ||
                     s.pickers.position_knowledge == PositionKnowledge::kEstimated) {
+    if (options.stream_records) stats_.emplace(s.warm_up);
     const uint32_t replication = options.replication;
     seed_ = replication == 0 ? s.seed : splitmix64(s.seed ^ splitmix64(0xC0FFEEULL + replication));
   }
@@ -214,6 +215,12 @@ class World::Impl final : public ctl::WorldView {
   uint64_t seed_ = 0;
   EventQueue q_;
   SimResult out_;
+  // WorldOptions::stream_records: the records not yet passed on, and the
+  // figures of those that were.
+  ReorderBuffer<VisitRecord> visit_buffer_{[this](size_t, VisitRecord&& v) { emit(v); }};
+  ReorderBuffer<OrderRecord> order_buffer_{[this](size_t o, OrderRecord&& rec) { emit(o, rec); }};
+  std::optional<RunStats> stats_;
+  int64_t streamed_lines_ = 0, streamed_units_ = 0;  // orders.saturation: of the taken
   ctl::Controller ctl_;
   // Fed in every mode (cheap); answers the picker queries when estimating_.
   ctl::PickerEstimator estimator_;
@@ -228,6 +235,33 @@ class World::Impl final : public ctl::WorldView {
 
  private:
   bool external() const { return options_.pickers == PickerMode::kExternal; }
+  bool streaming() const { return options_.stream_records != nullptr; }
+  // The record of booked order o, which must still be open when streaming.
+  OrderRecord& order_rec(uint32_t o) { return streaming() ? order_buffer_.at(o) : out_.orders[o]; }
+  size_t orders_booked() const { return streaming() ? order_buffer_.size() : out_.orders.size(); }
+  // Order o is final (packed): a streaming world may pass it on.
+  void order_done(uint32_t o) {
+    if (streaming()) order_buffer_.finish(o);
+  }
+  // Books a visit; an open one (an external picker's, until its service
+  // ends) is finished by visit_done. Its index in the books.
+  size_t book_visit(const VisitRecord& v, bool open) {
+    if (streaming()) return visit_buffer_.push(v, !open);
+    out_.visits.push_back(v);
+    return out_.visits.size() - 1;
+  }
+  void emit(const VisitRecord& v) {
+    stats_->add(v);
+    options_.stream_records->visit(v);
+  }
+  void emit(size_t o, const OrderRecord& rec) {
+    // orders.saturation: pool orders never taken did not exist for the site.
+    if (s_.orders.saturation && !taken_[o]) return;
+    streamed_lines_ += rec.lines;
+    streamed_units_ += rec.units;
+    stats_->add(rec);
+    options_.stream_records->order(rec);
+  }
   bool external_robots() const { return options_.robots == RobotMode::kExternal; }
   // External robots: the command goes to the fleet (after it is booked).
   void to_fleet(const ctl::Command& c) {
@@ -510,7 +544,7 @@ void World::Impl::book_skip(uint32_t r, std::optional<PickerId> picker_en_route)
   // A skip: the visit ends unserved.
   VisitRecord visit = close_dwell(r, /*served=*/false);
   visit.service_end = q_.now();
-  out_.visits.push_back(visit);
+  book_visit(visit, /*open=*/false);
   ++out_.series.skips[bin_of(q_.now())];
   log("skip", static_cast<int32_t>(r),
       picker_en_route ? static_cast<int32_t>(picker_en_route->value) : -1, visit.site);
@@ -555,8 +589,9 @@ void World::Impl::apply(const ctl::LoadOrderSet& c) {
     const uint32_t o = *book_of(id);
     if (s_.orders.saturation && options_.scenario_orders) enter_saturated(o);
     robot.orders.push_back(o);
-    out_.orders[o].inducted = q_.now();
-    out_.orders[o].robot = static_cast<int32_t>(r);
+    OrderRecord& rec = order_rec(o);
+    rec.inducted = q_.now();
+    rec.robot = static_cast<int32_t>(r);
   }
   if (external_robots()) {
     log("induction_start", static_cast<int32_t>(r), -1, robot.site);
@@ -651,13 +686,13 @@ void World::Impl::apply(const ctl::StartPicking& c) {
     // the estimator answers for it).
     visit.service_end = q_.now();
     picker.busy_until = q_.now();
-    picker.visit = out_.visits.size();
+    picker.visit = book_visit(visit, /*open=*/true);
   } else {
     visit.service_end = q_.now() + service;
     picker.busy_until = visit.service_end;
+    book_visit(visit, /*open=*/false);
   }
   estimator_.picking_started(c.picker, stop.lines, q_.now());
-  out_.visits.push_back(visit);
   set_robot_state(r, RobotState::kServed);
   set_picker_state(p, PickerState::kPicking);
   if (!external()) q_.schedule(visit.service_end, kPrioServiceDone, kServiceDone, p);
@@ -712,7 +747,7 @@ Status World::Impl::load_orders() {
       // Room for the orders the shift should bring: reserved, not touched.
       const size_t expected = expected_generated_orders();
       order_lines_.reserve(expected);
-      out_.orders.reserve(expected);
+      if (!streaming()) out_.orders.reserve(expected);
       ctl_.reserve(expected, expected * 2);
       return {};
     }
@@ -721,7 +756,7 @@ Status World::Impl::load_orders() {
     orders_ = std::move(orders).value();
   }
   order_lines_.reserve(orders_.size());
-  out_.orders.reserve(orders_.size());
+  if (!streaming()) out_.orders.reserve(orders_.size());
   for (size_t o = 0; o < orders_.size(); ++o) {
     orders_[o].id = OrderId{static_cast<uint32_t>(o)};  // the controller's id: the index here
     // Every SKU is in the slotting: generate_orders draws from it and
@@ -751,8 +786,8 @@ size_t World::Impl::expected_generated_orders() const {
 }
 
 uint32_t World::Impl::book_order(const Order& order, Millis release) {
-  const auto o = static_cast<uint32_t>(out_.orders.size());
-  OrderRecord& rec = out_.orders.emplace_back();
+  const auto o = static_cast<uint32_t>(orders_booked());
+  OrderRecord rec;
   rec.external_id = order.external_id;
   rec.release = release;
   rec.due = order.due;
@@ -765,12 +800,17 @@ uint32_t World::Impl::book_order(const Order& order, Millis release) {
     out_.units_total += line.quantity;
   }
   out_.lines_total += rec.lines;
+  if (streaming()) {
+    order_buffer_.push(std::move(rec), /*finished=*/false);
+  } else {
+    out_.orders.push_back(std::move(rec));
+  }
   return o;
 }
 
 std::optional<uint32_t> World::Impl::book_of(OrderId id) const {
   if (options_.scenario_orders) {
-    if (id.value < out_.orders.size()) return id.value;
+    if (id.value < orders_booked()) return id.value;
     return std::nullopt;
   }
   const auto it = submitted_.find(id.value);
@@ -804,7 +844,7 @@ void World::Impl::release_generated() {
 }
 
 void World::Impl::enter_saturated(uint32_t o) {
-  OrderRecord& rec = out_.orders[o];
+  OrderRecord& rec = order_rec(o);
   rec.release = q_.now();
   if (s_.orders.stream.due_after.count() > 0) rec.due = q_.now() + s_.orders.stream.due_after;
   taken_[o] = true;
@@ -1271,10 +1311,11 @@ void World::Impl::on_picker_arrive(uint32_t p) {
 void World::Impl::book_packed(uint32_t r) {
   RobotRec& robot = robots_[r];
   for (uint32_t o : robot.orders) {
-    out_.orders[o].packed = q_.now();
+    order_rec(o).packed = q_.now();
     const size_t bin = bin_of(q_.now());
     if (q_.now() < horizon_) ++out_.series.orders[bin];
     count_wip(-1);
+    order_done(o);
   }
   log("unload_done", static_cast<int32_t>(r), -1, robot.site);
   robot.orders.clear();
@@ -1287,7 +1328,7 @@ void World::Impl::book_line(uint32_t l, int64_t units, bool is_short) {
   ++out_.lines_picked;
   if (is_short) ++out_.lines_short;
   out_.units_picked += units;
-  ++out_.orders[line.order].lines_picked;
+  ++order_rec(line.order).lines_picked;
   if (q_.now() < horizon_) {
     const size_t bin = bin_of(q_.now());
     ++out_.series.lines[bin];
@@ -1455,7 +1496,14 @@ void World::Impl::book_external_service(uint32_t p) {
   if (still_there) return;
   // The stop is done: the visit's service ends now.
   const uint32_t r = static_cast<uint32_t>(picker.target);
-  if (picker.visit < out_.visits.size()) out_.visits[picker.visit].service_end = q_.now();
+  if (streaming()) {
+    if (visit_buffer_.holds(picker.visit)) {
+      visit_buffer_.at(picker.visit).service_end = q_.now();
+      visit_buffer_.finish(picker.visit);
+    }
+  } else if (picker.visit < out_.visits.size()) {
+    out_.visits[picker.visit].service_end = q_.now();
+  }
   picker.visit = SIZE_MAX;
   picker.target = -1;
   picker.serving.clear();
@@ -1472,6 +1520,10 @@ Status World::Impl::init() {
     return Error{"scenario: " + st.error().message};
   if (options_.horizon && *options_.horizon < Millis{0})
     return Error{"world: horizon: expected >= 0 ms"};
+  if (streaming() && (!options_.scenario_orders || external_robots()))
+    return Error{
+        "world: streaming records needs the scenario's orders and simulated robots (a live "
+        "site keeps its records)"};
   if (options_.scenario_orders)
     if (auto st = load_orders(); !st) return st.error();
   out_.horizon = horizon_;
@@ -1700,6 +1752,8 @@ Status World::Impl::submit_typed(const E& e) {
       log("order_release", -1, -1, -1);
     });
   } else if constexpr (std::is_same_v<E, ctl::OrderCancelled>) {
+    // A streaming world may have passed the record on already.
+    if (streaming()) return Error{"world: a world streaming its records takes no order changes"};
     return deliver(e, [&] {
       if (const auto o = book_of(e.order)) {
         OrderRecord& rec = out_.orders[*o];
@@ -1710,6 +1764,7 @@ Status World::Impl::submit_typed(const E& e) {
       }
     });
   } else if constexpr (std::is_same_v<E, ctl::OrderChanged>) {
+    if (streaming()) return Error{"world: a world streaming its records takes no order changes"};
     return deliver(e, [&] {
       if (const auto o = book_of(e.order); o && e.due) out_.orders[*o].due = *e.due;
     });
@@ -1850,7 +1905,18 @@ Result<SimResult> World::Impl::finish() {
   out_.pickers = static_cast<int>(pickers_.size());
   out_.order_wip_area +=
       static_cast<double>(orders_in_system_) * static_cast<double>((end - wip_since_).count());
-  if (options_.scenario_orders && s_.orders.saturation) {
+  if (streaming()) {
+    // The records still open go as they stand (orders not packed, visits of
+    // external pickers still picking), in file order.
+    visit_buffer_.flush();
+    order_buffer_.flush();
+    if (s_.orders.saturation) {
+      out_.lines_total = streamed_lines_;
+      out_.units_total = streamed_units_;
+    }
+    out_.records_buffered_peak = visit_buffer_.peak_buffered() + order_buffer_.peak_buffered();
+    out_.stats = std::move(stats_);
+  } else if (options_.scenario_orders && s_.orders.saturation) {
     // Only the orders taken existed for the site; the rest of the pool did not.
     std::vector<OrderRecord> taken;
     out_.lines_total = out_.units_total = 0;

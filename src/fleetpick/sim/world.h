@@ -60,12 +60,13 @@
 // or when it has none, an estimate along the drive at robots.speed_mps.
 // Controller timers and pickers stay the world's.
 //
-// Books: books().orders holds one record per order the world accounts for:
+// Books (unless WorldOptions::stream_records): books().orders holds one
+// record per order the world accounts for:
 // the scenario's orders (index = OrderId; generated orders are drawn and
-// booked at their release, CSV and saturation orders at create()), or, with scenario_orders = false,
-// one per submitted OrderReceived in submission order (ids may be sparse and
-// out of order; the world maps them). A cancelled order keeps its record,
-// marked cancelled, and leaves the line and unit totals.
+// booked at their release, CSV and saturation orders at create()), or, with scenario_orders =
+// false, one per submitted OrderReceived in submission order (ids may be sparse and out of order;
+// the world maps them). A cancelled order keeps its record, marked cancelled, and leaves the line
+// and unit totals.
 //
 // Observer: every event is passed to it just before the controller handles
 // it (also one submit() passes that the controller then refuses: submit()
@@ -112,6 +113,13 @@ struct WorldOptions {
   // decision_nanos(): the controller's own decision latency, for benchmarks
   // and the live server's metrics. Off: no clock is read.
   bool time_decisions = false;
+  // Non-null: visit and order records go to this sink as they become final,
+  // in file order (sim/records.h), and the books keep only the few still
+  // open; finish() returns SimResult::stats instead of the records. It must
+  // outlive the World. REQUIRES scenario_orders and simulated robots; such a
+  // world takes no OrderCancelled or OrderChanged (a record it passed on
+  // could not change), and books().visits and .orders stay empty.
+  RecordSink* stream_records = nullptr;
 };
 
 class World final : public controller::WorldView {
