@@ -47,3 +47,8 @@ fleetpick_test(NAME charging_test SOURCES charging_test.cpp DEPS fleetpick::sim)
 # the walk back, staff 0 = no keys, fewer staff = longer queues, determinism,
 # the staff's books, invariants on every shipped scenario, the refusals.
 fleetpick_test(NAME station_staff_test SOURCES station_staff_test.cpp DEPS fleetpick::sim)
+
+# Records streamed as they finish (sim/records.h): the reorder buffer, the
+# in-memory outputs byte for byte on every shipped scenario and with
+# traffic, charging and two stations, the streamed run folder, the peak.
+fleetpick_test(NAME streaming_test SOURCES streaming_test.cpp DEPS fleetpick::sim fleetpick::report)
