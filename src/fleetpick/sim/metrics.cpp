@@ -1,61 +1,19 @@
 #include "fleetpick/sim/metrics.h"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
-#include <cstdint>
 #include <numeric>
 #include <stdexcept>
-#include <utility>
+
+#include "fleetpick/core/sort.h"
 
 namespace fleetpick::sim {
-
-namespace {
-
-// The doubles in ascending order, as std::sort leaves them (equal values are
-// the same bits, but for -0 and +0, which add alike), by an LSD radix sort of
-// their bit patterns: a run's dwell samples are 10^5-10^6 values, where
-// std::sort's comparisons were a tenth of a short run's time. The key maps
-// the IEEE order onto unsigned order: flip every bit of a negative value,
-// only the sign bit of the others. NaN is not expected.
-void sort_ascending(std::vector<double>& v) {
-  if (std::is_sorted(v.begin(), v.end())) return;  // the run's samples come sorted
-  if (v.size() < 4096) {
-    std::sort(v.begin(), v.end());
-    return;
-  }
-  constexpr int kBits = 11;
-  constexpr size_t kBuckets = size_t{1} << kBits;
-  constexpr uint64_t kSign = uint64_t{1} << 63;
-  std::vector<uint64_t> keys(v.size()), spare(v.size());
-  for (size_t i = 0; i < v.size(); ++i) {
-    const uint64_t bits = std::bit_cast<uint64_t>(v[i]);
-    keys[i] = (bits & kSign) ? ~bits : bits | kSign;
-  }
-  std::vector<size_t> count(kBuckets);
-  for (int shift = 0; shift < 64; shift += kBits) {
-    std::fill(count.begin(), count.end(), 0);
-    for (const uint64_t k : keys) ++count[(k >> shift) & (kBuckets - 1)];
-    // Every key has the same digit here: the pass would not move anything.
-    if (count[(keys[0] >> shift) & (kBuckets - 1)] == keys.size()) continue;
-    size_t offset = 0;
-    for (size_t& c : count) offset += std::exchange(c, offset);
-    for (const uint64_t k : keys) spare[count[(k >> shift) & (kBuckets - 1)]++] = k;
-    keys.swap(spare);
-  }
-  for (size_t i = 0; i < v.size(); ++i) {
-    const uint64_t k = keys[i];
-    v[i] = std::bit_cast<double>((k & kSign) ? k & ~kSign : ~k);
-  }
-}
-
-}  // namespace
 
 Summary summarize(std::vector<double> v) {
   Summary s;
   s.count = v.size();
   if (v.empty()) return s;
-  sort_ascending(v);
+  sort_ascending(v);  // core/sort.h: std::sort's order in linear time
   double sum = 0;
   for (double x : v) sum += x;
   s.mean = sum / static_cast<double>(v.size());

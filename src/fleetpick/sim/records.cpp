@@ -4,6 +4,8 @@
 
 #include <algorithm>
 
+#include "fleetpick/core/sort.h"
+
 namespace fleetpick::sim {
 
 void RunStats::add(const VisitRecord& v) {
@@ -93,7 +95,7 @@ void RunStats::add(const OrderRecord& o) {
 
 std::vector<double> RunStats::dwells_s(bool served_only) const {
   std::vector<int64_t> codes = dwell_code_;
-  std::sort(codes.begin(), codes.end());
+  sort_ascending(codes);
   std::vector<double> out;
   out.reserve(codes.size());
   for (int64_t c : codes)
@@ -103,7 +105,7 @@ std::vector<double> RunStats::dwells_s(bool served_only) const {
 
 std::vector<double> RunStats::cycle_times_s() const {
   std::vector<int64_t> ms = cycle_ms_;
-  std::sort(ms.begin(), ms.end());
+  sort_ascending(ms);
   std::vector<double> out;
   out.reserve(ms.size());
   for (int64_t c : ms) out.push_back(to_seconds(Millis{c}));
