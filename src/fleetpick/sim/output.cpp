@@ -1,5 +1,6 @@
 #include "fleetpick/sim/output.h"
 
+#include <fmt/compile.h>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -183,21 +184,64 @@ constexpr const char* kOrdersHeader =
     "order_id,release_s,inducted_s,packed_s,cycle_s,robot,lines,units,lines_picked\n";
 }  // namespace
 
+namespace {
+// Rows are written by the million: integers through format_int and times
+// through append_seconds, the same text as "{}" without fmt's format-string
+// parsing and shortest-double search (tests/sim/golden_test holds the bytes).
+template <typename Int>
+void append_int(std::string& out, Int value) {
+  const fmt::format_int text(value);
+  out.append(text.data(), text.size());
+}
+void append_field_seconds(std::string& out, Millis t) {
+  append_seconds(out, t.count());
+  out += ',';
+}
+}  // namespace
+
 void append_visit_row(std::string& out, const SiteModel& site, const VisitRecord& v) {
   const Point2 p = site.point(v.site);
-  fmt::format_to(std::back_inserter(out), "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", v.robot,
-                 v.fiducial.value, p.x, p.y, to_seconds(v.arrival), to_seconds(v.dwell_end),
-                 to_seconds(v.service_end), to_seconds(v.dwell()), v.served ? 1 : 0,
-                 v.return_visit ? 1 : 0, v.skips_before, v.lines, v.units, v.picker);
+  append_int(out, v.robot);
+  out += ',';
+  append_int(out, v.fiducial.value);
+  fmt::format_to(std::back_inserter(out), FMT_COMPILE(",{},{},"), p.x, p.y);
+  append_field_seconds(out, v.arrival);
+  append_field_seconds(out, v.dwell_end);
+  append_field_seconds(out, v.service_end);
+  append_field_seconds(out, v.dwell());
+  out += v.served ? "1," : "0,";
+  out += v.return_visit ? "1," : "0,";
+  append_int(out, v.skips_before);
+  out += ',';
+  append_int(out, v.lines);
+  out += ',';
+  append_int(out, v.units);
+  out += ',';
+  append_int(out, v.picker);
+  out += '\n';
 }
 
 void append_order_row(std::string& out, const OrderRecord& o) {
-  fmt::format_to(std::back_inserter(out), "{},{},{},{},{},{},{},{},{}\n", csv_escape(o.external_id),
-                 to_seconds(o.release),
-                 o.inducted ? fmt::format("{}", to_seconds(*o.inducted)) : "",
-                 o.packed ? fmt::format("{}", to_seconds(*o.packed)) : "",
-                 o.packed ? fmt::format("{}", to_seconds(*o.packed - o.release)) : "", o.robot,
-                 o.lines, o.units, o.lines_picked);
+  if (o.external_id.find_first_of(",\"\n\r") == std::string::npos)
+    out += o.external_id;
+  else
+    out += csv_escape(o.external_id);
+  out += ',';
+  append_field_seconds(out, o.release);
+  if (o.inducted) append_seconds(out, o.inducted->count());
+  out += ',';
+  if (o.packed) append_seconds(out, o.packed->count());
+  out += ',';
+  if (o.packed) append_seconds(out, (*o.packed - o.release).count());
+  out += ',';
+  append_int(out, o.robot);
+  out += ',';
+  append_int(out, o.lines);
+  out += ',';
+  append_int(out, o.units);
+  out += ',';
+  append_int(out, o.lines_picked);
+  out += '\n';
 }
 
 std::string visits_csv(const SiteModel& site, const SimResult& r) {
