@@ -130,6 +130,13 @@ class MasterTest : public ::testing::Test {
     for (const auto& e : events) n += std::holds_alternative<E>(e.event) ? 1 : 0;
     return n;
   }
+  // The next order the vehicle receives (other topics skipped), or none
+  // within 10 s of each message.
+  std::optional<v5::MqttMessage> next_order() {
+    while (auto m = vehicle_->pop(10s))
+      if (m->topic.ends_with("/order")) return m;
+    return std::nullopt;
+  }
   bool listed_out(RobotId robot) {
     for (RobotId r : master_->out_of_service())
       if (r == robot) return true;
@@ -236,13 +243,7 @@ TEST_F(MasterTest, TheFirstDriveIsAnOrderFromTheRobotsNodeWithARouteLengthAndAWa
   ASSERT_NE(target.value, site_->induction_site());
   master_->apply(Millis{100}, ctl::LoadOrderSet{RobotId{0}, {OrderId{0}}});
   master_->apply(Millis{100}, ctl::DriveTo{RobotId{0}, target, ctl::Destination::kStop});
-  std::optional<v5::MqttMessage> got;
-  while (auto m = vehicle_->pop(10s)) {
-    if (m->topic.ends_with("/order")) {
-      got = m;
-      break;
-    }
-  }
+  const std::optional<v5::MqttMessage> got = next_order();
   ASSERT_TRUE(got) << "no order reached the vehicle";
   auto order = v5::parse_order(got->payload);
   ASSERT_TRUE(order.ok()) << order.error().message;
@@ -282,13 +283,7 @@ TEST_F(MasterTest, TheHorizonEndsAtThePackingStationOfTheTour) {
   ASSERT_EQ(count<ctl::RobotBackInService>(send_state(state(0, induction_node()), Millis{100})), 1);
   master_->apply(Millis{100}, ctl::LoadOrderSet{RobotId{0}, {OrderId{0}}});
   master_->apply(Millis{100}, ctl::DriveTo{RobotId{0}, first, ctl::Destination::kStop});
-  std::optional<v5::MqttMessage> got;
-  while (auto m = vehicle_->pop(10s)) {
-    if (m->topic.ends_with("/order")) {
-      got = m;
-      break;
-    }
-  }
+  const std::optional<v5::MqttMessage> got = next_order();
   ASSERT_TRUE(got) << "no order reached the vehicle";
   auto order = v5::parse_order(got->payload);
   ASSERT_TRUE(order.ok()) << order.error().message;

@@ -245,13 +245,7 @@ TEST(Charging, ARunIsDeterministic) {
   ASSERT_TRUE(a.site && b.site);
   ASSERT_TRUE(a.result.charging);
   EXPECT_GT(a.result.charging->charges, 0);
-  const auto fa = run_files(s, *a.site, a.result);
-  const auto fb = run_files(s, *b.site, b.result);
-  ASSERT_EQ(fa.size(), fb.size());
-  for (size_t i = 0; i < fa.size(); ++i) {
-    SCOPED_TRACE(fa[i].name);
-    EXPECT_EQ(fa[i].content, fb[i].content);
-  }
+  simtest::expect_same_run_files(s, a, s, b);
 }
 
 TEST(Charging, KeysAreCheckedAndALayoutWithoutChargersIsAnError) {

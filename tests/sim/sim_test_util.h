@@ -9,6 +9,7 @@
 #include <numeric>
 #include <vector>
 
+#include "fleetpick/sim/output.h"
 #include "fleetpick/sim/simulator.h"
 
 namespace fleetpick::sim::simtest {
@@ -40,6 +41,20 @@ inline SimRun run_scenario(const Scenario& s, uint32_t replication = 0, int thre
   EXPECT_TRUE(result.ok()) << (result.ok() ? "" : result.error().message);
   if (!result) return {};
   return SimRun{std::move(site).value(), std::move(result).value()};
+}
+
+// Two runs wrote the same run files, byte for byte (determinism, or a
+// feature switched off leaving the outputs as they were).
+inline void expect_same_run_files(const Scenario& sa, const SimRun& a, const Scenario& sb,
+                                  const SimRun& b) {
+  ASSERT_TRUE(a.site && b.site);
+  const auto fa = run_files(sa, *a.site, a.result);
+  const auto fb = run_files(sb, *b.site, b.result);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (size_t i = 0; i < fa.size(); ++i) {
+    SCOPED_TRACE(fa[i].name);
+    EXPECT_EQ(fa[i].content, fb[i].content);
+  }
 }
 
 // Every scenarios/*.yaml of the source tree, sorted (the invariant tests run

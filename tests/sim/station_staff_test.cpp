@@ -121,14 +121,7 @@ TEST(StationStaff, ZeroStaffIsTheRunWithoutTheKeys) {
   ASSERT_TRUE(zero.ok()) << error_of(zero);
   const auto a = run_scenario(plain);
   const auto b = run_scenario(*zero);
-  ASSERT_TRUE(a.site && b.site);
-  const auto fa = run_files(plain, *a.site, a.result);
-  const auto fb = run_files(*zero, *b.site, b.result);
-  ASSERT_EQ(fa.size(), fb.size());
-  for (size_t i = 0; i < fa.size(); ++i) {
-    SCOPED_TRACE(fa[i].name);
-    EXPECT_EQ(fa[i].content, fb[i].content);
-  }
+  simtest::expect_same_run_files(plain, a, *zero, b);
   // Without staff the outputs list neither the state nor the section.
   EXPECT_TRUE(a.result.staff.empty());
   EXPECT_EQ(a.result.picker_state_ms[kStation], 0);
@@ -150,7 +143,9 @@ TEST(StationStaff, ZeroStaffIsTheRunWithoutTheKeys) {
   EXPECT_NE(timeseries_csv(c.result).find("picker_station"), std::string::npos);
   EXPECT_NE(summary_table(staffed, c.result, compute_kpis(c.result)).find("Staff (packing)"),
             std::string::npos);
-  EXPECT_NE(fa[0].content, run_files(staffed, *c.site, c.result)[0].content);
+  ASSERT_TRUE(a.site);
+  EXPECT_NE(run_files(plain, *a.site, a.result)[0].content,
+            run_files(staffed, *c.site, c.result)[0].content);
 }
 
 // A slow packing station with four lanes: one staff member serves one robot
@@ -195,14 +190,7 @@ TEST(StationStaff, ARunIsDeterministic) {
   s.output.event_log = true;
   const auto a = run_scenario(s);
   const auto b = run_scenario(s);
-  ASSERT_TRUE(a.site && b.site);
-  const auto fa = run_files(s, *a.site, a.result);
-  const auto fb = run_files(s, *b.site, b.result);
-  ASSERT_EQ(fa.size(), fb.size());
-  for (size_t i = 0; i < fa.size(); ++i) {
-    SCOPED_TRACE(fa[i].name);
-    EXPECT_EQ(fa[i].content, fb[i].content);
-  }
+  simtest::expect_same_run_files(s, a, s, b);
 }
 
 // Every shipped scenario, an hour of it, one staff member per station of

@@ -107,14 +107,7 @@ TEST(Stations, ARunIsDeterministic) {
   const Scenario s = two_station_scenario(StationRule::kLeastQueued);
   const auto a = run_scenario(s);
   const auto b = run_scenario(s);
-  ASSERT_TRUE(a.site && b.site);
-  const auto fa = run_files(s, *a.site, a.result);
-  const auto fb = run_files(s, *b.site, b.result);
-  ASSERT_EQ(fa.size(), fb.size());
-  for (size_t i = 0; i < fa.size(); ++i) {
-    SCOPED_TRACE(fa[i].name);
-    EXPECT_EQ(fa[i].content, fb[i].content);
-  }
+  simtest::expect_same_run_files(s, a, s, b);
 }
 
 // Every shipped scenario with a generated layout, given two stations of each

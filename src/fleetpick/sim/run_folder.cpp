@@ -79,8 +79,15 @@ std::string run_id(const RunIdentity& identity) {
 }
 
 namespace {
+// A manifest's entry for one file.
+struct ManifestEntry {
+  const std::string& name;
+  uint64_t size;
+  const std::string& sha256;
+};
+
 nlohmann::ordered_json manifest_of(const RunIdentity& identity,
-                                   const std::vector<PreparedRunFile>& files) {
+                                   const std::vector<ManifestEntry>& files) {
   nlohmann::ordered_json j;
   j["schema"] = kManifestSchema;
   j["run_id"] = run_id(identity);
@@ -93,22 +100,26 @@ nlohmann::ordered_json manifest_of(const RunIdentity& identity,
     list.push_back({{"name", f.name}, {"size", f.size}, {"sha256", f.sha256}});
   return j;
 }
+
+nlohmann::ordered_json manifest_of(const RunIdentity& identity,
+                                   const std::vector<PreparedRunFile>& files) {
+  std::vector<ManifestEntry> entries;
+  entries.reserve(files.size());
+  for (const auto& f : files) entries.push_back({f.name, f.size, f.sha256});
+  return manifest_of(identity, entries);
+}
 }  // namespace
 
 nlohmann::ordered_json manifest_json(const RunIdentity& identity,
                                      const std::vector<RunFile>& files) {
-  nlohmann::ordered_json j;
-  j["schema"] = kManifestSchema;
-  j["run_id"] = run_id(identity);
-  j["command"] = identity.command;
-  j["scenario_sha256"] = identity.scenario_sha256;
-  j["parameters"] = identity.parameters;
-  auto& list = j["files"];
-  list = nlohmann::ordered_json::array();
-  for (const auto& f : files)
-    list.push_back(
-        {{"name", f.name}, {"size", f.content.size()}, {"sha256", sha256_hex(f.content)}});
-  return j;
+  std::vector<std::string> digests;
+  digests.reserve(files.size());
+  for (const auto& f : files) digests.push_back(sha256_hex(f.content));
+  std::vector<ManifestEntry> entries;
+  entries.reserve(files.size());
+  for (size_t i = 0; i < files.size(); ++i)
+    entries.push_back({files[i].name, files[i].content.size(), digests[i]});
+  return manifest_of(identity, entries);
 }
 
 Status prepare_run_folder(const std::string& dir) {
