@@ -4,6 +4,7 @@
 // mix, priorities, due times), determinism per order, and its errors.
 #include "fleetpick/orders/stream.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <map>
 #include <set>
 
+#include "fleetpick/core/rng.h"
 #include "orders/orders_test_util.h"
 
 namespace fleetpick {
@@ -329,6 +331,17 @@ TEST(OrderGenerator, LinesCarryTheirSkusSlottingIndex) {
       ++lines;
     }
   EXPECT_GT(lines, 1000u);
+}
+
+// Written by hand for speed; the text is fmt's "O{:07}" of id + 1, also past
+// seven digits and at the largest id.
+TEST(OrderGenerator, GeneratedIdsReadAsFmtWritesThem) {
+  std::vector<uint32_t> ids = {
+      0, 8, 9, 99, 9'999'998, 9'999'999, 10'000'000, UINT32_MAX - 1, UINT32_MAX};
+  Rng rng(3, StreamKind::kOrderContent, 0);
+  for (int i = 0; i < 10'000; ++i) ids.push_back(static_cast<uint32_t>(rng.next_u64()));
+  for (uint32_t id : ids)
+    EXPECT_EQ(generated_order_id(id), fmt::format("O{:07}", uint64_t{id} + 1));
 }
 
 TEST(OrderGenerator, RefusesAnEmptySlottingAndANegativeRate) {

@@ -487,7 +487,8 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
 
 void Controller::build_stops(RobotRec& robot) {
   // Lines at the same fiducial form one stop: the picker serves them together.
-  std::vector<Stop> stops;
+  std::vector<Stop>& stops = stop_scratch_;
+  stops.clear();
   for (uint32_t o : robot.orders) {
     const OrderRec& rec = orders_[o];
     for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l) {
@@ -501,6 +502,14 @@ void Controller::build_stops(RobotRec& robot) {
         it->lines.push_back(l);
       }
     }
+  }
+  robot.stops.clear();
+  if (stops.size() <= 1 && site_->packing_sites().size() <= 1) {
+    // Nothing to sequence or choose (one stop to the one packing station):
+    // what the general path below gives, without its copies.
+    robot.packing = static_cast<uint32_t>(site_->packing_site());
+    for (Stop& st : stops) robot.stops.push_back(std::move(st));
+    return;
   }
   std::vector<size_t> sites;
   sites.reserve(stops.size());
@@ -543,7 +552,6 @@ void Controller::build_stops(RobotRec& robot) {
     robot.packing = static_cast<uint32_t>(packings[j]);
     order = std::move(orders[j]);
   }
-  robot.stops.clear();
   for (size_t st : order) {
     auto it = std::find_if(stops.begin(), stops.end(), [&](const Stop& x) { return x.site == st; });
     robot.stops.push_back(std::move(*it));

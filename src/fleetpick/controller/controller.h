@@ -302,6 +302,7 @@ class Controller {
   std::vector<fleetpick::PickerState> picker_states_;
   std::vector<double> travel_m_;
   std::vector<uint32_t> sku_scratch_;
+  std::vector<Stop> stop_scratch_;  // build_stops: the stops before sequencing
   // Idle pickers by where they stand, on a square grid of kBucketM over the
   // sites' bounding box (robot_needs_help searches it ring by ring). Order
   // within a bucket is arbitrary: the search's answer does not depend on it.

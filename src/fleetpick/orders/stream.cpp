@@ -79,6 +79,18 @@ LineFunction draw_function(const FunctionMix& mix, Rng& rng) {
 
 }  // namespace
 
+// By hand, as fmt's "O{:07}" writes it: one per generated order, and fmt's
+// format parsing was a twentieth of an M/M/c run.
+std::string generated_order_id(uint32_t id) {
+  char digits[16];
+  char* end = digits + sizeof digits;
+  char* p = end;
+  for (uint64_t n = uint64_t{id} + 1; n > 0 || end - p < 7; n /= 10)
+    *--p = static_cast<char>('0' + n % 10);
+  *--p = 'O';
+  return std::string(p, end);
+}
+
 namespace {
 
 AliasTable popularity_table(const Warehouse& warehouse) {
@@ -135,7 +147,7 @@ Order OrderGenerator::draw_content(uint32_t id, Millis release) const {
   order.id = OrderId{id};
   order.release = release;
   Rng content(seed_, StreamKind::kOrderContent, id);
-  order.external_id = fmt::format("O{:07}", id + 1);
+  order.external_id = generated_order_id(id);
   if (def_.due_after.count() > 0) order.due = order.release + def_.due_after;
   order.priority = content.uniform01() < def_.priority_share ? 1 : 0;
   int64_t lines = sample(def_.lines_per_order, content);

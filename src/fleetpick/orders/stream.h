@@ -53,6 +53,10 @@ class AliasTable {
   std::vector<uint32_t> alias_;
 };
 
+// The external id of generated order `id` (0-based): "O" and id + 1 with at
+// least 7 digits ("O0000001").
+std::string generated_order_id(uint32_t id);
+
 // The same orders one at a time, each drawn when asked for: a run keeps only
 // the next one instead of the shift's (generate_orders is this, collected).
 // Copyable; the warehouse must outlive it.

@@ -407,7 +407,11 @@ class World::Impl final : public ctl::WorldView {
   size_t bin_of(Millis t);
   void add_segment(std::vector<std::vector<int64_t>>& bins, std::vector<int64_t>& totals, int state,
                    Millis from, Millis to);
-  void log(const char* event, int32_t robot, int32_t picker, int64_t site);
+  // Inline: called on every event, and the event log is mostly off.
+  void log(const char* event, int32_t robot, int32_t picker, int64_t site) {
+    if (s_.output.event_log)
+      out_.event_log.push_back(EventLogEntry{q_.now(), event, robot, picker, site});
+  }
   void handle(const Event& event);
 
   // One per nesting depth: a command may cause an event (a robot queued at a
@@ -423,7 +427,8 @@ class World::Impl final : public ctl::WorldView {
   std::optional<OrderGenerator> generator_;
   std::optional<Order> next_generated_;
   std::vector<LineRec> lines_;
-  std::vector<std::vector<uint32_t>> order_lines_;  // by book index
+  // By book index: an order's lines are lines_[first_line_[o]] on, in order.
+  std::vector<uint32_t> first_line_;
   size_t next_release_ = 0;
   std::vector<bool> taken_;  // orders.saturation: taken by a robot
   // Submitted orders: OrderId -> book index (scenario orders: the identity).
@@ -722,7 +727,7 @@ void World::Impl::apply(const ctl::StartPicking& c) {
   for (int i = 0; i < stop.lines; ++i) {
     const ctl::StopLine line = *ctl_.stop_line(c.robot, static_cast<size_t>(i));
     const uint32_t o = *book_of(line.order);
-    picker.serving.push_back(ServingLine{line.line, order_lines_[o][line.index], false});
+    picker.serving.push_back(ServingLine{line.line, first_line_[o] + line.index, false});
     if (external()) continue;
     switch (line.function) {
       case LineFunction::kPick:
@@ -803,7 +808,7 @@ Status World::Impl::load_orders() {
       next_generated_ = generator_->next();
       // Room for the orders the shift should bring: reserved, not touched.
       const size_t expected = expected_generated_orders();
-      order_lines_.reserve(expected);
+      first_line_.reserve(expected);
       if (!streaming()) out_.orders.reserve(expected);
       ctl_.reserve(expected, expected * 2);
       return {};
@@ -812,7 +817,7 @@ Status World::Impl::load_orders() {
     if (!orders) return orders.error();
     orders_ = std::move(orders).value();
   }
-  order_lines_.reserve(orders_.size());
+  first_line_.reserve(orders_.size());
   if (!streaming()) out_.orders.reserve(orders_.size());
   for (size_t o = 0; o < orders_.size(); ++o) {
     orders_[o].id = OrderId{static_cast<uint32_t>(o)};  // the controller's id: the index here
@@ -848,9 +853,8 @@ uint32_t World::Impl::book_order(const Order& order, Millis release) {
   rec.external_id = order.external_id;
   rec.release = release;
   rec.due = order.due;
-  std::vector<uint32_t>& lines = order_lines_.emplace_back();
+  first_line_.push_back(static_cast<uint32_t>(lines_.size()));
   for (const OrderLine& line : order.lines) {
-    lines.push_back(static_cast<uint32_t>(lines_.size()));
     lines_.push_back(LineRec{o, line.quantity, false});
     ++rec.lines;
     rec.units += line.quantity;
@@ -909,11 +913,6 @@ void World::Impl::enter_saturated(uint32_t o) {
 }
 
 // ------------------------------------------------------ robots, stations ----
-
-void World::Impl::log(const char* event, int32_t robot, int32_t picker, int64_t site) {
-  if (!s_.output.event_log) return;
-  out_.event_log.push_back(EventLogEntry{q_.now(), event, robot, picker, site});
-}
 
 size_t World::Impl::bin_of(Millis t) {
   const auto bin = static_cast<size_t>(t.count() / out_.series.interval.count());
@@ -1638,8 +1637,9 @@ void World::Impl::on_patrol_step(uint32_t p) {
 }
 
 void World::Impl::take_warm_up_snapshot() {
-  if (warm_up_taken_ || s_.warm_up <= Millis{0}) return;
-  warm_up_taken_ = true;
+  if (warm_up_taken_) return;
+  warm_up_taken_ = true;  // with no warm-up too: the snapshot stays zero
+  if (s_.warm_up <= Millis{0}) return;
   // Every event before warm_up is handled and none after: the state each
   // robot and picker is in lasts until warm_up at least.
   const Millis at = std::min(s_.warm_up, horizon_);
@@ -1947,7 +1947,7 @@ Status World::Impl::advance_to(Millis t) {
   while (failure_.ok()) {
     const auto next = q_.next_time();
     if (!next || *next > t || *next >= horizon_) break;
-    if (*next >= s_.warm_up) take_warm_up_snapshot();
+    if (!warm_up_taken_ && *next >= s_.warm_up) take_warm_up_snapshot();
     const auto event = q_.pop();
     handle(*event);
     if (progress_ && event->at.count() >= next_progress_) {
