@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Issue 11's speed acceptance figures, whole process, measured by this script
 (wall clock and the child's own peak RSS from wait4), for one fleetpick binary
-or for two side by side (before, after: interleaved, best of N each).
+or for two side by side (before, after: best of N each, the two binaries and
+the Python reference taking turns run by run).
 
 Usage: bench/acceptance.py [--before OLD_BIN] [--repeat 3] NEW_BIN
 
@@ -60,42 +61,47 @@ def cli_times(out):
     return seconds(m.group(1)), int(m.group(2).replace(" ", "")), seconds(m.group(3))
 
 
-def best(cmd, repeat):
-    """The fastest of `repeat` runs: (wall, rss, site s, events, sim s, output)."""
-    runs = []
+def best_of(cmds, repeat):
+    """Per command, the fastest of `repeat` runs: (wall, rss, site s, events,
+    sim s, output). The commands take turns run by run, so a slow spell of a
+    noisy machine falls on each of them alike."""
+    runs = [[] for _ in cmds]
     for _ in range(repeat):
-        wall, rss, out = run(cmd)
-        site, events, sim = cli_times(out) if "site built" in out else (0, 0, 0)
-        runs.append((wall, rss, site, events, sim, out))
-    return min(runs, key=lambda r: r[0])
+        for i, cmd in enumerate(cmds):
+            wall, rss, out = run(cmd)
+            site, events, sim = cli_times(out) if "site built" in out else (0, 0, 0)
+            runs[i].append((wall, rss, site, events, sim, out))
+    return [min(r, key=lambda x: x[0]) for r in runs]
 
 
-def measure(binary, repeat):
-    f = {}
-    sim = [binary, "simulate"]
-    r = best(sim, repeat)
-    f["default wall s"], f["default rss MB"] = r[0], r[1]
-    r = best(sim + SITE + ["--set", "shift=1h"], 1)
-    f["site 99x102 build s"], f["site 99x102 rss MB"] = r[2], r[1]
-    r = best(sim + ["--scenario", LARGE], repeat)
-    f["large wall s"], f["large site s"], f["large sim s"], f["large rss MB"] = r[0], r[2], r[4], r[1]
-    f["large events"] = r[3]
-    r3 = best(sim + ["--scenario", LARGE] + X3, min(repeat, 2))
-    f["x3 sim s"], f["x3 events"], f["x3 rss MB"] = r3[4], r3[3], r3[1]
-    f["x3 exponent"] = math.log(r3[4] / f["large sim s"]) / math.log(3)
-    f["x3 events ratio"] = r3[3] / r[3]
-    r = best(sim + ["--scenario", MMC], repeat)
-    customers = int(re.search(r"Visits\s+(\d+)", r[5]).group(1))
-    f["mmc wall s"], f["mmc customers"] = r[0], customers
-    f["mmc us/customer"] = r[0] / customers * 1e6
-    return f
+def measure(binaries, repeat):
+    """The figures of each binary, and Python's M/M/c run (wall, customers,
+    in-loop s), every figure measured with the binaries interleaved."""
+    figures = [{} for _ in binaries]
 
+    def each(args, n, extra=()):
+        return best_of([[b, "simulate"] + args for b in binaries] + list(extra), n)
 
-def python_mmc(repeat):
-    r = best([sys.executable, os.path.join(HERE, "mmc_heapq.py")], repeat)
-    customers = int(re.search(r"(\d+) customers", r[5]).group(1))
-    inner = float(re.search(r"([\d.]+) s in this process", r[5]).group(1))
-    return r[0], customers, inner
+    for f, r in zip(figures, each([], repeat)):
+        f["default wall s"], f["default rss MB"] = r[0], r[1]
+    for f, r in zip(figures, each(SITE + ["--set", "shift=1h"], 1)):
+        f["site 99x102 build s"], f["site 99x102 rss MB"] = r[2], r[1]
+    for f, r in zip(figures, each(["--scenario", LARGE], repeat)):
+        f["large wall s"], f["large site s"], f["large sim s"], f["large rss MB"] = r[0], r[2], r[4], r[1]
+        f["large events"] = r[3]
+    for f, r3 in zip(figures, each(["--scenario", LARGE] + X3, min(repeat, 2))):
+        f["x3 sim s"], f["x3 events"], f["x3 rss MB"] = r3[4], r3[3], r3[1]
+        f["x3 exponent"] = math.log(r3[4] / f["large sim s"]) / math.log(3)
+        f["x3 events ratio"] = r3[3] / f["large events"]
+    python = [sys.executable, os.path.join(HERE, "mmc_heapq.py")]
+    *mmc, py = each(["--scenario", MMC], repeat, extra=[python])
+    for f, r in zip(figures, mmc):
+        customers = int(re.search(r"Visits\s+(\d+)", r[5]).group(1))
+        f["mmc wall s"], f["mmc customers"] = r[0], customers
+        f["mmc us/customer"] = r[0] / customers * 1e6
+    py_customers = int(re.search(r"(\d+) customers", py[5]).group(1))
+    py_inner = float(re.search(r"([\d.]+) s in this process", py[5]).group(1))
+    return figures, (py[0], py_customers, py_inner)
 
 
 def main():
@@ -105,10 +111,11 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     cols = [("after", a.binary)] + ([("before", a.before)] if a.before else [])
-    results = {name: measure(b, a.repeat) for name, b in reversed(cols)}
-    py_wall, py_customers, py_inner = python_mmc(a.repeat)
+    cols = list(reversed(cols))
+    figures, (py_wall, py_customers, py_inner) = measure([b for _, b in cols], a.repeat)
+    results = {name: f for (name, _), f in zip(cols, figures)}
     print(f"load average at the end: {os.getloadavg()[0]:.2f}")
-    names = [c[0] for c in reversed(cols)]
+    names = [c[0] for c in cols]
     print("| figure | " + " | ".join(names) + " |")
     print("|---|" + "---|" * len(names))
     for key in results[names[0]]:
