@@ -681,6 +681,35 @@ TEST(ControllerStops, AServedStopFreesThePickerForTheNextWaitingRobot) {
   EXPECT_EQ(h.ctl.order(OrderId{0})->lines.at(0).state, LineState::kPicked);
 }
 
+// The same stop served by a picker who leaves with it: the robot goes on,
+// the picker is logged out and sent to no robot, and the waiting robot
+// waits on.
+TEST(ControllerStops, APickerWhoLogsOutWithTheStopIsSentToNoRobot) {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 1;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(3);
+  h.world.picker_site[0] = site_of(skus[0]);
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0]})});
+  h.send(t0, OrderReceived{make_order(1, {skus[2]})});
+  h.induct(t0, 0);
+  h.induct(t0 + Millis{20'000}, 1);
+  Millis t = t0 + Millis{40'000};
+  h.send(t, RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}});
+  h.send(t, RobotArrived{RobotId{1}, SiteId{static_cast<uint32_t>(site_of(skus[2]))}});
+  h.send(t += Millis{1'000}, PickerArrived{PickerId{0}});
+  const auto out = h.send(t += Millis{9'000}, StopServed{PickerId{0}, /*then_logs_out=*/true});
+  EXPECT_EQ(only<DriveTo>(out).destination, Destination::kPacking);
+  EXPECT_THAT(all_of<SendPicker>(out), IsEmpty());
+  EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kLoggedOut);
+  EXPECT_EQ(h.ctl.order(OrderId{0})->lines.at(0).state, LineState::kPicked);
+  // Logged in again, it takes the robot that waited.
+  EXPECT_EQ(only<SendPicker>(h.send(t += Millis{1'000}, h.login(0, 0))).robot, RobotId{1});
+}
+
 TEST(ControllerStops, ARobotThatLeftByItselfGoesOnAndItsStopGoesLast) {
   Harness h;
   const auto skus = skus_at_distinct_sites(3);

@@ -223,6 +223,40 @@ TEST(StationStaff, InvariantsHoldOnEveryShippedScenarioWithStaff) {
   EXPECT_GE(checked, 6);
 }
 
+// A staff member recalled as its pick ends logs out with that stop: the
+// controller sends it to no other robot first (a dispatch undone at the same
+// instant, a walk never made). Every shipped scenario, an hour, staff at both
+// kinds of station, so recalls at the end of a pick happen.
+TEST(StationStaff, ARecalledStaffMemberIsSentToNoRobotOnTheWay) {
+  int recalls_after_a_pick = 0;
+  for (const std::filesystem::path& file : simtest::shipped_scenario_files()) {
+    SCOPED_TRACE(file.string());
+    auto s = load_scenario_file(file.string());
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    s->shift = std::min(s->shift, Millis{3'600'000});
+    s->induction.staff = 1;
+    s->packing.staff = 1;
+    s->pickers.count = std::max(s->pickers.count, 8);
+    s->output.event_log = true;
+    const auto run = run_scenario(*s);
+    ASSERT_TRUE(run.site);
+    const auto& log = run.result.event_log;
+    for (size_t i = 0; i < log.size(); ++i) {
+      if (log[i].event != "staff_recall") continue;
+      // The picker's entries at this instant before the recall.
+      bool after_pick = false;
+      for (size_t j = i; j-- > 0 && log[j].at == log[i].at;) {
+        if (log[j].picker != log[i].picker) continue;
+        EXPECT_NE(log[j].event, "picker_dispatch")
+            << "picker " << log[i].picker << " dispatched and recalled at t=" << log[i].at.count();
+        after_pick = after_pick || log[j].event == "service_done";
+      }
+      recalls_after_a_pick += after_pick ? 1 : 0;
+    }
+  }
+  EXPECT_GT(recalls_after_a_pick, 0);
+}
+
 TEST(StationStaff, BadStaffIsRefusedNamingTheKeys) {
   EXPECT_THAT(error_of(apply_override(default_scenario(), "induction.staff=-1")),
               HasSubstr("induction.staff: expected an integer in 0..1000"));

@@ -1358,7 +1358,7 @@ Status Controller::on(const StopServed& e, std::vector<Command>& out) {
   for (uint32_t l : robots_[static_cast<size_t>(picker.robot)].stops.front().lines)
     if (lines_[l].state == LineState::kPicking)
       finish_line(lines_[l], LineState::kPicked, lines_[l].quantity);
-  complete_stop(p, out);
+  complete_stop(p, out, e.then_logs_out);
   return {};
 }
 
@@ -1393,7 +1393,7 @@ Status Controller::on(const LineShort& e, std::vector<Command>& out) {
   return {};
 }
 
-void Controller::complete_stop(uint32_t p, std::vector<Command>& out) {
+void Controller::complete_stop(uint32_t p, std::vector<Command>& out, bool then_logs_out) {
   PickerRec& picker = pickers_[p];
   const auto r = static_cast<uint32_t>(picker.robot);
   RobotRec& robot = robots_[r];
@@ -1404,9 +1404,15 @@ void Controller::complete_stop(uint32_t p, std::vector<Command>& out) {
   } else {
     proceed(r, out);
   }
+  picker.robot = -1;
+  if (then_logs_out) {
+    picker.state = PickerState::kLoggedOut;
+    index_picker(p);
+    --pickers_on_shift_;
+    return;
+  }
   picker.state = PickerState::kIdle;
   index_picker(p);
-  picker.robot = -1;
   picker_free(p, out);
 }
 

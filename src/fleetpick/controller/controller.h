@@ -229,8 +229,9 @@ class Controller {
                         const std::vector<size_t>& sites, size_t start) const;
   uint32_t choose_induction(uint32_t r, uint32_t from) const;
   void finish_line(LineRec& line, LineState state, int64_t picked);
-  // The stop's lines are all picked or short: the robot and picker move on.
-  void complete_stop(uint32_t p, std::vector<Command>& out);
+  // The stop's lines are all picked or short: the robot and picker move on
+  // (the picker logged out instead, with `then_logs_out`).
+  void complete_stop(uint32_t p, std::vector<Command>& out, bool then_logs_out = false);
   Status check_line_at_stop(uint32_t p, LineId line, const char* event) const;
   // Robots
   void proceed(uint32_t r, std::vector<Command>& out);

@@ -127,8 +127,12 @@ struct PickerArrived {
   PickerId picker;
 };
 // Every open line of the stop the picker serves was picked in full.
+// `then_logs_out`: the picker leaves with this stop (a staff member called
+// back to its station, a shift's end), so it is sent to no other robot: as
+// StopServed then PickerLoggedOut, without a dispatch that is undone at once.
 struct StopServed {
   PickerId picker;
+  bool then_logs_out = false;
 };
 // One line of that stop was picked in full.
 struct LineConfirmed {

@@ -346,8 +346,9 @@ class World::Impl final : public ctl::WorldView {
   // patrolling or finishing a walk), lowest id first; one walking to or
   // picking at a robot comes when that stop is served.
   void recall_staff(uint32_t k);
-  // Logs picker p out with the controller and walks it back to its station.
-  void send_to_station(uint32_t p);
+  // Logs picker p out with the controller (unless it has `logged_out`
+  // already) and walks it back to its station.
+  void send_to_station(uint32_t p, bool logged_out = false);
   void on_staff_arrive(uint32_t p);
   // Staff there with nobody they can serve now go back to picking.
   void release_staff(uint32_t k);
@@ -1057,13 +1058,12 @@ void World::Impl::recall_staff(uint32_t k) {
   }
 }
 
-void World::Impl::send_to_station(uint32_t p) {
+void World::Impl::send_to_station(uint32_t p, bool logged_out) {
   PickerRec& picker = pickers_[p];
   assert(picker.duty == PickerRec::Duty::kPicker && picker.state != PickerState::kPicking);
   const auto k = static_cast<uint32_t>(picker.station);
-  // Logged out, the controller sends it nowhere (a robot it was just sent
-  // to waits for another picker).
-  tell(ctl::PickerLoggedOut{PickerId{p}});
+  // Logged out, the controller sends it nowhere.
+  if (!logged_out) tell(ctl::PickerLoggedOut{PickerId{p}});
   log("staff_recall", -1, static_cast<int32_t>(p), picker.site);
   picker.duty = PickerRec::Duty::kToStation;
   picker.target = -1;
@@ -1517,13 +1517,14 @@ void World::Impl::on_service_done(uint32_t p) {
   log("service_done", static_cast<int32_t>(r), static_cast<int32_t>(p), robots_[r].stop.site.value);
   set_picker_state(p, PickerState::kIdle);
   estimator_.stop_served(PickerId{p});
-  tell(ctl::StopServed{PickerId{p}});
-  // Staff whose station waits for them go back to it now, whatever the
-  // controller just asked of them (it is told they logged out).
-  if (const int32_t k = pickers_[p].station; k >= 0 &&
-                                             pickers_[p].duty == PickerRec::Duty::kPicker &&
-                                             staff_deficit(static_cast<uint32_t>(k)) > 0) {
-    send_to_station(p);
+  // Staff whose station waits for them go back to it now: they log out with
+  // the stop, so the controller sends them to no other robot.
+  const int32_t k = picker.station;
+  const bool recalled = k >= 0 && picker.duty == PickerRec::Duty::kPicker &&
+                        staff_deficit(static_cast<uint32_t>(k)) > 0;
+  tell(ctl::StopServed{PickerId{p}, recalled});
+  if (recalled) {
+    send_to_station(p, /*logged_out=*/true);
     return;
   }
   // Nobody it knows of waits: back to its beat.
