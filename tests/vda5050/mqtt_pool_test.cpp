@@ -82,9 +82,9 @@ TEST(MqttPool, FourHundredClientsOnTwoThreadsPastDescriptor1024) {
 
   auto broker = testing::TestBroker::start();
   ASSERT_TRUE(broker.ok()) << broker.error().message;
-  // The capture is a pooled client too: an MqttClient (select() loop)
-  // could not reconnect after the restart, its new socket being above
-  // descriptor 1024 once the 400 clients are open.
+  // The capture has a one-thread pool of its own (as an MqttClient does):
+  // once the 400 clients are open, its socket after the restart is numbered
+  // past 1024, which libmosquitto's select() loop would refuse.
   auto capture_pool = MqttPool::create(1);
   ASSERT_TRUE(capture_pool.ok());
   Seen seen;

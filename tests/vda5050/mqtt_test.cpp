@@ -1,10 +1,18 @@
 // MqttClient against a real mosquitto (tests/vda5050/broker.h): publish and
-// subscribe, QoS/retain, the last will, and surviving a broker restart
-// (reconnect with backoff, resubscribe).
+// subscribe, QoS/retain, the last will, surviving a broker restart
+// (reconnect with backoff, resubscribe), and a socket numbered past
+// select()'s FD_SETSIZE (a server holding many descriptors).
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <string>
+#include <vector>
 
 #include "fleetpick/vda5050/mqtt_client.h"
 #include "vda5050/broker.h"
@@ -131,6 +139,79 @@ TEST(Mqtt, SurvivesABrokerRestart) {
       std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0);
   std::printf("reconnected and resubscribed %lld ms after the broker restart\n",
               static_cast<long long>(took.count()));
+}
+
+// Descriptors on /dev/null holding every number below `below`, so the next
+// one the process opens is numbered `below` or more; closed on destruction,
+// and the soft RLIMIT_NOFILE restored.
+class DescriptorFiller {
+ public:
+  DescriptorFiller() { (void)::getrlimit(RLIMIT_NOFILE, &saved_); }
+  ~DescriptorFiller() {
+    for (int fd : fds_) ::close(fd);
+    if (raised_) (void)::setrlimit(RLIMIT_NOFILE, &saved_);
+  }
+  DescriptorFiller(const DescriptorFiller&) = delete;
+  DescriptorFiller& operator=(const DescriptorFiller&) = delete;
+
+  rlim_t hard_limit() const { return saved_.rlim_max; }
+  bool raise_soft_limit() {
+    rlimit r = saved_;
+    r.rlim_cur = r.rlim_max;
+    raised_ = ::setrlimit(RLIMIT_NOFILE, &r) == 0;
+    return raised_;
+  }
+  // False if open() failed first (errno says why).
+  bool fill_below(int below) {
+    while (true) {
+      const int fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+      if (fd < 0) return false;
+      fds_.push_back(fd);
+      // open() takes the lowest free number: with this one taken, every
+      // number up to it is.
+      if (fd >= below - 1) return true;
+    }
+  }
+  size_t count() const { return fds_.size(); }
+
+ private:
+  rlimit saved_{};
+  bool raised_ = false;
+  std::vector<int> fds_;
+};
+
+TEST(Mqtt, WorksWithItsSocketsPastDescriptor1024) {
+  constexpr int kSelectLimit = 1024;  // FD_SETSIZE
+  DescriptorFiller filler;
+  if (filler.hard_limit() != RLIM_INFINITY && filler.hard_limit() < 1100)
+    GTEST_SKIP() << "RLIMIT_NOFILE hard limit " << filler.hard_limit()
+                 << " < 1100: cannot open descriptors past 1024";
+  ASSERT_TRUE(filler.raise_soft_limit()) << std::strerror(errno);
+  // The broker first: its process must not start with our descriptors.
+  auto broker = TestBroker::start();
+  ASSERT_TRUE(broker.ok()) << broker.error().message;
+  ASSERT_TRUE(filler.fill_below(kSelectLimit)) << std::strerror(errno);
+  {
+    const int probe = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+    ASSERT_GE(probe, kSelectLimit) << "the client's descriptors would be below 1024";
+    ::close(probe);
+  }
+
+  // Everything the client opens now (socket, libmosquitto's socket pair,
+  // its wake-up descriptor) is numbered 1024 or more.
+  auto c = MqttClient::create(options_for(**broker, "past-1024"));
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  ASSERT_TRUE((*c)->subscribe("fd/echo", 1));
+  ASSERT_TRUE((*c)->wait_connected(10s)) << "never connected with descriptors past 1024";
+  ASSERT_TRUE((*c)->wait_subscribed(10s));
+  ASSERT_TRUE((*c)->publish("fd/echo", "round trip", 1, false));
+  const auto m = next_on(**c, "fd/echo");
+  ASSERT_TRUE(m.has_value()) << "own publish did not come back through the broker";
+  EXPECT_EQ(m->payload, "round trip");
+  EXPECT_EQ(m->qos, 1);
+  EXPECT_TRUE((*c)->flush(5s));
+  std::printf("connected and round-tripped with %zu extra descriptors open\n", filler.count());
+  c->reset();  // disconnects before the descriptors are closed
 }
 
 TEST(Mqtt, RefusesBadOptions) {

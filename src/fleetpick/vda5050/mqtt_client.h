@@ -5,35 +5,33 @@
 //   c->subscribe("uagv/v2/+/+/state", 0);               // remembered across reconnects
 //   c->publish(topic, payload, qos, retain);
 //
-// The network runs on libmosquitto's own thread (mosquitto_loop_start).
-// A lost connection is retried with exponential backoff (backoff_min doubling
-// up to backoff_max, libmosquitto's reconnect_delay_set); on every
-// (re)connect the client subscribes again to every filter it was given and
-// then calls on_connect, where a vehicle republishes its ONLINE connection
-// message (a restarted broker without persistence has lost the retained
-// one). The receive callback runs on the network thread: it must be quick
-// and thread safe; without one, messages go to a queue read by pop().
+// The network runs on a thread of the client's own: a one-thread MqttPool
+// (mqtt_pool.h) that poll()s the socket, not libmosquitto's
+// mosquitto_loop_start, whose select() refuses a descriptor numbered at or
+// above 1024 (a server holding many HTTP clients and files could then never
+// reach the broker). A lost connection is retried with exponential backoff
+// (backoff_min after a connection that came up, doubling per failed attempt
+// up to backoff_max); on every (re)connect the client subscribes again to
+// every filter it was given and then calls on_connect, where a vehicle
+// republishes its ONLINE connection message (a restarted broker without
+// persistence has lost the retained one). The callbacks run on the network
+// thread: they must be quick and thread safe, and must not call
+// disconnect / abort_connection / reconnect; without an on_message
+// callback, messages go to a queue read by pop(). Every method is thread
+// safe.
 //
 // mosquitto_lib_init runs once per process (std::call_once); it is never
 // cleaned up, since clients may live until exit.
 #pragma once
 
-#include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
-#include <vector>
 
 #include "fleetpick/core/result.h"
-
-struct mosquitto;
-struct mosquitto_message;
 
 namespace fleetpick::vda5050 {
 
@@ -66,9 +64,8 @@ struct MqttOptions {
   std::string tls_ca_file;
 };
 
-// Credentials, last will and TLS from `options` on a libmosquitto handle
-// (both MqttClient and PooledMqttClient set them up this way).
-Status apply_login_will_tls(struct mosquitto* mosq, const MqttOptions& options);
+class MqttPool;
+class PooledMqttClient;
 
 class MqttClient {
  public:
@@ -79,20 +76,20 @@ class MqttClient {
   // (the broker being down is not an error: it is retried).
   static Result<std::unique_ptr<MqttClient>> create(MqttOptions options, OnMessage on_message = {},
                                                     OnConnect on_connect = {});
-  ~MqttClient();  // disconnect() then join the network thread
+  ~MqttClient();  // disconnect() then end the network thread
   MqttClient(const MqttClient&) = delete;
   MqttClient& operator=(const MqttClient&) = delete;
 
   // Subscribes now if connected, and again after every reconnect.
   Status subscribe(const std::string& filter, int qos);
-  // An Error if libmosquitto did not take the message (e.g. not connected).
+  // An Error if not connected or libmosquitto did not take the message.
   Status publish(const std::string& topic, const std::string& payload, int qos, bool retain);
 
   // Waits until the broker has acknowledged every QoS 1/2 message published
   // so far (before a clean disconnect: the goodbye must not be lost).
   bool flush(std::chrono::milliseconds timeout);
 
-  bool connected() const { return connected_.load(); }
+  bool connected() const;
   // Waits until connected (true) or the timeout (false).
   bool wait_connected(std::chrono::milliseconds timeout);
   // Waits until connected and every subscription is acknowledged (SUBACK):
@@ -105,46 +102,24 @@ class MqttClient {
   std::optional<MqttMessage> pop(std::chrono::milliseconds timeout);
 
   // A clean shutdown: waits (up to 2 s) for QoS 1 publishes to be
-  // acknowledged, DISCONNECT (the broker drops the will), stop the thread.
+  // acknowledged, DISCONNECT (the broker drops the will), then waits (up to
+  // 2 s) until libmosquitto has closed the socket: no callback runs after.
   void disconnect();
   // A crash as the broker sees it: the socket is shut without DISCONNECT, so
-  // the broker publishes the will; the client then stays down until
+  // the broker publishes the will; waits (up to 2 s) until the network
+  // thread has seen the loss, and the client then stays down until
   // reconnect(). For fault injection.
   void abort_connection();
   // After disconnect() or abort_connection(): connect again.
   Status reconnect();
 
-  const MqttOptions& options() const { return options_; }
+  const MqttOptions& options() const;
 
  private:
-  MqttClient(MqttOptions options, OnMessage on_message, OnConnect on_connect);
-  Status configure();  // callbacks, credentials, will, TLS, backoff on mosq_
-  Status start();
-  void stop();
-
-  static void on_connect_cb(struct mosquitto*, void* self, int rc);
-  static void on_disconnect_cb(struct mosquitto*, void* self, int rc);
-  static void on_publish_cb(struct mosquitto*, void* self, int mid);
-  static void on_subscribe_cb(struct mosquitto*, void* self, int mid, int qos_count,
-                              const int* granted_qos);
-  static void on_message_cb(struct mosquitto*, void* self, const struct mosquitto_message* msg);
-
-  MqttOptions options_;
-  OnMessage on_message_;
-  OnConnect on_connect_;
-  struct mosquitto* mosq_ = nullptr;
-  std::atomic<bool> connected_{false};
-  bool running_ = false;  // the network thread is started (guarded by api_mu_)
-  std::mutex api_mu_;     // serialises start/stop/reconnect
-
-  mutable std::mutex mu_;
-  std::condition_variable cv_;
-  std::vector<std::pair<std::string, int>> subscriptions_;
-  std::deque<MqttMessage> queue_;
-  uint64_t connects_ = 0;
-  std::vector<int> unacked_;
-  std::vector<int> unacked_subscriptions_;  // SUBSCRIBE mids without SUBACK  // mids of QoS > 0
-                                            // publishes not yet acknowledged
+  MqttClient() = default;
+  // Declared in this order so the client is destroyed before its pool.
+  std::unique_ptr<MqttPool> pool_;  // one network thread, this client's alone
+  std::unique_ptr<PooledMqttClient> client_;
 };
 
 }  // namespace fleetpick::vda5050

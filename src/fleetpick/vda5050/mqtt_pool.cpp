@@ -19,6 +19,27 @@ void init_library_once() {
 }
 std::string mosq_error(int rc) { return mosquitto_strerror(rc); }
 using SteadyClock = std::chrono::steady_clock;
+
+Status apply_login_will_tls(struct mosquitto* mosq, const MqttOptions& o) {
+  if (!o.username.empty()) {
+    const int rc = mosquitto_username_pw_set(mosq, o.username.c_str(),
+                                             o.password.empty() ? nullptr : o.password.c_str());
+    if (rc != MOSQ_ERR_SUCCESS) return Error{"mqtt: username: " + mosq_error(rc)};
+  }
+  if (o.will) {
+    const int rc =
+        mosquitto_will_set(mosq, o.will->topic.c_str(), static_cast<int>(o.will->payload.size()),
+                           o.will->payload.data(), o.will->qos, o.will->retain);
+    if (rc != MOSQ_ERR_SUCCESS) return Error{"mqtt: last will: " + mosq_error(rc)};
+  }
+  if (!o.tls_ca_file.empty()) {
+    const int rc =
+        mosquitto_tls_set(mosq, o.tls_ca_file.c_str(), nullptr, nullptr, nullptr, nullptr);
+    if (rc != MOSQ_ERR_SUCCESS)
+      return Error{fmt::format("mqtt: TLS CA file {}: {}", o.tls_ca_file, mosq_error(rc))};
+  }
+  return Status::Ok();
+}
 }  // namespace
 
 // One network thread: polls its clients' sockets and an eventfd that wakes
@@ -122,6 +143,7 @@ Status PooledMqttClient::configure() {
   mosquitto_disconnect_callback_set(mosq_, &PooledMqttClient::on_disconnect_cb);
   mosquitto_message_callback_set(mosq_, &PooledMqttClient::on_message_cb);
   mosquitto_publish_callback_set(mosq_, &PooledMqttClient::on_publish_cb);
+  mosquitto_subscribe_callback_set(mosq_, &PooledMqttClient::on_subscribe_cb);
   return apply_login_will_tls(mosq_, options_);
 }
 
@@ -133,11 +155,18 @@ Status PooledMqttClient::connect_async() {
   if (rc != MOSQ_ERR_SUCCESS && rc != MOSQ_ERR_ERRNO)
     return Error{
         fmt::format("mqtt: connect to {}:{}: {}", options_.host, options_.port, mosq_error(rc))};
-  if (rc == MOSQ_ERR_ERRNO) {  // refused now (broker down): the network thread retries
-    backoff_ = std::max(options_.backoff_min, std::chrono::milliseconds(1));
-    next_try_ = SteadyClock::now() + backoff_;
-  }
+  if (rc == MOSQ_ERR_ERRNO) schedule_retry(SteadyClock::now());  // refused now (broker down)
   return Status::Ok();
+}
+
+void PooledMqttClient::schedule_retry(SteadyClock::time_point now) {
+  // backoff_ is 0 after a connection that came up (on_connect), so a lost
+  // one is retried after backoff_min; a failed attempt, whether refused at
+  // once or after the socket was open (a remote broker down, a refused
+  // CONNACK), doubles it.
+  const auto lowest = std::max(options_.backoff_min, std::chrono::milliseconds(1));
+  backoff_ = std::max(lowest, std::min(options_.backoff_max, backoff_ * 2));
+  next_try_ = now + backoff_;
 }
 
 void PooledMqttClient::service(short revents, SteadyClock::time_point now) {
@@ -151,15 +180,13 @@ void PooledMqttClient::service(short revents, SteadyClock::time_point now) {
     // Lost: libmosquitto has closed the socket (and called on_disconnect).
     connected_ = false;
     cv_.notify_all();
-    backoff_ = std::max(options_.backoff_min, std::chrono::milliseconds(1));
-    next_try_ = now + backoff_;
+    schedule_retry(now);
     return;
   }
   if (!want_connected_ || now < next_try_) return;
   const int rc = mosquitto_reconnect_async(mosq_);
   if (rc == MOSQ_ERR_SUCCESS && mosquitto_socket(mosq_) >= 0) return;
-  backoff_ = std::min(options_.backoff_max, std::max(options_.backoff_min, backoff_ * 2));
-  next_try_ = now + backoff_;
+  schedule_retry(now);
 }
 
 PooledMqttClient::~PooledMqttClient() {
@@ -183,14 +210,26 @@ PooledMqttClient::~PooledMqttClient() {
 void PooledMqttClient::on_connect_cb(struct mosquitto*, void* self, int rc) {
   auto* c = static_cast<PooledMqttClient*>(self);
   if (rc != 0) return;  // refused: the connection closes and is retried
+  // Under mu_ with subscribe(): a filter added concurrently is either in
+  // this loop or sees connected_ and subscribes itself.
   {
     std::lock_guard lock(c->mu_);
     c->connected_ = true;
-    for (const auto& [filter, qos] : c->subscriptions_)
-      (void)mosquitto_subscribe(c->mosq_, nullptr, filter.c_str(), qos);
+    c->unacked_subscriptions_.clear();  // a new session
+    for (const auto& [filter, qos] : c->subscriptions_) {
+      int mid = 0;
+      if (mosquitto_subscribe(c->mosq_, &mid, filter.c_str(), qos) == MOSQ_ERR_SUCCESS)
+        c->unacked_subscriptions_.push_back(mid);
+    }
   }
   c->backoff_ = std::chrono::milliseconds(0);  // on the network thread, under io_mu_
   if (c->on_connect_) c->on_connect_();
+  {
+    // Counted after on_connect, so a waiter sees what it published
+    // (a vehicle's ONLINE) already queued.
+    std::lock_guard lock(c->mu_);
+    ++c->connects_;
+  }
   c->cv_.notify_all();
   c->worker_->wake();  // the SUBSCRIBEs are queued
 }
@@ -204,14 +243,30 @@ void PooledMqttClient::on_disconnect_cb(struct mosquitto*, void* self, int) {
 void PooledMqttClient::on_message_cb(struct mosquitto*, void* self,
                                      const struct mosquitto_message* m) {
   auto* c = static_cast<PooledMqttClient*>(self);
-  if (!c->on_message_) return;
   MqttMessage msg;
   msg.topic = m->topic != nullptr ? m->topic : "";
   if (m->payload != nullptr && m->payloadlen > 0)
     msg.payload.assign(static_cast<const char*>(m->payload), static_cast<size_t>(m->payloadlen));
   msg.qos = m->qos;
   msg.retained = m->retain;
-  c->on_message_(std::move(msg));
+  if (c->on_message_) {
+    c->on_message_(std::move(msg));
+    return;
+  }
+  {
+    std::lock_guard lock(c->mu_);
+    c->queue_.push_back(std::move(msg));
+  }
+  c->cv_.notify_all();
+}
+
+void PooledMqttClient::on_subscribe_cb(struct mosquitto*, void* self, int mid, int, const int*) {
+  auto* c = static_cast<PooledMqttClient*>(self);
+  {
+    std::lock_guard lock(c->mu_);
+    std::erase(c->unacked_subscriptions_, mid);
+  }
+  c->cv_.notify_all();
 }
 
 void PooledMqttClient::on_publish_cb(struct mosquitto*, void* self, int mid) {
@@ -227,7 +282,10 @@ Status PooledMqttClient::subscribe(const std::string& filter, int qos) {
   std::lock_guard lock(mu_);
   subscriptions_.emplace_back(filter, qos);
   if (!connected_) return Status::Ok();  // on_connect subscribes
-  const int rc = mosquitto_subscribe(mosq_, nullptr, filter.c_str(), qos);
+  int mid = 0;
+  // Under mu_, so the SUBACK cannot come before the mid is recorded.
+  const int rc = mosquitto_subscribe(mosq_, &mid, filter.c_str(), qos);
+  if (rc == MOSQ_ERR_SUCCESS) unacked_subscriptions_.push_back(mid);
   worker_->wake();
   if (rc != MOSQ_ERR_SUCCESS && rc != MOSQ_ERR_NO_CONN)
     return Error{fmt::format("mqtt: subscribe {}: {}", filter, mosq_error(rc))};
@@ -255,6 +313,30 @@ Status PooledMqttClient::publish(const std::string& topic, const std::string& pa
 bool PooledMqttClient::wait_connected(std::chrono::milliseconds timeout) {
   std::unique_lock lock(mu_);
   return cv_.wait_for(lock, timeout, [this] { return connected_.load(); });
+}
+
+bool PooledMqttClient::wait_subscribed(std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mu_);
+  return cv_.wait_for(lock, timeout,
+                      [this] { return connected_.load() && unacked_subscriptions_.empty(); });
+}
+
+bool PooledMqttClient::wait_connects(uint64_t n, std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mu_);
+  return cv_.wait_for(lock, timeout, [this, n] { return connects_ >= n; });
+}
+
+uint64_t PooledMqttClient::connects() const {
+  std::lock_guard lock(mu_);
+  return connects_;
+}
+
+std::optional<MqttMessage> PooledMqttClient::pop(std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mu_);
+  if (!cv_.wait_for(lock, timeout, [this] { return !queue_.empty(); })) return std::nullopt;
+  MqttMessage m = std::move(queue_.front());
+  queue_.pop_front();
+  return m;
 }
 
 bool PooledMqttClient::flush(std::chrono::milliseconds timeout) {
@@ -304,9 +386,11 @@ Status PooledMqttClient::reconnect() {
   if (mosquitto_reinitialise(mosq_, options_.client_id.c_str(), true, this) != MOSQ_ERR_SUCCESS)
     return Error{"mqtt: mosquitto_reinitialise failed"};
   connected_ = false;
+  backoff_ = std::chrono::milliseconds(0);
   {
     std::lock_guard lock(mu_);
     unacked_.clear();  // the old session's
+    unacked_subscriptions_.clear();
   }
   if (const Status st = configure(); !st) return st;
   const Status st = connect_async();
