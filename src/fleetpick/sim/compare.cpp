@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "fleetpick/sim/records.h"
 #include "fleetpick/sim/stats.h"
 
 namespace fleetpick::sim {
@@ -58,7 +59,11 @@ Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel
         Scenario s = scenario;
         s.policy = variants[j / static_cast<size_t>(replications)].policy;
         s.output.event_log = false;
-        results[j] = simulate(s, site, static_cast<uint32_t>(j % static_cast<size_t>(replications)));
+        // Only the KPIs and dwells are kept, and RunStats has them: the
+        // records need not be (a replication's memory stays flat).
+        DiscardRecords records;
+        results[j] = simulate(s, site, static_cast<uint32_t>(j % static_cast<size_t>(replications)),
+                              {}, &records);
       },
       progress);
 

@@ -10,6 +10,7 @@
 #include <set>
 
 #include "fleetpick/core/csv.h"
+#include "fleetpick/sim/records.h"
 #include "fleetpick/sim/scenario_schema.h"
 #include "fleetpick/sim/stats.h"
 
@@ -211,7 +212,8 @@ Result<std::vector<std::vector<Kpis>>> run_replications(const std::vector<Scenar
       [&](size_t j) {
         Scenario s = scenarios[j / nr];
         s.output.event_log = false;
-        auto r = simulate(s, site, replications[j % nr]);
+        DiscardRecords records;  // the KPIs come from RunStats
+        auto r = simulate(s, site, replications[j % nr], {}, &records);
         results[j] = r ? Result<Kpis>(compute_kpis(*r)) : Result<Kpis>(r.error());
       },
       progress);
