@@ -1,10 +1,13 @@
 // Charging (docs/model.md "Charging"): robots below the threshold charge
 // between order sets at the layout's chargers and book the time as the
 // state "charging". Hand-computable charge times, an 8 h shift that shows
-// the availability lost, determinism, the invariants and state times on
-// every shipped scenario with charging on, and the outputs without it.
+// the availability lost, parked robots charging at the exact ms they cross
+// critical, levels that stop at 0 %, determinism, the invariants and state
+// times on every shipped scenario with charging on, and the outputs
+// without it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <numeric>
@@ -147,21 +150,22 @@ TEST(Charging, OneChargerIsAQueue) {
   EXPECT_EQ(r.robot_state_ms[kCharging], 2 * 3'600'000 + r.charging->queue_ms);
 }
 
-// Below critical on arriving at its first stop: the robot leaves service
-// before it dwells (its orders go back to the queue), charges, comes back,
-// and every order is still picked once.
+// Below critical on arriving at its first stop (at critical when parked, so
+// the idle check leaves it be; the drive there takes it below): the robot
+// leaves service before it dwells (its orders go back to the queue),
+// charges, comes back, and every order is still picked once.
 TEST(Charging, BelowCriticalARobotLeavesServiceChargesAndComesBack) {
   Scenario s = charging_scenario();
   s.robots.count = 1;
   s.shift = Millis{3 * 3'600'000};
   s.output.event_log = true;
-  s.charging.drain_per_km = 0;
+  s.charging.drain_per_km = 0.01;
   s.charging.drain_per_hour = 0;
   s.charging.threshold = 30;
   s.charging.critical = 15;
-  s.charging.initial = 14;
+  s.charging.initial = 15;
   s.charging.leave_at = 80;
-  s.charging.rate_per_hour = 66;  // 14 -> 80 %: exactly 1 h
+  s.charging.rate_per_hour = 66;
   const auto run = run_scenario(s);
   ASSERT_TRUE(run.site);
   const SimResult& r = run.result;
@@ -169,14 +173,31 @@ TEST(Charging, BelowCriticalARobotLeavesServiceChargesAndComesBack) {
   int out = 0, dwells_before_charge = 0;
   const auto logged = charges_of(r, 0);
   ASSERT_EQ(logged.size(), 1u);
+  int64_t stop = -1, charger = -1;
   for (const EventLogEntry& e : r.event_log) {
     if (e.robot != 0) continue;
     out += e.event == "out_of_service" ? 1 : 0;
+    if (e.event == "out_of_service" && stop < 0) stop = e.site;
+    if (e.event == "to_charger" && charger < 0) charger = e.site;
     if (e.event == "arrive_stop" && e.at < logged[0].start) ++dwells_before_charge;
   }
   EXPECT_EQ(out, 1);
   EXPECT_EQ(dwells_before_charge, 0);
-  EXPECT_EQ((logged[0].done - logged[0].start).count(), 3'600'000);
+  ASSERT_GE(stop, 0);
+  ASSERT_GE(charger, 0);
+  EXPECT_GT(run.site->place(static_cast<size_t>(stop)).aisle, 0);  // a pick face
+  // Its level at the charger: 15 % less the drives from induction to the
+  // stop and on to the charger.
+  double level = s.charging.initial;
+  level -= run.site->distance(run.site->induction_site(), static_cast<size_t>(stop)) / 1000.0 *
+           s.charging.drain_per_km;
+  level -= run.site->distance(static_cast<size_t>(stop), static_cast<size_t>(charger)) / 1000.0 *
+           s.charging.drain_per_km;
+  EXPECT_LT(level, s.charging.critical);
+  EXPECT_DOUBLE_EQ(r.charging->lowest_level, level);
+  const auto expected = static_cast<int64_t>(
+      std::ceil((s.charging.leave_at - level) / s.charging.rate_per_hour * 3'600'000.0 - 1e-9));
+  EXPECT_EQ((logged[0].done - logged[0].start).count(), expected);
   // Robot 0 works again after the charge.
   int64_t visits_after = 0;
   for (const VisitRecord& v : r.visits) visits_after += v.arrival > logged[0].done ? 1 : 0;
@@ -221,6 +242,178 @@ TEST(Charging, AnEightHourShiftShowsRobotsChargingAndTheAvailabilityLost) {
   // The table and the time series name the state.
   EXPECT_NE(summary_table(on, r, compute_kpis(r)).find("Charging"), std::string::npos);
   EXPECT_NE(timeseries_csv(r).find("robot_charging"), std::string::npos);
+}
+
+// The level the world books for a robot idle since `since` at `level`:
+// the same expression as its hourly drain.
+double idle_level(double level, double drain_per_hour, Millis since, Millis at) {
+  return level - drain_per_hour * static_cast<double>((at - since).count()) / 3'600'000.0;
+}
+
+std::vector<Millis> times_of(const SimResult& r, int32_t robot, const std::string& event) {
+  std::vector<Millis> out;
+  for (const EventLogEntry& e : r.event_log)
+    if (e.robot == robot && e.event == event) out.push_back(e.at);
+  return out;
+}
+
+// No orders for 5 h: parked robots drain by the hour and none of them gets
+// an order to drive for. Each leaves service at the first tick its level is
+// below critical, charges, and no level goes below 0 (before the idle
+// check they sat parked down to -10 % and only noticed at their first stop).
+TEST(Charging, AnIdleRobotChargesAtTheTickItCrossesCritical) {
+  Scenario s = charging_scenario();
+  s.robots.count = 3;
+  s.shift = Millis{6 * 3'600'000};
+  s.layout.generate.chargers = 3;
+  s.output.event_log = true;
+  s.orders.stream.orders_per_hour = 30;
+  s.orders.stream.profile = {RatePiece{Millis{0}, 0.0}, RatePiece{Millis{5 * 3'600'000}, 1.0}};
+  s.charging.drain_per_km = 0;
+  s.charging.drain_per_hour = 10;
+  s.charging.initial = 40;
+  s.charging.initial_spread = 4;  // 40, 38, 36 %
+  s.charging.threshold = 30;
+  s.charging.critical = 15;
+  s.charging.leave_at = 90;
+  s.charging.rate_per_hour = 60;
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  ASSERT_TRUE(r.charging);
+  EXPECT_GE(r.charging->lowest_level, 0.0);
+  EXPECT_LT(r.charging->lowest_level, s.charging.critical);
+  EXPECT_EQ(r.charging->charges, 3);
+  for (int32_t robot = 0; robot < 3; ++robot) {
+    SCOPED_TRACE(robot);
+    const double initial = s.charging.initial - 2.0 * robot;
+    const auto out = times_of(r, robot, "out_of_service");
+    ASSERT_EQ(out.size(), 1u);
+    // The first tick below critical: not one tick earlier.
+    const Millis t = out[0];
+    EXPECT_LT(idle_level(initial, s.charging.drain_per_hour, Millis{0}, t), s.charging.critical);
+    EXPECT_GE(idle_level(initial, s.charging.drain_per_hour, Millis{0}, t - Millis{1}),
+              s.charging.critical);
+    ASSERT_EQ(times_of(r, robot, "to_charger").size(), 1u);
+    EXPECT_EQ(times_of(r, robot, "to_charger")[0], t);
+    EXPECT_TRUE(times_of(r, robot, "arrive_stop").empty() ||
+                times_of(r, robot, "arrive_stop")[0] > t);
+    ASSERT_EQ(charges_of(r, robot).size(), 1u);
+  }
+  // Orders came in the last hour and were picked.
+  EXPECT_GT(r.lines_picked, 0);
+}
+
+// Robots that always have work (a backlog) are never taken out by the idle
+// check armed while they were parked: they leave service only at a stop
+// (or charge by the threshold rule between order sets).
+TEST(Charging, ARobotWithWorkIsCheckedAtItsStopsNotWhileParked) {
+  Scenario s = charging_scenario();
+  s.shift = Millis{4 * 3'600'000};
+  s.output.event_log = true;
+  s.orders.saturation = true;
+  s.charging.drain_per_hour = 10;
+  s.charging.initial = 40;
+  s.charging.initial_spread = 30;
+  s.charging.threshold = 15;
+  s.charging.critical = 15;
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  ASSERT_TRUE(r.charging);
+  EXPECT_GE(r.charging->lowest_level, 0.0);
+  EXPECT_GT(r.charging->charges, 0);
+  int out = 0;
+  for (const EventLogEntry& e : r.event_log) {
+    if (e.event != "out_of_service") continue;
+    ++out;
+    EXPECT_GT(run.site->place(static_cast<size_t>(e.site)).aisle, 0) << "robot " << e.robot;
+  }
+  EXPECT_GT(out, 0);
+}
+
+// Few orders, long idle spells between them: robots are parked, woken and
+// parked again, and whichever way they leave service they go to a charger
+// at that tick; no level goes below 0.
+TEST(Charging, FewOrdersLongIdleSpellsKeepTheLevelAboveZero) {
+  Scenario s = charging_scenario();
+  s.shift = Millis{6 * 3'600'000};
+  s.output.event_log = true;
+  s.orders.stream.orders_per_hour = 20;
+  s.charging.drain_per_hour = 12;
+  s.charging.initial = 60;
+  s.charging.initial_spread = 50;
+  s.charging.critical = 15;
+  s.layout.generate.chargers = 1;
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  ASSERT_TRUE(r.charging);
+  EXPECT_GE(r.charging->lowest_level, 0.0);
+  EXPECT_GT(r.charging->charges, 0);
+  EXPECT_GT(r.lines_picked, 0);
+  int parked_out = 0;
+  for (int32_t robot = 0; robot < s.robots.count; ++robot) {
+    const auto to_charger = times_of(r, robot, "to_charger");
+    for (const EventLogEntry& e : r.event_log) {
+      if (e.robot != robot || e.event != "out_of_service") continue;
+      EXPECT_TRUE(std::find(to_charger.begin(), to_charger.end(), e.at) != to_charger.end())
+          << "robot " << robot << " at " << e.at.count();
+      parked_out += run.site->place(static_cast<size_t>(e.site)).aisle == 0 ? 1 : 0;
+    }
+  }
+  EXPECT_GT(parked_out, 0);  // some left service parked, between orders
+}
+
+// One charger, two robots crossing critical together, a charge that
+// outlasts the shift: the second one queues and drains to empty, and the
+// level booked stops at 0 % (it is booked at the end of the shift too).
+TEST(Charging, AQueuedRobotsLevelStopsAtZero) {
+  Scenario s = charging_scenario();
+  s.robots.count = 2;
+  s.shift = Millis{5 * 3'600'000};
+  s.layout.generate.chargers = 1;
+  s.output.event_log = true;
+  s.orders.stream.profile = {RatePiece{Millis{0}, 0.0}};
+  s.charging.drain_per_km = 0;
+  s.charging.drain_per_hour = 10;
+  s.charging.initial = 20;
+  s.charging.threshold = 30;
+  s.charging.critical = 15;
+  s.charging.leave_at = 90;
+  s.charging.rate_per_hour = 5;  // 15 h per charge
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  ASSERT_TRUE(r.charging);
+  EXPECT_EQ(r.charging->charges, 1);
+  // 15 % at 0.5 h, queued from then: empty 1.5 h later, inside the shift.
+  EXPECT_EQ(r.charging->lowest_level, 0.0);
+}
+
+// A drive longer than the battery: the level is booked at 0 %, not below,
+// and the robot leaves service at the stop it reaches.
+TEST(Charging, ADriveBookedPastEmptyStopsAtZero) {
+  Scenario s = charging_scenario();
+  s.robots.count = 1;
+  s.shift = Millis{2 * 3'600'000};
+  s.output.event_log = true;
+  s.charging.drain_per_hour = 0;
+  s.charging.drain_per_km = 2000;  // 2 % per metre
+  s.charging.initial = 40;
+  s.charging.critical = 15;
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  ASSERT_TRUE(r.charging);
+  EXPECT_EQ(r.charging->lowest_level, 0.0);
+  EXPECT_GE(times_of(r, 0, "out_of_service").size(), 1u);
+  EXPECT_GT(r.charging->charges, 0);
 }
 
 TEST(Charging, OffWritesNoChargingOutputs) {
@@ -288,7 +481,7 @@ TEST(Charging, InvariantsHoldOnEveryShippedScenarioWithCharging) {
     s->charging.initial_spread = 4;
     s->charging.drain_per_hour = 12;
     s->charging.rate_per_hour = 120;
-    s->charging.critical = 29;  // the robots starting below it leave service at their first stop
+    s->charging.critical = 29;  // the robots starting below it leave service parked, at once
     const auto run = run_scenario(*s);
     ASSERT_TRUE(run.site);
     expect_state_times_add_up(run.result);

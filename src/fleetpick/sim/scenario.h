@@ -73,7 +73,7 @@ struct ChargingSection {
   double drain_per_km = 0.5;    // % per km driven
   double drain_per_hour = 8.0;  // % per hour on shift, any state but charging
   double threshold = 30.0;      // below it, a robot charges before its next induction
-  double critical = 10.0;  // below it on arriving at a stop, it leaves service to charge at once
+  double critical = 10.0;       // below it at a stop or parked, it leaves service to charge at once
   double rate_per_hour = 60.0;  // % gained per hour on a charger
   double leave_at = 90.0;       // it leaves the charger at this level
   double initial = 100.0;       // robot 0's level at the shift's start

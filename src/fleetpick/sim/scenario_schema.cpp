@@ -1018,8 +1018,9 @@ std::vector<KeyDef> build_schema() {
   add(number_key("charging.threshold", FP_FIELD(charging.threshold), Dim::kNone, 0, 100, "%",
                  "a robot sent back to induction below it charges first"));
   add(number_key("charging.critical", FP_FIELD(charging.critical), Dim::kNone, 0, 100, "%",
-                 "a robot arriving at a stop below it leaves service at once (its open orders are "
-                 "requeued), charges, and comes back; at most threshold"));
+                 "a robot arriving at a stop below it, or parked as it falls below it, leaves "
+                 "service at once (its open orders are requeued), charges, and comes back; at most "
+                 "threshold"));
   add(number_key("charging.rate_per_hour", FP_FIELD(charging.rate_per_hour), Dim::kNone, 0.1,
                  10'000, "%/h", "battery gained per hour on a charger"));
   add(number_key("charging.leave_at", FP_FIELD(charging.leave_at), Dim::kNone, 1, 100, "%",

@@ -39,6 +39,8 @@ enum Priority : uint8_t {
   kPrioZoneExit = 8,
   kPrioZoneMouth = 9,
   kPrioChargeDone = 10,
+  // Work that comes at the tick a parked robot crosses critical goes first.
+  kPrioBatteryCheck = 11,
 };
 
 enum EventKind : uint32_t {
@@ -53,7 +55,8 @@ enum EventKind : uint32_t {
   kZoneExit,   // target: the zone a robot leaves
   kZoneMouth,  // target: the robot at the mouth of its destination's aisle
   kChargeDone,
-  kStaffArrive,  // target: a staffed station's picker back at its station
+  kStaffArrive,   // target: a staffed station's picker back at its station
+  kBatteryCheck,  // target: a parked robot due below charging.critical
 };
 
 constexpr EventId kNoEvent{UINT64_MAX};
@@ -85,8 +88,11 @@ struct RobotRec {
   Point2 mouth;
   // charging.enabled: the level (%) as of battery_since; the hourly drain
   // since then is booked at the next touch_battery. Off a charger only.
+  // Never below 0: a drain past empty is booked down to 0.
   double battery = 100.0;
   Millis battery_since{0};
+  // Parked: its event at the first tick its level is below critical.
+  EventId battery_check = kNoEvent;
   // The controller sent it to induction below the threshold: it drives to
   // a charger first (kToCharger), queues and charges (kAtCharger), then
   // drives on to `charge_then`, the induction site it was sent to.
@@ -367,7 +373,21 @@ class World::Impl final : public ctl::WorldView {
   bool charging() const { return s_.charging.enabled && !external_robots(); }
   // Books the hourly drain since the last touch (none on a charger).
   void touch_battery(uint32_t r);
+  bool on_charger(uint32_t r) const {
+    return robots_[r].charge == RobotRec::Charge::kAtCharger &&
+           chargers_[robots_[r].charger].occupant == static_cast<int32_t>(r);
+  }
+  // The level touch_battery would book at `at` (off a charger).
+  double level_at(const RobotRec& robot, Millis at) const;
   void note_level(double level);
+  // Parked robot r: schedules its check at the first tick its level is
+  // below critical (none if that is at or past the horizon).
+  void arm_battery_check(uint32_t r);
+  // The check's tick: still parked and below critical, it leaves service
+  // and goes to a charger.
+  void on_battery_check(uint32_t r);
+  // Robot r, just taken out of service, drives to a charger.
+  void send_to_charger(uint32_t r, ctl::Destination leg);
   // The charger a robot at `site` goes to: the nearest free one, else the
   // least queued (ties: the nearer, then the first).
   uint32_t choose_charger(uint32_t site) const;
@@ -607,6 +627,7 @@ void World::Impl::apply(const ctl::QueueForInduction& c) {
 
 void World::Impl::apply(const ctl::Park& c) {
   set_robot_state(c.robot.value, RobotState::kIdle);
+  if (charging()) arm_battery_check(c.robot.value);
   to_fleet(c);
 }
 
@@ -948,6 +969,11 @@ void World::Impl::add_segment(std::vector<std::vector<int64_t>>& bins, std::vect
 
 void World::Impl::set_robot_state(uint32_t r, RobotState st) {
   RobotRec& robot = robots_[r];
+  if (robot.battery_check != kNoEvent && st != RobotState::kIdle) {
+    // Woken for work before it crossed critical: checked at its stops.
+    q_.cancel(robot.battery_check);
+    robot.battery_check = kNoEvent;
+  }
   add_segment(out_.series.robot_state_ms, out_.robot_state_ms, static_cast<int>(robot.state),
               robot.since, q_.now());
   robot.state = st;
@@ -1145,7 +1171,7 @@ void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
   out_.robot_distance_m += metres;
   if (charging()) {
     touch_battery(r);
-    robot.battery -= metres / 1000.0 * s_.charging.drain_per_km;
+    robot.battery = std::max(0.0, robot.battery - metres / 1000.0 * s_.charging.drain_per_km);
     note_level(robot.battery);
   }
   // External: the fleet reports the arrival; drive_end is only the estimate.
@@ -1335,12 +1361,7 @@ void World::Impl::on_robot_arrive(uint32_t r) {
       // Critical: it leaves service before it dwells (the controller
       // requeues its open orders), charges, and comes back in service.
       tell(ctl::RobotOutOfService{RobotId{r}});
-      robot.out_to_charge = true;
-      robot.charge = RobotRec::Charge::kToCharger;
-      robot.charger = choose_charger(robot.site);
-      chargers_[robot.charger].queue.push_back(r);
-      drive(r, chargers_[robot.charger].site, ctl::Destination::kStop);
-      log("to_charger", static_cast<int32_t>(r), -1, chargers_[robot.charger].site);
+      send_to_charger(r, ctl::Destination::kStop);
       return;
     }
   }
@@ -1351,16 +1372,68 @@ void World::Impl::on_robot_arrive(uint32_t r) {
   tell(arrived);
 }
 
+void World::Impl::send_to_charger(uint32_t r, ctl::Destination leg) {
+  RobotRec& robot = robots_[r];
+  robot.out_to_charge = true;
+  robot.charge = RobotRec::Charge::kToCharger;
+  robot.charger = choose_charger(robot.site);
+  chargers_[robot.charger].queue.push_back(r);
+  drive(r, chargers_[robot.charger].site, leg);
+  log("to_charger", static_cast<int32_t>(r), -1, chargers_[robot.charger].site);
+}
+
 void World::Impl::touch_battery(uint32_t r) {
   RobotRec& robot = robots_[r];
-  const bool on_charger = robot.charge == RobotRec::Charge::kAtCharger &&
-                          chargers_[robot.charger].occupant == static_cast<int32_t>(r);
-  if (!on_charger) {
-    robot.battery -= s_.charging.drain_per_hour *
-                     static_cast<double>((q_.now() - robot.battery_since).count()) / 3'600'000.0;
+  if (!on_charger(r)) {
+    robot.battery = level_at(robot, q_.now());
     note_level(robot.battery);
   }
   robot.battery_since = q_.now();
+}
+
+double World::Impl::level_at(const RobotRec& robot, Millis at) const {
+  return std::max(0.0, robot.battery - s_.charging.drain_per_hour *
+                                           static_cast<double>((at - robot.battery_since).count()) /
+                                           3'600'000.0);
+}
+
+void World::Impl::arm_battery_check(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  if (robot.battery_check != kNoEvent) q_.cancel(robot.battery_check);
+  robot.battery_check = kNoEvent;
+  const double critical = s_.charging.critical;
+  const Millis now = q_.now();
+  Millis at = now;
+  if (level_at(robot, now) >= critical) {
+    // The level falls linearly (and stops at 0): none below a critical of 0.
+    if (s_.charging.drain_per_hour <= 0 || critical <= 0) return;
+    const double ms = (robot.battery - critical) / s_.charging.drain_per_hour * 3'600'000.0 +
+                      static_cast<double>(robot.battery_since.count());
+    if (ms >= static_cast<double>(horizon_.count())) return;
+    // Near the computed instant, the first tick the booked level is below
+    // critical (so the check agrees with touch_battery to the last bit).
+    at = std::max(now, Millis{static_cast<int64_t>(std::floor(ms))});
+    while (level_at(robot, at) >= critical) at += Millis{1};
+    while (at > now && level_at(robot, at - Millis{1}) < critical) at -= Millis{1};
+    if (at >= horizon_) return;
+  }
+  robot.battery_check = q_.schedule(at, kPrioBatteryCheck, kBatteryCheck, r);
+}
+
+void World::Impl::on_battery_check(uint32_t r) {
+  RobotRec& robot = robots_[r];
+  robot.battery_check = kNoEvent;
+  if (robot.state != RobotState::kIdle || robot.charge != RobotRec::Charge::kNone ||
+      robot.out_to_charge)
+    return;
+  touch_battery(r);
+  if (robot.battery >= s_.charging.critical) {
+    arm_battery_check(r);
+    return;
+  }
+  // Parked, with no orders: the controller only takes it off its idle list.
+  tell(ctl::RobotOutOfService{RobotId{r}});
+  send_to_charger(r, ctl::Destination::kInduction);
 }
 
 void World::Impl::note_level(double level) {
@@ -1823,6 +1896,7 @@ Status World::Impl::init() {
     } else {
       tell(ctl::RobotIdle{RobotId{r}});
     }
+    if (charging() && robots_[r].state == RobotState::kIdle) arm_battery_check(r);
   }
   pickers_.resize(static_cast<size_t>(s_.pickers.count));
   for (uint32_t p = 0; p < pickers_.size(); ++p)
@@ -1935,6 +2009,9 @@ void World::Impl::handle(const Event& event) {
       break;
     case kStaffArrive:
       on_staff_arrive(event.target);
+      break;
+    case kBatteryCheck:
+      on_battery_check(event.target);
       break;
   }
 }
@@ -2130,6 +2207,15 @@ Result<SimResult> World::Impl::finish() {
     if (picker.duty == PickerRec::Duty::kToStation && picker.walk_start < end)
       out_.staff[static_cast<size_t>(picker.staff_book)].to_station_ms +=
           (end - picker.walk_start).count();
+  }
+  if (charging()) {
+    // The drain since each robot's last booking, to the end: so the lowest
+    // level is the lowest reached (levels only fall between charges).
+    for (uint32_t r = 0; r < robots_.size(); ++r) {
+      const RobotRec& robot = robots_[r];
+      if (!on_charger(r) && robot.battery_since <= end)
+        out_.charging->lowest_level = std::min(out_.charging->lowest_level, level_at(robot, end));
+    }
   }
   horizon_ = saved;
   out_.horizon = end;
