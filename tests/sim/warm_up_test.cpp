@@ -3,8 +3,10 @@
 // visit and order records and time series give over that window, computed
 // here independently of the world's counter snapshot; the run itself does not
 // change; a world stepped at any times (the live server's way) gives the same
-// KPIs; and the key is checked at load time. (warm_up 0 leaving every output
+// KPIs; the station, staff and charging figures are the window's too; and
+// the key is checked at load time. (warm_up 0 leaving every output
 // as it was is the golden tests' job: tests/sim/golden_test.cpp.)
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -119,6 +121,148 @@ TEST(WarmUp, KpisAreThoseOfTheWindowsRecords) {
               share_from(r.series.picker_state_ms, static_cast<size_t>(PickerState::kIdle),
                          s.pickers.count),
               1e-12);
+}
+
+// A run with a warm-up, stations, staff and charging all on; the same run
+// stopped at the warm-up; the first hour (batteries low from the start,
+// every robot charging) differs from the second.
+struct WindowRuns {
+  Scenario full, prefix;
+  simtest::SimRun a, b;
+};
+
+WindowRuns station_staff_charging_runs() {
+  WindowRuns w;
+  Scenario& s = w.full;
+  s = simtest::small_scenario();  // 2 h
+  s.warm_up = Millis{3'600'000};  // four 15 min time-series bins
+  s.output.event_log = true;
+  s.layout.generate.induction_stations = 2;
+  s.layout.generate.packing_stations = 2;
+  s.induction.lanes = 1;
+  s.packing.lanes = 1;
+  s.induction.staff = 1;
+  s.packing.staff = 1;
+  s.pickers.count = 6;
+  s.charging.enabled = true;
+  s.layout.generate.chargers = 2;
+  s.charging.initial = 30;
+  s.charging.initial_spread = 20;
+  s.charging.rate_per_hour = 120;
+  w.prefix = s;
+  w.prefix.shift = s.warm_up;
+  w.prefix.warm_up = Millis{0};
+  w.a = simtest::run_scenario(w.full);
+  w.b = simtest::run_scenario(w.prefix);
+  return w;
+}
+
+double mean_s(int64_t ms, int64_t count) {
+  return count > 0 ? static_cast<double>(ms) / 1000.0 / static_cast<double>(count) : 0.0;
+}
+
+// The station, staff and charging figures of summary.json are those of the
+// window: the whole run's books less those of the same run stopped at the
+// warm-up, and (charging) what the time series and the event log give from
+// the warm-up on.
+TEST(WarmUp, StationStaffAndChargingFiguresAreThoseOfTheWindow) {
+  const WindowRuns w = station_staff_charging_runs();
+  ASSERT_TRUE(w.a.site && w.b.site);
+  const SimResult &r = w.a.result, &first = w.b.result;
+  simtest::expect_state_times_add_up(r);
+  const Millis from = w.full.warm_up, end = r.horizon;
+  // The run stopped at the warm-up is the run's first hour.
+  ASSERT_EQ(first.lines_picked, r.at_warm_up.lines_picked);
+  ASSERT_EQ(first.robot_state_ms, r.at_warm_up.robot_state_ms);
+  ASSERT_EQ(first.picker_state_ms, r.at_warm_up.picker_state_ms);
+  const auto j = summary_json(w.full, r, compute_kpis(r));
+  const auto whole = [&] {
+    Scenario s = w.full;
+    s.warm_up = Millis{0};
+    SimResult copy = r;
+    copy.warm_up = Millis{0};
+    copy.at_warm_up = CounterSnapshot{};
+    if (copy.charging) copy.charging->lowest_level_in_window = copy.charging->lowest_level;
+    return summary_json(s, copy, compute_kpis(copy));
+  }();
+
+  // Stations: robots served and their queue wait in the window.
+  ASSERT_EQ(j["stations"].size(), r.stations.size());
+  int differs = 0;
+  for (size_t k = 0; k < r.stations.size(); ++k) {
+    SCOPED_TRACE(r.stations[k].name);
+    const int64_t served = r.stations[k].served - first.stations[k].served;
+    const int64_t wait = r.stations[k].wait_ms - first.stations[k].wait_ms;
+    EXPECT_EQ(j["stations"][k]["robots_served"].get<int64_t>(), served);
+    EXPECT_DOUBLE_EQ(j["stations"][k]["queue_wait_mean_s"].get<double>(), mean_s(wait, served));
+    differs += j["stations"][k]["queue_wait_mean_s"] != whole["stations"][k]["queue_wait_mean_s"];
+  }
+  EXPECT_GT(differs, 0) << "the cut should matter here";
+
+  // Staff: their time shares over staff x window, recalls, the robots'
+  // wait for staff.
+  ASSERT_EQ(j["staff"].size(), r.staff.size());
+  const auto window_ms = static_cast<double>((end - from).count());
+  for (size_t i = 0; i < r.staff.size(); ++i) {
+    const StaffStats &all = r.staff[i], &before = first.staff[i];
+    SCOPED_TRACE(all.induction ? "induction" : "packing");
+    const double time = static_cast<double>(all.staff) * window_ms;
+    const auto state = [&](PickerState st) {
+      return static_cast<double>(all.state_ms[static_cast<size_t>(st)] -
+                                 before.state_ms[static_cast<size_t>(st)]) /
+             time;
+    };
+    const auto& sj = j["staff"][i];
+    EXPECT_DOUBLE_EQ(sj["serving_share"].get<double>(), state(PickerState::kStation));
+    EXPECT_DOUBLE_EQ(sj["picking_share"].get<double>(), state(PickerState::kPicking));
+    EXPECT_DOUBLE_EQ(sj["to_station_share"].get<double>(),
+                     static_cast<double>(all.to_station_ms - before.to_station_ms) / time);
+    EXPECT_EQ(sj["recalls"].get<int64_t>(), all.recalls - before.recalls);
+    EXPECT_EQ(sj["robots_taken"].get<int64_t>(), all.taken - before.taken);
+    EXPECT_DOUBLE_EQ(sj["staff_wait_mean_s"].get<double>(),
+                     mean_s(all.staff_wait_ms - before.staff_wait_ms, all.taken - before.taken));
+    EXPECT_NE(sj["serving_share"], whole["staff"][i]["serving_share"]);
+  }
+  // Only staff serve at a station: their serving time is the pickers'
+  // station time in the time series from the warm-up on.
+  const auto first_bin = static_cast<size_t>(from / r.series.interval);
+  double serving = 0;
+  for (const auto& sj : j["staff"])
+    serving += sj["serving_share"].get<double>() * sj["staff"].get<double>() * window_ms;
+  int64_t station_bins = 0;
+  const auto& station_row = r.series.picker_state_ms[static_cast<size_t>(PickerState::kStation)];
+  for (size_t b = first_bin; b < station_row.size(); ++b) station_bins += station_row[b];
+  EXPECT_NEAR(serving, static_cast<double>(station_bins), 1e-6);
+
+  // Charging: the charging state in the time series from the warm-up on,
+  // and the charges the event log shows starting in the window.
+  ASSERT_TRUE(r.charging);
+  const auto& row = r.series.robot_state_ms[static_cast<size_t>(RobotState::kCharging)];
+  int64_t charging_ms = 0;
+  for (size_t b = first_bin; b < row.size(); ++b) charging_ms += row[b];
+  int64_t charges = 0, queue_ms = 0;
+  std::vector<Millis> arrived(static_cast<size_t>(r.robots), Millis{-1});
+  for (const EventLogEntry& e : r.event_log) {
+    if (e.robot < 0) continue;
+    if (e.event == "charger_arrive") arrived[static_cast<size_t>(e.robot)] = e.at;
+    if (e.event == "charge_start" && e.at >= from) {
+      ++charges;
+      queue_ms += (e.at - arrived[static_cast<size_t>(e.robot)]).count();
+    }
+  }
+  const auto& cj = j["charging"];
+  EXPECT_EQ(cj["charges"].get<int64_t>(), charges);
+  EXPECT_DOUBLE_EQ(cj["charge_time_share"].get<double>(),
+                   static_cast<double>(charging_ms) / (r.robots * window_ms));
+  EXPECT_DOUBLE_EQ(cj["robots_unavailable_mean"].get<double>(),
+                   static_cast<double>(charging_ms) / window_ms);
+  EXPECT_DOUBLE_EQ(cj["queue_wait_mean_s"].get<double>(), mean_s(queue_ms, charges));
+  EXPECT_GE(cj["lowest_level_pct"].get<double>(), whole["charging"]["lowest_level_pct"]);
+  EXPECT_NE(cj["charges"], whole["charging"]["charges"]);
+  EXPECT_NE(cj["charge_time_share"], whole["charging"]["charge_time_share"]);
+  // The table shows the window's figures too.
+  const std::string table = summary_table(w.full, r, compute_kpis(r));
+  EXPECT_THAT(table, HasSubstr(fmt::format("{} charges at", charges)));
 }
 
 TEST(WarmUp, LeavesTheRunAsItWas) {

@@ -36,6 +36,52 @@ int picker_states(const SimResult& r) {
 double share(int64_t part, double whole) {
   return whole > 0 ? static_cast<double>(part) / whole : 0.0;
 }
+
+double mean_s(int64_t total_ms, int64_t count) {
+  return count > 0 ? static_cast<double>(total_ms) / 1000.0 / static_cast<double>(count) : 0.0;
+}
+
+// The station, charging and staff books over the KPIs' window [warm_up,
+// horizon): the run's less their value at warm_up (the same books without
+// a warm-up).
+struct WindowBooks {
+  double window_ms = 0;  // horizon - warm_up
+  std::vector<StationStats> stations;
+  std::optional<ChargingStats> charging;
+  int64_t charging_ms = 0;  // robot time in the charging state
+  std::vector<StaffStats> staff;
+};
+
+WindowBooks window_books(const SimResult& r) {
+  const CounterSnapshot& at = r.at_warm_up;
+  WindowBooks w;
+  w.window_ms = static_cast<double>(std::max(Millis{0}, r.horizon - r.warm_up).count());
+  w.stations = r.stations;
+  for (size_t k = 0; k < w.stations.size() && k < at.stations.size(); ++k) {
+    w.stations[k].served -= at.stations[k].served;
+    w.stations[k].wait_ms -= at.stations[k].wait_ms;
+  }
+  const auto charging = static_cast<size_t>(RobotState::kCharging);
+  w.charging_ms = r.robot_state_ms[charging] -
+                  (charging < at.robot_state_ms.size() ? at.robot_state_ms[charging] : 0);
+  w.charging = r.charging;
+  if (w.charging && at.charging) {
+    w.charging->charges -= at.charging->charges;
+    w.charging->queue_ms -= at.charging->queue_ms;
+  }
+  w.staff = r.staff;
+  for (size_t i = 0; i < w.staff.size() && i < at.staff.size(); ++i) {
+    StaffStats& st = w.staff[i];
+    const StaffStats& before = at.staff[i];
+    for (size_t s = 0; s < st.state_ms.size() && s < before.state_ms.size(); ++s)
+      st.state_ms[s] -= before.state_ms[s];
+    st.to_station_ms -= before.to_station_ms;
+    st.recalls -= before.recalls;
+    st.taken -= before.taken;
+    st.staff_wait_ms -= before.staff_wait_ms;
+  }
+  return w;
+}
 }  // namespace
 
 std::vector<size_t> worst_aisles(const TrafficBooks& t, int n) {
@@ -111,40 +157,36 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   }
   // Only with several stations of a kind: one-station outputs stay as they
   // were.
+  // Stations, charging and staff: over the window, as the KPIs.
+  const WindowBooks w = window_books(r);
   if (several_stations(r)) {
     auto& st = j["stations"];
     st = nlohmann::ordered_json::array();
-    for (const StationStats& s : r.stations)
+    for (const StationStats& s : w.stations)
       st.push_back({{"name", s.name},
                     {"kind", s.induction ? "induction" : "packing"},
                     {"fiducial", s.fiducial},
                     {"robots_served", s.served},
-                    {"queue_wait_mean_s", s.served > 0 ? static_cast<double>(s.wait_ms) / 1000.0 /
-                                                             static_cast<double>(s.served)
-                                                       : 0.0}});
+                    {"queue_wait_mean_s", mean_s(s.wait_ms, s.served)}});
   }
-  if (r.charging) {
-    const double charging_ms =
-        static_cast<double>(r.robot_state_ms[static_cast<size_t>(RobotState::kCharging)]);
+  if (w.charging) {
+    const double charging_ms = static_cast<double>(w.charging_ms);
+    const double window_robot_time = static_cast<double>(r.robots) * w.window_ms;
     j["charging"] = {
-        {"chargers", r.charging->chargers},
-        {"charges", r.charging->charges},
-        {"charge_time_share", robot_time > 0 ? charging_ms / robot_time : 0.0},
-        {"robots_unavailable_mean",
-         r.horizon.count() > 0 ? charging_ms / static_cast<double>(r.horizon.count()) : 0.0},
-        {"queue_wait_mean_s", r.charging->charges > 0
-                                  ? static_cast<double>(r.charging->queue_ms) / 1000.0 /
-                                        static_cast<double>(r.charging->charges)
-                                  : 0.0},
-        {"lowest_level_pct", r.charging->lowest_level}};
+        {"chargers", w.charging->chargers},
+        {"charges", w.charging->charges},
+        {"charge_time_share", window_robot_time > 0 ? charging_ms / window_robot_time : 0.0},
+        {"robots_unavailable_mean", w.window_ms > 0 ? charging_ms / w.window_ms : 0.0},
+        {"queue_wait_mean_s", mean_s(w.charging->queue_ms, w.charging->charges)},
+        {"lowest_level_pct", w.charging->lowest_level_in_window}};
   }
   // Only with staffed stations, per kind: the staff's time serving, walking
   // back, picking, and the robots' wait for staff with a lane free.
-  if (!r.staff.empty()) {
+  if (!w.staff.empty()) {
     auto& sj = j["staff"];
     sj = nlohmann::ordered_json::array();
-    for (const StaffStats& st : r.staff) {
-      const double time = static_cast<double>(st.staff) * static_cast<double>(r.horizon.count());
+    for (const StaffStats& st : w.staff) {
+      const double time = static_cast<double>(st.staff) * w.window_ms;
       sj.push_back(
           {{"kind", st.induction ? "induction" : "packing"},
            {"staff", st.staff},
@@ -153,9 +195,7 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
            {"picking_share", share(st.state_ms[static_cast<size_t>(PickerState::kPicking)], time)},
            {"recalls", st.recalls},
            {"robots_taken", st.taken},
-           {"staff_wait_mean_s", st.taken > 0 ? static_cast<double>(st.staff_wait_ms) / 1000.0 /
-                                                    static_cast<double>(st.taken)
-                                              : 0.0}});
+           {"staff_wait_mean_s", mean_s(st.staff_wait_ms, st.taken)}});
     }
   }
   auto& hourly = j["per_hour"];
@@ -468,19 +508,18 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
                            static_cast<double>(t.aisle_blocked_ms[a]) / 1000.0);
     out += fmt::format("  {:<30} {}\n", "Most blocked aisles", worst.empty() ? "none" : worst);
   }
-  if (r.charging) {
-    const double charging_ms =
-        static_cast<double>(r.robot_state_ms[static_cast<size_t>(RobotState::kCharging)]);
+  const WindowBooks w = window_books(r);
+  if (w.charging) {
+    const double charging_ms = static_cast<double>(w.charging_ms);
     out += fmt::format(
         "  {:<30} {} charges at {} chargers, {:.1f} % of robot time, {:.2f} robots unavailable, "
         "lowest level {:.1f} %\n",
-        "Charging", r.charging->charges, r.charging->chargers,
-        100 * share(r.robot_state_ms[static_cast<size_t>(RobotState::kCharging)], robot_time),
-        r.horizon.count() > 0 ? charging_ms / static_cast<double>(r.horizon.count()) : 0.0,
-        r.charging->lowest_level);
+        "Charging", w.charging->charges, w.charging->chargers,
+        100 * share(w.charging_ms, static_cast<double>(r.robots) * w.window_ms),
+        w.window_ms > 0 ? charging_ms / w.window_ms : 0.0, w.charging->lowest_level_in_window);
   }
-  for (const StaffStats& st : r.staff) {
-    const double time = static_cast<double>(st.staff) * static_cast<double>(r.horizon.count());
+  for (const StaffStats& st : w.staff) {
+    const double time = static_cast<double>(st.staff) * w.window_ms;
     out += fmt::format(
         "  {:<30} {} staff: serving {:.1f} %, walking back {:.1f} %, picking {:.1f} %; robots' "
         "wait for staff mean {:.1f} s\n",
@@ -488,17 +527,14 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
         100 * share(st.state_ms[static_cast<size_t>(PickerState::kStation)], time),
         100 * share(st.to_station_ms, time),
         100 * share(st.state_ms[static_cast<size_t>(PickerState::kPicking)], time),
-        st.taken > 0
-            ? static_cast<double>(st.staff_wait_ms) / 1000.0 / static_cast<double>(st.taken)
-            : 0.0);
+        mean_s(st.staff_wait_ms, st.taken));
   }
   if (several_stations(r))
-    for (const StationStats& s : r.stations)
-      out += fmt::format(
-          "  {:<30} {} robots, queue wait mean {:.1f} s\n",
-          fmt::format("Station {} ({})", s.name, s.induction ? "induction" : "packing"), s.served,
-          s.served > 0 ? static_cast<double>(s.wait_ms) / 1000.0 / static_cast<double>(s.served)
-                       : 0.0);
+    for (const StationStats& s : w.stations)
+      out +=
+          fmt::format("  {:<30} {} robots, queue wait mean {:.1f} s\n",
+                      fmt::format("Station {} ({})", s.name, s.induction ? "induction" : "packing"),
+                      s.served, mean_s(s.wait_ms, s.served));
   return out;
 }
 

@@ -65,18 +65,6 @@ struct EventLogEntry {
   int64_t site = -1;
 };
 
-// Counters the world keeps as running totals, as they stood at a moment
-// (the scenario's warm_up): the KPIs subtract them (sim/metrics.h). State
-// times are exact at that moment (open segments cut there); a distance is
-// booked whole when its drive starts or its walk ends.
-struct CounterSnapshot {
-  int64_t lines_picked = 0, units_picked = 0;
-  std::vector<int64_t> robot_state_ms;   // by RobotState; empty = all 0
-  std::vector<int64_t> picker_state_ms;  // by PickerState; empty = all 0
-  double picker_distance_m = 0;
-  double robot_distance_m = 0;
-};
-
 // traffic.model: zones (docs/model.md "Traffic"): time robots stood at a
 // full aisle's mouth. Whole-run totals (not cut at warm_up); a wait still
 // open at the end counts up to the horizon. Empty vectors: traffic off.
@@ -91,8 +79,9 @@ struct TrafficBooks {
 };
 
 // One induction or packing station's books (the whole run, warm-up
-// included): robots it finished serving, and their total time queued for a
-// lane.
+// included; the outputs subtract CounterSnapshot::stations): robots it
+// finished serving, and their total time queued for a lane (booked whole
+// when its service starts).
 struct StationStats {
   std::string name;
   bool induction = true;
@@ -102,19 +91,23 @@ struct StationStats {
 };
 
 // The chargers' books with charging.enabled (the whole run, warm-up
-// included): charges started, robot time queued for a charger (part of the
-// charging state), and the lowest battery level any robot reached (%; a
-// drive's energy is booked when it starts).
+// included; the outputs subtract CounterSnapshot::charging): charges
+// started, robot time queued for a charger (part of the charging state,
+// booked whole when the charge starts), and the lowest battery level any
+// robot reached (%, >= 0; a drive's energy is booked when it starts), over
+// the run and from the warm-up on (the same without one).
 struct ChargingStats {
   int chargers = 0;
   int64_t charges = 0;
   int64_t queue_ms = 0;
   double lowest_level = 100.0;
+  double lowest_level_in_window = 100.0;
 };
 
 // The staff of one kind of station (induction.staff / packing.staff > 0;
 // docs/model.md "Staffed stations"), over the whole run (the warm-up is not
-// left out), as StationStats: every station of the kind together.
+// left out; the outputs subtract CounterSnapshot::staff), as StationStats:
+// every station of the kind together.
 struct StaffStats {
   bool induction = true;
   int staff = 0;                  // pickers on the kind's stations, all of them
@@ -126,6 +119,23 @@ struct StaffStats {
   // Robot time queued with a lane free but none of the station's staff
   // there to serve it (part of StationStats::wait_ms).
   int64_t staff_wait_ms = 0;
+};
+
+// Counters the world keeps as running totals, as they stood at a moment
+// (the scenario's warm_up): the KPIs subtract them (sim/metrics.h). State
+// times are exact at that moment (open segments cut there); a distance is
+// booked whole when its drive starts or its walk ends.
+struct CounterSnapshot {
+  int64_t lines_picked = 0, units_picked = 0;
+  std::vector<int64_t> robot_state_ms;   // by RobotState; empty = all 0
+  std::vector<int64_t> picker_state_ms;  // by PickerState; empty = all 0
+  double picker_distance_m = 0;
+  double robot_distance_m = 0;
+  // The stations', chargers' and staff's books (empty / nullopt: all 0);
+  // the staff's state times and walks back cut at that moment too.
+  std::vector<StationStats> stations;
+  std::optional<ChargingStats> charging;
+  std::vector<StaffStats> staff;
 };
 
 struct SimResult {

@@ -1437,8 +1437,11 @@ void World::Impl::on_battery_check(uint32_t r) {
 }
 
 void World::Impl::note_level(double level) {
-  if (q_.now() < horizon_)
-    out_.charging->lowest_level = std::min(out_.charging->lowest_level, level);
+  if (q_.now() >= horizon_) return;
+  ChargingStats& books = *out_.charging;
+  books.lowest_level = std::min(books.lowest_level, level);
+  if (q_.now() >= s_.warm_up)
+    books.lowest_level_in_window = std::min(books.lowest_level_in_window, level);
 }
 
 uint32_t World::Impl::choose_charger(uint32_t site) const {
@@ -1729,6 +1732,34 @@ void World::Impl::take_warm_up_snapshot() {
   for (const PickerRec& picker : pickers_)
     if (picker.on_shift && picker.since < at)
       snap.picker_state_ms[static_cast<size_t>(picker.state)] += (at - picker.since).count();
+  snap.stations = out_.stations;
+  snap.staff = out_.staff;
+  for (const PickerRec& picker : pickers_) {
+    if (!picker.on_shift || picker.staff_book < 0) continue;
+    StaffStats& books = snap.staff[static_cast<size_t>(picker.staff_book)];
+    if (picker.since < at)
+      books.state_ms[static_cast<size_t>(picker.state)] += (at - picker.since).count();
+    if (picker.duty == PickerRec::Duty::kToStation && picker.walk_start < at)
+      books.to_station_ms += (at - picker.walk_start).count();
+  }
+  if (charging()) {
+    snap.charging = out_.charging;
+    // The window's lowest level starts from every robot's level at its
+    // start (one on a charger: what it has gained so far).
+    ChargingStats& books = *out_.charging;
+    for (uint32_t r = 0; r < robots_.size(); ++r) {
+      const RobotRec& robot = robots_[r];
+      if (robot.battery_since > at) continue;
+      double level = level_at(robot, at);
+      if (on_charger(r))
+        level =
+            std::min(std::max(robot.battery, s_.charging.leave_at),
+                     robot.battery + s_.charging.rate_per_hour *
+                                         static_cast<double>((at - robot.battery_since).count()) /
+                                         3'600'000.0);
+      books.lowest_level_in_window = std::min(books.lowest_level_in_window, level);
+    }
+  }
 }
 
 void World::Impl::book_external_service(uint32_t p) {
@@ -1884,7 +1915,7 @@ Status World::Impl::init() {
                             : 0.0;
     for (uint32_t r = 0; r < robots_.size(); ++r) {
       robots_[r].battery = std::max(0.0, s_.charging.initial - spread * r);
-      out_.charging->lowest_level = std::min(out_.charging->lowest_level, robots_[r].battery);
+      note_level(robots_[r].battery);
     }
   }
   const size_t homes = external_robots() ? 1 : induction_sites.size();
@@ -2213,8 +2244,13 @@ Result<SimResult> World::Impl::finish() {
     // level is the lowest reached (levels only fall between charges).
     for (uint32_t r = 0; r < robots_.size(); ++r) {
       const RobotRec& robot = robots_[r];
-      if (!on_charger(r) && robot.battery_since <= end)
-        out_.charging->lowest_level = std::min(out_.charging->lowest_level, level_at(robot, end));
+      if (!on_charger(r) && robot.battery_since <= end) {
+        const double level = level_at(robot, end);
+        out_.charging->lowest_level = std::min(out_.charging->lowest_level, level);
+        if (end >= s_.warm_up)
+          out_.charging->lowest_level_in_window =
+              std::min(out_.charging->lowest_level_in_window, level);
+      }
     }
   }
   horizon_ = saved;
