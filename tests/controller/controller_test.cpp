@@ -657,10 +657,9 @@ TEST(ControllerStops, AShortLineCompletesTheOrderWithOneShortLine) {
       RobotId{0});
 }
 
-TEST(ControllerStops, AServedStopFreesThePickerForTheNextWaitingRobot) {
-  ControllerConfig config = test_config();
-  config.totes_per_robot = 1;
-  Harness h(config);
+// One tote per robot, robots 0 and 1 at stops of one-line orders, picker 0
+// (the only one) picking at robot 0 while robot 1 waits: the time it is.
+Millis picker_at_robot_0_while_robot_1_waits(Harness& h) {
   const auto skus = skus_at_distinct_sites(3);
   h.world.picker_site[0] = site_of(skus[0]);
   h.send(t0, h.login(0, 0));
@@ -674,6 +673,18 @@ TEST(ControllerStops, AServedStopFreesThePickerForTheNextWaitingRobot) {
   h.send(t, RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}});
   h.send(t, RobotArrived{RobotId{1}, SiteId{static_cast<uint32_t>(site_of(skus[2]))}});
   h.send(t += Millis{1'000}, PickerArrived{PickerId{0}});
+  return t;
+}
+
+ControllerConfig one_tote_config() {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 1;
+  return config;
+}
+
+TEST(ControllerStops, AServedStopFreesThePickerForTheNextWaitingRobot) {
+  Harness h(one_tote_config());
+  Millis t = picker_at_robot_0_while_robot_1_waits(h);
   const auto out = h.send(t += Millis{9'000}, StopServed{PickerId{0}});
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(std::get<DriveTo>(out[0]).destination, Destination::kPacking);
@@ -685,22 +696,8 @@ TEST(ControllerStops, AServedStopFreesThePickerForTheNextWaitingRobot) {
 // the picker is logged out and sent to no robot, and the waiting robot
 // waits on.
 TEST(ControllerStops, APickerWhoLogsOutWithTheStopIsSentToNoRobot) {
-  ControllerConfig config = test_config();
-  config.totes_per_robot = 1;
-  Harness h(config);
-  const auto skus = skus_at_distinct_sites(3);
-  h.world.picker_site[0] = site_of(skus[0]);
-  h.send(t0, h.login(0, 0));
-  h.send(t0, RobotIdle{RobotId{0}});
-  h.send(t0, RobotIdle{RobotId{1}});
-  h.send(t0, OrderReceived{make_order(0, {skus[0]})});
-  h.send(t0, OrderReceived{make_order(1, {skus[2]})});
-  h.induct(t0, 0);
-  h.induct(t0 + Millis{20'000}, 1);
-  Millis t = t0 + Millis{40'000};
-  h.send(t, RobotArrived{RobotId{0}, SiteId{static_cast<uint32_t>(site_of(skus[0]))}});
-  h.send(t, RobotArrived{RobotId{1}, SiteId{static_cast<uint32_t>(site_of(skus[2]))}});
-  h.send(t += Millis{1'000}, PickerArrived{PickerId{0}});
+  Harness h(one_tote_config());
+  Millis t = picker_at_robot_0_while_robot_1_waits(h);
   const auto out = h.send(t += Millis{9'000}, StopServed{PickerId{0}, /*then_logs_out=*/true});
   EXPECT_EQ(only<DriveTo>(out).destination, Destination::kPacking);
   EXPECT_THAT(all_of<SendPicker>(out), IsEmpty());

@@ -193,20 +193,27 @@ TEST(StationStaff, ARunIsDeterministic) {
   simtest::expect_same_run_files(s, a, s, b);
 }
 
-// Every shipped scenario, an hour of it, one staff member per station of
-// each kind (and enough pickers for them): the invariants hold, the state
+// A shipped scenario's first hour with one staff member per station of each
+// kind, and enough pickers for them.
+Result<Scenario> staffed_hour_of(const std::filesystem::path& file) {
+  auto s = load_scenario_file(file.string());
+  if (!s) return s;
+  s->shift = std::min(s->shift, Millis{3'600'000});
+  s->induction.staff = 1;
+  s->packing.staff = 1;
+  s->pickers.count = std::max(s->pickers.count, 8);
+  return s;
+}
+
+// Every shipped scenario's staffed hour: the invariants hold, the state
 // times and the staff's books add up, and the staff both serve and pick.
 TEST(StationStaff, InvariantsHoldOnEveryShippedScenarioWithStaff) {
   int checked = 0;
   for (const std::filesystem::path& file : simtest::shipped_scenario_files()) {
     SCOPED_TRACE(file.string());
-    auto s = load_scenario_file(file.string());
+    auto s = staffed_hour_of(file);
     ASSERT_TRUE(s.ok()) << s.error().message;
-    s->shift = std::min(s->shift, Millis{3'600'000});
     s->warm_up = std::min(s->warm_up, Millis{600'000});
-    s->induction.staff = 1;
-    s->packing.staff = 1;
-    s->pickers.count = std::max(s->pickers.count, 8);
     const auto run = run_scenario(*s);
     ASSERT_TRUE(run.site);
     const SimResult& r = run.result;
@@ -231,12 +238,8 @@ TEST(StationStaff, ARecalledStaffMemberIsSentToNoRobotOnTheWay) {
   int recalls_after_a_pick = 0;
   for (const std::filesystem::path& file : simtest::shipped_scenario_files()) {
     SCOPED_TRACE(file.string());
-    auto s = load_scenario_file(file.string());
+    auto s = staffed_hour_of(file);
     ASSERT_TRUE(s.ok()) << s.error().message;
-    s->shift = std::min(s->shift, Millis{3'600'000});
-    s->induction.staff = 1;
-    s->packing.staff = 1;
-    s->pickers.count = std::max(s->pickers.count, 8);
     s->output.event_log = true;
     const auto run = run_scenario(*s);
     ASSERT_TRUE(run.site);
