@@ -4,8 +4,10 @@
 //
 // Opens REPORT.html from disk (file://) in Debian's headless Chromium through
 // playwright-core (never a downloaded browser) and fails (exit 1) unless:
-//   - the page sets window.__reportReady within the time limit (navigation
-//     start to the flag, default 2000 ms);
+//   - the page sets window.__reportReady (its render time, navigation start
+//     to the flag, is printed; with --max-ms it must be within that limit,
+//     which scripts/bench passes: a speed target is a benchmark's, since
+//     CTest runs this beside other tests on a shared machine);
 //   - there are no console errors, page errors or network requests other than
 //     the file itself (the report must be self-contained);
 //   - every chart container (.fp-chart) and every section the report kind
@@ -40,7 +42,7 @@ const REQUIRED = {
 };
 
 function parseArgs(argv) {
-  const out = { report: null, screenshot: null, maxMs: 2000 };
+  const out = { report: null, screenshot: null, maxMs: Infinity };
   for (let i = 0; i < argv.length; i++) {
     if (argv[i] === '--screenshot') out.screenshot = argv[++i];
     else if (argv[i] === '--max-ms') out.maxMs = Number(argv[++i]);
@@ -98,15 +100,15 @@ async function main() {
     });
 
     // Render time: navigation start to window.__reportReady (the page sets it
-    // after its last chart). The machine running the tests is shared, so a
-    // slow first load is re-measured up to twice and the best load counts;
-    // all loads are printed.
+    // after its last chart). Under a limit, a slow first load is re-measured
+    // up to twice and the best load counts, since the machine is shared; all
+    // loads are printed.
     const loads = [];
     for (let attempt = 0; attempt < 3; attempt++) {
       await page.goto(url, { waitUntil: 'load' });
       await page.waitForFunction(() => window.__reportReady === true, null, { timeout: 20000 });
       loads.push(await page.evaluate(() => window.__reportReadyMs));
-      if (loads.at(-1) <= args.maxMs) break;
+      if (loads.at(-1) <= args.maxMs) break;  // without a limit: one load
     }
     const readyMs = Math.min(...loads);
     const timings = await page.evaluate(() => window.__reportTimings ?? null);
