@@ -31,6 +31,7 @@ fleetpick_fuzz_target(png DEPS fleetpick::warehouse)
 fleetpick_fuzz_target(orders_csv DEPS fleetpick::orders fleetpick::warehouse)
 fleetpick_fuzz_target(report_json DEPS fleetpick::report)
 fleetpick_fuzz_target(vda5050_messages DEPS fleetpick::vda5050)
+fleetpick_fuzz_target(api_requests DEPS fleetpick::server)
 
 # What the `fuzz` build preset builds: the targets and the libraries they use.
 add_custom_target(fuzz_targets)

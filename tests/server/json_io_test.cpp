@@ -39,6 +39,28 @@ TEST(Timestamp, RefusesWhatIsNotRfc3339) {
   }
 }
 
+// Found by fuzz_api_requests: the year range was checked on the local date,
+// so an offset moved an accepted instant to 1969 (or 10000) in UTC, which
+// format_timestamp writes and parse_timestamp then refuses.
+TEST(Timestamp, TheRangeHoldsForTheInstantInUtc) {
+  for (const char* outside : {"1970-01-01T00:00:00+00:01", "1970-01-01T00:00:00+14:00",
+                              "9999-12-31T23:59:59-00:01", "9999-12-31T12:00:00-23:59"}) {
+    const auto t = parse_timestamp(outside);
+    ASSERT_FALSE(t.ok()) << outside << " -> " << t->count();
+    EXPECT_NE(t.error().message.find("1970-01-01T00:00:00Z to 9999-12-31T23:59:59.999Z"),
+              std::string::npos)
+        << t.error().message;
+  }
+  for (const char* edge : {"1970-01-01T00:01:00+00:01", "1970-01-01T00:00:00-14:00",
+                           "9999-12-31T23:59:59.999Z", "9999-12-31T23:59:59.999+00:01"}) {
+    const auto t = parse_timestamp(edge);
+    ASSERT_TRUE(t.ok()) << edge << ": " << t.error().message;
+    const auto again = parse_timestamp(format_timestamp(*t));
+    ASSERT_TRUE(again.ok()) << format_timestamp(*t) << ": " << again.error().message;
+    EXPECT_EQ(again->count(), t->count()) << edge;
+  }
+}
+
 TEST(Timestamp, FormatsUtcWithMillisAndRoundTrips) {
   EXPECT_EQ(format_timestamp(Millis{0}), "1970-01-01T00:00:00.000Z");
   EXPECT_EQ(format_timestamp(Millis{1'748'764'800'123}), "2025-06-01T08:00:00.123Z");
@@ -157,6 +179,19 @@ TEST(ParseJson, NamesTheByte) {
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message.find("(byte 13)"), std::string::npos) << r.error().message;
   EXPECT_TRUE(parse_json_body("{}").ok());
+}
+
+// Found by fuzz_api_requests: a number beyond every JSON number type made
+// nlohmann throw out_of_range (not parse_error) out of parse_json_body.
+TEST(ParseJson, ANumberTooLargeIsAnErrorWithAShortMessage) {
+  for (const std::string& body :
+       {std::string("{\"quantity\": 1E6744073709551615}"),
+        "[" + std::string(5000, '9') + "E99999999999999999999]"}) {
+    const auto r = parse_json_body(body);
+    ASSERT_FALSE(r.ok()) << body.substr(0, 40);
+    EXPECT_NE(r.error().message.find("not valid JSON"), std::string::npos) << r.error().message;
+    EXPECT_LT(r.error().message.size(), 300u) << r.error().message;
+  }
 }
 
 TEST(DumpJson, NeverThrowsOnBadUtf8) { EXPECT_EQ(dump_json(json("a\xff")), "\"a\xEF\xBF\xBD\""); }

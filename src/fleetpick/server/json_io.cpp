@@ -356,6 +356,13 @@ Result<Millis> parse_timestamp(std::string_view text) {
   const int64_t days =
       days_from_civil(year, static_cast<unsigned>(month), static_cast<unsigned>(day));
   const int64_t seconds = days * 86400 + hour * 3600 + minute * 60 + second - offset_minutes * 60;
+  // The range holds for the instant, not the local date: with its offset,
+  // 1970-01-01T00:00:00+14:00 is 1969 in UTC, which format_timestamp would
+  // write and this function refuse (the API echoes what it accepted).
+  static const int64_t kLastSecond = days_from_civil(9999, 12, 31) * 86400 + 86399;
+  if (seconds < 0 || seconds > kLastSecond) {
+    return fail("expected an instant from 1970-01-01T00:00:00Z to 9999-12-31T23:59:59.999Z");
+  }
   return Millis{seconds * 1000 + millis};
 }
 
@@ -384,6 +391,15 @@ Result<json> parse_json_body(std::string_view body) {
     const auto tag_end = what.find("] ");
     if (tag_end != std::string::npos) what = what.substr(tag_end + 2);
     return Error{fmt::format("the body is not valid JSON (byte {}): {}", e.byte, what)};
+  } catch (const json::exception& e) {
+    // A number too large for any JSON number type (out_of_range.406, found
+    // by fuzz_api_requests) throws this instead of a parse_error. Its text
+    // quotes the whole number, which the body may make as long as it likes.
+    std::string what = e.what();
+    const auto tag_end = what.find("] ");
+    if (tag_end != std::string::npos) what = what.substr(tag_end + 2);
+    if (what.size() > 200) what = what.substr(0, 200) + "...";
+    return Error{fmt::format("the body is not valid JSON: {}", what)};
   }
 }
 

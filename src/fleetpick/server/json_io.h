@@ -69,8 +69,10 @@ std::string dump_json(const nlohmann::json& value);
 // RFC 6901: "~" -> "~0", "/" -> "~1".
 std::string pointer_escape(std::string_view key);
 
-// RFC 3339 date-time with a mandatory offset ("Z" or +hh:mm), year
-// 1970..9999, fractional seconds truncated to milliseconds.
+// RFC 3339 date-time with a mandatory offset ("Z" or +hh:mm), an instant
+// from 1970-01-01T00:00:00Z to 9999-12-31T23:59:59.999Z (so that
+// format_timestamp writes it back as it parses), fractional seconds truncated
+// to milliseconds.
 Result<Millis> parse_timestamp(std::string_view text);
 std::string format_timestamp(Millis t);
 
