@@ -156,6 +156,16 @@ TEST_F(HttpTest, MalformedJsonNamesTheByte) {
   EXPECT_TRUE(site.calls().empty());
 }
 
+// Was a 500: nlohmann's out_of_range escaped parse_json_body.
+TEST_F(HttpTest, ANumberTooLargeForJsonIsMalformedJsonNotAServerError) {
+  const HttpReply r = server.request(
+      "POST", "/v1/orders", Tokens::kWms,
+      R"({"external_id":"SO-1","lines":[{"sku":"SKU-1","quantity":1E6744073709551615}]})",
+      "application/json", key("k"));
+  expect_problem(r, 400, "malformed-json");
+  EXPECT_TRUE(site.calls().empty());
+}
+
 TEST_F(HttpTest, WrongTopLevelTypeAndEmptyBody) {
   const HttpReply array =
       server.request("POST", "/v1/orders", Tokens::kWms, "[1,2]", "application/json", key("k"));
