@@ -83,6 +83,7 @@ TEST_F(StoreOpen, AnAbsentOrEmptyFileIsMigratedToTheLatestSchema) {
     EXPECT_EQ(raw_text("PRAGMA journal_mode"), "wal");  // WAL is persistent
     EXPECT_EQ(raw_int("SELECT count(*) FROM orders"), 1);
     EXPECT_EQ(raw_int("SELECT count(*) FROM sqlite_schema WHERE name = 'audit_log'"), 1);
+    EXPECT_EQ(raw_int("SELECT count(*) FROM sqlite_schema WHERE name = 'orders_by_state'"), 1);
   }
 }
 
@@ -114,6 +115,13 @@ TEST_F(StoreOpen, AVersionOneDatabaseIsUpgradedKeepingItsOrders) {
   auto r = store->submit(make_submission("new-key", {make_order("NEW-1")}));
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_EQ(r->orders[0].id, OrderId{1});
+  // Listing needs version 4's index (its statements name it).
+  OrderListQuery queued;
+  queued.states = {OrderState::kQueued};
+  auto listed = store->list_orders(queued);
+  ASSERT_TRUE(listed.ok()) << listed.error().message;
+  ASSERT_EQ(listed->size(), 2u);
+  EXPECT_EQ((*listed)[0].external_id, "OLD-1");
   store->close();
   EXPECT_EQ(raw_int("PRAGMA user_version"), sqlite_schema_version());
 }

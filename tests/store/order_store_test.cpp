@@ -2,12 +2,14 @@
 // resubmission, conflicts, atomic requests, group commit (one transaction for
 // what queued up, a refused request failing alone, a failed commit failing its
 // group only), the bounded queue, state changes with their refusals, recovery
-// of unfinished orders, fire-and-forget writes and the audit log.
+// of unfinished orders, fire-and-forget writes, the audit log, and listing
+// orders by id page by page with a state filter.
 #include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <filesystem>
 #include <future>
 #include <mutex>
 #include <string>
@@ -572,6 +574,181 @@ TEST_F(StateChanges, AuditEntriesCommitWithTheirChange) {
   EXPECT_EQ(bad.error().code, StoreErrc::kInvalidArgument);
 }
 
+// Orders 0..9 in every state, with 1..3 lines each: i % 5 == 0 queued, 1
+// assigned, 2 packed (one line short), 3 cancelled, 4 queued again after its
+// robot went (one line picked).
+class ListOrders : public testing::StoreFolder {
+ protected:
+  static constexpr uint32_t kOrders = 10;
+  void SetUp() override {
+    StoreFolder::SetUp();
+    store_ = open_store();
+    ASSERT_TRUE(store_);
+    std::vector<NewOrder> batch;
+    for (uint32_t i = 0; i < kOrders; ++i)
+      batch.push_back(make_order(fmt::format("L{}", i), 1 + static_cast<int>(i % 3)));
+    ASSERT_TRUE(store_->submit(make_submission("k", batch)).ok());
+    for (uint32_t i = 0; i < kOrders; ++i) {
+      const OrderId id{i};
+      const uint32_t lines = 1 + i % 3;
+      std::vector<OrderEvent> events;
+      switch (i % 5) {
+        case 1:
+          events.push_back(OrderAssigned{id, RobotId{i}, Millis{10}});
+          break;
+        case 2:
+          events.push_back(OrderAssigned{id, RobotId{i}, Millis{10}});
+          events.push_back(LineShort{id, 0, PickerId{1}, "bin empty", Millis{11}});
+          for (uint32_t l = 1; l < lines; ++l)
+            events.push_back(LinePicked{id, l, PickerId{1}, 1 + l, Millis{12}});
+          events.push_back(OrderPacked{id, Millis{13}});
+          break;
+        case 3:
+          events.push_back(OrderCancelled{id, Millis{10}});
+          break;
+        case 4:
+          events.push_back(OrderAssigned{id, RobotId{i}, Millis{10}});
+          events.push_back(LinePicked{id, 0, PickerId{2}, 1, Millis{11}});
+          events.push_back(OrderUnassigned{id, Millis{12}});
+          break;
+      }
+      if (!events.empty()) {
+        ASSERT_TRUE(store_->record(std::move(events)).ok()) << i;
+      }
+    }
+  }
+  // What get() says, field by field: a listed order must be the same.
+  static void expect_same(const StoredOrder& a, const StoredOrder& b) {
+    EXPECT_EQ(a.id, b.id);
+    EXPECT_EQ(a.external_id, b.external_id);
+    EXPECT_EQ(a.idempotency_key, b.idempotency_key);
+    EXPECT_EQ(a.priority, b.priority);
+    EXPECT_EQ(a.due, b.due);
+    EXPECT_EQ(a.release_at, b.release_at);
+    EXPECT_EQ(a.received_at, b.received_at);
+    EXPECT_EQ(a.state, b.state);
+    EXPECT_EQ(a.robot, b.robot);
+    EXPECT_EQ(a.assigned_at, b.assigned_at);
+    EXPECT_EQ(a.finished_at, b.finished_at);
+    ASSERT_EQ(a.lines.size(), b.lines.size()) << a.id.value;
+    for (size_t i = 0; i < a.lines.size(); ++i) {
+      EXPECT_EQ(a.lines[i].line.sku, b.lines[i].line.sku);
+      EXPECT_EQ(a.lines[i].line.quantity, b.lines[i].line.quantity);
+      EXPECT_EQ(a.lines[i].state, b.lines[i].state);
+      EXPECT_EQ(a.lines[i].picked_quantity, b.lines[i].picked_quantity);
+      EXPECT_EQ(a.lines[i].picker, b.lines[i].picker);
+      EXPECT_EQ(a.lines[i].short_reason, b.lines[i].short_reason);
+    }
+  }
+  std::unique_ptr<OrderStore> store_;
+};
+
+TEST_F(ListOrders, PagesThroughEverySetOfStatesInIdOrderAsGetGivesEachOrder) {
+  const OrderState all[] = {OrderState::kQueued, OrderState::kAssigned, OrderState::kPacked,
+                            OrderState::kCancelled};
+  // Every subset of the four states (the empty one: no filter), so that each
+  // of the store's statements is used.
+  for (unsigned mask = 0; mask < 16; ++mask) {
+    OrderListQuery query;
+    for (unsigned b = 0; b < 4; ++b) {
+      if (mask & (1u << b)) query.states.push_back(all[b]);
+    }
+    std::vector<uint32_t> expected;
+    for (uint32_t i = 0; i < kOrders; ++i) {
+      auto got = store_->get(OrderId{i});
+      ASSERT_TRUE(got.ok());
+      if (mask == 0 || (mask & (1u << static_cast<unsigned>(got->state)))) expected.push_back(i);
+    }
+    for (const size_t limit : {size_t{1}, size_t{2}, size_t{3}, size_t{100}}) {
+      SCOPED_TRACE(fmt::format("states mask {} limit {}", mask, limit));
+      query.limit = limit;
+      query.after.reset();
+      std::vector<uint32_t> seen;
+      for (int page = 0; page <= static_cast<int>(kOrders); ++page) {
+        auto rows = store_->list_orders(query);
+        ASSERT_TRUE(rows.ok()) << rows.error().message;
+        EXPECT_EQ(rows->size(), std::min(limit, expected.size() - seen.size()));
+        for (const StoredOrder& row : *rows) {
+          seen.push_back(row.id.value);
+          expect_same(row, store_->get(row.id).value());
+        }
+        if (rows->size() < limit) break;
+        query.after = rows->back().id;
+      }
+      EXPECT_EQ(seen, expected);
+    }
+  }
+}
+
+TEST_F(ListOrders, AfterSkipsThroughThatIdAndPastTheEndIsEmpty) {
+  OrderListQuery query;
+  query.after = OrderId{6};
+  auto rest = store_->list_orders(query);
+  ASSERT_TRUE(rest.ok()) << rest.error().message;
+  ASSERT_EQ(rest->size(), kOrders - 7);
+  EXPECT_EQ(rest->front().id, OrderId{7});
+  query.states = {OrderState::kCancelled};  // 3 and 8
+  auto cancelled = store_->list_orders(query);
+  ASSERT_TRUE(cancelled.ok());
+  ASSERT_EQ(cancelled->size(), 1u);
+  EXPECT_EQ(cancelled->front().id, OrderId{8});
+  query.states.clear();
+  for (const uint32_t past : {kOrders - 1, kOrders, uint32_t{4'294'967'295}}) {
+    query.after = OrderId{past};
+    auto none = store_->list_orders(query);
+    ASSERT_TRUE(none.ok()) << none.error().message;
+    EXPECT_TRUE(none->empty()) << past;
+  }
+}
+
+TEST_F(ListOrders, AnEmptyStoreListsNothing) {
+  store_->close();
+  std::filesystem::remove_all(dir_);
+  std::filesystem::create_directories(dir_);
+  auto empty = open_store();
+  ASSERT_TRUE(empty);
+  for (const auto& states :
+       {std::vector<OrderState>{}, std::vector<OrderState>{OrderState::kPacked},
+        std::vector<OrderState>{OrderState::kQueued, OrderState::kAssigned}}) {
+    OrderListQuery query;
+    query.states = states;
+    auto rows = empty->list_orders(query);
+    ASSERT_TRUE(rows.ok()) << rows.error().message;
+    EXPECT_TRUE(rows->empty());
+  }
+}
+
+TEST_F(ListOrders, ALimitOutsideItsRangeIsRefusedNamingIt) {
+  for (const size_t limit : {size_t{0}, kMaxListOrders + 1}) {
+    OrderListQuery query;
+    query.limit = limit;
+    auto rows = store_->list_orders(query);
+    ASSERT_FALSE(rows.ok()) << limit;
+    EXPECT_EQ(rows.error().code, StoreErrc::kInvalidArgument);
+    EXPECT_THAT(rows.error().message, HasSubstr(fmt::format("limit: expected 1..{} orders, got {}",
+                                                            kMaxListOrders, limit)));
+  }
+  OrderListQuery most;
+  most.limit = kMaxListOrders;
+  auto rows = store_->list_orders(most);
+  ASSERT_TRUE(rows.ok()) << rows.error().message;
+  EXPECT_EQ(rows->size(), kOrders);
+}
+
+TEST_F(ListOrders, AListSeesADurableChangeAtOnce) {
+  OrderListQuery queued;
+  queued.states = {OrderState::kQueued};
+  auto before = store_->list_orders(queued);
+  ASSERT_TRUE(before.ok());
+  ASSERT_FALSE(before->empty());
+  const OrderId first = before->front().id;
+  ASSERT_TRUE(store_->record(OrderAssigned{first, RobotId{1}, Millis{99}}).ok());
+  auto after = store_->list_orders(queued);
+  ASSERT_TRUE(after.ok());
+  EXPECT_EQ(after->size(), before->size() - 1);
+  EXPECT_NE(after->front().id, first);
+}
+
 TEST_F(StateChanges, AClosedStoreRefusesEverything) {
   store_->close();
   store_->close();  // idempotent
@@ -581,6 +758,7 @@ TEST_F(StateChanges, AClosedStoreRefusesEverything) {
   EXPECT_EQ(store_->get(OrderId{0}).error().code, StoreErrc::kUnavailable);
   EXPECT_EQ(store_->record(OrderCancelled{OrderId{0}, Millis{1}}).error().code,
             StoreErrc::kUnavailable);
+  EXPECT_EQ(store_->list_orders({}).error().code, StoreErrc::kUnavailable);
 }
 
 }  // namespace

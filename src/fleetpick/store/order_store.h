@@ -21,7 +21,8 @@
 // - Time stamps are integer milliseconds since the Unix epoch (the server maps
 //   site time to wall time); never double.
 // - Reads see committed data only: a get() after a durable write sees it; one
-//   after record(..., Ack::kQueued) may not yet.
+//   after record(..., Ack::kQueued) may not yet. One read call is one
+//   consistent snapshot (a list_orders() page too).
 // - Thread safety: every member function may be called from any thread.
 //
 // The order and line state machines the store enforces (the controller
@@ -231,6 +232,14 @@ struct StoredOrder {
   std::vector<StoredLine> lines;      // in submitted order
 };
 
+// A page of list_orders(): the orders above `after`, by ascending id.
+inline constexpr size_t kMaxListOrders = 10'000;
+struct OrderListQuery {
+  std::optional<OrderId> after;    // ids greater than this; none: from the first order
+  size_t limit = 100;              // at most this many orders; 1..kMaxListOrders
+  std::vector<OrderState> states;  // only orders in one of these; empty: every state
+};
+
 struct AuditRecord {
   int64_t sequence = 0;  // increasing
   AuditEntry entry;
@@ -281,6 +290,12 @@ class OrderStore {
   // Every order queued or assigned, by id, with each line's state: what a
   // restarted server re-queues (or re-syncs with its robot).
   virtual StoreResult<std::vector<StoredOrder>> load_unfinished() = 0;
+  // The first query.limit orders with ids above query.after in one of
+  // query.states, by ascending id, with their lines; fewer only when no more
+  // match. kInvalidArgument (naming "limit") for a limit outside
+  // 1..kMaxListOrders. Indexed for every state, for queued-or-assigned, and
+  // for no state filter; other sets of states scan the ids from `after`.
+  virtual StoreResult<std::vector<StoredOrder>> list_orders(const OrderListQuery& query) = 0;
   // The newest `limit` entries, newest first.
   virtual StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) = 0;
   // Scans every order (O(all orders ever)): for tests and occasional checks,

@@ -60,6 +60,10 @@ CREATE INDEX orders_unfinished ON orders(id) WHERE state IN ('queued', 'assigned
        R"sql(
 ALTER TABLE orders ADD COLUMN release_at INTEGER;
 )sql"},
+      {4, "index of the orders by state, for listing the orders in one state by id",
+       R"sql(
+CREATE INDEX orders_by_state ON orders(state, id);
+)sql"},
   };
   return migrations;
 }

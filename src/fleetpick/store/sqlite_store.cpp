@@ -62,17 +62,23 @@ enum Stmt : size_t {
   kGetById,
   kGetByExternalId,
   kUnfinished,
+  kListAll,
+  kListInState,
+  kListUnfinished,
+  kListInStates,
   kAuditLog,
   kCounts,
   kStmtCount,
 };
 
-#define FLEETPICK_ORDER_COLUMNS                                                                   \
+#define FLEETPICK_ORDER_SELECT                                                                    \
   "SELECT o.id, o.external_id, s.idempotency_key, o.priority, o.due_at, o.received_at, o.state, " \
   "o.robot, o.assigned_at, o.finished_at, l.line_no, l.sku, l.quantity, l.function, l.state, "    \
-  "l.picked_quantity, l.picker, l.picked_at, l.short_at, l.short_reason, o.release_at "                         \
-  "FROM orders o JOIN submissions s ON s.id = o.submission_id "                                   \
+  "l.picked_quantity, l.picker, l.picked_at, l.short_at, l.short_reason, o.release_at "
+#define FLEETPICK_ORDER_JOINS                     \
+  "JOIN submissions s ON s.id = o.submission_id " \
   "LEFT JOIN order_lines l ON l.order_id = o.id "
+#define FLEETPICK_ORDER_COLUMNS FLEETPICK_ORDER_SELECT "FROM orders o " FLEETPICK_ORDER_JOINS
 
 constexpr const char* kSql[kStmtCount] = {
     "BEGIN IMMEDIATE",
@@ -122,11 +128,33 @@ constexpr const char* kSql[kStmtCount] = {
     "SELECT group_concat(line_no, ', ') FROM order_lines WHERE order_id = ?1 AND state = 'open'",
     FLEETPICK_ORDER_COLUMNS "WHERE o.id = ?1 ORDER BY l.line_no",
     FLEETPICK_ORDER_COLUMNS "WHERE o.external_id = ?1 ORDER BY l.line_no",
-    FLEETPICK_ORDER_COLUMNS "WHERE o.state IN ('queued', 'assigned') ORDER BY o.id, l.line_no",
+    // The index is named: given orders_by_state (v4) too, SQLite would pick
+    // that one for the IN and sort every unfinished order.
+    FLEETPICK_ORDER_SELECT "FROM orders o INDEXED BY orders_unfinished " FLEETPICK_ORDER_JOINS
+                           "WHERE o.state IN ('queued', 'assigned') ORDER BY o.id, l.line_no",
+    // kListAll .. kListInStates: the page's ids are chosen first, so that
+    // LIMIT counts orders, not order lines; each names its access path, for
+    // the reason above. ?1 after, ?2 limit, ?3.. states.
+    FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders NOT INDEXED WHERE id > ?1 ORDER BY id LIMIT ?2) "
+    "ORDER BY o.id, l.line_no",
+    FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_by_state "
+    "WHERE state = ?3 AND id > ?1 ORDER BY id LIMIT ?2) ORDER BY o.id, l.line_no",
+    FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_unfinished "
+    "WHERE state IN ('queued', 'assigned') AND id > ?1 ORDER BY id LIMIT ?2) "
+    "ORDER BY o.id, l.line_no",
+    // Two or three states: the ids from ?1 up, each one's state checked.
+    FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders NOT INDEXED "
+    "WHERE id > ?1 AND state IN (?3, ?4, ?5) ORDER BY id LIMIT ?2) ORDER BY o.id, l.line_no",
     "SELECT seq, at, actor, action, target, detail FROM audit_log ORDER BY seq DESC LIMIT ?1",
     "SELECT state, count(*) FROM orders GROUP BY state",
 };
 #undef FLEETPICK_ORDER_COLUMNS
+#undef FLEETPICK_ORDER_JOINS
+#undef FLEETPICK_ORDER_SELECT
 
 std::string_view function_text(LineFunction f) {
   switch (f) {
@@ -318,6 +346,7 @@ class SqliteOrderStore final : public OrderStore {
   StoreResult<StoredOrder> get(OrderId id) override;
   StoreResult<StoredOrder> find_order(std::string_view external_id) override;
   StoreResult<std::vector<StoredOrder>> load_unfinished() override;
+  StoreResult<std::vector<StoredOrder>> list_orders(const OrderListQuery& query) override;
   StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) override;
   StoreResult<OrderCounts> count_orders() override;
   StoreStats stats() const override;
@@ -1261,6 +1290,40 @@ StoreResult<StoredOrder> SqliteOrderStore::find_order(std::string_view external_
 
 StoreResult<std::vector<StoredOrder>> SqliteOrderStore::load_unfinished() {
   return read_orders(kUnfinished, [](Statement&) {});
+}
+
+StoreResult<std::vector<StoredOrder>> SqliteOrderStore::list_orders(const OrderListQuery& query) {
+  if (query.limit < 1 || query.limit > kMaxListOrders) {
+    return invalid(
+        fmt::format("limit: expected 1..{} orders, got {}", kMaxListOrders, query.limit));
+  }
+  bool in[4] = {false, false, false, false};
+  for (const OrderState s : query.states) in[static_cast<size_t>(s)] = true;
+  std::vector<OrderState> states;
+  for (const auto s :
+       {OrderState::kQueued, OrderState::kAssigned, OrderState::kPacked, OrderState::kCancelled}) {
+    if (in[static_cast<size_t>(s)]) states.push_back(s);
+  }
+  Stmt stmt = kListInStates;
+  if (states.empty() || states.size() == 4) {
+    stmt = kListAll;
+  } else if (states.size() == 1) {
+    stmt = kListInState;
+  } else if (states.size() == 2 && states[0] == OrderState::kQueued &&
+             states[1] == OrderState::kAssigned) {
+    stmt = kListUnfinished;
+  }
+  const int64_t after = query.after ? int64_t{query.after->value} : -1;
+  return read_orders(stmt, [&](Statement& s) {
+    s.bind(1, after);
+    s.bind(2, static_cast<int64_t>(query.limit));
+    if (stmt == kListInState || stmt == kListInStates) {
+      // Unused places repeat the last state: IN (a, b, b) is IN (a, b).
+      for (int i = 0; i < (stmt == kListInState ? 1 : 3); ++i) {
+        s.bind(3 + i, to_string(states[std::min<size_t>(i, states.size() - 1)]));
+      }
+    }
+  });
 }
 
 StoreResult<std::vector<AuditRecord>> SqliteOrderStore::audit_log(size_t limit) {
