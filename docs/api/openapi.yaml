@@ -219,6 +219,45 @@ paths:
         '500': {$ref: '#/components/responses/Internal'}
 
   /v1/orders:
+    get:
+      operationId: listOrders
+      tags: [wms]
+      summary: The orders by ascending id, a page at a time
+      description: |
+        Each order as getOrder gives it at the moment the page is built: the
+        controller's live state where it holds the order, else the store's.
+        Pages follow ids (dense, in acknowledgement order), so new orders
+        only ever add to the end: pass `next_after` as `after` for the next
+        page until it is null. No order shows on two pages, but a listing
+        is not a snapshot of the site: with `state`, an order that entered
+        the state after its page was built is not listed, and a listed one
+        may have moved on since; a client that must see every order reads
+        without `state` and filters itself. A full page with `next_after`
+        set may be followed by an empty one. Unknown query parameters are
+        ignored, as on every route.
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      parameters:
+        - name: state
+          in: query
+          description: Only orders in this state (as the `state` member shows it).
+          schema: {$ref: '#/components/schemas/OrderState'}
+        - name: after
+          in: query
+          description: Only orders with a greater id; absent, from the first order.
+          schema: {$ref: '#/components/schemas/Id'}
+        - name: limit
+          in: query
+          schema: {type: integer, minimum: 1, maximum: 500, default: 100}
+      responses:
+        '200':
+          description: One page of orders.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/OrderPage'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
     post:
       operationId: submitOrder
       tags: [wms]
@@ -1148,6 +1187,18 @@ components:
               state: {$ref: '#/components/schemas/LineState'}
               picked_quantity: {type: integer}
               short_reason: {type: ['string', 'null']}
+
+    OrderPage:
+      type: object
+      required: [orders, next_after]
+      properties:
+        orders:
+          type: array
+          description: By ascending order_id; at most `limit`.
+          items: {$ref: '#/components/schemas/Order'}
+        next_after:
+          description: The last order's id when more orders may follow (pass it as `after`); null at the end.
+          allOf: [{$ref: '#/components/schemas/NullableId'}]
 
     Location:
       type: object

@@ -1,7 +1,8 @@
 // The API of the real `fleetpick serve` process over loopback: every route's
 // happy path, auth (401/403), the error cases (400, 404, 409, 413, 422),
-// idempotent resubmission, and the picker flow (a wrong scan refused, a
-// short line, the order packed with one short line).
+// idempotent resubmission, the picker flow (a wrong scan refused, a short
+// line, the order packed with one short line), and listing orders page by
+// page with a state filter, each entry as GET /v1/orders/{id} reads.
 //
 // Waiting: the tests wait for the site by asking the API again until a
 // condition holds or a deadline passes (the site clock runs at --speed 50,
@@ -425,6 +426,111 @@ TEST_F(ServeApi, PickerFlowWithWrongScanAndShort) {
   auto out = c.Delete("/v1/pickers/0/session", bearer(kPicker));
   ASSERT_TRUE(out);
   EXPECT_TRUE(out->status == 200 || out->status == 204) << out->body;
+}
+
+TEST_F(ServeApi, ListOrdersPagesByIdFiltersByStateAndEachEntryIsTheOrdersOwnView) {
+  auto c = client();
+  const auto get = [&](const std::string& path) {
+    auto res = c.Get(path, bearer(kViewer));
+    EXPECT_TRUE(res) << path;
+    if (!res) return json();
+    EXPECT_EQ(res->status, 200) << path << ": " << res->body;
+    return json::parse(res->body);
+  };
+  // Held an hour (72 s at --speed 50): queued, and cancelled for certain,
+  // for the whole test, so that a list and a GET must agree exactly.
+  auto site = c.Get("/v1/site", bearer(kViewer));
+  ASSERT_TRUE(site && site->status == 200);
+  const Millis now =
+      fleetpick::server::parse_timestamp(json::parse(site->body)["now"].get<std::string>()).value();
+  json orders = json::array();
+  for (int i = 0; i < 5; ++i) {
+    json o = order_body("LIST-" + std::to_string(i), {{"SKU000149", 1 + i}});
+    o["release_at"] = fleetpick::server::format_timestamp(now + Millis{3600 * 1000});
+    orders.push_back(o);
+  }
+  auto res = c.Post("/v1/order-batches", submit_headers("list-1"), json{{"orders", orders}}.dump(),
+                    "application/json");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 201) << res->body;
+  const json created = json::parse(res->body);
+  std::vector<int64_t> ours;
+  for (const json& o : created["orders"]) ours.push_back(o["order_id"]);
+  for (const int64_t id : {ours[1], ours[3]}) {
+    auto cancel = c.Post("/v1/orders/" + std::to_string(id) + "/cancel", bearer(kWms), "",
+                         "application/json");
+    ASSERT_TRUE(cancel);
+    ASSERT_EQ(cancel->status, 200) << cancel->body;
+  }
+  // From just before ours (nothing is submitted after them meanwhile).
+  const std::string from = ours[0] == 0 ? "" : "&after=" + std::to_string(ours[0] - 1);
+  const auto page_through = [&](const std::string& query, std::vector<json>* cursors) {
+    std::vector<int64_t> ids;
+    std::string path = "/v1/orders?" + query + from;
+    for (int pages = 0; pages < 10; ++pages) {
+      const json page = get(path);
+      for (const json& o : page["orders"]) {
+        ids.push_back(o["order_id"]);
+        EXPECT_EQ(o, get("/v1/orders/" + std::to_string(ids.back()))) << o.dump();
+      }
+      if (cursors) cursors->push_back(page["next_after"]);
+      if (page["next_after"].is_null()) break;
+      EXPECT_EQ(page["next_after"], ids.back());
+      path = "/v1/orders?" + query + "&after=" + std::to_string(ids.back());
+    }
+    return ids;
+  };
+  std::vector<json> cursors;
+  EXPECT_EQ(page_through("limit=2", &cursors), ours);
+  EXPECT_EQ(cursors, (std::vector<json>{ours[1], ours[3], nullptr}));
+  EXPECT_EQ(page_through("state=cancelled", nullptr), (std::vector<int64_t>{ours[1], ours[3]}));
+  EXPECT_EQ(page_through("state=queued&limit=1", nullptr),
+            (std::vector<int64_t>{ours[0], ours[2], ours[4]}));
+  EXPECT_TRUE(page_through("state=packed", nullptr).empty());
+  EXPECT_EQ(get("/v1/orders?after=" + std::to_string(ours[4]))["orders"].size(), 0u);
+
+  // Every order of the run (other tests' too when they ran first, some of
+  // them on robots or packed now):
+  // each one once, by ascending id, the ids dense from 0; and with a state,
+  // each entry in that state (checked on the view the client gets).
+  std::vector<int64_t> all;
+  std::string path = "/v1/orders?limit=3";
+  for (int pages = 0; pages < 100; ++pages) {
+    const json page = get(path);
+    for (const json& o : page["orders"]) all.push_back(o["order_id"]);
+    if (page["next_after"].is_null()) break;
+    path = "/v1/orders?limit=3&after=" + std::to_string(page["next_after"].get<int64_t>());
+  }
+  ASSERT_FALSE(all.empty());
+  for (size_t i = 0; i < all.size(); ++i) EXPECT_EQ(all[i], static_cast<int64_t>(i));
+  EXPECT_EQ(all.back(), ours.back());
+  for (const std::string state :
+       {"queued", "assigned", "picking", "picked", "packed", "cancelled"}) {
+    const json page = get("/v1/orders?limit=500&state=" + state);
+    int64_t last = -1;
+    for (const json& o : page["orders"]) {
+      EXPECT_EQ(o["state"], state) << o.dump();
+      EXPECT_GT(o["order_id"].get<int64_t>(), last);
+      last = o["order_id"];
+    }
+  }
+
+  // Broken queries, each named.
+  for (const auto& [query, parameter] :
+       std::vector<std::pair<std::string, std::string>>{{"state=shipped", "state"},
+                                                        {"after=-1", "after"},
+                                                        {"after=x", "after"},
+                                                        {"limit=0", "limit"},
+                                                        {"limit=501", "limit"}}) {
+    auto bad = c.Get("/v1/orders?" + query, bearer(kViewer));
+    ASSERT_TRUE(bad);
+    EXPECT_EQ(bad->status, 400) << query;
+    EXPECT_EQ(bad->get_header_value("Content-Type"), "application/problem+json");
+    EXPECT_EQ(json::parse(bad->body)["parameter"], parameter) << bad->body;
+  }
+  auto none = c.Get("/v1/orders");
+  ASSERT_TRUE(none);
+  EXPECT_EQ(none->status, 401);
 }
 
 }  // namespace

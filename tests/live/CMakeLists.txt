@@ -2,3 +2,7 @@
 # RobotAdapter (live::ScriptedFleet), not the world's simulated fleet.
 fleetpick_test(NAME live_adapter_test SOURCES scripted_fleet_test.cpp live_adapter_test.cpp
   DEPS fleetpick::live fleetpick::store fleetpick::sim spdlog::spdlog)
+
+# list_orders while the store lags the controller (its queued writes held).
+fleetpick_test(NAME live_list_test SOURCES live_list_test.cpp
+  DEPS fleetpick::live fleetpick::store fleetpick::sim spdlog::spdlog)

@@ -138,6 +138,26 @@ class RecordingSiteService : public SiteService {
     return it->second.view;
   }
 
+  // The orders map is by id, as the real store lists them.
+  ServiceResult<OrderPage> list_orders(const OrderQuery& query) override {
+    std::lock_guard lock(mu_);
+    calls_.push_back(fmt::format("list_orders after={} limit={} state={}",
+                                 query.after ? std::to_string(query.after->value) : "-",
+                                 query.limit, query.state ? to_string(*query.state) : "-"));
+    if (auto e = take_failure()) return *e;
+    OrderPage page;
+    auto it = query.after ? orders_.upper_bound(query.after->value) : orders_.begin();
+    for (; it != orders_.end(); ++it) {
+      if (query.state && it->second.view.state != *query.state) continue;
+      if (page.orders.size() == query.limit) {
+        page.next_after = page.orders.back().id;
+        break;
+      }
+      page.orders.push_back(it->second.view);
+    }
+    return page;
+  }
+
   ServiceResult<OrderView> cancel_order(OrderId id, const Caller&) override {
     std::lock_guard lock(mu_);
     calls_.push_back(fmt::format("cancel_order {}", id.value));

@@ -2,6 +2,7 @@
 // double (fake_site_service.h): routing, problem+json for every error class
 // with the field named by JSON pointer, validation before any service call,
 // replies, metrics, the OpenAPI route and the event stream.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -10,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "fake_site_service.h"
 #include "fleetpick/server/openapi.h"
@@ -223,6 +225,141 @@ TEST_F(HttpTest, NotFoundAndMethodNotAllowed) {
   const HttpReply method = server.request("DELETE", "/v1/orders/1", Tokens::kWms);
   expect_problem(method, 405, "method-not-allowed");
   EXPECT_EQ(method.header("Allow"), "GET, PATCH");
+}
+
+// Five orders: 1 and 3 on a robot, 4 cancelled, 0 and 2 queued.
+class ListOrdersTest : public HttpTest {
+ protected:
+  void SetUp() override {
+    std::string batch = R"({"orders":[)";
+    for (int i = 0; i < 5; ++i) {
+      batch +=
+          fmt::format(R"({}{{"external_id":"SO-{}","lines":[{{"sku":"SKU-1","quantity":1}}]}})",
+                      i == 0 ? "" : ",", i);
+    }
+    batch += "]}";
+    ASSERT_EQ(
+        server
+            .request("POST", "/v1/order-batches", Tokens::kWms, batch, "application/json", key("b"))
+            .status,
+        201);
+    site.mark_assigned(OrderId{1});
+    site.mark_assigned(OrderId{3});
+    ASSERT_EQ(server.request("POST", "/v1/orders/4/cancel", Tokens::kWms).status, 200);
+    site.clear_calls();
+  }
+  // The ids of a page; each entry must be what GET /v1/orders/{id} gives.
+  std::vector<int> ids(const json& page) {
+    std::vector<int> out;
+    for (const json& o : page["orders"]) {
+      out.push_back(o["order_id"].get<int>());
+      const HttpReply one =
+          server.request("GET", fmt::format("/v1/orders/{}", out.back()), Tokens::kViewer);
+      EXPECT_EQ(o, one.json()) << o.dump();
+    }
+    return out;
+  }
+};
+
+TEST_F(ListOrdersTest, PagesFollowIdsAndNextAfterIsNullAtTheEnd) {
+  const HttpReply all = server.request("GET", "/v1/orders", Tokens::kViewer);
+  ASSERT_EQ(all.status, 200) << all.body;
+  EXPECT_EQ(ids(all.json()), (std::vector<int>{0, 1, 2, 3, 4}));
+  EXPECT_TRUE(all.json()["next_after"].is_null());
+  EXPECT_EQ(site.calls().front(), "list_orders after=- limit=100 state=-");
+
+  std::vector<int> paged;
+  std::string path = "/v1/orders?limit=2";
+  std::vector<json> cursors;
+  for (int page = 0; page < 5; ++page) {
+    const HttpReply r = server.request("GET", path, Tokens::kPicker);
+    ASSERT_EQ(r.status, 200) << r.body;
+    const std::vector<int> got = ids(r.json());
+    EXPECT_LE(got.size(), 2u);
+    paged.insert(paged.end(), got.begin(), got.end());
+    cursors.push_back(r.json()["next_after"]);
+    if (r.json()["next_after"].is_null()) break;
+    EXPECT_EQ(r.json()["next_after"], got.back());
+    path = fmt::format("/v1/orders?limit=2&after={}", r.json()["next_after"].get<int>());
+  }
+  EXPECT_EQ(paged, (std::vector<int>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(cursors, (std::vector<json>{1, 3, nullptr}));
+  EXPECT_EQ(site.calls().back(), "order 4");  // ids() asked for each entry
+}
+
+TEST_F(ListOrdersTest, AStateFilterKeepsIdOrderAndAfterPastTheEndIsEmpty) {
+  const auto get = [&](const std::string& path) {
+    const HttpReply r = server.request("GET", path, Tokens::kWms);
+    EXPECT_EQ(r.status, 200) << path << ": " << r.body;
+    return r.json();
+  };
+  EXPECT_EQ(ids(get("/v1/orders?state=assigned")), (std::vector<int>{1, 3}));
+  EXPECT_EQ(ids(get("/v1/orders?state=queued")), (std::vector<int>{0, 2}));
+  EXPECT_EQ(ids(get("/v1/orders?state=queued&after=0")), (std::vector<int>{2}));
+  EXPECT_EQ(ids(get("/v1/orders?state=cancelled")), (std::vector<int>{4}));
+  const json assigned_page = get("/v1/orders?state=assigned&limit=1");
+  EXPECT_EQ(ids(assigned_page), (std::vector<int>{1}));
+  EXPECT_EQ(assigned_page["next_after"], 1);
+  for (const std::string path : {"/v1/orders?state=packed", "/v1/orders?after=4",
+                                 "/v1/orders?after=4294967295", "/v1/orders?state=picking"}) {
+    const json page = get(path);
+    EXPECT_TRUE(page["orders"].is_array() && page["orders"].empty()) << path << page.dump();
+    EXPECT_TRUE(page["next_after"].is_null()) << path;
+  }
+  // Unknown query parameters are ignored, as on every route.
+  EXPECT_EQ(ids(get("/v1/orders?stat=assigned&limit=500")), (std::vector<int>{0, 1, 2, 3, 4}));
+}
+
+TEST_F(ListOrdersTest, BadParametersAreNamedWithWhatWasExpectedAndCallNothing) {
+  struct Case {
+    std::string query, parameter, detail;
+  };
+  const std::vector<Case> cases = {
+      {"state=shipped", "state",
+       "query parameter state: expected one of: queued, assigned, picking, picked, packed, "
+       "cancelled, got 'shipped'"},
+      {"state=", "state", "got ''"},
+      {"state=Queued", "state", "got 'Queued'"},
+      {"after=-1", "after",
+       "query parameter after: expected a non-negative integer id below 2^32, got '-1'"},
+      {"after=abc", "after", "got 'abc'"},
+      {"after=", "after", "got ''"},
+      {"after=4294967296", "after", "got '4294967296'"},
+      {"after=1.5", "after", "got '1.5'"},
+      {"limit=0", "limit", "query parameter limit: expected an integer in 1..500, got '0'"},
+      {"limit=501", "limit", "got '501'"},
+      {"limit=-3", "limit", "got '-3'"},
+      {"limit=ten", "limit", "got 'ten'"},
+      {"limit=", "limit", "got ''"},
+  };
+  for (const Case& c : cases) {
+    const HttpReply r = server.request("GET", "/v1/orders?" + c.query, Tokens::kWms);
+    expect_problem(r, 400, "invalid-request");
+    EXPECT_EQ(r.json()["parameter"], c.parameter) << c.query;
+    EXPECT_EQ(r.json()["in"], "query") << c.query;
+    EXPECT_NE(r.json()["detail"].get<std::string>().find(c.detail), std::string::npos)
+        << c.query << ": " << r.body;
+    EXPECT_FALSE(r.json()["expected"].get<std::string>().empty()) << c.query;
+  }
+  // Every bad parameter at once, each named.
+  const HttpReply all = server.request("GET", "/v1/orders?state=x&after=-1&limit=0", Tokens::kWms);
+  expect_problem(all, 400, "invalid-request");
+  std::vector<std::string> named;
+  const json problem = all.json();
+  for (const json& e : problem["errors"]) named.push_back(e["parameter"].get<std::string>());
+  EXPECT_EQ(named, (std::vector<std::string>{"after", "limit", "state"}));
+  EXPECT_TRUE(site.calls().empty()) << "validation must finish before the service is called";
+}
+
+TEST_F(ListOrdersTest, AnyRoleMayListNoTokenMayNotAndAnUnavailableSiteIs503) {
+  for (const char* token : {Tokens::kWms, Tokens::kPicker, Tokens::kViewer, Tokens::kAdmin})
+    EXPECT_EQ(server.request("GET", "/v1/orders", token).status, 200) << token;
+  expect_problem(server.request("GET", "/v1/orders", nullptr), 401, "unauthorized");
+  site.fail_next({ErrorKind::kUnavailable, "", "the order store is not reachable", ""});
+  expect_problem(server.request("GET", "/v1/orders", Tokens::kViewer), 503, "unavailable");
+  const HttpReply method = server.request("DELETE", "/v1/orders", Tokens::kWms);
+  expect_problem(method, 405, "method-not-allowed");
+  EXPECT_EQ(method.header("Allow"), "POST, GET");
 }
 
 TEST_F(HttpTest, ConflictOnCancelOfAStartedOrder) {

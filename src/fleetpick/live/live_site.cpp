@@ -707,39 +707,75 @@ srv::OrderView LiveSite::order_view(const store::StoredOrder& stored) const {
   return view;
 }
 
+std::optional<srv::OrderView> LiveSite::controller_view(OrderId id) const {
+  const ctl::Controller& c = world_->controller();
+  auto live = c.order(id);
+  if (!live || controller_lines_.find(id.value) != controller_lines_.end()) return std::nullopt;
+  srv::OrderView view;
+  view.id = live->id;
+  view.external_id = live->external_id;
+  view.priority = live->priority;
+  if (live->due > Millis{0}) view.due = Millis{clock_.epoch_ms(live->due)};
+  view.state = live->state;
+  view.robot = live->robot;
+  view.received_at = Millis{clock_.epoch_ms(live->received_at)};
+  if (live->packed_at) view.packed_at = Millis{clock_.epoch_ms(*live->packed_at)};
+  for (const ctl::LineView& l : live->lines) {
+    srv::OrderLineView& line = view.lines.emplace_back();
+    line.id = l.id;
+    line.sku = l.sku;
+    line.quantity = l.quantity;
+    line.function = l.function;
+    line.state = l.state;
+    line.picked_quantity = l.picked_quantity;
+  }
+  return view;
+}
+
+namespace {
+
+bool any_short(const srv::OrderView& view) {
+  return std::any_of(view.lines.begin(), view.lines.end(),
+                     [](const srv::OrderLineView& l) { return l.state == srv::LineState::kShort; });
+}
+
+// Reasons for short lines live in the store only.
+void copy_short_reasons(srv::OrderView& view, const store::StoredOrder& stored) {
+  for (size_t i = 0; i < view.lines.size() && i < stored.lines.size(); ++i)
+    view.lines[i].short_reason = stored.lines[i].short_reason;
+}
+
+// The store states an order can have while its view (LiveSite::order) is in
+// `state`; none: every state. The store lags the controller by the queued
+// writes (assigned, unassigned, packed) and never leads it, but a cancel is
+// durable before the controller hears of it.
+std::vector<store::OrderState> store_states_behind(std::optional<srv::OrderState> state) {
+  using S = store::OrderState;
+  if (!state) return {};
+  switch (*state) {
+    case srv::OrderState::kQueued:  // also assigned: an unassign not yet written
+    case srv::OrderState::kAssigned:
+    case srv::OrderState::kPicking:
+    case srv::OrderState::kPicked:
+      return {S::kQueued, S::kAssigned};
+    case srv::OrderState::kPacked:
+      return {S::kQueued, S::kAssigned, S::kPacked};
+    case srv::OrderState::kCancelled:
+      return {S::kCancelled};
+  }
+  return {};
+}
+
+}  // namespace
+
 srv::ServiceResult<srv::OrderView> LiveSite::order(OrderId id) {
   std::unique_lock lock(mu_);
   catch_up();
-  const ctl::Controller& c = world_->controller();
-  auto live = c.order(id);
-  if (live && controller_lines_.find(id.value) == controller_lines_.end()) {
-    srv::OrderView view;
-    view.id = live->id;
-    view.external_id = live->external_id;
-    view.priority = live->priority;
-    if (live->due > Millis{0}) view.due = Millis{clock_.epoch_ms(live->due)};
-    view.state = live->state;
-    view.robot = live->robot;
-    view.received_at = Millis{clock_.epoch_ms(live->received_at)};
-    if (live->packed_at) view.packed_at = Millis{clock_.epoch_ms(*live->packed_at)};
-    for (const ctl::LineView& l : live->lines) {
-      srv::OrderLineView& line = view.lines.emplace_back();
-      line.id = l.id;
-      line.sku = l.sku;
-      line.quantity = l.quantity;
-      line.function = l.function;
-      line.state = l.state;
-      line.picked_quantity = l.picked_quantity;
-    }
+  if (auto view = controller_view(id)) {
     lock.unlock();
-    // Reasons for short lines live in the store only.
-    bool any_short = false;
-    for (const auto& line : view.lines) any_short |= line.state == srv::LineState::kShort;
-    if (any_short)
-      if (auto stored = store_->get(id))
-        for (size_t i = 0; i < view.lines.size() && i < stored->lines.size(); ++i)
-          view.lines[i].short_reason = stored->lines[i].short_reason;
-    return view;
+    if (any_short(*view))
+      if (auto stored = store_->get(id)) copy_short_reasons(*view, *stored);
+    return *std::move(view);
   }
   lock.unlock();
   auto stored = store_->get(id);
@@ -750,6 +786,68 @@ srv::ServiceResult<srv::OrderView> LiveSite::order(OrderId id) {
   }
   std::lock_guard relock(mu_);
   return order_view(*stored);
+}
+
+// The store chooses the candidates by id (in the states that can stand behind
+// the asked one), the views are built as order() builds them, and the state
+// is checked again on the view, which is what the client sees. A batch whose
+// candidates all fail that check is followed by the next, so a page is short
+// only at the end.
+srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& query) {
+  store::OrderListQuery scan;
+  scan.after = query.after;
+  scan.states = store_states_behind(query.state);
+  srv::OrderPage page;
+  while (true) {
+    // One more than the page needs tells whether more may follow.
+    scan.limit = query.limit - page.orders.size() + 1;
+    auto rows = store_->list_orders(scan);
+    if (!rows) return from_store(rows.error());
+    std::vector<srv::OrderView> views;
+    std::vector<size_t> from_controller;  // indices into views
+    size_t used = 0;
+    {
+      std::lock_guard lock(mu_);
+      catch_up();
+      for (; used < rows->size() && page.orders.size() + views.size() < query.limit; ++used) {
+        const store::StoredOrder& row = (*rows)[used];
+        std::optional<srv::OrderView> view = controller_view(row.id);
+        if (view) {
+          if (query.state && view->state != *query.state) continue;
+          from_controller.push_back(views.size());
+        } else {
+          view = order_view(row);
+          if (query.state && view->state != *query.state) continue;
+        }
+        views.push_back(*std::move(view));
+      }
+    }
+    for (const size_t i : from_controller) {
+      srv::OrderView& view = views[i];
+      if (!any_short(view)) continue;
+      const store::StoredOrder& row = *std::find_if(
+          rows->begin(), rows->end(), [&](const store::StoredOrder& r) { return r.id == view.id; });
+      // A short line is final in the store: the row has its reason unless
+      // the short was written after the row was read.
+      bool row_has_them = true;
+      for (size_t l = 0; l < view.lines.size() && l < row.lines.size(); ++l)
+        row_has_them &= view.lines[l].state != srv::LineState::kShort ||
+                        row.lines[l].state == store::LineState::kShort;
+      if (row_has_them) {
+        copy_short_reasons(view, row);
+      } else if (auto stored = store_->get(view.id)) {
+        copy_short_reasons(view, *stored);
+      }
+    }
+    for (srv::OrderView& view : views) page.orders.push_back(std::move(view));
+    const bool store_has_more = rows->size() == scan.limit;
+    if (page.orders.size() == query.limit) {
+      if (used < rows->size() || store_has_more) page.next_after = page.orders.back().id;
+      return page;
+    }
+    if (!store_has_more) return page;
+    scan.after = rows->back().id;
+  }
 }
 
 srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv::Caller& caller) {

@@ -108,6 +108,7 @@ class LiveSite final : public server::SiteService {
   server::ServiceResult<server::SubmitReply> submit_orders(const server::SubmitOrders& request,
                                                            const server::Caller& caller) override;
   server::ServiceResult<server::OrderView> order(OrderId id) override;
+  server::ServiceResult<server::OrderPage> list_orders(const server::OrderQuery& query) override;
   server::ServiceResult<server::OrderView> cancel_order(OrderId id,
                                                         const server::Caller& caller) override;
   server::ServiceResult<server::OrderView> update_order(OrderId id,
@@ -161,6 +162,10 @@ class LiveSite final : public server::SiteService {
   // release time.
   void release_held(Millis until);
   server::OrderView order_view(const store::StoredOrder& stored) const;
+  // The controller's view of an order it holds with all its lines (not a
+  // partly served recovered order: order_view() merges those with the
+  // store), without the reasons of short lines; nullopt otherwise.
+  std::optional<server::OrderView> controller_view(OrderId id) const;
   server::RobotView robot_view(RobotId id) const;
   server::PickerView picker_view(PickerId id) const;
   server::Location location_of(SiteId site) const;

@@ -371,6 +371,14 @@ struct HttpServer::Impl {
     return json_reply(200, to_json(order.value()));
   }
 
+  Reply list_orders(Call& call) {
+    auto query = parse_order_query(call.query("after"), call.query("limit"), call.query("state"));
+    if (!query.ok()) return fail(call, query.errors());
+    auto page = service.list_orders(query.value());
+    if (!page.ok()) return fail(call, page.error());
+    return json_reply(200, to_json(page.value()));
+  }
+
   Reply update_order(Call& call) {
     std::vector<FieldError> errors;
     const auto id = id_param(call, "order_id", errors);
@@ -666,6 +674,16 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          {200, 201, 400},
          {K::kBadInput, K::kUnknownSku, K::kConflict},
          &Impl::submit_order},
+        {"GET",
+         "/v1/orders",
+         "listOrders",
+         kAnyRole,
+         false,
+         false,
+         false,
+         {200, 400},
+         {K::kUnavailable},
+         &Impl::list_orders},
         {"POST",
          "/v1/order-batches",
          "submitOrderBatch",

@@ -571,22 +571,32 @@ Parsed<uint32_t> parse_id_param(std::string_view text, ParamIn in, std::string_v
   return static_cast<uint32_t>(value);
 }
 
+namespace {
+
+// A query parameter `limit` in 1..max, or its error.
+std::optional<size_t> parse_limit(const std::string& text, size_t max,
+                                  std::vector<FieldError>& errors) {
+  uint64_t value = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc{} || end != text.data() + text.size() || value < 1 ||
+      value > max) {
+    const std::string expect = fmt::format("an integer in 1..{}", max);
+    errors.push_back({ParamIn::kQuery, "limit",
+                      fmt::format("query parameter limit: expected {}, got '{}'", expect, text),
+                      expect});
+    return std::nullopt;
+  }
+  return static_cast<size_t>(value);
+}
+
+}  // namespace
+
 Parsed<VisitQuery> parse_visit_query(const std::optional<std::string>& limit,
                                      const std::optional<std::string>& robot) {
   std::vector<FieldError> errors;
   VisitQuery query;
   if (limit) {
-    uint64_t value = 0;
-    const auto [end, ec] = std::from_chars(limit->data(), limit->data() + limit->size(), value);
-    if (limit->empty() || ec != std::errc{} || end != limit->data() + limit->size() || value < 1 ||
-        value > kMaxVisits) {
-      const std::string expect = fmt::format("an integer in 1..{}", kMaxVisits);
-      errors.push_back({ParamIn::kQuery, "limit",
-                        fmt::format("query parameter limit: expected {}, got '{}'", expect, *limit),
-                        expect});
-    } else {
-      query.limit = static_cast<size_t>(value);
-    }
+    if (auto value = parse_limit(*limit, kMaxVisits, errors)) query.limit = *value;
   }
   if (robot) {
     auto id = parse_id_param(*robot, ParamIn::kQuery, "robot");
@@ -594,6 +604,40 @@ Parsed<VisitQuery> parse_visit_query(const std::optional<std::string>& limit,
       query.robot = RobotId{id.value()};
     } else {
       errors.insert(errors.end(), id.errors().begin(), id.errors().end());
+    }
+  }
+  if (!errors.empty()) return errors;
+  return query;
+}
+
+Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& after,
+                                     const std::optional<std::string>& limit,
+                                     const std::optional<std::string>& state) {
+  std::vector<FieldError> errors;
+  OrderQuery query;
+  if (after) {
+    auto id = parse_id_param(*after, ParamIn::kQuery, "after");
+    if (id.ok()) {
+      query.after = OrderId{id.value()};
+    } else {
+      errors.insert(errors.end(), id.errors().begin(), id.errors().end());
+    }
+  }
+  if (limit) {
+    if (auto value = parse_limit(*limit, kMaxOrdersPerPage, errors)) query.limit = *value;
+  }
+  if (state) {
+    std::string names;
+    for (int i = 0; i <= static_cast<int>(OrderState::kCancelled); ++i) {
+      const auto s = static_cast<OrderState>(i);
+      if (*state == to_string(s)) query.state = s;
+      names += fmt::format("{}{}", names.empty() ? "" : ", ", to_string(s));
+    }
+    if (!query.state) {
+      const std::string expect = "one of: " + names;
+      errors.push_back({ParamIn::kQuery, "state",
+                        fmt::format("query parameter state: expected {}, got '{}'", expect, *state),
+                        expect});
     }
   }
   if (!errors.empty()) return errors;
@@ -688,6 +732,12 @@ json to_json(const OrderView& order) {
           {"release_at", nullable_timestamp(order.release_at)},
           {"packed_at", nullable_timestamp(order.packed_at)},
           {"lines", std::move(lines)}};
+}
+
+json to_json(const OrderPage& page) {
+  json orders = json::array();
+  for (const auto& order : page.orders) orders.push_back(to_json(order));
+  return {{"orders", std::move(orders)}, {"next_after", nullable_id(page.next_after)}};
 }
 
 json to_json(const PickerSession& session) {

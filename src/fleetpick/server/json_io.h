@@ -34,6 +34,7 @@ inline constexpr size_t kMaxLinesPerOrder = 1000;
 inline constexpr int64_t kMaxQuantity = 100'000;  // as the WMS CSV (docs/orders-csv.md)
 inline constexpr size_t kMaxFieldErrors = 50;
 inline constexpr size_t kMaxVisits = 1000;
+inline constexpr size_t kMaxOrdersPerPage = 500;
 
 // Where a bad value was: a member of the JSON body (name is its pointer), or
 // a query, path or header parameter (name is the parameter's).
@@ -98,6 +99,11 @@ Parsed<uint32_t> parse_id_param(std::string_view text, ParamIn in, std::string_v
 // The query of GET /v1/visits: limit (1..kMaxVisits, default 100), robot.
 Parsed<VisitQuery> parse_visit_query(const std::optional<std::string>& limit,
                                      const std::optional<std::string>& robot);
+// The query of GET /v1/orders: after (an order id), limit (1..kMaxOrdersPerPage,
+// default 100), state (an OrderState's name).
+Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& after,
+                                     const std::optional<std::string>& limit,
+                                     const std::optional<std::string>& state);
 // The query of GET /v1/events: types=a,b (default: all).
 Parsed<EventFilter> parse_event_types(const std::optional<std::string>& types);
 // The Idempotency-Key header: 1..200 visible ASCII characters.
@@ -109,6 +115,7 @@ nlohmann::json to_json(const SiteInfo& site);
 nlohmann::json to_json(const SubmittedOrder& order);
 nlohmann::json to_json(const SubmitReply& reply);
 nlohmann::json to_json(const OrderView& order);
+nlohmann::json to_json(const OrderPage& page);
 nlohmann::json to_json(const PickerSession& session);
 nlohmann::json to_json(const NextTask& task);
 nlohmann::json to_json(const PickReceipt& receipt);

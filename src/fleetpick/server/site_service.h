@@ -202,6 +202,23 @@ struct OrderView {
   std::vector<OrderLineView> lines;
 };
 
+// GET /v1/orders: one page of the orders by ascending id (ids are dense in
+// acknowledgement order, so `after` is a cursor that new orders never move).
+struct OrderQuery {
+  std::optional<OrderId> after;     // only ids above this; none: from the first order
+  size_t limit = 100;               // 1..kMaxOrdersPerPage (json_io.h)
+  std::optional<OrderState> state;  // only orders whose view is in this state
+};
+
+// Each order as order(id) gives it at the moment the page was built. Pages
+// are disjoint id ranges, but not a snapshot: with a state filter, an order
+// that entered the state after its page was built is on no page.
+struct OrderPage {
+  std::vector<OrderView> orders;      // ascending id
+  std::optional<OrderId> next_after;  // the last order's id when more may follow (the next
+                                      // page may still be empty); none: the end
+};
+
 // At least one member set. clear_due removes the due time; it excludes due.
 struct OrderUpdate {
   std::optional<int> priority;
@@ -440,6 +457,8 @@ class SiteService {
                                                    const Caller& caller) = 0;
   // not_found.
   virtual ServiceResult<OrderView> order(OrderId id) = 0;
+  // Never not_found: past the last order the page is empty.
+  virtual ServiceResult<OrderPage> list_orders(const OrderQuery& query) = 0;
   // not_found; conflict once any line is assigned to a robot, or when packed
   // or cancelled already.
   virtual ServiceResult<OrderView> cancel_order(OrderId id, const Caller& caller) = 0;

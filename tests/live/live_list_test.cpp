@@ -1,0 +1,218 @@
+// LiveSite::list_orders while the store lags the controller: the site's
+// fire-and-forget writes (assignment, picks, packing) are held back by the
+// test, so an order the controller has put on a robot is still queued in the
+// store. The list must show every order under its live state, exactly as
+// order(id) shows it, and a state filter must go by that state, not the
+// stored one.
+#include <gtest/gtest.h>
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "fleetpick/live/live_site.h"
+#include "fleetpick/live/scripted_fleet.h"
+#include "fleetpick/server/json_io.h"
+#include "fleetpick/store/sqlite_store.h"
+
+namespace fleetpick::live {
+namespace {
+
+namespace srv = fleetpick::server;
+using std::chrono::steady_clock;
+
+// The SQLite store, but Ack::kQueued writes wait in memory until release().
+class LaggingStore final : public store::OrderStore {
+ public:
+  explicit LaggingStore(std::unique_ptr<store::OrderStore> inner) : inner_(std::move(inner)) {}
+
+  std::future<store::StoreResult<store::SubmitResult>> submit_async(
+      store::Submission submission) override {
+    return inner_->submit_async(std::move(submission));
+  }
+  using store::OrderStore::record;
+  store::StoreStatus record(std::vector<store::OrderEvent> events, store::Ack ack) override {
+    {
+      std::lock_guard lock(mu_);
+      if (ack == store::Ack::kQueued && holding_) {
+        held_.push_back(std::move(events));
+        return {};
+      }
+    }
+    return inner_->record(std::move(events), ack);
+  }
+  store::StoreStatus flush() override {
+    release();
+    return inner_->flush();
+  }
+  store::StoreResult<store::StoredOrder> get(OrderId id) override { return inner_->get(id); }
+  store::StoreResult<store::StoredOrder> find_order(std::string_view external_id) override {
+    return inner_->find_order(external_id);
+  }
+  store::StoreResult<std::vector<store::StoredOrder>> load_unfinished() override {
+    return inner_->load_unfinished();
+  }
+  store::StoreResult<std::vector<store::StoredOrder>> list_orders(
+      const store::OrderListQuery& query) override {
+    return inner_->list_orders(query);
+  }
+  store::StoreResult<std::vector<store::AuditRecord>> audit_log(size_t limit) override {
+    return inner_->audit_log(limit);
+  }
+  store::StoreResult<store::OrderCounts> count_orders() override { return inner_->count_orders(); }
+  store::StoreStats stats() const override { return inner_->stats(); }
+  void close() override {
+    release();
+    inner_->close();
+  }
+
+  size_t held() {
+    std::lock_guard lock(mu_);
+    return held_.size();
+  }
+  // Writes what was held, durably, and stops holding.
+  void release() {
+    std::vector<std::vector<store::OrderEvent>> held;
+    {
+      std::lock_guard lock(mu_);
+      holding_ = false;
+      held.swap(held_);
+    }
+    for (auto& events : held) EXPECT_TRUE(inner_->record(std::move(events)).ok());
+  }
+
+ private:
+  std::unique_ptr<store::OrderStore> inner_;
+  std::mutex mu_;
+  std::vector<std::vector<store::OrderEvent>> held_;
+  bool holding_ = true;
+};
+
+class ListWhileTheStoreLags : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("fleetpick-live-list-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    scenario_ = sim::default_scenario();
+    scenario_.layout.generate.aisles = 4;
+    scenario_.layout.generate.bays_per_side = 6;
+    scenario_.robots.count = 1;
+    scenario_.pickers.count = 1;
+    scenario_.order_server.totes_per_robot = 1;
+    scenario_.policy.skipping_enabled = false;  // the robot waits for a picker who never comes
+    auto built = SiteModel::build(scenario_, 1);
+    ASSERT_TRUE(built.ok()) << built.error().message;
+    model_ = std::move(built).value();
+    auto fleet = ScriptedFleet::create(*model_, 1, ScriptedFleetOptions{});
+    ASSERT_TRUE(fleet.ok());
+    auto sqlite = store::open_sqlite_store((dir_ / "orders.db").string());
+    ASSERT_TRUE(sqlite.ok()) << sqlite.error().message;
+    auto store = std::make_unique<LaggingStore>(std::move(sqlite).value());
+    store_ = store.get();
+    LiveOptions options;
+    options.speed = 100;
+    options.pickers = sim::PickerMode::kExternal;  // nobody logs in: nothing is picked
+    options.demo_orders = false;
+    options.snapshot_interval = Millis{50};
+    options.adapter = std::move(fleet).value();
+    auto live = LiveSite::create(scenario_, *model_, std::move(store), std::move(options), logger_);
+    ASSERT_TRUE(live.ok()) << live.error().message;
+    live_ = std::move(live).value();
+    auto events = live_->subscribe(srv::EventFilter{});
+    ASSERT_TRUE(events.ok());
+    events_ = std::move(events).value();
+    ASSERT_TRUE(live_->start().ok());
+  }
+  void TearDown() override {
+    events_.reset();
+    if (live_) live_->stop();
+    live_.reset();
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+
+  OrderId submit(const std::string& external_id) {
+    srv::SubmitOrders request;
+    request.idempotency_key = "key-" + external_id;
+    srv::NewOrder& order = request.orders.emplace_back();
+    order.external_id = external_id;
+    order.lines.push_back({model_->warehouse().slotting.skus().front(), 1, {}});
+    auto reply = live_->submit_orders(request, srv::Caller{srv::Role::kWms, "test-wms"});
+    EXPECT_TRUE(reply.ok()) << (reply.ok() ? "" : reply.error().message);
+    return reply.ok() ? reply->orders.at(0).id : OrderId{0};
+  }
+  std::string view_of(OrderId id) {
+    auto view = live_->order(id);
+    EXPECT_TRUE(view.ok());
+    return view.ok() ? srv::to_json(view.value()).dump() : "";
+  }
+  // The ids of every page of the list, each entry checked against order(id).
+  std::vector<uint32_t> list(std::optional<srv::OrderState> state, size_t limit = 1) {
+    srv::OrderQuery query;
+    query.state = state;
+    query.limit = limit;
+    std::vector<uint32_t> ids;
+    for (int pages = 0; pages < 10; ++pages) {
+      auto page = live_->list_orders(query);
+      EXPECT_TRUE(page.ok()) << (page.ok() ? "" : page.error().message);
+      if (!page.ok()) break;
+      for (const srv::OrderView& o : page->orders) {
+        ids.push_back(o.id.value);
+        if (state) {
+          EXPECT_EQ(o.state, *state) << o.id.value;
+        }
+        EXPECT_EQ(srv::to_json(o).dump(), view_of(o.id));
+      }
+      if (!page->next_after) break;
+      query.after = page->next_after;
+    }
+    return ids;
+  }
+
+  std::filesystem::path dir_;
+  sim::Scenario scenario_;
+  std::unique_ptr<SiteModel> model_;
+  spdlog::logger logger_{"live-list-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
+  LaggingStore* store_ = nullptr;  // owned by live_
+  std::unique_ptr<LiveSite> live_;
+  std::unique_ptr<srv::EventSubscription> events_;
+};
+
+TEST_F(ListWhileTheStoreLags, AnOrderOnARobotIsListedAsAssignedWhileTheStoreStillSaysQueued) {
+  const OrderId on_robot = submit("ON-ROBOT");
+  const OrderId waiting = submit("WAITING");  // one robot with one tote: it waits
+  const auto deadline = steady_clock::now() + std::chrono::seconds(30);
+  while (live_->order(on_robot)->state == srv::OrderState::kQueued) {
+    ASSERT_LT(steady_clock::now(), deadline) << "no robot took the order";
+    events_->next(Millis{100});
+  }
+  ASSERT_EQ(live_->order(on_robot)->state, srv::OrderState::kAssigned);
+  ASSERT_GE(store_->held(), 1u);
+  ASSERT_EQ(store_->get(on_robot)->state, store::OrderState::kQueued) << "the store does not lag";
+
+  for (const size_t limit : {size_t{1}, size_t{100}}) {
+    SCOPED_TRACE(limit);
+    EXPECT_EQ(list(srv::OrderState::kAssigned, limit), std::vector<uint32_t>{on_robot.value});
+    EXPECT_EQ(list(srv::OrderState::kQueued, limit), std::vector<uint32_t>{waiting.value});
+    EXPECT_EQ(list(std::nullopt, limit), (std::vector<uint32_t>{on_robot.value, waiting.value}));
+    EXPECT_TRUE(list(srv::OrderState::kPacked, limit).empty());
+  }
+
+  // Once the store has caught up, the same answers.
+  store_->release();
+  ASSERT_TRUE(store_->flush().ok());
+  ASSERT_EQ(store_->get(on_robot)->state, store::OrderState::kAssigned);
+  EXPECT_EQ(list(srv::OrderState::kAssigned), std::vector<uint32_t>{on_robot.value});
+  EXPECT_EQ(list(srv::OrderState::kQueued), std::vector<uint32_t>{waiting.value});
+}
+
+}  // namespace
+}  // namespace fleetpick::live
