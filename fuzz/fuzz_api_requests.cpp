@@ -7,7 +7,8 @@
 //   was expected, a body error naming its member by JSON pointer ("" or
 //   "/...");
 // - what is accepted lies within the documented bounds (docs/api/openapi.yaml:
-//   1..1000 lines of 1..100000 units, max dwell 1 s..1 h, ...);
+//   1..1000 lines of 1..100000 units, max dwell 1 s..1 h, pages of 1..500
+//   orders, ...);
 // - a timestamp written back by format_timestamp parses to the same instant,
 //   an id written in decimal parses to the same id;
 // - dump_json writes any parsed document as JSON that parses again.
@@ -139,7 +140,7 @@ void body(uint8_t kind, std::string_view text) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
   const std::string_view text = fleetpick::fuzz::as_text(data + 1, size - 1);
-  const uint8_t kind = data[0] % 13;
+  const uint8_t kind = data[0] % 14;
   switch (kind) {
     case 8: {
       auto t = fleetpick::server::parse_timestamp(text);
@@ -180,6 +181,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                   std::all_of(key.value().begin(), key.value().end(),
                               [](char c) { return c > 0x20 && c < 0x7f; }),
               "parse_idempotency_key: accepted a key that is not 1..200 visible ASCII characters");
+      break;
+    }
+    case 13: {
+      // after, limit and state, one per line ('-': absent).
+      const auto [after, rest] = two_params(text);
+      const auto [limit, state] = rest ? two_params(*rest) : decltype(two_params(text)){};
+      auto query = parse_order_query(after, limit, state);
+      check_refusal(query, ParamIn::kQuery, "parse_order_query");
+      if (query.ok())
+        check(query.value().limit >= 1 && query.value().limit <= kMaxOrdersPerPage,
+              "parse_order_query: accepted a limit outside 1..kMaxOrdersPerPage");
       break;
     }
     default:
