@@ -276,9 +276,12 @@ TEST_F(ServeApi, AHeldOrderStartsAtItsReleaseTimeAndCanBeChangedOrCancelledMeanw
   EXPECT_EQ(cancel->status, 200) << cancel->body;
   EXPECT_EQ(json::parse(cancel->body)["state"], "cancelled");
 
-  // The other one is not given to a robot before its release time.
-  poll(soon_at, kViewer, [](const json& o) { return o["state"] != "queued"; });
+  // The other one is not given to a robot before its release time, and
+  // shows that time once on a robot too (the controller's view).
+  const json released =
+      poll(soon_at, kViewer, [](const json& o) { return o["state"] != "queued"; });
   EXPECT_GE(site_now(), soon);
+  EXPECT_EQ(released["release_at"], fleetpick::server::format_timestamp(soon)) << released.dump();
 
   json bad = order_body("H-BAD", {{"SKU000149", 1}});
   bad["release_at"] = "tomorrow";

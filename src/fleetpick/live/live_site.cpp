@@ -255,6 +255,7 @@ void LiveSite::catch_up() {
 
 Status LiveSite::hold_or_admit(const store::StoredOrder& order) {
   if (order.release_at) {
+    release_at_[order.id.value] = *order.release_at;
     const Millis release = clock_.site_from_epoch(order.release_at->count());
     if (release > world_->now()) {
       held_by_time_.emplace(release, order.id);
@@ -719,6 +720,8 @@ std::optional<srv::OrderView> LiveSite::controller_view(OrderId id) const {
   view.state = live->state;
   view.robot = live->robot;
   view.received_at = Millis{clock_.epoch_ms(live->received_at)};
+  if (const auto it = release_at_.find(id.value); it != release_at_.end())
+    view.release_at = it->second;
   if (live->packed_at) view.packed_at = Millis{clock_.epoch_ms(*live->packed_at)};
   for (const ctl::LineView& l : live->lines) {
     srv::OrderLineView& line = view.lines.emplace_back();

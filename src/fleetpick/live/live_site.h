@@ -208,6 +208,9 @@ class LiveSite final : public server::SiteService {
   // submission order), and by id (a cancel erases it here only).
   std::multimap<Millis, OrderId> held_by_time_;
   std::unordered_map<uint32_t, store::StoredOrder> held_;
+  // The release time (epoch ms) of every admitted order that had one: the
+  // controller does not keep it, and the order's view shows it throughout.
+  std::unordered_map<uint32_t, Millis> release_at_;
   std::vector<bool> people_logged_in_;
   std::vector<std::optional<ZoneId>> people_zone_;
   std::vector<bool> robot_paused_;  // by an operator, through the adapter
