@@ -807,7 +807,8 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
     auto rows = store_->list_orders(scan);
     if (!rows) return from_store(rows.error());
     std::vector<srv::OrderView> views;
-    std::vector<size_t> from_controller;  // indices into views
+    // (index into views, index into rows) of the views the controller built.
+    std::vector<std::pair<size_t, size_t>> from_controller;
     size_t used = 0;
     {
       std::lock_guard lock(mu_);
@@ -817,7 +818,7 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
         std::optional<srv::OrderView> view = controller_view(row.id);
         if (view) {
           if (query.state && view->state != *query.state) continue;
-          from_controller.push_back(views.size());
+          from_controller.emplace_back(views.size(), used);
         } else {
           view = order_view(row);
           if (query.state && view->state != *query.state) continue;
@@ -825,11 +826,10 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
         views.push_back(*std::move(view));
       }
     }
-    for (const size_t i : from_controller) {
+    for (const auto& [i, r] : from_controller) {
       srv::OrderView& view = views[i];
       if (!any_short(view)) continue;
-      const store::StoredOrder& row = *std::find_if(
-          rows->begin(), rows->end(), [&](const store::StoredOrder& r) { return r.id == view.id; });
+      const store::StoredOrder& row = (*rows)[r];
       // A short line is final in the store: the row has its reason unless
       // the short was written after the row was read.
       bool row_has_them = true;

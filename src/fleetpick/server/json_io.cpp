@@ -605,6 +605,15 @@ std::optional<size_t> parse_limit(const std::string& text, size_t max,
   return static_cast<size_t>(value);
 }
 
+// A query parameter holding an id, or its errors.
+std::optional<uint32_t> parse_query_id(const std::string& text, std::string_view name,
+                                       std::vector<FieldError>& errors) {
+  auto id = parse_id_param(text, ParamIn::kQuery, name);
+  if (id.ok()) return id.value();
+  errors.insert(errors.end(), id.errors().begin(), id.errors().end());
+  return std::nullopt;
+}
+
 }  // namespace
 
 Parsed<VisitQuery> parse_visit_query(const std::optional<std::string>& limit,
@@ -615,12 +624,7 @@ Parsed<VisitQuery> parse_visit_query(const std::optional<std::string>& limit,
     if (auto value = parse_limit(*limit, kMaxVisits, errors)) query.limit = *value;
   }
   if (robot) {
-    auto id = parse_id_param(*robot, ParamIn::kQuery, "robot");
-    if (id.ok()) {
-      query.robot = RobotId{id.value()};
-    } else {
-      errors.insert(errors.end(), id.errors().begin(), id.errors().end());
-    }
+    if (auto id = parse_query_id(*robot, "robot", errors)) query.robot = RobotId{*id};
   }
   if (!errors.empty()) return errors;
   return query;
@@ -632,12 +636,7 @@ Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& after,
   std::vector<FieldError> errors;
   OrderQuery query;
   if (after) {
-    auto id = parse_id_param(*after, ParamIn::kQuery, "after");
-    if (id.ok()) {
-      query.after = OrderId{id.value()};
-    } else {
-      errors.insert(errors.end(), id.errors().begin(), id.errors().end());
-    }
+    if (auto id = parse_query_id(*after, "after", errors)) query.after = OrderId{*id};
   }
   if (limit) {
     if (auto value = parse_limit(*limit, kMaxOrdersPerPage, errors)) query.limit = *value;
