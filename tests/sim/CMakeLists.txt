@@ -26,7 +26,8 @@ fleetpick_test(NAME world_test SOURCES world_test.cpp DEPS fleetpick::sim)
 fleetpick_test(NAME patrol_test SOURCES patrol_test.cpp DEPS fleetpick::sim)
 fleetpick_test(NAME warm_up_test SOURCES warm_up_test.cpp DEPS fleetpick::sim)
 
-# The M/M/c model (bench/scenarios/mmc.yaml's keys) against Erlang C.
+# The M/M/c model (bench/scenarios/mmc.yaml's keys) against Erlang C, and
+# M/G/1 with general pick times against Pollaczek-Khinchine.
 fleetpick_test(NAME mmc_test SOURCES mmc_test.cpp DEPS fleetpick::sim)
 # Picker dispatch on arrival = the nearest idle picker (the idle index).
 fleetpick_test(NAME dispatch_test SOURCES dispatch_test.cpp DEPS fleetpick::sim)
