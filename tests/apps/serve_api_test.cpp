@@ -293,15 +293,27 @@ TEST_F(ServeApi, AHeldOrderStartsAtItsReleaseTimeAndCanBeChangedOrCancelledMeanw
 
 TEST_F(ServeApi, SupervisorRoutesAndTheEventStream) {
   auto c = client();
-  // Pausing a simulated robot is refused with the reason (the simulated
-  // fleet cannot pause); only admin may ask.
+  // The twin's robots pause in the world itself; only admin may ask, and
+  // the robot's view shows the pause until it is resumed.
   auto pause = c.Post("/v1/robots/0/pause", bearer(kAdmin), "", "application/json");
   ASSERT_TRUE(pause);
-  EXPECT_EQ(pause->status, 409) << pause->body;
-  EXPECT_EQ(pause->get_header_value("Content-Type"), "application/problem+json");
+  ASSERT_EQ(pause->status, 200) << pause->body;
+  EXPECT_EQ(json::parse(pause->body)["paused"], true) << pause->body;
+  EXPECT_EQ(json::parse(pause->body)["state"], "paused") << pause->body;
+  auto seen = c.Get("/v1/robots/0", bearer(kViewer));
+  ASSERT_TRUE(seen);
+  EXPECT_EQ(json::parse(seen->body)["paused"], true) << seen->body;
   auto viewer_pause = c.Post("/v1/robots/0/resume", bearer(kViewer), "", "application/json");
   ASSERT_TRUE(viewer_pause);
   EXPECT_EQ(viewer_pause->status, 403);
+  auto resume = c.Post("/v1/robots/0/resume", bearer(kAdmin), "", "application/json");
+  ASSERT_TRUE(resume);
+  ASSERT_EQ(resume->status, 200) << resume->body;
+  EXPECT_EQ(json::parse(resume->body)["paused"], false) << resume->body;
+  auto unknown = c.Post("/v1/robots/9999/pause", bearer(kAdmin), "", "application/json");
+  ASSERT_TRUE(unknown);
+  EXPECT_EQ(unknown->status, 404) << unknown->body;
+  EXPECT_EQ(unknown->get_header_value("Content-Type"), "application/problem+json");
 
   // Dwell settings: read by anyone, changed live by admin, checked.
   auto before = c.Get("/v1/settings/dwell", bearer(kViewer));

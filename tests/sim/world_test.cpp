@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -430,6 +431,142 @@ TEST(World, GeneratedOrdersAreBookedAtTheirRelease) {
     EXPECT_EQ(books->orders[o].external_id, (*all)[o].external_id);
     EXPECT_EQ(books->orders[o].release, (*all)[o].release);
   }
+}
+
+// ---- Pausing a simulated robot (World::set_robot_paused) ------------------
+
+// The first entry of `event` for robot r at or after t (nullopt: none).
+std::optional<Millis> first_log(const SimResult& books, const char* event, int32_t r, Millis t) {
+  for (const EventLogEntry& e : books.event_log)
+    if (e.robot == r && e.at >= t && e.event == event) return e.at;
+  return std::nullopt;
+}
+
+Fixture logged_small_site() {
+  Scenario s = simtest::small_scenario();
+  s.shift = Millis{2 * 3'600'000};
+  s.output.event_log = true;
+  return make(s);
+}
+
+TEST(World, APausedDrivingRobotStopsWhereItIsAndArrivesLaterByThePausedTime) {
+  const Fixture f = logged_small_site();
+  ASSERT_TRUE(f.site);
+  auto reference = make_world(f, {});
+  ASSERT_TRUE(reference);
+  ASSERT_TRUE(reference->advance_to(Millis{3'600'000}).ok());
+  const auto arrived = first_log(reference->books(), "arrive_stop", 0, Millis{0});
+  ASSERT_TRUE(arrived);
+  // Robot 0 is on its first drive to a stop a second before it arrives.
+  const Millis paused_at = *arrived - Millis{1000};
+  constexpr Millis kHeld{30'000};
+
+  auto world = make_world(f, {});
+  ASSERT_TRUE(world);
+  ASSERT_TRUE(world->advance_to(paused_at).ok());
+  ASSERT_EQ(world->controller().robot(RobotId{0})->state, ctl::RobotState::kDrivingToStop);
+  const Point2 where = world->robot_position(RobotId{0}, paused_at);
+  ASSERT_TRUE(world->set_robot_paused(RobotId{0}, true).ok());
+  EXPECT_TRUE(world->robot_paused(RobotId{0}));
+  ASSERT_TRUE(world->set_robot_paused(RobotId{0}, true).ok());  // paused already: no change
+  ASSERT_TRUE(world->advance_to(paused_at + kHeld).ok());
+  const Point2 still = world->robot_position(RobotId{0}, paused_at + kHeld);
+  EXPECT_EQ(still.x, where.x);
+  EXPECT_EQ(still.y, where.y);
+  EXPECT_FALSE(first_log(world->books(), "arrive_stop", 0, Millis{0}));
+  ASSERT_TRUE(world->set_robot_paused(RobotId{0}, false).ok());
+  EXPECT_FALSE(world->robot_paused(RobotId{0}));
+  ASSERT_TRUE(world->advance_to(paused_at + 2 * kHeld).ok());
+  EXPECT_EQ(first_log(world->books(), "arrive_stop", 0, Millis{0}), *arrived + kHeld);
+
+  ASSERT_TRUE(world->advance_to(world->horizon()).ok());
+  auto books = world->finish();
+  ASSERT_TRUE(books.ok()) << books.error().message;
+  EXPECT_TRUE(check_invariants(*books).ok());
+}
+
+TEST(World, ARobotPausedAtAStopIsServedThereAndDrivesOnOnlyWhenResumed) {
+  const Fixture f = logged_small_site();
+  ASSERT_TRUE(f.site);
+  auto reference = make_world(f, {});
+  ASSERT_TRUE(reference);
+  ASSERT_TRUE(reference->advance_to(reference->horizon()).ok());
+  // A robot whose first served stop is followed by another stop: the drive
+  // between the two is its own (no traffic), whatever the others do.
+  int32_t robot = -1;
+  Millis arrived{0}, served{0}, next{0};
+  for (int32_t r = 0; r < f.scenario.robots.count && robot < 0; ++r) {
+    const auto a = first_log(reference->books(), "arrive_stop", r, Millis{0});
+    if (!a) continue;
+    const auto d = first_log(reference->books(), "service_done", r, *a);
+    if (!d) continue;
+    const auto n = first_log(reference->books(), "arrive_stop", r, *d);
+    const auto u = first_log(reference->books(), "unload_start", r, *d);
+    if (n && (!u || *n < *u)) robot = r, arrived = *a, served = *d, next = *n;
+  }
+  ASSERT_GE(robot, 0) << "no robot went from one stop to another";
+  const RobotId id{static_cast<uint32_t>(robot)};
+
+  auto world = make_world(f, {});
+  ASSERT_TRUE(world);
+  ASSERT_TRUE(world->advance_to(arrived).ok());
+  ASSERT_TRUE(world->set_robot_paused(id, true).ok());
+  const Millis resume = served + Millis{120'000};
+  ASSERT_TRUE(world->advance_to(resume).ok());
+  // Served as in the reference, and still standing at its stop.
+  EXPECT_EQ(first_log(world->books(), "service_done", robot, arrived), served);
+  const Point2 stop = world->robot_position(id, arrived);
+  const Point2 now = world->robot_position(id, resume);
+  EXPECT_EQ(now.x, stop.x);
+  EXPECT_EQ(now.y, stop.y);
+  EXPECT_FALSE(first_log(world->books(), "arrive_stop", robot, served));
+  ASSERT_TRUE(world->set_robot_paused(id, false).ok());
+  ASSERT_TRUE(world->advance_to(resume + (next - served) + Millis{1}).ok());
+  EXPECT_EQ(first_log(world->books(), "arrive_stop", robot, served), resume + (next - served));
+
+  ASSERT_TRUE(world->advance_to(world->horizon()).ok());
+  auto books = world->finish();
+  ASSERT_TRUE(books.ok()) << books.error().message;
+  EXPECT_TRUE(check_invariants(*books).ok());
+}
+
+TEST(World, PausingIsRefusedForExternalRobotsUnknownRobotsAndDrivesInTrafficZones) {
+  const Fixture f = logged_small_site();
+  ASSERT_TRUE(f.site);
+  auto world = make_world(f, {});
+  ASSERT_TRUE(world);
+  const Status unknown = world->set_robot_paused(RobotId{999}, true);
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_THAT(unknown.error().message, ::testing::HasSubstr("robots 0 to"));
+
+  WorldOptions external;
+  external.robots = RobotMode::kExternal;
+  auto fleet = make_world(f, external);
+  ASSERT_TRUE(fleet);
+  const Status theirs = fleet->set_robot_paused(RobotId{0}, true);
+  ASSERT_FALSE(theirs.ok());
+  EXPECT_THAT(theirs.error().message, ::testing::HasSubstr("through their fleet"));
+
+  Scenario zoned = f.scenario;
+  zoned.traffic.model = TrafficModel::kZones;
+  const Fixture z = make(zoned);
+  ASSERT_TRUE(z.site);
+  auto traffic = make_world(z, {});
+  ASSERT_TRUE(traffic);
+  // Parked at induction it may pause; on its first drive it may not.
+  ASSERT_TRUE(traffic->set_robot_paused(RobotId{0}, true).ok());
+  ASSERT_TRUE(traffic->set_robot_paused(RobotId{0}, false).ok());
+  Millis t{0};
+  while (traffic->controller().robot(RobotId{0})->state != ctl::RobotState::kDrivingToStop &&
+         t < Millis{600'000}) {
+    t += Millis{500};
+    ASSERT_TRUE(traffic->advance_to(t).ok());
+  }
+  ASSERT_EQ(traffic->controller().robot(RobotId{0})->state, ctl::RobotState::kDrivingToStop);
+  const Status driving = traffic->set_robot_paused(RobotId{0}, true);
+  ASSERT_FALSE(driving.ok());
+  EXPECT_THAT(driving.error().message, ::testing::HasSubstr("traffic.model: zones"));
+  EXPECT_FALSE(traffic->robot_paused(RobotId{0}));
 }
 
 }  // namespace

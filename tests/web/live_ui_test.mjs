@@ -13,8 +13,8 @@
 //      the server's message, one line is reported short); the dashboard, in
 //      a second page, shows the robot leave the face, the KPI tiles change,
 //      the order appear in the order list and complete (packed, one line
-//      short). The supervisor changes max dwell (applied) and tries to pause
-//      a robot (the server's refusal is shown).
+//      short). The supervisor changes max dwell (applied), pauses a robot
+//      (the screen and the server say paused) and resumes it.
 //   B. 1,000 simulated robots (--set robots.count=1000): the dashboard's
 //      frame rate (requestAnimationFrame, printed) and the event stream's
 //      bytes per second (printed), and a screenshot.
@@ -120,7 +120,7 @@ async function apiCall(server, role, method, path, body, headers = {}) {
 }
 
 // Chromium logs every 4xx answer to fetch() as a console error. The test
-// provokes some on purpose (a wrong scan, a refused pause): each is declared
+// provokes some on purpose (a wrong scan): each is declared
 // with expect(status, path) before and must then happen; any other console
 // error fails the test.
 function watch(page, name) {
@@ -139,7 +139,7 @@ function watch(page, name) {
     if (!state.closing) failures.push(`${name}: failed request: ${req.method()} ${req.url()} (${req.failure()?.errorText})`);
   });
   page.on('response', (res) => {
-    // 4xx the test provokes on purpose (a wrong scan, a refused pause) are
+    // 4xx the test provokes on purpose (a wrong scan) are
     // answers, not failures; a 5xx never is.
     if (res.status() >= 500 && !state.closing) failures.push(`${name}: ${res.status()} from ${res.url()}`);
   });
@@ -310,12 +310,17 @@ async function pickerFlow(browser, args) {
     await dash.waitForFunction(() => /applied/.test(document.getElementById('supervisor-message').textContent), null, { timeout: LONG });
     const settings = await apiCall(server, 'viewer', 'GET', '/v1/settings/dwell');
     check(settings.body.max_dwell_ms === 75000, `max dwell is ${settings.body.max_dwell_ms} ms after the change, expected 75000`);
-    dashWatch.expect(409, '/pause');
     await dash.click('#robot-pause');
     await dash.waitForFunction(() => document.getElementById('robot-message').textContent.length > 0, null, { timeout: LONG });
     const pauseText = await dash.textContent('#robot-message');
-    check(/^Not done: .*simulated fleet/.test(pauseText), `dashboard: the refused pause shows "${pauseText}", not the server's reason`);
-    log(`pause: "${pauseText}"`);
+    check(/ paused\.$/.test(pauseText), `dashboard: the pause shows "${pauseText}", expected "<robot> paused."`);
+    const pausedState = await dash.textContent('#robot-state');
+    check(/\(paused\)$/.test(pausedState), `dashboard: the paused robot's state reads "${pausedState}", expected "... (paused)"`);
+    const pausedView = await apiCall(server, 'viewer', 'GET', `/v1/robots/${await dash.getAttribute('#robot-detail', 'data-robot')}`);
+    check(pausedView.body.paused === true, `the server's view of the paused robot: ${JSON.stringify(pausedView.body)}`);
+    await dash.click('#robot-resume');
+    await dash.waitForFunction(() => / resumed\.$/.test(document.getElementById('robot-message').textContent), null, { timeout: LONG });
+    log(`pause: "${pauseText}", state "${pausedState}", then resumed`);
 
     // No task: the picker's screen says so and lists waiting robots.
     await picker.waitForSelector('#no-task-reason', { timeout: LONG });

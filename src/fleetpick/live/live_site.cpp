@@ -1347,25 +1347,21 @@ srv::ServiceResult<srv::RobotView> LiveSite::set_robot_paused(RobotId id, bool p
   if (id.value >= robot_labels_.size())
     return not_found(fmt::format("robot {}: the site has robots 0 to {}", id.value,
                                  robot_labels_.size() - 1));
-  if (RobotAdapter* adapter = options_.adapter.get()) {
-    catch_up();
-    if (robot_paused_[id.value] == paused) return robot_view(id);
-    if (Status st = adapter->pause(id, paused); !st) return conflict(st.error().message);
-    robot_paused_[id.value] = paused;
-    const Millis epoch{clock_.epoch_ms(world_->now())};
-    persist(store::AuditEntry{epoch, caller.name, paused ? "pause_robot" : "resume_robot",
-                              robot_labels_[id.value], ""});
-    logger_.info("event=robot_{} robot={} by={}", paused ? "paused" : "resumed",
-                 robot_labels_[id.value], srv::log_value(caller.name));
-    wake_.notify_all();
-    return robot_view(id);
-  }
-  (void)paused;
-  (void)caller;
-  return conflict(fmt::format(
-      "robot {}: pausing is not supported for the simulated fleet yet (its robots have no "
-      "pause; a real fleet's robot adapter carries it)",
-      robot_labels_[id.value]));
+  catch_up();
+  if (robot_paused_[id.value] == paused) return robot_view(id);
+  // A real fleet's adapter carries the pause to the vehicle; the twin's
+  // robots stop in the world itself.
+  RobotAdapter* adapter = options_.adapter.get();
+  if (Status st = adapter ? adapter->pause(id, paused) : world_->set_robot_paused(id, paused); !st)
+    return conflict(st.error().message);
+  robot_paused_[id.value] = paused;
+  const Millis epoch{clock_.epoch_ms(world_->now())};
+  persist(store::AuditEntry{epoch, caller.name, paused ? "pause_robot" : "resume_robot",
+                            robot_labels_[id.value], ""});
+  logger_.info("event=robot_{} robot={} by={}", paused ? "paused" : "resumed",
+               robot_labels_[id.value], srv::log_value(caller.name));
+  wake_.notify_all();
+  return robot_view(id);
 }
 
 srv::ServiceResult<srv::PickerView> LiveSite::set_picker_zone(PickerId id, std::optional<ZoneId> zone,

@@ -104,6 +104,16 @@ struct RobotRec {
   // lane free but no staff there (-1: not so), and who serves it.
   Millis lane_free_since{-1};
   int32_t served_by = -1;
+  // World::set_robot_paused: since when, the arrival its drive had (no
+  // traffic), and the drive it was sent on while paused and not driving.
+  bool paused = false;
+  Millis paused_at{0};
+  EventId arrival = kNoEvent;
+  struct HeldDrive {
+    uint32_t to = 0;
+    ctl::Destination leg = ctl::Destination::kStop;
+  };
+  std::optional<HeldDrive> held_drive;
 };
 
 // A pick aisle under traffic.model: zones. Robots inside hold one of its
@@ -253,6 +263,11 @@ class World::Impl final : public ctl::WorldView {
   bool finished_ = false;
   std::chrono::steady_clock::time_point wall_start_ = std::chrono::steady_clock::now();
   int64_t progress_step_ = 1, next_progress_ = 1;
+
+  Status set_robot_paused(RobotId id, bool paused);
+  bool robot_paused(RobotId id) const {
+    return id.value < robots_.size() && robots_[id.value].paused;
+  }
 
  private:
   bool external() const { return options_.pickers == PickerMode::kExternal; }
@@ -489,6 +504,7 @@ Point2 World::Impl::robot_position(RobotId id, Millis now) const {
   }
   if (robot.state != RobotState::kDriving || robot.drive_end <= robot.drive_start)
     return site_.point(robot.site);
+  if (robot.paused) now = std::min(now, robot.paused_at);  // stopped on the way
   const double f =
       std::clamp(static_cast<double>((now - robot.drive_start).count()) /
                      static_cast<double>((robot.drive_end - robot.drive_start).count()),
@@ -1157,6 +1173,11 @@ void World::Impl::on_station_done(uint32_t r) {
 
 void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
   RobotRec& robot = robots_[r];
+  if (robot.paused) {
+    // It stays where it is, in the state it is in, until resumed.
+    robot.held_drive = RobotRec::HeldDrive{to, leg};
+    return;
+  }
   const double metres = site_.distance(robot.site, to);
   // Accelerating away from a pick stop, docking at the next one.
   const bool from_stop = robot.state == RobotState::kDwelling || robot.state == RobotState::kServed;
@@ -1179,7 +1200,46 @@ void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
     schedule_zoned_drive(r, to, lead_in, lead_out);
     return;
   }
-  q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
+  robot.arrival = q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, r);
+}
+
+Status World::Impl::set_robot_paused(RobotId id, bool paused) {
+  if (external_robots())
+    return Error{
+        fmt::format("robot {}: the fleet's robots are paused through their fleet", id.value)};
+  if (id.value >= robots_.size())
+    return Error{
+        fmt::format("robot {}: the site has robots 0 to {}", id.value, robots_.size() - 1)};
+  RobotRec& robot = robots_[id.value];
+  if (robot.paused == paused) return {};
+  const bool driving = robot.state == RobotState::kDriving;
+  if (driving && traffic())
+    return Error{fmt::format(
+        "robot {} is driving under traffic.model: zones and cannot be paused on the way; "
+        "pause it when it stops",
+        id.value)};
+  const Millis now = q_.now();
+  robot.paused = paused;
+  if (paused) {
+    robot.paused_at = now;
+    if (driving) {
+      q_.cancel(robot.arrival);
+      robot.arrival = kNoEvent;
+    }
+    log("robot_paused", static_cast<int32_t>(id.value), -1, robot.site);
+    return {};
+  }
+  log("robot_resumed", static_cast<int32_t>(id.value), -1, robot.site);
+  if (driving) {
+    // The rest of the drive, from where it stopped.
+    const Millis held = now - robot.paused_at;
+    robot.drive_start += held;
+    robot.drive_end += held;
+    robot.arrival = q_.schedule(robot.drive_end, kPrioRobotArrive, kRobotArrive, id.value);
+  } else if (const auto held = std::exchange(robot.held_drive, std::nullopt)) {
+    drive(id.value, held->to, held->leg);
+  }
+  return {};
 }
 
 // Zones are the pick aisles of Warehouse::aisles; a face site is in the zone
@@ -2319,6 +2379,10 @@ const SimResult& World::books() const { return impl_->out_; }
 const std::vector<uint32_t>& World::decision_nanos() const { return impl_->decision_nanos_; }
 Result<SimResult> World::finish() { return impl_->finish(); }
 
+Status World::set_robot_paused(RobotId robot, bool paused) {
+  return impl_->set_robot_paused(robot, paused);
+}
+bool World::robot_paused(RobotId robot) const { return impl_->robot_paused(robot); }
 Point2 World::robot_position(RobotId robot, Millis now) const {
   return impl_->robot_position(robot, now);
 }

@@ -157,6 +157,20 @@ class World final : public controller::WorldView {
   // with nothing changed. The commands are applied before it returns.
   Status submit(const controller::Event& event);
 
+  // A supervisor's pause of a simulated robot (RobotMode::kSimulated; the
+  // live server's dashboard). Paused while driving, it stops where it is and
+  // drives on, on resume, for the rest of the drive (its arrival moves by the
+  // paused time). Paused anywhere else, it goes on with what it does there
+  // (a pick, an induction, a charge) but starts no drive until resumed; the
+  // drive it was sent on starts then. The controller is not told: to it the
+  // robot is slow. The time books as the state it was paused in. An Error,
+  // with nothing changed: external robots (their fleet pauses them), a robot
+  // id out of range, or a robot driving under traffic.model: zones (its
+  // place in the aisle queues would be wrong; pause it when it stops).
+  // Pausing a paused robot (resuming a running one) changes nothing.
+  Status set_robot_paused(RobotId robot, bool paused);
+  bool robot_paused(RobotId robot) const;
+
   const controller::Controller& controller() const;
   // The supervisor's live change of the dwell policy
   // (Controller::set_policy; its Error, and then nothing changed).

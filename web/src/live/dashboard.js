@@ -580,7 +580,13 @@ async function pauseRobot(id, pause) {
   const msg = document.getElementById('robot-message');
   const label = S.robotLabels[id] ?? `#${id}`;
   try {
-    await api('POST', `/v1/robots/${id}/${pause ? 'pause' : 'resume'}`);
+    const view = await api('POST', `/v1/robots/${id}/${pause ? 'pause' : 'resume'}`);
+    // The answer is the robot's view: show "(paused)" at once, not at the
+    // next detail refresh.
+    if (S.selectedRobot === id) {
+      S.robotDetail = view;
+      renderRobot();
+    }
     msg.textContent = `${label} ${pause ? 'paused' : 'resumed'}.`;
     msg.className = 'message ok';
     logChange(`${pause ? 'Paused' : 'Resumed'} ${label}`);
