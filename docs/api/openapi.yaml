@@ -1284,7 +1284,7 @@ components:
 
     Robot:
       type: object
-      required: [robot_id, label, state, pose, current_stop, dwell_started_at, orders, stops_left, paused, vehicle]
+      required: [robot_id, label, state, pose, current_stop, dwell_started_at, orders, stops_left, paused, pause_requested, vehicle]
       properties:
         robot_id: {$ref: '#/components/schemas/Id'}
         label: {type: string}
@@ -1301,7 +1301,15 @@ components:
           type: array
           items: {$ref: '#/components/schemas/Id'}
         stops_left: {type: integer}
-        paused: {type: boolean}
+        paused:
+          type: boolean
+          description: >-
+            The robot is paused: the server asked for it (pause_requested), or the vehicle
+            reports itself paused (vehicle.paused, e.g. its own pause button). POST .../resume
+            resumes either kind.
+        pause_requested:
+          type: boolean
+          description: The server paused it (POST /v1/robots/{robot_id}/pause) and has not resumed it.
         vehicle:
           description: What a real vehicle reports of itself (robots_mode vda5050); null for simulated robots.
           oneOf:

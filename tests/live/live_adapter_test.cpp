@@ -346,6 +346,37 @@ TEST(LiveSiteAdapter, PauseIsForwardedToTheFleet) {
   EXPECT_EQ(refused.error().kind, srv::ErrorKind::kConflict);
 }
 
+TEST(LiveSiteAdapter, AVehiclePausedByItsOwnButtonShowsPausedAndTheServerCanResumeIt) {
+  Site s(1, 1, sim::PickerMode::kSimulated);
+  const RobotId robot{0};
+  const OrderId order = s.submit("BUTTON-1", s.skus_at_distinct_sites(1));
+  ASSERT_TRUE(s.fleet->press_pause_button(robot).ok());
+  // The vehicle says it is paused; the server did not ask for it.
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(robot)->paused; }));
+  const auto seen = s.live->robot(robot);
+  EXPECT_EQ(seen->state, srv::RobotState::kPaused);
+  EXPECT_FALSE(seen->pause_requested);
+  ASSERT_TRUE(seen->vehicle);
+  EXPECT_TRUE(seen->vehicle->paused);
+  // Pausing it too is the server's own request; resuming ends both (VDA
+  // 5050's stopPause restarts a robot its button stopped).
+  auto paused = s.live->set_robot_paused(robot, true, kAdmin);
+  ASSERT_TRUE(paused.ok()) << paused.error().message;
+  EXPECT_TRUE(paused->pause_requested);
+  auto resumed = s.live->set_robot_paused(robot, false, kAdmin);
+  ASSERT_TRUE(resumed.ok()) << resumed.error().message;
+  EXPECT_FALSE(resumed->paused);
+  EXPECT_FALSE(s.fleet->paused(robot));
+  ASSERT_TRUE(s.fleet->press_pause_button(robot).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(robot)->paused; }));
+  // Resumed though the server never paused it this time.
+  auto button_only = s.live->set_robot_paused(robot, false, kAdmin);
+  ASSERT_TRUE(button_only.ok()) << button_only.error().message;
+  EXPECT_FALSE(button_only->paused);
+  EXPECT_FALSE(s.fleet->paused(robot));
+  ASSERT_TRUE(s.wait_for([&] { return s.packed(order); }));
+}
+
 TEST(LiveSiteAdapter, AFleetOfTheWrongSizeIsRefused) {
   const sim::Scenario scenario = small_scenario(3, 1);
   auto model = SiteModel::build(scenario, 1);

@@ -1175,6 +1175,16 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
 
 // --------------------------------------------------------------- everyone ----
 
+namespace {
+// VDA 5050's state.paused: "either because of the push of a physical button
+// on the AGV or because of an instantAction". Only a vehicle in service and
+// heard from says anything.
+bool vehicle_says_paused(const srv::RobotView& view) {
+  return view.vehicle && view.vehicle->paused && view.vehicle->in_service &&
+         view.vehicle->last_heard.has_value();
+}
+}  // namespace
+
 srv::RobotView LiveSite::robot_view(RobotId id) const {
   srv::RobotView view;
   view.id = id;
@@ -1192,7 +1202,8 @@ srv::RobotView LiveSite::robot_view(RobotId id) const {
   view.orders = robot->orders;
   view.stops_left = static_cast<int>(robot->stops.size());
   if (options_.adapter) view.vehicle = options_.adapter->vehicle_link(id);
-  if (robot_paused_[id.value]) {
+  view.pause_requested = robot_paused_[id.value];
+  if (view.pause_requested || vehicle_says_paused(view)) {
     view.paused = true;
     if (robot->state != ctl::RobotState::kOutOfService) view.state = srv::RobotState::kPaused;
   }
@@ -1348,7 +1359,10 @@ srv::ServiceResult<srv::RobotView> LiveSite::set_robot_paused(RobotId id, bool p
     return not_found(fmt::format("robot {}: the site has robots 0 to {}", id.value,
                                  robot_labels_.size() - 1));
   catch_up();
-  if (robot_paused_[id.value] == paused) return robot_view(id);
+  // Nothing to do when paused as asked already, or running; a vehicle that
+  // paused itself (its button) is resumed though the server never paused it.
+  const srv::RobotView view = robot_view(id);
+  if (paused ? view.pause_requested : !view.paused) return view;
   // A real fleet's adapter carries the pause to the vehicle; the twin's
   // robots stop in the world itself.
   RobotAdapter* adapter = options_.adapter.get();

@@ -192,6 +192,38 @@ Status ScriptedFleet::bring_back(RobotId id) {
   return {};
 }
 
+Status ScriptedFleet::press_pause_button(RobotId id) {
+  {
+    std::lock_guard lock(mu_);
+    if (id.value >= robots_.size())
+      return Error{
+          fmt::format("robot {}: the fleet has robots 0 to {}", id.value, robots_.size() - 1)};
+    Robot& robot = robots_[id.value];
+    if (robot.out || robot.paused)
+      return Error{
+          fmt::format("robot {} is {}", id.value, robot.out ? "offline" : "paused already")};
+    robot.paused = true;
+    robot.paused_at = last_now_;
+  }
+  notify();
+  return {};
+}
+
+std::optional<server::VehicleLink> ScriptedFleet::vehicle_link(RobotId id) const {
+  std::lock_guard lock(mu_);
+  if (id.value >= robots_.size()) return std::nullopt;
+  const Robot& robot = robots_[id.value];
+  server::VehicleLink link;
+  link.serial = fmt::format("scripted-{}", id.value);
+  link.connection = robot.out ? "offline" : "online";
+  link.in_service = !robot.out;
+  if (robot.out) link.out_reason = "taken out";
+  link.driving = robot.driving && !robot.paused;
+  link.paused = robot.paused;
+  link.last_heard = last_now_;
+  return link;
+}
+
 bool ScriptedFleet::paused(RobotId id) const {
   std::lock_guard lock(mu_);
   return id.value < robots_.size() && robots_[id.value].paused;

@@ -18,6 +18,10 @@
 // paused robot (pause()) reports nothing and does not move until resumed;
 // its pending reports then come as late as it was paused. A pause starts and
 // ends at the last site time the fleet was given (apply() or poll()).
+// press_pause_button stands for the vehicle's own pause switch: the same
+// pause, which pause(robot, false) ends too (as VDA 5050's stopPause does).
+// vehicle_link reports each robot as a vehicle would: online or offline,
+// driving, paused, heard from at the last site time it was given.
 //
 // Thread safety: every member may be called from any thread (one mutex).
 // The hooks call the notify function (set_notify) after releasing it.
@@ -56,6 +60,7 @@ class ScriptedFleet final : public RobotAdapter {
   Status pause(RobotId robot, bool paused) override;
   void set_notify(std::function<void()> notify) override;
   std::optional<Millis> next_report_time() const override;
+  std::optional<server::VehicleLink> vehicle_link(RobotId robot) const override;
   std::string_view name() const override { return "scripted"; }
 
   // ---- hooks ----
@@ -63,6 +68,9 @@ class ScriptedFleet final : public RobotAdapter {
   Status take_out(RobotId robot);
   // It is back: an Error unless take_out() took it out.
   Status bring_back(RobotId robot);
+  // Someone pressed the robot's own pause button: an Error if it is
+  // unknown, offline or paused already.
+  Status press_pause_button(RobotId robot);
   bool paused(RobotId robot) const;
   // Commands it was given so far (RobotTakenOut included), for tests.
   size_t commands_applied(RobotId robot) const;

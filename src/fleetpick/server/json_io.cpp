@@ -835,6 +835,7 @@ json to_json(const RobotView& robot) {
           {"orders", std::move(orders)},
           {"stops_left", robot.stops_left},
           {"paused", robot.paused},
+          {"pause_requested", robot.pause_requested},
           {"vehicle", robot.vehicle ? to_json(*robot.vehicle) : json(nullptr)}};
 }
 

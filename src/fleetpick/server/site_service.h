@@ -345,7 +345,10 @@ struct RobotView {
   std::optional<Millis> dwell_started_at;  // while at a stop
   std::vector<OrderId> orders;             // its order set
   int stops_left = 0;
+  // Paused: the server asked for it (pause_requested), or the vehicle says
+  // it is (vehicle.paused: e.g. its own pause button, VDA 5050 state.paused).
   bool paused = false;
+  bool pause_requested = false;
   std::optional<VehicleLink> vehicle;
 };
 
