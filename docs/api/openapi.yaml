@@ -18,6 +18,9 @@ info:
     - Request bodies are JSON (`Content-Type: application/json`, else 415),
       at most 1 MiB by default (else 413). They are validated completely
       before anything is applied; unknown members are errors.
+    - Each operation takes only the query parameters it lists, each at most
+      once: any other, or one given twice, is a 400 naming it (`in: query`,
+      `parameter`) whose detail lists the ones the operation takes.
     - Every error is `application/problem+json` (RFC 9457, schema Problem):
       it names the bad field by JSON pointer (or the query, path or header
       parameter) and says what was expected; `errors` lists every bad field.
@@ -72,6 +75,7 @@ paths:
                 required: [status]
                 properties:
                   status: {const: ok}
+        '400': {$ref: '#/components/responses/BadRequest'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
 
@@ -92,6 +96,7 @@ paths:
           content:
             text/plain:
               schema: {type: string}
+        '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '500': {$ref: '#/components/responses/Internal'}
 
@@ -108,6 +113,7 @@ paths:
           content:
             application/yaml:
               schema: {type: string}
+        '400': {$ref: '#/components/responses/BadRequest'}
         '500': {$ref: '#/components/responses/Internal'}
 
   /:
@@ -135,6 +141,7 @@ paths:
               schema: {type: string}
         '304':
           description: The browser's copy (its If-None-Match) is current.
+        '400': {$ref: '#/components/responses/BadRequest'}
         '500': {$ref: '#/components/responses/Internal'}
 
   /picker:
@@ -158,6 +165,7 @@ paths:
               schema: {type: string}
         '304':
           description: The browser's copy (its If-None-Match) is current.
+        '400': {$ref: '#/components/responses/BadRequest'}
         '500': {$ref: '#/components/responses/Internal'}
 
   /v1/layout:
@@ -199,6 +207,7 @@ paths:
                         x: {type: number}
                         y: {type: number}
                 additionalProperties: true
+        '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
         '500': {$ref: '#/components/responses/Internal'}
@@ -215,6 +224,7 @@ paths:
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Site'}
+        '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '500': {$ref: '#/components/responses/Internal'}
 
@@ -233,8 +243,9 @@ paths:
         the state after its page was built is not listed, and a listed one
         may have moved on since; a client that must see every order reads
         without `state` and filters itself. A full page with `next_after`
-        set may be followed by an empty one. Unknown query parameters are
-        ignored, as on every route.
+        set may be followed by an empty one. A misspelt parameter
+        (`?stat=queued`) is a 400, as on every route, not a list of every
+        order.
       x-fleetpick-roles: [wms, picker, viewer, admin]
       parameters:
         - name: state
@@ -612,6 +623,7 @@ paths:
                   robots:
                     type: array
                     items: {$ref: '#/components/schemas/Robot'}
+        '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '500': {$ref: '#/components/responses/Internal'}
 
@@ -702,6 +714,7 @@ paths:
                   pickers:
                     type: array
                     items: {$ref: '#/components/schemas/Picker'}
+        '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '500': {$ref: '#/components/responses/Internal'}
 
@@ -803,6 +816,7 @@ paths:
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Kpis'}
+        '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '500': {$ref: '#/components/responses/Internal'}
 
@@ -818,6 +832,7 @@ paths:
           content:
             application/json:
               schema: {$ref: '#/components/schemas/DwellSettings'}
+        '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '500': {$ref: '#/components/responses/Internal'}
     patch:
@@ -926,7 +941,10 @@ components:
 
   responses:
     BadRequest:
-      description: Malformed JSON, a wrong type, a missing or unknown member, or a bad parameter.
+      description: >-
+        Malformed JSON, a wrong type, a missing or unknown member, a bad
+        parameter, or a query parameter the operation does not take (or one
+        given twice).
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}

@@ -213,6 +213,91 @@ TEST_F(HttpTest, BadPathAndQueryParametersAreNamed) {
   EXPECT_TRUE(site.calls().empty());
 }
 
+// A concrete path for a route's template: each {name} as 0.
+std::string concrete(const std::string& path_template) {
+  std::string path;
+  for (size_t i = 0; i < path_template.size(); ++i) {
+    if (path_template[i] == '{') {
+      path += '0';
+      i = path_template.find('}', i);
+    } else {
+      path += path_template[i];
+    }
+  }
+  return path;
+}
+
+TEST_F(HttpTest, EveryRouteRefusesAQueryParameterItDoesNotTakeAndNamesIt) {
+  ASSERT_GE(HttpServer::routes().size(), 20u);
+  for (const RouteSpec& route : HttpServer::routes()) {
+    // Admin may call every route; no body, so a body check would name none.
+    const std::string path = concrete(route.path) + "?verbose=1";
+    const std::string where = route.method + " " + path;
+    const HttpReply r = server.request(route.method, path, Tokens::kAdmin);
+    expect_problem(r, 400, "invalid-request");
+    const json p = r.json();
+    ASSERT_TRUE(p.is_object()) << where;
+    EXPECT_EQ(p["parameter"], "verbose") << where << ": " << r.body;
+    EXPECT_EQ(p["in"], "query") << where;
+    ASSERT_EQ(p["errors"].size(), 1u) << where;
+    EXPECT_EQ(p["errors"][0]["parameter"], "verbose") << where;
+    EXPECT_EQ(p["errors"][0]["in"], "query") << where;
+    const std::string detail = p["detail"].get<std::string>();
+    EXPECT_EQ(
+        detail.rfind(
+            "query parameter verbose: unknown; " + route.method + " " + route.path + " takes ", 0),
+        0u)
+        << where << ": " << detail;
+    // What the route does take is in the detail and in expected.
+    if (route.query.empty()) {
+      EXPECT_TRUE(detail.ends_with(" takes no query parameters")) << where << ": " << detail;
+      EXPECT_EQ(p["expected"], "no query parameters") << where;
+    }
+    for (const std::string& name : route.query) {
+      EXPECT_NE(detail.find(name), std::string::npos) << where << ": " << detail;
+      EXPECT_NE(p["expected"].get<std::string>().find(name), std::string::npos) << where;
+    }
+  }
+  EXPECT_TRUE(site.calls().empty()) << "refused before the service is called";
+}
+
+TEST_F(HttpTest, EveryUnknownParameterIsNamedAndAuthenticationStillComesFirst) {
+  const HttpReply r =
+      server.request("GET", "/v1/visits?robot=0&zone=1&limit=5&Limit=3", Tokens::kViewer);
+  expect_problem(r, 400, "invalid-request");
+  const json p = r.json();
+  std::vector<std::string> named;
+  for (const json& e : p["errors"]) named.push_back(e["parameter"].get<std::string>());
+  EXPECT_EQ(named, (std::vector<std::string>{"Limit", "zone"}));
+  EXPECT_NE(p["detail"].get<std::string>().find("(and 1 more in errors)"), std::string::npos)
+      << r.body;
+
+  const HttpReply types =
+      server.request("GET", "/v1/events?types=skip&types=fleet", Tokens::kViewer);
+  expect_problem(types, 400, "invalid-request");
+  EXPECT_EQ(types.json()["parameter"], "types");
+
+  // Who may not call the route learns that, not which parameters it takes.
+  expect_problem(server.request("GET", "/v1/orders?stat=queued", nullptr), 401, "unauthorized");
+  expect_problem(server.request("POST", "/v1/robots/0/pause?now=1", Tokens::kViewer), 403,
+                 "forbidden");
+  EXPECT_TRUE(site.calls().empty());
+}
+
+TEST_F(HttpTest, TheParametersARouteTakesStillWork) {
+  // Each route's own parameters, all at once, as before.
+  const HttpReply visits = server.request("GET", "/v1/visits?limit=2&robot=0", Tokens::kViewer);
+  EXPECT_EQ(visits.status, 200) << visits.body;
+  const HttpReply orders =
+      server.request("GET", "/v1/orders?after=0&limit=1&state=queued", Tokens::kViewer);
+  EXPECT_EQ(orders.status, 200) << orders.body;
+  // An empty query, or empty pieces of one, name no parameter.
+  for (const char* path : {"/v1/kpis?", "/v1/kpis?&", "/healthz?&&"}) {
+    const HttpReply r = server.request("GET", path, Tokens::kViewer);
+    EXPECT_EQ(r.status, 200) << path << ": " << r.body;
+  }
+}
+
 TEST_F(HttpTest, UnsupportedMediaType) {
   const HttpReply r =
       server.request("POST", "/v1/orders", Tokens::kWms, "external_id=1", "text/plain", key("k"));
@@ -316,8 +401,46 @@ TEST_F(ListOrdersTest, AStateFilterKeepsIdOrderAndAfterPastTheEndIsEmpty) {
     EXPECT_TRUE(page["orders"].is_array() && page["orders"].empty()) << path << page.dump();
     EXPECT_TRUE(page["next_after"].is_null()) << path;
   }
-  // Unknown query parameters are ignored, as on every route.
-  EXPECT_EQ(ids(get("/v1/orders?stat=assigned&limit=500")), (std::vector<int>{0, 1, 2, 3, 4}));
+}
+
+TEST_F(ListOrdersTest, AMisspeltParameterIsRefusedNotAListOfEveryOrder) {
+  const HttpReply r = server.request("GET", "/v1/orders?stat=assigned&limit=500", Tokens::kWms);
+  expect_problem(r, 400, "invalid-request");
+  const json p = r.json();
+  EXPECT_EQ(p["parameter"], "stat");
+  EXPECT_EQ(p["in"], "query");
+  EXPECT_EQ(p["detail"], "query parameter stat: unknown; GET /v1/orders takes after, limit, state");
+  EXPECT_EQ(p["expected"], "one of: after, limit, state");
+  ASSERT_EQ(p["errors"].size(), 1u) << r.body;  // limit is one it takes
+  EXPECT_TRUE(site.calls().empty());
+}
+
+TEST_F(ListOrdersTest, ARepeatedParameterIsRefusedNotTakenByItsFirstValue) {
+  for (const std::string query :
+       {"limit=1&limit=2", "state=queued&state=assigned", "after=0&limit=2&after=0"}) {
+    const HttpReply r = server.request("GET", "/v1/orders?" + query, Tokens::kWms);
+    expect_problem(r, 400, "invalid-request");
+    const std::string name = query.substr(0, query.find('='));
+    EXPECT_EQ(r.json()["parameter"], name) << query;
+    EXPECT_EQ(r.json()["in"], "query") << query;
+    EXPECT_EQ(r.json()["detail"],
+              fmt::format("query parameter {}: given 2 times; expected once", name))
+        << query;
+  }
+  EXPECT_TRUE(site.calls().empty());
+}
+
+TEST_F(ListOrdersTest, ParameterNamesArePercentDecodedAndCaseSensitive) {
+  const HttpReply decoded = server.request("GET", "/v1/orders?st%61te=queued", Tokens::kWms);
+  ASSERT_EQ(decoded.status, 200) << decoded.body;
+  EXPECT_EQ(ids(decoded.json()), (std::vector<int>{0, 2}));
+  const HttpReply upper = server.request("GET", "/v1/orders?State=queued", Tokens::kWms);
+  expect_problem(upper, 400, "invalid-request");
+  EXPECT_EQ(upper.json()["parameter"], "State");
+  // A name that is not UTF-8 is still named, as U+FFFD, in valid JSON.
+  const HttpReply bytes = server.request("GET", "/v1/orders?%FF=1", Tokens::kWms);
+  expect_problem(bytes, 400, "invalid-request");
+  EXPECT_EQ(bytes.json()["parameter"], "\xEF\xBF\xBD");
 }
 
 TEST_F(ListOrdersTest, BadParametersAreNamedWithWhatWasExpectedAndCallNothing) {

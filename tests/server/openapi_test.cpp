@@ -1,8 +1,8 @@
 // The OpenAPI document against the server's own route table
 // (HttpServer::routes()): the same routes and methods, the same statuses per
-// route, the same operationIds, roles and request bodies; every error is
-// problem+json; every $ref resolves. Read from the embedded copy, which must
-// equal docs/api/openapi.yaml.
+// route, the same operationIds, roles, query parameters and request bodies;
+// every error is problem+json; every $ref resolves. Read from the embedded
+// copy, which must equal docs/api/openapi.yaml.
 #include "fleetpick/server/openapi.h"
 
 #include <gtest/gtest.h>
@@ -193,6 +193,30 @@ TEST(OpenApi, PathParametersAreDeclared) {
     }
     EXPECT_EQ(declared, in_template) << route.path;
   }
+}
+
+// The server refuses every query parameter a route does not list
+// (RouteSpec::query), so a parameter documented but not listed would be
+// refused, and one listed but not documented would be a secret.
+TEST(OpenApi, QueryParametersAreExactlyTheOnesEachRouteTakes) {
+  const YAML::Node& doc = document();
+  size_t routes_with_query = 0;
+  for (const RouteSpec& route : HttpServer::routes()) {
+    std::multiset<std::string> documented;
+    for (const YAML::Node& list :
+         {doc["paths"][route.path]["parameters"], operation(doc, route)["parameters"]}) {
+      for (const auto& p : list) {
+        const YAML::Node param = resolve(doc, p);
+        if (param["in"].as<std::string>() == "query")
+          documented.insert(param["name"].as<std::string>());
+      }
+    }
+    const std::multiset<std::string> served(route.query.begin(), route.query.end());
+    EXPECT_EQ(served, documented) << route.method << " " << route.path;
+    if (!served.empty()) ++routes_with_query;
+  }
+  // Not vacuous: the document declares query parameters on some routes.
+  EXPECT_GE(routes_with_query, 3u);
 }
 
 TEST(OpenApi, EveryRefResolves) {

@@ -76,6 +76,60 @@ bool json_media_type(std::string_view content_type) {
          (type.starts_with("application/") && type.ends_with("+json"));
 }
 
+// The name of each query parameter, once per occurrence, in name order.
+// From the raw request target, not Request::params: cpp-httplib drops a
+// repeated identical "name=value" there, so ?after=0&after=0 would pass.
+// Names are percent-decoded as cpp-httplib decodes the params the handlers
+// read; empty pieces (?&) name nothing, as there.
+std::vector<std::string> query_names(const std::string& target) {
+  std::vector<std::string> names;
+  const size_t mark = target.find('?');
+  if (mark == std::string::npos) return names;
+  std::string_view rest = std::string_view(target).substr(mark + 1);
+  while (!rest.empty()) {
+    const size_t amp = rest.find('&');
+    const std::string_view piece = rest.substr(0, amp);
+    if (!piece.empty())
+      names.push_back(
+          httplib::detail::decode_url(std::string(piece.substr(0, piece.find('='))), true));
+    if (amp == std::string_view::npos) break;
+    rest.remove_prefix(amp + 1);
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// Each query parameter the route does not take, and each it takes that is
+// given more than once: the handlers read only the names they know, and the
+// first value of each, so either would otherwise pass unnoticed.
+std::vector<FieldError> query_errors(const httplib::Request& req, const RouteSpec& route) {
+  std::vector<FieldError> errors;
+  const std::vector<std::string> names = query_names(req.target);
+  if (names.empty()) return errors;
+  std::string takes;
+  for (const std::string& name : route.query)
+    takes += fmt::format("{}{}", takes.empty() ? "" : ", ", name);
+  const std::string expected = takes.empty() ? "no query parameters" : "one of: " + takes;
+  for (auto it = names.begin(); it != names.end() && errors.size() < kMaxFieldErrors;) {
+    const auto next = std::find_if(it, names.end(), [&](const std::string& n) { return n != *it; });
+    const std::string& name = *it;
+    if (std::find(route.query.begin(), route.query.end(), name) == route.query.end()) {
+      errors.push_back(
+          {ParamIn::kQuery, name,
+           fmt::format("query parameter {}: unknown; {} {} takes {}", name, route.method,
+                       route.path, takes.empty() ? "no query parameters" : takes),
+           expected});
+    } else if (next - it > 1) {
+      errors.push_back(
+          {ParamIn::kQuery, name,
+           fmt::format("query parameter {}: given {} times; expected once", name, next - it),
+           "a single value"});
+    }
+    it = next;
+  }
+  return errors;
+}
+
 std::vector<std::string_view> segments(std::string_view path) {
   std::vector<std::string_view> out;
   size_t start = 1;  // paths start with '/'
@@ -614,14 +668,25 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
     const char* operation_id;
     RoleMask roles;
     bool body, body_optional, stream;
-    std::vector<int> statuses;     // the route's own
-    std::vector<ErrorKind> kinds;  // service errors it passes on
+    std::vector<int> statuses;       // the route's own
+    std::vector<ErrorKind> kinds;    // service errors it passes on
+    std::vector<const char*> query;  // every one OpenAPI declares for the operation
     Handler handler;
   };
   using K = ErrorKind;
   static const std::vector<RouteDef> defs = [] {
     const std::vector<Def> table = {
-        {"GET", "/healthz", "getHealth", 0, false, false, false, {200, 503}, {}, &Impl::get_health},
+        {"GET",
+         "/healthz",
+         "getHealth",
+         0,
+         false,
+         false,
+         false,
+         {200, 503},
+         {},
+         {},
+         &Impl::get_health},
         {"GET",
          "/metrics",
          "getMetrics",
@@ -630,6 +695,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {200},
+         {},
          {},
          &Impl::get_metrics},
         {"GET",
@@ -641,9 +707,30 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {},
+         {},
          &Impl::get_openapi},
-        {"GET", "/v1/site", "getSite", kAnyRole, false, false, false, {200}, {}, &Impl::get_site},
-        {"GET", "/", "getDashboard", 0, false, false, false, {200, 304}, {}, &Impl::get_dashboard},
+        {"GET",
+         "/v1/site",
+         "getSite",
+         kAnyRole,
+         false,
+         false,
+         false,
+         {200},
+         {},
+         {},
+         &Impl::get_site},
+        {"GET",
+         "/",
+         "getDashboard",
+         0,
+         false,
+         false,
+         false,
+         {200, 304},
+         {},
+         {},
+         &Impl::get_dashboard},
         {"GET",
          "/picker",
          "getPickerScreen",
@@ -652,6 +739,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {200, 304},
+         {},
          {},
          &Impl::get_picker_ui},
         {"GET",
@@ -663,6 +751,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200, 404},
          {},
+         {},
          &Impl::get_layout},
         {"POST",
          "/v1/orders",
@@ -673,6 +762,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200, 201, 400},
          {K::kBadInput, K::kUnknownSku, K::kConflict},
+         {},
          &Impl::submit_order},
         {"GET",
          "/v1/orders",
@@ -683,6 +773,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200, 400},
          {K::kUnavailable},
+         {"after", "limit", "state"},
          &Impl::list_orders},
         {"POST",
          "/v1/order-batches",
@@ -693,6 +784,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200, 201, 400},
          {K::kBadInput, K::kUnknownSku, K::kConflict},
+         {},
          &Impl::submit_order_batch},
         {"GET",
          "/v1/orders/{order_id}",
@@ -703,6 +795,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound},
+         {},
          &Impl::get_order},
         {"PATCH",
          "/v1/orders/{order_id}",
@@ -713,6 +806,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound, K::kConflict},
+         {},
          &Impl::update_order},
         {"POST",
          "/v1/orders/{order_id}/cancel",
@@ -723,6 +817,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound, K::kConflict},
+         {},
          &Impl::cancel_order},
         {"POST",
          "/v1/pickers/{picker_id}/session",
@@ -733,6 +828,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {201},
          {K::kNotFound, K::kBadInput, K::kConflict},
+         {},
          &Impl::log_in},
         {"DELETE",
          "/v1/pickers/{picker_id}/session",
@@ -743,6 +839,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {204},
          {K::kNotFound, K::kConflict},
+         {},
          &Impl::log_out},
         {"GET",
          "/v1/pickers/{picker_id}/task",
@@ -753,6 +850,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound, K::kConflict},
+         {},
          &Impl::get_task},
         {"POST",
          "/v1/pickers/{picker_id}/picks",
@@ -763,6 +861,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound, K::kForbidden, K::kMismatch, K::kUnknownSku, K::kConflict},
+         {},
          &Impl::confirm_pick},
         {"POST",
          "/v1/pickers/{picker_id}/shorts",
@@ -773,6 +872,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound, K::kForbidden, K::kBadInput, K::kConflict},
+         {},
          &Impl::report_short},
         {"GET",
          "/v1/robots",
@@ -782,6 +882,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {200},
+         {},
          {},
          &Impl::list_robots},
         {"GET",
@@ -793,6 +894,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound},
+         {},
          &Impl::get_robot},
         {"POST",
          "/v1/robots/{robot_id}/pause",
@@ -803,6 +905,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound, K::kConflict},
+         {},
          &Impl::pause_robot},
         {"POST",
          "/v1/robots/{robot_id}/resume",
@@ -813,6 +916,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound, K::kConflict},
+         {},
          &Impl::resume_robot},
         {"GET",
          "/v1/pickers",
@@ -822,6 +926,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {200},
+         {},
          {},
          &Impl::list_pickers},
         {"GET",
@@ -833,6 +938,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound},
+         {},
          &Impl::get_picker},
         {"PUT",
          "/v1/pickers/{picker_id}/zone",
@@ -843,6 +949,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kNotFound, K::kBadInput},
+         {},
          &Impl::set_picker_zone},
         {"GET",
          "/v1/visits",
@@ -853,8 +960,19 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200, 400},
          {K::kNotFound},
+         {"limit", "robot"},
          &Impl::list_visits},
-        {"GET", "/v1/kpis", "getKpis", kAnyRole, false, false, false, {200}, {}, &Impl::get_kpis},
+        {"GET",
+         "/v1/kpis",
+         "getKpis",
+         kAnyRole,
+         false,
+         false,
+         false,
+         {200},
+         {},
+         {},
+         &Impl::get_kpis},
         {"GET",
          "/v1/settings/dwell",
          "getDwellSettings",
@@ -863,6 +981,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {200},
+         {},
          {},
          &Impl::get_dwell_settings},
         {"PATCH",
@@ -874,6 +993,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200},
          {K::kBadInput},
+         {},
          &Impl::update_dwell_settings},
         {"GET",
          "/v1/events",
@@ -884,14 +1004,17 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          true,
          {200, 400, 503},
          {K::kUnavailable},
+         {"types"},
          &Impl::stream_events},
     };
     std::vector<RouteDef> out;
     for (const Def& d : table) {
-      RouteSpec spec{d.method, d.path,          d.operation_id, d.roles,
-                     d.body,   d.body_optional, d.stream,       d.statuses};
+      RouteSpec spec{d.method, d.path,     d.operation_id,
+                     d.roles,  d.body,     d.body_optional,
+                     d.stream, d.statuses, {d.query.begin(), d.query.end()}};
       std::vector<int>& s = spec.statuses;
       s.push_back(500);  // the exception handler, and undeclared replies
+      s.push_back(400);  // a query parameter it does not take, or one given twice
       if (d.roles != 0) {
         s.push_back(401);
         if (d.roles != kAnyRole) s.push_back(403);
@@ -998,6 +1121,12 @@ void HttpServer::Impl::route_request(const httplib::Request& req, httplib::Respo
     }
   }
 
+  // After authentication, as the body checks, so that who may not call the
+  // route learns that first.
+  if (auto errors = query_errors(req, spec); !errors.empty()) {
+    write(res, problem_reply(invalid_request(std::move(errors)), req));
+    return;
+  }
   if (too_large) {
     // Only now, so that who may not call the route learns that first.
     const std::string detail =

@@ -5,7 +5,10 @@
 // every error is application/problem+json (problem.h).
 //
 // The route table (routes()) is data: method, OpenAPI path template,
-// operationId, the roles that may call it and every status it can answer.
+// operationId, the roles that may call it, the query parameters it takes
+// and every status it can answer. A query parameter the route does not take,
+// or one given twice, is a 400 naming it (before the body is looked at), so
+// that a misspelt ?stat=queued is not silently a list of everything.
 // The server answers nothing else: a status a route does not declare is
 // logged, counted (fleetpick_http_undeclared_responses_total) and replaced
 // by a 500, so the table is the truth the OpenAPI test checks the document
@@ -65,8 +68,9 @@ struct RouteSpec {
   RoleMask roles = 0;        // 0: public (no token); admin may call every route
   bool body = false;         // takes a JSON body
   bool body_optional = false;
-  bool stream = false;        // a long-lived response (server-sent events)
-  std::vector<int> statuses;  // every status it can answer, ascending
+  bool stream = false;             // a long-lived response (server-sent events)
+  std::vector<int> statuses;       // every status it can answer, ascending
+  std::vector<std::string> query;  // the query parameters it takes, each at most once
 };
 
 // True if `path` matches the template (each "{name}" one non-empty segment);
