@@ -518,13 +518,15 @@ TEST_F(ServeApi, ListOrdersPagesByIdFiltersByStateAndEachEntryIsTheOrdersOwnView
     }
   }
 
-  // Broken queries, each named.
+  // Broken queries, each named: a misspelt or repeated parameter too.
   for (const auto& [query, parameter] :
        std::vector<std::pair<std::string, std::string>>{{"state=shipped", "state"},
                                                         {"after=-1", "after"},
                                                         {"after=x", "after"},
                                                         {"limit=0", "limit"},
-                                                        {"limit=501", "limit"}}) {
+                                                        {"limit=501", "limit"},
+                                                        {"stat=queued", "stat"},
+                                                        {"limit=1&limit=1", "limit"}}) {
     auto bad = c.Get("/v1/orders?" + query, bearer(kViewer));
     ASSERT_TRUE(bad);
     EXPECT_EQ(bad->status, 400) << query;

@@ -441,6 +441,10 @@ TEST_F(ListOrdersTest, ParameterNamesArePercentDecodedAndCaseSensitive) {
   const HttpReply bytes = server.request("GET", "/v1/orders?%FF=1", Tokens::kWms);
   expect_problem(bytes, 400, "invalid-request");
   EXPECT_EQ(bytes.json()["parameter"], "\xEF\xBF\xBD");
+  // Nor is a value without a name taken for some parameter.
+  const HttpReply nameless = server.request("GET", "/v1/orders?=queued", Tokens::kWms);
+  expect_problem(nameless, 400, "invalid-request");
+  EXPECT_EQ(nameless.json()["parameter"], "");
 }
 
 TEST_F(ListOrdersTest, BadParametersAreNamedWithWhatWasExpectedAndCallNothing) {
