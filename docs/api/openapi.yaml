@@ -125,7 +125,8 @@ paths:
         Served with Cache-Control no-cache and an ETag: a browser revalidates
         on each load and gets 304 while the binary is the same. A
         Content-Security-Policy allows only the page's own inline script (by
-        its hash) and connections to this origin.
+        its hash) and connections to this origin. Unlike the API's routes, the
+        screens take any query string (a bookmark's or a link's own tags).
       security: []
       x-fleetpick-roles: []
       parameters:
@@ -141,7 +142,6 @@ paths:
               schema: {type: string}
         '304':
           description: The browser's copy (its If-None-Match) is current.
-        '400': {$ref: '#/components/responses/BadRequest'}
         '500': {$ref: '#/components/responses/Internal'}
 
   /picker:
@@ -165,7 +165,6 @@ paths:
               schema: {type: string}
         '304':
           description: The browser's copy (its If-None-Match) is current.
-        '400': {$ref: '#/components/responses/BadRequest'}
         '500': {$ref: '#/components/responses/Internal'}
 
   /v1/layout:

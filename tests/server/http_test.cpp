@@ -230,6 +230,7 @@ std::string concrete(const std::string& path_template) {
 TEST_F(HttpTest, EveryRouteRefusesAQueryParameterItDoesNotTakeAndNamesIt) {
   ASSERT_GE(HttpServer::routes().size(), 20u);
   for (const RouteSpec& route : HttpServer::routes()) {
+    if (route.any_query) continue;  // the screens: PagesTakeAnyQuery
     // Admin may call every route; no body, so a body check would name none.
     const std::string path = concrete(route.path) + "?verbose=1";
     const std::string where = route.method + " " + path;
@@ -259,6 +260,22 @@ TEST_F(HttpTest, EveryRouteRefusesAQueryParameterItDoesNotTakeAndNamesIt) {
     }
   }
   EXPECT_TRUE(site.calls().empty()) << "refused before the service is called";
+}
+
+// A bookmark with a campaign tag, or a kiosk's own parameter, still opens
+// the screen; only the two HTML pages are so lenient.
+TEST_F(HttpTest, PagesTakeAnyQuery) {
+  size_t pages = 0;
+  for (const RouteSpec& route : HttpServer::routes()) {
+    if (!route.any_query) continue;
+    ++pages;
+    const HttpReply r =
+        server.request("GET", route.path + "?utm_source=mail&utm_source=x", nullptr);
+    EXPECT_EQ(r.status, 200) << route.path << ": " << r.body;
+    EXPECT_EQ(std::find(route.statuses.begin(), route.statuses.end(), 400), route.statuses.end())
+        << route.path;
+  }
+  EXPECT_EQ(pages, 2u);
 }
 
 TEST_F(HttpTest, EveryUnknownParameterIsNamedAndAuthenticationStillComesFirst) {

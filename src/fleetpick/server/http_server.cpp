@@ -1012,9 +1012,14 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
       RouteSpec spec{d.method, d.path,     d.operation_id,
                      d.roles,  d.body,     d.body_optional,
                      d.stream, d.statuses, {d.query.begin(), d.query.end()}};
+      // The two screens are pages a person bookmarks or follows a link to:
+      // what a browser, a campaign tag or a kiosk adds to their address is
+      // none of the API's business.
+      const std::string_view id = d.operation_id;
+      spec.any_query = id == "getDashboard" || id == "getPickerScreen";
       std::vector<int>& s = spec.statuses;
       s.push_back(500);  // the exception handler, and undeclared replies
-      s.push_back(400);  // a query parameter it does not take, or one given twice
+      if (!spec.any_query) s.push_back(400);  // a query parameter it does not take, or one twice
       if (d.roles != 0) {
         s.push_back(401);
         if (d.roles != kAnyRole) s.push_back(403);
@@ -1123,7 +1128,8 @@ void HttpServer::Impl::route_request(const httplib::Request& req, httplib::Respo
 
   // After authentication, as the body checks, so that who may not call the
   // route learns that first.
-  if (auto errors = query_errors(req, spec); !errors.empty()) {
+  if (auto errors = spec.any_query ? std::vector<FieldError>{} : query_errors(req, spec);
+      !errors.empty()) {
     write(res, problem_reply(invalid_request(std::move(errors)), req));
     return;
   }

@@ -8,7 +8,8 @@
 // operationId, the roles that may call it, the query parameters it takes
 // and every status it can answer. A query parameter the route does not take,
 // or one given twice, is a 400 naming it (before the body is looked at), so
-// that a misspelt ?stat=queued is not silently a list of everything.
+// that a misspelt ?stat=queued is not silently a list of everything. The
+// two HTML screens (any_query) take whatever a browser adds.
 // The server answers nothing else: a status a route does not declare is
 // logged, counted (fleetpick_http_undeclared_responses_total) and replaced
 // by a 500, so the table is the truth the OpenAPI test checks the document
@@ -71,6 +72,7 @@ struct RouteSpec {
   bool stream = false;             // a long-lived response (server-sent events)
   std::vector<int> statuses;       // every status it can answer, ascending
   std::vector<std::string> query;  // the query parameters it takes, each at most once
+  bool any_query = false;          // a page for a browser: any query is let through
 };
 
 // True if `path` matches the template (each "{name}" one non-empty segment);
