@@ -184,14 +184,23 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       break;
     }
     case 13: {
-      // after, limit and state, one per line ('-': absent).
+      // after, limit, state and external_id, one per line ('-' or no line:
+      // absent).
+      using Params = decltype(two_params(text));
       const auto [after, rest] = two_params(text);
-      const auto [limit, state] = rest ? two_params(*rest) : decltype(two_params(text)){};
-      auto query = parse_order_query(after, limit, state);
+      const auto [limit, more] = rest ? two_params(*rest) : Params{};
+      const auto [state, external_id] = more ? two_params(*more) : Params{};
+      auto query = parse_order_query(external_id, after, limit, state);
       check_refusal(query, ParamIn::kQuery, "parse_order_query");
-      if (query.ok())
+      if (query.ok()) {
         check(query.value().limit >= 1 && query.value().limit <= kMaxOrdersPerPage,
               "parse_order_query: accepted a limit outside 1..kMaxOrdersPerPage");
+        if (const auto& id = query.value().external_id)
+          check(!id->empty() && id->size() <= 400 &&
+                    std::none_of(id->begin(), id->end(),
+                                 [](char c) { return static_cast<unsigned char>(c) < 0x20; }),
+                "parse_order_query: accepted an empty, overlong or control-character external_id");
+      }
       break;
     }
     default:

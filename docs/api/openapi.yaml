@@ -255,6 +255,14 @@ paths:
           in: query
           description: Only orders with a greater id; absent, from the first order.
           schema: {$ref: '#/components/schemas/Id'}
+        - name: external_id
+          in: query
+          description: >-
+            Only the order submitted under this external_id (the WMS's own order number):
+            a page of at most one order, empty if there is none (or it fails `state` or
+            `after`), never a 404. How a WMS that lost an acknowledgement finds its order.
+          schema: {$ref: '#/components/schemas/Text'}
+          example: SO-10023
         - name: limit
           in: query
           schema: {type: integer, minimum: 1, maximum: 500, default: 100}

@@ -503,6 +503,17 @@ TEST_F(ServeApi, ListOrdersPagesByIdFiltersByStateAndEachEntryIsTheOrdersOwnView
             (std::vector<int64_t>{ours[0], ours[2], ours[4]}));
   EXPECT_TRUE(page_through("state=packed", nullptr).empty());
   EXPECT_EQ(get("/v1/orders?after=" + std::to_string(ours[4]))["orders"].size(), 0u);
+  // By the WMS's own number: that order alone, as GET gives it; a cancelled
+  // one under its state only; an unknown number is an empty page.
+  for (int i = 0; i < 5; ++i) {
+    const json page = get("/v1/orders?external_id=LIST-" + std::to_string(i));
+    ASSERT_EQ(page["orders"].size(), 1u) << page.dump();
+    EXPECT_EQ(page["orders"][0], get("/v1/orders/" + std::to_string(ours[i])));
+    EXPECT_TRUE(page["next_after"].is_null());
+  }
+  EXPECT_EQ(get("/v1/orders?external_id=LIST-1&state=cancelled")["orders"].size(), 1u);
+  EXPECT_EQ(get("/v1/orders?external_id=LIST-1&state=queued")["orders"].size(), 0u);
+  EXPECT_EQ(get("/v1/orders?external_id=LIST-99")["orders"].size(), 0u);
 
   // Every order of the run (other tests' too when they ran first, some of
   // them on robots or packed now):
@@ -538,6 +549,7 @@ TEST_F(ServeApi, ListOrdersPagesByIdFiltersByStateAndEachEntryIsTheOrdersOwnView
                                                         {"limit=0", "limit"},
                                                         {"limit=501", "limit"},
                                                         {"stat=queued", "stat"},
+                                                        {"external_id=", "external_id"},
                                                         {"limit=1&limit=1", "limit"}}) {
     auto bad = c.Get("/v1/orders?" + query, bearer(kViewer));
     ASSERT_TRUE(bad);

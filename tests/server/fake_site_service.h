@@ -141,14 +141,16 @@ class RecordingSiteService : public SiteService {
   // The orders map is by id, as the real store lists them.
   ServiceResult<OrderPage> list_orders(const OrderQuery& query) override {
     std::lock_guard lock(mu_);
-    calls_.push_back(fmt::format("list_orders after={} limit={} state={}",
+    calls_.push_back(fmt::format("list_orders after={} limit={} state={} external_id={}",
                                  query.after ? std::to_string(query.after->value) : "-",
-                                 query.limit, query.state ? to_string(*query.state) : "-"));
+                                 query.limit, query.state ? to_string(*query.state) : "-",
+                                 query.external_id.value_or("-")));
     if (auto e = take_failure()) return *e;
     OrderPage page;
     auto it = query.after ? orders_.upper_bound(query.after->value) : orders_.begin();
     for (; it != orders_.end(); ++it) {
       if (query.state && it->second.view.state != *query.state) continue;
+      if (query.external_id && it->second.view.external_id != *query.external_id) continue;
       if (page.orders.size() == query.limit) {
         page.next_after = page.orders.back().id;
         break;

@@ -378,7 +378,7 @@ TEST_F(ListOrdersTest, PagesFollowIdsAndNextAfterIsNullAtTheEnd) {
   ASSERT_EQ(all.status, 200) << all.body;
   EXPECT_EQ(ids(all.json()), (std::vector<int>{0, 1, 2, 3, 4}));
   EXPECT_TRUE(all.json()["next_after"].is_null());
-  EXPECT_EQ(site.calls().front(), "list_orders after=- limit=100 state=-");
+  EXPECT_EQ(site.calls().front(), "list_orders after=- limit=100 state=- external_id=-");
 
   std::vector<int> paged;
   std::string path = "/v1/orders?limit=2";
@@ -420,14 +420,38 @@ TEST_F(ListOrdersTest, AStateFilterKeepsIdOrderAndAfterPastTheEndIsEmpty) {
   }
 }
 
+// A WMS that lost an acknowledgement finds its order by its own number.
+TEST_F(ListOrdersTest, AnExternalIdListsThatOrderAloneAndNoneIsAnEmptyPage) {
+  const auto get = [&](const std::string& path) {
+    const HttpReply r = server.request("GET", path, Tokens::kWms);
+    EXPECT_EQ(r.status, 200) << path << ": " << r.body;
+    return r.json();
+  };
+  const json one = get("/v1/orders?external_id=SO-3");
+  EXPECT_EQ(ids(one), (std::vector<int>{3}));
+  EXPECT_EQ(one["orders"][0]["external_id"], "SO-3");
+  EXPECT_TRUE(one["next_after"].is_null());
+  EXPECT_EQ(site.calls().front(), "list_orders after=- limit=100 state=- external_id=SO-3");
+  // Percent-decoded as every value; with the other filters it must pass them too.
+  EXPECT_EQ(ids(get("/v1/orders?external_id=SO%2D3&state=assigned")), (std::vector<int>{3}));
+  for (const std::string path :
+       {"/v1/orders?external_id=SO-99", "/v1/orders?external_id=so-3",
+        "/v1/orders?external_id=SO-3&state=queued", "/v1/orders?external_id=SO-3&after=3"}) {
+    const json page = get(path);
+    EXPECT_TRUE(page["orders"].is_array() && page["orders"].empty()) << path << page.dump();
+    EXPECT_TRUE(page["next_after"].is_null()) << path;
+  }
+}
+
 TEST_F(ListOrdersTest, AMisspeltParameterIsRefusedNotAListOfEveryOrder) {
   const HttpReply r = server.request("GET", "/v1/orders?stat=assigned&limit=500", Tokens::kWms);
   expect_problem(r, 400, "invalid-request");
   const json p = r.json();
   EXPECT_EQ(p["parameter"], "stat");
   EXPECT_EQ(p["in"], "query");
-  EXPECT_EQ(p["detail"], "query parameter stat: unknown; GET /v1/orders takes after, limit, state");
-  EXPECT_EQ(p["expected"], "one of: after, limit, state");
+  EXPECT_EQ(p["detail"],
+            "query parameter stat: unknown; GET /v1/orders takes after, external_id, limit, state");
+  EXPECT_EQ(p["expected"], "one of: after, external_id, limit, state");
   ASSERT_EQ(p["errors"].size(), 1u) << r.body;  // limit is one it takes
   EXPECT_TRUE(site.calls().empty());
 }
@@ -485,6 +509,11 @@ TEST_F(ListOrdersTest, BadParametersAreNamedWithWhatWasExpectedAndCallNothing) {
       {"limit=-3", "limit", "got '-3'"},
       {"limit=ten", "limit", "got 'ten'"},
       {"limit=", "limit", "got ''"},
+      {"external_id=", "external_id",
+       "query parameter external_id: expected a string of 1..100 characters without control "
+       "characters, got an empty string"},
+      {"external_id=" + std::string(101, 'x'), "external_id", "got 101 characters"},
+      {"external_id=SO%0A1", "external_id", "got a control character"},
   };
   for (const Case& c : cases) {
     const HttpReply r = server.request("GET", "/v1/orders?" + c.query, Tokens::kWms);

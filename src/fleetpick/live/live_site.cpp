@@ -797,6 +797,21 @@ srv::ServiceResult<srv::OrderView> LiveSite::order(OrderId id) {
 // candidates all fail that check is followed by the next, so a page is short
 // only at the end.
 srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& query) {
+  if (query.external_id) {
+    // The store holds every acknowledged order (a submit is durable), under
+    // its unique external id; the view is order()'s.
+    srv::OrderPage page;
+    auto stored = store_->find_order(*query.external_id);
+    if (!stored) {
+      if (stored.error().code == store::StoreErrc::kNotFound) return page;
+      return from_store(stored.error());
+    }
+    if (query.after && stored->id.value <= query.after->value) return page;
+    auto view = order(stored->id);
+    if (!view) return view.error();
+    if (!query.state || view->state == *query.state) page.orders.push_back(std::move(view).value());
+    return page;
+  }
   store::OrderListQuery scan;
   scan.after = query.after;
   scan.states = store_states_behind(query.state);

@@ -48,6 +48,19 @@ bool has_control_character(std::string_view s) {
   });
 }
 
+std::string text_expectation(size_t max_length) {
+  return fmt::format("a string of 1..{} characters without control characters", max_length);
+}
+
+// What is wrong with a text value, as "got ..." names it; nullopt: nothing.
+std::optional<std::string> text_problem(std::string_view s, size_t max_length) {
+  const size_t length = utf8_length(s);
+  if (length == 0) return "an empty string";
+  if (length > max_length) return fmt::format("{} characters", length);
+  if (has_control_character(s)) return "a control character";
+  return std::nullopt;
+}
+
 std::string where(const std::string& pointer) { return pointer.empty() ? "body" : pointer; }
 
 class Validator {
@@ -94,21 +107,14 @@ class Validator {
   }
 
   std::optional<std::string> text(const json& v, const std::string& pointer, size_t max_length) {
-    const std::string expect =
-        fmt::format("a string of 1..{} characters without control characters", max_length);
+    const std::string expect = text_expectation(max_length);
     if (!v.is_string()) {
       expected(pointer, expect, v);
       return std::nullopt;
     }
     const auto& s = v.get_ref<const std::string&>();
-    const size_t length = utf8_length(s);
-    if (length == 0 || length > max_length || has_control_character(s)) {
-      add(pointer,
-          fmt::format("expected {}, got {}", expect,
-                      length == 0           ? std::string("an empty string")
-                      : length > max_length ? fmt::format("{} characters", length)
-                                            : std::string("a control character")),
-          expect);
+    if (const auto problem = text_problem(s, max_length)) {
+      add(pointer, fmt::format("expected {}, got {}", expect, *problem), expect);
       return std::nullopt;
     }
     return s;
@@ -630,11 +636,24 @@ Parsed<VisitQuery> parse_visit_query(const std::optional<std::string>& limit,
   return query;
 }
 
-Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& after,
+Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& external_id,
+                                     const std::optional<std::string>& after,
                                      const std::optional<std::string>& limit,
                                      const std::optional<std::string>& state) {
   std::vector<FieldError> errors;
   OrderQuery query;
+  if (external_id) {
+    // As the order's own external_id member is checked.
+    if (const auto problem = text_problem(*external_id, kMaxTextLength)) {
+      const std::string expect = text_expectation(kMaxTextLength);
+      errors.push_back(
+          {ParamIn::kQuery, "external_id",
+           fmt::format("query parameter external_id: expected {}, got {}", expect, *problem),
+           expect});
+    } else {
+      query.external_id = *external_id;
+    }
+  }
   if (after) {
     if (auto id = parse_query_id(*after, "after", errors)) query.after = OrderId{*id};
   }

@@ -101,9 +101,11 @@ Parsed<uint32_t> parse_id_param(std::string_view text, ParamIn in, std::string_v
 // The query of GET /v1/visits: limit (1..kMaxVisits, default 100), robot.
 Parsed<VisitQuery> parse_visit_query(const std::optional<std::string>& limit,
                                      const std::optional<std::string>& robot);
-// The query of GET /v1/orders: after (an order id), limit (1..kMaxOrdersPerPage,
-// default 100), state (an OrderState's name).
-Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& after,
+// The query of GET /v1/orders: external_id (checked as an order's member
+// is), after (an order id), limit (1..kMaxOrdersPerPage, default 100), state
+// (an OrderState's name).
+Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& external_id,
+                                     const std::optional<std::string>& after,
                                      const std::optional<std::string>& limit,
                                      const std::optional<std::string>& state);
 // The query of GET /v1/events: types=a,b (default: all).

@@ -208,6 +208,9 @@ struct OrderQuery {
   std::optional<OrderId> after;     // only ids above this; none: from the first order
   size_t limit = 100;               // 1..kMaxOrdersPerPage (json_io.h)
   std::optional<OrderState> state;  // only orders whose view is in this state
+  // Only the order the WMS submitted under this external_id (at most one:
+  // external ids are unique), if it also passes `after` and `state`.
+  std::optional<std::string> external_id;
 };
 
 // Each order as order(id) gives it at the moment the page was built. Pages
