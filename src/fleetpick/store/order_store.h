@@ -197,7 +197,7 @@ using OrderEvent = std::variant<OrderAssigned, OrderUnassigned, LinePicked, Line
 
 // kDurable: return once committed and synced, with the request's own outcome.
 // kQueued: fire and forget; return once queued (errors: queue full, closed);
-// a later failure goes to SqliteOptions::on_background_error and the stats.
+// a later failure goes to StoreOptions::on_background_error and the stats.
 enum class Ack { kDurable, kQueued };
 
 // ---- Reads ----------------------------------------------------------------

@@ -20,7 +20,6 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -28,6 +27,7 @@
 #include "fleetpick/core/result.h"
 #include "fleetpick/core/time.h"
 #include "fleetpick/store/order_store.h"
+#include "fleetpick/store/store_rules.h"
 
 namespace fleetpick::store {
 
@@ -36,30 +36,15 @@ enum class Synchronous {
   kNormal,  // WAL fsync'd at checkpoints only: survives a process crash, not a power loss
 };
 
-struct SqliteOptions {
+// The write path's options (queue, groups, limits, hooks) are StoreOptions'.
+struct SqliteOptions : StoreOptions {
   Synchronous synchronous = Synchronous::kFull;
-  size_t max_group_requests = 512;  // requests per transaction
-  size_t max_queue = 8192;          // requests waiting for the committer
-  Millis enqueue_timeout{2000};     // how long a caller waits for queue space
-  size_t reader_connections = 4;
   Millis busy_timeout{5000};
   uint32_t checkpoint_frames = 1000;  // WAL frames (pages) that call for a checkpoint
   // PRAGMA quick_check at open: finds corruption anywhere, but reads every page
   // (about 2 s for 56 MB, 300 000 orders). Off, the open checks the header and
   // the file's length only, and a bad page fails the query that reads it.
   bool quick_check_on_open = false;
-  // Limits of a submission (the HTTP body limit is the server's).
-  size_t max_orders_per_submission = 1000;
-  size_t max_lines_per_order = 1000;
-  size_t max_text_bytes = 256;  // idempotency key, external id, sku
-
-  // Failures of Ack::kQueued requests and of checkpoints, called on the
-  // committer thread: it must not wait for the store (log, count, return).
-  std::function<void(const StoreError&)> on_background_error;
-  // Tests only: called on the committer thread inside each group's
-  // transaction, before COMMIT; an error fails the whole group as a failed
-  // commit would.
-  std::function<StoreStatus(size_t group_requests)> before_commit_for_testing;
 };
 
 // Opens (creating it if absent) and migrates the store at `path`. Errors name
