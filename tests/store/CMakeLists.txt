@@ -1,5 +1,22 @@
+# One PostgreSQL cluster per ctest run (pg_cluster.sh; docs/testing.md): the
+# fixture tests start and stop it, the tests that need it find it through
+# FLEETPICK_TEST_PG_DIR. Run by hand, store_test starts a cluster of its own.
+string(MD5 fleetpick_pg_hash "${CMAKE_BINARY_DIR}")
+string(SUBSTRING "${fleetpick_pg_hash}" 0 10 fleetpick_pg_hash)
+set(FLEETPICK_TEST_PG_DIR "/tmp/fleetpick-pg-${fleetpick_pg_hash}")
+set(fleetpick_pg_script "${CMAKE_CURRENT_SOURCE_DIR}/pg_cluster.sh")
+add_test(NAME store_pg_cluster_start COMMAND ${fleetpick_pg_script} start ${FLEETPICK_TEST_PG_DIR})
+add_test(NAME store_pg_cluster_stop COMMAND ${fleetpick_pg_script} stop ${FLEETPICK_TEST_PG_DIR})
+set_tests_properties(store_pg_cluster_start PROPERTIES FIXTURES_SETUP store_pg TIMEOUT 120)
+set_tests_properties(store_pg_cluster_stop PROPERTIES FIXTURES_CLEANUP store_pg TIMEOUT 60)
+
+# The contract tests run on both stores (order_store_test.cpp); PostgreSQL's
+# own in pg_store_test.cpp.
 fleetpick_test(NAME store_test
-  SOURCES order_store_test.cpp migration_test.cpp
-  DEPS fleetpick::store SQLite::SQLite3)
+  SOURCES order_store_test.cpp migration_test.cpp pg_store_test.cpp
+  DEPS fleetpick::store SQLite::SQLite3
+  PROPERTIES FIXTURES_REQUIRED store_pg ENVIRONMENT FLEETPICK_TEST_PG_DIR=${FLEETPICK_TEST_PG_DIR})
+target_compile_definitions(store_test PRIVATE FLEETPICK_PG_CLUSTER_SCRIPT="${fleetpick_pg_script}")
 # Many threads, and child processes killed with SIGKILL mid-write.
 fleetpick_test(NAME store_durability_test SOURCES durability_test.cpp DEPS fleetpick::store)
+target_compile_definitions(store_durability_test PRIVATE FLEETPICK_PG_CLUSTER_SCRIPT="${fleetpick_pg_script}")

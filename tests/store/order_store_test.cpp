@@ -1,4 +1,4 @@
-// The OrderStore contract on the SQLite store: round trip, idempotent
+// The OrderStore contract, on the SQLite and the PostgreSQL store alike: round trip, idempotent
 // resubmission, conflicts, atomic requests, group commit (one transaction for
 // what queued up, a refused request failing alone, a failed commit failing its
 // group only), the bounded queue, state changes with their refusals, recovery
@@ -25,9 +25,9 @@ using ::testing::HasSubstr;
 using testing::make_order;
 using testing::make_submission;
 
-class OrderStoreTest : public testing::StoreFolder {};
+class OrderStoreTest : public testing::StoreFixture {};
 
-TEST_F(OrderStoreTest, RoundTripSurvivesReopen) {
+TEST_P(OrderStoreTest, RoundTripSurvivesReopen) {
   NewOrder a = make_order("WMS-1", 2, 5);
   a.due = Millis{1'700'000'600'000};
   a.lines[1].function = LineFunction::kPlace;
@@ -82,7 +82,7 @@ TEST_F(OrderStoreTest, RoundTripSurvivesReopen) {
   EXPECT_EQ(next->orders[0].id, OrderId{2});
 }
 
-TEST_F(OrderStoreTest, ResubmissionWithTheSameKeyReturnsTheFirstResultAndCreatesNothing) {
+TEST_P(OrderStoreTest, ResubmissionWithTheSameKeyReturnsTheFirstResultAndCreatesNothing) {
   auto store = open_store();
   ASSERT_TRUE(store);
   const auto batch = std::vector<NewOrder>{make_order("A"), make_order("B")};
@@ -106,7 +106,7 @@ TEST_F(OrderStoreTest, ResubmissionWithTheSameKeyReturnsTheFirstResultAndCreates
   EXPECT_EQ(next->orders[0].id, OrderId{2});
 }
 
-TEST_F(OrderStoreTest, AReleaseTimeIsKeptAndIsPartOfTheSubmission) {
+TEST_P(OrderStoreTest, AReleaseTimeIsKeptAndIsPartOfTheSubmission) {
   NewOrder held = make_order("HELD");
   held.release_at = Millis{1'700'000'900'000};
   {
@@ -135,7 +135,7 @@ TEST_F(OrderStoreTest, AReleaseTimeIsKeptAndIsPartOfTheSubmission) {
   EXPECT_THAT(negative.error().message, HasSubstr("orders[0].release_at"));
 }
 
-TEST_F(OrderStoreTest, TheSameKeyWithDifferentOrdersIsAConflict) {
+TEST_P(OrderStoreTest, TheSameKeyWithDifferentOrdersIsAConflict) {
   auto store = open_store();
   ASSERT_TRUE(store);
   ASSERT_TRUE(store->submit(make_submission("k", {make_order("A")})).ok());
@@ -148,7 +148,7 @@ TEST_F(OrderStoreTest, TheSameKeyWithDifferentOrdersIsAConflict) {
   EXPECT_EQ(store->get(OrderId{0})->lines[0].line.quantity, 1);
 }
 
-TEST_F(OrderStoreTest, AnExternalIdHeldByAnotherSubmissionIsAConflictAndNothingIsStored) {
+TEST_P(OrderStoreTest, AnExternalIdHeldByAnotherSubmissionIsAConflictAndNothingIsStored) {
   auto store = open_store();
   ASSERT_TRUE(store);
   ASSERT_TRUE(store->submit(make_submission("k1", {make_order("X"), make_order("A")})).ok());
@@ -167,7 +167,7 @@ TEST_F(OrderStoreTest, AnExternalIdHeldByAnotherSubmissionIsAConflictAndNothingI
   EXPECT_EQ(retry->orders[0].id, OrderId{2});
 }
 
-TEST_F(OrderStoreTest, OneBadLineRefusesTheWholeBatch) {
+TEST_P(OrderStoreTest, OneBadLineRefusesTheWholeBatch) {
   auto store = open_store();
   ASSERT_TRUE(store);
   std::vector<NewOrder> batch = {make_order("A"), make_order("B"), make_order("C")};
@@ -181,7 +181,7 @@ TEST_F(OrderStoreTest, OneBadLineRefusesTheWholeBatch) {
   EXPECT_EQ(store->find_order("A").error().code, StoreErrc::kNotFound);
 }
 
-TEST_F(OrderStoreTest, ValidationErrorsNameTheField) {
+TEST_P(OrderStoreTest, ValidationErrorsNameTheField) {
   auto store = open_store();
   ASSERT_TRUE(store);
   struct Case {
@@ -260,9 +260,9 @@ class CommitGate {
   std::future<void> entered_future_ = entered_.get_future();
 };
 
-TEST_F(OrderStoreTest, WhatQueuesUpCommitsInOneTransactionAndARefusedRequestFailsAlone) {
+TEST_P(OrderStoreTest, WhatQueuesUpCommitsInOneTransactionAndARefusedRequestFailsAlone) {
   CommitGate gate;
-  SqliteOptions options;
+  StoreOptions options;
   options.before_commit_for_testing = gate.hook();
   auto store = open_store(options);
   ASSERT_TRUE(store);
@@ -295,10 +295,10 @@ TEST_F(OrderStoreTest, WhatQueuesUpCommitsInOneTransactionAndARefusedRequestFail
   EXPECT_EQ(store->count_orders()->total(), 3);
 }
 
-TEST_F(OrderStoreTest, AFailedCommitFailsOnlyItsGroupAndAppliesNothingOfIt) {
+TEST_P(OrderStoreTest, AFailedCommitFailsOnlyItsGroupAndAppliesNothingOfIt) {
   CommitGate gate;
   gate.fail_group(2);
-  SqliteOptions options;
+  StoreOptions options;
   options.before_commit_for_testing = gate.hook();
   auto store = open_store(options);
   ASSERT_TRUE(store);
@@ -324,9 +324,9 @@ TEST_F(OrderStoreTest, AFailedCommitFailsOnlyItsGroupAndAppliesNothingOfIt) {
   EXPECT_EQ(retry->orders[0].id, OrderId{1});
 }
 
-TEST_F(OrderStoreTest, AFullQueueRefusesWithUnavailable) {
+TEST_P(OrderStoreTest, AFullQueueRefusesWithUnavailable) {
   CommitGate gate;
-  SqliteOptions options;
+  StoreOptions options;
   options.before_commit_for_testing = gate.hook();
   options.max_queue = 2;
   options.enqueue_timeout = Millis{0};
@@ -350,10 +350,10 @@ TEST_F(OrderStoreTest, AFullQueueRefusesWithUnavailable) {
 }
 
 // Orders 0..4 with 2 lines each (quantities 1 and 2).
-class StateChanges : public testing::StoreFolder {
+class StateChanges : public testing::StoreFixture {
  protected:
   void SetUp() override {
-    StoreFolder::SetUp();
+    StoreFixture::SetUp();
     store_ = open_store();
     ASSERT_TRUE(store_);
     std::vector<NewOrder> batch;
@@ -371,7 +371,7 @@ class StateChanges : public testing::StoreFolder {
   std::unique_ptr<OrderStore> store_;
 };
 
-TEST_F(StateChanges, RecoveryLoadsExactlyTheUnfinishedOrdersWithTheirLineStates) {
+TEST_P(StateChanges, RecoveryLoadsExactlyTheUnfinishedOrdersWithTheirLineStates) {
   const OrderId o0{0}, o1{1}, o2{2}, o3{3};
   ASSERT_TRUE(record(OrderAssigned{o0, RobotId{7}, Millis{10}}));
   ASSERT_TRUE(record(LinePicked{o0, 0, PickerId{3}, 1, Millis{11}}));
@@ -439,7 +439,7 @@ TEST_F(StateChanges, RecoveryLoadsExactlyTheUnfinishedOrdersWithTheirLineStates)
   EXPECT_EQ(counts->cancelled, 1);
 }
 
-TEST_F(StateChanges, ImpossibleStepsAreRefusedAndNamed) {
+TEST_P(StateChanges, ImpossibleStepsAreRefusedAndNamed) {
   const OrderId o0{0}, o1{1};
   ASSERT_TRUE(record(OrderAssigned{o0, RobotId{2}, Millis{1}}));
   struct Case {
@@ -482,7 +482,7 @@ TEST_F(StateChanges, ImpossibleStepsAreRefusedAndNamed) {
   EXPECT_EQ(order(0).lines[0].picked_quantity, 1);
 }
 
-TEST_F(StateChanges, SeveralEventsInOneCallAreAllOrNothing) {
+TEST_P(StateChanges, SeveralEventsInOneCallAreAllOrNothing) {
   const OrderId o0{0};
   std::vector<OrderEvent> events = {OrderAssigned{o0, RobotId{1}, Millis{1}},
                                     LinePicked{o0, 0, PickerId{1}, 1, Millis{2}},
@@ -499,7 +499,7 @@ TEST_F(StateChanges, SeveralEventsInOneCallAreAllOrNothing) {
   EXPECT_EQ(order(0).lines[0].state, LineState::kPicked);
 }
 
-TEST_F(StateChanges, UnassignReturnsAnOrderToTheQueueKeepingItsPicks) {
+TEST_P(StateChanges, UnassignReturnsAnOrderToTheQueueKeepingItsPicks) {
   const OrderId o0{0};
   ASSERT_TRUE(record(OrderAssigned{o0, RobotId{1}, Millis{1}}));
   ASSERT_TRUE(record(LinePicked{o0, 0, PickerId{1}, 1, Millis{2}}));
@@ -512,7 +512,7 @@ TEST_F(StateChanges, UnassignReturnsAnOrderToTheQueueKeepingItsPicks) {
   EXPECT_EQ(order(0).robot, RobotId{4});
 }
 
-TEST_F(StateChanges, PriorityAndDueChanges) {
+TEST_P(StateChanges, PriorityAndDueChanges) {
   ASSERT_TRUE(record(PriorityChanged{OrderId{1}, 9, Millis{1}}));
   ASSERT_TRUE(record(DueChanged{OrderId{1}, Millis{123'456}, Millis{2}}));
   EXPECT_EQ(order(1).priority, 9);
@@ -525,11 +525,11 @@ TEST_F(StateChanges, PriorityAndDueChanges) {
   EXPECT_THAT(st.error().message, HasSubstr("order 1 is cancelled: cannot change its priority"));
 }
 
-TEST_F(StateChanges, FireAndForgetWritesLandByFlushAndTheirFailuresAreReported) {
+TEST_P(StateChanges, FireAndForgetWritesLandByFlushAndTheirFailuresAreReported) {
   std::mutex mu;
   std::vector<std::string> background;
   store_->close();
-  SqliteOptions options;
+  StoreOptions options;
   options.on_background_error = [&](const StoreError& e) {
     std::lock_guard lock(mu);
     background.push_back(e.message);
@@ -550,7 +550,7 @@ TEST_F(StateChanges, FireAndForgetWritesLandByFlushAndTheirFailuresAreReported) 
   EXPECT_THAT(background[0], HasSubstr("cannot cancel it"));
 }
 
-TEST_F(StateChanges, AuditEntriesCommitWithTheirChange) {
+TEST_P(StateChanges, AuditEntriesCommitWithTheirChange) {
   auto st = store_->record({OrderCancelled{OrderId{2}, Millis{50}},
                             AuditEntry{Millis{50}, "admin-ann", "cancel", "order 2", "{}"}});
   ASSERT_TRUE(st.ok()) << st.error().message;
@@ -577,11 +577,11 @@ TEST_F(StateChanges, AuditEntriesCommitWithTheirChange) {
 // Orders 0..9 in every state, with 1..3 lines each: i % 5 == 0 queued, 1
 // assigned, 2 packed (one line short), 3 cancelled, 4 queued again after its
 // robot went (one line picked).
-class ListOrders : public testing::StoreFolder {
+class ListOrders : public testing::StoreFixture {
  protected:
   static constexpr uint32_t kOrders = 10;
   void SetUp() override {
-    StoreFolder::SetUp();
+    StoreFixture::SetUp();
     store_ = open_store();
     ASSERT_TRUE(store_);
     std::vector<NewOrder> batch;
@@ -643,7 +643,7 @@ class ListOrders : public testing::StoreFolder {
   std::unique_ptr<OrderStore> store_;
 };
 
-TEST_F(ListOrders, PagesThroughEverySetOfStatesInIdOrderAsGetGivesEachOrder) {
+TEST_P(ListOrders, PagesThroughEverySetOfStatesInIdOrderAsGetGivesEachOrder) {
   const OrderState all[] = {OrderState::kQueued, OrderState::kAssigned, OrderState::kPacked,
                             OrderState::kCancelled};
   // Every subset of the four states (the empty one: no filter), so that each
@@ -680,7 +680,7 @@ TEST_F(ListOrders, PagesThroughEverySetOfStatesInIdOrderAsGetGivesEachOrder) {
   }
 }
 
-TEST_F(ListOrders, AfterSkipsThroughThatIdAndPastTheEndIsEmpty) {
+TEST_P(ListOrders, AfterSkipsThroughThatIdAndPastTheEndIsEmpty) {
   OrderListQuery query;
   query.after = OrderId{6};
   auto rest = store_->list_orders(query);
@@ -701,10 +701,9 @@ TEST_F(ListOrders, AfterSkipsThroughThatIdAndPastTheEndIsEmpty) {
   }
 }
 
-TEST_F(ListOrders, AnEmptyStoreListsNothing) {
+TEST_P(ListOrders, AnEmptyStoreListsNothing) {
   store_->close();
-  std::filesystem::remove_all(dir_);
-  std::filesystem::create_directories(dir_);
+  fresh_location();
   auto empty = open_store();
   ASSERT_TRUE(empty);
   for (const auto& states :
@@ -718,7 +717,7 @@ TEST_F(ListOrders, AnEmptyStoreListsNothing) {
   }
 }
 
-TEST_F(ListOrders, ALimitOutsideItsRangeIsRefusedNamingIt) {
+TEST_P(ListOrders, ALimitOutsideItsRangeIsRefusedNamingIt) {
   for (const size_t limit : {size_t{0}, kMaxListOrders + 1}) {
     OrderListQuery query;
     query.limit = limit;
@@ -735,7 +734,7 @@ TEST_F(ListOrders, ALimitOutsideItsRangeIsRefusedNamingIt) {
   EXPECT_EQ(rows->size(), kOrders);
 }
 
-TEST_F(ListOrders, AListSeesADurableChangeAtOnce) {
+TEST_P(ListOrders, AListSeesADurableChangeAtOnce) {
   OrderListQuery queued;
   queued.states = {OrderState::kQueued};
   auto before = store_->list_orders(queued);
@@ -749,7 +748,7 @@ TEST_F(ListOrders, AListSeesADurableChangeAtOnce) {
   EXPECT_NE(after->front().id, first);
 }
 
-TEST_F(StateChanges, AClosedStoreRefusesEverything) {
+TEST_P(StateChanges, AClosedStoreRefusesEverything) {
   store_->close();
   store_->close();  // idempotent
   auto r = store_->submit(make_submission("k9", {make_order("Z")}));
@@ -760,6 +759,11 @@ TEST_F(StateChanges, AClosedStoreRefusesEverything) {
             StoreErrc::kUnavailable);
   EXPECT_EQ(store_->list_orders({}).error().code, StoreErrc::kUnavailable);
 }
+
+const auto kBothStores = ::testing::Values(testing::Backend::kSqlite, testing::Backend::kPostgres);
+INSTANTIATE_TEST_SUITE_P(Stores, OrderStoreTest, kBothStores, testing::backend_name);
+INSTANTIATE_TEST_SUITE_P(Stores, StateChanges, kBothStores, testing::backend_name);
+INSTANTIATE_TEST_SUITE_P(Stores, ListOrders, kBothStores, testing::backend_name);
 
 }  // namespace
 }  // namespace fleetpick::store

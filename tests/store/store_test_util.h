@@ -1,4 +1,6 @@
-// Shared by the store tests: a fresh folder per test and small order builders.
+// Shared by the store tests: a fresh folder per test (SQLite), a fresh
+// database per test (PostgreSQL, on the test cluster of pg_test_cluster.h), a
+// fixture that runs a test on either store, and small order builders.
 #pragma once
 
 #include <fmt/format.h>
@@ -10,7 +12,9 @@
 #include <vector>
 
 #include "fleetpick/store/order_store.h"
+#include "fleetpick/store/pg_store.h"
 #include "fleetpick/store/sqlite_store.h"
+#include "store/pg_test_cluster.h"
 
 namespace fleetpick::store::testing {
 
@@ -38,6 +42,64 @@ class StoreFolder : public ::testing::Test {
   }
 
   std::filesystem::path dir_;
+};
+
+enum class Backend { kSqlite, kPostgres };
+inline std::string backend_name(const ::testing::TestParamInfo<Backend>& info) {
+  return info.param == Backend::kSqlite ? "Sqlite" : "Postgres";
+}
+
+// A contract test on the store GetParam() names: INSTANTIATE_TEST_SUITE_P with
+// ::testing::Values(Backend::kSqlite, Backend::kPostgres).
+class StoreFixture : public ::testing::TestWithParam<Backend> {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string name = std::string(info->test_suite_name()) + "-" + info->name();
+    for (char& c : name) {
+      if (c == '/') c = '_';
+    }
+    dir_ = std::filesystem::temp_directory_path() /
+           ("fleetpick-store-" + name + "-" + std::to_string(::getpid()));
+    fresh_location();
+  }
+  void TearDown() override {
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+    if (!uri_.empty()) PgTestCluster::instance().drop_database(uri_);
+  }
+
+  // An empty store location: a new folder, or a new database.
+  void fresh_location() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+    std::filesystem::create_directories(dir_);
+    if (GetParam() != Backend::kPostgres) return;
+    if (!uri_.empty()) PgTestCluster::instance().drop_database(uri_);
+    uri_.clear();
+    auto db = PgTestCluster::instance().create_database();
+    ASSERT_TRUE(db.ok()) << db.error().message;
+    uri_ = *db;
+  }
+
+  std::unique_ptr<OrderStore> open_store(const StoreOptions& options = {}) {
+    Result<std::unique_ptr<OrderStore>> store = Error{"no store location"};
+    if (GetParam() == Backend::kSqlite) {
+      SqliteOptions o;
+      static_cast<StoreOptions&>(o) = options;
+      store = open_sqlite_store((dir_ / "orders.db").string(), std::move(o));
+    } else if (!uri_.empty()) {
+      PostgresOptions o;
+      static_cast<StoreOptions&>(o) = options;
+      store = open_postgres_store(uri_, std::move(o));
+    }
+    EXPECT_TRUE(store.ok()) << store.error().message;
+    if (!store.ok()) return nullptr;
+    return std::move(*store);
+  }
+
+  std::filesystem::path dir_;
+  std::string uri_;  // PostgreSQL: the test's database
 };
 
 inline NewOrder make_order(const std::string& external_id, int lines = 3, int priority = 0) {

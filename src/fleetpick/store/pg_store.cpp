@@ -1,0 +1,784 @@
+// The PostgreSQL OrderStore: the shared committer (group_committer.h) writes
+// through one connection; reads use a pool of connections, one statement per
+// read (one statement is one snapshot in PostgreSQL).
+#include "fleetpick/store/pg_store.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <optional>
+#include <pqxx/pqxx>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "fleetpick/store/group_committer.h"
+#include "fleetpick/store/reader_pool.h"
+#include "fleetpick/store/store_rules.h"
+
+// NULL-able integer parameters (libpqxx 6 has no std::optional parameters).
+namespace pqxx {
+template <>
+struct string_traits<std::optional<int64_t>> {
+  static constexpr const char* name() noexcept { return "std::optional<int64_t>"; }
+  static constexpr bool has_null() noexcept { return true; }
+  static bool is_null(const std::optional<int64_t>& v) { return !v.has_value(); }
+  static std::optional<int64_t> null() { return std::nullopt; }
+  static void from_string(const char text[], std::optional<int64_t>& v) {
+    int64_t n = 0;
+    string_traits<int64_t>::from_string(text, n);
+    v = n;
+  }
+  static std::string to_string(const std::optional<int64_t>& v) {
+    return v ? string_traits<int64_t>::to_string(*v) : std::string();
+  }
+};
+}  // namespace pqxx
+
+namespace fleetpick::store {
+
+bool is_postgres_uri(std::string_view db) {
+  return db.rfind("postgresql://", 0) == 0 || db.rfind("postgres://", 0) == 0;
+}
+
+std::string redact_postgres_uri(std::string_view uri) {
+  std::string out(uri);
+  const size_t scheme = out.find("://");
+  if (scheme != std::string::npos) {
+    const size_t start = scheme + 3;
+    const size_t end = std::min(out.find_first_of("/?", start), out.size());
+    const size_t at = out.rfind('@', end == 0 ? 0 : end - 1);
+    if (at != std::string::npos && at >= start) {
+      const size_t colon = out.find(':', start);
+      if (colon != std::string::npos && colon < at) out.replace(colon + 1, at - colon - 1, "***");
+    }
+  }
+  // password=... among the query parameters.
+  for (size_t p = out.find("password="); p != std::string::npos; p = out.find("password=", p + 1)) {
+    if (p > 0 && out[p - 1] != '?' && out[p - 1] != '&') continue;
+    const size_t value = p + 9;
+    const size_t end = std::min(out.find('&', value), out.size());
+    out.replace(value, end - value, "***");
+  }
+  return out;
+}
+
+namespace {
+
+struct PgMigration {
+  int version;  // fleetpick.schema_version after this step
+  const char* description;
+  const char* sql;  // run in one transaction with the version bump
+};
+
+// Append a step for every change; never edit one that has shipped.
+const std::vector<PgMigration>& pg_migrations() {
+  static const std::vector<PgMigration> migrations = {
+      {1, "orders, lines, submissions (idempotency keys), audit log, indexes", R"sql(
+CREATE TABLE submissions (
+  id BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  idempotency_key TEXT NOT NULL UNIQUE,
+  fingerprint TEXT NOT NULL,          -- SHA-256 of the submitted orders
+  received_at BIGINT NOT NULL,        -- ms since the Unix epoch
+  first_order_id BIGINT NOT NULL,     -- its orders have consecutive ids
+  order_count BIGINT NOT NULL CHECK (order_count > 0)
+);
+CREATE TABLE orders (
+  id BIGINT PRIMARY KEY CHECK (id >= 0),   -- OrderId: dense from 0
+  external_id TEXT NOT NULL UNIQUE,
+  submission_id BIGINT NOT NULL REFERENCES submissions(id),
+  priority BIGINT NOT NULL,
+  due_at BIGINT,
+  received_at BIGINT NOT NULL,
+  state TEXT NOT NULL CHECK (state IN ('queued', 'assigned', 'packed', 'cancelled')),
+  robot BIGINT,
+  assigned_at BIGINT,
+  finished_at BIGINT,
+  updated_at BIGINT NOT NULL,
+  release_at BIGINT
+);
+CREATE TABLE order_lines (
+  order_id BIGINT NOT NULL REFERENCES orders(id),
+  line_no BIGINT NOT NULL CHECK (line_no >= 0),
+  sku TEXT NOT NULL CHECK (sku <> ''),
+  quantity BIGINT NOT NULL CHECK (quantity > 0),
+  function TEXT NOT NULL CHECK (function IN ('pick', 'place', 'maintenance')),
+  state TEXT NOT NULL DEFAULT 'open' CHECK (state IN ('open', 'picked', 'short')),
+  picked_quantity BIGINT NOT NULL DEFAULT 0 CHECK (picked_quantity BETWEEN 0 AND quantity),
+  picker BIGINT,
+  picked_at BIGINT,
+  short_at BIGINT,
+  short_reason TEXT,
+  PRIMARY KEY (order_id, line_no)
+);
+CREATE TABLE audit_log (
+  seq BIGINT GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  at BIGINT NOT NULL,
+  actor TEXT NOT NULL CHECK (actor <> ''),
+  action TEXT NOT NULL CHECK (action <> ''),
+  target TEXT NOT NULL,
+  detail TEXT NOT NULL
+);
+CREATE INDEX orders_unfinished ON orders(id) WHERE state IN ('queued', 'assigned');
+CREATE INDEX orders_by_state ON orders(state, id);
+)sql"},
+  };
+  return migrations;
+}
+
+// Any constant: the key of the one-writer advisory lock (per database).
+constexpr int64_t kWriterLockKey = 0x464C504B'00000001;
+
+#define FLEETPICK_ORDER_COLUMNS                                                                   \
+  "SELECT o.id, o.external_id, s.idempotency_key, o.priority, o.due_at, o.received_at, o.state, " \
+  "o.robot, o.assigned_at, o.finished_at, l.line_no, l.sku, l.quantity, l.function, l.state, "    \
+  "l.picked_quantity, l.picker, l.picked_at, l.short_at, l.short_reason, o.release_at "           \
+  "FROM orders o JOIN submissions s ON s.id = o.submission_id "                                   \
+  "LEFT JOIN order_lines l ON l.order_id = o.id "
+
+// The writer's statements, prepared once under these names.
+struct Prepared {
+  const char* name;
+  const char* sql;
+};
+constexpr Prepared kFindKey{"find_key",
+                            "SELECT fingerprint, received_at, first_order_id, order_count "
+                            "FROM submissions WHERE idempotency_key = $1"};
+constexpr Prepared kOrdersBetween{
+    "orders_between", "SELECT id, external_id FROM orders WHERE id BETWEEN $1 AND $2 ORDER BY id"};
+constexpr Prepared kInsertSubmission{
+    "insert_submission",
+    "INSERT INTO submissions(idempotency_key, fingerprint, received_at, first_order_id, "
+    "order_count) VALUES ($1, $2, $3, $4, $5) RETURNING id"};
+// A taken external id inserts nothing instead of failing, so that the
+// transaction stays usable for naming its owner.
+constexpr Prepared kInsertOrder{
+    "insert_order",
+    "INSERT INTO orders(id, external_id, submission_id, priority, due_at, received_at, state, "
+    "updated_at, release_at) VALUES ($1, $2, $3, $4, $5, $6, 'queued', $6, $7) "
+    "ON CONFLICT (external_id) DO NOTHING"};
+// All lines in one round trip: $2.. are arrays in line order.
+constexpr Prepared kInsertLines{
+    "insert_lines",
+    "INSERT INTO order_lines(order_id, line_no, sku, quantity, function) "
+    "SELECT $1, t.n - 1, t.sku, t.quantity, t.function "
+    "FROM unnest($2::text[], $3::bigint[], $4::text[]) WITH ORDINALITY "
+    "AS t(sku, quantity, function, n)"};
+constexpr Prepared kExternalIdOwner{
+    "external_id_owner",
+    "SELECT o.id, s.idempotency_key FROM orders o JOIN submissions s ON s.id = o.submission_id "
+    "WHERE o.external_id = $1"};
+// kAssign .. kSetDue: the WHERE clause is the transition's precondition.
+constexpr Prepared kAssign{
+    "assign",
+    "UPDATE orders SET state = 'assigned', robot = $2, assigned_at = $3, updated_at = $3 "
+    "WHERE id = $1 AND state = 'queued'"};
+constexpr Prepared kUnassign{
+    "unassign",
+    "UPDATE orders SET state = 'queued', robot = NULL, assigned_at = NULL, updated_at = $2 "
+    "WHERE id = $1 AND state = 'assigned'"};
+constexpr Prepared kPick{
+    "pick",
+    "UPDATE order_lines SET picked_quantity = picked_quantity + $3, "
+    "state = CASE WHEN picked_quantity + $3 = quantity THEN 'picked' ELSE 'open' END, "
+    "picker = $4, picked_at = $5 "
+    "WHERE order_id = $1 AND line_no = $2 AND state = 'open' AND picked_quantity + $3 <= quantity "
+    "AND EXISTS (SELECT 1 FROM orders WHERE id = $1 AND state = 'assigned')"};
+constexpr Prepared kShort{
+    "short",
+    "UPDATE order_lines SET state = 'short', picker = $3, short_at = $4, short_reason = $5 "
+    "WHERE order_id = $1 AND line_no = $2 AND state = 'open' "
+    "AND EXISTS (SELECT 1 FROM orders WHERE id = $1 AND state = 'assigned')"};
+constexpr Prepared kPack{
+    "pack",
+    "UPDATE orders SET state = 'packed', finished_at = $2, updated_at = $2 "
+    "WHERE id = $1 AND state = 'assigned' "
+    "AND NOT EXISTS (SELECT 1 FROM order_lines WHERE order_id = $1 AND state = 'open')"};
+constexpr Prepared kCancel{"cancel",
+                           "UPDATE orders SET state = 'cancelled', finished_at = $2, "
+                           "updated_at = $2 WHERE id = $1 AND state = 'queued'"};
+constexpr Prepared kSetPriority{"set_priority",
+                                "UPDATE orders SET priority = $2, updated_at = $3 "
+                                "WHERE id = $1 AND state IN ('queued', 'assigned')"};
+constexpr Prepared kSetDue{"set_due",
+                           "UPDATE orders SET due_at = $2, updated_at = $3 "
+                           "WHERE id = $1 AND state IN ('queued', 'assigned')"};
+constexpr Prepared kInsertAudit{
+    "insert_audit",
+    "INSERT INTO audit_log(at, actor, action, target, detail) VALUES ($1, $2, $3, $4, $5)"};
+constexpr Prepared kOrderFacts{"order_facts", "SELECT state, robot FROM orders WHERE id = $1"};
+constexpr Prepared kLineFacts{"line_facts",
+                              "SELECT state, quantity, picked_quantity FROM order_lines "
+                              "WHERE order_id = $1 AND line_no = $2"};
+constexpr Prepared kOpenLines{"open_lines",
+                              "SELECT string_agg(line_no::text, ', ' ORDER BY line_no) "
+                              "FROM order_lines WHERE order_id = $1 AND state = 'open'"};
+constexpr Prepared kWriterStatements[] = {
+    kFindKey,     kOrdersBetween, kInsertSubmission,
+    kInsertOrder, kInsertLines,   kExternalIdOwner,
+    kAssign,      kUnassign,      kPick,
+    kShort,       kPack,          kCancel,
+    kSetPriority, kSetDue,        kInsertAudit,
+    kOrderFacts,  kLineFacts,     kOpenLines,
+};
+
+constexpr const char* kGetById = FLEETPICK_ORDER_COLUMNS "WHERE o.id = $1 ORDER BY l.line_no";
+constexpr const char* kGetByExternalId =
+    FLEETPICK_ORDER_COLUMNS "WHERE o.external_id = $1 ORDER BY l.line_no";
+constexpr const char* kUnfinished =
+    FLEETPICK_ORDER_COLUMNS "WHERE o.state IN ('queued', 'assigned') ORDER BY o.id, l.line_no";
+// The page's ids are chosen first, so that LIMIT counts orders, not lines.
+constexpr const char* kListAll = FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders WHERE id > $1 ORDER BY id LIMIT $2) "
+    "ORDER BY o.id, l.line_no";
+constexpr const char* kListInStates = FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders WHERE id > $1 AND state = ANY($3::text[]) "
+    "ORDER BY id LIMIT $2) ORDER BY o.id, l.line_no";
+#undef FLEETPICK_ORDER_COLUMNS
+
+// A PostgreSQL array literal of texts: {"a","b\"c"}.
+std::string text_array(const std::vector<std::string_view>& items) {
+  std::string out = "{";
+  for (size_t i = 0; i < items.size(); ++i) {
+    if (i > 0) out += ',';
+    out += '"';
+    for (const char c : items[i]) {
+      if (c == '"' || c == '\\') out += '\\';
+      out += c;
+    }
+    out += '"';
+  }
+  out += '}';
+  return out;
+}
+
+std::string int_array(const std::vector<int64_t>& items) {
+  std::string out = "{";
+  for (size_t i = 0; i < items.size(); ++i) {
+    if (i > 0) out += ',';
+    out += std::to_string(items[i]);
+  }
+  out += '}';
+  return out;
+}
+
+// A result row as assemble_orders() reads it.
+struct PgRow {
+  pqxx::row row;
+  int64_t int64(int c) const { return row[c].as<int64_t>(); }
+  std::optional<int64_t> optional_int64(int c) const {
+    if (row[c].is_null()) return std::nullopt;
+    return row[c].as<int64_t>();
+  }
+  std::string text(int c) const { return row[c].is_null() ? std::string() : row[c].c_str(); }
+};
+
+std::optional<int64_t> opt(const std::optional<Millis>& t) {
+  return t ? std::optional<int64_t>(t->count()) : std::nullopt;
+}
+
+class PostgresOrderStore final : public OrderStore, private GroupWriter {
+ public:
+  PostgresOrderStore(std::string uri, PostgresOptions options)
+      : uri_(std::move(uri)),
+        name_(redact_postgres_uri(uri_)),
+        options_(std::move(options)),
+        committer_(name_, options_, *this),
+        readers_(name_, options_.reader_connections, [this] { return connect(); }) {}
+  ~PostgresOrderStore() override { close(); }
+
+  Status open();
+
+  std::future<StoreResult<SubmitResult>> submit_async(Submission submission) override {
+    return committer_.submit_async(std::move(submission));
+  }
+  StoreStatus record(std::vector<OrderEvent> events, Ack ack) override {
+    return committer_.record(std::move(events), ack);
+  }
+  using OrderStore::record;
+  StoreStatus flush() override { return committer_.flush(); }
+  StoreResult<StoredOrder> get(OrderId id) override;
+  StoreResult<StoredOrder> find_order(std::string_view external_id) override;
+  StoreResult<std::vector<StoredOrder>> load_unfinished() override;
+  StoreResult<std::vector<StoredOrder>> list_orders(const OrderListQuery& query) override;
+  StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) override;
+  StoreResult<OrderCounts> count_orders() override;
+  StoreStats stats() const override { return committer_.stats(); }
+  void close() override;
+
+ private:
+  Result<std::unique_ptr<pqxx::connection>> connect();
+  Status migrate();
+
+  // Runs f on the writer's open transaction; a database error is kIo naming
+  // what was done.
+  template <typename F>
+  auto on_writer(std::string_view what, F&& f)
+      -> StoreResult<std::invoke_result_t<F&, pqxx::nontransaction&>> {
+    if (!tx_) {
+      return StoreError{StoreErrc::kIo,
+                        fmt::format("order store {}: {}: no open transaction", name_, what)};
+    }
+    try {
+      return f(*tx_);
+    } catch (const std::exception& e) {
+      return db_error(what, e);
+    }
+  }
+  StoreError db_error(std::string_view what, const std::exception& e) const {
+    std::string message = e.what();
+    while (!message.empty() && message.back() == '\n') message.pop_back();
+    return StoreError{StoreErrc::kIo, fmt::format("order store {}: {}: {}", name_, what, message)};
+  }
+  StoreStatus exec(std::string_view what, const char* sql);
+  // Runs one read statement on a pooled connection.
+  template <typename... Args>
+  StoreResult<pqxx::result> read(std::string_view what, const char* sql, Args&&... args);
+  template <typename... Args>
+  StoreResult<std::vector<StoredOrder>> read_orders(const char* sql, Args&&... args);
+
+  // GroupWriter, on the committer thread.
+  StoreResult<int64_t> begin_group() override;
+  StoreStatus begin_request() override { return exec("SAVEPOINT", "SAVEPOINT request"); }
+  StoreStatus undo_request() override {
+    return exec("ROLLBACK TO SAVEPOINT", "ROLLBACK TO SAVEPOINT request");
+  }
+  StoreStatus end_request() override {
+    return exec("RELEASE SAVEPOINT", "RELEASE SAVEPOINT request");
+  }
+  StoreStatus commit_group() override;
+  void rollback_group() override;
+  StoreResult<std::optional<StoredKey>> find_key(const std::string& key) override;
+  StoreResult<std::vector<SubmittedOrder>> orders_between(int64_t first, int64_t last) override;
+  StoreResult<int64_t> insert_submission(const Submission& s, const std::string& fingerprint,
+                                         int64_t first_order_id) override;
+  StoreResult<bool> insert_order(int64_t id, int64_t submission_id, const NewOrder& order,
+                                 Millis received_at) override;
+  StoreStatus insert_lines(int64_t id, const NewOrder& order) override;
+  StoreResult<std::pair<int64_t, std::string>> external_id_owner(
+      const std::string& external_id) override;
+  StoreResult<bool> apply_guarded(const OrderEvent& event) override;
+  StoreResult<std::optional<OrderFacts>> order_facts(OrderId id) override;
+  StoreResult<std::optional<LineFacts>> line_facts(OrderId id, uint32_t line) override;
+  StoreResult<std::string> open_lines(OrderId id) override;
+
+  const std::string uri_;
+  const std::string name_;  // uri_ without its password
+  const PostgresOptions options_;
+  std::unique_ptr<pqxx::connection> writer_;  // committer thread only (after open)
+  // The group's transaction, driven by explicit BEGIN/SAVEPOINT/COMMIT.
+  std::unique_ptr<pqxx::nontransaction> tx_;
+  GroupCommitter committer_;
+  ReaderPool<pqxx::connection> readers_;
+  std::mutex close_mu_;
+  bool closed_ = false;
+};
+
+// ---- Opening ---------------------------------------------------------------
+
+Result<std::unique_ptr<pqxx::connection>> PostgresOrderStore::connect() {
+  std::string conninfo = uri_;
+  if (conninfo.find("connect_timeout=") == std::string::npos) {
+    conninfo += conninfo.find('?') == std::string::npos ? '?' : '&';
+    conninfo += fmt::format("connect_timeout={}",
+                            std::max<int64_t>(1, (options_.connect_timeout.count() + 999) / 1000));
+  }
+  try {
+    auto c = std::make_unique<pqxx::connection>(conninfo);
+    pqxx::nontransaction tx(*c);
+    // Unqualified names are the store's tables; commits wait for the WAL flush
+    // whatever the server's default.
+    tx.exec(
+        "SET search_path = fleetpick; SET synchronous_commit = on; "
+        "SET application_name = 'fleetpick'");
+    return c;
+  } catch (const std::exception& e) {
+    std::string message = e.what();
+    while (!message.empty() && message.back() == '\n') message.pop_back();
+    std::replace(message.begin(), message.end(), '\n', ' ');
+    return Error{fmt::format("order store {}: cannot connect: {}", name_, message)};
+  }
+}
+
+Status PostgresOrderStore::migrate() {
+  const int latest = postgres_schema_version();
+  try {
+    pqxx::nontransaction tx(*writer_);
+    const auto locked =
+        tx.exec_params("SELECT pg_try_advisory_lock($1)", kWriterLockKey)[0][0].as<bool>();
+    if (!locked) {
+      return Error{fmt::format(
+          "order store {}: in use by another fleetpick serve (or store object) on this database "
+          "(advisory lock {} is held); stop the other one first",
+          name_, kWriterLockKey)};
+    }
+    tx.exec(
+        "BEGIN; CREATE SCHEMA IF NOT EXISTS fleetpick; "
+        "CREATE TABLE IF NOT EXISTS fleetpick.schema_version (version INTEGER NOT NULL)");
+    const auto rows = tx.exec("SELECT version FROM fleetpick.schema_version");
+    if (rows.size() > 1) {
+      tx.exec("ROLLBACK");
+      return Error{
+          fmt::format("order store {}: fleetpick.schema_version holds {} rows, expected one", name_,
+                      rows.size())};
+    }
+    const int version = rows.empty() ? 0 : rows[0][0].as<int>();
+    if (version > latest) {
+      tx.exec("ROLLBACK");
+      return Error{fmt::format(
+          "order store {}: schema version {} is newer than this fleetpick supports (up to {}); "
+          "run a newer fleetpick on it",
+          name_, version, latest)};
+    }
+    if (rows.empty()) tx.exec("INSERT INTO fleetpick.schema_version VALUES (0)");
+    for (const PgMigration& m : pg_migrations()) {
+      if (m.version <= version) continue;
+      try {
+        tx.exec(m.sql);
+        tx.exec_params("UPDATE fleetpick.schema_version SET version = $1", m.version);
+      } catch (const std::exception& e) {
+        try {
+          tx.exec("ROLLBACK");
+        } catch (const std::exception&) {
+        }
+        return Error{
+            fmt::format("order store {}: migration from schema version {} to {} ({}) failed: {}",
+                        name_, m.version - 1, m.version, m.description, e.what())};
+      }
+    }
+    tx.exec("COMMIT");
+  } catch (const std::exception& e) {
+    return Error{
+        fmt::format("order store {}: cannot create or migrate the schema: {}", name_, e.what())};
+  }
+  // Every statement compiles against the schema now, or the store does not open.
+  try {
+    for (const Prepared& p : kWriterStatements) {
+      writer_->prepare(p.name, p.sql);
+      writer_->prepare_now(p.name);
+    }
+  } catch (const std::exception& e) {
+    return Error{fmt::format("order store {}: schema version {} lacks what this build needs: {}",
+                             name_, latest, e.what())};
+  }
+  return {};
+}
+
+Status PostgresOrderStore::open() {
+  auto writer = connect();
+  if (!writer) return writer.error();
+  writer_ = std::move(*writer);
+  if (auto st = migrate(); !st) return st;
+  committer_.start();
+  return {};
+}
+
+void PostgresOrderStore::close() {
+  {
+    std::lock_guard lock(close_mu_);
+    if (closed_) return;
+    closed_ = true;
+  }
+  readers_.close();
+  committer_.stop();  // drains the queue first
+  readers_.drain();
+  tx_.reset();
+  writer_.reset();  // ends the session: its advisory lock goes with it
+}
+
+// ---- Writing ---------------------------------------------------------------
+
+StoreStatus PostgresOrderStore::exec(std::string_view what, const char* sql) {
+  auto r = on_writer(what, [&](pqxx::nontransaction& tx) {
+    tx.exec(sql);
+    return true;
+  });
+  if (!r) return r.error();
+  return {};
+}
+
+StoreResult<int64_t> PostgresOrderStore::begin_group() {
+  try {
+    tx_ = std::make_unique<pqxx::nontransaction>(*writer_);
+  } catch (const std::exception& e) {
+    return db_error("BEGIN", e);
+  }
+  // READ COMMITTED suffices: the table lock makes this the only writer of
+  // orders until COMMIT, so max(id) cannot move under the group.
+  return on_writer("BEGIN", [](pqxx::nontransaction& tx) {
+    return tx
+        .exec(
+            "BEGIN ISOLATION LEVEL READ COMMITTED; LOCK TABLE orders IN EXCLUSIVE MODE; "
+            "SELECT coalesce(max(id) + 1, 0) FROM orders")[0][0]
+        .as<int64_t>();
+  });
+}
+
+StoreStatus PostgresOrderStore::commit_group() {
+  auto st = exec("COMMIT", "COMMIT");
+  if (st) tx_.reset();
+  return st;
+}
+
+void PostgresOrderStore::rollback_group() {
+  if (!tx_) return;
+  try {
+    tx_->exec("ROLLBACK");
+  } catch (const std::exception&) {
+    // A broken connection has no transaction left to roll back.
+  }
+  tx_.reset();
+}
+
+StoreResult<std::optional<StoredKey>> PostgresOrderStore::find_key(const std::string& key) {
+  return on_writer("looking up an idempotency key", [&](pqxx::nontransaction& tx) {
+    const auto r = tx.exec_prepared(kFindKey.name, key);
+    if (r.empty()) return std::optional<StoredKey>();
+    return std::optional<StoredKey>(StoredKey{r[0][0].c_str(), Millis{r[0][1].as<int64_t>()},
+                                              r[0][2].as<int64_t>(), r[0][3].as<int64_t>()});
+  });
+}
+
+StoreResult<std::vector<SubmittedOrder>> PostgresOrderStore::orders_between(int64_t first,
+                                                                            int64_t last) {
+  return on_writer("reading a replayed submission's orders", [&](pqxx::nontransaction& tx) {
+    std::vector<SubmittedOrder> orders;
+    for (const auto& row : tx.exec_prepared(kOrdersBetween.name, first, last)) {
+      orders.push_back(SubmittedOrder{OrderId{static_cast<uint32_t>(row[0].as<int64_t>())},
+                                      row[1].c_str(), false});
+    }
+    return orders;
+  });
+}
+
+StoreResult<int64_t> PostgresOrderStore::insert_submission(const Submission& s,
+                                                           const std::string& fingerprint,
+                                                           int64_t first_order_id) {
+  return on_writer("inserting a submission", [&](pqxx::nontransaction& tx) {
+    return tx
+        .exec_prepared(kInsertSubmission.name, s.idempotency_key, fingerprint,
+                       s.received_at.count(), first_order_id,
+                       static_cast<int64_t>(s.orders.size()))[0][0]
+        .as<int64_t>();
+  });
+}
+
+StoreResult<bool> PostgresOrderStore::insert_order(int64_t id, int64_t submission_id,
+                                                   const NewOrder& order, Millis received_at) {
+  return on_writer(fmt::format("inserting order {}", id), [&](pqxx::nontransaction& tx) {
+    return tx.exec_prepared(kInsertOrder.name, id, order.external_id, submission_id,
+                            static_cast<int64_t>(order.priority), opt(order.due),
+                            received_at.count(), opt(order.release_at))
+               .affected_rows() == 1;
+  });
+}
+
+StoreStatus PostgresOrderStore::insert_lines(int64_t id, const NewOrder& order) {
+  std::vector<std::string_view> skus, functions;
+  std::vector<int64_t> quantities;
+  for (const OrderLine& line : order.lines) {
+    skus.push_back(line.sku);
+    quantities.push_back(line.quantity);
+    functions.push_back(function_text(line.function));
+  }
+  auto r = on_writer(fmt::format("inserting order {}'s lines", id), [&](pqxx::nontransaction& tx) {
+    tx.exec_prepared(kInsertLines.name, id, text_array(skus), int_array(quantities),
+                     text_array(functions));
+    return true;
+  });
+  if (!r) return r.error();
+  return {};
+}
+
+StoreResult<std::pair<int64_t, std::string>> PostgresOrderStore::external_id_owner(
+    const std::string& external_id) {
+  return on_writer("looking up an external id's order", [&](pqxx::nontransaction& tx) {
+    const auto r = tx.exec_prepared(kExternalIdOwner.name, external_id);
+    return std::pair<int64_t, std::string>(r.at(0)[0].as<int64_t>(), r.at(0)[1].c_str());
+  });
+}
+
+StoreResult<bool> PostgresOrderStore::apply_guarded(const OrderEvent& event) {
+  return on_writer("recording a state change", [&](pqxx::nontransaction& tx) {
+    return std::visit(
+        [&](const auto& e) -> bool {
+          using E = std::decay_t<decltype(e)>;
+          if constexpr (std::is_same_v<E, AuditEntry>) {
+            tx.exec_prepared(kInsertAudit.name, e.at.count(), e.actor, e.action, e.target,
+                             e.detail);
+            return true;
+          } else {
+            const int64_t id = e.order.value;
+            pqxx::result r;
+            if constexpr (std::is_same_v<E, OrderAssigned>) {
+              r = tx.exec_prepared(kAssign.name, id, static_cast<int64_t>(e.robot.value),
+                                   e.at.count());
+            } else if constexpr (std::is_same_v<E, OrderUnassigned>) {
+              r = tx.exec_prepared(kUnassign.name, id, e.at.count());
+            } else if constexpr (std::is_same_v<E, LinePicked>) {
+              r = tx.exec_prepared(kPick.name, id, static_cast<int64_t>(e.line), e.quantity,
+                                   static_cast<int64_t>(e.picker.value), e.at.count());
+            } else if constexpr (std::is_same_v<E, LineShort>) {
+              const std::optional<int64_t> picker =
+                  e.picker ? std::optional<int64_t>(e.picker->value) : std::nullopt;
+              r = tx.exec_prepared(kShort.name, id, static_cast<int64_t>(e.line), picker,
+                                   e.at.count(), e.reason);
+            } else if constexpr (std::is_same_v<E, OrderPacked>) {
+              r = tx.exec_prepared(kPack.name, id, e.at.count());
+            } else if constexpr (std::is_same_v<E, OrderCancelled>) {
+              r = tx.exec_prepared(kCancel.name, id, e.at.count());
+            } else if constexpr (std::is_same_v<E, PriorityChanged>) {
+              r = tx.exec_prepared(kSetPriority.name, id, static_cast<int64_t>(e.priority),
+                                   e.at.count());
+            } else {
+              static_assert(std::is_same_v<E, DueChanged>);
+              r = tx.exec_prepared(kSetDue.name, id, opt(e.due), e.at.count());
+            }
+            return r.affected_rows() > 0;
+          }
+        },
+        event);
+  });
+}
+
+StoreResult<std::optional<OrderFacts>> PostgresOrderStore::order_facts(OrderId id) {
+  return on_writer(fmt::format("reading order {}", id.value), [&](pqxx::nontransaction& tx) {
+    const auto r = tx.exec_prepared(kOrderFacts.name, static_cast<int64_t>(id.value));
+    if (r.empty()) return std::optional<OrderFacts>();
+    return std::optional<OrderFacts>(OrderFacts{r[0][0].c_str(), PgRow{r[0]}.optional_int64(1)});
+  });
+}
+
+StoreResult<std::optional<LineFacts>> PostgresOrderStore::line_facts(OrderId id, uint32_t line) {
+  return on_writer(
+      fmt::format("reading order {} line {}", id.value, line), [&](pqxx::nontransaction& tx) {
+        const auto r = tx.exec_prepared(kLineFacts.name, static_cast<int64_t>(id.value),
+                                        static_cast<int64_t>(line));
+        if (r.empty()) return std::optional<LineFacts>();
+        return std::optional<LineFacts>(
+            LineFacts{r[0][0].c_str(), r[0][1].as<int64_t>(), r[0][2].as<int64_t>()});
+      });
+}
+
+StoreResult<std::string> PostgresOrderStore::open_lines(OrderId id) {
+  return on_writer("reading open lines", [&](pqxx::nontransaction& tx) {
+    return PgRow{tx.exec_prepared(kOpenLines.name, static_cast<int64_t>(id.value))[0]}.text(0);
+  });
+}
+
+// ---- Reading ---------------------------------------------------------------
+
+template <typename... Args>
+StoreResult<pqxx::result> PostgresOrderStore::read(std::string_view what, const char* sql,
+                                                   Args&&... args) {
+  auto lease = readers_.acquire();
+  if (!lease) return lease.error();
+  try {
+    pqxx::nontransaction tx(**lease);
+    return tx.exec_params(sql, std::forward<Args>(args)...);
+  } catch (const std::exception& e) {
+    return db_error(what, e);
+  }
+}
+
+template <typename... Args>
+StoreResult<std::vector<StoredOrder>> PostgresOrderStore::read_orders(const char* sql,
+                                                                      Args&&... args) {
+  auto rows = read("reading orders", sql, std::forward<Args>(args)...);
+  if (!rows) return rows.error();
+  size_t next = 0;
+  PgRow row;
+  try {
+    return assemble_orders<PgRow>(name_, [&]() -> const PgRow* {
+      if (next == rows->size()) return nullptr;
+      row.row = (*rows)[static_cast<pqxx::result::size_type>(next++)];
+      return &row;
+    });
+  } catch (const std::exception& e) {
+    return db_error("reading orders", e);
+  }
+}
+
+StoreResult<StoredOrder> PostgresOrderStore::get(OrderId id) {
+  auto orders = read_orders(kGetById, static_cast<int64_t>(id.value));
+  if (!orders) return orders.error();
+  if (orders->empty()) return no_such_order(id);
+  return std::move(orders->front());
+}
+
+StoreResult<StoredOrder> PostgresOrderStore::find_order(std::string_view external_id) {
+  auto orders = read_orders(kGetByExternalId, std::string(external_id));
+  if (!orders) return orders.error();
+  if (orders->empty()) {
+    return StoreError{StoreErrc::kNotFound,
+                      fmt::format("external id '{}': no such order", external_id)};
+  }
+  return std::move(orders->front());
+}
+
+StoreResult<std::vector<StoredOrder>> PostgresOrderStore::load_unfinished() {
+  return read_orders(kUnfinished);
+}
+
+StoreResult<std::vector<StoredOrder>> PostgresOrderStore::list_orders(const OrderListQuery& query) {
+  auto states = list_states(query);
+  if (!states) return states.error();
+  const int64_t after = query.after ? int64_t{query.after->value} : -1;
+  const auto limit = static_cast<int64_t>(query.limit);
+  if (states->empty()) return read_orders(kListAll, after, limit);
+  std::vector<std::string_view> names;
+  for (const OrderState s : *states) names.push_back(to_string(s));
+  return read_orders(kListInStates, after, limit, text_array(names));
+}
+
+StoreResult<std::vector<AuditRecord>> PostgresOrderStore::audit_log(size_t limit) {
+  auto rows =
+      read("reading the audit log",
+           "SELECT seq, at, actor, action, target, detail FROM audit_log "
+           "ORDER BY seq DESC LIMIT $1",
+           static_cast<int64_t>(std::min<size_t>(limit, std::numeric_limits<int64_t>::max())));
+  if (!rows) return rows.error();
+  std::vector<AuditRecord> records;
+  for (const auto& row : *rows) {
+    AuditRecord r;
+    r.sequence = row[0].as<int64_t>();
+    r.entry = AuditEntry{Millis{row[1].as<int64_t>()}, row[2].c_str(), row[3].c_str(),
+                         row[4].c_str(), row[5].c_str()};
+    records.push_back(std::move(r));
+  }
+  return records;
+}
+
+StoreResult<OrderCounts> PostgresOrderStore::count_orders() {
+  auto rows = read("counting orders", "SELECT state, count(*) FROM orders GROUP BY state");
+  if (!rows) return rows.error();
+  OrderCounts counts;
+  for (const auto& row : *rows) add_count(counts, row[0].c_str(), row[1].as<int64_t>());
+  return counts;
+}
+
+}  // namespace
+
+int postgres_schema_version() { return pg_migrations().back().version; }
+
+Result<std::unique_ptr<OrderStore>> open_postgres_store(const std::string& uri,
+                                                        PostgresOptions options) {
+  if (!is_postgres_uri(uri)) {
+    return Error{
+        fmt::format("order store {}: expected a postgresql:// or postgres:// URI, e.g. "
+                    "postgresql://user@host:5432/dbname",
+                    redact_postgres_uri(uri))};
+  }
+  auto store = std::make_unique<PostgresOrderStore>(uri, std::move(options));
+  if (auto st = store->open(); !st) return st.error();
+  return std::unique_ptr<OrderStore>(std::move(store));
+}
+
+}  // namespace fleetpick::store

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# A throwaway PostgreSQL 15 cluster for the store tests (docs/testing.md).
+#   pg_cluster.sh start DIR   initdb in DIR/data, start on a free loopback port
+#                             with its unix socket in DIR; writes DIR/port
+#   pg_cluster.sh stop DIR    stop it and remove DIR
+# initdb refuses to run as root, so as root the server runs as `postgres`.
+# Durability settings are the test's own (fsync=off): the tests check the
+# store's contract, not the disk; the store itself asks for synchronous_commit.
+set -euo pipefail
+cmd=${1:?usage: pg_cluster.sh start|stop DIR}
+dir=${2:?usage: pg_cluster.sh start|stop DIR}
+
+bindir=$(pg_config --bindir 2>/dev/null || true)
+if [ ! -x "$bindir/initdb" ]; then bindir=/usr/lib/postgresql/15/bin; fi
+if [ ! -x "$bindir/initdb" ]; then
+  echo "pg_cluster: no initdb (looked in \$(pg_config --bindir) and $bindir); run scripts/setup (installs postgresql)" >&2
+  exit 1
+fi
+
+run() {
+  if [ "$(id -u)" -eq 0 ]; then runuser -u postgres -- "$@"; else "$@"; fi
+}
+
+case "$cmd" in
+  start)
+    if [ -f "$dir/port" ] && run "$bindir/pg_ctl" -D "$dir/data" status >/dev/null 2>&1; then
+      echo "pg_cluster: already running on 127.0.0.1:$(cat "$dir/port")"
+      exit 0
+    fi
+    rm -rf "$dir"
+    mkdir -p "$dir"
+    if [ "$(id -u)" -eq 0 ]; then chown postgres: "$dir"; fi
+    if ! run "$bindir/initdb" -D "$dir/data" -U postgres --auth=trust --no-sync -E UTF8 \
+        --locale=C >"$dir/initdb.log" 2>&1; then
+      echo "pg_cluster: initdb failed:" >&2
+      cat "$dir/initdb.log" >&2
+      exit 1
+    fi
+    # A port nobody listens on: try random ones, postgres refuses a taken one.
+    for _ in 1 2 3 4 5 6 7 8 9 10; do
+      port=$((20000 + RANDOM % 40000))
+      if run "$bindir/pg_ctl" -D "$dir/data" -l "$dir/server.log" -w -t 60 \
+          -o "-p $port -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c full_page_writes=off" \
+          start >/dev/null 2>&1; then
+        echo "$port" >"$dir/port"
+        echo "pg_cluster: PostgreSQL $("$bindir/postgres" --version | awk '{print $3}') on 127.0.0.1:$port, data in $dir/data"
+        exit 0
+      fi
+    done
+    echo "pg_cluster: could not start PostgreSQL; its log:" >&2
+    cat "$dir/server.log" >&2 || true
+    exit 1
+    ;;
+  stop)
+    if [ -d "$dir/data" ]; then
+      run "$bindir/pg_ctl" -D "$dir/data" -m immediate -w stop >/dev/null 2>&1 || true
+    fi
+    rm -rf "$dir"
+    ;;
+  *)
+    echo "pg_cluster: expected start or stop, got '$cmd'" >&2
+    exit 2
+    ;;
+esac

@@ -1,0 +1,221 @@
+// What only the PostgreSQL store has: concurrent submitters get dense ids with
+// no gaps, a close and reopen on the same database keeps everything, a refused
+// request in a group does not fail the others, one writer per database, the
+// schema version check, the URI choice and its errors (password hidden).
+// (The shared contract runs on both stores in order_store_test.cpp.)
+#include "fleetpick/store/pg_store.h"
+
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <pqxx/pqxx>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "store/store_test_util.h"
+
+namespace fleetpick::store {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::make_order;
+using testing::make_submission;
+using ::testing::Not;
+
+class PgStore : public testing::StoreFixture {};
+
+TEST_P(PgStore, ConcurrentSubmittersGetDenseIdsWithoutGaps) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  constexpr int kThreads = 8, kPerThread = 20;
+  std::vector<std::vector<SubmitResult>> results(kThreads);
+  std::vector<std::string> errors(kThreads);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < kPerThread; ++i) {
+        // 1..3 orders per submission, so that ranges of different sizes interleave.
+        std::vector<NewOrder> orders;
+        for (int k = 0; k <= (t + i) % 3; ++k)
+          orders.push_back(make_order(fmt::format("T{}-{}-{}", t, i, k), 1));
+        auto r = store->submit(make_submission(fmt::format("key-{}-{}", t, i), orders));
+        if (!r.ok()) {
+          errors[t] = r.error().message;
+          return;
+        }
+        results[t].push_back(*r);
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  std::set<uint32_t> ids;
+  size_t total = 0;
+  for (int t = 0; t < kThreads; ++t) {
+    ASSERT_EQ(errors[t], "") << "thread " << t;
+    for (const SubmitResult& r : results[t]) {
+      for (size_t k = 0; k < r.orders.size(); ++k) {
+        ids.insert(r.orders[k].id.value);
+        // A submission's orders are consecutive.
+        EXPECT_EQ(r.orders[k].id.value, r.orders[0].id.value + k);
+      }
+      total += r.orders.size();
+    }
+  }
+  ASSERT_EQ(ids.size(), total);  // no id given twice
+  EXPECT_EQ(*ids.begin(), 0u);
+  EXPECT_EQ(*ids.rbegin(), total - 1);  // and none skipped
+  EXPECT_EQ(store->count_orders()->total(), static_cast<int64_t>(total));
+  EXPECT_GT(store->stats().largest_group, 1u) << "the submitters should have shared groups";
+}
+
+TEST_P(PgStore, ARestartOnTheSameDatabaseKeepsEverything) {
+  {
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(
+        store->submit(make_submission("k1", {make_order("A", 2), make_order("B", 1)})).ok());
+    ASSERT_TRUE(store->record({OrderAssigned{OrderId{0}, RobotId{3}, Millis{5}},
+                               LinePicked{OrderId{0}, 0, PickerId{1}, 1, Millis{6}},
+                               AuditEntry{Millis{6}, "ops", "assign", "order 0", "{}"}}));
+    ASSERT_TRUE(store->record(OrderCancelled{OrderId{1}, Millis{7}}));
+  }
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  auto a = store->get(OrderId{0});
+  ASSERT_TRUE(a.ok()) << a.error().message;
+  EXPECT_EQ(a->state, OrderState::kAssigned);
+  EXPECT_EQ(a->robot, RobotId{3});
+  EXPECT_EQ(a->lines[0].state, LineState::kPicked);
+  EXPECT_EQ(a->lines[1].state, LineState::kOpen);
+  EXPECT_EQ(store->get(OrderId{1})->state, OrderState::kCancelled);
+  auto log = store->audit_log(10);
+  ASSERT_TRUE(log.ok());
+  ASSERT_EQ(log->size(), 1u);
+  EXPECT_EQ((*log)[0].entry.actor, "ops");
+  // The key still replays, and ids go on from where they were.
+  auto again = store->submit(make_submission("k1", {make_order("A", 2), make_order("B", 1)}));
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->replayed);
+  auto next = store->submit(make_submission("k2", {make_order("C")}));
+  ASSERT_TRUE(next.ok()) << next.error().message;
+  EXPECT_EQ(next->orders[0].id, OrderId{2});
+}
+
+TEST_P(PgStore, ARefusedRequestInAGroupDoesNotFailTheOthers) {
+  // Hold the first group open so that the next requests share one.
+  std::promise<void> entered, release;
+  auto released = release.get_future().share();
+  StoreOptions options;
+  int groups = 0;
+  options.before_commit_for_testing = [&, released](size_t) -> StoreStatus {
+    if (++groups == 1) {
+      entered.set_value();
+      released.wait();
+    }
+    return {};
+  };
+  auto store = open_store(options);
+  ASSERT_TRUE(store);
+  auto first = store->submit_async(make_submission("k0", {make_order("X")}));
+  entered.get_future().wait();
+  std::vector<std::future<StoreResult<SubmitResult>>> good;
+  good.push_back(store->submit_async(make_submission("k1", {make_order("G1")})));
+  auto clash = store->submit_async(make_submission("k2", {make_order("X")}));
+  // X is queued, not on a robot: packing it is refused (reported in the background).
+  ASSERT_TRUE(store->record(OrderPacked{OrderId{0}, Millis{1}}, Ack::kQueued));
+  good.push_back(store->submit_async(make_submission("k3", {make_order("G3")})));
+  release.set_value();
+  ASSERT_TRUE(first.get().ok());
+  auto refused = clash.get();
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, StoreErrc::kConflict);
+  std::vector<uint32_t> ids;
+  for (auto& f : good) {
+    auto r = f.get();
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    ids.push_back(r->orders[0].id.value);
+  }
+  EXPECT_EQ(ids, (std::vector<uint32_t>{1, 2}));  // the refused one used no id
+  ASSERT_TRUE(store->flush());
+  const StoreStats stats = store->stats();
+  EXPECT_EQ(stats.transactions, 2u);  // the first request's group, then the other four's
+  EXPECT_EQ(stats.largest_group, 4u);
+  EXPECT_EQ(stats.failed_transactions, 0u);
+  EXPECT_EQ(stats.background_failures, 1u);
+}
+
+TEST_P(PgStore, ASecondStoreOnTheSameDatabaseIsRefused) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  auto second = open_postgres_store(uri_);
+  ASSERT_FALSE(second.ok());
+  EXPECT_THAT(second.error().message, HasSubstr("in use by another fleetpick serve"));
+  EXPECT_THAT(second.error().message, HasSubstr(uri_));
+  store->close();
+  EXPECT_TRUE(open_postgres_store(uri_).ok()) << "the lock goes with the first store's session";
+}
+
+TEST_P(PgStore, ASchemaNewerThanThisBuildIsRefusedNamingBothVersions) {
+  ASSERT_TRUE(open_store());  // creates the schema, then closes
+  {
+    pqxx::connection c(uri_);
+    pqxx::nontransaction tx(c);
+    tx.exec("UPDATE fleetpick.schema_version SET version = 99");
+  }
+  auto store = open_postgres_store(uri_);
+  ASSERT_FALSE(store.ok());
+  EXPECT_THAT(store.error().message,
+              HasSubstr(fmt::format("schema version 99 is newer than this fleetpick supports "
+                                    "(up to {})",
+                                    postgres_schema_version())));
+}
+
+TEST_P(PgStore, TheSchemaHasItsOwnNamespaceAndVersion) {
+  ASSERT_TRUE(open_store());
+  pqxx::connection c(uri_);
+  pqxx::nontransaction tx(c);
+  EXPECT_EQ(tx.exec("SELECT version FROM fleetpick.schema_version")[0][0].as<int>(),
+            postgres_schema_version());
+  EXPECT_EQ(tx.exec("SELECT count(*) FROM information_schema.tables WHERE table_schema = "
+                    "'public'")[0][0]
+                .as<int>(),
+            0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Stores, PgStore, ::testing::Values(testing::Backend::kPostgres),
+                         testing::backend_name);
+
+TEST(PgUri, ThePrefixSelectsPostgresql) {
+  EXPECT_TRUE(is_postgres_uri("postgresql://u@h:5432/db"));
+  EXPECT_TRUE(is_postgres_uri("postgres://h/db"));
+  EXPECT_FALSE(is_postgres_uri("/var/lib/fleetpick/orders.db"));
+  EXPECT_FALSE(is_postgres_uri("postgresql.db"));
+  EXPECT_FALSE(is_postgres_uri("mysql://h/db"));
+}
+
+TEST(PgUri, PasswordsAreHidden) {
+  EXPECT_EQ(redact_postgres_uri("postgresql://fleet:s3cret@db:5432/orders"),
+            "postgresql://fleet:***@db:5432/orders");
+  EXPECT_EQ(redact_postgres_uri("postgresql://fleet@db/orders?password=s3cret&sslmode=require"),
+            "postgresql://fleet@db/orders?password=***&sslmode=require");
+  EXPECT_EQ(redact_postgres_uri("postgresql://db/orders"), "postgresql://db/orders");
+}
+
+TEST(PgUri, AnUnreachableServerIsAnErrorNamingTheUriWithoutItsPassword) {
+  // Port 1 on loopback: nothing listens there, the connection is refused at once.
+  auto store = open_postgres_store("postgresql://fleet:s3cret@127.0.0.1:1/orders");
+  ASSERT_FALSE(store.ok());
+  EXPECT_THAT(store.error().message,
+              HasSubstr("order store postgresql://fleet:***@127.0.0.1:1/orders: cannot connect"));
+  EXPECT_THAT(store.error().message, Not(HasSubstr("s3cret")));
+  auto bad = open_postgres_store("/not/a/uri");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_THAT(bad.error().message, HasSubstr("expected a postgresql:// or postgres:// URI"));
+}
+
+}  // namespace
+}  // namespace fleetpick::store
