@@ -25,6 +25,7 @@
 #include "fleetpick/server/log.h"
 #include "fleetpick/sim/metrics.h"
 #include "fleetpick/sim/output.h"
+#include "fleetpick/store/pg_store.h"
 #include "fleetpick/store/sqlite_store.h"
 #include "fleetpick/vda5050/broker_config.h"
 #include "fleetpick/vda5050/codec.h"
@@ -166,7 +167,9 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       ->capture_default_str();
   cmd->add_option("--state-dir", o->state_dir, "Folder for the order database and generated tokens")
       ->capture_default_str();
-  cmd->add_option("--db", o->db, "SQLite order database (default: STATE_DIR/orders.db)");
+  cmd->add_option("--db", o->db,
+                  "Order store: an SQLite file (default: STATE_DIR/orders.db), or a PostgreSQL "
+                  "database as postgresql://USER@HOST:PORT/DBNAME (docs/server.md)");
   cmd->add_option("--tokens", o->tokens,
                   "Token file (YAML; docs/server.md). Else FLEETPICK_TOKENS, else "
                   "STATE_DIR/tokens.yaml, else generated there");
@@ -244,7 +247,9 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       return;
     }
     const std::string db = o->db.empty() ? o->state_dir + "/orders.db" : o->db;
-    auto store = store::open_sqlite_store(db);
+    // A postgresql:// or postgres:// URI selects PostgreSQL; anything else is a file.
+    auto store = store::is_postgres_uri(db) ? store::open_postgres_store(db)
+                                            : store::open_sqlite_store(db);
     if (!store) {
       exit_code.value = fail(store.error().message);
       return;

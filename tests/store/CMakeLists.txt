@@ -4,6 +4,7 @@
 string(MD5 fleetpick_pg_hash "${CMAKE_BINARY_DIR}")
 string(SUBSTRING "${fleetpick_pg_hash}" 0 10 fleetpick_pg_hash)
 set(FLEETPICK_TEST_PG_DIR "/tmp/fleetpick-pg-${fleetpick_pg_hash}")
+set(FLEETPICK_TEST_PG_DIR "${FLEETPICK_TEST_PG_DIR}" PARENT_SCOPE)  # tests/apps: serve_pg_test
 set(fleetpick_pg_script "${CMAKE_CURRENT_SOURCE_DIR}/pg_cluster.sh")
 add_test(NAME store_pg_cluster_start COMMAND ${fleetpick_pg_script} start ${FLEETPICK_TEST_PG_DIR})
 add_test(NAME store_pg_cluster_stop COMMAND ${fleetpick_pg_script} stop ${FLEETPICK_TEST_PG_DIR})
