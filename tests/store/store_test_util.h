@@ -45,6 +45,9 @@ class StoreFolder : public ::testing::Test {
 };
 
 enum class Backend { kSqlite, kPostgres };
+inline void PrintTo(Backend b, std::ostream* os) {
+  *os << (b == Backend::kSqlite ? "SQLite" : "PostgreSQL");
+}
 inline std::string backend_name(const ::testing::TestParamInfo<Backend>& info) {
   return info.param == Backend::kSqlite ? "Sqlite" : "Postgres";
 }

@@ -511,11 +511,13 @@ StoreResult<int64_t> PostgresOrderStore::begin_group() {
     return db_error("BEGIN", e);
   }
   // READ COMMITTED suffices: the table lock makes this the only writer of
-  // orders until COMMIT, so max(id) cannot move under the group.
+  // orders until COMMIT, so max(id) cannot move under the group. The SET LOCALs
+  // repeat the session's settings, in case libpqxx reconnected the session.
   return on_writer("BEGIN", [](pqxx::nontransaction& tx) {
     return tx
         .exec(
-            "BEGIN ISOLATION LEVEL READ COMMITTED; LOCK TABLE orders IN EXCLUSIVE MODE; "
+            "BEGIN ISOLATION LEVEL READ COMMITTED; SET LOCAL search_path = fleetpick; "
+            "SET LOCAL synchronous_commit = on; LOCK TABLE orders IN EXCLUSIVE MODE; "
             "SELECT coalesce(max(id) + 1, 0) FROM orders")[0][0]
         .as<int64_t>();
   });
@@ -683,6 +685,9 @@ StoreResult<pqxx::result> PostgresOrderStore::read(std::string_view what, const 
   try {
     pqxx::nontransaction tx(**lease);
     return tx.exec_params(sql, std::forward<Args>(args)...);
+  } catch (const pqxx::broken_connection& e) {
+    lease->discard();  // the next read opens a new one
+    return db_error(what, e);
   } catch (const std::exception& e) {
     return db_error(what, e);
   }
@@ -716,10 +721,7 @@ StoreResult<StoredOrder> PostgresOrderStore::get(OrderId id) {
 StoreResult<StoredOrder> PostgresOrderStore::find_order(std::string_view external_id) {
   auto orders = read_orders(kGetByExternalId, std::string(external_id));
   if (!orders) return orders.error();
-  if (orders->empty()) {
-    return StoreError{StoreErrc::kNotFound,
-                      fmt::format("external id '{}': no such order", external_id)};
-  }
+  if (orders->empty()) return no_such_external_id(external_id);
   return std::move(orders->front());
 }
 

@@ -43,6 +43,10 @@ class ReaderPool {
     }
     Conn& operator*() { return *conn_; }
     Conn* operator->() { return conn_.get(); }
+    // A broken connection is closed instead of going back to the pool.
+    void discard() {
+      if (conn_) pool_->drop(std::move(conn_));
+    }
 
    private:
     ReaderPool* pool_;
@@ -98,6 +102,16 @@ class ReaderPool {
       std::lock_guard lock(mu_);
       --leased_;
       idle_.push_back(std::move(c));
+    }
+    cv_.notify_all();
+  }
+
+  void drop(std::unique_ptr<Conn> c) {
+    c.reset();
+    {
+      std::lock_guard lock(mu_);
+      --leased_;
+      --open_count_;
     }
     cv_.notify_all();
   }

@@ -743,19 +743,14 @@ StoreResult<std::vector<StoredOrder>> SqliteOrderStore::read_orders(
 StoreResult<StoredOrder> SqliteOrderStore::get(OrderId id) {
   auto orders = read_orders(kGetById, [&](Statement& s) { s.bind(1, int64_t{id.value}); });
   if (!orders) return orders.error();
-  if (orders->empty()) {
-    return StoreError{StoreErrc::kNotFound, fmt::format("order {}: no such order", id.value)};
-  }
+  if (orders->empty()) return no_such_order(id);
   return std::move(orders->front());
 }
 
 StoreResult<StoredOrder> SqliteOrderStore::find_order(std::string_view external_id) {
   auto orders = read_orders(kGetByExternalId, [&](Statement& s) { s.bind(1, external_id); });
   if (!orders) return orders.error();
-  if (orders->empty()) {
-    return StoreError{StoreErrc::kNotFound,
-                      fmt::format("external id '{}': no such order", external_id)};
-  }
+  if (orders->empty()) return no_such_external_id(external_id);
   return std::move(orders->front());
 }
 

@@ -180,6 +180,11 @@ StoreError no_such_order(OrderId id) {
   return StoreError{StoreErrc::kNotFound, fmt::format("order {}: no such order", id.value)};
 }
 
+StoreError no_such_external_id(std::string_view external_id) {
+  return StoreError{StoreErrc::kNotFound,
+                    fmt::format("external id '{}': no such order", external_id)};
+}
+
 StoreError key_reused(const Submission& s, const StoredKey& earlier) {
   return StoreError{
       StoreErrc::kConflict,

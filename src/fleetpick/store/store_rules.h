@@ -51,6 +51,7 @@ struct StoreOptions {
 
 StoreError invalid(std::string message);
 StoreError no_such_order(OrderId id);
+StoreError no_such_external_id(std::string_view external_id);
 
 std::string_view function_text(LineFunction f);
 std::optional<LineFunction> parse_function(std::string_view text);
