@@ -186,6 +186,34 @@ TEST_P(PgStore, TheSchemaHasItsOwnNamespaceAndVersion) {
             0);
 }
 
+TEST_P(PgStore, OnceTheSchemaExistsAUserThatOnlyReadsAndWritesCanRunTheStore) {
+  ASSERT_TRUE(open_store());  // the schema's owner creates it, then closes
+  const std::string db = uri_.substr(uri_.rfind('/') + 1);
+  const std::string role = "clerk_" + db;
+  {
+    pqxx::connection c(uri_);
+    pqxx::nontransaction tx(c);
+    // What docs/server.md lists; no CREATE on the database or the schema.
+    tx.exec("CREATE ROLE " + role + " LOGIN; GRANT USAGE ON SCHEMA fleetpick TO " + role +
+            "; GRANT SELECT, INSERT, UPDATE ON ALL TABLES IN SCHEMA fleetpick TO " + role +
+            "; GRANT USAGE ON ALL SEQUENCES IN SCHEMA fleetpick TO " + role);
+  }
+  std::string clerk_uri = uri_;
+  clerk_uri.replace(clerk_uri.find("postgres@"), 8, role);
+  {
+    auto store = open_postgres_store(clerk_uri);
+    ASSERT_TRUE(store.ok()) << store.error().message;
+    auto r = (*store)->submit(make_submission("k", {make_order("A")}));
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_TRUE((*store)->record({OrderAssigned{OrderId{0}, RobotId{1}, Millis{1}},
+                                  AuditEntry{Millis{1}, "ops", "assign", "order 0", ""}}));
+    EXPECT_EQ((*store)->get(OrderId{0})->state, OrderState::kAssigned);
+  }
+  pqxx::connection c(uri_);
+  pqxx::nontransaction tx(c);
+  tx.exec("DROP OWNED BY " + role + "; DROP ROLE " + role);
+}
+
 INSTANTIATE_TEST_SUITE_P(Stores, PgStore, ::testing::Values(testing::Backend::kPostgres),
                          testing::backend_name);
 

@@ -419,9 +419,14 @@ Status PostgresOrderStore::migrate() {
           "(advisory lock {} is held); stop the other one first",
           name_, kWriterLockKey)};
     }
-    tx.exec(
-        "BEGIN; CREATE SCHEMA IF NOT EXISTS fleetpick; "
-        "CREATE TABLE IF NOT EXISTS fleetpick.schema_version (version INTEGER NOT NULL)");
+    tx.exec("BEGIN");
+    // Created only when absent: CREATE ... IF NOT EXISTS would need the CREATE
+    // privilege even then, and a user that only reads and writes may run us.
+    if (tx.exec("SELECT to_regclass('fleetpick.schema_version') IS NULL")[0][0].as<bool>()) {
+      tx.exec(
+          "CREATE SCHEMA IF NOT EXISTS fleetpick; "
+          "CREATE TABLE fleetpick.schema_version (version INTEGER NOT NULL)");
+    }
     const auto rows = tx.exec("SELECT version FROM fleetpick.schema_version");
     if (rows.size() > 1) {
       tx.exec("ROLLBACK");
