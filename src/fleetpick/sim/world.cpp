@@ -116,6 +116,17 @@ struct RobotRec {
   std::optional<HeldDrive> held_drive;
 };
 
+// The robot queues (stations, aisle mouths, chargers) are a vector read from
+// `head`, so that a pop is O(1) and the waiting robots stay contiguous (a
+// charger rotates the robot it takes to the head). The consumed prefix is
+// dropped once it is over 1024 entries and half the vector: amortised O(1).
+void drop_consumed(std::vector<uint32_t>& queue, size_t& head) {
+  if (head > 1024 && head * 2 > queue.size()) {
+    queue.erase(queue.begin(), queue.begin() + static_cast<std::ptrdiff_t>(head));
+    head = 0;
+  }
+}
+
 // A pick aisle under traffic.model: zones. Robots inside hold one of its
 // `capacity` places; the rest wait at its mouth in arrival order.
 struct ZoneRec {
@@ -1040,10 +1051,7 @@ void World::Impl::station_start_next(uint32_t k) {
       }
     }
     const uint32_t r = st.queue[st.head++];
-    if (st.head > 1024 && st.head * 2 > st.queue.size()) {
-      st.queue.erase(st.queue.begin(), st.queue.begin() + static_cast<std::ptrdiff_t>(st.head));
-      st.head = 0;
-    }
+    drop_consumed(st.queue, st.head);
     out_.stations[k].wait_ms += (q_.now() - robots_[r].since).count();
     if (with_staff) {
       StaffStats& books =
@@ -1357,10 +1365,7 @@ void World::Impl::on_zone_exit(uint32_t zi) {
   --z.inside;
   while (z.inside < z.capacity && z.head < z.queue.size()) {
     const uint32_t r = z.queue[z.head++];
-    if (z.head > 1024 && z.head * 2 > z.queue.size()) {
-      z.queue.erase(z.queue.begin(), z.queue.begin() + static_cast<std::ptrdiff_t>(z.head));
-      z.head = 0;
-    }
+    drop_consumed(z.queue, z.head);
     enter_zone(r);
   }
 }
@@ -1553,10 +1558,7 @@ void World::Impl::on_charge_done(uint32_t r) {
   ch.occupant = -1;
   robot.charge = RobotRec::Charge::kNone;
   log("charge_done", static_cast<int32_t>(r), -1, ch.site);
-  if (ch.head > 1024 && ch.head * 2 > ch.queue.size()) {
-    ch.queue.erase(ch.queue.begin(), ch.queue.begin() + static_cast<std::ptrdiff_t>(ch.head));
-    ch.head = 0;
-  }
+  drop_consumed(ch.queue, ch.head);
   charger_start_next(robot.charger);
   if (robot.out_to_charge) {
     // Back in service at the charger: the controller sends it on.
