@@ -3,12 +3,19 @@
 #   pg_cluster.sh start DIR   initdb in DIR/data, start on a free loopback port
 #                             with its unix socket in DIR; writes DIR/port
 #   pg_cluster.sh stop DIR    stop it and remove DIR
+#   pg_cluster.sh restart DIR pg_ctl restart -m fast (same port); returns once
+#                             it accepts connections again
+#   pg_cluster.sh halt DIR    stop the server (-m fast), keep DIR
+#   pg_cluster.sh resume DIR  start a halted server again on the same port
+# restart and halt end every session: the store tests of a lost connection
+# run them on a cluster of their own, never the shared fixture's.
 # initdb refuses to run as root, so as root the server runs as `postgres`.
 # Durability settings are the test's own (fsync=off): the tests check the
 # store's contract, not the disk; the store itself asks for synchronous_commit.
 set -euo pipefail
-cmd=${1:?usage: pg_cluster.sh start|stop DIR}
-dir=${2:?usage: pg_cluster.sh start|stop DIR}
+usage="usage: pg_cluster.sh start|stop|restart|halt|resume DIR"
+cmd=${1:?$usage}
+dir=${2:?$usage}
 
 bindir=$(pg_config --bindir 2>/dev/null || true)
 if [ ! -x "$bindir/initdb" ]; then bindir=/usr/lib/postgresql/15/bin; fi
@@ -57,8 +64,25 @@ case "$cmd" in
     fi
     rm -rf "$dir"
     ;;
+  restart | halt | resume)
+    if [ ! -f "$dir/port" ] || [ ! -d "$dir/data" ]; then
+      echo "pg_cluster: no cluster in $dir (expected $dir/port and $dir/data; run start first)" >&2
+      exit 1
+    fi
+    case "$cmd" in
+      # pg_ctl restart reuses the options of the last start (postmaster.opts): the port too.
+      restart) ctl=(-m fast -w -t 60 restart) ;;
+      halt) ctl=(-m fast -w -t 60 stop) ;;
+      resume) ctl=(-w -t 60 -o "-p $(cat "$dir/port") -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c full_page_writes=off" start) ;;
+    esac
+    if ! run "$bindir/pg_ctl" -D "$dir/data" -l "$dir/server.log" "${ctl[@]}" >/dev/null 2>&1; then
+      echo "pg_cluster: $cmd failed; its log:" >&2
+      tail -n 20 "$dir/server.log" >&2 || true
+      exit 1
+    fi
+    ;;
   *)
-    echo "pg_cluster: expected start or stop, got '$cmd'" >&2
+    echo "pg_cluster: expected start, stop, restart, halt or resume, got '$cmd'" >&2
     exit 2
     ;;
 esac

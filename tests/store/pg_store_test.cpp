@@ -1,7 +1,9 @@
 // What only the PostgreSQL store has: concurrent submitters get dense ids with
 // no gaps, a close and reopen on the same database keeps everything, a refused
 // request in a group does not fail the others, one writer per database, the
-// schema version check, the URI choice and its errors (password hidden).
+// schema version check, the URI choice and its errors (password hidden), and
+// a lost connection (a terminated session, a restarted or stopped server) is
+// survived without losing, duplicating or skipping anything.
 // (The shared contract runs on both stores in order_store_test.cpp.)
 #include "fleetpick/store/pg_store.h"
 
@@ -10,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <pqxx/pqxx>
 #include <set>
 #include <string>
@@ -27,6 +30,36 @@ using testing::make_submission;
 using ::testing::Not;
 
 class PgStore : public testing::StoreFixture {};
+
+// The backend pids of the sessions named `application_name` on uri's database.
+std::vector<int> sessions(const std::string& uri, const std::string& application_name) {
+  pqxx::connection c(uri);
+  pqxx::nontransaction tx(c);
+  std::vector<int> pids;
+  for (const auto& row : tx.exec_params(
+           "SELECT pid FROM pg_stat_activity WHERE datname = current_database() "
+           "AND application_name = $1 AND pid <> pg_backend_pid() ORDER BY pid",
+           application_name)) {
+    pids.push_back(row[0].as<int>());
+  }
+  return pids;
+}
+
+// Ends those sessions from another one, as an operator or a failover would;
+// returns once they are gone (pg_terminate_backend waits up to 10 s).
+size_t terminate(const std::string& uri, const std::string& application_name) {
+  const std::vector<int> pids = sessions(uri, application_name);
+  pqxx::connection c(uri);
+  pqxx::nontransaction tx(c);
+  for (const int pid : pids) {
+    EXPECT_TRUE(tx.exec_params("SELECT pg_terminate_backend($1, 10000)", pid)[0][0].as<bool>())
+        << "session " << pid << " did not end";
+  }
+  return pids.size();
+}
+
+constexpr const char* kWriterSession = "fleetpick writer";
+constexpr const char* kReaderSession = "fleetpick";
 
 TEST_P(PgStore, ConcurrentSubmittersGetDenseIdsWithoutGaps) {
   auto store = open_store();
@@ -212,6 +245,207 @@ TEST_P(PgStore, OnceTheSchemaExistsAUserThatOnlyReadsAndWritesCanRunTheStore) {
   pqxx::connection c(uri_);
   pqxx::nontransaction tx(c);
   tx.exec("DROP OWNED BY " + role + "; DROP ROLE " + role);
+}
+
+TEST_P(PgStore, ATerminatedWriterSessionIsReplacedBeforeTheNextGroup) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->submit(make_submission("k1", {make_order("A"), make_order("B")})).ok());
+  const std::vector<int> before = sessions(uri_, kWriterSession);
+  ASSERT_EQ(before.size(), 1u);
+  ASSERT_EQ(terminate(uri_, kWriterSession), 1u);
+
+  // The loss shows at the group's BEGIN, before anything ran: it reconnects
+  // and the group goes on.
+  auto r = store->submit(make_submission("k2", {make_order("C")}));
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->orders[0].id, OrderId{2});
+  ASSERT_TRUE(store->record(OrderAssigned{OrderId{2}, RobotId{1}, Millis{3}}));
+  const std::vector<int> after = sessions(uri_, kWriterSession);
+  ASSERT_EQ(after.size(), 1u);
+  EXPECT_NE(after[0], before[0]);
+  // The new session holds the one-writer lock again.
+  auto second = open_postgres_store(uri_);
+  ASSERT_FALSE(second.ok());
+  EXPECT_THAT(second.error().message, HasSubstr("in use by another fleetpick serve"));
+  const StoreStats stats = store->stats();
+  EXPECT_EQ(stats.connection_losses, 1u);
+  EXPECT_EQ(stats.reconnects, 1u);
+  EXPECT_EQ(stats.reconnect_failures, 0u);
+  EXPECT_EQ(stats.failed_transactions, 0u);
+  auto again = store->submit(make_submission("k1", {make_order("A"), make_order("B")}));
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->replayed);
+  EXPECT_EQ(store->get(OrderId{2})->state, OrderState::kAssigned);
+}
+
+TEST_P(PgStore, AConnectionLostAtCommitIsUnavailableAndTheReplayWithTheKeyIsRight) {
+  StoreOptions options;
+  int groups = 0;
+  std::vector<std::string> reported;
+  options.on_background_error = [&](const StoreError& e) { reported.push_back(e.message); };
+  options.before_commit_for_testing = [&](size_t) -> StoreStatus {
+    if (++groups == 2) terminate(uri_, kWriterSession);
+    return {};
+  };
+  auto store = open_store(options);
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->submit(make_submission("k1", {make_order("A")})).ok());
+
+  auto lost = store->submit(make_submission("k2", {make_order("B"), make_order("C")}));
+  ASSERT_FALSE(lost.ok());
+  EXPECT_EQ(lost.error().code, StoreErrc::kUnavailable);
+  EXPECT_THAT(lost.error().message, HasSubstr("lost during COMMIT"));
+  EXPECT_THAT(lost.error().message, HasSubstr("whether the request was stored is unknown"));
+  EXPECT_THAT(lost.error().message, HasSubstr(uri_));
+  ASSERT_EQ(reported.size(), 1u);
+  EXPECT_EQ(reported[0], lost.error().message);
+
+  // Here it had not landed: the replay stores it, on the ids it would have had.
+  auto replay = store->submit(make_submission("k2", {make_order("B"), make_order("C")}));
+  ASSERT_TRUE(replay.ok()) << replay.error().message;
+  EXPECT_FALSE(replay->replayed);
+  ASSERT_EQ(replay->orders.size(), 2u);
+  EXPECT_EQ(replay->orders[0].id, OrderId{1});
+  EXPECT_EQ(replay->orders[1].id, OrderId{2});
+  // Had it landed, the same call answers with the stored ids.
+  auto twice = store->submit(make_submission("k2", {make_order("B"), make_order("C")}));
+  ASSERT_TRUE(twice.ok());
+  EXPECT_TRUE(twice->replayed);
+  EXPECT_EQ(twice->orders[0].id, OrderId{1});
+  EXPECT_EQ(store->count_orders()->total(), 3);
+  const StoreStats stats = store->stats();
+  EXPECT_EQ(stats.failed_transactions, 1u);
+  EXPECT_EQ(stats.connection_losses, 1u);
+  EXPECT_EQ(stats.reconnects, 1u);
+}
+
+TEST_P(PgStore, AfterALostConnectionAWriterThatTookTheLockKeepsThisStoreFromWriting) {
+  StoreOptions base;
+  std::vector<std::string> reported;
+  base.on_background_error = [&](const StoreError& e) { reported.push_back(e.message); };
+  PostgresOptions options;
+  static_cast<StoreOptions&>(options) = base;
+  options.reconnect_backoff = Millis{600'000};  // no second attempt within the test
+  auto first = open_postgres_store(uri_, options);
+  ASSERT_TRUE(first.ok()) << first.error().message;
+  ASSERT_TRUE((*first)->submit(make_submission("k1", {make_order("A")})).ok());
+  ASSERT_EQ(terminate(uri_, kWriterSession), 1u);
+  auto second = open_postgres_store(uri_);  // the lock went with the session
+  ASSERT_TRUE(second.ok()) << second.error().message;
+
+  auto refused = (*first)->submit(make_submission("k2", {make_order("B")}));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, StoreErrc::kUnavailable);
+  EXPECT_THAT(refused.error().message, HasSubstr("in use by another fleetpick serve"));
+  EXPECT_THAT(refused.error().message, HasSubstr("this store writes nothing until it succeeds"));
+  // Within the backoff the next group does not try again.
+  auto soon = (*first)->submit(make_submission("k2", {make_order("B")}));
+  ASSERT_FALSE(soon.ok());
+  EXPECT_EQ(soon.error().code, StoreErrc::kUnavailable);
+  EXPECT_THAT(soon.error().message, HasSubstr("next attempt in"));
+  const StoreStats stats = (*first)->stats();
+  EXPECT_EQ(stats.connection_losses, 1u);
+  EXPECT_EQ(stats.reconnects, 0u);
+  EXPECT_EQ(stats.reconnect_failures, 1u);
+  EXPECT_EQ(reported.size(), 2u) << "the loss and the failed attempt";
+
+  auto other = (*second)->submit(make_submission("k3", {make_order("C")}));
+  ASSERT_TRUE(other.ok()) << other.error().message;
+  EXPECT_EQ(other->orders[0].id, OrderId{1}) << "the first store wrote nothing";
+  EXPECT_EQ((*second)->count_orders()->total(), 2);
+}
+
+TEST_P(PgStore, AReadOnADeadPooledConnectionRetriesOnAFreshOne) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->submit(make_submission("k1", {make_order("A")})).ok());
+  ASSERT_TRUE(store->get(OrderId{0}).ok());  // opens a read connection
+  ASSERT_GE(terminate(uri_, kReaderSession), 1u);
+  auto order = store->get(OrderId{0});
+  ASSERT_TRUE(order.ok()) << order.error().message;
+  EXPECT_EQ(order->external_id, "A");
+  EXPECT_EQ(store->count_orders()->total(), 1);
+}
+
+// Waits for the server to come back: polls, within a bound.
+template <typename F>
+auto poll_until_ok(F&& f, std::chrono::seconds bound) {
+  const auto deadline = std::chrono::steady_clock::now() + bound;
+  for (;;) {
+    auto r = f();
+    if (r.ok() || std::chrono::steady_clock::now() > deadline) return r;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+// On a cluster of its own: restarting the shared one would cut the other
+// tests' sessions.
+TEST(PgStoreOutage, ARestartedOrStoppedServerIsSurvivedWithoutLossGapOrDuplicate) {
+  testing::PrivatePgCluster cluster;
+  auto uri = cluster.start("outage");
+  ASSERT_TRUE(uri.ok()) << uri.error().message;
+  PostgresOptions options;
+  options.reconnect_backoff = Millis{50};
+  options.max_reconnect_backoff = Millis{200};
+  auto opened = open_postgres_store(*uri, options);
+  ASSERT_TRUE(opened.ok()) << opened.error().message;
+  OrderStore& store = **opened;
+  ASSERT_TRUE(store.submit(make_submission("k1", {make_order("A"), make_order("B")})).ok());
+  ASSERT_TRUE(store.record(OrderAssigned{OrderId{0}, RobotId{7}, Millis{5}}));
+  ASSERT_TRUE(store.get(OrderId{0}).ok());  // a pooled read connection
+
+  // A restart (a minor upgrade): every session ends, the next calls reconnect.
+  ASSERT_EQ(cluster.run("restart"), "");
+  auto c = store.submit(make_submission("k2", {make_order("C")}));
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_EQ(c->orders[0].id, OrderId{2});
+  auto a = store.get(OrderId{0});
+  ASSERT_TRUE(a.ok()) << a.error().message;
+  EXPECT_EQ(a->robot, RobotId{7});
+
+  // The server stays down: submits fail with kUnavailable (503), promptly.
+  ASSERT_EQ(cluster.run("halt"), "");
+  for (int i = 0; i < 3; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    auto down = store.submit(make_submission("k3", {make_order("D")}));
+    const auto took = std::chrono::steady_clock::now() - start;
+    ASSERT_FALSE(down.ok()) << "attempt " << i;
+    EXPECT_EQ(down.error().code, StoreErrc::kUnavailable) << down.error().message;
+    EXPECT_THAT(down.error().message, HasSubstr(*uri));
+    EXPECT_LT(took, std::chrono::seconds(5)) << "attempt " << i << ": " << down.error().message;
+  }
+  EXPECT_FALSE(store.record(OrderCancelled{OrderId{1}, Millis{9}}).ok());
+  EXPECT_GE(store.stats().reconnect_failures, 1u);
+
+  ASSERT_EQ(cluster.run("resume"), "");
+  auto d = poll_until_ok(
+      [&] { return store.submit(make_submission("k3", {make_order("D")})); },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_FALSE(d->replayed);
+  EXPECT_EQ(d->orders[0].id, OrderId{3}) << "no id lost to the failed attempts";
+  ASSERT_TRUE(store.record(OrderCancelled{OrderId{1}, Millis{9}}));
+
+  // Everything acknowledged is there, once each, with dense ids.
+  auto all = poll_until_ok([&] { return store.list_orders(OrderListQuery{}); },
+                           std::chrono::seconds(10));
+  ASSERT_TRUE(all.ok()) << all.error().message;
+  std::vector<std::string> external_ids;
+  for (size_t i = 0; i < all->size(); ++i) {
+    EXPECT_EQ((*all)[i].id, OrderId{static_cast<uint32_t>(i)});
+    external_ids.push_back((*all)[i].external_id);
+  }
+  EXPECT_EQ(external_ids, (std::vector<std::string>{"A", "B", "C", "D"}));
+  EXPECT_EQ((*all)[0].state, OrderState::kAssigned);
+  EXPECT_EQ((*all)[1].state, OrderState::kCancelled);
+  auto replay = store.submit(make_submission("k1", {make_order("A"), make_order("B")}));
+  ASSERT_TRUE(replay.ok());
+  EXPECT_TRUE(replay->replayed);
+  const StoreStats stats = store.stats();
+  EXPECT_GE(stats.connection_losses, 2u);
+  EXPECT_GE(stats.reconnects, 2u);
+  store.close();
 }
 
 INSTANTIATE_TEST_SUITE_P(Stores, PgStore, ::testing::Values(testing::Backend::kPostgres),

@@ -82,7 +82,8 @@ class PgTestCluster {
     uri_.reset();
   }
 
- private:
+  // Runs `pg_cluster.sh cmd dir`; empty on success, else its output. For the
+  // tests that restart a server of their own (PrivatePgCluster).
   static std::string run_script(const std::string& cmd, const std::string& dir) {
     const std::string log = dir + ".log";
     const std::string line =
@@ -95,6 +96,8 @@ class PgTestCluster {
     return {};
   }
 
+
+ private:
   void start() {
     std::string dir;
     if (const char* fixture = std::getenv("FLEETPICK_TEST_PG_DIR"); fixture && *fixture) {
@@ -129,6 +132,47 @@ class PgTestCluster {
   std::optional<std::string> error_;
   std::string own_dir_;
   std::atomic<int> counter_{0};
+};
+
+// A cluster of one test's own, for what would disturb the shared one's other
+// users (restarting or stopping the server); removed when it goes.
+class PrivatePgCluster {
+ public:
+  PrivatePgCluster()
+      : dir_((std::filesystem::temp_directory_path() /
+              fmt::format("fleetpick-pg-own-{}-{}", ::getpid(), counter()++))
+                 .string()) {}
+  ~PrivatePgCluster() { PgTestCluster::run_script("stop", dir_); }
+  PrivatePgCluster(const PrivatePgCluster&) = delete;
+  PrivatePgCluster& operator=(const PrivatePgCluster&) = delete;
+
+  // Starts it and creates database `db`; its URI, or why not.
+  Result<std::string> start(const std::string& db) {
+    if (auto failure = PgTestCluster::run_script("start", dir_); !failure.empty()) {
+      return Error{fmt::format("starting a PostgreSQL cluster in {}: {}", dir_, failure)};
+    }
+    std::ifstream port_file(dir_ + "/port");
+    int port = 0;
+    if (!(port_file >> port)) return Error{fmt::format("{}/port is missing", dir_)};
+    const std::string server = fmt::format("postgresql://postgres@127.0.0.1:{}", port);
+    try {
+      pqxx::connection c(server + "/postgres");
+      pqxx::nontransaction tx(c);
+      tx.exec("CREATE DATABASE " + db);
+    } catch (const std::exception& e) {
+      return Error{fmt::format("creating database {} on {}: {}", db, server, e.what())};
+    }
+    return server + "/" + db;
+  }
+  // restart, halt or resume (pg_cluster.sh); empty on success, else why not.
+  std::string run(const std::string& cmd) { return PgTestCluster::run_script(cmd, dir_); }
+
+ private:
+  static std::atomic<int>& counter() {
+    static std::atomic<int> n{0};
+    return n;
+  }
+  std::string dir_;
 };
 
 // Stops the process's own cluster after the last test, failed or not.

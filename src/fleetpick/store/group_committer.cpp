@@ -141,7 +141,7 @@ void GroupCommitter::run_group(std::vector<Request>& group) {
         outcomes[i].status = apply_events(writer_, std::get<RecordJob>(group[i]).events);
         if (!outcomes[i].status) refused = &outcomes[i].status.error();
       }
-      if (refused != nullptr && refused->code == StoreErrc::kIo) {
+      if (refused != nullptr && (refused->code == StoreErrc::kIo || writer_.connection_lost())) {
         group_status = *refused;  // the database failed: the whole group goes
         break;
       }

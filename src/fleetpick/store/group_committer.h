@@ -11,8 +11,9 @@
 //   order, handed back by a refused request), the stats, the background errors
 //   of Ack::kQueued requests.
 // - Every GroupWriter call happens on the committer thread, between start()
-//   and stop(); a kIo error from any of them fails the whole group and
-//   nothing of it is applied.
+//   and stop(); a kIo error from any of them, or any error once
+//   connection_lost() says so, fails the whole group and nothing of it is
+//   applied.
 // - stop() drains the queue, joins the thread and is idempotent; requests after
 //   it fail with kUnavailable naming the store.
 #pragma once
@@ -47,6 +48,9 @@ class GroupWriter : public EventWriter {
   virtual void rollback_group() = 0;
   // Between groups, once the callers are released (SQLite checkpoints here).
   virtual void after_group() {}
+  // True once the database connection broke in this group: the request's
+  // error is the connection's, not a refusal, so the group cannot go on.
+  virtual bool connection_lost() const { return false; }
 
   virtual StoreResult<std::optional<StoredKey>> find_key(const std::string& key) = 0;
   // The orders with ids first..last, by id.

@@ -260,6 +260,12 @@ struct StoreStats {
   uint64_t checkpoints = 0;          // WAL checkpoints (writers wait for them)
   Millis checkpoint_time{0};         // spent in them, in total
   Millis longest_checkpoint{0};
+  // PostgreSQL's writer connection (SQLite's stay 0): losses found, new
+  // connections opened after one, attempts that failed (server still down,
+  // the one-writer lock taken by someone else).
+  uint64_t connection_losses = 0;
+  uint64_t reconnects = 0;
+  uint64_t reconnect_failures = 0;
   size_t queue_depth = 0;
 };
 

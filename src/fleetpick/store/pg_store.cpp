@@ -6,6 +6,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <exception>
 #include <functional>
@@ -291,7 +293,7 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
         name_(redact_postgres_uri(uri_)),
         options_(std::move(options)),
         committer_(name_, options_, *this),
-        readers_(name_, options_.reader_connections, [this] { return connect(); }) {}
+        readers_(name_, options_.reader_connections, [this] { return connect("fleetpick"); }) {}
   ~PostgresOrderStore() override { close(); }
 
   Status open();
@@ -310,12 +312,21 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
   StoreResult<std::vector<StoredOrder>> list_orders(const OrderListQuery& query) override;
   StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) override;
   StoreResult<OrderCounts> count_orders() override;
-  StoreStats stats() const override { return committer_.stats(); }
+  StoreStats stats() const override;
   void close() override;
 
  private:
-  Result<std::unique_ptr<pqxx::connection>> connect();
+  // application_name tells the writer's session from the readers' (for
+  // operators, and for tests that terminate it).
+  Result<std::unique_ptr<pqxx::connection>> connect(std::string_view application_name);
+  Status take_writer_lock(pqxx::connection& c);
+  Status prepare_writer(pqxx::connection& c);
   Status migrate();
+  // A new writer connection after a loss, unless the backoff has not passed.
+  StoreStatus reconnect();
+  void report(const StoreError& e) const {
+    if (options_.on_background_error) options_.on_background_error(e);
+  }
 
   // Runs f on the writer's open transaction; a database error is kIo naming
   // what was done.
@@ -329,14 +340,25 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
     try {
       return f(*tx_);
     } catch (const std::exception& e) {
-      return db_error(what, e);
+      return writer_error(what, e);
     }
   }
   StoreError db_error(std::string_view what, const std::exception& e) const {
-    std::string message = e.what();
-    while (!message.empty() && message.back() == '\n') message.pop_back();
-    return StoreError{StoreErrc::kIo, fmt::format("order store {}: {}: {}", name_, what, message)};
+    return StoreError{StoreErrc::kIo,
+                      fmt::format("order store {}: {}: {}", name_, what, one_line(e.what()))};
   }
+  static std::string one_line(std::string message) {
+    while (!message.empty() && message.back() == '\n') message.pop_back();
+    std::replace(message.begin(), message.end(), '\n', ' ');
+    return message;
+  }
+  static bool broken(const std::exception& e, const pqxx::connection* c) {
+    return dynamic_cast<const pqxx::broken_connection*>(&e) != nullptr || c == nullptr ||
+           !c->is_open();
+  }
+  // kUnavailable for a lost connection (and marks it lost), else db_error.
+  StoreError writer_error(std::string_view what, const std::exception& e);
+  bool connection_lost() const override { return writer_lost_; }
   StoreStatus exec(std::string_view what, const char* sql);
   // Runs one read statement on a pooled connection.
   template <typename... Args>
@@ -373,6 +395,14 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
   const std::string name_;  // uri_ without its password
   const PostgresOptions options_;
   std::unique_ptr<pqxx::connection> writer_;  // committer thread only (after open)
+  // Committer thread only: the writer's session (a libpqxx reconnect behind
+  // our back would show as a new pid, without the lock), whether it is lost,
+  // and when the next reconnect may be tried.
+  int writer_pid_ = 0;
+  bool writer_lost_ = false;
+  Millis backoff_{0};
+  std::chrono::steady_clock::time_point next_reconnect_{};
+  std::atomic<uint64_t> connection_losses_{0}, reconnects_{0}, reconnect_failures_{0};
   // The group's transaction, driven by explicit BEGIN/SAVEPOINT/COMMIT.
   std::unique_ptr<pqxx::nontransaction> tx_;
   GroupCommitter committer_;
@@ -383,7 +413,8 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
 
 // ---- Opening ---------------------------------------------------------------
 
-Result<std::unique_ptr<pqxx::connection>> PostgresOrderStore::connect() {
+Result<std::unique_ptr<pqxx::connection>> PostgresOrderStore::connect(
+    std::string_view application_name) {
   std::string conninfo = uri_;
   if (conninfo.find("connect_timeout=") == std::string::npos) {
     conninfo += conninfo.find('?') == std::string::npos ? '?' : '&';
@@ -395,30 +426,49 @@ Result<std::unique_ptr<pqxx::connection>> PostgresOrderStore::connect() {
     pqxx::nontransaction tx(*c);
     // Unqualified names are the store's tables; commits wait for the WAL flush
     // whatever the server's default.
-    tx.exec(
-        "SET search_path = fleetpick; SET synchronous_commit = on; "
-        "SET application_name = 'fleetpick'");
+    tx.exec(fmt::format(
+        "SET search_path = fleetpick; SET synchronous_commit = on; SET application_name = '{}'",
+        application_name));
     return c;
   } catch (const std::exception& e) {
-    std::string message = e.what();
-    while (!message.empty() && message.back() == '\n') message.pop_back();
-    std::replace(message.begin(), message.end(), '\n', ' ');
-    return Error{fmt::format("order store {}: cannot connect: {}", name_, message)};
+    return Error{fmt::format("order store {}: cannot connect: {}", name_, one_line(e.what()))};
   }
+}
+
+Status PostgresOrderStore::take_writer_lock(pqxx::connection& c) {
+  try {
+    pqxx::nontransaction tx(c);
+    if (!tx.exec_params("SELECT pg_try_advisory_lock($1)", kWriterLockKey)[0][0].as<bool>()) {
+      return Error{fmt::format(
+          "order store {}: in use by another fleetpick serve (or store object) on this database "
+          "(advisory lock {} is held); stop the other one first",
+          name_, kWriterLockKey)};
+    }
+  } catch (const std::exception& e) {
+    return Error{fmt::format("order store {}: cannot take the one-writer lock: {}", name_,
+                             one_line(e.what()))};
+  }
+  return {};
+}
+
+Status PostgresOrderStore::prepare_writer(pqxx::connection& c) {
+  // Every statement compiles against the schema now, or the store does not write.
+  try {
+    for (const Prepared& p : kWriterStatements) {
+      c.prepare(p.name, p.sql);
+      c.prepare_now(p.name);
+    }
+  } catch (const std::exception& e) {
+    return Error{fmt::format("order store {}: schema version {} lacks what this build needs: {}",
+                             name_, postgres_schema_version(), one_line(e.what()))};
+  }
+  return {};
 }
 
 Status PostgresOrderStore::migrate() {
   const int latest = postgres_schema_version();
   try {
     pqxx::nontransaction tx(*writer_);
-    const auto locked =
-        tx.exec_params("SELECT pg_try_advisory_lock($1)", kWriterLockKey)[0][0].as<bool>();
-    if (!locked) {
-      return Error{fmt::format(
-          "order store {}: in use by another fleetpick serve (or store object) on this database "
-          "(advisory lock {} is held); stop the other one first",
-          name_, kWriterLockKey)};
-    }
     tx.exec("BEGIN");
     // Created only when absent: CREATE ... IF NOT EXISTS would need the CREATE
     // privilege even then, and a user that only reads and writes may run us.
@@ -463,26 +513,27 @@ Status PostgresOrderStore::migrate() {
     return Error{
         fmt::format("order store {}: cannot create or migrate the schema: {}", name_, e.what())};
   }
-  // Every statement compiles against the schema now, or the store does not open.
-  try {
-    for (const Prepared& p : kWriterStatements) {
-      writer_->prepare(p.name, p.sql);
-      writer_->prepare_now(p.name);
-    }
-  } catch (const std::exception& e) {
-    return Error{fmt::format("order store {}: schema version {} lacks what this build needs: {}",
-                             name_, latest, e.what())};
-  }
   return {};
 }
 
 Status PostgresOrderStore::open() {
-  auto writer = connect();
+  auto writer = connect("fleetpick writer");
   if (!writer) return writer.error();
   writer_ = std::move(*writer);
+  writer_pid_ = writer_->backendpid();
+  if (auto st = take_writer_lock(*writer_); !st) return st;
   if (auto st = migrate(); !st) return st;
+  if (auto st = prepare_writer(*writer_); !st) return st;
   committer_.start();
   return {};
+}
+
+StoreStats PostgresOrderStore::stats() const {
+  StoreStats s = committer_.stats();
+  s.connection_losses = connection_losses_.load();
+  s.reconnects = reconnects_.load();
+  s.reconnect_failures = reconnect_failures_.load();
+  return s;
 }
 
 void PostgresOrderStore::close() {
@@ -509,23 +560,105 @@ StoreStatus PostgresOrderStore::exec(std::string_view what, const char* sql) {
   return {};
 }
 
-StoreResult<int64_t> PostgresOrderStore::begin_group() {
-  try {
-    tx_ = std::make_unique<pqxx::nontransaction>(*writer_);
-  } catch (const std::exception& e) {
-    return db_error("BEGIN", e);
+StoreError PostgresOrderStore::writer_error(std::string_view what, const std::exception& e) {
+  if (!broken(e, writer_.get())) return db_error(what, e);
+  if (!writer_lost_) {
+    writer_lost_ = true;
+    ++connection_losses_;
   }
+  StoreError error{StoreErrc::kUnavailable, ""};
+  if (what == "COMMIT") {
+    // The server may have committed before the connection went: only a
+    // replay can tell, and the idempotency key makes it safe.
+    error.message = fmt::format(
+        "order store {}: the connection to the database was lost during COMMIT ({}): whether "
+        "the request was stored is unknown; retry it (a submission with the same idempotency "
+        "key answers with what was stored); the store reconnects",
+        name_, one_line(e.what()));
+  } else {
+    error.message = fmt::format(
+        "order store {}: {}: the connection to the database was lost ({}); nothing of the "
+        "request was stored; retry later, the store reconnects",
+        name_, what, one_line(e.what()));
+  }
+  report(error);
+  return error;
+}
+
+StoreStatus PostgresOrderStore::reconnect() {
+  const auto now = std::chrono::steady_clock::now();
+  if (now < next_reconnect_) {
+    const auto wait = std::chrono::ceil<Millis>(next_reconnect_ - now);
+    return StoreError{StoreErrc::kUnavailable,
+                      fmt::format("order store {}: the connection to the database is lost and "
+                                  "reconnecting failed; next attempt in {} ms; retry later",
+                                  name_, wait.count())};
+  }
+  tx_.reset();
+  writer_.reset();  // its session, if any is left, ends with it
+  Status st;
+  if (auto c = connect("fleetpick writer"); !c) {
+    st = c.error();
+  } else if (st = take_writer_lock(**c); st) {
+    if (st = prepare_writer(**c); st) writer_ = std::move(*c);
+  }
+  if (!st) {
+    ++reconnect_failures_;
+    backoff_ = backoff_.count() == 0 ? options_.reconnect_backoff
+                                     : std::min(backoff_ * 2, options_.max_reconnect_backoff);
+    next_reconnect_ = std::chrono::steady_clock::now() + backoff_;
+    StoreError error{StoreErrc::kUnavailable,
+                     fmt::format("{} (reconnecting after a lost connection; this store writes "
+                                 "nothing until it succeeds; next attempt in {} ms)",
+                                 st.error().message, backoff_.count())};
+    report(error);
+    return error;
+  }
+  writer_pid_ = writer_->backendpid();
+  writer_lost_ = false;
+  backoff_ = Millis{0};
+  next_reconnect_ = {};
+  ++reconnects_;
+  return {};
+}
+
+StoreResult<int64_t> PostgresOrderStore::begin_group() {
   // READ COMMITTED suffices: the table lock makes this the only writer of
-  // orders until COMMIT, so max(id) cannot move under the group. The SET LOCALs
-  // repeat the session's settings, in case libpqxx reconnected the session.
-  return on_writer("BEGIN", [](pqxx::nontransaction& tx) {
-    return tx
-        .exec(
-            "BEGIN ISOLATION LEVEL READ COMMITTED; SET LOCAL search_path = fleetpick; "
-            "SET LOCAL synchronous_commit = on; LOCK TABLE orders IN EXCLUSIVE MODE; "
-            "SELECT coalesce(max(id) + 1, 0) FROM orders")[0][0]
-        .as<int64_t>();
-  });
+  // orders until COMMIT, so max(id) cannot move under the group.
+  constexpr const char* kBegin =
+      "BEGIN ISOLATION LEVEL READ COMMITTED; SET LOCAL search_path = fleetpick; "
+      "SET LOCAL synchronous_commit = on; LOCK TABLE orders IN EXCLUSIVE MODE; "
+      "SELECT coalesce(max(id) + 1, 0) FROM orders";
+  // A loss found at BEGIN has cost nothing yet: reconnect and try once more.
+  for (int attempt = 0;; ++attempt) {
+    if (!writer_lost_ && (!writer_ || writer_->backendpid() != writer_pid_)) {
+      writer_lost_ = true;  // see below: libpqxx reconnected on its own
+      ++connection_losses_;
+    }
+    if (writer_lost_) {
+      if (auto st = reconnect(); !st) return st.error();
+    }
+    StoreResult<int64_t> next = StoreError{};
+    try {
+      tx_ = std::make_unique<pqxx::nontransaction>(*writer_);
+      next = on_writer("BEGIN", [&](pqxx::nontransaction& tx) {
+        return tx.exec(kBegin)[0][0].as<int64_t>();
+      });
+    } catch (const std::exception& e) {
+      next = writer_error("BEGIN", e);
+    }
+    if (next && writer_->backendpid() != writer_pid_) {
+      // libpqxx 6 reopens a broken connection by itself when a transaction
+      // starts: a session without the lock and the settings must not write.
+      rollback_group();
+      writer_lost_ = true;
+      ++connection_losses_;
+      next = StoreError{StoreErrc::kUnavailable,
+                        fmt::format("order store {}: the writer's session was replaced", name_)};
+    }
+    if (next || !writer_lost_ || attempt > 0) return next;
+    tx_.reset();
+  }
 }
 
 StoreStatus PostgresOrderStore::commit_group() {
@@ -536,10 +669,14 @@ StoreStatus PostgresOrderStore::commit_group() {
 
 void PostgresOrderStore::rollback_group() {
   if (!tx_) return;
-  try {
-    tx_->exec("ROLLBACK");
-  } catch (const std::exception&) {
-    // A broken connection has no transaction left to roll back.
+  // A lost connection has no transaction left to roll back, and using it
+  // would let libpqxx try to reopen it here, where no backoff applies.
+  if (!writer_lost_) {
+    try {
+      tx_->exec("ROLLBACK");
+    } catch (const std::exception&) {
+      // Broken after all: the next group's BEGIN finds out and reconnects.
+    }
   }
   tx_.reset();
 }
@@ -685,16 +822,24 @@ StoreResult<std::string> PostgresOrderStore::open_lines(OrderId id) {
 template <typename... Args>
 StoreResult<pqxx::result> PostgresOrderStore::read(std::string_view what, const char* sql,
                                                    Args&&... args) {
-  auto lease = readers_.acquire();
-  if (!lease) return lease.error();
-  try {
-    pqxx::nontransaction tx(**lease);
-    return tx.exec_params(sql, std::forward<Args>(args)...);
-  } catch (const pqxx::broken_connection& e) {
-    lease->discard();  // the next read opens a new one
-    return db_error(what, e);
-  } catch (const std::exception& e) {
-    return db_error(what, e);
+  // A pooled connection may have died idle (a server restart): once more on a
+  // fresh one. Reads change nothing, so a retry is always safe.
+  for (int attempt = 0;; ++attempt) {
+    auto lease = readers_.acquire();
+    if (!lease) return lease.error();
+    try {
+      pqxx::nontransaction tx(**lease);
+      return tx.exec_params(sql, args...);
+    } catch (const std::exception& e) {
+      if (!broken(e, &**lease)) return db_error(what, e);
+      lease->discard();
+      readers_.drop_idle();
+      if (attempt == 0) continue;
+      return StoreError{StoreErrc::kUnavailable,
+                        fmt::format("order store {}: {}: the connection to the database was lost "
+                                    "({}); retry later",
+                                    name_, what, one_line(e.what()))};
+    }
   }
 }
 

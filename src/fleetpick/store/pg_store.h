@@ -16,6 +16,20 @@
 //   group also takes LOCK TABLE orders IN EXCLUSIVE MODE (readers are not
 //   blocked) before it reads the next order id, so ids stay dense even if the
 //   lock were lost on a reconnect.
+// - A lost writer connection (server restart, failover, a terminated
+//   backend): the group that finds it out fails with kUnavailable (nothing of
+//   it stored; during COMMIT the message says the outcome is unknown, and a
+//   replay with the same idempotency key answers either way). A loss found at
+//   the group's BEGIN reconnects at once and the group goes on. Before the
+//   next group the store opens a new writer connection (session settings,
+//   the advisory lock, the prepared statements); while that fails, groups fail
+//   with kUnavailable without trying again before a backoff has passed
+//   (reconnect_backoff doubling up to max_reconnect_backoff, on the monotonic
+//   clock). If another writer took the lock meanwhile, this store does not
+//   write. StoreStats counts losses, reconnects and failed attempts, and
+//   on_background_error hears of each failure.
+// - A read that finds its pooled connection broken drops the idle ones and
+//   retries once on a fresh connection; a second failure is kUnavailable.
 // - Errors name the URI without its password.
 // - Client library: libpqxx 6.4 (its headers are clean under g++ 12 and
 //   clang 14 with -std=c++20 -Wall -Wextra -Wpedantic -Werror).
@@ -35,6 +49,9 @@ namespace fleetpick::store {
 // The write path's options (queue, groups, limits, hooks) are StoreOptions'.
 struct PostgresOptions : StoreOptions {
   Millis connect_timeout{10'000};  // added to the URI unless it names one
+  // The wait after a failed reconnect, doubled after each further failure.
+  Millis reconnect_backoff{100};
+  Millis max_reconnect_backoff{2000};
 };
 
 // True for "postgresql://..." and "postgres://...": what selects this store.

@@ -82,6 +82,17 @@ class ReaderPool {
     return Lease(this, std::move(*c));
   }
 
+  // Closes the idle connections: after one broke, the others (as old) likely
+  // did too, e.g. when the server restarted.
+  void drop_idle() {
+    {
+      std::lock_guard lock(mu_);
+      open_count_ -= idle_.size();
+      idle_.clear();
+    }
+    cv_.notify_all();
+  }
+
   // Stops new leases at once; drain() waits for the running ones.
   void close() {
     {
