@@ -247,9 +247,20 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       return;
     }
     const std::string db = o->db.empty() ? o->state_dir + "/orders.db" : o->db;
+    // What the store's callers do not hear of (a fire-and-forget change that
+    // failed, a lost database connection, a failed reconnect) goes to the log.
+    const auto log_store_error = [logger](const store::StoreError& e) {
+      logger->warn("event=store_error code={} detail={}",
+                   server::log_value(store::to_string(e.code)), server::log_value(e.message));
+    };
+    store::PostgresOptions pg_options;
+    pg_options.on_background_error = log_store_error;
+    store::SqliteOptions sqlite_options;
+    sqlite_options.on_background_error = log_store_error;
     // A postgresql:// or postgres:// URI selects PostgreSQL; anything else is a file.
-    auto store = store::is_postgres_uri(db) ? store::open_postgres_store(db)
-                                            : store::open_sqlite_store(db);
+    auto store = store::is_postgres_uri(db)
+                     ? store::open_postgres_store(db, std::move(pg_options))
+                     : store::open_sqlite_store(db, std::move(sqlite_options));
     if (!store) {
       exit_code.value = fail(store.error().message);
       return;

@@ -1,8 +1,9 @@
 // The real `fleetpick serve --db postgresql://...` process on the store tests'
 // PostgreSQL cluster: an order submitted over HTTP is in the database, and a
 // restarted server on the same database answers it (and its key's replay)
-// from there; a server that cannot connect exits non-zero naming the URI
-// without its password.
+// from there; a server whose database sessions are terminated keeps taking
+// and serving orders and logs the loss; a server that cannot connect exits
+// non-zero naming the URI without its password.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -88,6 +89,43 @@ TEST_F(ServePg, AnOrderSubmittedOverHttpSurvivesARestartOnTheSameDatabase) {
   auto again = c.Post("/v1/orders", headers, body.dump(), "application/json");
   ASSERT_TRUE(again);
   EXPECT_EQ(again->status, 200) << again->body;  // a replay: nothing created
+}
+
+TEST_F(ServePg, TerminatedDatabaseSessionsAreReplacedAndTheLossIsLogged) {
+  auto server = serve(uri_);
+  ASSERT_TRUE(server.ok()) << server.error().message;
+  httplib::Client c("127.0.0.1", (*server)->port());
+  c.set_read_timeout(10, 0);
+  const auto post = [&](const std::string& id) {
+    const json body = {{"external_id", id},
+                       {"lines", json::array({{{"sku", "SKU000370"}, {"quantity", 1}}})}};
+    return c.Post("/v1/orders",
+                  {{"Authorization", "Bearer " + kWms}, {"Idempotency-Key", "key-" + id}},
+                  body.dump(), "application/json");
+  };
+  auto first = post("PG-1");
+  ASSERT_TRUE(first);
+  ASSERT_EQ(first->status, 201) << first->body;
+  const std::string location = first->get_header_value("Location");
+  {
+    // As an operator or a failover would: every session of the server.
+    pqxx::connection conn(uri_);
+    pqxx::nontransaction tx(conn);
+    const auto ended = tx.exec(
+        "SELECT count(*) FILTER (WHERE pg_terminate_backend(pid, 10000)) FROM pg_stat_activity "
+        "WHERE datname = current_database() AND application_name LIKE 'fleetpick%'");
+    ASSERT_GE(ended[0][0].as<int>(), 1);
+  }
+  auto second = post("PG-2");
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->status, 201) << second->body;
+  auto got = c.Get(location, httplib::Headers{{"Authorization", "Bearer " + kWms}});
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->status, 200) << got->body;
+  EXPECT_TRUE((*server)->wait_for_output("event=store_error", std::chrono::seconds(5)))
+      << (*server)->stderr_text();
+  EXPECT_THAT((*server)->stderr_text(),
+              ::testing::HasSubstr("the connection to the database was lost"));
 }
 
 TEST_F(ServePg, AnUnreachableDatabaseIsAClearErrorWithoutThePassword) {

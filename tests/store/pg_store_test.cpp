@@ -36,10 +36,10 @@ std::vector<int> sessions(const std::string& uri, const std::string& application
   pqxx::connection c(uri);
   pqxx::nontransaction tx(c);
   std::vector<int> pids;
-  for (const auto& row : tx.exec_params(
-           "SELECT pid FROM pg_stat_activity WHERE datname = current_database() "
-           "AND application_name = $1 AND pid <> pg_backend_pid() ORDER BY pid",
-           application_name)) {
+  for (const auto& row :
+       tx.exec_params("SELECT pid FROM pg_stat_activity WHERE datname = current_database() "
+                      "AND application_name = $1 AND pid <> pg_backend_pid() ORDER BY pid",
+                      application_name)) {
     pids.push_back(row[0].as<int>());
   }
   return pids;
@@ -419,17 +419,16 @@ TEST(PgStoreOutage, ARestartedOrStoppedServerIsSurvivedWithoutLossGapOrDuplicate
   EXPECT_GE(store.stats().reconnect_failures, 1u);
 
   ASSERT_EQ(cluster.run("resume"), "");
-  auto d = poll_until_ok(
-      [&] { return store.submit(make_submission("k3", {make_order("D")})); },
-      std::chrono::seconds(10));
+  auto d = poll_until_ok([&] { return store.submit(make_submission("k3", {make_order("D")})); },
+                         std::chrono::seconds(10));
   ASSERT_TRUE(d.ok()) << d.error().message;
   EXPECT_FALSE(d->replayed);
   EXPECT_EQ(d->orders[0].id, OrderId{3}) << "no id lost to the failed attempts";
   ASSERT_TRUE(store.record(OrderCancelled{OrderId{1}, Millis{9}}));
 
   // Everything acknowledged is there, once each, with dense ids.
-  auto all = poll_until_ok([&] { return store.list_orders(OrderListQuery{}); },
-                           std::chrono::seconds(10));
+  auto all =
+      poll_until_ok([&] { return store.list_orders(OrderListQuery{}); }, std::chrono::seconds(10));
   ASSERT_TRUE(all.ok()) << all.error().message;
   std::vector<std::string> external_ids;
   for (size_t i = 0; i < all->size(); ++i) {

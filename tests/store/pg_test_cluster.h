@@ -96,7 +96,6 @@ class PgTestCluster {
     return {};
   }
 
-
  private:
   void start() {
     std::string dir;

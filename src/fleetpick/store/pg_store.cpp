@@ -575,6 +575,11 @@ StoreError PostgresOrderStore::writer_error(std::string_view what, const std::ex
         "the request was stored is unknown; retry it (a submission with the same idempotency "
         "key answers with what was stored); the store reconnects",
         name_, one_line(e.what()));
+  } else if (what == "BEGIN") {
+    // Nothing has run: begin_group() reconnects and goes on.
+    error.message = fmt::format(
+        "order store {}: BEGIN: the connection to the database was lost ({}); reconnecting", name_,
+        one_line(e.what()));
   } else {
     error.message = fmt::format(
         "order store {}: {}: the connection to the database was lost ({}); nothing of the "
@@ -641,9 +646,8 @@ StoreResult<int64_t> PostgresOrderStore::begin_group() {
     StoreResult<int64_t> next = StoreError{};
     try {
       tx_ = std::make_unique<pqxx::nontransaction>(*writer_);
-      next = on_writer("BEGIN", [&](pqxx::nontransaction& tx) {
-        return tx.exec(kBegin)[0][0].as<int64_t>();
-      });
+      next = on_writer(
+          "BEGIN", [&](pqxx::nontransaction& tx) { return tx.exec(kBegin)[0][0].as<int64_t>(); });
     } catch (const std::exception& e) {
       next = writer_error("BEGIN", e);
     }
