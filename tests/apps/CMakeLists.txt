@@ -44,7 +44,9 @@ endforeach()
 # cluster (tests/store/CMakeLists.txt starts it for the ctest run).
 fleetpick_test(NAME serve_pg_test SOURCES serve_pg_test.cpp
   DEPS fleetpick::core fleetpick::store nlohmann_json::nlohmann_json fmt::fmt PkgConfig::CPPHTTPLIB_TEST
-  PROPERTIES FIXTURES_REQUIRED store_pg ENVIRONMENT FLEETPICK_TEST_PG_DIR=${FLEETPICK_TEST_PG_DIR})
+  PROPERTIES FIXTURES_REQUIRED store_pg
+    ENVIRONMENT FLEETPICK_TEST_PG_DIR=${FLEETPICK_TEST_PG_DIR}
+    ENVIRONMENT_MODIFICATION ${FLEETPICK_PG_LSAN_OPTIONS})
 target_compile_definitions(serve_pg_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>"
   FLEETPICK_PG_CLUSTER_SCRIPT="${PROJECT_SOURCE_DIR}/tests/store/pg_cluster.sh")
 add_dependencies(serve_pg_test fleetpick)

@@ -6,6 +6,11 @@ string(SUBSTRING "${fleetpick_pg_hash}" 0 10 fleetpick_pg_hash)
 set(FLEETPICK_TEST_PG_DIR "/tmp/fleetpick-pg-${fleetpick_pg_hash}")
 set(FLEETPICK_TEST_PG_DIR "${FLEETPICK_TEST_PG_DIR}" PARENT_SCOPE)  # tests/apps: serve_pg_test
 set(fleetpick_pg_script "${CMAKE_CURRENT_SOURCE_DIR}/pg_cluster.sh")
+# libpqxx's leak on a broken connection (lsan.supp); harmless without ASan. An
+# ENVIRONMENT_MODIFICATION of its own: gtest_discover_tests splits a list
+# given to ENVIRONMENT.
+set(FLEETPICK_PG_LSAN_OPTIONS "LSAN_OPTIONS=set:suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+set(FLEETPICK_PG_LSAN_OPTIONS "${FLEETPICK_PG_LSAN_OPTIONS}" PARENT_SCOPE)  # tests/apps
 add_test(NAME store_pg_cluster_start COMMAND ${fleetpick_pg_script} start ${FLEETPICK_TEST_PG_DIR})
 add_test(NAME store_pg_cluster_stop COMMAND ${fleetpick_pg_script} stop ${FLEETPICK_TEST_PG_DIR})
 set_tests_properties(store_pg_cluster_start PROPERTIES FIXTURES_SETUP store_pg TIMEOUT 120)
@@ -16,7 +21,9 @@ set_tests_properties(store_pg_cluster_stop PROPERTIES FIXTURES_CLEANUP store_pg 
 fleetpick_test(NAME store_test
   SOURCES order_store_test.cpp migration_test.cpp pg_store_test.cpp
   DEPS fleetpick::store SQLite::SQLite3
-  PROPERTIES FIXTURES_REQUIRED store_pg ENVIRONMENT FLEETPICK_TEST_PG_DIR=${FLEETPICK_TEST_PG_DIR})
+  PROPERTIES FIXTURES_REQUIRED store_pg
+    ENVIRONMENT FLEETPICK_TEST_PG_DIR=${FLEETPICK_TEST_PG_DIR}
+    ENVIRONMENT_MODIFICATION ${FLEETPICK_PG_LSAN_OPTIONS})
 target_compile_definitions(store_test PRIVATE FLEETPICK_PG_CLUSTER_SCRIPT="${fleetpick_pg_script}")
 # Many threads, and child processes killed with SIGKILL mid-write.
 fleetpick_test(NAME store_durability_test SOURCES durability_test.cpp DEPS fleetpick::store)
