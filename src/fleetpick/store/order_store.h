@@ -56,7 +56,7 @@ enum class StoreErrc {
   kInvalidArgument,  // the request itself is malformed (400)
   kNotFound,         // no such order or line (404)
   kConflict,         // idempotency key or external id clash, impossible transition (409)
-  kUnavailable,      // queue full or store closed; retry later (503)
+  kUnavailable,      // queue full, store closed, database connection lost; retry later (503)
   kIo,               // the database failed: nothing of the request was applied (500)
 };
 std::string_view to_string(StoreErrc code);
