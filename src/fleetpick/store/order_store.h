@@ -57,7 +57,8 @@ enum class StoreErrc {
   kNotFound,         // no such order or line (404)
   kConflict,         // idempotency key or external id clash, impossible transition (409)
   kUnavailable,      // queue full, store closed, database connection lost; retry later (503)
-  kIo,               // the database failed: nothing of the request was applied (500)
+  kIo,               // the database failed: nothing of the request was applied (the
+                     // server answers 503: a retry may succeed)
 };
 std::string_view to_string(StoreErrc code);
 
