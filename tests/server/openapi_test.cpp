@@ -175,22 +175,31 @@ TEST(OpenApi, ErrorResponsesAreProblemJsonAndSuccessesHaveContent) {
   }
 }
 
+// The names of the route's parameters `in` (path, query, header), from the
+// path item's list and the operation's.
+std::multiset<std::string> declared_parameters(const YAML::Node& doc, const RouteSpec& route,
+                                               const std::string& in) {
+  std::multiset<std::string> names;
+  for (const YAML::Node& list :
+       {doc["paths"][route.path]["parameters"], operation(doc, route)["parameters"]}) {
+    for (const auto& p : list) {
+      const YAML::Node param = resolve(doc, p);
+      if (param["in"].as<std::string>() == in) names.insert(param["name"].as<std::string>());
+    }
+  }
+  return names;
+}
+
 TEST(OpenApi, PathParametersAreDeclared) {
   const YAML::Node& doc = document();
   for (const RouteSpec& route : HttpServer::routes()) {
-    std::set<std::string> in_template, declared;
+    std::set<std::string> in_template;
     for (size_t open = route.path.find('{'); open != std::string::npos;
          open = route.path.find('{', open + 1)) {
       in_template.insert(route.path.substr(open + 1, route.path.find('}', open) - open - 1));
     }
-    for (const YAML::Node& list :
-         {doc["paths"][route.path]["parameters"], operation(doc, route)["parameters"]}) {
-      for (const auto& p : list) {
-        const YAML::Node param = resolve(doc, p);
-        if (param["in"].as<std::string>() == "path")
-          declared.insert(param["name"].as<std::string>());
-      }
-    }
+    const std::multiset<std::string> names = declared_parameters(doc, route, "path");
+    const std::set<std::string> declared(names.begin(), names.end());
     EXPECT_EQ(declared, in_template) << route.path;
   }
 }
@@ -202,15 +211,7 @@ TEST(OpenApi, QueryParametersAreExactlyTheOnesEachRouteTakes) {
   const YAML::Node& doc = document();
   size_t routes_with_query = 0;
   for (const RouteSpec& route : HttpServer::routes()) {
-    std::multiset<std::string> documented;
-    for (const YAML::Node& list :
-         {doc["paths"][route.path]["parameters"], operation(doc, route)["parameters"]}) {
-      for (const auto& p : list) {
-        const YAML::Node param = resolve(doc, p);
-        if (param["in"].as<std::string>() == "query")
-          documented.insert(param["name"].as<std::string>());
-      }
-    }
+    const std::multiset<std::string> documented = declared_parameters(doc, route, "query");
     const std::multiset<std::string> served(route.query.begin(), route.query.end());
     EXPECT_EQ(served, documented) << route.method << " " << route.path;
     if (!served.empty()) ++routes_with_query;

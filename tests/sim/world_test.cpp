@@ -449,6 +449,14 @@ Fixture logged_small_site() {
   return make(s);
 }
 
+// Runs the world to its horizon: its books must keep the invariants.
+void expect_invariants_at_the_end(World& world) {
+  ASSERT_TRUE(world.advance_to(world.horizon()).ok());
+  auto books = world.finish();
+  ASSERT_TRUE(books.ok()) << books.error().message;
+  EXPECT_TRUE(check_invariants(*books).ok());
+}
+
 TEST(World, APausedDrivingRobotStopsWhereItIsAndArrivesLaterByThePausedTime) {
   const Fixture f = logged_small_site();
   ASSERT_TRUE(f.site);
@@ -479,10 +487,7 @@ TEST(World, APausedDrivingRobotStopsWhereItIsAndArrivesLaterByThePausedTime) {
   ASSERT_TRUE(world->advance_to(paused_at + 2 * kHeld).ok());
   EXPECT_EQ(first_log(world->books(), "arrive_stop", 0, Millis{0}), *arrived + kHeld);
 
-  ASSERT_TRUE(world->advance_to(world->horizon()).ok());
-  auto books = world->finish();
-  ASSERT_TRUE(books.ok()) << books.error().message;
-  EXPECT_TRUE(check_invariants(*books).ok());
+  expect_invariants_at_the_end(*world);
 }
 
 TEST(World, ARobotPausedAtAStopIsServedThereAndDrivesOnOnlyWhenResumed) {
@@ -524,10 +529,7 @@ TEST(World, ARobotPausedAtAStopIsServedThereAndDrivesOnOnlyWhenResumed) {
   ASSERT_TRUE(world->advance_to(resume + (next - served) + Millis{1}).ok());
   EXPECT_EQ(first_log(world->books(), "arrive_stop", robot, served), resume + (next - served));
 
-  ASSERT_TRUE(world->advance_to(world->horizon()).ok());
-  auto books = world->finish();
-  ASSERT_TRUE(books.ok()) << books.error().message;
-  EXPECT_TRUE(check_invariants(*books).ok());
+  expect_invariants_at_the_end(*world);
 }
 
 TEST(World, PausingIsRefusedForExternalRobotsUnknownRobotsAndDrivesInTrafficZones) {

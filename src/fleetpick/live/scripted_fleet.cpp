@@ -115,11 +115,14 @@ std::vector<RobotId> ScriptedFleet::out_of_service() {
   return std::exchange(went_out_, {});
 }
 
+Status ScriptedFleet::check_robot(RobotId id) const {
+  if (id.value < robots_.size()) return {};
+  return Error{fmt::format("robot {}: the fleet has robots 0 to {}", id.value, robots_.size() - 1)};
+}
+
 Status ScriptedFleet::pause(RobotId id, bool paused) {
   std::lock_guard lock(mu_);
-  if (id.value >= robots_.size())
-    return Error{
-        fmt::format("robot {}: the fleet has robots 0 to {}", id.value, robots_.size() - 1)};
+  if (Status known = check_robot(id); !known) return known;
   Robot& robot = robots_[id.value];
   if (robot.out) return Error{fmt::format("robot {} is offline: it cannot be paused", id.value)};
   if (robot.paused == paused) return {};
@@ -157,9 +160,7 @@ std::optional<Millis> ScriptedFleet::next_report_time() const {
 Status ScriptedFleet::take_out(RobotId id) {
   {
     std::lock_guard lock(mu_);
-    if (id.value >= robots_.size())
-      return Error{
-          fmt::format("robot {}: the fleet has robots 0 to {}", id.value, robots_.size() - 1)};
+    if (Status known = check_robot(id); !known) return known;
     Robot& robot = robots_[id.value];
     if (robot.out) return Error{fmt::format("robot {} is out of service already", id.value)};
     if (robot.driving) {
@@ -195,9 +196,7 @@ Status ScriptedFleet::bring_back(RobotId id) {
 Status ScriptedFleet::press_pause_button(RobotId id) {
   {
     std::lock_guard lock(mu_);
-    if (id.value >= robots_.size())
-      return Error{
-          fmt::format("robot {}: the fleet has robots 0 to {}", id.value, robots_.size() - 1)};
+    if (Status known = check_robot(id); !known) return known;
     Robot& robot = robots_[id.value];
     if (robot.out || robot.paused)
       return Error{

@@ -90,6 +90,8 @@ class ScriptedFleet final : public RobotAdapter {
   ScriptedFleet(const SiteModel& site, int robots, ScriptedFleetOptions options);
   Millis travel(uint32_t from, uint32_t to) const;
   Point2 position_locked(const Robot& robot, Millis now) const;
+  // An Error naming the fleet's range unless `robot` is one of its robots.
+  Status check_robot(RobotId robot) const;
   void notify();
 
   const SiteModel& site_;

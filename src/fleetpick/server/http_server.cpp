@@ -104,6 +104,7 @@ std::vector<std::string> query_names(const std::string& target) {
 // first value of each, so either would otherwise pass unnoticed.
 std::vector<FieldError> query_errors(const httplib::Request& req, const RouteSpec& route) {
   std::vector<FieldError> errors;
+  if (route.any_query) return errors;  // a screen: whatever the browser adds
   const std::vector<std::string> names = query_names(req.target);
   if (names.empty()) return errors;
   std::string takes;
@@ -1129,8 +1130,7 @@ void HttpServer::Impl::route_request(const httplib::Request& req, httplib::Respo
 
   // After authentication, as the body checks, so that who may not call the
   // route learns that first.
-  if (auto errors = spec.any_query ? std::vector<FieldError>{} : query_errors(req, spec);
-      !errors.empty()) {
+  if (auto errors = query_errors(req, spec); !errors.empty()) {
     write(res, problem_reply(invalid_request(std::move(errors)), req));
     return;
   }

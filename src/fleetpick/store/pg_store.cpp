@@ -734,7 +734,7 @@ StoreStatus PostgresOrderStore::insert_lines(int64_t id, const NewOrder& order) 
   for (const OrderLine& line : order.lines) {
     skus.push_back(line.sku);
     quantities.push_back(line.quantity);
-    functions.push_back(function_text(line.function));
+    functions.push_back(fleetpick::to_string(line.function));
   }
   auto r = on_writer(fmt::format("inserting order {}'s lines", id), [&](pqxx::nontransaction& tx) {
     tx.exec_prepared(kInsertLines.name, id, text_array(skus), int_array(quantities),

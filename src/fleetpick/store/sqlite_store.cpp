@@ -551,7 +551,7 @@ StoreStatus SqliteOrderStore::insert_lines(int64_t id, const NewOrder& order) {
     insert->bind(2, static_cast<int64_t>(j));
     insert->bind(3, line.sku);
     insert->bind(4, line.quantity);
-    insert->bind(5, function_text(line.function));
+    insert->bind(5, fleetpick::to_string(line.function));
     if (insert->step() != SQLITE_DONE) {
       return db_error(fmt::format("inserting order {} line {}", id, j));
     }

@@ -12,25 +12,6 @@
 
 namespace fleetpick::store {
 
-std::string_view function_text(LineFunction f) {
-  switch (f) {
-    case LineFunction::kPick:
-      return "pick";
-    case LineFunction::kPlace:
-      return "place";
-    case LineFunction::kMaintenance:
-      return "maintenance";
-  }
-  return "pick";
-}
-
-std::optional<LineFunction> parse_function(std::string_view text) {
-  if (text == "pick") return LineFunction::kPick;
-  if (text == "place") return LineFunction::kPlace;
-  if (text == "maintenance") return LineFunction::kMaintenance;
-  return std::nullopt;
-}
-
 std::optional<OrderState> parse_order_state(std::string_view text) {
   for (auto s :
        {OrderState::kQueued, OrderState::kAssigned, OrderState::kPacked, OrderState::kCancelled}) {
@@ -83,7 +64,7 @@ std::string fingerprint(const Submission& s) {
     for (const auto& l : o.lines) {
       text(l.sku);
       number(l.quantity);
-      text(function_text(l.function));
+      text(fleetpick::to_string(l.function));
     }
   }
   return sha256_hex(canonical);

@@ -53,8 +53,8 @@ StoreError invalid(std::string message);
 StoreError no_such_order(OrderId id);
 StoreError no_such_external_id(std::string_view external_id);
 
-std::string_view function_text(LineFunction f);
-std::optional<LineFunction> parse_function(std::string_view text);
+// A line's function is stored as orders/order.h's to_string(LineFunction)
+// and read back with parse_line_function.
 std::optional<OrderState> parse_order_state(std::string_view text);
 std::optional<LineState> parse_line_state(std::string_view text);
 
@@ -184,7 +184,7 @@ StoreResult<std::vector<StoredOrder>> assemble_orders(std::string_view store_nam
     line.line.quantity = q.int64(kColQuantity);
     const std::string function = q.text(kColFunction);
     const std::string state = q.text(kColLineState);
-    auto f = parse_function(function);
+    auto f = parse_line_function(function);
     auto ls = parse_line_state(state);
     if (!f || !ls) {
       return StoreError{StoreErrc::kIo,
