@@ -1360,11 +1360,18 @@ components:
         last_heard_at: {$ref: '#/components/schemas/NullableTimestamp'}
     Picker:
       type: object
-      required: [picker_id, label, state, zone, position, heading_to]
+      required: [picker_id, label, state, zone, position, heading_to, station]
       properties:
         picker_id: {$ref: '#/components/schemas/Id'}
         label: {type: string}
-        state: {type: string, enum: [logged_out, idle, walking, picking]}
+        state:
+          type: string
+          enum: [logged_out, idle, walking, picking, at_station]
+          description: |
+            at_station: a staffed station's picker on station duty (simulated
+            pickers, induction.staff / packing.staff), walking to its station
+            or there; `station` names it. The order server sends it no robot
+            meanwhile.
         zone: {$ref: '#/components/schemas/NullableId'}
         position:
           description: An estimate on a live site (docs/server.md); source says how it is known.
@@ -1380,6 +1387,9 @@ components:
         heading_to:
           allOf: [{$ref: '#/components/schemas/NullableId'}]
           description: The robot the picker was sent to.
+        station:
+          type: [string, 'null']
+          description: The station's name (layout) when state is at_station, else null.
     Visit:
       type: object
       required: [robot_id, robot_label, location, arrived_at, left_at, dwell_ms, picker_id, outcome, units]
@@ -1549,7 +1559,7 @@ components:
           type: object
           required: [states, state, x_dm, y_dm, zone, heading_to]
           properties:
-            states: {type: array, items: {type: string, enum: [logged_out, idle, walking, picking]}}
+            states: {type: array, items: {type: string, enum: [logged_out, idle, walking, picking, at_station]}}
             state: {type: array, items: {type: integer, minimum: 0}}
             x_dm: {type: array, items: {type: [integer, 'null']}}
             y_dm: {type: array, items: {type: [integer, 'null']}}

@@ -6,3 +6,7 @@ fleetpick_test(NAME live_adapter_test SOURCES scripted_fleet_test.cpp live_adapt
 # list_orders while the store lags the controller (its queued writes held).
 fleetpick_test(NAME live_list_test SOURCES live_list_test.cpp
   DEPS fleetpick::live fleetpick::store fleetpick::sim spdlog::spdlog)
+
+# The twin's staffed stations as the API shows them (at_station).
+fleetpick_test(NAME live_staff_test SOURCES live_staff_test.cpp
+  DEPS fleetpick::live fleetpick::store fleetpick::sim spdlog::spdlog)

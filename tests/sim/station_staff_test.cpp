@@ -260,6 +260,63 @@ TEST(StationStaff, ARecalledStaffMemberIsSentToNoRobotOnTheWay) {
   EXPECT_GT(recalls_after_a_pick, 0);
 }
 
+// World::picker_station_duty is the live server's only way to tell staff at
+// a station from pickers off shift, so it must agree with the controller at
+// every step: on duty exactly while the controller has the picker logged
+// out, serving only once there, and never for an ordinary picker.
+TEST(StationStaff, StationDutyAgreesWithTheControllerAtEveryStep) {
+  Scenario s = small_scenario();
+  s.shift = Millis{2 * 3'600'000};
+  s.robots.count = 6;
+  s.pickers.count = 4;
+  s.induction.staff = 1;
+  s.packing.staff = 1;
+  auto site = SiteModel::build(s, 1);
+  ASSERT_TRUE(site.ok()) << error_of(site);
+  auto created = World::create(s, **site, WorldOptions{});
+  ASSERT_TRUE(created.ok()) << error_of(created);
+  World& world = **created;
+  const std::string induction = (**site).induction_names().at(0);
+  const std::string packing = (**site).packing_names().at(0);
+  // Pickers 0 and 1 are the staff (induction first), 2 and 3 pick only.
+  std::vector<int> walking(2, 0), there(2, 0), serving(2, 0), picking(2, 0);
+  int steps = 0;
+  while (const auto next = world.next_event_time()) {
+    ASSERT_TRUE(world.advance_to(*next).ok());
+    ++steps;
+    for (uint32_t p = 0; p < 4; ++p) {
+      SCOPED_TRACE(::testing::Message() << "picker " << p << " at " << next->count() << " ms");
+      const auto duty = world.picker_station_duty(PickerId{p});
+      const auto view = world.controller().picker(PickerId{p});
+      ASSERT_TRUE(view);
+      EXPECT_EQ(duty.has_value(), view->state == controller::PickerState::kLoggedOut);
+      if (p >= 2) {
+        EXPECT_FALSE(duty);
+        continue;
+      }
+      if (!duty) {
+        picking[p] += view->state == controller::PickerState::kPicking ? 1 : 0;
+        continue;
+      }
+      EXPECT_EQ(duty->station, p == 0 ? induction : packing);
+      EXPECT_TRUE(!duty->serving || duty->arrived);
+      ++(duty->arrived ? there : walking)[p];
+      serving[p] += duty->serving ? 1 : 0;
+    }
+  }
+  EXPECT_GT(steps, 1000);
+  for (size_t p = 0; p < 2; ++p) {
+    SCOPED_TRACE(::testing::Message() << "staff " << p);
+    EXPECT_GT(walking[p], 0);
+    EXPECT_GT(there[p], 0);
+    EXPECT_GT(serving[p], 0);
+    EXPECT_GT(picking[p], 0);
+  }
+  EXPECT_FALSE(world.picker_station_duty(PickerId{4}));
+  ASSERT_TRUE(world.finish().ok());
+  EXPECT_FALSE(world.picker_station_duty(PickerId{0}));
+}
+
 TEST(StationStaff, BadStaffIsRefusedNamingTheKeys) {
   EXPECT_THAT(error_of(apply_override(default_scenario(), "induction.staff=-1")),
               HasSubstr("induction.staff: expected an integer in 0..1000"));

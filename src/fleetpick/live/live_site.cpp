@@ -1232,6 +1232,15 @@ srv::PickerView LiveSite::picker_view(PickerId id) const {
   const auto picker = world_->controller().picker(id);
   if (!picker) return view;
   view.state = to_service(picker->state);
+  if (const auto duty = world_->picker_station_duty(id)) {
+    // The controller has it logged out while it serves a station.
+    view.state = srv::PickerState::kAtStation;
+    view.station = std::string(duty->station);
+    const Point2 at = world_->picker_position(id, world_->now());
+    view.position = srv::PositionEstimate{at.x, at.y, srv::PositionSource::kExact,
+                                          Millis{clock_.epoch_ms(world_->now())}};
+    return view;
+  }
   if (picker->state == ctl::PickerState::kLoggedOut) return view;
   view.zone = options_.pickers == sim::PickerMode::kExternal ? people_zone_[id.value]
                                                              : std::optional<ZoneId>(picker->zone);

@@ -204,7 +204,7 @@ std::string fleet_json(const SiteSnapshot& s) {
                                     : int64_t{-1});
   }
   json picker_states = json::array();
-  for (int i = 0; i <= static_cast<int>(PickerState::kPicking); ++i)
+  for (int i = 0; i <= static_cast<int>(PickerState::kAtStation); ++i)
     picker_states.push_back(to_string(static_cast<PickerState>(i)));
   json p_state = json::array(), p_x = json::array(), p_y = json::array(), p_zone = json::array(),
        p_to = json::array();

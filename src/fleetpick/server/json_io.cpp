@@ -866,9 +866,13 @@ json to_json(const PickerView& picker) {
                 {"source", to_string(picker.position->source)},
                 {"at", format_timestamp(picker.position->at)}};
   }
-  return {{"picker_id", picker.id.value},     {"label", picker.label},
-          {"state", to_string(picker.state)}, {"zone", nullable_id(picker.zone)},
-          {"position", std::move(position)},  {"heading_to", nullable_id(picker.heading_to)}};
+  return {{"picker_id", picker.id.value},
+          {"label", picker.label},
+          {"state", to_string(picker.state)},
+          {"zone", nullable_id(picker.zone)},
+          {"position", std::move(position)},
+          {"heading_to", nullable_id(picker.heading_to)},
+          {"station", picker.station ? json(*picker.station) : json(nullptr)}};
 }
 
 json to_json(const VisitView& visit) {

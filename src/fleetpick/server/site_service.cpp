@@ -70,6 +70,8 @@ std::string_view to_string(PickerState state) {
       return "walking";
     case PickerState::kPicking:
       return "picking";
+    case PickerState::kAtStation:
+      return "at_station";
   }
   return "logged_out";
 }

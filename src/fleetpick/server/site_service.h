@@ -355,7 +355,10 @@ struct RobotView {
   std::optional<VehicleLink> vehicle;
 };
 
-enum class PickerState { kLoggedOut, kIdle, kWalking, kPicking };
+// kAtStation: a staffed station's picker on station duty (walking there or
+// at it; `station` names it). Append new states at the end: the fleet
+// event's columns index them.
+enum class PickerState { kLoggedOut, kIdle, kWalking, kPicking, kAtStation };
 std::string_view to_string(PickerState state);
 
 // How a picker's position is known (docs/server.md): exactly in the twin,
@@ -377,6 +380,7 @@ struct PickerView {
   std::optional<ZoneId> zone;
   std::optional<PositionEstimate> position;
   std::optional<RobotId> heading_to;
+  std::optional<std::string> station;  // kAtStation: the station's name
 };
 
 enum class VisitOutcome { kInProgress, kPicked, kSkipped };

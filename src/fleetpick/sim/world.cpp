@@ -279,6 +279,18 @@ class World::Impl final : public ctl::WorldView {
   bool robot_paused(RobotId id) const {
     return id.value < robots_.size() && robots_[id.value].paused;
   }
+  std::optional<World::StationDuty> picker_station_duty(PickerId id) const {
+    if (id.value >= pickers_.size()) return std::nullopt;
+    const PickerRec& picker = pickers_[id.value];
+    // After finish() the books, with the station names, have been handed out.
+    if (finished_ || picker.duty == PickerRec::Duty::kPicker) return std::nullopt;
+    const auto k = static_cast<size_t>(picker.station);
+    World::StationDuty duty;
+    duty.station = out_.stations[k].name;
+    duty.arrived = picker.duty == PickerRec::Duty::kAtStation;
+    duty.serving = picker.serving_robot >= 0;
+    return duty;
+  }
 
  private:
   bool external() const { return options_.pickers == PickerMode::kExternal; }
@@ -2385,6 +2397,9 @@ Status World::set_robot_paused(RobotId robot, bool paused) {
   return impl_->set_robot_paused(robot, paused);
 }
 bool World::robot_paused(RobotId robot) const { return impl_->robot_paused(robot); }
+std::optional<World::StationDuty> World::picker_station_duty(PickerId picker) const {
+  return impl_->picker_station_duty(picker);
+}
 Point2 World::robot_position(RobotId robot, Millis now) const {
   return impl_->robot_position(robot, now);
 }

@@ -89,6 +89,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include "fleetpick/controller/controller.h"
@@ -170,6 +171,18 @@ class World final : public controller::WorldView {
   // Pausing a paused robot (resuming a running one) changes nothing.
   Status set_robot_paused(RobotId robot, bool paused);
   bool robot_paused(RobotId robot) const;
+
+  // A staffed station's simulated picker on station duty (docs/model.md
+  // "Staffed stations"): recalled and walking to its station (arrived false)
+  // or there, serving a robot or waiting for one. The controller has it
+  // logged out meanwhile, so this is the only way to tell such a picker from
+  // one off shift. nullopt: on pick duty, an external picker, an unknown id.
+  struct StationDuty {
+    std::string_view station;  // the station's name in the layout
+    bool arrived = false;
+    bool serving = false;  // serving a robot now
+  };
+  std::optional<StationDuty> picker_station_duty(PickerId picker) const;
 
   const controller::Controller& controller() const;
   // The supervisor's live change of the dwell policy

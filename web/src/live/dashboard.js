@@ -484,7 +484,9 @@ function updateAlerts() {
     }
   }
   for (const z of S.site.zones ?? []) {
-    const covered = S.pickers.some((p) => p.state !== 'logged_out' && (p.zone === null || p.zone === z));
+    // Staff serving a station (at_station) pick nowhere meanwhile.
+    const covered = S.pickers.some((p) => p.state !== 'logged_out' && p.state !== 'at_station' &&
+      (p.zone === null || p.zone === z));
     if (!covered) {
       alerts.push({ cls: 'amber', robot: null, text: `Zone ${z} has no picker` });
     }
