@@ -10,3 +10,7 @@ fleetpick_test(NAME live_list_test SOURCES live_list_test.cpp
 # The twin's staffed stations as the API shows them (at_station).
 fleetpick_test(NAME live_staff_test SOURCES live_staff_test.cpp
   DEPS fleetpick::live fleetpick::store fleetpick::sim spdlog::spdlog)
+
+# A restart of the twin on the same store: recovery, then the store follows.
+fleetpick_test(NAME live_restart_test SOURCES live_restart_test.cpp
+  DEPS fleetpick::live fleetpick::store fleetpick::sim spdlog::spdlog)

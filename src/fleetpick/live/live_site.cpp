@@ -176,7 +176,12 @@ Result<size_t> LiveSite::start() {
   size_t recovered = 0;
   {
     std::lock_guard lock(mu_);
-    std::vector<store::OrderEvent> unassigned;
+    // The store is brought up to date first, in one transaction, and only
+    // then are orders admitted: the controller assigns an admitted order at
+    // once, and that assignment's write must find the order queued.
+    const Millis now{clock_.epoch_ms(world_->now())};
+    std::vector<store::OrderEvent> corrections;
+    std::vector<const store::StoredOrder*> admit;
     for (store::StoredOrder& order : *unfinished) {
       const bool any_open =
           std::any_of(order.lines.begin(), order.lines.end(), [](const store::StoredLine& l) {
@@ -186,25 +191,23 @@ Result<size_t> LiveSite::start() {
         // Every line was picked or short: its totes were on the way to
         // packing when the server stopped. Packed now (still assigned, as
         // the store's state machine asks).
-        if (auto st = store_->record(store::OrderPacked{order.id, Millis{clock_.epoch_ms(
-                                                                      world_->now())}});
-            !st)
-          return Error{"order store: " + st.error().message};
+        corrections.push_back(store::OrderPacked{order.id, now});
         continue;
       }
       if (order.state == store::OrderState::kAssigned) {
-        // Its simulated robot did not survive the restart: back to the queue
-        // (written below, in one transaction for all of them).
-        unassigned.push_back(
-            store::OrderUnassigned{order.id, Millis{clock_.epoch_ms(world_->now())}});
+        // Its simulated robot did not survive the restart: back to the queue.
+        corrections.push_back(store::OrderUnassigned{order.id, now});
         order.state = store::OrderState::kQueued;
       }
-      if (auto st = hold_or_admit(order); !st) return st.error();
+      admit.push_back(&order);
+    }
+    if (!corrections.empty())
+      if (auto st = store_->record(std::move(corrections)); !st)
+        return Error{"order store: " + st.error().message};
+    for (const store::StoredOrder* order : admit) {
+      if (auto st = hold_or_admit(*order); !st) return st.error();
       ++recovered;
     }
-    if (!unassigned.empty())
-      if (auto st = store_->record(std::move(unassigned)); !st)
-        return Error{"order store: " + st.error().message};
   }
   if (recovered > 0) logger_.info("event=recovered orders={}", recovered);
   site_thread_ = std::thread([this] { site_thread(); });

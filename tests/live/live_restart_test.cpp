@@ -1,0 +1,168 @@
+// A restart of the twin (LiveSite on the same SQLite store): orders that
+// were on robots go back to the queue, and from then on the store follows
+// the site. Every order is packed in the store exactly as the site says,
+// every line picked once, and no write of the site's is refused by the
+// store (before the fix, the assignments made while recovering reached the
+// store before the recovery's own writes, were refused, and the store kept
+// packed orders queued: a second restart picked them again).
+#include <gtest/gtest.h>
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "fleetpick/live/live_site.h"
+#include "fleetpick/store/sqlite_store.h"
+
+namespace fleetpick::live {
+namespace {
+
+namespace srv = fleetpick::server;
+using std::chrono::steady_clock;
+
+class LiveRestart : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("fleetpick-live-restart-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    scenario_ = sim::default_scenario();
+    scenario_.layout.generate.aisles = 4;
+    scenario_.layout.generate.bays_per_side = 6;
+    scenario_.robots.count = 3;
+    scenario_.pickers.count = 2;
+    scenario_.order_server.totes_per_robot = 2;
+    auto built = SiteModel::build(scenario_, 1);
+    ASSERT_TRUE(built.ok()) << built.error().message;
+    model_ = std::move(built).value();
+  }
+  void TearDown() override {
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+
+  std::unique_ptr<store::OrderStore> open_store() {
+    store::SqliteOptions options;
+    options.on_background_error = [this](const store::StoreError& e) {
+      std::lock_guard lock(mu_);
+      refused_.push_back(e.message);
+    };
+    auto opened = store::open_sqlite_store((dir_ / "orders.db").string(), options);
+    EXPECT_TRUE(opened.ok()) << (opened.ok() ? "" : opened.error().message);
+    return opened.ok() ? std::move(opened).value() : nullptr;
+  }
+
+  std::unique_ptr<LiveSite> start_site() {
+    LiveOptions options;
+    options.speed = 200;
+    options.demo_orders = false;
+    options.snapshot_interval = Millis{50};
+    auto created = LiveSite::create(scenario_, *model_, open_store(), std::move(options), logger_);
+    EXPECT_TRUE(created.ok()) << (created.ok() ? "" : created.error().message);
+    if (!created.ok()) return nullptr;
+    auto site = std::move(created).value();
+    auto sub = site->subscribe(srv::EventFilter{});
+    EXPECT_TRUE(sub.ok());
+    events_ = std::move(sub).value();
+    EXPECT_TRUE(site->start().ok());
+    return site;
+  }
+
+  void stop_site(std::unique_ptr<LiveSite>& site) {
+    events_.reset();
+    site->stop();
+    site.reset();
+  }
+
+  OrderId submit(LiveSite& site, int n) {
+    const auto& skus = model_->warehouse().slotting.skus();
+    srv::SubmitOrders request;
+    request.idempotency_key = "key-" + std::to_string(n);
+    srv::NewOrder& order = request.orders.emplace_back();
+    order.external_id = "SO-" + std::to_string(n);
+    for (int line = 0; line < 3; ++line)
+      order.lines.push_back({skus[static_cast<size_t>(7 * n + 5 * line) % skus.size()], 1, {}});
+    auto reply = site.submit_orders(request, srv::Caller{srv::Role::kWms, "test-wms"});
+    EXPECT_TRUE(reply.ok()) << (reply.ok() ? "" : reply.error().message);
+    return reply.ok() ? reply->orders.at(0).id : OrderId{0};
+  }
+
+  template <typename Done>
+  bool wait_for(Done done, std::chrono::seconds limit = std::chrono::seconds{60}) {
+    const auto deadline = steady_clock::now() + limit;
+    while (!done()) {
+      if (steady_clock::now() > deadline) return false;
+      events_->next(Millis{100});
+    }
+    return true;
+  }
+
+  std::filesystem::path dir_;
+  sim::Scenario scenario_;
+  std::unique_ptr<SiteModel> model_;
+  spdlog::logger logger_{"live-restart-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
+  std::unique_ptr<srv::EventSubscription> events_;
+  std::mutex mu_;
+  std::vector<std::string> refused_;  // the store's background refusals
+};
+
+TEST_F(LiveRestart, OrdersOnRobotsAtARestartArePackedOnceAndTheStoreFollowsTheSite) {
+  constexpr int kOrders = 12;
+  std::vector<OrderId> ids;
+  auto site = start_site();
+  ASSERT_TRUE(site);
+  for (int n = 0; n < kOrders; ++n) ids.push_back(submit(*site, n));
+  // Stopped while orders are on robots (3 robots x 2 totes take 6 at once).
+  ASSERT_TRUE(wait_for([&] {
+    int assigned = 0;
+    for (OrderId id : ids) assigned += site->order(id)->state == srv::OrderState::kAssigned;
+    return assigned >= 2;
+  }));
+  stop_site(site);
+
+  for (int restart = 0; restart < 2; ++restart) {
+    SCOPED_TRACE(::testing::Message() << "after restart " << restart + 1);
+    site = start_site();
+    ASSERT_TRUE(site);
+    if (restart == 0) {
+      // Run until a few are packed and others still on robots, then again.
+      ASSERT_TRUE(wait_for([&] {
+        int packed = 0;
+        for (OrderId id : ids) packed += site->order(id)->state == srv::OrderState::kPacked;
+        return packed >= 3;
+      }));
+    } else {
+      ASSERT_TRUE(wait_for([&] {
+        for (OrderId id : ids)
+          if (site->order(id)->state != srv::OrderState::kPacked) return false;
+        return true;
+      })) << "not every order was packed";
+    }
+    stop_site(site);
+    std::lock_guard lock(mu_);
+    EXPECT_TRUE(refused_.empty()) << refused_.size()
+                                  << " writes refused, the first: " << refused_.front();
+  }
+
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  for (OrderId id : ids) {
+    auto stored = store->get(id);
+    ASSERT_TRUE(stored.ok()) << stored.error().message;
+    EXPECT_EQ(stored->state, store::OrderState::kPacked) << "order " << id.value;
+    for (const store::StoredLine& line : stored->lines) {
+      EXPECT_EQ(line.state, store::LineState::kPicked) << "order " << id.value;
+      EXPECT_EQ(line.picked_quantity, line.line.quantity) << "order " << id.value;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace fleetpick::live
