@@ -200,6 +200,54 @@ TEST(LiveSiteAdapter, OrdersCompleteEndToEndThroughTheAdapter) {
   EXPECT_GT(books->robot_distance_m, 0);
 }
 
+// A receipt's lines_left_at_stop counts what is still open at the stop the
+// line was picked at: 2, 1, then 0 for the last one (whatever the person's
+// next task is), and a short line counts as done.
+TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {
+  Site s(2, 1, sim::PickerMode::kExternal);
+  const PickerId picker{0};
+  ASSERT_TRUE(s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok());
+  // Three SKUs at one site: one stop with three lines.
+  const auto& skus = s.model->warehouse().slotting.skus();
+  std::vector<std::string> same_site, elsewhere;
+  for (size_t i = 0; i < skus.size(); ++i) {
+    if (s.model->site_of_sku(i) != s.model->site_of_sku(0)) {
+      if (elsewhere.empty()) elsewhere.push_back(skus[i]);
+    } else if (same_site.size() < 3) {
+      same_site.push_back(skus[i]);
+    }
+  }
+  ASSERT_EQ(same_site.size(), 3u) << "the layout has no site with three SKUs";
+  const OrderId three = s.submit("LEFT-3", same_site);
+  std::optional<srv::PickTask> task;
+  ASSERT_TRUE(s.wait_for([&] { return (task = task_of(*s.live, picker)).has_value(); }));
+  ASSERT_EQ(task->lines.size(), 3u);
+  // A second robot waiting elsewhere: the person's next task once the stop
+  // is done, with a line of its own.
+  const OrderId other = s.submit("LEFT-1", elsewhere);
+  ASSERT_TRUE(s.wait_for([&] {
+    const auto view = s.live->order(other);
+    if (!view.ok() || !view->robot) return false;
+    const auto robot = s.live->robot(*view->robot);
+    return robot.ok() && robot->state == srv::RobotState::kWaiting;
+  }));
+  auto first = s.live->confirm_pick(confirmation(picker, task->lines[0]), kPicker);
+  ASSERT_TRUE(first.ok()) << first.error().message;
+  EXPECT_EQ(first->lines_left_at_stop, 2);
+  srv::ShortReport short_report{picker, task->lines[1].line, 1, "Damaged"};
+  auto second = s.live->report_short(short_report, kPicker);
+  ASSERT_TRUE(second.ok()) << second.error().message;
+  EXPECT_EQ(second->lines_left_at_stop, 1);
+  auto last = s.live->confirm_pick(confirmation(picker, task->lines[2]), kPicker);
+  ASSERT_TRUE(last.ok()) << last.error().message;
+  EXPECT_EQ(last->lines_left_at_stop, 0);
+  EXPECT_EQ(last->order, three);
+  // The person has been sent on already: the count is not that task's.
+  const auto next = task_of(*s.live, picker);
+  ASSERT_TRUE(next);
+  EXPECT_NE(next->robot, task->robot);
+}
+
 TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderHasItsOpenLinesPickedByAnother) {
   Site s(2, 1, sim::PickerMode::kExternal);
   const PickerId picker{0};

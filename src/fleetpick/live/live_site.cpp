@@ -1129,17 +1129,23 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::confirm_pick(const srv::PickConfi
   recorder_.record(event);
   (void)caller;
   wake_.notify_all();
-  return receipt_for(pick.picker, pick.line, line.order, srv::LineState::kPicked);
+  return receipt_for(task.value(), pick.line, line.order, srv::LineState::kPicked);
 }
 
-srv::PickReceipt LiveSite::receipt_for(PickerId picker, LineId line, OrderId order,
+srv::PickReceipt LiveSite::receipt_for(const ctl::Task& task, LineId line, OrderId order,
                                        srv::LineState state) const {
   srv::PickReceipt receipt;
   receipt.line = line;
   receipt.line_state = state;
   receipt.order = order;
   if (auto o = world_->controller().order(order)) receipt.order_state = o->state;
-  if (auto left = task_of(picker)) receipt.lines_left_at_stop = static_cast<int>(left->lines.size());
+  // From the task as it was before this line was done: once the stop is
+  // done the picker's task is already its next robot's.
+  receipt.lines_left_at_stop = static_cast<int>(
+      std::count_if(task.lines.begin(), task.lines.end(), [&](const ctl::TaskLine& l) {
+        return l.line != line && l.state != ctl::LineState::kPicked &&
+               l.state != ctl::LineState::kShort;
+      }));
   return receipt;
 }
 
@@ -1188,7 +1194,7 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
   recorder_.record(event);
   (void)caller;
   wake_.notify_all();
-  return receipt_for(report.picker, report.line, line.order, srv::LineState::kShort);
+  return receipt_for(task.value(), report.line, line.order, srv::LineState::kShort);
 }
 
 // --------------------------------------------------------------- everyone ----

@@ -172,8 +172,8 @@ class LiveSite final : public server::SiteService {
   server::Kpis kpis_locked() const;
   std::optional<server::PickTask> task_of(PickerId picker) const;
   // The answer to a confirmed or short line: its order's state and what is
-  // left of the picker's stop.
-  server::PickReceipt receipt_for(PickerId picker, LineId line, OrderId order,
+  // left of the picker's stop (`task`: the stop's task before the line).
+  server::PickReceipt receipt_for(const controller::Task& task, LineId line, OrderId order,
                                   server::LineState state) const;
   server::ServiceResult<controller::Task> current_task(PickerId picker, LineId line) const;
   void persist(store::OrderEvent event);
