@@ -1205,7 +1205,14 @@ components:
             type: object
             required: [line_id, sku, quantity, function, state, picked_quantity, short_reason]
             properties:
-              line_id: {$ref: '#/components/schemas/Id'}
+              line_id:
+                allOf: [{$ref: '#/components/schemas/NullableId'}]
+                description: |
+                  The line's id on the live site (the picker API's line_id):
+                  null while the line is not there (its order held until
+                  its release_at, or the line done before the server's last
+                  start). A restart gives the open lines new ids; lines are
+                  in submitted order, so their index is stable.
               sku: {type: string}
               quantity: {type: integer}
               function: {type: string, enum: [pick, place, maintenance]}

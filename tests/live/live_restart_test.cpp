@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "fleetpick/live/live_site.h"
+#include "fleetpick/server/json_io.h"
 #include "fleetpick/store/sqlite_store.h"
 
 namespace fleetpick::live {
@@ -118,7 +119,11 @@ TEST_F(LiveRestart, OrdersOnRobotsAtARestartArePackedOnceAndTheStoreFollowsTheSi
   std::vector<OrderId> ids;
   auto site = start_site();
   ASSERT_TRUE(site);
-  for (int n = 0; n < kOrders; ++n) ids.push_back(submit(*site, n));
+  std::vector<Millis> received;
+  for (int n = 0; n < kOrders; ++n) {
+    ids.push_back(submit(*site, n));
+    received.push_back(site->order(ids.back())->received_at);
+  }
   // Stopped while orders are on robots (3 robots x 2 totes take 6 at once).
   ASSERT_TRUE(wait_for([&] {
     int assigned = 0;
@@ -145,6 +150,9 @@ TEST_F(LiveRestart, OrdersOnRobotsAtARestartArePackedOnceAndTheStoreFollowsTheSi
         return true;
       })) << "not every order was packed";
     }
+    // What the WMS was told at submission, whatever the site did since.
+    for (size_t i = 0; i < ids.size(); ++i)
+      EXPECT_EQ(site->order(ids[i])->received_at, received[i]) << "order " << ids[i].value;
     stop_site(site);
     std::lock_guard lock(mu_);
     EXPECT_TRUE(refused_.empty()) << refused_.size()
@@ -162,6 +170,46 @@ TEST_F(LiveRestart, OrdersOnRobotsAtARestartArePackedOnceAndTheStoreFollowsTheSi
       EXPECT_EQ(line.picked_quantity, line.line.quantity) << "order " << id.value;
     }
   }
+}
+
+// An order held for its release_at is not on the site yet: its lines have
+// no id (not 0, which is another line's), and once it starts its lines get
+// theirs while its received_at stays the submission's, not the release's.
+TEST_F(LiveRestart, AHeldOrderHasNoLineIdsAndKeepsItsReceivedAt) {
+  auto site = start_site();
+  ASSERT_TRUE(site);
+  const OrderId first = submit(*site, 0);  // on the site at once: lines 0..2
+  const auto now_epoch = site->site().now;
+  srv::SubmitOrders request;
+  request.idempotency_key = "key-held";
+  srv::NewOrder& order = request.orders.emplace_back();
+  order.external_id = "SO-HELD";
+  order.release_at = now_epoch + Millis{120'000};  // two site minutes: 0.6 s at 200 x
+  for (int line = 0; line < 2; ++line)
+    order.lines.push_back({model_->warehouse().slotting.skus()[static_cast<size_t>(line)], 1, {}});
+  auto reply = site->submit_orders(request, srv::Caller{srv::Role::kWms, "test-wms"});
+  ASSERT_TRUE(reply.ok()) << reply.error().message;
+  const OrderId held = reply->orders.at(0).id;
+  const auto before = site->order(held);
+  ASSERT_TRUE(before.ok());
+  EXPECT_EQ(before->state, srv::OrderState::kQueued);
+  for (const srv::OrderLineView& line : before->lines) EXPECT_FALSE(line.id);
+  const std::string json = srv::to_json(before.value()).dump();
+  EXPECT_NE(json.find("\"line_id\":null"), std::string::npos) << json;
+  ASSERT_TRUE(wait_for([&] {
+    const auto view = site->order(held);
+    return view.ok() && view->lines.at(0).id.has_value();
+  })) << "the held order never started";
+  const auto after = site->order(held);
+  const auto other = site->order(first);
+  ASSERT_TRUE(after.ok() && other.ok());
+  EXPECT_EQ(after->received_at, before->received_at);
+  EXPECT_LT(after->received_at, *order.release_at);
+  for (const srv::OrderLineView& line : after->lines) {
+    ASSERT_TRUE(line.id);
+    for (const srv::OrderLineView& o : other->lines) EXPECT_NE(*line.id, o.id) << "shared line id";
+  }
+  stop_site(site);
 }
 
 }  // namespace

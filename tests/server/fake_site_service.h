@@ -242,7 +242,7 @@ class RecordingSiteService : public SiteService {
           continue;
         }
         PickTask task{RobotId{0}, "R1", stop(), 12.5, {}};
-        task.lines.push_back(TaskLine{line.id, stored.view.id, stored.view.external_id,
+        task.lines.push_back(TaskLine{*line.id, stored.view.id, stored.view.external_id,
                                       *bin_of(line.sku), line.sku, "test item",
                                       line.quantity - line.picked_quantity});
         return NextTask{task};
@@ -267,7 +267,7 @@ class RecordingSiteService : public SiteService {
     if (pick.bin != bin) {
       return ServiceError{
           ErrorKind::kMismatch, "/bin",
-          fmt::format("scanned bin {}, but line {} is in bin {}", pick.bin, line->id.value, bin),
+          fmt::format("scanned bin {}, but line {} is in bin {}", pick.bin, line->id->value, bin),
           bin};
     }
     if (!bin_of(pick.sku)) {
@@ -276,17 +276,17 @@ class RecordingSiteService : public SiteService {
                           line->sku};
     }
     if (pick.sku != line->sku) {
-      return ServiceError{
-          ErrorKind::kMismatch, "/sku",
-          fmt::format("scanned SKU {}, but line {} is SKU {}", pick.sku, line->id.value, line->sku),
-          line->sku};
+      return ServiceError{ErrorKind::kMismatch, "/sku",
+                          fmt::format("scanned SKU {}, but line {} is SKU {}", pick.sku,
+                                      line->id->value, line->sku),
+                          line->sku};
     }
     const int64_t left = line->quantity - line->picked_quantity;
     if (pick.quantity != left) {
       return ServiceError{ErrorKind::kMismatch, "/quantity",
                           fmt::format("confirmed {} units, but line {} has {} to pick (report "
                                       "fewer as a short pick)",
-                                      pick.quantity, line->id.value, left),
+                                      pick.quantity, line->id->value, left),
                           std::to_string(left)};
     }
     line->picked_quantity = line->quantity;
@@ -470,7 +470,7 @@ class RecordingSiteService : public SiteService {
         line.state == LineState::kPacked) {
       return ServiceError{
           ErrorKind::kConflict, "/line_id",
-          fmt::format("line {} is {} already", line.id.value, to_string(line.state)),
+          fmt::format("line {} is {} already", line.id->value, to_string(line.state)),
           "a line still to pick"};
     }
     return std::nullopt;
@@ -488,7 +488,7 @@ class RecordingSiteService : public SiteService {
       return l.state == LineState::kPicked || l.state == LineState::kShort;
     });
     order.state = done ? OrderState::kPicked : OrderState::kPicking;
-    return PickReceipt{line.id, line.state, order.id, order.state, 0};
+    return PickReceipt{*line.id, line.state, order.id, order.state, 0};
   }
   RobotView robot_view(uint32_t i) const {
     RobotView r;

@@ -257,6 +257,8 @@ void LiveSite::catch_up() {
 }
 
 Status LiveSite::hold_or_admit(const store::StoredOrder& order) {
+  if (order.id.value >= received_at_.size()) received_at_.resize(order.id.value + 1, Millis{0});
+  received_at_[order.id.value] = order.received_at;
   if (order.release_at) {
     release_at_[order.id.value] = *order.release_at;
     const Millis release = clock_.site_from_epoch(order.release_at->count());
@@ -722,7 +724,9 @@ std::optional<srv::OrderView> LiveSite::controller_view(OrderId id) const {
   if (live->due > Millis{0}) view.due = Millis{clock_.epoch_ms(live->due)};
   view.state = live->state;
   view.robot = live->robot;
-  view.received_at = Millis{clock_.epoch_ms(live->received_at)};
+  view.received_at = id.value < received_at_.size() && received_at_[id.value] > Millis{0}
+                         ? received_at_[id.value]
+                         : Millis{clock_.epoch_ms(live->received_at)};
   if (const auto it = release_at_.find(id.value); it != release_at_.end())
     view.release_at = it->second;
   if (live->packed_at) view.packed_at = Millis{clock_.epoch_ms(*live->packed_at)};

@@ -211,6 +211,10 @@ class LiveSite final : public server::SiteService {
   // The release time (epoch ms) of every admitted order that had one: the
   // controller does not keep it, and the order's view shows it throughout.
   std::unordered_map<uint32_t, Millis> release_at_;
+  // When the store received each order (epoch ms), by dense order id: the
+  // controller's own time is its admission (a held order's release, or the
+  // server's start for a recovered one), not what the WMS was told.
+  std::vector<Millis> received_at_;
   std::vector<bool> people_logged_in_;
   std::vector<std::optional<ZoneId>> people_zone_;
   std::vector<bool> robot_paused_;  // by an operator, through the adapter

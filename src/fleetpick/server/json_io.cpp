@@ -747,7 +747,7 @@ json to_json(const SubmitReply& reply) {
 json to_json(const OrderView& order) {
   json lines = json::array();
   for (const auto& line : order.lines) {
-    lines.push_back({{"line_id", line.id.value},
+    lines.push_back({{"line_id", nullable_id(line.id)},
                      {"sku", line.sku},
                      {"quantity", line.quantity},
                      {"function", to_string(line.function)},

@@ -179,7 +179,10 @@ using OrderState = controller::OrderState;
 using LineState = controller::LineState;
 
 struct OrderLineView {
-  LineId id;
+  // The line's id on the live site, which the picker API's line_id names;
+  // nullopt while the order is not there (held for its release_at, or
+  // finished before the server's last start). Not kept across restarts.
+  std::optional<LineId> id;
   std::string sku;
   int64_t quantity = 0;
   LineFunction function = LineFunction::kPick;
