@@ -35,10 +35,13 @@ endif()
 set(FLEETPICK_TEST_OPT "${fleetpick_test_opt_default}" CACHE STRING
     "Optimisation flags for test code (after the build type's, so they win)")
 
-# fleetpick_test(NAME name SOURCES ... DEPS ... [PROPERTIES prop value ...])
+# fleetpick_test(NAME name SOURCES ... DEPS ... [PROPERTIES prop value ...]
+#                [NO_DISCOVER])
 # PROPERTIES: more ctest properties of every discovered test (e.g. fixtures).
+# NO_DISCOVER: the caller runs gtest_discover_tests itself (e.g. twice, with
+# complementary TEST_FILTERs that get different properties).
 function(fleetpick_test)
-  cmake_parse_arguments(T "" "NAME" "SOURCES;DEPS;PROPERTIES" ${ARGN})
+  cmake_parse_arguments(T "NO_DISCOVER" "NAME" "SOURCES;DEPS;PROPERTIES" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
@@ -49,5 +52,7 @@ function(fleetpick_test)
     separate_arguments(test_opt UNIX_COMMAND "${FLEETPICK_TEST_OPT}")
     target_compile_options(${T_NAME} PRIVATE ${test_opt})
   endif()
-  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${T_PROPERTIES})
+  if(NOT T_NO_DISCOVER)
+    gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${T_PROPERTIES})
+  endif()
 endfunction()

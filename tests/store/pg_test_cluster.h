@@ -9,6 +9,10 @@
 //   after failed tests).
 // - A cluster that cannot be started is a test failure with the script's
 //   message, never a skip.
+// - Under ctest, a test that does not require the store_pg fixture runs with
+//   FLEETPICK_TEST_NO_PG set (tests/store/CMakeLists.txt): asking for
+//   PostgreSQL there is a failure naming the filter the test must match, so
+//   that a new PostgreSQL test cannot run without the fixture unnoticed.
 // - create_database() makes an empty database (CREATE DATABASE ... TEMPLATE
 //   template0) and returns its URI; drop_database() removes it, ending its
 //   sessions.
@@ -31,6 +35,18 @@
 
 namespace fleetpick::store::testing {
 
+// Why this test may not use PostgreSQL, if it may not.
+inline std::optional<std::string> postgres_forbidden() {
+  const char* no_pg = std::getenv("FLEETPICK_TEST_NO_PG");
+  if (!no_pg || !*no_pg) return std::nullopt;
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return fmt::format(
+      "{}.{} uses PostgreSQL but ctest runs it without the store_pg fixture "
+      "(FLEETPICK_TEST_NO_PG is set): give it a name that FLEETPICK_PG_TESTS in "
+      "tests/store/CMakeLists.txt matches (parametrised .../Postgres, or suite PgStoreOutage)",
+      info ? info->test_suite_name() : "?", info ? info->name() : "?");
+}
+
 class PgTestCluster {
  public:
   static PgTestCluster& instance() {
@@ -40,6 +56,7 @@ class PgTestCluster {
 
   // "postgresql://postgres@127.0.0.1:PORT", or why there is none.
   Result<std::string> server_uri() {
+    if (auto forbidden = postgres_forbidden()) return Error{*forbidden};
     std::lock_guard lock(mu_);
     if (!uri_ && !error_) start();
     if (error_) return Error{*error_};
@@ -147,6 +164,7 @@ class PrivatePgCluster {
 
   // Starts it and creates database `db`; its URI, or why not.
   Result<std::string> start(const std::string& db) {
+    if (auto forbidden = postgres_forbidden()) return Error{*forbidden};
     if (auto failure = PgTestCluster::run_script("start", dir_); !failure.empty()) {
       return Error{fmt::format("starting a PostgreSQL cluster in {}: {}", dir_, failure)};
     }
