@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # A throwaway PostgreSQL 15 cluster for the store tests (docs/testing.md).
-#   pg_cluster.sh start DIR   initdb in DIR/data, start on a free loopback port
+#   pg_cluster.sh start DIR [--durable]
+#                             initdb in DIR/data, start on a free loopback port
 #                             with its unix socket in DIR; writes DIR/port
+#                             (--durable: fsync and full_page_writes on, for
+#                             benchmarks; scripts/bench)
 #   pg_cluster.sh stop DIR    stop it and remove DIR
 #   pg_cluster.sh restart DIR pg_ctl restart -m fast (same port); returns once
 #                             it accepts connections again
@@ -10,12 +13,22 @@
 # restart and halt end every session: the store tests of a lost connection
 # run them on a cluster of their own, never the shared fixture's.
 # initdb refuses to run as root, so as root the server runs as `postgres`.
-# Durability settings are the test's own (fsync=off): the tests check the
-# store's contract, not the disk; the store itself asks for synchronous_commit.
+# Durability settings are the test's own (fsync=off) unless --durable: the
+# tests check the store's contract, not the disk; the store itself asks for
+# synchronous_commit. resume starts with the options of the last start.
 set -euo pipefail
-usage="usage: pg_cluster.sh start|stop|restart|halt|resume DIR"
+usage="usage: pg_cluster.sh start|stop|restart|halt|resume DIR (start DIR --durable)"
 cmd=${1:?$usage}
 dir=${2:?$usage}
+durability="-c fsync=off -c full_page_writes=off"
+case "${3:-}" in
+  "") ;;
+  --durable)
+    if [ "$cmd" != start ]; then echo "pg_cluster: --durable is an option of start only" >&2; exit 2; fi
+    durability="-c fsync=on -c full_page_writes=on"
+    ;;
+  *) echo "pg_cluster: unknown option '$3' (expected --durable); $usage" >&2; exit 2 ;;
+esac
 
 bindir=$(pg_config --bindir 2>/dev/null || true)
 if [ ! -x "$bindir/initdb" ]; then bindir=/usr/lib/postgresql/15/bin; fi
@@ -47,10 +60,11 @@ case "$cmd" in
     for _ in 1 2 3 4 5 6 7 8 9 10; do
       port=$((20000 + RANDOM % 40000))
       if run "$bindir/pg_ctl" -D "$dir/data" -l "$dir/server.log" -w -t 60 \
-          -o "-p $port -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c full_page_writes=off" \
+          -o "-p $port -k $dir -c listen_addresses=127.0.0.1 $durability" \
           start >/dev/null 2>&1; then
         echo "$port" >"$dir/port"
-        echo "pg_cluster: PostgreSQL $("$bindir/postgres" --version | awk '{print $3}') on 127.0.0.1:$port, data in $dir/data"
+        echo "$durability" >"$dir/durability"
+        echo "pg_cluster: PostgreSQL $("$bindir/postgres" --version | awk '{print $3}') on 127.0.0.1:$port, data in $dir/data ($durability)"
         exit 0
       fi
     done
@@ -73,7 +87,10 @@ case "$cmd" in
       # pg_ctl restart reuses the options of the last start (postmaster.opts): the port too.
       restart) ctl=(-m fast -w -t 60 restart) ;;
       halt) ctl=(-m fast -w -t 60 stop) ;;
-      resume) ctl=(-w -t 60 -o "-p $(cat "$dir/port") -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c full_page_writes=off" start) ;;
+      resume)
+        if [ -f "$dir/durability" ]; then durability=$(cat "$dir/durability"); fi
+        ctl=(-w -t 60 -o "-p $(cat "$dir/port") -k $dir -c listen_addresses=127.0.0.1 $durability" start)
+        ;;
     esac
     if ! run "$bindir/pg_ctl" -D "$dir/data" -l "$dir/server.log" "${ctl[@]}" >/dev/null 2>&1; then
       echo "pg_cluster: $cmd failed; its log:" >&2
