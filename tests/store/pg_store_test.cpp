@@ -1,9 +1,10 @@
 // What only the PostgreSQL store has: concurrent submitters get dense ids with
 // no gaps, a close and reopen on the same database keeps everything, a refused
 // request in a group does not fail the others, one writer per database, the
-// schema version check, the URI choice and its errors (password hidden), and
-// a lost connection (a terminated session, a restarted or stopped server) is
-// survived without losing, duplicating or skipping anything.
+// schema version check, the URI choice and its errors (password hidden), the
+// backoff options, and a lost connection (a terminated session, a restarted
+// or stopped server) is survived without losing, duplicating or skipping
+// anything.
 // (The shared contract runs on both stores in order_store_test.cpp.)
 #include "fleetpick/store/pg_store.h"
 
@@ -327,6 +328,7 @@ TEST_P(PgStore, AfterALostConnectionAWriterThatTookTheLockKeepsThisStoreFromWrit
   PostgresOptions options;
   static_cast<StoreOptions&>(options) = base;
   options.reconnect_backoff = Millis{600'000};  // no second attempt within the test
+  options.max_reconnect_backoff = options.reconnect_backoff;
   auto first = open_postgres_store(uri_, options);
   ASSERT_TRUE(first.ok()) << first.error().message;
   ASSERT_TRUE((*first)->submit(make_submission("k1", {make_order("A")})).ok());
@@ -464,6 +466,37 @@ TEST(PgUri, PasswordsAreHidden) {
   EXPECT_EQ(redact_postgres_uri("postgresql://fleet@db/orders?password=s3cret&sslmode=require"),
             "postgresql://fleet@db/orders?password=***&sslmode=require");
   EXPECT_EQ(redact_postgres_uri("postgresql://db/orders"), "postgresql://db/orders");
+}
+
+// Checked before connecting: port 1 is never reached.
+TEST(PgOptions, AReconnectBackoffBelowOneMillisecondIsRefusedNamingTheOptionAndItsRange) {
+  for (const Millis backoff : {Millis{0}, Millis{-5}}) {
+    PostgresOptions options;
+    options.reconnect_backoff = backoff;
+    auto store = open_postgres_store("postgresql://fleet:s3cret@127.0.0.1:1/orders", options);
+    ASSERT_FALSE(store.ok()) << backoff.count();
+    EXPECT_EQ(store.error().message,
+              fmt::format("order store postgresql://fleet:***@127.0.0.1:1/orders: "
+                          "reconnect_backoff is {} ms; expected a positive number of "
+                          "milliseconds, at most max_reconnect_backoff (2000 ms)",
+                          backoff.count()));
+  }
+  PostgresOptions one;
+  one.reconnect_backoff = Millis{1};
+  auto store = open_postgres_store("postgresql://127.0.0.1:1/orders", one);
+  ASSERT_FALSE(store.ok());
+  EXPECT_THAT(store.error().message, HasSubstr("cannot connect")) << "1 ms is accepted";
+}
+
+TEST(PgOptions, AMaximumBackoffBelowTheFirstIsRefusedNamingBoth) {
+  PostgresOptions options;
+  options.reconnect_backoff = Millis{500};
+  options.max_reconnect_backoff = Millis{200};
+  auto store = open_postgres_store("postgresql://127.0.0.1:1/orders", options);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.error().message,
+            "order store postgresql://127.0.0.1:1/orders: max_reconnect_backoff is 200 ms; "
+            "expected at least reconnect_backoff (500 ms)");
 }
 
 TEST(PgUri, AnUnreachableServerIsAnErrorNamingTheUriWithoutItsPassword) {

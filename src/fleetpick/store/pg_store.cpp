@@ -932,6 +932,23 @@ Result<std::unique_ptr<OrderStore>> open_postgres_store(const std::string& uri,
                     "postgresql://user@host:5432/dbname",
                     redact_postgres_uri(uri))};
   }
+  // A zero backoff would retry a connection on every group of an outage, each
+  // up to connect_timeout, which is what the backoff is for; 1 ms is the
+  // shortest wait there is.
+  if (options.reconnect_backoff.count() <= 0) {
+    return Error{
+        fmt::format("order store {}: reconnect_backoff is {} ms; expected a positive number of "
+                    "milliseconds, at most max_reconnect_backoff ({} ms)",
+                    redact_postgres_uri(uri), options.reconnect_backoff.count(),
+                    options.max_reconnect_backoff.count())};
+  }
+  if (options.max_reconnect_backoff < options.reconnect_backoff) {
+    return Error{fmt::format(
+        "order store {}: max_reconnect_backoff is {} ms; expected at least reconnect_backoff "
+        "({} ms)",
+        redact_postgres_uri(uri), options.max_reconnect_backoff.count(),
+        options.reconnect_backoff.count())};
+  }
   auto store = std::make_unique<PostgresOrderStore>(uri, std::move(options));
   if (auto st = store->open(); !st) return st.error();
   return std::unique_ptr<OrderStore>(std::move(store));

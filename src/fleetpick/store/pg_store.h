@@ -49,7 +49,10 @@ namespace fleetpick::store {
 // The write path's options (queue, groups, limits, hooks) are StoreOptions'.
 struct PostgresOptions : StoreOptions {
   Millis connect_timeout{10'000};  // added to the URI unless it names one
-  // The wait after a failed reconnect, doubled after each further failure.
+  // The wait after a failed reconnect, doubled after each further failure up
+  // to max_reconnect_backoff. open_postgres_store refuses a reconnect_backoff
+  // under 1 ms (0 would retry on every group of an outage) and a maximum
+  // below it.
   Millis reconnect_backoff{100};
   Millis max_reconnect_backoff{2000};
 };
