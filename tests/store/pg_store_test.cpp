@@ -2,9 +2,9 @@
 // no gaps, a close and reopen on the same database keeps everything, a refused
 // request in a group does not fail the others, one writer per database, the
 // schema version check, the URI choice and its errors (password hidden), the
-// backoff options, and a lost connection (a terminated session, a restarted
-// or stopped server) is survived without losing, duplicating or skipping
-// anything.
+// backoff options and their doubling, and a lost connection (a terminated
+// session, a restarted or stopped server) is survived without losing,
+// duplicating or skipping anything.
 // (The shared contract runs on both stores in order_store_test.cpp.)
 #include "fleetpick/store/pg_store.h"
 
@@ -13,8 +13,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <functional>
 #include <pqxx/pqxx>
+#include <regex>
 #include <set>
 #include <string>
 #include <thread>
@@ -61,6 +64,20 @@ size_t terminate(const std::string& uri, const std::string& application_name) {
 
 constexpr const char* kWriterSession = "fleetpick writer";
 constexpr const char* kReaderSession = "fleetpick";
+
+// The store's backoff clock (PostgresOptions::clock_for_testing), moved by
+// the test alone; it must outlive the store.
+class FakeClock {
+ public:
+  std::function<std::chrono::steady_clock::time_point()> clock() {
+    return [this] { return start_ + Millis{offset_ms_.load()}; };
+  }
+  void advance(Millis d) { offset_ms_ += d.count(); }
+
+ private:
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  std::atomic<int64_t> offset_ms_{0};
+};
 
 TEST_P(PgStore, ConcurrentSubmittersGetDenseIdsWithoutGaps) {
   auto store = open_store();
@@ -446,6 +463,68 @@ TEST(PgStoreOutage, ARestartedOrStoppedServerIsSurvivedWithoutLossGapOrDuplicate
   const StoreStats stats = store.stats();
   EXPECT_GE(stats.connection_losses, 2u);
   EXPECT_GE(stats.reconnects, 2u);
+  store.close();
+}
+
+// The backoff announced by a failed reconnect attempt ("... next attempt in N
+// ms)"), or -1.
+int64_t announced_backoff_ms(const std::string& message) {
+  std::smatch m;
+  static const std::regex kAnnounced(R"(next attempt in (\d+) ms\)$)");
+  return std::regex_search(message, m, kAnnounced) ? std::stoll(m[1]) : -1;
+}
+
+// On a halted server of its own, so that every attempt fails at once; the
+// store's clock is the test's, so no wait is needed and none is timed.
+TEST(PgStoreOutage, TheReconnectBackoffDoublesUpToItsMaximumAndASuccessResetsIt) {
+  testing::PrivatePgCluster cluster;
+  auto uri = cluster.start("backoff");
+  ASSERT_TRUE(uri.ok()) << uri.error().message;
+  FakeClock clock;
+  PostgresOptions options;
+  options.reconnect_backoff = Millis{100};
+  options.max_reconnect_backoff = Millis{800};
+  options.clock_for_testing = clock.clock();
+  auto opened = open_postgres_store(*uri, options);
+  ASSERT_TRUE(opened.ok()) << opened.error().message;
+  OrderStore& store = **opened;
+  ASSERT_TRUE(store.submit(make_submission("k1", {make_order("A")})).ok());
+  ASSERT_EQ(cluster.run("halt"), "");
+
+  auto refused = [&] {
+    auto r = store.submit(make_submission("k2", {make_order("B")}));
+    EXPECT_FALSE(r.ok());
+    if (r.ok()) return std::string();
+    EXPECT_EQ(r.error().code, StoreErrc::kUnavailable) << r.error().message;
+    return r.error().message;
+  };
+  // The loss is found at BEGIN and the first attempt made at once.
+  std::vector<int64_t> backoffs{announced_backoff_ms(refused())};
+  ASSERT_EQ(store.stats().reconnect_failures, 1u);
+  for (uint64_t failures = 1; failures < 5; ++failures) {
+    // A millisecond short of the backoff: refused without an attempt.
+    clock.advance(Millis{backoffs.back() - 1});
+    EXPECT_THAT(refused(), HasSubstr("next attempt in 1 ms; retry later"));
+    ASSERT_EQ(store.stats().reconnect_failures, failures);
+    // Once it has passed: one attempt, which fails and doubles the backoff.
+    clock.advance(Millis{1});
+    backoffs.push_back(announced_backoff_ms(refused()));
+    ASSERT_EQ(store.stats().reconnect_failures, failures + 1);
+  }
+  EXPECT_EQ(backoffs, (std::vector<int64_t>{100, 200, 400, 800, 800}));
+  EXPECT_EQ(store.stats().reconnects, 0u);
+
+  ASSERT_EQ(cluster.run("resume"), "");
+  clock.advance(Millis{800});
+  auto written = store.submit(make_submission("k2", {make_order("B")}));
+  ASSERT_TRUE(written.ok()) << written.error().message;
+  EXPECT_EQ(written->orders[0].id, OrderId{1});
+  EXPECT_EQ(store.stats().reconnects, 1u);
+
+  // The next outage starts again from reconnect_backoff.
+  ASSERT_EQ(cluster.run("halt"), "");
+  EXPECT_EQ(announced_backoff_ms(refused()), 100);
+  EXPECT_EQ(store.stats().reconnect_failures, 6u);
   store.close();
 }
 

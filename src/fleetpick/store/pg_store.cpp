@@ -322,6 +322,10 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
   Status take_writer_lock(pqxx::connection& c);
   Status prepare_writer(pqxx::connection& c);
   Status migrate();
+  std::chrono::steady_clock::time_point now() const {
+    return options_.clock_for_testing ? options_.clock_for_testing()
+                                      : std::chrono::steady_clock::now();
+  }
   // A new writer connection after a loss, unless the backoff has not passed.
   StoreStatus reconnect();
   void report(const StoreError& e) const {
@@ -591,9 +595,8 @@ StoreError PostgresOrderStore::writer_error(std::string_view what, const std::ex
 }
 
 StoreStatus PostgresOrderStore::reconnect() {
-  const auto now = std::chrono::steady_clock::now();
-  if (now < next_reconnect_) {
-    const auto wait = std::chrono::ceil<Millis>(next_reconnect_ - now);
+  if (const auto at = now(); at < next_reconnect_) {
+    const auto wait = std::chrono::ceil<Millis>(next_reconnect_ - at);
     return StoreError{StoreErrc::kUnavailable,
                       fmt::format("order store {}: the connection to the database is lost and "
                                   "reconnecting failed; next attempt in {} ms; retry later",
@@ -611,7 +614,7 @@ StoreStatus PostgresOrderStore::reconnect() {
     ++reconnect_failures_;
     backoff_ = backoff_.count() == 0 ? options_.reconnect_backoff
                                      : std::min(backoff_ * 2, options_.max_reconnect_backoff);
-    next_reconnect_ = std::chrono::steady_clock::now() + backoff_;
+    next_reconnect_ = now() + backoff_;
     StoreError error{StoreErrc::kUnavailable,
                      fmt::format("{} (reconnecting after a lost connection; this store writes "
                                  "nothing until it succeeds; next attempt in {} ms)",

@@ -35,6 +35,8 @@
 //   clang 14 with -std=c++20 -Wall -Wextra -Wpedantic -Werror).
 #pragma once
 
+#include <chrono>
+#include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -55,6 +57,9 @@ struct PostgresOptions : StoreOptions {
   // below it.
   Millis reconnect_backoff{100};
   Millis max_reconnect_backoff{2000};
+  // Tests only: the monotonic clock the backoff is measured on (empty:
+  // std::chrono::steady_clock::now), called on the committer thread.
+  std::function<std::chrono::steady_clock::time_point()> clock_for_testing;
 };
 
 // True for "postgresql://..." and "postgres://...": what selects this store.
