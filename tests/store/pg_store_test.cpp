@@ -1,10 +1,10 @@
 // What only the PostgreSQL store has: concurrent submitters get dense ids with
 // no gaps, a close and reopen on the same database keeps everything, a refused
 // request in a group does not fail the others, one writer per database, the
-// schema version check, the URI choice and its errors (password hidden), the
-// backoff options and their doubling, and a lost connection (a terminated
-// session, a restarted or stopped server) is survived without losing,
-// duplicating or skipping anything.
+// schema version check (on open and on every reconnect), the URI choice and
+// its errors (password hidden), the backoff options and their doubling, and
+// a lost connection (a terminated session, a restarted or stopped server) is
+// survived without losing, duplicating or skipping anything.
 // (The shared contract runs on both stores in order_store_test.cpp.)
 #include "fleetpick/store/pg_store.h"
 
@@ -78,6 +78,18 @@ class FakeClock {
   const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   std::atomic<int64_t> offset_ms_{0};
 };
+
+void set_schema_version(const std::string& uri, int version) {
+  pqxx::connection c(uri);
+  pqxx::nontransaction tx(c);
+  tx.exec_params("UPDATE fleetpick.schema_version SET version = $1", version);
+}
+
+int64_t orders_in(const std::string& uri) {
+  pqxx::connection c(uri);
+  pqxx::nontransaction tx(c);
+  return tx.exec("SELECT count(*) FROM fleetpick.orders")[0][0].as<int64_t>();
+}
 
 TEST_P(PgStore, ConcurrentSubmittersGetDenseIdsWithoutGaps) {
   auto store = open_store();
@@ -373,6 +385,69 @@ TEST_P(PgStore, AfterALostConnectionAWriterThatTookTheLockKeepsThisStoreFromWrit
   ASSERT_TRUE(other.ok()) << other.error().message;
   EXPECT_EQ(other->orders[0].id, OrderId{1}) << "the first store wrote nothing";
   EXPECT_EQ((*second)->count_orders()->total(), 2);
+}
+
+// A newer fleetpick migrated the database while this store's session was
+// gone (a restore would do the same): the store must not write to a schema
+// it does not know.
+TEST_P(PgStore, AfterALostConnectionASchemaNewerThanThisBuildIsRefusedNamingBothVersions) {
+  FakeClock clock;
+  PostgresOptions options;
+  options.clock_for_testing = clock.clock();
+  auto opened = open_postgres_store(uri_, options);
+  ASSERT_TRUE(opened.ok()) << opened.error().message;
+  OrderStore& store = **opened;
+  ASSERT_TRUE(store.submit(make_submission("k1", {make_order("A")})).ok());
+  ASSERT_EQ(terminate(uri_, kWriterSession), 1u);
+  set_schema_version(uri_, 99);
+
+  auto refused = store.submit(make_submission("k2", {make_order("B")}));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, StoreErrc::kUnavailable);
+  EXPECT_THAT(refused.error().message,
+              HasSubstr(fmt::format("order store {}: schema version 99 is newer than this "
+                                    "fleetpick supports (up to {}); run a newer fleetpick on it",
+                                    uri_, postgres_schema_version())));
+  EXPECT_THAT(refused.error().message, HasSubstr("this store writes nothing until it succeeds"));
+  EXPECT_FALSE(store.record(OrderCancelled{OrderId{0}, Millis{2}}).ok());
+  StoreStats stats = store.stats();
+  EXPECT_EQ(stats.connection_losses, 1u);
+  EXPECT_EQ(stats.reconnects, 0u);
+  EXPECT_EQ(stats.reconnect_failures, 1u);
+  EXPECT_EQ(orders_in(uri_), 1);
+  EXPECT_EQ(store.get(OrderId{0})->state, OrderState::kQueued);
+
+  // Back at this build's version, the first attempt after the backoff writes.
+  set_schema_version(uri_, postgres_schema_version());
+  clock.advance(Millis{100});
+  auto written = store.submit(make_submission("k2", {make_order("B")}));
+  ASSERT_TRUE(written.ok()) << written.error().message;
+  EXPECT_EQ(written->orders[0].id, OrderId{1});
+  stats = store.stats();
+  EXPECT_EQ(stats.reconnects, 1u);
+  EXPECT_EQ(stats.reconnect_failures, 1u);
+}
+
+// An older version than the one open() migrated to: the database was
+// restored or replaced; migrating behind the running server's back would
+// hide that, so the store refuses until it is restarted.
+TEST_P(PgStore, AfterALostConnectionAnOlderSchemaIsRefusedNamingBothVersions) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->submit(make_submission("k1", {make_order("A")})).ok());
+  ASSERT_EQ(terminate(uri_, kWriterSession), 1u);
+  set_schema_version(uri_, 0);
+
+  auto refused = store->submit(make_submission("k2", {make_order("B")}));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, StoreErrc::kUnavailable);
+  EXPECT_THAT(refused.error().message,
+              HasSubstr(fmt::format("schema version 0 is older than the version {} this store "
+                                    "opened",
+                                    postgres_schema_version())));
+  EXPECT_THAT(refused.error().message, HasSubstr("restart fleetpick serve to migrate it"));
+  EXPECT_EQ(store->stats().reconnect_failures, 1u);
+  EXPECT_EQ(orders_in(uri_), 1);
 }
 
 TEST_P(PgStore, AReadOnADeadPooledConnectionRetriesOnAFreshOne) {

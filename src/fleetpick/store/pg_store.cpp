@@ -135,6 +135,14 @@ CREATE INDEX orders_by_state ON orders(state, id);
   return migrations;
 }
 
+// The refusal of a schema this build does not know, on open and on reconnect.
+std::string newer_schema(std::string_view store_name, int version, int latest) {
+  return fmt::format(
+      "order store {}: schema version {} is newer than this fleetpick supports (up to {}); "
+      "run a newer fleetpick on it",
+      store_name, version, latest);
+}
+
 // Any constant: the key of the one-writer advisory lock (per database).
 constexpr int64_t kWriterLockKey = 0x464C504B'00000001;
 
@@ -322,6 +330,9 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
   Status take_writer_lock(pqxx::connection& c);
   Status prepare_writer(pqxx::connection& c);
   Status migrate();
+  // After a reconnect: the schema is still the one open() migrated to (a
+  // restore or a newer fleetpick may have replaced it during the outage).
+  Status check_schema(pqxx::connection& c);
   std::chrono::steady_clock::time_point now() const {
     return options_.clock_for_testing ? options_.clock_for_testing()
                                       : std::chrono::steady_clock::now();
@@ -469,6 +480,32 @@ Status PostgresOrderStore::prepare_writer(pqxx::connection& c) {
   return {};
 }
 
+Status PostgresOrderStore::check_schema(pqxx::connection& c) {
+  const int latest = postgres_schema_version();
+  try {
+    pqxx::nontransaction tx(c);
+    const auto rows = tx.exec("SELECT version FROM fleetpick.schema_version");
+    if (rows.size() != 1) {
+      return Error{
+          fmt::format("order store {}: fleetpick.schema_version holds {} rows, expected one", name_,
+                      rows.size())};
+    }
+    const int version = rows[0][0].as<int>();
+    if (version > latest) return Error{newer_schema(name_, version, latest)};
+    if (version < latest) {
+      return Error{fmt::format(
+          "order store {}: schema version {} is older than the version {} this store opened "
+          "(the database was restored or replaced while the connection was lost); restart "
+          "fleetpick serve to migrate it",
+          name_, version, latest)};
+    }
+  } catch (const std::exception& e) {
+    return Error{fmt::format("order store {}: cannot read the schema version: {}", name_,
+                             one_line(e.what()))};
+  }
+  return {};
+}
+
 Status PostgresOrderStore::migrate() {
   const int latest = postgres_schema_version();
   try {
@@ -491,10 +528,7 @@ Status PostgresOrderStore::migrate() {
     const int version = rows.empty() ? 0 : rows[0][0].as<int>();
     if (version > latest) {
       tx.exec("ROLLBACK");
-      return Error{fmt::format(
-          "order store {}: schema version {} is newer than this fleetpick supports (up to {}); "
-          "run a newer fleetpick on it",
-          name_, version, latest)};
+      return Error{newer_schema(name_, version, latest)};
     }
     if (rows.empty()) tx.exec("INSERT INTO fleetpick.schema_version VALUES (0)");
     for (const PgMigration& m : pg_migrations()) {
@@ -608,7 +642,9 @@ StoreStatus PostgresOrderStore::reconnect() {
   if (auto c = connect("fleetpick writer"); !c) {
     st = c.error();
   } else if (st = take_writer_lock(**c); st) {
-    if (st = prepare_writer(**c); st) writer_ = std::move(*c);
+    if (st = check_schema(**c); st) {
+      if (st = prepare_writer(**c); st) writer_ = std::move(*c);
+    }
   }
   if (!st) {
     ++reconnect_failures_;

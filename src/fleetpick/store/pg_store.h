@@ -22,12 +22,15 @@
 //   replay with the same idempotency key answers either way). A loss found at
 //   the group's BEGIN reconnects at once and the group goes on. Before the
 //   next group the store opens a new writer connection (session settings,
-//   the advisory lock, the prepared statements); while that fails, groups fail
-//   with kUnavailable without trying again before a backoff has passed
-//   (reconnect_backoff doubling up to max_reconnect_backoff, on the monotonic
-//   clock). If another writer took the lock meanwhile, this store does not
-//   write. StoreStats counts losses, reconnects and failed attempts, and
-//   on_background_error hears of each failure.
+//   the advisory lock, a check of the schema version, the prepared
+//   statements); while that fails, groups fail with kUnavailable without
+//   trying again before a backoff has passed (reconnect_backoff doubling up
+//   to max_reconnect_backoff, on the monotonic clock). If another writer took
+//   the lock meanwhile, this store does not write; nor does it if the schema
+//   version is no longer the one it opened (a restore, or a newer fleetpick
+//   migrated it during the outage): the attempt fails naming both versions,
+//   as open does for a newer schema. StoreStats counts losses, reconnects and
+//   failed attempts, and on_background_error hears of each failure.
 // - A read that finds its pooled connection broken drops the idle ones and
 //   retries once on a fresh connection; a second failure is kUnavailable.
 // - Errors name the URI without its password.
