@@ -30,6 +30,13 @@ case "${3:-}" in
   *) echo "pg_cluster: unknown option '$3' (expected --durable); $usage" >&2; exit 2 ;;
 esac
 
+# Nothing was started (e.g. no PostgreSQL here): stop has nothing to do, and
+# must not fail a second time for the missing binaries.
+if [ "$cmd" = stop ] && [ ! -d "$dir/data" ]; then
+  rm -rf "$dir"
+  exit 0
+fi
+
 bindir=$(pg_config --bindir 2>/dev/null || true)
 if [ ! -x "$bindir/initdb" ]; then bindir=/usr/lib/postgresql/15/bin; fi
 if [ ! -x "$bindir/initdb" ]; then
