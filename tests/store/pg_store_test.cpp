@@ -1,7 +1,8 @@
 // What only the PostgreSQL store has: concurrent submitters get dense ids with
 // no gaps, a close and reopen on the same database keeps everything, a refused
 // request in a group does not fail the others, one writer per database, the
-// schema version check, the URI choice and its errors (password hidden), and
+// schema version check (on open and on every reconnect), the URI choice and
+// its errors (password hidden), the backoff options and their doubling, and
 // a lost connection (a terminated session, a restarted or stopped server) is
 // survived without losing, duplicating or skipping anything.
 // (The shared contract runs on both stores in order_store_test.cpp.)
@@ -12,8 +13,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <functional>
 #include <pqxx/pqxx>
+#include <regex>
 #include <set>
 #include <string>
 #include <thread>
@@ -60,6 +64,32 @@ size_t terminate(const std::string& uri, const std::string& application_name) {
 
 constexpr const char* kWriterSession = "fleetpick writer";
 constexpr const char* kReaderSession = "fleetpick";
+
+// The store's backoff clock (PostgresOptions::clock_for_testing), moved by
+// the test alone; it must outlive the store.
+class FakeClock {
+ public:
+  std::function<std::chrono::steady_clock::time_point()> clock() {
+    return [this] { return start_ + Millis{offset_ms_.load()}; };
+  }
+  void advance(Millis d) { offset_ms_ += d.count(); }
+
+ private:
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  std::atomic<int64_t> offset_ms_{0};
+};
+
+void set_schema_version(const std::string& uri, int version) {
+  pqxx::connection c(uri);
+  pqxx::nontransaction tx(c);
+  tx.exec_params("UPDATE fleetpick.schema_version SET version = $1", version);
+}
+
+int64_t orders_in(const std::string& uri) {
+  pqxx::connection c(uri);
+  pqxx::nontransaction tx(c);
+  return tx.exec("SELECT count(*) FROM fleetpick.orders")[0][0].as<int64_t>();
+}
 
 TEST_P(PgStore, ConcurrentSubmittersGetDenseIdsWithoutGaps) {
   auto store = open_store();
@@ -327,6 +357,7 @@ TEST_P(PgStore, AfterALostConnectionAWriterThatTookTheLockKeepsThisStoreFromWrit
   PostgresOptions options;
   static_cast<StoreOptions&>(options) = base;
   options.reconnect_backoff = Millis{600'000};  // no second attempt within the test
+  options.max_reconnect_backoff = options.reconnect_backoff;
   auto first = open_postgres_store(uri_, options);
   ASSERT_TRUE(first.ok()) << first.error().message;
   ASSERT_TRUE((*first)->submit(make_submission("k1", {make_order("A")})).ok());
@@ -354,6 +385,69 @@ TEST_P(PgStore, AfterALostConnectionAWriterThatTookTheLockKeepsThisStoreFromWrit
   ASSERT_TRUE(other.ok()) << other.error().message;
   EXPECT_EQ(other->orders[0].id, OrderId{1}) << "the first store wrote nothing";
   EXPECT_EQ((*second)->count_orders()->total(), 2);
+}
+
+// A newer fleetpick migrated the database while this store's session was
+// gone (a restore would do the same): the store must not write to a schema
+// it does not know.
+TEST_P(PgStore, AfterALostConnectionASchemaNewerThanThisBuildIsRefusedNamingBothVersions) {
+  FakeClock clock;
+  PostgresOptions options;
+  options.clock_for_testing = clock.clock();
+  auto opened = open_postgres_store(uri_, options);
+  ASSERT_TRUE(opened.ok()) << opened.error().message;
+  OrderStore& store = **opened;
+  ASSERT_TRUE(store.submit(make_submission("k1", {make_order("A")})).ok());
+  ASSERT_EQ(terminate(uri_, kWriterSession), 1u);
+  set_schema_version(uri_, 99);
+
+  auto refused = store.submit(make_submission("k2", {make_order("B")}));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, StoreErrc::kUnavailable);
+  EXPECT_THAT(refused.error().message,
+              HasSubstr(fmt::format("order store {}: schema version 99 is newer than this "
+                                    "fleetpick supports (up to {}); run a newer fleetpick on it",
+                                    uri_, postgres_schema_version())));
+  EXPECT_THAT(refused.error().message, HasSubstr("this store writes nothing until it succeeds"));
+  EXPECT_FALSE(store.record(OrderCancelled{OrderId{0}, Millis{2}}).ok());
+  StoreStats stats = store.stats();
+  EXPECT_EQ(stats.connection_losses, 1u);
+  EXPECT_EQ(stats.reconnects, 0u);
+  EXPECT_EQ(stats.reconnect_failures, 1u);
+  EXPECT_EQ(orders_in(uri_), 1);
+  EXPECT_EQ(store.get(OrderId{0})->state, OrderState::kQueued);
+
+  // Back at this build's version, the first attempt after the backoff writes.
+  set_schema_version(uri_, postgres_schema_version());
+  clock.advance(Millis{100});
+  auto written = store.submit(make_submission("k2", {make_order("B")}));
+  ASSERT_TRUE(written.ok()) << written.error().message;
+  EXPECT_EQ(written->orders[0].id, OrderId{1});
+  stats = store.stats();
+  EXPECT_EQ(stats.reconnects, 1u);
+  EXPECT_EQ(stats.reconnect_failures, 1u);
+}
+
+// An older version than the one open() migrated to: the database was
+// restored or replaced; migrating behind the running server's back would
+// hide that, so the store refuses until it is restarted.
+TEST_P(PgStore, AfterALostConnectionAnOlderSchemaIsRefusedNamingBothVersions) {
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->submit(make_submission("k1", {make_order("A")})).ok());
+  ASSERT_EQ(terminate(uri_, kWriterSession), 1u);
+  set_schema_version(uri_, 0);
+
+  auto refused = store->submit(make_submission("k2", {make_order("B")}));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, StoreErrc::kUnavailable);
+  EXPECT_THAT(refused.error().message,
+              HasSubstr(fmt::format("schema version 0 is older than the version {} this store "
+                                    "opened",
+                                    postgres_schema_version())));
+  EXPECT_THAT(refused.error().message, HasSubstr("restart fleetpick serve to migrate it"));
+  EXPECT_EQ(store->stats().reconnect_failures, 1u);
+  EXPECT_EQ(orders_in(uri_), 1);
 }
 
 TEST_P(PgStore, AReadOnADeadPooledConnectionRetriesOnAFreshOne) {
@@ -447,6 +541,68 @@ TEST(PgStoreOutage, ARestartedOrStoppedServerIsSurvivedWithoutLossGapOrDuplicate
   store.close();
 }
 
+// The backoff announced by a failed reconnect attempt ("... next attempt in N
+// ms)"), or -1.
+int64_t announced_backoff_ms(const std::string& message) {
+  std::smatch m;
+  static const std::regex kAnnounced(R"(next attempt in (\d+) ms\)$)");
+  return std::regex_search(message, m, kAnnounced) ? std::stoll(m[1]) : -1;
+}
+
+// On a halted server of its own, so that every attempt fails at once; the
+// store's clock is the test's, so no wait is needed and none is timed.
+TEST(PgStoreOutage, TheReconnectBackoffDoublesUpToItsMaximumAndASuccessResetsIt) {
+  testing::PrivatePgCluster cluster;
+  auto uri = cluster.start("backoff");
+  ASSERT_TRUE(uri.ok()) << uri.error().message;
+  FakeClock clock;
+  PostgresOptions options;
+  options.reconnect_backoff = Millis{100};
+  options.max_reconnect_backoff = Millis{800};
+  options.clock_for_testing = clock.clock();
+  auto opened = open_postgres_store(*uri, options);
+  ASSERT_TRUE(opened.ok()) << opened.error().message;
+  OrderStore& store = **opened;
+  ASSERT_TRUE(store.submit(make_submission("k1", {make_order("A")})).ok());
+  ASSERT_EQ(cluster.run("halt"), "");
+
+  auto refused = [&] {
+    auto r = store.submit(make_submission("k2", {make_order("B")}));
+    EXPECT_FALSE(r.ok());
+    if (r.ok()) return std::string();
+    EXPECT_EQ(r.error().code, StoreErrc::kUnavailable) << r.error().message;
+    return r.error().message;
+  };
+  // The loss is found at BEGIN and the first attempt made at once.
+  std::vector<int64_t> backoffs{announced_backoff_ms(refused())};
+  ASSERT_EQ(store.stats().reconnect_failures, 1u);
+  for (uint64_t failures = 1; failures < 5; ++failures) {
+    // A millisecond short of the backoff: refused without an attempt.
+    clock.advance(Millis{backoffs.back() - 1});
+    EXPECT_THAT(refused(), HasSubstr("next attempt in 1 ms; retry later"));
+    ASSERT_EQ(store.stats().reconnect_failures, failures);
+    // Once it has passed: one attempt, which fails and doubles the backoff.
+    clock.advance(Millis{1});
+    backoffs.push_back(announced_backoff_ms(refused()));
+    ASSERT_EQ(store.stats().reconnect_failures, failures + 1);
+  }
+  EXPECT_EQ(backoffs, (std::vector<int64_t>{100, 200, 400, 800, 800}));
+  EXPECT_EQ(store.stats().reconnects, 0u);
+
+  ASSERT_EQ(cluster.run("resume"), "");
+  clock.advance(Millis{800});
+  auto written = store.submit(make_submission("k2", {make_order("B")}));
+  ASSERT_TRUE(written.ok()) << written.error().message;
+  EXPECT_EQ(written->orders[0].id, OrderId{1});
+  EXPECT_EQ(store.stats().reconnects, 1u);
+
+  // The next outage starts again from reconnect_backoff.
+  ASSERT_EQ(cluster.run("halt"), "");
+  EXPECT_EQ(announced_backoff_ms(refused()), 100);
+  EXPECT_EQ(store.stats().reconnect_failures, 6u);
+  store.close();
+}
+
 INSTANTIATE_TEST_SUITE_P(Stores, PgStore, ::testing::Values(testing::Backend::kPostgres),
                          testing::backend_name);
 
@@ -464,6 +620,37 @@ TEST(PgUri, PasswordsAreHidden) {
   EXPECT_EQ(redact_postgres_uri("postgresql://fleet@db/orders?password=s3cret&sslmode=require"),
             "postgresql://fleet@db/orders?password=***&sslmode=require");
   EXPECT_EQ(redact_postgres_uri("postgresql://db/orders"), "postgresql://db/orders");
+}
+
+// Checked before connecting: port 1 is never reached.
+TEST(PgOptions, AReconnectBackoffBelowOneMillisecondIsRefusedNamingTheOptionAndItsRange) {
+  for (const Millis backoff : {Millis{0}, Millis{-5}}) {
+    PostgresOptions options;
+    options.reconnect_backoff = backoff;
+    auto store = open_postgres_store("postgresql://fleet:s3cret@127.0.0.1:1/orders", options);
+    ASSERT_FALSE(store.ok()) << backoff.count();
+    EXPECT_EQ(store.error().message,
+              fmt::format("order store postgresql://fleet:***@127.0.0.1:1/orders: "
+                          "reconnect_backoff is {} ms; expected a positive number of "
+                          "milliseconds, at most max_reconnect_backoff (2000 ms)",
+                          backoff.count()));
+  }
+  PostgresOptions one;
+  one.reconnect_backoff = Millis{1};
+  auto store = open_postgres_store("postgresql://127.0.0.1:1/orders", one);
+  ASSERT_FALSE(store.ok());
+  EXPECT_THAT(store.error().message, HasSubstr("cannot connect")) << "1 ms is accepted";
+}
+
+TEST(PgOptions, AMaximumBackoffBelowTheFirstIsRefusedNamingBoth) {
+  PostgresOptions options;
+  options.reconnect_backoff = Millis{500};
+  options.max_reconnect_backoff = Millis{200};
+  auto store = open_postgres_store("postgresql://127.0.0.1:1/orders", options);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.error().message,
+            "order store postgresql://127.0.0.1:1/orders: max_reconnect_backoff is 200 ms; "
+            "expected at least reconnect_backoff (500 ms)");
 }
 
 TEST(PgUri, AnUnreachableServerIsAnErrorNamingTheUriWithoutItsPassword) {
