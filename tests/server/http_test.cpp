@@ -556,6 +556,28 @@ TEST_F(HttpTest, ConflictOnCancelOfAStartedOrder) {
   EXPECT_EQ(server.request("GET", "/v1/orders/0", Tokens::kWms).json()["state"], "assigned");
 }
 
+// RFC 9112 6.3: a request with neither Content-Length nor
+// Transfer-Encoding has no body. A POST without a body (curl -X POST sends
+// neither) is routed like one with Content-Length: 0, not refused as an
+// unreadable body.
+TEST_F(HttpTest, APostWithNoBodyHeadersHasAnEmptyBody) {
+  ASSERT_EQ(server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("k"))
+                .status,
+            201);
+  const auto post = [&](const std::string& path) {
+    return server.raw("POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " +
+                      Tokens::kWms + "\r\nConnection: close\r\n\r\n");
+  };
+  const std::string cancelled = post("/v1/orders/0/cancel");
+  EXPECT_EQ(cancelled.rfind("HTTP/1.1 200", 0), 0u) << cancelled;
+  EXPECT_NE(cancelled.find("\"cancelled\""), std::string::npos) << cancelled;
+  const std::string missing = post("/v1/orders/8/cancel");
+  EXPECT_EQ(missing.rfind("HTTP/1.1 404", 0), 0u) << missing;
+  const std::string bad_id = post("/v1/orders/x/cancel");
+  EXPECT_EQ(bad_id.rfind("HTTP/1.1 400", 0), 0u) << bad_id;
+  EXPECT_EQ(bad_id.find("could not be read"), std::string::npos) << bad_id;
+}
+
 TEST_F(HttpTest, CancelAndUpdate) {
   ASSERT_EQ(server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("k"))
                 .status,

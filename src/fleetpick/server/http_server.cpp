@@ -1240,7 +1240,10 @@ void HttpServer::Impl::install() {
                                       const httplib::ContentReader& reader) {
     std::string body;
     bool too_large = false;
-    const bool read = reader([&](const char* data, size_t n) {
+    // Neither Content-Length nor Transfer-Encoding: no body (RFC 9112 6.3).
+    // cpp-httplib would read one until the connection closes.
+    const bool has_body = req.has_header("Content-Length") || req.has_header("Transfer-Encoding");
+    const bool read = !has_body || reader([&](const char* data, size_t n) {
       if (too_large || body.size() + n > limits.max_body_bytes) {
         too_large = true;
         body.clear();
