@@ -1091,7 +1091,7 @@ components:
         detail: {type: string, description: For a person; names the field and what was wrong.}
         instance: {type: string, description: The request path.}
         pointer: {type: string, description: 'JSON pointer (RFC 6901) to the first bad member of the body ("" is the body).'}
-        parameter: {type: string, description: The first bad query, path or header parameter.}
+        parameter: {type: string, description: 'The first bad query, path or header parameter.'}
         in: {type: string, enum: [query, path, header]}
         expected: {type: string, description: What would have been accepted.}
         errors:
@@ -1399,7 +1399,7 @@ components:
         location: {$ref: '#/components/schemas/Location'}
         arrived_at: {$ref: '#/components/schemas/Timestamp'}
         left_at: {$ref: '#/components/schemas/NullableTimestamp'}
-        dwell_ms: {type: integer, description: Until served, skipped, or now.}
+        dwell_ms: {type: integer, description: 'Until served, skipped, or now.'}
         picker_id: {$ref: '#/components/schemas/NullableId'}
         outcome: {type: string, enum: [in_progress, picked, skipped]}
         units: {type: integer}
@@ -1416,8 +1416,8 @@ components:
         dwell_p95_ms: {type: integer}
         skips_per_hour: {type: number}
         robots_waiting: {type: integer}
-        backlog_orders: {type: integer, description: Acknowledged, not yet on a robot.}
-        late_orders: {type: integer, description: Past due, not packed.}
+        backlog_orders: {type: integer, description: 'Acknowledged, not yet on a robot.'}
+        late_orders: {type: integer, description: 'Past due, not packed.'}
     DwellSettings:
       type: object
       required: [skipping_enabled, max_dwell_ms, rule]
