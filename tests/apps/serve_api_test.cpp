@@ -275,6 +275,10 @@ TEST_F(ServeApi, AHeldOrderStartsAtItsReleaseTimeAndCanBeChangedOrCancelledMeanw
   ASSERT_TRUE(cancel);
   EXPECT_EQ(cancel->status, 200) << cancel->body;
   EXPECT_EQ(json::parse(cancel->body)["state"], "cancelled");
+  // Cancelled already: a conflict, as for an order a robot could have taken.
+  auto twice = c.Post(later_at + "/cancel", bearer(kWms), "", "application/json");
+  ASSERT_TRUE(twice);
+  EXPECT_EQ(twice->status, 409) << twice->body;
 
   // The other one is not given to a robot before its release time, and
   // shows that time once on a robot too (the controller's view).

@@ -872,6 +872,9 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
 }
 
 srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv::Caller& caller) {
+  // Only this call's cancel answers 200: an order cancelled before (held or
+  // not) is a 409 like a packed one, as the document says.
+  bool cancelled = false;
   {
     std::lock_guard lock(mu_);
     catch_up();
@@ -895,6 +898,7 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
       recorder_.record(srv::OrderStateChanged{epoch, id, live->external_id,
                                               srv::OrderState::kQueued,
                                               srv::OrderState::kCancelled});
+      cancelled = true;
     } else if (const auto held = held_.find(id.value); held != held_.end()) {
       // Held for its release time: the controller never had it.
       const Millis epoch{clock_.epoch_ms(world_->now())};
@@ -908,11 +912,12 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
                                               srv::OrderState::kQueued,
                                               srv::OrderState::kCancelled});
       held_.erase(held);
+      cancelled = true;
     }
   }
   auto view = order(id);
   if (!view) return view;
-  if (view->state != srv::OrderState::kCancelled)
+  if (!cancelled || view->state != srv::OrderState::kCancelled)
     return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
                                 id.value, view->external_id, to_string(view->state)));
   return view;
