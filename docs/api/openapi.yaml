@@ -1508,6 +1508,11 @@ components:
         reason: {type: string}
     RobotStateEvent:
       type: object
+      description: |
+        Published with each snapshot, just before it, for every robot whose
+        state differs from the previous snapshot's: `from` is the state that
+        snapshot showed, `at` the new snapshot's time. A state held for less
+        than the snapshot interval (500 ms) may not show.
       required: [at, robot_id, robot_label, from, to]
       properties:
         at: {$ref: '#/components/schemas/Timestamp'}

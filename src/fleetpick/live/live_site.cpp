@@ -311,6 +311,18 @@ void LiveSite::site_thread() {
         snapshot.robots.push_back(robot_view(RobotId{r}));
       for (uint32_t p = 0; p < picker_labels_.size(); ++p)
         snapshot.pickers.push_back(picker_view(PickerId{p}));
+      // robot_state: each robot whose state differs from the last snapshot's
+      // (a state held for less than the snapshot interval may not show).
+      if (snapshot_robot_states_.size() == snapshot.robots.size()) {
+        for (size_t i = 0; i < snapshot.robots.size(); ++i) {
+          const srv::RobotView& r = snapshot.robots[i];
+          if (r.state != snapshot_robot_states_[i])
+            recorder_.record(srv::RobotStateChanged{snapshot.at, r.id, r.label,
+                                                    snapshot_robot_states_[i], r.state});
+        }
+      }
+      snapshot_robot_states_.clear();
+      for (const srv::RobotView& r : snapshot.robots) snapshot_robot_states_.push_back(r.state);
       recorder_.record(snapshot);
       next_snapshot = wall_now + options_.snapshot_interval;
     }

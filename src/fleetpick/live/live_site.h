@@ -197,6 +197,8 @@ class LiveSite final : public server::SiteService {
   std::unique_ptr<sim::World> world_;
   bool stopping_ = false, done_ = false, finished_ = false;
   std::vector<std::string> robot_labels_, picker_labels_;
+  // Each robot's state in the last snapshot, for its robot_state events.
+  std::vector<server::RobotState> snapshot_robot_states_;
   std::vector<std::string> site_bay_;  // per site: the first bin's bay, "" if none
   std::vector<int> site_bay_number_;
   // Per controller LineId: its store address.
