@@ -32,3 +32,19 @@ if(Python3_FOUND)
     message(STATUS "openapi-spec-validator not found: docs/api/openapi.yaml is not schema-checked")
   endif()
 endif()
+
+# The contract: the real `fleetpick serve` (the twin) driven through a
+# session, every JSON response and event validated by Ajv against the
+# schema the document declares for its operation and status, and every
+# operation called (openapi_contract_test.mjs; docs/testing.md). ajv,
+# ajv-formats and js-yaml come from web/node_modules, which the fleetpick
+# target's build installs from web/package-lock.json.
+if(FLEETPICK_BUILD_WEB)
+  find_program(FLEETPICK_NODE node REQUIRED)
+  add_test(NAME openapi_contract
+    COMMAND ${FLEETPICK_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/openapi_contract_test.mjs
+      --fleetpick $<TARGET_FILE:fleetpick>)
+  set_tests_properties(openapi_contract PROPERTIES
+    TIMEOUT 300
+    ENVIRONMENT "FLEETPICK_WEB_DIR=${PROJECT_SOURCE_DIR}/web")
+endif()
