@@ -11,7 +11,9 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -423,6 +425,54 @@ TEST(LiveSiteAdapter, AVehiclePausedByItsOwnButtonShowsPausedAndTheServerCanResu
   EXPECT_FALSE(button_only->paused);
   EXPECT_FALSE(s.fleet->paused(robot));
   ASSERT_TRUE(s.wait_for([&] { return s.packed(order); }));
+}
+
+// robot_state events come with the snapshots: just before each one, one per
+// robot whose state differs from the previous snapshot's, from that state to
+// the new one, at the new snapshot's time; none for a robot that kept its
+// state.
+TEST(LiveSiteAdapter, RobotStateEventsSayWhatChangedSinceThePreviousSnapshot) {
+  Site s(2, 1, sim::PickerMode::kSimulated);
+  const auto skus = s.skus_at_distinct_sites(2);
+  const OrderId order = s.submit("RS-1", {skus[0], skus[1]});
+  std::vector<std::string> last;              // each robot's state in the last snapshot
+  std::map<int64_t, nlohmann::json> changes;  // robot -> its event since that snapshot
+  int events = 0;
+  const auto deadline = steady_clock::now() + std::chrono::seconds{30};
+  while (!s.packed(order) && steady_clock::now() < deadline) {
+    const auto next = s.events->next(Millis{100});
+    if (next.status != srv::EventSubscription::Status::kEvent) continue;
+    const srv::Event& e = next.delivery.event;
+    const auto data = nlohmann::json::parse(e.data);
+    if (e.kind == srv::EventKind::kRobotState) {
+      ++events;
+      ASSERT_FALSE(last.empty()) << "robot_state before the first snapshot: " << e.data;
+      const int64_t robot = data.at("robot_id");
+      EXPECT_EQ(data.at("from"), last.at(static_cast<size_t>(robot))) << e.data;
+      EXPECT_NE(data.at("from"), data.at("to")) << e.data;
+      EXPECT_EQ(changes.count(robot), 0u) << "two events between snapshots: " << e.data;
+      changes[robot] = data;
+    } else if (e.kind == srv::EventKind::kSnapshot) {
+      std::vector<std::string> now;
+      for (const auto& robot : data.at("robots")) now.push_back(robot.at("state"));
+      for (size_t r = 0; r < now.size() && !last.empty(); ++r) {
+        const auto it = changes.find(static_cast<int64_t>(r));
+        if (now[r] == last[r]) {
+          EXPECT_EQ(it, changes.end()) << "robot " << r << " kept " << now[r];
+        } else if (it == changes.end()) {
+          ADD_FAILURE() << "robot " << r << ": " << last[r] << " -> " << now[r]
+                        << " without an event";
+        } else {
+          EXPECT_EQ(it->second.at("to"), now[r]);
+          EXPECT_EQ(it->second.at("at"), data.at("at"));
+        }
+      }
+      changes.clear();
+      last = std::move(now);
+    }
+  }
+  EXPECT_TRUE(s.packed(order)) << "not packed in time";
+  EXPECT_GT(events, 0);
 }
 
 TEST(LiveSiteAdapter, AFleetOfTheWrongSizeIsRefused) {
