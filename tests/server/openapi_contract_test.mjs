@@ -343,7 +343,8 @@ function openEvents(contract, role, query = '') {
     const text = data.join('\n');
     const schema = contract.events[type];
     if (!check(schema, `event ${type} (id ${id}): the document has no ${type}Event schema`)) return;
-    check(id !== null && /^\d+$/.test(id), `event ${type}: id '${id}' is not a sequence number`);
+    // A dropped notice is no event of the hub's and has no sequence number.
+    if (type !== 'dropped') check(id !== null && /^\d+$/.test(id), `event ${type}: id '${id}' is not a sequence number`);
     let body;
     try {
       body = JSON.parse(text);
