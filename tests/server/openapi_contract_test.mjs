@@ -15,6 +15,10 @@
 // 400/401/403/404/409/413/415/422/503, each a problem body. Meanwhile it
 // reads /v1/events and checks every event's data against its *Event schema.
 //
+// Then a second server, the default twin (simulated pickers walking and
+// picking, the scenario's demo orders), is read until a picker has walked,
+// picked and served a visit.
+//
 // What "matches" means, for every response:
 //   - its status is one the document declares for the operation;
 //   - its Content-Type is one declared for that status (none: no body);
@@ -157,6 +161,7 @@ function compileDocument(doc) {
         template,
         pattern,
         responses: {},
+        headers: {}, // status -> [{name, validate}]
         request: null,
         seen: new Map(), // status -> count
       };
@@ -169,6 +174,10 @@ function compileDocument(doc) {
             : null;
         }
         entry.responses[status] = content;
+        entry.headers[status] = Object.entries(response.headers ?? {}).map(([name, h]) => ({
+          name,
+          validate: deref(doc, h).schema ? ajv.compile(prepare(deref(doc, h).schema, { close: true })) : null,
+        }));
       }
       const json = deref(doc, op.requestBody ?? null)?.content?.['application/json']?.schema;
       if (json) entry.request = ajv.compile(prepare(json, { close: false }));
@@ -182,7 +191,7 @@ function compileDocument(doc) {
     const type = m[1].replace(/([a-z0-9])([A-Z])/g, '$1_$2').toLowerCase(); // PickConfirmed -> pick_confirmed
     events[type] = { name, validate: ajv.getSchema(`${ROOT}#/$defs/${name}`), count: 0 };
   }
-  return { operations, events };
+  return { operations, events, problem: ajv.getSchema(`${ROOT}#/$defs/Problem`) };
 }
 
 const describeErrors = (errors) => errors.slice(0, 8).map((e) =>
@@ -237,6 +246,7 @@ class Contract {
     this.server = server;
     this.operations = compiled.operations;
     this.events = compiled.events;
+    this.problem = compiled.problem;
     this.validated = 0;
   }
 
@@ -248,7 +258,9 @@ class Contract {
   // is the status (or list of statuses) this step of the session needs;
   // another one is a failure too, since the session would no longer be the
   // one described. Returns {status, headers, text, body}.
-  async call(role, method, path, { body, raw, contentType, headers = {}, expect, note } = {}) {
+  // `outside`: a request no operation takes (an unknown path, a method the
+  // path does not take): its error is still a Problem.
+  async call(role, method, path, { body, raw, contentType, headers = {}, expect, note, outside } = {}) {
     const h = { ...headers };
     if (role) h.Authorization = `Bearer ${TOKENS[role] ?? role}`;
     let payload;
@@ -261,8 +273,14 @@ class Contract {
     const out = { status: res.status, headers: res.headers, text, body: null };
     const pathname = new URL(path, this.server.url).pathname;
     const op = this.operation(method, pathname);
-    if (!op) {
-      fail(`${what}: no operation of the document matches`);
+    if (outside || !op) {
+      if (!check(outside && !op, `${what}: ${op ? `${op.id} takes it` : 'no operation of the document takes it'}`)) return out;
+      const media = (res.headers.get('content-type') ?? '').split(';')[0].trim();
+      check(expect === undefined || [expect].flat().includes(res.status), `${what}: status ${res.status}, the session needs ${expect}`);
+      if (!check(media === 'application/problem+json', `${what}: ${res.status} ${media}, not a problem`)) return out;
+      out.body = JSON.parse(text);
+      ++this.validated;
+      check(this.problem(out.body), `${what}: ${res.status}: not a Problem: ${describeErrors(this.problem.errors ?? [])}; body: ${snippet(text)}`);
       return out;
     }
     op.seen.set(res.status, (op.seen.get(res.status) ?? 0) + 1);
@@ -270,10 +288,19 @@ class Contract {
     if (wanted && !wanted.includes(res.status)) {
       fail(`${what}: status ${res.status}, the session needs ${wanted.join(' or ')}: ${snippet(text)}`);
     }
-    const declared = op.responses[String(res.status)] ?? op.responses[`${String(res.status)[0]}XX`] ?? op.responses.default;
+    const key = [String(res.status), `${String(res.status)[0]}XX`, 'default'].find((k) => op.responses[k]);
+    const declared = op.responses[key];
     if (!declared) {
       fail(`${op.id}: ${what}: status ${res.status} is not declared (declared: ${Object.keys(op.responses).join(', ')})`);
       return out;
+    }
+    // Every header the document names for this response is sent, and
+    // fits its schema (an integer header read as a number).
+    for (const { name, validate } of op.headers[key]) {
+      const value = res.headers.get(name);
+      if (!check(value !== null, `${op.id} ${res.status}: ${what}: no ${name} header`) || !validate) continue;
+      const typed = /^-?\d+$/.test(value) && validate.schema?.type === 'integer' ? Number(value) : value;
+      check(validate(typed), `${op.id} ${res.status}: ${what}: header ${name}: '${value}': ${describeErrors(validate.errors ?? [])}`);
     }
     const media = (res.headers.get('content-type') ?? '').split(';')[0].trim().toLowerCase();
     const medias = Object.keys(declared);
@@ -446,6 +473,8 @@ async function session(c) {
   await c.call('viewer', 'GET', '/v1/events?types=nope', { expect: 400 });
   await c.call('viewer', 'GET', '/v1/visits?limit=0', { expect: 400 });
   await c.call('viewer', 'GET', '/v1/orders/999999', { expect: 404 });
+  await c.call('viewer', 'GET', '/v1/no-such-route', { expect: 404, outside: true });
+  await c.call('wms', 'DELETE', '/v1/orders', { expect: 405, outside: true });
   await c.call('viewer', 'GET', '/v1/robots/9999', { expect: 404 });
   await c.call('viewer', 'GET', '/v1/pickers/9999', { expect: 404 });
   await c.call('viewer', 'GET', '/v1/visits?robot=9999', { expect: 404 });
@@ -645,6 +674,28 @@ async function main() {
     await c.call('viewer', 'GET', '/v1/robots', { expect: 200 });
     await c.call('viewer', 'GET', '/v1/pickers', { expect: 200 });
     await c.call('viewer', 'GET', '/v1/visits?limit=1000', { expect: 200 });
+    await stream.stop();
+    stream = null;
+    await stopServer(server);
+    server = null;
+
+    // B. The default twin (simulated pickers, the scenario's demo orders):
+    // what only it shows (pickers walking and picking with exact
+    // positions, pickers_mode sim, visits served by a picker).
+    server = await startServer(args.fleetpick, ['--speed', '20', '--set', 'robots.count=6', '--set', 'pickers.count=4']);
+    c.server = server;
+    log(`server B (simulated pickers, demo orders) at ${server.url}`);
+    stream = openEvents(c, 'viewer');
+    await c.call('viewer', 'GET', '/v1/site', { expect: 200 });
+    for (const state of ['walking', 'picking']) {
+      await c.poll('viewer', '/v1/pickers', (b) => b.pickers.some((p) => p.state === state && p.position), `a picker ${state}`);
+    }
+    await c.poll('viewer', '/v1/visits', (b) => b.visits.some((v) => v.outcome === 'picked' && v.picker_id !== null), 'a visit served by a picker');
+    await stream.waitFor((e) => e.type === 'dispatch', 'a dispatch of a simulated picker');
+    await stream.waitFor((e) => e.type === 'order_state' && e.body.to === 'packed', 'a demo order packed');
+    for (const path of ['/v1/robots', '/v1/robots/1', '/v1/pickers/1', '/v1/kpis', '/v1/orders?limit=20', '/v1/orders?state=packed', '/v1/visits?robot=1']) {
+      await c.call('viewer', 'GET', path, { expect: 200 });
+    }
     await stream.stop();
     stream = null;
 
