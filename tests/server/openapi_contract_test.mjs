@@ -12,7 +12,8 @@
 // robots paused and resumed; dwell settings read and changed; zones, visits,
 // KPIs, site, layout, health, metrics (text: its schema is not checked) and
 // the document; the screens (200, then 304); a forced skip; and the errors
-// 400/401/403/404/409/413/415/422/503, each a problem body. Meanwhile it
+// 400/401/403/404/409/413/415/422/503, each a problem body (and those of an
+// unknown path, 404, and method, 405, which no operation has). Meanwhile it
 // reads /v1/events and checks every event's data against its *Event schema.
 //
 // Then a second server, the default twin (simulated pickers walking and
@@ -21,6 +22,8 @@
 //
 // What "matches" means, for every response:
 //   - its status is one the document declares for the operation;
+//   - every header the document names for that response is sent and fits
+//     its schema;
 //   - its Content-Type is one declared for that status (none: no body);
 //   - a JSON body validates (Ajv, JSON Schema 2020-12, formats on) against
 //     the declared schema with every $ref resolved, and with every object
