@@ -313,6 +313,18 @@ void LiveSite::site_thread() {
         snapshot.robots.push_back(robot_view(RobotId{r}));
       for (uint32_t p = 0; p < picker_labels_.size(); ++p)
         snapshot.pickers.push_back(picker_view(PickerId{p}));
+      // robot_state: each robot whose state differs from the last snapshot's
+      // (a state held for less than the snapshot interval may not show).
+      if (snapshot_robot_states_.size() == snapshot.robots.size()) {
+        for (size_t i = 0; i < snapshot.robots.size(); ++i) {
+          const srv::RobotView& r = snapshot.robots[i];
+          if (r.state != snapshot_robot_states_[i])
+            recorder_.record(srv::RobotStateChanged{snapshot.at, r.id, r.label,
+                                                    snapshot_robot_states_[i], r.state});
+        }
+      }
+      snapshot_robot_states_.clear();
+      for (const srv::RobotView& r : snapshot.robots) snapshot_robot_states_.push_back(r.state);
       recorder_.record(snapshot);
       next_snapshot = wall_now + options_.snapshot_interval;
     }
@@ -876,6 +888,9 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
 }
 
 srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv::Caller& caller) {
+  // Only this call's cancel answers 200: an order cancelled before (held or
+  // not) is a 409 like a packed one, as the document says.
+  bool cancelled = false;
   {
     std::lock_guard lock(mu_);
     catch_up();
@@ -899,6 +914,7 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
       recorder_.record(srv::OrderStateChanged{epoch, id, live->external_id,
                                               srv::OrderState::kQueued,
                                               srv::OrderState::kCancelled});
+      cancelled = true;
     } else if (const auto held = held_.find(id.value); held != held_.end()) {
       // Held for its release time: the controller never had it.
       const Millis epoch{clock_.epoch_ms(world_->now())};
@@ -912,11 +928,12 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
                                               srv::OrderState::kQueued,
                                               srv::OrderState::kCancelled});
       held_.erase(held);
+      cancelled = true;
     }
   }
   auto view = order(id);
   if (!view) return view;
-  if (view->state != srv::OrderState::kCancelled)
+  if (!cancelled || view->state != srv::OrderState::kCancelled)
     return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
                                 id.value, view->external_id, to_string(view->state)));
   return view;
