@@ -181,6 +181,30 @@ TEST(ParseJson, NamesTheByte) {
   EXPECT_TRUE(parse_json_body("{}").ok());
 }
 
+TEST(ParseJson, ARepeatedMemberIsAnErrorNamingItsPointer) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {R"({"external_id": "SO-17", "external_id": "SO-17b"})", "/external_id"},
+      {R"({"orders": [{"lines": [{"sku": "x", "quantity": 1}, {"sku": "y", "sku": "z"}]}]})",
+       "/orders/0/lines/1/sku"},
+      {R"([[1, 2], 3, {"k": 1, "k": 2}])", "/2/k"},
+      {R"({"a/b~": 1, "a/b~": 2})", "/a~1b~0"},
+      {R"({"a": {"deep": [{}, {"x": null, "x": null}]}})", "/a/deep/1/x"},
+  };
+  for (const auto& [body, pointer] : cases) {
+    const auto r = parse_json_body(body);
+    ASSERT_FALSE(r.ok()) << body;
+    EXPECT_EQ(r.error().message,
+              "the body repeats the member " + pointer + ": each member may appear once");
+  }
+  // The same name in different objects is no repeat, and the document is
+  // exactly what the plain parser makes of it.
+  const std::string fine =
+      R"({"a": {"x": 1}, "b": {"x": [1, {"x": 2}, [3, {"x": 4}]]}, "x": "last", "e": {}, "f": []})";
+  const auto r = parse_json_body(fine);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r.value(), json::parse(fine));
+}
+
 // Found by fuzz_api_requests: a number beyond every JSON number type made
 // nlohmann throw out_of_range (not parse_error) out of parse_json_body.
 TEST(ParseJson, ANumberTooLargeIsAnErrorWithAShortMessage) {

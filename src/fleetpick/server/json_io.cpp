@@ -6,6 +6,7 @@
 #include <array>
 #include <charconv>
 #include <initializer_list>
+#include <set>
 
 namespace fleetpick::server {
 
@@ -387,9 +388,81 @@ std::string format_timestamp(Millis t) {
                      rest / 60'000 % 60, rest / 1000 % 60, rest % 1000);
 }
 
+namespace {
+
+// Finds repeated members while nlohmann parses (its own parser keeps the
+// last): the path to where the parser is, one frame per open container.
+class RepeatedMemberCheck {
+ public:
+  struct Found {
+    std::string pointer;
+  };
+
+  // A json::parser_callback_t; throws Found at the first repeated member.
+  bool operator()(int /*depth*/, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+      case json::parse_event_t::array_start:
+        frames_.push_back(
+            Frame{event == json::parse_event_t::object_start, child_segment(), {}, {}, 0});
+        break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        frames_.pop_back();
+        break;
+      case json::parse_event_t::key: {
+        Frame& object = frames_.back();
+        object.key = parsed.get<std::string>();
+        if (!object.keys.insert(object.key).second) throw Found{pointer_to(object.key)};
+        break;
+      }
+      case json::parse_event_t::value:
+        if (!frames_.empty() && !frames_.back().object) ++frames_.back().elements;
+        break;
+    }
+    return true;
+  }
+
+ private:
+  struct Frame {
+    bool object = true;
+    std::string segment;  // its name in its parent ("" for the document)
+    std::set<std::string> keys;
+    std::string key;  // the member being read
+    size_t elements = 0;
+  };
+
+  // The segment of a container starting now, counting it as an element.
+  std::string child_segment() {
+    if (frames_.empty()) return "";
+    Frame& parent = frames_.back();
+    return parent.object ? parent.key : std::to_string(parent.elements++);
+  }
+
+  std::string pointer_to(std::string_view key) const {
+    // Appended piece by piece: "/" + std::string trips g++ 12's bogus
+    // -Wrestrict (GCC bug 105329).
+    std::string pointer;
+    for (size_t i = 1; i < frames_.size(); ++i) {
+      pointer += '/';
+      pointer += pointer_escape(frames_[i].segment);
+    }
+    pointer += '/';
+    pointer += pointer_escape(key);
+    return pointer;
+  }
+
+  std::vector<Frame> frames_;
+};
+
+}  // namespace
+
 Result<json> parse_json_body(std::string_view body) {
   try {
-    return json::parse(body);
+    return json::parse(body, RepeatedMemberCheck{});
+  } catch (const RepeatedMemberCheck::Found& found) {
+    return Error{
+        fmt::format("the body repeats the member {}: each member may appear once", found.pointer)};
   } catch (const json::parse_error& e) {
     // e.what() reads "[json.exception.parse_error.101] parse error at line 1,
     // column 9: ..."; keep what follows the tag.

@@ -79,7 +79,10 @@ std::string format_timestamp(Millis t);
 
 // ------------------------------------------------------------- requests --
 
-// A parsed JSON document, or the error naming the byte where it broke.
+// A parsed JSON document, or the error naming the byte where it broke, or
+// the first member an object repeats (by JSON pointer): RFC 8259 leaves
+// repeated names to the parser, and keeping the last one would silently
+// drop what the client also sent.
 Result<nlohmann::json> parse_json_body(std::string_view body);
 
 // The order members of POST /v1/orders (pointer prefix "").
