@@ -1408,7 +1408,12 @@ components:
         left_at: {$ref: '#/components/schemas/NullableTimestamp'}
         dwell_ms: {type: integer, description: 'Until served, skipped, or now.'}
         picker_id: {$ref: '#/components/schemas/NullableId'}
-        outcome: {type: string, enum: [in_progress, picked, skipped]}
+        outcome:
+          type: string
+          enum: [in_progress, picked, skipped]
+          description: |
+            in_progress: the robot is still at the stop, waiting or being
+            picked (left_at null, units 0 until the pick is done).
         units: {type: integer}
     Kpis:
       type: object

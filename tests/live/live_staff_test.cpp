@@ -1,7 +1,10 @@
-// The serve twin's staffed stations (induction.staff / packing.staff): a
-// staff member serving its station shows as at_station with the station's
-// name and its exact position, not as logged_out (which is what the
-// controller has it as meanwhile); between robots it picks like anyone.
+// What the serve twin shows of itself through the API.
+// Staffed stations (induction.staff / packing.staff): a staff member serving
+// its station shows as at_station with the station's name and its exact
+// position, not as logged_out (which is what the controller has it as
+// meanwhile); between robots it picks like anyone.
+// Visits: the twin books a served visit as its service starts, with the end
+// it drew; the API shows it in progress until then, never a future left_at.
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/spdlog.h>
@@ -87,6 +90,65 @@ TEST(LiveStaff, AStaffMemberAtItsStationShowsAtStationNotLoggedOut) {
   }
   const std::string json = srv::to_json(live->pickers().at(2)).dump();
   EXPECT_NE(json.find("\"station\":null"), std::string::npos) << json;
+  events->close();
+  live->stop();
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+}
+
+TEST(LiveTwin, AVisitBeingPickedIsInProgressUntilItsServiceEnds) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("fleetpick-live-visits-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  sim::Scenario scenario = sim::default_scenario();
+  scenario.layout.generate.aisles = 4;
+  scenario.layout.generate.bays_per_side = 6;
+  scenario.robots.count = 6;
+  scenario.pickers.count = 3;
+  auto built = SiteModel::build(scenario, 1);
+  ASSERT_TRUE(built.ok()) << built.error().message;
+  const std::unique_ptr<SiteModel> model = std::move(built).value();
+  auto store = store::open_sqlite_store((dir / "orders.db").string());
+  ASSERT_TRUE(store.ok()) << store.error().message;
+  spdlog::logger logger{"live-visits-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
+  LiveOptions options;
+  options.speed = 50;  // a pick lasts a few hundred ms of wall time
+  options.demo_orders = true;
+  options.snapshot_interval = Millis{50};
+  auto created =
+      LiveSite::create(scenario, *model, std::move(store).value(), std::move(options), logger);
+  ASSERT_TRUE(created.ok()) << created.error().message;
+  const std::unique_ptr<LiveSite> live = std::move(created).value();
+  auto subscribed = live->subscribe(srv::EventFilter{});
+  ASSERT_TRUE(subscribed.ok());
+  const std::unique_ptr<srv::EventSubscription> events = std::move(subscribed).value();
+  ASSERT_TRUE(live->start().ok());
+
+  int in_service = 0, picked = 0;
+  const auto deadline = steady_clock::now() + std::chrono::seconds(60);
+  while (in_service == 0 || picked == 0) {
+    ASSERT_LT(steady_clock::now(), deadline)
+        << in_service << " visits seen in service, " << picked << " picked";
+    events->next(Millis{100});
+    auto visits = live->visits(srv::VisitQuery{1000, std::nullopt});
+    // Asked after the visits: the site's clock at least as far as theirs.
+    const Millis now = live->site().now;
+    ASSERT_TRUE(visits.ok());
+    for (const srv::VisitView& v : visits.value()) {
+      SCOPED_TRACE(srv::to_json(v).dump());
+      EXPECT_LE(v.arrived_at, now);
+      if (v.left_at) {
+        EXPECT_LE(*v.left_at, now) << "a visit left in the future";
+        EXPECT_NE(v.outcome, srv::VisitOutcome::kInProgress);
+        picked += v.outcome == srv::VisitOutcome::kPicked ? 1 : 0;
+      } else {
+        EXPECT_EQ(v.outcome, srv::VisitOutcome::kInProgress);
+        EXPECT_EQ(v.units, 0);
+        in_service += v.picker ? 1 : 0;  // a picker there, picking
+      }
+    }
+  }
   events->close();
   live->stop();
   std::error_code ec;

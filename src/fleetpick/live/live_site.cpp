@@ -1351,11 +1351,18 @@ srv::ServiceResult<std::vector<srv::VisitView>> LiveSite::visits(const srv::Visi
     v.robot_label = robot_labels_[it->robot];
     v.location = location_of(SiteId{it->site});
     v.arrived_at = Millis{clock_.epoch_ms(it->arrival)};
-    v.left_at = Millis{clock_.epoch_ms(it->service_end)};
     v.dwell = it->dwell();
     if (it->picker >= 0) v.picker = PickerId{static_cast<uint32_t>(it->picker)};
-    v.outcome = it->served ? srv::VisitOutcome::kPicked : srv::VisitOutcome::kSkipped;
-    v.units = it->served ? it->units : 0;
+    // The twin books a served visit as its service starts, with the end it
+    // drew: until then the visit is still being picked, and its end is the
+    // simulation's future, not something the site has seen.
+    if (it->service_end > world_->now()) {
+      v.outcome = srv::VisitOutcome::kInProgress;
+    } else {
+      v.left_at = Millis{clock_.epoch_ms(it->service_end)};
+      v.outcome = it->served ? srv::VisitOutcome::kPicked : srv::VisitOutcome::kSkipped;
+      v.units = it->served ? it->units : 0;
+    }
     out.push_back(v);
   }
   return out;
