@@ -65,6 +65,10 @@ class LaggingStore final : public store::OrderStore {
   store::StoreResult<std::vector<store::AuditRecord>> audit_log(size_t limit) override {
     return inner_->audit_log(limit);
   }
+  store::StoreResult<std::optional<store::AuditRecord>> last_audit(
+      std::string_view action) override {
+    return inner_->last_audit(action);
+  }
   store::StoreResult<store::OrderCounts> count_orders() override { return inner_->count_orders(); }
   store::StoreStats stats() const override { return inner_->stats(); }
   void close() override {

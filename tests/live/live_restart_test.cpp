@@ -172,6 +172,42 @@ TEST_F(LiveRestart, OrdersOnRobotsAtARestartArePackedOnceAndTheStoreFollowsTheSi
   }
 }
 
+// A supervisor's live change of the dwell settings outlives a restart: the
+// last one in the store's audit log is applied over the scenario's.
+TEST_F(LiveRestart, TheLastDwellSettingsChangeIsKeptOverARestart) {
+  auto site = start_site();
+  ASSERT_TRUE(site);
+  const srv::DwellSettings scenario = site->dwell_settings();
+  const srv::Caller admin{srv::Role::kAdmin, "ops"};
+  srv::DwellSettingsPatch first;
+  first.max_dwell = Millis{45'000};
+  ASSERT_TRUE(site->update_dwell_settings(first, admin).ok());
+  srv::DwellSettingsPatch second;
+  second.rule =
+      scenario.rule == NextItemRule::kDensity ? NextItemRule::kPopulation : NextItemRule::kDensity;
+  second.skipping_enabled = !scenario.skipping_enabled;
+  auto changed = site->update_dwell_settings(second, admin);
+  ASSERT_TRUE(changed.ok()) << changed.error().message;
+  stop_site(site);
+
+  for (int restart = 0; restart < 2; ++restart) {
+    site = start_site();
+    ASSERT_TRUE(site);
+    const srv::DwellSettings now = site->dwell_settings();
+    EXPECT_EQ(now.max_dwell, Millis{45'000});
+    EXPECT_EQ(now.rule, second.rule);
+    EXPECT_EQ(now.skipping_enabled, !scenario.skipping_enabled);
+    stop_site(site);
+  }
+  // A fresh store starts from the scenario.
+  std::filesystem::remove_all(dir_);
+  std::filesystem::create_directories(dir_);
+  site = start_site();
+  ASSERT_TRUE(site);
+  EXPECT_EQ(site->dwell_settings().max_dwell, scenario.max_dwell);
+  stop_site(site);
+}
+
 // An order held for its release_at is not on the site yet: its lines have
 // no id (not 0, which is another line's), and once it starts its lines get
 // theirs while its received_at stays the submission's, not the release's.

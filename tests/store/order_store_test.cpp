@@ -574,6 +574,27 @@ TEST_P(StateChanges, AuditEntriesCommitWithTheirChange) {
   EXPECT_EQ(bad.error().code, StoreErrc::kInvalidArgument);
 }
 
+TEST_P(StateChanges, TheLastAuditEntryOfAnActionIsTheNewestOfThatAction) {
+  auto none = store_->last_audit("update_dwell_settings");
+  ASSERT_TRUE(none.ok()) << none.error().message;
+  EXPECT_FALSE(none->has_value());
+  ASSERT_TRUE(
+      store_->record(AuditEntry{Millis{10}, "ops", "update_dwell_settings", "policy", "a"}));
+  ASSERT_TRUE(
+      store_->record(AuditEntry{Millis{20}, "ops", "update_dwell_settings", "policy", "b"}));
+  ASSERT_TRUE(store_->record(AuditEntry{Millis{30}, "ops", "pause_robot", "R1", "c"}));
+  auto last = store_->last_audit("update_dwell_settings");
+  ASSERT_TRUE(last.ok()) << last.error().message;
+  ASSERT_TRUE(last->has_value());
+  EXPECT_EQ((*last)->entry.detail, "b");
+  EXPECT_EQ((*last)->entry.at, Millis{20});
+  auto other = store_->last_audit("pause_robot");
+  ASSERT_TRUE(other.ok() && other->has_value());
+  EXPECT_EQ((*other)->entry.detail, "c");
+  EXPECT_GT((*other)->sequence, (*last)->sequence);
+  EXPECT_FALSE(store_->last_audit("update_dwell")->has_value());  // whole names only
+}
+
 // Orders 0..9 in every state, with 1..3 lines each: i % 5 == 0 queued, 1
 // assigned, 2 packed (one line short), 3 cancelled, 4 queued again after its
 // robot went (one line picked).

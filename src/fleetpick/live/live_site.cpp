@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <chrono>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <type_traits>
 #include <utility>
 
 #include "fleetpick/orders/stream.h"
+#include "fleetpick/server/json_io.h"
 
 namespace fleetpick::live {
 
@@ -170,9 +172,43 @@ LiveSite::~LiveSite() {
 
 // ------------------------------------------------------------- lifecycle ----
 
+Status LiveSite::restore_dwell_settings() {
+  auto last = store_->last_audit(kDwellSettingsAction);
+  if (!last) return Error{"order store: " + last.error().message};
+  if (!last->has_value()) return {};
+  const store::AuditEntry& entry = (*last)->entry;
+  const nlohmann::json detail = nlohmann::json::parse(entry.detail, nullptr, false);
+  const auto patch = detail.is_object() && detail.contains("after")
+                         ? srv::parse_dwell_patch(detail["after"])
+                         : srv::Parsed<srv::DwellSettingsPatch>(std::vector<srv::FieldError>{});
+  if (!patch.ok() || !detail.is_object()) {
+    // An entry this version cannot read (an older server wrote text): the
+    // scenario's settings stand, and the log says so.
+    logger_.warn("event=dwell_settings_not_restored audit_seq={} detail={}", (*last)->sequence,
+                 srv::log_value(entry.detail));
+    return {};
+  }
+  DwellPolicyDef policy = world_->controller().config().policy;
+  const srv::DwellSettingsPatch& p = patch.value();
+  if (p.skipping_enabled) policy.skipping_enabled = *p.skipping_enabled;
+  if (p.max_dwell) policy.max_dwell = *p.max_dwell;
+  if (p.rule) policy.rule = *p.rule;
+  if (Status st = world_->set_dwell_policy(policy); !st)
+    return Error{fmt::format("restoring the dwell settings {} changed at {} by {}: {}",
+                             detail["after"].dump(), srv::format_timestamp(entry.at), entry.actor,
+                             st.error().message)};
+  logger_.info("event=dwell_settings_restored by={} at={} settings={}", srv::log_value(entry.actor),
+               srv::format_timestamp(entry.at), srv::log_value(detail["after"].dump()));
+  return {};
+}
+
 Result<size_t> LiveSite::start() {
   auto unfinished = store_->load_unfinished();
   if (!unfinished) return Error{"order store: " + unfinished.error().message};
+  {
+    std::lock_guard lock(mu_);
+    if (Status st = restore_dwell_settings(); !st) return st.error();
+  }
   size_t recovered = 0;
   {
     std::lock_guard lock(mu_);
@@ -1500,8 +1536,11 @@ srv::ServiceResult<srv::DwellSettings> LiveSite::update_dwell_settings(
       fmt::format("skipping {}->{} max_dwell_ms {}->{} rule {}->{}", before.skipping_enabled,
                   after.skipping_enabled, before.max_dwell.count(), after.max_dwell.count(),
                   to_string(before.rule), to_string(after.rule));
-  persist(store::AuditEntry{Millis{clock_.epoch_ms(world_->now())}, caller.name,
-                            "update_dwell_settings", "policy", change});
+  // The detail is JSON: a restart reads "after" back (restore_dwell_settings).
+  persist(store::AuditEntry{
+      Millis{clock_.epoch_ms(world_->now())}, caller.name, std::string(kDwellSettingsAction),
+      "policy",
+      srv::dump_json({{"before", srv::to_json(before)}, {"after", srv::to_json(after)}})});
   logger_.info("event=dwell_settings_changed by={} {}", srv::log_value(caller.name), change);
   wake_.notify_all();
   return after;

@@ -173,6 +173,12 @@ class LiveSite final : public server::SiteService {
   std::optional<server::PickTask> task_of(PickerId picker) const;
   // The answer to a confirmed or short line: its order's state and what is
   // left of the picker's stop (`task`: the stop's task before the line).
+  // The last live change of the dwell settings (PATCH /v1/settings/dwell),
+  // from the store's audit log, applied over the scenario's: a restart keeps
+  // what the supervisor set. An Error if the store fails or the world
+  // refuses the settings.
+  Status restore_dwell_settings();
+  static constexpr std::string_view kDwellSettingsAction = "update_dwell_settings";
   server::PickReceipt receipt_for(const controller::Task& task, LineId line, OrderId order,
                                   server::LineState state) const;
   server::ServiceResult<controller::Task> current_task(PickerId picker, LineId line) const;

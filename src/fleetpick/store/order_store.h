@@ -305,6 +305,9 @@ class OrderStore {
   virtual StoreResult<std::vector<StoredOrder>> list_orders(const OrderListQuery& query) = 0;
   // The newest `limit` entries, newest first.
   virtual StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) = 0;
+  // The newest entry with this action (nullopt: none): how a restarted
+  // server finds the last live change of a setting. Scans the log.
+  virtual StoreResult<std::optional<AuditRecord>> last_audit(std::string_view action) = 0;
   // Scans every order (O(all orders ever)): for tests and occasional checks,
   // not for every metrics scrape.
   virtual StoreResult<OrderCounts> count_orders() = 0;

@@ -319,6 +319,7 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
   StoreResult<std::vector<StoredOrder>> load_unfinished() override;
   StoreResult<std::vector<StoredOrder>> list_orders(const OrderListQuery& query) override;
   StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) override;
+  StoreResult<std::optional<AuditRecord>> last_audit(std::string_view action) override;
   StoreResult<OrderCounts> count_orders() override;
   StoreStats stats() const override;
   void close() override;
@@ -949,6 +950,21 @@ StoreResult<std::vector<AuditRecord>> PostgresOrderStore::audit_log(size_t limit
     records.push_back(std::move(r));
   }
   return records;
+}
+
+StoreResult<std::optional<AuditRecord>> PostgresOrderStore::last_audit(std::string_view action) {
+  auto rows = read("reading the audit log",
+                   "SELECT seq, at, actor, action, target, detail FROM audit_log "
+                   "WHERE action = $1 ORDER BY seq DESC LIMIT 1",
+                   std::string(action));
+  if (!rows) return rows.error();
+  if (rows->empty()) return std::optional<AuditRecord>{};
+  const auto& row = (*rows)[0];
+  AuditRecord r;
+  r.sequence = row[0].as<int64_t>();
+  r.entry = AuditEntry{Millis{row[1].as<int64_t>()}, row[2].c_str(), row[3].c_str(), row[4].c_str(),
+                       row[5].c_str()};
+  return std::optional<AuditRecord>{std::move(r)};
 }
 
 StoreResult<OrderCounts> PostgresOrderStore::count_orders() {

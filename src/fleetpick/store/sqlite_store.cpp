@@ -66,6 +66,7 @@ enum Stmt : size_t {
   kListUnfinished,
   kListInStates,
   kAuditLog,
+  kLastAudit,
   kCounts,
   kStmtCount,
 };
@@ -149,6 +150,8 @@ constexpr const char* kSql[kStmtCount] = {
     "WHERE o.id IN (SELECT id FROM orders NOT INDEXED "
     "WHERE id > ?1 AND state IN (?3, ?4, ?5) ORDER BY id LIMIT ?2) ORDER BY o.id, l.line_no",
     "SELECT seq, at, actor, action, target, detail FROM audit_log ORDER BY seq DESC LIMIT ?1",
+    "SELECT seq, at, actor, action, target, detail FROM audit_log WHERE action = ?1 "
+    "ORDER BY seq DESC LIMIT 1",
     "SELECT state, count(*) FROM orders GROUP BY state",
 };
 #undef FLEETPICK_ORDER_COLUMNS
@@ -179,6 +182,7 @@ class SqliteOrderStore final : public OrderStore, private GroupWriter {
   StoreResult<std::vector<StoredOrder>> load_unfinished() override;
   StoreResult<std::vector<StoredOrder>> list_orders(const OrderListQuery& query) override;
   StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) override;
+  StoreResult<std::optional<AuditRecord>> last_audit(std::string_view action) override;
   StoreResult<OrderCounts> count_orders() override;
   StoreStats stats() const override;
   void close() override;
@@ -802,6 +806,23 @@ StoreResult<std::vector<AuditRecord>> SqliteOrderStore::audit_log(size_t limit) 
   }
   if (rc != SQLITE_DONE) return db_error(c, "reading the audit log");
   return records;
+}
+
+StoreResult<std::optional<AuditRecord>> SqliteOrderStore::last_audit(std::string_view action) {
+  auto lease = readers_.acquire();
+  if (!lease) return lease.error();
+  Connection& c = **lease;
+  Statement* stmt = c.statement(kLastAudit, kSql[kLastAudit]);
+  if (stmt == nullptr) return db_error(c, "preparing a query");
+  StatementUse q(*stmt);
+  q->bind(1, action);
+  const int rc = q->step();
+  if (rc == SQLITE_DONE) return std::optional<AuditRecord>{};
+  if (rc != SQLITE_ROW) return db_error(c, "reading the audit log");
+  AuditRecord r;
+  r.sequence = q->int64(0);
+  r.entry = AuditEntry{Millis{q->int64(1)}, q->text(2), q->text(3), q->text(4), q->text(5)};
+  return std::optional<AuditRecord>{std::move(r)};
 }
 
 StoreResult<OrderCounts> SqliteOrderStore::count_orders() {
