@@ -885,17 +885,54 @@ paths:
         named after the type: SkipEvent for skip, and so on). A comment line
         comes every 15 s without events. A subscriber that falls behind
         loses its oldest events rather than slowing the site: it then gets
-        an event `dropped` (DroppedEvent) before the next one, and should
-        rebuild its state from the next snapshot. At most a few streams are
-        served at once (8 by default); more get 503 with Retry-After.
+        an event `dropped` (DroppedEvent, reason `slow`) before the next
+        one, and should rebuild its state from the next snapshot. At most a
+        few streams are served at once (8 by default); more get 503 with
+        Retry-After.
+
+        Resume: a client that reconnects with the id of the last event it
+        received (the `Last-Event-ID` header, which a browser EventSource
+        sends by itself, or the `last_event_id` parameter) first gets every
+        event after it that the server still keeps and `types` selects, in
+        order, then live events, with none lost or repeated in between. The
+        server keeps the most recent events (4096, and at most 8 MiB of
+        their data). When events after the id are no longer kept, a
+        `dropped` event with reason `expired` comes first; when the id is
+        ahead of the server's latest (the server restarted, since ids begin
+        at 1 each run, or the id was made up), one with reason `unknown_id`
+        comes at once, and the client should rebuild its state. Either
+        notice carries an `id` (the last event it accounts for), so that
+        resuming from it does not repeat it. Ids are per server run: after
+        a restart, an old id below the new run's latest cannot be told from
+        one of this run.
       x-fleetpick-roles: [wms, picker, viewer, admin]
       parameters:
         - name: types
           in: query
-          description: Comma-separated event types to receive (default all).
+          description: Comma-separated event types to receive (default all); the replay too.
           schema:
             type: string
             examples: ['skip,pick_confirmed']
+        - name: last_event_id
+          in: query
+          description: >-
+            As the Last-Event-ID header, for clients that cannot set headers.
+            Given with the header, the two must be equal. Empty: no resume.
+          schema:
+            type: string
+            pattern: '^[0-9]*$'
+            examples: ['1024']
+        - name: Last-Event-ID
+          in: header
+          required: false
+          description: >-
+            The id (a decimal integer below 2^64) of the last event this
+            client received; the stream resumes after it. Empty: no resume.
+            Anything else is refused with 400.
+          schema:
+            type: string
+            pattern: '^[0-9]*$'
+            examples: ['1024']
       responses:
         '200':
           description: The stream; it ends when the server stops.
@@ -1557,6 +1594,22 @@ components:
             heading_to: {type: array, items: {type: integer, minimum: -1}}
     DroppedEvent:
       type: object
-      required: [dropped]
+      required: [dropped, reason]
       properties:
-        dropped: {type: integer, description: Events this subscriber lost just before the next one.}
+        dropped:
+          type: integer
+          minimum: 0
+          description: >-
+            Events this subscriber lost just before the next one. For
+            `expired`, counted over every type (the server no longer knows
+            the types of the events it let go), so it may count some that
+            `types` would not have selected. For `unknown_id`, 0: the server
+            cannot count what a client of another run missed.
+        reason:
+          type: string
+          enum: [slow, expired, unknown_id]
+          description: >-
+            slow: this client's queue was full (it read too slowly);
+            expired: it resumed after events the server no longer keeps;
+            unknown_id: it resumed from an id this server has not given (a
+            restart, or a bogus id), so its state should be rebuilt.

@@ -93,7 +93,7 @@ struct Site {
         LiveSite::create(scenario, *model, std::move(store).value(), std::move(options), logger);
     EXPECT_TRUE(created.ok()) << (created.ok() ? "" : created.error().message);
     live = std::move(created).value();
-    auto sub = live->subscribe(srv::EventFilter{});
+    auto sub = live->subscribe(srv::EventFilter{}, std::nullopt);
     EXPECT_TRUE(sub.ok());
     events = std::move(sub).value();
     auto started = live->start();

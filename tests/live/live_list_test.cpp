@@ -126,7 +126,7 @@ class ListWhileTheStoreLags : public ::testing::Test {
     auto live = LiveSite::create(scenario_, *model_, std::move(store), std::move(options), logger_);
     ASSERT_TRUE(live.ok()) << live.error().message;
     live_ = std::move(live).value();
-    auto events = live_->subscribe(srv::EventFilter{});
+    auto events = live_->subscribe(srv::EventFilter{}, std::nullopt);
     ASSERT_TRUE(events.ok());
     events_ = std::move(events).value();
     ASSERT_TRUE(live_->start().ok());

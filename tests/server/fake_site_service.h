@@ -26,7 +26,8 @@ class RecordingSiteService : public SiteService {
  public:
   static constexpr Millis kNow{1'748'764'800'000};  // 2025-06-01T08:00:00Z
 
-  RecordingSiteService() : hub_(EventHubLimits{16, 4}) {}
+  // A small replay window, so that tests can outrun it.
+  RecordingSiteService() : hub_(EventHubLimits{16, 4, 16, size_t{1} << 20}) {}
 
   // Every call so far, as "method arg...".
   std::vector<std::string> calls() const {
@@ -401,13 +402,15 @@ class RecordingSiteService : public SiteService {
     return settings_;
   }
 
-  ServiceResult<std::unique_ptr<EventSubscription>> subscribe(const EventFilter& filter) override {
+  ServiceResult<std::unique_ptr<EventSubscription>> subscribe(
+      const EventFilter& filter, std::optional<uint64_t> resume_after) override {
     {
       std::lock_guard lock(mu_);
-      calls_.push_back(fmt::format("subscribe kinds={}", filter.kinds));
+      calls_.push_back(fmt::format("subscribe kinds={} resume_after={}", filter.kinds,
+                                   resume_after ? std::to_string(*resume_after) : "-"));
       if (auto e = take_failure()) return *e;
     }
-    auto subscription = hub_.subscribe(filter);
+    auto subscription = hub_.subscribe(filter, resume_after);
     if (!subscription.ok()) {
       return ServiceError{ErrorKind::kUnavailable, "", subscription.error().message, ""};
     }

@@ -833,13 +833,14 @@ TEST(HttpServerLifecycle, StopBeforeRunAndBindErrors) {
 // Reads an event stream on its own thread; the test waits on what arrived.
 class StreamReader {
  public:
-  StreamReader(int port, std::string path, const char* token) {
-    thread_ = std::thread([this, port, path = std::move(path), token] {
+  StreamReader(int port, std::string path, const char* token, httplib::Headers headers = {}) {
+    headers.emplace("Authorization", std::string("Bearer ") + token);
+    headers.emplace("Accept-Encoding", "gzip, deflate");
+    thread_ = std::thread([this, port, path = std::move(path), headers = std::move(headers)] {
       httplib::Client c("127.0.0.1", port);
       c.set_read_timeout(std::chrono::seconds(20));
       const auto r = c.Get(
-          path,
-          {{"Authorization", std::string("Bearer ") + token}, {"Accept-Encoding", "gzip, deflate"}},
+          path, headers,
           [&](const httplib::Response& response) {
             std::lock_guard lock(mu_);
             status_ = response.status;
@@ -849,6 +850,7 @@ class StreamReader {
           },
           [&](const char* data, size_t n) {
             std::lock_guard lock(mu_);
+            if (disconnect_) return false;  // the client hangs up
             text_.append(data, n);
             cv_.notify_all();
             return true;
@@ -860,7 +862,12 @@ class StreamReader {
       cv_.notify_all();
     });
   }
-  ~StreamReader() { thread_.join(); }
+  // Hangs up first, so that a test that failed half way ends (at the next
+  // heartbeat) rather than waiting on a server that still streams.
+  ~StreamReader() {
+    disconnect();
+    thread_.join();
+  }
 
   // True once the text contains `needle`, false after the deadline.
   bool wait_for(const std::string& needle,
@@ -875,6 +882,12 @@ class StreamReader {
   std::string text() {
     std::lock_guard lock(mu_);
     return text_;
+  }
+  // Hangs up at the next chunk (a heartbeat at the latest) and keeps none
+  // of it.
+  void disconnect() {
+    std::lock_guard lock(mu_);
+    disconnect_ = true;
   }
   int status() {
     std::lock_guard lock(mu_);
@@ -891,6 +904,7 @@ class StreamReader {
   std::string text_, content_type_;
   int status_ = 0;
   bool ended_ = false;
+  bool disconnect_ = false;
   std::thread thread_;
 };
 
@@ -948,6 +962,134 @@ TEST(HttpEvents, HeartbeatWhenQuiet) {
   EXPECT_TRUE(reader.wait_for(": keep-alive\n\n")) << reader.text();
   server.stop();
   EXPECT_TRUE(reader.wait_ended());
+}
+
+// The ids in an SSE text, in order (its "id: N" lines).
+std::vector<uint64_t> ids_in(const std::string& text) {
+  std::vector<uint64_t> ids;
+  size_t at = 0;
+  while (at < text.size()) {
+    const size_t nl = text.find('\n', at);
+    const std::string line = text.substr(at, nl == std::string::npos ? nl : nl - at);
+    if (line.rfind("id: ", 0) == 0) ids.push_back(std::stoull(line.substr(4)));
+    if (nl == std::string::npos) break;
+    at = nl + 1;
+  }
+  return ids;
+}
+
+// A client reads, hangs up, misses some events, reconnects with the SSE
+// Last-Event-ID header and gets exactly the events it missed, then live ones.
+TEST(HttpEvents, AReconnectWithLastEventIdGetsExactlyTheMissedEvents) {
+  RecordingSiteService site;
+  HttpLimits limits;
+  limits.event_heartbeat = Millis{20};  // so that a hung-up client is noticed soon
+  LoopbackServer server(site, limits);
+  {
+    StreamReader first(server.port(), "/v1/events", Tokens::kViewer);
+    ASSERT_TRUE(first.wait_for(": stream open")) << first.text();
+    for (int i = 1; i <= 3; ++i) site.hub().publish(Millis{i}, EventKind::kSkip, "{}");
+    ASSERT_TRUE(first.wait_for("id: 3\n")) << first.text();
+    first.disconnect();
+    EXPECT_TRUE(first.wait_ended());
+    EXPECT_EQ(ids_in(first.text()), (std::vector<uint64_t>{1, 2, 3}));
+  }
+  // Published while it was away.
+  site.hub().publish(Millis{4}, EventKind::kOrderState, R"({"order_id":7,"to":"packed"})");
+  site.hub().publish(Millis{5}, EventKind::kRobotState, "{}");
+  site.hub().publish(Millis{6}, EventKind::kSkip, "{}");
+
+  StreamReader again(server.port(), "/v1/events", Tokens::kViewer, {{"Last-Event-ID", "3"}});
+  ASSERT_TRUE(again.wait_for("id: 6\n")) << again.text();
+  site.hub().publish(Millis{7}, EventKind::kSkip, "{}");
+  ASSERT_TRUE(again.wait_for("id: 7\n")) << again.text();
+  const std::string text = again.text();
+  EXPECT_EQ(ids_in(text), (std::vector<uint64_t>{4, 5, 6, 7})) << text;
+  EXPECT_NE(text.find("id: 4\nevent: order_state\ndata: {\"order_id\":7,\"to\":\"packed\"}\n\n"),
+            std::string::npos)
+      << text;
+  EXPECT_EQ(text.find("dropped"), std::string::npos) << text;
+  EXPECT_NE(site.calls().back().find("resume_after=3"), std::string::npos) << site.calls().back();
+
+  // The query parameter, for clients that cannot set headers; the filter
+  // applies to the replay.
+  StreamReader by_query(server.port(), "/v1/events?types=skip&last_event_id=1", Tokens::kViewer);
+  ASSERT_TRUE(by_query.wait_for("id: 7\n")) << by_query.text();
+  EXPECT_EQ(ids_in(by_query.text()), (std::vector<uint64_t>{2, 3, 6, 7})) << by_query.text();
+
+  // Both, agreeing.
+  StreamReader both(server.port(), "/v1/events?last_event_id=6", Tokens::kViewer,
+                    {{"Last-Event-ID", "6"}});
+  ASSERT_TRUE(both.wait_for("id: 7\n")) << both.text();
+  EXPECT_EQ(ids_in(both.text()), (std::vector<uint64_t>{7}));
+
+  server.stop();
+  EXPECT_TRUE(again.wait_ended());
+  EXPECT_TRUE(by_query.wait_ended());
+  EXPECT_TRUE(both.wait_ended());
+  EXPECT_EQ(server.server().undeclared_responses(), 0u);
+}
+
+// An id this server never gave (it restarted, so seqs began again at 1):
+// the client is told at once, with this server's latest id as the notice's
+// own, and gets live events after it.
+TEST(HttpEvents, AnUnknownOrExpiredIdIsSaidWithAReason) {
+  RecordingSiteService site;  // a replay window of 16 events
+  LoopbackServer server(site);
+  site.hub().publish(Millis{1}, EventKind::kSkip, "{}");
+  site.hub().publish(Millis{2}, EventKind::kSkip, "{}");
+  StreamReader ahead(server.port(), "/v1/events", Tokens::kViewer, {{"Last-Event-ID", "9000"}});
+  ASSERT_TRUE(ahead.wait_for("reason")) << ahead.text();
+  EXPECT_NE(ahead.text().find(
+                "id: 2\nevent: dropped\ndata: {\"dropped\":0,\"reason\":\"unknown_id\"}\n\n"),
+            std::string::npos)
+      << ahead.text();
+  site.hub().publish(Millis{3}, EventKind::kSkip, "{}");
+  ASSERT_TRUE(ahead.wait_for("id: 3\nevent: skip\n")) << ahead.text();
+  EXPECT_EQ(ids_in(ahead.text()), (std::vector<uint64_t>{2, 3}));  // the notice's, then 3
+
+  for (int i = 4; i <= 30; ++i) site.hub().publish(Millis{i}, EventKind::kSkip, "{}");
+  const EventHub::Window window = site.hub().window();
+  ASSERT_GT(window.first, 3u);
+  StreamReader behind(server.port(), "/v1/events", Tokens::kViewer, {{"Last-Event-ID", "1"}});
+  ASSERT_TRUE(behind.wait_for("id: 30\n")) << behind.text();
+  EXPECT_NE(behind.text().find(fmt::format(
+                "id: {}\nevent: dropped\ndata: {{\"dropped\":{},\"reason\":\"expired\"}}\n\n",
+                window.first - 1, window.first - 2)),
+            std::string::npos)
+      << behind.text();
+  server.stop();
+  EXPECT_TRUE(ahead.wait_ended());
+  EXPECT_TRUE(behind.wait_ended());
+}
+
+TEST_F(HttpTest, ABadLastEventIdIs400NamingTheHeaderOrParameter) {
+  struct Case {
+    std::string path;
+    httplib::Headers headers;
+    std::string in, parameter;
+  };
+  const std::vector<Case> cases = {
+      {"/v1/events", {{"Last-Event-ID", "abc"}}, "header", "Last-Event-ID"},
+      {"/v1/events", {{"Last-Event-ID", "-1"}}, "header", "Last-Event-ID"},
+      {"/v1/events", {{"Last-Event-ID", "18446744073709551616"}}, "header", "Last-Event-ID"},
+      {"/v1/events?last_event_id=1.5", {}, "query", "last_event_id"},
+      {"/v1/events?last_event_id=%2B5", {}, "query", "last_event_id"},
+      {"/v1/events?last_event_id=5", {{"Last-Event-ID", "6"}}, "query", "last_event_id"},
+  };
+  for (const Case& c : cases) {
+    const HttpReply r = server.request("GET", c.path, Tokens::kViewer, "", "", c.headers);
+    expect_problem(r, 400, "invalid-request");
+    EXPECT_EQ(r.json()["in"], c.in) << c.path << " " << r.body;
+    EXPECT_EQ(r.json()["parameter"], c.parameter) << c.path << " " << r.body;
+    EXPECT_NE(r.json()["detail"].get<std::string>().find("expected"), std::string::npos) << r.body;
+  }
+  // Both the filter and the id wrong: both named.
+  const HttpReply two =
+      server.request("GET", "/v1/events?types=nope&last_event_id=x", Tokens::kViewer);
+  expect_problem(two, 400, "invalid-request");
+  EXPECT_EQ(two.json()["errors"].size(), 2u) << two.body;
+  EXPECT_TRUE(site.calls().empty());  // refused before subscribing
 }
 
 }  // namespace

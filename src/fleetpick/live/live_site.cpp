@@ -1462,8 +1462,8 @@ srv::ServiceResult<srv::DwellSettings> LiveSite::update_dwell_settings(
 }
 
 srv::ServiceResult<std::unique_ptr<srv::EventSubscription>> LiveSite::subscribe(
-    const srv::EventFilter& filter) {
-  auto sub = hub_.subscribe(filter);
+    const srv::EventFilter& filter, std::optional<uint64_t> resume_after) {
+  auto sub = hub_.subscribe(filter, resume_after);
   if (!sub) return ServiceError{ErrorKind::kUnavailable, "", sub.error().message, ""};
   return std::move(sub).value();
 }

@@ -138,7 +138,7 @@ class LiveSite final : public server::SiteService {
   server::ServiceResult<server::DwellSettings> update_dwell_settings(
       const server::DwellSettingsPatch& patch, const server::Caller& caller) override;
   server::ServiceResult<std::unique_ptr<server::EventSubscription>> subscribe(
-      const server::EventFilter& filter) override;
+      const server::EventFilter& filter, std::optional<uint64_t> resume_after) override;
   std::vector<server::Gauge> gauges() override;
 
  private:

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <utility>
 
 namespace fleetpick::server {
 
@@ -13,7 +14,11 @@ constexpr std::array<std::string_view, kEventKindCount> kKindNames = {
     "snapshot",       "assignment",     "dispatch",    "skip",
     "pick_confirmed", "short_reported", "robot_state", "order_state", "fleet"};
 
+constexpr std::array<std::string_view, 3> kReasonNames = {"slow", "expired", "unknown_id"};
+
 }  // namespace
+
+std::string_view to_string(DropReason reason) { return kReasonNames[static_cast<size_t>(reason)]; }
 
 std::string_view to_string(EventKind kind) { return kKindNames[static_cast<size_t>(kind)]; }
 
@@ -32,13 +37,14 @@ EventFilter EventFilter::only(std::initializer_list<EventKind> kinds) {
   return filter;
 }
 
-EventSubscription::EventSubscription(EventHub* hub, EventFilter filter, size_t capacity)
-    : hub_(hub), filter_(filter), capacity_(std::max<size_t>(capacity, 1)) {}
+EventSubscription::EventSubscription(EventHub* hub, EventFilter filter, size_t capacity,
+                                     std::optional<Loss> loss)
+    : hub_(hub), filter_(filter), capacity_(std::max<size_t>(capacity, 1)), loss_(loss) {}
 
 EventSubscription::~EventSubscription() { hub_->leave(this); }
 
-void EventSubscription::push(const Event& event) {
-  if (!filter_.accepts(event.kind)) return;
+void EventSubscription::push(const Shared& event) {
+  if (!filter_.accepts(event->kind)) return;
   {
     std::lock_guard lock(mu_);
     if (closed_) return;
@@ -54,13 +60,20 @@ void EventSubscription::push(const Event& event) {
 
 EventSubscription::Next EventSubscription::next(Millis timeout) {
   std::unique_lock lock(mu_);
-  cv_.wait_for(lock, timeout, [&] { return closed_ || !queue_.empty(); });
-  if (closed_) return {Status::kClosed, {}};
-  if (queue_.empty()) return {Status::kTimeout, {}};
-  Next next{Status::kEvent, {std::move(queue_.front()), dropped_pending_}};
+  cv_.wait_for(lock, timeout, [&] { return closed_ || loss_ || !queue_.empty(); });
+  if (closed_) return {Status::kClosed, {}, {}};
+  if (loss_) {
+    Next next{Status::kLoss, {}, *loss_};
+    loss_.reset();
+    return next;
+  }
+  if (queue_.empty()) return {Status::kTimeout, {}, {}};
+  const Shared event = std::move(queue_.front());
   queue_.pop_front();
-  dropped_pending_ = 0;
-  return next;
+  const uint64_t dropped = std::exchange(dropped_pending_, 0);
+  lock.unlock();
+  // The copy of the data is the reader's, made outside both locks.
+  return {Status::kEvent, {*event, dropped}, {}};
 }
 
 void EventSubscription::close() {
@@ -86,24 +99,53 @@ EventHub::EventHub(EventHubLimits limits) : limits_(limits) {}
 
 EventHub::~EventHub() = default;
 
-Result<std::unique_ptr<EventSubscription>> EventHub::subscribe(EventFilter filter) {
+Result<std::unique_ptr<EventSubscription>> EventHub::subscribe(
+    EventFilter filter, std::optional<uint64_t> resume_after) {
+  // One critical section with publish(): the replay ends exactly where live
+  // delivery begins.
   std::lock_guard lock(mu_);
   if (subscribers_.size() >= limits_.max_subscribers) {
     return Error{
         fmt::format("the event stream has its maximum of {} subscribers", limits_.max_subscribers)};
   }
+  const uint64_t first = ring_.empty() ? seq_ + 1 : ring_.front()->seq;
+  std::optional<Loss> loss;
+  size_t replay_from = ring_.size();  // nothing
+  if (resume_after) {
+    const uint64_t after = *resume_after;
+    if (after > seq_) {
+      loss = Loss{DropReason::kUnknownId, 0, seq_};
+    } else {
+      if (after + 1 < first) loss = Loss{DropReason::kExpired, first - 1 - after, first - 1};
+      replay_from = after + 1 < first ? 0 : static_cast<size_t>(after + 1 - first);
+    }
+  }
   // Not make_unique: the constructor is private to the hub.
   std::unique_ptr<EventSubscription> subscription(
-      new EventSubscription(this, filter, limits_.queue_capacity));
+      new EventSubscription(this, filter, limits_.queue_capacity, loss));
+  for (size_t i = replay_from; i < ring_.size(); ++i) subscription->push(ring_[i]);
   subscribers_.push_back(subscription.get());
   return subscription;
 }
 
 uint64_t EventHub::publish(Millis at, EventKind kind, std::string data) {
+  // Built before the lock; only the seq is assigned under it.
+  auto built = std::make_shared<Event>(Event{0, at, kind, std::move(data)});
+  const size_t bytes = built->data.size();
   std::lock_guard lock(mu_);
-  const Event event{++seq_, at, kind, std::move(data)};
+  built->seq = ++seq_;
+  const EventSubscription::Shared event = std::move(built);
+  if (limits_.replay_events > 0) {
+    ring_.push_back(event);
+    ring_bytes_ += bytes;
+    while (!ring_.empty() &&
+           (ring_.size() > limits_.replay_events || ring_bytes_ > limits_.replay_bytes)) {
+      ring_bytes_ -= ring_.front()->data.size();
+      ring_.pop_front();
+    }
+  }
   for (EventSubscription* subscriber : subscribers_) subscriber->push(event);
-  return event.seq;
+  return event->seq;
 }
 
 void EventHub::close_all() {
@@ -125,6 +167,11 @@ size_t EventHub::subscribers() const {
 uint64_t EventHub::published_total() const {
   std::lock_guard lock(mu_);
   return seq_;
+}
+
+EventHub::Window EventHub::window() const {
+  std::lock_guard lock(mu_);
+  return {ring_.empty() ? seq_ + 1 : ring_.front()->seq, ring_.size(), ring_bytes_};
 }
 
 uint64_t EventHub::dropped_total() const {

@@ -9,6 +9,19 @@
 // (Delivery::dropped_before) with the next event it gets, so a dashboard
 // knows to wait for the next snapshot rather than trust its state.
 //
+// Resume: the hub keeps the most recent events (a count and a byte limit,
+// EventHubLimits) in one ring shared by all subscribers; events are stored
+// once (shared, immutable) and queues hold pointers to them. A subscriber
+// that reconnects with the seq of the last event it saw (SSE Last-Event-ID)
+// starts with every retained later event its filter takes, replayed
+// atomically with joining: no event is lost or repeated between the replay
+// and live delivery. What cannot be replayed is said by a Loss notice before
+// anything else: kExpired when events after its seq have left the window,
+// kUnknownId when its seq is ahead of this hub's (another server run, or a
+// made-up id). Seqs are per hub (per server run): after a restart the new
+// run's seqs overlap the old run's, so an old id below the new run's latest
+// seq cannot be told apart from one of this run.
+//
 // Thread safety: every member of both classes may be called concurrently.
 // Lifetime: the hub must outlive its subscriptions (the HTTP server ends its
 // streams in stop(), before the runtime that owns the hub goes away).
@@ -64,7 +77,29 @@ struct EventFilter {
 
 struct Delivery {
   Event event;
-  uint64_t dropped_before = 0;  // events this subscriber lost just before this one
+  uint64_t dropped_before = 0;  // events this subscriber lost just before this one (slow)
+};
+
+// Why a subscriber lost events; the names (to_string) are the `reason` of
+// the SSE `dropped` event.
+enum class DropReason : uint8_t {
+  kSlow,       // "slow": its queue was full (Delivery::dropped_before)
+  kExpired,    // "expired": resumed after events that have left the replay window
+  kUnknownId,  // "unknown_id": resumed from a seq this hub has not published
+};
+std::string_view to_string(DropReason reason);
+
+// What a resumed subscription could not replay; delivered before anything
+// else (EventSubscription::Status::kLoss).
+struct Loss {
+  DropReason reason = DropReason::kExpired;
+  // kExpired: events of every kind lost (the hub no longer knows the kinds
+  // of those it evicted, so this may count some the filter would not have
+  // taken); kUnknownId: 0, there is nothing this hub can count.
+  uint64_t count = 0;
+  // The seq this notice accounts up to: the next event's seq is above it,
+  // and resuming from it does not repeat the notice.
+  uint64_t through = 0;
 };
 
 class EventHub;
@@ -76,10 +111,12 @@ class EventSubscription {
   EventSubscription(const EventSubscription&) = delete;
   EventSubscription& operator=(const EventSubscription&) = delete;
 
-  enum class Status { kEvent, kTimeout, kClosed };
+  // kLoss: `loss` is set and there is no event; it comes once, first.
+  enum class Status { kEvent, kTimeout, kClosed, kLoss };
   struct Next {
     Status status = Status::kTimeout;
     Delivery delivery;  // when status == kEvent
+    Loss loss;          // when status == kLoss
   };
   // The next event, waiting up to `timeout` for one. kClosed at once after
   // close() (from either side): what is still queued is discarded, since
@@ -94,25 +131,33 @@ class EventSubscription {
 
  private:
   friend class EventHub;
-  EventSubscription(EventHub* hub, EventFilter filter, size_t capacity);
+  using Shared = std::shared_ptr<const Event>;
+  EventSubscription(EventHub* hub, EventFilter filter, size_t capacity, std::optional<Loss> loss);
   // Under the hub's lock: queue the event if the filter takes it, dropping
   // the oldest when full.
-  void push(const Event& event);
+  void push(const Shared& event);
 
   EventHub* hub_;
   const EventFilter filter_;
   const size_t capacity_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
-  std::deque<Event> queue_;
+  std::optional<Loss> loss_;  // not yet delivered
+  std::deque<Shared> queue_;
   uint64_t dropped_pending_ = 0;  // dropped since the last delivery
   uint64_t dropped_total_ = 0;
   bool closed_ = false;
 };
 
+// New members go at the end: callers initialise these positionally.
 struct EventHubLimits {
   size_t queue_capacity = 1024;  // events per subscriber
   size_t max_subscribers = 64;
+  // The replay window: the most recent events, at most this many and at
+  // most this many bytes of their data (an event alone larger than
+  // replay_bytes is not retained). 0 turns replay off.
+  size_t replay_events = 4096;
+  size_t replay_bytes = size_t{8} << 20;
 };
 
 class EventHub {
@@ -123,11 +168,19 @@ class EventHub {
   EventHub& operator=(const EventHub&) = delete;
 
   // A new subscription, or an error naming the limit when max_subscribers
-  // are already subscribed.
-  Result<std::unique_ptr<EventSubscription>> subscribe(EventFilter filter = {});
+  // are already subscribed. With resume_after (the seq of the last event
+  // the subscriber saw), its queue starts, atomically with joining, with
+  // the retained events after it that the filter takes (beyond the queue's
+  // capacity the oldest of them are dropped as for a slow reader), after a
+  // Loss notice when some are no longer retained (kExpired) or the seq is
+  // ahead of the last published (kUnknownId). resume_after equal to the
+  // last published seq is a clean resume with nothing to replay.
+  Result<std::unique_ptr<EventSubscription>> subscribe(
+      EventFilter filter = {}, std::optional<uint64_t> resume_after = std::nullopt);
 
-  // Assigns the next seq and hands the event to every subscriber that wants
-  // its kind. Never waits on a subscriber. Returns the seq.
+  // Assigns the next seq, keeps the event in the replay window and hands it
+  // to every subscriber that wants its kind. Never waits on a subscriber.
+  // Returns the seq.
   uint64_t publish(Millis at, EventKind kind, std::string data);
 
   // Closes every subscription (shutdown).
@@ -137,6 +190,14 @@ class EventHub {
   uint64_t published_total() const;
   // Summed over subscribers, including those that have left.
   uint64_t dropped_total() const;
+  // The replay window now: the seq of its oldest event (published_total()
+  // + 1 when empty), its events and their data's bytes.
+  struct Window {
+    uint64_t first = 1;
+    size_t events = 0;
+    size_t bytes = 0;
+  };
+  Window window() const;
 
  private:
   friend class EventSubscription;
@@ -145,6 +206,9 @@ class EventHub {
   const EventHubLimits limits_;
   mutable std::mutex mu_;
   std::vector<EventSubscription*> subscribers_;
+  // Seqs ring_.front()->seq .. seq_, contiguous: events leave from the front.
+  std::deque<EventSubscription::Shared> ring_;
+  size_t ring_bytes_ = 0;
   uint64_t seq_ = 0;
   uint64_t dropped_by_departed_ = 0;
 };

@@ -587,7 +587,13 @@ struct HttpServer::Impl {
 
   Reply stream_events(Call& call) {
     auto filter = parse_event_types(call.query("types"));
-    if (!filter.ok()) return fail(call, filter.errors());
+    auto resume = parse_last_event_id(call.header("Last-Event-ID"), call.query("last_event_id"));
+    if (!filter.ok() || !resume.ok()) {
+      std::vector<FieldError> errors;
+      if (!filter.ok()) errors = filter.errors();
+      if (!resume.ok()) errors.insert(errors.end(), resume.errors().begin(), resume.errors().end());
+      return fail(call, std::move(errors));
+    }
     EventSubscription* subscription = nullptr;
     uint64_t id = 0;
     {
@@ -601,7 +607,7 @@ struct HttpServer::Impl {
         p.headers.emplace_back("Retry-After", "5");
         return fail(call, p);
       }
-      auto subscribed = service.subscribe(filter.value());
+      auto subscribed = service.subscribe(filter.value(), resume.value());
       if (!subscribed.ok()) return fail(call, subscribed.error());
       subscription = subscribed.value().get();
       id = ++next_stream_id;
@@ -628,10 +634,19 @@ struct HttpServer::Impl {
           std::string out;
           if (next.status == EventSubscription::Status::kTimeout) {
             out = ": keep-alive\n\n";
+          } else if (next.status == EventSubscription::Status::kLoss) {
+            // Its id is the seq it accounts up to, so that a client that
+            // reconnects from here resumes after it rather than being told
+            // again (for unknown_id: this server's latest seq).
+            const Loss& loss = next.loss;
+            out = fmt::format(
+                "id: {}\nevent: dropped\ndata: {{\"dropped\":{},\"reason\":\"{}\"}}\n\n",
+                loss.through, loss.count, to_string(loss.reason));
           } else {
             const Delivery& d = next.delivery;
             if (d.dropped_before > 0) {
-              out += fmt::format("event: dropped\ndata: {{\"dropped\":{}}}\n\n", d.dropped_before);
+              out += fmt::format("event: dropped\ndata: {{\"dropped\":{},\"reason\":\"{}\"}}\n\n",
+                                 d.dropped_before, to_string(DropReason::kSlow));
             }
             out += fmt::format("id: {}\nevent: {}\n", d.event.seq, to_string(d.event.kind));
             // A data field cannot hold a newline; each line gets its own.
@@ -1006,7 +1021,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          true,
          {200, 400, 503},
          {K::kUnavailable},
-         {"types"},
+         {"types", "last_event_id"},
          &Impl::stream_events},
     };
     std::vector<RouteDef> out;

@@ -698,6 +698,39 @@ Parsed<EventFilter> parse_event_types(const std::optional<std::string>& types) {
   return filter;
 }
 
+Parsed<std::optional<uint64_t>> parse_last_event_id(const std::optional<std::string>& header,
+                                                    const std::optional<std::string>& query) {
+  const std::string expect = "the decimal id (0..2^64-1) of the last event received";
+  std::vector<FieldError> errors;
+  const auto parse = [&](const std::optional<std::string>& text, ParamIn in,
+                         const char* name) -> std::optional<uint64_t> {
+    if (!text || text->empty()) return std::nullopt;
+    uint64_t value = 0;
+    const auto [end, ec] = std::from_chars(text->data(), text->data() + text->size(), value);
+    if (ec != std::errc{} || end != text->data() + text->size()) {
+      errors.push_back(
+          {in, name,
+           fmt::format("{} {}: expected {}, got '{}'",
+                       in == ParamIn::kHeader ? "header" : "query parameter", name, expect, *text),
+           expect});
+      return std::nullopt;
+    }
+    return value;
+  };
+  const auto from_header = parse(header, ParamIn::kHeader, "Last-Event-ID");
+  const auto from_query = parse(query, ParamIn::kQuery, "last_event_id");
+  if (!errors.empty()) return errors;
+  if (from_header && from_query && *from_header != *from_query) {
+    return std::vector<FieldError>{
+        {ParamIn::kQuery, "last_event_id",
+         fmt::format("query parameter last_event_id: {} disagrees with header Last-Event-ID: {}; "
+                     "expected one of them, or both the same",
+                     *from_query, *from_header),
+         "the same id as header Last-Event-ID, or only one of the two"}};
+  }
+  return from_header ? from_header : from_query;
+}
+
 Parsed<std::string> parse_idempotency_key(const std::optional<std::string>& header) {
   const std::string expect = "1..200 visible ASCII characters (e.g. a UUID)";
   if (!header) {

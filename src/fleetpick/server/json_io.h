@@ -110,6 +110,12 @@ Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& external_
                                      const std::optional<std::string>& state);
 // The query of GET /v1/events: types=a,b (default: all).
 Parsed<EventFilter> parse_event_types(const std::optional<std::string>& types);
+// Where GET /v1/events resumes: the Last-Event-ID header (the SSE standard)
+// or the query parameter last_event_id (for clients that cannot set
+// headers), a decimal uint64; both given must agree. Empty or absent: no
+// resume (as the SSE standard has an empty last event id mean none).
+Parsed<std::optional<uint64_t>> parse_last_event_id(const std::optional<std::string>& header,
+                                                    const std::optional<std::string>& query);
 // The Idempotency-Key header: 1..200 visible ASCII characters.
 Parsed<std::string> parse_idempotency_key(const std::optional<std::string>& header);
 

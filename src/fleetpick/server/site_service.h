@@ -511,8 +511,11 @@ class SiteService {
   // A new subscription to the event stream (event_hub.h), or unavailable
   // when the site takes no more subscribers. Never blocks the site: each
   // subscriber has a bounded queue that drops its oldest events when full.
+  // resume_after: the id of the last event the subscriber received; the
+  // subscription starts with the retained events after it
+  // (EventHub::subscribe).
   virtual ServiceResult<std::unique_ptr<EventSubscription>> subscribe(
-      const EventFilter& filter) = 0;
+      const EventFilter& filter, std::optional<uint64_t> resume_after) = 0;
 
   // Values for /metrics beyond the HTTP layer's own.
   virtual std::vector<Gauge> gauges() = 0;
