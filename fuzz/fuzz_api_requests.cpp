@@ -10,7 +10,8 @@
 //   1..1000 lines of 1..100000 units, max dwell 1 s..1 h, pages of 1..500
 //   orders, ...);
 // - a timestamp written back by format_timestamp parses to the same instant,
-//   an id written in decimal parses to the same id;
+//   an id written in decimal parses to the same id; a Last-Event-ID taken is
+//   the one given (header and parameter agreeing);
 // - dump_json writes any parsed document as JSON that parses again.
 #include <algorithm>
 #include <optional>
@@ -140,7 +141,7 @@ void body(uint8_t kind, std::string_view text) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
   const std::string_view text = fleetpick::fuzz::as_text(data + 1, size - 1);
-  const uint8_t kind = data[0] % 14;
+  const uint8_t kind = data[0] % 15;
   switch (kind) {
     case 8: {
       auto t = fleetpick::server::parse_timestamp(text);
@@ -200,6 +201,34 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                     std::none_of(id->begin(), id->end(),
                                  [](char c) { return static_cast<unsigned char>(c) < 0x20; }),
                 "parse_order_query: accepted an empty, overlong or control-character external_id");
+      }
+      break;
+    }
+    case 14: {
+      // The Last-Event-ID header and the last_event_id parameter, one per
+      // line ('-' or no line: absent).
+      const auto [header, query] = two_params(text);
+      auto id = parse_last_event_id(header, query);
+      if (!id.ok()) {
+        check(!id.errors().empty() && id.errors().size() <= 2,
+              "parse_last_event_id: refused without an error, or with more than two");
+        for (const FieldError& e : id.errors())
+          check((e.in == ParamIn::kHeader || e.in == ParamIn::kQuery) && !e.message.empty() &&
+                    !e.expected.empty(),
+                "parse_last_event_id: an error without its parameter, message or expectation");
+      } else if (const auto& value = id.value()) {
+        // What was accepted is what was given, in decimal, by each of the two present.
+        const std::string written = std::to_string(*value);
+        for (const auto& given : {header, query}) {
+          if (!given || given->empty()) continue;
+          check(std::stoull(*given) == *value,
+                "parse_last_event_id: accepted an id other than the one given");
+        }
+        check(parse_last_event_id(written, std::nullopt).ok(),
+              "parse_last_event_id: an id in decimal does not parse again");
+      } else {
+        check((!header || header->empty()) && (!query || query->empty()),
+              "parse_last_event_id: a given id was taken as none");
       }
       break;
     }

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -283,12 +284,27 @@ TEST(EventHubReplay, AReplayLargerThanTheQueueDropsTheOldestAndCountsThem) {
 // once, in order. Expiry or overflow (the machine may stall this thread)
 // is allowed but must be accounted for exactly by the notices, so the
 // check is: each seq is the previous + 1 + what was said to be lost.
+// Publishes flat out until destroyed (also when an assertion leaves the
+// test early).
+class Publisher {
+ public:
+  explicit Publisher(EventHub& hub)
+      : thread_([this, &hub] {
+          while (!stop_.load()) hub.publish(Millis{0}, EventKind::kFleet, "{\"x\":1}");
+        }) {}
+  ~Publisher() {
+    stop_ = true;
+    thread_.join();
+  }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
 TEST(EventHubReplay, ResumingWhilePublishingLosesAndRepeatsNothing) {
   EventHub hub(EventHubLimits{1 << 14, 4, 4096, 8 << 20});
-  std::atomic<bool> stop{false};
-  std::thread publisher([&] {
-    while (!stop.load()) hub.publish(Millis{0}, EventKind::kFleet, "{\"x\":1}");
-  });
+  auto publisher = std::make_unique<Publisher>(hub);
   int resumed = 0, replayed_and_live = 0;
   for (int i = 0; i < 300; ++i) {
     const uint64_t latest = hub.published_total();
@@ -320,8 +336,7 @@ TEST(EventHubReplay, ResumingWhilePublishingLosesAndRepeatsNothing) {
     ++resumed;
     if (saw_live && after < latest) ++replayed_and_live;
   }
-  stop = true;
-  publisher.join();
+  publisher.reset();
   EXPECT_EQ(resumed, 300);
   // Not vacuous: subscriptions did get a replay followed by live events.
   EXPECT_GT(replayed_and_live, 0);
