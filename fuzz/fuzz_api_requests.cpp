@@ -221,6 +221,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         const std::string written = std::to_string(*value);
         for (const auto& given : {header, query}) {
           if (!given || given->empty()) continue;
+          check(std::all_of(given->begin(), given->end(),
+                            [](char c) { return c >= '0' && c <= '9'; }),
+                "parse_last_event_id: accepted an id that is not decimal digits");
           check(std::stoull(*given) == *value,
                 "parse_last_event_id: accepted an id other than the one given");
         }

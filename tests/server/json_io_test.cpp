@@ -174,6 +174,31 @@ TEST(ParseParams, IdsQueriesAndTheIdempotencyKey) {
   EXPECT_FALSE(parse_idempotency_key(std::string(201, 'k')).ok());
 }
 
+TEST(ParseParams, LastEventIdFromTheHeaderOrTheQuery) {
+  using Id = std::optional<uint64_t>;
+  EXPECT_EQ(parse_last_event_id(std::nullopt, std::nullopt).value(), Id{});
+  EXPECT_EQ(parse_last_event_id(std::string("42"), std::nullopt).value(), Id{42});
+  EXPECT_EQ(parse_last_event_id(std::nullopt, std::string("0")).value(), Id{0});
+  EXPECT_EQ(parse_last_event_id(std::string("18446744073709551615"), std::string("")).value(),
+            Id{UINT64_MAX});
+  EXPECT_EQ(parse_last_event_id(std::string("7"), std::string("7")).value(), Id{7});
+  // Empty is no id, as in the SSE standard.
+  EXPECT_EQ(parse_last_event_id(std::string(""), std::string("")).value(), Id{});
+
+  const auto bad = parse_last_event_id(std::string(" 1"), std::string("0x1"));
+  ASSERT_FALSE(bad.ok());
+  ASSERT_EQ(bad.errors().size(), 2u);
+  EXPECT_EQ(bad.errors()[0].in, ParamIn::kHeader);
+  EXPECT_EQ(bad.errors()[0].name, "Last-Event-ID");
+  EXPECT_NE(bad.errors()[0].message.find("got ' 1'"), std::string::npos) << bad.errors()[0].message;
+  EXPECT_EQ(bad.errors()[1].in, ParamIn::kQuery);
+  EXPECT_EQ(bad.errors()[1].name, "last_event_id");
+  const auto differ = parse_last_event_id(std::string("7"), std::string("8"));
+  ASSERT_FALSE(differ.ok());
+  EXPECT_NE(differ.errors()[0].message.find("disagrees with header Last-Event-ID"),
+            std::string::npos);
+}
+
 TEST(ParseJson, NamesTheByte) {
   const auto r = parse_json_body("{\"a\": [1, 2,, 3]}");
   ASSERT_FALSE(r.ok());
