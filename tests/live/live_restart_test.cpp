@@ -69,7 +69,7 @@ class LiveRestart : public ::testing::Test {
     EXPECT_TRUE(created.ok()) << (created.ok() ? "" : created.error().message);
     if (!created.ok()) return nullptr;
     auto site = std::move(created).value();
-    auto sub = site->subscribe(srv::EventFilter{});
+    auto sub = site->subscribe(srv::EventFilter{}, std::nullopt);
     EXPECT_TRUE(sub.ok());
     events_ = std::move(sub).value();
     EXPECT_TRUE(site->start().ok());

@@ -52,7 +52,7 @@ TEST(LiveStaff, AStaffMemberAtItsStationShowsAtStationNotLoggedOut) {
       LiveSite::create(scenario, *model, std::move(store).value(), std::move(options), logger);
   ASSERT_TRUE(created.ok()) << created.error().message;
   const std::unique_ptr<LiveSite> live = std::move(created).value();
-  auto subscribed = live->subscribe(srv::EventFilter{});
+  auto subscribed = live->subscribe(srv::EventFilter{}, std::nullopt);
   ASSERT_TRUE(subscribed.ok());
   const std::unique_ptr<srv::EventSubscription> events = std::move(subscribed).value();
   ASSERT_TRUE(live->start().ok());
@@ -120,7 +120,7 @@ TEST(LiveTwin, AVisitBeingPickedIsInProgressUntilItsServiceEnds) {
       LiveSite::create(scenario, *model, std::move(store).value(), std::move(options), logger);
   ASSERT_TRUE(created.ok()) << created.error().message;
   const std::unique_ptr<LiveSite> live = std::move(created).value();
-  auto subscribed = live->subscribe(srv::EventFilter{});
+  auto subscribed = live->subscribe(srv::EventFilter{}, std::nullopt);
   ASSERT_TRUE(subscribed.ok());
   const std::unique_ptr<srv::EventSubscription> events = std::move(subscribed).value();
   ASSERT_TRUE(live->start().ok());
