@@ -975,6 +975,52 @@ TEST(HttpEvents, StreamSlotsAreLimitedWith503) {
   EXPECT_EQ(server.server().undeclared_responses(), 0u);
 }
 
+// A client that leaves an idle stream (closes its socket, no request of any
+// kind) frees its slot soon, long before the next heartbeat would find it
+// gone: with a few slots, reloading dashboards would otherwise lock every
+// viewer out for up to a heartbeat.
+TEST(HttpEvents, AClientThatLeavesAQuietStreamFreesItsSlotBeforeTheHeartbeat) {
+  RecordingSiteService site;
+  HttpLimits limits;
+  limits.worker_threads = 4;
+  limits.max_event_streams = 1;
+  limits.event_heartbeat = Millis{600'000};
+  LoopbackServer server(site, limits);
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(server.port()));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr), 0);
+  const std::string request = std::string("GET /v1/events HTTP/1.1\r\nHost: 127.0.0.1\r\n") +
+                              "Authorization: Bearer " + Tokens::kViewer + "\r\n\r\n";
+  ASSERT_EQ(::send(fd, request.data(), request.size(), MSG_NOSIGNAL),
+            static_cast<ssize_t>(request.size()));
+  timeval timeout{10, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  std::string got;
+  char buffer[1024];
+  while (got.find(": stream open") == std::string::npos) {
+    const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
+    ASSERT_GT(n, 0) << got;
+    got.append(buffer, static_cast<size_t>(n));
+  }
+  ASSERT_EQ(server.server().open_event_streams(), 1);
+  expect_problem(server.request("GET", "/v1/events", Tokens::kViewer), 503, "unavailable");
+  ::close(fd);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (server.server().open_event_streams() > 0) {
+    ASSERT_LT(std::chrono::steady_clock::now(), deadline) << "the slot is still taken";
+    std::this_thread::yield();
+  }
+  StreamReader next(server.port(), "/v1/events", Tokens::kViewer);
+  EXPECT_TRUE(next.wait_for(": stream open")) << next.text();
+  EXPECT_EQ(next.status(), 200);
+  server.stop();
+  EXPECT_TRUE(next.wait_ended());
+}
+
 TEST(HttpEvents, HeartbeatWhenQuiet) {
   RecordingSiteService site;
   HttpLimits limits;

@@ -27,6 +27,8 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
+// How often an idle event stream checks that its client is still there.
+constexpr Millis kStreamAliveCheck{250};
 constexpr RoleMask kWmsRoles = role_bit(Role::kWms);
 constexpr RoleMask kPickerRoles = role_bit(Role::kPicker);
 constexpr RoleMask kAdminRoles = role_bit(Role::kAdmin);
@@ -626,7 +628,19 @@ struct HttpServer::Impl {
             const std::string hello = "retry: 3000\n: stream open\n\n";
             return sink.write(hello.data(), hello.size());
           }
-          const auto next = subscription->next(heartbeat);
+          // Waited for in slices, checking that the client is still there:
+          // one that left without a word frees its slot (of a few) within a
+          // slice, not at the next heartbeat's failed write.
+          Millis waited{0};
+          EventSubscription::Next next;
+          while (true) {
+            const Millis slice = std::min(heartbeat - waited, kStreamAliveCheck);
+            next = subscription->next(slice);
+            if (next.status != EventSubscription::Status::kTimeout) break;
+            waited += slice;
+            if (waited >= heartbeat) break;  // the keep-alive below
+            if (!sink.is_writable()) return false;
+          }
           if (next.status == EventSubscription::Status::kClosed) {
             sink.done();
             return true;
