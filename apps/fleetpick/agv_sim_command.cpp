@@ -34,6 +34,7 @@
 #include <sys/signalfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -620,6 +621,17 @@ int run_agv_sim(const AgvSimOptions& o) {
   if (sfd >= 0) ::close(sfd);
   if (exit_signal != 0 && o.verbose)
     std::cout << "agv-sim: stopped by signal " << exit_signal << "\n";
+  // A broker that is down, mistyped or refusing the credentials leaves the
+  // vehicles silent: say so, and fail, rather than report "done".
+  const auto never = static_cast<size_t>(std::count_if(
+      vehicles.begin(), vehicles.end(), [](const auto& v) { return v->client->connects() == 0; }));
+  if (never > 0) {
+    std::cerr << fmt::format(
+        "agv-sim: error: {} of {} vehicles never connected to the broker {}:{} (is it running, "
+        "and are the address and --credentials right?)\n",
+        never, vehicles.size(), host, port);
+    return 1;
+  }
   return 0;
 }
 

@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
+#include <spdlog/sinks/ringbuffer_sink.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -155,6 +156,55 @@ class MasterTest : public ::testing::Test {
   std::condition_variable cv_;
   uint64_t notified_ = 0;
 };
+
+// The broker link is logged: unreachable from the start (a broker down or
+// mistyped is otherwise silent), connected once it is up, lost when it goes.
+TEST(MasterBrokerLink, AnUnreachableBrokerIsLoggedAndSoIsItsComingAndGoing) {
+  auto b = v5::testing::TestBroker::start();
+  ASSERT_TRUE(b.ok()) << b.error().message;
+  const std::unique_ptr<v5::testing::TestBroker> broker = std::move(b).value();
+  broker->stop(SIGTERM);
+  sim::Scenario scenario = small_scenario();
+  auto built = SiteModel::build(scenario, 1);
+  ASSERT_TRUE(built.ok());
+  const auto sink = std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(100);
+  spdlog::logger logger{"master-link-test", sink};
+  MasterOptions o;
+  o.mqtt.port = broker->port();
+  o.serials = default_serials(2);
+  o.broker_unreachable_after = 0ms;
+  auto m = Master::create(**built, o, logger);
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  Master& master = **m;
+  const auto logged = [&](const std::string& what) {
+    for (const std::string& line : sink->last_formatted())
+      if (line.find(what) != std::string::npos) return true;
+    return false;
+  };
+  const std::string broker_name = "broker=127.0.0.1:" + std::to_string(broker->port());
+  master.poll(Millis{0});
+  EXPECT_TRUE(logged("event=vda_broker_unreachable " + broker_name)) << "nothing said";
+  EXPECT_FALSE(logged("event=vda_broker_connected"));
+
+  // Waits (bounded, on the master's own link) until it is `up`, then polls.
+  const auto wait_link = [&](bool up) {
+    std::mutex mu;
+    std::condition_variable cv;
+    std::unique_lock lock(mu);
+    const auto deadline = std::chrono::steady_clock::now() + 20s;
+    while (master.broker_connected() != up && std::chrono::steady_clock::now() < deadline)
+      cv.wait_for(lock, 20ms);
+    master.poll(Millis{0});
+    return master.broker_connected() == up;
+  };
+  ASSERT_TRUE(broker->restart().ok());
+  ASSERT_TRUE(wait_link(true));
+  EXPECT_TRUE(logged("event=vda_broker_connected " + broker_name));
+  EXPECT_FALSE(logged("event=vda_broker_lost"));
+  broker->stop(SIGKILL);
+  ASSERT_TRUE(wait_link(false));
+  EXPECT_TRUE(logged("event=vda_broker_lost " + broker_name));
+}
 
 TEST_F(MasterTest, EveryRobotStartsOutAndComesBackWithItsFirstState) {
   EXPECT_EQ(master_->out_of_service().size(), 2u) << "nobody is connected yet";

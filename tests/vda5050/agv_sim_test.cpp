@@ -304,6 +304,27 @@ TEST(BrokerConfig, WritesSecretsPrivatelyAndTheAclRefusesForeignTopics) {
   EXPECT_FALSE((*anon)->wait_connected(100ms));
 }
 
+// A broker nobody listens on: the vehicles never connect, and agv-sim says
+// so and fails instead of reporting "done" with nothing sent.
+TEST(AgvSim, ABrokerItNeverReachesIsAnErrorNamingIt) {
+  auto b = TestBroker::start();
+  ASSERT_TRUE(b.ok()) << b.error().message;
+  const int port = (*b)->port();
+  (*b)->stop(SIGTERM);  // the port is free now: connections are refused
+  auto sim = ChildProcess::start(
+      FLEETPICK_BIN, {"agv-sim", "--broker", "127.0.0.1:" + std::to_string(port), "--robots", "2",
+                      "--duration", "1"});
+  ASSERT_TRUE(sim.ok());
+  const int status = (*sim)->wait_exit(30s);
+  ASSERT_TRUE(WIFEXITED(status)) << status;
+  EXPECT_EQ(WEXITSTATUS(status), 1) << (*sim)->output();
+  EXPECT_NE((*sim)->output().find("agv-sim: error: 2 of 2 vehicles never connected to the broker "
+                                  "127.0.0.1:" +
+                                  std::to_string(port)),
+            std::string::npos)
+      << (*sim)->output();
+}
+
 TEST(AgvSim, CompletesAnOrderWithWaitForTriggerAndSurvivesFaults) {
   auto site = Site::make(3);
   ASSERT_TRUE(site);

@@ -399,6 +399,37 @@ void Master::dispatch(RobotId id, Millis now) {
   send_order(v, std::move(order).value());
 }
 
+void Master::log_broker_link(bool connected) {
+  // Said when the link comes up, when it is lost, and while it stays down
+  // (first after a short grace, since connecting takes a moment, then once
+  // a minute): a broker that is down or mistyped is otherwise silent, the
+  // robots just never report.
+  const auto kGrace = options_.broker_unreachable_after;
+  constexpr auto kRepeat = std::chrono::seconds(60);
+  const auto steady_now = Steady::now();
+  const std::string broker = fmt::format("{}:{}", options_.mqtt.host, options_.mqtt.port);
+  if (connected != was_connected_) {
+    was_connected_ = connected;
+    if (connected) {
+      logger_.info("event=vda_broker_connected broker={}", broker);
+      link_down_said_.reset();
+    } else {
+      link_down_since_ = steady_now;
+      logger_.warn("event=vda_broker_lost broker={}", broker);
+      link_down_said_ = steady_now;
+    }
+    return;
+  }
+  if (connected) return;
+  const auto down = steady_now - link_down_since_;
+  if (link_down_said_ ? steady_now - *link_down_said_ < kRepeat : down < kGrace) return;
+  link_down_said_ = steady_now;
+  logger_.warn(
+      "event=vda_broker_unreachable broker={} down_s={} detail=\"robots get no orders "
+      "and report nothing until the broker is reachable\"",
+      broker, std::chrono::duration_cast<std::chrono::seconds>(down).count());
+}
+
 std::vector<live::TimedEvent> Master::poll(Millis now) {
   last_now_ = std::max(last_now_, now);
   std::deque<Received> inbox;
@@ -414,6 +445,7 @@ std::vector<live::TimedEvent> Master::poll(Millis now) {
     for (Vehicle& v : vehicles_) v.last_heard = now;
     if (connects > 1) logger_.info("event=vda_broker_reconnected connects={}", connects);
   }
+  log_broker_link(connected);
   for (const Received& r : inbox) handle(r, now);
   if (!connected) {
     for (Vehicle& v : vehicles_) v.last_heard = now;

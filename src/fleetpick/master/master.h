@@ -91,6 +91,10 @@ struct MasterOptions {
   // A command the vehicle's state does not show taken after this long (wall
   // time) is sent again: QoS 0 loses messages over a broken link.
   std::chrono::milliseconds resend_after{1'000};
+  // The broker link down this long (wall time; at start too, since
+  // connecting takes a moment) is logged as vda_broker_unreachable, then
+  // once a minute while it stays down.
+  std::chrono::milliseconds broker_unreachable_after{3'000};
   // Service times of the stations the master times itself (seconds).
   ContinuousDist induction_s = Fixed{15};
   ContinuousDist packing_s = Fixed{15};
@@ -147,6 +151,8 @@ class Master final : public live::RobotAdapter {
   bool broker_connected() const;
 
  private:
+  // The broker link's ups and downs, and a link that stays down, logged.
+  void log_broker_link(bool connected);
   struct Goal {
     SiteId site;
     controller::Destination destination = controller::Destination::kStop;
@@ -236,6 +242,11 @@ class Master final : public live::RobotAdapter {
   live::PlanSource plan_;
   Millis last_now_{0};
   uint64_t seen_connects_ = 0;
+  // The broker link as poll() last saw it, for the log: when it went down
+  // (or the master started), and when that was last said.
+  bool was_connected_ = false;
+  std::chrono::steady_clock::time_point link_down_since_ = std::chrono::steady_clock::now();
+  std::optional<std::chrono::steady_clock::time_point> link_down_said_;
   std::unique_ptr<vda5050::MqttClient> client_;
 
   // Shared with the network thread.
