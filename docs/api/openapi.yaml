@@ -752,7 +752,10 @@ paths:
       operationId: setPickerZone
       tags: [admin]
       summary: Move a picker to a zone
-      description: zone null is the whole site; a zone the site lacks is 400.
+      description: |
+        zone null is the whole site; a zone the site lacks is 400. A site
+        whose pickers are simulated (the twin) keeps the scenario's zones:
+        409.
       x-fleetpick-roles: [admin]
       requestBody:
         required: true
@@ -774,6 +777,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
         '500': {$ref: '#/components/responses/Internal'}

@@ -685,14 +685,16 @@ async function main() {
     // B. The default twin (simulated pickers, the scenario's demo orders):
     // what only it shows (pickers walking and picking with exact
     // positions, pickers_mode sim, visits served by a picker).
-    server = await startServer(args.fleetpick, ['--speed', '20', '--set', 'robots.count=6', '--set', 'pickers.count=4']);
+    server = await startServer(args.fleetpick, ['--speed', '20', '--set', 'robots.count=6', '--set', 'pickers.count=4', '--set', 'induction.staff=1']);
     c.server = server;
     log(`server B (simulated pickers, demo orders) at ${server.url}`);
     stream = openEvents(c, 'viewer');
     await c.call('viewer', 'GET', '/v1/site', { expect: 200 });
-    for (const state of ['walking', 'picking']) {
+    for (const state of ['walking', 'picking', 'at_station']) {
       await c.poll('viewer', '/v1/pickers', (b) => b.pickers.some((p) => p.state === state && p.position), `a picker ${state}`);
     }
+    // Simulated pickers' zones are the scenario's: a conflict, declared.
+    await c.call('admin', 'PUT', '/v1/pickers/0/zone', { body: { zone: null }, expect: 409 });
     await c.poll('viewer', '/v1/visits', (b) => b.visits.some((v) => v.outcome === 'picked' && v.picker_id !== null), 'a visit served by a picker');
     await stream.waitFor((e) => e.type === 'dispatch', 'a dispatch of a simulated picker');
     await stream.waitFor((e) => e.type === 'order_state' && e.body.to === 'packed', 'a demo order packed');

@@ -979,7 +979,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {200},
-         {K::kNotFound, K::kBadInput},
+         {K::kNotFound, K::kBadInput, K::kConflict},
          {},
          &Impl::set_picker_zone},
         {"GET",
