@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 
 #include "fleetpick/config/yaml.h"
 #include "fleetpick/core/csv.h"
@@ -123,13 +124,43 @@ Status check_output_folder(std::string_view flag, const std::string& dir) {
   return check_writable(flag, dir, ancestor);
 }
 
-Status check_output_file(std::string_view flag, const std::string& path) {
+namespace {
+
+// The weakly canonical absolute form of `p`, without a trailing separator.
+std::optional<fs::path> canonical_folder(const std::string& p) {
+  std::error_code ec;
+  fs::path c = fs::weakly_canonical(fs::absolute(p, ec), ec);
+  if (ec) return std::nullopt;
+  c = c.lexically_normal();
+  if (c.filename().empty() && c.has_parent_path() && c != c.root_path()) c = c.parent_path();
+  return c;
+}
+
+// True when `folder` is `out_dir` or one of its ancestors.
+bool is_made_for(const std::string& folder, const std::string& out_dir) {
+  if (out_dir.empty()) return false;
+  const auto f = canonical_folder(folder), out = canonical_folder(out_dir);
+  if (!f || !out) return false;
+  // create_directories makes out_dir and every missing folder above it, so
+  // out_dir and each of its ancestors exist once the run folder is made.
+  auto fi = f->begin(), oi = out->begin();
+  for (; fi != f->end() && oi != out->end(); ++fi, ++oi)
+    if (*fi != *oi) return false;
+  return fi == f->end();
+}
+
+}  // namespace
+
+Status check_output_file(std::string_view flag, const std::string& path,
+                         const std::string& made_by_out) {
   std::error_code ec;
   if (fs::is_directory(path, ec))
     return Error{fmt::format("{} {}: is a folder; expected a file name", flag, path)};
   const fs::path parent =
       fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
   const auto status = fs::status(parent, ec);
+  // A folder the run folder creates: check_output_folder covered it.
+  if (!fs::exists(status) && is_made_for(parent.string(), made_by_out)) return {};
   if (!fs::exists(status))
     return Error{fmt::format("{} {}: folder {} does not exist", flag, path, parent.string())};
   if (!fs::is_directory(status))
@@ -169,7 +200,9 @@ Status check_run_outputs(const std::string& out_dir, const std::string& report, 
     }
   }
   if (!report.empty()) {
-    if (auto st = check_output_file("--report", report); !st) return st;
+    // A report inside the --out folder (or next to it, in a folder --out
+    // creates) is fine: that folder exists before the report is written.
+    if (auto st = check_output_file("--report", report, out_dir); !st) return st;
     if (!force)
       if (auto st = check_not_an_input("--report", report, inputs); !st) return st;
   }

@@ -32,8 +32,11 @@ InputFiles scenario_inputs(const std::string& scenario_file, const sim::Scenario
 // writable folder).
 Status check_output_folder(std::string_view flag, const std::string& dir);
 // `flag path` names a file to write: not a folder, in an existing writable
-// folder.
-Status check_output_file(std::string_view flag, const std::string& path);
+// folder, or in a missing folder that the run folder `made_by_out` (if
+// given, and checked with check_output_folder) creates: `made_by_out` itself
+// or a folder above it. The caller writes the file after the run folder.
+Status check_output_file(std::string_view flag, const std::string& path,
+                         const std::string& made_by_out = "");
 // Refuses `output` when it is the same file as one of `inputs`
 // (std::filesystem::equivalent, or equal weakly_canonical paths).
 Status check_not_an_input(std::string_view flag, const std::string& output,

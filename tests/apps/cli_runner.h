@@ -50,9 +50,13 @@ class CliTest : public ::testing::Test {
     return p.string();
   }
   // Runs `fleetpick <args>`; args are shell words (temp paths need no quoting).
-  CliRun run(const std::string& args) const {
+  CliRun run(const std::string& args) const { return run_in("", args); }
+  // The same, in the working folder `cwd` ("" = this process's), for
+  // relative paths as a user types them.
+  CliRun run_in(const std::string& cwd, const std::string& args) const {
     const std::string out = path("stdout.txt"), err = path("stderr.txt");
-    const std::string cmd = std::string(FLEETPICK_BIN) + " " + args + " >" + out + " 2>" + err;
+    const std::string cmd = (cwd.empty() ? std::string() : "cd " + cwd + " && ") +
+                            std::string(FLEETPICK_BIN) + " " + args + " >" + out + " 2>" + err;
     const int status = std::system(cmd.c_str());
     CliRun r;
     r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

@@ -209,6 +209,40 @@ TEST_F(OutputCli, OutputPathsAreCheckedBeforeTheRun) {
   EXPECT_THAT(r.err, HasSubstr("exists and is not a folder"));
 }
 
+// README's example: --out creates its folder, so a report in it (or in a
+// missing folder --out creates on the way) is accepted; any other missing
+// folder is still refused before the run.
+TEST_F(OutputCli, AReportInTheFolderThatOutCreatesIsAccepted) {
+  const std::string work = path("work");
+  fs::create_directories(work);
+  CliRun r =
+      run_in(work, "simulate -q --scenario " + small_ + " --out out/ --report out/report.html");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::is_regular_file(fs::path(work) / "out" / "report.html"));
+  EXPECT_EQ(run("verify-run " + work + "/out").exit_code, 0);
+  // A folder above --out that --out creates too.
+  r = simulate("--out " + path("a/b/run") + " --report " + path("a/report.html"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::is_regular_file(dir_ / "a" / "report.html"));
+  // compare and sweep check their outputs the same way.
+  r = run("compare -n 1 --policies next_in_sequence --scenario " + small_ + " --out " +
+          path("cmp") + " --report " + path("cmp/compare.html"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::is_regular_file(dir_ / "cmp" / "compare.html"));
+  r = run("sweep -n 1 --grid pickers.count=2 --scenario " + small_ + " --out " + path("sw") +
+          " --report " + path("sw/sweep.html"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::is_regular_file(dir_ / "sw" / "sweep.html"));
+  // Still refused: a folder beside --out (not made by it), and one below it.
+  for (const std::string& report : {path("elsewhere/r.html"), path("fresh/sub/r.html")}) {
+    SCOPED_TRACE(report);
+    r = simulate("--out " + path("fresh") + " --report " + report);
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_THAT(r.err, HasSubstr("does not exist"));
+    EXPECT_FALSE(fs::exists(dir_ / "fresh"));
+  }
+}
+
 TEST_F(OutputCli, WallTimesAreInMillisecondsAndShortRunsLogNoProgress) {
   const CliRun r = run("simulate --scenario " + small_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
