@@ -335,7 +335,7 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
         return;
       }
       const sim::Kpis kpis = sim::compute_kpis(*result);
-      std::cout << sim::summary_table(*scenario, *result, kpis);
+      std::cout << sim::summary_table(*scenario, *result, kpis, "serve");
     }
     logger->info("event=stopped");
   });

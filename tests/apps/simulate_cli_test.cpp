@@ -60,6 +60,31 @@ TEST_F(SimulateCli, PrintScenarioShowsResolvedKeys) {
   EXPECT_THAT(r.out, HasSubstr("rule: ratio"));
 }
 
+// The summary's policy line says what the run used: the fixed max_dwell, or
+// the adaptive limit's rule and bounds (docs/dwell-policy.md); its first
+// line names the command that ran.
+TEST_F(SimulateCli, SummaryNamesTheCommandAndTheDwellLimitInForce) {
+  CliRun r = run("simulate --scenario " + small_ + " --set policy.max_dwell=1min");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("fleetpick simulate: cli-small"));
+  EXPECT_THAT(r.out, HasSubstr("\npolicy: skip after 1min to ratio (skipped_last), radius 10 m\n"));
+  r = run("simulate --scenario " + small_ +
+          " --set policy.max_dwell=1min --set policy.adaptive_max_dwell=true"
+          " --set policy.adaptive.min_dwell=30s --set policy.adaptive.wait_multiple=1.5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("\npolicy: skip after an adaptive limit (1.5 x the expected picker "
+                               "wait, picker cycle 40s, within 30s..5min) to ratio (skipped_last), "
+                               "radius 10 m\n"));
+  // serve --out closes with the same table, headed by serve. Its tokens and
+  // store go to the test's folder; 10 min of site time at --speed 1000 take
+  // 0.6 s.
+  r = run("serve --port 0 --scenario " + small_ + " --speed 1000 --duration 10min --out " +
+          path("live") + " --state-dir " + path("state"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("\nfleetpick serve: cli-small"));
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("fleetpick simulate")));
+}
+
 TEST_F(SimulateCli, OutputFilesAreIdenticalAcrossRunsAndThreads) {
   ASSERT_EQ(run("simulate -q --scenario " + small_ + " --out " + path("a")).exit_code, 0);
   ASSERT_EQ(run("simulate -q --threads 1 --scenario " + small_ + " --out " + path("b")).exit_code, 0);

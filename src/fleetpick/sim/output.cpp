@@ -446,17 +446,33 @@ Status write_streamed_run_files(StreamedRunFiles& streamed, const Scenario& scen
   return commit_run_folder(dir, identity, std::move(files));
 }
 
-std::string summary_table(const Scenario& scenario, const SimResult& r, const Kpis& k) {
+namespace {
+
+// When a robot skips: after max_dwell, or after the adaptive limit, which is
+// derived live from the load within its bounds (docs/dwell-policy.md).
+std::string dwell_limit_text(const DwellPolicyDef& policy) {
+  if (!policy.adaptive.enabled) return format_duration(policy.max_dwell);
+  const AdaptiveDwellDef& a = policy.adaptive;
+  return fmt::format(
+      "an adaptive limit ({:g} x the expected picker wait, picker cycle {}, within {}..{})",
+      a.wait_multiple, format_duration(a.picker_cycle), format_duration(a.min_dwell),
+      format_duration(a.max_dwell));
+}
+
+}  // namespace
+
+std::string summary_table(const Scenario& scenario, const SimResult& r, const Kpis& k,
+                          std::string_view command) {
   std::string out;
-  out += fmt::format("fleetpick simulate: {} (seed {}), {} robots, {} pickers, {:.1f} h shift\n",
+  out += fmt::format("fleetpick {}: {} (seed {}), {} robots, {} pickers, {:.1f} h shift\n", command,
                      scenario.name, scenario.seed, r.robots, r.pickers,
                      to_seconds(r.horizon) / 3600.0);
   out += fmt::format(
       "policy: {}\n\n",
       scenario.policy.skipping_enabled
-          ? fmt::format("skip after {} to {} ({}), radius {} m",
-                        format_duration(scenario.policy.max_dwell), to_string(scenario.policy.rule),
-                        to_string(scenario.policy.resequence), scenario.policy.region_radius_m)
+          ? fmt::format("skip after {} to {} ({}), radius {} m", dwell_limit_text(scenario.policy),
+                        to_string(scenario.policy.rule), to_string(scenario.policy.resequence),
+                        scenario.policy.region_radius_m)
           : std::string("baseline (never skip)"));
   if (r.warm_up > Millis{0})
     out += fmt::format("KPIs over {} .. {} (warm-up {} left out)\n\n", format_duration(r.warm_up),

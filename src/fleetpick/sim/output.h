@@ -7,6 +7,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 
 #include "fleetpick/sim/metrics.h"
 #include "fleetpick/sim/run_folder.h"
@@ -72,7 +73,11 @@ Status write_streamed_run_files(StreamedRunFiles& streamed, const Scenario& scen
 // aisles with some blocked time.
 std::vector<size_t> worst_aisles(const TrafficBooks& traffic, int n);
 
-// A readable table of the main KPIs for the terminal.
-std::string summary_table(const Scenario& scenario, const SimResult& result, const Kpis& kpis);
+// A readable table of the main KPIs for the terminal, headed by the command
+// that ran (`fleetpick simulate: ...`, `fleetpick serve: ...`) and the skip
+// policy as configured: its fixed max_dwell, or the adaptive limit's rule
+// and bounds.
+std::string summary_table(const Scenario& scenario, const SimResult& result, const Kpis& kpis,
+                          std::string_view command = "simulate");
 
 }  // namespace fleetpick::sim
