@@ -24,7 +24,9 @@ void add_report_command(CLI::App& app, ExitCode& exit_code) {
   // Lives as long as the callback: CLI11 keeps the subcommand (and so this
   // shared state) alive until the app is destroyed.
   auto options = std::make_shared<Options>();
-  cmd->add_option("--data", options->data, "Report data JSON (from simulate/compare)")->required();
+  cmd->add_option("--data", options->data,
+                  "Report data JSON: compare.json or sweep.json of a compare/sweep --out folder")
+      ->required();
   cmd->add_option("--out", options->out, "HTML file to write")->required();
   cmd->add_flag("--force", options->force, "Allow --out to overwrite the --data file");
   cmd->callback([options, &exit_code] {

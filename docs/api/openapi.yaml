@@ -662,9 +662,10 @@ paths:
       tags: [admin]
       summary: Pause a robot
       description: |
-        It finishes its current move and takes no new stop. Pausing a paused
-        robot is not an error. 409 when its fleet cannot pause it (the
-        simulated fleet cannot pause yet).
+        It finishes its current move and takes no new stop; its state is
+        `paused` until resumed. Pausing a paused robot is not an error. 409,
+        with the fleet's message, when its fleet cannot pause it (the robot
+        is offline or out of service).
       x-fleetpick-roles: [admin]
       responses:
         '200':
@@ -687,7 +688,10 @@ paths:
       operationId: resumeRobot
       tags: [admin]
       summary: Resume a paused robot
-      description: 409 when its fleet cannot pause or resume it (the simulated fleet cannot yet).
+      description: |
+        It takes stops again. Resuming a robot that is not paused is not an
+        error. 409, with the fleet's message, when its fleet cannot resume it
+        (the robot is offline or out of service).
       x-fleetpick-roles: [admin]
       responses:
         '200':

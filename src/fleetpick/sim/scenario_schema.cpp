@@ -882,11 +882,12 @@ std::vector<KeyDef> build_schema() {
   add(number_key(gk("station_zone_depth"), FP_FIELD(layout.generate.station_zone_depth_m),
                  Dim::kDistance, 2, 1000, "m", "the area in front holding the stations"));
   add(integer_key(gk("induction_stations"), FP_FIELD(layout.generate.induction_stations), 0, 100,
-                  "", "(the simulator uses the first)"));
+                  "",
+                  "all are used; stations.rule picks one per tour (docs/model.md \"Stations\")"));
   add(integer_key(gk("packing_stations"), FP_FIELD(layout.generate.packing_stations), 0, 100, "",
-                  "(the simulator uses the first)"));
+                  "all are used; stations.rule picks one per tour (docs/model.md \"Stations\")"));
   add(integer_key(gk("chargers"), FP_FIELD(layout.generate.chargers), 0, 1000, "",
-                  "charger fiducials (charging is not simulated)"));
+                  "charger fiducials; used when charging.enabled (docs/model.md \"Charging\")"));
   add(point_key(gk("induction_at"), FP_FIELD(layout.generate.induction_at),
                 "first induction station; ~ = automatic"));
   add(point_key(gk("packing_at"), FP_FIELD(layout.generate.packing_at),
