@@ -50,3 +50,8 @@ fleetpick_test(NAME serve_pg_test SOURCES serve_pg_test.cpp
 target_compile_definitions(serve_pg_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>"
   FLEETPICK_PG_CLUSTER_SCRIPT="${PROJECT_SOURCE_DIR}/tests/store/pg_cluster.sh")
 add_dependencies(serve_pg_test fleetpick)
+
+# `fleetpick replay` against a stand-in server: refused tokens, no server, SIGINT.
+fleetpick_test(NAME replay_cli_test SOURCES replay_cli_test.cpp DEPS PkgConfig::CPPHTTPLIB_TEST)
+target_compile_definitions(replay_cli_test PRIVATE FLEETPICK_BIN="$<TARGET_FILE:fleetpick>")
+add_dependencies(replay_cli_test fleetpick)
