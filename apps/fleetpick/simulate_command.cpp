@@ -19,6 +19,7 @@
 #include "fleetpick/sim/simulator.h"
 #include "output_paths.h"
 #include "progress.h"
+#include "scenario_warnings.h"
 
 namespace fleetpick::cli {
 namespace {
@@ -103,6 +104,7 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(st.error());
       return;
     }
+    warn_about_scenario(*scenario);
     Clock::duration build_time{};
     auto site = build_site(*scenario, o->scenario.threads, build_time);
     if (!site) {
@@ -231,6 +233,7 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(st.error());
       return;
     }
+    warn_about_scenario(*scenario);
     Clock::duration build_time{};
     auto site = build_site(*scenario, o->scenario.threads, build_time);
     if (!site) {

@@ -19,6 +19,7 @@
 #include "fleetpick/sim/sweep.h"
 #include "output_paths.h"
 #include "progress.h"
+#include "scenario_warnings.h"
 
 namespace fleetpick::cli {
 namespace {
@@ -97,6 +98,7 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(st.error());
       return;
     }
+    for (const auto& p : *points) warn_about_scenario(p.scenario);
     const size_t n_points = points->size();
     const auto start = Clock::now();
     Result<sim::SweepResult> result = Error{"not run"};
@@ -210,6 +212,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     }
     request.robots = *robots;
     request.pickers = *pickers;
+    warn_about_scenario(*scenario);
     Progress building("building site");
     auto site =
         sim::SiteModel::build(*scenario, o->threads, [&building](double f) { building.update(f); });

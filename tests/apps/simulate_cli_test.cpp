@@ -85,6 +85,39 @@ TEST_F(SimulateCli, SummaryNamesTheCommandAndTheDwellLimitInForce) {
   EXPECT_THAT(r.out, ::testing::Not(HasSubstr("fleetpick simulate")));
 }
 
+// An orders CSV whose orders all come after the shift gives a valid, empty
+// run (exit 0), and a warning naming the file, the shift and the first
+// release; one order inside the shift is enough for no warning.
+TEST_F(SimulateCli, OrdersAllReleasedAfterTheShiftAreWarnedAbout) {
+  const std::string late = write("late.csv",
+                                 "order_id,release_s,sku,quantity\nB,9000,SKU000002,1\n"
+                                 "A,7200,SKU000001,1\n");
+  const std::string csv_scenario =
+      "shift: 1h\nlayout:\n  generate:\n    aisles: 4\n    bays_per_side: 10\n"
+      "orders:\n  source: csv\n  csv: ";
+  const std::string scenario = write("late.yaml", csv_scenario + late + "\n");
+  CliRun r = run("simulate -q --scenario " + scenario);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: orders.csv " + late +
+                               ": no order is released within the shift (1h): the first release "
+                               "is at 2h (release_s 7200); the run has no orders"));
+  // compare and sweep run the same scenario: the same warning, once.
+  r = run("compare -n 1 --policies next_in_sequence --scenario " + scenario);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: orders.csv " + late));
+  r = run("sweep -n 1 --grid pickers.count=2,3 --scenario " + scenario);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning:"), r.err.rfind("warning:")) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: orders.csv " + late));
+
+  const std::string in_shift = write("in-shift.csv",
+                                     "order_id,release_s,sku,quantity\nA,7200,SKU000001,1\n"
+                                     "B,3599,SKU000002,1\n");
+  r = run("simulate -q --scenario " + write("in-shift.yaml", csv_scenario + in_shift + "\n"));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+}
+
 TEST_F(SimulateCli, OutputFilesAreIdenticalAcrossRunsAndThreads) {
   ASSERT_EQ(run("simulate -q --scenario " + small_ + " --out " + path("a")).exit_code, 0);
   ASSERT_EQ(run("simulate -q --threads 1 --scenario " + small_ + " --out " + path("b")).exit_code, 0);

@@ -1,0 +1,24 @@
+// Warnings about a scenario that is valid but will not do what its author
+// most likely meant: they go to stderr before the run, which goes ahead
+// (exit 0) because the result is well defined, only empty. Read-only checks
+// of the scenario's inputs; a file that cannot be read here is reported by
+// the run's own loader, with its error, so these checks stay silent on it.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "fleetpick/sim/scenario.h"
+
+namespace fleetpick::cli {
+
+// With orders.source csv: when no order of the file is released within the
+// shift (release_s < shift, as the simulator takes them), a warning naming
+// the file, the shift and the first release time; nullopt otherwise.
+std::optional<std::string> orders_outside_shift_warning(const sim::Scenario& scenario);
+
+// Prints the scenario's warnings to stderr, each once per process (a sweep
+// asks for every point).
+void warn_about_scenario(const sim::Scenario& scenario);
+
+}  // namespace fleetpick::cli
