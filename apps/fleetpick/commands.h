@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <string>
 
 namespace fleetpick::cli {
 
@@ -10,6 +11,16 @@ namespace fleetpick::cli {
 struct ExitCode {
   int value = 0;
 };
+
+// The exit codes of docs/output.md: 1 bad input (a file, a scenario key, an
+// output refused), 2 a usage error: an unknown command or option, a missing
+// argument, or a flag's value malformed or out of its range (as CLI11's
+// own checks answer).
+inline constexpr int kExitBadInput = 1;
+inline constexpr int kExitUsage = 2;
+
+// Prints "error: MESSAGE" to stderr; returns kExitUsage.
+int usage_error(const std::string& message);
 
 void add_layout_command(CLI::App& app, ExitCode& exit_code);
 void add_simulate_command(CLI::App& app, ExitCode& exit_code);

@@ -29,6 +29,9 @@ namespace {
 constexpr int kOk = 0;
 constexpr int kInvalidInput = 1;
 constexpr int kUsage = 2;
+// layout render --scale bounds, pixels per metre.
+constexpr double kMinScale = 0.1;
+constexpr double kMaxScale = 1000;
 
 // Where a layout comes from: a layout folder/YAML, a ROS map with tables, or
 // (neither given) the embedded default layout.
@@ -386,7 +389,18 @@ void add_layout_command(CLI::App& app, ExitCode& exit_code) {
   r->add_option("--scale", ropt->pixels_per_metre, "Pixels per metre (default: fit ~1200 px)");
   r->add_option("--title", ropt->title, "Title (default: the layout name)");
   r->add_flag("--no-fiducials", *no_fiducials, "Do not draw fiducial dots");
-  r->callback([rsrc, ropt, rout, no_fiducials, &exit_code] {
+  r->callback([r, rsrc, ropt, rout, no_fiducials, &exit_code] {
+    // 0.1 px/m draws a 1 km site 100 px wide; 1000 px/m is a pixel per
+    // millimetre. Past either the drawing is useless (or, at 1e9, an SVG
+    // 10^11 px wide).
+    if (r->count("--scale") > 0 &&
+        !(ropt->pixels_per_metre >= kMinScale && ropt->pixels_per_metre <= kMaxScale)) {
+      std::cerr << fmt::format(
+          "error: --scale {}: expected pixels per metre in {}..{} (leave it out to fit ~1200 px)\n",
+          r->get_option("--scale")->results().back(), kMinScale, kMaxScale);
+      exit_code.value = kUsage;
+      return;
+    }
     RenderOptions o = *ropt;
     o.show_fiducials = !*no_fiducials;
     exit_code.value = run_render(*rsrc, o, *rout);

@@ -73,9 +73,34 @@ std::string named_inputs(int argc, char** argv) {
   internal_error("unknown exception (std::terminate)");
 }
 
+// The project version, CMakeLists.txt's project(VERSION), defined by
+// apps/fleetpick/CMakeLists.txt (a test holds the two together); the
+// fallback is for syntax-only checks of this file.
+#ifndef FLEETPICK_VERSION
+#define FLEETPICK_VERSION "unknown"
+#endif
+
+// CLI11 answers a word that names no command with "A subcommand is
+// required" (or, once one was given, with "not expected"): say which word and
+// what the commands are instead. Usage error: exit 2.
+bool is_unknown_command(CLI::App& app, int argc, char** argv) {
+  if (argc < 2 || argv[1][0] == '-') return false;
+  const std::string_view word = argv[1];
+  std::string names;
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+    if (sub->check_name(std::string(word))) return false;
+    names += (names.empty() ? "" : ", ") + sub->get_name();
+  }
+  std::fprintf(stderr, "error: unknown command '%s'; the commands are: %s (fleetpick --help)\n",
+               argv[1], names.c_str());
+  return true;
+}
+
 int run_cli(int argc, char** argv) {
   CLI::App app{"fleetpick: collaborative AMR order picking - layouts, simulation, reports"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("fleetpick ") + FLEETPICK_VERSION,
+                       "Print the version and exit");
   fleetpick::cli::ExitCode exit_code;
   fleetpick::cli::add_layout_command(app, exit_code);
   fleetpick::cli::add_simulate_command(app, exit_code);
@@ -89,6 +114,7 @@ int run_cli(int argc, char** argv) {
   fleetpick::cli::add_replay_command(app, exit_code);
   fleetpick::cli::add_vda5050_command(app, exit_code);
   fleetpick::cli::add_agv_sim_command(app, exit_code);
+  if (is_unknown_command(app, argc, argv)) return fleetpick::cli::kExitUsage;
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -99,6 +125,13 @@ int run_cli(int argc, char** argv) {
 }
 
 }  // namespace
+
+namespace fleetpick::cli {
+int usage_error(const std::string& message) {
+  std::fprintf(stderr, "error: %s\n", message.c_str());
+  return kExitUsage;
+}
+}  // namespace fleetpick::cli
 
 int main(int argc, char** argv) {
   std::set_terminate(on_terminate);

@@ -168,7 +168,13 @@ void add_replay_command(CLI::App& app, ExitCode& exit_code) {
     if (token.empty())
       if (const char* env = std::getenv("FLEETPICK_TOKEN")) token = env;
     if (token.empty()) {
-      exit_code.value = fail("--token: expected a wms token (or set FLEETPICK_TOKEN)");
+      exit_code.value = usage_error("--token: expected a wms token (or set FLEETPICK_TOKEN)");
+      return;
+    }
+    const auto lead = sim::parse_duration(o->lead);
+    if (!lead || *lead < Millis{0}) {
+      exit_code.value =
+          usage_error(fmt::format("--lead: expected a duration like 0s or 60s, got '{}'", o->lead));
       return;
     }
     auto scenario = sim::resolve_scenario(o->scenario_file, o->sets);
@@ -186,15 +192,10 @@ void add_replay_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(orders.error().message);
       return;
     }
-    const auto lead = sim::parse_duration(o->lead);
-    if (!lead || *lead < Millis{0}) {
-      exit_code.value =
-          fail(fmt::format("--lead: expected a duration like 0s or 60s, got '{}'", o->lead));
-      return;
-    }
     httplib::Client client(o->url);
     if (!client.is_valid()) {
-      exit_code.value = fail(fmt::format("--url: expected http://host:port, got '{}'", o->url));
+      exit_code.value =
+          usage_error(fmt::format("--url: expected http://host:port, got '{}'", o->url));
       return;
     }
     std::string base_url = o->url;

@@ -11,6 +11,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <thread>
@@ -18,6 +19,7 @@
 #include "commands.h"
 #include "fleetpick/core/csv.h"
 #include "fleetpick/live/live_site.h"
+#include "fleetpick/live/site_clock.h"
 #include "fleetpick/master/master.h"
 #include "fleetpick/report/report_data.h"
 #include "fleetpick/server/auth.h"
@@ -211,12 +213,16 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     sigaddset(&stop_signals, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
-    auto scenario = sim::resolve_scenario(o->scenario_file, o->sets);
-    if (!scenario) {
-      exit_code.value = fail(scenario.error().message);
+    // Every flag is checked before anything is written (the state folder,
+    // generated tokens, the store): a refused flag leaves no trace.
+    live::LiveOptions options;
+    if (!std::isfinite(o->speed) || o->speed < live::SiteClock::kMinSpeed ||
+        o->speed > live::SiteClock::kMaxSpeed) {
+      exit_code.value =
+          usage_error(fmt::format("--speed {}: expected a factor from {} to {}", o->speed,
+                                  live::SiteClock::kMinSpeed, live::SiteClock::kMaxSpeed));
       return;
     }
-    live::LiveOptions options;
     options.speed = o->speed;
     options.pickers =
         o->pickers == "people" ? sim::PickerMode::kExternal : sim::PickerMode::kSimulated;
@@ -224,11 +230,22 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     if (!o->duration.empty()) {
       auto d = sim::parse_duration(o->duration);
       if (!d || *d <= Millis{0}) {
-        exit_code.value = fail(fmt::format(
+        exit_code.value = usage_error(fmt::format(
             "--duration: expected a positive duration like 90s or 1h, got '{}'", o->duration));
         return;
       }
       options.duration = *d;
+    }
+    if (!o->out.empty()) {
+      if (auto st = check_output_folder("--out", o->out); !st) {
+        exit_code.value = fail(st.error().message);
+        return;
+      }
+    }
+    auto scenario = sim::resolve_scenario(o->scenario_file, o->sets);
+    if (!scenario) {
+      exit_code.value = fail(scenario.error().message);
+      return;
     }
     std::error_code ec;
     std::filesystem::create_directories(o->state_dir, ec);

@@ -193,6 +193,7 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
     std::vector<std::string> policies;
     std::string out, report;
     bool force = false;
+    bool quiet = false;
   };
   auto o = std::make_shared<Options>();
   add_scenario_options(cmd, o->scenario);
@@ -201,6 +202,7 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
   cmd->add_option("--policies", o->policies, "Subset of policies by name (default: all)");
   cmd->add_option("--out", o->out, "Write compare.json and manifest.json here (docs/output.md)");
   cmd->add_option("--report", o->report, "Write a self-contained HTML report to this file");
+  cmd->add_flag("--quiet,-q", o->quiet, "Do not print the comparison table");
   cmd->add_flag("--force", o->force, "Allow an output to overwrite an input file");
   cmd->callback([o, &exit_code] {
     auto scenario = resolve_scenario(o->scenario);
@@ -258,11 +260,13 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(result.error());
       return;
     }
-    std::cout << sim::compare_table(*result);
-    std::cout << fmt::format("\n  site built in {}, {} runs in {} on {} threads\n",
-                             format_wall_time(build_time),
-                             variants.size() * static_cast<size_t>(o->replications),
-                             format_wall_time(compare_time), o->scenario.threads);
+    if (!o->quiet) {
+      std::cout << sim::compare_table(*result);
+      std::cout << fmt::format("\n  site built in {}, {} runs in {} on {} threads\n",
+                               format_wall_time(build_time),
+                               variants.size() * static_cast<size_t>(o->replications),
+                               format_wall_time(compare_time), o->scenario.threads);
+    }
     const auto data = report::compare_report_data(*scenario, **site, *result);
     if (!o->out.empty()) {
       nlohmann::ordered_json policies = nlohmann::ordered_json::array();

@@ -45,6 +45,7 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
     std::string objective = "units_per_hour";
     std::string out, report;
     bool force = false;
+    bool quiet = false;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--scenario", o->scenario_file,
@@ -63,6 +64,7 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
   cmd->add_option("--out", o->out,
                   "Write sweep.csv, sweep.json and manifest.json here (docs/sweep.md)");
   cmd->add_option("--report", o->report, "Write a self-contained HTML report with response curves");
+  cmd->add_flag("--quiet,-q", o->quiet, "Do not print the sweep table");
   cmd->add_flag("--force", o->force, "Allow an output to overwrite an input file");
   cmd->callback([o, &exit_code] {
     std::vector<sim::GridAxis> axes;
@@ -118,10 +120,12 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(result.error());
       return;
     }
-    std::cout << sim::sweep_table(*result);
-    std::cout << fmt::format("\n  {} sites built, {} runs in {} on {} threads\n",
-                             result->site_builds, n_points * static_cast<size_t>(o->replications),
-                             format_wall_time(elapsed), o->threads);
+    if (!o->quiet) {
+      std::cout << sim::sweep_table(*result);
+      std::cout << fmt::format("\n  {} sites built, {} runs in {} on {} threads\n",
+                               result->site_builds, n_points * static_cast<size_t>(o->replications),
+                               format_wall_time(elapsed), o->threads);
+    }
     const auto data = report::sweep_report_data(*base, *result);
     if (!o->out.empty()) {
       nlohmann::ordered_json grid = nlohmann::ordered_json::array();

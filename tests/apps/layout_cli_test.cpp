@@ -222,6 +222,25 @@ TEST_F(LayoutCli, UsageErrors) {
   EXPECT_THAT(r.err, HasSubstr("/nonexistent/layout: cannot open file"));
 }
 
+// --scale out of 0.1..1000 px/m is refused before anything is drawn (it was
+// ignored at <= 0, and 1e9 wrote an SVG 10^11 px wide); the bounds work.
+TEST_F(LayoutCli, RenderScaleOutOfRangeIsAUsageError) {
+  for (const char* scale : {"-3", "0", "0.09", "1e9", "1001", "nan"}) {
+    SCOPED_TRACE(scale);
+    const CliRun r =
+        run("layout render --out " + path("map.svg") + " --scale " + std::string(scale));
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_THAT(r.err, HasSubstr(std::string("error: --scale ") + scale +
+                                 ": expected pixels per metre in 0.1..1000"));
+    EXPECT_FALSE(std::filesystem::exists(path("map.svg")));
+  }
+  for (const char* scale : {"0.1", "1000"}) {
+    SCOPED_TRACE(scale);
+    const CliRun r = run("layout render --out " + path("ok.svg") + " --scale " + scale);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+  }
+}
+
 TEST_F(LayoutCli, ShowPrintsTheDefaultLayoutSummary) {
   for (const char* args : {"layout show", "layout"}) {
     const CliRun r = run(args);

@@ -279,5 +279,15 @@ TEST_F(OutputCli, UnexpectedFailureIsAnInternalErrorNotAnAbort) {
 }
 #endif
 
+TEST_F(OutputCli, VerifyRunSaysWhetherTheFolderIsMissingOrAFile) {
+  CliRun r = run("verify-run " + path("nonexistent"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("error: " + path("nonexistent") + ": does not exist"));
+  const std::string file = write("a-file", "x");
+  r = run("verify-run " + file);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("error: " + file + ": not a folder"));
+}
+
 }  // namespace
 }  // namespace fleetpick

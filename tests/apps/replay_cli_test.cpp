@@ -13,6 +13,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <cstdlib>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -151,6 +152,20 @@ TEST_F(ReplayCli, SigintEndsItWithTheSummarySoFar) {
               HasSubstr("replay: interrupted after 1 of 2 orders: 1 created, 0 already present, "
                         "0 refused"));
   EXPECT_EQ(server.posts(), 1);
+}
+
+// A malformed flag is a usage error (exit 2), found before any file is read
+// or any request sent.
+TEST_F(ReplayCli, BadFlagsAreUsageErrors) {
+  StandInServer server(201);
+  clitest::CliRun r = run(args(server.url(), path("missing.csv")) + " --lead soon");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("error: --lead: expected a duration like 0s or 60s, got 'soon'"));
+  ::unsetenv("FLEETPICK_TOKEN");  // the fallback for --token
+  r = run("replay --url " + server.url() + " --token '' --orders " + orders(1, 0));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("error: --token: expected a wms token"));
+  EXPECT_EQ(server.posts(), 0);
 }
 
 }  // namespace

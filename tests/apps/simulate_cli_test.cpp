@@ -145,5 +145,83 @@ TEST_F(SimulateCli, CompareListsPoliciesWithIntervals) {
   EXPECT_THAT(bad.err, HasSubstr("unknown policy 'fastest'"));
 }
 
+// ---------------------------------------------------- usage and flags --
+
+TEST_F(SimulateCli, AnUnknownCommandIsNamedWithTheCommands) {
+  const CliRun r = run("bogus");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("error: unknown command 'bogus'; the commands are: layout, "
+                               "simulate, compare, report, verify-run, keys, sweep, size, serve, "
+                               "replay, vda5050, agv-sim"));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("A subcommand is required")));
+}
+
+// The version comes from CMakeLists.txt's project(VERSION), read here.
+TEST_F(SimulateCli, VersionIsTheProjectVersion) {
+  const std::string cmake = slurp(FLEETPICK_SOURCE_DIR "/CMakeLists.txt");
+  const std::string marker = "project(fleetpick VERSION ";
+  const size_t at = cmake.find(marker);
+  ASSERT_NE(at, std::string::npos);
+  const size_t begin = at + marker.size();
+  const std::string version = cmake.substr(begin, cmake.find(' ', begin) - begin);
+  const CliRun r = run("--version");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "fleetpick " + version + "\n");
+}
+
+TEST_F(SimulateCli, CompareAndSweepTakeQuiet) {
+  for (const std::string& args :
+       {"compare -q -n 1 --policies next_in_sequence", "sweep -q -n 1 --grid pickers.count=2"}) {
+    SCOPED_TRACE(args);
+    const CliRun r = run(args + " --scenario " + small_ + " --out " + path("o"));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.out, "");
+    EXPECT_TRUE(std::filesystem::exists(path("o/manifest.json")));
+    std::filesystem::remove_all(path("o"));
+  }
+}
+
+// A first row of data is reported as a missing header row, with the columns
+// expected; so is a header without the required columns.
+TEST_F(SimulateCli, AnOrdersCsvWithoutAHeaderRowSaysWhatTheHeaderIs) {
+  const std::string expected =
+      "expected a header row: order_id,release_s,sku,quantity[,function,priority,due_s]";
+  const std::string scenario_head =
+      "shift: 1h\nlayout:\n  generate:\n    aisles: 4\n    bays_per_side: 10\n"
+      "orders:\n  source: csv\n  csv: ";
+  const std::string headerless = write("headerless.csv", "1,0,SKU000001,1\n1,5,SKU000002,1\n");
+  CliRun r = run("simulate -q --scenario " + write("a.yaml", scenario_head + headerless + "\n"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr(headerless + ":1: " + expected + "; got '1,0,SKU000001,1'"));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("duplicate header column")))
+      << "the duplicate '1' is not what is wrong";
+  const std::string renamed =
+      write("renamed.csv", "order,release_s,sku,quantity\nA,0,SKU000001,1\n");
+  r = run("simulate -q --scenario " + write("b.yaml", scenario_head + renamed + "\n"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr(renamed + ":1: missing column 'order_id' in header (" + expected));
+}
+
+// serve checks its flags before it writes anything (the state folder, the
+// tokens it generates, the store); a bad value is a usage error (exit 2).
+TEST_F(SimulateCli, ServeFlagsAreCheckedBeforeAnythingIsWritten) {
+  struct Case {
+    std::string flags, message;
+    int exit_code;
+  };
+  const std::string file = write("a-file", "x");
+  for (const Case& c :
+       {Case{"--speed 0", "error: --speed 0: expected a factor from 0.01 to 100000", 2},
+        Case{"--speed 1e9", "error: --speed 1000000000: expected a factor from 0.01 to 100000", 2},
+        Case{"--duration soon", "error: --duration: expected a positive duration", 2},
+        Case{"--out " + file, "error: --out " + file + ": exists and is not a folder", 1}}) {
+    SCOPED_TRACE(c.flags);
+    const CliRun r = run("serve --port 0 --state-dir " + path("state") + " " + c.flags);
+    EXPECT_EQ(r.exit_code, c.exit_code);
+    EXPECT_THAT(r.err, HasSubstr(c.message));
+    EXPECT_FALSE(std::filesystem::exists(path("state"))) << "written before the flag was refused";
+  }
+}
+
 }  // namespace
 }  // namespace fleetpick

@@ -86,7 +86,25 @@ TEST_F(OrdersCsv, MissingRequiredColumn) {
     header.replace(header.find(column), column.size(), "other");
     auto r = read(header + "\nA,1,SKU1,1\n");
     ASSERT_FALSE(r.ok());
-    EXPECT_EQ(r.error().message, path_ + ":1: missing column '" + column + "' in header");
+    EXPECT_EQ(r.error().message, path_ + ":1: missing column '" + column +
+                                     "' in header (expected a header row: "
+                                     "order_id,release_s,sku,quantity[,function,priority,due_s])");
+  }
+}
+
+// A file that starts with data: the first row is read as the header and is
+// reported as what it is, whatever its fields (numbers, repeats, blanks).
+TEST_F(OrdersCsv, NoHeaderRowSaysWhatTheHeaderIs) {
+  const std::string expected =
+      ":1: expected a header row: order_id,release_s,sku,quantity[,function,priority,due_s]; got '";
+  for (const auto& [first, problem] :
+       {std::pair<std::string, std::string>{"A,0,SKU1,1", "header column '0' is a number"},
+        {"A,A,SKU1,1", "duplicate header column 'A'"},
+        {"A,,SKU1,1", "header column 2 is empty"}}) {
+    SCOPED_TRACE(first);
+    auto r = read(first + "\nB,1,SKU1,1\n");
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.error().message, path_ + expected + first + "' (" + problem + ")");
   }
 }
 

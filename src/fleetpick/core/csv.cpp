@@ -20,6 +20,9 @@ std::optional<size_t> CsvTable::find_column(std::string_view name) const {
 
 Result<size_t> CsvTable::column(std::string_view name) const {
   if (auto i = find_column(name)) return *i;
+  if (!expected_header.empty())
+    return Error{fmt::format("{}:1: missing column '{}' in header (expected a header row: {})",
+                             source, name, expected_header)};
   return Error{fmt::format("{}:1: missing column '{}' in header", source, name)};
 }
 
@@ -47,9 +50,22 @@ Result<int64_t> CsvTable::integer(const CsvRow& row, size_t column) const {
   return value;
 }
 
-Result<CsvTable> parse_csv(std::string_view text, std::string source) {
+namespace {
+
+bool is_number(std::string_view field) {
+  double value = 0;
+  const char* end = field.data() + field.size();
+  auto [ptr, ec] = std::from_chars(field.data(), end, value);
+  return !field.empty() && ec == std::errc{} && ptr == end;
+}
+
+}  // namespace
+
+Result<CsvTable> parse_csv(std::string_view text, std::string source,
+                           std::string_view expected_header) {
   CsvTable table;
   table.source = std::move(source);
+  table.expected_header = std::string(expected_header);
   std::vector<std::vector<std::string>> records;
   std::vector<size_t> record_lines;
 
@@ -119,13 +135,23 @@ Result<CsvTable> parse_csv(std::string_view text, std::string source) {
     while (!h.empty() && (h.back() == ' ' || h.back() == '\t')) h.pop_back();
     while (!h.empty() && (h.front() == ' ' || h.front() == '\t')) h.erase(h.begin());
   }
+  // With the expected header known, a bad first row reads as what it most
+  // likely is: data where the header row should be.
+  const auto header_error = [&](const std::string& problem) {
+    if (table.expected_header.empty()) return Error{fmt::format("{}:1: {}", table.source, problem)};
+    std::string got;
+    for (const auto& h : table.header) got += (got.empty() ? "" : ",") + h;
+    return Error{fmt::format("{}:1: expected a header row: {}; got '{}' ({})", table.source,
+                             table.expected_header, got, problem)};
+  };
   for (size_t c = 0; c < table.header.size(); ++c) {
     if (table.header[c].empty())
-      return Error{fmt::format("{}:1: header column {} is empty", table.source, c + 1)};
+      return header_error(fmt::format("header column {} is empty", c + 1));
     for (size_t d = 0; d < c; ++d)
       if (table.header[d] == table.header[c])
-        return Error{
-            fmt::format("{}:1: duplicate header column '{}'", table.source, table.header[c])};
+        return header_error(fmt::format("duplicate header column '{}'", table.header[c]));
+    if (!table.expected_header.empty() && is_number(table.header[c]))
+      return header_error(fmt::format("header column '{}' is a number", table.header[c]));
   }
   for (size_t r = 1; r < records.size(); ++r) {
     if (records[r].size() != table.header.size()) {
@@ -150,10 +176,10 @@ Status write_text_file(const std::string& path, std::string_view content) {
   return write_file_atomically(path, content);
 }
 
-Result<CsvTable> read_csv_file(const std::string& path) {
+Result<CsvTable> read_csv_file(const std::string& path, std::string_view expected_header) {
   auto text = read_text_file(path);
   if (!text) return text.error();
-  return parse_csv(*text, path);
+  return parse_csv(*text, path, expected_header);
 }
 
 void append_seconds(std::string& out, int64_t ms) {

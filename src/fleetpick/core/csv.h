@@ -22,6 +22,9 @@ class CsvTable {
   std::string source;
   std::vector<std::string> header;
   std::vector<CsvRow> rows;
+  // For messages: the header the reader expects, e.g.
+  // "order_id,release_s,sku,quantity[,function,priority,due_s]"; "" = any.
+  std::string expected_header;
 
   // Index of a header column, or an error naming the source and column.
   Result<size_t> column(std::string_view name) const;
@@ -33,9 +36,13 @@ class CsvTable {
   const std::string& text(const CsvRow& row, size_t column) const { return row.fields[column]; }
 };
 
-// Parses text; every record must have as many fields as the header.
-Result<CsvTable> parse_csv(std::string_view text, std::string source);
-Result<CsvTable> read_csv_file(const std::string& path);
+// Parses text; every record must have as many fields as the header. With
+// `expected_header` (see CsvTable), a header row with an empty, repeated or
+// numeric column, and a missing column, are reported as "expected a header
+// row: <expected_header>": a file whose first row is data.
+Result<CsvTable> parse_csv(std::string_view text, std::string source,
+                           std::string_view expected_header = {});
+Result<CsvTable> read_csv_file(const std::string& path, std::string_view expected_header = {});
 
 // Quotes a field if it needs it.
 std::string csv_escape(std::string_view field);

@@ -219,7 +219,7 @@ Result<int64_t> integer_in(const CsvTable& table, const CsvRow& row, size_t colu
 }  // namespace
 
 Result<std::vector<Order>> read_orders_csv(const std::string& path, const Warehouse& warehouse) {
-  auto table = read_csv_file(path);
+  auto table = read_csv_file(path, "order_id,release_s,sku,quantity[,function,priority,due_s]");
   if (!table) return table.error();
   auto c_order = table->column("order_id");
   auto c_release = table->column("release_s");

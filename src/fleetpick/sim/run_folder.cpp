@@ -187,7 +187,9 @@ Result<VerifiedRun> verify_run_folder(const std::string& dir) {
   const fs::path d(dir);
   const std::string manifest_path = (d / kManifestName).string();
   std::error_code ec;
-  if (!fs::is_directory(d, ec)) return Error{fmt::format("{}: not a folder", dir)};
+  const auto status = fs::status(d, ec);
+  if (!fs::exists(status)) return Error{fmt::format("{}: does not exist", dir)};
+  if (!fs::is_directory(status)) return Error{fmt::format("{}: not a folder", dir)};
   if (!fs::exists(manifest_path, ec))
     return Error{fmt::format(
         "{}: missing: the folder holds no complete run (interrupted, failed, or not a run folder)",
