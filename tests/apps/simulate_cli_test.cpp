@@ -60,6 +60,64 @@ TEST_F(SimulateCli, PrintScenarioShowsResolvedKeys) {
   EXPECT_THAT(r.out, HasSubstr("rule: ratio"));
 }
 
+// The summary's policy line says what the run used: the fixed max_dwell, or
+// the adaptive limit's rule and bounds (docs/dwell-policy.md); its first
+// line names the command that ran.
+TEST_F(SimulateCli, SummaryNamesTheCommandAndTheDwellLimitInForce) {
+  CliRun r = run("simulate --scenario " + small_ + " --set policy.max_dwell=1min");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("fleetpick simulate: cli-small"));
+  EXPECT_THAT(r.out, HasSubstr("\npolicy: skip after 1min to ratio (skipped_last), radius 10 m\n"));
+  r = run("simulate --scenario " + small_ +
+          " --set policy.max_dwell=1min --set policy.adaptive_max_dwell=true"
+          " --set policy.adaptive.min_dwell=30s --set policy.adaptive.wait_multiple=1.5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("\npolicy: skip after an adaptive limit (1.5 x the expected picker "
+                               "wait, picker cycle 40s, within 30s..5min) to ratio (skipped_last), "
+                               "radius 10 m\n"));
+  // serve --out closes with the same table, headed by serve. Its tokens and
+  // store go to the test's folder; 10 min of site time at --speed 1000 take
+  // 0.6 s.
+  r = run("serve --port 0 --scenario " + small_ + " --speed 1000 --duration 10min --out " +
+          path("live") + " --state-dir " + path("state"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("\nfleetpick serve: cli-small"));
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("fleetpick simulate")));
+}
+
+// An orders CSV whose orders all come after the shift gives a valid, empty
+// run (exit 0), and a warning naming the file, the shift and the first
+// release; one order inside the shift is enough for no warning.
+TEST_F(SimulateCli, OrdersAllReleasedAfterTheShiftAreWarnedAbout) {
+  const std::string late = write("late.csv",
+                                 "order_id,release_s,sku,quantity\nB,9000,SKU000002,1\n"
+                                 "A,7200,SKU000001,1\n");
+  const std::string csv_scenario =
+      "shift: 1h\nlayout:\n  generate:\n    aisles: 4\n    bays_per_side: 10\n"
+      "orders:\n  source: csv\n  csv: ";
+  const std::string scenario = write("late.yaml", csv_scenario + late + "\n");
+  CliRun r = run("simulate -q --scenario " + scenario);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: orders.csv " + late +
+                               ": no order is released within the shift (1h): the first release "
+                               "is at 2h (release_s 7200); the run has no orders"));
+  // compare and sweep run the same scenario: the same warning, once.
+  r = run("compare -n 1 --policies next_in_sequence --scenario " + scenario);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: orders.csv " + late));
+  r = run("sweep -n 1 --grid pickers.count=2,3 --scenario " + scenario);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning:"), r.err.rfind("warning:")) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: orders.csv " + late));
+
+  const std::string in_shift = write("in-shift.csv",
+                                     "order_id,release_s,sku,quantity\nA,7200,SKU000001,1\n"
+                                     "B,3599,SKU000002,1\n");
+  r = run("simulate -q --scenario " + write("in-shift.yaml", csv_scenario + in_shift + "\n"));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+}
+
 TEST_F(SimulateCli, OutputFilesAreIdenticalAcrossRunsAndThreads) {
   ASSERT_EQ(run("simulate -q --scenario " + small_ + " --out " + path("a")).exit_code, 0);
   ASSERT_EQ(run("simulate -q --threads 1 --scenario " + small_ + " --out " + path("b")).exit_code, 0);
@@ -85,6 +143,84 @@ TEST_F(SimulateCli, CompareListsPoliciesWithIntervals) {
   const CliRun bad = run("compare --policies fastest --scenario " + small_);
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_THAT(bad.err, HasSubstr("unknown policy 'fastest'"));
+}
+
+// ---------------------------------------------------- usage and flags --
+
+TEST_F(SimulateCli, AnUnknownCommandIsNamedWithTheCommands) {
+  const CliRun r = run("bogus");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("error: unknown command 'bogus'; the commands are: layout, "
+                               "simulate, compare, report, verify-run, keys, sweep, size, serve, "
+                               "replay, vda5050, agv-sim"));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("A subcommand is required")));
+}
+
+// The version comes from CMakeLists.txt's project(VERSION), read here.
+TEST_F(SimulateCli, VersionIsTheProjectVersion) {
+  const std::string cmake = slurp(FLEETPICK_SOURCE_DIR "/CMakeLists.txt");
+  const std::string marker = "project(fleetpick VERSION ";
+  const size_t at = cmake.find(marker);
+  ASSERT_NE(at, std::string::npos);
+  const size_t begin = at + marker.size();
+  const std::string version = cmake.substr(begin, cmake.find(' ', begin) - begin);
+  const CliRun r = run("--version");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "fleetpick " + version + "\n");
+}
+
+TEST_F(SimulateCli, CompareAndSweepTakeQuiet) {
+  for (const std::string& args :
+       {"compare -q -n 1 --policies next_in_sequence", "sweep -q -n 1 --grid pickers.count=2"}) {
+    SCOPED_TRACE(args);
+    const CliRun r = run(args + " --scenario " + small_ + " --out " + path("o"));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.out, "");
+    EXPECT_TRUE(std::filesystem::exists(path("o/manifest.json")));
+    std::filesystem::remove_all(path("o"));
+  }
+}
+
+// A first row of data is reported as a missing header row, with the columns
+// expected; so is a header without the required columns.
+TEST_F(SimulateCli, AnOrdersCsvWithoutAHeaderRowSaysWhatTheHeaderIs) {
+  const std::string expected =
+      "expected a header row: order_id,release_s,sku,quantity[,function,priority,due_s]";
+  const std::string scenario_head =
+      "shift: 1h\nlayout:\n  generate:\n    aisles: 4\n    bays_per_side: 10\n"
+      "orders:\n  source: csv\n  csv: ";
+  const std::string headerless = write("headerless.csv", "1,0,SKU000001,1\n1,5,SKU000002,1\n");
+  CliRun r = run("simulate -q --scenario " + write("a.yaml", scenario_head + headerless + "\n"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr(headerless + ":1: " + expected + "; got '1,0,SKU000001,1'"));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("duplicate header column")))
+      << "the duplicate '1' is not what is wrong";
+  const std::string renamed =
+      write("renamed.csv", "order,release_s,sku,quantity\nA,0,SKU000001,1\n");
+  r = run("simulate -q --scenario " + write("b.yaml", scenario_head + renamed + "\n"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr(renamed + ":1: missing column 'order_id' in header (" + expected));
+}
+
+// serve checks its flags before it writes anything (the state folder, the
+// tokens it generates, the store); a bad value is a usage error (exit 2).
+TEST_F(SimulateCli, ServeFlagsAreCheckedBeforeAnythingIsWritten) {
+  struct Case {
+    std::string flags, message;
+    int exit_code;
+  };
+  const std::string file = write("a-file", "x");
+  for (const Case& c :
+       {Case{"--speed 0", "error: --speed 0: expected a factor from 0.01 to 100000", 2},
+        Case{"--speed 1e9", "error: --speed 1000000000: expected a factor from 0.01 to 100000", 2},
+        Case{"--duration soon", "error: --duration: expected a positive duration", 2},
+        Case{"--out " + file, "error: --out " + file + ": exists and is not a folder", 1}}) {
+    SCOPED_TRACE(c.flags);
+    const CliRun r = run("serve --port 0 --state-dir " + path("state") + " " + c.flags);
+    EXPECT_EQ(r.exit_code, c.exit_code);
+    EXPECT_THAT(r.err, HasSubstr(c.message));
+    EXPECT_FALSE(std::filesystem::exists(path("state"))) << "written before the flag was refused";
+  }
 }
 
 }  // namespace
