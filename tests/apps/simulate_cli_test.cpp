@@ -170,10 +170,10 @@ TEST_F(SimulateCli, VersionIsTheProjectVersion) {
 }
 
 TEST_F(SimulateCli, CompareAndSweepTakeQuiet) {
-  for (const std::string& args :
+  for (const char* args :
        {"compare -q -n 1 --policies next_in_sequence", "sweep -q -n 1 --grid pickers.count=2"}) {
     SCOPED_TRACE(args);
-    const CliRun r = run(args + " --scenario " + small_ + " --out " + path("o"));
+    const CliRun r = run(std::string(args) + " --scenario " + small_ + " --out " + path("o"));
     EXPECT_EQ(r.exit_code, 0) << r.err;
     EXPECT_EQ(r.out, "");
     EXPECT_TRUE(std::filesystem::exists(path("o/manifest.json")));
