@@ -26,37 +26,76 @@ namespace {
 namespace srv = fleetpick::server;
 using std::chrono::steady_clock;
 
-TEST(LiveStaff, AStaffMemberAtItsStationShowsAtStationNotLoggedOut) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("fleetpick-live-staff-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
+// A running twin (simulated robots and pickers, demo orders) on a fresh
+// SQLite store, with an event stream to wait on.
+class Twin {
+ public:
+  Twin(const sim::Scenario& scenario, double speed) : scenario_(scenario) {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = std::filesystem::temp_directory_path() /
+           (std::string("fleetpick-live-") + info->name() + "-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    auto built = SiteModel::build(scenario_, 1);
+    EXPECT_TRUE(built.ok()) << (built.ok() ? "" : built.error().message);
+    if (!built.ok()) return;
+    model_ = std::move(built).value();
+    auto store = store::open_sqlite_store((dir_ / "orders.db").string());
+    EXPECT_TRUE(store.ok()) << (store.ok() ? "" : store.error().message);
+    if (!store.ok()) return;
+    LiveOptions options;
+    options.speed = speed;
+    options.demo_orders = true;  // robots keep coming
+    options.snapshot_interval = Millis{50};
+    auto created =
+        LiveSite::create(scenario_, *model_, std::move(store).value(), std::move(options), logger_);
+    EXPECT_TRUE(created.ok()) << (created.ok() ? "" : created.error().message);
+    if (!created.ok()) return;
+    live_ = std::move(created).value();
+    auto subscribed = live_->subscribe(srv::EventFilter{}, std::nullopt);
+    EXPECT_TRUE(subscribed.ok());
+    if (subscribed.ok()) events_ = std::move(subscribed).value();
+    EXPECT_TRUE(live_->start().ok());
+  }
+  ~Twin() {
+    if (events_) events_->close();
+    if (live_) live_->stop();
+    live_.reset();
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+  bool ok() const { return live_ && events_; }
+  LiveSite& live() { return *live_; }
+  const SiteModel& model() const { return *model_; }
+  // Until the next event (a snapshot every 50 ms) or 100 ms.
+  void next() { events_->next(Millis{100}); }
+
+ private:
+  sim::Scenario scenario_;
+  std::filesystem::path dir_;
+  std::unique_ptr<SiteModel> model_;
+  spdlog::logger logger_{"live-twin-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
+  std::unique_ptr<LiveSite> live_;
+  std::unique_ptr<srv::EventSubscription> events_;
+};
+
+sim::Scenario small_twin(int robots, int pickers) {
   sim::Scenario scenario = sim::default_scenario();
   scenario.layout.generate.aisles = 4;
   scenario.layout.generate.bays_per_side = 6;
-  scenario.robots.count = 4;
-  scenario.pickers.count = 3;  // 0: induction staff, 1: packing staff, 2: picks only
+  scenario.robots.count = robots;
+  scenario.pickers.count = pickers;
+  return scenario;
+}
+
+TEST(LiveStaff, AStaffMemberAtItsStationShowsAtStationNotLoggedOut) {
+  sim::Scenario scenario = small_twin(4, 3);  // 0: induction staff, 1: packing, 2: picks only
   scenario.induction.staff = 1;
   scenario.packing.staff = 1;
-  auto built = SiteModel::build(scenario, 1);
-  ASSERT_TRUE(built.ok()) << built.error().message;
-  const std::unique_ptr<SiteModel> model = std::move(built).value();
-  auto store = store::open_sqlite_store((dir / "orders.db").string());
-  ASSERT_TRUE(store.ok()) << store.error().message;
-  spdlog::logger logger{"live-staff-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
-  LiveOptions options;
-  options.speed = 200;
-  options.demo_orders = true;  // robots keep coming to both stations
-  options.snapshot_interval = Millis{50};
-  auto created =
-      LiveSite::create(scenario, *model, std::move(store).value(), std::move(options), logger);
-  ASSERT_TRUE(created.ok()) << created.error().message;
-  const std::unique_ptr<LiveSite> live = std::move(created).value();
-  auto subscribed = live->subscribe(srv::EventFilter{}, std::nullopt);
-  ASSERT_TRUE(subscribed.ok());
-  const std::unique_ptr<srv::EventSubscription> events = std::move(subscribed).value();
-  ASSERT_TRUE(live->start().ok());
-
+  Twin twin(scenario, 200);
+  ASSERT_TRUE(twin.ok());
+  LiveSite* live = &twin.live();
+  const SiteModel* model = &twin.model();
   const std::string names[2] = {model->induction_names().at(0), model->packing_names().at(0)};
   bool seen_at_station[2] = {false, false};
   bool seen_on_pick_duty[2] = {false, false};
@@ -66,7 +105,7 @@ TEST(LiveStaff, AStaffMemberAtItsStationShowsAtStationNotLoggedOut) {
     ASSERT_LT(steady_clock::now(), deadline)
         << "at station " << seen_at_station[0] << seen_at_station[1] << ", picking "
         << seen_on_pick_duty[0] << seen_on_pick_duty[1];
-    events->next(Millis{100});
+    twin.next();
     const std::vector<srv::PickerView> pickers = live->pickers();
     ASSERT_EQ(pickers.size(), 3u);
     for (size_t p = 0; p < pickers.size(); ++p) {
@@ -90,47 +129,18 @@ TEST(LiveStaff, AStaffMemberAtItsStationShowsAtStationNotLoggedOut) {
   }
   const std::string json = srv::to_json(live->pickers().at(2)).dump();
   EXPECT_NE(json.find("\"station\":null"), std::string::npos) << json;
-  events->close();
-  live->stop();
-  std::error_code ec;
-  std::filesystem::remove_all(dir, ec);
 }
 
 TEST(LiveTwin, AVisitBeingPickedIsInProgressUntilItsServiceEnds) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("fleetpick-live-visits-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  sim::Scenario scenario = sim::default_scenario();
-  scenario.layout.generate.aisles = 4;
-  scenario.layout.generate.bays_per_side = 6;
-  scenario.robots.count = 6;
-  scenario.pickers.count = 3;
-  auto built = SiteModel::build(scenario, 1);
-  ASSERT_TRUE(built.ok()) << built.error().message;
-  const std::unique_ptr<SiteModel> model = std::move(built).value();
-  auto store = store::open_sqlite_store((dir / "orders.db").string());
-  ASSERT_TRUE(store.ok()) << store.error().message;
-  spdlog::logger logger{"live-visits-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
-  LiveOptions options;
-  options.speed = 50;  // a pick lasts a few hundred ms of wall time
-  options.demo_orders = true;
-  options.snapshot_interval = Millis{50};
-  auto created =
-      LiveSite::create(scenario, *model, std::move(store).value(), std::move(options), logger);
-  ASSERT_TRUE(created.ok()) << created.error().message;
-  const std::unique_ptr<LiveSite> live = std::move(created).value();
-  auto subscribed = live->subscribe(srv::EventFilter{}, std::nullopt);
-  ASSERT_TRUE(subscribed.ok());
-  const std::unique_ptr<srv::EventSubscription> events = std::move(subscribed).value();
-  ASSERT_TRUE(live->start().ok());
-
+  Twin twin(small_twin(6, 3), 50);  // at 50 x a pick lasts a few hundred ms
+  ASSERT_TRUE(twin.ok());
+  LiveSite* live = &twin.live();
   int in_service = 0, picked = 0;
   const auto deadline = steady_clock::now() + std::chrono::seconds(60);
   while (in_service == 0 || picked == 0) {
     ASSERT_LT(steady_clock::now(), deadline)
         << in_service << " visits seen in service, " << picked << " picked";
-    events->next(Millis{100});
+    twin.next();
     auto visits = live->visits(srv::VisitQuery{1000, std::nullopt});
     // Asked after the visits: the site's clock at least as far as theirs.
     const Millis now = live->site().now;
@@ -149,10 +159,6 @@ TEST(LiveTwin, AVisitBeingPickedIsInProgressUntilItsServiceEnds) {
       }
     }
   }
-  events->close();
-  live->stop();
-  std::error_code ec;
-  std::filesystem::remove_all(dir, ec);
 }
 
 }  // namespace
