@@ -432,39 +432,34 @@ void reads(benchmark::State& state, Backend backend) {
 void BM_SqliteReads(benchmark::State& state) { reads(state, Backend::kSqlite); }
 void BM_PostgresReads(benchmark::State& state) { reads(state, Backend::kPostgres); }
 
+// Each case is a few whole runs timed by hand (UseManualTime): the same
+// settings for every one, and the same read cases for both stores.
+void timed_runs(benchmark::internal::Benchmark* b) {
+  b->UseManualTime()->Iterations(3)->Unit(benchmark::kMillisecond);
+}
+void read_cases(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"threads", "reads", "page"})
+      ->Args({1, 5000, 0})
+      ->Args({4, 2500, 0})
+      ->Args({1, 500, 1});
+  timed_runs(b);
+}
+
 BENCHMARK(BM_SqliteIntake)
     ->ArgNames({"threads", "submits", "full"})
     ->Args({1, 500, 1})
     ->Args({8, 1000, 1})
     ->Args({32, 250, 1})
     ->Args({8, 1000, 0})
-    ->UseManualTime()
-    ->Iterations(3)
-    ->Unit(benchmark::kMillisecond);
+    ->Apply(timed_runs);
 BENCHMARK(BM_PostgresIntake)
     ->ArgNames({"threads", "submits"})
     ->Args({1, 500})
     ->Args({8, 1000})
     ->Args({32, 250})
-    ->UseManualTime()
-    ->Iterations(3)
-    ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_SqliteReads)
-    ->ArgNames({"threads", "reads", "page"})
-    ->Args({1, 5000, 0})
-    ->Args({4, 2500, 0})
-    ->Args({1, 500, 1})
-    ->UseManualTime()
-    ->Iterations(3)
-    ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_PostgresReads)
-    ->ArgNames({"threads", "reads", "page"})
-    ->Args({1, 5000, 0})
-    ->Args({4, 2500, 0})
-    ->Args({1, 500, 1})
-    ->UseManualTime()
-    ->Iterations(3)
-    ->Unit(benchmark::kMillisecond);
+    ->Apply(timed_runs);
+BENCHMARK(BM_SqliteReads)->Apply(read_cases);
+BENCHMARK(BM_PostgresReads)->Apply(read_cases);
 
 }  // namespace
 
