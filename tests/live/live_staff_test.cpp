@@ -58,7 +58,8 @@ class Twin {
     EXPECT_TRUE(live_->start().ok());
   }
   ~Twin() {
-    if (events_) events_->close();
+    // The subscription leaves the site's hub: before the site goes.
+    events_.reset();
     if (live_) live_->stop();
     live_.reset();
     std::error_code ec;
