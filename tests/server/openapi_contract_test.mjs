@@ -43,12 +43,12 @@
 // a rebuild). Every wait is on a condition with a deadline, never a sleep.
 // ajv, ajv-formats and js-yaml come from web/node_modules
 // (FLEETPICK_WEB_DIR overrides where web/ is).
-import { spawn } from 'node:child_process';
-import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { readFileSync } from 'node:fs';
 import { createRequire } from 'node:module';
-import { tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
+
+import { startServe, stopServe } from '../web/serve_process.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const webDir = process.env.FLEETPICK_WEB_DIR ?? resolve(here, '../../web');
@@ -204,43 +204,14 @@ const snippet = (text) => (text.length > 400 ? `${text.slice(0, 400)}...` : text
 // --------------------------------------------------------------- the server --
 
 function startServer(bin, args) {
-  const state = mkdtempSync(join(tmpdir(), 'fleetpick-contract-'));
-  const env = {
-    ...process.env,
-    FLEETPICK_TOKENS: Object.entries(TOKENS).map(([role, t]) => `${role}:${role}:${t}`).join(','),
-  };
-  const child = spawn(bin, ['serve', '--port', '0', '--state-dir', state, ...args], { env, stdio: ['ignore', 'pipe', 'pipe'] });
-  let stderr = '';
-  child.stderr.on('data', (d) => { stderr = (stderr + d.toString()).slice(-20000); });
-  return new Promise((res, rej) => {
-    let out = '';
-    const timer = setTimeout(() => rej(new Error(`no "listening on" line within ${LONG} ms; stderr: ${stderr.slice(-2000)}`)), LONG);
-    child.stdout.on('data', (d) => {
-      out += d.toString();
-      const m = out.match(/listening on (http:\/\/127\.0\.0\.1:(\d+))\r?\n/);
-      if (m) {
-        clearTimeout(timer);
-        res({ url: m[1], child, state, stderr: () => stderr });
-      }
-    });
-    child.on('exit', (code) => {
-      clearTimeout(timer);
-      rej(new Error(`fleetpick serve exited (${code}) before listening; stderr: ${stderr.slice(-2000)}`));
-    });
+  return startServe(bin, args, {
+    tokens: Object.entries(TOKENS).map(([role, t]) => `${role}:${role}:${t}`).join(','),
+    prefix: 'fleetpick-contract-',
+    timeoutMs: LONG,
   });
 }
 
-async function stopServer(server) {
-  if (!server) return;
-  if (server.child.exitCode === null) {
-    const exited = new Promise((r) => server.child.once('exit', r));
-    server.child.kill('SIGTERM');
-    const timer = setTimeout(() => server.child.kill('SIGKILL'), 15000);
-    await exited;
-    clearTimeout(timer);
-  }
-  rmSync(server.state, { recursive: true, force: true });
-}
+const stopServer = stopServe;
 
 // ---------------------------------------------------------- checked calls --
 

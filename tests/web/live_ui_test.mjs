@@ -27,12 +27,12 @@
 //
 // playwright-core and axe-core are resolved from web/node_modules
 // (FLEETPICK_WEB_DIR overrides where web/ is).
-import { spawn } from 'node:child_process';
-import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
 import { createRequire } from 'node:module';
-import { tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
+
+import { startServe, stopServe } from './serve_process.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const webDir = process.env.FLEETPICK_WEB_DIR ?? resolve(here, '../../web');
@@ -76,38 +76,15 @@ const log = (text) => console.log(`live_ui_test: ${text}`);
 
 // Starts `fleetpick serve`; resolves once it prints its port.
 function startServer(bin, args, name) {
-  const state = mkdtempSync(join(tmpdir(), `fleetpick-ui-${name}-`));
-  const env = { ...process.env, FLEETPICK_TOKENS: Object.entries(TOKENS).map(([role, t]) => `${role}:${t}`).join(',') };
-  const child = spawn(bin, ['serve', '--port', '0', '--state-dir', state, ...args], { env, stdio: ['ignore', 'pipe', 'pipe'] });
-  let stderr = '';
-  child.stderr.on('data', (d) => { stderr = (stderr + d.toString()).slice(-20000); });
-  return new Promise((res, rej) => {
-    let out = '';
-    const timer = setTimeout(() => rej(new Error(`${name}: no "listening on" line within ${LONG} ms; stderr: ${stderr.slice(-2000)}`)), LONG);
-    child.stdout.on('data', (d) => {
-      out += d.toString();
-      const m = out.match(/listening on (http:\/\/127\.0\.0\.1:(\d+))\r?\n/);
-      if (m) {
-        clearTimeout(timer);
-        res({ url: m[1], child, state, stderr: () => stderr });
-      }
-    });
-    child.on('exit', (code) => {
-      clearTimeout(timer);
-      rej(new Error(`${name}: fleetpick serve exited (${code}) before listening; stderr: ${stderr.slice(-2000)}`));
-    });
+  return startServe(bin, args, {
+    tokens: Object.entries(TOKENS).map(([role, t]) => `${role}:${t}`).join(','),
+    prefix: `fleetpick-ui-${name}-`,
+    timeoutMs: LONG,
+    name,
   });
 }
 
-async function stopServer(server) {
-  if (!server) return;
-  const exited = new Promise((r) => server.child.once('exit', r));
-  server.child.kill('SIGTERM');
-  const timer = setTimeout(() => server.child.kill('SIGKILL'), 15000);
-  await exited;
-  clearTimeout(timer);
-  rmSync(server.state, { recursive: true, force: true });
-}
+const stopServer = stopServe;
 
 async function apiCall(server, role, method, path, body, headers = {}) {
   const res = await fetch(server.url + path, {

@@ -172,6 +172,19 @@ LiveSite::~LiveSite() {
 
 // ------------------------------------------------------------- lifecycle ----
 
+namespace {
+
+// The policy with the members a dwell-settings patch sets replaced; the
+// rest (gates, adaptive limits, weights) as it was.
+DwellPolicyDef with_patch(DwellPolicyDef policy, const srv::DwellSettingsPatch& patch) {
+  if (patch.skipping_enabled) policy.skipping_enabled = *patch.skipping_enabled;
+  if (patch.max_dwell) policy.max_dwell = *patch.max_dwell;
+  if (patch.rule) policy.rule = *patch.rule;
+  return policy;
+}
+
+}  // namespace
+
 Status LiveSite::restore_dwell_settings() {
   auto last = store_->last_audit(kDwellSettingsAction);
   if (!last) return Error{"order store: " + last.error().message};
@@ -188,11 +201,7 @@ Status LiveSite::restore_dwell_settings() {
                  srv::log_value(entry.detail));
     return {};
   }
-  DwellPolicyDef policy = world_->controller().config().policy;
-  const srv::DwellSettingsPatch& p = patch.value();
-  if (p.skipping_enabled) policy.skipping_enabled = *p.skipping_enabled;
-  if (p.max_dwell) policy.max_dwell = *p.max_dwell;
-  if (p.rule) policy.rule = *p.rule;
+  const DwellPolicyDef policy = with_patch(world_->controller().config().policy, patch.value());
   if (Status st = world_->set_dwell_policy(policy); !st)
     return Error{fmt::format("restoring the dwell settings {} changed at {} by {}: {}",
                              detail["after"].dump(), srv::format_timestamp(entry.at), entry.actor,
@@ -1518,11 +1527,9 @@ srv::ServiceResult<srv::DwellSettings> LiveSite::update_dwell_settings(
   catch_up();
   // The controller's policy with the patch applied; the rest of the policy
   // (gates, adaptive limits, weights) stays as the scenario set it.
-  DwellPolicyDef policy = world_->controller().config().policy;
-  const srv::DwellSettings before{policy.skipping_enabled, policy.max_dwell, policy.rule};
-  if (patch.skipping_enabled) policy.skipping_enabled = *patch.skipping_enabled;
-  if (patch.max_dwell) policy.max_dwell = *patch.max_dwell;
-  if (patch.rule) policy.rule = *patch.rule;
+  const DwellPolicyDef& current = world_->controller().config().policy;
+  const srv::DwellSettings before{current.skipping_enabled, current.max_dwell, current.rule};
+  const DwellPolicyDef policy = with_patch(current, patch);
   if (Status st = world_->set_dwell_policy(policy); !st) {
     const std::string& message = st.error().message;
     const std::string field = message.find("max_dwell") != std::string::npos ? "/max_dwell_ms"

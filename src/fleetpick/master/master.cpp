@@ -404,7 +404,7 @@ void Master::log_broker_link(bool connected) {
   // (first after a short grace, since connecting takes a moment, then once
   // a minute): a broker that is down or mistyped is otherwise silent, the
   // robots just never report.
-  const auto kGrace = options_.broker_unreachable_after;
+  const auto grace = options_.broker_unreachable_after;
   constexpr auto kRepeat = std::chrono::seconds(60);
   const auto steady_now = Steady::now();
   const std::string broker = fmt::format("{}:{}", options_.mqtt.host, options_.mqtt.port);
@@ -422,7 +422,7 @@ void Master::log_broker_link(bool connected) {
   }
   if (connected) return;
   const auto down = steady_now - link_down_since_;
-  if (link_down_said_ ? steady_now - *link_down_said_ < kRepeat : down < kGrace) return;
+  if (link_down_said_ ? steady_now - *link_down_said_ < kRepeat : down < grace) return;
   link_down_said_ = steady_now;
   logger_.warn(
       "event=vda_broker_unreachable broker={} down_s={} detail=\"robots get no orders "
