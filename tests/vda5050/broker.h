@@ -13,11 +13,14 @@
 
 #include <fcntl.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <condition_variable>
 #include <cstdlib>
@@ -124,11 +127,27 @@ class TestBroker {
     stop(SIGKILL);
     return launch();
   }
+  // Sends `signal` and waits for the exit. mosquitto loses a SIGTERM that
+  // lands after its "running" line but before its main loop starts (the loop
+  // sets its run flag again), so a polite signal is repeated every 100 ms
+  // and becomes SIGKILL after 5 s: stopping never hangs a test.
   void stop(int signal) {
     if (pid_ > 0) {
+      const int pidfd = static_cast<int>(::syscall(SYS_pidfd_open, pid_, 0));
       ::kill(pid_, signal);
+      if (signal != SIGKILL && pidfd >= 0) {
+        bool exited = false;
+        for (int attempt = 0; attempt < 50 && !exited; ++attempt) {
+          pollfd p{pidfd, POLLIN, 0};
+          exited = ::poll(&p, 1, 100) > 0;
+          if (!exited) ::kill(pid_, signal);
+        }
+        if (!exited) ::kill(pid_, SIGKILL);
+      }
+      if (pidfd >= 0) ::close(pidfd);
       int status = 0;
-      ::waitpid(pid_, &status, 0);
+      while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+      }
       pid_ = -1;
     }
     if (reader_.joinable()) reader_.join();
