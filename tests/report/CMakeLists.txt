@@ -1,4 +1,5 @@
-fleetpick_test(NAME report_test SOURCES html_report_test.cpp report_json_test.cpp DEPS fleetpick::report)
+fleetpick_test(NAME report_test SOURCES html_report_test.cpp report_json_test.cpp report_data_test.cpp
+               DEPS fleetpick::report)
 
 # `fleetpick report --data` on broken input, through the real binary.
 fleetpick_test(NAME report_cli_test SOURCES report_cli_test.cpp DEPS fleetpick::core)

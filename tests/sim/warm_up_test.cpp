@@ -123,6 +123,60 @@ TEST(WarmUp, KpisAreThoseOfTheWindowsRecords) {
               1e-12);
 }
 
+// summary.json's robot_time and picker_time and the text summary's "Robot
+// time" and "Picker time" lines are the window's, as the KPIs: the state
+// shares from the time-series bins from the warm-up on (booked apart from
+// the world's snapshot), the distance the KPI's. They used to be the whole
+// run's under a warm-up.
+TEST(WarmUp, TheFleetsTimeAndDistanceAreThoseOfTheWindow) {
+  const Scenario s = warm_scenario();
+  const simtest::SimRun run = simtest::run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  const Kpis k = compute_kpis(r);
+  const auto j = summary_json(s, r, k);
+  const Millis end = r.horizon;
+  const auto first_bin = static_cast<size_t>(kWarmUp / r.series.interval);
+  const auto window_share = [&](const std::vector<std::vector<int64_t>>& bins, size_t state,
+                                int count) {
+    int64_t ms = 0;
+    for (size_t b = first_bin; b < bins[state].size(); ++b) ms += bins[state][b];
+    return static_cast<double>(ms) /
+           (static_cast<double>(count) * static_cast<double>((end - kWarmUp).count()));
+  };
+  const auto whole_share = [&](const std::vector<int64_t>& totals, size_t state, int count) {
+    return static_cast<double>(totals[state]) /
+           (static_cast<double>(count) * static_cast<double>(end.count()));
+  };
+  // summary.json's names, in RobotState and PickerState order.
+  const char* robot_states[] = {"driving", "dwelling", "served", "station", "idle"};
+  const char* picker_states[] = {"walking", "picking", "idle"};
+  int differs = 0;
+  for (size_t st = 0; st < std::size(robot_states); ++st) {
+    const char* name = robot_states[st];
+    SCOPED_TRACE(name);
+    const double got = j["robot_time"][name].get<double>();
+    EXPECT_NEAR(got, window_share(r.series.robot_state_ms, st, s.robots.count), 1e-12);
+    differs += std::abs(got - whole_share(r.robot_state_ms, st, s.robots.count)) > 1e-6;
+  }
+  for (size_t st = 0; st < std::size(picker_states); ++st) {
+    const char* name = picker_states[st];
+    SCOPED_TRACE(name);
+    const double got = j["picker_time"][name].get<double>();
+    EXPECT_NEAR(got, window_share(r.series.picker_state_ms, st, s.pickers.count), 1e-12);
+    differs += std::abs(got - whole_share(r.picker_state_ms, st, s.pickers.count)) > 1e-6;
+  }
+  EXPECT_GT(differs, 0) << "the warm-up should change some share here";
+  const double walked_m = j["picker_time"]["distance_m"].get<double>();
+  EXPECT_DOUBLE_EQ(walked_m, k.get("picker_distance_km") * 1000);
+  EXPECT_LT(walked_m, r.picker_distance_m) << "the pickers walked before the warm-up ended";
+  // The text summary's lines, from the same shares.
+  const std::string table = summary_table(s, r, k);
+  EXPECT_THAT(table,
+              HasSubstr(fmt::format("idle {:.0f}%", 100 * j["robot_time"]["idle"].get<double>())));
+  EXPECT_THAT(table, HasSubstr(fmt::format("{:.1f} km walked", walked_m / 1000)));
+}
+
 // A run with a warm-up, stations, staff and charging all on; the same run
 // stopped at the warm-up; the first hour (batteries low from the start,
 // every robot charging) differs from the second.

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "fleetpick/report/report_data.h"
+#include "fleetpick/sim/metrics.h"
 #include "fleetpick/sim/output.h"
 
 namespace fleetpick::report {
@@ -176,16 +177,16 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   series["picker_utilisation"] = putil;
   j["time_series"] = series;
 
-  const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
+  // The KPIs' window (the whole run without a warm-up), as summary.json.
+  const sim::WindowTimes times = sim::window_times(r);
   for (int s = 0; s < robot_states; ++s)
-    j["robot_time"][names[s]] = robot_time > 0 ? static_cast<double>(r.robot_state_ms[static_cast<size_t>(s)]) / robot_time : 0.0;
-  const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
+    j["robot_time"][names[s]] = times.robot_share(static_cast<size_t>(s), r.robots);
   const char* pnames[sim::kPickerStates] = {"walking", "picking", "idle", "station"};
   // "station" only with staffed stations: reports without them stay as they were.
   const int picker_states = r.staff.empty() ? sim::kPickerStates - 1 : sim::kPickerStates;
   for (int s = 0; s < picker_states; ++s)
-    j["picker_time"][pnames[s]] = picker_time > 0 ? static_cast<double>(r.picker_state_ms[static_cast<size_t>(s)]) / picker_time : 0.0;
-  j["picker_time"]["distance_m"] = r.picker_distance_m;
+    j["picker_time"][pnames[s]] = times.picker_share(static_cast<size_t>(s), r.pickers);
+  j["picker_time"]["distance_m"] = times.picker_distance_m;
 
   // From the records' figures (sim/records.h): the same sums, in record
   // order, whether the records were kept or streamed.

@@ -98,14 +98,40 @@ namespace {
 int64_t at_state(const std::vector<int64_t>& snapshot, size_t state) {
   return state < snapshot.size() ? snapshot[state] : 0;
 }
+double share_of(const std::vector<int64_t>& state_ms, size_t state, int count, Millis window) {
+  const double total = static_cast<double>(count) * static_cast<double>(window.count());
+  return total > 0 && state < state_ms.size() ? static_cast<double>(state_ms[state]) / total : 0.0;
+}
 }  // namespace
+
+double WindowTimes::robot_share(size_t state, int robots) const {
+  return share_of(robot_state_ms, state, robots, window);
+}
+double WindowTimes::picker_share(size_t state, int pickers) const {
+  return share_of(picker_state_ms, state, pickers, window);
+}
+
+WindowTimes window_times(const SimResult& r) {
+  const CounterSnapshot& at = r.at_warm_up;
+  WindowTimes w;
+  w.window = std::max(Millis{0}, r.horizon - r.warm_up);
+  w.robot_state_ms = r.robot_state_ms;
+  for (size_t s = 0; s < w.robot_state_ms.size(); ++s)
+    w.robot_state_ms[s] -= at_state(at.robot_state_ms, s);
+  w.picker_state_ms = r.picker_state_ms;
+  for (size_t s = 0; s < w.picker_state_ms.size(); ++s)
+    w.picker_state_ms[s] -= at_state(at.picker_state_ms, s);
+  w.picker_distance_m = r.picker_distance_m - at.picker_distance_m;
+  w.robot_distance_m = r.robot_distance_m - at.robot_distance_m;
+  return w;
+}
 
 Kpis compute_kpis(const SimResult& r) {
   // The window [warm_up, horizon): visits by when their dwell ended, orders
   // by when they were packed (released: by release), running totals less
   // their value at warm_up. With no warm-up every record and total counts.
-  const Millis from = r.warm_up;
-  const Millis window = std::max(Millis{0}, r.horizon - from);
+  const WindowTimes times = window_times(r);
+  const Millis window = times.window;
   const CounterSnapshot& at = r.at_warm_up;
   const int64_t units_picked = r.units_picked - at.units_picked;
   const int64_t lines_picked = r.lines_picked - at.lines_picked;
@@ -123,10 +149,8 @@ Kpis compute_kpis(const SimResult& r) {
   const double picker_time = static_cast<double>(r.pickers) * static_cast<double>(window.count());
   const auto idle_robot = static_cast<size_t>(RobotState::kIdle);
   const auto idle_picker = static_cast<size_t>(PickerState::kIdle);
-  const double robot_idle =
-      static_cast<double>(r.robot_state_ms[idle_robot] - at_state(at.robot_state_ms, idle_robot));
-  const double picker_idle = static_cast<double>(r.picker_state_ms[idle_picker] -
-                                                 at_state(at.picker_state_ms, idle_picker));
+  const double robot_idle = static_cast<double>(times.robot_state_ms[idle_robot]);
+  const double picker_idle = static_cast<double>(times.picker_state_ms[idle_picker]);
   const double per_hour = hours > 0 ? 1.0 / hours : 0.0;
   Kpis k;
   k.values = {
@@ -158,8 +182,8 @@ Kpis compute_kpis(const SimResult& r) {
       static_cast<double>(released),
       static_cast<double>(open),
       static_cast<double>(late),
-      (r.picker_distance_m - at.picker_distance_m) / 1000.0,
-      (r.robot_distance_m - at.robot_distance_m) / 1000.0,
+      times.picker_distance_m / 1000.0,
+      times.robot_distance_m / 1000.0,
   };
   return k;
 }

@@ -51,6 +51,21 @@ struct Kpis {
 
 Kpis compute_kpis(const SimResult& result);
 
+// The robots' and pickers' state times (ms, by state, as long as the run's)
+// and distances over the window: the run's totals less their value at
+// warm_up. Every figure summary.json, the text summary and the report give
+// for the fleet's time comes from here, so they agree with the KPIs.
+struct WindowTimes {
+  Millis window{0};  // horizon - warm_up
+  std::vector<int64_t> robot_state_ms, picker_state_ms;
+  double picker_distance_m = 0, robot_distance_m = 0;
+  // A state's share of all robots' (pickers') time in the window; 0 for an
+  // empty window or fleet.
+  double robot_share(size_t state, int robots) const;
+  double picker_share(size_t state, int pickers) const;
+};
+WindowTimes window_times(const SimResult& result);
+
 // The record figures of a run: its streamed stats, or those of its
 // in-memory records taken in file order (the same numbers either way).
 RunStats run_stats(const SimResult& result);

@@ -113,16 +113,13 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   j["dwell_served_s"] = {{"mean", dwell_served.mean}, {"p50", dwell_served.p50},
                          {"p90", dwell_served.p90},   {"p99", dwell_served.p99},
                          {"max", dwell_served.max},   {"count", dwell_served.count}};
-  const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
-  const double picker_time =
-      static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
+  // The window's, as the KPIs (the whole run without a warm-up).
+  const WindowTimes times = window_times(r);
   for (int s = 0; s < robot_states(r); ++s)
-    j["robot_time"][kRobotStateNames[s]] =
-        share(r.robot_state_ms[static_cast<size_t>(s)], robot_time);
+    j["robot_time"][kRobotStateNames[s]] = times.robot_share(static_cast<size_t>(s), r.robots);
   for (int s = 0; s < picker_states(r); ++s)
-    j["picker_time"][kPickerStateNames[s]] =
-        share(r.picker_state_ms[static_cast<size_t>(s)], picker_time);
-  j["picker_time"]["distance_m"] = r.picker_distance_m;
+    j["picker_time"][kPickerStateNames[s]] = times.picker_share(static_cast<size_t>(s), r.pickers);
+  j["picker_time"]["distance_m"] = times.picker_distance_m;
   j["totals"] = {{"lines_ordered", r.lines_total},
                  {"lines_picked", r.lines_picked},
                  {"units_ordered", r.units_total},
@@ -497,20 +494,18 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
                   k.get("order_cycle_p95_s") / 60));
   row("Robot utilisation", fmt::format("{:.1f} %", 100 * k.get("robot_utilisation")));
   row("Picker utilisation", fmt::format("{:.1f} %", 100 * k.get("picker_utilisation")));
-  const double robot_time = static_cast<double>(r.robots) * static_cast<double>(r.horizon.count());
+  const WindowTimes times = window_times(r);
   std::string states;
   for (int s = 0; s < robot_states(r); ++s)
     states += fmt::format("{}{} {:.0f}%", s ? ", " : "", kRobotStateNames[s],
-                          100 * share(r.robot_state_ms[static_cast<size_t>(s)], robot_time));
+                          100 * times.robot_share(static_cast<size_t>(s), r.robots));
   out += fmt::format("  {:<30} {}\n", "Robot time", states);
-  const double picker_time =
-      static_cast<double>(r.pickers) * static_cast<double>(r.horizon.count());
   std::string pstates;
   for (int s = 0; s < picker_states(r); ++s)
     pstates += fmt::format("{}{} {:.0f}%", s ? ", " : "", kPickerStateNames[s],
-                           100 * share(r.picker_state_ms[static_cast<size_t>(s)], picker_time));
+                           100 * times.picker_share(static_cast<size_t>(s), r.pickers));
   out += fmt::format("  {:<30} {}, {:.1f} km walked\n", "Picker time", pstates,
-                     r.picker_distance_m / 1000);
+                     times.picker_distance_m / 1000);
   if (const TrafficBooks& t = r.traffic; t.on()) {
     int64_t blocked = 0;
     for (int64_t ms : t.robot_blocked_ms) blocked += ms;
