@@ -150,6 +150,48 @@ TEST(Charging, OneChargerIsAQueue) {
   EXPECT_EQ(r.robot_state_ms[kCharging], 2 * 3'600'000 + r.charging->queue_ms);
 }
 
+// The shift ends while the second robot still waits for the one charger:
+// its wait shows as still queued (count, and its wait so far from its
+// arrival in the event log), not as a charger nobody waited for.
+TEST(Charging, ARobotStillQueuedAtTheEndIsCountedWithItsWaitSoFar) {
+  Scenario s = charging_scenario();
+  s.robots.count = 2;
+  s.shift = Millis{45 * 60'000};  // less than the first charge
+  s.layout.generate.chargers = 1;
+  s.output.event_log = true;
+  s.charging.drain_per_km = 0;
+  s.charging.drain_per_hour = 0;
+  s.charging.initial = 10;
+  s.charging.threshold = 30;
+  s.charging.leave_at = 80;
+  s.charging.rate_per_hour = 70;  // 1 h per charge
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  ASSERT_TRUE(r.charging);
+  EXPECT_EQ(r.charging->charges, 1);
+  std::vector<Millis> arrivals;
+  int32_t charging_robot = -1;
+  for (const EventLogEntry& e : r.event_log) {
+    if (e.event == "charger_arrive") arrivals.push_back(e.at);
+    if (e.event == "charge_start") charging_robot = e.robot;
+  }
+  ASSERT_EQ(arrivals.size(), 2u);
+  ASSERT_GE(charging_robot, 0);
+  Millis waiting_since{-1};
+  for (const EventLogEntry& e : r.event_log)
+    if (e.event == "charger_arrive" && e.robot != charging_robot) waiting_since = e.at;
+  ASSERT_GE(waiting_since, Millis{0});
+  EXPECT_EQ(r.charging->queued_at_end, 1);
+  EXPECT_EQ(r.charging->queued_at_end_wait_ms, (r.horizon - waiting_since).count());
+  const auto j = summary_json(s, r, compute_kpis(r));
+  EXPECT_EQ(j["charging"]["robots_queued_at_end"], 1);
+  EXPECT_DOUBLE_EQ(j["charging"]["queued_at_end_wait_mean_s"].get<double>(),
+                   to_seconds(r.horizon - waiting_since));
+  EXPECT_NE(summary_table(s, r, compute_kpis(r)).find("; 1 still queued at the end"),
+            std::string::npos);
+}
+
 // Below critical on arriving at its first stop (at critical when parked, so
 // the idle check leaves it be; the drive there takes it below): the robot
 // leaves service before it dwells (its orders go back to the queue),

@@ -3,6 +3,7 @@
 // cases, and whole runs on two-station layouts: every station serves robots
 // and has its KPIs in the outputs, the invariants hold and the state times
 // add up on every shipped scenario, and a run is deterministic.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -83,6 +84,42 @@ TEST(Stations, ATwoStationLayoutUsesEveryStationUnderEitherRule) {
     EXPECT_EQ(j["stations"][3]["kind"], "packing");
     EXPECT_EQ(j["stations"][2]["robots_served"], r.stations[2].served);
   }
+}
+
+// Packing far slower than the robots bring work: queues that never drain.
+// The robots still queued at the end are counted with their wait so far,
+// which the served robots' mean alone would hide.
+TEST(Stations, RobotsStillQueuedAtTheEndAreCountedWithTheirWaitSoFar) {
+  Scenario s = two_station_scenario(StationRule::kNearest);
+  s.packing.lanes = 1;
+  s.packing.time_s = Fixed{600};
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  expect_state_times_add_up(r);
+  const auto j = summary_json(s, r, compute_kpis(r));
+  const std::string table = summary_table(s, r, compute_kpis(r));
+  int64_t queued = 0;
+  for (size_t k = 0; k < r.stations.size(); ++k) {
+    const StationStats& st = r.stations[k];
+    SCOPED_TRACE(st.name);
+    queued += st.queued_at_end;
+    EXPECT_EQ(j["stations"][k]["robots_queued_at_end"], st.queued_at_end);
+    if (st.queued_at_end == 0) {
+      EXPECT_EQ(st.queued_at_end_wait_ms, 0);
+      continue;
+    }
+    // Each waited more than nothing and less than the shift; the packing
+    // queue's longest waits are longer than the ones it served.
+    EXPECT_GT(st.queued_at_end_wait_ms, 0);
+    EXPECT_LT(st.queued_at_end_wait_ms, st.queued_at_end * r.horizon.count());
+    EXPECT_DOUBLE_EQ(j["stations"][k]["queued_at_end_wait_mean_s"].get<double>(),
+                     static_cast<double>(st.queued_at_end_wait_ms) / 1000.0 /
+                         static_cast<double>(st.queued_at_end));
+    EXPECT_NE(table.find(fmt::format("; {} still queued at the end", st.queued_at_end)),
+              std::string::npos);
+  }
+  EXPECT_GT(queued, 0) << "the packing queues should not drain here";
 }
 
 TEST(Stations, TheRuleChangesHowTheWorkIsSpread) {

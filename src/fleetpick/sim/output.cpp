@@ -41,6 +41,13 @@ double mean_s(int64_t total_ms, int64_t count) {
   return count > 0 ? static_cast<double>(total_ms) / 1000.0 / static_cast<double>(count) : 0.0;
 }
 
+// The text summary's note of a queue that had not drained at the end.
+std::string queued_at_end(int64_t robots, int64_t wait_ms) {
+  if (robots == 0) return "";
+  return fmt::format("; {} still queued at the end, waiting {:.1f} s on average so far", robots,
+                     mean_s(wait_ms, robots));
+}
+
 // The station, charging and staff books over the KPIs' window [warm_up,
 // horizon): the run's less their value at warm_up (the same books without
 // a warm-up).
@@ -160,11 +167,14 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
     auto& st = j["stations"];
     st = nlohmann::ordered_json::array();
     for (const StationStats& s : w.stations)
-      st.push_back({{"name", s.name},
-                    {"kind", s.induction ? "induction" : "packing"},
-                    {"fiducial", s.fiducial},
-                    {"robots_served", s.served},
-                    {"queue_wait_mean_s", mean_s(s.wait_ms, s.served)}});
+      st.push_back(
+          {{"name", s.name},
+           {"kind", s.induction ? "induction" : "packing"},
+           {"fiducial", s.fiducial},
+           {"robots_served", s.served},
+           {"queue_wait_mean_s", mean_s(s.wait_ms, s.served)},
+           {"robots_queued_at_end", s.queued_at_end},
+           {"queued_at_end_wait_mean_s", mean_s(s.queued_at_end_wait_ms, s.queued_at_end)}});
   }
   if (w.charging) {
     const double charging_ms = static_cast<double>(w.charging_ms);
@@ -175,6 +185,9 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
         {"charge_time_share", window_robot_time > 0 ? charging_ms / window_robot_time : 0.0},
         {"robots_unavailable_mean", w.window_ms > 0 ? charging_ms / w.window_ms : 0.0},
         {"queue_wait_mean_s", mean_s(w.charging->queue_ms, w.charging->charges)},
+        {"robots_queued_at_end", w.charging->queued_at_end},
+        {"queued_at_end_wait_mean_s",
+         mean_s(w.charging->queued_at_end_wait_ms, w.charging->queued_at_end)},
         {"lowest_level_pct", w.charging->lowest_level_in_window}};
   }
   // Only with staffed stations, per kind: the staff's time serving, walking
@@ -524,10 +537,11 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
     const double charging_ms = static_cast<double>(w.charging_ms);
     out += fmt::format(
         "  {:<30} {} charges at {} chargers, {:.1f} % of robot time, {:.2f} robots unavailable, "
-        "lowest level {:.1f} %\n",
+        "lowest level {:.1f} %{}\n",
         "Charging", w.charging->charges, w.charging->chargers,
         100 * share(w.charging_ms, static_cast<double>(r.robots) * w.window_ms),
-        w.window_ms > 0 ? charging_ms / w.window_ms : 0.0, w.charging->lowest_level_in_window);
+        w.window_ms > 0 ? charging_ms / w.window_ms : 0.0, w.charging->lowest_level_in_window,
+        queued_at_end(w.charging->queued_at_end, w.charging->queued_at_end_wait_ms));
   }
   for (const StaffStats& st : w.staff) {
     const double time = static_cast<double>(st.staff) * w.window_ms;
@@ -542,10 +556,10 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
   }
   if (several_stations(r))
     for (const StationStats& s : w.stations)
-      out +=
-          fmt::format("  {:<30} {} robots, queue wait mean {:.1f} s\n",
-                      fmt::format("Station {} ({})", s.name, s.induction ? "induction" : "packing"),
-                      s.served, mean_s(s.wait_ms, s.served));
+      out += fmt::format(
+          "  {:<30} {} robots, queue wait mean {:.1f} s{}\n",
+          fmt::format("Station {} ({})", s.name, s.induction ? "induction" : "packing"), s.served,
+          mean_s(s.wait_ms, s.served), queued_at_end(s.queued_at_end, s.queued_at_end_wait_ms));
   return out;
 }
 

@@ -81,13 +81,16 @@ struct TrafficBooks {
 // One induction or packing station's books (the whole run, warm-up
 // included; the outputs subtract CounterSnapshot::stations): robots it
 // finished serving, and their total time queued for a lane (booked whole
-// when its service starts).
+// when its service starts). The robots still queued when the run ended are
+// booked apart, with their wait so far, so a queue that never drains shows
+// as one (its served robots' mean wait alone would hide it).
 struct StationStats {
   std::string name;
   bool induction = true;
   uint64_t fiducial = 0;  // its printed marker number
   int64_t served = 0;
   int64_t wait_ms = 0;
+  int64_t queued_at_end = 0, queued_at_end_wait_ms = 0;
 };
 
 // The chargers' books with charging.enabled (the whole run, warm-up
@@ -100,6 +103,9 @@ struct ChargingStats {
   int chargers = 0;
   int64_t charges = 0;
   int64_t queue_ms = 0;
+  // Robots at a charger still waiting for it when the run ended, and their
+  // wait so far (as StationStats).
+  int64_t queued_at_end = 0, queued_at_end_wait_ms = 0;
   double lowest_level = 100.0;
   double lowest_level_in_window = 100.0;
 };

@@ -2303,6 +2303,21 @@ Result<SimResult> World::Impl::finish() {
       out_.traffic.max_wait_ms = std::max(out_.traffic.max_wait_ms, wait);
     }
   }
+  for (size_t k = 0; k < stations_.size(); ++k) {
+    const StationRec& st = stations_[k];
+    for (size_t i = st.head; i < st.queue.size(); ++i) {
+      ++out_.stations[k].queued_at_end;
+      out_.stations[k].queued_at_end_wait_ms += (end - robots_[st.queue[i]].since).count();
+    }
+  }
+  if (charging())
+    for (const ChargerRec& ch : chargers_)
+      for (size_t i = ch.head; i < ch.queue.size(); ++i) {
+        const RobotRec& robot = robots_[ch.queue[i]];
+        if (robot.charge != RobotRec::Charge::kAtCharger) continue;  // still driving there
+        ++out_.charging->queued_at_end;
+        out_.charging->queued_at_end_wait_ms += (end - robot.since).count();
+      }
   for (uint32_t p = 0; p < pickers_.size(); ++p) {
     const PickerRec& picker = pickers_[p];
     if (!picker.on_shift) continue;
