@@ -60,8 +60,9 @@ class LiveRestart : public ::testing::Test {
     return opened.ok() ? std::move(opened).value() : nullptr;
   }
 
-  std::unique_ptr<LiveSite> start_site() {
+  std::unique_ptr<LiveSite> start_site(sim::PickerMode pickers = sim::PickerMode::kSimulated) {
     LiveOptions options;
+    options.pickers = pickers;
     options.speed = 200;
     options.demo_orders = false;
     options.snapshot_interval = Millis{50};
@@ -205,6 +206,78 @@ TEST_F(LiveRestart, TheLastDwellSettingsChangeIsKeptOverARestart) {
   site = start_site();
   ASSERT_TRUE(site);
   EXPECT_EQ(site->dwell_settings().max_dwell, scenario.max_dwell);
+  stop_site(site);
+}
+
+// People logged in at the stop are logged in again after it, in their
+// zones, over two restarts; one who logged out stays out; a site whose
+// scenario has fewer pickers or zones keeps what it can and says so.
+TEST_F(LiveRestart, PickersLoggedInAtAStopAreLoggedInAgainAfterIt) {
+  scenario_.pickers.count = 4;
+  scenario_.pickers.awareness = controller::PickerAwareness::kZone;
+  scenario_.pickers.zones = 2;
+  auto built = SiteModel::build(scenario_, 1);
+  ASSERT_TRUE(built.ok()) << built.error().message;
+  model_ = std::move(built).value();
+  const auto logged_in = [](LiveSite& site) {
+    std::vector<std::pair<uint32_t, std::optional<uint32_t>>> out;
+    for (const srv::PickerView& p : site.pickers())
+      if (p.state != srv::PickerState::kLoggedOut)
+        out.emplace_back(p.id.value, p.zone ? std::optional(p.zone->value) : std::nullopt);
+    return out;
+  };
+  const srv::Caller person{srv::Role::kPicker, "tablet"};
+  const srv::Caller supervisor{srv::Role::kAdmin, "ops"};
+  auto site = start_site(sim::PickerMode::kExternal);
+  ASSERT_TRUE(site);
+  ASSERT_TRUE(site->log_in(srv::LogIn{PickerId{0}, ZoneId{1}}, person).ok());
+  ASSERT_TRUE(site->log_in(srv::LogIn{PickerId{2}, std::nullopt}, person).ok());
+  ASSERT_TRUE(site->log_in(srv::LogIn{PickerId{3}, ZoneId{0}}, person).ok());
+  ASSERT_TRUE(site->log_out(PickerId{3}, person).ok());
+  auto moved = site->set_picker_zone(PickerId{2}, ZoneId{0}, supervisor);
+  ASSERT_TRUE(moved.ok()) << moved.error().message;
+  using Sessions = std::vector<std::pair<uint32_t, std::optional<uint32_t>>>;
+  const Sessions expected = {{0, 1}, {2, 0}};
+  ASSERT_EQ(logged_in(*site), expected);
+  stop_site(site);
+
+  for (int restart = 0; restart < 2; ++restart) {
+    SCOPED_TRACE(restart);
+    site = start_site(sim::PickerMode::kExternal);
+    ASSERT_TRUE(site);
+    EXPECT_EQ(logged_in(*site), expected);
+    // Their sessions are real: a second log-in is refused, a log-out works.
+    EXPECT_FALSE(site->log_in(srv::LogIn{PickerId{0}, std::nullopt}, person).ok());
+    stop_site(site);
+  }
+  site = start_site(sim::PickerMode::kExternal);
+  ASSERT_TRUE(site);
+  ASSERT_TRUE(site->log_out(PickerId{0}, person).ok());
+  stop_site(site);
+  site = start_site(sim::PickerMode::kExternal);
+  ASSERT_TRUE(site);
+  EXPECT_EQ(logged_in(*site), (Sessions{{2, 0}}));
+  stop_site(site);
+
+  // A site with two pickers: the one logged in (picker 2) is gone, so
+  // nobody is logged in (the log says why).
+  scenario_.pickers.count = 2;
+  scenario_.pickers.zones = 1;
+  built = SiteModel::build(scenario_, 1);
+  ASSERT_TRUE(built.ok());
+  model_ = std::move(built).value();
+  site = start_site(sim::PickerMode::kExternal);
+  ASSERT_TRUE(site);
+  EXPECT_TRUE(logged_in(*site).empty());
+  stop_site(site);
+  // Simulated pickers: people's sessions are not theirs.
+  scenario_.pickers.count = 4;
+  built = SiteModel::build(scenario_, 1);
+  ASSERT_TRUE(built.ok());
+  model_ = std::move(built).value();
+  site = start_site();
+  ASSERT_TRUE(site);
+  EXPECT_EQ(site->pickers().size(), 4u);
   stop_site(site);
 }
 

@@ -1,6 +1,7 @@
 #include "fleetpick/live/live_site.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <chrono>
@@ -211,12 +212,81 @@ Status LiveSite::restore_dwell_settings() {
   return {};
 }
 
+std::string LiveSite::picker_sessions_detail(std::optional<ZoneId> zone) const {
+  nlohmann::json logged_in = nlohmann::json::array();
+  for (size_t p = 0; p < people_logged_in_.size(); ++p)
+    if (people_logged_in_[p])
+      logged_in.push_back({{"picker", p},
+                           {"zone", people_zone_[p] ? nlohmann::json(people_zone_[p]->value)
+                                                    : nlohmann::json(nullptr)}});
+  return srv::dump_json({{"zone", zone ? nlohmann::json(zone->value) : nlohmann::json(nullptr)},
+                         {"logged_in", std::move(logged_in)}});
+}
+
+Status LiveSite::restore_picker_sessions() {
+  if (options_.pickers != sim::PickerMode::kExternal) return {};
+  std::optional<store::AuditRecord> newest;
+  for (std::string_view action : {kLogInAction, kLogOutAction, kPickerZoneAction}) {
+    auto last = store_->last_audit(action);
+    if (!last) return Error{"order store: " + last.error().message};
+    if (last->has_value() && (!newest || (*last)->sequence > newest->sequence)) newest = **last;
+  }
+  if (!newest) return {};
+  const store::AuditEntry& entry = newest->entry;
+  const nlohmann::json detail = nlohmann::json::parse(entry.detail, nullptr, false);
+  if (!detail.is_object() || !detail.contains("logged_in") || !detail["logged_in"].is_array()) {
+    // Written by a version that did not keep the sessions: nobody is logged in.
+    logger_.warn("event=picker_sessions_not_restored audit_seq={} detail={}", newest->sequence,
+                 srv::log_value(entry.detail));
+    return {};
+  }
+  const int zones = world_->controller().zones().zones();
+  std::vector<std::string> restored;
+  for (const nlohmann::json& session : detail["logged_in"]) {
+    const nlohmann::json* picker =
+        session.is_object() && session.contains("picker") ? &session["picker"] : nullptr;
+    if (!picker || !picker->is_number_unsigned() ||
+        picker->get<uint64_t>() >= people_logged_in_.size()) {
+      logger_.warn("event=picker_session_not_restored audit_seq={} session={} reason={}",
+                   newest->sequence, srv::log_value(session.dump()),
+                   srv::log_value(
+                       fmt::format("the site has pickers 0 to {}", people_logged_in_.size() - 1)));
+      continue;
+    }
+    const auto p = picker->get<uint32_t>();
+    std::optional<ZoneId> zone;
+    if (session.contains("zone") && session["zone"].is_number_unsigned()) {
+      if (session["zone"].get<uint64_t>() < static_cast<uint64_t>(zones))
+        zone = ZoneId{session["zone"].get<uint32_t>()};
+      else
+        logger_.warn("event=picker_zone_not_restored picker={} zone={} reason={}",
+                     picker_labels_[p], session["zone"].dump(),
+                     srv::log_value(fmt::format("the site has zones 0 to {}", zones - 1)));
+    }
+    if (people_logged_in_[p]) continue;
+    if (Status st = world_->submit(
+            ctl::PickerLoggedIn{PickerId{p}, zone.value_or(ZoneId{0}), std::nullopt});
+        !st)
+      return Error{fmt::format("restoring the session of picker {}: {}", picker_labels_[p],
+                               st.error().message)};
+    people_logged_in_[p] = true;
+    people_zone_[p] = zone;
+    restored.push_back(picker_labels_[p]);
+  }
+  if (!restored.empty())
+    logger_.info("event=picker_sessions_restored pickers={} audit_seq={} at={}",
+                 srv::log_value(fmt::format("{}", fmt::join(restored, ","))), newest->sequence,
+                 srv::format_timestamp(entry.at));
+  return {};
+}
+
 Result<size_t> LiveSite::start() {
   auto unfinished = store_->load_unfinished();
   if (!unfinished) return Error{"order store: " + unfinished.error().message};
   {
     std::lock_guard lock(mu_);
     if (Status st = restore_dwell_settings(); !st) return st.error();
+    if (Status st = restore_picker_sessions(); !st) return st.error();
   }
   size_t recovered = 0;
   {
@@ -1055,6 +1125,9 @@ srv::ServiceResult<srv::PickerSession> LiveSite::log_in(const srv::LogIn& reques
     return conflict(st.error().message);
   people_logged_in_[p] = true;
   people_zone_[p] = request.zone;
+  persist(store::AuditEntry{Millis{clock_.epoch_ms(world_->now())}, caller.name,
+                            std::string(kLogInAction), picker_labels_[p],
+                            picker_sessions_detail(request.zone)});
   logger_.info("event=picker_logged_in picker={} zone={} by={}", picker_labels_[p],
                request.zone ? std::to_string(request.zone->value) : "all",
                srv::log_value(caller.name));
@@ -1072,6 +1145,9 @@ srv::ServiceResult<srv::Done> LiveSite::log_out(PickerId picker, const srv::Call
   if (Status st = world_->submit(ctl::PickerLoggedOut{picker}); !st)
     return conflict(st.error().message);
   people_logged_in_[p] = false;
+  persist(store::AuditEntry{Millis{clock_.epoch_ms(world_->now())}, caller.name,
+                            std::string(kLogOutAction), picker_labels_[p],
+                            picker_sessions_detail(people_zone_[p])});
   logger_.info("event=picker_logged_out picker={} by={}", picker_labels_[p],
                srv::log_value(caller.name));
   return srv::Done{};
@@ -1510,8 +1586,8 @@ srv::ServiceResult<srv::PickerView> LiveSite::set_picker_zone(PickerId id, std::
     return conflict(st.error().message);
   people_zone_[p] = zone;
   const Millis epoch{clock_.epoch_ms(world_->now())};
-  persist(store::AuditEntry{epoch, caller.name, "set_picker_zone", picker_labels_[p],
-                            zone ? std::to_string(zone->value) : "all"});
+  persist(store::AuditEntry{epoch, caller.name, std::string(kPickerZoneAction), picker_labels_[p],
+                            picker_sessions_detail(zone)});
   return picker_view(id);
 }
 

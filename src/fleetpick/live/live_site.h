@@ -171,14 +171,26 @@ class LiveSite final : public server::SiteService {
   server::Location location_of(SiteId site) const;
   server::Kpis kpis_locked() const;
   std::optional<server::PickTask> task_of(PickerId picker) const;
-  // The answer to a confirmed or short line: its order's state and what is
-  // left of the picker's stop (`task`: the stop's task before the line).
   // The last live change of the dwell settings (PATCH /v1/settings/dwell),
   // from the store's audit log, applied over the scenario's: a restart keeps
   // what the supervisor set. An Error if the store fails or the world
   // refuses the settings.
   Status restore_dwell_settings();
   static constexpr std::string_view kDwellSettingsAction = "update_dwell_settings";
+  // Every log-in, log-out and zone change of a person is audited with who
+  // is logged in after it (JSON detail, "logged_in": picker index and zone):
+  // a restart logs them in again from the newest such entry, so the tablets
+  // carry on rather than every picker having to log in again. An Error only
+  // if the store fails; an entry this version cannot read, or pickers the
+  // site no longer has, are logged and left out.
+  Status restore_picker_sessions();
+  static constexpr std::string_view kLogInAction = "picker_log_in";
+  static constexpr std::string_view kLogOutAction = "picker_log_out";
+  static constexpr std::string_view kPickerZoneAction = "set_picker_zone";
+  // The audit detail of a session change (REQUIRES: mu_ held).
+  std::string picker_sessions_detail(std::optional<ZoneId> zone) const;
+  // The answer to a confirmed or short line: its order's state and what is
+  // left of the picker's stop (`task`: the stop's task before the line).
   server::PickReceipt receipt_for(const controller::Task& task, LineId line, OrderId order,
                                   server::LineState state) const;
   server::ServiceResult<controller::Task> current_task(PickerId picker, LineId line) const;
