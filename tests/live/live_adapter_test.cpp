@@ -206,7 +206,7 @@ TEST(LiveSiteAdapter, OrdersCompleteEndToEndThroughTheAdapter) {
 // line was picked at: 2, 1, then 0 for the last one (whatever the person's
 // next task is), and a short line counts as done.
 TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {
-  Site s(2, 1, sim::PickerMode::kExternal);
+  Site s(2, 2, sim::PickerMode::kExternal);
   const PickerId picker{0};
   ASSERT_TRUE(s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok());
   // Three SKUs at one site: one stop with three lines.
@@ -236,6 +236,16 @@ TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {
   auto first = s.live->confirm_pick(confirmation(picker, task->lines[0]), kPicker);
   ASSERT_TRUE(first.ok()) << first.error().message;
   EXPECT_EQ(first->lines_left_at_stop, 2);
+  // Another person may not report it: 403 at the body's line_id.
+  const PickerId other_person{1};
+  ASSERT_TRUE(s.live->log_in(srv::LogIn{other_person, std::nullopt}, kPicker).ok());
+  auto theirs = s.live->report_short(
+      srv::ShortReport{other_person, task->lines[1].line, 1, "Damaged"}, kPicker);
+  ASSERT_FALSE(theirs.ok());
+  EXPECT_EQ(theirs.error().kind, srv::ErrorKind::kForbidden);
+  EXPECT_EQ(theirs.error().field, "/line_id") << theirs.error().message;
+  EXPECT_NE(theirs.error().expected, "");
+  ASSERT_TRUE(s.live->log_out(other_person, kPicker).ok());
   srv::ShortReport short_report{picker, task->lines[1].line, 1, "Damaged"};
   auto second = s.live->report_short(short_report, kPicker);
   ASSERT_TRUE(second.ok()) << second.error().message;

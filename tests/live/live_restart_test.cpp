@@ -247,7 +247,10 @@ TEST_F(LiveRestart, PickersLoggedInAtAStopAreLoggedInAgainAfterIt) {
     ASSERT_TRUE(site);
     EXPECT_EQ(logged_in(*site), expected);
     // Their sessions are real: a second log-in is refused, a log-out works.
-    EXPECT_FALSE(site->log_in(srv::LogIn{PickerId{0}, std::nullopt}, person).ok());
+    auto again = site->log_in(srv::LogIn{PickerId{0}, std::nullopt}, person);
+    ASSERT_FALSE(again.ok());
+    EXPECT_EQ(again.error().kind, srv::ErrorKind::kConflict);
+    EXPECT_EQ(again.error().expected, "a picker who is logged out");
     stop_site(site);
   }
   site = start_site(sim::PickerMode::kExternal);

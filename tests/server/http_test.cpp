@@ -578,6 +578,35 @@ TEST_F(HttpTest, APostWithNoBodyHeadersHasAnEmptyBody) {
   EXPECT_EQ(bad_id.find("could not be read"), std::string::npos) << bad_id;
 }
 
+// A route that reads no body refuses one, naming the route, rather than
+// dropping what the client meant by it; no body, whitespace, and `{}` (some
+// clients send it with every POST) are let through.
+TEST_F(HttpTest, ARouteThatReadsNoBodyRefusesOne) {
+  ASSERT_EQ(server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("k"))
+                .status,
+            201);
+  for (const char* body : {R"({"reason":"customer called"})", "[]", "null", "not json"}) {
+    SCOPED_TRACE(body);
+    const HttpReply r = server.request("POST", "/v1/orders/0/cancel", Tokens::kWms, body);
+    expect_problem(r, 400, "invalid-request");
+    EXPECT_EQ(r.json()["pointer"], "");
+    EXPECT_EQ(r.json()["errors"][0]["detail"],
+              "POST /v1/orders/{order_id}/cancel takes no body: nothing in it would be read");
+    EXPECT_EQ(r.json()["errors"][0]["expected"], "no body, or {}");
+  }
+  EXPECT_EQ(server.request("GET", "/v1/orders/0", Tokens::kWms).json()["state"], "queued")
+      << "a refused cancel cancels nothing";
+  const HttpReply pause =
+      server.request("POST", "/v1/robots/0/pause", Tokens::kAdmin, R"({"reason":"blocked aisle"})");
+  expect_problem(pause, 400, "invalid-request");
+  const HttpReply empty_object = server.request("POST", "/v1/orders/0/cancel", Tokens::kWms, "{}");
+  ASSERT_EQ(empty_object.status, 200) << empty_object.body;
+  EXPECT_EQ(empty_object.json()["state"], "cancelled");
+  // Reaches the route: cancelled already.
+  expect_problem(server.request("POST", "/v1/orders/0/cancel", Tokens::kWms, " \r\n"), 409,
+                 "conflict");
+}
+
 TEST_F(HttpTest, CancelAndUpdate) {
   ASSERT_EQ(server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("k"))
                 .status,

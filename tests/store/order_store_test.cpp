@@ -138,13 +138,17 @@ TEST_P(OrderStoreTest, AReleaseTimeIsKeptAndIsPartOfTheSubmission) {
 TEST_P(OrderStoreTest, TheSameKeyWithDifferentOrdersIsAConflict) {
   auto store = open_store();
   ASSERT_TRUE(store);
-  ASSERT_TRUE(store->submit(make_submission("k", {make_order("A")})).ok());
+  ASSERT_TRUE(
+      store->submit(make_submission("k", {make_order("A")}, Millis{1'700'000'000'123})).ok());
   NewOrder changed = make_order("A");
   changed.lines[0].quantity = 7;
   auto r = store->submit(make_submission("k", {changed}));
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.error().code, StoreErrc::kConflict);
   EXPECT_THAT(r.error().message, HasSubstr("idempotency_key 'k'"));
+  // When, as people read it (not epoch ms), and what would be accepted.
+  EXPECT_THAT(r.error().message, HasSubstr("already used at 2023-11-14T22:13:20.123Z"));
+  EXPECT_EQ(r.error().expected, "the orders first submitted with this key, or a new key");
   EXPECT_EQ(store->get(OrderId{0})->lines[0].line.quantity, 1);
 }
 
@@ -158,6 +162,7 @@ TEST_P(OrderStoreTest, AnExternalIdHeldByAnotherSubmissionIsAConflictAndNothingI
   EXPECT_EQ(r.error().code, StoreErrc::kConflict);
   EXPECT_THAT(r.error().message, HasSubstr("orders[1].external_id: 'A' already exists as order 1"));
   EXPECT_THAT(r.error().message, HasSubstr("'k1'"));
+  EXPECT_EQ(r.error().expected, "an external_id no other order has");
   EXPECT_EQ(store->find_order("C").error().code, StoreErrc::kNotFound);
   EXPECT_EQ(store->count_orders()->total(), 2);
   // The refused submission used up neither its key nor an id.

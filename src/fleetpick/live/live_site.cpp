@@ -54,17 +54,24 @@ srv::PickerState to_service(ctl::PickerState s) {
 
 ServiceError from_store(const store::StoreError& e) {
   switch (e.code) {
-    case store::StoreErrc::kInvalidArgument: return {ErrorKind::kBadInput, "", e.message, ""};
-    case store::StoreErrc::kNotFound: return {ErrorKind::kNotFound, "", e.message, ""};
-    case store::StoreErrc::kConflict: return {ErrorKind::kConflict, "", e.message, ""};
-    case store::StoreErrc::kUnavailable: return {ErrorKind::kUnavailable, "", e.message, ""};
+    case store::StoreErrc::kInvalidArgument:
+      return {ErrorKind::kBadInput, "", e.message, e.expected};
+    case store::StoreErrc::kNotFound:
+      return {ErrorKind::kNotFound, "", e.message, e.expected};
+    case store::StoreErrc::kConflict:
+      return {ErrorKind::kConflict, "", e.message, e.expected};
+    case store::StoreErrc::kUnavailable:
+      return {ErrorKind::kUnavailable, "", e.message, e.expected};
     case store::StoreErrc::kIo: break;
   }
   return {ErrorKind::kUnavailable, "", "the order store failed: " + e.message, ""};
 }
 
-ServiceError conflict(std::string message) {
-  return {ErrorKind::kConflict, "", std::move(message), ""};
+// `expected`: the state that would have been accepted, for the problem's
+// "expected" (a conflict is about the state of what the path names, so it
+// has no pointer into the request unless `field` says so).
+ServiceError conflict(std::string message, std::string expected = "", std::string field = "") {
+  return {ErrorKind::kConflict, std::move(field), std::move(message), std::move(expected)};
 }
 
 ServiceError not_found(std::string message) {
@@ -1014,7 +1021,8 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
     if (live) {
       if (live->state != ctl::OrderState::kQueued)
         return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
-                                    id.value, live->external_id, ctl::to_string(live->state)));
+                                    id.value, live->external_id, ctl::to_string(live->state)),
+                        "a queued order (none of its lines on a robot yet)");
       // Durable first, under the lock, so that no robot takes it meanwhile.
       const Millis epoch{clock_.epoch_ms(world_->now())};
       std::vector<store::OrderEvent> events;
@@ -1050,7 +1058,8 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
   if (!view) return view;
   if (!cancelled || view->state != srv::OrderState::kCancelled)
     return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
-                                id.value, view->external_id, to_string(view->state)));
+                                id.value, view->external_id, to_string(view->state)),
+                    "a queued order (none of its lines on a robot yet)");
   return view;
 }
 
@@ -1083,11 +1092,13 @@ srv::ServiceResult<srv::OrderView> LiveSite::update_order(OrderId id,
       auto stored = store_->get(id);
       if (!stored) return not_found(fmt::format("order {}: no such order", id.value));
       return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
-                                  stored->external_id, store::to_string(stored->state)));
+                                  stored->external_id, store::to_string(stored->state)),
+                      "an order not packed or cancelled");
     } else {
       if (live->state == ctl::OrderState::kPacked || live->state == ctl::OrderState::kCancelled)
         return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
-                                    live->external_id, ctl::to_string(live->state)));
+                                    live->external_id, ctl::to_string(live->state)),
+                        "an order not packed or cancelled");
       ctl::OrderChanged change{id, update.priority, std::nullopt};
       if (update.due || update.clear_due)
         change.due = due ? std::max(Millis{1}, clock_.site_from_epoch(due->count())) : Millis{0};
@@ -1119,7 +1130,8 @@ srv::ServiceResult<srv::PickerSession> LiveSite::log_in(const srv::LogIn& reques
                                     zones - 1),
                         fmt::format("a zone from 0 to {}", zones - 1)};
   if (people_logged_in_[p])
-    return conflict(fmt::format("picker {} is logged in already: log out first", picker_labels_[p]));
+    return conflict(fmt::format("picker {} is logged in already: log out first", picker_labels_[p]),
+                    "a picker who is logged out");
   if (Status st = world_->submit(ctl::PickerLoggedIn{request.picker, request.zone.value_or(ZoneId{0}), std::nullopt});
       !st)
     return conflict(st.error().message);
@@ -1141,7 +1153,9 @@ srv::ServiceResult<srv::Done> LiveSite::log_out(PickerId picker, const srv::Call
   catch_up();
   const uint32_t p = picker.value;
   if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
-  if (!people_logged_in_[p]) return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]));
+  if (!people_logged_in_[p])
+    return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]),
+                    "a picker logged in with POST /v1/pickers/{id}/session");
   if (Status st = world_->submit(ctl::PickerLoggedOut{picker}); !st)
     return conflict(st.error().message);
   people_logged_in_[p] = false;
@@ -1175,7 +1189,8 @@ srv::ServiceResult<srv::NextTask> LiveSite::next_task(PickerId picker) {
   const uint32_t p = picker.value;
   if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
   if (options_.pickers == sim::PickerMode::kExternal && !people_logged_in_[p])
-    return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]));
+    return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]),
+                    "a picker logged in with POST /v1/pickers/{id}/session");
   if (options_.pickers == sim::PickerMode::kExternal)
     if (auto view = world_->controller().picker(picker);
         view && view->state == ctl::PickerState::kFinishingWalk) {
@@ -1205,22 +1220,26 @@ srv::ServiceResult<ctl::Task> LiveSite::current_task(PickerId picker, LineId lin
   if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
   if (options_.pickers != sim::PickerMode::kExternal)
     return conflict("pickers are simulated on this site: start it with --pickers people");
-  if (!people_logged_in_[p]) return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]));
+  if (!people_logged_in_[p])
+    return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]),
+                    "a picker logged in with POST /v1/pickers/{id}/session");
   const ctl::Controller& c = world_->controller();
   auto l = c.line(line);
   if (!l) return not_found(fmt::format("line {}: no such line", line.value));
   if (l->state == ctl::LineState::kPicked || l->state == ctl::LineState::kShort ||
       l->state == ctl::LineState::kPacked)
-    return conflict(fmt::format("line {} is {} already", line.value, ctl::to_string(l->state)));
+    return conflict(fmt::format("line {} is {} already", line.value, ctl::to_string(l->state)),
+                    "an open line of the picker's task", "/line_id");
   auto task = c.task(picker);
-  if (!task) return ServiceError{ErrorKind::kForbidden, "/line",
-                                 fmt::format("line {} is not in picker {}'s task: it has none",
-                                             line.value, picker_labels_[p]),
-                                 ""};
+  if (!task)
+    return ServiceError{ErrorKind::kForbidden, "/line_id",
+                        fmt::format("line {} is not in picker {}'s task: it has none", line.value,
+                                    picker_labels_[p]),
+                        "a line of GET /v1/pickers/{id}/task, once it has one"};
   const bool mine = std::any_of(task->lines.begin(), task->lines.end(),
                                 [&](const ctl::TaskLine& t) { return t.line == line; });
   if (!mine)
-    return ServiceError{ErrorKind::kForbidden, "/line",
+    return ServiceError{ErrorKind::kForbidden, "/line_id",
                         fmt::format("line {} is not in picker {}'s task (robot {})", line.value,
                                     picker_labels_[p], robot_labels_[task->robot.value]),
                         "a line of GET /v1/pickers/{id}/task"};

@@ -1203,6 +1203,18 @@ void HttpServer::Impl::route_request(const httplib::Request& req, httplib::Respo
       }
       call.body = std::move(parsed.value());
     }
+  } else if (body.find_first_not_of(" \t\r\n") != std::string::npos) {
+    // A route that reads no body refuses one rather than ignoring what the
+    // client meant by it (a cancel "reason" that would be lost). `{}` is
+    // let through: some HTTP clients send it with every POST.
+    auto parsed = parse_json_body(body);
+    if (!parsed.ok() || !parsed.value().is_object() || !parsed.value().empty()) {
+      const std::string detail =
+          fmt::format("{} {} takes no body: nothing in it would be read", spec.method, spec.path);
+      write(res,
+            problem_reply(invalid_request({{ParamIn::kBody, "", detail, "no body, or {}"}}), req));
+      return;
+    }
   }
 
   Reply reply = (this->*(route->handler))(call);

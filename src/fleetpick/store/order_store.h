@@ -64,8 +64,12 @@ std::string_view to_string(StoreErrc code);
 
 // message names the field, order, key or file, and what was expected.
 struct StoreError {
+  StoreError() = default;
+  StoreError(StoreErrc code_in, std::string message_in, std::string expected_in = "")
+      : code(code_in), message(std::move(message_in)), expected(std::move(expected_in)) {}
   StoreErrc code = StoreErrc::kIo;
   std::string message;
+  std::string expected;  // what would have been accepted, or "" (an API's problem "expected")
 };
 
 // Result<T> with an error code (core's Error carries a message only).
