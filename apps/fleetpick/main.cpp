@@ -97,7 +97,8 @@ bool is_unknown_command(CLI::App& app, int argc, char** argv) {
 }
 
 int run_cli(int argc, char** argv) {
-  CLI::App app{"fleetpick: collaborative AMR order picking - layouts, simulation, reports"};
+  CLI::App app{"fleetpick: collaborative AMR order picking - layouts, simulation, reports",
+               "fleetpick"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("fleetpick ") + FLEETPICK_VERSION,
                        "Print the version and exit");
@@ -114,6 +115,13 @@ int run_cli(int argc, char** argv) {
   fleetpick::cli::add_replay_command(app, exit_code);
   fleetpick::cli::add_vda5050_command(app, exit_code);
   fleetpick::cli::add_agv_sim_command(app, exit_code);
+  if (argc < 2) {
+    // No command: what the commands are (the help), not CLI11's "A
+    // subcommand is required". Still a usage error: a script calling
+    // `fleetpick` with nothing learns that it ran nothing.
+    std::fputs(app.help().c_str(), stderr);
+    return fleetpick::cli::kExitUsage;
+  }
   if (is_unknown_command(app, argc, argv)) return fleetpick::cli::kExitUsage;
   try {
     app.parse(argc, argv);

@@ -41,20 +41,37 @@ int fail(const std::string& message) {
   return 1;
 }
 
+// The --vda-* flags whose values are malformed: a usage error, found before
+// anything is read or written.
 template <typename Options>
-Result<std::unique_ptr<master::Master>> make_master(const Options& o, const sim::Scenario& scenario,
-                                                    const SiteModel& site, spdlog::logger& logger) {
-  master::MasterOptions m;
+Status check_vda_flags(const Options& o) {
   const size_t colon = o.vda_broker.rfind(':');
-  m.mqtt.host = colon == std::string::npos ? o.vda_broker : o.vda_broker.substr(0, colon);
   if (colon != std::string::npos) {
     const std::string port = o.vda_broker.substr(colon + 1);
     char* end = nullptr;
     const long value = std::strtol(port.c_str(), &end, 10);
     if (port.empty() || *end != '\0' || value < 1 || value > 65535)
       return Error{fmt::format("--vda-broker {}: expected HOST:PORT", o.vda_broker)};
-    m.mqtt.port = static_cast<int>(value);
   }
+  auto version = vda5050::parse_version(o.vda_protocol);
+  if (!version || (o.vda_protocol != "2.0.0" && o.vda_protocol != "2.1.0"))
+    return Error{fmt::format("--vda-protocol {}: expected 2.0.0 or 2.1.0", o.vda_protocol)};
+  auto timeout = sim::parse_duration(o.vda_state_timeout);
+  if (!timeout || *timeout <= Millis{0})
+    return Error{fmt::format("--vda-state-timeout: expected a positive duration like 5s, got '{}'",
+                             o.vda_state_timeout)};
+  return {};
+}
+
+// The master's options from flags check_vda_flags passed and the
+// credentials file (bad input if it cannot be read or does not fit).
+template <typename Options>
+Result<master::MasterOptions> master_options(const Options& o, const sim::Scenario& scenario) {
+  master::MasterOptions m;
+  const size_t colon = o.vda_broker.rfind(':');
+  m.mqtt.host = colon == std::string::npos ? o.vda_broker : o.vda_broker.substr(0, colon);
+  if (colon != std::string::npos)
+    m.mqtt.port = static_cast<int>(std::strtol(o.vda_broker.c_str() + colon + 1, nullptr, 10));
   m.mqtt.tls_ca_file = o.vda_tls_ca;
   const int robots = scenario.robots.count;
   if (!o.vda_credentials.empty()) {
@@ -78,21 +95,14 @@ Result<std::unique_ptr<master::Master>> make_master(const Options& o, const sim:
     m.serials = master::default_serials(robots, o.vda_serial_prefix);
   }
   if (!o.vda_manufacturer.empty()) m.manufacturer = o.vda_manufacturer;
-  auto version = vda5050::parse_version(o.vda_protocol);
-  if (!version || (o.vda_protocol != "2.0.0" && o.vda_protocol != "2.1.0"))
-    return Error{fmt::format("--vda-protocol {}: expected 2.0.0 or 2.1.0", o.vda_protocol)};
-  m.protocol = *version;
+  m.protocol = *vda5050::parse_version(o.vda_protocol);
   m.map_id = o.vda_map_id;
-  auto timeout = sim::parse_duration(o.vda_state_timeout);
-  if (!timeout || *timeout <= Millis{0})
-    return Error{fmt::format("--vda-state-timeout: expected a positive duration like 5s, got '{}'",
-                             o.vda_state_timeout)};
-  m.state_timeout = std::chrono::milliseconds{timeout->count()};
+  m.state_timeout = std::chrono::milliseconds{sim::parse_duration(o.vda_state_timeout)->count()};
   m.speed = o.speed;
   m.induction_s = scenario.induction.time_s;
   m.packing_s = scenario.packing.time_s;
   m.seed = scenario.seed;
-  return master::Master::create(site, std::move(m), logger);
+  return m;
 }
 
 void log_master_summary(const master::Master& vda, spdlog::logger& logger) {
@@ -242,10 +252,25 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
         return;
       }
     }
+    if (o->robots == "vda5050") {
+      if (auto st = check_vda_flags(*o); !st) {
+        exit_code.value = usage_error(st.error().message);
+        return;
+      }
+    }
     auto scenario = sim::resolve_scenario(o->scenario_file, o->sets);
     if (!scenario) {
       exit_code.value = fail(scenario.error().message);
       return;
+    }
+    std::optional<master::MasterOptions> vda_options;
+    if (o->robots == "vda5050") {
+      auto made = master_options(*o, *scenario);
+      if (!made) {
+        exit_code.value = fail(made.error().message);
+        return;
+      }
+      vda_options = std::move(made).value();
     }
     std::error_code ec;
     std::filesystem::create_directories(o->state_dir, ec);
@@ -288,8 +313,8 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       return;
     }
     master::Master* vda = nullptr;
-    if (o->robots == "vda5050") {
-      auto made = make_master(*o, *scenario, **site, *logger);
+    if (vda_options) {
+      auto made = master::Master::create(**site, std::move(*vda_options), *logger);
       if (!made) {
         exit_code.value = fail(made.error().message);
         return;

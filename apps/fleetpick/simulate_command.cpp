@@ -222,8 +222,8 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
             if (!names.empty()) names += ", ";
             names += v.name;
           }
-          exit_code.value = fail(Error{
-              fmt::format("--policies: unknown policy '{}' (expected one of {})", name, names)});
+          exit_code.value = usage_error(
+              fmt::format("--policies: unknown policy '{}' (expected one of {})", name, names));
           return;
         }
         if (it != variants.begin()) chosen.push_back(*it);

@@ -78,7 +78,7 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
     }
     auto objective = sim::parse_objective(o->objective);
     if (!objective) {
-      exit_code.value = fail(objective.error());
+      exit_code.value = usage_error(objective.error().message);
       return;
     }
     auto base = sim::resolve_scenario(o->scenario_file, o->sets);
@@ -187,7 +187,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     for (const auto& t : o->targets) {
       auto target = sim::parse_target(t);
       if (!target) {
-        exit_code.value = fail(target.error());
+        exit_code.value = usage_error(target.error().message);
         return;
       }
       request.targets.push_back(*target);
@@ -195,7 +195,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     request.costs = {1.0, 1.0};
     for (const auto& c : o->costs) {
       if (auto st = sim::parse_cost(c, request.costs); !st) {
-        exit_code.value = fail(st.error());
+        exit_code.value = usage_error(st.error().message);
         return;
       }
     }
@@ -211,7 +211,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
                        ? Result<sim::CountRange>(sim::CountRange{1, 2 * scenario->pickers.count})
                        : sim::parse_count_range(o->pickers, "--pickers", 0);
     if (!robots || !pickers) {
-      exit_code.value = fail(!robots ? robots.error() : pickers.error());
+      exit_code.value = usage_error(!robots ? robots.error().message : pickers.error().message);
       return;
     }
     request.robots = *robots;

@@ -141,7 +141,7 @@ TEST_F(SimulateCli, CompareListsPoliciesWithIntervals) {
   EXPECT_EQ(data["policies"][0]["name"], "baseline");
   EXPECT_TRUE(data["policies"][1]["kpis"]["dwell_mean_s"].contains("ci95"));
   const CliRun bad = run("compare --policies fastest --scenario " + small_);
-  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;  // a usage error, as a value CLI11 checks
   EXPECT_THAT(bad.err, HasSubstr("unknown policy 'fastest'"));
 }
 
@@ -153,6 +153,16 @@ TEST_F(SimulateCli, AnUnknownCommandIsNamedWithTheCommands) {
   EXPECT_THAT(r.err, HasSubstr("error: unknown command 'bogus'; the commands are: layout, "
                                "simulate, compare, report, verify-run, keys, sweep, size, serve, "
                                "replay, vda5050, agv-sim"));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("A subcommand is required")));
+}
+
+// `fleetpick` alone shows the commands, each with what it does (exit 2).
+TEST_F(SimulateCli, NoCommandShowsTheCommands) {
+  const CliRun r = run("");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("Usage: fleetpick [OPTIONS] SUBCOMMAND"));
+  for (const char* command : {"simulate", "compare", "serve", "agv-sim", "vda5050"})
+    EXPECT_THAT(r.err, HasSubstr(std::string("  ") + command)) << command;
   EXPECT_THAT(r.err, ::testing::Not(HasSubstr("A subcommand is required")));
 }
 
@@ -214,7 +224,15 @@ TEST_F(SimulateCli, ServeFlagsAreCheckedBeforeAnythingIsWritten) {
        {Case{"--speed 0", "error: --speed 0: expected a factor from 0.01 to 100000", 2},
         Case{"--speed 1e9", "error: --speed 1000000000: expected a factor from 0.01 to 100000", 2},
         Case{"--duration soon", "error: --duration: expected a positive duration", 2},
-        Case{"--out " + file, "error: --out " + file + ": exists and is not a folder", 1}}) {
+        Case{"--out " + file, "error: --out " + file + ": exists and is not a folder", 1},
+        Case{"--robots vda5050 --vda-broker broker:mqtt",
+             "error: --vda-broker broker:mqtt: expected HOST:PORT", 2},
+        Case{"--robots vda5050 --vda-protocol 3.0.0",
+             "error: --vda-protocol 3.0.0: expected 2.0.0 or 2.1.0", 2},
+        Case{"--robots vda5050 --vda-state-timeout 0s",
+             "error: --vda-state-timeout: expected a positive duration like 5s, got '0s'", 2},
+        Case{"--robots vda5050 --vda-credentials " + path("none.json"),
+             "error: --vda-credentials: " + path("none.json") + ": cannot open file", 1}}) {
     SCOPED_TRACE(c.flags);
     const CliRun r = run("serve --port 0 --state-dir " + path("state") + " " + c.flags);
     EXPECT_EQ(r.exit_code, c.exit_code);

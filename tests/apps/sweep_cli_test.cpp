@@ -1,7 +1,8 @@
 // `fleetpick sweep` and `fleetpick size` through the real binary: bad
-// --grid/--target/--cost/--objective are refused before any run (exit 1, the
-// option named), a small sweep writes a verified run folder with a tidy CSV,
-// and size reports a mix, or "no mix meets the targets" with exit 1.
+// --grid values are refused before any run (exit 1, as a bad --set; the
+// option named), a bad --target/--cost/--objective too (exit 2: a usage
+// error, as a flag's value CLI11 checks), a small sweep writes a verified run folder with a tidy
+// CSV, and size reports a mix, or "no mix meets the targets" with exit 1.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -35,7 +36,7 @@ TEST_F(SweepCli, BadGridIsRefusedNamingIt) {
   const auto missing = run("sweep" + kShort + "-n 1");
   EXPECT_EQ(missing.exit_code, 2) << missing.err;  // --grid is required: a usage error
   const auto objective = run("sweep" + kShort + "-n 1 --grid pickers.count=2 --objective speed");
-  EXPECT_EQ(objective.exit_code, 1);
+  EXPECT_EQ(objective.exit_code, 2) << objective.err;
   EXPECT_NE(objective.err.find("--objective speed: unknown KPI 'speed'"), std::string::npos)
       << objective.err;
 }
@@ -81,7 +82,7 @@ TEST_F(SweepCli, BadTargetsAndCostsAreRefused) {
         Case{"--target 'units_per_hour>=10' --cost robot_hour=-2", "expected a cost per hour >= 0"},
         Case{"--target 'units_per_hour>=10' --robots 9..3", "--robots 9..3: expected lo..hi"}}) {
     const auto r = run("size" + kShort + "-n 2 " + c.args);
-    EXPECT_EQ(r.exit_code, 1) << c.args << ": " << r.err;
+    EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.err;  // usage errors
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
   }
 }
