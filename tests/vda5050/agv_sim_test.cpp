@@ -100,7 +100,7 @@ struct Site {
 // condition with a deadline.
 class Master {
  public:
-  explicit Master(const Site& site) : site_(site) {
+  explicit Master(const Site& site) {
     auto c = MqttClient::create(site.options("master", site.creds.master),
                                 [this](MqttMessage m) { on_message(std::move(m)); });
     if (c.ok()) client_ = std::move(*c);
@@ -218,7 +218,6 @@ class Master {
     cv_.notify_all();
   }
 
-  const Site& site_;
   std::unique_ptr<MqttClient> client_;
   std::mutex mu_;
   std::condition_variable cv_;
