@@ -33,7 +33,8 @@ MachineRepairman machine_repairman(int robots, int servers, double think, double
   p[0] = 1;
   const double r = service / think;  // (1/Z) / mu
   for (int n = 1; n <= robots; ++n)
-    p[static_cast<size_t>(n)] = p[static_cast<size_t>(n - 1)] * (robots - n + 1) * r / std::min(n, servers);
+    p[static_cast<size_t>(n)] =
+        p[static_cast<size_t>(n - 1)] * (robots - n + 1) * r / std::min(n, servers);
   double total = 0;
   for (double x : p) total += x;
   double lq = 0, busy = 0;
@@ -82,8 +83,9 @@ TEST_P(RepairmanTest, MeanDwellAndUtilisationMatchTheory) {
   auto drive_s = [&](size_t a, size_t b) {
     return std::ceil(site.distance(a, b) / s.robots.speed_mps * 1000.0 - 1e-9) / 1000.0;
   };
-  const double think = drive_s(stop, site.packing_site()) + 5 + drive_s(site.packing_site(), site.induction_site()) +
-                       5 + drive_s(site.induction_site(), stop);
+  const double think = drive_s(stop, site.packing_site()) + 5 +
+                       drive_s(site.packing_site(), site.induction_site()) + 5 +
+                       drive_s(site.induction_site(), stop);
   const MachineRepairman theory = machine_repairman(robots, pickers, think, service);
 
   const std::vector<double> dwell = visit_dwells_s(run.result, true);
@@ -92,13 +94,16 @@ TEST_P(RepairmanTest, MeanDwellAndUtilisationMatchTheory) {
   mean_dwell /= static_cast<double>(dwell.size());
   const double T = to_seconds(run.result.horizon);
   const double utilisation =
-      static_cast<double>(run.result.picker_state_ms[static_cast<size_t>(PickerState::kPicking)]) / 1000.0 /
-      (pickers * T);
+      static_cast<double>(run.result.picker_state_ms[static_cast<size_t>(PickerState::kPicking)]) /
+      1000.0 / (pickers * T);
   const double throughput = static_cast<double>(dwell.size()) / T;
-  std::printf("M/M/%d//%d: Z=%.3f s, 1/mu=%.1f s | Wq theory %.3f s, sim %.3f s | U theory %.4f, sim %.4f\n",
-              pickers, robots, think, service, theory.wq, mean_dwell, theory.utilisation, utilisation);
-  SCOPED_TRACE(::testing::Message() << "Z=" << think << " s, Wq theory " << theory.wq << " s, sim " << mean_dwell
-                                    << " s; U theory " << theory.utilisation << ", sim " << utilisation);
+  std::printf(
+      "M/M/%d//%d: Z=%.3f s, 1/mu=%.1f s | Wq theory %.3f s, sim %.3f s | U theory %.4f, sim "
+      "%.4f\n",
+      pickers, robots, think, service, theory.wq, mean_dwell, theory.utilisation, utilisation);
+  SCOPED_TRACE(::testing::Message()
+               << "Z=" << think << " s, Wq theory " << theory.wq << " s, sim " << mean_dwell
+               << " s; U theory " << theory.utilisation << ", sim " << utilisation);
   EXPECT_GT(dwell.size(), 2000u);
   EXPECT_NEAR(mean_dwell, theory.wq, 0.08 * theory.wq + 0.3);
   EXPECT_NEAR(utilisation, theory.utilisation, 0.02);
@@ -106,7 +111,8 @@ TEST_P(RepairmanTest, MeanDwellAndUtilisationMatchTheory) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Sites, RepairmanTest,
-                         ::testing::Values(std::make_tuple(8, 3, 20.0), std::make_tuple(12, 2, 10.0),
+                         ::testing::Values(std::make_tuple(8, 3, 20.0),
+                                           std::make_tuple(12, 2, 10.0),
                                            std::make_tuple(5, 1, 15.0)));
 
 }  // namespace

@@ -27,27 +27,38 @@ constexpr Millis kEndless{std::numeric_limits<int64_t>::max() / 4};
 
 srv::RobotState to_service(ctl::RobotState s) {
   switch (s) {
-    case ctl::RobotState::kParked: return srv::RobotState::kIdle;
+    case ctl::RobotState::kParked:
+      return srv::RobotState::kIdle;
     case ctl::RobotState::kQueuedForInduction:
-    case ctl::RobotState::kInducting: return srv::RobotState::kInducting;
+    case ctl::RobotState::kInducting:
+      return srv::RobotState::kInducting;
     case ctl::RobotState::kDrivingToStop:
     case ctl::RobotState::kDrivingToPacking:
-    case ctl::RobotState::kDrivingToInduction: return srv::RobotState::kDriving;
-    case ctl::RobotState::kDwelling: return srv::RobotState::kWaiting;
-    case ctl::RobotState::kBeingPicked: return srv::RobotState::kPicking;
-    case ctl::RobotState::kAtPacking: return srv::RobotState::kPacking;
-    case ctl::RobotState::kOutOfService: return srv::RobotState::kOffline;
+    case ctl::RobotState::kDrivingToInduction:
+      return srv::RobotState::kDriving;
+    case ctl::RobotState::kDwelling:
+      return srv::RobotState::kWaiting;
+    case ctl::RobotState::kBeingPicked:
+      return srv::RobotState::kPicking;
+    case ctl::RobotState::kAtPacking:
+      return srv::RobotState::kPacking;
+    case ctl::RobotState::kOutOfService:
+      return srv::RobotState::kOffline;
   }
   return srv::RobotState::kIdle;
 }
 
 srv::PickerState to_service(ctl::PickerState s) {
   switch (s) {
-    case ctl::PickerState::kLoggedOut: return srv::PickerState::kLoggedOut;
-    case ctl::PickerState::kIdle: return srv::PickerState::kIdle;
+    case ctl::PickerState::kLoggedOut:
+      return srv::PickerState::kLoggedOut;
+    case ctl::PickerState::kIdle:
+      return srv::PickerState::kIdle;
     case ctl::PickerState::kWalking:
-    case ctl::PickerState::kFinishingWalk: return srv::PickerState::kWalking;
-    case ctl::PickerState::kPicking: return srv::PickerState::kPicking;
+    case ctl::PickerState::kFinishingWalk:
+      return srv::PickerState::kWalking;
+    case ctl::PickerState::kPicking:
+      return srv::PickerState::kPicking;
   }
   return srv::PickerState::kIdle;
 }
@@ -62,7 +73,8 @@ ServiceError from_store(const store::StoreError& e) {
       return {ErrorKind::kConflict, "", e.message, e.expected};
     case store::StoreErrc::kUnavailable:
       return {ErrorKind::kUnavailable, "", e.message, e.expected};
-    case store::StoreErrc::kIo: break;
+    case store::StoreErrc::kIo:
+      break;
   }
   return {ErrorKind::kUnavailable, "", "the order store failed: " + e.message, ""};
 }
@@ -305,10 +317,9 @@ Result<size_t> LiveSite::start() {
     std::vector<store::OrderEvent> corrections;
     std::vector<const store::StoredOrder*> admit;
     for (store::StoredOrder& order : *unfinished) {
-      const bool any_open =
-          std::any_of(order.lines.begin(), order.lines.end(), [](const store::StoredLine& l) {
-            return l.state == store::LineState::kOpen;
-          });
+      const bool any_open = std::any_of(
+          order.lines.begin(), order.lines.end(),
+          [](const store::StoredLine& l) { return l.state == store::LineState::kOpen; });
       if (!any_open && order.state == store::OrderState::kAssigned) {
         // Every line was picked or short: its totes were on the way to
         // packing when the server stopped. Packed now (still assigned, as
@@ -347,8 +358,8 @@ void LiveSite::stop() {
   if (demo_thread_.joinable()) demo_thread_.join();
   if (site_thread_.joinable()) site_thread_.join();
   hub_.close_all();
-  if (auto st = store_->flush(); !st) logger_.error("event=store_flush_failed detail={}",
-                                                     srv::log_value(st.error().message));
+  if (auto st = store_->flush(); !st)
+    logger_.error("event=store_flush_failed detail={}", srv::log_value(st.error().message));
 }
 
 bool LiveSite::wait_until_done() {
@@ -539,8 +550,8 @@ void LiveSite::demo_feed_thread() {
       }
       orders = std::move(read).value();
     } else {
-      auto generated =
-          generate_orders(scenario_.orders.stream, site_.warehouse(), shift, scenario_.seed + round);
+      auto generated = generate_orders(scenario_.orders.stream, site_.warehouse(), shift,
+                                       scenario_.seed + round);
       if (!generated) {
         logger_.error("event=demo_orders_failed detail={}",
                       srv::log_value(generated.error().message));
@@ -654,8 +665,8 @@ srv::ServiceResult<srv::SubmitReply> LiveSite::submit_orders(const srv::SubmitOr
     stored.release_at = in.release_at;
     stored.received_at = result->received_at;
     for (const srv::NewOrderLine& line : in.lines)
-      stored.lines.push_back(
-          store::StoredLine{OrderLine{line.sku, line.quantity, line.function}, {}, 0, {}, {}, {}, ""});
+      stored.lines.push_back(store::StoredLine{
+          OrderLine{line.sku, line.quantity, line.function}, {}, 0, {}, {}, {}, ""});
     // For the dashboard's order list: a new order is queued -> queued,
     // published before admit(), which may assign it at once.
     recorder_.record(srv::OrderStateChanged{Millis{clock_.epoch_ms(world_->now())}, stored.id,
@@ -778,7 +789,8 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
     s.reason = cmd->picker_en_route ? "max dwell reached; the picker on the way is too far"
                                     : "max dwell reached with no picker on the way";
     for (const auto& candidate : cmd->decision.candidates)
-      s.candidates.push_back(srv::CandidateScore{site_.fiducial(candidate.site.value), candidate.score});
+      s.candidates.push_back(
+          srv::CandidateScore{site_.fiducial(candidate.site.value), candidate.score});
     recorder_.record(s);
   }
 }
@@ -809,10 +821,18 @@ srv::OrderView LiveSite::order_view(const store::StoredOrder& stored) const {
   view.received_at = stored.received_at;
   view.release_at = stored.release_at;
   switch (stored.state) {
-    case store::OrderState::kQueued: view.state = srv::OrderState::kQueued; break;
-    case store::OrderState::kAssigned: view.state = srv::OrderState::kAssigned; break;
-    case store::OrderState::kPacked: view.state = srv::OrderState::kPacked; break;
-    case store::OrderState::kCancelled: view.state = srv::OrderState::kCancelled; break;
+    case store::OrderState::kQueued:
+      view.state = srv::OrderState::kQueued;
+      break;
+    case store::OrderState::kAssigned:
+      view.state = srv::OrderState::kAssigned;
+      break;
+    case store::OrderState::kPacked:
+      view.state = srv::OrderState::kPacked;
+      break;
+    case store::OrderState::kCancelled:
+      view.state = srv::OrderState::kCancelled;
+      break;
   }
   view.robot = stored.robot;
   if (stored.state == store::OrderState::kPacked) view.packed_at = stored.finished_at;
@@ -827,12 +847,16 @@ srv::OrderView LiveSite::order_view(const store::StoredOrder& stored) const {
     line.picked_quantity = in.picked_quantity;
     line.short_reason = in.short_reason;
     switch (in.state) {
-      case store::LineState::kOpen: line.state = srv::LineState::kQueued; break;
+      case store::LineState::kOpen:
+        line.state = srv::LineState::kQueued;
+        break;
       case store::LineState::kPicked:
         line.state = stored.state == store::OrderState::kPacked ? srv::LineState::kPacked
-                                                                 : srv::LineState::kPicked;
+                                                                : srv::LineState::kPicked;
         break;
-      case store::LineState::kShort: line.state = srv::LineState::kShort; break;
+      case store::LineState::kShort:
+        line.state = srv::LineState::kShort;
+        break;
     }
     std::optional<LineId> live;
     if (mapping != controller_lines_.end()) live = mapping->second[i];
@@ -1027,24 +1051,23 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
       const Millis epoch{clock_.epoch_ms(world_->now())};
       std::vector<store::OrderEvent> events;
       events.push_back(store::OrderCancelled{id, epoch});
-      events.push_back(store::AuditEntry{epoch, caller.name, "cancel",
-                                         fmt::format("order {}", id.value), ""});
+      events.push_back(
+          store::AuditEntry{epoch, caller.name, "cancel", fmt::format("order {}", id.value), ""});
       if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
       if (Status st = world_->submit(ctl::OrderCancelled{id}); !st)
         logger_.error("event=cancel_not_applied order={} detail={}", id.value,
                       srv::log_value(st.error().message));
       logger_.info("event=order_cancelled order={} by={}", id.value, srv::log_value(caller.name));
-      recorder_.record(srv::OrderStateChanged{epoch, id, live->external_id,
-                                              srv::OrderState::kQueued,
-                                              srv::OrderState::kCancelled});
+      recorder_.record(srv::OrderStateChanged{
+          epoch, id, live->external_id, srv::OrderState::kQueued, srv::OrderState::kCancelled});
       cancelled = true;
     } else if (const auto held = held_.find(id.value); held != held_.end()) {
       // Held for its release time: the controller never had it.
       const Millis epoch{clock_.epoch_ms(world_->now())};
       std::vector<store::OrderEvent> events;
       events.push_back(store::OrderCancelled{id, epoch});
-      events.push_back(store::AuditEntry{epoch, caller.name, "cancel",
-                                         fmt::format("order {}", id.value), ""});
+      events.push_back(
+          store::AuditEntry{epoch, caller.name, "cancel", fmt::format("order {}", id.value), ""});
       if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
       logger_.info("event=order_cancelled order={} by={}", id.value, srv::log_value(caller.name));
       recorder_.record(srv::OrderStateChanged{epoch, id, held->second.external_id,
@@ -1077,8 +1100,8 @@ srv::ServiceResult<srv::OrderView> LiveSite::update_order(OrderId id,
       due = update.clear_due ? std::nullopt : update.due;
       events.push_back(store::DueChanged{id, due, epoch});
     }
-    events.push_back(store::AuditEntry{epoch, caller.name, "update",
-                                       fmt::format("order {}", id.value), ""});
+    events.push_back(
+        store::AuditEntry{epoch, caller.name, "update", fmt::format("order {}", id.value), ""});
     auto live = world_->controller().order(id);
     const auto held = held_.find(id.value);
     if (!live && held != held_.end()) {
@@ -1119,20 +1142,21 @@ srv::ServiceResult<srv::PickerSession> LiveSite::log_in(const srv::LogIn& reques
   catch_up();
   const uint32_t p = request.picker.value;
   if (p >= picker_labels_.size())
-    return not_found(fmt::format("picker {}: the site has pickers 0 to {}", p,
-                                 picker_labels_.size() - 1));
+    return not_found(
+        fmt::format("picker {}: the site has pickers 0 to {}", p, picker_labels_.size() - 1));
   if (options_.pickers != sim::PickerMode::kExternal)
     return conflict("pickers are simulated on this site: start it with --pickers people");
   const int zones = world_->controller().zones().zones();
   if (request.zone && request.zone->value >= static_cast<uint32_t>(zones))
-    return ServiceError{ErrorKind::kBadInput, "/zone",
-                        fmt::format("zone {}: the site has zones 0 to {}", request.zone->value,
-                                    zones - 1),
-                        fmt::format("a zone from 0 to {}", zones - 1)};
+    return ServiceError{
+        ErrorKind::kBadInput, "/zone",
+        fmt::format("zone {}: the site has zones 0 to {}", request.zone->value, zones - 1),
+        fmt::format("a zone from 0 to {}", zones - 1)};
   if (people_logged_in_[p])
     return conflict(fmt::format("picker {} is logged in already: log out first", picker_labels_[p]),
                     "a picker who is logged out");
-  if (Status st = world_->submit(ctl::PickerLoggedIn{request.picker, request.zone.value_or(ZoneId{0}), std::nullopt});
+  if (Status st = world_->submit(
+          ctl::PickerLoggedIn{request.picker, request.zone.value_or(ZoneId{0}), std::nullopt});
       !st)
     return conflict(st.error().message);
   people_logged_in_[p] = true;
@@ -1177,8 +1201,8 @@ std::optional<srv::PickTask> LiveSite::task_of(PickerId picker) const {
   out.walk_m = task->at_robot ? 0.0 : world_->picker_distance_to(picker, task->site, world_->now());
   for (const ctl::TaskLine& line : task->lines) {
     if (line.state == ctl::LineState::kPicked || line.state == ctl::LineState::kShort) continue;
-    out.lines.push_back(
-        srv::TaskLine{line.line, line.order, line.external_id, line.bin, line.sku, "", line.quantity});
+    out.lines.push_back(srv::TaskLine{line.line, line.order, line.external_id, line.bin, line.sku,
+                                      "", line.quantity});
   }
   return out;
 }
@@ -1252,8 +1276,9 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::confirm_pick(const srv::PickConfi
   catch_up();
   auto task = current_task(pick.picker, pick.line);
   if (!task) return task.error();
-  const ctl::TaskLine& line = *std::find_if(task->lines.begin(), task->lines.end(),
-                                            [&](const ctl::TaskLine& t) { return t.line == pick.line; });
+  const ctl::TaskLine& line =
+      *std::find_if(task->lines.begin(), task->lines.end(),
+                    [&](const ctl::TaskLine& t) { return t.line == pick.line; });
   if (pick.bin != line.bin)
     return ServiceError{ErrorKind::kMismatch, "/bin",
                         fmt::format("scanned bin '{}' is not the task's bin for line {}", pick.bin,
@@ -1264,16 +1289,16 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::confirm_pick(const srv::PickConfi
       return ServiceError{ErrorKind::kUnknownSku, "/sku",
                           fmt::format("scanned SKU '{}' is not in the site's slotting", pick.sku),
                           line.sku};
-    return ServiceError{ErrorKind::kMismatch, "/sku",
-                        fmt::format("scanned SKU '{}' is not line {}'s SKU", pick.sku,
-                                    pick.line.value),
-                        line.sku};
+    return ServiceError{
+        ErrorKind::kMismatch, "/sku",
+        fmt::format("scanned SKU '{}' is not line {}'s SKU", pick.sku, pick.line.value), line.sku};
   }
   if (pick.quantity != line.quantity)
-    return ServiceError{ErrorKind::kMismatch, "/quantity",
-                        fmt::format("quantity {} is not line {}'s {} (report a short pick for fewer)",
-                                    pick.quantity, pick.line.value, line.quantity),
-                        std::to_string(line.quantity)};
+    return ServiceError{
+        ErrorKind::kMismatch, "/quantity",
+        fmt::format("quantity {} is not line {}'s {} (report a short pick for fewer)",
+                    pick.quantity, pick.line.value, line.quantity),
+        std::to_string(line.quantity)};
   if (!task->at_robot)
     if (Status st = world_->submit(ctl::PickerArrived{pick.picker}); !st)
       return conflict(st.error().message);
@@ -1316,8 +1341,9 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
   catch_up();
   auto task = current_task(report.picker, report.line);
   if (!task) return task.error();
-  const ctl::TaskLine& line = *std::find_if(task->lines.begin(), task->lines.end(),
-                                            [&](const ctl::TaskLine& t) { return t.line == report.line; });
+  const ctl::TaskLine& line =
+      *std::find_if(task->lines.begin(), task->lines.end(),
+                    [&](const ctl::TaskLine& t) { return t.line == report.line; });
   if (report.picked_quantity < 0 || report.picked_quantity >= line.quantity)
     return ServiceError{ErrorKind::kBadInput, "/picked_quantity",
                         fmt::format("picked_quantity {}: a short pick of line {} finds fewer than "
@@ -1327,7 +1353,8 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
   if (!task->at_robot)
     if (Status st = world_->submit(ctl::PickerArrived{report.picker}); !st)
       return conflict(st.error().message);
-  if (Status st = world_->submit(ctl::LineShort{report.picker, report.line, report.picked_quantity});
+  if (Status st =
+          world_->submit(ctl::LineShort{report.picker, report.line, report.picked_quantity});
       !st)
     return conflict(st.error().message);
   const Millis epoch{clock_.epoch_ms(world_->now())};
@@ -1335,8 +1362,8 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
     const StoreLine& where = store_line_[report.line.value];
     std::vector<store::OrderEvent> events;
     if (report.picked_quantity > 0)
-      events.push_back(
-          store::LinePicked{where.order, where.index, report.picker, report.picked_quantity, epoch});
+      events.push_back(store::LinePicked{where.order, where.index, report.picker,
+                                         report.picked_quantity, epoch});
     events.push_back(store::LineShort{where.order, where.index, report.picker,
                                       report.reason.empty() ? "short" : report.reason, epoch});
     if (auto st = store_->record(std::move(events), store::Ack::kQueued); !st)
@@ -1419,10 +1446,10 @@ srv::PickerView LiveSite::picker_view(PickerId id) const {
   estimate.x = at.x;
   estimate.y = at.y;
   estimate.at = Millis{clock_.epoch_ms(world_->now())};
-  estimate.source = options_.pickers == sim::PickerMode::kExternal
-                        ? (picker->robot ? srv::PositionSource::kDispatch
-                                         : srv::PositionSource::kLastPick)
-                        : srv::PositionSource::kExact;
+  estimate.source =
+      options_.pickers == sim::PickerMode::kExternal
+          ? (picker->robot ? srv::PositionSource::kDispatch : srv::PositionSource::kLastPick)
+          : srv::PositionSource::kExact;
   view.position = estimate;
   view.heading_to = picker->robot;
   return view;
@@ -1440,8 +1467,8 @@ srv::ServiceResult<srv::RobotView> LiveSite::robot(RobotId id) {
   std::lock_guard lock(mu_);
   catch_up();
   if (id.value >= robot_labels_.size())
-    return not_found(fmt::format("robot {}: the site has robots 0 to {}", id.value,
-                                 robot_labels_.size() - 1));
+    return not_found(
+        fmt::format("robot {}: the site has robots 0 to {}", id.value, robot_labels_.size() - 1));
   return robot_view(id);
 }
 
@@ -1557,8 +1584,8 @@ srv::ServiceResult<srv::RobotView> LiveSite::set_robot_paused(RobotId id, bool p
                                                               const srv::Caller& caller) {
   std::lock_guard lock(mu_);
   if (id.value >= robot_labels_.size())
-    return not_found(fmt::format("robot {}: the site has robots 0 to {}", id.value,
-                                 robot_labels_.size() - 1));
+    return not_found(
+        fmt::format("robot {}: the site has robots 0 to {}", id.value, robot_labels_.size() - 1));
   catch_up();
   // Nothing to do when paused as asked already, or running; a vehicle that
   // paused itself (its button) is resumed though the server never paused it.
@@ -1579,7 +1606,8 @@ srv::ServiceResult<srv::RobotView> LiveSite::set_robot_paused(RobotId id, bool p
   return robot_view(id);
 }
 
-srv::ServiceResult<srv::PickerView> LiveSite::set_picker_zone(PickerId id, std::optional<ZoneId> zone,
+srv::ServiceResult<srv::PickerView> LiveSite::set_picker_zone(PickerId id,
+                                                              std::optional<ZoneId> zone,
                                                               const srv::Caller& caller) {
   std::lock_guard lock(mu_);
   catch_up();
@@ -1598,10 +1626,12 @@ srv::ServiceResult<srv::PickerView> LiveSite::set_picker_zone(PickerId id, std::
   }
   auto view = world_->controller().picker(id);
   if (view && view->state != ctl::PickerState::kIdle)
-    return conflict(fmt::format("picker {} is busy: change the zone when it is idle",
-                                picker_labels_[p]));
-  if (Status st = world_->submit(ctl::PickerLoggedOut{id}); !st) return conflict(st.error().message);
-  if (Status st = world_->submit(ctl::PickerLoggedIn{id, zone.value_or(ZoneId{0}), std::nullopt}); !st)
+    return conflict(
+        fmt::format("picker {} is busy: change the zone when it is idle", picker_labels_[p]));
+  if (Status st = world_->submit(ctl::PickerLoggedOut{id}); !st)
+    return conflict(st.error().message);
+  if (Status st = world_->submit(ctl::PickerLoggedIn{id, zone.value_or(ZoneId{0}), std::nullopt});
+      !st)
     return conflict(st.error().message);
   people_zone_[p] = zone;
   const Millis epoch{clock_.epoch_ms(world_->now())};
@@ -1674,7 +1704,8 @@ srv::SiteInfo LiveSite::site() {
 
 srv::Health LiveSite::health() {
   std::lock_guard lock(mu_);
-  if (!world_failure_.ok()) return srv::Health{false, "the site stopped: " + world_failure_.error().message};
+  if (!world_failure_.ok())
+    return srv::Health{false, "the site stopped: " + world_failure_.error().message};
   if (stopping_) return srv::Health{false, "shutting down"};
   return srv::Health{true, ""};
 }
@@ -1688,25 +1719,39 @@ std::vector<srv::Gauge> LiveSite::gauges() {
   for (uint32_t r = 0; r < robot_labels_.size(); ++r)
     if (auto robot = c.robot(RobotId{r})) ++by_state[static_cast<size_t>(to_service(robot->state))];
   for (size_t s = 0; s < by_state.size(); ++s)
-    out.push_back(srv::Gauge{"fleetpick_robots", "Robots by state",
-                             {{"state", std::string(srv::to_string(static_cast<srv::RobotState>(s)))}},
-                             static_cast<double>(by_state[s])});
-  out.push_back(srv::Gauge{"fleetpick_orders_queued", "Orders waiting for a robot", {},
+    out.push_back(
+        srv::Gauge{"fleetpick_robots",
+                   "Robots by state",
+                   {{"state", std::string(srv::to_string(static_cast<srv::RobotState>(s)))}},
+                   static_cast<double>(by_state[s])});
+  out.push_back(srv::Gauge{"fleetpick_orders_queued",
+                           "Orders waiting for a robot",
+                           {},
                            static_cast<double>(c.queued_orders())});
-  out.push_back(srv::Gauge{"fleetpick_robots_waiting", "Robots dwelling without a picker", {},
+  out.push_back(srv::Gauge{"fleetpick_robots_waiting",
+                           "Robots dwelling without a picker",
+                           {},
                            static_cast<double>(c.waiting_robots())});
-  out.push_back(srv::Gauge{"fleetpick_policy_decisions_total", "Dwell policy decisions", {},
+  out.push_back(srv::Gauge{"fleetpick_policy_decisions_total",
+                           "Dwell policy decisions",
+                           {},
                            static_cast<double>(c.counters().policy_decisions)});
-  out.push_back(srv::Gauge{"fleetpick_skips_total", "Stops skipped", {},
-                           static_cast<double>(c.counters().skips)});
-  out.push_back(srv::Gauge{"fleetpick_site_time_seconds", "Site clock since start", {},
-                           to_seconds(world_->now())});
+  out.push_back(srv::Gauge{
+      "fleetpick_skips_total", "Stops skipped", {}, static_cast<double>(c.counters().skips)});
+  out.push_back(srv::Gauge{
+      "fleetpick_site_time_seconds", "Site clock since start", {}, to_seconds(world_->now())});
   const store::StoreStats stats = store_->stats();
-  out.push_back(srv::Gauge{"fleetpick_store_queue_depth", "Store writes queued", {},
+  out.push_back(srv::Gauge{"fleetpick_store_queue_depth",
+                           "Store writes queued",
+                           {},
                            static_cast<double>(stats.queue_depth)});
-  out.push_back(srv::Gauge{"fleetpick_store_transactions_total", "Store group commits", {},
+  out.push_back(srv::Gauge{"fleetpick_store_transactions_total",
+                           "Store group commits",
+                           {},
                            static_cast<double>(stats.transactions)});
-  out.push_back(srv::Gauge{"fleetpick_refused_events_total", "Events the site could not apply", {},
+  out.push_back(srv::Gauge{"fleetpick_refused_events_total",
+                           "Events the site could not apply",
+                           {},
                            static_cast<double>(refused_events_)});
   if (options_.adapter)
     for (srv::Gauge& g : options_.adapter->metrics()) out.push_back(std::move(g));

@@ -46,11 +46,15 @@ json yaml_to_json(const YAML::Node& node) {
 json kpi_meta() {
   json meta = json::array();
   for (const auto& d : sim::kpi_definitions())
-    meta.push_back({{"key", d.key}, {"label", d.label}, {"unit", d.unit}, {"higher_is_better", d.higher_is_better}});
+    meta.push_back({{"key", d.key},
+                    {"label", d.label},
+                    {"unit", d.unit},
+                    {"higher_is_better", d.higher_is_better}});
   return meta;
 }
 
-json common(const sim::Scenario& scenario, const sim::SiteModel& site, const char* kind, const std::string& title) {
+json common(const sim::Scenario& scenario, const sim::SiteModel& site, const char* kind,
+            const std::string& title) {
   json j;
   j["schema"] = "fleetpick.report/1";
   j["kind"] = kind;
@@ -86,18 +90,24 @@ json layout_json(const sim::SiteModel& site) {
   const Warehouse& w = site.warehouse();
   json layout;
   layout["name"] = w.name;
-  layout["bounds"] = {{"min_x", w.bounds.min_x}, {"min_y", w.bounds.min_y}, {"max_x", w.bounds.max_x}, {"max_y", w.bounds.max_y}};
+  layout["bounds"] = {{"min_x", w.bounds.min_x},
+                      {"min_y", w.bounds.min_y},
+                      {"max_x", w.bounds.max_x},
+                      {"max_y", w.bounds.max_y}};
   for (const char* key : {"shelves", "walls", "obstacles"}) layout[key] = json::array();
   for (const auto& r : w.shelves) layout["shelves"].push_back(rect_json(r));
   for (const auto& r : w.walls) layout["walls"].push_back(rect_json(r));
   for (const auto& r : w.obstacles) layout["obstacles"].push_back(rect_json(r));
   layout["aisles"] = json::array();
-  for (const auto& a : w.aisles) layout["aisles"].push_back({{"number", a.number}, {"corridor", rect_json(a.corridor)}});
+  for (const auto& a : w.aisles)
+    layout["aisles"].push_back({{"number", a.number}, {"corridor", rect_json(a.corridor)}});
   layout["stations"] = json::array();
   for (const auto& st : w.stations) {
     auto pose = w.fiducials.pose(st.fiducial);
-    layout["stations"].push_back({{"name", st.name}, {"kind", std::string(to_string(st.kind))},
-                                  {"x", pose ? pose->x : 0.0}, {"y", pose ? pose->y : 0.0}});
+    layout["stations"].push_back({{"name", st.name},
+                                  {"kind", std::string(to_string(st.kind))},
+                                  {"x", pose ? pose->x : 0.0},
+                                  {"y", pose ? pose->y : 0.0}});
   }
   layout["fiducials"] = json::array();
   for (const auto& f : w.fiducials.all())
@@ -119,13 +129,17 @@ json layout_json(const sim::SiteModel& site) {
         ++run;
       }
     runs.push_back(run);
-    layout["grid"] = {{"resolution", g.resolution()}, {"origin", json::array({g.origin().x, g.origin().y})},
-                      {"width", g.width()}, {"height", g.height()}, {"blocked_runs", runs}};
+    layout["grid"] = {{"resolution", g.resolution()},
+                      {"origin", json::array({g.origin().x, g.origin().y})},
+                      {"width", g.width()},
+                      {"height", g.height()},
+                      {"blocked_runs", runs}};
   }
   return layout;
 }
 
-json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& site, const sim::SimResult& r) {
+json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& site,
+                          const sim::SimResult& r) {
   json j = common(scenario, site, "simulate", fmt::format("fleetpick simulate: {}", scenario.name));
   const sim::Kpis kpis = sim::compute_kpis(r);
   const auto& defs = sim::kpi_definitions();
@@ -146,27 +160,35 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   for (double d : dwells) ++c[std::min(nbins - 1, static_cast<size_t>(d / width))];
   for (size_t b = 0; b <= nbins; ++b) edges.push_back(static_cast<double>(b) * width);
   for (auto v : c) counts.push_back(v);
-  j["dwell"] = {{"histogram", {{"bin_edges_s", edges}, {"counts", counts}}}, {"cdf", cdf_points(dwells)}};
+  j["dwell"] = {{"histogram", {{"bin_edges_s", edges}, {"counts", counts}}},
+                {"cdf", cdf_points(dwells)}};
 
   const sim::TimeSeries& ts = r.series;
   json series;
   series["interval_s"] = to_seconds(ts.interval);
-  json t = json::array(), units = json::array(), lines = json::array(), orders = json::array(), putil = json::array();
-  const char* names[sim::kRobotStates] = {"driving", "dwelling", "served", "station", "idle", "charging"};
+  json t = json::array(), units = json::array(), lines = json::array(), orders = json::array(),
+       putil = json::array();
+  const char* names[sim::kRobotStates] = {"driving", "dwelling", "served",
+                                          "station", "idle",     "charging"};
   // "charging" only with charging.enabled: reports without it stay as they were.
   const int robot_states = r.charging ? sim::kRobotStates : sim::kRobotStates - 1;
   json states = json::object();
   for (int s = 0; s < robot_states; ++s) states[names[s]] = json::array();
   for (size_t b = 0; b < ts.bins(); ++b) {
     const int64_t start = static_cast<int64_t>(b) * ts.interval.count();
-    const double span = static_cast<double>(std::min(ts.interval.count(), r.horizon.count() - start));
+    const double span =
+        static_cast<double>(std::min(ts.interval.count(), r.horizon.count() - start));
     t.push_back(static_cast<double>(start) / 1000.0);
     units.push_back(ts.units[b]);
     lines.push_back(ts.lines[b]);
     orders.push_back(ts.orders[b]);
     for (int s = 0; s < robot_states; ++s)
-      states[names[s]].push_back(r.robots ? static_cast<double>(ts.robot_state_ms[static_cast<size_t>(s)][b]) / (r.robots * span) : 0.0);
-    const double idle = static_cast<double>(ts.picker_state_ms[static_cast<size_t>(sim::PickerState::kIdle)][b]);
+      states[names[s]].push_back(
+          r.robots ? static_cast<double>(ts.robot_state_ms[static_cast<size_t>(s)][b]) /
+                         (r.robots * span)
+                   : 0.0);
+    const double idle =
+        static_cast<double>(ts.picker_state_ms[static_cast<size_t>(sim::PickerState::kIdle)][b]);
     putil.push_back(r.pickers ? 1.0 - idle / (r.pickers * span) : 0.0);
   }
   series["t_s"] = t;
@@ -195,11 +217,16 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   for (size_t s = 0; s < stats.by_site().size(); ++s) {
     const sim::RunStats::SiteStats& f = stats.by_site()[s];
     if (f.visits == 0) continue;
-    fd.push_back({{"fiducial", site.fiducial(s).value}, {"visits", f.visits},
-                  {"mean_dwell_s", f.dwell_sum_s / static_cast<double>(f.visits)}, {"max_dwell_s", f.dwell_max_s},
+    fd.push_back({{"fiducial", site.fiducial(s).value},
+                  {"visits", f.visits},
+                  {"mean_dwell_s", f.dwell_sum_s / static_cast<double>(f.visits)},
+                  {"max_dwell_s", f.dwell_max_s},
                   {"skips", f.skips}});
     if (f.skips > 0)
-      skips.push_back({{"fiducial", site.fiducial(s).value}, {"x", site.point(s).x}, {"y", site.point(s).y}, {"count", f.skips}});
+      skips.push_back({{"fiducial", site.fiducial(s).value},
+                       {"x", site.point(s).x},
+                       {"y", site.point(s).y},
+                       {"count", f.skips}});
   }
   j["fiducial_dwell"] = fd;
   j["skips"] = skips;
@@ -226,7 +253,8 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   return j;
 }
 
-json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& site, const sim::CompareResult& result) {
+json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& site,
+                         const sim::CompareResult& result) {
   json j = common(scenario, site, "compare", fmt::format("fleetpick compare: {}", scenario.name));
   j["replications"] = result.replications;
   j["baseline"] = result.policies.empty() ? "" : result.policies[0].variant.name;
@@ -238,7 +266,8 @@ json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& si
     pj["description"] = p.variant.description;
     for (size_t k = 0; k < defs.size(); ++k) {
       pj["kpis"][defs[k].key] = {{"mean", p.kpis[k].mean}, {"ci95", p.kpis[k].ci95}};
-      pj["diff_vs_baseline"][defs[k].key] = {{"mean", p.diff_vs_baseline[k].mean}, {"ci95", p.diff_vs_baseline[k].ci95}};
+      pj["diff_vs_baseline"][defs[k].key] = {{"mean", p.diff_vs_baseline[k].mean},
+                                             {"ci95", p.diff_vs_baseline[k].ci95}};
     }
     pj["dwell_cdf"] = cdf_points(p.dwell_samples_s, 300);
     policies.push_back(pj);
