@@ -234,6 +234,10 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       return;
     }
     options.speed = o->speed;
+    // Event ids above every earlier run's: a client resuming with an id from
+    // before a restart is told so (reason "restarted") rather than replayed
+    // from the wrong place.
+    options.hub.seq_base = server::run_seq_base(std::chrono::system_clock::now());
     options.pickers =
         o->pickers == "people" ? sim::PickerMode::kExternal : sim::PickerMode::kSimulated;
     options.demo_orders = o->orders == "demo";

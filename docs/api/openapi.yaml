@@ -906,13 +906,14 @@ paths:
         server keeps the most recent events (4096, and at most 8 MiB of
         their data). When events after the id are no longer kept, a
         `dropped` event with reason `expired` comes first; when the id is
-        ahead of the server's latest (the server restarted, since ids begin
-        at 1 each run, or the id was made up), one with reason `unknown_id`
-        comes at once, and the client should rebuild its state. Either
-        notice carries an `id` (the last event it accounts for), so that
-        resuming from it does not repeat it. Ids are per server run: after
-        a restart, an old id below the new run's latest cannot be told from
-        one of this run.
+        from before the server restarted (each run's ids start above every
+        earlier run's: the start time in ms times 1024), one with reason
+        `restarted`, then every event the new run still keeps; when the id
+        is ahead of the server's latest (made up), one with reason
+        `unknown_id`. After `restarted` or `unknown_id` the client should
+        rebuild its state. Every notice carries an `id` (the last event it
+        accounts for), so that resuming from it does not repeat it. Ids are
+        integers below 2^53, exact in JavaScript.
       x-fleetpick-roles: [wms, picker, viewer, admin]
       parameters:
         - name: types
@@ -1638,13 +1639,16 @@ components:
             Events this subscriber lost just before the next one. For
             `expired`, counted over every type (the server no longer knows
             the types of the events it let go), so it may count some that
-            `types` would not have selected. For `unknown_id`, 0: the server
-            cannot count what a client of another run missed.
+            `types` would not have selected. For `restarted`, the events of
+            the new run it no longer keeps, counted likewise (the old run's
+            after the id are beyond counting). For `unknown_id`, 0.
         reason:
           type: string
-          enum: [slow, expired, unknown_id]
+          enum: [slow, expired, unknown_id, restarted]
           description: >-
             slow: this client's queue was full (it read too slowly);
             expired: it resumed after events the server no longer keeps;
-            unknown_id: it resumed from an id this server has not given (a
-            restart, or a bogus id), so its state should be rebuilt.
+            unknown_id: it resumed from an id ahead of any this server has
+            given (a bogus id); restarted: it resumed from an id of an
+            earlier run of the server. After unknown_id or restarted its
+            state should be rebuilt.

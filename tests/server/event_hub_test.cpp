@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <string>
 #include <thread>
@@ -240,6 +241,59 @@ TEST(EventHubReplay, AnIdAheadOfTheHubIsUnknownThenLive) {
   auto max = fresh.subscribe({}, UINT64_MAX);
   ASSERT_TRUE(max.ok());
   EXPECT_EQ(drain(*max.value()).losses.at(0).reason, DropReason::kUnknownId);
+}
+
+// Two runs of a server, the second with its seqs above the first's
+// (run_seq_base): an id the first gave is recognised as from before the
+// restart, whatever the second has published, and the second's retained
+// events are replayed after the notice, which counts those it no longer has.
+TEST(EventHubReplay, AnIdFromAnEarlierRunIsARestartThenEveryRetainedEvent) {
+  using std::chrono::milliseconds;
+  const std::chrono::system_clock::time_point started{milliseconds{1'766'553'662'345}};
+  const uint64_t first_base = run_seq_base(started);
+  const uint64_t second_base = run_seq_base(started + milliseconds{1});
+  ASSERT_GT(second_base, first_base + 1000) << "a run that published 1000 events in 1 ms";
+  EXPECT_LT(run_seq_base(started + std::chrono::hours{24 * 365 * 200}), uint64_t{1} << 53);
+
+  EventHub before(EventHubLimits{16, 4, 8, 1 << 20, first_base});
+  publish_n(before, 5);
+  uint64_t last_seen = 0;
+  {
+    auto sub = before.subscribe({}, first_base);
+    ASSERT_TRUE(sub.ok());
+    const Drained got = drain(*sub.value());
+    ASSERT_EQ(got.seqs.size(), 5u);
+    EXPECT_EQ(got.seqs.front(), static_cast<int64_t>(first_base + 1));
+    last_seen = static_cast<uint64_t>(got.seqs.back());
+  }
+  EXPECT_EQ(before.published_total(), 5u);
+
+  // The restarted server has published more than the old one ever did.
+  EventHub after(EventHubLimits{16, 4, 8, 1 << 20, second_base});
+  publish_n(after, 12);  // the last 8 retained: base + 5 .. base + 12
+  auto resumed = after.subscribe({}, last_seen);
+  ASSERT_TRUE(resumed.ok());
+  const Drained got = drain(*resumed.value());
+  ASSERT_EQ(got.losses.size(), 1u);
+  EXPECT_EQ(got.losses[0].reason, DropReason::kRestarted);
+  EXPECT_EQ(to_string(got.losses[0].reason), "restarted");
+  EXPECT_EQ(got.losses[0].count, 4u);  // base + 1 .. base + 4 left the window
+  EXPECT_EQ(got.losses[0].through, second_base + 4);
+  ASSERT_EQ(got.seqs.size(), 9u);
+  EXPECT_EQ(got.seqs[1], static_cast<int64_t>(second_base + 5));
+  EXPECT_EQ(got.seqs.back(), static_cast<int64_t>(second_base + 12));
+  // Resuming from the notice's id is clean: nothing told twice.
+  auto again = after.subscribe({}, got.losses[0].through);
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(drain(*again.value()).losses.empty());
+  // Nothing published yet: the notice counts nothing and is the base.
+  EventHub quiet(EventHubLimits{16, 4, 8, 1 << 20, second_base});
+  auto early = quiet.subscribe({}, last_seen);
+  ASSERT_TRUE(early.ok());
+  const Drained none = drain(*early.value());
+  ASSERT_EQ(none.losses.size(), 1u);
+  EXPECT_EQ(none.losses[0].count, 0u);
+  EXPECT_EQ(none.losses[0].through, second_base);
 }
 
 TEST(EventHubReplay, TheFilterAppliesToTheReplay) {

@@ -14,7 +14,8 @@ constexpr std::array<std::string_view, kEventKindCount> kKindNames = {
     "snapshot",       "assignment",     "dispatch",    "skip",
     "pick_confirmed", "short_reported", "robot_state", "order_state", "fleet"};
 
-constexpr std::array<std::string_view, 3> kReasonNames = {"slow", "expired", "unknown_id"};
+constexpr std::array<std::string_view, 4> kReasonNames = {"slow", "expired", "unknown_id",
+                                                          "restarted"};
 
 }  // namespace
 
@@ -95,7 +96,13 @@ uint64_t EventSubscription::dropped_total() const {
   return dropped_total_;
 }
 
-EventHub::EventHub(EventHubLimits limits) : limits_(limits) {}
+uint64_t run_seq_base(std::chrono::system_clock::time_point start) {
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(start.time_since_epoch()).count();
+  return static_cast<uint64_t>(std::max<int64_t>(ms, 0)) << 10;
+}
+
+EventHub::EventHub(EventHubLimits limits) : limits_(limits), seq_(limits.seq_base) {}
 
 EventHub::~EventHub() = default;
 
@@ -115,6 +122,9 @@ Result<std::unique_ptr<EventSubscription>> EventHub::subscribe(
     const uint64_t after = *resume_after;
     if (after > seq_) {
       loss = Loss{DropReason::kUnknownId, 0, seq_};
+    } else if (after < limits_.seq_base) {
+      loss = Loss{DropReason::kRestarted, first - 1 - limits_.seq_base, first - 1};
+      replay_from = 0;
     } else {
       if (after + 1 < first) loss = Loss{DropReason::kExpired, first - 1 - after, first - 1};
       replay_from = after + 1 < first ? 0 : static_cast<size_t>(after + 1 - first);
@@ -166,7 +176,7 @@ size_t EventHub::subscribers() const {
 
 uint64_t EventHub::published_total() const {
   std::lock_guard lock(mu_);
-  return seq_;
+  return seq_ - limits_.seq_base;
 }
 
 EventHub::Window EventHub::window() const {

@@ -18,15 +18,17 @@
 // and live delivery. What cannot be replayed is said by a Loss notice before
 // anything else: kExpired when events after its seq have left the window,
 // kUnknownId when its seq is ahead of this hub's (another server run, or a
-// made-up id). Seqs are per hub (per server run): after a restart the new
-// run's seqs overlap the old run's, so an old id below the new run's latest
-// seq cannot be told apart from one of this run.
+// made-up id), and kRestarted when its seq is below this hub's first
+// (EventHubLimits::seq_base: `fleetpick serve` starts each run's seqs above
+// every earlier run's, run_seq_base, so an id from before a restart is
+// recognised as one rather than taken for an id of this run).
 //
 // Thread safety: every member of both classes may be called concurrently.
 // Lifetime: the hub must outlive its subscriptions (the HTTP server ends its
 // streams in stop(), before the runtime that owns the hub goes away).
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
@@ -86,6 +88,7 @@ enum class DropReason : uint8_t {
   kSlow,       // "slow": its queue was full (Delivery::dropped_before)
   kExpired,    // "expired": resumed after events that have left the replay window
   kUnknownId,  // "unknown_id": resumed from a seq this hub has not published
+  kRestarted,  // "restarted": resumed from a seq below this hub's first (an earlier run)
 };
 std::string_view to_string(DropReason reason);
 
@@ -95,7 +98,9 @@ struct Loss {
   DropReason reason = DropReason::kExpired;
   // kExpired: events of every kind lost (the hub no longer knows the kinds
   // of those it evicted, so this may count some the filter would not have
-  // taken); kUnknownId: 0, there is nothing this hub can count.
+  // taken); kUnknownId: 0, there is nothing this hub can count; kRestarted:
+  // the events of this run no longer retained (of every kind, as for
+  // kExpired), the earlier run's after the seq being beyond counting.
   uint64_t count = 0;
   // The seq this notice accounts up to: the next event's seq is above it,
   // and resuming from it does not repeat the notice.
@@ -158,7 +163,16 @@ struct EventHubLimits {
   // replay_bytes is not retained). 0 turns replay off.
   size_t replay_events = 4096;
   size_t replay_bytes = size_t{8} << 20;
+  // The seq before the first: events are seq_base + 1, + 2, ...
+  uint64_t seq_base = 0;
 };
+
+// A seq_base for a server run that starts at `start`: above every seq an
+// earlier run published (ms since 1970 × 1024, so a run would have to
+// publish 1024 events per ms it was up to reach the next run's), below 2^53
+// until the year 2248, so a JavaScript client reads ids exactly. REQUIRES:
+// the wall clock does not go back between runs.
+uint64_t run_seq_base(std::chrono::system_clock::time_point start);
 
 class EventHub {
  public:
@@ -172,8 +186,9 @@ class EventHub {
   // the subscriber saw), its queue starts, atomically with joining, with
   // the retained events after it that the filter takes (beyond the queue's
   // capacity the oldest of them are dropped as for a slow reader), after a
-  // Loss notice when some are no longer retained (kExpired) or the seq is
-  // ahead of the last published (kUnknownId). resume_after equal to the
+  // Loss notice when some are no longer retained (kExpired), the seq is
+  // ahead of the last published (kUnknownId), or below this hub's first
+  // (kRestarted: every retained event is replayed). resume_after equal to the
   // last published seq is a clean resume with nothing to replay.
   Result<std::unique_ptr<EventSubscription>> subscribe(
       EventFilter filter = {}, std::optional<uint64_t> resume_after = std::nullopt);
@@ -187,7 +202,7 @@ class EventHub {
   void close_all();
 
   size_t subscribers() const;
-  uint64_t published_total() const;
+  uint64_t published_total() const;  // by this hub (its last seq less seq_base)
   // Summed over subscribers, including those that have left.
   uint64_t dropped_total() const;
   // The replay window now: the seq of its oldest event (published_total()
