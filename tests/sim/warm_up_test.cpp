@@ -123,11 +123,11 @@ TEST(WarmUp, KpisAreThoseOfTheWindowsRecords) {
               1e-12);
 }
 
-// summary.json's robot_time and picker_time and the text summary's "Robot
-// time" and "Picker time" lines are the window's, as the KPIs: the state
-// shares from the time-series bins from the warm-up on (booked apart from
-// the world's snapshot), the distance the KPI's. They used to be the whole
-// run's under a warm-up.
+// summary.json's robot_time and picker_time, its Little's L and the text
+// summary's "Robot time" and "Picker time" lines are the window's, as the
+// KPIs: the state shares from the time-series bins from the warm-up on
+// (booked apart from the world's snapshot), the distance the KPI's, L from
+// the order records. They used to be the whole run's under a warm-up.
 TEST(WarmUp, TheFleetsTimeAndDistanceAreThoseOfTheWindow) {
   const Scenario s = warm_scenario();
   const simtest::SimRun run = simtest::run_scenario(s);
@@ -170,6 +170,16 @@ TEST(WarmUp, TheFleetsTimeAndDistanceAreThoseOfTheWindow) {
   const double walked_m = j["picker_time"]["distance_m"].get<double>();
   EXPECT_DOUBLE_EQ(walked_m, k.get("picker_distance_km") * 1000);
   EXPECT_LT(walked_m, r.picker_distance_m) << "the pickers walked before the warm-up ended";
+  // Little's L over the window: each order's time in the system within it,
+  // from the order records (released until packed, or the end).
+  double in_system_ms = 0;
+  for (const OrderRecord& o : r.orders) {
+    const Millis from = std::max(o.release, kWarmUp), to = o.packed ? *o.packed : end;
+    if (to > from) in_system_ms += static_cast<double>((to - from).count());
+  }
+  const double window_ms = static_cast<double>((end - kWarmUp).count());
+  EXPECT_NEAR(j["little"]["orders_in_system_mean"].get<double>(), in_system_ms / window_ms,
+              1e-9 * in_system_ms / window_ms);
   // The text summary's lines, from the same shares.
   const std::string table = summary_table(s, r, k);
   EXPECT_THAT(table,

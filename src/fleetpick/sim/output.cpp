@@ -134,8 +134,8 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
                  {"visits_open_at_end", r.visits_open_at_end},
                  {"events", r.events},
                  {"policy_decisions", r.policy_decisions}};
-  j["little"] = {
-      {"orders_in_system_mean", r.order_wip_area / static_cast<double>(r.horizon.count())}};
+  j["little"] = {{"orders_in_system_mean", (r.order_wip_area - r.at_warm_up.order_wip_area) /
+                                               static_cast<double>(times.window.count())}};
   // Only with traffic on: the outputs of a run without it stay as they were.
   if (const TrafficBooks& t = r.traffic; t.on()) {
     int64_t blocked = 0;

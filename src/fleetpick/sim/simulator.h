@@ -137,6 +137,7 @@ struct CounterSnapshot {
   std::vector<int64_t> picker_state_ms;  // by PickerState; empty = all 0
   double picker_distance_m = 0;
   double robot_distance_m = 0;
+  double order_wip_area = 0;  // SimResult::order_wip_area up to that instant
   // The stations', chargers' and staff's books (empty / nullopt: all 0);
   // the staff's state times and walks back cut at that moment too.
   std::vector<StationStats> stations;

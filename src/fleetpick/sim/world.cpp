@@ -1799,6 +1799,8 @@ void World::Impl::take_warm_up_snapshot() {
   snap.units_picked = out_.units_picked;
   snap.picker_distance_m = out_.picker_distance_m;
   snap.robot_distance_m = out_.robot_distance_m;
+  snap.order_wip_area = out_.order_wip_area + static_cast<double>(orders_in_system_) *
+                                                  static_cast<double>((at - wip_since_).count());
   snap.robot_state_ms = out_.robot_state_ms;
   snap.picker_state_ms = out_.picker_state_ms;
   for (const RobotRec& robot : robots_)
