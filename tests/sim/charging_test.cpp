@@ -118,12 +118,12 @@ TEST(Charging, HourlyDrainGivesTheLevelAndTheChargeTime) {
   EXPECT_EQ((logged[0].done - logged[0].start).count(), expected);
 }
 
-// Two robots at one charger, both empty at once: the second queues for the
-// first's whole charge.
-TEST(Charging, OneChargerIsAQueue) {
+// Two robots at one charger, both below the threshold from the start and
+// without drain: each charge takes exactly 1 h (10 % to 80 % at 70 %/h).
+Scenario two_robots_one_charger(Millis shift) {
   Scenario s = charging_scenario();
   s.robots.count = 2;
-  s.shift = Millis{4 * 3'600'000};
+  s.shift = shift;
   s.layout.generate.chargers = 1;
   s.output.event_log = true;
   s.charging.drain_per_km = 0;
@@ -131,8 +131,13 @@ TEST(Charging, OneChargerIsAQueue) {
   s.charging.initial = 10;
   s.charging.threshold = 30;
   s.charging.leave_at = 80;
-  s.charging.rate_per_hour = 70;  // exactly 1 h per charge
-  const auto run = run_scenario(s);
+  s.charging.rate_per_hour = 70;
+  return s;
+}
+
+// Both empty at once: the second queues for the first's whole charge.
+TEST(Charging, OneChargerIsAQueue) {
+  const auto run = run_scenario(two_robots_one_charger(Millis{4 * 3'600'000}));
   ASSERT_TRUE(run.site);
   const SimResult& r = run.result;
   expect_state_times_add_up(r);
@@ -154,17 +159,7 @@ TEST(Charging, OneChargerIsAQueue) {
 // its wait shows as still queued (count, and its wait so far from its
 // arrival in the event log), not as a charger nobody waited for.
 TEST(Charging, ARobotStillQueuedAtTheEndIsCountedWithItsWaitSoFar) {
-  Scenario s = charging_scenario();
-  s.robots.count = 2;
-  s.shift = Millis{45 * 60'000};  // less than the first charge
-  s.layout.generate.chargers = 1;
-  s.output.event_log = true;
-  s.charging.drain_per_km = 0;
-  s.charging.drain_per_hour = 0;
-  s.charging.initial = 10;
-  s.charging.threshold = 30;
-  s.charging.leave_at = 80;
-  s.charging.rate_per_hour = 70;  // 1 h per charge
+  const Scenario s = two_robots_one_charger(Millis{45 * 60'000});  // less than one charge
   const auto run = run_scenario(s);
   ASSERT_TRUE(run.site);
   const SimResult& r = run.result;

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "fleetpick/core/rng.h"
@@ -148,24 +149,24 @@ TEST(WarmUp, TheFleetsTimeAndDistanceAreThoseOfTheWindow) {
     return static_cast<double>(totals[state]) /
            (static_cast<double>(count) * static_cast<double>(end.count()));
   };
+  // Each share against the window's bins; how many differ from the whole run's.
+  const auto check = [&](const char* key, const std::vector<std::string>& states,
+                         const std::vector<std::vector<int64_t>>& bins,
+                         const std::vector<int64_t>& totals, int count) {
+    int differs = 0;
+    for (size_t st = 0; st < states.size(); ++st) {
+      SCOPED_TRACE(states[st]);
+      const double got = j[key][states[st]].get<double>();
+      EXPECT_NEAR(got, window_share(bins, st, count), 1e-12);
+      differs += std::abs(got - whole_share(totals, st, count)) > 1e-6;
+    }
+    return differs;
+  };
   // summary.json's names, in RobotState and PickerState order.
-  const char* robot_states[] = {"driving", "dwelling", "served", "station", "idle"};
-  const char* picker_states[] = {"walking", "picking", "idle"};
-  int differs = 0;
-  for (size_t st = 0; st < std::size(robot_states); ++st) {
-    const char* name = robot_states[st];
-    SCOPED_TRACE(name);
-    const double got = j["robot_time"][name].get<double>();
-    EXPECT_NEAR(got, window_share(r.series.robot_state_ms, st, s.robots.count), 1e-12);
-    differs += std::abs(got - whole_share(r.robot_state_ms, st, s.robots.count)) > 1e-6;
-  }
-  for (size_t st = 0; st < std::size(picker_states); ++st) {
-    const char* name = picker_states[st];
-    SCOPED_TRACE(name);
-    const double got = j["picker_time"][name].get<double>();
-    EXPECT_NEAR(got, window_share(r.series.picker_state_ms, st, s.pickers.count), 1e-12);
-    differs += std::abs(got - whole_share(r.picker_state_ms, st, s.pickers.count)) > 1e-6;
-  }
+  const int differs = check("robot_time", {"driving", "dwelling", "served", "station", "idle"},
+                            r.series.robot_state_ms, r.robot_state_ms, s.robots.count) +
+                      check("picker_time", {"walking", "picking", "idle"}, r.series.picker_state_ms,
+                            r.picker_state_ms, s.pickers.count);
   EXPECT_GT(differs, 0) << "the warm-up should change some share here";
   const double walked_m = j["picker_time"]["distance_m"].get<double>();
   EXPECT_DOUBLE_EQ(walked_m, k.get("picker_distance_km") * 1000);
