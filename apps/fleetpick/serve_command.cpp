@@ -41,37 +41,48 @@ int fail(const std::string& message) {
   return 1;
 }
 
-// The --vda-* flags whose values are malformed: a usage error, found before
-// anything is read or written.
+// The --vda-* flags' values, parsed; a malformed one is a usage error,
+// found before anything is read or written.
+struct VdaFlags {
+  std::string host;
+  std::optional<int> port;  // none: the MQTT default
+  vda5050::ProtocolVersion protocol;
+  Millis state_timeout{0};
+};
+
 template <typename Options>
-Status check_vda_flags(const Options& o) {
+Result<VdaFlags> parse_vda_flags(const Options& o) {
+  VdaFlags flags;
   const size_t colon = o.vda_broker.rfind(':');
+  flags.host = colon == std::string::npos ? o.vda_broker : o.vda_broker.substr(0, colon);
   if (colon != std::string::npos) {
     const std::string port = o.vda_broker.substr(colon + 1);
     char* end = nullptr;
     const long value = std::strtol(port.c_str(), &end, 10);
     if (port.empty() || *end != '\0' || value < 1 || value > 65535)
       return Error{fmt::format("--vda-broker {}: expected HOST:PORT", o.vda_broker)};
+    flags.port = static_cast<int>(value);
   }
   auto version = vda5050::parse_version(o.vda_protocol);
   if (!version || (o.vda_protocol != "2.0.0" && o.vda_protocol != "2.1.0"))
     return Error{fmt::format("--vda-protocol {}: expected 2.0.0 or 2.1.0", o.vda_protocol)};
+  flags.protocol = *version;
   auto timeout = sim::parse_duration(o.vda_state_timeout);
   if (!timeout || *timeout <= Millis{0})
     return Error{fmt::format("--vda-state-timeout: expected a positive duration like 5s, got '{}'",
                              o.vda_state_timeout)};
-  return {};
+  flags.state_timeout = *timeout;
+  return flags;
 }
 
-// The master's options from flags check_vda_flags passed and the
-// credentials file (bad input if it cannot be read or does not fit).
+// The master's options from the parsed flags and the credentials file (bad
+// input if it cannot be read or does not fit the scenario).
 template <typename Options>
-Result<master::MasterOptions> master_options(const Options& o, const sim::Scenario& scenario) {
+Result<master::MasterOptions> master_options(const Options& o, const VdaFlags& flags,
+                                             const sim::Scenario& scenario) {
   master::MasterOptions m;
-  const size_t colon = o.vda_broker.rfind(':');
-  m.mqtt.host = colon == std::string::npos ? o.vda_broker : o.vda_broker.substr(0, colon);
-  if (colon != std::string::npos)
-    m.mqtt.port = static_cast<int>(std::strtol(o.vda_broker.c_str() + colon + 1, nullptr, 10));
+  m.mqtt.host = flags.host;
+  if (flags.port) m.mqtt.port = *flags.port;
   m.mqtt.tls_ca_file = o.vda_tls_ca;
   const int robots = scenario.robots.count;
   if (!o.vda_credentials.empty()) {
@@ -95,9 +106,9 @@ Result<master::MasterOptions> master_options(const Options& o, const sim::Scenar
     m.serials = master::default_serials(robots, o.vda_serial_prefix);
   }
   if (!o.vda_manufacturer.empty()) m.manufacturer = o.vda_manufacturer;
-  m.protocol = *vda5050::parse_version(o.vda_protocol);
+  m.protocol = flags.protocol;
   m.map_id = o.vda_map_id;
-  m.state_timeout = std::chrono::milliseconds{sim::parse_duration(o.vda_state_timeout)->count()};
+  m.state_timeout = std::chrono::milliseconds{flags.state_timeout.count()};
   m.speed = o.speed;
   m.induction_s = scenario.induction.time_s;
   m.packing_s = scenario.packing.time_s;
@@ -256,11 +267,14 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
         return;
       }
     }
+    std::optional<VdaFlags> vda_flags;
     if (o->robots == "vda5050") {
-      if (auto st = check_vda_flags(*o); !st) {
-        exit_code.value = usage_error(st.error().message);
+      auto parsed = parse_vda_flags(*o);
+      if (!parsed) {
+        exit_code.value = usage_error(parsed.error().message);
         return;
       }
+      vda_flags = std::move(parsed).value();
     }
     auto scenario = sim::resolve_scenario(o->scenario_file, o->sets);
     if (!scenario) {
@@ -268,8 +282,8 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       return;
     }
     std::optional<master::MasterOptions> vda_options;
-    if (o->robots == "vda5050") {
-      auto made = master_options(*o, *scenario);
+    if (vda_flags) {
+      auto made = master_options(*o, *vda_flags, *scenario);
       if (!made) {
         exit_code.value = fail(made.error().message);
         return;

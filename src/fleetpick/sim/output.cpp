@@ -61,16 +61,15 @@ struct WindowBooks {
 
 WindowBooks window_books(const SimResult& r) {
   const CounterSnapshot& at = r.at_warm_up;
+  const WindowTimes times = window_times(r);
   WindowBooks w;
-  w.window_ms = static_cast<double>(std::max(Millis{0}, r.horizon - r.warm_up).count());
+  w.window_ms = static_cast<double>(times.window.count());
   w.stations = r.stations;
   for (size_t k = 0; k < w.stations.size() && k < at.stations.size(); ++k) {
     w.stations[k].served -= at.stations[k].served;
     w.stations[k].wait_ms -= at.stations[k].wait_ms;
   }
-  const auto charging = static_cast<size_t>(RobotState::kCharging);
-  w.charging_ms = r.robot_state_ms[charging] -
-                  (charging < at.robot_state_ms.size() ? at.robot_state_ms[charging] : 0);
+  w.charging_ms = times.robot_state_ms[static_cast<size_t>(RobotState::kCharging)];
   w.charging = r.charging;
   if (w.charging && at.charging) {
     w.charging->charges -= at.charging->charges;

@@ -1,16 +1,15 @@
 // The DB-independent rules of the order stores (store_rules.h).
 #include "fleetpick/store/store_rules.h"
 
-#include <fmt/chrono.h>
 #include <fmt/format.h>
 
-#include <chrono>
 #include <limits>
 #include <type_traits>
 #include <unordered_set>
 #include <variant>
 
 #include "fleetpick/core/sha256.h"
+#include "fleetpick/core/time.h"
 
 namespace fleetpick::store {
 
@@ -168,20 +167,13 @@ StoreError no_such_external_id(std::string_view external_id) {
                     fmt::format("external id '{}': no such order", external_id)};
 }
 
-// An epoch time as people read it in an error: 2026-12-24T05:21:02.345Z.
-std::string utc_text(Millis epoch) {
-  const std::chrono::sys_time<std::chrono::milliseconds> t{epoch};
-  return fmt::format("{:%Y-%m-%dT%H:%M:%S}.{:03}Z", std::chrono::floor<std::chrono::seconds>(t),
-                     ((epoch.count() % 1000) + 1000) % 1000);
-}
-
 StoreError key_reused(const Submission& s, const StoredKey& earlier) {
   return StoreError{
       StoreErrc::kConflict,
       fmt::format("idempotency_key '{}': already used at {} for a different batch of "
                   "orders; a resubmission must repeat the orders exactly, new orders need "
                   "a new key",
-                  s.idempotency_key, utc_text(earlier.received_at)),
+                  s.idempotency_key, format_utc_timestamp(earlier.received_at)),
       "the orders first submitted with this key, or a new key"};
 }
 
