@@ -177,7 +177,7 @@ TEST_F(ServeTwin, KillNineLosesNoAcknowledgedOrder) {
       for (int i = 0; !stop; ++i) {
         // Paced: order i is sent at start + i / rate (load generation, not
         // waiting for a result).
-        std::this_thread::sleep_until(start + std::chrono::microseconds(i * 1'000'000 / kRate));
+        std::this_thread::sleep_until(start + std::chrono::microseconds(int64_t{i} * 1'000'000 / kRate));
         const std::string external = "DUR-" + std::to_string(next_order + i);
         const std::string& sku = skus[i % skus.size()];
         json body = {{"external_id", external}, {"lines", {{{"sku", sku}, {"quantity", 1}}}}};
