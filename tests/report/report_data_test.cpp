@@ -1,5 +1,5 @@
-// The report's data from a run: its fleet-time figures are summary.json's,
-// the KPIs' window, with a warm-up too.
+// The report's data from a run: its fleet-time and traffic figures are
+// summary.json's, the KPIs' window, with a warm-up too.
 #include "fleetpick/report/report_data.h"
 
 #include <gtest/gtest.h>
@@ -29,6 +29,39 @@ TEST(ReportData, TheFleetsTimeIsSummaryJsonsUnderAWarmUp) {
   }
   EXPECT_LT(data["picker_time"]["distance_m"].get<double>(), run.result.picker_distance_m)
       << "the distance walked before the warm-up is left out";
+}
+
+// The congestion layer's figures are summary.json's under a warm-up too.
+TEST(ReportData, TheTrafficFiguresAreSummaryJsonsUnderAWarmUp) {
+  sim::Scenario s = sim::simtest::small_scenario();
+  s.layout.generate.aisle_width_m = 1.6;  // one lane: robots queue at mouths
+  s.traffic.model = sim::TrafficModel::kZones;
+  s.robots.count = 20;
+  s.orders.stream.orders_per_hour = 600;
+  s.warm_up = Millis{45 * 60'000};
+  const sim::simtest::SimRun run = sim::simtest::run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const auto data = report::simulate_report_data(s, *run.site, run.result);
+  const auto summary = sim::summary_json(s, run.result, sim::compute_kpis(run.result));
+  ASSERT_TRUE(data.contains("traffic") && summary.contains("traffic"));
+  EXPECT_DOUBLE_EQ(data["traffic"]["blocked_total_h"].get<double>(),
+                   summary["traffic"]["blocked_total_h"].get<double>());
+  EXPECT_DOUBLE_EQ(data["traffic"]["blocked_mean_per_robot_s"].get<double>(),
+                   summary["traffic"]["blocked_mean_per_robot_s"].get<double>());
+  EXPECT_LT(data["traffic"]["blocked_total_h"].get<double>(),
+            static_cast<double>(sim::blocked_ms(run.result.traffic)) / 3.6e6)
+      << "the time blocked before the warm-up is left out";
+  // Each aisle's figure is the window's: its worst aisles' agree.
+  for (const auto& worst : summary["traffic"]["worst_aisles"]) {
+    bool found = false;
+    for (const auto& a : data["traffic"]["aisles"])
+      if (a["number"] == worst["aisle"]) {
+        found = true;
+        EXPECT_DOUBLE_EQ(a["blocked_s"].get<double>(), worst["blocked_s"].get<double>());
+        EXPECT_EQ(a["blocks"], worst["blocks"]);
+      }
+    EXPECT_TRUE(found) << worst["aisle"];
+  }
 }
 
 }  // namespace

@@ -3,8 +3,8 @@
 // visit and order records and time series give over that window, computed
 // here independently of the world's counter snapshot; the run itself does not
 // change; a world stepped at any times (the live server's way) gives the same
-// KPIs; the station, staff and charging figures are the window's too; and
-// the key is checked at load time. (warm_up 0 leaving every output
+// KPIs; the station, staff, charging and traffic figures are the window's
+// too; and the key is checked at load time. (warm_up 0 leaving every output
 // as it was is the golden tests' job: tests/sim/golden_test.cpp.)
 #include <fmt/format.h>
 #include <gmock/gmock.h>
@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -328,6 +329,76 @@ TEST(WarmUp, StationStaffAndChargingFiguresAreThoseOfTheWindow) {
   // The table shows the window's figures too.
   const std::string table = summary_table(w.full, r, compute_kpis(r));
   EXPECT_THAT(table, HasSubstr(fmt::format("{} charges at", charges)));
+}
+
+// traffic.model: zones with a warm-up that falls in the middle of a robot's
+// wait at an aisle mouth: the traffic figures of summary.json, the text
+// summary and the report are the window's, the run's books less those of
+// the same run stopped at the warm-up (which books that open wait up to
+// its end, as the snapshot must cut it).
+TEST(WarmUp, TrafficFiguresAreThoseOfTheWindow) {
+  Scenario s = simtest::small_scenario();  // 2 h
+  s.layout.generate.aisle_width_m = 1.6;   // one lane: robots queue at mouths
+  s.traffic.model = TrafficModel::kZones;
+  s.robots.count = 20;
+  s.orders.stream.orders_per_hour = 600;
+  s.output.event_log = true;
+  // The first wait to begin after 50 min: the warm-up 1 ms into it.
+  const simtest::SimRun probe = simtest::run_scenario(s);
+  ASSERT_TRUE(probe.site);
+  Millis wait_start{-1};
+  for (const EventLogEntry& e : probe.result.event_log)
+    if (e.event == "traffic_wait" && e.at >= Millis{50 * 60'000}) {
+      wait_start = e.at;
+      break;
+    }
+  ASSERT_GE(wait_start, Millis{0}) << "no robot waits at a mouth after 50 min";
+  s.warm_up = wait_start + Millis{1};
+  s.output.event_log = false;
+  Scenario prefix = s;
+  prefix.shift = s.warm_up;
+  prefix.warm_up = Millis{0};
+  const simtest::SimRun full_run = simtest::run_scenario(s),
+                        first_run = simtest::run_scenario(prefix);
+  ASSERT_TRUE(full_run.site && first_run.site);
+  const SimResult &r = full_run.result, &first = first_run.result;
+  ASSERT_TRUE(check_invariants(r).ok()) << check_invariants(r).error().message;
+  const TrafficBooks &all = r.traffic, &before = first.traffic;
+  ASSERT_TRUE(all.on() && before.on());
+  // The snapshot is the run stopped at the warm-up, the open wait cut there.
+  EXPECT_EQ(r.at_warm_up.traffic.robot_blocked_ms, before.robot_blocked_ms);
+  EXPECT_EQ(r.at_warm_up.traffic.aisle_blocked_ms, before.aisle_blocked_ms);
+  EXPECT_EQ(r.at_warm_up.traffic.aisle_entries, before.aisle_entries);
+  EXPECT_EQ(r.at_warm_up.traffic.blocks, before.blocks);
+
+  const int64_t blocked = blocked_ms(all) - blocked_ms(before);
+  ASSERT_GT(blocked_ms(before), 0);
+  ASSERT_GT(blocked, 0);
+  const double window_ms = static_cast<double>((r.horizon - s.warm_up).count());
+  const auto j = summary_json(s, r, compute_kpis(r));
+  const auto& tj = j["traffic"];
+  EXPECT_DOUBLE_EQ(tj["blocked_total_h"].get<double>(), static_cast<double>(blocked) / 3.6e6);
+  EXPECT_DOUBLE_EQ(tj["blocked_mean_per_robot_s"].get<double>(),
+                   static_cast<double>(blocked) / 1000.0 / s.robots.count);
+  EXPECT_DOUBLE_EQ(tj["blocked_share_of_robot_time"].get<double>(),
+                   static_cast<double>(blocked) / (s.robots.count * window_ms));
+  EXPECT_EQ(tj["blocks"].get<int64_t>(), all.blocks - before.blocks);
+  EXPECT_LE(tj["max_wait_s"].get<double>(), static_cast<double>(all.max_wait_ms) / 1000.0);
+  ASSERT_FALSE(tj["worst_aisles"].empty());
+  int64_t worst_before = std::numeric_limits<int64_t>::max();
+  for (const auto& a : tj["worst_aisles"]) {
+    size_t zi = 0;
+    while (zi < all.aisle_number.size() && all.aisle_number[zi] != a["aisle"].get<int>()) ++zi;
+    ASSERT_LT(zi, all.aisle_number.size());
+    const int64_t in_window = all.aisle_blocked_ms[zi] - before.aisle_blocked_ms[zi];
+    EXPECT_DOUBLE_EQ(a["blocked_s"].get<double>(), static_cast<double>(in_window) / 1000.0);
+    EXPECT_EQ(a["blocks"].get<int64_t>(), all.aisle_blocks[zi] - before.aisle_blocks[zi]);
+    EXPECT_EQ(a["entries"].get<int64_t>(), all.aisle_entries[zi] - before.aisle_entries[zi]);
+    EXPECT_LE(in_window, worst_before) << "worst first";
+    worst_before = in_window;
+  }
+  EXPECT_THAT(summary_table(s, r, compute_kpis(r)),
+              HasSubstr(fmt::format("{:.2f}", static_cast<double>(blocked) / 3.6e6)));
 }
 
 TEST(WarmUp, LeavesTheRunAsItWas) {

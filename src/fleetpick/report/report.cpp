@@ -232,9 +232,9 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   j["skips"] = skips;
   // traffic.model: zones only (a report without it stays as it was): the
   // congestion layer of the map, blocked time per aisle.
-  if (const sim::TrafficBooks& tb = r.traffic; tb.on()) {
-    int64_t blocked = 0;
-    for (int64_t ms : tb.robot_blocked_ms) blocked += ms;
+  // Over the window, as summary.json's.
+  if (const sim::TrafficBooks tb = sim::window_traffic(r); tb.on()) {
+    const int64_t blocked = sim::blocked_ms(tb);
     json aisles = json::array();
     const Warehouse& w = site.warehouse();
     for (size_t a = 0; a < tb.aisle_number.size() && a < w.aisles.size(); ++a)

@@ -126,6 +126,28 @@ WindowTimes window_times(const SimResult& r) {
   return w;
 }
 
+TrafficBooks window_traffic(const SimResult& r) {
+  TrafficBooks w = r.traffic;
+  const TrafficBooks& at = r.at_warm_up.traffic;
+  if (!w.on() || !at.on()) return w;
+  const auto subtract = [](std::vector<int64_t>& from, const std::vector<int64_t>& before) {
+    for (size_t i = 0; i < from.size() && i < before.size(); ++i) from[i] -= before[i];
+  };
+  subtract(w.robot_blocked_ms, at.robot_blocked_ms);
+  subtract(w.aisle_blocked_ms, at.aisle_blocked_ms);
+  subtract(w.aisle_blocks, at.aisle_blocks);
+  subtract(w.aisle_entries, at.aisle_entries);
+  w.blocks -= at.blocks;
+  w.max_wait_ms = w.max_wait_ms_in_window;
+  return w;
+}
+
+int64_t blocked_ms(const TrafficBooks& traffic) {
+  int64_t sum = 0;
+  for (int64_t ms : traffic.robot_blocked_ms) sum += ms;
+  return sum;
+}
+
 Kpis compute_kpis(const SimResult& r) {
   // The window [warm_up, horizon): visits by when their dwell ended, orders
   // by when they were packed (released: by release), running totals less

@@ -66,6 +66,15 @@ struct WindowTimes {
 };
 WindowTimes window_times(const SimResult& result);
 
+// traffic.model: zones: the traffic books over the window, the run's less
+// those at warm_up (CounterSnapshot::traffic), and the window's longest
+// wait; the run's books without a warm-up. Off (empty) without traffic.
+// Every traffic figure of summary.json, the text summary and the report
+// comes from here.
+TrafficBooks window_traffic(const SimResult& result);
+// Robot time blocked at aisle mouths in those books (ms).
+int64_t blocked_ms(const TrafficBooks& traffic);
+
 // The record figures of a run: its streamed stats, or those of its
 // in-memory records taken in file order (the same numbers either way).
 RunStats run_stats(const SimResult& result);

@@ -136,16 +136,16 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   j["little"] = {{"orders_in_system_mean", (r.order_wip_area - r.at_warm_up.order_wip_area) /
                                                static_cast<double>(times.window.count())}};
   // Only with traffic on: the outputs of a run without it stay as they were.
-  if (const TrafficBooks& t = r.traffic; t.on()) {
-    int64_t blocked = 0;
-    for (int64_t ms : t.robot_blocked_ms) blocked += ms;
+  // Over the window, as the KPIs.
+  if (const TrafficBooks t = window_traffic(r); t.on()) {
+    const int64_t blocked = blocked_ms(t);
     auto& tj = j["traffic"];
     tj["model"] = "zones";
     tj["blocked_total_h"] = static_cast<double>(blocked) / 3.6e6;
     tj["blocked_mean_per_robot_s"] =
         r.robots > 0 ? static_cast<double>(blocked) / 1000.0 / r.robots : 0.0;
     tj["blocked_share_of_robot_time"] =
-        share(blocked, static_cast<double>(r.robots) * static_cast<double>(r.horizon.count()));
+        share(blocked, static_cast<double>(r.robots) * static_cast<double>(times.window.count()));
     tj["blocks"] = t.blocks;
     tj["max_wait_s"] = static_cast<double>(t.max_wait_ms) / 1000.0;
     auto& worst = tj["worst_aisles"];
@@ -518,9 +518,8 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
                            100 * times.picker_share(static_cast<size_t>(s), r.pickers));
   out += fmt::format("  {:<30} {}, {:.1f} km walked\n", "Picker time", pstates,
                      times.picker_distance_m / 1000);
-  if (const TrafficBooks& t = r.traffic; t.on()) {
-    int64_t blocked = 0;
-    for (int64_t ms : t.robot_blocked_ms) blocked += ms;
+  if (const TrafficBooks t = window_traffic(r); t.on()) {
+    const int64_t blocked = blocked_ms(t);
     row("Blocked at aisle mouths (h)", fmt::format("{:.2f}", static_cast<double>(blocked) / 3.6e6));
     row("Blocked per robot mean (s)",
         fmt::format("{:.1f}",

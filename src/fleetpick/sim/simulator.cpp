@@ -17,6 +17,7 @@
 #include <utility>
 
 #include "fleetpick/controller/controller.h"
+#include "fleetpick/sim/metrics.h"
 #include "fleetpick/sim/world.h"
 
 namespace fleetpick::sim {
@@ -191,6 +192,23 @@ Status check_invariants(const SimResult& result) {
     const int64_t driving = result.robot_state_ms.empty() ? 0 : result.robot_state_ms[0];
     if (by_robots > driving)
       return Error{fmt::format("traffic: {} ms blocked exceeds {} ms driving", by_robots, driving)};
+    // The same over the window: the snapshot cuts waits where it cuts the
+    // driving time.
+    const TrafficBooks w = window_traffic(result);
+    const WindowTimes times = window_times(result);
+    const int64_t window_blocked = blocked_ms(w);
+    const int64_t window_driving = times.robot_state_ms.empty() ? 0 : times.robot_state_ms[0];
+    const auto negative = [](const std::vector<int64_t>& v) {
+      return std::any_of(v.begin(), v.end(), [](int64_t x) { return x < 0; });
+    };
+    if (negative(w.robot_blocked_ms) || negative(w.aisle_blocked_ms) || negative(w.aisle_blocks) ||
+        negative(w.aisle_entries))
+      return Error{"traffic: a negative figure in the window"};
+    if (window_blocked > window_driving || w.blocks < 0 || w.max_wait_ms > t.max_wait_ms)
+      return Error{fmt::format(
+          "traffic: in the window, {} ms blocked against {} ms driving, {} blocks, longest wait "
+          "{} ms (run: {} ms)",
+          window_blocked, window_driving, w.blocks, w.max_wait_ms, t.max_wait_ms)};
   }
   return {};
 }

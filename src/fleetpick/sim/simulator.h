@@ -66,8 +66,11 @@ struct EventLogEntry {
 };
 
 // traffic.model: zones (docs/model.md "Traffic"): time robots stood at a
-// full aisle's mouth. Whole-run totals (not cut at warm_up); a wait still
-// open at the end counts up to the horizon. Empty vectors: traffic off.
+// full aisle's mouth. Whole-run totals, warm-up included (the outputs
+// subtract CounterSnapshot::traffic, which cuts the waits open at warm_up
+// there, as the state times are cut); a wait still open at the end counts up
+// to the horizon. A block and an entry count when the robot enters the
+// aisle. Empty vectors: traffic off.
 struct TrafficBooks {
   std::vector<int64_t> robot_blocked_ms;  // by robot
   // By zone (a pick aisle of Warehouse::aisles, in that order).
@@ -75,6 +78,8 @@ struct TrafficBooks {
   std::vector<int64_t> aisle_blocked_ms, aisle_blocks, aisle_entries;
   int64_t blocks = 0;  // waits at a mouth (of any length > 0)
   int64_t max_wait_ms = 0;
+  // The longest wait's part from warm_up on (max_wait_ms without one).
+  int64_t max_wait_ms_in_window = 0;
   bool on() const { return !aisle_number.empty() || !robot_blocked_ms.empty(); }
 };
 
@@ -143,6 +148,7 @@ struct CounterSnapshot {
   std::vector<StationStats> stations;
   std::optional<ChargingStats> charging;
   std::vector<StaffStats> staff;
+  TrafficBooks traffic;  // off (empty) without traffic
 };
 
 struct SimResult {

@@ -452,6 +452,9 @@ class World::Impl final : public ctl::WorldView {
   // The counters at s_.warm_up (SimResult::at_warm_up), once, when every
   // event before it has been handled and none at or after it.
   void take_warm_up_snapshot();
+  // A wait at an aisle mouth over [from, to): its part from warm_up on
+  // may be the window's longest.
+  void note_wait_in_window(Millis from, Millis to);
   // Books a picked line (short: fewer units) at now.
   void book_line(uint32_t l, int64_t units, bool is_short);
   // Books robot r's orders packed at now (its totes are off at packing).
@@ -1400,6 +1403,7 @@ void World::Impl::enter_zone(uint32_t r) {
     ++t.aisle_blocks[zi];
     ++t.blocks;
     t.max_wait_ms = std::max(t.max_wait_ms, (now - robot.mouth_at).count());
+    note_wait_in_window(robot.mouth_at, now);
     robot.blocked = false;
     robot.entered = now;
     robot.drive_end = now + robot.in_aisle;
@@ -1787,6 +1791,13 @@ void World::Impl::on_patrol_step(uint32_t p) {
   patrol_on(p, /*pause=*/true);
 }
 
+void World::Impl::note_wait_in_window(Millis from, Millis to) {
+  if (to < s_.warm_up) return;
+  TrafficBooks& t = out_.traffic;
+  t.max_wait_ms_in_window =
+      std::max(t.max_wait_ms_in_window, (to - std::max(from, s_.warm_up)).count());
+}
+
 void World::Impl::take_warm_up_snapshot() {
   if (warm_up_taken_) return;
   warm_up_taken_ = true;  // with no warm-up too: the snapshot stays zero
@@ -1810,6 +1821,16 @@ void World::Impl::take_warm_up_snapshot() {
     if (picker.on_shift && picker.since < at)
       snap.picker_state_ms[static_cast<size_t>(picker.state)] += (at - picker.since).count();
   snap.stations = out_.stations;
+  snap.traffic = out_.traffic;
+  // A robot still waiting at a mouth has waited (at - mouth_at) before
+  // the window, booked when it enters.
+  for (size_t r = 0; r < robots_.size() && snap.traffic.on(); ++r) {
+    const RobotRec& robot = robots_[r];
+    if (!robot.blocked || robot.mouth_at >= at) continue;
+    const int64_t before = (at - robot.mouth_at).count();
+    snap.traffic.robot_blocked_ms[r] += before;
+    snap.traffic.aisle_blocked_ms[static_cast<size_t>(robot.want_zone)] += before;
+  }
   snap.staff = out_.staff;
   for (const PickerRec& picker : pickers_) {
     if (!picker.on_shift || picker.staff_book < 0) continue;
@@ -2303,6 +2324,7 @@ Result<SimResult> World::Impl::finish() {
       out_.traffic.robot_blocked_ms[r] += wait;
       out_.traffic.aisle_blocked_ms[static_cast<size_t>(robots_[r].want_zone)] += wait;
       out_.traffic.max_wait_ms = std::max(out_.traffic.max_wait_ms, wait);
+      note_wait_in_window(robots_[r].mouth_at, end);
     }
   }
   for (size_t k = 0; k < stations_.size(); ++k) {
