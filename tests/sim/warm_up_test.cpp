@@ -401,6 +401,33 @@ TEST(WarmUp, TrafficFiguresAreThoseOfTheWindow) {
               HasSubstr(fmt::format("{:.2f}", static_cast<double>(blocked) / 3.6e6)));
 }
 
+// The window's orders balance: the orders open at the warm-up (counted
+// here from orders.csv's records) plus those released in the window less
+// those packed in it are those open at the end.
+TEST(WarmUp, OrdersOpenAtTheWarmUpBalanceTheWindow) {
+  const Scenario s = warm_scenario();
+  const simtest::SimRun run = simtest::run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  int64_t open_at_warm_up = 0;
+  for (const OrderRecord& o : r.orders)
+    open_at_warm_up += o.release < kWarmUp && (!o.packed || *o.packed >= kWarmUp);
+  ASSERT_GT(open_at_warm_up, 0);
+  const Kpis k = compute_kpis(r);
+  const auto j = summary_json(s, r, k);
+  EXPECT_EQ(j["orders_open_at_warm_up"].get<int64_t>(), open_at_warm_up);
+  EXPECT_EQ(open_at_warm_up + static_cast<int64_t>(k.get("orders_released")) -
+                static_cast<int64_t>(k.get("orders_completed")),
+            static_cast<int64_t>(k.get("orders_open")));
+  EXPECT_THAT(summary_table(s, r, k),
+              HasSubstr(fmt::format("{} / {:.0f}", open_at_warm_up, k.get("orders_open"))));
+  Scenario without = s;
+  without.warm_up = Millis{0};
+  const simtest::SimRun plain = simtest::run_scenario(without);
+  EXPECT_FALSE(summary_json(without, plain.result, compute_kpis(plain.result))
+                   .contains("orders_open_at_warm_up"));
+}
+
 TEST(WarmUp, LeavesTheRunAsItWas) {
   Scenario without = warm_scenario();
   without.warm_up = Millis{0};

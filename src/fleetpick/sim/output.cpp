@@ -109,7 +109,10 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   j["seed"] = scenario.seed;
   j["shift_s"] = to_seconds(r.horizon);
   // Only with a warm-up: the outputs of a run without one stay as they were.
-  if (r.warm_up > Millis{0}) j["warm_up_s"] = to_seconds(r.warm_up);
+  if (r.warm_up > Millis{0}) {
+    j["warm_up_s"] = to_seconds(r.warm_up);
+    j["orders_open_at_warm_up"] = run_stats(r).orders_open_at_warm_up;
+  }
   j["robots"] = r.robots;
   j["pickers"] = r.pickers;
   auto& k = j["kpis"];
@@ -494,6 +497,10 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
   row("Orders per hour", fmt::format("{:.1f}", k.get("orders_per_hour")));
   row("Orders completed / released",
       fmt::format("{:.0f} / {:.0f}", k.get("orders_completed"), k.get("orders_released")));
+  // The window's orders balance: open at its start + released - completed.
+  if (r.warm_up > Millis{0})
+    row("Orders open at warm-up / end",
+        fmt::format("{} / {:.0f}", run_stats(r).orders_open_at_warm_up, k.get("orders_open")));
   row("Visits", fmt::format("{:.0f}", k.get("visits")));
   row("Dwell mean / p50 (s)",
       fmt::format("{:.1f} / {:.1f}", k.get("dwell_mean_s"), k.get("dwell_p50_s")));

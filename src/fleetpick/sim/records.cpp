@@ -73,7 +73,10 @@ void RunStats::add(const OrderRecord& o) {
     cycle_ms_.push_back((*o.packed - o.release).count());
     if (o.due.count() > 0 && *o.packed > o.due) ++orders_late_packed;
   }
-  if (o.release >= warm_up_) ++orders_released;
+  if (o.release >= warm_up_)
+    ++orders_released;
+  else if (!o.packed || *o.packed >= warm_up_)
+    ++orders_open_at_warm_up;
   if (!o.packed) {
     ++orders_open;
     if (o.due.count() > 0) open_dues_.push_back(o.due);

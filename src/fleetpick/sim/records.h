@@ -147,8 +147,11 @@ class RunStats {
   int64_t visits = 0, skips = 0, returns = 0, skipped_twice = 0;
   double dwell_total_s = 0, return_dwell_s = 0;  // summed in file order
   // Orders: packed in the window, released in it, open at the end (any
-  // release), packed after their due in the window.
+  // release), packed after their due in the window; open at warm_up
+  // (released before it, not packed by then: 0 without a warm-up), so
+  // open_at_warm_up + released - completed = open.
   int64_t orders_completed = 0, orders_released = 0, orders_open = 0, orders_late_packed = 0;
+  int64_t orders_open_at_warm_up = 0;
 
   // Every visit, by site index (sites never visited have visits == 0).
   struct SiteStats {
