@@ -4,6 +4,7 @@
 // and has its KPIs in the outputs, the invariants hold and the state times
 // add up on every shipped scenario, and a run is deterministic.
 #include <fmt/format.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -24,6 +25,8 @@ using controller::StationCandidate;
 using simtest::expect_state_times_add_up;
 using simtest::run_scenario;
 using simtest::small_scenario;
+using ::testing::HasSubstr;
+using ::testing::Not;
 
 TEST(StationChoice, NearestTakesTheShortestThenTheFirst) {
   const std::vector<StationCandidate> c = {{30, 0}, {12, 5}, {12, 0}, {40, 0}};
@@ -120,6 +123,32 @@ TEST(Stations, RobotsStillQueuedAtTheEndAreCountedWithTheirWaitSoFar) {
               std::string::npos);
   }
   EXPECT_GT(queued, 0) << "the packing queues should not drain here";
+}
+
+// One station of each kind: its figures are left out while its queue
+// drains (the outputs stay as they were), and written when it does not.
+TEST(Stations, AOneStationQueueThatNeverDrainsIsShown) {
+  Scenario s = simtest::small_scenario();
+  const auto drains = run_scenario(s);
+  ASSERT_TRUE(drains.site);
+  ASSERT_EQ(drains.result.stations.size(), 2u);
+  EXPECT_EQ(drains.result.stations[1].queued_at_end, 0);
+  EXPECT_FALSE(summary_json(s, drains.result, compute_kpis(drains.result)).contains("stations"));
+  EXPECT_THAT(summary_table(s, drains.result, compute_kpis(drains.result)),
+              Not(HasSubstr("Station ")));
+
+  s.packing.lanes = 1;
+  s.packing.time_s = Fixed{600};
+  const auto jammed = run_scenario(s);
+  ASSERT_TRUE(jammed.site);
+  const StationStats& packing = jammed.result.stations[1];
+  ASSERT_FALSE(packing.induction);
+  ASSERT_GT(packing.queued_at_end, 0);
+  const auto j = summary_json(s, jammed.result, compute_kpis(jammed.result));
+  ASSERT_TRUE(j.contains("stations"));
+  EXPECT_EQ(j["stations"][1]["robots_queued_at_end"], packing.queued_at_end);
+  EXPECT_THAT(summary_table(s, jammed.result, compute_kpis(jammed.result)),
+              HasSubstr(fmt::format("; {} still queued at the end", packing.queued_at_end)));
 }
 
 TEST(Stations, TheRuleChangesHowTheWorkIsSpread) {

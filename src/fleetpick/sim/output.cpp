@@ -19,10 +19,18 @@ const char* kRobotStateNames[kRobotStates] = {"driving", "dwelling", "served",
                                               "station", "idle",     "charging"};
 const char* kPickerStateNames[kPickerStates] = {"walking", "picking", "idle", "station"};
 
-bool several_stations(const SimResult& r) {
+// The stations' figures are written with several stations of a kind, or
+// when a station's queue had not drained at the end: a one-station run's
+// outputs otherwise stay as they were, but a queue that never drains must
+// not look fast (its served robots' mean wait alone would hide it).
+bool shows_stations(const SimResult& r) {
   int inductions = 0;
-  for (const StationStats& s : r.stations) inductions += s.induction ? 1 : 0;
-  return inductions > 1 || r.stations.size() - static_cast<size_t>(inductions) > 1;
+  bool queued_at_end = false;
+  for (const StationStats& s : r.stations) {
+    inductions += s.induction ? 1 : 0;
+    queued_at_end = queued_at_end || s.queued_at_end > 0;
+  }
+  return queued_at_end || inductions > 1 || r.stations.size() - static_cast<size_t>(inductions) > 1;
 }
 
 // The robot states the outputs list: "charging" only with charging.enabled,
@@ -161,11 +169,9 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
                        {"blocks", t.aisle_blocks[a]},
                        {"entries", t.aisle_entries[a]}});
   }
-  // Only with several stations of a kind: one-station outputs stay as they
-  // were.
   // Stations, charging and staff: over the window, as the KPIs.
   const WindowBooks w = window_books(r);
-  if (several_stations(r)) {
+  if (shows_stations(r)) {
     auto& st = j["stations"];
     st = nlohmann::ordered_json::array();
     for (const StationStats& s : w.stations)
@@ -559,7 +565,7 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
         100 * share(st.state_ms[static_cast<size_t>(PickerState::kPicking)], time),
         mean_s(st.staff_wait_ms, st.taken));
   }
-  if (several_stations(r))
+  if (shows_stations(r))
     for (const StationStats& s : w.stations)
       out += fmt::format(
           "  {:<30} {} robots, queue wait mean {:.1f} s{}\n",
