@@ -20,11 +20,13 @@
 // draw of the unit time per unit.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <ostream>
 #include <string>
 #include <tuple>
+#include <vector>
 
 #include "sim_test_util.h"
 
@@ -156,6 +158,72 @@ TEST_P(MmcTest, MeanWaitCiCoversErlangC) {
 INSTANTIATE_TEST_SUITE_P(Queues, MmcTest,
                          ::testing::Values(std::make_tuple(3, 20.0, 0.8),
                                            std::make_tuple(1, 30.0, 0.7),
+                                           std::make_tuple(8, 40.0, 0.85)));
+
+// P(Wq > t) of M/M/c served first come, first served:
+// C(c, a) exp(-(c mu - lambda) t), C the Erlang-C probability of waiting.
+double erlang_c_tail(int c, double lambda, double mu, double t_s) {
+  return erlang_c_wait(c, lambda, mu) * (c * mu - lambda) * std::exp(-(c * mu - lambda) * t_s);
+}
+
+// With pickers.dispatch: longest_waiting a free picker takes the robot that
+// has waited longest, so the stop is M/M/c FIFO and the whole distribution
+// of the wait is known, not only its mean: each replication's share of
+// served visits that waited longer than t, for t = 0 and 0.5, 1 and 1.5 mean
+// service times, must have a 95 % interval that covers the theory and is
+// narrower than 10 % of it. Twenty replications of 100 h: ten of 30 h left
+// the interval at 2 E[S] (P about 0.05) 23 % of it wide. (With the default nearest dispatch the
+// mean holds, MmcTest, but the order of service and so the tail do not.)
+class MmcFifoTest : public ::testing::TestWithParam<std::tuple<int, double, double>> {};
+
+TEST_P(MmcFifoTest, WaitTailMatchesErlangC) {
+  const auto [c, mean_service_s, rho] = GetParam();
+  const Service service{Exponential{mean_service_s}, 1, Fixed{0}, mean_service_s,
+                        2 * mean_service_s * mean_service_s};
+  Scenario s = queue_scenario(c, service, rho);
+  s.pickers.dispatch = controller::PickerDispatch::kLongestWaiting;
+  const Plan plan{20, 100, 2.093};
+  s.shift = s.warm_up + Millis{plan.hours * 3'600'000};
+  auto site = SiteModel::build(s, 2);
+  ASSERT_TRUE(site.ok()) << site.error().message;
+  const double multiples[] = {0, 0.5, 1, 1.5};
+  constexpr size_t kPoints = std::size(multiples);
+  std::vector<std::array<double, kPoints>> shares;
+  for (uint32_t rep = 0; rep < plan.replications; ++rep) {
+    auto result = simulate(s, **site, rep);
+    ASSERT_TRUE(result.ok()) << result.error().message;
+    std::array<int64_t, kPoints> longer{};
+    int64_t n = 0;
+    for (const VisitRecord& v : result->visits) {
+      if (!v.served || v.arrival < s.warm_up) continue;
+      ++n;
+      for (size_t i = 0; i < kPoints; ++i)
+        longer[i] += to_seconds(v.dwell()) > multiples[i] * mean_service_s;
+    }
+    ASSERT_GT(n, 1000) << "replication " << rep;
+    std::array<double, kPoints> share{};
+    for (size_t i = 0; i < kPoints; ++i)
+      share[i] = static_cast<double>(longer[i]) / static_cast<double>(n);
+    shares.push_back(share);
+  }
+  const double lambda = rho * c / mean_service_s, mu = 1.0 / mean_service_s;
+  const auto reps = static_cast<double>(plan.replications);
+  for (size_t i = 0; i < kPoints; ++i) {
+    double mean = 0, var = 0;
+    for (const auto& share : shares) mean += share[i] / reps;
+    for (const auto& share : shares) var += (share[i] - mean) * (share[i] - mean) / (reps - 1);
+    const double half_width = plan.t95 * std::sqrt(var / reps);
+    const double theory = erlang_c_tail(c, lambda, mu, multiples[i] * mean_service_s);
+    std::printf("%s: P(Wq > %.0f s) = %.4f +- %.4f, theory %.4f\n",
+                fmt_model("M/M/", c, rho, mean_service_s).c_str(), multiples[i] * mean_service_s,
+                mean, half_width, theory);
+    EXPECT_LE(std::abs(mean - theory), half_width) << "t = " << multiples[i] << " E[S]";
+    EXPECT_LT(half_width, 0.1 * theory) << "t = " << multiples[i] << " E[S]";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Queues, MmcFifoTest,
+                         ::testing::Values(std::make_tuple(3, 20.0, 0.8),
                                            std::make_tuple(8, 40.0, 0.85)));
 
 // Pollaczek-Khinchine: Wq = lambda E[S^2] / (2 (1 - rho)) for M/G/1.
