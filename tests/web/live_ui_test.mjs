@@ -52,7 +52,12 @@ const LONG = 90_000;  // generous: a loaded 2-core machine
 // enforces it (FLEETPICK_UI_MIN_FPS=30), not CTest, which runs this beside
 // other tests on a shared machine.
 const MIN_FPS = Number(process.env.FLEETPICK_UI_MIN_FPS ?? 0);
-const MAX_STREAM_KBPS = Number(process.env.FLEETPICK_UI_MAX_STREAM_KBPS ?? 200);
+// The snapshot rate (the server sends about 2 a second) and the stream's
+// bandwidth are rates over wall time too: scripts/bench enforces them
+// (FLEETPICK_UI_MIN_SNAPSHOTS_PER_S=1.5, FLEETPICK_UI_MAX_STREAM_KBPS=200);
+// CTest checks only that snapshots kept coming while it measured.
+const MIN_SNAPSHOTS_PER_S = Number(process.env.FLEETPICK_UI_MIN_SNAPSHOTS_PER_S ?? 0);
+const MAX_STREAM_KBPS = Number(process.env.FLEETPICK_UI_MAX_STREAM_KBPS ?? Infinity);
 
 function parseArgs(argv) {
   const out = { fleetpick: null, artifacts: null, skipFleet: false, fleetOnly: false };
@@ -352,13 +357,15 @@ async function fleetFlow(browser, args) {
       const t0 = performance.now();
       setTimeout(() => {
         const secs = (performance.now() - t0) / 1000;
-        res({ fps: (d.frames() - f0) / secs, kBps: (d.streamBytes() - b0) / 1024 / secs, snapshotsPerS: (d.snapshots() - s0) / secs });
+        res({ fps: (d.frames() - f0) / secs, kBps: (d.streamBytes() - b0) / 1024 / secs,
+          snapshots: d.snapshots() - s0, snapshotsPerS: (d.snapshots() - s0) / secs });
       }, 5000);
     }));
     log(`1,000 robots: ${measured.fps.toFixed(1)} frames/s, event stream ${measured.kBps.toFixed(1)} kB/s, ${measured.snapshotsPerS.toFixed(2)} snapshots/s, ${await dash.evaluate(() => window.__fleetpickDashboard.skips())} skips seen`);
     check(measured.fps > 0, '1,000 robots: the dashboard drew no frame in 5 s');
     check(measured.fps >= MIN_FPS, `1,000 robots: ${measured.fps.toFixed(1)} frames/s, expected >= ${MIN_FPS}`);
-    check(measured.snapshotsPerS >= 1.5, `1,000 robots: ${measured.snapshotsPerS.toFixed(2)} snapshots/s, expected about 2`);
+    check(measured.snapshots > 0, '1,000 robots: no snapshot arrived in 5 s');
+    check(measured.snapshotsPerS >= MIN_SNAPSHOTS_PER_S, `1,000 robots: ${measured.snapshotsPerS.toFixed(2)} snapshots/s, expected >= ${MIN_SNAPSHOTS_PER_S}`);
     check(measured.kBps < MAX_STREAM_KBPS, `1,000 robots: event stream ${measured.kBps.toFixed(1)} kB/s, expected < ${MAX_STREAM_KBPS}`);
     await chartsHaveData(dash, 'dashboard 1000');
     await dash.screenshot({ path: join(args.artifacts, 'dashboard-1000-robots.png'), fullPage: true });
