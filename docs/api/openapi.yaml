@@ -1348,7 +1348,7 @@ components:
               external_order_id: {type: string}
               bin: {type: string, description: 'Bin location code, e.g. L01001A.'}
               sku: {type: string}
-              description: {type: string}
+              description: {type: string, maxLength: 256, description: "The item as the site's slotting.csv describes the SKU (its `description` column); empty when the site has none."}
               quantity: {type: integer, description: Still to pick.}
     PickReceipt:
       type: object

@@ -20,6 +20,7 @@
 #include "fleetpick/live/live_site.h"
 #include "fleetpick/live/scripted_fleet.h"
 #include "fleetpick/store/sqlite_store.h"
+#include "fleetpick/warehouse/layout_io.h"
 
 namespace fleetpick::live {
 namespace {
@@ -31,12 +32,13 @@ const srv::Caller kWms{srv::Role::kWms, "test-wms"};
 const srv::Caller kPicker{srv::Role::kPicker, "test-picker"};
 const srv::Caller kAdmin{srv::Role::kAdmin, "test-admin"};
 
+// A fresh folder per test and `purpose`, removed with it.
 class TempDir {
  public:
-  TempDir() {
+  explicit TempDir(const std::string& purpose = "live") {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     path_ = std::filesystem::temp_directory_path() /
-            (std::string("fleetpick-live-") + info->name() + "-" + std::to_string(::getpid()));
+            ("fleetpick-" + purpose + "-" + info->name() + "-" + std::to_string(::getpid()));
     std::filesystem::remove_all(path_);
     std::filesystem::create_directories(path_);
   }
@@ -72,7 +74,10 @@ struct Site {
   std::unique_ptr<LiveSite> live;
   std::unique_ptr<srv::EventSubscription> events;
 
-  Site(int robots, int pickers, sim::PickerMode mode) : scenario(small_scenario(robots, pickers)) {
+  Site(int robots, int pickers, sim::PickerMode mode)
+      : Site(small_scenario(robots, pickers), mode) {}
+  Site(sim::Scenario site_scenario, sim::PickerMode mode) : scenario(std::move(site_scenario)) {
+    const int robots = scenario.robots.count;
     auto built = SiteModel::build(scenario, 1);
     EXPECT_TRUE(built.ok()) << (built.ok() ? "" : built.error().message);
     model = std::move(built).value();
@@ -205,6 +210,42 @@ TEST(LiveSiteAdapter, OrdersCompleteEndToEndThroughTheAdapter) {
 // A receipt's lines_left_at_stop counts what is still open at the stop the
 // line was picked at: 2, 1, then 0 for the last one (whatever the person's
 // next task is), and a short line counts as done.
+// The picker's task names the item as the site's slotting.csv describes
+// it: a layout folder whose SKUs have descriptions, one without.
+TEST(LiveSiteAdapter, ATaskLineCarriesTheItemDescriptionOfTheSlotting) {
+  TempDir layout("layout");
+  sim::Scenario scenario = small_scenario(2, 1);
+  {
+    auto generated = SiteModel::build(scenario, 1);
+    ASSERT_TRUE(generated.ok()) << generated.error().message;
+    Warehouse w = (*generated)->warehouse();
+    const std::vector<std::string> skus = w.slotting.skus();
+    for (size_t i = 0; i + 1 < skus.size(); ++i)  // the last SKU has none
+      ASSERT_TRUE(w.slotting.set_description(skus[i], "Widget " + skus[i] + ", blue").ok());
+    ASSERT_TRUE(save_layout(w, layout.file("site")).ok());
+  }
+  scenario.layout.source = LayoutSource::kFolder;
+  scenario.layout.path = layout.file("site");
+  Site s(scenario, sim::PickerMode::kExternal);
+  const auto& skus = s.model->warehouse().slotting.skus();
+  ASSERT_TRUE(s.model->warehouse().slotting.has_descriptions());
+  const PickerId picker{0};
+  ASSERT_TRUE(s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok());
+  s.submit("DESC-1", {skus.front()});
+  std::optional<srv::PickTask> task;
+  ASSERT_TRUE(s.wait_for([&] { return (task = task_of(*s.live, picker)).has_value(); }));
+  ASSERT_EQ(task->lines.size(), 1u);
+  EXPECT_EQ(task->lines[0].sku, skus.front());
+  EXPECT_EQ(task->lines[0].description, "Widget " + skus.front() + ", blue");
+  ASSERT_TRUE(s.live->confirm_pick(confirmation(picker, task->lines[0]), kPicker).ok());
+  s.submit("DESC-2", {skus.back()});
+  ASSERT_TRUE(s.wait_for([&] {
+    task = task_of(*s.live, picker);
+    return task && task->lines.size() == 1 && task->lines[0].sku == skus.back();
+  }));
+  EXPECT_EQ(task->lines[0].description, "");
+}
+
 TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {
   Site s(2, 2, sim::PickerMode::kExternal);
   const PickerId picker{0};

@@ -292,6 +292,68 @@ TEST(LoadLayout, SlottingErrors) {
             "slotting.csv:5: SKU 'SKU1' is slotted in bin 'L01001A' twice in the slotting table");
 }
 
+// Item descriptions (slotting.csv's optional `description` column): per
+// SKU, given on one row of a SKU in several bins or repeated alike, kept
+// through an export and a reload; quoted text with commas reads as one field.
+TEST(LoadLayout, SlottingDescriptionsArePerSkuAndRoundTrip) {
+  TempDir tmp;
+  Folder f;
+  f.slotting =
+      "sku,bin,quantity,popularity,description\n"
+      "SKU1,L01001A,5,0.75,\"Widget, blue (10 pack)\"\n"
+      "SKU2,L01002A,3,0.25,Caf\xc3\xa9 filter \xe2\x80\x93 size 4\n"
+      "SKU1,L01001B,2,0.75,\n";
+  auto w = load_layout(f.write(tmp));
+  ASSERT_TRUE(w.ok()) << w.error().message;
+  const Slotting& slotting = w->slotting;
+  EXPECT_EQ(slotting.description_of("SKU1"), "Widget, blue (10 pack)");
+  EXPECT_EQ(slotting.description_of("SKU2"), "Caf\xc3\xa9 filter \xe2\x80\x93 size 4");
+  EXPECT_EQ(slotting.description_of("SKU9"), "");
+  const std::string csv = slotting_to_csv(slotting);
+  EXPECT_THAT(csv, StartsWith("sku,bin,quantity,popularity,description\n"));
+  TempDir out;
+  ASSERT_TRUE(save_layout(*w, out.path()).ok());
+  auto again = load_layout(out.path());
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  EXPECT_EQ(again->slotting, slotting);
+  // Without descriptions the table exports as it always did.
+  auto plain = load_layout(Folder{}.write(tmp));
+  ASSERT_TRUE(plain.ok()) << plain.error().message;
+  EXPECT_FALSE(plain->slotting.has_descriptions());
+  EXPECT_THAT(slotting_to_csv(plain->slotting), StartsWith("sku,bin,quantity,popularity\n"));
+  EXPECT_NE(plain->slotting, slotting);
+}
+
+TEST(LoadLayout, SlottingDescriptionErrorsNameTheLineAndWhatWasExpected) {
+  const auto with = [](const std::string& rows) {
+    Folder f;
+    f.slotting = "sku,bin,quantity,popularity,description\n" + rows;
+    return load_error(f);
+  };
+  EXPECT_EQ(with("SKU1,L01001A,5,0.75,Widget\nSKU1,L01001B,2,0.75,Gadget\n"),
+            "slotting.csv:3: column 'description': SKU 'SKU1': expected the description of line 2 "
+            "('Widget'), got 'Gadget'");
+  EXPECT_EQ(with("SKU1,L01001A,5,0.75,\"two\nlines\"\n"),
+            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
+            "UTF-8 text, got a control character (0x0a) at byte 3");
+  EXPECT_EQ(with("SKU1,L01001A,5,0.75,bad \xff byte\n"),
+            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
+            "UTF-8 text, got not UTF-8 (byte 0xff at 4)");
+  EXPECT_EQ(with("SKU1,L01001A,5,0.75,cut \xe2\x80\n"),
+            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
+            "UTF-8 text, got not UTF-8 (cut short at byte 4)");
+  EXPECT_EQ(with("SKU1,L01001A,5,0.75,over \xc0\xaf long\n"),
+            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
+            "UTF-8 text, got not UTF-8 (byte 0xc0 at 5)");
+  EXPECT_EQ(with("SKU1,L01001A,5,0.75,surrogate \xed\xa0\x80\n"),
+            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
+            "UTF-8 text, got not UTF-8 (bytes 10..12)");
+  EXPECT_EQ(with("SKU1,L01001A,5,0.75," + std::string(257, 'x') + "\n"),
+            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
+            "UTF-8 text, got 257 bytes, at most 256");
+  EXPECT_EQ(with("SKU1,L01001A,5,0.75," + std::string(256, 'x') + "\n"), "loaded fine");
+}
+
 TEST(LoadLayout, MissingFilesAreNamed) {
   TempDir tmp;
   auto w = load_layout(tmp.path());

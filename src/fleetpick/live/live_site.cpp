@@ -1201,8 +1201,9 @@ std::optional<srv::PickTask> LiveSite::task_of(PickerId picker) const {
   out.walk_m = task->at_robot ? 0.0 : world_->picker_distance_to(picker, task->site, world_->now());
   for (const ctl::TaskLine& line : task->lines) {
     if (line.state == ctl::LineState::kPicked || line.state == ctl::LineState::kShort) continue;
-    out.lines.push_back(srv::TaskLine{line.line, line.order, line.external_id, line.bin, line.sku,
-                                      "", line.quantity});
+    out.lines.push_back(srv::TaskLine{
+        line.line, line.order, line.external_id, line.bin, line.sku,
+        std::string(site_.warehouse().slotting.description_of(line.sku)), line.quantity});
   }
   return out;
 }

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <cstdint>
 
 namespace fleetpick {
 
@@ -98,6 +99,7 @@ Status Slotting::add(SlotEntry entry) {
     sku_index_.emplace(entry.sku, skus_.size());
     skus_.push_back(entry.sku);
     popularity_.push_back(1.0);
+    descriptions_.emplace_back();
   }
   list.push_back(entries_.size());
   entries_.push_back(std::move(entry));
@@ -112,6 +114,64 @@ Status Slotting::set_popularity(std::string_view sku, double weight) {
         fmt::format("SKU '{}': popularity must be a finite number >= 0, got {}", sku, weight)};
   popularity_[*i] = weight;
   return {};
+}
+
+namespace {
+// Why `text` is not a description a screen can show, or "" if it is: valid
+// UTF-8 (no overlong forms or surrogates) without control characters.
+std::string description_problem(std::string_view text) {
+  if (text.size() > Slotting::kMaxDescriptionBytes)
+    return fmt::format("{} bytes, at most {}", text.size(), Slotting::kMaxDescriptionBytes);
+  for (size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c < 0x20 || c == 0x7f)
+      return fmt::format("a control character (0x{:02x}) at byte {}", c, i);
+    size_t length = 1;
+    uint32_t code = c;
+    if (c >= 0xf0 && c <= 0xf4) {
+      length = 4;
+      code = c & 0x07;
+    } else if (c >= 0xe0 && c < 0xf0) {
+      length = 3;
+      code = c & 0x0f;
+    } else if (c >= 0xc2 && c < 0xe0) {
+      length = 2;
+      code = c & 0x1f;
+    } else if (c >= 0x80) {  // a continuation byte, 0xc0, 0xc1 or 0xf5..0xff
+      return fmt::format("not UTF-8 (byte 0x{:02x} at {})", c, i);
+    }
+    if (i + length > text.size()) return fmt::format("not UTF-8 (cut short at byte {})", i);
+    for (size_t k = 1; k < length; ++k) {
+      const auto next = static_cast<unsigned char>(text[i + k]);
+      if ((next & 0xc0) != 0x80) return fmt::format("not UTF-8 (byte 0x{:02x} at {})", next, i + k);
+      code = (code << 6) | (next & 0x3f);
+    }
+    const bool overlong = (length == 3 && code < 0x800) || (length == 4 && code < 0x10000);
+    if (overlong || code > 0x10ffff || (code >= 0xd800 && code <= 0xdfff))
+      return fmt::format("not UTF-8 (bytes {}..{})", i, i + length - 1);
+    if (code >= 0x80 && code < 0xa0)
+      return fmt::format("a control character (U+{:04X}) at byte {}", code, i);
+    i += length;
+  }
+  return "";
+}
+}  // namespace
+
+Status Slotting::set_description(std::string_view sku, std::string description) {
+  auto i = sku_index(sku);
+  if (!i) return Error{fmt::format("SKU '{}' not found in the slotting table", sku)};
+  if (std::string problem = description_problem(description); !problem.empty())
+    return Error{
+        fmt::format("SKU '{}': description: expected printable UTF-8 text, got {}", sku, problem)};
+  const bool had = !descriptions_[*i].empty(), has = !description.empty();
+  if (had != has) described_ = has ? described_ + 1 : described_ - 1;
+  descriptions_[*i] = std::move(description);
+  return {};
+}
+
+std::string_view Slotting::description_of(std::string_view sku) const {
+  const auto i = sku_index(sku);
+  return i ? std::string_view(descriptions_[*i]) : std::string_view();
 }
 
 Result<std::vector<const SlotEntry*>> Slotting::bins_of(std::string_view sku) const {

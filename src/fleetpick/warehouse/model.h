@@ -93,28 +93,39 @@ struct SlotEntry {
 
 // SKU -> the bin location(s) holding it, with quantities. Keeps insertion
 // order; popularity (relative demand weight) is kept per SKU for order
-// generation.
+// generation, and an item description (what the picker's screen shows;
+// "" when the site has none).
 class Slotting {
  public:
   // A SKU may be in several bins; the same (sku, bin) pair twice is an error.
   Status add(SlotEntry entry);
   Status set_popularity(std::string_view sku, double weight);
+  // At most kMaxDescriptionBytes of UTF-8 without control characters.
+  Status set_description(std::string_view sku, std::string description);
+  static constexpr size_t kMaxDescriptionBytes = 256;
   // The bins of a SKU, in insertion order, or an error naming the SKU.
   Result<std::vector<const SlotEntry*>> bins_of(std::string_view sku) const;
   const std::vector<SlotEntry>& all() const { return entries_; }
   // Distinct SKUs in first-seen order, with their popularity (default 1).
   const std::vector<std::string>& skus() const { return skus_; }
   double popularity(size_t sku_index) const { return popularity_[sku_index]; }
+  const std::string& description(size_t sku_index) const { return descriptions_[sku_index]; }
+  // The description of a SKU; "" for one without or not in the table.
+  std::string_view description_of(std::string_view sku) const;
+  bool has_descriptions() const { return described_ > 0; }
   std::optional<size_t> sku_index(std::string_view sku) const;
-  // Same entries, SKU order and popularity weights.
+  // Same entries, SKU order, popularity weights and descriptions.
   friend bool operator==(const Slotting& a, const Slotting& b) {
-    return a.entries_ == b.entries_ && a.skus_ == b.skus_ && a.popularity_ == b.popularity_;
+    return a.entries_ == b.entries_ && a.skus_ == b.skus_ && a.popularity_ == b.popularity_ &&
+           a.descriptions_ == b.descriptions_;
   }
 
  private:
   std::vector<SlotEntry> entries_;
   std::vector<std::string> skus_;
   std::vector<double> popularity_;
+  std::vector<std::string> descriptions_;
+  size_t described_ = 0;  // SKUs with a description
   std::unordered_map<std::string, size_t> sku_index_;
   std::unordered_map<std::string, std::vector<size_t>> entries_by_sku_;
 };

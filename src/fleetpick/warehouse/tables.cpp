@@ -80,12 +80,21 @@ std::string stations_to_csv(const std::vector<Station>& stations) {
 }
 
 std::string slotting_to_csv(const Slotting& slotting) {
-  std::string out = "sku,bin,quantity,popularity\n";
+  // The description column only when some SKU has one: a site without
+  // descriptions exports as before.
+  const bool described = slotting.has_descriptions();
+  std::string out =
+      described ? "sku,bin,quantity,popularity,description\n" : "sku,bin,quantity,popularity\n";
   out.reserve(slotting.all().size() * 40);
   for (const SlotEntry& e : slotting.all()) {
     fmt::format_to(std::back_inserter(out), "{},{},{},", csv_escape(e.sku), csv_escape(e.bin),
                    e.quantity);
-    append_number(out, slotting.popularity(*slotting.sku_index(e.sku)));
+    const size_t sku = *slotting.sku_index(e.sku);
+    append_number(out, slotting.popularity(sku));
+    if (described) {
+      out += ',';
+      out += csv_escape(slotting.description(sku));
+    }
     out += '\n';
   }
   return out;
@@ -227,11 +236,13 @@ Result<Slotting> slotting_from_csv(const CsvTable& csv, const BinTable& bins,
   auto qty_col = csv.column("quantity");
   if (!qty_col) return qty_col.error();
   const auto pop_col = csv.find_column("popularity");
+  const auto description_col = csv.find_column("description");
   const std::string bsrc = source_or(bins_source, "the bin table");
   Slotting slotting;
   struct Seen {
     double popularity;
     size_t line;
+    size_t description_line = 0;  // the row that gave its description; 0: none yet
   };
   std::unordered_map<std::string, Seen> seen;
   for (const CsvRow& row : csv.rows) {
@@ -270,6 +281,21 @@ Result<Slotting> slotting_from_csv(const CsvTable& csv, const BinTable& bins,
     if (inserted) {
       if (auto s = slotting.set_popularity(sku, popularity); !s)
         return Error{fmt::format("{}:{}: {}", csv.source, row.line, s.error().message)};
+    }
+    // A SKU's rows agree on the description they give; an empty cell gives
+    // none (a SKU in several bins may carry it on one row only).
+    if (const std::string description = description_col ? csv.text(row, *description_col) : "";
+        !description.empty()) {
+      const std::string_view before = slotting.description_of(sku);
+      if (it->second.description_line != 0 && before != description)
+        return Error{fmt::format(
+            "{}:{}: column 'description': SKU '{}': expected the description of line {} ('{}'), "
+            "got '{}'",
+            csv.source, row.line, sku, it->second.description_line, before, description)};
+      if (auto s = slotting.set_description(sku, description); !s)
+        return Error{fmt::format("{}:{}: column 'description': {}", csv.source, row.line,
+                                 s.error().message)};
+      it->second.description_line = row.line;
     }
   }
   return slotting;

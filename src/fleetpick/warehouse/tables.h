@@ -3,7 +3,9 @@
 //                  quaternion may be replaced by a `yaw` column in radians)
 //   bins.csv       bin,fiducial_id                 (FIG. 7)
 //   stations.csv   name,kind,fiducial_id           (kind: induction|packing|charging)
-//   slotting.csv   sku,bin,quantity,popularity     (popularity optional, default 1)
+//   slotting.csv   sku,bin,quantity,popularity,description
+//                  (popularity optional, default 1; description optional:
+//                  the item as the picker's screen names it, per SKU)
 // Every table has a header row; column order is free. Errors read
 // "file:line: what is wrong" and name the key (fiducial id, bin, SKU, station).
 // Numbers are written in the shortest form that reads back to the same double,
@@ -34,7 +36,8 @@ Result<BinTable> bins_from_csv(const CsvTable& csv, const FiducialTable& fiducia
                                std::string_view fiducials_source);
 Result<std::vector<Station>> stations_from_csv(const CsvTable& csv, const FiducialTable& fiducials,
                                                std::string_view fiducials_source);
-// Every bin must be in `bins`; a SKU listed twice must repeat its popularity.
+// Every bin must be in `bins`; a SKU listed twice must repeat its popularity,
+// and the description if both rows give one.
 Result<Slotting> slotting_from_csv(const CsvTable& csv, const BinTable& bins,
                                    std::string_view bins_source);
 
