@@ -346,6 +346,12 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(live.error().message);
       return;
     }
+    // A token bound to a picker the site does not have would refuse every
+    // request of its tablet: refuse it at the start instead.
+    if (auto st = server::check_picker_bindings(*auth, (*live)->pickers()); !st) {
+      exit_code.value = fail(st.error().message);
+      return;
+    }
     server::HttpLimits limits;
     limits.max_body_bytes = o->max_body;
     server::HttpServer http(**live, *auth, limits, *logger);

@@ -14,7 +14,9 @@ info:
       (`Authorization: Bearer <token>`). Each token has a role; the roles
       that may call an operation are listed in `x-fleetpick-roles` (admin
       may call every operation). No token, or an unknown one, gives 401 with
-      `WWW-Authenticate: Bearer`; a role not listed gives 403.
+      `WWW-Authenticate: Bearer`; a role not listed gives 403. A picker
+      token may be bound to one picker (docs/server.md "Auth"): the
+      /v1/pickers/{picker_id} operations give 403 for any other picker.
     - Request bodies are JSON (`Content-Type: application/json`, else 415),
       at most 1 MiB by default (else 413). They are validated completely
       before anything is applied; unknown members are errors.
@@ -1023,7 +1025,7 @@ components:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
     Forbidden:
-      description: The token's role may not call this operation, or not on this entity.
+      description: The token's role may not call this operation, or not on this entity (a picker token bound to one picker, on any other picker).
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}

@@ -19,6 +19,7 @@ namespace fleetpick {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 using clitest::CliRun;
 using clitest::slurp;
@@ -239,6 +240,23 @@ TEST_F(SimulateCli, ServeFlagsAreCheckedBeforeAnythingIsWritten) {
     EXPECT_THAT(r.err, HasSubstr(c.message));
     EXPECT_FALSE(std::filesystem::exists(path("state"))) << "written before the flag was refused";
   }
+}
+
+// A token bound to a picker the site does not have stops serve before it
+// listens, naming the entry and the site's pickers, never the token.
+TEST_F(SimulateCli, ServeRefusesATokenBoundToAPickerTheSiteDoesNotHave) {
+  const std::string tokens =
+      write("tokens.yaml",
+            "tokens:\n  - {name: ops, role: admin, token: admin-token-0123456789}\n"
+            "  - {name: tablet-9, role: picker, token: picker-token-0123456789, picker: P99}\n");
+  const CliRun r = run("serve --port 0 --duration 1s --state-dir " + path("state") + " --tokens " +
+                       tokens + " --set pickers.count=12");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err,
+              HasSubstr(tokens + ": token 2 ('tablet-9'): bound to picker 'P99', which the "
+                                 "site does not have; expected one of its pickers (P01 to P12)"));
+  EXPECT_THAT(r.err, Not(HasSubstr("picker-token-0123456789")));
+  EXPECT_THAT(r.out, Not(HasSubstr("listening on")));
 }
 
 }  // namespace

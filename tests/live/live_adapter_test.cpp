@@ -2,6 +2,7 @@
 // the RobotAdapter seam), not the world's simulated robots: orders complete
 // end to end; a robot taken out of service mid-order has its open lines
 // completed by another robot, each line picked once; pausing is forwarded.
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
@@ -167,7 +168,7 @@ struct Site {
 };
 
 std::optional<srv::PickTask> task_of(LiveSite& live, PickerId picker) {
-  auto next = live.next_task(picker);
+  auto next = live.next_task(picker, kPicker);
   if (!next.ok()) return std::nullopt;
   if (const auto* task = std::get_if<srv::PickTask>(&next.value())) return *task;
   return std::nullopt;
@@ -244,6 +245,45 @@ TEST(LiveSiteAdapter, ATaskLineCarriesTheItemDescriptionOfTheSlotting) {
     return task && task->lines.size() == 1 && task->lines[0].sku == skus.back();
   }));
   EXPECT_EQ(task->lines[0].description, "");
+}
+
+// A picker token bound to one picker acts for it, and gets 403 for any
+// other: log in, task, pick, short and log out; an unbound picker token and
+// an admin act for anyone.
+TEST(LiveSiteAdapter, ATokenBoundToAPickerActsOnlyForIt) {
+  Site s(2, 2, sim::PickerMode::kExternal);
+  const PickerId mine{0}, theirs{1};
+  const std::string my_label = s.live->pickers().at(0).label;
+  const srv::Caller bound{srv::Role::kPicker, "tablet-1", my_label};
+  const auto refused = [&](const auto& result) {
+    EXPECT_FALSE(result.ok());
+    if (result.ok()) return;
+    EXPECT_EQ(result.error().kind, srv::ErrorKind::kForbidden) << result.error().message;
+    EXPECT_EQ(result.error().message,
+              fmt::format("token 'tablet-1' is bound to picker {}: it may not act for picker {}",
+                          my_label, s.live->pickers().at(1).label));
+  };
+  refused(s.live->log_in(srv::LogIn{theirs, std::nullopt}, bound));
+  ASSERT_TRUE(s.live->log_in(srv::LogIn{theirs, std::nullopt}, kPicker).ok());
+  refused(s.live->next_task(theirs, bound));
+  refused(
+      s.live->confirm_pick(srv::PickConfirmation{theirs, LineId{0}, "L01001A", "SKU", 1}, bound));
+  refused(s.live->report_short(srv::ShortReport{theirs, LineId{0}, 0, "Damaged"}, bound));
+  refused(s.live->log_out(theirs, bound));
+  ASSERT_TRUE(s.live->log_out(theirs, kAdmin).ok());
+
+  ASSERT_TRUE(s.live->log_in(srv::LogIn{mine, std::nullopt}, bound).ok());
+  const auto skus = s.skus_at_distinct_sites(1);
+  s.submit("BOUND-1", skus);
+  std::optional<srv::PickTask> task;
+  ASSERT_TRUE(s.wait_for([&] {
+    auto next = s.live->next_task(mine, bound);
+    if (!next.ok()) return false;
+    if (const auto* t = std::get_if<srv::PickTask>(&next.value())) task = *t;
+    return task.has_value();
+  }));
+  ASSERT_TRUE(s.live->confirm_pick(confirmation(mine, task->lines.at(0)), bound).ok());
+  ASSERT_TRUE(s.live->log_out(mine, bound).ok());
 }
 
 TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {

@@ -94,6 +94,68 @@ TEST(AuthConfig, EnvironmentEntries) {
   }
 }
 
+// A picker token may be bound to one picker (its label): in a file with the
+// key `picker`, in FLEETPICK_TOKENS as the role picker@LABEL; the binding
+// survives the file's text, reaches the Caller, and must name a picker of
+// the site.
+TEST(AuthConfig, APickerTokenMayBeBoundToOnePicker) {
+  const auto file = parse_token_file(
+      "tokens:\n  - {name: tablet-7, role: picker, token: abcdefghijklmnop1, picker: P07}\n"
+      "  - {name: shared, role: picker, token: abcdefghijklmnop2}\n",
+      "tokens.yaml");
+  ASSERT_TRUE(file.ok()) << file.error().message;
+  EXPECT_EQ(file->tokens[0].picker, "P07");
+  EXPECT_EQ(file->tokens[1].picker, "");
+  const auto again = parse_token_file(token_file_text(*file), "again.yaml");
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  EXPECT_EQ(again->tokens[0].picker, "P07");
+  const Authenticator auth(*file);
+  const auto outcome = auth.authenticate(std::string("Bearer abcdefghijklmnop1"));
+  ASSERT_TRUE(outcome.caller) << "the bound token is accepted";
+  EXPECT_EQ(outcome.caller->picker, "P07");
+  EXPECT_EQ(outcome.caller->role, Role::kPicker);
+
+  const auto env = parse_tokens_env("tablet-7:picker@P07:abcdefghijklmnop1");
+  ASSERT_TRUE(env.ok()) << env.error().message;
+  EXPECT_EQ(env->tokens[0].role, Role::kPicker);
+  EXPECT_EQ(env->tokens[0].picker, "P07");
+
+  const struct {
+    std::string text, expect;
+  } bad_files[] = {
+      {"tokens:\n  - {name: a, role: wms, token: s3cret-but-short, picker: P07}\n",
+       "t.yaml:2:59: tokens[0].picker: only a picker token is bound to a picker; this one's role "
+       "is wms"},
+      {"tokens:\n  - {name: a, role: picker, token: s3cret-but-short, picker: \"P 7\"}\n",
+       "tokens[0].picker: expected a picker's label (1..64 characters of A-Z a-z 0-9 - . _), got "
+       "'P 7'"},
+      {"tokens:\n  - {name: a, role: picker, token: s3cret-but-short, picker: [P07]}\n",
+       "tokens[0].picker: expected a picker's label, e.g. P07"},
+  };
+  for (const auto& c : bad_files) {
+    const auto r = parse_token_file(c.text, "t.yaml");
+    ASSERT_FALSE(r.ok()) << c.text;
+    EXPECT_NE(r.error().message.find(c.expect), std::string::npos) << r.error().message;
+    EXPECT_EQ(r.error().message.find("s3cret"), std::string::npos) << r.error().message;
+  }
+  for (const char* bad : {"a:wms@P07:abcdefghijklmnop1", "a:picker@:abcdefghijklmnop1"}) {
+    const auto r = parse_tokens_env(bad);
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_EQ(r.error().message.rfind("FLEETPICK_TOKENS entry 1: ", 0), 0u) << r.error().message;
+    EXPECT_EQ(r.error().message.find("abcdefghijklmnop1"), std::string::npos);
+  }
+
+  std::vector<PickerView> pickers(3);
+  for (size_t i = 0; i < pickers.size(); ++i) pickers[i].label = "P0" + std::to_string(i + 1);
+  EXPECT_FALSE(check_picker_bindings(*file, pickers).ok());
+  EXPECT_EQ(check_picker_bindings(*file, pickers).error().message,
+            "tokens.yaml: token 1 ('tablet-7'): bound to picker 'P07', which the site does not "
+            "have; expected one of its pickers (P01 to P03)");
+  pickers.resize(7);
+  for (size_t i = 3; i < pickers.size(); ++i) pickers[i].label = "P0" + std::to_string(i + 1);
+  EXPECT_TRUE(check_picker_bindings(*file, pickers).ok());
+}
+
 TEST(AuthConfig, FirstRunGeneratesAPrivateFileAndSaysWhere) {
   TempDir dir;
   const std::string state = dir.file("state");

@@ -230,7 +230,7 @@ class RecordingSiteService : public SiteService {
     return Done{};
   }
 
-  ServiceResult<NextTask> next_task(PickerId picker) override {
+  ServiceResult<NextTask> next_task(PickerId picker, const Caller&) override {
     std::lock_guard lock(mu_);
     calls_.push_back(fmt::format("next_task {}", picker.value));
     if (auto e = take_failure()) return *e;

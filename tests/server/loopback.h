@@ -58,10 +58,10 @@ struct Tokens {
   static constexpr const char* kViewer = "viewer-token-0123456789abcdef";
   static constexpr const char* kAdmin = "admin-token-0123456789abcdef";
   static AuthConfig config() {
-    return AuthConfig{{{"wms-main", Role::kWms, kWms},
-                       {"picker-tablet", Role::kPicker, kPicker},
-                       {"wallboard", Role::kViewer, kViewer},
-                       {"ops", Role::kAdmin, kAdmin}},
+    return AuthConfig{{{"wms-main", Role::kWms, kWms, ""},
+                       {"picker-tablet", Role::kPicker, kPicker, ""},
+                       {"wallboard", Role::kViewer, kViewer, ""},
+                       {"ops", Role::kAdmin, kAdmin, ""}},
                       "test"};
   }
 };

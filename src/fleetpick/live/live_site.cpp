@@ -1144,6 +1144,7 @@ srv::ServiceResult<srv::PickerSession> LiveSite::log_in(const srv::LogIn& reques
   if (p >= picker_labels_.size())
     return not_found(
         fmt::format("picker {}: the site has pickers 0 to {}", p, picker_labels_.size() - 1));
+  if (auto refused = refuse_other_picker(caller, request.picker)) return *refused;
   if (options_.pickers != sim::PickerMode::kExternal)
     return conflict("pickers are simulated on this site: start it with --pickers people");
   const int zones = world_->controller().zones().zones();
@@ -1177,6 +1178,7 @@ srv::ServiceResult<srv::Done> LiveSite::log_out(PickerId picker, const srv::Call
   catch_up();
   const uint32_t p = picker.value;
   if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
+  if (auto refused = refuse_other_picker(caller, picker)) return *refused;
   if (!people_logged_in_[p])
     return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]),
                     "a picker logged in with POST /v1/pickers/{id}/session");
@@ -1208,11 +1210,12 @@ std::optional<srv::PickTask> LiveSite::task_of(PickerId picker) const {
   return out;
 }
 
-srv::ServiceResult<srv::NextTask> LiveSite::next_task(PickerId picker) {
+srv::ServiceResult<srv::NextTask> LiveSite::next_task(PickerId picker, const srv::Caller& caller) {
   std::lock_guard lock(mu_);
   catch_up();
   const uint32_t p = picker.value;
   if (p >= picker_labels_.size()) return not_found(fmt::format("picker {}: no such picker", p));
+  if (auto refused = refuse_other_picker(caller, picker)) return *refused;
   if (options_.pickers == sim::PickerMode::kExternal && !people_logged_in_[p])
     return conflict(fmt::format("picker {} is not logged in", picker_labels_[p]),
                     "a picker logged in with POST /v1/pickers/{id}/session");
@@ -1238,6 +1241,18 @@ srv::ServiceResult<srv::NextTask> LiveSite::next_task(PickerId picker) {
   none.reason = none.waiting.empty() ? "no robot is waiting for a picker"
                                      : "every waiting robot has a picker or is outside your zone";
   return srv::NextTask{none};
+}
+
+std::optional<srv::ServiceError> LiveSite::refuse_other_picker(const srv::Caller& caller,
+                                                               PickerId picker) const {
+  const uint32_t p = picker.value;
+  if (caller.role != srv::Role::kPicker || caller.picker.empty() || p >= picker_labels_.size() ||
+      picker_labels_[p] == caller.picker)
+    return std::nullopt;
+  return ServiceError{ErrorKind::kForbidden, "",
+                      fmt::format("token '{}' is bound to picker {}: it may not act for picker {}",
+                                  caller.name, caller.picker, picker_labels_[p]),
+                      fmt::format("the id of picker {}", caller.picker)};
 }
 
 srv::ServiceResult<ctl::Task> LiveSite::current_task(PickerId picker, LineId line) const {
@@ -1275,6 +1290,7 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::confirm_pick(const srv::PickConfi
                                                             const srv::Caller& caller) {
   std::lock_guard lock(mu_);
   catch_up();
+  if (auto refused = refuse_other_picker(caller, pick.picker)) return *refused;
   auto task = current_task(pick.picker, pick.line);
   if (!task) return task.error();
   const ctl::TaskLine& line =
@@ -1340,6 +1356,7 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
                                                             const srv::Caller& caller) {
   std::lock_guard lock(mu_);
   catch_up();
+  if (auto refused = refuse_other_picker(caller, report.picker)) return *refused;
   auto task = current_task(report.picker, report.line);
   if (!task) return task.error();
   const ctl::TaskLine& line =

@@ -118,7 +118,8 @@ class LiveSite final : public server::SiteService {
                                                       const server::Caller& caller) override;
   server::ServiceResult<server::Done> log_out(PickerId picker,
                                               const server::Caller& caller) override;
-  server::ServiceResult<server::NextTask> next_task(PickerId picker) override;
+  server::ServiceResult<server::NextTask> next_task(PickerId picker,
+                                                    const server::Caller& caller) override;
   server::ServiceResult<server::PickReceipt> confirm_pick(const server::PickConfirmation& pick,
                                                           const server::Caller& caller) override;
   server::ServiceResult<server::PickReceipt> report_short(const server::ShortReport& report,
@@ -194,6 +195,10 @@ class LiveSite final : public server::SiteService {
   server::PickReceipt receipt_for(const controller::Task& task, LineId line, OrderId order,
                                   server::LineState state) const;
   server::ServiceResult<controller::Task> current_task(PickerId picker, LineId line) const;
+  // A picker token bound to one picker (Caller::picker) may act only for
+  // it: the 403 for any other picker of the site, else nothing.
+  std::optional<server::ServiceError> refuse_other_picker(const server::Caller& caller,
+                                                          PickerId picker) const;
   void persist(store::OrderEvent event);
   // Submits what the adapter reported (REQUIRES: mu_ held, an adapter).
   void pump_adapter();

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -54,6 +55,16 @@ std::string name_problem(std::string_view name) {
   if (name.empty() || name.size() > 64 || !std::all_of(name.begin(), name.end(), name_char)) {
     return fmt::format("expected 1..64 characters of A-Z a-z 0-9 - . _, got '{}'", name);
   }
+  return "";
+}
+
+// Why `label` cannot name a picker a token is bound to, or "".
+std::string label_problem(std::string_view label) {
+  if (label.empty() || label.size() > 64 || !std::all_of(label.begin(), label.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.' || c == '_';
+      }))
+    return fmt::format(
+        "expected a picker's label (1..64 characters of A-Z a-z 0-9 - . _), got '{}'", label);
   return "";
 }
 
@@ -135,7 +146,8 @@ Result<AuthConfig> parse_token_file(std::string_view text, std::string_view sour
     if (!entry.IsMap()) {
       return yaml::error_at(source, entry, key, "expected a map {name, role, token}");
     }
-    if (auto st = yaml::check_keys(source, entry, key, {"name", "role", "token"}); !st.ok()) {
+    if (auto st = yaml::check_keys(source, entry, key, {"name", "role", "token", "picker"});
+        !st.ok()) {
       return st.error();
     }
     TokenEntry t;
@@ -162,6 +174,19 @@ Result<AuthConfig> parse_token_file(std::string_view text, std::string_view sour
           return yaml::error_at(source, *node, field_key, p);
         t.token = value;
       }
+    }
+    if (const YAML::Node picker = entry["picker"]; picker) {
+      const std::string picker_key = yaml::join(key, "picker");
+      if (!picker.IsScalar())
+        return yaml::error_at(source, picker, picker_key, "expected a picker's label, e.g. P07");
+      if (t.role != Role::kPicker)
+        return yaml::error_at(source, picker, picker_key,
+                              fmt::format("only a picker token is bound to a picker; this one's "
+                                          "role is {}",
+                                          to_string(t.role)));
+      if (auto p = label_problem(picker.Scalar()); !p.empty())
+        return yaml::error_at(source, picker, picker_key, p);
+      t.picker = picker.Scalar();
     }
     config.tokens.push_back(std::move(t));
   }
@@ -199,10 +224,20 @@ Result<AuthConfig> parse_tokens_env(std::string_view value) {
       return Error{fmt::format("FLEETPICK_TOKENS entry {}: {}", index, what)};
     };
     if (parts.size() != 2 && parts.size() != 3) {
-      return fail("expected role:token or name:role:token (entries separated by commas)");
+      return fail(
+          "expected role:token or name:role:token, the role picker@LABEL for a token bound to "
+          "one picker (entries separated by commas)");
     }
     TokenEntry t;
-    const std::string_view role_text = parts[parts.size() - 2];
+    std::string_view role_text = parts[parts.size() - 2];
+    if (const size_t at = role_text.find('@'); at != std::string_view::npos) {
+      if (role_text.substr(0, at) != to_string(Role::kPicker))
+        return fail(fmt::format(
+            "role '{}': only a picker token is bound to a picker (picker@LABEL)", role_text));
+      if (auto p = label_problem(role_text.substr(at + 1)); !p.empty()) return fail("picker: " + p);
+      t.picker = std::string(role_text.substr(at + 1));
+      role_text = role_text.substr(0, at);
+    }
     auto role = parse_role(role_text);
     if (!role.ok()) return fail(role.error().message);
     t.role = *role;
@@ -225,7 +260,8 @@ Result<AuthConfig> generate_tokens() {
     if (RAND_bytes(bytes.data(), static_cast<int>(bytes.size())) != 1) {
       return Error{"cannot generate tokens: OpenSSL RAND_bytes failed (no entropy source?)"};
     }
-    config.tokens.push_back({std::string(to_string(role)), role, hex(bytes.data(), bytes.size())});
+    config.tokens.push_back(
+        {std::string(to_string(role)), role, hex(bytes.data(), bytes.size()), ""});
   }
   return config;
 }
@@ -238,6 +274,7 @@ std::string token_file_text(const AuthConfig& config) {
   for (const TokenEntry& t : config.tokens) {
     text += fmt::format("  - name: {}\n    role: {}\n    token: \"{}\"\n", t.name,
                         to_string(t.role), t.token);
+    if (!t.picker.empty()) text += fmt::format("    picker: {}\n", t.picker);
   }
   return text;
 }
@@ -310,9 +347,29 @@ Result<AuthConfig> load_auth(const AuthSources& sources, std::ostream& notice) {
   return config;
 }
 
+Status check_picker_bindings(const AuthConfig& config, const std::vector<PickerView>& pickers) {
+  for (size_t i = 0; i < config.tokens.size(); ++i) {
+    const TokenEntry& t = config.tokens[i];
+    if (t.picker.empty()) continue;
+    const bool found = std::any_of(pickers.begin(), pickers.end(),
+                                   [&](const PickerView& p) { return p.label == t.picker; });
+    if (found) continue;
+    const std::string labels =
+        pickers.empty() ? std::string("none")
+        : pickers.size() == 1
+            ? pickers.front().label
+            : fmt::format("{} to {}", pickers.front().label, pickers.back().label);
+    return Error{fmt::format(
+        "{}: token {} ('{}'): bound to picker '{}', which the site does not have; expected one "
+        "of its pickers ({})",
+        config.source, i + 1, t.name, t.picker, labels)};
+  }
+  return {};
+}
+
 Authenticator::Authenticator(const AuthConfig& config, Equal equal) : equal_(std::move(equal)) {
   for (const TokenEntry& t : config.tokens) {
-    entries_.push_back({sha256_hex(t.token), Caller{t.role, t.name}});
+    entries_.push_back({sha256_hex(t.token), Caller{t.role, t.name, t.picker}});
   }
 }
 

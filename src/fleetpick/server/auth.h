@@ -43,6 +43,7 @@ struct TokenEntry {
   std::string name;
   Role role = Role::kViewer;
   std::string token;
+  std::string picker;  // role picker only: the picker (label) it is bound to; "" = any
 };
 
 struct AuthConfig {
@@ -81,6 +82,10 @@ struct AuthSources {
 // Picks the tokens by the order above. Writes notices (a generated file and
 // where it is; a token file that others may read) to `notice`, never tokens.
 Result<AuthConfig> load_auth(const AuthSources& sources, std::ostream& notice);
+
+// Every token bound to a picker names one of `pickers`; the error names the
+// token entry (never its value) and the labels the site has.
+Status check_picker_bindings(const AuthConfig& config, const std::vector<PickerView>& pickers);
 
 // Which roles may call a route: a bit per Role; admin may call everything.
 using RoleMask = uint8_t;

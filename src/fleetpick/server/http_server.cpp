@@ -481,7 +481,7 @@ struct HttpServer::Impl {
     std::vector<FieldError> errors;
     const auto id = id_param(call, "picker_id", errors);
     if (!id) return fail(call, std::move(errors));
-    auto task = service.next_task(PickerId{*id});
+    auto task = service.next_task(PickerId{*id}, call.caller);
     if (!task.ok()) return fail(call, task.error());
     return json_reply(200, to_json(task.value()));
   }
@@ -858,7 +858,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          true,
          false,
          {201},
-         {K::kNotFound, K::kBadInput, K::kConflict},
+         {K::kNotFound, K::kForbidden, K::kBadInput, K::kConflict},
          {},
          &Impl::log_in},
         {"DELETE",
@@ -869,7 +869,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {204},
-         {K::kNotFound, K::kConflict},
+         {K::kNotFound, K::kForbidden, K::kConflict},
          {},
          &Impl::log_out},
         {"GET",
@@ -880,7 +880,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          false,
          {200},
-         {K::kNotFound, K::kConflict},
+         {K::kNotFound, K::kForbidden, K::kConflict},
          {},
          &Impl::get_task},
         {"POST",

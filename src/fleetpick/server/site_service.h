@@ -100,10 +100,16 @@ enum class Role : uint8_t { kWms, kPicker, kViewer, kAdmin };
 std::string_view to_string(Role role);
 
 // Who made a request, for the audit log and per-caller rules. Never holds the
-// token itself: name is the token's configured name.
+// token itself: name is the token's configured name. A picker token bound to
+// one picker (`picker`, its label) may act only for that picker; "" acts for
+// any (the site's tablets share one token).
 struct Caller {
+  Caller() = default;
+  Caller(Role caller_role, std::string caller_name, std::string bound_picker = "")
+      : role(caller_role), name(std::move(caller_name)), picker(std::move(bound_picker)) {}
   Role role = Role::kViewer;
   std::string name;
+  std::string picker;
 };
 
 // ----------------------------------------------------------- shared views --
@@ -484,7 +490,7 @@ class SiteService {
   // (already logged in; log out first).
   virtual ServiceResult<PickerSession> log_in(const LogIn& request, const Caller& caller) = 0;
   virtual ServiceResult<Done> log_out(PickerId picker, const Caller& caller) = 0;
-  virtual ServiceResult<NextTask> next_task(PickerId picker) = 0;
+  virtual ServiceResult<NextTask> next_task(PickerId picker, const Caller& caller) = 0;
   // Also: not_found (unknown line), forbidden (a line not in this picker's
   // task), mismatch, unknown_sku, conflict (line already picked or short).
   virtual ServiceResult<PickReceipt> confirm_pick(const PickConfirmation& pick,
