@@ -20,6 +20,8 @@
 
 #include "fleetpick/live/live_site.h"
 #include "fleetpick/live/scripted_fleet.h"
+#include "fleetpick/sim/metrics.h"
+#include "fleetpick/sim/output.h"
 #include "fleetpick/store/sqlite_store.h"
 #include "fleetpick/warehouse/layout_io.h"
 
@@ -418,6 +420,26 @@ TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderHasItsOpenLinesPickedByAnother) 
   ASSERT_TRUE(books.ok()) << books.error().message;
   EXPECT_EQ(books->lines_picked, 2);
   EXPECT_EQ(books->units_picked, 4);
+  // Its time out of service is booked as such, not as idle: the state times
+  // still add up, the outputs list the state, and utilisation is over the
+  // robots' time in service.
+  const auto state_ms = [&](sim::RobotState st) {
+    return books->robot_state_ms.at(static_cast<size_t>(st));
+  };
+  const int64_t out_ms = state_ms(sim::RobotState::kOutOfService);
+  EXPECT_GT(out_ms, 0);
+  int64_t all_ms = 0;
+  for (int64_t ms : books->robot_state_ms) all_ms += ms;
+  EXPECT_EQ(all_ms, books->robots * books->horizon.count());
+  const sim::Kpis kpis = sim::compute_kpis(*books);
+  const auto summary = sim::summary_json(s.scenario, *books, kpis);
+  ASSERT_TRUE(summary["robot_time"].contains("out_of_service")) << summary["robot_time"].dump();
+  EXPECT_DOUBLE_EQ(summary["robot_time"]["out_of_service"].get<double>(),
+                   static_cast<double>(out_ms) / static_cast<double>(all_ms));
+  EXPECT_DOUBLE_EQ(kpis.get("robot_utilisation"),
+                   1.0 - static_cast<double>(state_ms(sim::RobotState::kIdle)) /
+                             static_cast<double>(all_ms - out_ms));
+  EXPECT_THAT(sim::timeseries_csv(*books), ::testing::HasSubstr(",robot_out_of_service,"));
   s.events.reset();
   s.live.reset();
   // The store agrees: re-queued, assigned again, packed with both lines.

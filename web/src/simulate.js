@@ -12,6 +12,9 @@ const STATES = [
   ['served', 'Being served', OKABE_ITO[2]],
   ['station', 'At a station', OKABE_ITO[3]],
   ['idle', 'Idle', '#999999'],
+  // Only in runs that have them (docs/report-data.md).
+  ['charging', 'Charging', OKABE_ITO[4]],
+  ['out_of_service', 'Out of service', OKABE_ITO[5]],
 ];
 
 const hoursOf = (ts) => ts.t_s.map((t) => +(t / 3600).toFixed(4));

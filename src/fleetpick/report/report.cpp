@@ -168,12 +168,12 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   series["interval_s"] = to_seconds(ts.interval);
   json t = json::array(), units = json::array(), lines = json::array(), orders = json::array(),
        putil = json::array();
-  const char* names[sim::kRobotStates] = {"driving", "dwelling", "served",
-                                          "station", "idle",     "charging"};
-  // "charging" only with charging.enabled: reports without it stay as they were.
-  const int robot_states = r.charging ? sim::kRobotStates : sim::kRobotStates - 1;
+  // As summary.json's: "charging" and "out_of_service" only when the run has
+  // them, so reports without them stay as they were.
+  const std::vector<sim::RobotState> robot_states = sim::listed_robot_states(r);
+  const auto name = [](sim::RobotState s) { return std::string(sim::robot_state_name(s)); };
   json states = json::object();
-  for (int s = 0; s < robot_states; ++s) states[names[s]] = json::array();
+  for (const sim::RobotState s : robot_states) states[name(s)] = json::array();
   for (size_t b = 0; b < ts.bins(); ++b) {
     const int64_t start = static_cast<int64_t>(b) * ts.interval.count();
     const double span =
@@ -182,8 +182,8 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
     units.push_back(ts.units[b]);
     lines.push_back(ts.lines[b]);
     orders.push_back(ts.orders[b]);
-    for (int s = 0; s < robot_states; ++s)
-      states[names[s]].push_back(
+    for (const sim::RobotState s : robot_states)
+      states[name(s)].push_back(
           r.robots ? static_cast<double>(ts.robot_state_ms[static_cast<size_t>(s)][b]) /
                          (r.robots * span)
                    : 0.0);
@@ -201,8 +201,8 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
 
   // The KPIs' window (the whole run without a warm-up), as summary.json.
   const sim::WindowTimes times = sim::window_times(r);
-  for (int s = 0; s < robot_states; ++s)
-    j["robot_time"][names[s]] = times.robot_share(static_cast<size_t>(s), r.robots);
+  for (const sim::RobotState s : robot_states)
+    j["robot_time"][name(s)] = times.robot_share(static_cast<size_t>(s), r.robots);
   const char* pnames[sim::kPickerStates] = {"walking", "picking", "idle", "station"};
   // "station" only with staffed stations: reports without them stay as they were.
   const int picker_states = r.staff.empty() ? sim::kPickerStates - 1 : sim::kPickerStates;

@@ -172,6 +172,11 @@ Kpis compute_kpis(const SimResult& r) {
   const auto idle_robot = static_cast<size_t>(RobotState::kIdle);
   const auto idle_picker = static_cast<size_t>(PickerState::kIdle);
   const double robot_idle = static_cast<double>(times.robot_state_ms[idle_robot]);
+  // Utilisation of the robots' time in service: a robot out of service is
+  // neither busy nor available.
+  const double robot_in_service =
+      robot_time -
+      static_cast<double>(times.robot_state_ms[static_cast<size_t>(RobotState::kOutOfService)]);
   const double picker_idle = static_cast<double>(times.picker_state_ms[idle_picker]);
   const double per_hour = hours > 0 ? 1.0 / hours : 0.0;
   Kpis k;
@@ -193,7 +198,7 @@ Kpis compute_kpis(const SimResult& r) {
       static_cast<double>(returns),
       static_cast<double>(twice),
       returns > 0 ? return_dwell / static_cast<double>(returns) : 0.0,
-      robot_time > 0 ? 1.0 - robot_idle / robot_time : 0.0,
+      robot_in_service > 0 ? 1.0 - robot_idle / robot_in_service : 0.0,
       picker_time > 0 ? 1.0 - picker_idle / picker_time : 0.0,
       cycle.mean,
       cycle.p95,

@@ -15,8 +15,8 @@
 
 namespace fleetpick::sim {
 namespace {
-const char* kRobotStateNames[kRobotStates] = {"driving", "dwelling", "served",
-                                              "station", "idle",     "charging"};
+const char* kRobotStateNames[kRobotStates] = {"driving", "dwelling", "served",        "station",
+                                              "idle",    "charging", "out_of_service"};
 const char* kPickerStateNames[kPickerStates] = {"walking", "picking", "idle", "station"};
 
 // The stations' figures are written with several stations of a kind, or
@@ -33,9 +33,6 @@ bool shows_stations(const SimResult& r) {
   return queued_at_end || inductions > 1 || r.stations.size() - static_cast<size_t>(inductions) > 1;
 }
 
-// The robot states the outputs list: "charging" only with charging.enabled,
-// so the outputs of a run without it stay as they were.
-int robot_states(const SimResult& r) { return r.charging ? kRobotStates : kRobotStates - 1; }
 // The picker states they list: "station" only with staffed stations.
 int picker_states(const SimResult& r) {
   return r.staff.empty() ? kPickerStates - 1 : kPickerStates;
@@ -98,6 +95,20 @@ WindowBooks window_books(const SimResult& r) {
 }
 }  // namespace
 
+std::vector<RobotState> listed_robot_states(const SimResult& r) {
+  std::vector<RobotState> states = {RobotState::kDriving, RobotState::kDwelling,
+                                    RobotState::kServed, RobotState::kStation, RobotState::kIdle};
+  if (r.charging) states.push_back(RobotState::kCharging);
+  const auto out = static_cast<size_t>(RobotState::kOutOfService);
+  if (out < r.robot_state_ms.size() && r.robot_state_ms[out] > 0)
+    states.push_back(RobotState::kOutOfService);
+  return states;
+}
+
+std::string_view robot_state_name(RobotState state) {
+  return kRobotStateNames[static_cast<size_t>(state)];
+}
+
 std::vector<size_t> worst_aisles(const TrafficBooks& t, int n) {
   std::vector<size_t> order(t.aisle_blocked_ms.size());
   std::iota(order.begin(), order.end(), size_t{0});
@@ -132,8 +143,9 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
                          {"max", dwell_served.max},   {"count", dwell_served.count}};
   // The window's, as the KPIs (the whole run without a warm-up).
   const WindowTimes times = window_times(r);
-  for (int s = 0; s < robot_states(r); ++s)
-    j["robot_time"][kRobotStateNames[s]] = times.robot_share(static_cast<size_t>(s), r.robots);
+  for (const RobotState s : listed_robot_states(r))
+    j["robot_time"][kRobotStateNames[static_cast<size_t>(s)]] =
+        times.robot_share(static_cast<size_t>(s), r.robots);
   for (int s = 0; s < picker_states(r); ++s)
     j["picker_time"][kPickerStateNames[s]] = times.picker_share(static_cast<size_t>(s), r.pickers);
   j["picker_time"]["distance_m"] = times.picker_distance_m;
@@ -391,7 +403,9 @@ Result<std::vector<PreparedRunFile>> StreamedRunFiles::close() {
 
 std::string timeseries_csv(const SimResult& r) {
   std::string out = "t_s,units,lines,orders,visits,skips";
-  for (int s = 0; s < robot_states(r); ++s) out += fmt::format(",robot_{}", kRobotStateNames[s]);
+  const std::vector<RobotState> robot_states = listed_robot_states(r);
+  for (const RobotState s : robot_states)
+    out += fmt::format(",robot_{}", kRobotStateNames[static_cast<size_t>(s)]);
   for (int s = 0; s < picker_states(r); ++s) out += fmt::format(",picker_{}", kPickerStateNames[s]);
   out += "\n";
   const TimeSeries& ts = r.series;
@@ -400,7 +414,7 @@ std::string timeseries_csv(const SimResult& r) {
     const int64_t width = std::min(ts.interval.count(), r.horizon.count() - start);
     out += fmt::format("{},{},{},{},{},{}", static_cast<double>(start) / 1000.0, ts.units[b],
                        ts.lines[b], ts.orders[b], ts.visits[b], ts.skips[b]);
-    for (int s = 0; s < robot_states(r); ++s)
+    for (const RobotState s : robot_states)
       out += fmt::format(",{}", share(ts.robot_state_ms[static_cast<size_t>(s)][b],
                                       static_cast<double>(r.robots) * static_cast<double>(width)));
     for (int s = 0; s < picker_states(r); ++s)
@@ -521,8 +535,9 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
   row("Picker utilisation", fmt::format("{:.1f} %", 100 * k.get("picker_utilisation")));
   const WindowTimes times = window_times(r);
   std::string states;
-  for (int s = 0; s < robot_states(r); ++s)
-    states += fmt::format("{}{} {:.0f}%", s ? ", " : "", kRobotStateNames[s],
+  for (const RobotState s : listed_robot_states(r))
+    states += fmt::format("{}{} {:.0f}%", states.empty() ? "" : ", ",
+                          kRobotStateNames[static_cast<size_t>(s)],
                           100 * times.robot_share(static_cast<size_t>(s), r.robots));
   out += fmt::format("  {:<30} {}\n", "Robot time", states);
   std::string pstates;

@@ -68,6 +68,15 @@ class StreamedRunFiles final : public RecordSink {
 Status write_streamed_run_files(StreamedRunFiles& streamed, const Scenario& scenario,
                                 const SimResult& result, uint32_t replication);
 
+// The robot states the outputs list (summary.json's robot_time, the
+// time series' columns, the text summary, the report), in RobotState order:
+// the five always, "charging" only with charging.enabled, "out_of_service"
+// only when some robot was out of service, so the outputs of runs without
+// them stay as they were.
+std::vector<RobotState> listed_robot_states(const SimResult& result);
+// The state's name in those outputs ("driving", ..., "out_of_service").
+std::string_view robot_state_name(RobotState state);
+
 // traffic.model: zones: the `n` aisles with the most blocked time (ties:
 // lower zone index), indices into TrafficBooks' per-aisle vectors; only
 // aisles with some blocked time.

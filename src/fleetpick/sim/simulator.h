@@ -39,13 +39,23 @@ namespace fleetpick::sim {
 using fleetpick::SiteModel;
 
 // kCharging: at a charger, charging or queued for it (charging.enabled only;
-// the outputs list it only then).
-enum class RobotState : uint8_t { kDriving, kDwelling, kServed, kStation, kIdle, kCharging };
+// the outputs list it only then). kOutOfService: taken out of service (a
+// live fleet's fault, a vehicle that stopped reporting) until it is back; the
+// outputs list it only when some robot was (output.h listed_robot_states).
+enum class RobotState : uint8_t {
+  kDriving,
+  kDwelling,
+  kServed,
+  kStation,
+  kIdle,
+  kCharging,
+  kOutOfService
+};
 // kStation: a staffed station's picker at its station, serving it
 // (induction.staff / packing.staff > 0 only; the outputs list it only then).
 // Its walk back there books as kWalking.
 enum class PickerState : uint8_t { kWalking, kPicking, kIdle, kStation };
-constexpr int kRobotStates = 6;
+constexpr int kRobotStates = 7;
 constexpr int kPickerStates = 4;
 
 struct TimeSeries {

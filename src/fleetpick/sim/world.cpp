@@ -680,11 +680,13 @@ void World::Impl::apply(const ctl::Park& c) {
 }
 
 void World::Impl::apply(const ctl::RobotTakenOut& c) {
-  // Re-queued orders leave its totes; out-of-service time books as idle.
+  // Re-queued orders leave its totes; its time books as out of service
+  // until it is back (a simulated robot leaving for a charger drives on at
+  // once, so it books none).
   RobotRec& robot = robots_[c.robot.value];
   for (OrderId id : c.requeued)
     if (const auto o = book_of(id)) std::erase(robot.orders, *o);
-  set_robot_state(c.robot.value, RobotState::kIdle);
+  set_robot_state(c.robot.value, RobotState::kOutOfService);
   log("out_of_service", static_cast<int32_t>(c.robot.value), -1, robot.site);
   to_fleet(c);
 }
@@ -2288,6 +2290,8 @@ void World::Impl::book_robot_report(const E& e) {
     book_skip(r, std::nullopt);
   } else if constexpr (std::is_same_v<E, ctl::RobotBackInService>) {
     if (e.site) robot.site = e.site->value;
+    // In service with no work until a command says otherwise.
+    set_robot_state(r, RobotState::kIdle);
   }
 }
 
