@@ -11,13 +11,27 @@
 namespace fleetpick {
 namespace {
 
-TEST(ReportData, TheFleetsTimeIsSummaryJsonsUnderAWarmUp) {
-  sim::Scenario s = sim::simtest::small_scenario();
+// A run of `s` under a 45 min warm-up, its report data and its summary.json.
+struct WarmRun {
+  sim::simtest::SimRun run;
+  nlohmann::ordered_json data;
+  nlohmann::ordered_json summary;
+};
+WarmRun warm_run(sim::Scenario s) {
   s.warm_up = Millis{45 * 60'000};
-  const sim::simtest::SimRun run = sim::simtest::run_scenario(s);
-  ASSERT_TRUE(run.site);
-  const auto data = report::simulate_report_data(s, *run.site, run.result);
-  const auto summary = sim::summary_json(s, run.result, sim::compute_kpis(run.result));
+  WarmRun w;
+  w.run = sim::simtest::run_scenario(s);
+  EXPECT_TRUE(w.run.site);
+  if (!w.run.site) return w;
+  w.data = report::simulate_report_data(s, *w.run.site, w.run.result);
+  w.summary = sim::summary_json(s, w.run.result, sim::compute_kpis(w.run.result));
+  return w;
+}
+
+TEST(ReportData, TheFleetsTimeIsSummaryJsonsUnderAWarmUp) {
+  const WarmRun w = warm_run(sim::simtest::small_scenario());
+  const auto &data = w.data, &summary = w.summary;
+  const sim::simtest::SimRun& run = w.run;
   ASSERT_TRUE(data.contains("robot_time") && data.contains("picker_time"));
   for (const auto& [state, share] : summary["robot_time"].items()) {
     SCOPED_TRACE(state);
@@ -33,16 +47,9 @@ TEST(ReportData, TheFleetsTimeIsSummaryJsonsUnderAWarmUp) {
 
 // The congestion layer's figures are summary.json's under a warm-up too.
 TEST(ReportData, TheTrafficFiguresAreSummaryJsonsUnderAWarmUp) {
-  sim::Scenario s = sim::simtest::small_scenario();
-  s.layout.generate.aisle_width_m = 1.6;  // one lane: robots queue at mouths
-  s.traffic.model = sim::TrafficModel::kZones;
-  s.robots.count = 20;
-  s.orders.stream.orders_per_hour = 600;
-  s.warm_up = Millis{45 * 60'000};
-  const sim::simtest::SimRun run = sim::simtest::run_scenario(s);
-  ASSERT_TRUE(run.site);
-  const auto data = report::simulate_report_data(s, *run.site, run.result);
-  const auto summary = sim::summary_json(s, run.result, sim::compute_kpis(run.result));
+  const WarmRun w = warm_run(sim::simtest::crowded_one_lane_scenario());
+  const auto &data = w.data, &summary = w.summary;
+  const sim::simtest::SimRun& run = w.run;
   ASSERT_TRUE(data.contains("traffic") && summary.contains("traffic"));
   EXPECT_DOUBLE_EQ(data["traffic"]["blocked_total_h"].get<double>(),
                    summary["traffic"]["blocked_total_h"].get<double>());

@@ -66,6 +66,14 @@ TEST(AuthConfig, FileErrorsNameTheKeyButNeverTheToken) {
       {"tokens: []\n", "no tokens"},
       {"tokens:\n  - {name: a, role: wms, token: \"" + secret + " with space\"}\n",
        "only the characters"},
+      {"tokens:\n  - {name: a, role: wms, token: " + secret + ", picker: P07}\n",
+       "t.yaml:2:59: tokens[0].picker: only a picker token is bound to a picker; this one's role "
+       "is wms"},
+      {"tokens:\n  - {name: a, role: picker, token: " + secret + ", picker: \"P 7\"}\n",
+       "tokens[0].picker: expected a picker's label (1..64 characters of A-Z a-z 0-9 - . _), got "
+       "'P 7'"},
+      {"tokens:\n  - {name: a, role: picker, token: " + secret + ", picker: [P07]}\n",
+       "tokens[0].picker: expected a picker's label, e.g. P07"},
   };
   for (const auto& c : cases) {
     const auto r = parse_token_file(c.text, "t.yaml");
@@ -85,7 +93,8 @@ TEST(AuthConfig, EnvironmentEntries) {
   EXPECT_EQ(env->tokens[1].role, Role::kAdmin);
 
   for (const char* bad :
-       {"wms", "boss:abcdefghijklmnop1", "wms:short-s3cret", "a:b:c:abcdefghijklmnop1", ""}) {
+       {"wms", "boss:abcdefghijklmnop1", "wms:short-s3cret", "a:b:c:abcdefghijklmnop1", "",
+        "a:wms@P07:abcdefghijklmnop1", "a:picker@:abcdefghijklmnop1"}) {
     const auto r = parse_tokens_env(bad);
     ASSERT_FALSE(r.ok()) << bad;
     EXPECT_EQ(r.error().message.rfind("FLEETPICK_TOKENS entry", 0), 0u) << r.error().message;
@@ -120,30 +129,8 @@ TEST(AuthConfig, APickerTokenMayBeBoundToOnePicker) {
   EXPECT_EQ(env->tokens[0].role, Role::kPicker);
   EXPECT_EQ(env->tokens[0].picker, "P07");
 
-  const struct {
-    std::string text, expect;
-  } bad_files[] = {
-      {"tokens:\n  - {name: a, role: wms, token: s3cret-but-short, picker: P07}\n",
-       "t.yaml:2:59: tokens[0].picker: only a picker token is bound to a picker; this one's role "
-       "is wms"},
-      {"tokens:\n  - {name: a, role: picker, token: s3cret-but-short, picker: \"P 7\"}\n",
-       "tokens[0].picker: expected a picker's label (1..64 characters of A-Z a-z 0-9 - . _), got "
-       "'P 7'"},
-      {"tokens:\n  - {name: a, role: picker, token: s3cret-but-short, picker: [P07]}\n",
-       "tokens[0].picker: expected a picker's label, e.g. P07"},
-  };
-  for (const auto& c : bad_files) {
-    const auto r = parse_token_file(c.text, "t.yaml");
-    ASSERT_FALSE(r.ok()) << c.text;
-    EXPECT_NE(r.error().message.find(c.expect), std::string::npos) << r.error().message;
-    EXPECT_EQ(r.error().message.find("s3cret"), std::string::npos) << r.error().message;
-  }
-  for (const char* bad : {"a:wms@P07:abcdefghijklmnop1", "a:picker@:abcdefghijklmnop1"}) {
-    const auto r = parse_tokens_env(bad);
-    ASSERT_FALSE(r.ok()) << bad;
-    EXPECT_EQ(r.error().message.rfind("FLEETPICK_TOKENS entry 1: ", 0), 0u) << r.error().message;
-    EXPECT_EQ(r.error().message.find("abcdefghijklmnop1"), std::string::npos);
-  }
+  // (Bindings the files and the environment refuse: with the other
+  // errors, in FileErrorsNameTheKeyButNeverTheToken and EnvironmentEntries.)
 
   std::vector<PickerView> pickers(3);
   for (size_t i = 0; i < pickers.size(); ++i) pickers[i].label = "P0" + std::to_string(i + 1);

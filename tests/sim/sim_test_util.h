@@ -28,6 +28,18 @@ inline Scenario small_scenario() {
   return s;
 }
 
+// small_scenario with traffic.model: zones in one-lane aisles, crowded
+// enough (20 robots, 600 orders/h) that robots queue at aisle mouths.
+inline Scenario crowded_one_lane_scenario() {
+  Scenario s = small_scenario();
+  s.name = "test-one-lane";
+  s.layout.generate.aisle_width_m = 1.6;
+  s.traffic.model = TrafficModel::kZones;
+  s.robots.count = 20;
+  s.orders.stream.orders_per_hour = 600;
+  return s;
+}
+
 struct SimRun {
   std::unique_ptr<SiteModel> site;
   SimResult result;

@@ -158,10 +158,8 @@ TEST(Traffic, LanesAndCapacityFromTheAisle) {
 // Generated one-lane aisles, robots queueing behind dwelling robots: blocked
 // time > 0 with zones, exactly 0 (and no traffic output) with none.
 TEST(Traffic, OneLaneAislesQueueBehindDwellingRobots) {
-  Scenario s = one_lane_scenario();
+  Scenario s = simtest::crowded_one_lane_scenario();
   s.shift = Millis{3'600'000};
-  s.robots.count = 20;
-  s.orders.stream.orders_per_hour = 600;
   const simtest::SimRun on = simtest::run_scenario(s);
   const Status st = check_invariants(on.result);
   EXPECT_TRUE(st.ok()) << st.error().message;

@@ -337,11 +337,7 @@ TEST(WarmUp, StationStaffAndChargingFiguresAreThoseOfTheWindow) {
 // the same run stopped at the warm-up (which books that open wait up to
 // its end, as the snapshot must cut it).
 TEST(WarmUp, TrafficFiguresAreThoseOfTheWindow) {
-  Scenario s = simtest::small_scenario();  // 2 h
-  s.layout.generate.aisle_width_m = 1.6;   // one lane: robots queue at mouths
-  s.traffic.model = TrafficModel::kZones;
-  s.robots.count = 20;
-  s.orders.stream.orders_per_hour = 600;
+  Scenario s = simtest::crowded_one_lane_scenario();  // 2 h
   s.output.event_log = true;
   // The first wait to begin after 50 min: the warm-up 1 ms into it.
   const simtest::SimRun probe = simtest::run_scenario(s);
