@@ -171,7 +171,12 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
   // As summary.json's: "charging" and "out_of_service" only when the run has
   // them, so reports without them stay as they were.
   const std::vector<sim::RobotState> robot_states = sim::listed_robot_states(r);
-  const auto name = [](sim::RobotState s) { return std::string(sim::robot_state_name(s)); };
+  std::vector<std::string> names(sim::kRobotStates);
+  for (const sim::RobotState s : robot_states)
+    names[static_cast<size_t>(s)] = std::string(sim::robot_state_name(s));
+  const auto name = [&](sim::RobotState s) -> const std::string& {
+    return names[static_cast<size_t>(s)];
+  };
   json states = json::object();
   for (const sim::RobotState s : robot_states) states[name(s)] = json::array();
   for (size_t b = 0; b < ts.bins(); ++b) {

@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -51,8 +50,13 @@ std::string token_problem(std::string_view token) {
   return "";
 }
 
+// Token names and the picker labels tokens are bound to: 1..64 of name_char.
+bool plain_name(std::string_view text) {
+  return !text.empty() && text.size() <= 64 && std::all_of(text.begin(), text.end(), name_char);
+}
+
 std::string name_problem(std::string_view name) {
-  if (name.empty() || name.size() > 64 || !std::all_of(name.begin(), name.end(), name_char)) {
+  if (!plain_name(name)) {
     return fmt::format("expected 1..64 characters of A-Z a-z 0-9 - . _, got '{}'", name);
   }
   return "";
@@ -60,9 +64,7 @@ std::string name_problem(std::string_view name) {
 
 // Why `label` cannot name a picker a token is bound to, or "".
 std::string label_problem(std::string_view label) {
-  if (label.empty() || label.size() > 64 || !std::all_of(label.begin(), label.end(), [](char c) {
-        return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.' || c == '_';
-      }))
+  if (!plain_name(label))
     return fmt::format(
         "expected a picker's label (1..64 characters of A-Z a-z 0-9 - . _), got '{}'", label);
   return "";

@@ -94,6 +94,10 @@ std::vector<double> order_cycle_times_s(const SimResult& r) {
   return r.stats ? r.stats->cycle_times_s() : run_stats(r).cycle_times_s();
 }
 
+int64_t orders_open_at_warm_up(const SimResult& r) {
+  return r.stats ? r.stats->orders_open_at_warm_up : run_stats(r).orders_open_at_warm_up;
+}
+
 namespace {
 int64_t at_state(const std::vector<int64_t>& snapshot, size_t state) {
   return state < snapshot.size() ? snapshot[state] : 0;

@@ -84,5 +84,7 @@ RunStats run_stats(const SimResult& result);
 std::vector<double> visit_dwells_s(const SimResult& result, bool served_only = false);
 // Release to packing (s) of every order packed in the window, ascending.
 std::vector<double> order_cycle_times_s(const SimResult& result);
+// Orders open at warm_up (RunStats::orders_open_at_warm_up).
+int64_t orders_open_at_warm_up(const SimResult& result);
 
 }  // namespace fleetpick::sim

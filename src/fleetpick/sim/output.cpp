@@ -130,7 +130,7 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
   // Only with a warm-up: the outputs of a run without one stay as they were.
   if (r.warm_up > Millis{0}) {
     j["warm_up_s"] = to_seconds(r.warm_up);
-    j["orders_open_at_warm_up"] = run_stats(r).orders_open_at_warm_up;
+    j["orders_open_at_warm_up"] = orders_open_at_warm_up(r);
   }
   j["robots"] = r.robots;
   j["pickers"] = r.pickers;
@@ -520,7 +520,7 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
   // The window's orders balance: open at its start + released - completed.
   if (r.warm_up > Millis{0})
     row("Orders open at warm-up / end",
-        fmt::format("{} / {:.0f}", run_stats(r).orders_open_at_warm_up, k.get("orders_open")));
+        fmt::format("{} / {:.0f}", orders_open_at_warm_up(r), k.get("orders_open")));
   row("Visits", fmt::format("{:.0f}", k.get("visits")));
   row("Dwell mean / p50 (s)",
       fmt::format("{:.1f} / {:.1f}", k.get("dwell_mean_s"), k.get("dwell_p50_s")));

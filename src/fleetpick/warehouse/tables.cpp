@@ -284,8 +284,8 @@ Result<Slotting> slotting_from_csv(const CsvTable& csv, const BinTable& bins,
     }
     // A SKU's rows agree on the description they give; an empty cell gives
     // none (a SKU in several bins may carry it on one row only).
-    if (const std::string description = description_col ? csv.text(row, *description_col) : "";
-        !description.empty()) {
+    if (!description_col) continue;
+    if (const std::string& description = csv.text(row, *description_col); !description.empty()) {
       const std::string_view before = slotting.description_of(sku);
       if (it->second.description_line != 0 && before != description)
         return Error{fmt::format(
