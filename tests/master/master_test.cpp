@@ -89,13 +89,13 @@ class MasterTest : public ::testing::Test {
   // turns non-empty: every deliver ends with a poll that empties it), then
   // polls at site time `now` and returns the reports.
   std::vector<live::TimedEvent> deliver(const std::string& topic, const std::string& payload,
-                                        int qos, Millis now) {
+                                        int qos, Millis now, bool retain = false) {
     uint64_t before;
     {
       std::lock_guard lock(mu_);
       before = notified_;
     }
-    EXPECT_TRUE(vehicle_->publish(topic, payload, qos, false).ok());
+    EXPECT_TRUE(vehicle_->publish(topic, payload, qos, retain).ok());
     EXPECT_TRUE(vehicle_->flush(10s));
     {
       std::unique_lock lock(mu_);
@@ -120,7 +120,11 @@ class MasterTest : public ::testing::Test {
   std::vector<live::TimedEvent> send_online(Millis now) {
     v5::Connection c;
     c.header = stamp_.next(v5::Topic::kConnection);
-    return deliver("uagv/v2/fleetpick/amr-001/connection", v5::to_json(c).dump(), 1, now);
+    // Retained, as VDA 5050 has vehicles publish it: SetUp waits for the
+    // master's connection but not its subscriptions, so a plain message
+    // could reach the broker first and be lost (a flake seen under ASan).
+    return deliver("uagv/v2/fleetpick/amr-001/connection", v5::to_json(c).dump(), 1, now,
+                   /*retain=*/true);
   }
   std::string induction_node() const {
     return v5::fiducial_node_id(site_->fiducial(site_->induction_site()).value);
