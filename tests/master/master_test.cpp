@@ -75,15 +75,9 @@ class MasterTest : public ::testing::Test {
     ASSERT_TRUE(wait_master_connected());
   }
 
-  bool wait_master_connected() {
-    // The master's subscriptions are made on connect; its first poll sees
-    // the link.
-    for (int i = 0; i < 200 && !master_->broker_connected(); ++i) {
-      std::unique_lock lock(mu_);
-      cv_.wait_for(lock, 50ms);
-    }
-    return master_->broker_connected();
-  }
+  // Until the master's SUBACKs: a vehicle's first message, whatever its
+  // topic, then reaches it.
+  bool wait_master_connected() { return master_->wait_subscribed(10s); }
 
   // Publishes, waits until the master is notified (it is, when its queue
   // turns non-empty: every deliver ends with a poll that empties it), then
@@ -120,9 +114,7 @@ class MasterTest : public ::testing::Test {
   std::vector<live::TimedEvent> send_online(Millis now) {
     v5::Connection c;
     c.header = stamp_.next(v5::Topic::kConnection);
-    // Retained, as VDA 5050 has vehicles publish it: SetUp waits for the
-    // master's connection but not its subscriptions, so a plain message
-    // could reach the broker first and be lost (a flake seen under ASan).
+    // Retained, as VDA 5050 has vehicles publish it.
     return deliver("uagv/v2/fleetpick/amr-001/connection", v5::to_json(c).dump(), 1, now,
                    /*retain=*/true);
   }

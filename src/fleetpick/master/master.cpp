@@ -883,4 +883,8 @@ LatencySummary Master::requeue() const {
 }
 bool Master::broker_connected() const { return client_ && client_->connected(); }
 
+bool Master::wait_subscribed(std::chrono::milliseconds timeout) {
+  return client_ && client_->wait_subscribed(timeout);
+}
+
 }  // namespace fleetpick::master

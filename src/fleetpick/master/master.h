@@ -149,6 +149,10 @@ class Master final : public live::RobotAdapter {
   // error) to the controller re-queueing its lines (RobotTakenOut).
   LatencySummary requeue() const;
   bool broker_connected() const;
+  // Waits until the broker link is up and every subscription of the master
+  // is acknowledged (SUBACK): from then on, whatever a vehicle publishes
+  // reaches the master. False at the timeout.
+  bool wait_subscribed(std::chrono::milliseconds timeout);
 
  private:
   // The broker link's ups and downs, and a link that stays down, logged.
