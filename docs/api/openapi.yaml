@@ -229,6 +229,28 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '500': {$ref: '#/components/responses/Internal'}
 
+  /v1/me:
+    get:
+      operationId: getCaller
+      tags: [site]
+      summary: Who the token is, and the picker it is bound to
+      description: |
+        The token's configured name (never the token) and role. A picker
+        token bound to one picker (`picker: P07` in the tokens file, or the
+        role `picker@P07`) may act only for that picker; `picker` names it,
+        so a tablet can offer that picker alone at log in. Null for every
+        other token, which acts for any picker its role allows.
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The caller.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Caller'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+
   /v1/orders:
     get:
       operationId: listOrders
@@ -1173,6 +1195,22 @@ components:
           items: {$ref: '#/components/schemas/Id'}
         robots_mode: {type: string, enum: [sim, vda5050, scripted]}
         pickers_mode: {type: string, enum: [sim, people]}
+
+    Caller:
+      type: object
+      required: [name, role, picker]
+      properties:
+        name: {type: string, description: The token's configured name.}
+        role: {type: string, enum: [wms, picker, viewer, admin]}
+        picker:
+          description: The picker a bound picker token acts for; null when unbound.
+          oneOf:
+            - type: object
+              required: [picker_id, label]
+              properties:
+                picker_id: {$ref: '#/components/schemas/Id'}
+                label: {type: string}
+            - {type: 'null'}
 
     NewOrder:
       type: object

@@ -190,8 +190,8 @@ TEST(AuthConfig, TokenFileIs0600WhateverTheUmask) {
   EXPECT_EQ(mode_of(dir.file("t.yaml")), 0600u);
   const auto back = load_token_file(dir.file("t.yaml"));
   ASSERT_TRUE(back.ok()) << back.error().message;
-  EXPECT_EQ(back->tokens.size(), 4u);
-  EXPECT_EQ(back->tokens[3].token, Tokens::kAdmin);
+  ASSERT_EQ(back->tokens.size(), Tokens::config().tokens.size());
+  EXPECT_EQ(back->tokens.back().token, Tokens::kAdmin);
 }
 
 TEST(AuthConfig, SourcesInOrderAndAWarningForAReadableFile) {
@@ -240,7 +240,7 @@ TEST(Authenticator, ComparesDigestsAgainstEveryTokenWithoutEarlyExit) {
   ASSERT_TRUE(ok.caller);
   EXPECT_EQ(ok.caller->name, "wms-main");
   EXPECT_EQ(ok.caller->role, Role::kWms);
-  ASSERT_EQ(compared.size(), 4u);
+  ASSERT_EQ(compared.size(), Tokens::config().tokens.size());
   for (const auto& [a, b] : compared) {
     EXPECT_EQ(a, sha256_hex(Tokens::kWms)) << "the presented token is hashed, never compared raw";
     EXPECT_EQ(b.size(), 64u);
@@ -250,7 +250,7 @@ TEST(Authenticator, ComparesDigestsAgainstEveryTokenWithoutEarlyExit) {
   EXPECT_FALSE(bad.caller);
   EXPECT_EQ(bad.failure, Authenticator::Failure::kUnknownToken);
   EXPECT_EQ(bad.fingerprint, token_fingerprint("not-a-configured-token"));
-  EXPECT_EQ(compared.size(), 4u);
+  EXPECT_EQ(compared.size(), Tokens::config().tokens.size());
 
   compared.clear();
   EXPECT_EQ(auth.authenticate(std::nullopt).failure, Authenticator::Failure::kMissing);
@@ -279,7 +279,8 @@ TEST(AuthHttp, UnauthorizedForbiddenAndAdminEverywhere) {
   EXPECT_EQ(wrong.status, 401);
   EXPECT_EQ(wrong.header("WWW-Authenticate"),
             "Bearer realm=\"fleetpick\", error=\"invalid_token\"");
-  EXPECT_EQ(comparisons.load(), 4) << "the server authenticates through the given comparison";
+  EXPECT_EQ(comparisons.load(), static_cast<int>(Tokens::config().tokens.size()))
+      << "the server authenticates through the given comparison";
 
   const HttpReply viewer = server.request("POST", "/v1/orders", Tokens::kViewer, "{}");
   EXPECT_EQ(viewer.status, 403);

@@ -728,6 +728,19 @@ TEST_F(HttpTest, ReadRoutes) {
   EXPECT_EQ(server.request("GET", "/v1/settings/dwell", Tokens::kViewer).json()["rule"], "ratio");
 }
 
+TEST_F(HttpTest, MeNamesTheTokenAndThePickerItIsBoundTo) {
+  const json shared = server.request("GET", "/v1/me", Tokens::kPicker).json();
+  EXPECT_EQ(shared["name"], "picker-tablet");
+  EXPECT_EQ(shared["role"], "picker");
+  EXPECT_TRUE(shared["picker"].is_null()) << shared;
+  const json bound = server.request("GET", "/v1/me", Tokens::kBoundPicker).json();
+  EXPECT_EQ(bound["name"], "tablet-2");
+  EXPECT_EQ(bound["role"], "picker");
+  EXPECT_EQ(bound["picker"], (json{{"picker_id", 1}, {"label", "P2"}}));
+  EXPECT_EQ(server.request("GET", "/v1/me", Tokens::kAdmin).json()["role"], "admin");
+  expect_problem(server.request("GET", "/v1/me", nullptr), 401, "unauthorized");
+}
+
 TEST_F(HttpTest, AdminRoutes) {
   const HttpReply pause = server.request("POST", "/v1/robots/1/pause", Tokens::kAdmin);
   ASSERT_EQ(pause.status, 200) << pause.body;

@@ -57,9 +57,12 @@ struct Tokens {
   static constexpr const char* kPicker = "picker-token-0123456789abcdef";
   static constexpr const char* kViewer = "viewer-token-0123456789abcdef";
   static constexpr const char* kAdmin = "admin-token-0123456789abcdef";
+  // A picker token bound to picker P2 (the double's picker 1).
+  static constexpr const char* kBoundPicker = "tablet-2-token-0123456789abcdef";
   static AuthConfig config() {
     return AuthConfig{{{"wms-main", Role::kWms, kWms, ""},
                        {"picker-tablet", Role::kPicker, kPicker, ""},
+                       {"tablet-2", Role::kPicker, kBoundPicker, "P2"},
                        {"wallboard", Role::kViewer, kViewer, ""},
                        {"ops", Role::kAdmin, kAdmin, ""}},
                       "test"};

@@ -63,6 +63,8 @@ const TOKENS = {
   wms: 'wms-token-contract-test-0000001',
   admin: 'admin-token-contract-test-00001',
 };
+// A tablet's token bound to picker P02 (the role picker@P02).
+const BOUND = { name: 'tablet-2', role: 'picker@P02', token: 'tablet-token-contract-test-0002' };
 const MAX_BODY = 65536;
 const LONG = 60_000; // a deadline for one condition on a loaded 2-core machine
 const WATCHDOG = 280_000; // the whole test; CTest's TIMEOUT is above it
@@ -205,7 +207,8 @@ const snippet = (text) => (text.length > 400 ? `${text.slice(0, 400)}...` : text
 
 function startServer(bin, args) {
   return startServe(bin, args, {
-    tokens: Object.entries(TOKENS).map(([role, t]) => `${role}:${role}:${t}`).join(','),
+    tokens: [...Object.entries(TOKENS).map(([role, t]) => `${role}:${role}:${t}`),
+      `${BOUND.name}:${BOUND.role}:${BOUND.token}`].join(','),
     prefix: 'fleetpick-contract-',
     timeoutMs: LONG,
   });
@@ -465,6 +468,12 @@ async function session(c) {
 
   // The site as everyone sees it.
   const site = (await c.call('viewer', 'GET', '/v1/site', json)).body;
+  const me = (await c.call('picker', 'GET', '/v1/me', json)).body;
+  if (me.name !== 'picker' || me.role !== 'picker' || me.picker !== null)
+    fail(`GET /v1/me with the shared picker token: ${JSON.stringify(me)}, expected picker/picker/null`);
+  const bound = (await c.call(BOUND.token, 'GET', '/v1/me', json)).body;
+  if (bound.name !== BOUND.name || bound.picker?.label !== 'P02' || bound.picker?.picker_id !== 1)
+    fail(`GET /v1/me with a token bound to P02: ${JSON.stringify(bound)}, expected tablet-2 and P02 (id 1)`);
   await c.call('picker', 'GET', '/v1/layout', json);
   await c.call('viewer', 'GET', '/v1/robots', json);
   await c.call('viewer', 'GET', '/v1/robots/0', json);

@@ -46,6 +46,8 @@ const TOKENS = {
   wms: 'wms-token-live-ui-test-00000001',
   admin: 'admin-token-live-ui-test-000001',
 };
+// A tablet's token bound to picker P02 (FLEETPICK_TOKENS role picker@P02).
+const BOUND_TOKEN = 'tablet-token-live-ui-test-0002';
 const LONG = 90_000;  // generous: a loaded 2-core machine
 // Frame rate with 1,000 robots: printed, and the dashboard must draw frames.
 // The issue's target of 30 frames/s is a speed target, so scripts/bench
@@ -80,9 +82,10 @@ const check = (ok, message) => {
 const log = (text) => console.log(`live_ui_test: ${text}`);
 
 // Starts `fleetpick serve`; resolves once it prints its port.
-function startServer(bin, args, name) {
+// `more`: further FLEETPICK_TOKENS entries.
+function startServer(bin, args, name, more = []) {
   return startServe(bin, args, {
-    tokens: Object.entries(TOKENS).map(([role, t]) => `${role}:${t}`).join(','),
+    tokens: [...Object.entries(TOKENS).map(([role, t]) => `${role}:${t}`), ...more].join(','),
     prefix: `fleetpick-ui-${name}-`,
     timeoutMs: LONG,
     name,
@@ -168,7 +171,8 @@ async function pickerFlow(browser, args) {
   // Max dwell 20 min of site time (2 min of wall time at --speed 10): no
   // robot skips a stop while the test, on a loaded machine, types its scans.
   const server = await startServer(args.fleetpick, ['--speed', '10', '--pickers', 'people', '--orders', 'api',
-    '--set', 'pickers.count=4', '--set', 'policy.max_dwell=20m'], 'people');
+    '--set', 'pickers.count=4', '--set', 'policy.max_dwell=20m'], 'people',
+  [`tablet-2:picker@P02:${BOUND_TOKEN}`]);
   log(`server A at ${server.url}`);
   const phone = await browser.newContext({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true, bypassCSP: false });
   const desk = await browser.newContext({ viewport: { width: 1400, height: 1000 }, deviceScaleFactor: 1 });
@@ -185,6 +189,19 @@ async function pickerFlow(browser, args) {
     await picker.waitForSelector('#who', { timeout: LONG });
     check((await picker.textContent('#who')).includes('P'), 'picker: the header does not name the picker');
     await picker.waitForSelector('#no-task-reason', { timeout: LONG });
+
+    // A tablet whose token is bound to P02 offers P02 alone (it may act for
+    // no other picker), and says so. It does not log in: P01 takes the tasks.
+    const tablet = await phone.newPage();
+    const tabletWatch = watch(tablet, 'bound tablet');
+    await signIn(tablet, `${server.url}/picker`, BOUND_TOKEN);
+    await tablet.waitForSelector('#login', { timeout: LONG });
+    const offered = await tablet.$$eval('#picker-id option', (options) => options.map((o) => o.textContent));
+    check(JSON.stringify(offered) === '["P02"]', `bound tablet: the login offers ${JSON.stringify(offered)}, expected ["P02"]`);
+    check(/P02/.test(await tablet.textContent('#bound-note')), 'bound tablet: no note names the bound picker');
+    await axe(tablet, 'picker login (bound token)');
+    tabletWatch.closing = true;
+    await tablet.close();
 
     // The dashboard, signed in as admin (viewer would do; admin also may
     // use the supervisor's controls).

@@ -336,6 +336,17 @@ struct HttpServer::Impl {
 
   Reply get_site(Call&) { return json_reply(200, to_json(service.site())); }
 
+  // Who the token is: a tablet whose token is bound to a picker offers only
+  // that picker at log in.
+  Reply get_me(Call& call) {
+    std::optional<PickerView> bound;
+    if (!call.caller.picker.empty()) {
+      for (auto& p : service.pickers())
+        if (p.label == call.caller.picker) bound = std::move(p);
+    }
+    return json_reply(200, to_json(call.caller, bound));
+  }
+
   // The screens (docs/ui.md). Public: the page holds no site data and no
   // token; everything it shows comes from API calls that carry the token
   // the user typed in. Revalidated on every load (no-cache + ETag), so a
@@ -751,6 +762,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          {},
          {},
          &Impl::get_site},
+        {"GET", "/v1/me", "getCaller", kAnyRole, false, false, false, {200}, {}, {}, &Impl::get_me},
         {"GET",
          "/",
          "getDashboard",

@@ -800,6 +800,12 @@ Parsed<std::string> parse_idempotency_key(const std::optional<std::string>& head
   return *header;
 }
 
+json to_json(const Caller& caller, const std::optional<PickerView>& bound) {
+  json picker = nullptr;
+  if (bound) picker = {{"picker_id", bound->id.value}, {"label", bound->label}};
+  return {{"name", caller.name}, {"role", to_string(caller.role)}, {"picker", picker}};
+}
+
 json to_json(const SiteInfo& site) {
   json zones = json::array();
   for (const ZoneId z : site.zones) zones.push_back(z.value);

@@ -125,6 +125,9 @@ Parsed<std::string> parse_idempotency_key(const std::optional<std::string>& head
 // -------------------------------------------------------------- replies --
 
 nlohmann::json to_json(const SiteInfo& site);
+// GET /v1/me: the caller's token name and role, and the picker its token is
+// bound to (`bound`, looked up by the caller's label; null when unbound).
+nlohmann::json to_json(const Caller& caller, const std::optional<PickerView>& bound);
 nlohmann::json to_json(const SubmittedOrder& order);
 nlohmann::json to_json(const SubmitReply& reply);
 nlohmann::json to_json(const OrderView& order);

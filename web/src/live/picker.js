@@ -49,20 +49,27 @@ async function start(siteInfo) {
 async function renderLogin(note = '') {
   stopPolling();
   let pickers = [];
+  let me = null;
   try {
-    pickers = (await api('GET', '/v1/pickers')).pickers;
+    [pickers, me] = await Promise.all([
+      api('GET', '/v1/pickers').then((reply) => reply.pickers),
+      api('GET', '/v1/me')]);
   } catch (err) {
     app.replaceChildren(h('p', { class: 'message error', role: 'alert', text: err.message }));
     return;
   }
+  // A token bound to one picker may act for no other: offer that one alone.
+  const bound = me.picker;
+  const offered = bound ? pickers.filter((p) => p.picker_id === bound.picker_id) : pickers;
   const who = h('select', { id: 'picker-id', class: 'big' },
-    pickers.map((p) => h('option', { value: String(p.picker_id), text: p.label })));
+    offered.map((p) => h('option', { value: String(p.picker_id), text: p.label })));
   const zone = h('select', { id: 'zone', class: 'big' },
     h('option', { value: '', text: 'Whole site' }),
     (site.zones ?? []).map((z) => h('option', { value: String(z), text: `Zone ${z}` })));
   const form = h('form', { class: 'card login', id: 'login' },
     h('h1', { text: 'Start picking' }),
     h('label', { for: 'picker-id', text: 'Picker' }), who,
+    bound ? h('p', { id: 'bound-note', class: 'sub', text: `This tablet's token is for picker ${bound.label}.` }) : null,
     h('label', { for: 'zone', text: 'Zone' }), zone,
     h('button', { type: 'submit', class: 'primary big', id: 'login-button', text: 'Log in' }),
     h('p', { id: 'message', class: 'message', role: 'alert', text: note }),
