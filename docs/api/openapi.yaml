@@ -783,7 +783,10 @@ paths:
       description: |
         zone null is the whole site; a zone the site lacks is 400. A site
         whose pickers are simulated (the twin) keeps the scenario's zones:
-        409.
+        409. A picker logged in must be idle (else 409); it is logged out
+        and in again to the new zone. One logged out keeps the zone for its
+        next log in, where its tablet offers it (the person may choose
+        another). Every change is in the audit log.
       x-fleetpick-roles: [admin]
       requestBody:
         required: true
@@ -1465,7 +1468,13 @@ components:
             pickers, induction.staff / packing.staff), walking to its station
             or there; `station` names it. The order server sends it no robot
             meanwhile.
-        zone: {$ref: '#/components/schemas/NullableId'}
+        zone:
+          description: |
+            The zone it picks in; null is the whole site. A person logged
+            out (--pickers people): the zone its tablet offers at the next
+            log in, the last it picked in or a supervisor's change since
+            (setPickerZone).
+          allOf: [{$ref: '#/components/schemas/NullableId'}]
         position:
           description: An estimate on a live site (docs/server.md); source says how it is known.
           oneOf:

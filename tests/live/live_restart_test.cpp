@@ -236,10 +236,28 @@ TEST_F(LiveRestart, PickersLoggedInAtAStopAreLoggedInAgainAfterIt) {
   ASSERT_TRUE(site->log_out(PickerId{3}, person).ok());
   auto moved = site->set_picker_zone(PickerId{2}, ZoneId{0}, supervisor);
   ASSERT_TRUE(moved.ok()) << moved.error().message;
+  // The zone of one logged out (picker 3) is audited too: that entry, the
+  // newest, still holds the sessions of the others.
+  auto never = site->set_picker_zone(PickerId{1}, ZoneId{1}, supervisor);
+  ASSERT_TRUE(never.ok()) << never.error().message;
+  EXPECT_EQ(never->zone, ZoneId{1}) << "one never logged in keeps it as well";
+  auto out_moved = site->set_picker_zone(PickerId{3}, ZoneId{1}, supervisor);
+  ASSERT_TRUE(out_moved.ok()) << out_moved.error().message;
+  EXPECT_EQ(out_moved->state, srv::PickerState::kLoggedOut);
+  EXPECT_EQ(out_moved->zone, ZoneId{1}) << "the zone its next log in is offered";
   using Sessions = std::vector<std::pair<uint32_t, std::optional<uint32_t>>>;
   const Sessions expected = {{0, 1}, {2, 0}};
   ASSERT_EQ(logged_in(*site), expected);
   stop_site(site);
+  {
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    auto last = store->last_audit("set_picker_zone");
+    ASSERT_TRUE(last.ok()) << last.error().message;
+    ASSERT_TRUE(last->has_value());
+    EXPECT_EQ((*last)->entry.target, "P04");
+    EXPECT_EQ((*last)->entry.actor, "ops");
+  }
 
   for (int restart = 0; restart < 2; ++restart) {
     SCOPED_TRACE(restart);

@@ -191,7 +191,10 @@ async function pickerFlow(browser, args) {
     await picker.waitForSelector('#no-task-reason', { timeout: LONG });
 
     // A tablet whose token is bound to P02 offers P02 alone (it may act for
-    // no other picker), and says so. It does not log in: P01 takes the tasks.
+    // no other picker), and says so, with the zone a supervisor gave P02
+    // while logged out. It does not log in: P01 takes the tasks.
+    const assigned = await apiCall(server, 'admin', 'PUT', '/v1/pickers/1/zone', { zone: 0 });
+    check(assigned.status === 200 && assigned.body.zone === 0, `PUT /v1/pickers/1/zone answered ${assigned.status}: ${JSON.stringify(assigned.body)}`);
     const tablet = await phone.newPage();
     const tabletWatch = watch(tablet, 'bound tablet');
     await signIn(tablet, `${server.url}/picker`, BOUND_TOKEN);
@@ -199,6 +202,8 @@ async function pickerFlow(browser, args) {
     const offered = await tablet.$$eval('#picker-id option', (options) => options.map((o) => o.textContent));
     check(JSON.stringify(offered) === '["P02"]', `bound tablet: the login offers ${JSON.stringify(offered)}, expected ["P02"]`);
     check(/P02/.test(await tablet.textContent('#bound-note')), 'bound tablet: no note names the bound picker');
+    const offeredZone = await tablet.inputValue('#zone');
+    check(offeredZone === '0', `bound tablet: the login offers zone "${offeredZone}", expected P02's zone "0"`);
     await axe(tablet, 'picker login (bound token)');
     tabletWatch.closing = true;
     await tablet.close();

@@ -1444,6 +1444,9 @@ srv::PickerView LiveSite::picker_view(PickerId id) const {
   srv::PickerView view;
   view.id = id;
   view.label = picker_labels_[id.value];
+  // People: a logged-out picker's zone is the one its next log in is
+  // offered (the last it picked in, or a supervisor's change since).
+  if (options_.pickers == sim::PickerMode::kExternal) view.zone = people_zone_[id.value];
   const auto picker = world_->controller().picker(id);
   if (!picker) return view;
   view.state = to_service(picker->state);
@@ -1457,8 +1460,7 @@ srv::PickerView LiveSite::picker_view(PickerId id) const {
     return view;
   }
   if (picker->state == ctl::PickerState::kLoggedOut) return view;
-  view.zone = options_.pickers == sim::PickerMode::kExternal ? people_zone_[id.value]
-                                                             : std::optional<ZoneId>(picker->zone);
+  if (options_.pickers != sim::PickerMode::kExternal) view.zone = picker->zone;
   const Point2 at = world_->picker_position(id, world_->now());
   srv::PositionEstimate estimate;
   estimate.x = at.x;
@@ -1639,7 +1641,12 @@ srv::ServiceResult<srv::PickerView> LiveSite::set_picker_zone(PickerId id,
   if (options_.pickers != sim::PickerMode::kExternal)
     return conflict("pickers are simulated on this site: their zones are the scenario's");
   if (!people_logged_in_[p]) {
+    // Only the picker's view changes: its tablet offers the zone at the
+    // next log in. Audited all the same, as every supervisor's change is.
     people_zone_[p] = zone;
+    persist(store::AuditEntry{Millis{clock_.epoch_ms(world_->now())}, caller.name,
+                              std::string(kPickerZoneAction), picker_labels_[p],
+                              picker_sessions_detail(zone)});
     return picker_view(id);
   }
   auto view = world_->controller().picker(id);

@@ -649,7 +649,10 @@ async function applyZone(e) {
   const zone = document.getElementById('zone-zone').value;
   try {
     const p = await api('PUT', `/v1/pickers/${id}/zone`, { zone: zone === '' ? null : Number(zone) });
-    supervisorMessage(`${p.label} now picks in ${p.zone === null ? 'the whole site' : `zone ${p.zone}`}.`, true);
+    const where = p.zone === null ? 'the whole site' : `zone ${p.zone}`;
+    supervisorMessage(p.state === 'logged_out'
+      ? `${p.label} is logged out: ${where} is offered at its next log in.`
+      : `${p.label} now picks in ${where}.`, true);
     logChange(`${p.label} → ${p.zone === null ? 'whole site' : `zone ${p.zone}`}`);
   } catch (err) {
     supervisorMessage(`Not applied: ${err.message}`, false);

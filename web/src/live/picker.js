@@ -66,6 +66,14 @@ async function renderLogin(note = '') {
   const zone = h('select', { id: 'zone', class: 'big' },
     h('option', { value: '', text: 'Whole site' }),
     (site.zones ?? []).map((z) => h('option', { value: String(z), text: `Zone ${z}` })));
+  // The zone offered first is the picker's own: the last it picked in, or
+  // the one a supervisor gave it since (PUT /v1/pickers/{id}/zone).
+  const offerZone = () => {
+    const chosen = offered.find((p) => String(p.picker_id) === who.value);
+    zone.value = chosen?.zone === null || chosen?.zone === undefined ? '' : String(chosen.zone);
+  };
+  who.addEventListener('change', offerZone);
+  offerZone();
   const form = h('form', { class: 'card login', id: 'login' },
     h('h1', { text: 'Start picking' }),
     h('label', { for: 'picker-id', text: 'Picker' }), who,
