@@ -12,6 +12,7 @@
 //     the file itself (the report must be self-contained);
 //   - every chart container (.fp-chart) and every section the report kind
 //     requires exists and reports data-points > 0;
+//   - the robot-state chart draws exactly the states the data lists;
 //   - the map draws as many fiducials as the layout embedded in the file has,
 //     and as many heat values as fiducial_dwell entries that name a layout
 //     fiducial; with traffic (data.traffic), one congestion tint per aisle
@@ -115,7 +116,7 @@ async function main() {
     check(readyMs <= args.maxMs, `render took ${loads.map((ms) => ms.toFixed(0)).join(', ')} ms (navigation start to __reportReady), limit ${args.maxMs} ms`);
 
     const found = await page.evaluate((ids) => {
-      const info = (el) => ({ id: el.id, points: Number(el.dataset.points ?? '0'), canvas: !!el.querySelector('canvas'),
+      const info = (el) => ({ id: el.id, points: Number(el.dataset.points ?? '0'), series: (el.dataset.series ?? '').split(' ').filter(Boolean), canvas: !!el.querySelector('canvas'),
         width: el.clientWidth, height: el.clientHeight });
       return {
         required: ids.map((id) => { const el = document.getElementById(id); return el ? info(el) : { id, missing: true }; }),
@@ -134,6 +135,13 @@ async function main() {
       check(c.canvas && c.width > 0 && c.height > 0, `chart #${c.id} has no visible canvas`);
     }
     if (data.kind === 'simulate') {
+      // Every robot state the data lists is drawn, and nothing else: a
+      // state the page does not know (charging once) would leave the
+      // stack short of 100 %.
+      const states = Object.entries(data.time_series?.robot_states ?? {}).filter(([, v]) => v.length).map(([k]) => k).sort();
+      const drawn = [...(found.charts.find((c) => c.id === 'chart-robot-states')?.series ?? [])].sort();
+      check(JSON.stringify(drawn) === JSON.stringify(states),
+        `the robot-state chart draws ${JSON.stringify(drawn)}, the data lists ${JSON.stringify(states)}`);
       const fiducialIds = new Set((data.layout?.fiducials ?? []).map((f) => f.id));
       const heat = (data.fiducial_dwell ?? []).filter((f) => fiducialIds.has(f.fiducial)).length;
       check(found.map?.fiducials === fiducialIds.size,

@@ -86,6 +86,11 @@ export function makeChart(el, option) {
     ...option,
   });
   el.dataset.points = String(renderedPoints(chart));
+  // The ids of the series drawn, for the browser test (a series without an
+  // id gets ECharts' own).
+  const ids = [];
+  chart.getModel().eachSeries((series) => ids.push(series.id));
+  el.dataset.series = ids.join(' ');
   charts.push(chart);
   return chart;
 }

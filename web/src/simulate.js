@@ -205,7 +205,7 @@ function robotStates(data) {
   later(() => {
     const total = data.robot_time ?? {};
     const series = STATES.filter(([key]) => rs[key]?.length).map(([key, label, color]) => ({
-      type: 'line', name: present(total[key]) ? `${label} (${(total[key] * 100).toFixed(1)} %)` : label,
+      type: 'line', id: key, name: present(total[key]) ? `${label} (${(total[key] * 100).toFixed(1)} %)` : label,
       stack: 'states', step: 'start', showSymbol: false, color, lineStyle: { width: 0 },
       areaStyle: { opacity: 0.9 }, data: steps(ts, rs[key], 100),
     }));
