@@ -187,24 +187,31 @@ Status check_distinct_outputs(std::string_view flag, const std::string& output,
       fmt::format("{} {}: the same file is written by {} ({})", flag, output, other_flag, other)};
 }
 
-Status check_run_outputs(const std::string& out_dir, const std::string& report, bool force,
-                         const InputFiles& inputs) {
+Status check_run_outputs(const std::string& out_dir, const std::vector<OutputFile>& files,
+                         bool force, const InputFiles& inputs) {
   if (!out_dir.empty()) {
     if (auto st = check_output_folder("--out", out_dir); !st) return st;
     for (const auto& name : sim::run_folder_file_names()) {
       const std::string file = (std::filesystem::path(out_dir) / name).string();
       if (!force)
         if (auto st = check_not_an_input("--out " + out_dir, file, inputs); !st) return st;
-      if (!report.empty())
-        if (auto st = check_distinct_outputs("--report", report, "--out", file); !st) return st;
+      for (const OutputFile& f : files)
+        if (!f.path.empty())
+          if (auto st = check_distinct_outputs(f.flag, f.path, "--out", file); !st) return st;
     }
   }
-  if (!report.empty()) {
-    // A report inside the --out folder (or next to it, in a folder --out
-    // creates) is fine: that folder exists before the report is written.
-    if (auto st = check_output_file("--report", report, out_dir); !st) return st;
+  for (size_t i = 0; i < files.size(); ++i) {
+    const OutputFile& f = files[i];
+    if (f.path.empty()) continue;
+    // A file inside the --out folder (or next to it, in a folder --out
+    // creates) is fine: that folder exists before the file is written.
+    if (auto st = check_output_file(f.flag, f.path, out_dir); !st) return st;
     if (!force)
-      if (auto st = check_not_an_input("--report", report, inputs); !st) return st;
+      if (auto st = check_not_an_input(f.flag, f.path, inputs); !st) return st;
+    for (size_t j = 0; j < i; ++j)
+      if (!files[j].path.empty())
+        if (auto st = check_distinct_outputs(f.flag, f.path, files[j].flag, files[j].path); !st)
+          return st;
   }
   return {};
 }

@@ -48,10 +48,17 @@ Status check_distinct_outputs(std::string_view flag, const std::string& output,
 // True when a and b name the same file (both may be missing).
 bool same_file(const std::string& a, const std::string& b);
 
-// The checks every run makes before it starts: the run folder `out_dir` and
-// the `report` file (either may be empty) can be written, replace none of
+// A file a run writes besides its run folder, named by `flag` in messages;
+// an empty path is not written.
+struct OutputFile {
+  std::string flag;  // "--report"
+  std::string path;
+};
+
+// The checks every run makes before it starts: the run folder `out_dir` (may
+// be empty) and every file of `files` can be written, replace none of
 // `inputs` (unless `force`) and do not collide with each other.
-Status check_run_outputs(const std::string& out_dir, const std::string& report, bool force,
-                         const InputFiles& inputs);
+Status check_run_outputs(const std::string& out_dir, const std::vector<OutputFile>& files,
+                         bool force, const InputFiles& inputs);
 
 }  // namespace fleetpick::cli

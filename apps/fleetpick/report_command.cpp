@@ -25,7 +25,8 @@ void add_report_command(CLI::App& app, ExitCode& exit_code) {
   // shared state) alive until the app is destroyed.
   auto options = std::make_shared<Options>();
   cmd->add_option("--data", options->data,
-                  "Report data JSON: compare.json or sweep.json of a compare/sweep --out folder")
+                  "Report data JSON: simulate --report-data, or compare.json or sweep.json of a "
+                  "compare/sweep --out folder")
       ->required();
   cmd->add_option("--out", options->out, "HTML file to write")->required();
   cmd->add_flag("--force", options->force, "Allow --out to overwrite the --data file");

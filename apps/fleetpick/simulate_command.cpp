@@ -71,7 +71,7 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
       "simulate", "Run the digital twin on a scenario (default: the embedded default)");
   struct Options {
     ScenarioOptions scenario;
-    std::string out, report;
+    std::string out, report, report_data;
     bool print_scenario = false;
     bool quiet = false;
     bool force = false;
@@ -83,6 +83,9 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
                   "Write summary.json, visits.csv, orders.csv, timeseries.csv and manifest.json "
                   "here (docs/output.md)");
   cmd->add_option("--report", o->report, "Write a self-contained HTML report to this file");
+  cmd->add_option("--report-data", o->report_data,
+                  "Write the report's data (JSON, docs/report-data.md) to this file: for your own "
+                  "tools, or `fleetpick report --data` later");
   cmd->add_flag("--print-scenario", o->print_scenario,
                 "Print the fully resolved scenario as YAML and exit");
   cmd->add_option("--replication", o->replication,
@@ -100,7 +103,9 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
       return;
     }
     const InputFiles inputs = scenario_inputs(o->scenario.scenario_file, *scenario);
-    if (auto st = check_run_outputs(o->out, o->report, o->force, inputs); !st) {
+    if (auto st = check_run_outputs(
+            o->out, {{"--report", o->report}, {"--report-data", o->report_data}}, o->force, inputs);
+        !st) {
       exit_code.value = fail(st.error());
       return;
     }
@@ -173,13 +178,18 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
         return;
       }
     }
-    if (!o->report.empty()) {
-      if (auto st =
-              write_report(report::simulate_report_data(*scenario, **site, *result), o->report);
-          !st) {
-        exit_code.value = fail(st.error());
-        return;
-      }
+    if (!o->report.empty() || !o->report_data.empty()) {
+      const auto data = report::simulate_report_data(*scenario, **site, *result);
+      if (!o->report_data.empty())
+        if (auto st = write_text_file(o->report_data, data.dump(2) + "\n"); !st) {
+          exit_code.value = fail(st.error());
+          return;
+        }
+      if (!o->report.empty())
+        if (auto st = write_report(data, o->report); !st) {
+          exit_code.value = fail(st.error());
+          return;
+        }
     }
   });
 }
@@ -231,7 +241,7 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
       variants = chosen;
     }
     const InputFiles inputs = scenario_inputs(o->scenario.scenario_file, *scenario);
-    if (auto st = check_run_outputs(o->out, o->report, o->force, inputs); !st) {
+    if (auto st = check_run_outputs(o->out, {{"--report", o->report}}, o->force, inputs); !st) {
       exit_code.value = fail(st.error());
       return;
     }

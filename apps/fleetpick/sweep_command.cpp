@@ -96,7 +96,7 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
       InputFiles more = scenario_inputs("", p.scenario);
       inputs.insert(inputs.end(), more.begin(), more.end());
     }
-    if (auto st = check_run_outputs(o->out, o->report, o->force, inputs); !st) {
+    if (auto st = check_run_outputs(o->out, {{"--report", o->report}}, o->force, inputs); !st) {
       exit_code.value = fail(st.error());
       return;
     }

@@ -142,6 +142,32 @@ TEST_F(OutputCli, ReportOverTheScenarioIsRefusedUnlessForced) {
   EXPECT_THAT(slurp(small_), HasSubstr("<html"));
 }
 
+// The JSON in a report page's report-data element.
+nlohmann::json embedded_report_data(const std::string& html) {
+  const std::string open = R"(<script type="application/json" id="report-data">)";
+  const size_t begin = html.find(open);
+  if (begin == std::string::npos) return nullptr;
+  const size_t end = html.find("</script>", begin);
+  return nlohmann::json::parse(html.substr(begin + open.size(), end - begin - open.size()));
+}
+
+// --report-data writes the data the report embeds, which `fleetpick report`
+// renders again.
+TEST_F(OutputCli, ReportDataIsWhatTheReportEmbedsAndRendersAgain) {
+  const CliRun r = simulate("--report " + path("r.html") + " --report-data " + path("d.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json data = nlohmann::json::parse(slurp(dir_ / "d.json"));
+  EXPECT_EQ(data["kind"], "simulate");
+  EXPECT_EQ(data["scenario"]["name"], "out-small");
+  EXPECT_EQ(embedded_report_data(slurp(dir_ / "r.html")), data);
+  const CliRun again = run("report --data " + path("d.json") + " --out " + path("again.html"));
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(embedded_report_data(slurp(dir_ / "again.html")), data);
+  // Alone, it writes no page.
+  ASSERT_EQ(simulate("--report-data " + path("alone.json")).exit_code, 0);
+  EXPECT_EQ(nlohmann::json::parse(slurp(dir_ / "alone.json")), data);
+}
+
 TEST_F(OutputCli, OutFolderHoldingTheOrdersCsvIsRefused) {
   const std::string orders = write("d/orders.csv", "order_id,release_s,sku,quantity\n");
   const std::string scenario =
@@ -186,7 +212,9 @@ TEST_F(OutputCli, OutputPathsAreCheckedBeforeTheRun) {
        {"--out " + file, "--out " + file + "/sub",
         "--out " + path("fresh") + " --report " + path("nodir/r.html"),
         "--out " + path("fresh") + " --report " + path("fresh/summary.json"),
-        "--report " + path(".")}) {
+        "--out " + path("fresh") + " --report-data " + path("fresh/visits.csv"),
+        "--report " + path("r.out") + " --report-data " + path("r.out"),
+        "--report-data " + path("nodir/d.json"), "--report " + path(".")}) {
     SCOPED_TRACE(args);
     const CliRun r = run("simulate --scenario " + small_ + " " + args);
     EXPECT_EQ(r.exit_code, 1);
