@@ -155,6 +155,8 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     std::string duration;
     std::string out;
     size_t max_body = size_t{1} << 20;
+    size_t replay_events = server::EventHubLimits{}.replay_events;
+    size_t replay_bytes = server::EventHubLimits{}.replay_bytes;
     int threads = 2;
     // --robots vda5050
     std::string vda_broker = "127.0.0.1:1883";
@@ -203,6 +205,14 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
                   "At the end, write the run's books as `simulate --out` does (docs/output.md)");
   cmd->add_option("--max-body", o->max_body, "Largest request body in bytes (larger: 413)")
       ->capture_default_str();
+  cmd->add_option("--replay-events", o->replay_events,
+                  "Events kept for clients that reconnect to /v1/events (0: no replay)")
+      ->capture_default_str()
+      ->check(CLI::Range(size_t{0}, size_t{1'000'000}));
+  cmd->add_option("--replay-bytes", o->replay_bytes,
+                  "At most this many bytes of event data kept for them")
+      ->capture_default_str()
+      ->check(CLI::Range(size_t{0}, size_t{1} << 30));
   cmd->add_option("--threads", o->threads, "Threads for building the site")
       ->check(CLI::Range(1, 64));
   cmd->add_option("--vda-broker", o->vda_broker, "vda5050: MQTT broker HOST:PORT")
@@ -249,6 +259,8 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     // before a restart is told so (reason "restarted") rather than replayed
     // from the wrong place.
     options.hub.seq_base = server::run_seq_base(std::chrono::system_clock::now());
+    options.hub.replay_events = o->replay_events;
+    options.hub.replay_bytes = o->replay_bytes;
     options.pickers =
         o->pickers == "people" ? sim::PickerMode::kExternal : sim::PickerMode::kSimulated;
     options.demo_orders = o->orders == "demo";

@@ -566,4 +566,42 @@ TEST_F(ServeApi, ListOrdersPagesByIdFiltersByStateAndEachEntryIsTheOrdersOwnView
   EXPECT_EQ(none->status, 401);
 }
 
+// --replay-events bounds the replay window, and /metrics shows it: once
+// more events than that are published, the window holds that many, and it
+// reaches back over part of the site's time only.
+TEST(ServeReplayWindow, TheWindowIsTheOptionsAndMetricsShowIt) {
+  ServeProcess::Options options;
+  options.env["FLEETPICK_TOKENS"] = "viewer:viewer:" + kViewer;
+  const fs::path state =
+      fs::temp_directory_path() / ("fleetpick-serve-replay-" + std::to_string(::getpid()));
+  fs::remove_all(state);
+  auto server = ServeProcess::start(FLEETPICK_BIN,
+                                    {"serve", "--port", "0", "--speed", "50", "--state-dir",
+                                     state.string(), "--replay-events", "8"},
+                                    options);
+  ASSERT_TRUE(server.ok()) << server.error().message;
+  httplib::Client c("127.0.0.1", (*server)->port());
+  c.set_read_timeout(10, 0);
+  const auto gauge = [](const std::string& text, const std::string& name) {
+    const size_t at = text.find("\n" + name + " ");
+    return at == std::string::npos ? -1.0 : std::stod(text.substr(at + name.size() + 2));
+  };
+  std::string text;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (std::chrono::steady_clock::now() < until) {
+    auto res = c.Get("/metrics", {{"Authorization", "Bearer " + kViewer}});
+    ASSERT_TRUE(res);
+    text = res->body;
+    if (gauge(text, "fleetpick_events_published_total") > 20) break;
+  }
+  ASSERT_GT(gauge(text, "fleetpick_events_published_total"), 20) << text;
+  EXPECT_EQ(gauge(text, "fleetpick_event_replay_events"), 8) << text;
+  EXPECT_GT(gauge(text, "fleetpick_event_replay_bytes"), 8) << text;
+  EXPECT_LT(gauge(text, "fleetpick_event_replay_span_seconds"),
+            gauge(text, "fleetpick_site_time_seconds"))
+      << text;
+  server->reset();
+  fs::remove_all(state);
+}
+
 }  // namespace

@@ -196,6 +196,20 @@ TEST(LiveSiteAdapter, OrdersCompleteEndToEndThroughTheAdapter) {
     for (const auto& line : view->lines) EXPECT_EQ(line.state, srv::LineState::kPacked);
   }
   EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
+  // The event stream's gauges: every event published is in the replay
+  // window (the run is far below its 4,096), which reaches back from now to
+  // the first, within the site's time.
+  const double published = s.gauge("fleetpick_events_published_total");
+  EXPECT_GT(published, 0);
+  EXPECT_LT(published, 4096);
+  EXPECT_EQ(s.gauge("fleetpick_event_replay_events"), published);
+  EXPECT_GT(s.gauge("fleetpick_event_replay_bytes"), published);
+  EXPECT_EQ(s.gauge("fleetpick_event_subscribers"), 1);  // the fixture's
+  EXPECT_EQ(s.gauge("fleetpick_events_dropped_total"),
+            static_cast<double>(s.events->dropped_total()));
+  const double span = s.gauge("fleetpick_event_replay_span_seconds");
+  EXPECT_GT(span, 0);
+  EXPECT_LE(span, s.gauge("fleetpick_site_time_seconds"));
   size_t commands = 0;
   for (uint32_t r = 0; r < 3; ++r) commands += s.fleet->commands_applied(RobotId{r});
   EXPECT_GE(commands, 6u * 4u);  // queue, load, drive to stops and packing, home

@@ -142,11 +142,13 @@ TEST(EventHubReplay, TheWindowKeepsTheNewestWithinBothLimits) {
   EventHub hub(EventHubLimits{16, 4, 5, 100});
   EXPECT_EQ(hub.window().first, 1u);
   EXPECT_EQ(hub.window().events, 0u);
+  EXPECT_EQ(hub.window().first_at, std::nullopt);
   publish_n(hub, 10, EventKind::kSkip, std::string(10, 'x'));
-  // The count limit: 6..10.
+  // The count limit: 6..10, published at 5..9 ms.
   EXPECT_EQ(hub.window().first, 6u);
   EXPECT_EQ(hub.window().events, 5u);
   EXPECT_EQ(hub.window().bytes, 50u);
+  EXPECT_EQ(hub.window().first_at, Millis{5});
   // The byte limit: 50 + 60 > 100, so 6 goes; 7..11 is 40 + 60 bytes.
   hub.publish(Millis{11}, EventKind::kSkip, std::string(60, 'y'));
   EXPECT_EQ(hub.window().first, 7u);
@@ -155,6 +157,7 @@ TEST(EventHubReplay, TheWindowKeepsTheNewestWithinBothLimits) {
   hub.publish(Millis{12}, EventKind::kSkip, std::string(50, 'z'));
   EXPECT_EQ(hub.window().first, 12u);  // 11 (60) + 12 (50) > 100: 12 alone
   EXPECT_EQ(hub.window().events, 1u);
+  EXPECT_EQ(hub.window().first_at, Millis{12});
   // An event larger than the byte limit is not kept, nor is anything before it.
   hub.publish(Millis{13}, EventKind::kSkip, std::string(101, 'w'));
   EXPECT_EQ(hub.window().events, 0u);

@@ -1778,6 +1778,36 @@ std::vector<srv::Gauge> LiveSite::gauges() {
                            "Events the site could not apply",
                            {},
                            static_cast<double>(refused_events_)});
+  // The event stream (GET /v1/events): who listens, what slow readers lost,
+  // and how far back a reconnecting client can resume.
+  const srv::EventHub::Window window = hub_.window();
+  out.push_back(srv::Gauge{"fleetpick_events_published_total",
+                           "Events published on the stream",
+                           {},
+                           static_cast<double>(hub_.published_total())});
+  out.push_back(srv::Gauge{"fleetpick_event_subscribers",
+                           "Event stream subscribers",
+                           {},
+                           static_cast<double>(hub_.subscribers())});
+  out.push_back(srv::Gauge{"fleetpick_events_dropped_total",
+                           "Events slow subscribers lost (their queue was full)",
+                           {},
+                           static_cast<double>(hub_.dropped_total())});
+  out.push_back(srv::Gauge{"fleetpick_event_replay_events",
+                           "Events in the replay window",
+                           {},
+                           static_cast<double>(window.events)});
+  out.push_back(srv::Gauge{"fleetpick_event_replay_bytes",
+                           "Bytes of event data in the replay window",
+                           {},
+                           static_cast<double>(window.bytes)});
+  out.push_back(srv::Gauge{
+      "fleetpick_event_replay_span_seconds",
+      "Site time the replay window reaches back: a client away longer resumes with a loss",
+      {},
+      // Events are stamped on the site clock's epoch.
+      window.first_at ? to_seconds(Millis{clock_.epoch_ms(world_->now())} - *window.first_at)
+                      : 0.0});
   if (options_.adapter)
     for (srv::Gauge& g : options_.adapter->metrics()) out.push_back(std::move(g));
   return out;

@@ -181,7 +181,8 @@ uint64_t EventHub::published_total() const {
 
 EventHub::Window EventHub::window() const {
   std::lock_guard lock(mu_);
-  return {ring_.empty() ? seq_ + 1 : ring_.front()->seq, ring_.size(), ring_bytes_};
+  if (ring_.empty()) return {seq_ + 1, 0, 0, std::nullopt};
+  return {ring_.front()->seq, ring_.size(), ring_bytes_, ring_.front()->at};
 }
 
 uint64_t EventHub::dropped_total() const {

@@ -206,11 +206,14 @@ class EventHub {
   // Summed over subscribers, including those that have left.
   uint64_t dropped_total() const;
   // The replay window now: the seq of its oldest event (published_total()
-  // + 1 when empty), its events and their data's bytes.
+  // + 1 when empty), its events and their data's bytes, and its oldest
+  // event's `at` (nullopt when empty): a client away since before then
+  // cannot resume without a loss.
   struct Window {
     uint64_t first = 1;
     size_t events = 0;
     size_t bytes = 0;
+    std::optional<Millis> first_at;
   };
   Window window() const;
 
