@@ -568,7 +568,7 @@ TEST_F(ServeApi, ListOrdersPagesByIdFiltersByStateAndEachEntryIsTheOrdersOwnView
 
 // --replay-events bounds the replay window, and /metrics shows it: once
 // more events than that are published, the window holds that many, and it
-// reaches back over part of the site's time only.
+// reaches back over part of the site's time only, in wall seconds.
 TEST(ServeReplayWindow, TheWindowIsTheOptionsAndMetricsShowIt) {
   ServeProcess::Options options;
   options.env["FLEETPICK_TOKENS"] = "viewer:viewer:" + kViewer;
@@ -597,8 +597,9 @@ TEST(ServeReplayWindow, TheWindowIsTheOptionsAndMetricsShowIt) {
   ASSERT_GT(gauge(text, "fleetpick_events_published_total"), 20) << text;
   EXPECT_EQ(gauge(text, "fleetpick_event_replay_events"), 8) << text;
   EXPECT_GT(gauge(text, "fleetpick_event_replay_bytes"), 8) << text;
-  EXPECT_LT(gauge(text, "fleetpick_event_replay_span_seconds"),
-            gauge(text, "fleetpick_site_time_seconds"))
+  // Wall seconds, of a site clock at --speed 50.
+  EXPECT_LE(gauge(text, "fleetpick_event_replay_span_seconds") * 50,
+            gauge(text, "fleetpick_site_time_seconds") + 1e-6)
       << text;
   server->reset();
   fs::remove_all(state);

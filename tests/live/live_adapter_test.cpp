@@ -142,10 +142,13 @@ struct Site {
     return view.ok() && view->state == srv::OrderState::kPacked;
   }
 
-  double gauge(const std::string& name) {
-    for (const srv::Gauge& g : live->gauges())
-      if (g.name == name) return g.value;
-    return -1;
+  double gauge(const std::string& name) { return gauges()[name]; }
+  // Every gauge of one gauges() call, by name (-1 for a name absent): one
+  // instant of a site that keeps running. Labelled gauges keep their last.
+  std::map<std::string, double> gauges() {
+    std::map<std::string, double> out;
+    for (const srv::Gauge& g : live->gauges()) out[g.name] = g.value;
+    return out;
   }
 
   // SKUs at `n` distinct sites, in different aisles where possible.
@@ -199,17 +202,24 @@ TEST(LiveSiteAdapter, OrdersCompleteEndToEndThroughTheAdapter) {
   // The event stream's gauges: every event published is in the replay
   // window (the run is far below its 4,096), which reaches back from now to
   // the first, within the site's time.
-  const double published = s.gauge("fleetpick_events_published_total");
+  // One call, so every figure is of one instant: the site keeps publishing.
+  const uint64_t dropped_before = s.events->dropped_total();
+  std::map<std::string, double> g = s.gauges();
+  const uint64_t dropped_after = s.events->dropped_total();
+  const double published = g["fleetpick_events_published_total"];
   EXPECT_GT(published, 0);
   EXPECT_LT(published, 4096);
-  EXPECT_EQ(s.gauge("fleetpick_event_replay_events"), published);
-  EXPECT_GT(s.gauge("fleetpick_event_replay_bytes"), published);
-  EXPECT_EQ(s.gauge("fleetpick_event_subscribers"), 1);  // the fixture's
-  EXPECT_EQ(s.gauge("fleetpick_events_dropped_total"),
-            static_cast<double>(s.events->dropped_total()));
-  const double span = s.gauge("fleetpick_event_replay_span_seconds");
+  EXPECT_EQ(g["fleetpick_event_replay_events"], published);
+  EXPECT_GT(g["fleetpick_event_replay_bytes"], published);
+  EXPECT_EQ(g["fleetpick_event_subscribers"], 1);  // the fixture's
+  // The fixture's subscription is the only one, and what it lost only grows.
+  EXPECT_GE(g["fleetpick_events_dropped_total"], static_cast<double>(dropped_before));
+  EXPECT_LE(g["fleetpick_events_dropped_total"], static_cast<double>(dropped_after));
+  // Wall seconds, of a site clock at speed 100: at most a hundredth of the
+  // site time since the start.
+  const double span = g["fleetpick_event_replay_span_seconds"];
   EXPECT_GT(span, 0);
-  EXPECT_LE(span, s.gauge("fleetpick_site_time_seconds"));
+  EXPECT_LE(span * 100, g["fleetpick_site_time_seconds"] + 1e-6);
   size_t commands = 0;
   for (uint32_t r = 0; r < 3; ++r) commands += s.fleet->commands_applied(RobotId{r});
   EXPECT_GE(commands, 6u * 4u);  // queue, load, drive to stops and packing, home

@@ -236,11 +236,12 @@ TEST_F(LiveRestart, PickersLoggedInAtAStopAreLoggedInAgainAfterIt) {
   ASSERT_TRUE(site->log_out(PickerId{3}, person).ok());
   auto moved = site->set_picker_zone(PickerId{2}, ZoneId{0}, supervisor);
   ASSERT_TRUE(moved.ok()) << moved.error().message;
-  // The zone of one logged out (picker 3) is audited too: that entry, the
-  // newest, still holds the sessions of the others.
+  // One never logged in (picker 1) keeps a zone given to it for its log in.
   auto never = site->set_picker_zone(PickerId{1}, ZoneId{1}, supervisor);
   ASSERT_TRUE(never.ok()) << never.error().message;
   EXPECT_EQ(never->zone, ZoneId{1}) << "one never logged in keeps it as well";
+  // The zone of one logged out (picker 3) is audited too: that entry, the
+  // newest, still holds the sessions of the others.
   auto out_moved = site->set_picker_zone(PickerId{3}, ZoneId{1}, supervisor);
   ASSERT_TRUE(out_moved.ok()) << out_moved.error().message;
   EXPECT_EQ(out_moved->state, srv::PickerState::kLoggedOut);

@@ -72,12 +72,12 @@ class MasterTest : public ::testing::Test {
     vehicle_ = std::move(c).value();
     ASSERT_TRUE(vehicle_->subscribe("uagv/v2/fleetpick/amr-001/#", 0).ok());
     ASSERT_TRUE(vehicle_->wait_subscribed(10s));
-    ASSERT_TRUE(wait_master_connected());
+    ASSERT_TRUE(wait_master_subscribed());
   }
 
   // Until the master's SUBACKs: a vehicle's first message, whatever its
   // topic, then reaches it.
-  bool wait_master_connected() { return master_->wait_subscribed(10s); }
+  bool wait_master_subscribed() { return master_->wait_subscribed(10s); }
 
   // Publishes, waits until the master is notified (it is, when its queue
   // turns non-empty: every deliver ends with a poll that empties it), then

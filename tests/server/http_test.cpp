@@ -739,6 +739,10 @@ TEST_F(HttpTest, MeNamesTheTokenAndThePickerItIsBoundTo) {
   EXPECT_EQ(bound["picker"], (json{{"picker_id", 1}, {"label", "P2"}}));
   EXPECT_EQ(server.request("GET", "/v1/me", Tokens::kAdmin).json()["role"], "admin");
   expect_problem(server.request("GET", "/v1/me", nullptr), 401, "unauthorized");
+  // Bound to a picker the site lacks: an error, never the null of a token
+  // that may act for anyone.
+  const HttpReply stale = server.request("GET", "/v1/me", Tokens::kBoundToNobody);
+  expect_problem(stale, 500, "internal");
 }
 
 TEST_F(HttpTest, AdminRoutes) {

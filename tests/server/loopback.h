@@ -57,12 +57,15 @@ struct Tokens {
   static constexpr const char* kPicker = "picker-token-0123456789abcdef";
   static constexpr const char* kViewer = "viewer-token-0123456789abcdef";
   static constexpr const char* kAdmin = "admin-token-0123456789abcdef";
-  // A picker token bound to picker P2 (the double's picker 1).
+  // A picker token bound to picker P2 (the double's picker 1), and one bound
+  // to a picker the double does not have (serve refuses to start so).
   static constexpr const char* kBoundPicker = "tablet-2-token-0123456789abcdef";
+  static constexpr const char* kBoundToNobody = "tablet-9-token-0123456789abcdef";
   static AuthConfig config() {
     return AuthConfig{{{"wms-main", Role::kWms, kWms, ""},
                        {"picker-tablet", Role::kPicker, kPicker, ""},
                        {"tablet-2", Role::kPicker, kBoundPicker, "P2"},
+                       {"tablet-9", Role::kPicker, kBoundToNobody, "P9"},
                        {"wallboard", Role::kViewer, kViewer, ""},
                        {"ops", Role::kAdmin, kAdmin, ""}},
                       "test"};

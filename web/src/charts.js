@@ -86,11 +86,10 @@ export function makeChart(el, option) {
     ...option,
   });
   el.dataset.points = String(renderedPoints(chart));
-  // The ids of the series drawn, for the browser test (a series without an
-  // id gets ECharts' own).
-  const ids = [];
-  chart.getModel().eachSeries((series) => ids.push(series.id));
-  el.dataset.series = ids.join(' ');
+  // The ids we gave the series, for the browser test (only charts that give
+  // every series one).
+  const ids = [].concat(option.series ?? []).map((s) => s.id);
+  if (ids.length && ids.every((id) => typeof id === 'string')) el.dataset.series = ids.join(' ');
   charts.push(chart);
   return chart;
 }

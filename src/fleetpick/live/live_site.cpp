@@ -1801,13 +1801,15 @@ std::vector<srv::Gauge> LiveSite::gauges() {
                            "Bytes of event data in the replay window",
                            {},
                            static_cast<double>(window.bytes)});
+  // Events are stamped on the site clock's epoch, which runs `speed` times
+  // the wall clock; a client is away for wall time.
   out.push_back(srv::Gauge{
       "fleetpick_event_replay_span_seconds",
-      "Site time the replay window reaches back: a client away longer resumes with a loss",
+      "Wall time the replay window reaches back: a client away longer resumes with a loss",
       {},
-      // Events are stamped on the site clock's epoch.
-      window.first_at ? to_seconds(Millis{clock_.epoch_ms(world_->now())} - *window.first_at)
-                      : 0.0});
+      window.first_at
+          ? to_seconds(Millis{clock_.epoch_ms(world_->now())} - *window.first_at) / clock_.speed()
+          : 0.0});
   if (options_.adapter)
     for (srv::Gauge& g : options_.adapter->metrics()) out.push_back(std::move(g));
   return out;

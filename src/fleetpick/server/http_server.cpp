@@ -343,6 +343,14 @@ struct HttpServer::Impl {
     if (!call.caller.picker.empty()) {
       for (auto& p : service.pickers())
         if (p.label == call.caller.picker) bound = std::move(p);
+      // serve checks every binding before it listens (check_picker_bindings):
+      // a bound token whose picker is gone is a bug, not an unbound token.
+      if (!bound)
+        return fail(call, ServiceError{ErrorKind::kInternal, "",
+                                       fmt::format("token '{}' is bound to picker {}, which the "
+                                                   "site does not have",
+                                                   call.caller.name, call.caller.picker),
+                                       ""});
     }
     return json_reply(200, to_json(call.caller, bound));
   }

@@ -53,14 +53,17 @@ async function renderLogin(note = '') {
   try {
     [pickers, me] = await Promise.all([
       api('GET', '/v1/pickers').then((reply) => reply.pickers),
-      api('GET', '/v1/me')]);
+      // Only a convenience: the server refuses another picker's actions
+      // whatever the screen offers, so without it every picker is offered.
+      api('GET', '/v1/me').catch(() => null)]);
   } catch (err) {
     app.replaceChildren(h('p', { class: 'message error', role: 'alert', text: err.message }));
     return;
   }
   // A token bound to one picker may act for no other: offer that one alone.
-  const bound = me.picker;
+  const bound = me?.picker ?? null;
   const offered = bound ? pickers.filter((p) => p.picker_id === bound.picker_id) : pickers;
+  if (offered.length === 0) note = bound ? `This tablet's token is for picker ${bound.label}, whom the site does not list.` : 'The site lists no pickers.';
   const who = h('select', { id: 'picker-id', class: 'big' },
     offered.map((p) => h('option', { value: String(p.picker_id), text: p.label })));
   const zone = h('select', { id: 'zone', class: 'big' },
@@ -79,7 +82,7 @@ async function renderLogin(note = '') {
     h('label', { for: 'picker-id', text: 'Picker' }), who,
     bound ? h('p', { id: 'bound-note', class: 'sub', text: `This tablet's token is for picker ${bound.label}.` }) : null,
     h('label', { for: 'zone', text: 'Zone' }), zone,
-    h('button', { type: 'submit', class: 'primary big', id: 'login-button', text: 'Log in' }),
+    h('button', { type: 'submit', class: 'primary big', id: 'login-button', text: 'Log in', disabled: offered.length === 0 }),
     h('p', { id: 'message', class: 'message', role: 'alert', text: note }),
     h('button', { type: 'button', class: 'plain', text: 'Use another token', onclick: () => { forgetToken(); location.reload(); } }));
   form.addEventListener('submit', async (e) => {
