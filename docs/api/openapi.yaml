@@ -1411,7 +1411,12 @@ components:
         label: {type: string}
         state:
           type: string
-          enum: [idle, inducting, driving, waiting, picking, packing, paused, offline]
+          description: |
+            charging: on its way to a charger, queued at one or charging (a
+            simulated fleet with charging.enabled; a vehicle whose
+            batteryState says charging while it has no work). paused wins
+            over every state but offline.
+          enum: [idle, inducting, driving, waiting, picking, packing, paused, offline, charging]
         pose: {$ref: '#/components/schemas/Pose'}
         current_stop:
           oneOf:
@@ -1662,7 +1667,7 @@ components:
           properties:
             states:
               type: array
-              items: {type: string, enum: [idle, inducting, driving, waiting, picking, packing, paused, offline]}
+              items: {type: string, enum: [idle, inducting, driving, waiting, picking, packing, paused, offline, charging]}
             state: {type: array, items: {type: integer, minimum: 0}}
             x_dm: {type: array, items: {type: integer}}
             y_dm: {type: array, items: {type: integer}}

@@ -303,6 +303,43 @@ TEST_F(LiveRestart, PickersLoggedInAtAStopAreLoggedInAgainAfterIt) {
   stop_site(site);
 }
 
+// A simulated robot sent to charge shows `charging` (the controller has it
+// driving back to induction) in its view and the robots gauge, until it is
+// charged.
+using LiveCharging = LiveRestart;
+
+TEST_F(LiveCharging, ARobotSentToChargeShowsChargingUntilItIsCharged) {
+  scenario_.charging.enabled = true;
+  // Below the threshold (30 %): a robot charges on its way back from its
+  // first order set (those parked at induction from the start do not).
+  scenario_.charging.initial = 25;
+  scenario_.charging.rate_per_hour = 1000;  // 25 % to 90 % in 4 min of site time, 1.2 s here
+  auto built = SiteModel::build(scenario_, 1);
+  ASSERT_TRUE(built.ok()) << built.error().message;
+  model_ = std::move(built).value();
+  auto site = start_site();
+  ASSERT_TRUE(site);
+  const OrderId order = submit(*site, 0);
+  const auto charging = [&] {
+    std::vector<uint32_t> out;
+    for (const srv::RobotView& r : site->robots())
+      if (r.state == srv::RobotState::kCharging) out.push_back(r.id.value);
+    return out;
+  };
+  ASSERT_TRUE(wait_for([&] { return !charging().empty(); })) << "no robot went to charge";
+  double gauge = -1;
+  for (const srv::Gauge& g : site->gauges())
+    if (g.name == "fleetpick_robots" && !g.labels.empty() && g.labels[0].second == "charging")
+      gauge = g.value;
+  EXPECT_GE(gauge, 1);
+  // It charges after packing its order set.
+  const auto packed = site->order(order);
+  ASSERT_TRUE(packed.ok());
+  EXPECT_EQ(packed->state, srv::OrderState::kPacked);
+  EXPECT_TRUE(wait_for([&] { return charging().empty(); })) << "still charging";
+  stop_site(site);
+}
+
 // An order held for its release_at is not on the site yet: its lines have
 // no id (not 0, which is another line's), and once it starts its lines get
 // theirs while its received_at stays the submission's, not the release's.

@@ -1432,6 +1432,12 @@ srv::RobotView LiveSite::robot_view(RobotId id) const {
   view.orders = robot->orders;
   view.stops_left = static_cast<int>(robot->stops.size());
   if (options_.adapter) view.vehicle = options_.adapter->vehicle_link(id);
+  // The controller has a robot sent to charge as driving back to induction
+  // (or, below the critical level, out of service), and a real one charging
+  // between order sets as parked: the world and the vehicle know better.
+  if (world_->robot_charging(id) ||
+      (view.vehicle && view.vehicle->charging && robot->state == ctl::RobotState::kParked))
+    view.state = srv::RobotState::kCharging;
   view.pause_requested = robot_paused_[id.value];
   if (view.pause_requested || vehicle_says_paused(view)) {
     view.paused = true;
@@ -1740,9 +1746,10 @@ std::vector<srv::Gauge> LiveSite::gauges() {
   catch_up();
   std::vector<srv::Gauge> out;
   const ctl::Controller& c = world_->controller();
-  std::vector<int> by_state(8, 0);
+  std::vector<int> by_state(srv::kRobotStateCount, 0);
+  // As the API shows them (paused, charging), not as the controller has them.
   for (uint32_t r = 0; r < robot_labels_.size(); ++r)
-    if (auto robot = c.robot(RobotId{r})) ++by_state[static_cast<size_t>(to_service(robot->state))];
+    if (c.robot(RobotId{r})) ++by_state[static_cast<size_t>(robot_view(RobotId{r}).state)];
   for (size_t s = 0; s < by_state.size(); ++s)
     out.push_back(
         srv::Gauge{"fleetpick_robots",

@@ -191,7 +191,7 @@ void DecisionRecorder::record(const SiteSnapshot& s) {
 std::string fleet_json(const SiteSnapshot& s) {
   const auto dm = [](double metres) { return static_cast<int64_t>(std::lround(metres * 10.0)); };
   json states = json::array();
-  for (int i = 0; i <= static_cast<int>(RobotState::kOffline); ++i)
+  for (int i = 0; i < kRobotStateCount; ++i)
     states.push_back(to_string(static_cast<RobotState>(i)));
   json r_state = json::array(), r_x = json::array(), r_y = json::array(), r_dwell = json::array(),
        r_stop = json::array();

@@ -56,6 +56,8 @@ std::string_view to_string(RobotState state) {
       return "paused";
     case RobotState::kOffline:
       return "offline";
+    case RobotState::kCharging:
+      return "charging";
   }
   return "idle";
 }

@@ -327,8 +327,11 @@ enum class RobotState {
   kPicking,  // a picker is serving it
   kPacking,
   kPaused,
-  kOffline,  // a live robot that stopped reporting
+  kOffline,   // a live robot that stopped reporting
+  kCharging,  // bound for a charger, queued at one or charging (new states go last:
+              // the fleet event's codes are their positions)
 };
+inline constexpr int kRobotStateCount = static_cast<int>(RobotState::kCharging) + 1;
 std::string_view to_string(RobotState state);
 
 // What a real fleet's vehicle reports of itself (robots_mode vda5050; absent

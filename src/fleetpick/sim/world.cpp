@@ -279,6 +279,9 @@ class World::Impl final : public ctl::WorldView {
   bool robot_paused(RobotId id) const {
     return id.value < robots_.size() && robots_[id.value].paused;
   }
+  bool robot_charging(RobotId id) const {
+    return id.value < robots_.size() && robots_[id.value].charge != RobotRec::Charge::kNone;
+  }
   std::optional<World::StationDuty> picker_station_duty(PickerId id) const {
     if (id.value >= pickers_.size()) return std::nullopt;
     const PickerRec& picker = pickers_[id.value];
@@ -2443,6 +2446,7 @@ bool World::robot_paused(RobotId robot) const { return impl_->robot_paused(robot
 std::optional<World::StationDuty> World::picker_station_duty(PickerId picker) const {
   return impl_->picker_station_duty(picker);
 }
+bool World::robot_charging(RobotId robot) const { return impl_->robot_charging(robot); }
 Point2 World::robot_position(RobotId robot, Millis now) const {
   return impl_->robot_position(robot, now);
 }

@@ -183,6 +183,10 @@ class World final : public controller::WorldView {
     bool serving = false;  // serving a robot now
   };
   std::optional<StationDuty> picker_station_duty(PickerId picker) const;
+  // charging.enabled, simulated robots: the robot is bound for a charger,
+  // queued at one or charging (docs/model.md "Charging"). False otherwise,
+  // and for an unknown id.
+  bool robot_charging(RobotId robot) const;
 
   const controller::Controller& controller() const;
   // The supervisor's live change of the dwell policy

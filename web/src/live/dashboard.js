@@ -19,6 +19,7 @@ const STATES = [
   ['idle', '#9aa3ad', 'idle'],
   ['paused', '#ffffff', 'paused'],
   ['offline', '#000000', 'out of service'],
+  ['charging', '#F0E442', 'charging (or on its way)'],
 ];
 const STATE_COLOUR = new Map(STATES.map(([s, c]) => [s, c]));
 const AMBER = '#E69F00';
