@@ -1409,11 +1409,26 @@ namespace {
 // VDA 5050's state.paused: "either because of the push of a physical button
 // on the AGV or because of an instantAction". Only a vehicle in service and
 // heard from says anything.
-bool vehicle_says_paused(const srv::RobotView& view) {
-  return view.vehicle && view.vehicle->paused && view.vehicle->in_service &&
-         view.vehicle->last_heard.has_value();
+bool vehicle_says_paused(const std::optional<srv::VehicleLink>& vehicle) {
+  return vehicle && vehicle->paused && vehicle->in_service && vehicle->last_heard.has_value();
 }
 }  // namespace
+
+LiveSite::ShownState LiveSite::shown_state(RobotId id, ctl::RobotState controller_state,
+                                           const std::optional<srv::VehicleLink>& vehicle) const {
+  ShownState shown{to_service(controller_state), false};
+  // The controller has a robot sent to charge as driving back to induction
+  // (or, below the critical level, out of service), and a real one charging
+  // between order sets as parked: the world and the vehicle know better.
+  if (world_->robot_charging(id) ||
+      (vehicle && vehicle->charging && controller_state == ctl::RobotState::kParked))
+    shown.state = srv::RobotState::kCharging;
+  if (robot_paused_[id.value] || vehicle_says_paused(vehicle)) {
+    shown.paused = true;
+    if (controller_state != ctl::RobotState::kOutOfService) shown.state = srv::RobotState::kPaused;
+  }
+  return shown;
+}
 
 srv::RobotView LiveSite::robot_view(RobotId id) const {
   srv::RobotView view;
@@ -1422,7 +1437,6 @@ srv::RobotView LiveSite::robot_view(RobotId id) const {
   const ctl::Controller& c = world_->controller();
   const auto robot = c.robot(id);
   if (!robot) return view;
-  view.state = to_service(robot->state);
   const Point2 at = world_->robot_position(id, world_->now());
   view.x = at.x;
   view.y = at.y;
@@ -1432,17 +1446,10 @@ srv::RobotView LiveSite::robot_view(RobotId id) const {
   view.orders = robot->orders;
   view.stops_left = static_cast<int>(robot->stops.size());
   if (options_.adapter) view.vehicle = options_.adapter->vehicle_link(id);
-  // The controller has a robot sent to charge as driving back to induction
-  // (or, below the critical level, out of service), and a real one charging
-  // between order sets as parked: the world and the vehicle know better.
-  if (world_->robot_charging(id) ||
-      (view.vehicle && view.vehicle->charging && robot->state == ctl::RobotState::kParked))
-    view.state = srv::RobotState::kCharging;
   view.pause_requested = robot_paused_[id.value];
-  if (view.pause_requested || vehicle_says_paused(view)) {
-    view.paused = true;
-    if (robot->state != ctl::RobotState::kOutOfService) view.state = srv::RobotState::kPaused;
-  }
+  const ShownState shown = shown_state(id, robot->state, view.vehicle);
+  view.state = shown.state;
+  view.paused = shown.paused;
   return view;
 }
 
@@ -1748,8 +1755,14 @@ std::vector<srv::Gauge> LiveSite::gauges() {
   const ctl::Controller& c = world_->controller();
   std::vector<int> by_state(srv::kRobotStateCount, 0);
   // As the API shows them (paused, charging), not as the controller has them.
-  for (uint32_t r = 0; r < robot_labels_.size(); ++r)
-    if (c.robot(RobotId{r})) ++by_state[static_cast<size_t>(robot_view(RobotId{r}).state)];
+  for (uint32_t r = 0; r < robot_labels_.size(); ++r) {
+    const RobotId id{r};
+    if (const auto robot = c.robot(id)) {
+      const auto vehicle =
+          options_.adapter ? options_.adapter->vehicle_link(id) : std::optional<srv::VehicleLink>();
+      ++by_state[static_cast<size_t>(shown_state(id, robot->state, vehicle).state)];
+    }
+  }
   for (size_t s = 0; s < by_state.size(); ++s)
     out.push_back(
         srv::Gauge{"fleetpick_robots",

@@ -168,6 +168,15 @@ class LiveSite final : public server::SiteService {
   // store), without the reasons of short lines; nullopt otherwise.
   std::optional<server::OrderView> controller_view(OrderId id) const;
   server::RobotView robot_view(RobotId id) const;
+  // The state the API shows robot `id` in, whose controller state is
+  // `controller_state` and whose vehicle reports `vehicle`, and whether it is
+  // paused: robot_view's, and the robots gauge's.
+  struct ShownState {
+    server::RobotState state = server::RobotState::kIdle;
+    bool paused = false;
+  };
+  ShownState shown_state(RobotId id, controller::RobotState controller_state,
+                         const std::optional<server::VehicleLink>& vehicle) const;
   server::PickerView picker_view(PickerId id) const;
   server::Location location_of(SiteId site) const;
   server::Kpis kpis_locked() const;
