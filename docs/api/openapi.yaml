@@ -1478,8 +1478,7 @@ components:
             The zone it picks in; null is the whole site. A person logged
             out (--pickers people): the zone its tablet offers at the next
             log in, the last it picked in or a supervisor's change since
-            (setPickerZone); null again after a restart, which keeps only
-            the sessions of those logged in.
+            (setPickerZone); kept over a restart.
           allOf: [{$ref: '#/components/schemas/NullableId'}]
         position:
           description: An estimate on a live site (docs/server.md); source says how it is known.

@@ -226,6 +226,13 @@ TEST_F(LiveRestart, PickersLoggedInAtAStopAreLoggedInAgainAfterIt) {
         out.emplace_back(p.id.value, p.zone ? std::optional(p.zone->value) : std::nullopt);
     return out;
   };
+  // Every picker's zone, logged in or not (the one a log in is offered).
+  const auto zones = [](LiveSite& site) {
+    std::vector<std::optional<uint32_t>> out;
+    for (const srv::PickerView& p : site.pickers())
+      out.push_back(p.zone ? std::optional(p.zone->value) : std::nullopt);
+    return out;
+  };
   const srv::Caller person{srv::Role::kPicker, "tablet"};
   const srv::Caller supervisor{srv::Role::kAdmin, "ops"};
   auto site = start_site(sim::PickerMode::kExternal);
@@ -265,6 +272,8 @@ TEST_F(LiveRestart, PickersLoggedInAtAStopAreLoggedInAgainAfterIt) {
     site = start_site(sim::PickerMode::kExternal);
     ASSERT_TRUE(site);
     EXPECT_EQ(logged_in(*site), expected);
+    // The zones offered to those logged out (1 and 3) are kept as well.
+    EXPECT_EQ(zones(*site), (std::vector<std::optional<uint32_t>>{1, 1, 0, 1}));
     // Their sessions are real: a second log-in is refused, a log-out works.
     auto again = site->log_in(srv::LogIn{PickerId{0}, std::nullopt}, person);
     ASSERT_FALSE(again.ok());
@@ -279,6 +288,8 @@ TEST_F(LiveRestart, PickersLoggedInAtAStopAreLoggedInAgainAfterIt) {
   site = start_site(sim::PickerMode::kExternal);
   ASSERT_TRUE(site);
   EXPECT_EQ(logged_in(*site), (Sessions{{2, 0}}));
+  EXPECT_EQ(zones(*site), (std::vector<std::optional<uint32_t>>{1, 1, 0, 1}))
+      << "picker 0 is offered the zone it picked in";
   stop_site(site);
 
   // A site with two pickers: the one logged in (picker 2) is gone, so
@@ -291,6 +302,8 @@ TEST_F(LiveRestart, PickersLoggedInAtAStopAreLoggedInAgainAfterIt) {
   site = start_site(sim::PickerMode::kExternal);
   ASSERT_TRUE(site);
   EXPECT_TRUE(logged_in(*site).empty());
+  EXPECT_EQ(zones(*site), (std::vector<std::optional<uint32_t>>{std::nullopt, std::nullopt}))
+      << "zone 1 is gone from a site of one zone";
   stop_site(site);
   // Simulated pickers: people's sessions are not theirs.
   scenario_.pickers.count = 4;

@@ -238,8 +238,15 @@ std::string LiveSite::picker_sessions_detail(std::optional<ZoneId> zone) const {
       logged_in.push_back({{"picker", p},
                            {"zone", people_zone_[p] ? nlohmann::json(people_zone_[p]->value)
                                                     : nlohmann::json(nullptr)}});
+  // The zone a logged-out person's tablet offers at the next log in is kept
+  // too, so a restart does not forget a supervisor's change.
+  nlohmann::json offered = nlohmann::json::array();
+  for (size_t p = 0; p < people_logged_in_.size(); ++p)
+    if (!people_logged_in_[p] && people_zone_[p])
+      offered.push_back({{"picker", p}, {"zone", people_zone_[p]->value}});
   return srv::dump_json({{"zone", zone ? nlohmann::json(zone->value) : nlohmann::json(nullptr)},
-                         {"logged_in", std::move(logged_in)}});
+                         {"logged_in", std::move(logged_in)},
+                         {"logged_out_zones", std::move(offered)}});
 }
 
 Status LiveSite::restore_picker_sessions() {
@@ -260,28 +267,35 @@ Status LiveSite::restore_picker_sessions() {
     return {};
   }
   const int zones = world_->controller().zones().zones();
-  std::vector<std::string> restored;
-  for (const nlohmann::json& session : detail["logged_in"]) {
+  // The picker a session names, if the site has it; else a warning.
+  auto picker_of = [&](const nlohmann::json& session) -> std::optional<uint32_t> {
     const nlohmann::json* picker =
         session.is_object() && session.contains("picker") ? &session["picker"] : nullptr;
-    if (!picker || !picker->is_number_unsigned() ||
-        picker->get<uint64_t>() >= people_logged_in_.size()) {
-      logger_.warn("event=picker_session_not_restored audit_seq={} session={} reason={}",
-                   newest->sequence, srv::log_value(session.dump()),
-                   srv::log_value(
-                       fmt::format("the site has pickers 0 to {}", people_logged_in_.size() - 1)));
-      continue;
-    }
-    const auto p = picker->get<uint32_t>();
-    std::optional<ZoneId> zone;
-    if (session.contains("zone") && session["zone"].is_number_unsigned()) {
-      if (session["zone"].get<uint64_t>() < static_cast<uint64_t>(zones))
-        zone = ZoneId{session["zone"].get<uint32_t>()};
-      else
-        logger_.warn("event=picker_zone_not_restored picker={} zone={} reason={}",
-                     picker_labels_[p], session["zone"].dump(),
-                     srv::log_value(fmt::format("the site has zones 0 to {}", zones - 1)));
-    }
+    if (picker && picker->is_number_unsigned() &&
+        picker->get<uint64_t>() < people_logged_in_.size())
+      return picker->get<uint32_t>();
+    logger_.warn(
+        "event=picker_session_not_restored audit_seq={} session={} reason={}", newest->sequence,
+        srv::log_value(session.dump()),
+        srv::log_value(fmt::format("the site has pickers 0 to {}", people_logged_in_.size() - 1)));
+    return std::nullopt;
+  };
+  // Its zone, if the site has it; null (the whole site) is no zone.
+  auto zone_of = [&](const nlohmann::json& session, uint32_t p) -> std::optional<ZoneId> {
+    if (!session.contains("zone") || !session["zone"].is_number_unsigned()) return std::nullopt;
+    if (session["zone"].get<uint64_t>() < static_cast<uint64_t>(zones))
+      return ZoneId{session["zone"].get<uint32_t>()};
+    logger_.warn("event=picker_zone_not_restored picker={} zone={} reason={}", picker_labels_[p],
+                 session["zone"].dump(),
+                 srv::log_value(fmt::format("the site has zones 0 to {}", zones - 1)));
+    return std::nullopt;
+  };
+  std::vector<std::string> restored;
+  for (const nlohmann::json& session : detail["logged_in"]) {
+    const std::optional<uint32_t> picker = picker_of(session);
+    if (!picker) continue;
+    const uint32_t p = *picker;
+    const std::optional<ZoneId> zone = zone_of(session, p);
     if (people_logged_in_[p]) continue;
     if (Status st = world_->submit(
             ctl::PickerLoggedIn{PickerId{p}, zone.value_or(ZoneId{0}), std::nullopt});
@@ -292,6 +306,11 @@ Status LiveSite::restore_picker_sessions() {
     people_zone_[p] = zone;
     restored.push_back(picker_labels_[p]);
   }
+  // Written by a version that kept only the sessions: no zone is offered.
+  if (detail.contains("logged_out_zones") && detail["logged_out_zones"].is_array())
+    for (const nlohmann::json& offer : detail["logged_out_zones"])
+      if (const std::optional<uint32_t> p = picker_of(offer); p && !people_logged_in_[*p])
+        people_zone_[*p] = zone_of(offer, *p);
   if (!restored.empty())
     logger_.info("event=picker_sessions_restored pickers={} audit_seq={} at={}",
                  srv::log_value(fmt::format("{}", fmt::join(restored, ","))), newest->sequence,
