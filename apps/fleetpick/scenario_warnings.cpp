@@ -4,6 +4,7 @@
 
 #include <iostream>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <set>
 
@@ -17,31 +18,63 @@ std::optional<std::string> orders_outside_shift_warning(const sim::Scenario& sce
     return std::nullopt;
   auto table = read_csv_file(scenario.orders.csv);
   if (!table || table->rows.empty()) return std::nullopt;
-  const auto column = table->find_column("release_s");
-  if (!column) return std::nullopt;
-  double first = std::numeric_limits<double>::infinity();
+  const auto release_column = table->find_column("release_s");
+  const auto id_column = table->find_column("order_id");
+  if (!release_column || !id_column) return std::nullopt;
+  // An order's release is its first row's (the loader refuses rows of one
+  // order that disagree).
+  std::map<std::string, double> release_of;
   for (const CsvRow& row : table->rows) {
-    auto release = table->number(row, *column);
+    auto release = table->number(row, *release_column);
     // A bad value is the loader's error to report.
     if (!release || !(*release >= 0 && *release <= kMaxOrderTimeS)) return std::nullopt;
-    first = std::min(first, *release);
+    release_of.emplace(table->text(row, *id_column), *release);
   }
-  // The simulator takes the orders with release < shift (sim/world.cpp).
-  if (from_seconds(first) < scenario.shift) return std::nullopt;
+  double first = std::numeric_limits<double>::infinity(), last = 0;
+  size_t after = 0;
+  for (const auto& [id, release] : release_of) {
+    first = std::min(first, release);
+    last = std::max(last, release);
+    // The simulator takes the orders with release < shift (sim/world.cpp).
+    if (from_seconds(release) >= scenario.shift) ++after;
+  }
+  if (after == 0) return std::nullopt;
+  if (after == release_of.size())
+    return fmt::format(
+        "warning: orders.csv {}: no order is released within the shift ({}): the first release "
+        "is at {} (release_s {}); the run has no orders (lengthen shift, or check release_s)",
+        scenario.orders.csv, sim::format_duration(scenario.shift),
+        sim::format_duration(from_seconds(first)), first);
   return fmt::format(
-      "warning: orders.csv {}: no order is released within the shift ({}): the first release is "
-      "at {} (release_s {}); the run has no orders (lengthen shift, or check release_s)",
-      scenario.orders.csv, sim::format_duration(scenario.shift),
-      sim::format_duration(from_seconds(first)), first);
+      "warning: orders.csv {}: {} of its {} orders are released after the shift ({}) and are left "
+      "out: the last release is at {} (release_s {}); lengthen shift, or check release_s (seconds)",
+      scenario.orders.csv, after, release_of.size(), sim::format_duration(scenario.shift),
+      sim::format_duration(from_seconds(last)), last);
+}
+
+std::optional<std::string> zones_without_pickers_warning(const sim::Scenario& scenario) {
+  const int zones = scenario.pickers.zones, pickers = scenario.pickers.count;
+  if (scenario.pickers.awareness != controller::PickerAwareness::kZone || zones <= pickers)
+    return std::nullopt;
+  const std::string unpicked = pickers + 1 == zones
+                                   ? fmt::format("zone {} has", pickers)
+                                   : fmt::format("zones {} to {} have", pickers, zones - 1);
+  return fmt::format(
+      "warning: pickers.zones {} with pickers.count {} (awareness: zone): {} no picker (picker p "
+      "picks in zone p mod {}), so a robot with an item there waits until the shift ends; expected "
+      "pickers.zones <= pickers.count",
+      zones, pickers, unpicked, zones);
 }
 
 void warn_about_scenario(const sim::Scenario& scenario) {
   static std::mutex mu;
   static std::set<std::string> printed;
-  const auto warning = orders_outside_shift_warning(scenario);
-  if (!warning) return;
-  std::lock_guard lock(mu);
-  if (printed.insert(*warning).second) std::cerr << *warning << "\n";
+  for (const auto& warning :
+       {orders_outside_shift_warning(scenario), zones_without_pickers_warning(scenario)}) {
+    if (!warning) continue;
+    std::lock_guard lock(mu);
+    if (printed.insert(*warning).second) std::cerr << *warning << "\n";
+  }
 }
 
 }  // namespace fleetpick::cli

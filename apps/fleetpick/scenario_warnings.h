@@ -12,10 +12,18 @@
 
 namespace fleetpick::cli {
 
-// With orders.source csv: when no order of the file is released within the
-// shift (release_s < shift, as the simulator takes them), a warning naming
-// the file, the shift and the first release time; nullopt otherwise.
+// With orders.source csv: orders of the file released at or after the end
+// of the shift (release_s >= shift, as the simulator takes them) are left
+// out. When all are, a warning naming the file, the shift and the first
+// release; when some are, one naming how many and the last release;
+// nullopt otherwise.
 std::optional<std::string> orders_outside_shift_warning(const sim::Scenario& scenario);
+
+// Simulated pickers with awareness zone and more zones than pickers: picker
+// p picks in zone p mod zones, so the zones above the pickers have nobody,
+// and a robot with an item there waits until the shift ends. A warning
+// naming the keys and the zones without a picker; nullopt otherwise.
+std::optional<std::string> zones_without_pickers_warning(const sim::Scenario& scenario);
 
 // Prints the scenario's warnings to stderr, each once per process (a sweep
 // asks for every point).

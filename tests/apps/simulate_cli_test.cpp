@@ -88,7 +88,7 @@ TEST_F(SimulateCli, SummaryNamesTheCommandAndTheDwellLimitInForce) {
 
 // An orders CSV whose orders all come after the shift gives a valid, empty
 // run (exit 0), and a warning naming the file, the shift and the first
-// release; one order inside the shift is enough for no warning.
+// release; some after it, a warning counting them; none, no warning.
 TEST_F(SimulateCli, OrdersAllReleasedAfterTheShiftAreWarnedAbout) {
   const std::string late = write("late.csv",
                                  "order_id,release_s,sku,quantity\nB,9000,SKU000002,1\n"
@@ -111,10 +111,35 @@ TEST_F(SimulateCli, OrdersAllReleasedAfterTheShiftAreWarnedAbout) {
   EXPECT_EQ(r.err.find("warning:"), r.err.rfind("warning:")) << r.err;
   EXPECT_THAT(r.err, HasSubstr("warning: orders.csv " + late));
 
+  // Two lines of A, one order: counted once.
+  const std::string some_late = write("some-late.csv",
+                                      "order_id,release_s,sku,quantity\nA,7200,SKU000001,1\n"
+                                      "B,3599,SKU000002,1\nA,7200,SKU000003,1\n"
+                                      "C,5400,SKU000002,1\n");
+  r = run("simulate -q --scenario " + write("some-late.yaml", csv_scenario + some_late + "\n"));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: orders.csv " + some_late +
+                               ": 2 of its 3 orders are released after the shift (1h) and are "
+                               "left out: the last release is at 2h (release_s 7200)"));
   const std::string in_shift = write("in-shift.csv",
-                                     "order_id,release_s,sku,quantity\nA,7200,SKU000001,1\n"
+                                     "order_id,release_s,sku,quantity\nA,0,SKU000001,1\n"
                                      "B,3599,SKU000002,1\n");
   r = run("simulate -q --scenario " + write("in-shift.yaml", csv_scenario + in_shift + "\n"));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+}
+
+// Simulated pickers in more zones than there are pickers leave zones with
+// nobody: a warning naming them; as many zones as pickers, none.
+TEST_F(SimulateCli, ZonesWithoutAPickerAreWarnedAbout) {
+  const std::string base = " --set shift=10min --set pickers.awareness=zone --set pickers.count=3";
+  CliRun r = run("simulate -q --scenario " + small_ + base + " --set pickers.zones=5");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: pickers.zones 5 with pickers.count 3 (awareness: zone): "
+                               "zones 3 to 4 have no picker"));
+  r = run("simulate -q --scenario " + small_ + base + " --set pickers.zones=4");
+  EXPECT_THAT(r.err, HasSubstr("zone 3 has no picker")) << r.err;
+  r = run("simulate -q --scenario " + small_ + base + " --set pickers.zones=3");
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.err, "");
 }
