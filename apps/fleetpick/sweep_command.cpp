@@ -161,11 +161,15 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     std::string robots, pickers;
     int replications = 5;
     int threads = 2;
+    bool allow_falling_behind = false;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--scenario", o->scenario_file,
                   "Scenario YAML (default: the embedded default scenario)");
   cmd->add_option("--set", o->sets, "Override a scenario key (repeatable)");
+  cmd->add_flag("--allow-falling-behind", o->allow_falling_behind,
+                "Let a mix whose order queue grows (more orders wait for a robot at the end than "
+                "its fleet carries) pass on its targets alone");
   cmd->add_option("--target", o->targets,
                   "KPI>=value or KPI<=value, e.g. units_per_hour>=3000 (repeatable)")
       ->required();
@@ -184,6 +188,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     sim::SizingRequest request;
     request.replications = o->replications;
     request.threads = o->threads;
+    request.allow_falling_behind = o->allow_falling_behind;
     for (const auto& t : o->targets) {
       auto target = sim::parse_target(t);
       if (!target) {

@@ -1,4 +1,6 @@
-// Kpis lookup: an unknown key is never read as 0.
+// Kpis lookup: an unknown key is never read as 0. Whether a run kept up
+// with its demand (keeps_up).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -54,6 +56,44 @@ TEST(Kpis, EveryKeyTheTerminalTableReadsExists) {
   EXPECT_NO_THROW(table = summary_table(simtest::small_scenario(), run.result, k));
   EXPECT_NE(table.find("Units per hour"), std::string::npos);
   EXPECT_GT(k.get("units_per_hour"), 0);
+}
+
+// The small site keeps up with its 240 orders/h (its queue at the end is
+// under one fleet load); with one robot it cannot: the orders waiting at the
+// end are more than the fleet carries, keeps_up is 0 and the table warns.
+// Under saturation the full queue is meant, and the site keeps up.
+TEST(KeepsUp, ARunWhoseQueueGrewFallsBehindItsDemand) {
+  Scenario s = simtest::small_scenario();
+  const simtest::SimRun ok = simtest::run_scenario(s);
+  ASSERT_TRUE(ok.site);
+  EXPECT_EQ(ok.result.fleet_order_capacity, 10 * s.order_server.totes_per_robot);
+  EXPECT_LE(ok.result.orders_waiting_at_end, ok.result.fleet_order_capacity);
+  EXPECT_EQ(compute_kpis(ok.result).get("keeps_up"), 1.0);
+  EXPECT_EQ(summary_table(s, ok.result, compute_kpis(ok.result)).find("falls behind"),
+            std::string::npos);
+
+  s.robots.count = 1;
+  const simtest::SimRun behind = simtest::run_scenario(s);
+  ASSERT_TRUE(behind.site);
+  const Kpis k = compute_kpis(behind.result);
+  EXPECT_EQ(behind.result.fleet_order_capacity, s.order_server.totes_per_robot);
+  EXPECT_GT(behind.result.orders_waiting_at_end, 100);
+  EXPECT_EQ(k.get("orders_waiting"), static_cast<double>(behind.result.orders_waiting_at_end));
+  EXPECT_EQ(k.get("keeps_up"), 0.0);
+  // Every order released is packed, on a robot or waiting.
+  EXPECT_LE(k.get("orders_completed") + k.get("orders_waiting"), k.get("orders_released"));
+  EXPECT_NE(
+      summary_table(s, behind.result, k)
+          .find(fmt::format("warning: the site falls behind its demand: {} orders wait for "
+                            "a robot at the end, more than the {} its fleet carries",
+                            behind.result.orders_waiting_at_end, s.order_server.totes_per_robot)),
+      std::string::npos);
+
+  s.orders.saturation = true;
+  const simtest::SimRun saturated = simtest::run_scenario(s);
+  ASSERT_TRUE(saturated.site);
+  EXPECT_GT(saturated.result.orders_waiting_at_end, saturated.result.fleet_order_capacity);
+  EXPECT_EQ(compute_kpis(saturated.result).get("keeps_up"), 1.0);
 }
 
 }  // namespace

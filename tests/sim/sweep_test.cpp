@@ -18,14 +18,6 @@ namespace {
 const std::string kSmall = std::string(FLEETPICK_SOURCE_DIR) + "/scenarios/small-site.yaml";
 const std::vector<std::string> kShort = {"shift=30min"};
 
-size_t kpi_index(const std::string& key) {
-  const auto& defs = kpi_definitions();
-  for (size_t i = 0; i < defs.size(); ++i)
-    if (defs[i].key == key) return i;
-  ADD_FAILURE() << "no KPI " << key;
-  return 0;
-}
-
 TEST(ParseGrid, SplitsValuesOutsideBrackets) {
   auto a = parse_grid("pickers.count=2,4, 6");
   ASSERT_TRUE(a) << a.error().message;
@@ -164,16 +156,19 @@ TEST(RunSweep, ReportDataValidatesAndNamesTheBestPoint) {
   EXPECT_NE(bad.error().message.find("best.point"), std::string::npos);
 }
 
-Kpis kpis_with(size_t k, double v) {
+// A replication that kept up with its demand, with KPI k at v.
+Kpis kpis_with(size_t k, double v, bool kept_up = true) {
   Kpis out;
   out.values.assign(kpi_definitions().size(), 0.0);
+  out.values[kpi_index("keeps_up")] = kept_up ? 1.0 : 0.0;
   out.values[k] = v;
   return out;
 }
 
-SweepPointResult point_of(size_t k, std::vector<double> values) {
+SweepPointResult point_of(size_t k, std::vector<double> values, size_t runs_behind = 0) {
   SweepPointResult p;
-  for (double v : values) p.replications.push_back(kpis_with(k, v));
+  for (double v : values)
+    p.replications.push_back(kpis_with(k, v, p.replications.size() >= runs_behind));
   for (size_t i = 0; i < kpi_definitions().size(); ++i) {
     std::vector<double> col;
     for (const auto& r : p.replications) col.push_back(r.values[i]);
@@ -198,6 +193,35 @@ TEST(BestPoint, PairedDifferenceDecidesSignificance) {
   // Minimising picks the lower mean.
   auto min = best_point({point_of(u, {5, 6}), point_of(u, {1, 2})}, Objective{u, false});
   EXPECT_EQ(min.point, 1u);
+}
+
+// A point that falls behind its demand in any replication loses to one
+// that keeps up, whatever its objective; among those behind, the objective
+// decides; and the table marks them.
+TEST(BestPoint, OnlyAPointThatKeepsUpInEveryRunIsBest) {
+  const size_t u = kpi_index("units_per_hour");
+  const Objective max{u, true};
+  auto best = best_point({point_of(u, {500, 510}, /*runs_behind=*/1), point_of(u, {100, 110}),
+                          point_of(u, {900, 910}, /*runs_behind=*/2)},
+                         max);
+  EXPECT_EQ(best.point, 1u);
+  auto none = best_point({point_of(u, {500, 510}, 1), point_of(u, {900, 910}, 2)}, max);
+  EXPECT_EQ(none.point, 1u);
+
+  SweepResult sweep;
+  sweep.axes = {GridAxis{"robots.count", {"1", "2"}}};
+  sweep.points.resize(2);
+  sweep.points[0].values = {"1"};
+  sweep.points[1].values = {"2"};
+  sweep.results = {point_of(u, {900, 910}, 1), point_of(u, {100, 110})};
+  sweep.replications = 2;
+  sweep.objective = max;
+  sweep.best = best_point(sweep.results, max);
+  const std::string table = sweep_table(sweep);
+  EXPECT_NE(table.find("robots.count=1"), std::string::npos);
+  EXPECT_NE(table.find("falls behind its demand in 50 % of runs"), std::string::npos) << table;
+  EXPECT_NE(table.find("1 of 2 points fall behind"), std::string::npos) << table;
+  EXPECT_NE(table.find("best: robots.count=2"), std::string::npos) << table;
 }
 
 TEST(Targets, ParseUnitsAndRejectUnknownKpis) {
@@ -301,6 +325,40 @@ TEST_F(SizingFixture, FindsTheCheapestPassingMixWithFewerRunsThanTheGrid) {
     EXPECT_TRUE(tried);
   }
   EXPECT_EQ(r->runs, (r->steps.size() + 1) * 3);
+}
+
+// A target every mix meets (one unit an hour): the answer is still the
+// cheapest mix that keeps up with the demand in every run, and a smaller one
+// that met the target failed for falling behind alone. Allowed to fall
+// behind, the smallest mix wins.
+TEST_F(SizingFixture, AMixThatFallsBehindItsDemandFails) {
+  SizingRequest req;
+  req.targets = {*parse_target("units_per_hour>=1")};
+  req.costs = {1, 1};
+  req.robots = {1, 16};
+  req.pickers = {1, 6};
+  req.replications = 2;
+  auto r = size_fleet(scenario, *site, req);
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_TRUE(r->best);
+  EXPECT_EQ(r->best->runs_behind, 0);
+  bool failed_for_falling_behind = false;
+  for (const MixEvaluation& m : r->steps) {
+    EXPECT_EQ(m.pass, m.runs_behind == 0 && m.checks[0].pass) << format_mix(m, req.targets);
+    if (m.checks[0].pass && m.runs_behind > 0) {
+      failed_for_falling_behind = true;
+      EXPECT_NE(format_mix(m, req.targets).find("falls behind its demand in"), std::string::npos);
+    }
+  }
+  EXPECT_TRUE(failed_for_falling_behind);
+  EXPECT_GT(r->best->robots + r->best->pickers, 2);
+
+  req.allow_falling_behind = true;
+  auto allowed = size_fleet(scenario, *site, req);
+  ASSERT_TRUE(allowed) << allowed.error().message;
+  ASSERT_TRUE(allowed->best);
+  EXPECT_EQ(allowed->best->robots, 1);
+  EXPECT_EQ(allowed->best->pickers, 1);
 }
 
 TEST_F(SizingFixture, ImpossibleTargetGivesNoMix) {

@@ -62,8 +62,17 @@ const std::vector<KpiDef>& kpi_definitions() {
       {"orders_late", "Orders late (packed after due, or open past due)", "orders", false},
       {"picker_distance_km", "Picker distance walked", "km", false},
       {"robot_distance_km", "Robot distance driven", "km", false},
+      {"orders_waiting", "Orders waiting for a robot at end", "orders", false},
+      {"keeps_up", "Keeps up with demand (share of runs)", "share", true},
   };
   return defs;
+}
+
+size_t kpi_index(const std::string& key) {
+  const auto& defs = kpi_definitions();
+  for (size_t i = 0; i < defs.size(); ++i)
+    if (defs[i].key == key) return i;
+  throw std::out_of_range("kpi_index: no KPI has the key '" + key + "'");
 }
 
 std::optional<double> Kpis::find(const std::string& key) const {
@@ -96,6 +105,10 @@ std::vector<double> order_cycle_times_s(const SimResult& r) {
 
 int64_t orders_open_at_warm_up(const SimResult& r) {
   return r.stats ? r.stats->orders_open_at_warm_up : run_stats(r).orders_open_at_warm_up;
+}
+
+bool keeps_up(const SimResult& r) {
+  return r.saturation || r.orders_waiting_at_end <= r.fleet_order_capacity;
 }
 
 namespace {
@@ -215,6 +228,8 @@ Kpis compute_kpis(const SimResult& r) {
       static_cast<double>(late),
       times.picker_distance_m / 1000.0,
       times.robot_distance_m / 1000.0,
+      static_cast<double>(r.orders_waiting_at_end),
+      keeps_up(r) ? 1.0 : 0.0,
   };
   return k;
 }

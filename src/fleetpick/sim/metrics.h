@@ -38,6 +38,9 @@ struct KpiDef {
 
 // Ordered list of the KPI keys every run reports (the report's kpi_meta).
 const std::vector<KpiDef>& kpi_definitions();
+// The index of a KPI named in code; throws std::out_of_range for an unknown
+// key (a renamed KPI is a bug).
+size_t kpi_index(const std::string& key);
 
 struct Kpis {
   std::vector<double> values;  // in kpi_definitions() order
@@ -84,6 +87,11 @@ RunStats run_stats(const SimResult& result);
 std::vector<double> visit_dwells_s(const SimResult& result, bool served_only = false);
 // Release to packing (s) of every order packed in the window, ascending.
 std::vector<double> order_cycle_times_s(const SimResult& result);
+// Whether the site kept up with its demand: at most one fleet load of
+// orders (SimResult::fleet_order_capacity) waits for a robot at the end;
+// always under orders.saturation, which keeps the queue full on purpose.
+bool keeps_up(const SimResult& result);
+
 // Orders open at warm_up (RunStats::orders_open_at_warm_up).
 int64_t orders_open_at_warm_up(const SimResult& result);
 

@@ -154,6 +154,8 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
                  {"units_ordered", r.units_total},
                  {"units_picked", r.units_picked},
                  {"visits_open_at_end", r.visits_open_at_end},
+                 {"orders_waiting_at_end", r.orders_waiting_at_end},
+                 {"fleet_order_capacity", r.fleet_order_capacity},
                  {"events", r.events},
                  {"policy_decisions", r.policy_decisions}};
   j["little"] = {{"orders_in_system_mean", (r.order_wip_area - r.at_warm_up.order_wip_area) /
@@ -521,6 +523,8 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
   if (r.warm_up > Millis{0})
     row("Orders open at warm-up / end",
         fmt::format("{} / {:.0f}", orders_open_at_warm_up(r), k.get("orders_open")));
+  row("At end: orders waiting / dwelling",
+      fmt::format("{} / {}", r.orders_waiting_at_end, r.visits_open_at_end));
   row("Visits", fmt::format("{:.0f}", k.get("visits")));
   row("Dwell mean / p50 (s)",
       fmt::format("{:.1f} / {:.1f}", k.get("dwell_mean_s"), k.get("dwell_p50_s")));
@@ -586,6 +590,14 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
           "  {:<30} {} robots, queue wait mean {:.1f} s{}\n",
           fmt::format("Station {} ({})", s.name, s.induction ? "induction" : "packing"), s.served,
           mean_s(s.wait_ms, s.served), queued_at_end(s.queued_at_end, s.queued_at_end_wait_ms));
+  if (!keeps_up(r))
+    out += fmt::format(
+        "\nwarning: the site falls behind its demand: {} orders wait for a robot at the end, more "
+        "than the {} its fleet carries at once ({} robots x {} totes), so the queue grew; the "
+        "rates above are what the site manages, not what was asked of it (more robots or pickers: "
+        "fleetpick size)\n",
+        r.orders_waiting_at_end, r.fleet_order_capacity, r.robots,
+        scenario.order_server.totes_per_robot);
   return out;
 }
 

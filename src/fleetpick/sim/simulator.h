@@ -187,6 +187,16 @@ struct SimResult {
   int64_t lines_total = 0, lines_picked = 0, units_total = 0, units_picked = 0;
   int64_t lines_short = 0;         // of lines_picked: fewer units found (external pickers)
   int64_t visits_open_at_end = 0;  // robots still dwelling when the shift ended
+  // Orders released that no robot had taken when the shift ended (queued or
+  // in the backlog), and how many orders the fleet carries at once (robots
+  // x totes_per_robot). A site that keeps up with its demand ends with at
+  // most one fleet load waiting; more, and the queue grew: its rates are
+  // what the site manages, not what was asked of it (kpi keeps_up).
+  int64_t orders_waiting_at_end = 0;
+  int64_t fleet_order_capacity = 0;
+  // orders.saturation: the queue is kept full on purpose (no demand to
+  // keep up with), so the site always keeps up.
+  bool saturation = false;
   // Time-integral of orders in the system (released, not packed), order-ms.
   double order_wip_area = 0;
   uint64_t events = 0;

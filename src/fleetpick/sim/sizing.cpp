@@ -152,7 +152,10 @@ Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
     m.pickers = pickers;
     m.cost_per_hour = mix_cost(request.costs, robots, pickers);
     m.checks = check_targets(request.targets, (*kpis)[0]);
-    m.pass = true;
+    static const size_t kKeepsUp = kpi_index("keeps_up");
+    for (const Kpis& k : (*kpis)[0]) m.runs_behind += k.values[kKeepsUp] < 1.0 ? 1 : 0;
+    m.runs = static_cast<int>((*kpis)[0].size());
+    m.pass = m.runs_behind == 0 || request.allow_falling_behind;
     for (const auto& c : m.checks) m.pass = m.pass && c.pass;
     return m;
   };
@@ -230,6 +233,8 @@ std::string format_mix(const MixEvaluation& mix, const std::vector<Target>& targ
                        targets[i].at_least ? ">=" : "<=", targets[i].threshold, c.bound,
                        c.pass ? "pass" : "FAIL");
   }
+  if (mix.runs_behind > 0)
+    out += fmt::format("  falls behind its demand in {} of {} runs", mix.runs_behind, mix.runs);
   out += fmt::format("  cost {:.6g}/h  {}", mix.cost_per_hour, mix.pass ? "PASS" : "FAIL");
   return out;
 }

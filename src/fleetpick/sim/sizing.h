@@ -3,6 +3,10 @@
 // for "KPI>=x" the lower bound mean - t(0.95, n-1) * s / sqrt(n) must be at
 // least x; for "KPI<=x" the upper bound at most x.
 //
+// A mix must also keep up with its demand in every replication (kpi
+// keeps_up): a site whose queue grows reaches its rates by leaving orders
+// unserved, and would otherwise pass a throughput target it cannot give.
+//
 // Search (far fewer runs than the full grid): pickers ascending; for each,
 // a binary search for the fewest robots that pass, assuming that adding
 // robots never makes a target fail (monotonicity). The robot range searched
@@ -60,6 +64,10 @@ struct MixEvaluation {
   int robots = 0, pickers = 0;
   double cost_per_hour = 0;
   std::vector<TargetCheck> checks;  // one per target
+  // Replications in which the mix fell behind its demand (kpi keeps_up 0):
+  // more orders waited for a robot at the end than its fleet carries. Such
+  // a mix fails whatever its KPIs, unless allowed (SizingRequest).
+  int runs_behind = 0, runs = 0;
   bool pass = false;
 };
 
@@ -73,6 +81,9 @@ struct SizingRequest {
   CountRange robots, pickers;
   int replications = 5;
   int threads = 2;
+  // Let a mix that falls behind its demand pass on its targets alone (a
+  // backlog the shift is not meant to clear).
+  bool allow_falling_behind = false;
 };
 
 struct SizingResult {

@@ -234,8 +234,15 @@ BestPoint best_point(const std::vector<SweepPointResult>& results, const Objecti
     const double m = results[i].kpis[objective.kpi].mean;
     return std::isfinite(m) ? (objective.maximize ? m : -m) : -HUGE_VAL;
   };
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return value(a) > value(b); });
+  // A point that falls behind its demand in some replication is no answer:
+  // its rates are what it manages, and a backlog's cycle times are cut by
+  // the shift's end. Points that keep up come first.
+  static const size_t kKeepsUp = kpi_index("keeps_up");
+  auto kept_up = [&](size_t i) { return results[i].kpis[kKeepsUp].mean >= 1.0; };
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    if (kept_up(a) != kept_up(b)) return kept_up(a);
+    return value(a) > value(b);
+  });
   BestPoint best;
   best.point = order.front();
   if (order.size() < 2) return best;
@@ -354,11 +361,24 @@ std::string sweep_table(const SweepResult& result) {
     labels.push_back(label);
   }
   out += fmt::format("  {:<{}}  {:>24}\n", "point", width, def.key + " (mean ± 95% CI)");
+  const size_t keeps_up = kpi_index("keeps_up");
+  size_t behind = 0;
   for (size_t i = 0; i < labels.size(); ++i) {
     const MeanCi& m = result.results[i].kpis[result.objective.kpi];
-    out += fmt::format("{} {:<{}}  {:>24}\n", i == result.best.point ? "*" : " ", labels[i], width,
-                       fmt::format("{:.6g} ± {:.3g}", m.mean, m.ci95));
+    const double kept = result.results[i].kpis[keeps_up].mean;
+    std::string note;
+    if (kept < 1.0) {
+      ++behind;
+      note = fmt::format("  falls behind its demand in {:.0f} % of runs", 100 * (1 - kept));
+    }
+    out += fmt::format("{} {:<{}}  {:>24}{}\n", i == result.best.point ? "*" : " ", labels[i],
+                       width, fmt::format("{:.6g} ± {:.3g}", m.mean, m.ci95), note);
   }
+  if (behind > 0)
+    out += fmt::format(
+        "\n{} of {} points fall behind their demand (more orders wait for a robot at the end than "
+        "the fleet carries at once); the best is chosen among those that keep up{}.\n",
+        behind, labels.size(), behind == labels.size() ? ", and none does" : "");
   out += fmt::format("\nbest: {}", labels[result.best.point]);
   if (result.best.runner_up) {
     out += fmt::format("\n  vs runner-up {}: paired difference {:+.4g} ± {:.3g} ({})\n",

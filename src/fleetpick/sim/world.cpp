@@ -2321,6 +2321,10 @@ Result<SimResult> World::Impl::finish() {
   for (auto& row : ts.picker_state_ms) row.resize(bins, 0);
   const Millis saved = horizon_;
   horizon_ = end;
+  out_.orders_waiting_at_end = static_cast<int64_t>(ctl_.queued_orders() + ctl_.backlog_orders());
+  out_.fleet_order_capacity =
+      static_cast<int64_t>(robots_.size()) * s_.order_server.totes_per_robot;
+  out_.saturation = s_.orders.saturation;
   for (uint32_t r = 0; r < robots_.size(); ++r) {
     add_segment(ts.robot_state_ms, out_.robot_state_ms, static_cast<int>(robots_[r].state),
                 robots_[r].since, end);
