@@ -1280,7 +1280,9 @@ components:
         order_id: {$ref: '#/components/schemas/Id'}
         external_id: {type: string}
         priority: {type: integer}
-        due: {$ref: '#/components/schemas/NullableTimestamp'}
+        due:
+          description: As submitted (or last changed), also when it lies before the server's start (the order is late from its start).
+          allOf: [{$ref: '#/components/schemas/NullableTimestamp'}]
         state: {$ref: '#/components/schemas/OrderState'}
         robot_id: {$ref: '#/components/schemas/NullableId'}
         received_at: {$ref: '#/components/schemas/Timestamp'}

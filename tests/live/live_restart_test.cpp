@@ -175,6 +175,46 @@ TEST_F(LiveRestart, OrdersOnRobotsAtARestartArePackedOnceAndTheStoreFollowsTheSi
 
 // A supervisor's live change of the dwell settings outlives a restart: the
 // last one in the store's audit log is applied over the scenario's.
+// A due time is shown as the WMS gave it, also one before the site's start
+// (the controller has that one late from the first instant, at the start's
+// time) and over restarts, which start the site clock elsewhere.
+TEST_F(LiveRestart, ADueBeforeTheStartIsShownAsSubmittedAndKeptOverARestart) {
+  const Millis long_ago{1'577'836'800'000};  // 2020-01-01T00:00:00Z
+  const Millis later{1'577'840'400'123};     // an hour and 123 ms after
+  auto site = start_site();
+  ASSERT_TRUE(site);
+  // The robots are kept busy so that the orders stay open.
+  for (int n = 0; n < 12; ++n) submit(*site, n);
+  const auto& skus = model_->warehouse().slotting.skus();
+  srv::SubmitOrders request;
+  request.idempotency_key = "due-key";
+  srv::NewOrder& order = request.orders.emplace_back();
+  order.external_id = "SO-DUE";
+  order.due = long_ago;
+  order.lines.push_back({skus[3], 1, {}});
+  auto reply = site->submit_orders(request, srv::Caller{srv::Role::kWms, "test-wms"});
+  ASSERT_TRUE(reply.ok()) << reply.error().message;
+  const OrderId id = reply->orders.at(0).id;
+  auto view = site->order(id);
+  ASSERT_TRUE(view.ok());
+  EXPECT_EQ(view->due, long_ago);
+  srv::OrderUpdate update;
+  update.due = later;
+  auto updated = site->update_order(id, update, srv::Caller{srv::Role::kWms, "test-wms"});
+  ASSERT_TRUE(updated.ok()) << updated.error().message;
+  EXPECT_EQ(updated->due, later);
+  stop_site(site);
+  for (int restart = 0; restart < 2; ++restart) {
+    SCOPED_TRACE(restart);
+    site = start_site();
+    ASSERT_TRUE(site);
+    view = site->order(id);
+    ASSERT_TRUE(view.ok());
+    EXPECT_EQ(view->due, later);
+    stop_site(site);
+  }
+}
+
 TEST_F(LiveRestart, TheLastDwellSettingsChangeIsKeptOverARestart) {
   auto site = start_site();
   ASSERT_TRUE(site);

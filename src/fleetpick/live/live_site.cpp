@@ -628,6 +628,7 @@ Status LiveSite::admit(const store::StoredOrder& stored) {
   if (Status st = world_->submit(ctl::OrderReceived{order}); !st)
     return Error{fmt::format("order {} ('{}'): {}", stored.id.value, stored.external_id,
                              st.error().message)};
+  if (stored.due) due_[stored.id.value] = *stored.due;
   const auto view = world_->controller().order(stored.id);
   if (!view || view->lines.size() != open.size())
     return Error{fmt::format("order {}: the controller did not take its {} lines", stored.id.value,
@@ -898,7 +899,12 @@ std::optional<srv::OrderView> LiveSite::controller_view(OrderId id) const {
   view.id = live->id;
   view.external_id = live->external_id;
   view.priority = live->priority;
-  if (live->due > Millis{0}) view.due = Millis{clock_.epoch_ms(live->due)};
+  // As submitted: the controller's site time is clamped to the site's start
+  // (a due before it is late from the first instant) and rounded at --speed.
+  if (const auto due = due_.find(id.value); due != due_.end())
+    view.due = due->second;
+  else if (live->due > Millis{0})
+    view.due = Millis{clock_.epoch_ms(live->due)};
   view.state = live->state;
   view.robot = live->robot;
   view.received_at = id.value < received_at_.size() && received_at_[id.value] > Millis{0}
@@ -1145,6 +1151,8 @@ srv::ServiceResult<srv::OrderView> LiveSite::update_order(OrderId id,
       if (update.due || update.clear_due)
         change.due = due ? std::max(Millis{1}, clock_.site_from_epoch(due->count())) : Millis{0};
       if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
+      if (update.due) due_[id.value] = *update.due;
+      if (update.clear_due) due_.erase(id.value);
       if (Status st = world_->submit(change); !st)
         logger_.error("event=update_not_applied order={} detail={}", id.value,
                       srv::log_value(st.error().message));

@@ -245,6 +245,9 @@ class LiveSite final : public server::SiteService {
   // The release time (epoch ms) of every admitted order that had one: the
   // controller does not keep it, and the order's view shows it throughout.
   std::unordered_map<uint32_t, Millis> release_at_;
+  // The due time (epoch ms) of every admitted order that has one, as the
+  // WMS gave it: the controller's is clamped to the site's start.
+  std::unordered_map<uint32_t, Millis> due_;
   // When the store received each order (epoch ms), by dense order id: the
   // controller's own time is its admission (a held order's release, or the
   // server's start for a recovered one), not what the WMS was told.
