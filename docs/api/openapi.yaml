@@ -1016,7 +1016,7 @@ components:
       name: Idempotency-Key
       in: header
       required: true
-      description: Names the submission; a retry with the same key creates nothing twice.
+      description: Names the submission; a retry with the same key creates nothing twice. Exactly one such header (two are a 400).
       schema: {type: string, minLength: 1, maxLength: 200, pattern: '^[!-~]+$'}
 
   responses:

@@ -191,6 +191,29 @@ TEST_F(HttpTest, MissingIdempotencyKeyIsAHeaderParameterError) {
   EXPECT_TRUE(site.calls().empty());
 }
 
+// Two keys on one submission (one route and the batch): which is meant is
+// unknown, so nothing is submitted.
+TEST_F(HttpTest, AnIdempotencyKeyGivenTwiceIsAHeaderParameterError) {
+  const httplib::Headers twice = {{"Idempotency-Key", "a"}, {"Idempotency-Key", "b"}};
+  for (const auto& [path, body] :
+       {std::pair<std::string, std::string>{"/v1/orders", kOrder},
+        {"/v1/order-batches", std::string("{\"orders\":[") + kOrder + "]}"}}) {
+    SCOPED_TRACE(path);
+    const HttpReply r = server.request("POST", path, Tokens::kWms, body, "application/json", twice);
+    expect_problem(r, 400, "invalid-request");
+    EXPECT_EQ(r.json()["parameter"], "Idempotency-Key");
+    EXPECT_EQ(r.json()["in"], "header");
+    EXPECT_NE(r.json()["detail"].get<std::string>().find("given 2 times; expected once"),
+              std::string::npos)
+        << r.body;
+  }
+  EXPECT_TRUE(site.calls().empty());
+  // One key is still fine.
+  EXPECT_EQ(server.request("POST", "/v1/orders", Tokens::kWms, kOrder, "application/json", key("a"))
+                .status,
+            201);
+}
+
 TEST_F(HttpTest, BadPathAndQueryParametersAreNamed) {
   const HttpReply path = server.request("GET", "/v1/orders/abc", Tokens::kWms);
   expect_problem(path, 400, "invalid-request");

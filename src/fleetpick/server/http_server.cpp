@@ -226,6 +226,18 @@ struct HttpServer::Impl {
       if (!http.has_header(name)) return std::nullopt;
       return http.get_header_value(name);
     }
+    // The submission's key. Given twice (a client bug, or a proxy that adds
+    // its own), which one is meant is unknown: a 400, as a query parameter
+    // given twice is.
+    Parsed<std::string> idempotency_key() const {
+      const size_t given = http.get_header_value_count("Idempotency-Key");
+      if (given > 1)
+        return std::vector<FieldError>{
+            {ParamIn::kHeader, "Idempotency-Key",
+             fmt::format("header Idempotency-Key: given {} times; expected once", given),
+             "one Idempotency-Key header"}};
+      return parse_idempotency_key(header("Idempotency-Key"));
+    }
   };
   using Handler = Reply (Impl::*)(Call&);
   struct RouteDef {
@@ -390,7 +402,7 @@ struct HttpServer::Impl {
 
   Reply submit_order(Call& call) {
     std::vector<FieldError> errors;
-    auto key = parse_idempotency_key(call.header("Idempotency-Key"));
+    auto key = call.idempotency_key();
     if (!key.ok()) errors = key.errors();
     auto order = parse_order(call.body);
     if (!order.ok()) errors.insert(errors.end(), order.errors().begin(), order.errors().end());
@@ -418,7 +430,7 @@ struct HttpServer::Impl {
 
   Reply submit_order_batch(Call& call) {
     std::vector<FieldError> errors;
-    auto key = parse_idempotency_key(call.header("Idempotency-Key"));
+    auto key = call.idempotency_key();
     if (!key.ok()) errors = key.errors();
     auto orders = parse_order_batch(call.body);
     if (!orders.ok()) errors.insert(errors.end(), orders.errors().begin(), orders.errors().end());
