@@ -148,6 +148,26 @@ TEST_F(ServeApi, SubmitIsIdempotentAndQueryable) {
                       order_body("IDEM-2", {{"SKU000370", 1}}).dump(), "application/json");
   ASSERT_TRUE(other);
   EXPECT_EQ(other->status, 409);
+  // Another key, an external id taken: the conflict points at the member,
+  // on this route without the batch form's /orders/0.
+  auto taken = c.Post("/v1/orders", submit_headers("idem-3"),
+                      order_body("IDEM-1", {{"SKU000370", 1}}).dump(), "application/json");
+  ASSERT_TRUE(taken);
+  EXPECT_EQ(taken->status, 409) << taken->body;
+  const json problem = json::parse(taken->body);
+  EXPECT_EQ(problem["pointer"], "/external_id") << taken->body;
+  EXPECT_EQ(problem["detail"].get<std::string>().rfind("external_id: 'IDEM-1' already exists", 0),
+            0u)
+      << taken->body;
+  auto clash = c.Post(
+      "/v1/order-batches", submit_headers("idem-4"),
+      json{{"orders",
+            {order_body("IDEM-5", {{"SKU000370", 1}}), order_body("IDEM-1", {{"SKU000370", 1}})}}}
+          .dump(),
+      "application/json");
+  ASSERT_TRUE(clash);
+  EXPECT_EQ(clash->status, 409) << clash->body;
+  EXPECT_EQ(json::parse(clash->body)["pointer"], "/orders/1/external_id") << clash->body;
   // The order and its lines.
   const std::string location = first->get_header_value("Location");
   ASSERT_FALSE(location.empty());

@@ -70,7 +70,7 @@ ServiceError from_store(const store::StoreError& e) {
     case store::StoreErrc::kNotFound:
       return {ErrorKind::kNotFound, "", e.message, e.expected};
     case store::StoreErrc::kConflict:
-      return {ErrorKind::kConflict, "", e.message, e.expected};
+      return {ErrorKind::kConflict, e.field, e.message, e.expected};
     case store::StoreErrc::kUnavailable:
       return {ErrorKind::kUnavailable, "", e.message, e.expected};
     case store::StoreErrc::kIo:

@@ -414,6 +414,7 @@ struct HttpServer::Impl {
       // the order itself.
       ServiceError error = reply.error();
       if (error.field.starts_with("/orders/0")) error.field = error.field.substr(9);
+      if (error.message.starts_with("orders[0].")) error.message = error.message.substr(10);
       return fail(call, error);
     }
     if (reply->orders.size() != 1) {

@@ -70,6 +70,9 @@ struct StoreError {
   StoreErrc code = StoreErrc::kIo;
   std::string message;
   std::string expected;  // what would have been accepted, or "" (an API's problem "expected")
+  // The submission's member at fault as a JSON pointer into the batch form
+  // ("/orders/1/external_id"), or "" when the error is not one member's.
+  std::string field;
 };
 
 // Result<T> with an error code (core's Error carries a message only).

@@ -179,12 +179,14 @@ StoreError key_reused(const Submission& s, const StoredKey& earlier) {
 
 StoreError external_id_taken(size_t index, std::string_view external_id, int64_t owner,
                              std::string_view owner_key) {
-  return StoreError{StoreErrc::kConflict,
-                    fmt::format("orders[{}].external_id: '{}' already exists as order {} "
-                                "(submitted with idempotency key '{}'); nothing of this "
-                                "submission was stored",
-                                index, external_id, owner, owner_key),
-                    "an external_id no other order has"};
+  StoreError error{StoreErrc::kConflict,
+                   fmt::format("orders[{}].external_id: '{}' already exists as order {} "
+                               "(submitted with idempotency key '{}'); nothing of this "
+                               "submission was stored",
+                               index, external_id, owner, owner_key),
+                   "an external_id no other order has"};
+  error.field = fmt::format("/orders/{}/external_id", index);
+  return error;
 }
 
 StoreError no_ids_left(std::string_view store_name) {
