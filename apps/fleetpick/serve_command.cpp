@@ -155,6 +155,8 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     std::string duration;
     std::string out;
     size_t max_body = size_t{1} << 20;
+    int http_threads = server::HttpLimits{}.worker_threads;
+    int event_streams = server::HttpLimits{}.max_event_streams;
     size_t replay_events = server::EventHubLimits{}.replay_events;
     size_t replay_bytes = server::EventHubLimits{}.replay_bytes;
     int threads = 2;
@@ -205,6 +207,15 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
                   "At the end, write the run's books as `simulate --out` does (docs/output.md)");
   cmd->add_option("--max-body", o->max_body, "Largest request body in bytes (larger: 413)")
       ->capture_default_str();
+  cmd->add_option("--http-threads", o->http_threads,
+                  "HTTP worker threads: each open connection (an idle keep-alive one, an event "
+                  "stream) holds one, so this is how many the clients may keep open at once")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 1024));
+  cmd->add_option("--event-streams", o->event_streams,
+                  "Concurrent /v1/events streams (more get 503); below --http-threads")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1023));
   cmd->add_option("--replay-events", o->replay_events,
                   "Events kept for clients that reconnect to /v1/events (0: no replay)")
       ->capture_default_str()
@@ -246,6 +257,13 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
 
     // Every flag is checked before anything is written (the state folder,
     // generated tokens, the store): a refused flag leaves no trace.
+    if (o->event_streams >= o->http_threads) {
+      exit_code.value = usage_error(fmt::format(
+          "--event-streams {}: expected fewer than --http-threads ({}): each stream holds a "
+          "worker thread, and requests need the rest",
+          o->event_streams, o->http_threads));
+      return;
+    }
     live::LiveOptions options;
     if (!std::isfinite(o->speed) || o->speed < live::SiteClock::kMinSpeed ||
         o->speed > live::SiteClock::kMaxSpeed) {
@@ -366,6 +384,8 @@ void add_serve_command(CLI::App& app, ExitCode& exit_code) {
     }
     server::HttpLimits limits;
     limits.max_body_bytes = o->max_body;
+    limits.worker_threads = o->http_threads;
+    limits.max_event_streams = o->event_streams;
     server::HttpServer http(**live, *auth, limits, *logger);
     // The dashboard draws the site with the report's map (docs/ui.md).
     http.set_layout_json(report::layout_json(**site).dump());

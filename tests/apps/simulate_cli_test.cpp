@@ -249,6 +249,10 @@ TEST_F(SimulateCli, ServeFlagsAreCheckedBeforeAnythingIsWritten) {
   for (const Case& c :
        {Case{"--speed 0", "error: --speed 0: expected a factor from 0.01 to 100000", 2},
         Case{"--speed 1e9", "error: --speed 1000000000: expected a factor from 0.01 to 100000", 2},
+        Case{"--http-threads 8 --event-streams 8",
+             "error: --event-streams 8: expected fewer than --http-threads (8)", 2},
+        Case{"--event-streams 64",
+             "error: --event-streams 64: expected fewer than --http-threads (64)", 2},
         Case{"--duration soon", "error: --duration: expected a positive duration", 2},
         Case{"--out " + file, "error: --out " + file + ": exists and is not a folder", 1},
         Case{"--robots vda5050 --vda-broker broker:mqtt",

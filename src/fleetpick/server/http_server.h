@@ -49,8 +49,10 @@ namespace fleetpick::server {
 
 struct HttpLimits {
   size_t max_body_bytes = size_t{1} << 20;  // larger bodies get 413
-  int worker_threads = 16;
-  int max_event_streams = 8;  // must leave worker threads for requests
+  // A connection holds its thread while it lives (idle keep-alive time
+  // included), so the pool is what a site's clients may keep open at once.
+  int worker_threads = 64;
+  int max_event_streams = 16;  // must leave worker threads for requests
   Millis read_timeout{5'000};
   Millis write_timeout{5'000};  // a stalled event-stream client is dropped after this
   Millis keep_alive_timeout{5'000};
