@@ -48,6 +48,28 @@ TEST(Compare, ResultsDoNotDependOnThreadCount) {
   EXPECT_TRUE(some_spread);
 }
 
+// Several replications give intervals; one gives none, and the table says
+// so instead of printing "± 0".
+TEST(Compare, TheTableShowsIntervalsOnlyWithSeveralReplications) {
+  Scenario s = simtest::small_scenario();
+  s.shift = Millis{1'800'000};
+  auto site = SiteModel::build(s);
+  ASSERT_TRUE(site.ok());
+  auto variants = standard_policy_variants(s.policy);
+  variants.resize(2);
+  auto one = compare_policies(s, **site, variants, 1, 1);
+  ASSERT_TRUE(one.ok());
+  const std::string single = compare_table(*one);
+  EXPECT_EQ(single.find("±"), std::string::npos) << single;
+  EXPECT_NE(single.find("1 replication per policy (no confidence interval"), std::string::npos)
+      << single;
+  auto two = compare_policies(s, **site, variants, 2, 1);
+  ASSERT_TRUE(two.ok());
+  const std::string several = compare_table(*two);
+  EXPECT_NE(several.find("2 replications per policy, mean ± 95% CI"), std::string::npos) << several;
+  EXPECT_NE(several.find(" ± "), std::string::npos);
+}
+
 // Issue 10's acceptance on the default site: expected_gain is never
 // significantly worse than never skipping, on units/h or on p95 order cycle
 // (paired differences over common random numbers, 95 % CI).

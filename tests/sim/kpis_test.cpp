@@ -89,6 +89,16 @@ TEST(KeepsUp, ARunWhoseQueueGrewFallsBehindItsDemand) {
                             behind.result.orders_waiting_at_end, s.order_server.totes_per_robot)),
       std::string::npos);
 
+  // No picker: nothing is packed, so there is no cycle time to show.
+  Scenario nobody = simtest::small_scenario();
+  nobody.pickers.count = 0;
+  nobody.shift = Millis{1'800'000};
+  const simtest::SimRun idle = simtest::run_scenario(nobody);
+  ASSERT_TRUE(idle.site);
+  const Kpis none = compute_kpis(idle.result);
+  ASSERT_EQ(none.get("orders_completed"), 0.0);
+  EXPECT_NE(summary_table(nobody, idle.result, none).find("n/a (none packed)"), std::string::npos);
+
   s.orders.saturation = true;
   const simtest::SimRun saturated = simtest::run_scenario(s);
   ASSERT_TRUE(saturated.site);

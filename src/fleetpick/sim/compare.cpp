@@ -98,14 +98,21 @@ Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel
 std::string compare_table(const CompareResult& result) {
   const std::vector<std::string> keys = {"units_per_hour", "orders_per_hour", "dwell_mean_s", "dwell_p95_s",
                                          "skips", "picker_utilisation", "order_cycle_mean_s"};
-  const auto& defs = kpi_definitions();
-  auto index = [&](const std::string& key) {
-    for (size_t i = 0; i < defs.size(); ++i)
-      if (defs[i].key == key) return i;
-    return size_t{0};
+  auto index = [](const std::string& key) { return kpi_index(key); };
+  // One replication has no interval: "± 0" would claim a certainty it has not.
+  const bool with_ci = result.replications >= 2;
+  const auto value = [&](const char* spec, const MeanCi& m) {
+    return with_ci ? fmt::format(fmt::runtime(std::string(spec) + " ± {:.2g}"), m.mean, m.ci95)
+                   : fmt::format(fmt::runtime(spec), m.mean);
   };
-  std::string out = fmt::format("{} replications per policy, mean ± 95% CI; Δ = paired difference to baseline\n\n",
-                                result.replications);
+  std::string out = with_ci
+                        ? fmt::format(
+                              "{} replications per policy, mean ± 95% CI; Δ = paired difference to "
+                              "baseline\n\n",
+                              result.replications)
+                        : std::string(
+                              "1 replication per policy (no confidence interval: use -n 2 or "
+                              "more); Δ = difference to baseline\n\n");
   out += fmt::format("{:<24}", "policy");
   for (const auto& key : keys) out += fmt::format(" {:>22}", key);
   out += "\n";
@@ -113,14 +120,14 @@ std::string compare_table(const CompareResult& result) {
     out += fmt::format("{:<24}", p.variant.name);
     for (const auto& key : keys) {
       const MeanCi& m = p.kpis[index(key)];
-      out += fmt::format(" {:>22}", fmt::format("{:.4g} ± {:.2g}", m.mean, m.ci95));
+      out += fmt::format(" {:>22}", value("{:.4g}", m));
     }
     out += "\n";
     if (&p != &result.policies.front()) {
       out += fmt::format("{:<24}", "  Δ vs baseline");
       for (const auto& key : keys) {
         const MeanCi& d = p.diff_vs_baseline[index(key)];
-        out += fmt::format(" {:>22}", fmt::format("{:+.3g} ± {:.2g}", d.mean, d.ci95));
+        out += fmt::format(" {:>22}", value("{:+.3g}", d));
       }
       out += "\n";
     }

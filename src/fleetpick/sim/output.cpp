@@ -526,15 +526,22 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
   row("At end: orders waiting / dwelling",
       fmt::format("{} / {}", r.orders_waiting_at_end, r.visits_open_at_end));
   row("Visits", fmt::format("{:.0f}", k.get("visits")));
+  // A statistic of no sample is no figure: the KPIs hold 0 there, which
+  // would read as the best possible value.
+  const bool no_visits = k.get("visits") == 0, none_completed = k.get("orders_completed") == 0;
   row("Dwell mean / p50 (s)",
-      fmt::format("{:.1f} / {:.1f}", k.get("dwell_mean_s"), k.get("dwell_p50_s")));
-  row("Dwell p90 / p99 / max (s)", fmt::format("{:.1f} / {:.1f} / {:.1f}", k.get("dwell_p90_s"),
-                                               k.get("dwell_p99_s"), k.get("dwell_max_s")));
+      no_visits ? "n/a (no visit)"
+                : fmt::format("{:.1f} / {:.1f}", k.get("dwell_mean_s"), k.get("dwell_p50_s")));
+  row("Dwell p90 / p99 / max (s)",
+      no_visits ? "n/a (no visit)"
+                : fmt::format("{:.1f} / {:.1f} / {:.1f}", k.get("dwell_p90_s"),
+                              k.get("dwell_p99_s"), k.get("dwell_max_s")));
   row("Skips / returns / twice", fmt::format("{:.0f} / {:.0f} / {:.0f}", k.get("skips"),
                                              k.get("returns"), k.get("skipped_twice")));
   row("Order cycle mean / p95 (min)",
-      fmt::format("{:.1f} / {:.1f}", k.get("order_cycle_mean_s") / 60,
-                  k.get("order_cycle_p95_s") / 60));
+      none_completed ? "n/a (none packed)"
+                     : fmt::format("{:.1f} / {:.1f}", k.get("order_cycle_mean_s") / 60,
+                                   k.get("order_cycle_p95_s") / 60));
   row("Robot utilisation", fmt::format("{:.1f} %", 100 * k.get("robot_utilisation")));
   row("Picker utilisation", fmt::format("{:.1f} %", 100 * k.get("picker_utilisation")));
   const WindowTimes times = window_times(r);

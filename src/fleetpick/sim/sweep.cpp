@@ -360,7 +360,8 @@ std::string sweep_table(const SweepResult& result) {
     width = std::max(width, label.size());
     labels.push_back(label);
   }
-  out += fmt::format("  {:<{}}  {:>24}\n", "point", width, def.key + " (mean ± 95% CI)");
+  out += fmt::format("  {:<{}}  {:>24}\n", "point", width,
+                     def.key + (result.replications >= 2 ? " (mean ± 95% CI)" : " (one run)"));
   const size_t keeps_up = kpi_index("keeps_up");
   size_t behind = 0;
   for (size_t i = 0; i < labels.size(); ++i) {
@@ -371,8 +372,11 @@ std::string sweep_table(const SweepResult& result) {
       ++behind;
       note = fmt::format("  falls behind its demand in {:.0f} % of runs", 100 * (1 - kept));
     }
-    out += fmt::format("{} {:<{}}  {:>24}{}\n", i == result.best.point ? "*" : " ", labels[i],
-                       width, fmt::format("{:.6g} ± {:.3g}", m.mean, m.ci95), note);
+    out +=
+        fmt::format("{} {:<{}}  {:>24}{}\n", i == result.best.point ? "*" : " ", labels[i], width,
+                    result.replications >= 2 ? fmt::format("{:.6g} ± {:.3g}", m.mean, m.ci95)
+                                             : fmt::format("{:.6g}", m.mean),
+                    note);
   }
   if (behind > 0)
     out += fmt::format(
@@ -380,7 +384,11 @@ std::string sweep_table(const SweepResult& result) {
         "the fleet carries at once); the best is chosen among those that keep up{}.\n",
         behind, labels.size(), behind == labels.size() ? ", and none does" : "");
   out += fmt::format("\nbest: {}", labels[result.best.point]);
-  if (result.best.runner_up) {
+  if (result.best.runner_up && result.replications < 2) {
+    out +=
+        fmt::format("\n  vs runner-up {}: difference {:+.4g} (one run: no test of significance)\n",
+                    labels[*result.best.runner_up], result.best.diff.mean);
+  } else if (result.best.runner_up) {
     out += fmt::format("\n  vs runner-up {}: paired difference {:+.4g} ± {:.3g} ({})\n",
                        labels[*result.best.runner_up], result.best.diff.mean, result.best.diff.ci95,
                        result.best.significant ? "significant at 95 %" : "not significant at 95 %");
