@@ -47,22 +47,46 @@ TEST(Scenario, WrongTypesAndValuesNameTheKey) {
     const char* expected;
   };
   const Case cases[] = {
-      {"robots:\n  count: many\n", "site.yaml:2:10: robots.count: expected an integer in 1..100000, got 'many'"},
+      {"robots:\n  count: many\n",
+       "site.yaml:2:10: robots.count: expected an integer in 1..100000, got 'many'"},
       {"policy:\n  max_dwell: soon\n", "policy.max_dwell: expected a duration"},
       {"policy:\n  rule: fastest\n", "policy.rule:"},
-      {"pickers:\n  pick_time_per_line: {dist: gamma, mean: 3s}\n", "pickers.pick_time_per_line.dist: expected one of"},
-      {"pickers:\n  pick_time_per_line: {dist: triangular, lo: 5s, mode: 1s, hi: 9s}\n", "triangular needs"},
-      {"orders:\n  profile: [{from: 1h, factor: 1}]\n", "orders.profile[0].from: expected 0s: the first piece starts at the shift start"},
+      {"pickers:\n  pick_time_per_line: {dist: gamma, mean: 3s}\n",
+       "pickers.pick_time_per_line.dist: expected one of"},
+      {"pickers:\n  pick_time_per_line: {dist: triangular, lo: 5s, mode: 1s, hi: 9s}\n",
+       "triangular needs"},
+      {"orders:\n  profile: [{from: 1h, factor: 1}]\n",
+       "orders.profile[0].from: expected 0s: the first piece starts at the shift start"},
       {"robots: [1, 2]\n", "robots: expected a mapping"},
       {"shift: 8h\n  bad indent: [\n", "site.yaml:2:"},
-      {"order_server:\n  totes_per_robot: 0\n", "order_server.totes_per_robot: expected an integer in 1..64"},
-      {"robots:\n  speed: -1\n", "site.yaml:2:10: robots.speed: expected a speed in 0.05..5 m/s, got '-1'"},
+      {"order_server:\n  totes_per_robot: 0\n",
+       "order_server.totes_per_robot: expected an integer in 1..64"},
+      {"robots:\n  speed: -1\n",
+       "site.yaml:2:10: robots.speed: expected a speed in 0.05..5 m/s, got '-1'"},
+      // Keys of shift length need a unit: "shift: 2" is never 2 seconds.
+      {"shift: 2\n", "site.yaml:1:8: shift: '2' has no unit: write 2h, 2min or 2s"},
+      {"warm_up: 1.5\n", "warm_up: '1.5' has no unit"},
+      {"orders:\n  due_after: 30\n", "orders.due_after: '30' has no unit"},
+      {"orders:\n  profile: [{from: 0, factor: 1}, {from: 4, factor: 2}]\n",
+       "orders.profile[1].from: '4' has no unit: write 4h, 4min or 4s"},
   };
   for (const auto& c : cases) {
     auto s = apply_scenario_yaml(default_scenario(), c.yaml, "site.yaml");
     ASSERT_FALSE(s.ok()) << c.yaml;
     EXPECT_NE(s.error().message.find(c.expected), std::string::npos) << "got: " << s.error().message;
   }
+}
+
+// A bare 0 is 0 in any unit, and short durations take bare seconds.
+TEST(Scenario, BareZeroAndBareSecondsOfShortKeysAreTaken) {
+  auto s = apply_scenario_yaml(
+      default_scenario(),
+      "warm_up: 0\norders:\n  profile: [{from: 0, factor: 1}, {from: 1h, factor: 2}]\n"
+      "policy:\n  max_dwell: 45\n",
+      "site.yaml");
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_EQ(s->warm_up, Millis{0});
+  EXPECT_EQ(s->policy.max_dwell, Millis{45'000});
 }
 
 TEST(Scenario, BadOverridesAreRejected) {

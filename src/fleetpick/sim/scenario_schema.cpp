@@ -183,20 +183,41 @@ KeyDef number_key(std::string path, Access access, Dim dim, double lo, double hi
   return k;
 }
 
+// A number with no unit other than 0. For keys of shift length ("shift: 8")
+// a bare number read as seconds is never what was meant, so they need one.
+bool is_bare_nonzero_number(const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  return !text.empty() && end == text.c_str() + text.size() && v != 0;
+}
+
+Error unit_needed(const ReadContext& ctx, const YAML::Node& node, const std::string& key,
+                  const std::string& text) {
+  return ctx.error(node, key,
+                   fmt::format("'{}' has no unit: write {}h, {}min or {}s (a bare number would be "
+                               "seconds)",
+                               text, text, text, text));
+}
+
+enum class BareNumber { kSeconds, kRefused };
+
 template <typename Access>
-KeyDef duration_key(std::string path, Access access, Millis lo, Millis hi, std::string doc) {
+KeyDef duration_key(std::string path, Access access, Millis lo, Millis hi, std::string doc,
+                    BareNumber bare = BareNumber::kSeconds) {
   static_assert(std::is_same_v<FieldOf<Access>, Millis>);
   KeyDef k;
   k.path = std::move(path);
   k.type = "duration";
   k.range = fmt::format("{}..{}", format_duration(lo), format_duration(hi));
   k.doc = std::move(doc);
-  k.read = [access, lo, hi, key = k.path, range = k.range](
+  k.read = [access, lo, hi, bare, key = k.path, range = k.range](
                const ReadContext& ctx, const YAML::Node& node, Scenario& s) -> Status {
     const std::string expected =
         fmt::format("a duration in {} (like 90s, 1.5min, 8h, 250ms)", range);
     auto text = scalar_text(ctx, node, key, expected);
     if (!text) return text.error();
+    if (bare == BareNumber::kRefused && is_bare_nonzero_number(*text))
+      return unit_needed(ctx, node, key, *text);
     auto d = parse_duration(*text);
     if (!d || *d < lo || *d > hi)
       return ctx.error(node, key, fmt::format("expected {}, got '{}'", expected, *text));
@@ -695,6 +716,8 @@ KeyDef profile_key() {
         return ctx.error(item, p, fmt::format("expected {{from, factor}}, got {}", got(item)));
       if (auto st = check_dist_keys(ctx, item, p, {"from", "factor"}); !st) return st;
       if (!item["from"] || !item["factor"]) return ctx.error(item, p, "needs 'from' and 'factor'");
+      if (item["from"].IsScalar() && is_bare_nonzero_number(item["from"].Scalar()))
+        return unit_needed(ctx, item["from"], p + ".from", item["from"].Scalar());
       auto from = item["from"].IsScalar() ? parse_duration(item["from"].Scalar())
                                           : Result<Millis>(Error{""});
       if (!from || *from > kMaxShift)
@@ -828,10 +851,12 @@ std::vector<KeyDef> build_schema() {
   add(duration_key(
       "shift", FP_FIELD(shift), Millis{1000}, kMaxShift,
       "simulated horizon; orders released after it are ignored, work in progress at the end is "
-      "reported as open"));
+      "reported as open; needs a unit",
+      BareNumber::kRefused));
   add(duration_key("warm_up", FP_FIELD(warm_up), Millis{0}, kMaxShift,
                    "every KPI is measured over [warm_up, shift): the start-up is left out; less "
-                   "than `shift`"));
+                   "than `shift`; needs a unit",
+                   BareNumber::kRefused));
 
   // layout
   add(choice_key("layout.source", FP_FIELD(layout.source),
@@ -946,7 +971,8 @@ std::vector<KeyDef> build_schema() {
   add(number_key("orders.functions.maintenance", FP_FIELD(orders.stream.functions.maintenance),
                  Dim::kNone, 0, 1e6, "share", "weight of maintenance lines (e.g. a cycle count)"));
   add(duration_key("orders.due_after", FP_FIELD(orders.stream.due_after), Millis{0}, kMaxShift,
-                   "due time after release (reported); 0s = none"));
+                   "due time after release (reported); 0s = none; needs a unit",
+                   BareNumber::kRefused));
   add(number_key("orders.priority_share", FP_FIELD(orders.stream.priority_share), Dim::kNone, 0, 1,
                  "share", "orders with priority 1, served first by the order server"));
 
