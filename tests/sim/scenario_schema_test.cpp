@@ -196,8 +196,15 @@ TEST(ScenarioSchema, GroupsCanBeSetWholeAndUnknownPathsListTheirSiblings) {
   EXPECT_EQ(s->policy.weights.ratio, 0);
   EXPECT_EQ(s->policy.weights.density, 1);  // untouched
   EXPECT_THAT(error_of(apply_override(default_scenario(), "robots.speeed=1")),
-              HasSubstr("robots.speeed: unknown key (expected one of count, speed, dock_time, "
-                        "departure_time)"));
+              HasSubstr("robots.speeed: unknown key (did you mean 'robots.speed'?) (expected "
+                        "one of count, speed, dock_time, departure_time)"));
+  // A slip in the section: the closest key, and the sections there are.
+  EXPECT_THAT(error_of(apply_override(default_scenario(), "robot.count=3")),
+              HasSubstr("robot.count: unknown key (did you mean 'robots.count'?) (expected a key "
+                        "starting with one of name, seed, shift,"));
+  // Nothing close: no guess.
+  EXPECT_THAT(error_of(apply_override(default_scenario(), "fleet.size=3")),
+              HasSubstr("fleet.size: unknown key (expected a key starting with"));
   EXPECT_THAT(error_of(apply_override(default_scenario(), "policy..radius=1")),
               HasSubstr("empty key component"));
   EXPECT_THAT(error_of(apply_override(default_scenario(), "robots=3")),

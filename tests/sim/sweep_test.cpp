@@ -240,6 +240,10 @@ TEST(Targets, ParseUnitsAndRejectUnknownKpis) {
   ASSERT_TRUE(c) << c.error().message;
   EXPECT_FALSE(c->at_least);
   EXPECT_DOUBLE_EQ(c->threshold, 600);
+  auto spaced = parse_target(" units_per_hour >= 3000 ");
+  ASSERT_TRUE(spaced) << spaced.error().message;
+  EXPECT_DOUBLE_EQ(spaced->threshold, 3000);
+  EXPECT_EQ(kpi_definitions()[spaced->kpi].key, "units_per_hour");
   auto bad = parse_target("speed>=3");
   ASSERT_FALSE(bad);
   EXPECT_NE(bad.error().message.find("unknown KPI 'speed'"), std::string::npos);

@@ -114,6 +114,40 @@ std::string join_names(const std::vector<std::string>& names) {
   return out;
 }
 
+// Edit distance (insertions, deletions, substitutions), for suggestions.
+size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1] ? 1 : 0)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// " (did you mean 'robots.count'?)" for the closest key or group, when it is
+// close: a slip of a few letters, not another key.
+std::string suggestion(std::string_view path) {
+  std::string best;
+  size_t best_distance = std::max<size_t>(1, std::min<size_t>(3, path.size() / 3)) + 1;
+  auto consider = [&](const std::string& candidate) {
+    const size_t d = edit_distance(path, candidate);
+    if (d < best_distance) {
+      best_distance = d;
+      best = candidate;
+    }
+  };
+  for (const KeyDef& key : scenario_schema()) consider(key.path);
+  for (const auto& [group, children] : schema_groups())
+    if (!group.empty()) consider(group);
+  return best.empty() ? "" : fmt::format(" (did you mean '{}'?)", best);
+}
+
 std::string child_path(std::string_view group, std::string_view child) {
   return group.empty() ? std::string(child) : fmt::format("{}.{}", group, child);
 }
@@ -148,7 +182,8 @@ Status apply_group(const ReadContext& ctx, const YAML::Node& node, const std::st
       if (auto st = apply_group(ctx, kv.second, path, s); !st) return st;
     } else {
       return ctx.error(kv.first, path,
-                       fmt::format("unknown key (expected one of {})", join_names(children)));
+                       fmt::format("unknown key{} (expected one of {})", suggestion(path),
+                                   join_names(children)));
     }
   }
   return {};
@@ -168,9 +203,13 @@ Result<Scenario> apply_unvalidated(const Scenario& base, const ReadContext& ctx,
       const auto parent =
           path.rfind('.') == std::string::npos ? std::string() : path.substr(0, path.rfind('.'));
       const auto it = schema_groups().find(parent);
-      const std::string expected = it == schema_groups().end() ? "a key listed in docs/scenario.md"
-                                                               : "one of " + join_names(it->second);
-      return Error{fmt::format("{}: {}: unknown key (expected {})", ctx.source, path, expected)};
+      const std::string expected = it == schema_groups().end()
+                                       ? "a key starting with one of " +
+                                             join_names(schema_groups().at("")) +
+                                             "; docs/scenario.md"
+                                       : "one of " + join_names(it->second);
+      return Error{fmt::format("{}: {}: unknown key{} (expected {})", ctx.source, path,
+                               suggestion(path), expected)};
     }
   } catch (const YAML::Exception& e) {
     return Error{fmt::format("{}: {}: {}", ctx.source, path.empty() ? "(document)" : path, e.msg)};
