@@ -758,21 +758,28 @@ TEST(ControllerRefusals, AnEventThatDoesNotFitChangesNothing) {
 
 SiteId site_id(const std::string& sku) { return SiteId{static_cast<uint32_t>(site_of(sku))}; }
 
-TEST(ControllerOutOfService, ItsOpenLinesGoToAnotherRobotAndPickedLinesStayPicked) {
+// Order 0 has a unit in robot 0's totes when it goes out: it stays on robot
+// 0, and its open line waits for it (another robot would fill another tote
+// for the same order). Order 1, nothing picked, goes to robot 1 at once,
+// ahead of an order received after it. Back in service, robot 0 drives from
+// where it stands to the open line, then packs order 0.
+TEST(ControllerOutOfService, AnOrderWithAUnitPickedWaitsForItsRobotAndTheOthersGoToAnother) {
   ControllerConfig config = test_config();
-  config.totes_per_robot = 1;
+  config.totes_per_robot = 2;
   Harness h(config);
-  const auto skus = skus_at_distinct_sites(2);
-  const SiteId a = site_id(skus[0]), b = site_id(skus[1]);
+  const auto skus = skus_at_distinct_sites(3);
+  const SiteId a = site_id(skus[0]), b = site_id(skus[1]), c = site_id(skus[2]);
   h.world.picker_site[0] = a.value;
   h.send(t0, h.login(0, 0));
   h.send(t0, RobotIdle{RobotId{0}});
   h.send(t0, RobotIdle{RobotId{1}});
-  EXPECT_EQ(only<QueueForInduction>(h.send(t0, OrderReceived{make_order(0, skus)})).robot,
-            RobotId{0});
-  // Another order of the same priority: the re-queued one stays ahead of it.
+  EXPECT_EQ(
+      only<QueueForInduction>(h.send(t0, OrderReceived{make_order(0, {skus[0], skus[1]})})).robot,
+      RobotId{0});
   h.send(t0, OrderReceived{make_order(1, {skus[1]})});
   EXPECT_EQ(only<DriveTo>(h.induct(t0, 0)).site, a);
+  // Received after robot 0 took its set: order 1 is re-queued ahead of it.
+  h.send(t0 + Millis{15'000}, OrderReceived{make_order(2, {skus[2]})});
   Millis t = t0 + Millis{30'000};
   h.send(t, RobotArrived{RobotId{0}, a});
   h.send(t += Millis{5'000}, PickerArrived{PickerId{0}});
@@ -782,14 +789,16 @@ TEST(ControllerOutOfService, ItsOpenLinesGoToAnotherRobotAndPickedLinesStayPicke
   // On its way to b, robot 0 is gone.
   const auto out = h.send(t += Millis{3'000}, RobotOutOfService{RobotId{0}});
   EXPECT_EQ(only<RobotTakenOut>(out).robot, RobotId{0});
-  EXPECT_THAT(ids(only<RobotTakenOut>(out).requeued), ElementsAre(0u));
+  EXPECT_THAT(ids(only<RobotTakenOut>(out).requeued), ElementsAre(1u));
   EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kOutOfService);
-  EXPECT_THAT(h.ctl.robot(RobotId{0})->orders, IsEmpty());
-  const auto order = *h.ctl.order(OrderId{0});
-  EXPECT_EQ(order.state, OrderState::kQueued);
-  EXPECT_FALSE(order.robot.has_value());
-  EXPECT_EQ(order.lines[0].state, LineState::kPicked);
-  EXPECT_EQ(order.lines[1].state, LineState::kQueued);
+  EXPECT_THAT(ids(h.ctl.robot(RobotId{0})->orders), ElementsAre(0u));
+  const auto kept = *h.ctl.order(OrderId{0});
+  EXPECT_EQ(kept.robot, RobotId{0});
+  EXPECT_EQ(kept.lines[0].state, LineState::kPicked);
+  EXPECT_EQ(kept.lines[1].state, LineState::kAssigned);
+  const auto requeued = *h.ctl.order(OrderId{1});
+  EXPECT_EQ(requeued.state, OrderState::kQueued);
+  EXPECT_FALSE(requeued.robot.has_value());
   EXPECT_EQ(h.ctl.counters().orders_requeued, 1u);
   // Its reports are refused meanwhile, naming its state.
   std::vector<Command> refused;
@@ -798,28 +807,49 @@ TEST(ControllerOutOfService, ItsOpenLinesGoToAnotherRobotAndPickedLinesStayPicke
   EXPECT_THAT(late.error().message, HasSubstr("out_of_service"));
   EXPECT_THAT(refused, IsEmpty());
 
-  // Robot 1 takes order 0 (ahead of order 1) and drives to its open line only.
-  const auto load = h.send(t, RobotAtInduction{RobotId{1}});
-  EXPECT_THAT(loaded(h, load), ElementsAre(0u));
-  EXPECT_EQ(only<DriveTo>(h.send(t += Millis{15'000}, InductionDone{RobotId{1}})).site, b);
-  h.send(t += Millis{30'000}, RobotArrived{RobotId{1}, b});
-  EXPECT_EQ(h.ctl.robot(RobotId{1})->picker, PickerId{0});
-  h.send(t += Millis{20'000}, PickerArrived{PickerId{0}});
+  // Robot 1 takes orders 1 and 2, never order 0.
+  EXPECT_THAT(loaded(h, h.send(t, RobotAtInduction{RobotId{1}})), ElementsAre(1u, 2u));
+
+  // Back in service at c: from there to order 0's open line at b, then to
+  // packing with it.
+  EXPECT_EQ(only<DriveTo>(h.send(t += Millis{60'000}, RobotBackInService{RobotId{0}, c})).site, b);
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kDrivingToStop);
+  h.world.picker_site[0] = b.value;
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, b});
+  h.send(t += Millis{5'000}, PickerArrived{PickerId{0}});
   const auto task = *h.ctl.task(PickerId{0});
+  ASSERT_EQ(task.robot, RobotId{0});
   ASSERT_EQ(task.lines.size(), 1u);
-  EXPECT_EQ(task.lines[0].sku, skus[1]);
+  EXPECT_EQ(task.lines[0].order, OrderId{0});
   const auto to_packing =
       only<DriveTo>(h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, task.lines[0].line}));
   EXPECT_EQ(to_packing.destination, Destination::kPacking);
-  h.send(t += Millis{30'000}, RobotArrived{RobotId{1}, to_packing.site});
-  h.send(t += Millis{15'000}, RobotUnloaded{RobotId{1}});
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, to_packing.site});
+  h.send(t += Millis{15'000}, RobotUnloaded{RobotId{0}});
   const auto packed = *h.ctl.order(OrderId{0});
   EXPECT_EQ(packed.state, OrderState::kPacked);
   EXPECT_EQ(packed.lines[0].state, LineState::kPacked);
   EXPECT_EQ(packed.lines[1].state, LineState::kPacked);
+}
 
-  // Back in service with nothing on board: to induction.
-  const auto back = only<DriveTo>(h.send(t, RobotBackInService{RobotId{0}, b}));
+// Out with nothing picked: its order goes to another robot, and back in
+// service it drives to induction.
+TEST(ControllerOutOfService, ARobotWithNothingPickedGivesItsOrdersBack) {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 1;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(2);
+  const SiteId b = site_id(skus[1]);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  Millis t = t0 + Millis{20'000};
+  EXPECT_THAT(ids(only<RobotTakenOut>(h.send(t, RobotOutOfService{RobotId{0}})).requeued),
+              ElementsAre(0u));
+  EXPECT_THAT(h.ctl.robot(RobotId{0})->orders, IsEmpty());
+  EXPECT_THAT(loaded(h, h.send(t, RobotAtInduction{RobotId{1}})), ElementsAre(0u));
+  const auto back = only<DriveTo>(h.send(t += Millis{1'000}, RobotBackInService{RobotId{0}, b}));
   EXPECT_EQ(back.destination, Destination::kInduction);
   EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kDrivingToInduction);
 }
@@ -868,14 +898,16 @@ TEST(ControllerOutOfService, ARobotBeingPickedLeavesOnceItsStopIsServed) {
   EXPECT_FALSE(h.try_send(t, RobotOutOfService{RobotId{0}}, refused).ok());
   const LineId line = h.ctl.task(PickerId{0})->lines.at(0).line;
   const auto out = h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, line});
-  // No DriveTo for it: it is out, with its other line re-queued.
+  // No DriveTo for it: it is out, its order (a unit picked) kept on board
+  // with its other line waiting for it.
   EXPECT_THAT(all_of<DriveTo>(out), IsEmpty());
-  EXPECT_THAT(ids(only<RobotTakenOut>(out).requeued), ElementsAre(0u));
+  EXPECT_THAT(only<RobotTakenOut>(out).requeued, IsEmpty());
   EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kOutOfService);
   EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kIdle);
   const auto order = *h.ctl.order(OrderId{0});
+  EXPECT_EQ(order.robot, RobotId{0});
   EXPECT_EQ(order.lines[0].state, LineState::kPicked);
-  EXPECT_EQ(order.lines[1].state, LineState::kQueued);
+  EXPECT_EQ(order.lines[1].state, LineState::kAssigned);
 }
 
 TEST(ControllerOutOfService, FinishedOrdersStayOnItAndArePackedWhenItIsBack) {

@@ -367,7 +367,10 @@ TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {
   EXPECT_NE(next->robot, task->robot);
 }
 
-TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderHasItsOpenLinesPickedByAnother) {
+// A robot whose link drops with a unit of its order in its totes keeps the
+// order: another robot would fill another tote for it. Its open line waits
+// for it, and once it is back it brings that line, then packs the order.
+TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderKeepsItAndBringsItsOpenLineWhenBack) {
   Site s(2, 1, sim::PickerMode::kExternal);
   const PickerId picker{0};
   ASSERT_TRUE(s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok());
@@ -387,36 +390,23 @@ TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderHasItsOpenLinesPickedByAnother) 
       << srv::to_string(after_pick);
 
   // Now its link drops.
-  const auto dropped = steady_clock::now();
   ASSERT_TRUE(s.fleet->take_out(gone).ok());
-  ASSERT_TRUE(s.wait_for([&] {
-    auto view = s.live->order(order);
-    return view.ok() && view->robot && *view->robot != gone;
-  }));
-  const double requeue_ms =
-      std::chrono::duration<double, std::milli>(steady_clock::now() - dropped).count();
-  std::printf("out of service -> order on another robot: %.1f ms wall\n", requeue_ms);
-  EXPECT_LT(requeue_ms, 5'000);
-  EXPECT_EQ(s.live->robot(gone)->state, srv::RobotState::kOffline);
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kOffline; }));
   {
     const auto view = s.live->order(order);
     ASSERT_TRUE(view.ok());
-    // The line picked first stays picked; the other is open again.
+    EXPECT_EQ(view->robot, gone) << "the order stays with the goods";
     for (const auto& line : view->lines)
-      if (line.sku == first->lines[0].sku) {
-        EXPECT_EQ(line.state, srv::LineState::kPicked);
-      } else {
-        EXPECT_NE(line.state, srv::LineState::kPicked);
-        EXPECT_NE(line.state, srv::LineState::kPicking);
-      }
+      EXPECT_EQ(line.state, line.sku == first->lines[0].sku ? srv::LineState::kPicked
+                                                            : srv::LineState::kAssigned);
   }
+  EXPECT_FALSE(task_of(*s.live, picker).has_value()) << "no other robot brings the open line";
 
-  // The other robot brings the open line only.
+  // It comes back and brings the open line only.
+  ASSERT_TRUE(s.fleet->bring_back(gone).ok());
   std::optional<srv::PickTask> second;
-  ASSERT_TRUE(s.wait_for([&] {
-    second = task_of(*s.live, picker);
-    return second && second->robot != gone;
-  }));
+  ASSERT_TRUE(s.wait_for([&] { return (second = task_of(*s.live, picker)).has_value(); }));
+  EXPECT_EQ(second->robot, gone);
   ASSERT_EQ(second->lines.size(), 1u);
   EXPECT_NE(second->lines[0].sku, first->lines[0].sku);
   EXPECT_NE(second->lines[0].line, first_line);
@@ -434,10 +424,6 @@ TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderHasItsOpenLinesPickedByAnother) 
   // Picked once: a second confirmation of the first line is refused.
   EXPECT_FALSE(s.live->confirm_pick(confirmation(picker, first->lines[0]), kPicker).ok());
   EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
-
-  // It comes back, and is sent home.
-  ASSERT_TRUE(s.fleet->bring_back(gone).ok());
-  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state != srv::RobotState::kOffline; }));
 
   s.live->stop();
   auto books = s.live->finish();
@@ -466,7 +452,7 @@ TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderHasItsOpenLinesPickedByAnother) 
   EXPECT_THAT(sim::timeseries_csv(*books), ::testing::HasSubstr(",robot_out_of_service,"));
   s.events.reset();
   s.live.reset();
-  // The store agrees: re-queued, assigned again, packed with both lines.
+  // The store agrees: packed with both lines.
   auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));
   ASSERT_TRUE(reopened.ok()) << reopened.error().message;
   auto stored = (*reopened)->get(order);
@@ -476,7 +462,7 @@ TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderHasItsOpenLinesPickedByAnother) 
     EXPECT_EQ(line.state, store::LineState::kPicked);
     EXPECT_EQ(line.picked_quantity, 2);
   }
-  EXPECT_NE(stored->robot, std::optional<RobotId>(gone));
+  EXPECT_TRUE(!stored->robot || *stored->robot == gone) << "packed by the robot that held it";
 }
 
 TEST(LiveSiteAdapter, APersonWalkingToARobotThatGoesOutOfServiceIsSentToAnother) {

@@ -485,7 +485,13 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
   return {};
 }
 
-void Controller::build_stops(RobotRec& robot) {
+bool Controller::holds_units(const OrderRec& rec) const {
+  for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l)
+    if (lines_[l].picked > 0) return true;
+  return false;
+}
+
+void Controller::build_stops(RobotRec& robot, std::optional<uint32_t> from) {
   // Lines at the same fiducial form one stop: the picker serves them together.
   std::vector<Stop>& stops = stop_scratch_;
   stops.clear();
@@ -519,7 +525,9 @@ void Controller::build_stops(RobotRec& robot) {
   const auto& inductions = site_->induction_sites();
   const bool at_induction =
       std::find(inductions.begin(), inductions.end(), robot.site) != inductions.end();
-  const size_t start = inductions.size() > 1 && at_induction ? robot.site : site_->induction_site();
+  const size_t start = from                                    ? *from
+                       : inductions.size() > 1 && at_induction ? robot.site
+                                                               : site_->induction_site();
   auto sequence = [&](size_t end) {
     switch (config_.sequencing) {
       case SequencingMethod::kNearestNeighbor2Opt:
@@ -964,13 +972,17 @@ void Controller::take_out(uint32_t r, std::vector<Command>& out) {
   robot.out_pending = false;
   robot.visible_to_all = false;
   robot.stops.clear();
-  // Orders with open lines go back to the queue under their old key (received
-  // time), so ahead of every order of their priority received since.
+  // Orders with open lines and nothing picked go back to the queue under
+  // their old key (received time), so ahead of every order of their
+  // priority received since. An order with a unit in its totes stays: its
+  // open lines wait for it (the robot's stops are rebuilt when it is back).
   RobotTakenOut notice{RobotId{r}, {}};
   std::vector<uint32_t> kept;
   for (uint32_t o : robot.orders) {
     OrderRec& rec = orders_[o];
-    if (rec.lines_open == 0) {
+    if (rec.lines_open == 0 || holds_units(rec)) {
+      for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l)
+        if (lines_[l].state == LineState::kPicking) lines_[l].state = LineState::kAssigned;
       kept.push_back(o);
       continue;
     }
@@ -1013,7 +1025,10 @@ Status Controller::on(const RobotBackInService& e, std::vector<Command>& out) {
                              r, e.site->value, site_->site_count())};
   if (e.site) robot.site = e.site->value;
   if (!robot.orders.empty()) {
-    proceed(r, out);  // no stops: to packing, with the finished orders it carries
+    // The open lines of the orders it kept, from where it stands; none: to
+    // packing.
+    build_stops(robot, robot.site);
+    proceed(r, out);
   } else {
     robot.state = RobotState::kDrivingToInduction;
     robot.site = choose_induction(r, robot.site);

@@ -21,9 +21,10 @@
 //   - picker dispatch: a robot arriving at a stop gets the nearest eligible
 //     idle picker; a picker becoming free goes to the nearest (or the
 //     longest-waiting) eligible waiting robot. Eligible: config.awareness.
-//   - robots out of service (RobotOutOfService): their unfinished orders go
-//     back to the queue with their picked and short lines kept, and they get
-//     no work until RobotBackInService.
+//   - robots out of service (RobotOutOfService): their orders with no unit
+//     picked go back to the queue; those with a unit picked stay on the
+//     robot (the goods are in its totes) until RobotBackInService, when it
+//     serves their open lines from where it stands.
 //
 // It reads no clock and does no I/O. Time comes only from the `now` each
 // event is handled at (which must not go back); where robots and pickers are
@@ -221,7 +222,11 @@ class Controller {
   void add_order(const Order& order, const uint32_t* skus, bool backlog);
   void refill_from_backlog();
   void wake_idle_robots(std::vector<Command>& out);
-  void build_stops(RobotRec& robot);
+  // The stops of the robot's assigned lines, sequenced from induction (or
+  // from `from`, a robot resuming its tour where it stands).
+  void build_stops(RobotRec& robot, std::optional<uint32_t> from = std::nullopt);
+  // Whether a unit of the order is picked (in its robot's totes).
+  bool holds_units(const OrderRec& rec) const;
   // Several stations of a kind (station_choice.h): the packing site robot r's
   // tour should end at, given the candidate orders of its stops per packing
   // station; the induction site it returns to from `from`.

@@ -151,19 +151,20 @@ struct TimerFired {
 };
 // A robot can no longer work (its connection is lost, a fatal error, an
 // operator took it off the floor). Every order on it that still has open
-// lines goes back to the queue, ahead of orders received after it (its
-// picked and short lines stay so; only the open ones are picked by the next
-// robot), announced by RobotTakenOut; a picker walking to it is sent
-// elsewhere; it is given no work until RobotBackInService. Orders whose
-// lines are all picked or short stay on it (the goods are in its totes):
-// they are packed when it is back and unloads. A robot being picked is taken
-// out once that stop is served (the picker finishes the totes in front of
-// them). Refused for a robot already out (or about to be).
+// lines and no unit picked yet goes back to the queue, ahead of orders
+// received after it, announced by RobotTakenOut; a picker walking to it is
+// sent elsewhere; it is given no work until RobotBackInService. Orders with
+// a unit picked stay on it, whether lines are open or not (the goods are in
+// its totes, and another robot would fill another tote for the same order):
+// when it is back it serves their open lines and unloads them at packing. A robot being picked is
+// taken out once that stop is served (the picker finishes the totes in front of them). Refused for
+// a robot already out (or about to be).
 struct RobotOutOfService {
   RobotId robot;
 };
 // It works again, standing at `site` (nullopt: where it was last known to
-// be): it drives to packing if it still carries orders, else to induction.
+// be): with orders it still carries, it drives on to their open lines (a
+// tour from where it stands) and then to packing; else to induction.
 // Refused unless it is out of service (a robot still being picked when it
 // was taken out simply stays in service).
 struct RobotBackInService {

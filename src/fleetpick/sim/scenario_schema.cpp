@@ -1046,8 +1046,8 @@ std::vector<KeyDef> build_schema() {
                  "a robot sent back to induction below it charges first"));
   add(number_key("charging.critical", FP_FIELD(charging.critical), Dim::kNone, 0, 100, "%",
                  "a robot arriving at a stop below it, or parked as it falls below it, leaves "
-                 "service at once (its open orders are requeued), charges, and comes back; at most "
-                 "threshold"));
+                 "service at once (its orders with nothing picked are requeued, the others wait "
+                 "for it), charges, and comes back; at most threshold"));
   add(number_key("charging.rate_per_hour", FP_FIELD(charging.rate_per_hour), Dim::kNone, 0.1,
                  10'000, "%/h", "battery gained per hour on a charger"));
   add(number_key("charging.leave_at", FP_FIELD(charging.leave_at), Dim::kNone, 1, 100, "%",
