@@ -459,7 +459,7 @@ paths:
       operationId: cancelOrder
       tags: [wms]
       summary: Cancel an order that has not started
-      description: 409 once any of its lines is on a robot, or when packed or cancelled already.
+      description: 409 once any of its lines is on a robot (or, after a restart, while it waits for the robot that holds units of it), or when packed or cancelled already.
       x-fleetpick-roles: [wms, admin]
       responses:
         '200':

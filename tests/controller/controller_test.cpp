@@ -832,6 +832,51 @@ TEST(ControllerOutOfService, AnOrderWithAUnitPickedWaitsForItsRobotAndTheOthersG
   EXPECT_EQ(packed.lines[1].state, LineState::kPacked);
 }
 
+// An order for one robot (a restart recovering the orders whose units are in
+// that robot's totes) is that robot's alone: the robot is called for it even
+// when it is not the longest parked, takes it first at induction, and nobody
+// may cancel it; an order with no open line left rides to packing.
+TEST(ControllerOutOfService, AnOrderForOneRobotIsOnlyItsAndComesFirst) {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 2;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(2);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  std::vector<Command> refused;
+  const Status unknown =
+      h.try_send(t0, OrderReceived{make_order(0, {skus[0]}), RobotId{7}}, refused);
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_THAT(unknown.error().message, HasSubstr("robot 7 is unknown"));
+  EXPECT_THAT(refused, IsEmpty());
+  // Robot 1 is called for its own order; robot 0, parked first, is not.
+  EXPECT_EQ(only<QueueForInduction>(h.send(t0, OrderReceived{make_order(0, {skus[0]}), RobotId{1}}))
+                .robot,
+            RobotId{1});
+  EXPECT_EQ(h.ctl.queued_orders(), 1u);
+  EXPECT_EQ(h.ctl.order(OrderId{0})->robot, RobotId{1});
+  const Status cancel = h.try_send(t0, OrderCancelled{OrderId{0}}, refused);
+  ASSERT_FALSE(cancel.ok());
+  EXPECT_THAT(cancel.error().message, HasSubstr("queued for robot 1, which holds units of it"));
+  // Another order: robot 1, already coming with a tote to spare, will take
+  // it after its own, so robot 0 is not called.
+  EXPECT_THAT(all_of<QueueForInduction>(h.send(t0, OrderReceived{make_order(1, {skus[1]})})),
+              IsEmpty());
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{1'000}, RobotAtInduction{RobotId{1}})),
+              ElementsAre(0u, 1u));
+  EXPECT_EQ(h.ctl.queued_orders(), 0u);
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kParked);
+
+  // An order for robot 0 with no open line (every line picked before the
+  // restart): robot 0 inducts it and drives straight to packing.
+  Order done = make_order(2, {});
+  const auto called = h.send(t0 + Millis{3'000}, OrderReceived{done, RobotId{0}});
+  EXPECT_EQ(only<QueueForInduction>(called).robot, RobotId{0});
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{4'000}, RobotAtInduction{RobotId{0}})), ElementsAre(2u));
+  const auto set_off = h.send(t0 + Millis{19'000}, InductionDone{RobotId{0}});
+  EXPECT_EQ(only<DriveTo>(set_off).destination, Destination::kPacking);
+}
+
 // Out with nothing picked: its order goes to another robot, and back in
 // service it drives to induction.
 TEST(ControllerOutOfService, ARobotWithNothingPickedGivesItsOrdersBack) {

@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -171,6 +172,79 @@ TEST_F(LiveRestart, OrdersOnRobotsAtARestartArePackedOnceAndTheStoreFollowsTheSi
       EXPECT_EQ(line.picked_quantity, line.line.quantity) << "order " << id.value;
     }
   }
+}
+
+// An order with units picked on a robot when the server stopped is that
+// robot's after the restart, so one order stays in one robot's totes: the
+// first order set that takes it is that robot's, though another robot was
+// parked longer. One whose lines were all picked is not packed at the
+// restart (its totes are on the robot): its robot takes it and unloads it.
+TEST_F(LiveRestart, AnOrderWithUnitsOnARobotAtAStopIsThatRobotsAfterTheRestart) {
+  // Nobody logged in: nothing is picked but what the store is told below.
+  auto site = start_site(sim::PickerMode::kExternal);
+  ASSERT_TRUE(site);
+  const OrderId partly = submit(*site, 0), done = submit(*site, 1), free = submit(*site, 2);
+  stop_site(site);
+  {
+    // As if robot 2 had picked a unit of `partly`, and robot 1 every line
+    // of `done`, when the server stopped.
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    std::vector<store::OrderEvent> events;
+    for (OrderId id : {partly, done, free}) {
+      auto stored = store->get(id);
+      ASSERT_TRUE(stored.ok());
+      if (stored->state == store::OrderState::kAssigned)
+        events.push_back(store::OrderUnassigned{id, Millis{1}});
+    }
+    events.push_back(store::OrderAssigned{partly, RobotId{2}, Millis{2}});
+    events.push_back(store::LinePicked{partly, 0, PickerId{0}, 1, Millis{3}});
+    events.push_back(store::OrderAssigned{done, RobotId{1}, Millis{2}});
+    for (uint32_t line = 0; line < 3; ++line)
+      events.push_back(store::LinePicked{done, line, PickerId{0}, 1, Millis{3}});
+    auto recorded = store->record(std::move(events));
+    ASSERT_TRUE(recorded.ok()) << recorded.error().message;
+  }
+
+  site = start_site(sim::PickerMode::kExternal);
+  ASSERT_TRUE(site);
+  EXPECT_NE(site->order(done)->state, srv::OrderState::kPacked) << "its totes are on robot 1";
+  // Waiting for its robot, or on it already: it cannot be cancelled, and
+  // the refusal writes nothing.
+  const auto cancel = site->cancel_order(partly, srv::Caller{srv::Role::kWms, "test-wms"});
+  ASSERT_FALSE(cancel.ok());
+  EXPECT_EQ(cancel.error().kind, srv::ErrorKind::kConflict);
+  std::map<uint32_t, uint32_t> first_taken_by;
+  ASSERT_TRUE(wait_for([&] {
+    while (true) {
+      auto next = events_->next(Millis{0});
+      if (next.status != srv::EventSubscription::Status::kEvent) break;
+      if (next.delivery.event.kind != srv::EventKind::kAssignment) continue;
+      const auto json = nlohmann::json::parse(next.delivery.event.data);
+      for (const auto& order : json["orders"])
+        first_taken_by.emplace(order.get<uint32_t>(), json["robot_id"].get<uint32_t>());
+    }
+    return first_taken_by.count(partly.value) && first_taken_by.count(done.value) &&
+           site->order(done)->state == srv::OrderState::kPacked;
+  })) << "not taken, or not packed";
+  EXPECT_EQ(first_taken_by.at(partly.value), 2u) << "the order went to another robot";
+  EXPECT_EQ(first_taken_by.at(done.value), 1u);
+  // Its picked line stays picked; the others wait for a picker on robot 2.
+  const auto view = site->order(partly);
+  ASSERT_TRUE(view.ok());
+  EXPECT_EQ(view->lines.at(0).state, srv::LineState::kPicked);
+  EXPECT_EQ(view->lines.at(0).picked_quantity, 1);
+  EXPECT_NE(view->lines.at(1).state, srv::LineState::kPicked);
+  stop_site(site);
+  {
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    auto stored = store->get(partly);
+    ASSERT_TRUE(stored.ok());
+    EXPECT_NE(stored->state, store::OrderState::kCancelled);
+  }
+  std::lock_guard lock(mu_);
+  EXPECT_TRUE(refused_.empty()) << refused_.front();
 }
 
 // A supervisor's live change of the dwell settings outlives a restart: the

@@ -610,10 +610,12 @@ async function forcedSkip(c, stream) {
   await stream.waitFor((e) => e.type === 'skip', 'a skip of SK-1', from);
 }
 
-// At most 8 streams at once: with them open, one more is 503.
+// At most STREAMS streams at once (serve --event-streams): with them open,
+// one more is 503.
+const STREAMS = 8;
 async function streamLimit(c, open) {
   const extra = [];
-  for (let i = open; i < 8; ++i) extra.push(openEvents(c, 'viewer', '?types=fleet'));
+  for (let i = open; i < STREAMS; ++i) extra.push(openEvents(c, 'viewer', '?types=fleet'));
   // Each holds its slot once its first event came.
   await Promise.all(extra.map((s, i) => s.waitFor(() => true, `extra stream ${i}`)));
   await c.call('viewer', 'GET', '/v1/events', { expect: 503, note: 'every stream slot taken' });
@@ -633,7 +635,8 @@ async function main() {
   let stream;
   try {
     server = await startServer(args.fleetpick, ['--orders', 'api', '--pickers', 'people', '--speed', '50',
-      '--max-body', String(MAX_BODY), '--set', 'robots.count=6', '--set', 'pickers.count=3',
+      '--max-body', String(MAX_BODY), '--event-streams', String(STREAMS), '--http-threads', '24',
+      '--set', 'robots.count=6', '--set', 'pickers.count=3',
       '--set', 'policy.max_dwell=20m']);
     log(`server at ${server.url}`);
     const served = await (await fetch(`${server.url}/v1/openapi.yaml`, { signal: AbortSignal.timeout(LONG) })).text();

@@ -295,7 +295,8 @@ Status Controller::resolve_skus(const Order& order, std::vector<uint32_t>& skus)
   return {};
 }
 
-void Controller::add_order(const Order& order, const uint32_t* skus, bool backlog) {
+void Controller::add_order(const Order& order, const uint32_t* skus, bool backlog,
+                           std::optional<uint32_t> for_robot) {
   const uint32_t o = order.id.value;
   if (o >= orders_.size()) orders_.resize(static_cast<size_t>(o) + 1);
   OrderRec& rec = orders_[o];
@@ -314,7 +315,12 @@ void Controller::add_order(const Order& order, const uint32_t* skus, bool backlo
                              static_cast<uint32_t>(site_->site_of_sku(skus[i])), skus[i],
                              line.quantity, 0, line.function, LineState::kQueued});
   }
-  if (backlog) {
+  if (for_robot) {
+    rec.reserved_for = static_cast<int32_t>(*for_robot);
+    rec.robot = rec.reserved_for;
+    robots_[*for_robot].reserved.push_back(o);
+    ++reserved_orders_;
+  } else if (backlog) {
     backlog_.push_back(o);
     ++backlog_live_;
   } else {
@@ -326,7 +332,10 @@ Status Controller::on(const OrderReceived& e, std::vector<Command>& out) {
   if (auto st = check_new_id(e.order.id); !st) return st;
   sku_scratch_.clear();
   if (auto st = resolve_skus(e.order, sku_scratch_); !st) return st;
-  add_order(e.order, sku_scratch_.data(), /*backlog=*/false);
+  if (e.for_robot && !known(*e.for_robot))
+    return unknown_robot(*e.for_robot, "order_received (for_robot)");
+  add_order(e.order, sku_scratch_.data(), /*backlog=*/false,
+            e.for_robot ? std::optional<uint32_t>(e.for_robot->value) : std::nullopt);
   wake_idle_robots(out);
   return {};
 }
@@ -376,6 +385,11 @@ Status Controller::on(const OrderCancelled& e, std::vector<Command>&) {
     return Error{fmt::format("order {} ('{}') is {}{}: only a queued order can be cancelled",
                              e.order.value, rec.external_id, to_string(rec.state),
                              rec.robot >= 0 ? fmt::format(" on robot {}", rec.robot) : "")};
+  if (rec.reserved_for >= 0)
+    return Error{fmt::format(
+        "order {} ('{}') is queued for robot {}, which holds units of it in its totes: only a "
+        "queued order that is no robot's can be cancelled",
+        e.order.value, rec.external_id, rec.reserved_for)};
   if (rec.in_backlog) {
     --backlog_live_;  // skipped when the backlog reaches it
   } else {
@@ -396,7 +410,7 @@ Status Controller::on(const OrderChanged& e, std::vector<Command>&) {
     return Error{fmt::format("order {}: due: expected a time >= 0, got {} ms", e.order.value,
                              e.due->count())};
   if (e.priority && *e.priority != rec.priority) {
-    if (rec.state == OrderState::kQueued && !rec.in_backlog) {
+    if (rec.state == OrderState::kQueued && !rec.in_backlog && rec.reserved_for < 0) {
       pending_.erase({-rec.priority, rec.received.count(), o});
       pending_.insert({-*e.priority, rec.received.count(), o});
     }
@@ -433,6 +447,19 @@ Status Controller::on(const RobotIdle& e, std::vector<Command>& out) {
 }
 
 void Controller::wake_idle_robots(std::vector<Command>& out) {
+  // A parked robot with orders of its own goes for them, whatever the queue.
+  if (reserved_orders_ > 0) {
+    for (auto it = idle_robots_.begin(); it != idle_robots_.end();) {
+      if (robots_[*it].reserved.empty()) {
+        ++it;
+        continue;
+      }
+      robots_[*it].state = RobotState::kQueuedForInduction;
+      ++induction_queued_;
+      out.emplace_back(QueueForInduction{RobotId{*it}});
+      it = idle_robots_.erase(it);
+    }
+  }
   // One parked robot per queued order set's worth of work, oldest parked first.
   size_t queued = induction_queued_;
   while (!idle_robots_.empty() &&
@@ -454,18 +481,32 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
     return Error{fmt::format("robot_at_induction: robot {} is {}: expected queued_for_induction", r,
                              to_string(robot.state))};
   --induction_queued_;
-  if (pending_.empty()) {  // the work went to a robot ahead in the queue
+  if (pending_.empty() && robot.reserved.empty()) {  // the work went to a robot ahead in the queue
     robot.state = RobotState::kParked;
     idle_robots_.push_back(r);
     out.emplace_back(Park{e.robot});
     return {};
   }
-  // The order set is assigned as induction starts.
+  // The order set is assigned as induction starts: its own orders first,
+  // then the queue's.
   robot.orders.clear();
-  while (!pending_.empty() && robot.orders.size() < static_cast<size_t>(config_.totes_per_robot)) {
+  const auto next_order = [&]() -> std::optional<uint32_t> {
+    if (!robot.reserved.empty()) {
+      const uint32_t o = robot.reserved.front();
+      robot.reserved.erase(robot.reserved.begin());
+      --reserved_orders_;
+      orders_[o].reserved_for = -1;
+      return o;
+    }
+    if (pending_.empty() || robot.orders.size() >= static_cast<size_t>(config_.totes_per_robot))
+      return std::nullopt;
     const uint32_t o = std::get<2>(*pending_.begin());
     pending_.erase(pending_.begin());
     refill_from_backlog();
+    return o;
+  };
+  while (const std::optional<uint32_t> next = next_order()) {
+    const uint32_t o = *next;
     robot.orders.push_back(o);
     OrderRec& rec = orders_[o];
     rec.state = OrderState::kAssigned;
@@ -665,7 +706,7 @@ Status Controller::on(const RobotArrived& e, std::vector<Command>& out) {
                     robot.site, site_->fiducial(robot.site).value)};
   switch (robot.state) {
     case RobotState::kDrivingToInduction:
-      if (pending_.empty()) {
+      if (pending_.empty() && robot.reserved.empty()) {
         robot.state = RobotState::kParked;
         idle_robots_.push_back(r);
         out.emplace_back(Park{e.robot});

@@ -120,7 +120,7 @@ class Controller {
   std::optional<Task> task(PickerId picker) const;
   std::optional<LineView> line(LineId line) const;
 
-  size_t queued_orders() const { return pending_.size(); }
+  size_t queued_orders() const { return pending_.size() + reserved_orders_; }
   size_t backlog_orders() const { return backlog_live_; }
   size_t waiting_robots() const { return waiting_.size(); }
   const ControllerCounters& counters() const { return counters_; }
@@ -146,6 +146,7 @@ class Controller {
     Millis due{0}, received{0};
     std::optional<Millis> assigned_at, packed_at;
     std::string external_id;
+    int32_t reserved_for = -1;  // queued for this robot alone (OrderReceived::for_robot)
   };
   struct LineRec {
     uint32_t order = 0;
@@ -175,6 +176,7 @@ class Controller {
     bool waiting = false;                               // dwelling, in waiting_
     bool out_pending = false;  // taken out of service once its stop is served
     uint32_t packing = 0;      // the packing station its order set ends at
+    std::vector<uint32_t> reserved;  // orders only it takes, at its next induction
   };
   struct PickerRec {
     bool known = false;
@@ -219,7 +221,9 @@ class Controller {
   Status resolve_skus(const Order& order, std::vector<uint32_t>& skus) const;
   Status check_new_id(OrderId id) const;
   // REQUIRES: skus[i] is line i's slotting index (resolve_skus).
-  void add_order(const Order& order, const uint32_t* skus, bool backlog);
+  // `for_robot`: into that robot's reserved orders instead of the queue.
+  void add_order(const Order& order, const uint32_t* skus, bool backlog,
+                 std::optional<uint32_t> for_robot = std::nullopt);
   void refill_from_backlog();
   void wake_idle_robots(std::vector<Command>& out);
   // The stops of the robot's assigned lines, sequenced from induction (or
@@ -289,6 +293,7 @@ class Controller {
   std::vector<OrderRec> orders_;  // by OrderId
   std::vector<LineRec> lines_;    // by LineId
   std::set<QueueKey> pending_;
+  size_t reserved_orders_ = 0;     // in RobotRec::reserved, not in pending_
   std::vector<uint32_t> backlog_;  // FIFO from backlog_head_
   size_t backlog_head_ = 0;
   size_t backlog_live_ = 0;  // not cancelled

@@ -44,8 +44,14 @@ struct TimerKey {
 
 // The WMS released an order to the queue. order.id is new; order.release is
 // not read (the queue orders by priority, then by `now`, then by id).
+// `for_robot`: the order is that robot's alone (a restart recovering an
+// order whose picked units are in that robot's totes): it takes it, ahead
+// of the queue, at its next induction, where its open lines (none: straight
+// to packing) become its tour. Such an order cannot be cancelled. Refused
+// for a robot the controller does not know.
 struct OrderReceived {
   Order order;
+  std::optional<RobotId> for_robot = std::nullopt;
 };
 // Orders the WMS holds back (a saturated site, pull release): the controller
 // moves them into its queue one at a time, in the given order, keeping

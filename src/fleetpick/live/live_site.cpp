@@ -335,31 +335,50 @@ Result<size_t> LiveSite::start() {
     const Millis now{clock_.epoch_ms(world_->now())};
     std::vector<store::OrderEvent> corrections;
     std::vector<const store::StoredOrder*> admit;
+    // The robot each order with units in its totes is bound to.
+    std::vector<std::optional<RobotId>> bound;
     for (store::StoredOrder& order : *unfinished) {
       const bool any_open = std::any_of(
           order.lines.begin(), order.lines.end(),
           [](const store::StoredLine& l) { return l.state == store::LineState::kOpen; });
-      if (!any_open && order.state == store::OrderState::kAssigned) {
-        // Every line was picked or short: its totes were on the way to
-        // packing when the server stopped. Packed now (still assigned, as
-        // the store's state machine asks).
+      const bool holds_units =
+          std::any_of(order.lines.begin(), order.lines.end(),
+                      [](const store::StoredLine& l) { return l.picked_quantity > 0; });
+      std::optional<RobotId> robot;
+      if (order.state == store::OrderState::kAssigned && holds_units && order.robot &&
+          order.robot->value < robot_labels_.size())
+        robot = order.robot;
+      if (!any_open && order.state == store::OrderState::kAssigned && !robot) {
+        // Every line was picked or short and no robot is known to hold it:
+        // packed now (still assigned, as the store's state machine asks).
         corrections.push_back(store::OrderPacked{order.id, now});
         continue;
       }
       if (order.state == store::OrderState::kAssigned) {
-        // Its simulated robot did not survive the restart: back to the queue.
+        // Back to the queue: for any robot, or, when units of it are in a
+        // robot's totes, for that robot alone, which takes it at its next
+        // induction (none open: on to packing) and so keeps one order in
+        // one robot's totes.
         corrections.push_back(store::OrderUnassigned{order.id, now});
         order.state = store::OrderState::kQueued;
       }
       admit.push_back(&order);
+      bound.push_back(robot);
     }
     if (!corrections.empty())
       if (auto st = store_->record(std::move(corrections)); !st)
         return Error{"order store: " + st.error().message};
-    for (const store::StoredOrder* order : admit) {
-      if (auto st = hold_or_admit(*order); !st) return st.error();
+    std::vector<std::string> bound_to;
+    for (size_t i = 0; i < admit.size(); ++i) {
+      if (auto st = hold_or_admit(*admit[i], bound[i]); !st) return st.error();
+      if (bound[i])
+        bound_to.push_back(
+            fmt::format("{}:{}", admit[i]->id.value, robot_labels_[bound[i]->value]));
       ++recovered;
     }
+    if (!bound_to.empty())
+      logger_.info("event=recovered_on_robots orders={}",
+                   srv::log_value(fmt::format("{}", fmt::join(bound_to, ","))));
   }
   if (recovered > 0) logger_.info("event=recovered orders={}", recovered);
   site_thread_ = std::thread([this] { site_thread(); });
@@ -408,7 +427,7 @@ void LiveSite::catch_up() {
   }
 }
 
-Status LiveSite::hold_or_admit(const store::StoredOrder& order) {
+Status LiveSite::hold_or_admit(const store::StoredOrder& order, std::optional<RobotId> for_robot) {
   if (order.id.value >= received_at_.size()) received_at_.resize(order.id.value + 1, Millis{0});
   received_at_[order.id.value] = order.received_at;
   if (order.release_at) {
@@ -420,7 +439,7 @@ Status LiveSite::hold_or_admit(const store::StoredOrder& order) {
       return {};
     }
   }
-  return admit(order);
+  return admit(order, for_robot);
 }
 
 void LiveSite::release_held(Millis until) {
@@ -605,7 +624,7 @@ void LiveSite::demo_feed_thread() {
 
 // ------------------------------------------------------------------ intake ----
 
-Status LiveSite::admit(const store::StoredOrder& stored) {
+Status LiveSite::admit(const store::StoredOrder& stored, std::optional<RobotId> for_robot) {
   Order order;
   order.id = stored.id;
   order.external_id = stored.external_id;
@@ -619,13 +638,13 @@ Status LiveSite::admit(const store::StoredOrder& stored) {
       order.lines.push_back(stored.lines[i].line);
       open.push_back(i);
     }
-  if (order.lines.empty()) {
+  if (order.lines.empty() && !for_robot) {
     // Every line was picked or short, but the order was not packed before
-    // the restart: its totes are at the packing station now.
+    // the restart, and no robot is known to hold it: packed now.
     persist(store::OrderPacked{stored.id, Millis{clock_.epoch_ms(world_->now())}});
     return {};
   }
-  if (Status st = world_->submit(ctl::OrderReceived{order}); !st)
+  if (Status st = world_->submit(ctl::OrderReceived{order, for_robot}); !st)
     return Error{fmt::format("order {} ('{}'): {}", stored.id.value, stored.external_id,
                              st.error().message)};
   if (stored.due) due_[stored.id.value] = *stored.due;
@@ -1072,6 +1091,12 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
         return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
                                     id.value, live->external_id, ctl::to_string(live->state)),
                         "a queued order (none of its lines on a robot yet)");
+      if (live->robot)  // recovered for the robot whose totes hold units of it
+        return conflict(
+            fmt::format("order {} ('{}') is queued for robot {}, which holds units of it in its "
+                        "totes: it can no longer be cancelled",
+                        id.value, live->external_id, robot_labels_[live->robot->value]),
+            "a queued order that no robot holds units of");
       // Durable first, under the lock, so that no robot takes it meanwhile.
       const Millis epoch{clock_.epoch_ms(world_->now())};
       std::vector<store::OrderEvent> events;

@@ -156,9 +156,12 @@ class LiveSite final : public server::SiteService {
   // REQUIRES: mu_ held.
   void catch_up();  // advance the world to the site clock
   void observe(Millis at, const controller::Event* event, const controller::Command* command);
-  Status admit(const store::StoredOrder& order);  // hand an acknowledged order to the world
+  // Hands an acknowledged order to the world; `for_robot`: that robot's
+  // alone (a restart: units of it are in the robot's totes).
+  Status admit(const store::StoredOrder& order, std::optional<RobotId> for_robot = std::nullopt);
   // admit() now, or hold it until its release time (NewOrder::release_at).
-  Status hold_or_admit(const store::StoredOrder& order);
+  Status hold_or_admit(const store::StoredOrder& order,
+                       std::optional<RobotId> for_robot = std::nullopt);
   // Admits every held order released at or before `until`, each at its
   // release time.
   void release_held(Millis until);
