@@ -202,6 +202,8 @@ TEST_F(LiveRestart, AnOrderWithUnitsOnARobotAtAStopIsThatRobotsAfterTheRestart) 
     events.push_back(store::OrderAssigned{done, RobotId{1}, Millis{2}});
     for (uint32_t line = 0; line < 3; ++line)
       events.push_back(store::LinePicked{done, line, PickerId{0}, 1, Millis{3}});
+    // Only those two are left, so each robot's order set is its own order.
+    events.push_back(store::OrderCancelled{free, Millis{4}});
     auto recorded = store->record(std::move(events));
     ASSERT_TRUE(recorded.ok()) << recorded.error().message;
   }
@@ -215,18 +217,25 @@ TEST_F(LiveRestart, AnOrderWithUnitsOnARobotAtAStopIsThatRobotsAfterTheRestart) 
   ASSERT_FALSE(cancel.ok());
   EXPECT_EQ(cancel.error().kind, srv::ErrorKind::kConflict);
   std::map<uint32_t, uint32_t> first_taken_by;
+  std::optional<int> stops_of_done;  // of the order set that took `done`
   ASSERT_TRUE(wait_for([&] {
     while (true) {
       auto next = events_->next(Millis{0});
       if (next.status != srv::EventSubscription::Status::kEvent) break;
       if (next.delivery.event.kind != srv::EventKind::kAssignment) continue;
       const auto json = nlohmann::json::parse(next.delivery.event.data);
-      for (const auto& order : json["orders"])
+      for (const auto& order : json["orders"]) {
         first_taken_by.emplace(order.get<uint32_t>(), json["robot_id"].get<uint32_t>());
+        if (order.get<uint32_t>() == done.value && json["orders"].size() == 1)
+          stops_of_done = json["stops"].get<int>();
+      }
     }
     return first_taken_by.count(partly.value) && first_taken_by.count(done.value) &&
            site->order(done)->state == srv::OrderState::kPacked;
   })) << "not taken, or not packed";
+  // Alone on its robot, every line picked: no stop to drive to.
+  ASSERT_TRUE(stops_of_done.has_value()) << "order `done` was not alone in its order set";
+  EXPECT_EQ(*stops_of_done, 0);
   EXPECT_EQ(first_taken_by.at(partly.value), 2u) << "the order went to another robot";
   EXPECT_EQ(first_taken_by.at(done.value), 1u);
   // Its picked line stays picked; the others wait for a picker on robot 2.

@@ -783,10 +783,13 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
     a.robot = cmd->robot;
     a.robot_label = robot_labels_[cmd->robot.value];
     a.orders = cmd->orders;
+    // The stops it drives to: the sites of the lines still to pick (an order
+    // recovered after a restart brings its picked lines along).
     std::vector<uint32_t> sites;
     for (OrderId o : cmd->orders)
       if (auto view = c.order(o))
-        for (const ctl::LineView& line : view->lines) sites.push_back(line.site.value);
+        for (const ctl::LineView& line : view->lines)
+          if (line.state == ctl::LineState::kAssigned) sites.push_back(line.site.value);
     std::sort(sites.begin(), sites.end());
     a.stops = static_cast<int>(std::unique(sites.begin(), sites.end()) - sites.begin());
     recorder_.record(a);
