@@ -342,13 +342,20 @@ TEST_F(SizingFixture, FindsTheCheapestPassingMixWithFewerRunsThanTheGrid) {
 // cheapest mix that keeps up with the demand in every run, and a smaller one
 // that met the target failed for falling behind alone. Allowed to fall
 // behind, the smallest mix wins.
-TEST_F(SizingFixture, AMixThatFallsBehindItsDemandFails) {
+// A request for `target` at unit costs over the given counts.
+SizingRequest unit_cost_request(const std::string& target, CountRange robots, CountRange pickers,
+                                int replications) {
   SizingRequest req;
-  req.targets = {*parse_target("units_per_hour>=1")};
+  req.targets = {*parse_target(target)};
   req.costs = {1, 1};
-  req.robots = {1, 16};
-  req.pickers = {1, 6};
-  req.replications = 2;
+  req.robots = robots;
+  req.pickers = pickers;
+  req.replications = replications;
+  return req;
+}
+
+TEST_F(SizingFixture, AMixThatFallsBehindItsDemandFails) {
+  SizingRequest req = unit_cost_request("units_per_hour>=1", {1, 16}, {1, 6}, 2);
   auto r = size_fleet(scenario, *site, req);
   ASSERT_TRUE(r) << r.error().message;
   ASSERT_TRUE(r->best);
@@ -373,12 +380,7 @@ TEST_F(SizingFixture, AMixThatFallsBehindItsDemandFails) {
 }
 
 TEST_F(SizingFixture, ImpossibleTargetGivesNoMix) {
-  SizingRequest req;
-  req.targets = {*parse_target("units_per_hour>=1000000")};
-  req.costs = {1, 1};
-  req.robots = {1, 8};
-  req.pickers = {1, 4};
-  req.replications = 2;
+  const SizingRequest req = unit_cost_request("units_per_hour>=1000000", {1, 8}, {1, 4}, 2);
   auto r = size_fleet(scenario, *site, req);
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_FALSE(r->best);
