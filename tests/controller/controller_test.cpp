@@ -862,18 +862,31 @@ TEST(ControllerOutOfService, AnOrderForOneRobotIsOnlyItsAndComesFirst) {
   // it after its own, so robot 0 is not called.
   EXPECT_THAT(all_of<QueueForInduction>(h.send(t0, OrderReceived{make_order(1, {skus[1]})})),
               IsEmpty());
+  // A third: robot 1's own order takes one of its two totes, so robot 0 is.
+  EXPECT_EQ(only<QueueForInduction>(h.send(t0, OrderReceived{make_order(2, {skus[0]})})).robot,
+            RobotId{0});
   EXPECT_THAT(loaded(h, h.send(t0 + Millis{1'000}, RobotAtInduction{RobotId{1}})),
               ElementsAre(0u, 1u));
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{2'000}, RobotAtInduction{RobotId{0}})), ElementsAre(2u));
   EXPECT_EQ(h.ctl.queued_orders(), 0u);
-  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kParked);
 
-  // An order for robot 0 with no open line (every line picked before the
-  // restart): robot 0 inducts it and drives straight to packing.
-  Order done = make_order(2, {});
-  const auto called = h.send(t0 + Millis{3'000}, OrderReceived{done, RobotId{0}});
+  // Robot 1 loses its link before it picks anything: the order it recovered
+  // holds units from before, so it stays on robot 1, never re-queued.
+  h.send(t0 + Millis{16'000}, InductionDone{RobotId{1}});
+  const auto out = h.send(t0 + Millis{20'000}, RobotOutOfService{RobotId{1}});
+  EXPECT_THAT(ids(only<RobotTakenOut>(out).requeued), ElementsAre(1u));
+  EXPECT_THAT(ids(h.ctl.robot(RobotId{1})->orders), ElementsAre(0u));
+}
+
+// An order for one robot with no open line (every line picked before the
+// restart): the robot inducts it and drives straight to packing.
+TEST(ControllerOutOfService, AnOrderForOneRobotWithNoOpenLineRidesToPacking) {
+  Harness h;
+  h.send(t0, RobotIdle{RobotId{0}});
+  const auto called = h.send(t0, OrderReceived{make_order(0, {}), RobotId{0}});
   EXPECT_EQ(only<QueueForInduction>(called).robot, RobotId{0});
-  EXPECT_THAT(loaded(h, h.send(t0 + Millis{4'000}, RobotAtInduction{RobotId{0}})), ElementsAre(2u));
-  const auto set_off = h.send(t0 + Millis{19'000}, InductionDone{RobotId{0}});
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{1'000}, RobotAtInduction{RobotId{0}})), ElementsAre(0u));
+  const auto set_off = h.send(t0 + Millis{16'000}, InductionDone{RobotId{0}});
   EXPECT_EQ(only<DriveTo>(set_off).destination, Destination::kPacking);
 }
 

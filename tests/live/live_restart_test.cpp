@@ -256,8 +256,6 @@ TEST_F(LiveRestart, AnOrderWithUnitsOnARobotAtAStopIsThatRobotsAfterTheRestart) 
   EXPECT_TRUE(refused_.empty()) << refused_.front();
 }
 
-// A supervisor's live change of the dwell settings outlives a restart: the
-// last one in the store's audit log is applied over the scenario's.
 // A due time is shown as the WMS gave it, also one before the site's start
 // (the controller has that one late from the first instant, at the start's
 // time) and over restarts, which start the site clock elsewhere.
@@ -298,6 +296,8 @@ TEST_F(LiveRestart, ADueBeforeTheStartIsShownAsSubmittedAndKeptOverARestart) {
   }
 }
 
+// A supervisor's live change of the dwell settings outlives a restart: the
+// last one in the store's audit log is applied over the scenario's.
 TEST_F(LiveRestart, TheLastDwellSettingsChangeIsKeptOverARestart) {
   auto site = start_site();
   ASSERT_TRUE(site);

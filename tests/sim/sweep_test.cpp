@@ -222,6 +222,7 @@ TEST(BestPoint, OnlyAPointThatKeepsUpInEveryRunIsBest) {
   EXPECT_NE(table.find("falls behind its demand in 50 % of runs"), std::string::npos) << table;
   EXPECT_NE(table.find("1 of 2 points fall behind"), std::string::npos) << table;
   EXPECT_NE(table.find("best: robots.count=2"), std::string::npos) << table;
+  EXPECT_NE(table.find("; the runner-up falls behind its demand"), std::string::npos) << table;
   // One replication: no interval, no test of significance.
   sweep.results = {point_of(u, {900}), point_of(u, {100})};
   sweep.replications = 1;

@@ -316,6 +316,7 @@ void Controller::add_order(const Order& order, const uint32_t* skus, bool backlo
                              line.quantity, 0, line.function, LineState::kQueued});
   }
   if (for_robot) {
+    rec.units_picked_before = true;
     rec.reserved_for = static_cast<int32_t>(*for_robot);
     rec.robot = rec.reserved_for;
     robots_[*for_robot].reserved.push_back(o);
@@ -461,9 +462,11 @@ void Controller::wake_idle_robots(std::vector<Command>& out) {
     }
   }
   // One parked robot per queued order set's worth of work, oldest parked first.
+  // A robot coming for orders of its own has their totes taken: they count
+  // with the queue's.
   size_t queued = induction_queued_;
-  while (!idle_robots_.empty() &&
-         pending_.size() > queued * static_cast<size_t>(config_.totes_per_robot)) {
+  while (!idle_robots_.empty() && pending_.size() + reserved_orders_ >
+                                      queued * static_cast<size_t>(config_.totes_per_robot)) {
     const uint32_t r = idle_robots_.front();
     idle_robots_.pop_front();
     robots_[r].state = RobotState::kQueuedForInduction;
@@ -527,6 +530,7 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
 }
 
 bool Controller::holds_units(const OrderRec& rec) const {
+  if (rec.units_picked_before) return true;
   for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l)
     if (lines_[l].picked > 0) return true;
   return false;

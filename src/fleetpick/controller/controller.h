@@ -147,6 +147,9 @@ class Controller {
     std::optional<Millis> assigned_at, packed_at;
     std::string external_id;
     int32_t reserved_for = -1;  // queued for this robot alone (OrderReceived::for_robot)
+    // Units of it were picked before this controller had it (a restart hands
+    // it over with its open lines only): it holds units whatever its lines say.
+    bool units_picked_before = false;
   };
   struct LineRec {
     uint32_t order = 0;

@@ -354,11 +354,15 @@ Result<size_t> LiveSite::start() {
         corrections.push_back(store::OrderPacked{order.id, now});
         continue;
       }
-      if (order.state == store::OrderState::kAssigned) {
-        // Back to the queue: for any robot, or, when units of it are in a
-        // robot's totes, for that robot alone, which takes it at its next
-        // induction (none open: on to packing) and so keeps one order in
-        // one robot's totes.
+      if (robot) {
+        // Units of it are in that robot's totes: it stays assigned to it in
+        // the store, and the controller queues it for that robot alone,
+        // which takes it at its next induction (none open: on to packing),
+        // so one order stays in one robot's totes, over any number of
+        // restarts.
+        assigned_in_store_.insert(order.id.value);
+      } else if (order.state == store::OrderState::kAssigned) {
+        // Nothing of it on a robot: back to the queue, for any robot.
         corrections.push_back(store::OrderUnassigned{order.id, now});
         order.state = store::OrderState::kQueued;
       }
@@ -370,7 +374,9 @@ Result<size_t> LiveSite::start() {
         return Error{"order store: " + st.error().message};
     std::vector<std::string> bound_to;
     for (size_t i = 0; i < admit.size(); ++i) {
-      if (auto st = hold_or_admit(*admit[i], bound[i]); !st) return st.error();
+      // An order on a robot was released already: no hold.
+      if (auto st = bound[i] ? this->admit(*admit[i], bound[i]) : hold_or_admit(*admit[i]); !st)
+        return st.error();
       if (bound[i])
         bound_to.push_back(
             fmt::format("{}:{}", admit[i]->id.value, robot_labels_[bound[i]->value]));
@@ -775,16 +781,19 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
   if (!command) return;
   if (const auto* cmd = std::get_if<ctl::LoadOrderSet>(command)) {
     std::vector<store::OrderEvent> events;
-    for (OrderId o : cmd->orders) events.push_back(store::OrderAssigned{o, cmd->robot, epoch});
-    if (auto st = store_->record(std::move(events), store::Ack::kQueued); !st)
-      logger_.error("event=store_write_failed detail={}", srv::log_value(st.error().message));
+    for (OrderId o : cmd->orders)
+      if (!assigned_in_store_.erase(o.value))  // else the store has it on this robot
+        events.push_back(store::OrderAssigned{o, cmd->robot, epoch});
+    if (!events.empty())
+      if (auto st = store_->record(std::move(events), store::Ack::kQueued); !st)
+        logger_.error("event=store_write_failed detail={}", srv::log_value(st.error().message));
     srv::OrderSetAssigned a;
     a.at = epoch;
     a.robot = cmd->robot;
     a.robot_label = robot_labels_[cmd->robot.value];
     a.orders = cmd->orders;
     // The stops it drives to: the sites of the lines still to pick (an order
-    // recovered after a restart brings its picked lines along).
+    // re-queued within a run keeps its picked and short lines).
     std::vector<uint32_t> sites;
     for (OrderId o : cmd->orders)
       if (auto view = c.order(o))

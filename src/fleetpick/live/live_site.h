@@ -42,6 +42,7 @@
 #include <string>
 #include <thread>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "fleetpick/live/robot_adapter.h"
@@ -251,6 +252,11 @@ class LiveSite final : public server::SiteService {
   // The due time (epoch ms) of every admitted order that has one, as the
   // WMS gave it: the controller's is clamped to the site's start.
   std::unordered_map<uint32_t, Millis> due_;
+  // Orders a restart left assigned in the store to the robot that holds
+  // units of them: that robot's next order set takes them again, with no
+  // new OrderAssigned (the store has it), and a further restart still finds
+  // their robot.
+  std::unordered_set<uint32_t> assigned_in_store_;
   // When the store received each order (epoch ms), by dense order id: the
   // controller's own time is its admission (a held order's release, or the
   // server's start for a recovered one), not what the WMS was told.

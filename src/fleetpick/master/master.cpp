@@ -697,8 +697,9 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
   // Back only once the controller has been told it went out (it handles
   // out_of_service() after this poll's reports).
   if (v.out && v.online && !fatal && v.out_reported) {
-    // Back: the controller sends it to packing or induction; an order it
-    // still holds is cancelled by the next dispatch.
+    // Back: the controller sends it on to the open lines of the orders it
+    // kept, to packing, or to induction; an order it still holds is
+    // cancelled by the next dispatch.
     v.out = false;
     v.out_listed = false;
     v.have_state = true;

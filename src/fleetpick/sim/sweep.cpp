@@ -389,9 +389,11 @@ std::string sweep_table(const SweepResult& result) {
         fmt::format("\n  vs runner-up {}: difference {:+.4g} (one run: no test of significance)\n",
                     labels[*result.best.runner_up], result.best.diff.mean);
   } else if (result.best.runner_up) {
-    out += fmt::format("\n  vs runner-up {}: paired difference {:+.4g} ± {:.3g} ({})\n",
+    const bool runner_up_behind = result.results[*result.best.runner_up].kpis[keeps_up].mean < 1.0;
+    out += fmt::format("\n  vs runner-up {}: paired difference {:+.4g} ± {:.3g} ({}){}\n",
                        labels[*result.best.runner_up], result.best.diff.mean, result.best.diff.ci95,
-                       result.best.significant ? "significant at 95 %" : "not significant at 95 %");
+                       result.best.significant ? "significant at 95 %" : "not significant at 95 %",
+                       runner_up_behind ? "; the runner-up falls behind its demand" : "");
   } else {
     out += " (the only point)\n";
   }

@@ -1444,7 +1444,8 @@ void World::Impl::on_robot_arrive(uint32_t r) {
     touch_battery(r);
     if (robot.battery < s_.charging.critical) {
       // Critical: it leaves service before it dwells (the controller
-      // requeues its open orders), charges, and comes back in service.
+      // requeues its orders with nothing picked and keeps the others on
+      // it), charges, and comes back in service.
       tell(ctl::RobotOutOfService{RobotId{r}});
       send_to_charger(r, ctl::Destination::kStop);
       return;
