@@ -162,9 +162,10 @@ struct TimerFired {
 // sent elsewhere; it is given no work until RobotBackInService. Orders with
 // a unit picked stay on it, whether lines are open or not (the goods are in
 // its totes, and another robot would fill another tote for the same order):
-// when it is back it serves their open lines and unloads them at packing. A robot being picked is
-// taken out once that stop is served (the picker finishes the totes in front of them). Refused for
-// a robot already out (or about to be).
+// when it is back it serves their open lines and unloads them at packing. A
+// robot being picked is taken out once that stop is served (the picker
+// finishes the totes in front of them). Refused for a robot already out (or
+// about to be).
 struct RobotOutOfService {
   RobotId robot;
 };

@@ -18,4 +18,11 @@ std::string markup_escape(std::string_view text) {
   return out;
 }
 
+std::string trim_blanks(std::string_view text) {
+  const size_t first = text.find_first_not_of(" \t");
+  if (first == std::string_view::npos) return {};
+  const size_t last = text.find_last_not_of(" \t");
+  return std::string(text.substr(first, last - first + 1));
+}
+
 }  // namespace fleetpick

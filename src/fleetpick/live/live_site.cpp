@@ -374,9 +374,7 @@ Result<size_t> LiveSite::start() {
         return Error{"order store: " + st.error().message};
     std::vector<std::string> bound_to;
     for (size_t i = 0; i < admit.size(); ++i) {
-      // An order on a robot was released already: no hold.
-      if (auto st = bound[i] ? this->admit(*admit[i], bound[i]) : hold_or_admit(*admit[i]); !st)
-        return st.error();
+      if (auto st = hold_or_admit(*admit[i], bound[i]); !st) return st.error();
       if (bound[i])
         bound_to.push_back(
             fmt::format("{}:{}", admit[i]->id.value, robot_labels_[bound[i]->value]));
@@ -439,7 +437,8 @@ Status LiveSite::hold_or_admit(const store::StoredOrder& order, std::optional<Ro
   if (order.release_at) {
     release_at_[order.id.value] = *order.release_at;
     const Millis release = clock_.site_from_epoch(order.release_at->count());
-    if (release > world_->now()) {
+    // An order a robot holds units of was released already: no hold.
+    if (release > world_->now() && !for_robot) {
       held_by_time_.emplace(release, order.id);
       held_[order.id.value] = order;
       return {};

@@ -96,9 +96,9 @@ Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel
 }
 
 std::string compare_table(const CompareResult& result) {
-  const std::vector<std::string> keys = {"units_per_hour", "orders_per_hour", "dwell_mean_s", "dwell_p95_s",
-                                         "skips", "picker_utilisation", "order_cycle_mean_s"};
-  auto index = [](const std::string& key) { return kpi_index(key); };
+  const std::vector<std::string> keys = {
+      "units_per_hour", "orders_per_hour",    "dwell_mean_s",      "dwell_p95_s",
+      "skips",          "picker_utilisation", "order_cycle_mean_s"};
   // One replication has no interval: "± 0" would claim a certainty it has not.
   const bool with_ci = result.replications >= 2;
   const auto value = [&](const char* spec, const MeanCi& m) {
@@ -119,14 +119,14 @@ std::string compare_table(const CompareResult& result) {
   for (const auto& p : result.policies) {
     out += fmt::format("{:<24}", p.variant.name);
     for (const auto& key : keys) {
-      const MeanCi& m = p.kpis[index(key)];
+      const MeanCi& m = p.kpis[kpi_index(key)];
       out += fmt::format(" {:>22}", value("{:.4g}", m));
     }
     out += "\n";
     if (&p != &result.policies.front()) {
       out += fmt::format("{:<24}", "  Δ vs baseline");
       for (const auto& key : keys) {
-        const MeanCi& d = p.diff_vs_baseline[index(key)];
+        const MeanCi& d = p.diff_vs_baseline[kpi_index(key)];
         out += fmt::format(" {:>22}", value("{:+.3g}", d));
       }
       out += "\n";

@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 
+#include "fleetpick/core/text.h"
 #include "fleetpick/sim/stats.h"
 #include "fleetpick/sim/sweep.h"
 
@@ -47,13 +48,8 @@ Result<Target> parse_target(const std::string& text) {
         "--target {}: expected KPI>=value or KPI<=value (e.g. units_per_hour>=3000)", text)};
   }
   // "units_per_hour >= 3000" (spaces around the operator) reads as written.
-  const auto trim = [](std::string t) {
-    const size_t first = t.find_first_not_of(" \t");
-    if (first == std::string::npos) return std::string();
-    return t.substr(first, t.find_last_not_of(" \t") - first + 1);
-  };
-  const std::string key = trim(text.substr(0, op));
-  const std::string value = trim(text.substr(op + 2));
+  const std::string key = trim_blanks(std::string_view(text).substr(0, op));
+  const std::string value = trim_blanks(std::string_view(text).substr(op + 2));
   const auto& defs = kpi_definitions();
   bool found = false;
   for (size_t i = 0; i < defs.size(); ++i) {

@@ -10,6 +10,7 @@
 #include <set>
 
 #include "fleetpick/core/csv.h"
+#include "fleetpick/core/text.h"
 #include "fleetpick/sim/records.h"
 #include "fleetpick/sim/scenario_schema.h"
 #include "fleetpick/sim/stats.h"
@@ -17,11 +18,10 @@
 namespace fleetpick::sim {
 namespace {
 
-std::string trim(std::string_view s) {
-  const size_t b = s.find_first_not_of(" \t");
-  if (b == std::string_view::npos) return {};
-  const size_t e = s.find_last_not_of(" \t");
-  return std::string(s.substr(b, e - b + 1));
+// The point kept up with its demand in every replication (kpi keeps_up).
+bool kept_up_in_every_run(const SweepPointResult& point) {
+  static const size_t kKeepsUp = kpi_index("keeps_up");
+  return point.kpis[kKeepsUp].mean >= 1.0;
 }
 
 // Splits on commas outside brackets, braces and quotes.
@@ -40,13 +40,13 @@ std::vector<std::string> split_top_level(std::string_view text) {
     } else if ((c == ']' || c == '}') && depth > 0) {
       --depth;
     } else if (c == ',' && depth == 0) {
-      out.push_back(trim(current));
+      out.push_back(trim_blanks(current));
       current.clear();
       continue;
     }
     current += c;
   }
-  out.push_back(trim(current));
+  out.push_back(trim_blanks(current));
   return out;
 }
 
@@ -68,7 +68,8 @@ std::optional<double> numeric_value(const KeyDef& def, const std::string& text) 
   }
   for (std::string_view suffix : {"m/s", "m"}) {
     if (text.size() > suffix.size() && text.ends_with(suffix))
-      return full_number(trim(std::string_view(text).substr(0, text.size() - suffix.size())));
+      return full_number(
+          trim_blanks(std::string_view(text).substr(0, text.size() - suffix.size())));
   }
   return std::nullopt;
 }
@@ -92,7 +93,7 @@ Result<GridAxis> parse_grid(const std::string& spec) {
     return Error{fmt::format(
         "--grid {}: expected key=v1,v2,... (e.g. --grid pickers.count=10,20,30)", spec)};
   GridAxis axis;
-  axis.key = trim(std::string_view(spec).substr(0, eq));
+  axis.key = trim_blanks(std::string_view(spec).substr(0, eq));
   if (axis.key.empty())
     return Error{fmt::format("--grid {}: expected a scenario key before '='", spec)};
   if (find_scenario_key(axis.key) == nullptr)
@@ -237,8 +238,7 @@ BestPoint best_point(const std::vector<SweepPointResult>& results, const Objecti
   // A point that falls behind its demand in some replication is no answer:
   // its rates are what it manages, and a backlog's cycle times are cut by
   // the shift's end. Points that keep up come first.
-  static const size_t kKeepsUp = kpi_index("keeps_up");
-  auto kept_up = [&](size_t i) { return results[i].kpis[kKeepsUp].mean >= 1.0; };
+  auto kept_up = [&](size_t i) { return kept_up_in_every_run(results[i]); };
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
     if (kept_up(a) != kept_up(b)) return kept_up(a);
     return value(a) > value(b);
@@ -362,13 +362,13 @@ std::string sweep_table(const SweepResult& result) {
   }
   out += fmt::format("  {:<{}}  {:>24}\n", "point", width,
                      def.key + (result.replications >= 2 ? " (mean ± 95% CI)" : " (one run)"));
-  const size_t keeps_up = kpi_index("keeps_up");
+  const size_t keeps_up = kpi_index("keeps_up");  // its mean: the share of runs kept up
   size_t behind = 0;
   for (size_t i = 0; i < labels.size(); ++i) {
     const MeanCi& m = result.results[i].kpis[result.objective.kpi];
-    const double kept = result.results[i].kpis[keeps_up].mean;
     std::string note;
-    if (kept < 1.0) {
+    if (!kept_up_in_every_run(result.results[i])) {
+      const double kept = result.results[i].kpis[keeps_up].mean;
       ++behind;
       note = fmt::format("  falls behind its demand in {:.0f} % of runs", 100 * (1 - kept));
     }
@@ -389,7 +389,7 @@ std::string sweep_table(const SweepResult& result) {
         fmt::format("\n  vs runner-up {}: difference {:+.4g} (one run: no test of significance)\n",
                     labels[*result.best.runner_up], result.best.diff.mean);
   } else if (result.best.runner_up) {
-    const bool runner_up_behind = result.results[*result.best.runner_up].kpis[keeps_up].mean < 1.0;
+    const bool runner_up_behind = !kept_up_in_every_run(result.results[*result.best.runner_up]);
     out += fmt::format("\n  vs runner-up {}: paired difference {:+.4g} ± {:.3g} ({}){}\n",
                        labels[*result.best.runner_up], result.best.diff.mean, result.best.diff.ci95,
                        result.best.significant ? "significant at 95 %" : "not significant at 95 %",
