@@ -185,13 +185,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       break;
     }
     case 13: {
-      // after, limit, state and external_id, one per line ('-' or no line:
-      // absent).
+      // after, limit, state, external_id and changed_after, one per line
+      // ('-' or no line: absent).
       using Params = decltype(two_params(text));
       const auto [after, rest] = two_params(text);
       const auto [limit, more] = rest ? two_params(*rest) : Params{};
-      const auto [state, external_id] = more ? two_params(*more) : Params{};
-      auto query = parse_order_query(external_id, after, limit, state);
+      const auto [state, last] = more ? two_params(*more) : Params{};
+      const auto [external_id, changed_after] = last ? two_params(*last) : Params{};
+      auto query = parse_order_query(external_id, after, limit, state, changed_after);
       check_refusal(query, ParamIn::kQuery, "parse_order_query");
       if (query.ok()) {
         check(query.value().limit >= 1 && query.value().limit <= kMaxOrdersPerPage,
@@ -201,6 +202,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                     std::none_of(id->begin(), id->end(),
                                  [](char c) { return static_cast<unsigned char>(c) < 0x20; }),
                 "parse_order_query: accepted an empty, overlong or control-character external_id");
+        if (const auto& revision = query.value().changed_after)
+          check(*revision >= 0 && !query.value().after && !query.value().external_id,
+                "parse_order_query: accepted a negative changed_after, or one with a cursor");
       }
       break;
     }

@@ -255,10 +255,30 @@ paths:
     get:
       operationId: listOrders
       tags: [wms]
-      summary: The orders by ascending id, a page at a time
+      summary: The orders by ascending id, a page at a time; or every change since a revision
       description: |
         Each order as getOrder gives it at the moment the page is built: the
         controller's live state where it holds the order, else the store's.
+
+        **The change feed** (`changed_after`) is how a WMS keeps its copy of
+        the orders in step without missing anything, across its own
+        restarts, the server's, and lost event streams. Every committed
+        change of an order (its submission, assignment, each pick or short,
+        packing, cancellation, priority, due time, a restart's return to the
+        queue) gives the order the next store *revision*. The feed lists the
+        orders whose revision is above `changed_after`, by ascending
+        revision, and `next_changed_after` is the revision to ask from next
+        (the last one the page read; the one asked when nothing changed).
+        Start at 0 (every order once), then poll with the cursor: an order
+        shows again after each change, with its state at the time of the
+        page, which may be newer than the change (the store follows the
+        controller). Revisions rise in commit order, so nothing committed
+        below the cursor can appear later. `picking` (a picker at the robot)
+        is not a stored change: with `state=picking` the feed lists an order
+        only if it is picking when its row is read. `changed_after` goes
+        with `state` and `limit`, not with `after` or `external_id` (400).
+
+        **The listing** (without `changed_after`):
         Pages follow ids (dense, in acknowledgement order), so new orders
         only ever add to the end: pass `next_after` as `after` for the next
         page until it is null. No order shows on two pages, but a listing
@@ -287,6 +307,13 @@ paths:
             `after`), never a 404. How a WMS that lost an acknowledgement finds its order.
           schema: {$ref: '#/components/schemas/Text'}
           example: SO-10023
+        - name: changed_after
+          in: query
+          description: >-
+            The change feed: only orders changed after this store revision, by ascending
+            revision. 0 lists every order once; then pass each page's `next_changed_after`.
+          schema: {type: integer, format: int64, minimum: 0}
+          example: 0
         - name: limit
           in: query
           schema: {type: integer, minimum: 1, maximum: 500, default: 100}
@@ -1317,11 +1344,20 @@ components:
       properties:
         orders:
           type: array
-          description: By ascending order_id; at most `limit`.
+          description: By ascending order_id (with `changed_after`, by ascending revision); at most `limit`.
           items: {$ref: '#/components/schemas/Order'}
         next_after:
-          description: The last order's id when more orders may follow (pass it as `after`); null at the end.
+          description: >-
+            The last order's id when more orders may follow (pass it as `after`); null at the
+            end, and always null in the change feed.
           allOf: [{$ref: '#/components/schemas/NullableId'}]
+        next_changed_after:
+          type: integer
+          format: int64
+          minimum: 0
+          description: >-
+            Only in the change feed (`changed_after` given), always there: the revision to pass
+            as `changed_after` next. A page shorter than `limit` has read every change so far.
 
     Location:
       type: object

@@ -181,6 +181,37 @@ class ListWhileTheStoreLags : public ::testing::Test {
     return ids;
   }
 
+  // The change feed followed from `from` until it has nothing more: the ids
+  // in the order given, each checked against order(id); `from` ends at the
+  // page's last next_changed_after.
+  std::vector<uint32_t> follow(int64_t& from, std::optional<srv::OrderState> state,
+                               size_t limit = 1) {
+    srv::OrderQuery query;
+    query.state = state;
+    query.limit = limit;
+    std::vector<uint32_t> ids;
+    for (int pages = 0; pages < 10; ++pages) {
+      query.changed_after = from;
+      auto page = live_->list_orders(query);
+      EXPECT_TRUE(page.ok()) << (page.ok() ? "" : page.error().message);
+      if (!page.ok()) break;
+      EXPECT_FALSE(page->next_after);
+      EXPECT_TRUE(page->next_changed_after);
+      if (!page->next_changed_after) break;
+      EXPECT_GE(*page->next_changed_after, from);
+      from = *page->next_changed_after;
+      for (const srv::OrderView& o : page->orders) {
+        ids.push_back(o.id.value);
+        if (state) {
+          EXPECT_EQ(o.state, *state) << o.id.value;
+        }
+        EXPECT_EQ(srv::to_json(o).dump(), view_of(o.id));
+      }
+      if (page->orders.size() < limit) break;
+    }
+    return ids;
+  }
+
   std::filesystem::path dir_;
   sim::Scenario scenario_;
   std::unique_ptr<SiteModel> model_;
@@ -216,6 +247,43 @@ TEST_F(ListWhileTheStoreLags, AnOrderOnARobotIsListedAsAssignedWhileTheStoreStil
   ASSERT_EQ(store_->get(on_robot)->state, store::OrderState::kAssigned);
   EXPECT_EQ(list(srv::OrderState::kAssigned), std::vector<uint32_t>{on_robot.value});
   EXPECT_EQ(list(srv::OrderState::kQueued), std::vector<uint32_t>{waiting.value});
+}
+
+// The feed goes by the store's revisions while the views are live: an order
+// the controller has moved on shows under its live state, and once more when
+// the store has the change.
+TEST_F(ListWhileTheStoreLags, TheChangeFeedShowsAnOrderAgainOnceTheStoreHasItsChange) {
+  const OrderId on_robot = submit("ON-ROBOT");
+  const OrderId waiting = submit("WAITING");
+  const auto deadline = steady_clock::now() + std::chrono::seconds(30);
+  while (live_->order(on_robot)->state == srv::OrderState::kQueued) {
+    ASSERT_LT(steady_clock::now(), deadline) << "no robot took the order";
+    events_->next(Millis{100});
+  }
+  ASSERT_EQ(store_->get(on_robot)->state, store::OrderState::kQueued) << "the store does not lag";
+  const int64_t submitted = store_->get(waiting)->revision;
+
+  for (const size_t limit : {size_t{1}, size_t{100}}) {
+    SCOPED_TRACE(limit);
+    int64_t from = 0;
+    EXPECT_EQ(follow(from, std::nullopt, limit),
+              (std::vector<uint32_t>{on_robot.value, waiting.value}));
+    EXPECT_EQ(from, submitted);
+    // The cursor passes the rows a state filter leaves out.
+    from = 0;
+    EXPECT_EQ(follow(from, srv::OrderState::kAssigned, limit),
+              std::vector<uint32_t>{on_robot.value});
+    EXPECT_EQ(from, submitted);
+    EXPECT_TRUE(follow(from, std::nullopt, limit).empty());
+    EXPECT_EQ(from, submitted);  // nothing new: the cursor stays
+  }
+
+  store_->release();
+  ASSERT_TRUE(store_->flush().ok());
+  int64_t from = submitted;
+  EXPECT_EQ(follow(from, std::nullopt), std::vector<uint32_t>{on_robot.value});
+  EXPECT_EQ(from, store_->get(on_robot)->revision);
+  EXPECT_GT(from, submitted);
 }
 
 }  // namespace

@@ -142,12 +142,16 @@ class RecordingSiteService : public SiteService {
   // The orders map is by id, as the real store lists them.
   ServiceResult<OrderPage> list_orders(const OrderQuery& query) override {
     std::lock_guard lock(mu_);
-    calls_.push_back(fmt::format("list_orders after={} limit={} state={} external_id={}",
-                                 query.after ? std::to_string(query.after->value) : "-",
-                                 query.limit, query.state ? to_string(*query.state) : "-",
-                                 query.external_id.value_or("-")));
+    calls_.push_back(
+        fmt::format("list_orders after={} limit={} state={} external_id={} changed_after={}",
+                    query.after ? std::to_string(query.after->value) : "-", query.limit,
+                    query.state ? to_string(*query.state) : "-", query.external_id.value_or("-"),
+                    query.changed_after ? std::to_string(*query.changed_after) : "-"));
     if (auto e = take_failure()) return *e;
     OrderPage page;
+    // The fake keeps no revisions: its feed is every order, by id, and the
+    // cursor the number of orders.
+    if (query.changed_after) page.next_changed_after = static_cast<int64_t>(orders_.size());
     auto it = query.after ? orders_.upper_bound(query.after->value) : orders_.begin();
     for (; it != orders_.end(); ++it) {
       if (query.state && it->second.view.state != *query.state) continue;

@@ -401,7 +401,8 @@ TEST_F(ListOrdersTest, PagesFollowIdsAndNextAfterIsNullAtTheEnd) {
   ASSERT_EQ(all.status, 200) << all.body;
   EXPECT_EQ(ids(all.json()), (std::vector<int>{0, 1, 2, 3, 4}));
   EXPECT_TRUE(all.json()["next_after"].is_null());
-  EXPECT_EQ(site.calls().front(), "list_orders after=- limit=100 state=- external_id=-");
+  EXPECT_EQ(site.calls().front(),
+            "list_orders after=- limit=100 state=- external_id=- changed_after=-");
 
   std::vector<int> paged;
   std::string path = "/v1/orders?limit=2";
@@ -454,7 +455,8 @@ TEST_F(ListOrdersTest, AnExternalIdListsThatOrderAloneAndNoneIsAnEmptyPage) {
   EXPECT_EQ(ids(one), (std::vector<int>{3}));
   EXPECT_EQ(one["orders"][0]["external_id"], "SO-3");
   EXPECT_TRUE(one["next_after"].is_null());
-  EXPECT_EQ(site.calls().front(), "list_orders after=- limit=100 state=- external_id=SO-3");
+  EXPECT_EQ(site.calls().front(),
+            "list_orders after=- limit=100 state=- external_id=SO-3 changed_after=-");
   // Percent-decoded as every value; with the other filters it must pass them too.
   EXPECT_EQ(ids(get("/v1/orders?external_id=SO%2D3&state=assigned")), (std::vector<int>{3}));
   for (const std::string path :
@@ -466,6 +468,20 @@ TEST_F(ListOrdersTest, AnExternalIdListsThatOrderAloneAndNoneIsAnEmptyPage) {
   }
 }
 
+// What the route passes on and answers; the feed itself is the store's and
+// the live site's (ChangeFeed.*, LiveList.*).
+TEST_F(ListOrdersTest, TheChangeFeedIsAskedWithItsRevisionAndAnswersItsNextOne) {
+  const HttpReply r = server.request("GET", "/v1/orders?changed_after=0&limit=500", Tokens::kWms);
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(site.calls().front(),
+            "list_orders after=- limit=500 state=- external_id=- changed_after=0");
+  EXPECT_EQ(r.json()["next_changed_after"], 5);
+  EXPECT_TRUE(r.json()["next_after"].is_null());
+  const HttpReply listing = server.request("GET", "/v1/orders", Tokens::kWms);
+  ASSERT_EQ(listing.status, 200) << listing.body;
+  EXPECT_FALSE(listing.json().contains("next_changed_after")) << listing.body;
+}
+
 TEST_F(ListOrdersTest, AMisspeltParameterIsRefusedNotAListOfEveryOrder) {
   const HttpReply r = server.request("GET", "/v1/orders?stat=assigned&limit=500", Tokens::kWms);
   expect_problem(r, 400, "invalid-request");
@@ -473,8 +489,9 @@ TEST_F(ListOrdersTest, AMisspeltParameterIsRefusedNotAListOfEveryOrder) {
   EXPECT_EQ(p["parameter"], "stat");
   EXPECT_EQ(p["in"], "query");
   EXPECT_EQ(p["detail"],
-            "query parameter stat: unknown; GET /v1/orders takes after, external_id, limit, state");
-  EXPECT_EQ(p["expected"], "one of: after, external_id, limit, state");
+            "query parameter stat: unknown; GET /v1/orders takes after, changed_after, "
+            "external_id, limit, state");
+  EXPECT_EQ(p["expected"], "one of: after, changed_after, external_id, limit, state");
   ASSERT_EQ(p["errors"].size(), 1u) << r.body;  // limit is one it takes
   EXPECT_TRUE(site.calls().empty());
 }
@@ -537,6 +554,16 @@ TEST_F(ListOrdersTest, BadParametersAreNamedWithWhatWasExpectedAndCallNothing) {
        "characters, got an empty string"},
       {"external_id=" + std::string(101, 'x'), "external_id", "got 101 characters"},
       {"external_id=SO%0A1", "external_id", "got a control character"},
+      {"changed_after=-1", "changed_after",
+       "query parameter changed_after: expected a revision: an integer >= 0 (a page's "
+       "next_changed_after), got '-1'"},
+      {"changed_after=x", "changed_after", "got 'x'"},
+      {"changed_after=", "changed_after", "got ''"},
+      {"changed_after=9223372036854775808", "changed_after", "got '9223372036854775808'"},
+      {"changed_after=3&after=1", "changed_after",
+       "query parameter changed_after: expected changed_after alone, or after and external_id "
+       "without it, got it with after"},
+      {"changed_after=3&external_id=SO-1", "changed_after", "got it with external_id"},
   };
   for (const Case& c : cases) {
     const HttpReply r = server.request("GET", "/v1/orders?" + c.query, Tokens::kWms);

@@ -516,6 +516,13 @@ async function session(c) {
   await c.call('viewer', 'GET', '/v1/orders?state=queued&limit=1', json);
   await c.call('wms', 'GET', '/v1/orders?external_id=SO-1', json);
   await c.call('wms', 'GET', '/v1/orders?external_id=NO-SUCH', json);
+  const feed = await c.call('wms', 'GET', '/v1/orders?changed_after=0&limit=2', json);
+  const cursor = feed.body?.next_changed_after;
+  if (!Number.isInteger(cursor) || cursor < 1) {
+    fail(`GET /v1/orders?changed_after=0: next_changed_after ${JSON.stringify(cursor)}, expected >= 1`);
+  }
+  await c.call('wms', 'GET', `/v1/orders?changed_after=${cursor}&state=queued`, json);
+  await c.call('wms', 'GET', `/v1/orders?changed_after=${cursor}&after=1`, { expect: 400, note: 'two cursors' });
   return { site, first: first.body, held: h1 };
 }
 

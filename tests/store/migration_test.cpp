@@ -122,6 +122,19 @@ TEST_F(StoreOpen, AVersionOneDatabaseIsUpgradedKeepingItsOrders) {
   ASSERT_TRUE(listed.ok()) << listed.error().message;
   ASSERT_EQ(listed->size(), 2u);
   EXPECT_EQ((*listed)[0].external_id, "OLD-1");
+  // Version 5 numbered the old order (id + 1) and the triggers number every
+  // write since: the new order, then the old one's assignment.
+  EXPECT_EQ((*listed)[0].revision, 1);
+  EXPECT_EQ((*listed)[1].revision, 2);
+  ASSERT_TRUE(store->record(OrderAssigned{OrderId{0}, RobotId{3}, Millis{2}}));
+  OrderListQuery feed;
+  feed.changed_after = 1;
+  auto changed = store->list_orders(feed);
+  ASSERT_TRUE(changed.ok()) << changed.error().message;
+  ASSERT_EQ(changed->size(), 2u);
+  EXPECT_EQ((*changed)[0].external_id, "NEW-1");
+  EXPECT_EQ((*changed)[1].external_id, "OLD-1");
+  EXPECT_EQ((*changed)[1].revision, 3);
   store->close();
   EXPECT_EQ(raw_int("PRAGMA user_version"), sqlite_schema_version());
 }

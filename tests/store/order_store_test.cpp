@@ -2,8 +2,8 @@
 // resubmission, conflicts, atomic requests, group commit (one transaction for
 // what queued up, a refused request failing alone, a failed commit failing its
 // group only), the bounded queue, state changes with their refusals, recovery
-// of unfinished orders, fire-and-forget writes, the audit log, and listing
-// orders by id page by page with a state filter.
+// of unfinished orders, fire-and-forget writes, the audit log, listing
+// orders by id page by page with a state filter, and the change feed.
 #include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <future>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -775,6 +776,159 @@ TEST_P(ListOrders, AListSeesADurableChangeAtOnce) {
   EXPECT_NE(after->front().id, first);
 }
 
+// The change feed (changed_after): what a WMS that follows it sees.
+class ChangeFeed : public ListOrders {
+ protected:
+  // Every order once, by ascending revision, read `limit` at a time from
+  // `from`; the cursor ends at the last revision read.
+  std::vector<StoredOrder> follow(int64_t& from, size_t limit,
+                                  std::vector<OrderState> states = {}) {
+    std::vector<StoredOrder> seen;
+    OrderListQuery query;
+    query.limit = limit;
+    query.states = std::move(states);
+    for (int page = 0; page <= 100; ++page) {
+      query.changed_after = from;
+      auto rows = store_->list_orders(query);
+      EXPECT_TRUE(rows.ok()) << rows.error().message;
+      if (!rows.ok()) break;
+      for (StoredOrder& row : *rows) {
+        EXPECT_GT(row.revision, from) << row.id.value;
+        from = row.revision;
+        seen.push_back(std::move(row));
+      }
+      if (rows->size() < limit) break;
+    }
+    return seen;
+  }
+  int64_t revision_of(uint32_t id) { return store_->get(OrderId{id}).value().revision; }
+  int64_t newest_revision() {
+    int64_t newest = 0;
+    for (uint32_t i = 0; i < kOrders; ++i) newest = std::max(newest, revision_of(i));
+    return newest;
+  }
+};
+
+TEST_P(ChangeFeed, EveryKindOfWriteGivesItsOrderTheNextRevision) {
+  // Order 1 is assigned with lines open, 0 queued (ListOrders' setup).
+  // Order 1 has two lines, of 1 and 2 units. The first pick leaves line 1
+  // open: a part pick is a change too.
+  struct Write {
+    std::string what;
+    uint32_t id;
+    OrderEvent event;
+  };
+  const std::vector<Write> writes = {
+      {"priority", 0, PriorityChanged{OrderId{0}, 5, Millis{20}}},
+      {"due", 1, DueChanged{OrderId{1}, Millis{9'000}, Millis{21}}},
+      {"part pick", 1, LinePicked{OrderId{1}, 1, PickerId{3}, 1, Millis{22}}},
+      {"pick", 1, LinePicked{OrderId{1}, 1, PickerId{3}, 1, Millis{22}}},
+      {"short", 1, LineShort{OrderId{1}, 0, PickerId{3}, "damaged", Millis{23}}},
+      {"pack", 1, OrderPacked{OrderId{1}, Millis{24}}},
+      {"assign", 0, OrderAssigned{OrderId{0}, RobotId{4}, Millis{25}}},
+      {"unassign", 0, OrderUnassigned{OrderId{0}, Millis{26}}},
+      {"cancel", 0, OrderCancelled{OrderId{0}, Millis{27}}},
+  };
+  for (const auto& [what, id, event] : writes) {
+    SCOPED_TRACE(what);
+    const int64_t before = newest_revision();
+    auto st = store_->record(event);
+    ASSERT_TRUE(st.ok()) << st.error().message;
+    EXPECT_EQ(revision_of(id), before + 1);
+  }
+  // A refused step (order 0 is cancelled) and an audit entry change nothing.
+  const int64_t before = newest_revision();
+  EXPECT_FALSE(store_->record(OrderAssigned{OrderId{0}, RobotId{4}, Millis{28}}).ok());
+  EXPECT_TRUE(store_->record(AuditEntry{Millis{28}, "ops", "note", "order 0", ""}).ok());
+  EXPECT_EQ(newest_revision(), before);
+  // A submission: each new order its own revision, above every other.
+  ASSERT_TRUE(store_->submit(make_submission("k2", {make_order("N1"), make_order("N2")})).ok());
+  const int64_t n1 = store_->find_order("N1").value().revision;
+  EXPECT_EQ(n1, before + 1);
+  EXPECT_EQ(store_->find_order("N2").value().revision, before + 2);
+}
+
+TEST_P(ChangeFeed, AFollowerSeesEveryOrderOnceAndThenEachChangeInCommitOrder) {
+  for (const size_t limit : {size_t{1}, size_t{3}, size_t{100}}) {
+    SCOPED_TRACE(limit);
+    int64_t cursor = 0;
+    const std::vector<StoredOrder> all = follow(cursor, limit);
+    ASSERT_EQ(all.size(), kOrders);
+    std::set<uint32_t> ids;
+    for (const StoredOrder& o : all) {
+      ids.insert(o.id.value);
+      expect_same(o, store_->get(o.id).value());
+    }
+    EXPECT_EQ(ids.size(), kOrders);
+    EXPECT_TRUE(follow(cursor, limit).empty());  // nothing changed since
+  }
+  int64_t cursor = newest_revision();
+  // Two changes in one call and one in another, across a reopen: the feed
+  // gives them in commit order, each order once with its last state.
+  ASSERT_TRUE(store_
+                  ->record({PriorityChanged{OrderId{6}, 1, Millis{30}},
+                            PriorityChanged{OrderId{0}, 1, Millis{30}}})
+                  .ok());
+  ASSERT_TRUE(store_->record(PriorityChanged{OrderId{6}, 2, Millis{31}}).ok());
+  store_->close();
+  store_ = open_store();
+  ASSERT_TRUE(store_);
+  ASSERT_TRUE(store_->record(OrderCancelled{OrderId{5}, Millis{32}}).ok());
+  const std::vector<StoredOrder> changed = follow(cursor, 2);
+  ASSERT_EQ(changed.size(), 3u);
+  EXPECT_EQ(changed[0].id, OrderId{0});
+  EXPECT_EQ(changed[1].id, OrderId{6});
+  EXPECT_EQ(changed[1].priority, 2);
+  EXPECT_EQ(changed[2].id, OrderId{5});
+  EXPECT_EQ(changed[2].state, OrderState::kCancelled);
+}
+
+TEST_P(ChangeFeed, AStateFilterGivesTheFeedsOrdersInThoseStates) {
+  // Change some orders, so that revision order is not id order.
+  ASSERT_TRUE(store_
+                  ->record({PriorityChanged{OrderId{6}, 1, Millis{30}},
+                            OrderCancelled{OrderId{0}, Millis{30}},
+                            OrderAssigned{OrderId{5}, RobotId{2}, Millis{30}}})
+                  .ok());
+  int64_t start = 0;
+  const std::vector<StoredOrder> everything = follow(start, 100);
+  const OrderState all[] = {OrderState::kQueued, OrderState::kAssigned, OrderState::kPacked,
+                            OrderState::kCancelled};
+  for (unsigned mask = 1; mask < 16; ++mask) {
+    std::vector<OrderState> states;
+    for (unsigned b = 0; b < 4; ++b) {
+      if (mask & (1u << b)) states.push_back(all[b]);
+    }
+    std::vector<uint32_t> expected;
+    for (const StoredOrder& o : everything) {
+      if (mask & (1u << static_cast<unsigned>(o.state))) expected.push_back(o.id.value);
+    }
+    for (const size_t limit : {size_t{1}, size_t{2}, size_t{100}}) {
+      SCOPED_TRACE(fmt::format("states mask {} limit {}", mask, limit));
+      int64_t cursor = 0;
+      std::vector<uint32_t> seen;
+      for (const StoredOrder& o : follow(cursor, limit, states)) seen.push_back(o.id.value);
+      EXPECT_EQ(seen, expected);
+    }
+  }
+}
+
+TEST_P(ChangeFeed, ANegativeRevisionOrBothCursorsAreRefusedNamingTheField) {
+  OrderListQuery negative;
+  negative.changed_after = -1;
+  auto rows = store_->list_orders(negative);
+  ASSERT_FALSE(rows.ok());
+  EXPECT_EQ(rows.error().code, StoreErrc::kInvalidArgument);
+  EXPECT_THAT(rows.error().message, HasSubstr("changed_after: expected a revision >= 0, got -1"));
+  OrderListQuery both;
+  both.changed_after = 0;
+  both.after = OrderId{1};
+  rows = store_->list_orders(both);
+  ASSERT_FALSE(rows.ok());
+  EXPECT_EQ(rows.error().code, StoreErrc::kInvalidArgument);
+  EXPECT_THAT(rows.error().message, HasSubstr("changed_after: expected either it or after"));
+}
+
 TEST_P(StateChanges, AClosedStoreRefusesEverything) {
   store_->close();
   store_->close();  // idempotent
@@ -791,6 +945,7 @@ const auto kBothStores = ::testing::Values(testing::Backend::kSqlite, testing::B
 INSTANTIATE_TEST_SUITE_P(Stores, OrderStoreTest, kBothStores, testing::backend_name);
 INSTANTIATE_TEST_SUITE_P(Stores, StateChanges, kBothStores, testing::backend_name);
 INSTANTIATE_TEST_SUITE_P(Stores, ListOrders, kBothStores, testing::backend_name);
+INSTANTIATE_TEST_SUITE_P(Stores, ChangeFeed, kBothStores, testing::backend_name);
 
 }  // namespace
 }  // namespace fleetpick::store

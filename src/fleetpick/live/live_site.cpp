@@ -1015,7 +1015,9 @@ srv::ServiceResult<srv::OrderView> LiveSite::order(OrderId id) {
 // the asked one), the views are built as order() builds them, and the state
 // is checked again on the view, which is what the client sees. A batch whose
 // candidates all fail that check is followed by the next, so a page is short
-// only at the end.
+// only at the end. The change feed (changed_after) is the same walk by
+// revision; its cursor moves past every row read, listed or not, so that a
+// follower never reads a row twice for one change.
 srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& query) {
   if (query.external_id) {
     // The store holds every acknowledged order (a submit is durable), under
@@ -1034,8 +1036,10 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
   }
   store::OrderListQuery scan;
   scan.after = query.after;
+  scan.changed_after = query.changed_after;
   scan.states = store_states_behind(query.state);
   srv::OrderPage page;
+  page.next_changed_after = query.changed_after;
   while (true) {
     // One more than the page needs tells whether more may follow.
     scan.limit = query.limit - page.orders.size() + 1;
@@ -1050,6 +1054,7 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
       catch_up();
       for (; used < rows->size() && page.orders.size() + views.size() < query.limit; ++used) {
         const store::StoredOrder& row = (*rows)[used];
+        if (query.changed_after) page.next_changed_after = row.revision;
         std::optional<srv::OrderView> view = controller_view(row.id);
         if (view) {
           if (query.state && view->state != *query.state) continue;
@@ -1080,11 +1085,16 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
     for (srv::OrderView& view : views) page.orders.push_back(std::move(view));
     const bool store_has_more = rows->size() == scan.limit;
     if (page.orders.size() == query.limit) {
-      if (used < rows->size() || store_has_more) page.next_after = page.orders.back().id;
+      if (!query.changed_after && (used < rows->size() || store_has_more))
+        page.next_after = page.orders.back().id;
       return page;
     }
     if (!store_has_more) return page;
-    scan.after = rows->back().id;
+    if (query.changed_after) {
+      scan.changed_after = rows->back().revision;
+    } else {
+      scan.after = rows->back().id;
+    }
   }
 }
 

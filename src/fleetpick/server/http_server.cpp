@@ -461,8 +461,9 @@ struct HttpServer::Impl {
   }
 
   Reply list_orders(Call& call) {
-    auto query = parse_order_query(call.query("external_id"), call.query("after"),
-                                   call.query("limit"), call.query("state"));
+    auto query =
+        parse_order_query(call.query("external_id"), call.query("after"), call.query("limit"),
+                          call.query("state"), call.query("changed_after"));
     if (!query.ok()) return fail(call, query.errors());
     auto page = service.list_orders(query.value());
     if (!page.ok()) return fail(call, page.error());
@@ -837,7 +838,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          false,
          {200, 400},
          {K::kUnavailable},
-         {"after", "external_id", "limit", "state"},
+         {"after", "changed_after", "external_id", "limit", "state"},
          &Impl::list_orders},
         {"POST",
          "/v1/order-batches",

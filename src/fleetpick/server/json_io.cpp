@@ -687,9 +687,31 @@ Parsed<VisitQuery> parse_visit_query(const std::optional<std::string>& limit,
 Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& external_id,
                                      const std::optional<std::string>& after,
                                      const std::optional<std::string>& limit,
-                                     const std::optional<std::string>& state) {
+                                     const std::optional<std::string>& state,
+                                     const std::optional<std::string>& changed_after) {
   std::vector<FieldError> errors;
   OrderQuery query;
+  if (changed_after) {
+    int64_t value = 0;
+    const std::string& text = *changed_after;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (text.empty() || ec != std::errc{} || end != text.data() + text.size() || value < 0) {
+      const std::string expect = "a revision: an integer >= 0 (a page's next_changed_after)";
+      errors.push_back(
+          {ParamIn::kQuery, "changed_after",
+           fmt::format("query parameter changed_after: expected {}, got '{}'", expect, text),
+           expect});
+    } else if (after || external_id) {
+      const std::string expect = "changed_after alone, or after and external_id without it";
+      errors.push_back({ParamIn::kQuery, "changed_after",
+                        fmt::format("query parameter changed_after: expected {}, got it with {}; "
+                                    "the feed follows revisions, a listing ids",
+                                    expect, after ? "after" : "external_id"),
+                        expect});
+    } else {
+      query.changed_after = value;
+    }
+  }
   if (external_id) {
     // As the order's own external_id member is checked.
     if (const auto problem = text_problem(*external_id, kMaxTextLength)) {
@@ -858,7 +880,9 @@ json to_json(const OrderView& order) {
 json to_json(const OrderPage& page) {
   json orders = json::array();
   for (const auto& order : page.orders) orders.push_back(to_json(order));
-  return {{"orders", std::move(orders)}, {"next_after", nullable_id(page.next_after)}};
+  json out = {{"orders", std::move(orders)}, {"next_after", nullable_id(page.next_after)}};
+  if (page.next_changed_after) out["next_changed_after"] = *page.next_changed_after;
+  return out;
 }
 
 json to_json(const PickerSession& session) {

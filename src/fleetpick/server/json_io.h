@@ -106,11 +106,13 @@ Parsed<VisitQuery> parse_visit_query(const std::optional<std::string>& limit,
                                      const std::optional<std::string>& robot);
 // The query of GET /v1/orders: external_id (checked as an order's member
 // is), after (an order id), limit (1..kMaxOrdersPerPage, default 100), state
-// (an OrderState's name).
+// (an OrderState's name), changed_after (a revision >= 0; with neither
+// after nor external_id).
 Parsed<OrderQuery> parse_order_query(const std::optional<std::string>& external_id,
                                      const std::optional<std::string>& after,
                                      const std::optional<std::string>& limit,
-                                     const std::optional<std::string>& state);
+                                     const std::optional<std::string>& state,
+                                     const std::optional<std::string>& changed_after);
 // The query of GET /v1/events: types=a,b (default: all).
 Parsed<EventFilter> parse_event_types(const std::optional<std::string>& types);
 // Where GET /v1/events resumes: the Last-Event-ID header (the SSE standard)

@@ -220,15 +220,25 @@ struct OrderQuery {
   // Only the order the WMS submitted under this external_id (at most one:
   // external ids are unique), if it also passes `after` and `state`.
   std::optional<std::string> external_id;
+  // The change feed instead of ids: the orders changed after this store
+  // revision, by ascending revision (excludes after and external_id).
+  std::optional<int64_t> changed_after;
 };
 
 // Each order as order(id) gives it at the moment the page was built. Pages
 // are disjoint id ranges, but not a snapshot: with a state filter, an order
 // that entered the state after its page was built is on no page.
+// With changed_after, the orders are by ascending revision instead (each
+// order's view may be newer than its revision: the store's revisions lag
+// the controller's live state, never lead it).
 struct OrderPage {
   std::vector<OrderView> orders;      // ascending id
   std::optional<OrderId> next_after;  // the last order's id when more may follow (the next
                                       // page may still be empty); none: the end
+  // With changed_after, always: the revision to ask from next, the last one
+  // this page read (orders that fail `state` included), or the asked one
+  // when nothing changed since.
+  std::optional<int64_t> next_changed_after;
 };
 
 // At least one member set. clear_due removes the due time; it excludes due.

@@ -238,14 +238,21 @@ struct StoredOrder {
   std::optional<Millis> assigned_at;  // while assigned
   std::optional<Millis> finished_at;  // packed or cancelled
   std::vector<StoredLine> lines;      // in submitted order
+  // The number of its last change (submission, state, line, priority, due),
+  // unique over the store: each committed change takes the next number, so
+  // revisions rise in commit order (list_orders' changed_after).
+  int64_t revision = 0;
 };
 
-// A page of list_orders(): the orders above `after`, by ascending id.
+// A page of list_orders(): the orders above `after`, by ascending id; or,
+// with changed_after, the orders whose revision is above it, by ascending
+// revision (the change feed: an order shows again after each change).
 inline constexpr size_t kMaxListOrders = 10'000;
 struct OrderListQuery {
   std::optional<OrderId> after;    // ids greater than this; none: from the first order
   size_t limit = 100;              // at most this many orders; 1..kMaxListOrders
   std::vector<OrderState> states;  // only orders in one of these; empty: every state
+  std::optional<int64_t> changed_after;  // >= 0; excludes `after`
 };
 
 struct AuditRecord {
@@ -306,9 +313,12 @@ class OrderStore {
   virtual StoreResult<std::vector<StoredOrder>> load_unfinished() = 0;
   // The first query.limit orders with ids above query.after in one of
   // query.states, by ascending id, with their lines; fewer only when no more
-  // match. kInvalidArgument (naming "limit") for a limit outside
-  // 1..kMaxListOrders. Indexed for every state, for queued-or-assigned, and
-  // for no state filter; other sets of states scan the ids from `after`.
+  // match. With query.changed_after, those with a revision above it, by
+  // ascending revision. kInvalidArgument (naming the field) for a limit
+  // outside 1..kMaxListOrders, a negative changed_after, or both cursors.
+  // Indexed for every state, for queued-or-assigned, and for no state
+  // filter (by revision: for one state and for none); other sets of states
+  // scan from the cursor.
   virtual StoreResult<std::vector<StoredOrder>> list_orders(const OrderListQuery& query) = 0;
   // The newest `limit` entries, newest first.
   virtual StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) = 0;

@@ -131,6 +131,30 @@ CREATE TABLE audit_log (
 CREATE INDEX orders_unfinished ON orders(id) WHERE state IN ('queued', 'assigned');
 CREATE INDEX orders_by_state ON orders(state, id);
 )sql"},
+      // As SQLite's version 5: a trigger numbers every write to an order or
+      // its lines; the one-writer lock makes the numbers rise in commit order.
+      // max + 1 rather than a sequence, which would need one more grant.
+      {2, "revisions: each order's last change numbered in commit order, for the change feed",
+       R"sql(
+ALTER TABLE orders ADD COLUMN revision BIGINT;
+UPDATE orders SET revision = id + 1;
+CREATE UNIQUE INDEX orders_by_revision ON orders(revision);
+CREATE INDEX orders_changes_by_state ON orders(state, revision);
+CREATE FUNCTION fleetpick.next_order_revision() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+  NEW.revision := (SELECT coalesce(max(revision), 0) + 1 FROM fleetpick.orders);
+  RETURN NEW;
+END $$;
+CREATE TRIGGER orders_revision BEFORE INSERT OR UPDATE ON orders
+  FOR EACH ROW EXECUTE FUNCTION fleetpick.next_order_revision();
+CREATE FUNCTION fleetpick.touch_order_of_line() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+  UPDATE fleetpick.orders SET revision = revision WHERE id = NEW.order_id;
+  RETURN NULL;
+END $$;
+CREATE TRIGGER lines_revision AFTER UPDATE ON order_lines
+  FOR EACH ROW EXECUTE FUNCTION fleetpick.touch_order_of_line();
+)sql"},
   };
   return migrations;
 }
@@ -149,8 +173,8 @@ constexpr int64_t kWriterLockKey = 0x464C504B'00000001;
 #define FLEETPICK_ORDER_COLUMNS                                                                   \
   "SELECT o.id, o.external_id, s.idempotency_key, o.priority, o.due_at, o.received_at, o.state, " \
   "o.robot, o.assigned_at, o.finished_at, l.line_no, l.sku, l.quantity, l.function, l.state, "    \
-  "l.picked_quantity, l.picker, l.picked_at, l.short_at, l.short_reason, o.release_at "           \
-  "FROM orders o JOIN submissions s ON s.id = o.submission_id "                                   \
+  "l.picked_quantity, l.picker, l.picked_at, l.short_at, l.short_reason, o.release_at, "          \
+  "o.revision FROM orders o JOIN submissions s ON s.id = o.submission_id "                        \
   "LEFT JOIN order_lines l ON l.order_id = o.id "
 
 // The writer's statements, prepared once under these names.
@@ -251,6 +275,13 @@ constexpr const char* kListAll = FLEETPICK_ORDER_COLUMNS
 constexpr const char* kListInStates = FLEETPICK_ORDER_COLUMNS
     "WHERE o.id IN (SELECT id FROM orders WHERE id > $1 AND state = ANY($3::text[]) "
     "ORDER BY id LIMIT $2) ORDER BY o.id, l.line_no";
+// The change feed: the orders whose revision is above $1, by revision.
+constexpr const char* kChangesAll = FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders WHERE revision > $1 ORDER BY revision LIMIT $2) "
+    "ORDER BY o.revision, l.line_no";
+constexpr const char* kChangesInStates = FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders WHERE revision > $1 AND state = ANY($3::text[]) "
+    "ORDER BY revision LIMIT $2) ORDER BY o.revision, l.line_no";
 #undef FLEETPICK_ORDER_COLUMNS
 
 // A PostgreSQL array literal of texts: {"a","b\"c"}.
@@ -926,11 +957,15 @@ StoreResult<std::vector<StoredOrder>> PostgresOrderStore::load_unfinished() {
 StoreResult<std::vector<StoredOrder>> PostgresOrderStore::list_orders(const OrderListQuery& query) {
   auto states = list_states(query);
   if (!states) return states.error();
-  const int64_t after = query.after ? int64_t{query.after->value} : -1;
   const auto limit = static_cast<int64_t>(query.limit);
-  if (states->empty()) return read_orders(kListAll, after, limit);
   std::vector<std::string_view> names;
   for (const OrderState s : *states) names.push_back(to_string(s));
+  if (query.changed_after) {
+    if (states->empty()) return read_orders(kChangesAll, *query.changed_after, limit);
+    return read_orders(kChangesInStates, *query.changed_after, limit, text_array(names));
+  }
+  const int64_t after = query.after ? int64_t{query.after->value} : -1;
+  if (states->empty()) return read_orders(kListAll, after, limit);
   return read_orders(kListInStates, after, limit, text_array(names));
 }
 

@@ -65,6 +65,9 @@ enum Stmt : size_t {
   kListInState,
   kListUnfinished,
   kListInStates,
+  kChangesAll,
+  kChangesInState,
+  kChangesInStates,
   kAuditLog,
   kLastAudit,
   kCounts,
@@ -74,7 +77,8 @@ enum Stmt : size_t {
 #define FLEETPICK_ORDER_SELECT                                                                    \
   "SELECT o.id, o.external_id, s.idempotency_key, o.priority, o.due_at, o.received_at, o.state, " \
   "o.robot, o.assigned_at, o.finished_at, l.line_no, l.sku, l.quantity, l.function, l.state, "    \
-  "l.picked_quantity, l.picker, l.picked_at, l.short_at, l.short_reason, o.release_at "
+  "l.picked_quantity, l.picker, l.picked_at, l.short_at, l.short_reason, o.release_at, "          \
+  "o.revision "
 #define FLEETPICK_ORDER_JOINS                     \
   "JOIN submissions s ON s.id = o.submission_id " \
   "LEFT JOIN order_lines l ON l.order_id = o.id "
@@ -149,6 +153,18 @@ constexpr const char* kSql[kStmtCount] = {
     FLEETPICK_ORDER_COLUMNS
     "WHERE o.id IN (SELECT id FROM orders NOT INDEXED "
     "WHERE id > ?1 AND state IN (?3, ?4, ?5) ORDER BY id LIMIT ?2) ORDER BY o.id, l.line_no",
+    // kChangesAll .. kChangesInStates: as the three above, by revision from ?1.
+    FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_by_revision "
+    "WHERE revision > ?1 ORDER BY revision LIMIT ?2) ORDER BY o.revision, l.line_no",
+    FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_changes_by_state "
+    "WHERE state = ?3 AND revision > ?1 ORDER BY revision LIMIT ?2) "
+    "ORDER BY o.revision, l.line_no",
+    FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_by_revision "
+    "WHERE revision > ?1 AND state IN (?3, ?4, ?5) ORDER BY revision LIMIT ?2) "
+    "ORDER BY o.revision, l.line_no",
     "SELECT seq, at, actor, action, target, detail FROM audit_log ORDER BY seq DESC LIMIT ?1",
     "SELECT seq, at, actor, action, target, detail FROM audit_log WHERE action = ?1 "
     "ORDER BY seq DESC LIMIT 1",
@@ -767,7 +783,9 @@ StoreResult<std::vector<StoredOrder>> SqliteOrderStore::list_orders(const OrderL
   if (!listed) return listed.error();
   const std::vector<OrderState>& states = *listed;
   Stmt stmt = kListInStates;
-  if (states.empty()) {
+  if (query.changed_after) {
+    stmt = states.empty() ? kChangesAll : states.size() == 1 ? kChangesInState : kChangesInStates;
+  } else if (states.empty()) {
     stmt = kListAll;
   } else if (states.size() == 1) {
     stmt = kListInState;
@@ -775,13 +793,17 @@ StoreResult<std::vector<StoredOrder>> SqliteOrderStore::list_orders(const OrderL
              states[1] == OrderState::kAssigned) {
     stmt = kListUnfinished;
   }
-  const int64_t after = query.after ? int64_t{query.after->value} : -1;
+  const int64_t from = query.changed_after ? *query.changed_after
+                       : query.after       ? int64_t{query.after->value}
+                                           : -1;
+  const bool one_state = stmt == kListInState || stmt == kChangesInState;
+  const bool some_states = stmt == kListInStates || stmt == kChangesInStates;
   return read_orders(stmt, [&](Statement& s) {
-    s.bind(1, after);
+    s.bind(1, from);
     s.bind(2, static_cast<int64_t>(query.limit));
-    if (stmt == kListInState || stmt == kListInStates) {
+    if (one_state || some_states) {
       // Unused places repeat the last state: IN (a, b, b) is IN (a, b).
-      for (int i = 0; i < (stmt == kListInState ? 1 : 3); ++i) {
+      for (int i = 0; i < (one_state ? 1 : 3); ++i) {
         s.bind(3 + i, to_string(states[std::min<size_t>(i, states.size() - 1)]));
       }
     }

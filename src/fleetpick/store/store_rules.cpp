@@ -303,6 +303,15 @@ StoreResult<std::vector<OrderState>> list_states(const OrderListQuery& query) {
     return invalid(
         fmt::format("limit: expected 1..{} orders, got {}", kMaxListOrders, query.limit));
   }
+  if (query.changed_after && *query.changed_after < 0) {
+    return invalid(
+        fmt::format("changed_after: expected a revision >= 0, got {}", *query.changed_after));
+  }
+  if (query.changed_after && query.after) {
+    return invalid(
+        "changed_after: expected either it or after, got both (the feed follows "
+        "revisions, a listing ids)");
+  }
   bool in[4] = {false, false, false, false};
   for (const OrderState s : query.states) in[static_cast<size_t>(s)] = true;
   std::vector<OrderState> states;

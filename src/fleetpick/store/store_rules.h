@@ -114,8 +114,8 @@ StoreStatus apply_events(EventWriter& writer, const std::vector<OrderEvent>& eve
 
 // ---- Reads ------------------------------------------------------------------
 
-// kInvalidArgument naming "limit", or the query's states once each, in enum
-// order (empty: every state).
+// kInvalidArgument naming "limit" or "changed_after", or the query's states
+// once each, in enum order (empty: every state).
 StoreResult<std::vector<OrderState>> list_states(const OrderListQuery& query);
 
 // Adds one "state, count" row to counts; unknown states are ignored.
@@ -144,6 +144,7 @@ enum OrderColumn : int {
   kColShortAt,
   kColShortReason,
   kColReleaseAt,
+  kColRevision,
 };
 
 // Builds the orders from rows by order id and line number. Row must offer
@@ -176,6 +177,7 @@ StoreResult<std::vector<StoredOrder>> assemble_orders(std::string_view store_nam
         o.robot = RobotId{static_cast<uint32_t>(*robot)};
       if (auto at = q.optional_int64(kColAssignedAt)) o.assigned_at = Millis{*at};
       if (auto at = q.optional_int64(kColFinishedAt)) o.finished_at = Millis{*at};
+      o.revision = q.int64(kColRevision);
       orders.push_back(std::move(o));
     }
     if (!q.optional_int64(kColLineNo)) continue;  // no lines (never stored so)
