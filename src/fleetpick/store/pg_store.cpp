@@ -139,7 +139,6 @@ CREATE INDEX orders_by_state ON orders(state, id);
 ALTER TABLE orders ADD COLUMN revision BIGINT;
 UPDATE orders SET revision = id + 1;
 CREATE UNIQUE INDEX orders_by_revision ON orders(revision);
-CREATE INDEX orders_changes_by_state ON orders(state, revision);
 CREATE FUNCTION fleetpick.next_order_revision() RETURNS trigger LANGUAGE plpgsql AS $$
 BEGIN
   NEW.revision := (SELECT coalesce(max(revision), 0) + 1 FROM fleetpick.orders);

@@ -65,25 +65,16 @@ ALTER TABLE orders ADD COLUMN release_at INTEGER;
 CREATE INDEX orders_by_state ON orders(state, id);
 )sql"},
       // Every write to an order or one of its lines gives the order the next
-      // revision, by trigger, so that no write path can forget it. One writer
-      // commits at a time, so revisions rise in commit order and a reader
-      // that has seen revision r has seen every change up to r.
+      // revision: the statements that write an order row set it themselves
+      // (sqlite_store.cpp; an AFTER trigger would write each row twice, and
+      // cost a quarter of the intake rate), a trigger does it for the lines.
+      // One writer commits at a time, so revisions rise in commit order and a
+      // reader that has seen revision r has seen every change up to r.
       {5, "revisions: each order's last change numbered in commit order, for the change feed",
        R"sql(
 ALTER TABLE orders ADD COLUMN revision INTEGER;
 UPDATE orders SET revision = id + 1;
 CREATE UNIQUE INDEX orders_by_revision ON orders(revision);
-CREATE INDEX orders_changes_by_state ON orders(state, revision);
-CREATE TRIGGER orders_revision_on_insert AFTER INSERT ON orders BEGIN
-  UPDATE orders SET revision = (SELECT coalesce(max(revision), 0) + 1 FROM orders)
-  WHERE id = NEW.id;
-END;
-CREATE TRIGGER orders_revision_on_update
-AFTER UPDATE OF state, robot, assigned_at, finished_at, priority, due_at, release_at, updated_at
-ON orders BEGIN
-  UPDATE orders SET revision = (SELECT coalesce(max(revision), 0) + 1 FROM orders)
-  WHERE id = NEW.id;
-END;
 CREATE TRIGGER orders_revision_on_line_update AFTER UPDATE ON order_lines BEGIN
   UPDATE orders SET revision = (SELECT coalesce(max(revision), 0) + 1 FROM orders)
   WHERE id = NEW.order_id;

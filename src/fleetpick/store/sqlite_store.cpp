@@ -66,7 +66,6 @@ enum Stmt : size_t {
   kListUnfinished,
   kListInStates,
   kChangesAll,
-  kChangesInState,
   kChangesInStates,
   kAuditLog,
   kLastAudit,
@@ -83,6 +82,9 @@ enum Stmt : size_t {
   "JOIN submissions s ON s.id = o.submission_id " \
   "LEFT JOIN order_lines l ON l.order_id = o.id "
 #define FLEETPICK_ORDER_COLUMNS FLEETPICK_ORDER_SELECT "FROM orders o " FLEETPICK_ORDER_JOINS
+// What every statement that writes an order row sets its revision to (the
+// lines' trigger, schema v5, does the same); one index lookup.
+#define FLEETPICK_NEXT_REVISION "(SELECT coalesce(max(revision), 0) + 1 FROM orders)"
 
 constexpr const char* kSql[kStmtCount] = {
     "BEGIN IMMEDIATE",
@@ -97,7 +99,8 @@ constexpr const char* kSql[kStmtCount] = {
     "INSERT INTO submissions(idempotency_key, fingerprint, received_at, first_order_id, "
     "order_count) VALUES (?1, ?2, ?3, ?4, ?5)",
     "INSERT INTO orders(id, external_id, submission_id, priority, due_at, received_at, state, "
-    "updated_at, release_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'queued', ?6, ?7)",
+    "updated_at, release_at, revision) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'queued', ?6, "
+    "?7, " FLEETPICK_NEXT_REVISION ")",
     "INSERT INTO order_lines(order_id, line_no, sku, quantity, function) VALUES (?1, ?2, ?3, ?4, "
     "?5)",
     "SELECT id, external_id FROM orders WHERE id BETWEEN ?1 AND ?2 ORDER BY id",
@@ -105,9 +108,13 @@ constexpr const char* kSql[kStmtCount] = {
     "WHERE o.external_id = ?1",
     // kAssign .. kSetDue: the WHERE clause is the transition's precondition;
     // when nothing changes, the committer asks why (kOrderStateOf, kLineOf).
-    "UPDATE orders SET state = 'assigned', robot = ?2, assigned_at = ?3, updated_at = ?3 "
+    "UPDATE orders SET state = 'assigned', robot = ?2, assigned_at = ?3, updated_at = ?3, "
+    "revision = " FLEETPICK_NEXT_REVISION
+    " "
     "WHERE id = ?1 AND state = 'queued'",
-    "UPDATE orders SET state = 'queued', robot = NULL, assigned_at = NULL, updated_at = ?2 "
+    "UPDATE orders SET state = 'queued', robot = NULL, assigned_at = NULL, updated_at = ?2, "
+    "revision = " FLEETPICK_NEXT_REVISION
+    " "
     "WHERE id = ?1 AND state = 'assigned'",
     "UPDATE order_lines SET picked_quantity = picked_quantity + ?3, "
     "state = CASE WHEN picked_quantity + ?3 = quantity THEN 'picked' ELSE 'open' END, "
@@ -117,14 +124,20 @@ constexpr const char* kSql[kStmtCount] = {
     "UPDATE order_lines SET state = 'short', picker = ?3, short_at = ?4, short_reason = ?5 "
     "WHERE order_id = ?1 AND line_no = ?2 AND state = 'open' "
     "AND EXISTS (SELECT 1 FROM orders WHERE id = ?1 AND state = 'assigned')",
-    "UPDATE orders SET state = 'packed', finished_at = ?2, updated_at = ?2 "
+    "UPDATE orders SET state = 'packed', finished_at = ?2, updated_at = ?2, "
+    "revision = " FLEETPICK_NEXT_REVISION
+    " "
     "WHERE id = ?1 AND state = 'assigned' "
     "AND NOT EXISTS (SELECT 1 FROM order_lines WHERE order_id = ?1 AND state = 'open')",
-    "UPDATE orders SET state = 'cancelled', finished_at = ?2, updated_at = ?2 "
+    "UPDATE orders SET state = 'cancelled', finished_at = ?2, updated_at = ?2, "
+    "revision = " FLEETPICK_NEXT_REVISION
+    " "
     "WHERE id = ?1 AND state = 'queued'",
-    "UPDATE orders SET priority = ?2, updated_at = ?3 "
+    "UPDATE orders SET priority = ?2, updated_at = ?3, revision = " FLEETPICK_NEXT_REVISION
+    " "
     "WHERE id = ?1 AND state IN ('queued', 'assigned')",
-    "UPDATE orders SET due_at = ?2, updated_at = ?3 "
+    "UPDATE orders SET due_at = ?2, updated_at = ?3, revision = " FLEETPICK_NEXT_REVISION
+    " "
     "WHERE id = ?1 AND state IN ('queued', 'assigned')",
     "INSERT INTO audit_log(at, actor, action, target, detail) VALUES (?1, ?2, ?3, ?4, ?5)",
     "SELECT state, robot FROM orders WHERE id = ?1",
@@ -153,14 +166,12 @@ constexpr const char* kSql[kStmtCount] = {
     FLEETPICK_ORDER_COLUMNS
     "WHERE o.id IN (SELECT id FROM orders NOT INDEXED "
     "WHERE id > ?1 AND state IN (?3, ?4, ?5) ORDER BY id LIMIT ?2) ORDER BY o.id, l.line_no",
-    // kChangesAll .. kChangesInStates: as the three above, by revision from ?1.
+    // kChangesAll, kChangesInStates: by revision from ?1. No index of states
+    // by revision: it cost the intake a sixth of its rate, and a follower
+    // reads the few changes since its last poll anyway.
     FLEETPICK_ORDER_COLUMNS
     "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_by_revision "
     "WHERE revision > ?1 ORDER BY revision LIMIT ?2) ORDER BY o.revision, l.line_no",
-    FLEETPICK_ORDER_COLUMNS
-    "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_changes_by_state "
-    "WHERE state = ?3 AND revision > ?1 ORDER BY revision LIMIT ?2) "
-    "ORDER BY o.revision, l.line_no",
     FLEETPICK_ORDER_COLUMNS
     "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_by_revision "
     "WHERE revision > ?1 AND state IN (?3, ?4, ?5) ORDER BY revision LIMIT ?2) "
@@ -170,6 +181,7 @@ constexpr const char* kSql[kStmtCount] = {
     "ORDER BY seq DESC LIMIT 1",
     "SELECT state, count(*) FROM orders GROUP BY state",
 };
+#undef FLEETPICK_NEXT_REVISION
 #undef FLEETPICK_ORDER_COLUMNS
 #undef FLEETPICK_ORDER_JOINS
 #undef FLEETPICK_ORDER_SELECT
@@ -784,7 +796,7 @@ StoreResult<std::vector<StoredOrder>> SqliteOrderStore::list_orders(const OrderL
   const std::vector<OrderState>& states = *listed;
   Stmt stmt = kListInStates;
   if (query.changed_after) {
-    stmt = states.empty() ? kChangesAll : states.size() == 1 ? kChangesInState : kChangesInStates;
+    stmt = states.empty() ? kChangesAll : kChangesInStates;
   } else if (states.empty()) {
     stmt = kListAll;
   } else if (states.size() == 1) {
@@ -796,7 +808,7 @@ StoreResult<std::vector<StoredOrder>> SqliteOrderStore::list_orders(const OrderL
   const int64_t from = query.changed_after ? *query.changed_after
                        : query.after       ? int64_t{query.after->value}
                                            : -1;
-  const bool one_state = stmt == kListInState || stmt == kChangesInState;
+  const bool one_state = stmt == kListInState;
   const bool some_states = stmt == kListInStates || stmt == kChangesInStates;
   return read_orders(stmt, [&](Statement& s) {
     s.bind(1, from);
