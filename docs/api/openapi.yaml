@@ -1302,7 +1302,7 @@ components:
       enum: [queued, assigned, picking, picked, short, packed]
     Order:
       type: object
-      required: [order_id, external_id, priority, due, state, robot_id, received_at, release_at, packed_at, lines]
+      required: [order_id, external_id, priority, due, state, robot_id, received_at, release_at, packed_at, lines_short, units_short, lines]
       properties:
         order_id: {$ref: '#/components/schemas/Id'}
         external_id: {type: string}
@@ -1317,6 +1317,13 @@ components:
           description: The release time the order was submitted with (held as queued until then); null if none.
           allOf: [{$ref: '#/components/schemas/NullableTimestamp'}]
         packed_at: {$ref: '#/components/schemas/NullableTimestamp'}
+        lines_short:
+          type: integer
+          minimum: 0
+          description: >-
+            Lines reported short so far. A packed order with lines_short > 0 shipped short:
+            its robot unloaded without them.
+        units_short: {type: integer, minimum: 0, description: The units those lines lacked.}
         lines:
           type: array
           items:
@@ -1676,13 +1683,17 @@ components:
         An order changed state: queued -> assigned when a robot takes it,
         -> packed when its robot unloads, queued -> cancelled. A new order is
         reported once as queued -> queued, so that a dashboard can list it.
-      required: [at, order_id, external_id, from, to]
+        A packed order's lines_short and units_short say whether it shipped
+        short (0 and 0: complete; always 0 before packing).
+      required: [at, order_id, external_id, from, to, lines_short, units_short]
       properties:
         at: {$ref: '#/components/schemas/Timestamp'}
         order_id: {$ref: '#/components/schemas/Id'}
         external_id: {type: string}
         from: {$ref: '#/components/schemas/OrderState'}
         to: {$ref: '#/components/schemas/OrderState'}
+        lines_short: {type: integer, minimum: 0}
+        units_short: {type: integer, minimum: 0}
     FleetEvent:
       type: object
       description: |

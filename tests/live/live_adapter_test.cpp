@@ -20,6 +20,7 @@
 
 #include "fleetpick/live/live_site.h"
 #include "fleetpick/live/scripted_fleet.h"
+#include "fleetpick/server/json_io.h"
 #include "fleetpick/sim/metrics.h"
 #include "fleetpick/sim/output.h"
 #include "fleetpick/store/sqlite_store.h"
@@ -365,6 +366,27 @@ TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {
   const auto next = task_of(*s.live, picker);
   ASSERT_TRUE(next);
   EXPECT_NE(next->robot, task->robot);
+
+  // Packed short: one line of 2 units, 1 of them found. The event and the
+  // order both say so.
+  std::optional<nlohmann::json> packed;
+  const auto deadline = steady_clock::now() + std::chrono::seconds{30};
+  while (!packed && steady_clock::now() < deadline) {
+    const auto got = s.events->next(Millis{100});
+    if (got.status != srv::EventSubscription::Status::kEvent ||
+        got.delivery.event.kind != srv::EventKind::kOrderState)
+      continue;
+    auto data = nlohmann::json::parse(got.delivery.event.data);
+    if (data["order_id"] == three.value && data["to"] == "packed") packed = std::move(data);
+  }
+  ASSERT_TRUE(packed) << "order " << three.value << " was not packed";
+  EXPECT_EQ((*packed)["lines_short"], 1) << packed->dump();
+  EXPECT_EQ((*packed)["units_short"], 1) << packed->dump();
+  const auto order = s.live->order(three);
+  ASSERT_TRUE(order.ok());
+  const nlohmann::json view = srv::to_json(order.value());
+  EXPECT_EQ(view["lines_short"], 1) << view.dump();
+  EXPECT_EQ(view["units_short"], 1) << view.dump();
 }
 
 // A robot whose link drops with a unit of its order in its totes keeps the

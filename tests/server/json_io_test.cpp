@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <set>
+#include <tuple>
 
 namespace fleetpick::server {
 namespace {
@@ -241,6 +242,26 @@ TEST(ParseJson, ANumberTooLargeIsAnErrorWithAShortMessage) {
     EXPECT_NE(r.error().message.find("not valid JSON"), std::string::npos) << r.error().message;
     EXPECT_LT(r.error().message.size(), 300u) << r.error().message;
   }
+}
+
+TEST(OrderJson, CountsTheShortLinesAndTheUnitsTheyLacked) {
+  OrderView order;
+  order.state = OrderState::kPacked;
+  for (const auto& [state, quantity, picked] :
+       {std::tuple{LineState::kPacked, 3, 3}, std::tuple{LineState::kShort, 5, 2},
+        std::tuple{LineState::kShort, 1, 0}}) {
+    OrderLineView& line = order.lines.emplace_back();
+    line.sku = "S";
+    line.state = state;
+    line.quantity = quantity;
+    line.picked_quantity = picked;
+  }
+  const json j = to_json(order);
+  EXPECT_EQ(j["lines_short"], 2);
+  EXPECT_EQ(j["units_short"], 4);
+  order.lines.resize(1);
+  EXPECT_EQ(to_json(order)["lines_short"], 0);
+  EXPECT_EQ(to_json(order)["units_short"], 0);
 }
 
 TEST(DumpJson, NeverThrowsOnBadUtf8) { EXPECT_EQ(dump_json(json("a\xff")), "\"a\xEF\xBF\xBD\""); }

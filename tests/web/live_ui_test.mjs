@@ -305,7 +305,9 @@ async function pickerFlow(browser, args) {
     const lineStates = await dash.$$eval('#order-lines tbody tr', (rows) => rows.map((r) => r.dataset.state));
     check(lineStates.filter((s) => s === 'short').length === 1 && lineStates.filter((s) => s === 'packed').length === 2,
       `dashboard: order ${orderId} lines are ${lineStates.join(', ')}; expected two packed, one short`);
-    log(`order ${orderId} packed; lines ${lineStates.join(', ')}`);
+    const rowState = await dash.$eval(`#order-rows tr[data-order="${orderId}"] td.state`, (td) => td.textContent);
+    check(rowState === 'packed, 1 short', `dashboard: order ${orderId}'s row says '${rowState}'; expected 'packed, 1 short'`);
+    log(`order ${orderId} packed; lines ${lineStates.join(', ')}; its row: ${rowState}`);
 
     // The supervisor: max dwell changes live; pausing a simulated robot is
     // refused by the server and the screen says so.

@@ -770,9 +770,16 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
       if (auto robot = c.robot(e->robot))
         for (OrderId o : robot->orders) {
           persist(store::OrderPacked{o, epoch});
-          if (auto view = c.order(o))
-            recorder_.record(srv::OrderStateChanged{epoch, o, view->external_id, view->state,
-                                                    srv::OrderState::kPacked});
+          if (auto view = c.order(o)) {
+            srv::OrderStateChanged packed{epoch, o, view->external_id, view->state,
+                                          srv::OrderState::kPacked};
+            for (const ctl::LineView& line : view->lines) {
+              if (line.state != ctl::LineState::kShort) continue;
+              ++packed.lines_short;
+              packed.units_short += line.quantity - line.picked_quantity;
+            }
+            recorder_.record(packed);
+          }
         }
     }
     return;

@@ -167,7 +167,9 @@ void DecisionRecorder::record(const OrderStateChanged& c) {
                           {"order_id", c.order.value},
                           {"external_id", c.external_id},
                           {"from", to_string(c.from)},
-                          {"to", to_string(c.to)}}));
+                          {"to", to_string(c.to)},
+                          {"lines_short", c.lines_short},
+                          {"units_short", c.units_short}}));
 }
 
 void DecisionRecorder::record(const SiteSnapshot& s) {

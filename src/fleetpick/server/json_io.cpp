@@ -855,7 +855,13 @@ json to_json(const SubmitReply& reply) {
 
 json to_json(const OrderView& order) {
   json lines = json::array();
+  int lines_short = 0;
+  int64_t units_short = 0;
   for (const auto& line : order.lines) {
+    if (line.state == LineState::kShort) {
+      ++lines_short;
+      units_short += line.quantity - line.picked_quantity;
+    }
     lines.push_back({{"line_id", nullable_id(line.id)},
                      {"sku", line.sku},
                      {"quantity", line.quantity},
@@ -874,6 +880,8 @@ json to_json(const OrderView& order) {
           {"received_at", format_timestamp(order.received_at)},
           {"release_at", nullable_timestamp(order.release_at)},
           {"packed_at", nullable_timestamp(order.packed_at)},
+          {"lines_short", lines_short},
+          {"units_short", units_short},
           {"lines", std::move(lines)}};
 }
 

@@ -392,7 +392,11 @@ function onEvent(type, data) {
   else if (type === 'order_state') {
     // queued -> queued announces a new order; never let it undo a later state.
     const known = S.orders.has(data.order_id);
-    noteOrder(data.order_id, { external_id: data.external_id, state: known && data.from === data.to ? undefined : data.to });
+    noteOrder(data.order_id, {
+      external_id: data.external_id,
+      state: known && data.from === data.to ? undefined : data.to,
+      short: data.to === 'packed' ? data.lines_short : undefined,
+    });
   }
   else if (type === 'assignment') for (const id of data.orders) noteOrder(id, { state: 'assigned', robot: data.robot_label });
 }
@@ -700,7 +704,9 @@ function renderOrders() {
     tr.className = o.id === S.selectedOrder ? 'sel' : '';
     tr.dataset.state = o.state;
     const cells = tr.children;
-    for (const [i, text] of [[1, o.external_id], [2, o.state], [3, o.robot ?? '–']]) {
+    // A packed order that lacks lines says so: it shipped short.
+    const state = o.short > 0 ? `${o.state}, ${o.short} short` : o.state;
+    for (const [i, text] of [[1, o.external_id], [2, state], [3, o.robot ?? '–']]) {
       if (cells[i].textContent !== text) cells[i].textContent = text;
     }
     keep.set(o.id, tr);
