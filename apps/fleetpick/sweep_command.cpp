@@ -52,7 +52,8 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
                   "Scenario YAML (default: the embedded default scenario)");
   cmd->add_option("--set", o->sets, "Override a scenario key at every point (repeatable)");
   cmd->add_option("--grid", o->grids,
-                  "A swept key and its values: key=v1,v2,... (repeatable: cartesian product)")
+                  "A swept key and its values: key=v1,v2,... or key=from..to:step (repeatable: "
+                  "cartesian product)")
       ->required();
   cmd->add_option("--replications,-n", o->replications,
                   "Replications per point (common random numbers)")

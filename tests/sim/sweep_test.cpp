@@ -28,6 +28,40 @@ TEST(ParseGrid, SplitsValuesOutsideBrackets) {
   EXPECT_EQ(d->values, (std::vector<std::string>{"{fixed: 5}", "{lognormal: [6, 3]}"}));
 }
 
+TEST(ParseGrid, ARangeStandsForEveryStepUpToItsEnd) {
+  const auto values = [](const std::string& spec) {
+    auto a = parse_grid(spec);
+    EXPECT_TRUE(a) << a.error().message;
+    return a ? a->values : std::vector<std::string>{};
+  };
+  EXPECT_EQ(values("robots.count=10..30:10"), (std::vector<std::string>{"10", "20", "30"}));
+  EXPECT_EQ(values("robots.count=10..35:10"), (std::vector<std::string>{"10", "20", "30"}));
+  EXPECT_EQ(values("robots.count=4,10..20:10,50"),
+            (std::vector<std::string>{"4", "10", "20", "50"}));
+  EXPECT_EQ(values("robots.speed=0.5..1.5:0.25"),
+            (std::vector<std::string>{"0.5", "0.75", "1", "1.25", "1.5"}));
+  EXPECT_EQ(values("policy.max_dwell=30s..90s:30s"),
+            (std::vector<std::string>{"30s", "60s", "90s"}));
+  EXPECT_EQ(values("robots.count=7..7:1"), (std::vector<std::string>{"7"}));
+  // Not ranges: read as written (a relative path has dots too).
+  EXPECT_EQ(values("orders.csv=../a.csv,../b.csv"),
+            (std::vector<std::string>{"../a.csv", "../b.csv"}));
+}
+
+TEST(ParseGrid, ABadRangeIsNamedWithWhatIsWrong) {
+  for (const auto& [spec, why] : std::vector<std::pair<std::string, std::string>>{
+           {"robots.count=10..30:0", "the step is 0"},
+           {"robots.count=30..10:5", "it ends below its start"},
+           {"policy.max_dwell=30s..2min:15s", "the units differ ('s', 'min', 's')"},
+           {"robots.count=1..5000:1", "it has more than 1000 values"},
+           {"robots.count=1..3:1,2", "value '2' is given twice"}}) {
+    auto a = parse_grid(spec);
+    ASSERT_FALSE(a) << spec;
+    EXPECT_NE(a.error().message.find("--grid " + spec), std::string::npos) << a.error().message;
+    EXPECT_NE(a.error().message.find(why), std::string::npos) << a.error().message;
+  }
+}
+
 TEST(ParseGrid, RejectsMalformedSpecsNamingThem) {
   for (const std::string bad :
        {"pickers.count", "=1,2", "no.such.key=1,2", "pickers.count=1,,2", "pickers.count=1,1"}) {

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <map>
@@ -85,6 +86,88 @@ std::string number_text(double v) {
   return fmt::format("{}", v);
 }
 
+// A plain decimal ("12", "0.25") as an integer count of 10^-decimals, with
+// the unit that follows it ("s", "min", "m/s" or none).
+struct Decimal {
+  int64_t scaled = 0;
+  int decimals = 0;
+  std::string unit;
+};
+std::optional<Decimal> parse_decimal(std::string_view text) {
+  Decimal d;
+  size_t i = 0;
+  bool digits = false, point = false;
+  for (; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c >= '0' && c <= '9') {
+      if (d.scaled > 1'000'000'000'000) return std::nullopt;  // far beyond any key's range
+      d.scaled = d.scaled * 10 + (c - '0');
+      digits = true;
+      if (point) ++d.decimals;
+    } else if (c == '.' && !point) {
+      point = true;
+    } else {
+      break;
+    }
+  }
+  if (!digits || (point && d.decimals == 0) || d.decimals > 6) return std::nullopt;
+  d.unit = std::string(text.substr(i));
+  for (const char c : d.unit)
+    if (!(std::isalpha(static_cast<unsigned char>(c)) || c == '/')) return std::nullopt;
+  return d;
+}
+
+int64_t power_of_ten(int n) {
+  int64_t p = 1;
+  while (n-- > 0) p *= 10;
+  return p;
+}
+
+// The numbers of "from..to:step" (every step from `from` up to `to`), as
+// text with the range's unit; nullopt when the value is not a range at all
+// (a path such as ../a.csv is not one), an Error when it is a bad one.
+constexpr size_t kMaxRangeValues = 1000;
+std::optional<Result<std::vector<std::string>>> expand_range(const std::string& spec,
+                                                             const std::string& value) {
+  const size_t dots = value.find("..");
+  const size_t colon = value.rfind(':');
+  if (dots == std::string::npos || colon == std::string::npos || colon < dots) return std::nullopt;
+  auto from = parse_decimal(std::string_view(value).substr(0, dots));
+  auto to = parse_decimal(std::string_view(value).substr(dots + 2, colon - dots - 2));
+  auto step = parse_decimal(std::string_view(value).substr(colon + 1));
+  if (!from || !to || !step) return std::nullopt;
+  const auto bad = [&](std::string_view why) -> Result<std::vector<std::string>> {
+    return Error{
+        fmt::format("--grid {}: range '{}': {}; expected from..to:step, e.g. 10..40:5 "
+                    "or 30s..120s:15s",
+                    spec, value, why)};
+  };
+  if (from->unit != to->unit || from->unit != step->unit)
+    return bad(
+        fmt::format("the units differ ('{}', '{}', '{}')", from->unit, to->unit, step->unit));
+  const int decimals = std::max({from->decimals, to->decimals, step->decimals});
+  const auto scale = [&](const Decimal& d) {
+    return d.scaled * power_of_ten(decimals - d.decimals);
+  };
+  const int64_t a = scale(*from), b = scale(*to), s = scale(*step);
+  if (s <= 0) return bad("the step is 0");
+  if (b < a) return bad("it ends below its start");
+  if (static_cast<uint64_t>((b - a) / s) + 1 > kMaxRangeValues)
+    return bad(fmt::format("it has more than {} values", kMaxRangeValues));
+  std::vector<std::string> values;
+  const int64_t unit = power_of_ten(decimals);
+  for (int64_t v = a; v <= b; v += s) {
+    std::string text = fmt::format("{}", v / unit);
+    if (decimals > 0 && v % unit != 0) {
+      std::string fraction = fmt::format("{:0{}}", v % unit, decimals);
+      while (fraction.back() == '0') fraction.pop_back();
+      text += "." + fraction;
+    }
+    values.push_back(text + from->unit);
+  }
+  return values;
+}
+
 }  // namespace
 
 Result<GridAxis> parse_grid(const std::string& spec) {
@@ -99,7 +182,15 @@ Result<GridAxis> parse_grid(const std::string& spec) {
   if (find_scenario_key(axis.key) == nullptr)
     return Error{fmt::format("--grid {}: unknown scenario key '{}' (`fleetpick keys` lists them)",
                              spec, axis.key)};
-  axis.values = split_top_level(std::string_view(spec).substr(eq + 1));
+  for (std::string& value : split_top_level(std::string_view(spec).substr(eq + 1))) {
+    auto range = expand_range(spec, value);
+    if (!range) {
+      axis.values.push_back(std::move(value));
+      continue;
+    }
+    if (!*range) return range->error();
+    for (std::string& v : range->value()) axis.values.push_back(std::move(v));
+  }
   std::set<std::string> seen;
   for (size_t i = 0; i < axis.values.size(); ++i) {
     if (axis.values[i].empty())

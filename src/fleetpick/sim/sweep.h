@@ -30,8 +30,11 @@ struct GridAxis {
 };
 
 // "key=v1,v2,...". Commas inside [], {} or quotes do not split (flow YAML
-// values such as distributions). Errors name the option text and what was
-// expected; the key must be a scenario key (scenario_schema.h).
+// values such as distributions). A value "from..to:step" stands for every
+// step from `from` up to `to` (plain decimals with one unit for all three:
+// 10..40:5, 0.5..2:0.25, 30s..120s:15s; at most 1000 values). Errors name
+// the option text and what was expected; the key must be a scenario key
+// (scenario_schema.h).
 Result<GridAxis> parse_grid(const std::string& spec);
 
 struct SweepPoint {
