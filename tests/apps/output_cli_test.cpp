@@ -168,6 +168,34 @@ TEST_F(OutputCli, ReportDataIsWhatTheReportEmbedsAndRendersAgain) {
   EXPECT_EQ(nlohmann::json::parse(slurp(dir_ / "alone.json")), data);
 }
 
+// --data may name a compare or sweep run folder; a simulate one holds no
+// report data, and the error says how to get it.
+TEST_F(OutputCli, ReportDataMayBeARunFolder) {
+  ASSERT_EQ(run("sweep -n 1 --grid pickers.count=2,3 --scenario " + small_ + " --out " + path("sw"))
+                .exit_code,
+            0);
+  CliRun r = run("report --data " + path("sw") + " --out " + path("sw.html"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(embedded_report_data(slurp(dir_ / "sw.html")),
+            nlohmann::json::parse(slurp(dir_ / "sw" / "sweep.json")));
+  // Over its own data, refused as with the file named.
+  r = run("report --data " + path("sw") + " --out " + path("sw/sweep.json"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("is the same file as the report data (--data)"));
+
+  ASSERT_EQ(simulate("--out " + path("run")).exit_code, 0);
+  r = run("report --data " + path("run") + " --out " + path("run.html"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("--data " + path("run") +
+                               ": a simulate run folder, which holds no report data; write it "
+                               "with simulate --report-data FILE"));
+  EXPECT_FALSE(fs::exists(dir_ / "run.html"));
+  fs::create_directories(dir_ / "empty");
+  r = run("report --data " + path("empty") + " --out " + path("e.html"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("a folder without compare.json or sweep.json"));
+}
+
 TEST_F(OutputCli, OutFolderHoldingTheOrdersCsvIsRefused) {
   const std::string orders = write("d/orders.csv", "order_id,release_s,sku,quantity\n");
   const std::string scenario =
