@@ -453,6 +453,77 @@ TEST(Charging, ADriveBookedPastEmptyStopsAtZero) {
   EXPECT_GT(r.charging->charges, 0);
 }
 
+// The energy balance (output.h): without a drain per km, the fleet drains
+// exactly robots x drain_per_hour over the window while no robot is on a
+// charger (100 % at 8 %/h stays above the threshold for 8.75 h).
+TEST(Charging, TheHourlyDrainOfTheFleetIsBookedExactly) {
+  Scenario s = charging_scenario();
+  s.shift = Millis{4 * 3'600'000};
+  s.warm_up = Millis{3'600'000};
+  s.charging.drain_per_km = 0;
+  s.charging.drain_per_hour = 8;
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  ASSERT_EQ(r.charging->charges, 0);
+  const auto balance = energy_balance(s, r);
+  ASSERT_TRUE(balance);
+  const int chargers = r.charging->chargers;
+  EXPECT_NEAR(balance->drain_per_hour, 8.0 * r.robots, 1e-6);
+  // Had every charger been busy, those robots would not have drained.
+  EXPECT_NEAR(balance->drain_with_every_charger_busy, 8.0 * (r.robots - chargers), 1e-6);
+  EXPECT_EQ(balance->supply_per_hour, chargers * s.charging.rate_per_hour);
+}
+
+// Without an hourly drain, the drain is the distance driven in the window
+// times drain_per_km (booked as each drive starts, as the distance is).
+TEST(Charging, TheDrainPerKmIsTheDistanceDriven) {
+  Scenario s = charging_scenario();
+  s.warm_up = Millis{1'800'000};
+  s.charging.drain_per_hour = 0;
+  s.charging.drain_per_km = 2;
+  const auto run = run_scenario(s);
+  ASSERT_TRUE(run.site);
+  const SimResult& r = run.result;
+  ASSERT_EQ(r.charging->charges, 0);
+  const double km = (r.robot_distance_m - r.at_warm_up.robot_distance_m) / 1000.0;
+  ASSERT_GT(km, 1.0);
+  const auto balance = energy_balance(s, r);
+  ASSERT_TRUE(balance);
+  const double hours = to_seconds(r.horizon - s.warm_up) / 3600.0;
+  EXPECT_NEAR(balance->drain_per_hour, 2.0 * km / hours, 1e-6);
+  EXPECT_NEAR(balance->drain_with_every_charger_busy, balance->drain_per_hour, 1e-9);
+}
+
+// One run from full batteries hides a charger bank that cannot keep up;
+// the summary says so, and says nothing where the chargers have room.
+TEST(Charging, TheSummaryWarnsWhenTheChargersCannotKeepTheFleetCharged) {
+  Scenario s = charging_scenario();
+  s.layout.generate.chargers = 1;
+  s.charging.drain_per_hour = 20;  // 10 robots: 180 %/h with the charger busy
+  s.charging.rate_per_hour = 60;
+  const auto starved = run_scenario(s);
+  ASSERT_TRUE(starved.site);
+  const auto balance = energy_balance(s, starved.result);
+  ASSERT_TRUE(balance);
+  EXPECT_FALSE(balance->lasts());
+  const std::string table = summary_table(s, starved.result, compute_kpis(starved.result));
+  EXPECT_NE(table.find("warning: the chargers cannot keep the fleet charged"), std::string::npos)
+      << table;
+  EXPECT_EQ(summary_json(s, starved.result, compute_kpis(starved.result))["charging"]["lasts"],
+            false);
+
+  s.layout.generate.chargers = 4;
+  s.charging.drain_per_hour = 2;  // 10 robots: at most 20 %/h by the hour, against 240 %/h
+  const auto roomy = run_scenario(s);
+  ASSERT_TRUE(roomy.site);
+  ASSERT_TRUE(energy_balance(s, roomy.result)->lasts());
+  EXPECT_LT(energy_balance(s, roomy.result)->charger_load(), kChargersNearTheirLimit);
+  const std::string fine = summary_table(s, roomy.result, compute_kpis(roomy.result));
+  EXPECT_EQ(fine.find("warning: the chargers"), std::string::npos) << fine;
+  EXPECT_NE(fine.find("Battery balance"), std::string::npos) << fine;
+}
+
 TEST(Charging, OffWritesNoChargingOutputs) {
   const Scenario s = small_scenario();
   const auto run = run_scenario(s);

@@ -64,6 +64,35 @@ struct WindowBooks {
   std::vector<StaffStats> staff;
 };
 
+WindowBooks window_books(const SimResult& r);
+
+}  // namespace
+
+std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimResult& r) {
+  const WindowBooks w = window_books(r);
+  if (!w.charging || w.window_ms <= 0) return std::nullopt;
+  const double hours = w.window_ms / 3.6e6;
+  const double robots = r.robots;
+  const double chargers = std::min<double>(w.charging->chargers, robots);
+  const double per_robot_hour = scenario.charging.drain_per_hour;
+  const double by_time = (w.charging->drained - w.charging->drained_by_distance) / hours;
+  EnergyBalance b;
+  b.drain_per_hour = w.charging->drained / hours;
+  b.supply_per_hour = w.charging->chargers * scenario.charging.rate_per_hour;
+  // A robot on a charger drains nothing by the hour, so with every charger
+  // busy (the most that can be given back) the hourly drain is at most
+  // (robots - chargers) x drain_per_hour; fewer robots may have been on a
+  // charger in this run.
+  const double on_chargers =
+      per_robot_hour > 0 ? std::clamp(robots - by_time / per_robot_hour, 0.0, robots) : robots;
+  b.drain_with_every_charger_busy =
+      w.charging->drained_by_distance / hours +
+      std::max(0.0, by_time - std::max(0.0, chargers - on_chargers) * per_robot_hour);
+  return b;
+}
+
+namespace {
+
 WindowBooks window_books(const SimResult& r) {
   const CounterSnapshot& at = r.at_warm_up;
   const WindowTimes times = window_times(r);
@@ -79,6 +108,8 @@ WindowBooks window_books(const SimResult& r) {
   if (w.charging && at.charging) {
     w.charging->charges -= at.charging->charges;
     w.charging->queue_ms -= at.charging->queue_ms;
+    w.charging->drained -= at.charging->drained;
+    w.charging->drained_by_distance -= at.charging->drained_by_distance;
   }
   w.staff = r.staff;
   for (size_t i = 0; i < w.staff.size() && i < at.staff.size(); ++i) {
@@ -211,6 +242,13 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
         {"queued_at_end_wait_mean_s",
          mean_s(w.charging->queued_at_end_wait_ms, w.charging->queued_at_end)},
         {"lowest_level_pct", w.charging->lowest_level_in_window}};
+    if (const auto balance = energy_balance(scenario, r)) {
+      j["charging"]["drain_pct_per_hour"] = balance->drain_per_hour;
+      j["charging"]["drain_pct_per_hour_every_charger_busy"] =
+          balance->drain_with_every_charger_busy;
+      j["charging"]["charger_supply_pct_per_hour"] = balance->supply_per_hour;
+      j["charging"]["lasts"] = balance->lasts();
+    }
   }
   // Only with staffed stations, per kind: the staff's time serving, walking
   // back, picking, and the robots' wait for staff with a lane free.
@@ -579,6 +617,15 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
         100 * share(w.charging_ms, static_cast<double>(r.robots) * w.window_ms),
         w.window_ms > 0 ? charging_ms / w.window_ms : 0.0, w.charging->lowest_level_in_window,
         queued_at_end(w.charging->queued_at_end, w.charging->queued_at_end_wait_ms));
+    if (const auto balance = energy_balance(scenario, r))
+      out += fmt::format(
+          "  {:<30} {:.0f} %/h drained, chargers' most {:.0f} %/h ({} x {:g} %/h): {}\n",
+          "Battery balance", balance->drain_per_hour, balance->supply_per_hour,
+          w.charging->chargers, scenario.charging.rate_per_hour,
+          balance->lasts() ? fmt::format("busy at least {:.0f} % of the time to keep up",
+                                         100 * balance->charger_load())
+                           : fmt::format("{:.1f} x what they can give back, with every one busy",
+                                         balance->charger_load()));
   }
   for (const StaffStats& st : w.staff) {
     const double time = static_cast<double>(st.staff) * w.window_ms;
@@ -597,6 +644,24 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
           "  {:<30} {} robots, queue wait mean {:.1f} s{}\n",
           fmt::format("Station {} ({})", s.name, s.induction ? "induction" : "packing"), s.served,
           mean_s(s.wait_ms, s.served), queued_at_end(s.queued_at_end, s.queued_at_end_wait_ms));
+  const auto balance = energy_balance(scenario, r);
+  if (balance && balance->lasts() && balance->charger_load() >= kChargersNearTheirLimit)
+    out += fmt::format(
+        "\nwarning: the chargers are near their limit: to give back what the fleet drains they "
+        "must be busy at least {:.0f} % of the time, so robots queue for them for long and a "
+        "longer run does fewer units per hour than this one (docs/model.md \"Charging\")\n",
+        100 * balance->charger_load());
+  if (balance && !balance->lasts())
+    out += fmt::format(
+        "\nwarning: the chargers cannot keep the fleet charged: even with every charger busy "
+        "the fleet drains {:.0f} %/h of battery at this rate of work, and its {} chargers give "
+        "back at most {:.0f} %/h, so the levels fall by at least {:.1f} %/h per robot whatever "
+        "they start at; a longer shift, or the next one, runs the robots down (more chargers, a "
+        "faster charge, or fewer robots idling on shift: docs/model.md \"Charging\")\n",
+        balance->drain_with_every_charger_busy, r.charging->chargers, balance->supply_per_hour,
+        r.robots > 0
+            ? (balance->drain_with_every_charger_busy - balance->supply_per_hour) / r.robots
+            : 0.0);
   if (!keeps_up(r))
     out += fmt::format(
         "\nwarning: the site falls behind its demand: {} orders wait for a robot at the end, more "

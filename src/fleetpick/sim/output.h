@@ -82,6 +82,30 @@ std::string_view robot_state_name(RobotState state);
 // aisles with some blocked time.
 std::vector<size_t> worst_aisles(const TrafficBooks& traffic, int n);
 
+// charging.enabled: the battery the fleet drained per hour of the KPIs'
+// window, against the most its chargers can give back per hour (chargers x
+// charging.rate_per_hour), both in % of one battery per hour. A drain above
+// the supply cannot last: the levels fall shift after shift, whatever they
+// start at, which one run from full batteries hides. nullopt without
+// charging or without a window.
+struct EnergyBalance {
+  double drain_per_hour = 0;  // as it was in the window
+  // The least it could be at the same work with every charger busy: robots
+  // on a charger drain nothing by the hour.
+  double drain_with_every_charger_busy = 0;
+  double supply_per_hour = 0;
+  bool lasts() const { return drain_with_every_charger_busy <= supply_per_hour; }
+  // The share of the time the chargers must be busy to give back what is
+  // drained (> 1: they cannot).
+  double charger_load() const {
+    return supply_per_hour > 0 ? drain_with_every_charger_busy / supply_per_hour : 0.0;
+  }
+};
+// From this load on the text summary warns that the chargers are near their
+// limit: as any queue near saturation, robots wait for them for long.
+inline constexpr double kChargersNearTheirLimit = 0.9;
+std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimResult& result);
+
 // A readable table of the main KPIs for the terminal, headed by the command
 // that ran (`fleetpick simulate: ...`, `fleetpick serve: ...`) and the skip
 // policy as configured: its fixed max_dwell, or the adaptive limit's rule

@@ -123,6 +123,12 @@ struct ChargingStats {
   int64_t queued_at_end = 0, queued_at_end_wait_ms = 0;
   double lowest_level = 100.0;
   double lowest_level_in_window = 100.0;
+  // Battery drained, in % of one battery summed over the robots (hourly
+  // and per km), to the end of the run (the snapshot: to warm_up): with the
+  // chargers' most, chargers x rate_per_hour, it tells whether the fleet
+  // can stay charged beyond this run (energy_balance, output.h).
+  double drained = 0.0;
+  double drained_by_distance = 0.0;  // of it, per km driven
 };
 
 // The staff of one kind of station (induction.staff / packing.staff > 0;

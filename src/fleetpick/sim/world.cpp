@@ -1219,7 +1219,10 @@ void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
   out_.robot_distance_m += metres;
   if (charging()) {
     touch_battery(r);
-    robot.battery = std::max(0.0, robot.battery - metres / 1000.0 * s_.charging.drain_per_km);
+    const double level = std::max(0.0, robot.battery - metres / 1000.0 * s_.charging.drain_per_km);
+    out_.charging->drained += robot.battery - level;
+    out_.charging->drained_by_distance += robot.battery - level;
+    robot.battery = level;
     note_level(robot.battery);
   }
   // External: the fleet reports the arrival; drive_end is only the estimate.
@@ -1471,7 +1474,9 @@ void World::Impl::send_to_charger(uint32_t r, ctl::Destination leg) {
 void World::Impl::touch_battery(uint32_t r) {
   RobotRec& robot = robots_[r];
   if (!on_charger(r)) {
-    robot.battery = level_at(robot, q_.now());
+    const double level = level_at(robot, q_.now());
+    out_.charging->drained += robot.battery - level;
+    robot.battery = level;
     note_level(robot.battery);
   }
   robot.battery_since = q_.now();
@@ -1855,6 +1860,8 @@ void World::Impl::take_warm_up_snapshot() {
       const RobotRec& robot = robots_[r];
       if (robot.battery_since > at) continue;
       double level = level_at(robot, at);
+      // The drain before warm_up that its next booking will count.
+      if (!on_charger(r)) snap.charging->drained += robot.battery - level;
       if (on_charger(r))
         level =
             std::min(std::max(robot.battery, s_.charging.leave_at),
@@ -2372,6 +2379,7 @@ Result<SimResult> World::Impl::finish() {
       const RobotRec& robot = robots_[r];
       if (!on_charger(r) && robot.battery_since <= end) {
         const double level = level_at(robot, end);
+        out_.charging->drained += robot.battery - level;
         out_.charging->lowest_level = std::min(out_.charging->lowest_level, level);
         if (end >= s_.warm_up)
           out_.charging->lowest_level_in_window =
