@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -66,11 +68,47 @@ std::optional<std::string> zones_without_pickers_warning(const sim::Scenario& sc
       zones, pickers, unpicked, zones);
 }
 
+std::optional<std::string> aisle_lanes_on_an_edge_warning(const sim::Scenario& scenario) {
+  if (scenario.traffic.model != sim::TrafficModel::kZones ||
+      scenario.layout.source != LayoutSource::kGenerate)
+    return std::nullopt;
+  const double width = scenario.layout.generate.aisle_width_m;
+  const double lane = scenario.traffic.lane_width_m;
+  if (!(lane > 0)) return std::nullopt;
+  // As sim/world.cpp counts them.
+  const auto lanes_of = [&](double w) {
+    return std::max(1, static_cast<int>(std::floor(w / lane + 1e-9)));
+  };
+  const int lanes = lanes_of(width);
+  const double edge = kLaneEdgeShare * lane;
+  const auto what = [](int n) {
+    return n == 1 ? std::string("1 lane: one robot at a time, and a dwelling robot blocks it")
+                  : fmt::format("{} lanes: robots pass a dwelling one", n);
+  };
+  const double wider = (lanes + 1) * lane;  // the width of one lane more
+  if (wider - width <= edge + 1e-9)
+    return fmt::format(
+        "warning: traffic: layout.generate.aisle_width {:g} m is {:.2g} m short of {} lanes of "
+        "traffic.lane_width {:g} m; it holds {} ({:g} m would hold {}). Throughput changes by a "
+        "lot across this edge: measure the real aisles, or sweep both widths",
+        width, wider - width, lanes + 1, lane, what(lanes), wider, what(lanes + 1));
+  const double narrower = lanes * lane;  // below it, one lane fewer
+  if (lanes >= 2 && width - narrower <= edge + 1e-9)
+    return fmt::format(
+        "warning: traffic: layout.generate.aisle_width {:g} m holds {} lanes of "
+        "traffic.lane_width {:g} m with {:.2g} m to spare ({}); below {:g} m it would hold {}. "
+        "Throughput changes by a lot across this edge: measure the real aisles, or sweep both "
+        "widths",
+        width, lanes, lane, width - narrower, what(lanes), narrower, what(lanes - 1));
+  return std::nullopt;
+}
+
 void warn_about_scenario(const sim::Scenario& scenario) {
   static std::mutex mu;
   static std::set<std::string> printed;
   for (const auto& warning :
-       {orders_outside_shift_warning(scenario), zones_without_pickers_warning(scenario)}) {
+       {orders_outside_shift_warning(scenario), zones_without_pickers_warning(scenario),
+        aisle_lanes_on_an_edge_warning(scenario)}) {
     if (!warning) continue;
     std::lock_guard lock(mu);
     if (printed.insert(*warning).second) std::cerr << *warning << "\n";

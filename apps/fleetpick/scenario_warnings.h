@@ -25,6 +25,15 @@ std::optional<std::string> orders_outside_shift_warning(const sim::Scenario& sce
 // naming the keys and the zones without a picker; nullopt otherwise.
 std::optional<std::string> zones_without_pickers_warning(const sim::Scenario& scenario);
 
+// traffic.model zones on a generated layout whose aisle width lies within
+// kLaneEdgeShare of a lane below the next lane count (2.9 m with 1.5 m
+// lanes: one lane, where 3.0 m holds two) or above its own (3.0 m with
+// 1.5 m lanes): a cm of width flips an aisle between one robot at a time
+// and robots passing, and the site's throughput with it. A warning naming
+// both widths; nullopt otherwise.
+inline constexpr double kLaneEdgeShare = 0.1;
+std::optional<std::string> aisle_lanes_on_an_edge_warning(const sim::Scenario& scenario);
+
 // Prints the scenario's warnings to stderr, each once per process (a sweep
 // asks for every point).
 void warn_about_scenario(const sim::Scenario& scenario);

@@ -144,6 +144,34 @@ TEST_F(SimulateCli, ZonesWithoutAPickerAreWarnedAbout) {
   EXPECT_EQ(r.err, "");
 }
 
+// With traffic, an aisle width near a lane edge flips one robot at a time
+// into robots passing: a warning naming both widths; away from it, none.
+TEST_F(SimulateCli, AnAisleWidthOnALaneEdgeIsWarnedAbout) {
+  const std::string base = " --set shift=10min --set traffic.model=zones";
+  CliRun r =
+      run("simulate -q --scenario " + small_ + base + " --set layout.generate.aisle_width=2.9");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: traffic: layout.generate.aisle_width 2.9 m is 0.1 m short "
+                               "of 2 lanes of traffic.lane_width 1.5 m; it holds 1 lane: one "
+                               "robot at a time"));
+  EXPECT_THAT(r.err, HasSubstr("(3 m would hold 2 lanes: robots pass a dwelling one)"));
+  r = run("simulate -q --scenario " + small_ + base + " --set layout.generate.aisle_width=3");
+  EXPECT_THAT(r.err, HasSubstr("aisle_width 3 m holds 2 lanes of traffic.lane_width 1.5 m with 0 m "
+                               "to spare (2 lanes: robots pass a dwelling one); below 3 m it would "
+                               "hold 1 lane"))
+      << r.err;
+  for (const std::string width : {"2.5", "3.6"}) {
+    r = run("simulate -q --scenario " + small_ + base +
+            " --set layout.generate.aisle_width=" + width);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.err, "") << width;
+  }
+  // Without traffic, aisle width changes no lanes: no warning.
+  r = run("simulate -q --scenario " + small_ +
+          " --set shift=10min --set layout.generate.aisle_width=2.9");
+  EXPECT_EQ(r.err, "");
+}
+
 TEST_F(SimulateCli, OutputFilesAreIdenticalAcrossRunsAndThreads) {
   ASSERT_EQ(run("simulate -q --scenario " + small_ + " --out " + path("a")).exit_code, 0);
   ASSERT_EQ(run("simulate -q --threads 1 --scenario " + small_ + " --out " + path("b")).exit_code, 0);
