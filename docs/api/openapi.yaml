@@ -1684,7 +1684,10 @@ components:
         -> packed when its robot unloads, queued -> cancelled. A new order is
         reported once as queued -> queued, so that a dashboard can list it.
         A packed order's lines_short and units_short say whether it shipped
-        short (0 and 0: complete; always 0 before packing).
+        short (0 and 0: complete; always 0 before packing). At a restart the
+        server's corrections are published too, before any other event of
+        the run: assigned -> queued for an order that no robot holds units
+        of, assigned -> packed for one whose lines were all done.
       required: [at, order_id, external_id, from, to, lines_short, units_short]
       properties:
         at: {$ref: '#/components/schemas/Timestamp'}

@@ -15,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -179,6 +180,56 @@ TEST_F(LiveRestart, OrdersOnRobotsAtARestartArePackedOnceAndTheStoreFollowsTheSi
 // first order set that takes it is that robot's, though another robot was
 // parked longer. One whose lines were all picked is not packed at the
 // restart (its totes are on the robot): its robot takes it and unloads it.
+// What a restart changes in the store it also says on the event stream: an
+// order on a robot with nothing picked goes back to the queue, and one
+// whose lines were all done with no robot known to hold it is packed.
+TEST_F(LiveRestart, TheRestartsCorrectionsArePublishedAsOrderStateEvents) {
+  auto site = start_site(sim::PickerMode::kExternal);
+  ASSERT_TRUE(site);
+  const OrderId back = submit(*site, 0), done = submit(*site, 1);
+  stop_site(site);
+  {
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    std::vector<store::OrderEvent> events;
+    for (OrderId id : {back, done}) {
+      auto stored = store->get(id);
+      ASSERT_TRUE(stored.ok());
+      if (stored->state == store::OrderState::kAssigned)
+        events.push_back(store::OrderUnassigned{id, Millis{1}});
+    }
+    events.push_back(store::OrderAssigned{back, RobotId{0}, Millis{2}});
+    // `done`: on a robot this site does not have (a fleet shrunk between
+    // runs), every line done, one short of its 1 unit.
+    events.push_back(store::OrderAssigned{done, RobotId{99}, Millis{2}});
+    events.push_back(store::LinePicked{done, 0, PickerId{0}, 1, Millis{3}});
+    events.push_back(store::LinePicked{done, 1, PickerId{0}, 1, Millis{3}});
+    events.push_back(store::LineShort{done, 2, PickerId{0}, "empty", Millis{3}});
+    auto recorded = store->record(std::move(events));
+    ASSERT_TRUE(recorded.ok()) << recorded.error().message;
+  }
+  site = start_site(sim::PickerMode::kExternal);
+  ASSERT_TRUE(site);
+  std::map<uint32_t, nlohmann::json> first_change;  // each order's first order_state
+  const auto deadline = steady_clock::now() + std::chrono::seconds{30};
+  while (first_change.size() < 2 && steady_clock::now() < deadline) {
+    const auto got = events_->next(Millis{100});
+    if (got.status != srv::EventSubscription::Status::kEvent ||
+        got.delivery.event.kind != srv::EventKind::kOrderState)
+      continue;
+    auto data = nlohmann::json::parse(got.delivery.event.data);
+    first_change.emplace(data["order_id"].get<uint32_t>(), data);
+  }
+  ASSERT_EQ(first_change.size(), 2u);
+  EXPECT_EQ(first_change[back.value]["from"], "assigned");
+  EXPECT_EQ(first_change[back.value]["to"], "queued");
+  EXPECT_EQ(first_change[done.value]["from"], "assigned");
+  EXPECT_EQ(first_change[done.value]["to"], "packed");
+  EXPECT_EQ(first_change[done.value]["lines_short"], 1);
+  EXPECT_EQ(first_change[done.value]["units_short"], 1);
+  stop_site(site);
+}
+
 TEST_F(LiveRestart, AnOrderWithUnitsOnARobotAtAStopIsThatRobotsAfterTheRestart) {
   // Nobody logged in: nothing is picked but what the store is told below.
   auto site = start_site(sim::PickerMode::kExternal);

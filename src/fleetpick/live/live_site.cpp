@@ -334,6 +334,9 @@ Result<size_t> LiveSite::start() {
     // once, and that assignment's write must find the order queued.
     const Millis now{clock_.epoch_ms(world_->now())};
     std::vector<store::OrderEvent> corrections;
+    // What the corrections change, for the event stream once they commit: a
+    // client that resumes across the restart sees its orders move.
+    std::vector<srv::OrderStateChanged> announced;
     std::vector<const store::StoredOrder*> admit;
     // The robot each order with units in its totes is bound to.
     std::vector<std::optional<RobotId>> bound;
@@ -352,6 +355,14 @@ Result<size_t> LiveSite::start() {
         // Every line was picked or short and no robot is known to hold it:
         // packed now (still assigned, as the store's state machine asks).
         corrections.push_back(store::OrderPacked{order.id, now});
+        srv::OrderStateChanged packed{now, order.id, order.external_id, srv::OrderState::kAssigned,
+                                      srv::OrderState::kPacked};
+        for (const store::StoredLine& l : order.lines) {
+          if (l.state != store::LineState::kShort) continue;
+          ++packed.lines_short;
+          packed.units_short += l.line.quantity - l.picked_quantity;
+        }
+        announced.push_back(packed);
         continue;
       }
       if (robot) {
@@ -364,6 +375,9 @@ Result<size_t> LiveSite::start() {
       } else if (order.state == store::OrderState::kAssigned) {
         // Nothing of it on a robot: back to the queue, for any robot.
         corrections.push_back(store::OrderUnassigned{order.id, now});
+        announced.push_back(srv::OrderStateChanged{now, order.id, order.external_id,
+                                                   srv::OrderState::kAssigned,
+                                                   srv::OrderState::kQueued});
         order.state = store::OrderState::kQueued;
       }
       admit.push_back(&order);
@@ -372,6 +386,7 @@ Result<size_t> LiveSite::start() {
     if (!corrections.empty())
       if (auto st = store_->record(std::move(corrections)); !st)
         return Error{"order store: " + st.error().message};
+    for (const srv::OrderStateChanged& change : announced) recorder_.record(change);
     std::vector<std::string> bound_to;
     for (size_t i = 0; i < admit.size(); ++i) {
       if (auto st = hold_or_admit(*admit[i], bound[i]); !st) return st.error();
