@@ -80,6 +80,7 @@ std::optional<std::string> aisle_lanes_on_an_edge_warning(const sim::Scenario& s
     return std::max(1, static_cast<int>(std::floor(w / lane + 1e-9)));
   };
   const int lanes = lanes_of(width);
+  const auto to_mm = [](double m) { return std::round(m * 1000) / 1000 + 0.0; };
   const double edge = kLaneEdgeShare * lane;
   const auto what = [](int n) {
     return n == 1 ? std::string("1 lane: one robot at a time, and a dwelling robot blocks it")
@@ -88,18 +89,18 @@ std::optional<std::string> aisle_lanes_on_an_edge_warning(const sim::Scenario& s
   const double wider = (lanes + 1) * lane;  // the width of one lane more
   if (wider - width <= edge + 1e-9)
     return fmt::format(
-        "warning: traffic: layout.generate.aisle_width {:g} m is {:.2g} m short of {} lanes of "
+        "warning: traffic: layout.generate.aisle_width {:g} m is {:g} m short of {} lanes of "
         "traffic.lane_width {:g} m; it holds {} ({:g} m would hold {}). Throughput changes by a "
         "lot across this edge: measure the real aisles, or sweep both widths",
-        width, wider - width, lanes + 1, lane, what(lanes), wider, what(lanes + 1));
+        width, to_mm(wider - width), lanes + 1, lane, what(lanes), wider, what(lanes + 1));
   const double narrower = lanes * lane;  // below it, one lane fewer
   if (lanes >= 2 && width - narrower <= edge + 1e-9)
     return fmt::format(
         "warning: traffic: layout.generate.aisle_width {:g} m holds {} lanes of "
-        "traffic.lane_width {:g} m with {:.2g} m to spare ({}); below {:g} m it would hold {}. "
+        "traffic.lane_width {:g} m with {:g} m to spare ({}); below {:g} m it would hold {}. "
         "Throughput changes by a lot across this edge: measure the real aisles, or sweep both "
         "widths",
-        width, lanes, lane, width - narrower, what(lanes), narrower, what(lanes - 1));
+        width, lanes, lane, to_mm(width - narrower), what(lanes), narrower, what(lanes - 1));
   return std::nullopt;
 }
 

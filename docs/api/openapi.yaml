@@ -273,7 +273,12 @@ paths:
         shows again after each change, with its state at the time of the
         page, which may be newer than the change (the store follows the
         controller). Revisions rise in commit order, so nothing committed
-        below the cursor can appear later. `picking` (a picker at the robot)
+        below the cursor can appear later. An order changed twice while one
+        page was read is on it once, at its later revision. A line's
+        `line_id` is not stored, so its changes are not in the feed: a
+        restart gives open lines new ids, and releasing a held order gives
+        its lines their first. Key lines by their index (stable), and take
+        line ids from the picker API's tasks. `picking` (a picker at the robot)
         is not a stored change: with `state=picking` the feed lists an order
         only if it is picking when its row is read. `changed_after` goes
         with `state` and `limit`, not with `after` or `external_id` (400).

@@ -230,6 +230,47 @@ TEST_F(LiveRestart, TheRestartsCorrectionsArePublishedAsOrderStateEvents) {
   stop_site(site);
 }
 
+// A line short before a restart is still short when the order is packed
+// after it, though the controller only got the open lines: the packed event
+// counts it, as the order does.
+TEST_F(LiveRestart, APackedEventCountsTheLinesShortBeforeTheRestart) {
+  auto site = start_site(sim::PickerMode::kExternal);
+  ASSERT_TRUE(site);
+  const OrderId order = submit(*site, 0);
+  stop_site(site);
+  {
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    std::vector<store::OrderEvent> events;
+    if (store->get(order)->state == store::OrderState::kAssigned)
+      events.push_back(store::OrderUnassigned{order, Millis{1}});
+    events.push_back(store::OrderAssigned{order, RobotId{0}, Millis{2}});
+    events.push_back(store::LineShort{order, 1, PickerId{0}, "empty", Millis{3}});
+    auto recorded = store->record(std::move(events));
+    ASSERT_TRUE(recorded.ok()) << recorded.error().message;
+  }
+  // Nothing picked: back to the queue, with its two open lines; simulated
+  // pickers pick them.
+  site = start_site(sim::PickerMode::kSimulated);
+  ASSERT_TRUE(site);
+  std::optional<nlohmann::json> packed;
+  const auto deadline = steady_clock::now() + std::chrono::seconds{60};
+  while (!packed && steady_clock::now() < deadline) {
+    const auto got = events_->next(Millis{100});
+    if (got.status != srv::EventSubscription::Status::kEvent ||
+        got.delivery.event.kind != srv::EventKind::kOrderState)
+      continue;
+    auto data = nlohmann::json::parse(got.delivery.event.data);
+    if (data["order_id"] == order.value && data["to"] == "packed") packed = std::move(data);
+  }
+  ASSERT_TRUE(packed) << "the order was not packed";
+  EXPECT_EQ((*packed)["lines_short"], 1) << packed->dump();
+  EXPECT_EQ((*packed)["units_short"], 1) << packed->dump();
+  const nlohmann::json view = srv::to_json(site->order(order).value());
+  EXPECT_EQ(view["lines_short"], 1) << view.dump();
+  stop_site(site);
+}
+
 TEST_F(LiveRestart, AnOrderWithUnitsOnARobotAtAStopIsThatRobotsAfterTheRestart) {
   // Nobody logged in: nothing is picked but what the store is told below.
   auto site = start_site(sim::PickerMode::kExternal);

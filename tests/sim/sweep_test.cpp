@@ -54,7 +54,14 @@ TEST(ParseGrid, ABadRangeIsNamedWithWhatIsWrong) {
            {"robots.count=30..10:5", "it ends below its start"},
            {"policy.max_dwell=30s..2min:15s", "the units differ ('s', 'min', 's')"},
            {"robots.count=1..5000:1", "it has more than 1000 values"},
-           {"robots.count=1..3:1,2", "value '2' is given twice"}}) {
+           {"robots.count=1..3:1,2", "value '2' is given twice"},
+           {"robots.count=-5..5:1", "'-5' is not a plain number"},
+           {"robots.count=1..3.:1", "'3.' is not a plain number"},
+           {"robots.speed=.5..1:0.5", "'.5' is not a plain number"},
+           {"robots.count=1..3:0.0000001", "'0.0000001' is not a plain number"},
+           // Scaled to 6 decimals this would overflow int64.
+           {"robots.count=9999999999999..9999999999999:0.000001",
+            "'9999999999999' is not a plain number"}}) {
     auto a = parse_grid(spec);
     ASSERT_FALSE(a) << spec;
     EXPECT_NE(a.error().message.find("--grid " + spec), std::string::npos) << a.error().message;

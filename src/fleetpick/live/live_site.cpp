@@ -658,12 +658,23 @@ Status LiveSite::admit(const store::StoredOrder& stored, std::optional<RobotId> 
       order.lines.push_back(stored.lines[i].line);
       open.push_back(i);
     }
+  ShortBefore short_before;
+  for (const store::StoredLine& l : stored.lines) {
+    if (l.state != store::LineState::kShort) continue;
+    ++short_before.lines;
+    short_before.units += l.line.quantity - l.picked_quantity;
+  }
   if (order.lines.empty() && !for_robot) {
     // Every line was picked or short, but the order was not packed before
     // the restart, and no robot is known to hold it: packed now.
-    persist(store::OrderPacked{stored.id, Millis{clock_.epoch_ms(world_->now())}});
+    const Millis epoch{clock_.epoch_ms(world_->now())};
+    persist(store::OrderPacked{stored.id, epoch});
+    recorder_.record(srv::OrderStateChanged{epoch, stored.id, stored.external_id,
+                                            srv::OrderState::kQueued, srv::OrderState::kPacked,
+                                            short_before.lines, short_before.units});
     return {};
   }
+  if (short_before.lines > 0) short_before_start_[stored.id.value] = short_before;
   if (Status st = world_->submit(ctl::OrderReceived{order, for_robot}); !st)
     return Error{fmt::format("order {} ('{}'): {}", stored.id.value, stored.external_id,
                              st.error().message)};
@@ -792,6 +803,12 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
               if (line.state != ctl::LineState::kShort) continue;
               ++packed.lines_short;
               packed.units_short += line.quantity - line.picked_quantity;
+            }
+            if (const auto before = short_before_start_.find(o.value);
+                before != short_before_start_.end()) {
+              packed.lines_short += before->second.lines;
+              packed.units_short += before->second.units;
+              short_before_start_.erase(before);
             }
             recorder_.record(packed);
           }
@@ -1104,7 +1121,13 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
         copy_short_reasons(view, *stored);
       }
     }
-    for (srv::OrderView& view : views) page.orders.push_back(std::move(view));
+    for (srv::OrderView& view : views) {
+      // In the feed, an order that changed again while the page was read
+      // comes once, at its last revision, with its newest view.
+      if (query.changed_after)
+        std::erase_if(page.orders, [&](const srv::OrderView& o) { return o.id == view.id; });
+      page.orders.push_back(std::move(view));
+    }
     const bool store_has_more = rows->size() == scan.limit;
     if (page.orders.size() == query.limit) {
       if (!query.changed_after && (used < rows->size() || store_has_more))

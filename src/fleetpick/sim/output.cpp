@@ -78,7 +78,8 @@ std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimR
   const double by_time = (w.charging->drained - w.charging->drained_by_distance) / hours;
   EnergyBalance b;
   b.drain_per_hour = w.charging->drained / hours;
-  b.supply_per_hour = w.charging->chargers * scenario.charging.rate_per_hour;
+  // One robot charges at a charger: more chargers than robots give no more.
+  b.supply_per_hour = chargers * scenario.charging.rate_per_hour;
   // A robot on a charger drains nothing by the hour, so with every charger
   // busy (the most that can be given back) the hourly drain is at most
   // (robots - chargers) x drain_per_hour; fewer robots may have been on a

@@ -100,11 +100,13 @@ std::optional<Decimal> parse_decimal(std::string_view text) {
   for (; i < text.size(); ++i) {
     const char c = text[i];
     if (c >= '0' && c <= '9') {
-      if (d.scaled > 1'000'000'000'000) return std::nullopt;  // far beyond any key's range
       d.scaled = d.scaled * 10 + (c - '0');
+      // Far beyond any key's range; and scaled to 6 decimals it still fits
+      // in int64 (10^12 x 10^6).
+      if (d.scaled > 1'000'000'000'000) return std::nullopt;
       digits = true;
       if (point) ++d.decimals;
-    } else if (c == '.' && !point) {
+    } else if (c == '.' && !point && digits) {
       point = true;
     } else {
       break;
@@ -125,23 +127,38 @@ int64_t power_of_ten(int n) {
 
 // The numbers of "from..to:step" (every step from `from` up to `to`), as
 // text with the range's unit; nullopt when the value is not a range at all
-// (a path such as ../a.csv is not one), an Error when it is a bad one.
+// (it must start with a digit or a sign: a path such as ../a.csv is not
+// one), an Error when it is a bad one.
 constexpr size_t kMaxRangeValues = 1000;
 std::optional<Result<std::vector<std::string>>> expand_range(const std::string& spec,
                                                              const std::string& value) {
   const size_t dots = value.find("..");
   const size_t colon = value.rfind(':');
-  if (dots == std::string::npos || colon == std::string::npos || colon < dots) return std::nullopt;
-  auto from = parse_decimal(std::string_view(value).substr(0, dots));
-  auto to = parse_decimal(std::string_view(value).substr(dots + 2, colon - dots - 2));
-  auto step = parse_decimal(std::string_view(value).substr(colon + 1));
-  if (!from || !to || !step) return std::nullopt;
+  if (dots == std::string::npos || colon == std::string::npos || colon < dots || dots == 0)
+    return std::nullopt;
+  const char first = value.front();
+  if (!(std::isdigit(static_cast<unsigned char>(first)) || first == '-' || first == '+' ||
+        first == '.'))
+    return std::nullopt;
   const auto bad = [&](std::string_view why) -> Result<std::vector<std::string>> {
     return Error{
         fmt::format("--grid {}: range '{}': {}; expected from..to:step, e.g. 10..40:5 "
                     "or 30s..120s:15s",
                     spec, value, why)};
   };
+  const std::string_view parts[] = {std::string_view(value).substr(0, dots),
+                                    std::string_view(value).substr(dots + 2, colon - dots - 2),
+                                    std::string_view(value).substr(colon + 1)};
+  std::optional<Decimal> from, to, step;
+  std::optional<Decimal>* decimals_of[] = {&from, &to, &step};
+  for (size_t i = 0; i < 3; ++i) {
+    *decimals_of[i] = parse_decimal(parts[i]);
+    if (!*decimals_of[i])
+      return bad(fmt::format(
+          "'{}' is not a plain number (no sign, digits on both sides of a point, at most 6 "
+          "decimals, below 10^12) with an optional unit",
+          parts[i]));
+  }
   if (from->unit != to->unit || from->unit != step->unit)
     return bad(
         fmt::format("the units differ ('{}', '{}', '{}')", from->unit, to->unit, step->unit));
