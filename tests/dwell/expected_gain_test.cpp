@@ -203,5 +203,34 @@ TEST(ExpectedGain, TheOtherGatesStillComeFirst) {
   EXPECT_EQ(std::get<KeepWaiting>(decide(def, g.snapshot(kPast))).recheck_after, std::nullopt);
 }
 
+// Pickers in zones: only the zone's pickers serve an item. Item 0 is in
+// zone 1, whose picker B stands at it but is busy for 100 s; picker A (zone
+// 0) is free at (45, 0), beside item 2, which is in zone 0. The robot drives
+// 1 m/s: detours 20 s and 80 s. Counting every picker, A comes to item 0 in
+// 45 s: gains 45 - (20 + 35) = -10 s and 45 - (80 + 5) = -40 s, so it waits.
+// By zones A never comes here: the wait here is B's 100 s, item 1 (zone 1)
+// waits for B too (110 s: gain -30 s), and item 2 gains 100 - (80 + 5) =
+// 15 s: it skips there.
+TEST(ExpectedGain, InZonesOnlyTheZonesPickersServeAnItem) {
+  GainScene g;
+  g.robot_speed = 1.0;
+  g.picker_states = {PickerState{{45, 0}, Millis{0}, 1.0, 0},
+                     PickerState{{0, 0}, Millis{100'000}, 1.0, 1}};
+  g.picker_points = {{45, 0}, {0, 0}};
+  EXPECT_DOUBLE_EQ(expected_picker_wait_ms({0, 0}, g.picker_states), 45'000.0);
+  EXPECT_DOUBLE_EQ(expected_picker_wait_ms({0, 0}, g.picker_states, 1), 100'000.0);
+  EXPECT_DOUBLE_EQ(expected_picker_wait_ms({40, 0}, g.picker_states, 0), 5'000.0);
+  EXPECT_TRUE(std::isinf(expected_picker_wait_ms({0, 0}, g.picker_states, 7)));
+  const DwellPolicyDef def = gain_def();
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(def, g.snapshot(kPast))));
+  g.items[0].zone = 1;
+  g.items[1].zone = 1;
+  g.items[2].zone = 0;
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 2u);
+  // An item no picker serves is never chosen: its wait is infinite.
+  g.items[2].zone = 5;
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(def, g.snapshot(kPast))));
+}
+
 }  // namespace
 }  // namespace fleetpick

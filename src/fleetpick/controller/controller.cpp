@@ -886,8 +886,11 @@ void Controller::dwell_check(uint32_t r, std::vector<Command>& out) {
     const uint32_t st = robot.stops[i].site;
     if (region_area_[st] < 0)
       region_area_[st] = site_->grid().free_area_within(site_->point(st), radius);
-    items_.push_back(PolicyItem{static_cast<uint32_t>(i), site_->point(st), region_area_[st],
-                                robot.stops[i].times_skipped});
+    // In zones, only the zone's pickers serve a stop (eligible()); the
+    // other rules count every picker in the region, as the patent does.
+    items_.push_back(PolicyItem{
+        static_cast<uint32_t>(i), site_->point(st), region_area_[st], robot.stops[i].times_skipped,
+        config_.awareness == PickerAwareness::kZone ? zone_of(st) : kAnyZone});
   }
   other_robots_.clear();
   active_points_.clear();
@@ -902,8 +905,9 @@ void Controller::dwell_check(uint32_t r, std::vector<Command>& out) {
     if (!pickers_[p].known || pickers_[p].state == PickerState::kLoggedOut) continue;
     const Point2 at = picker_point(p);
     picker_points_.push_back(at);
-    picker_states_.push_back(
-        fleetpick::PickerState{at, picker_time_until_free(p), config_.picker_speed_mps});
+    picker_states_.push_back(fleetpick::PickerState{
+        at, picker_time_until_free(p), config_.picker_speed_mps,
+        config_.awareness == PickerAwareness::kZone ? pickers_[p].zone : kAnyZone});
   }
   travel_m_.clear();
   for (const Stop& st : robot.stops)

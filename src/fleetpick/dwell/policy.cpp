@@ -217,7 +217,8 @@ bool expected_gains_into(const DwellSnapshot& snapshot, std::span<const RegionSt
   if (snapshot.mean_service_time < Millis{0}) return false;
   const double here = snapshot.picker_eta
                           ? double(snapshot.picker_eta->count())
-                          : expected_picker_wait_ms(remaining[0].position, snapshot.picker_states);
+                          : expected_picker_wait_ms(remaining[0].position, snapshot.picker_states,
+                                                    remaining[0].zone);
   const double service_ms = double(snapshot.mean_service_time.count());
   for (size_t i = 0; i < stats.size(); ++i) {
     const double travel = snapshot.travel_m[i + 1];
@@ -226,8 +227,9 @@ bool expected_gains_into(const DwellSnapshot& snapshot, std::span<const RegionSt
     // The other robots in the candidate's region are assumed ahead of this
     // one, shared among the pickers there.
     const double queue_ms = stats[i].robots * service_ms / std::max(1, stats[i].pickers);
-    const double there =
-        expected_picker_wait_ms(remaining[i + 1].position, snapshot.picker_states) + queue_ms;
+    const double there = expected_picker_wait_ms(remaining[i + 1].position, snapshot.picker_states,
+                                                 remaining[i + 1].zone) +
+                         queue_ms;
     out[i] = sanitized(here - (detour_ms + there));
   }
   return true;
@@ -432,9 +434,10 @@ std::optional<Millis> first_check(const DwellPolicyDef& def, const ArrivalContex
   return effective_max_dwell(def, arrival.load);
 }
 
-double expected_picker_wait_ms(Point2 at, std::span<const PickerState> pickers) {
+double expected_picker_wait_ms(Point2 at, std::span<const PickerState> pickers, int zone) {
   double best = std::numeric_limits<double>::infinity();
   for (const PickerState& p : pickers) {
+    if (zone != kAnyZone && p.zone != kAnyZone && p.zone != zone) continue;
     const double walk_m = manhattan(p.position, at);
     double walk_ms;
     if (walk_m == 0) {

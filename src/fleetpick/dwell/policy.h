@@ -150,11 +150,16 @@ struct DwellPolicyDef {
 // prefix the message with the file and `policy.`.
 Status validate(const DwellPolicyDef& def);
 
+// Pickers in zones (awareness zone): a picker of zone z serves only items in
+// zone z; kAnyZone on either side serves or is served by any.
+inline constexpr int kAnyZone = -1;
+
 struct PolicyItem {
   uint32_t key = 0;                // the caller's handle (e.g. a line index)
   Point2 position;                 // the item's fiducial pose
   double region_free_area_m2 = 0;  // free area within R of the item (for density)
   int times_skipped = 0;
+  int zone = kAnyZone;  // for expected_gain: which pickers can serve it
 };
 
 // The live load the adaptive limit is derived from.
@@ -171,6 +176,7 @@ struct PickerState {
   // the service of the robots already assigned to it.
   Millis time_until_free{0};
   double speed_mps = 0;  // walking speed; <= 0: cannot walk
+  int zone = kAnyZone;   // the only zone it serves, or any
 };
 
 struct DwellSnapshot {
@@ -257,9 +263,11 @@ Millis adaptive_max_dwell(const AdaptiveDwellDef& def, int pickers, int robots_w
 // nullopt: never (skipping disabled, last item, or its skip limit reached).
 std::optional<Millis> first_check(const DwellPolicyDef& def, const ArrivalContext& arrival);
 
-// Expected wait (ms) for a picker at a point: min over pickers that can walk
-// of time_until_free + Manhattan distance / speed; +infinity if none can.
-double expected_picker_wait_ms(Point2 at, std::span<const PickerState> pickers);
+// Expected wait (ms) for a picker at a point of `zone`: min over the pickers
+// that serve that zone and can walk, of time_until_free + Manhattan distance
+// / speed; +infinity if none can.
+double expected_picker_wait_ms(Point2 at, std::span<const PickerState> pickers,
+                               int zone = kAnyZone);
 
 // The FIG. 10 decision (steps 804-816), in this order:
 //   skipping disabled, no other item (¶0065), skip limit reached
