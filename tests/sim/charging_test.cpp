@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -456,18 +457,36 @@ TEST(Charging, ADriveBookedPastEmptyStopsAtZero) {
 // The energy balance (output.h): without a drain per km, the fleet drains
 // exactly robots x drain_per_hour over the window while no robot is on a
 // charger (100 % at 8 %/h stays above the threshold for 8.75 h).
-TEST(Charging, TheHourlyDrainOfTheFleetIsBookedExactly) {
+// A charging run of small_scenario with these drains, in which no robot
+// charges, with its energy balance.
+struct Balanced {
+  Scenario scenario;
+  SimResult result;
+  EnergyBalance balance;
+};
+std::optional<Balanced> run_without_charges(double per_hour, double per_km, Millis warm_up,
+                                            Millis shift) {
   Scenario s = charging_scenario();
-  s.shift = Millis{4 * 3'600'000};
-  s.warm_up = Millis{3'600'000};
-  s.charging.drain_per_km = 0;
-  s.charging.drain_per_hour = 8;
-  const auto run = run_scenario(s);
-  ASSERT_TRUE(run.site);
-  const SimResult& r = run.result;
-  ASSERT_EQ(r.charging->charges, 0);
-  const auto balance = energy_balance(s, r);
-  ASSERT_TRUE(balance);
+  s.shift = shift;
+  s.warm_up = warm_up;
+  s.charging.drain_per_hour = per_hour;
+  s.charging.drain_per_km = per_km;
+  auto run = run_scenario(s);
+  EXPECT_TRUE(run.site);
+  if (!run.site) return std::nullopt;
+  EXPECT_EQ(run.result.charging->charges, 0);
+  const auto balance = energy_balance(s, run.result);
+  EXPECT_TRUE(balance);
+  if (!balance) return std::nullopt;
+  return Balanced{s, std::move(run.result), *balance};
+}
+
+TEST(Charging, TheHourlyDrainOfTheFleetIsBookedExactly) {
+  const auto run = run_without_charges(8, 0, Millis{3'600'000}, Millis{4 * 3'600'000});
+  ASSERT_TRUE(run);
+  const Scenario& s = run->scenario;
+  const SimResult& r = run->result;
+  const EnergyBalance* balance = &run->balance;
   const int chargers = r.charging->chargers;
   EXPECT_NEAR(balance->drain_per_hour, 8.0 * r.robots, 1e-6);
   // Had every charger been busy, those robots would not have drained.
@@ -478,18 +497,13 @@ TEST(Charging, TheHourlyDrainOfTheFleetIsBookedExactly) {
 // Without an hourly drain, the drain is the distance driven in the window
 // times drain_per_km (booked as each drive starts, as the distance is).
 TEST(Charging, TheDrainPerKmIsTheDistanceDriven) {
-  Scenario s = charging_scenario();
-  s.warm_up = Millis{1'800'000};
-  s.charging.drain_per_hour = 0;
-  s.charging.drain_per_km = 2;
-  const auto run = run_scenario(s);
-  ASSERT_TRUE(run.site);
-  const SimResult& r = run.result;
-  ASSERT_EQ(r.charging->charges, 0);
+  const auto run = run_without_charges(0, 2, Millis{1'800'000}, small_scenario().shift);
+  ASSERT_TRUE(run);
+  const Scenario& s = run->scenario;
+  const SimResult& r = run->result;
+  const EnergyBalance* balance = &run->balance;
   const double km = (r.robot_distance_m - r.at_warm_up.robot_distance_m) / 1000.0;
   ASSERT_GT(km, 1.0);
-  const auto balance = energy_balance(s, r);
-  ASSERT_TRUE(balance);
   const double hours = to_seconds(r.horizon - s.warm_up) / 3600.0;
   EXPECT_NEAR(balance->drain_per_hour, 2.0 * km / hours, 1e-6);
   EXPECT_NEAR(balance->drain_with_every_charger_busy, balance->drain_per_hour, 1e-9);
