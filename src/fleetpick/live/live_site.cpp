@@ -355,14 +355,10 @@ Result<size_t> LiveSite::start() {
         // Every line was picked or short and no robot is known to hold it:
         // packed now (still assigned, as the store's state machine asks).
         corrections.push_back(store::OrderPacked{order.id, now});
-        srv::OrderStateChanged packed{now, order.id, order.external_id, srv::OrderState::kAssigned,
-                                      srv::OrderState::kPacked};
-        for (const store::StoredLine& l : order.lines) {
-          if (l.state != store::LineState::kShort) continue;
-          ++packed.lines_short;
-          packed.units_short += l.line.quantity - l.picked_quantity;
-        }
-        announced.push_back(packed);
+        const ShortCount shorts = short_count(order);
+        announced.push_back(
+            srv::OrderStateChanged{now, order.id, order.external_id, srv::OrderState::kAssigned,
+                                   srv::OrderState::kPacked, shorts.lines, shorts.units});
         continue;
       }
       if (robot) {
@@ -644,6 +640,26 @@ void LiveSite::demo_feed_thread() {
 
 // ------------------------------------------------------------------ intake ----
 
+LiveSite::ShortCount LiveSite::short_count(const store::StoredOrder& order) {
+  ShortCount count;
+  for (const store::StoredLine& l : order.lines) {
+    if (l.state != store::LineState::kShort) continue;
+    ++count.lines;
+    count.units += l.line.quantity - l.picked_quantity;
+  }
+  return count;
+}
+
+LiveSite::ShortCount LiveSite::short_count(const ctl::OrderView& order) {
+  ShortCount count;
+  for (const ctl::LineView& l : order.lines) {
+    if (l.state != ctl::LineState::kShort) continue;
+    ++count.lines;
+    count.units += l.quantity - l.picked_quantity;
+  }
+  return count;
+}
+
 Status LiveSite::admit(const store::StoredOrder& stored, std::optional<RobotId> for_robot) {
   Order order;
   order.id = stored.id;
@@ -658,12 +674,7 @@ Status LiveSite::admit(const store::StoredOrder& stored, std::optional<RobotId> 
       order.lines.push_back(stored.lines[i].line);
       open.push_back(i);
     }
-  ShortBefore short_before;
-  for (const store::StoredLine& l : stored.lines) {
-    if (l.state != store::LineState::kShort) continue;
-    ++short_before.lines;
-    short_before.units += l.line.quantity - l.picked_quantity;
-  }
+  const ShortCount short_before = short_count(stored);
   if (order.lines.empty() && !for_robot) {
     // Every line was picked or short, but the order was not packed before
     // the restart, and no robot is known to hold it: packed now.
@@ -797,20 +808,16 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
         for (OrderId o : robot->orders) {
           persist(store::OrderPacked{o, epoch});
           if (auto view = c.order(o)) {
-            srv::OrderStateChanged packed{epoch, o, view->external_id, view->state,
-                                          srv::OrderState::kPacked};
-            for (const ctl::LineView& line : view->lines) {
-              if (line.state != ctl::LineState::kShort) continue;
-              ++packed.lines_short;
-              packed.units_short += line.quantity - line.picked_quantity;
-            }
+            ShortCount shorts = short_count(*view);
             if (const auto before = short_before_start_.find(o.value);
                 before != short_before_start_.end()) {
-              packed.lines_short += before->second.lines;
-              packed.units_short += before->second.units;
+              shorts.lines += before->second.lines;
+              shorts.units += before->second.units;
               short_before_start_.erase(before);
             }
-            recorder_.record(packed);
+            recorder_.record(srv::OrderStateChanged{epoch, o, view->external_id, view->state,
+                                                    srv::OrderState::kPacked, shorts.lines,
+                                                    shorts.units});
           }
         }
     }

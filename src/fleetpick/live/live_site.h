@@ -242,14 +242,17 @@ class LiveSite final : public server::SiteService {
   // Per order: the controller LineId of each submitted line, if the
   // controller has it (recovered orders only have their open lines).
   std::unordered_map<uint32_t, std::vector<std::optional<LineId>>> controller_lines_;
-  // Per recovered order with lines short before the start (the controller
-  // has only its open lines): how many, and the units they lacked, which
-  // its packed event adds to the controller's.
-  struct ShortBefore {
+  // Lines reported short, and the units they lacked.
+  struct ShortCount {
     int lines = 0;
     int64_t units = 0;
   };
-  std::unordered_map<uint32_t, ShortBefore> short_before_start_;
+  static ShortCount short_count(const store::StoredOrder& order);
+  static ShortCount short_count(const controller::OrderView& order);
+  // Per recovered order with lines short before the start (the controller
+  // has only its open lines): what its packed event adds to the
+  // controller's count.
+  std::unordered_map<uint32_t, ShortCount> short_before_start_;
   // Acknowledged orders waiting for their release time: by site time (then
   // submission order), and by id (a cancel erases it here only).
   std::multimap<Millis, OrderId> held_by_time_;

@@ -65,11 +65,20 @@ struct WindowBooks {
 };
 
 WindowBooks window_books(const SimResult& r);
+std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimResult& r,
+                                            const WindowBooks& w);
 
 }  // namespace
 
 std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimResult& r) {
-  const WindowBooks w = window_books(r);
+  return energy_balance(scenario, r, window_books(r));
+}
+
+namespace {
+
+// energy_balance() over books the caller has already taken.
+std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimResult& r,
+                                            const WindowBooks& w) {
   if (!w.charging || w.window_ms <= 0) return std::nullopt;
   const double hours = w.window_ms / 3.6e6;
   const double robots = r.robots;
@@ -91,8 +100,6 @@ std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimR
       std::max(0.0, by_time - std::max(0.0, chargers - on_chargers) * per_robot_hour);
   return b;
 }
-
-namespace {
 
 WindowBooks window_books(const SimResult& r) {
   const CounterSnapshot& at = r.at_warm_up;
@@ -243,7 +250,7 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
         {"queued_at_end_wait_mean_s",
          mean_s(w.charging->queued_at_end_wait_ms, w.charging->queued_at_end)},
         {"lowest_level_pct", w.charging->lowest_level_in_window}};
-    if (const auto balance = energy_balance(scenario, r)) {
+    if (const auto balance = energy_balance(scenario, r, w)) {
       j["charging"]["drain_pct_per_hour"] = balance->drain_per_hour;
       j["charging"]["drain_pct_per_hour_every_charger_busy"] =
           balance->drain_with_every_charger_busy;
@@ -609,6 +616,7 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
     out += fmt::format("  {:<30} {}\n", "Most blocked aisles", worst.empty() ? "none" : worst);
   }
   const WindowBooks w = window_books(r);
+  const auto balance = energy_balance(scenario, r, w);
   if (w.charging) {
     const double charging_ms = static_cast<double>(w.charging_ms);
     out += fmt::format(
@@ -618,7 +626,7 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
         100 * share(w.charging_ms, static_cast<double>(r.robots) * w.window_ms),
         w.window_ms > 0 ? charging_ms / w.window_ms : 0.0, w.charging->lowest_level_in_window,
         queued_at_end(w.charging->queued_at_end, w.charging->queued_at_end_wait_ms));
-    if (const auto balance = energy_balance(scenario, r))
+    if (balance)
       out += fmt::format(
           "  {:<30} {:.0f} %/h drained, chargers' most {:.0f} %/h ({} x {:g} %/h): {}\n",
           "Battery balance", balance->drain_per_hour, balance->supply_per_hour,
@@ -645,7 +653,6 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
           "  {:<30} {} robots, queue wait mean {:.1f} s{}\n",
           fmt::format("Station {} ({})", s.name, s.induction ? "induction" : "packing"), s.served,
           mean_s(s.wait_ms, s.served), queued_at_end(s.queued_at_end, s.queued_at_end_wait_ms));
-  const auto balance = energy_balance(scenario, r);
   if (balance && balance->lasts() && balance->charger_load() >= kChargersNearTheirLimit)
     out += fmt::format(
         "\nwarning: the chargers are near their limit: to give back what the fleet drains they "
