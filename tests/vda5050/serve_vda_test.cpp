@@ -388,7 +388,9 @@ TEST(ServeVda, AKilledVehicleABrokerRestartAndGarbageLoseNothing) {
   const size_t ms_at = line.find("requeue_ms=");
   ASSERT_NE(ms_at, std::string::npos);
   EXPECT_LT(std::stod(line.substr(ms_at + 11)), 5000.0) << line;
-  EXPECT_EQ(line.find("orders_requeued=0 "), std::string::npos)
+  // Cut off carrying orders: requeued, or kept because a unit of them is in
+  // its totes (which of the two depends on when the kill lands).
+  EXPECT_EQ(line.find("orders_requeued=0 orders_kept=0 "), std::string::npos)
       << "amr-003 carried orders when it was cut off: " << line;
   EXPECT_NE(r.server_log.find("event=vda_robot_back robot=amr-003 at="), std::string::npos);
   EXPECT_NE(r.server_log.find("was=\"CONNECTIONBROKEN\""), std::string::npos);

@@ -1044,6 +1044,7 @@ void Controller::take_out(uint32_t r, std::vector<Command>& out) {
     pending_.insert({-rec.priority, rec.received.count(), o});
     notice.requeued.push_back(OrderId{o});
   }
+  for (uint32_t o : kept) notice.kept.push_back(OrderId{o});
   robot.orders = std::move(kept);
   robot.state = RobotState::kOutOfService;
   ++counters_.robots_out_of_service;

@@ -285,6 +285,9 @@ struct PolicyAsked {
 struct RobotTakenOut {
   RobotId robot;
   std::vector<OrderId> requeued;
+  // The orders it keeps: each has a unit in its totes (or no open line), and
+  // waits for it to come back.
+  std::vector<OrderId> kept = {};
 };
 
 using Command =

@@ -244,9 +244,9 @@ void Master::apply(Millis now, const ctl::Command& command) {
                 keep_sample(requeue_ms_, ms);
               }
               logger_.warn(
-                  "event=vda_requeued robot={} reason=\"{}\" orders_requeued={} "
+                  "event=vda_requeued robot={} reason=\"{}\" orders_requeued={} orders_kept={} "
                   "requeue_ms={:.1f}",
-                  v.serial, v.out_reason, c.requeued.size(), ms);
+                  v.serial, v.out_reason, c.requeued.size(), c.kept.size(), ms);
               v.lost_timed = false;
             }
             return;
