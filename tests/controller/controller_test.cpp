@@ -832,6 +832,57 @@ TEST(ControllerOutOfService, AnOrderWithAUnitPickedWaitsForItsRobotAndTheOthersG
   EXPECT_EQ(packed.lines[1].state, LineState::kPacked);
 }
 
+// Robot 0 skips a, has b picked, and is taken out on its way to c. Back in
+// service it rebuilds its tour (a, then c, as given) from the open lines,
+// which keep a's skip: a is not skipped a second time (max_skips_per_item
+// 1), so no dwell check is set there; it waits until served.
+TEST(ControllerOutOfService, AStopSkippedBeforeStaysSkippedWhenItsRobotIsBack) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(3);
+  const SiteId a = site_id(skus[0]), b = site_id(skus[1]), c = site_id(skus[2]);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  EXPECT_EQ(only<DriveTo>(h.induct(t0, 0)).site, a);
+  Millis t = t0 + Millis{40'000};
+  const auto check = only<SetTimer>(h.send(t, RobotArrived{RobotId{0}, a}));
+  EXPECT_EQ(only<DriveTo>(h.send(t = check.at, TimerFired{check.key})).site, b);
+  h.world.picker_site[0] = b.value;
+  h.send(t, h.login(0, 0));
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, b});
+  h.send(t += Millis{1'000}, PickerArrived{PickerId{0}});
+  const LineId at_b = h.ctl.task(PickerId{0})->lines.at(0).line;
+  EXPECT_EQ(only<DriveTo>(h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, at_b})).site, c);
+  h.send(t, PickerLoggedOut{PickerId{0}});
+  EXPECT_THAT(only<RobotTakenOut>(h.send(t += Millis{3'000}, RobotOutOfService{RobotId{0}})).kept,
+              testing::SizeIs(1));
+  EXPECT_EQ(only<DriveTo>(h.send(t += Millis{60'000}, RobotBackInService{RobotId{0}, c})).site, a);
+  EXPECT_EQ(h.ctl.current_stop(RobotId{0})->times_skipped, 1);
+  EXPECT_THAT(all_of<SetTimer>(h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, a})),
+              IsEmpty());
+}
+
+// An order requeued from a robot taken out goes to another robot with a new
+// tour: the skips of the first tour do not follow it.
+TEST(ControllerOutOfService, ARequeuedOrderStartsWithNoSkips) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  const SiteId a = site_id(skus[0]), b = site_id(skus[1]);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  Millis t = t0 + Millis{40'000};
+  const auto check = only<SetTimer>(h.send(t, RobotArrived{RobotId{0}, a}));
+  EXPECT_EQ(only<DriveTo>(h.send(t = check.at, TimerFired{check.key})).site, b);
+  EXPECT_THAT(
+      ids(only<RobotTakenOut>(h.send(t += Millis{3'000}, RobotOutOfService{RobotId{0}})).requeued),
+      ElementsAre(0u));
+  h.send(t, RobotIdle{RobotId{1}});
+  EXPECT_EQ(only<DriveTo>(h.induct(t, 1)).site, a);
+  EXPECT_EQ(h.ctl.current_stop(RobotId{1})->times_skipped, 0);
+  const auto arrival = h.send(t += Millis{60'000}, RobotArrived{RobotId{1}, a});
+  EXPECT_EQ(only<SetTimer>(arrival).at, t + Millis{60'000});
+}
+
 // An order for one robot (a restart recovering the orders whose units are in
 // that robot's totes) is that robot's alone: the robot is called for it even
 // when it is not the longest parked, takes it first at induction, and nobody

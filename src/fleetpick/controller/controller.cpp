@@ -547,10 +547,12 @@ void Controller::build_stops(RobotRec& robot, std::optional<uint32_t> from) {
       const uint32_t site = lines_[l].site;
       auto it =
           std::find_if(stops.begin(), stops.end(), [&](const Stop& st) { return st.site == site; });
+      const int skipped = lines_[l].times_skipped;
       if (it == stops.end()) {
-        stops.push_back(Stop{site, {l}, 0});
+        stops.push_back(Stop{site, {l}, skipped});
       } else {
         it->lines.push_back(l);
+        it->times_skipped = std::max(it->times_skipped, skipped);
       }
     }
   }
@@ -965,7 +967,11 @@ void Controller::leave_unserved(uint32_t r, const std::vector<size_t>& new_seque
   if (tell)
     out.emplace_back(
         LeaveStop{RobotId{r}, SiteId{robot.stops.front().site}, id_if<PickerId>(walker)});
-  ++robot.stops.front().times_skipped;
+  Stop& left = robot.stops.front();
+  ++left.times_skipped;
+  for (const uint32_t l : left.lines)
+    lines_[l].times_skipped = static_cast<uint16_t>(
+        std::min<int>(left.times_skipped, std::numeric_limits<uint16_t>::max()));
   ++counters_.skips;
   std::vector<Stop> reordered;
   reordered.reserve(robot.stops.size());
@@ -1036,8 +1042,10 @@ void Controller::take_out(uint32_t r, std::vector<Command>& out) {
       continue;
     }
     for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l)
-      if (lines_[l].state == LineState::kAssigned || lines_[l].state == LineState::kPicking)
+      if (lines_[l].state == LineState::kAssigned || lines_[l].state == LineState::kPicking) {
         lines_[l].state = LineState::kQueued;
+        lines_[l].times_skipped = 0;  // a new robot, a new tour
+      }
     rec.state = OrderState::kQueued;
     rec.robot = -1;
     rec.assigned_at.reset();

@@ -160,11 +160,15 @@ class Controller {
     int64_t picked = 0;
     LineFunction function = LineFunction::kPick;
     LineState state = LineState::kQueued;
+    // Skips of the stop it was on, kept here so that a rebuilt tour (a robot
+    // back in service) still knows them; reset when the order is requeued
+    // to another robot.
+    uint16_t times_skipped = 0;
   };
   struct Stop {
     uint32_t site = 0;
     std::vector<uint32_t> lines;
-    int times_skipped = 0;
+    int times_skipped = 0;  // the most of its lines'
   };
   struct RobotRec {
     bool known = false;
@@ -177,8 +181,8 @@ class Controller {
     int32_t claimed_by = -1;                            // the picker walking to it or picking at it
     bool visible_to_all = false;                        // the visibility fallback was reached
     bool waiting = false;                               // dwelling, in waiting_
-    bool out_pending = false;  // taken out of service once its stop is served
-    uint32_t packing = 0;      // the packing station its order set ends at
+    bool out_pending = false;        // taken out of service once its stop is served
+    uint32_t packing = 0;            // the packing station its order set ends at
     std::vector<uint32_t> reserved;  // orders only it takes, at its next induction
   };
   struct PickerRec {
