@@ -31,10 +31,12 @@ struct GainScene {
   double robot_speed = 4.0;
   Millis service{10'000};
   std::optional<Millis> eta;
+  std::optional<std::vector<WaitingRobot>> waiting;  // nullopt: the legacy queue
 
   DwellSnapshot snapshot(Millis dwell) const {
     DwellSnapshot s{dwell, items, robots, picker_points, active};
     s.picker_eta = eta;
+    if (waiting) s.waiting_robots = std::span<const WaitingRobot>(*waiting);
     s.picker_states = picker_states;
     s.travel_m = travel;
     s.robot_speed_mps = robot_speed;
@@ -209,8 +211,9 @@ TEST(ExpectedGain, TheOtherGatesStillComeFirst) {
 // 1 m/s: detours 20 s and 80 s. Counting every picker, A comes to item 0 in
 // 45 s: gains 45 - (20 + 35) = -10 s and 45 - (80 + 5) = -40 s, so it waits.
 // By zones A never comes here: the wait here is B's 100 s, item 1 (zone 1)
-// waits for B too (110 s: gain -30 s), and item 2 gains 100 - (80 + 5) =
-// 15 s: it skips there.
+// waits for B too (90 s left of B's work once the robot is there, then its
+// 10 m walk: gain 100 - (20 + 100) = -20 s), and item 2 gains
+// 100 - (80 + 5) = 15 s: it skips there.
 TEST(ExpectedGain, InZonesOnlyTheZonesPickersServeAnItem) {
   GainScene g;
   g.robot_speed = 1.0;
@@ -230,6 +233,70 @@ TEST(ExpectedGain, InZonesOnlyTheZonesPickersServeAnItem) {
   // An item no picker serves is never chosen: its wait is infinite.
   g.items[2].zone = 5;
   EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(def, g.snapshot(kPast))));
+}
+
+// The queue counts the robots that wait for a picker, not every robot near
+// the candidate. Two robots in item 2's region: as the legacy queue (every
+// robot nearby is ahead) they cost 2 x 10 s and item 1 wins (gain 5 s, as in
+// RobotsQueuedAtTheCandidateCount); if neither waits (being served, passing
+// by), item 2's gain is 20 s again; if both wait, they are ahead of this
+// robot, shared by picker A, the one picker within 10 m: item 1 again.
+TEST(ExpectedGain, OnlyRobotsWaitingForAPickerQueueAtACandidate) {
+  GainScene g;
+  g.robots = {{40, 2}, {38, 0}};
+  const DwellPolicyDef def = gain_def();
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 1u);
+  g.waiting = std::vector<WaitingRobot>{};
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 2u);
+  g.waiting = std::vector<WaitingRobot>{{{40, 2}, Millis{5'000}}, {{38, 0}, Millis{1'000}}};
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 1u);
+  // With a second picker in item 2's region the two share the wait (10 s):
+  // gain 20 - 10 = 10 s beats item 1's 5 s.
+  g.picker_states.push_back(PickerState{{40, 5}, Millis{60'000}, 1.0});
+  g.picker_points.push_back({40, 5});
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 2u);
+  // A robot waiting in another zone does not compete for the item's picker.
+  g.picker_states.pop_back();
+  g.picker_points.pop_back();
+  g.items[2].zone = 0;
+  g.waiting = std::vector<WaitingRobot>{{{40, 2}, Millis{5'000}, 1}, {{38, 0}, Millis{1'000}, 1}};
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 2u);
+}
+
+// In place, the robots near it that have waited longer are ahead of it. At
+// 1 m/s the detours are 20 s and 80 s and the robot waits (gains -10 s and
+// -40 s). Two robots 1 m away (on the side away from item 1, outside its
+// region) that have waited 200 s, longer than its 120 s, add 2 x 10 s here,
+// with no picker within 10 m to share them: the wait here is 65 s, and item 1
+// gains 65 - (20 + 35) = 10 s. Robots that came after it (60 s) are behind
+// it and change nothing.
+TEST(ExpectedGain, RobotsThatHaveWaitedLongerInPlaceAreAheadOfIt) {
+  GainScene g;
+  g.robot_speed = 1.0;
+  const DwellPolicyDef def = gain_def();
+  g.waiting = std::vector<WaitingRobot>{{{-1, 0}, Millis{60'000}}, {{0, -1}, Millis{60'000}}};
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(def, g.snapshot(kPast))));
+  g.waiting = std::vector<WaitingRobot>{{{-1, 0}, Millis{200'000}}, {{0, -1}, Millis{200'000}}};
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 1u);
+  // A tie (the same dwell) is not ahead.
+  g.waiting = std::vector<WaitingRobot>{{{-1, 0}, kPast}, {{0, -1}, kPast}};
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(def, g.snapshot(kPast))));
+}
+
+// A picker is sent when the robot arrives, so a busy picker's work goes on
+// while the robot drives. Picker A at (45, 0) is busy for 100 s; the robot
+// drives 2 m/s. Here: 100 + 45 = 145 s. Item 2, 20 s away: 80 s of A's work
+// left, then 5 s of walk, and a 40 s detour: gain 145 - (40 + 85) = 20 s.
+// (Counting A's whole 100 s at the candidate, as if the robot's drive took no
+// time, would make both gains exactly 0 and the robot wait.)
+TEST(ExpectedGain, ABusyPickersWorkGoesOnWhileTheRobotDrives) {
+  GainScene g;
+  g.robot_speed = 2.0;
+  g.picker_states = {PickerState{{45, 0}, Millis{100'000}, 1.0}};
+  EXPECT_EQ(chosen_of(decide(gain_def(), g.snapshot(kPast))), 2u);
+  // Free already, nothing of it is left after the drive: AZeroGainIsNoReasonToSkip.
+  g.picker_states = {PickerState{{45, 0}, Millis{0}, 1.0}};
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(gain_def(), g.snapshot(kPast))));
 }
 
 }  // namespace

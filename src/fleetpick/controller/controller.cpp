@@ -911,6 +911,15 @@ void Controller::dwell_check(uint32_t r, std::vector<Command>& out) {
         at, picker_time_until_free(p), config_.picker_speed_mps,
         config_.awareness == PickerAwareness::kZone ? pickers_[p].zone : kAnyZone});
   }
+  // Who competes for the pickers near each item (expected_gain's queues).
+  waiting_robots_.clear();
+  for (const uint32_t o : waiting_) {
+    if (o == r) continue;
+    const uint32_t at = robots_[o].site;
+    waiting_robots_.push_back(
+        WaitingRobot{site_->point(at), now - robots_[o].dwell_start,
+                     config_.awareness == PickerAwareness::kZone ? zone_of(at) : kAnyZone});
+  }
   travel_m_.clear();
   for (const Stop& st : robot.stops)
     travel_m_.push_back(site_->distance(robot.stops.front().site, st.site));
@@ -924,6 +933,7 @@ void Controller::dwell_check(uint32_t r, std::vector<Command>& out) {
   snapshot.travel_m = travel_m_;
   snapshot.robot_speed_mps = config_.robot_speed_mps;
   snapshot.mean_service_time = config_.mean_stop_service;
+  snapshot.waiting_robots = std::span<const WaitingRobot>(waiting_robots_);
   ++counters_.policy_decisions;
   const DwellDecision decision = decide(config_.policy, snapshot);
   const auto* skip = std::get_if<SkipTo>(&decision);

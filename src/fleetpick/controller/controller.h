@@ -318,6 +318,7 @@ class Controller {
   std::vector<PolicyItem> items_;
   std::vector<Point2> other_robots_, picker_points_, active_points_;
   std::vector<fleetpick::PickerState> picker_states_;
+  std::vector<WaitingRobot> waiting_robots_;
   std::vector<double> travel_m_;
   std::vector<uint32_t> sku_scratch_;
   std::vector<Stop> stop_scratch_;  // build_stops: the stops before sequencing

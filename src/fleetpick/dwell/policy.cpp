@@ -206,31 +206,95 @@ std::optional<KeepWaiting> gate(const DwellPolicyDef& def, const DwellSnapshot& 
 
 double manhattan(Point2 a, Point2 b) { return std::abs(a.x - b.x) + std::abs(a.y - b.y); }
 
+bool serves(int picker_zone, int item_zone) {
+  return item_zone == kAnyZone || picker_zone == kAnyZone || picker_zone == item_zone;
+}
+
+bool within(Point2 a, Point2 b, double radius_m) {
+  const double r = radius_m + kBoundaryAllowanceM;
+  const double dx = a.x - b.x, dy = a.y - b.y;
+  return dx * dx + dy * dy <= r * r;
+}
+
+// The queue (ms) at an item: the waiting robots within the radius that
+// compete for its pickers (in place, with `waited_longer_than`, only those
+// ahead of this robot), each taking `service_ms`, shared among the region's
+// pickers that serve the item (at least one).
+double queue_at_ms(const PolicyItem& item, double radius_m, std::span<const WaitingRobot> waiting,
+                   std::span<const PickerState> pickers, double service_ms,
+                   std::optional<Millis> waited_longer_than) {
+  int ahead = 0;
+  for (const WaitingRobot& w : waiting) {
+    if (!within(w.position, item.position, radius_m)) continue;
+    if (!serves(w.zone, item.zone)) continue;
+    if (waited_longer_than && w.waited <= *waited_longer_than) continue;
+    ++ahead;
+  }
+  if (ahead == 0) return 0;
+  int servers = 0;
+  for (const PickerState& p : pickers)
+    if (serves(p.zone, item.zone) && within(p.position, item.position, radius_m)) ++servers;
+  return ahead * service_ms / std::max(1, servers);
+}
+
+// Expected wait (ms) for a picker at an item the robot reaches `drive_ms`
+// from now: a picker is sent when the robot arrives, so what remains of its
+// current work after the drive, then its walk.
+double expected_picker_wait_after_ms(Point2 at, std::span<const PickerState> pickers, int zone,
+                                     double drive_ms) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const PickerState& p : pickers) {
+    if (!serves(p.zone, zone)) continue;
+    const double walk_m = manhattan(p.position, at);
+    double walk_ms;
+    if (walk_m == 0) {
+      walk_ms = 0;
+    } else if (p.speed_mps > 0 && std::isfinite(p.speed_mps)) {
+      walk_ms = walk_m / p.speed_mps * 1000.0;
+    } else {
+      continue;  // cannot walk there
+    }
+    const double busy_ms = double(std::max(Millis{0}, p.time_until_free).count());
+    best = std::min(best, std::max(0.0, busy_ms - drive_ms) + walk_ms);
+  }
+  return best;
+}
+
 // Gains (ms) of expected_gain for candidates remaining[1..] into out; false
 // if its inputs are missing (then it must not skip).
-bool expected_gains_into(const DwellSnapshot& snapshot, std::span<const RegionStats> stats,
-                         std::span<double> out) {
+bool expected_gains_into(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
+                         std::span<const RegionStats> stats, std::span<double> out) {
   const std::span<const PolicyItem> remaining = snapshot.remaining;
   if (snapshot.picker_states.empty()) return false;
   if (snapshot.travel_m.size() != remaining.size()) return false;
   if (!(snapshot.robot_speed_mps > 0) || !std::isfinite(snapshot.robot_speed_mps)) return false;
   if (snapshot.mean_service_time < Millis{0}) return false;
-  const double here = snapshot.picker_eta
-                          ? double(snapshot.picker_eta->count())
-                          : expected_picker_wait_ms(remaining[0].position, snapshot.picker_states,
-                                                    remaining[0].zone);
   const double service_ms = double(snapshot.mean_service_time.count());
+  double here = 0;
+  if (snapshot.picker_eta) {
+    here = double(snapshot.picker_eta->count());
+  } else {
+    here =
+        expected_picker_wait_ms(remaining[0].position, snapshot.picker_states, remaining[0].zone);
+    if (snapshot.waiting_robots)
+      here += queue_at_ms(remaining[0], def.region_radius_m, *snapshot.waiting_robots,
+                          snapshot.picker_states, service_ms, snapshot.dwell);
+  }
   for (size_t i = 0; i < stats.size(); ++i) {
     const double travel = snapshot.travel_m[i + 1];
     if (!std::isfinite(travel) || travel < 0) return false;
-    const double detour_ms = 2.0 * travel / snapshot.robot_speed_mps * 1000.0;
-    // The other robots in the candidate's region are assumed ahead of this
-    // one, shared among the pickers there.
-    const double queue_ms = stats[i].robots * service_ms / std::max(1, stats[i].pickers);
-    const double there = expected_picker_wait_ms(remaining[i + 1].position, snapshot.picker_states,
-                                                 remaining[i + 1].zone) +
+    const double drive_ms = travel / snapshot.robot_speed_mps * 1000.0;
+    const PolicyItem& candidate = remaining[i + 1];
+    // This robot arrives last: everyone waiting there now is ahead of it.
+    const double queue_ms =
+        snapshot.waiting_robots
+            ? queue_at_ms(candidate, def.region_radius_m, *snapshot.waiting_robots,
+                          snapshot.picker_states, service_ms, std::nullopt)
+            : stats[i].robots * service_ms / std::max(1, stats[i].pickers);
+    const double there = expected_picker_wait_after_ms(candidate.position, snapshot.picker_states,
+                                                       candidate.zone, drive_ms) +
                          queue_ms;
-    out[i] = sanitized(here - (detour_ms + there));
+    out[i] = sanitized(here - (2.0 * drive_ms + there));
   }
   return true;
 }
@@ -274,7 +338,8 @@ DwellDecision choose(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
   Scratch<double> scratch(stats.size());
   const std::span<double> scores = scratch.span();
   if (def.rule == NextItemRule::kExpectedGain) {
-    if (!expected_gains_into(snapshot, stats, scores)) return KeepWaiting{def.recheck_interval};
+    if (!expected_gains_into(def, snapshot, stats, scores))
+      return KeepWaiting{def.recheck_interval};
     // Skip only for a strictly positive gain.
     if (*std::max_element(scores.begin(), scores.end()) <= 0)
       return KeepWaiting{def.recheck_interval};
@@ -435,21 +500,7 @@ std::optional<Millis> first_check(const DwellPolicyDef& def, const ArrivalContex
 }
 
 double expected_picker_wait_ms(Point2 at, std::span<const PickerState> pickers, int zone) {
-  double best = std::numeric_limits<double>::infinity();
-  for (const PickerState& p : pickers) {
-    if (zone != kAnyZone && p.zone != kAnyZone && p.zone != zone) continue;
-    const double walk_m = manhattan(p.position, at);
-    double walk_ms;
-    if (walk_m == 0) {
-      walk_ms = 0;
-    } else if (p.speed_mps > 0 && std::isfinite(p.speed_mps)) {
-      walk_ms = walk_m / p.speed_mps * 1000.0;
-    } else {
-      continue;  // cannot walk there
-    }
-    best = std::min(best, double(std::max(Millis{0}, p.time_until_free).count()) + walk_ms);
-  }
-  return best;
+  return expected_picker_wait_after_ms(at, pickers, zone, 0.0);
 }
 
 RegionStats region_stats(Point2 center, double radius_m, double free_area_m2,

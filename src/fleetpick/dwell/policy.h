@@ -179,6 +179,14 @@ struct PickerState {
   int zone = kAnyZone;   // the only zone it serves, or any
 };
 
+// Another robot dwelling with no picker on its way or at it: a competitor
+// for the pickers near it (expected_gain's queue).
+struct WaitingRobot {
+  Point2 position;
+  Millis waited{0};     // its dwell so far
+  int zone = kAnyZone;  // the zone of the item it waits at
+};
+
 struct DwellSnapshot {
   Millis dwell{0};  // time since the robot arrived at remaining[0]
   // remaining[0]: the item the robot dwells at; then the rest in sequence order.
@@ -199,9 +207,16 @@ struct DwellSnapshot {
   // to i is the out-and-back 2 * travel_m[i].
   std::span<const double> travel_m = {};
   double robot_speed_mps = 0;
-  // Mean service time of one robot: at a candidate, each other robot in its
-  // region is assumed ahead of this one.
+  // Mean service time of one robot: what each robot ahead in a queue takes.
   Millis mean_service_time{0};
+  // For kExpectedGain's queues. Given, a queue is the robots in it that wait
+  // with no picker: at a candidate all of them (this robot arrives last), in
+  // place those that have waited longer than this one; each takes
+  // mean_service_time, shared among the pickers of the region that serve the
+  // item. nullopt (a caller without it): every other robot in a candidate's
+  // region counts as ahead (being served or passing by included) and none
+  // in place, which overstates the wait at every candidate.
+  std::optional<std::span<const WaitingRobot>> waiting_robots = std::nullopt;
 };
 
 // What first_check needs about a robot arriving at its next item.
