@@ -490,8 +490,17 @@ paths:
     post:
       operationId: cancelOrder
       tags: [wms]
-      summary: Cancel an order that has not started
-      description: 409 once any of its lines is on a robot (or, after a restart, while it waits for the robot that holds units of it), or when packed or cancelled already.
+      summary: Cancel an order that has not started, or one whose robot is out of service
+      description: >-
+        A queued order that no robot holds is cancelled. So is an order held by a
+        robot that is out of service (offline, or taken out for a charge): on
+        board with a unit in its totes, or, after a restart, waiting for the
+        robot that holds units of it. A robot that never comes back then holds
+        no order for ever; the units already in its totes are the site's to put
+        away, and the order's lines keep what was picked. 409 while the order is
+        on (or waits for) a robot in service, and when packed or cancelled
+        already. The order_state event says the state it left and its short
+        lines.
       x-fleetpick-roles: [wms, admin]
       responses:
         '200':

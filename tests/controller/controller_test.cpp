@@ -230,8 +230,9 @@ TEST(ControllerOrders, CancelIsRefusedOnceTheOrderIsOnARobot) {
   std::vector<Command> out;
   const Status refused = h.try_send(t0 + Millis{2}, OrderCancelled{OrderId{1}}, out);
   ASSERT_FALSE(refused.ok());
-  EXPECT_THAT(refused.error().message, HasSubstr("only a queued order can be cancelled"));
-  EXPECT_THAT(refused.error().message, HasSubstr("on robot 0"));
+  EXPECT_THAT(refused.error().message, HasSubstr("only a queued order, or one held by a robot "
+                                                 "out of service, can be cancelled"));
+  EXPECT_THAT(refused.error().message, HasSubstr("on robot 0 (inducting)"));
   EXPECT_THAT(out, IsEmpty());
   EXPECT_EQ(h.ctl.order(OrderId{1})->state, OrderState::kAssigned);
 
@@ -881,6 +882,77 @@ TEST(ControllerOutOfService, ARequeuedOrderStartsWithNoSkips) {
   EXPECT_EQ(h.ctl.current_stop(RobotId{1})->times_skipped, 0);
   const auto arrival = h.send(t += Millis{60'000}, RobotArrived{RobotId{1}, a});
   EXPECT_EQ(only<SetTimer>(arrival).at, t + Millis{60'000});
+}
+
+// A robot that never comes back must not hold its orders for ever. While it
+// is in service an order on it cannot be cancelled; once it is out, an order
+// it keeps (a unit in its totes) can, and leaves it: back in service, the
+// robot has nothing left to serve or pack and returns to induction.
+TEST(ControllerOutOfService, AnOrderARobotOutOfServiceKeepsMayBeCancelled) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  const SiteId a = site_id(skus[0]), b = site_id(skus[1]);
+  h.world.picker_site[0] = a.value;
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  EXPECT_EQ(only<DriveTo>(h.induct(t0, 0)).site, a);
+  Millis t = t0 + Millis{30'000};
+  h.send(t, RobotArrived{RobotId{0}, a});
+  h.send(t += Millis{5'000}, PickerArrived{PickerId{0}});
+  const LineId first = h.ctl.task(PickerId{0})->lines.at(0).line;
+  EXPECT_EQ(only<DriveTo>(h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, first})).site, b);
+  std::vector<Command> out;
+  const Status on_tour = h.try_send(t, OrderCancelled{OrderId{0}}, out);
+  ASSERT_FALSE(on_tour.ok());
+  EXPECT_THAT(on_tour.error().message, HasSubstr("on robot 0 (driving_to_stop)"));
+  EXPECT_THAT(on_tour.error().message, HasSubstr("held by a robot out of service"));
+  EXPECT_THAT(out, IsEmpty());
+
+  EXPECT_THAT(
+      ids(only<RobotTakenOut>(h.send(t += Millis{3'000}, RobotOutOfService{RobotId{0}})).kept),
+      ElementsAre(0u));
+  const Status cancel = h.try_send(t += Millis{1'000}, OrderCancelled{OrderId{0}}, out);
+  ASSERT_TRUE(cancel.ok()) << cancel.error().message;
+  EXPECT_THAT(out, IsEmpty());
+  EXPECT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kCancelled);
+  EXPECT_THAT(h.ctl.robot(RobotId{0})->orders, IsEmpty());
+  // Cancelled once: a second cancel is refused.
+  EXPECT_FALSE(h.try_send(t, OrderCancelled{OrderId{0}}, out).ok());
+  const auto back = only<DriveTo>(h.send(t += Millis{60'000}, RobotBackInService{RobotId{0}, b}));
+  EXPECT_EQ(back.destination, Destination::kInduction);
+}
+
+// After a restart, an order whose units are in a robot's totes is queued for
+// that robot alone. If the robot is out of service, the order can be
+// cancelled, and nobody is called for it any more.
+TEST(ControllerOutOfService, AnOrderQueuedForARobotOutOfServiceMayBeCancelled) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(1);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  EXPECT_EQ(
+      only<QueueForInduction>(h.send(t0, OrderReceived{make_order(0, skus), RobotId{1}})).robot,
+      RobotId{1});
+  std::vector<Command> out;
+  const Status coming = h.try_send(t0, OrderCancelled{OrderId{0}}, out);
+  ASSERT_FALSE(coming.ok());
+  EXPECT_THAT(coming.error().message,
+              HasSubstr("queued for robot 1, which holds units of it in its totes and is "
+                        "queued_for_induction"));
+  h.send(t0 + Millis{1'000}, RobotOutOfService{RobotId{1}});
+  ASSERT_EQ(h.ctl.robot(RobotId{1})->state, RobotState::kOutOfService);
+  EXPECT_EQ(h.ctl.queued_orders(), 1u);
+  ASSERT_TRUE(h.try_send(t0 + Millis{2'000}, OrderCancelled{OrderId{0}}, out).ok());
+  EXPECT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kCancelled);
+  EXPECT_EQ(h.ctl.queued_orders(), 0u);
+  // Back in service, robot 1 parks: it has no order of its own any more.
+  const auto back =
+      only<DriveTo>(h.send(t0 + Millis{3'000}, RobotBackInService{RobotId{1}, std::nullopt}));
+  EXPECT_EQ(back.destination, Destination::kInduction);
+  const auto arrived = h.send(t0 + Millis{20'000}, RobotArrived{RobotId{1}, back.site});
+  EXPECT_EQ(only<Park>(arrived).robot, RobotId{1});
+  EXPECT_EQ(h.ctl.robot(RobotId{1})->state, RobotState::kParked);
 }
 
 // An order for one robot (a restart recovering the orders whose units are in

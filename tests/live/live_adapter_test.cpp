@@ -487,6 +487,66 @@ TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderKeepsItAndBringsItsOpenLineWhenB
   EXPECT_TRUE(!stored->robot || *stored->robot == gone) << "packed by the robot that held it";
 }
 
+// A robot that never comes back must not hold its order for ever: while it
+// is in service the order on it cannot be cancelled (409); once its link is
+// down, the WMS may cancel it. The event says what was short, the store
+// keeps the unit picked and the robot, and the robot, back, parks with
+// nothing to bring.
+TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
+  Site s(2, 1, sim::PickerMode::kExternal);
+  const PickerId picker{0};
+  ASSERT_TRUE(s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok());
+  const auto skus = s.skus_at_distinct_sites(2);
+  const OrderId order = s.submit("OOS-CANCEL", skus);
+  std::optional<srv::PickTask> first;
+  ASSERT_TRUE(s.wait_for([&] { return (first = task_of(*s.live, picker)).has_value(); }));
+  const RobotId gone = first->robot;
+  ASSERT_TRUE(s.live->confirm_pick(confirmation(picker, first->lines[0]), kPicker).ok());
+  auto in_service = s.live->cancel_order(order, kWms);
+  ASSERT_FALSE(in_service.ok());
+  EXPECT_EQ(in_service.error().kind, srv::ErrorKind::kConflict);
+  EXPECT_THAT(in_service.error().message, ::testing::HasSubstr("which is in service"));
+
+  ASSERT_TRUE(s.fleet->take_out(gone).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kOffline; }));
+  auto cancelled = s.live->cancel_order(order, kWms);
+  ASSERT_TRUE(cancelled.ok()) << cancelled.error().message;
+  EXPECT_EQ(cancelled->state, srv::OrderState::kCancelled);
+  std::optional<nlohmann::json> event;
+  const auto deadline = steady_clock::now() + std::chrono::seconds{30};
+  while (!event && steady_clock::now() < deadline) {
+    const auto got = s.events->next(Millis{100});
+    if (got.status != srv::EventSubscription::Status::kEvent ||
+        got.delivery.event.kind != srv::EventKind::kOrderState)
+      continue;
+    auto data = nlohmann::json::parse(got.delivery.event.data);
+    if (data["order_id"] == order.value && data["to"] == "cancelled") event = std::move(data);
+  }
+  ASSERT_TRUE(event) << "no cancelled event for order " << order.value;
+  EXPECT_EQ((*event)["from"], "picking") << event->dump();
+  EXPECT_EQ((*event)["lines_short"], 0) << event->dump();
+  EXPECT_FALSE(s.live->cancel_order(order, kWms).ok()) << "cancelled once";
+
+  ASSERT_TRUE(s.fleet->bring_back(gone).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kIdle; }));
+  EXPECT_FALSE(task_of(*s.live, picker).has_value()) << "nothing is left to pick";
+  EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
+  s.live->stop();
+  auto books = s.live->finish();
+  ASSERT_TRUE(books.ok()) << books.error().message;
+  EXPECT_EQ(books->lines_picked, 1);
+  s.events.reset();
+  s.live.reset();
+  auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));
+  ASSERT_TRUE(reopened.ok()) << reopened.error().message;
+  auto stored = (*reopened)->get(order);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->state, store::OrderState::kCancelled);
+  EXPECT_EQ(stored->robot, gone);
+  ASSERT_EQ(stored->lines.size(), 2u);
+  EXPECT_EQ(stored->lines[0].picked_quantity + stored->lines[1].picked_quantity, 2);
+}
+
 TEST(LiveSiteAdapter, APersonWalkingToARobotThatGoesOutOfServiceIsSentToAnother) {
   Site s(2, 1, sim::PickerMode::kExternal);
   const PickerId picker{0};

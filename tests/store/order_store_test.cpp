@@ -455,8 +455,6 @@ TEST_P(StateChanges, ImpossibleStepsAreRefusedAndNamed) {
     std::string expected;
   };
   const std::vector<Case> cases = {
-      {OrderCancelled{o0, Millis{2}}, StoreErrc::kConflict,
-       "order 0 is assigned to robot 2: cannot cancel it"},
       {OrderAssigned{o0, RobotId{3}, Millis{2}}, StoreErrc::kConflict,
        "order 0 is assigned to robot 2: cannot assign it to robot 3"},
       {LinePicked{o1, 0, PickerId{1}, 1, Millis{2}}, StoreErrc::kConflict,
@@ -487,6 +485,36 @@ TEST_P(StateChanges, ImpossibleStepsAreRefusedAndNamed) {
   ASSERT_FALSE(twice.ok());
   EXPECT_THAT(twice.error().message, HasSubstr("order 0 line 0 is picked: cannot pick it"));
   EXPECT_EQ(order(0).lines[0].picked_quantity, 1);
+}
+
+// An order on a robot may be cancelled (the controller allows it only
+// while that robot is out of service, so that a robot that never returns
+// holds no order for ever); a finished one may not, and neither may one
+// cancelled already.
+TEST_P(StateChanges, AnAssignedOrderMayBeCancelledAFinishedOneMayNot) {
+  const OrderId o0{0}, o1{1};
+  ASSERT_TRUE(record(OrderAssigned{o0, RobotId{2}, Millis{1}}));
+  ASSERT_TRUE(record(LinePicked{o0, 0, PickerId{1}, 1, Millis{2}}));
+  ASSERT_TRUE(record(OrderCancelled{o0, Millis{3}}));
+  const StoredOrder cancelled = order(0);
+  EXPECT_EQ(cancelled.state, OrderState::kCancelled);
+  EXPECT_EQ(cancelled.finished_at, Millis{3});
+  EXPECT_EQ(cancelled.robot, RobotId{2}) << "the robot that held it stays on record";
+  EXPECT_EQ(cancelled.lines[0].picked_quantity, 1);
+  auto again = record(OrderCancelled{o0, Millis{4}});
+  ASSERT_FALSE(again.ok());
+  EXPECT_EQ(again.error().code, StoreErrc::kConflict);
+  EXPECT_THAT(again.error().message,
+              HasSubstr("order 0 is cancelled: cannot cancel it (expected an unfinished order)"));
+  EXPECT_FALSE(record(LinePicked{o0, 1, PickerId{1}, 1, Millis{5}}).ok());
+  // Packed: too late.
+  ASSERT_TRUE(record(OrderAssigned{o1, RobotId{3}, Millis{6}}));
+  ASSERT_TRUE(record(LineShort{o1, 0, std::nullopt, "gone", Millis{7}}));
+  ASSERT_TRUE(record(LineShort{o1, 1, std::nullopt, "gone", Millis{7}}));
+  ASSERT_TRUE(record(OrderPacked{o1, Millis{8}}));
+  auto packed = record(OrderCancelled{o1, Millis{9}});
+  ASSERT_FALSE(packed.ok());
+  EXPECT_THAT(packed.error().message, HasSubstr("order 1 is packed: cannot cancel it"));
 }
 
 TEST_P(StateChanges, SeveralEventsInOneCallAreAllOrNothing) {
@@ -544,7 +572,8 @@ TEST_P(StateChanges, FireAndForgetWritesLandByFlushAndTheirFailuresAreReported) 
   auto store = open_store(options);
   ASSERT_TRUE(store);
   ASSERT_TRUE(store->record(OrderAssigned{OrderId{0}, RobotId{1}, Millis{1}}, Ack::kQueued));
-  ASSERT_TRUE(store->record(OrderCancelled{OrderId{0}, Millis{2}}, Ack::kQueued));  // refused
+  ASSERT_TRUE(
+      store->record(OrderAssigned{OrderId{0}, RobotId{2}, Millis{2}}, Ack::kQueued));  // refused
   ASSERT_TRUE(store->record(PriorityChanged{OrderId{0}, 3, Millis{3}}, Ack::kQueued));
   ASSERT_TRUE(store->flush());
   auto o = store->get(OrderId{0});
@@ -554,7 +583,7 @@ TEST_P(StateChanges, FireAndForgetWritesLandByFlushAndTheirFailuresAreReported) 
   EXPECT_EQ(store->stats().background_failures, 1u);
   std::lock_guard lock(mu);
   ASSERT_EQ(background.size(), 1u);
-  EXPECT_THAT(background[0], HasSubstr("cannot cancel it"));
+  EXPECT_THAT(background[0], HasSubstr("cannot assign it to robot 2"));
 }
 
 TEST_P(StateChanges, AuditEntriesCommitWithTheirChange) {

@@ -382,15 +382,41 @@ Status Controller::on(const OrderCancelled& e, std::vector<Command>&) {
   if (!known(e.order)) return unknown_order(e.order, "order_cancelled");
   const uint32_t o = e.order.value;
   OrderRec& rec = orders_[o];
-  if (rec.state != OrderState::kQueued)
-    return Error{fmt::format("order {} ('{}') is {}{}: only a queued order can be cancelled",
-                             e.order.value, rec.external_id, to_string(rec.state),
-                             rec.robot >= 0 ? fmt::format(" on robot {}", rec.robot) : "")};
-  if (rec.reserved_for >= 0)
+  // An order that a robot out of service holds (on board, or reserved for
+  // it by a restart) would wait for that robot for ever if it never came
+  // back: cancelling it is the way out. The units in its totes are then
+  // the site's to put away.
+  const bool on_robot = rec.state == OrderState::kAssigned || rec.state == OrderState::kPicking ||
+                        rec.state == OrderState::kPicked;
+  const int32_t holder = on_robot ? rec.robot : rec.reserved_for;
+  const bool holder_out =
+      holder >= 0 && robots_[static_cast<uint32_t>(holder)].state == RobotState::kOutOfService;
+  if (rec.state != OrderState::kQueued && !(on_robot && holder_out))
     return Error{fmt::format(
-        "order {} ('{}') is queued for robot {}, which holds units of it in its totes: only a "
-        "queued order that is no robot's can be cancelled",
-        e.order.value, rec.external_id, rec.reserved_for)};
+        "order {} ('{}') is {}{}: only a queued order, or one held by a robot out of service, can "
+        "be cancelled",
+        e.order.value, rec.external_id, to_string(rec.state),
+        rec.robot >= 0 ? fmt::format(" on robot {} ({})", rec.robot,
+                                     to_string(robots_[static_cast<uint32_t>(rec.robot)].state))
+                       : "")};
+  if (rec.reserved_for >= 0 && !holder_out)
+    return Error{fmt::format(
+        "order {} ('{}') is queued for robot {}, which holds units of it in its totes and is {}: "
+        "only a queued order that is no robot's, or one held by a robot out of service, can be "
+        "cancelled",
+        e.order.value, rec.external_id, rec.reserved_for,
+        to_string(robots_[static_cast<uint32_t>(rec.reserved_for)].state))};
+  if (holder_out) {
+    RobotRec& robot = robots_[static_cast<uint32_t>(holder)];
+    std::vector<uint32_t>& held = on_robot ? robot.orders : robot.reserved;
+    held.erase(std::find(held.begin(), held.end(), o));
+    if (rec.state == OrderState::kQueued) {
+      --reserved_orders_;
+      rec.reserved_for = -1;
+    }
+    rec.state = OrderState::kCancelled;
+    return {};
+  }
   if (rec.in_backlog) {
     --backlog_live_;  // skipped when the backlog reaches it
   } else {

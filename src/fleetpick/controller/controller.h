@@ -24,7 +24,8 @@
 //   - robots out of service (RobotOutOfService): their orders with no unit
 //     picked go back to the queue; those with a unit picked stay on the
 //     robot (the goods are in its totes) until RobotBackInService, when it
-//     serves their open lines from where it stands.
+//     serves their open lines from where it stands. An order such a robot
+//     holds may be cancelled meanwhile (OrderCancelled).
 //
 // It reads no clock and does no I/O. Time comes only from the `now` each
 // event is handled at (which must not go back); where robots and pickers are

@@ -60,7 +60,10 @@ struct OrderReceived {
 struct BacklogReceived {
   std::vector<Order> orders;
 };
-// Refused unless the order is still queued (not on a robot).
+// Refused unless the order is queued and no robot's, or is held by a robot
+// out of service (on board with a unit picked, or queued for it by a
+// restart): a robot that never comes back must not hold orders for ever.
+// The held order leaves that robot, which no longer serves or packs it.
 struct OrderCancelled {
   OrderId order;
 };

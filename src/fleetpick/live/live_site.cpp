@@ -1160,16 +1160,35 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
     const ctl::Controller& c = world_->controller();
     auto live = c.order(id);
     if (live) {
-      if (live->state != ctl::OrderState::kQueued)
-        return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
-                                    id.value, live->external_id, ctl::to_string(live->state)),
-                        "a queued order (none of its lines on a robot yet)");
-      if (live->robot)  // recovered for the robot whose totes hold units of it
+      // The controller's rule (OrderCancelled): queued and no robot's, or
+      // held by a robot out of service, which may never come back.
+      const bool on_robot = live->state == ctl::OrderState::kAssigned ||
+                            live->state == ctl::OrderState::kPicking ||
+                            live->state == ctl::OrderState::kPicked;
+      const auto holder = live->robot ? c.robot(*live->robot) : std::nullopt;
+      const bool holder_out = holder && holder->state == ctl::RobotState::kOutOfService;
+      if (live->state != ctl::OrderState::kQueued && !(on_robot && holder_out))
+        return conflict(
+            fmt::format("order {} ('{}') is {}{}: only a queued order, or one held by a robot "
+                        "out of service, can be cancelled",
+                        id.value, live->external_id, ctl::to_string(live->state),
+                        holder ? fmt::format(" on robot {}, which is in service",
+                                             robot_labels_[live->robot->value])
+                               : ""),
+            "a queued order (none of its lines on a robot yet), or one whose robot is out of "
+            "service");
+      if (live->robot && !holder_out)  // recovered for the robot whose totes hold units of it
         return conflict(
             fmt::format("order {} ('{}') is queued for robot {}, which holds units of it in its "
-                        "totes: it can no longer be cancelled",
+                        "totes and is in service: it can no longer be cancelled",
                         id.value, live->external_id, robot_labels_[live->robot->value]),
-            "a queued order that no robot holds units of");
+            "a queued order that no robot holds units of, or one whose robot is out of service");
+      ShortCount shorts = short_count(*live);
+      if (const auto before = short_before_start_.find(id.value);
+          before != short_before_start_.end()) {
+        shorts.lines += before->second.lines;
+        shorts.units += before->second.units;
+      }
       // Durable first, under the lock, so that no robot takes it meanwhile.
       const Millis epoch{clock_.epoch_ms(world_->now())};
       std::vector<store::OrderEvent> events;
@@ -1180,9 +1199,13 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
       if (Status st = world_->submit(ctl::OrderCancelled{id}); !st)
         logger_.error("event=cancel_not_applied order={} detail={}", id.value,
                       srv::log_value(st.error().message));
-      logger_.info("event=order_cancelled order={} by={}", id.value, srv::log_value(caller.name));
-      recorder_.record(srv::OrderStateChanged{
-          epoch, id, live->external_id, srv::OrderState::kQueued, srv::OrderState::kCancelled});
+      logger_.info("event=order_cancelled order={} by={}{}", id.value, srv::log_value(caller.name),
+                   holder_out ? fmt::format(" held_by={}", robot_labels_[live->robot->value]) : "");
+      recorder_.record(srv::OrderStateChanged{epoch, id, live->external_id, live->state,
+                                              srv::OrderState::kCancelled, shorts.lines,
+                                              shorts.units});
+      short_before_start_.erase(id.value);
+      assigned_in_store_.erase(id.value);
       cancelled = true;
     } else if (const auto held = held_.find(id.value); held != held_.end()) {
       // Held for its release time: the controller never had it.
@@ -1203,9 +1226,11 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
   auto view = order(id);
   if (!view) return view;
   if (!cancelled || view->state != srv::OrderState::kCancelled)
-    return conflict(fmt::format("order {} ('{}') is {}: only a queued order can be cancelled",
+    return conflict(fmt::format("order {} ('{}') is {}: only a queued order, or one held by a "
+                                "robot out of service, can be cancelled",
                                 id.value, view->external_id, to_string(view->state)),
-                    "a queued order (none of its lines on a robot yet)");
+                    "a queued order (none of its lines on a robot yet), or one whose robot is "
+                    "out of service");
   return view;
 }
 

@@ -94,8 +94,9 @@ struct OrderStateChanged {
   OrderId order;
   std::string external_id;
   OrderState from = OrderState::kQueued, to = OrderState::kQueued;
-  // Of a packed order: its short lines and the units they lacked (0 when it
-  // is complete), so that a WMS need not read the order to see it ship short.
+  // Of a packed (or cancelled) order: its short lines and the units they
+  // lacked (0 when it is complete), so that a WMS need not read the order to
+  // see it ship short.
   int lines_short = 0;
   int64_t units_short = 0;
 };

@@ -28,7 +28,9 @@
 // The order and line state machines the store enforces (the controller
 // decides, the store refuses an impossible step with kConflict):
 //   order: queued -> assigned (robot) -> packed; queued -> cancelled;
-//          assigned -> queued (unassigned, e.g. its robot is gone on restart).
+//          assigned -> queued (unassigned, e.g. its robot is gone on restart);
+//          assigned -> cancelled (the controller allows it only while the
+//          order's robot is out of service).
 //   line:  open -> picked (its whole quantity, possibly over several picks)
 //          open -> short; picks and shorts need an assigned order, and an
 //          order is packed only when none of its lines is open.
@@ -117,9 +119,9 @@ class [[nodiscard]] StoreStatus {
 // ---- Submission -----------------------------------------------------------
 
 struct NewOrder {
-  std::string external_id;       // the WMS's order number; unique in the store
-  int priority = 0;              // higher first
-  std::optional<Millis> due;     // since the Unix epoch; none = no due time
+  std::string external_id;    // the WMS's order number; unique in the store
+  int priority = 0;           // higher first
+  std::optional<Millis> due;  // since the Unix epoch; none = no due time
   // Not before (since the Unix epoch): the order is held, queued, until
   // then; none = at once.
   std::optional<Millis> release_at;
@@ -249,9 +251,9 @@ struct StoredOrder {
 // revision (the change feed: an order shows again after each change).
 inline constexpr size_t kMaxListOrders = 10'000;
 struct OrderListQuery {
-  std::optional<OrderId> after;    // ids greater than this; none: from the first order
-  size_t limit = 100;              // at most this many orders; 1..kMaxListOrders
-  std::vector<OrderState> states;  // only orders in one of these; empty: every state
+  std::optional<OrderId> after;          // ids greater than this; none: from the first order
+  size_t limit = 100;                    // at most this many orders; 1..kMaxListOrders
+  std::vector<OrderState> states;        // only orders in one of these; empty: every state
   std::optional<int64_t> changed_after;  // >= 0; excludes `after`
 };
 

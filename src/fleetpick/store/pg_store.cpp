@@ -236,7 +236,7 @@ constexpr Prepared kPack{
     "AND NOT EXISTS (SELECT 1 FROM order_lines WHERE order_id = $1 AND state = 'open')"};
 constexpr Prepared kCancel{"cancel",
                            "UPDATE orders SET state = 'cancelled', finished_at = $2, "
-                           "updated_at = $2 WHERE id = $1 AND state = 'queued'"};
+                           "updated_at = $2 WHERE id = $1 AND state IN ('queued', 'assigned')"};
 constexpr Prepared kSetPriority{"set_priority",
                                 "UPDATE orders SET priority = $2, updated_at = $3 "
                                 "WHERE id = $1 AND state IN ('queued', 'assigned')"};

@@ -132,7 +132,7 @@ constexpr const char* kSql[kStmtCount] = {
     "UPDATE orders SET state = 'cancelled', finished_at = ?2, updated_at = ?2, "
     "revision = " FLEETPICK_NEXT_REVISION
     " "
-    "WHERE id = ?1 AND state = 'queued'",
+    "WHERE id = ?1 AND state IN ('queued', 'assigned')",
     "UPDATE orders SET priority = ?2, updated_at = ?3, revision = " FLEETPICK_NEXT_REVISION
     " "
     "WHERE id = ?1 AND state IN ('queued', 'assigned')",

@@ -273,7 +273,7 @@ StoreStatus apply_event(EventWriter& writer, const OrderEvent& event) {
         } else if constexpr (std::is_same_v<E, OrderPacked>) {
           return pack_refusal(writer, e.order);
         } else if constexpr (std::is_same_v<E, OrderCancelled>) {
-          return order_refusal(writer, e.order, "cancel it", "a queued order, not yet on a robot");
+          return order_refusal(writer, e.order, "cancel it", "an unfinished order");
         } else if constexpr (std::is_same_v<E, PriorityChanged>) {
           return order_refusal(writer, e.order, "change its priority", "an unfinished order");
         } else if constexpr (std::is_same_v<E, DueChanged>) {

@@ -752,8 +752,17 @@ async function refreshSelectedOrder() {
         h('td', { text: l.sku }), h('td', { class: 'num', text: String(l.quantity) }),
         h('td', { class: 'num', text: String(l.picked_quantity) }), h('td', { text: l.state }),
         h('td', { text: l.short_reason || '' }))))),
-    h('button', { type: 'button', class: 'warn', id: 'order-cancel', text: 'Cancel order', disabled: o.state !== 'queued', onclick: () => cancelOrder(o.order_id) }),
+    h('button', { type: 'button', class: 'warn', id: 'order-cancel', text: 'Cancel order', disabled: !cancellable(o), onclick: () => cancelOrder(o.order_id) }),
     h('p', { class: 'message', role: 'status', 'data-keep': note ? '1' : undefined, text: note }));
+}
+
+// The server's rule (POST /v1/orders/{id}/cancel): queued and no robot's, or
+// held by a robot out of service (offline), which may never come back.
+function cancellable(o) {
+  if (o.state === 'packed' || o.state === 'cancelled') return false;
+  const holder = o.robot_id === null || o.robot_id === undefined ? undefined : S.robots.find((r) => r.robot_id === o.robot_id);
+  if (holder) return holder.state === 'offline';
+  return o.state === 'queued';
 }
 
 async function cancelOrder(id) {
