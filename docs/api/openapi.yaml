@@ -1695,10 +1695,12 @@ components:
       type: object
       description: |
         An order changed state: queued -> assigned when a robot takes it,
-        -> packed when its robot unloads, queued -> cancelled. A new order is
-        reported once as queued -> queued, so that a dashboard can list it.
-        A packed order's lines_short and units_short say whether it shipped
-        short (0 and 0: complete; always 0 before packing). At a restart the
+        -> packed when its robot unloads, queued -> cancelled, and assigned,
+        picking or picked -> cancelled when it is cancelled while a robot out
+        of service holds it. A new order is reported once as queued -> queued,
+        so that a dashboard can list it. A packed or cancelled order's
+        lines_short and units_short count its short lines and the units they
+        lacked (0 and 0: none; always 0 for the other steps). At a restart the
         server's corrections are published too, before any other event of
         the run: assigned -> queued for an order that no robot holds units
         of, assigned -> packed for one whose lines were all done.

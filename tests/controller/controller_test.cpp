@@ -940,7 +940,9 @@ TEST(ControllerOutOfService, AnOrderQueuedForARobotOutOfServiceMayBeCancelled) {
   EXPECT_THAT(coming.error().message,
               HasSubstr("queued for robot 1, which holds units of it in its totes and is "
                         "queued_for_induction"));
-  h.send(t0 + Millis{1'000}, RobotOutOfService{RobotId{1}});
+  // Robot 0, parked, is not called for it: the order waits for robot 1.
+  EXPECT_THAT(all_of<QueueForInduction>(h.send(t0 + Millis{1'000}, RobotOutOfService{RobotId{1}})),
+              IsEmpty());
   ASSERT_EQ(h.ctl.robot(RobotId{1})->state, RobotState::kOutOfService);
   EXPECT_EQ(h.ctl.queued_orders(), 1u);
   ASSERT_TRUE(h.try_send(t0 + Millis{2'000}, OrderCancelled{OrderId{0}}, out).ok());

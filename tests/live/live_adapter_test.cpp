@@ -512,6 +512,8 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   auto cancelled = s.live->cancel_order(order, kWms);
   ASSERT_TRUE(cancelled.ok()) << cancelled.error().message;
   EXPECT_EQ(cancelled->state, srv::OrderState::kCancelled);
+  for (const auto& line : cancelled->lines)
+    EXPECT_NE(line.state, srv::LineState::kAssigned) << "no line of it is on a robot any more";
   std::optional<nlohmann::json> event;
   const auto deadline = steady_clock::now() + std::chrono::seconds{30};
   while (!event && steady_clock::now() < deadline) {
@@ -535,6 +537,7 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   auto books = s.live->finish();
   ASSERT_TRUE(books.ok()) << books.error().message;
   EXPECT_EQ(books->lines_picked, 1);
+  EXPECT_EQ(books->lines_total, 1) << "the picked line stays ordered, the open one does not";
   s.events.reset();
   s.live.reset();
   auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));

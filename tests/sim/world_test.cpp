@@ -386,6 +386,85 @@ TEST(World, ExternalRobotsAreDrivenThroughTheSinkAndBookedFromTheirReports) {
   EXPECT_TRUE(invariants.ok()) << invariants.error().message;
 }
 
+// A robot taken out of service with two orders, a unit of each picked: the
+// WMS cancels one while the robot is out. Back in service, the robot brings
+// the other's open lines and packs it; the cancelled one is not packed, its
+// picked lines stay ordered and picked, its open ones leave the totals, and
+// every invariant holds (picked <= ordered, every unit picked once).
+TEST(World, AnOrderCancelledWhileItsRobotIsOutOfServiceLeavesTheRobotAndTheTotals) {
+  Scenario scenario = simtest::small_scenario();
+  scenario.order_server.totes_per_robot = 2;
+  const Fixture f = make(scenario);
+  WorldOptions options;
+  options.scenario_orders = false;
+  options.robots = RobotMode::kExternal;
+  options.horizon = Millis{3'600'000};
+  auto world = make_world(f, options);
+  ASSERT_TRUE(world);
+  std::vector<ctl::Command> sent;
+  world->set_robot_sink([&](Millis, const ctl::Command& c) { sent.push_back(c); });
+  ASSERT_TRUE(world->submit(ctl::OrderReceived{live_order(*f.site, 0, 5, 3)}).ok());
+  ASSERT_TRUE(world->submit(ctl::OrderReceived{live_order(*f.site, 1, 11, 3)}).ok());
+  const auto picked_lines = [&](uint32_t o) {
+    const auto view = world->controller().order(OrderId{o});
+    int n = 0;
+    for (const auto& line : view->lines) n += line.state == ctl::LineState::kPicked;
+    return n;
+  };
+  bool taken_out = false;
+  int64_t lines_before_cancel = 0;
+  size_t handled = 0;
+  while (handled < sent.size() || world->next_event_time()) {
+    if (handled == sent.size()) {
+      ASSERT_TRUE(world->advance_to(*world->next_event_time()).ok());
+      continue;
+    }
+    const ctl::Command c = sent[handled++];
+    const Millis t = world->now();
+    Status st;
+    if (const auto* q = std::get_if<ctl::QueueForInduction>(&c)) {
+      st = world->submit(ctl::RobotAtInduction{q->robot});
+    } else if (const auto* load = std::get_if<ctl::LoadOrderSet>(&c)) {
+      ASSERT_EQ(load->orders.size(), 2u) << "one robot takes both";
+      ASSERT_TRUE(world->advance_to(t + Millis{5'000}).ok());
+      st = world->submit(ctl::InductionDone{load->robot});
+    } else if (const auto* drive = std::get_if<ctl::DriveTo>(&c)) {
+      if (!taken_out && drive->destination == ctl::Destination::kStop && picked_lines(0) > 0 &&
+          picked_lines(1) > 0) {
+        // On its way to the next stop: out of service, and order 0 cancelled.
+        taken_out = true;
+        ASSERT_TRUE(world->submit(ctl::RobotOutOfService{drive->robot}).ok());
+        lines_before_cancel = world->books().lines_total;
+        ASSERT_TRUE(world->submit(ctl::OrderCancelled{OrderId{0}}).ok());
+        EXPECT_EQ(world->books().lines_total, lines_before_cancel - (3 - picked_lines(0)));
+        ASSERT_TRUE(world->advance_to(t + Millis{60'000}).ok());
+        st = world->submit(ctl::RobotBackInService{drive->robot, std::nullopt});
+      } else {
+        ASSERT_TRUE(world->advance_to(t + Millis{20'000}).ok());
+        st = world->submit(ctl::RobotArrived{drive->robot, drive->site});
+        if (st.ok() && drive->destination == ctl::Destination::kPacking) {
+          ASSERT_TRUE(world->advance_to(t + Millis{25'000}).ok());
+          st = world->submit(ctl::RobotUnloaded{drive->robot});
+        }
+      }
+    }
+    ASSERT_TRUE(st.ok()) << st.error().message;
+    ASSERT_LT(handled, 400u);
+  }
+  ASSERT_TRUE(taken_out) << "the robot never had a unit of both orders between two stops";
+  EXPECT_EQ(world->controller().order(OrderId{0})->state, ctl::OrderState::kCancelled);
+  EXPECT_EQ(world->controller().order(OrderId{1})->state, ctl::OrderState::kPacked);
+  auto books = world->finish();
+  ASSERT_TRUE(books.ok()) << books.error().message;
+  EXPECT_TRUE(books->orders.at(0).cancelled);
+  EXPECT_FALSE(books->orders.at(0).packed) << "a cancelled order is not packed";
+  EXPECT_TRUE(books->orders.at(1).packed);
+  EXPECT_EQ(books->lines_total, books->lines_picked);
+  EXPECT_EQ(books->units_total, books->units_picked);
+  const Status invariants = check_invariants(*books);
+  EXPECT_TRUE(invariants.ok()) << invariants.error().message;
+}
+
 TEST(World, TimesOneDecisionPerControllerCallOnlyWhenAsked) {
   const Fixture f = make(simtest::small_scenario());
   for (const bool timed : {false, true}) {

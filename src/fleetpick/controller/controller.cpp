@@ -410,6 +410,11 @@ Status Controller::on(const OrderCancelled& e, std::vector<Command>&) {
     RobotRec& robot = robots_[static_cast<uint32_t>(holder)];
     std::vector<uint32_t>& held = on_robot ? robot.orders : robot.reserved;
     held.erase(std::find(held.begin(), held.end(), o));
+    // Its open lines are no robot's any more (as those of an order cancelled
+    // in the queue); `robot` still names the robot that held it.
+    for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l)
+      if (lines_[l].state == LineState::kAssigned || lines_[l].state == LineState::kPicking)
+        lines_[l].state = LineState::kQueued;
     if (rec.state == OrderState::kQueued) {
       --reserved_orders_;
       rec.reserved_for = -1;
@@ -475,7 +480,12 @@ Status Controller::on(const RobotIdle& e, std::vector<Command>& out) {
 
 void Controller::wake_idle_robots(std::vector<Command>& out) {
   // A parked robot with orders of its own goes for them, whatever the queue.
+  // Those of a robot out of service wait for it (or a cancel), and call
+  // nobody else.
+  size_t reserved_takeable = 0;
   if (reserved_orders_ > 0) {
+    for (const RobotRec& robot : robots_)
+      if (robot.state != RobotState::kOutOfService) reserved_takeable += robot.reserved.size();
     for (auto it = idle_robots_.begin(); it != idle_robots_.end();) {
       if (robots_[*it].reserved.empty()) {
         ++it;
@@ -491,7 +501,7 @@ void Controller::wake_idle_robots(std::vector<Command>& out) {
   // A robot coming for orders of its own has their totes taken: they count
   // with the queue's.
   size_t queued = induction_queued_;
-  while (!idle_robots_.empty() && pending_.size() + reserved_orders_ >
+  while (!idle_robots_.empty() && pending_.size() + reserved_takeable >
                                       queued * static_cast<size_t>(config_.totes_per_robot)) {
     const uint32_t r = idle_robots_.front();
     idle_robots_.pop_front();

@@ -47,8 +47,8 @@ struct TimerKey {
 // `for_robot`: the order is that robot's alone (a restart recovering an
 // order whose picked units are in that robot's totes): it takes it, ahead
 // of the queue, at its next induction, where its open lines (none: straight
-// to packing) become its tour. Such an order cannot be cancelled. Refused
-// for a robot the controller does not know.
+// to packing) become its tour. Such an order cannot be cancelled while that
+// robot is in service. Refused for a robot the controller does not know.
 struct OrderReceived {
   Order order;
   std::optional<RobotId> for_robot = std::nullopt;

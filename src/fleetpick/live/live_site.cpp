@@ -1172,9 +1172,9 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
             fmt::format("order {} ('{}') is {}{}: only a queued order, or one held by a robot "
                         "out of service, can be cancelled",
                         id.value, live->external_id, ctl::to_string(live->state),
-                        holder ? fmt::format(" on robot {}, which is in service",
-                                             robot_labels_[live->robot->value])
-                               : ""),
+                        holder && on_robot ? fmt::format(" on robot {}, which is in service",
+                                                         robot_labels_[live->robot->value])
+                                           : ""),
             "a queued order (none of its lines on a robot yet), or one whose robot is out of "
             "service");
       if (live->robot && !holder_out)  // recovered for the robot whose totes hold units of it

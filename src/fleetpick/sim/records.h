@@ -56,8 +56,10 @@ struct OrderRecord {
   int32_t robot = -1;
   int lines = 0;
   int64_t units = 0;
-  int lines_picked = 0;    // picked or short (a short line is done, with fewer units)
-  bool cancelled = false;  // cancelled while queued (a live order)
+  int lines_picked = 0;  // picked or short (a short line is done, with fewer units)
+  // Cancelled (a live order): while queued, or while a robot out of service
+  // held it (then `robot` is that robot and its picked lines stay picked).
+  bool cancelled = false;
 };
 
 // Where finished records go, in file order. Errors (a full disk) are the

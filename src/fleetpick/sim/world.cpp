@@ -2201,8 +2201,19 @@ Status World::Impl::submit_typed(const E& e) {
       if (const auto o = book_of(e.order)) {
         OrderRecord& rec = out_.orders[*o];
         rec.cancelled = true;
-        out_.lines_total -= rec.lines;
-        out_.units_total -= rec.units;
+        // What was picked (an order a robot out of service held) stays
+        // ordered and picked; only the rest is no longer asked for.
+        for (uint32_t l = first_line_[*o]; l < first_line_[*o] + static_cast<uint32_t>(rec.lines);
+             ++l) {
+          if (lines_[l].picked) continue;
+          --out_.lines_total;
+          out_.units_total -= lines_[l].units;
+        }
+        // It leaves its robot, which will not pack it.
+        if (rec.robot >= 0) {
+          std::vector<uint32_t>& aboard = robots_[static_cast<uint32_t>(rec.robot)].orders;
+          aboard.erase(std::remove(aboard.begin(), aboard.end(), *o), aboard.end());
+        }
         if (!options_.scenario_orders || !s_.orders.saturation || taken_[*o]) count_wip(-1);
       }
     });

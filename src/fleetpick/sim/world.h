@@ -72,8 +72,9 @@
 // the scenario's orders (index = OrderId; generated orders are drawn and
 // booked at their release, CSV and saturation orders at create()), or, with scenario_orders =
 // false, one per submitted OrderReceived in submission order (ids may be sparse and out of order;
-// the world maps them). A cancelled order keeps its record, marked cancelled, and leaves the line
-// and unit totals.
+// the world maps them). A cancelled order keeps its record, marked cancelled; its lines not yet
+// picked leave the line and unit totals (those picked, of an order a robot out of service held,
+// stay ordered and picked), and it leaves the robot that held it.
 //
 // Observer: every event is passed to it just before the controller handles
 // it (also one submit() passes that the controller then refuses: submit()

@@ -757,11 +757,13 @@ async function refreshSelectedOrder() {
 }
 
 // The server's rule (POST /v1/orders/{id}/cancel): queued and no robot's, or
-// held by a robot out of service (offline), which may never come back.
+// held by a robot out of service, which may never come back: offline, or
+// charging (a robot out for a critical charge shows so; one charging between
+// order sets holds nothing, and the server's 409 says so).
 function cancellable(o) {
   if (o.state === 'packed' || o.state === 'cancelled') return false;
   const holder = o.robot_id === null || o.robot_id === undefined ? undefined : S.robots.find((r) => r.robot_id === o.robot_id);
-  if (holder) return holder.state === 'offline';
+  if (holder) return holder.state === 'offline' || holder.state === 'charging';
   return o.state === 'queued';
 }
 
