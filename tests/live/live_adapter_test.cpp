@@ -313,6 +313,21 @@ TEST(LiveSiteAdapter, ATokenBoundToAPickerActsOnlyForIt) {
   ASSERT_TRUE(s.live->log_out(mine, bound).ok());
 }
 
+// The first order_state event of `order` to state `to` on the site's event
+// stream, within 30 s; nullopt if none came.
+std::optional<nlohmann::json> order_state_event(Site& s, OrderId order, const std::string& to) {
+  const auto deadline = steady_clock::now() + std::chrono::seconds{30};
+  while (steady_clock::now() < deadline) {
+    const auto got = s.events->next(Millis{100});
+    if (got.status != srv::EventSubscription::Status::kEvent ||
+        got.delivery.event.kind != srv::EventKind::kOrderState)
+      continue;
+    auto data = nlohmann::json::parse(got.delivery.event.data);
+    if (data["order_id"] == order.value && data["to"] == to) return data;
+  }
+  return std::nullopt;
+}
+
 TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {
   Site s(2, 2, sim::PickerMode::kExternal);
   const PickerId picker{0};
@@ -369,16 +384,7 @@ TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {
 
   // Packed short: one line of 2 units, 1 of them found. The event and the
   // order both say so.
-  std::optional<nlohmann::json> packed;
-  const auto deadline = steady_clock::now() + std::chrono::seconds{30};
-  while (!packed && steady_clock::now() < deadline) {
-    const auto got = s.events->next(Millis{100});
-    if (got.status != srv::EventSubscription::Status::kEvent ||
-        got.delivery.event.kind != srv::EventKind::kOrderState)
-      continue;
-    auto data = nlohmann::json::parse(got.delivery.event.data);
-    if (data["order_id"] == three.value && data["to"] == "packed") packed = std::move(data);
-  }
+  const std::optional<nlohmann::json> packed = order_state_event(s, three, "packed");
   ASSERT_TRUE(packed) << "order " << three.value << " was not packed";
   EXPECT_EQ((*packed)["lines_short"], 1) << packed->dump();
   EXPECT_EQ((*packed)["units_short"], 1) << packed->dump();
@@ -389,23 +395,65 @@ TEST(LiveSiteAdapter, APickReceiptCountsTheLinesLeftAtItsStop) {
   EXPECT_EQ(view["units_short"], 1) << view.dump();
 }
 
+// Closes the site and reads `order` back from its store file.
+std::optional<store::StoredOrder> stored_after_closing(Site& s, OrderId order) {
+  s.events.reset();
+  s.live.reset();
+  auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));
+  if (!reopened.ok()) {
+    ADD_FAILURE() << reopened.error().message;
+    return std::nullopt;
+  }
+  auto stored = (*reopened)->get(order);
+  if (!stored.ok()) {
+    ADD_FAILURE() << stored.error().message;
+    return std::nullopt;
+  }
+  return std::move(stored).value();
+}
+
+// An order of two lines at two sites whose first line `picker` (logged in
+// here) has picked: the robot holding it now has a unit in its totes.
+struct FirstLinePicked {
+  OrderId order;
+  srv::PickTask task;  // the first stop's
+};
+std::optional<FirstLinePicked> order_with_its_first_line_picked(Site& s, PickerId picker,
+                                                                const std::string& external_id) {
+  if (!s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok()) {
+    ADD_FAILURE() << "picker " << picker.value << " could not log in";
+    return std::nullopt;
+  }
+  const OrderId order = s.submit(external_id, s.skus_at_distinct_sites(2));
+  std::optional<srv::PickTask> first;
+  if (!s.wait_for([&] { return (first = task_of(*s.live, picker)).has_value(); })) {
+    ADD_FAILURE() << "no task for picker " << picker.value;
+    return std::nullopt;
+  }
+  if (first->lines.size() != 1u) {
+    ADD_FAILURE() << "the first stop has " << first->lines.size() << " lines, expected 1";
+    return std::nullopt;
+  }
+  if (!s.live->confirm_pick(confirmation(picker, first->lines[0]), kPicker).ok()) {
+    ADD_FAILURE() << "the first line could not be confirmed";
+    return std::nullopt;
+  }
+  return FirstLinePicked{order, *first};
+}
+
 // A robot whose link drops with a unit of its order in its totes keeps the
 // order: another robot would fill another tote for it. Its open line waits
 // for it, and once it is back it brings that line, then packs the order.
 TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderKeepsItAndBringsItsOpenLineWhenBack) {
   Site s(2, 1, sim::PickerMode::kExternal);
   const PickerId picker{0};
-  ASSERT_TRUE(s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok());
-  const auto skus = s.skus_at_distinct_sites(2);
-  const OrderId order = s.submit("OOS-1", skus);
-
   // The first stop: picked by the person.
-  std::optional<srv::PickTask> first;
-  ASSERT_TRUE(s.wait_for([&] { return (first = task_of(*s.live, picker)).has_value(); }));
+  const auto held = order_with_its_first_line_picked(s, picker, "OOS-1");
+  ASSERT_TRUE(held);
+  const OrderId order = held->order;
+  const std::optional<srv::PickTask> first = held->task;
   const RobotId gone = first->robot;
-  ASSERT_EQ(first->lines.size(), 1u);
   const LineId first_line = first->lines[0].line;
-  ASSERT_TRUE(s.live->confirm_pick(confirmation(picker, first->lines[0]), kPicker).ok());
   // On its way to the second stop (or, on a slow machine, there already).
   const auto after_pick = s.live->robot(gone)->state;
   EXPECT_TRUE(after_pick == srv::RobotState::kDriving || after_pick == srv::RobotState::kWaiting)
@@ -472,13 +520,9 @@ TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderKeepsItAndBringsItsOpenLineWhenB
                    1.0 - static_cast<double>(state_ms(sim::RobotState::kIdle)) /
                              static_cast<double>(all_ms - out_ms));
   EXPECT_THAT(sim::timeseries_csv(*books), ::testing::HasSubstr(",robot_out_of_service,"));
-  s.events.reset();
-  s.live.reset();
   // The store agrees: packed with both lines.
-  auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));
-  ASSERT_TRUE(reopened.ok()) << reopened.error().message;
-  auto stored = (*reopened)->get(order);
-  ASSERT_TRUE(stored.ok());
+  const auto stored = stored_after_closing(s, order);
+  ASSERT_TRUE(stored);
   EXPECT_EQ(stored->state, store::OrderState::kPacked);
   for (const auto& line : stored->lines) {
     EXPECT_EQ(line.state, store::LineState::kPicked);
@@ -495,13 +539,10 @@ TEST(LiveSiteAdapter, ARobotOutOfServiceMidOrderKeepsItAndBringsItsOpenLineWhenB
 TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   Site s(2, 1, sim::PickerMode::kExternal);
   const PickerId picker{0};
-  ASSERT_TRUE(s.live->log_in(srv::LogIn{picker, std::nullopt}, kPicker).ok());
-  const auto skus = s.skus_at_distinct_sites(2);
-  const OrderId order = s.submit("OOS-CANCEL", skus);
-  std::optional<srv::PickTask> first;
-  ASSERT_TRUE(s.wait_for([&] { return (first = task_of(*s.live, picker)).has_value(); }));
-  const RobotId gone = first->robot;
-  ASSERT_TRUE(s.live->confirm_pick(confirmation(picker, first->lines[0]), kPicker).ok());
+  const auto held = order_with_its_first_line_picked(s, picker, "OOS-CANCEL");
+  ASSERT_TRUE(held);
+  const OrderId order = held->order;
+  const RobotId gone = held->task.robot;
   auto in_service = s.live->cancel_order(order, kWms);
   ASSERT_FALSE(in_service.ok());
   EXPECT_EQ(in_service.error().kind, srv::ErrorKind::kConflict);
@@ -514,16 +555,7 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   EXPECT_EQ(cancelled->state, srv::OrderState::kCancelled);
   for (const auto& line : cancelled->lines)
     EXPECT_NE(line.state, srv::LineState::kAssigned) << "no line of it is on a robot any more";
-  std::optional<nlohmann::json> event;
-  const auto deadline = steady_clock::now() + std::chrono::seconds{30};
-  while (!event && steady_clock::now() < deadline) {
-    const auto got = s.events->next(Millis{100});
-    if (got.status != srv::EventSubscription::Status::kEvent ||
-        got.delivery.event.kind != srv::EventKind::kOrderState)
-      continue;
-    auto data = nlohmann::json::parse(got.delivery.event.data);
-    if (data["order_id"] == order.value && data["to"] == "cancelled") event = std::move(data);
-  }
+  const std::optional<nlohmann::json> event = order_state_event(s, order, "cancelled");
   ASSERT_TRUE(event) << "no cancelled event for order " << order.value;
   EXPECT_EQ((*event)["from"], "picking") << event->dump();
   EXPECT_EQ((*event)["lines_short"], 0) << event->dump();
@@ -538,12 +570,8 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   ASSERT_TRUE(books.ok()) << books.error().message;
   EXPECT_EQ(books->lines_picked, 1);
   EXPECT_EQ(books->lines_total, 1) << "the picked line stays ordered, the open one does not";
-  s.events.reset();
-  s.live.reset();
-  auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));
-  ASSERT_TRUE(reopened.ok()) << reopened.error().message;
-  auto stored = (*reopened)->get(order);
-  ASSERT_TRUE(stored.ok());
+  const auto stored = stored_after_closing(s, order);
+  ASSERT_TRUE(stored);
   EXPECT_EQ(stored->state, store::OrderState::kCancelled);
   EXPECT_EQ(stored->robot, gone);
   ASSERT_EQ(stored->lines.size(), 2u);

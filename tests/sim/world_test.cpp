@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <functional>
 #include <numeric>
 #include <optional>
 #include <string>
@@ -131,6 +132,55 @@ Order live_order(const SiteModel& site, uint32_t id, size_t first_sku, int lines
     o.lines.push_back(OrderLine{skus[(first_sku + static_cast<size_t>(i) * 37) % skus.size()],
                                 1 + i, LineFunction::kPick});
   return o;
+}
+
+// A world of submitted orders and external robots (1 h), whose commands to
+// the robots go into `sent`.
+std::unique_ptr<World> external_robot_world(const Fixture& f, std::vector<ctl::Command>& sent) {
+  WorldOptions options;
+  options.scenario_orders = false;
+  options.robots = RobotMode::kExternal;
+  options.horizon = Millis{3'600'000};
+  auto world = make_world(f, options);
+  if (world) world->set_robot_sink([&sent](Millis, const ctl::Command& c) { sent.push_back(c); });
+  return world;
+}
+
+// The fleet by hand: every command the world sent (into `sent`) answered a
+// fixed time later, until nothing is left to do. `divert` may answer a
+// DriveTo itself (its status), or leave it to the fleet (nullopt).
+using DriveDivert = std::function<std::optional<Status>(const ctl::DriveTo&, Millis)>;
+Status run_fleet_by_hand(World& world, const std::vector<ctl::Command>& sent,
+                         const DriveDivert& divert = {}) {
+  size_t handled = 0;
+  while (handled < sent.size() || world.next_event_time()) {
+    if (handled == sent.size()) {
+      if (Status st = world.advance_to(*world.next_event_time()); !st) return st;
+      continue;
+    }
+    if (handled >= 400) return Error{"the fleet by hand: more than 400 commands"};
+    const ctl::Command c = sent[handled++];
+    const Millis t = world.now();
+    Status st;
+    if (const auto* q = std::get_if<ctl::QueueForInduction>(&c)) {
+      st = world.submit(ctl::RobotAtInduction{q->robot});
+    } else if (const auto* load = std::get_if<ctl::LoadOrderSet>(&c)) {
+      if (st = world.advance_to(t + Millis{5'000}); st)
+        st = world.submit(ctl::InductionDone{load->robot});
+    } else if (const auto* drive = std::get_if<ctl::DriveTo>(&c)) {
+      if (std::optional<Status> diverted = divert ? divert(*drive, t) : std::nullopt) {
+        st = *diverted;
+      } else if (st = world.advance_to(t + Millis{20'000}); st) {
+        st = world.submit(ctl::RobotArrived{drive->robot, drive->site});
+        if (st && drive->destination == ctl::Destination::kPacking) {
+          if (st = world.advance_to(t + Millis{25'000}); st)
+            st = world.submit(ctl::RobotUnloaded{drive->robot});
+        }
+      }
+    }
+    if (!st) return st;
+  }
+  return {};
 }
 
 TEST(World, SubmittedOrdersWithSparseIdsArePickedAndPacked) {
@@ -325,14 +375,9 @@ TEST(World, ExternalRobotsAreDrivenThroughTheSinkAndBookedFromTheirReports) {
     ASSERT_FALSE(st.ok());
     EXPECT_THAT(st.error().message, ::testing::HasSubstr("simulated robots"));
   }
-  WorldOptions options;
-  options.scenario_orders = false;
-  options.robots = RobotMode::kExternal;
-  options.horizon = Millis{3'600'000};
-  auto world = make_world(f, options);
-  ASSERT_TRUE(world);
   std::vector<ctl::Command> sent;
-  world->set_robot_sink([&](Millis, const ctl::Command& c) { sent.push_back(c); });
+  auto world = external_robot_world(f, sent);
+  ASSERT_TRUE(world);
   const Point2 reported{1.5, 2.5};
   world->set_robot_locator([&](RobotId robot, Millis) -> std::optional<Point2> {
     if (robot.value == 1) return reported;
@@ -340,32 +385,8 @@ TEST(World, ExternalRobotsAreDrivenThroughTheSinkAndBookedFromTheirReports) {
   });
   EXPECT_EQ(world->robot_position(RobotId{1}, world->now()).x, reported.x);
   ASSERT_TRUE(world->submit(ctl::OrderReceived{live_order(*f.site, 0, 5, 3)}).ok());
-  // The fleet by hand: every command answered a fixed time later.
-  size_t handled = 0;
-  while (handled < sent.size() || world->next_event_time()) {
-    if (handled == sent.size()) {
-      ASSERT_TRUE(world->advance_to(*world->next_event_time()).ok());
-      continue;
-    }
-    const ctl::Command c = sent[handled++];
-    const Millis t = world->now();
-    Status st;
-    if (const auto* q = std::get_if<ctl::QueueForInduction>(&c)) {
-      st = world->submit(ctl::RobotAtInduction{q->robot});
-    } else if (const auto* load = std::get_if<ctl::LoadOrderSet>(&c)) {
-      ASSERT_TRUE(world->advance_to(t + Millis{5'000}).ok());
-      st = world->submit(ctl::InductionDone{load->robot});
-    } else if (const auto* drive = std::get_if<ctl::DriveTo>(&c)) {
-      ASSERT_TRUE(world->advance_to(t + Millis{20'000}).ok());
-      st = world->submit(ctl::RobotArrived{drive->robot, drive->site});
-      if (st.ok() && drive->destination == ctl::Destination::kPacking) {
-        ASSERT_TRUE(world->advance_to(t + Millis{25'000}).ok());
-        st = world->submit(ctl::RobotUnloaded{drive->robot});
-      }
-    }
-    ASSERT_TRUE(st.ok()) << st.error().message;
-    ASSERT_LT(handled, 200u);
-  }
+  const Status fleet = run_fleet_by_hand(*world, sent);
+  ASSERT_TRUE(fleet.ok()) << fleet.error().message;
   // A report that does not fit is the controller's refusal.
   EXPECT_FALSE(world->submit(ctl::InductionDone{RobotId{0}}).ok());
   EXPECT_FALSE(world->submit(ctl::RobotArrived{RobotId{9}, SiteId{0}}).ok());
@@ -395,14 +416,9 @@ TEST(World, AnOrderCancelledWhileItsRobotIsOutOfServiceLeavesTheRobotAndTheTotal
   Scenario scenario = simtest::small_scenario();
   scenario.order_server.totes_per_robot = 2;
   const Fixture f = make(scenario);
-  WorldOptions options;
-  options.scenario_orders = false;
-  options.robots = RobotMode::kExternal;
-  options.horizon = Millis{3'600'000};
-  auto world = make_world(f, options);
-  ASSERT_TRUE(world);
   std::vector<ctl::Command> sent;
-  world->set_robot_sink([&](Millis, const ctl::Command& c) { sent.push_back(c); });
+  auto world = external_robot_world(f, sent);
+  ASSERT_TRUE(world);
   ASSERT_TRUE(world->submit(ctl::OrderReceived{live_order(*f.site, 0, 5, 3)}).ok());
   ASSERT_TRUE(world->submit(ctl::OrderReceived{live_order(*f.site, 1, 11, 3)}).ok());
   const auto picked_lines = [&](uint32_t o) {
@@ -412,46 +428,26 @@ TEST(World, AnOrderCancelledWhileItsRobotIsOutOfServiceLeavesTheRobotAndTheTotal
     return n;
   };
   bool taken_out = false;
-  int64_t lines_before_cancel = 0;
-  size_t handled = 0;
-  while (handled < sent.size() || world->next_event_time()) {
-    if (handled == sent.size()) {
-      ASSERT_TRUE(world->advance_to(*world->next_event_time()).ok());
-      continue;
-    }
-    const ctl::Command c = sent[handled++];
-    const Millis t = world->now();
-    Status st;
-    if (const auto* q = std::get_if<ctl::QueueForInduction>(&c)) {
-      st = world->submit(ctl::RobotAtInduction{q->robot});
-    } else if (const auto* load = std::get_if<ctl::LoadOrderSet>(&c)) {
-      ASSERT_EQ(load->orders.size(), 2u) << "one robot takes both";
-      ASSERT_TRUE(world->advance_to(t + Millis{5'000}).ok());
-      st = world->submit(ctl::InductionDone{load->robot});
-    } else if (const auto* drive = std::get_if<ctl::DriveTo>(&c)) {
-      if (!taken_out && drive->destination == ctl::Destination::kStop && picked_lines(0) > 0 &&
-          picked_lines(1) > 0) {
+  const Status fleet = run_fleet_by_hand(
+      *world, sent, [&](const ctl::DriveTo& drive, Millis t) -> std::optional<Status> {
+        if (taken_out || drive.destination != ctl::Destination::kStop || picked_lines(0) == 0 ||
+            picked_lines(1) == 0)
+          return std::nullopt;
         // On its way to the next stop: out of service, and order 0 cancelled.
         taken_out = true;
-        ASSERT_TRUE(world->submit(ctl::RobotOutOfService{drive->robot}).ok());
-        lines_before_cancel = world->books().lines_total;
-        ASSERT_TRUE(world->submit(ctl::OrderCancelled{OrderId{0}}).ok());
-        EXPECT_EQ(world->books().lines_total, lines_before_cancel - (3 - picked_lines(0)));
-        ASSERT_TRUE(world->advance_to(t + Millis{60'000}).ok());
-        st = world->submit(ctl::RobotBackInService{drive->robot, std::nullopt});
-      } else {
-        ASSERT_TRUE(world->advance_to(t + Millis{20'000}).ok());
-        st = world->submit(ctl::RobotArrived{drive->robot, drive->site});
-        if (st.ok() && drive->destination == ctl::Destination::kPacking) {
-          ASSERT_TRUE(world->advance_to(t + Millis{25'000}).ok());
-          st = world->submit(ctl::RobotUnloaded{drive->robot});
-        }
-      }
-    }
-    ASSERT_TRUE(st.ok()) << st.error().message;
-    ASSERT_LT(handled, 400u);
-  }
+        if (Status st = world->submit(ctl::RobotOutOfService{drive.robot}); !st) return st;
+        const int64_t lines_before = world->books().lines_total;
+        const int open_lines = 3 - picked_lines(0);
+        if (Status st = world->submit(ctl::OrderCancelled{OrderId{0}}); !st) return st;
+        EXPECT_EQ(world->books().lines_total, lines_before - open_lines);
+        if (Status st = world->advance_to(t + Millis{60'000}); !st) return st;
+        return world->submit(ctl::RobotBackInService{drive.robot, std::nullopt});
+      });
+  ASSERT_TRUE(fleet.ok()) << fleet.error().message;
   ASSERT_TRUE(taken_out) << "the robot never had a unit of both orders between two stops";
+  EXPECT_EQ(world->controller().order(OrderId{0})->robot,
+            world->controller().order(OrderId{1})->robot)
+      << "one robot took both";
   EXPECT_EQ(world->controller().order(OrderId{0})->state, ctl::OrderState::kCancelled);
   EXPECT_EQ(world->controller().order(OrderId{1})->state, ctl::OrderState::kPacked);
   auto books = world->finish();
