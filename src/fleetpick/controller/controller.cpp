@@ -386,8 +386,7 @@ Status Controller::on(const OrderCancelled& e, std::vector<Command>&) {
   // it by a restart) would wait for that robot for ever if it never came
   // back: cancelling it is the way out. The units in its totes are then
   // the site's to put away.
-  const bool on_robot = rec.state == OrderState::kAssigned || rec.state == OrderState::kPicking ||
-                        rec.state == OrderState::kPicked;
+  const bool on_robot = on_a_robot(rec.state);
   const int32_t holder = on_robot ? rec.robot : rec.reserved_for;
   const bool holder_out =
       holder >= 0 && robots_[static_cast<uint32_t>(holder)].state == RobotState::kOutOfService;

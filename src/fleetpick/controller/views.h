@@ -30,6 +30,11 @@
 namespace fleetpick::controller {
 
 enum class OrderState : uint8_t { kQueued, kAssigned, kPicking, kPicked, kPacked, kCancelled };
+// Assigned to a robot's order set and not yet packed.
+inline bool on_a_robot(OrderState state) {
+  return state == OrderState::kAssigned || state == OrderState::kPicking ||
+         state == OrderState::kPicked;
+}
 enum class LineState : uint8_t { kQueued, kAssigned, kPicking, kPicked, kShort, kPacked };
 enum class RobotState : uint8_t {
   kParked,

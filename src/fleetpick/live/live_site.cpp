@@ -660,6 +660,17 @@ LiveSite::ShortCount LiveSite::short_count(const ctl::OrderView& order) {
   return count;
 }
 
+LiveSite::ShortCount LiveSite::finished_short_count(const ctl::OrderView& order) {
+  ShortCount count = short_count(order);
+  if (const auto before = short_before_start_.find(order.id.value);
+      before != short_before_start_.end()) {
+    count.lines += before->second.lines;
+    count.units += before->second.units;
+    short_before_start_.erase(before);
+  }
+  return count;
+}
+
 Status LiveSite::admit(const store::StoredOrder& stored, std::optional<RobotId> for_robot) {
   Order order;
   order.id = stored.id;
@@ -808,13 +819,7 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
         for (OrderId o : robot->orders) {
           persist(store::OrderPacked{o, epoch});
           if (auto view = c.order(o)) {
-            ShortCount shorts = short_count(*view);
-            if (const auto before = short_before_start_.find(o.value);
-                before != short_before_start_.end()) {
-              shorts.lines += before->second.lines;
-              shorts.units += before->second.units;
-              short_before_start_.erase(before);
-            }
+            const ShortCount shorts = finished_short_count(*view);
             recorder_.record(srv::OrderStateChanged{epoch, o, view->external_id, view->state,
                                                     srv::OrderState::kPacked, shorts.lines,
                                                     shorts.units});
@@ -1162,9 +1167,7 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
     if (live) {
       // The controller's rule (OrderCancelled): queued and no robot's, or
       // held by a robot out of service, which may never come back.
-      const bool on_robot = live->state == ctl::OrderState::kAssigned ||
-                            live->state == ctl::OrderState::kPicking ||
-                            live->state == ctl::OrderState::kPicked;
+      const bool on_robot = ctl::on_a_robot(live->state);
       const auto holder = live->robot ? c.robot(*live->robot) : std::nullopt;
       const bool holder_out = holder && holder->state == ctl::RobotState::kOutOfService;
       if (live->state != ctl::OrderState::kQueued && !(on_robot && holder_out))
@@ -1183,12 +1186,6 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
                         "totes and is in service: it can no longer be cancelled",
                         id.value, live->external_id, robot_labels_[live->robot->value]),
             "a queued order that no robot holds units of, or one whose robot is out of service");
-      ShortCount shorts = short_count(*live);
-      if (const auto before = short_before_start_.find(id.value);
-          before != short_before_start_.end()) {
-        shorts.lines += before->second.lines;
-        shorts.units += before->second.units;
-      }
       // Durable first, under the lock, so that no robot takes it meanwhile.
       const Millis epoch{clock_.epoch_ms(world_->now())};
       std::vector<store::OrderEvent> events;
@@ -1201,10 +1198,10 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
                       srv::log_value(st.error().message));
       logger_.info("event=order_cancelled order={} by={}{}", id.value, srv::log_value(caller.name),
                    holder_out ? fmt::format(" held_by={}", robot_labels_[live->robot->value]) : "");
+      const ShortCount shorts = finished_short_count(*live);
       recorder_.record(srv::OrderStateChanged{epoch, id, live->external_id, live->state,
                                               srv::OrderState::kCancelled, shorts.lines,
                                               shorts.units});
-      short_before_start_.erase(id.value);
       assigned_in_store_.erase(id.value);
       cancelled = true;
     } else if (const auto held = held_.find(id.value); held != held_.end()) {

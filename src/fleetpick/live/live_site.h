@@ -253,6 +253,10 @@ class LiveSite final : public server::SiteService {
   // has only its open lines): what its packed event adds to the
   // controller's count.
   std::unordered_map<uint32_t, ShortCount> short_before_start_;
+  // The count of an order being packed or cancelled (REQUIRES: mu_ held):
+  // the controller's view's, plus its lines short before the start, whose
+  // entry it drops.
+  ShortCount finished_short_count(const controller::OrderView& order);
   // Acknowledged orders waiting for their release time: by site time (then
   // submission order), and by id (a cancel erases it here only).
   std::multimap<Millis, OrderId> held_by_time_;
