@@ -1651,7 +1651,12 @@ components:
             required: [fiducial, score]
             properties:
               fiducial: {$ref: '#/components/schemas/Id'}
-              score: {type: ['number', 'null']}
+              score:
+                type: ['number', 'null']
+                description: >-
+                  The candidate's score under the rule, higher is better; for
+                  expected_gain the time in seconds a skip there is expected
+                  to save (negative: to lose).
     PickConfirmedEvent:
       type: object
       required: [at, picker_id, robot_id, order_id, line_id, sku, quantity, dwell_ms]

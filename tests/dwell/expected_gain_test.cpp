@@ -32,6 +32,16 @@ struct GainScene {
   Millis service{10'000};
   std::optional<Millis> eta;
   std::optional<std::vector<WaitingRobot>> waiting;  // nullopt: the legacy queue
+  std::vector<double> legs;  // DwellSnapshot::tour_legs_m; empty: the out-and-back
+
+  // The legs of a tour along the x axis (every item is on it) that ends at x = end_x.
+  void tour_along_x(double end_x) {
+    legs.clear();
+    for (const PolicyItem& from : items) {
+      for (const PolicyItem& to : items) legs.push_back(std::abs(from.position.x - to.position.x));
+      legs.push_back(std::abs(from.position.x - end_x));
+    }
+  }
 
   DwellSnapshot snapshot(Millis dwell) const {
     DwellSnapshot s{dwell, items, robots, picker_points, active};
@@ -39,6 +49,7 @@ struct GainScene {
     if (waiting) s.waiting_robots = std::span<const WaitingRobot>(*waiting);
     s.picker_states = picker_states;
     s.travel_m = travel;
+    s.tour_legs_m = legs;
     s.robot_speed_mps = robot_speed;
     s.mean_service_time = service;
     return s;
@@ -184,6 +195,15 @@ TEST(ExpectedGain, WithoutItsInputsItNeverSkips) {
   g = {};
   g.service = Millis{-1};
   EXPECT_TRUE(waits(g));
+  g = {};
+  g.tour_along_x(0);
+  g.legs.pop_back();  // not n x (n + 1)
+  EXPECT_TRUE(waits(g));
+  g.tour_along_x(0);
+  g.legs[5] = -1;
+  EXPECT_TRUE(waits(g));
+  g.legs[5] = std::numeric_limits<double>::infinity();
+  EXPECT_TRUE(waits(g));
   // The legacy snapshot (no issue-10 fields at all).
   g = {};
   EXPECT_TRUE(std::holds_alternative<KeepWaiting>(
@@ -297,6 +317,62 @@ TEST(ExpectedGain, ABusyPickersWorkGoesOnWhileTheRobotDrives) {
   // Free already, nothing of it is left after the drive: AZeroGainIsNoReasonToSkip.
   g.picker_states = {PickerState{{45, 0}, Millis{0}, 1.0}};
   EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(gain_def(), g.snapshot(kPast))));
+}
+
+// With the tour's legs, the detour is what the new sequence drives more
+// than the current one, to the tour's end. The tour 0 (x 0) -> 1 (x 10) ->
+// 2 (x 40) -> end drives 80 m to an end at x 0 and 50 m to one at x 50.
+TEST(ExpectedGain, TheDetourIsWhatTheNewTourDrivesMore) {
+  GainScene g;
+  g.robot_speed = 1.0;  // out-and-back detours 20 s and 80 s: WaitsWhenTheDetourOutweighsTheGain
+  // skipped_last, the tour ending back at x 0: 0 -> 2 -> 1 -> 0 -> end and
+  // 0 -> 1 -> 2 -> 0 -> end both drive 80 m, a detour of 0, so the gains are
+  // the waits saved, 45 - 35 = 10 s and 45 - 5 = 40 s.
+  g.tour_along_x(0);
+  EXPECT_EQ(chosen_of(decide(gain_def(), g.snapshot(kPast))), 2u);
+  // Ending at x 50 both skips drive 130 m, 80 m more: gains 45 - (80 + 35)
+  // and 45 - (80 + 5), so it waits.
+  g.tour_along_x(50);
+  EXPECT_TRUE(std::holds_alternative<KeepWaiting>(decide(gain_def(), g.snapshot(kPast))));
+  // return_after_chosen, end at x 50: 0 -> 1 -> 0 -> 2 -> end drives 70 m
+  // (20 m more), 0 -> 2 -> 0 -> 1 -> end 130 m (80 m more). At 4 m/s the
+  // gains are 45 - (5 + 35) = 5 s and 45 - (20 + 5) = 20 s.
+  DwellPolicyDef def = gain_def();
+  def.resequence = Resequence::kReturnAfterChosen;
+  g.robot_speed = 4.0;
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 2u);
+  // A candidate off the line: item 3 at (20, 20), between 1 and 2 in the
+  // tour 0 -> 1 -> 3 -> 2 -> end (Manhattan legs). Skipping to it and back
+  // drives 40 + 40 m but saves the 30 + 40 m it cost between 1 and 2 less
+  // their own 30 m, so its detour is 40 m (10 s), not the out-and-back's
+  // 80 m (20 s). Pickers at (45, 0) and at item 3 make the waits 40 s here,
+  // 30 s at item 1, 0 at item 3 and 5 s at item 2. Detours: item 1 20 m
+  // (5 s; the out-and-back too), item 2 80 m (20 s; the same).
+  g.items.insert(g.items.begin() + 2, PolicyItem{3, {20, 20}, 200, 0});
+  g.travel = {0, 10, 40, 40};
+  g.picker_states = {PickerState{{45, 0}, Millis{0}, 1.0}, PickerState{{20, 20}, Millis{0}, 1.0}};
+  g.picker_points = {{45, 0}, {20, 20}};
+  const auto manhattan = [](Point2 a, Point2 b) {
+    return std::abs(a.x - b.x) + std::abs(a.y - b.y);
+  };
+  g.legs.clear();
+  for (const PolicyItem& from : g.items) {
+    for (const PolicyItem& to : g.items) g.legs.push_back(manhattan(from.position, to.position));
+    g.legs.push_back(manhattan(from.position, {50, 0}));
+  }
+  const auto with_legs = expected_gains(def, g.snapshot(kPast), stats_of(def, g));
+  ASSERT_TRUE(with_legs.has_value());
+  EXPECT_EQ(*with_legs, (std::vector<double>{40'000 - (5'000 + 30'000), 40'000 - 10'000,
+                                             40'000 - (20'000 + 5'000)}));
+  EXPECT_EQ(chosen_of(decide(def, g.snapshot(kPast))), 2u);
+  g.legs.clear();
+  const auto out_and_back = expected_gains(def, g.snapshot(kPast), stats_of(def, g));
+  ASSERT_TRUE(out_and_back.has_value());
+  EXPECT_EQ((*out_and_back)[1], 40'000 - 20'000);
+  // Malformed inputs give no gains (decide() then keeps waiting).
+  g.tour_along_x(0);
+  g.legs.pop_back();
+  EXPECT_FALSE(expected_gains(def, g.snapshot(kPast), stats_of(def, g)).has_value());
 }
 
 }  // namespace

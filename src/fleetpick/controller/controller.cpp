@@ -958,6 +958,16 @@ void Controller::dwell_check(uint32_t r, std::vector<Command>& out) {
   travel_m_.clear();
   for (const Stop& st : robot.stops)
     travel_m_.push_back(site_->distance(robot.stops.front().site, st.site));
+  // The whole tour, so a skip's detour is what it really adds (the skipped
+  // stop goes to the end under skipped_last); only expected_gain reads it.
+  tour_legs_m_.clear();
+  if (config_.policy.rule == NextItemRule::kExpectedGain) {
+    for (const Stop& from : robot.stops) {
+      for (const Stop& to : robot.stops)
+        tour_legs_m_.push_back(site_->distance(from.site, to.site));
+      tour_legs_m_.push_back(site_->distance(from.site, robot.packing));
+    }
+  }
   DwellSnapshot snapshot{now - robot.dwell_start, items_, other_robots_, picker_points_,
                          active_points_};
   if (robot.claimed_by >= 0)
@@ -966,6 +976,7 @@ void Controller::dwell_check(uint32_t r, std::vector<Command>& out) {
   snapshot.load = site_load(r);
   snapshot.picker_states = picker_states_;
   snapshot.travel_m = travel_m_;
+  snapshot.tour_legs_m = tour_legs_m_;
   snapshot.robot_speed_mps = config_.robot_speed_mps;
   snapshot.mean_service_time = config_.mean_stop_service;
   snapshot.waiting_robots = std::span<const WaitingRobot>(waiting_robots_);
@@ -986,7 +997,13 @@ void Controller::dwell_check(uint32_t r, std::vector<Command>& out) {
       stats.push_back(region_stats(items_[i].position, config_.policy.region_radius_m,
                                    items_[i].region_free_area_m2, other_robots_, picker_points_,
                                    active_points_));
-    const std::vector<double> scores = score_candidates(config_.policy, stats);
+    // expected_gain's score is the time it expects a skip to save (s).
+    std::vector<double> scores = score_candidates(config_.policy, stats);
+    if (config_.policy.rule == NextItemRule::kExpectedGain) {
+      if (auto gains = expected_gains(config_.policy, snapshot, stats)) {
+        for (size_t i = 0; i < scores.size(); ++i) scores[i] = (*gains)[i] / 1000.0;
+      }
+    }
     for (size_t i = 0; i < scores.size(); ++i)
       asked.decision.candidates.push_back(
           CandidateScore{SiteId{robot.stops[i + 1].site}, scores[i]});

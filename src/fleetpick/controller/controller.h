@@ -321,6 +321,7 @@ class Controller {
   std::vector<fleetpick::PickerState> picker_states_;
   std::vector<WaitingRobot> waiting_robots_;
   std::vector<double> travel_m_;
+  std::vector<double> tour_legs_m_;  // expected_gain only: DwellSnapshot::tour_legs_m
   std::vector<uint32_t> sku_scratch_;
   std::vector<Stop> stop_scratch_;  // build_stops: the stops before sequencing
   // Idle pickers by where they stand, on a square grid of kBucketM over the

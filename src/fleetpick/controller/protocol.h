@@ -256,7 +256,8 @@ struct CancelTimer {
 // A notice, for logs and counters; nothing to do: the dwell policy was asked
 // about `robot` at `site` (a LeaveStop in the same reply means it skipped).
 // A candidate the policy weighed for a skip, with its score under the rule
-// (higher is better; 0 for expected_gain, which is not a region score).
+// (higher is better; for expected_gain, the time in seconds it expects the
+// skip to save, negative where it would lose).
 struct CandidateScore {
   SiteId site;
   double score = 0;

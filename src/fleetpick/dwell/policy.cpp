@@ -260,6 +260,33 @@ double expected_picker_wait_after_ms(Point2 at, std::span<const PickerState> pic
   return best;
 }
 
+// The extra driving (m) of skipping to remaining[chosen] under `resequence`:
+// the new sequence's tour from remaining[0] less the current one's, both to
+// the tour's end (legs as DwellSnapshot::tour_legs_m, n = remaining items).
+double tour_detour_m(Resequence resequence, std::span<const double> legs, size_t n, size_t chosen) {
+  const auto leg = [&](size_t from, size_t to) { return legs[from * (n + 1) + to]; };
+  double current = 0;
+  for (size_t k = 0; k + 1 < n; ++k) current += leg(k, k + 1);
+  current += leg(n - 1, n);
+  double skipping = leg(0, chosen);
+  size_t at = chosen;
+  if (resequence == Resequence::kReturnAfterChosen) {
+    skipping += leg(at, 0);
+    at = 0;
+  }
+  for (size_t k = 1; k < n; ++k) {
+    if (k == chosen) continue;
+    skipping += leg(at, k);
+    at = k;
+  }
+  if (resequence != Resequence::kReturnAfterChosen) {
+    skipping += leg(at, 0);
+    at = 0;
+  }
+  skipping += leg(at, n);
+  return skipping - current;
+}
+
 // Gains (ms) of expected_gain for candidates remaining[1..] into out; false
 // if its inputs are missing (then it must not skip).
 bool expected_gains_into(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
@@ -269,6 +296,12 @@ bool expected_gains_into(const DwellPolicyDef& def, const DwellSnapshot& snapsho
   if (snapshot.travel_m.size() != remaining.size()) return false;
   if (!(snapshot.robot_speed_mps > 0) || !std::isfinite(snapshot.robot_speed_mps)) return false;
   if (snapshot.mean_service_time < Millis{0}) return false;
+  const std::span<const double> legs = snapshot.tour_legs_m;
+  if (!legs.empty()) {
+    if (legs.size() != remaining.size() * (remaining.size() + 1)) return false;
+    for (const double leg : legs)
+      if (!std::isfinite(leg) || leg < 0) return false;
+  }
   const double service_ms = double(snapshot.mean_service_time.count());
   double here = 0;
   if (snapshot.picker_eta) {
@@ -294,7 +327,11 @@ bool expected_gains_into(const DwellPolicyDef& def, const DwellSnapshot& snapsho
     const double there = expected_picker_wait_after_ms(candidate.position, snapshot.picker_states,
                                                        candidate.zone, drive_ms) +
                          queue_ms;
-    out[i] = sanitized(here - (2.0 * drive_ms + there));
+    const double detour_ms = legs.empty()
+                                 ? 2.0 * drive_ms
+                                 : tour_detour_m(def.resequence, legs, remaining.size(), i + 1) /
+                                       snapshot.robot_speed_mps * 1000.0;
+    out[i] = sanitized(here - (detour_ms + there));
   }
   return true;
 }
@@ -522,6 +559,16 @@ std::vector<double> score_candidates(const DwellPolicyDef& def,
   std::vector<double> scores(stats.size());
   score_into(def, stats, scores);
   return scores;
+}
+
+std::optional<std::vector<double>> expected_gains(const DwellPolicyDef& def,
+                                                  const DwellSnapshot& snapshot,
+                                                  std::span<const RegionStats> stats) {
+  if (snapshot.remaining.empty() || stats.size() + 1 != snapshot.remaining.size())
+    return std::nullopt;
+  std::vector<double> gains(stats.size());
+  if (!expected_gains_into(def, snapshot, stats, gains)) return std::nullopt;
+  return gains;
 }
 
 DwellDecision decide(const DwellPolicyDef& def, const DwellSnapshot& snapshot) {

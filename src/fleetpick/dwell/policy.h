@@ -204,8 +204,17 @@ struct DwellSnapshot {
   std::span<const PickerState> picker_states = {};
   // travel_m[i]: driving distance (m) from remaining[0] to remaining[i];
   // size remaining.size() (travel_m[0] is not read). The detour of a skip
-  // to i is the out-and-back 2 * travel_m[i].
+  // to i is the out-and-back 2 * travel_m[i], unless tour_legs_m is given.
   std::span<const double> travel_m = {};
+  // Optional, for kExpectedGain: the legs of the robot's tour (m), row-major
+  // n x (n + 1) with n = remaining.size(): [i * (n + 1) + j] from remaining[i]
+  // to remaining[j], column n from remaining[i] to where the tour ends (its
+  // packing station). Given, a skip's detour is what the new sequence drives
+  // less what the current one does (for rerank_all, whose order depends on
+  // the gains, the skipped_last order is measured); an empty span keeps the
+  // out-and-back; any other size, or a leg that is negative or not finite,
+  // keeps the robot waiting.
+  std::span<const double> tour_legs_m = {};
   double robot_speed_mps = 0;
   // Mean service time of one robot: what each robot ahead in a queue takes.
   Millis mean_service_time{0};
@@ -260,6 +269,15 @@ using DwellDecision = std::variant<KeepWaiting, SkipTo>;
 // result[i] belongs to remaining[i + 1]. kExpectedGain is not a region score
 // and gives 0 for all (its gains need the snapshot; see decide()).
 std::vector<double> score_candidates(const DwellPolicyDef& def, std::span<const RegionStats> stats);
+
+// kExpectedGain's gains (ms) of a skip to each candidate remaining[1..]
+// (result[i] for remaining[i + 1]; decide() skips to the largest if it is
+// > 0): the wait expected here less the detour and the wait expected there.
+// stats as for decide_from_stats (only the legacy queue reads them).
+// nullopt if an input is missing or malformed, when it never skips.
+std::optional<std::vector<double>> expected_gains(const DwellPolicyDef& def,
+                                                  const DwellSnapshot& snapshot,
+                                                  std::span<const RegionStats> stats);
 
 // The dwell limit in force: adaptive_max_dwell() if def.adaptive.enabled and
 // a load is given, else def.max_dwell.
