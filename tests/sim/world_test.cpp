@@ -349,6 +349,46 @@ TEST(World, EstimatedPickerKnowledgeAnswersFromTheEstimatesAndKeepsTheInvariants
   EXPECT_GT(differ, picking / 2);
 }
 
+// expected_gain through the controller on the zoned site, where it pays
+// (docs/dwell-policy.md): the controller's snapshot has every input the rule
+// needs (with a malformed one it would never skip), and each skip records
+// the gains it chose by: the chosen stop's is the largest and positive.
+TEST(World, ExpectedGainSkipsOnTheZonedSiteAndRecordsTheGainsItChoseBy) {
+  auto s = load_scenario_file(FLEETPICK_SOURCE_DIR "/scenarios/zoned-pickers.yaml");
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  s->policy.skipping_enabled = true;
+  s->policy.rule = NextItemRule::kExpectedGain;
+  s->shift = Millis{3'600'000};
+  const Fixture f = make(*s);
+  ASSERT_TRUE(f.site);
+  auto world = make_world(f, {});
+  ASSERT_TRUE(world);
+  int skips = 0, kept = 0;
+  world->set_observer([&](Millis, const ctl::Event*, const ctl::Command* c) {
+    const auto* asked = c ? std::get_if<ctl::PolicyAsked>(c) : nullptr;
+    if (asked == nullptr) return;
+    if (!asked->decision.skipped) {
+      ++kept;
+      return;
+    }
+    ++skips;
+    const auto& candidates = asked->decision.candidates;
+    ASSERT_FALSE(candidates.empty());
+    const auto best =
+        std::max_element(candidates.begin(), candidates.end(),
+                         [](const auto& a, const auto& b) { return a.score < b.score; });
+    EXPECT_EQ(best->site, asked->decision.chosen);
+    EXPECT_GT(best->score, 0.0) << "a gain in seconds";
+  });
+  ASSERT_TRUE(world->advance_to(f.scenario.shift).ok());
+  EXPECT_GT(skips, 20);
+  EXPECT_GT(kept, skips);
+  auto result = world->finish();
+  ASSERT_TRUE(result.ok());
+  const Status invariants = check_invariants(*result);
+  EXPECT_TRUE(invariants.ok()) << invariants.error().message;
+}
+
 TEST(World, PickerEventsAreRefusedWhenPickersAreSimulated) {
   const Fixture f = make(simtest::small_scenario());
   ASSERT_TRUE(f.site);
