@@ -1588,7 +1588,7 @@ components:
         skips_per_hour: {type: number}
         robots_waiting: {type: integer}
         backlog_orders: {type: integer, description: 'Acknowledged, not yet on a robot.'}
-        late_orders: {type: integer, description: 'Past due, not packed.'}
+        late_orders: {type: integer, description: 'Open orders past their due time: neither packed nor cancelled.'}
     DwellSettings:
       type: object
       required: [skipping_enabled, max_dwell_ms, rule]

@@ -550,8 +550,15 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
 
   ASSERT_TRUE(s.fleet->take_out(gone).ok());
   ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kOffline; }));
+  // Past its due it is late, until it is cancelled.
+  srv::OrderUpdate overdue;
+  overdue.due = Millis{1'000};  // epoch ms: long past
+  auto changed = s.live->update_order(order, overdue, kWms);
+  ASSERT_TRUE(changed.ok()) << changed.error().message;
+  EXPECT_EQ(s.live->kpis().late_orders, 1);
   auto cancelled = s.live->cancel_order(order, kWms);
   ASSERT_TRUE(cancelled.ok()) << cancelled.error().message;
+  EXPECT_EQ(s.live->kpis().late_orders, 0) << "a cancelled order is not late";
   EXPECT_EQ(cancelled->state, srv::OrderState::kCancelled);
   for (const auto& line : cancelled->lines)
     EXPECT_NE(line.state, srv::LineState::kAssigned) << "no line of it is on a robot any more";

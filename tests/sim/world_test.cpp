@@ -224,6 +224,63 @@ TEST(World, SubmittedOrdersWithSparseIdsArePickedAndPacked) {
   EXPECT_TRUE(invariants.ok()) << invariants.error().message;
 }
 
+// The live site's late orders: submitted, neither packed nor cancelled,
+// due before the time asked; always the count a scan of the books gives.
+TEST(World, OpenOrdersPastDueLeaveTheCountWhenPackedOrCancelled) {
+  Scenario s = simtest::small_scenario();
+  s.robots.count = 1;  // one order set at a time: the rest stay queued
+  s.order_server.totes_per_robot = 1;
+  const Fixture f = make(s);
+  ASSERT_TRUE(f.site);
+  WorldOptions options;
+  options.scenario_orders = false;
+  options.horizon = Millis{4 * 3'600'000};
+  auto world = make_world(f, options);
+  ASSERT_TRUE(world);
+  const auto scanned = [&](Millis at) {
+    int64_t late = 0;
+    for (const OrderRecord& o : world->books().orders)
+      late += o.due > Millis{0} && o.due < at && !o.packed && !o.cancelled;
+    return late;
+  };
+  // Due at 60 s, 90 s, 100 s, and none.
+  const std::vector<Millis> dues = {Millis{60'000}, Millis{90'000}, Millis{100'000}, Millis{0}};
+  for (uint32_t id = 0; id < dues.size(); ++id) {
+    Order order = live_order(*f.site, id, id * 11, 2);
+    order.due = dues[id];
+    ASSERT_TRUE(world->submit(ctl::OrderReceived{order}).ok());
+  }
+  EXPECT_EQ(world->open_orders_past_due(Millis{60'000}), 0) << "due at 60 s: not before it";
+  EXPECT_EQ(world->open_orders_past_due(Millis{60'001}), 1);
+  EXPECT_EQ(world->open_orders_past_due(Millis{100'001}), 3);
+  // At 120 s the robot has packed order 0 (late, but no longer open) and
+  // holds order 1; 2 and 3 wait.
+  ASSERT_TRUE(world->advance_to(Millis{120'000}).ok());
+  const auto state = [&](uint32_t id) { return world->controller().order(OrderId{id})->state; };
+  ASSERT_EQ(state(0), ctl::OrderState::kPacked);
+  ASSERT_EQ(state(1), ctl::OrderState::kAssigned);
+  ASSERT_EQ(state(2), ctl::OrderState::kQueued);
+  EXPECT_EQ(world->open_orders_past_due(world->now()), 2);
+  // Cancelled, it is not late; a due moved before now is, until cleared.
+  ASSERT_TRUE(world->submit(ctl::OrderCancelled{OrderId{2}}).ok());
+  EXPECT_EQ(world->open_orders_past_due(world->now()), 1);
+  ASSERT_TRUE(world->submit(ctl::OrderChanged{OrderId{3}, std::nullopt, Millis{110'000}}).ok());
+  EXPECT_EQ(world->open_orders_past_due(world->now()), 2);
+  ASSERT_TRUE(world->submit(ctl::OrderChanged{OrderId{3}, std::nullopt, Millis{0}}).ok());
+  EXPECT_EQ(world->open_orders_past_due(world->now()), 1) << "its due cleared";
+  ASSERT_TRUE(world->submit(ctl::OrderChanged{OrderId{3}, std::nullopt, Millis{115'000}}).ok());
+  // As the orders are packed they leave the count, always the scan's.
+  EXPECT_EQ(world->open_orders_past_due(world->now()), 2);
+  for (Millis t = world->now(); t <= Millis{3'600'000}; t += Millis{10'000}) {
+    ASSERT_TRUE(world->advance_to(t).ok());
+    EXPECT_EQ(world->open_orders_past_due(t), scanned(t)) << "at " << t.count();
+  }
+  EXPECT_EQ(state(1), ctl::OrderState::kPacked);
+  EXPECT_EQ(state(3), ctl::OrderState::kPacked);
+  EXPECT_EQ(world->open_orders_past_due(world->now()), 0) << "all packed";
+  EXPECT_EQ(world->books().orders.size(), dues.size());
+}
+
 TEST(World, ExternalPickersDrivenByHandCompleteAnOrderWithAShortLine) {
   Scenario s = simtest::small_scenario();
   s.pickers.count = 2;

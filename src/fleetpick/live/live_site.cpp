@@ -1749,8 +1749,7 @@ srv::Kpis LiveSite::kpis_locked() const {
   k.skips_per_hour = static_cast<double>(skips) / hours;
   k.robots_waiting = static_cast<int>(c.waiting_robots());
   k.backlog_orders = static_cast<int>(c.queued_orders());
-  for (const sim::OrderRecord& o : world_->books().orders)
-    if (o.due > Millis{0} && o.due < now && !o.packed) ++k.late_orders;
+  k.late_orders = static_cast<int>(world_->open_orders_past_due(now));
   return k;
 }
 

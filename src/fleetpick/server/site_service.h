@@ -437,7 +437,7 @@ struct Kpis {
   double skips_per_hour = 0;
   int robots_waiting = 0;
   int backlog_orders = 0;  // acknowledged, not yet on a robot
-  int late_orders = 0;     // past due, not packed
+  int late_orders = 0;     // past due, neither packed nor cancelled
 };
 
 // ------------------------------------------------------------------ admin --

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <set>
 #include <type_traits>
 #include <unordered_map>
 #include <utility>
@@ -294,6 +295,9 @@ class World::Impl final : public ctl::WorldView {
     duty.serving = picker.serving_robot >= 0;
     return duty;
   }
+  int64_t open_orders_past_due(Millis at) const {
+    return std::distance(open_dues_.begin(), open_dues_.lower_bound({at.count(), 0}));
+  }
 
  private:
   bool external() const { return options_.pickers == PickerMode::kExternal; }
@@ -304,6 +308,17 @@ class World::Impl final : public ctl::WorldView {
   // Order o is final (packed): a streaming world may pass it on.
   void order_done(uint32_t o) {
     if (streaming()) order_buffer_.finish(o);
+    forget_due(o);
+  }
+  // The index of submitted orders' dues (open_orders_past_due): order o
+  // (its record's due) joins it, or leaves it.
+  void index_due(uint32_t o) {
+    if (options_.scenario_orders || out_.orders[o].due <= Millis{0}) return;
+    open_dues_.insert({out_.orders[o].due.count(), o});
+  }
+  void forget_due(uint32_t o) {
+    if (options_.scenario_orders || out_.orders[o].due <= Millis{0}) return;
+    open_dues_.erase({out_.orders[o].due.count(), o});
   }
   // Books a visit; an open one (an external picker's, until its service
   // ends) is finished by visit_done. Its index in the books.
@@ -498,6 +513,9 @@ class World::Impl final : public ctl::WorldView {
   std::vector<bool> taken_;  // orders.saturation: taken by a robot
   // Submitted orders: OrderId -> book index (scenario orders: the identity).
   std::unordered_map<uint32_t, uint32_t> submitted_;
+  // Submitted orders neither packed nor cancelled that have a due: (due,
+  // book index), so the late ones are counted without a scan of the books.
+  std::set<std::pair<int64_t, uint32_t>> open_dues_;
 
   std::vector<RobotRec> robots_;
   std::vector<PickerRec> pickers_;
@@ -2191,6 +2209,7 @@ Status World::Impl::submit_typed(const E& e) {
     return deliver(e, [&] {
       const uint32_t o = book_order(e.order, q_.now());
       submitted_[e.order.id.value] = o;
+      index_due(o);
       count_wip(+1);
       log("order_release", -1, -1, -1);
     });
@@ -2201,6 +2220,7 @@ Status World::Impl::submit_typed(const E& e) {
       if (const auto o = book_of(e.order)) {
         OrderRecord& rec = out_.orders[*o];
         rec.cancelled = true;
+        forget_due(*o);
         // What was picked (an order a robot out of service held) stays
         // ordered and picked; only the rest is no longer asked for.
         for (uint32_t l = first_line_[*o]; l < first_line_[*o] + static_cast<uint32_t>(rec.lines);
@@ -2220,7 +2240,11 @@ Status World::Impl::submit_typed(const E& e) {
   } else if constexpr (std::is_same_v<E, ctl::OrderChanged>) {
     if (streaming()) return Error{"world: a world streaming its records takes no order changes"};
     return deliver(e, [&] {
-      if (const auto o = book_of(e.order); o && e.due) out_.orders[*o].due = *e.due;
+      if (const auto o = book_of(e.order); o && e.due) {
+        forget_due(*o);
+        out_.orders[*o].due = *e.due;
+        index_due(*o);
+      }
     });
   } else if constexpr (std::is_same_v<E, PickerLoggedIn> || std::is_same_v<E, PickerLoggedOut> ||
                        std::is_same_v<E, PickerSeen> || std::is_same_v<E, PickerArrived> ||
@@ -2449,6 +2473,7 @@ Result<std::unique_ptr<World>> World::create(const Scenario& scenario, const Sit
 
 Millis World::now() const { return impl_->q_.now(); }
 Millis World::horizon() const { return impl_->horizon_; }
+int64_t World::open_orders_past_due(Millis at) const { return impl_->open_orders_past_due(at); }
 std::optional<Millis> World::next_event_time() const { return impl_->next_event_time(); }
 Status World::advance_to(Millis t) { return impl_->advance_to(t); }
 Status World::submit(const controller::Event& event) { return impl_->submit(event); }

@@ -144,6 +144,11 @@ class World final : public controller::WorldView {
 
   Millis now() const;
   Millis horizon() const;
+  // Submitted orders (scenario_orders false) neither packed nor cancelled
+  // whose due is before `at`: the live site's late orders. O(log n + the
+  // count), from an index, not the books. 0 for a world of scenario orders
+  // (their late orders are the books' KPIs, metrics.h).
+  int64_t open_orders_past_due(Millis at) const;
   // The next internal event, if it is before the horizon (nullopt: none).
   std::optional<Millis> next_event_time() const;
   // Handles, in time order, every internal event at or before t (and before
