@@ -269,6 +269,10 @@ paths:
         orders whose revision is above `changed_after`, by ascending
         revision, and `next_changed_after` is the revision to ask from next
         (the last one the page read; the one asked when nothing changed).
+        With `state`, the cursor also passes the changes of orders in other
+        states that the page read past: a page that ends short of `limit`
+        ends at the newest change, so the next poll reads only what changed
+        since, however rarely an order enters the state.
         Start at 0 (every order once), then poll with the cursor: an order
         shows again after each change, with its state at the time of the
         page, which may be newer than the change (the store follows the

@@ -200,6 +200,35 @@ TEST(LiveSiteAdapter, OrdersCompleteEndToEndThroughTheAdapter) {
     for (const auto& line : view->lines) EXPECT_EQ(line.state, srv::LineState::kPacked);
   }
   EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
+  // A robot's visits are the site's that are its own, newest first, however
+  // many came since the robot was last asked about.
+  const auto same_visits = [&](RobotId robot, size_t limit) {
+    auto all = s.live->visits(srv::VisitQuery{1000, std::nullopt});
+    auto mine = s.live->visits(srv::VisitQuery{limit, robot});
+    if (!all.ok() || !mine.ok()) return ::testing::AssertionFailure() << "visits refused";
+    std::vector<std::pair<int64_t, uint32_t>> expected, seen;
+    for (const srv::VisitView& v : all.value())
+      if (v.robot == robot && expected.size() < limit)
+        expected.emplace_back(v.arrived_at.count(), v.location.fiducial.value);
+    for (const srv::VisitView& v : mine.value()) {
+      if (v.robot != robot) return ::testing::AssertionFailure() << "another robot's visit";
+      seen.emplace_back(v.arrived_at.count(), v.location.fiducial.value);
+    }
+    if (seen != expected)
+      return ::testing::AssertionFailure()
+             << seen.size() << " visits, expected " << expected.size();
+    return ::testing::AssertionSuccess() << seen.size();
+  };
+  size_t robots_with_visits = 0;
+  for (uint32_t r = 0; r < 3; ++r) {
+    EXPECT_TRUE(same_visits(RobotId{r}, 1000)) << "robot " << r;
+    EXPECT_TRUE(same_visits(RobotId{r}, 1)) << "robot " << r;
+    robots_with_visits += !s.live->visits(srv::VisitQuery{1, RobotId{r}}).value().empty();
+  }
+  EXPECT_GE(robots_with_visits, 2u) << "6 orders of 2 lines on 3 robots";
+  const OrderId later = s.submit("E2E-LATER", {skus[0], skus[1], skus[2]});
+  ASSERT_TRUE(s.wait_for([&] { return s.packed(later); }));
+  for (uint32_t r = 0; r < 3; ++r) EXPECT_TRUE(same_visits(RobotId{r}, 1000)) << "robot " << r;
   // The event stream's gauges: every event published is in the replay
   // window (the run is far below its 4,096), which reaches back from now to
   // the first, within the site's time.
@@ -227,8 +256,8 @@ TEST(LiveSiteAdapter, OrdersCompleteEndToEndThroughTheAdapter) {
   s.live->stop();
   auto books = s.live->finish();
   ASSERT_TRUE(books.ok()) << books.error().message;
-  EXPECT_EQ(books->lines_picked, 12);
-  EXPECT_EQ(books->units_picked, 24);
+  EXPECT_EQ(books->lines_picked, 12 + 3);
+  EXPECT_EQ(books->units_picked, 24 + 6);
   EXPECT_GE(books->visits.size(), 6u);
   EXPECT_TRUE(std::all_of(books->visits.begin(), books->visits.end(),
                           [](const sim::VisitRecord& v) { return v.served; }));

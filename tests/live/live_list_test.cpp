@@ -62,6 +62,7 @@ class LaggingStore final : public store::OrderStore {
       const store::OrderListQuery& query) override {
     return inner_->list_orders(query);
   }
+  store::StoreResult<int64_t> latest_revision() override { return inner_->latest_revision(); }
   store::StoreResult<std::vector<store::AuditRecord>> audit_log(size_t limit) override {
     return inner_->audit_log(limit);
   }
@@ -284,6 +285,50 @@ TEST_F(ListWhileTheStoreLags, TheChangeFeedShowsAnOrderAgainOnceTheStoreHasItsCh
   EXPECT_EQ(follow(from, std::nullopt), std::vector<uint32_t>{on_robot.value});
   EXPECT_EQ(from, store_->get(on_robot)->revision);
   EXPECT_GT(from, submitted);
+}
+
+// A follower of a rare state: the feed's cursor passes every change read,
+// the ones in other states too, in windows of the revision index up to the
+// newest change, so the next poll does not read them again. 4,500 orders
+// span two windows (4,096 revisions each); the two cancelled ones are in
+// different windows.
+TEST_F(ListWhileTheStoreLags, AStateFilteredFeedPassesTheChangesInOtherStates) {
+  const srv::Caller wms{srv::Role::kWms, "test-wms"};
+  std::vector<OrderId> ids;
+  for (int batch = 0; batch < 5; ++batch) {
+    srv::SubmitOrders request;
+    request.idempotency_key = "batch-" + std::to_string(batch);
+    for (int i = 0; i < (batch < 4 ? 1000 : 500); ++i) {
+      srv::NewOrder& order = request.orders.emplace_back();
+      order.external_id = "B" + std::to_string(batch) + "-" + std::to_string(i);
+      order.lines.push_back({model_->warehouse().slotting.skus().front(), 1, {}});
+    }
+    auto reply = live_->submit_orders(request, wms);
+    ASSERT_TRUE(reply.ok()) << reply.error().message;
+    for (const auto& o : reply->orders) ids.push_back(o.id);
+  }
+  ASSERT_EQ(ids.size(), 4500u);
+  // The robot holds the first order; the rest are queued and may be cancelled.
+  for (const OrderId id : {ids[10], ids[4400]}) {
+    auto cancelled = live_->cancel_order(id, wms);
+    ASSERT_TRUE(cancelled.ok()) << cancelled.error().message;
+  }
+  submit("LAST");  // the newest change, in another state
+  const auto newest = store_->latest_revision();
+  ASSERT_TRUE(newest.ok());
+  for (const size_t limit : {size_t{1}, size_t{100}}) {
+    SCOPED_TRACE(limit);
+    int64_t from = 0;
+    EXPECT_EQ(follow(from, srv::OrderState::kCancelled, limit),
+              (std::vector<uint32_t>{ids[10].value, ids[4400].value}));
+    EXPECT_EQ(from, *newest) << "the cursor passed the changes after the last cancel";
+    EXPECT_TRUE(follow(from, srv::OrderState::kCancelled, limit).empty());
+    EXPECT_EQ(from, *newest);
+  }
+  // A cursor past the newest change stays where it was asked.
+  int64_t ahead = *newest + 10;
+  EXPECT_TRUE(follow(ahead, srv::OrderState::kCancelled).empty());
+  EXPECT_EQ(ahead, *newest + 10);
 }
 
 }  // namespace

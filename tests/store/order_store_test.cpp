@@ -942,6 +942,50 @@ TEST_P(ChangeFeed, AStateFilterGivesTheFeedsOrdersInThoseStates) {
   }
 }
 
+// latest_revision is the newest change's; changed_through bounds the range,
+// with and without a state filter.
+TEST_P(ChangeFeed, TheLatestRevisionAndARangeEndingAtOne) {
+  ASSERT_TRUE(store_
+                  ->record({PriorityChanged{OrderId{6}, 1, Millis{30}},
+                            OrderCancelled{OrderId{0}, Millis{30}}})
+                  .ok());
+  auto latest = store_->latest_revision();
+  ASSERT_TRUE(latest.ok()) << latest.error().message;
+  EXPECT_EQ(*latest, newest_revision());
+  int64_t start = 0;
+  const std::vector<StoredOrder> everything = follow(start, 100);
+  ASSERT_EQ(everything.size(), kOrders);
+  const int64_t middle = everything[kOrders / 2].revision;
+  for (const std::vector<OrderState>& states :
+       {std::vector<OrderState>{}, std::vector<OrderState>{OrderState::kQueued},
+        std::vector<OrderState>{OrderState::kQueued, OrderState::kCancelled}}) {
+    SCOPED_TRACE(states.size());
+    OrderListQuery range;
+    range.changed_after = everything[0].revision;
+    range.changed_through = middle;
+    range.states = states;
+    range.limit = 100;
+    auto rows = store_->list_orders(range);
+    ASSERT_TRUE(rows.ok()) << rows.error().message;
+    std::vector<uint32_t> expected, seen;
+    for (const StoredOrder& o : everything) {
+      const bool in_state =
+          states.empty() || std::find(states.begin(), states.end(), o.state) != states.end();
+      if (o.revision > everything[0].revision && o.revision <= middle && in_state)
+        expected.push_back(o.id.value);
+    }
+    for (const StoredOrder& o : *rows) seen.push_back(o.id.value);
+    EXPECT_EQ(seen, expected);
+    EXPECT_FALSE(expected.empty() && states.empty()) << "the range holds orders";
+  }
+  OrderListQuery through_alone;
+  through_alone.changed_through = 5;
+  auto refused = store_->list_orders(through_alone);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, StoreErrc::kInvalidArgument);
+  EXPECT_THAT(refused.error().message, HasSubstr("changed_through: expected a revision >= 0"));
+}
+
 TEST_P(ChangeFeed, ANegativeRevisionOrBothCursorsAreRefusedNamingTheField) {
   OrderListQuery negative;
   negative.changed_after = -1;

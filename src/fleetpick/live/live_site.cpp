@@ -1062,6 +1062,11 @@ srv::ServiceResult<srv::OrderView> LiveSite::order(OrderId id) {
   return order_view(*stored);
 }
 
+namespace {
+// Revisions the state-filtered change feed reads per store query.
+constexpr int64_t kFeedWindow = 4096;
+}  // namespace
+
 // The store chooses the candidates by id (in the states that can stand behind
 // the asked one), the views are built as order() builds them, and the state
 // is checked again on the view, which is what the client sees. A batch whose
@@ -1091,9 +1096,20 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
   scan.states = store_states_behind(query.state);
   srv::OrderPage page;
   page.next_changed_after = query.changed_after;
+  // The feed in a state walks the revisions up to the newest in windows,
+  // and its cursor passes each window read, so that a follower of a rare
+  // state reads each change once, not every change since its last match.
+  std::optional<int64_t> newest;
+  if (query.changed_after && query.state) {
+    auto latest = store_->latest_revision();
+    if (!latest) return from_store(latest.error());
+    if (*latest <= *query.changed_after) return page;
+    newest = *latest;
+  }
   while (true) {
     // One more than the page needs tells whether more may follow.
     scan.limit = query.limit - page.orders.size() + 1;
+    if (newest) scan.changed_through = std::min(*newest, *scan.changed_after + kFeedWindow);
     auto rows = store_->list_orders(scan);
     if (!rows) return from_store(rows.error());
     std::vector<srv::OrderView> views;
@@ -1145,6 +1161,13 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
       if (!query.changed_after && (used < rows->size() || store_has_more))
         page.next_after = page.orders.back().id;
       return page;
+    }
+    if (newest && !store_has_more) {
+      // Nothing else in the window is in the state: the cursor passes it.
+      page.next_changed_after = *scan.changed_through;
+      if (*scan.changed_through == *newest) return page;
+      scan.changed_after = scan.changed_through;
+      continue;
     }
     if (!store_has_more) return page;
     if (query.changed_after) {
@@ -1691,8 +1714,19 @@ srv::ServiceResult<std::vector<srv::VisitView>> LiveSite::visits(const srv::Visi
     out.push_back(v);
   }
   const auto& visits = world_->books().visits;
-  for (auto it = visits.rbegin(); it != visits.rend() && out.size() < query.limit; ++it) {
-    if (query.robot && query.robot->value != it->robot) continue;
+  if (query.robot) {
+    if (visits_of_robot_.size() < robot_labels_.size())
+      visits_of_robot_.resize(robot_labels_.size());
+    for (; visits_indexed_ < visits.size(); ++visits_indexed_)
+      visits_of_robot_[visits[visits_indexed_].robot].push_back(
+          static_cast<uint32_t>(visits_indexed_));
+  }
+  const std::vector<uint32_t>* of_robot =
+      query.robot ? &visits_of_robot_[query.robot->value] : nullptr;
+  // Newest first: the robot's own, or every visit.
+  const size_t total = of_robot ? of_robot->size() : visits.size();
+  for (size_t k = total; k-- > 0 && out.size() < query.limit;) {
+    const auto it = visits.begin() + (of_robot ? (*of_robot)[k] : k);
     srv::VisitView v;
     v.robot = RobotId{it->robot};
     v.robot_label = robot_labels_[it->robot];

@@ -279,6 +279,11 @@ class LiveSite final : public server::SiteService {
   std::vector<bool> people_logged_in_;
   std::vector<std::optional<ZoneId>> people_zone_;
   std::vector<bool> robot_paused_;  // by an operator, through the adapter
+  // The world's visits by robot (indices into books().visits, ascending),
+  // up to visits_indexed_: GET /v1/visits?robot= reads its page from here,
+  // not from a scan of every visit (REQUIRES: mu_ held).
+  std::vector<std::vector<uint32_t>> visits_of_robot_;
+  size_t visits_indexed_ = 0;
   uint64_t refused_events_ = 0;
   Status world_failure_;
 

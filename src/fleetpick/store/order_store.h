@@ -255,6 +255,9 @@ struct OrderListQuery {
   size_t limit = 100;                    // at most this many orders; 1..kMaxListOrders
   std::vector<OrderState> states;        // only orders in one of these; empty: every state
   std::optional<int64_t> changed_after;  // >= 0; excludes `after`
+  // With changed_after: only revisions up to this one (a bounded range of
+  // the revision index; >= 0). None: no bound.
+  std::optional<int64_t> changed_through;
 };
 
 struct AuditRecord {
@@ -322,6 +325,9 @@ class OrderStore {
   // filter (by revision: for one state and for none); other sets of states
   // scan from the cursor.
   virtual StoreResult<std::vector<StoredOrder>> list_orders(const OrderListQuery& query) = 0;
+  // The revision of the newest change (0: no order yet); one lookup of the
+  // revision index. Every change at or below it is committed and readable.
+  virtual StoreResult<int64_t> latest_revision() = 0;
   // The newest `limit` entries, newest first.
   virtual StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) = 0;
   // The newest entry with this action (nullopt: none): how a restarted

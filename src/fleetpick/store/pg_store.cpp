@@ -274,13 +274,14 @@ constexpr const char* kListAll = FLEETPICK_ORDER_COLUMNS
 constexpr const char* kListInStates = FLEETPICK_ORDER_COLUMNS
     "WHERE o.id IN (SELECT id FROM orders WHERE id > $1 AND state = ANY($3::text[]) "
     "ORDER BY id LIMIT $2) ORDER BY o.id, l.line_no";
-// The change feed: the orders whose revision is above $1, by revision.
+// The change feed: the orders whose revision is above $1 and at most $3,
+// by revision.
 constexpr const char* kChangesAll = FLEETPICK_ORDER_COLUMNS
-    "WHERE o.id IN (SELECT id FROM orders WHERE revision > $1 ORDER BY revision LIMIT $2) "
-    "ORDER BY o.revision, l.line_no";
-constexpr const char* kChangesInStates = FLEETPICK_ORDER_COLUMNS
-    "WHERE o.id IN (SELECT id FROM orders WHERE revision > $1 AND state = ANY($3::text[]) "
+    "WHERE o.id IN (SELECT id FROM orders WHERE revision > $1 AND revision <= $3 "
     "ORDER BY revision LIMIT $2) ORDER BY o.revision, l.line_no";
+constexpr const char* kChangesInStates = FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders WHERE revision > $1 AND revision <= $3 "
+    "AND state = ANY($4::text[]) ORDER BY revision LIMIT $2) ORDER BY o.revision, l.line_no";
 #undef FLEETPICK_ORDER_COLUMNS
 
 // A PostgreSQL array literal of texts: {"a","b\"c"}.
@@ -351,6 +352,7 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
   StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) override;
   StoreResult<std::optional<AuditRecord>> last_audit(std::string_view action) override;
   StoreResult<OrderCounts> count_orders() override;
+  StoreResult<int64_t> latest_revision() override;
   StoreStats stats() const override;
   void close() override;
 
@@ -960,8 +962,9 @@ StoreResult<std::vector<StoredOrder>> PostgresOrderStore::list_orders(const Orde
   std::vector<std::string_view> names;
   for (const OrderState s : *states) names.push_back(to_string(s));
   if (query.changed_after) {
-    if (states->empty()) return read_orders(kChangesAll, *query.changed_after, limit);
-    return read_orders(kChangesInStates, *query.changed_after, limit, text_array(names));
+    const int64_t through = query.changed_through.value_or(std::numeric_limits<int64_t>::max());
+    if (states->empty()) return read_orders(kChangesAll, *query.changed_after, limit, through);
+    return read_orders(kChangesInStates, *query.changed_after, limit, through, text_array(names));
   }
   const int64_t after = query.after ? int64_t{query.after->value} : -1;
   if (states->empty()) return read_orders(kListAll, after, limit);
@@ -1007,6 +1010,12 @@ StoreResult<OrderCounts> PostgresOrderStore::count_orders() {
   OrderCounts counts;
   for (const auto& row : *rows) add_count(counts, row[0].c_str(), row[1].as<int64_t>());
   return counts;
+}
+
+StoreResult<int64_t> PostgresOrderStore::latest_revision() {
+  auto rows = read("reading the latest revision", "SELECT coalesce(max(revision), 0) FROM orders");
+  if (!rows) return rows.error();
+  return rows->front()[0].as<int64_t>();
 }
 
 }  // namespace

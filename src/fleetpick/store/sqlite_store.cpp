@@ -70,6 +70,7 @@ enum Stmt : size_t {
   kAuditLog,
   kLastAudit,
   kCounts,
+  kLatestRevision,
   kStmtCount,
 };
 
@@ -171,15 +172,17 @@ constexpr const char* kSql[kStmtCount] = {
     // reads the few changes since its last poll anyway.
     FLEETPICK_ORDER_COLUMNS
     "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_by_revision "
-    "WHERE revision > ?1 ORDER BY revision LIMIT ?2) ORDER BY o.revision, l.line_no",
+    "WHERE revision > ?1 AND revision <= ?6 ORDER BY revision LIMIT ?2) "
+    "ORDER BY o.revision, l.line_no",
     FLEETPICK_ORDER_COLUMNS
     "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_by_revision "
-    "WHERE revision > ?1 AND state IN (?3, ?4, ?5) ORDER BY revision LIMIT ?2) "
-    "ORDER BY o.revision, l.line_no",
+    "WHERE revision > ?1 AND revision <= ?6 AND state IN (?3, ?4, ?5) ORDER BY revision "
+    "LIMIT ?2) ORDER BY o.revision, l.line_no",
     "SELECT seq, at, actor, action, target, detail FROM audit_log ORDER BY seq DESC LIMIT ?1",
     "SELECT seq, at, actor, action, target, detail FROM audit_log WHERE action = ?1 "
     "ORDER BY seq DESC LIMIT 1",
     "SELECT state, count(*) FROM orders GROUP BY state",
+    "SELECT coalesce(max(revision), 0) FROM orders",
 };
 #undef FLEETPICK_NEXT_REVISION
 #undef FLEETPICK_ORDER_COLUMNS
@@ -212,6 +215,7 @@ class SqliteOrderStore final : public OrderStore, private GroupWriter {
   StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) override;
   StoreResult<std::optional<AuditRecord>> last_audit(std::string_view action) override;
   StoreResult<OrderCounts> count_orders() override;
+  StoreResult<int64_t> latest_revision() override;
   StoreStats stats() const override;
   void close() override;
 
@@ -813,6 +817,8 @@ StoreResult<std::vector<StoredOrder>> SqliteOrderStore::list_orders(const OrderL
   return read_orders(stmt, [&](Statement& s) {
     s.bind(1, from);
     s.bind(2, static_cast<int64_t>(query.limit));
+    if (query.changed_after)
+      s.bind(6, query.changed_through.value_or(std::numeric_limits<int64_t>::max()));
     if (one_state || some_states) {
       // Unused places repeat the last state: IN (a, b, b) is IN (a, b).
       for (int i = 0; i < (one_state ? 1 : 3); ++i) {
@@ -871,6 +877,17 @@ StoreResult<OrderCounts> SqliteOrderStore::count_orders() {
   while ((rc = q->step()) == SQLITE_ROW) add_count(counts, q->text(0), q->int64(1));
   if (rc != SQLITE_DONE) return db_error(c, "counting orders");
   return counts;
+}
+
+StoreResult<int64_t> SqliteOrderStore::latest_revision() {
+  auto lease = readers_.acquire();
+  if (!lease) return lease.error();
+  Connection& c = **lease;
+  Statement* stmt = c.statement(kLatestRevision, kSql[kLatestRevision]);
+  if (stmt == nullptr) return db_error(c, "preparing a query");
+  StatementUse q(*stmt);
+  if (q->step() != SQLITE_ROW) return db_error(c, "reading the latest revision");
+  return q->int64(0);
 }
 
 StoreStats SqliteOrderStore::stats() const {

@@ -307,6 +307,12 @@ StoreResult<std::vector<OrderState>> list_states(const OrderListQuery& query) {
     return invalid(
         fmt::format("changed_after: expected a revision >= 0, got {}", *query.changed_after));
   }
+  if (query.changed_through && (!query.changed_after || *query.changed_through < 0)) {
+    return invalid(fmt::format(
+        "changed_through: expected a revision >= 0 with changed_after (the end of the feed's "
+        "range), got {}{}",
+        *query.changed_through, query.changed_after ? "" : " without changed_after"));
+  }
   if (query.changed_after && query.after) {
     return invalid(
         "changed_after: expected either it or after, got both (the feed follows "
