@@ -1468,7 +1468,7 @@ components:
 
     Robot:
       type: object
-      required: [robot_id, label, state, pose, current_stop, dwell_started_at, orders, stops_left, paused, pause_requested, vehicle]
+      required: [robot_id, label, state, pose, current_stop, dwell_started_at, orders, stops_left, cancelled_aboard, paused, pause_requested, vehicle]
       properties:
         robot_id: {$ref: '#/components/schemas/Id'}
         label: {type: string}
@@ -1490,6 +1490,14 @@ components:
           type: array
           items: {$ref: '#/components/schemas/Id'}
         stops_left: {type: integer}
+        cancelled_aboard:
+          type: array
+          items: {$ref: '#/components/schemas/Id'}
+          description: >-
+            Orders cancelled while the robot was out of service with units of them in its
+            totes: those units are still aboard. Back in service it takes them to packing (at
+            once if it has no other order) and they are unloaded there with its order set; the
+            audit log records each (action unload_cancelled).
         paused:
           type: boolean
           description: >-

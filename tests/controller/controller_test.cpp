@@ -917,10 +917,19 @@ TEST(ControllerOutOfService, AnOrderARobotOutOfServiceKeepsMayBeCancelled) {
   EXPECT_THAT(out, IsEmpty());
   EXPECT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kCancelled);
   EXPECT_THAT(h.ctl.robot(RobotId{0})->orders, IsEmpty());
+  // The unit picked at a is still in its tote.
+  EXPECT_THAT(h.ctl.robot(RobotId{0})->cancelled_aboard, ElementsAre(OrderId{0}));
   // Cancelled once: a second cancel is refused.
   EXPECT_FALSE(h.try_send(t, OrderCancelled{OrderId{0}}, out).ok());
+  // Back in service it takes that unit to packing, not to the next order set.
   const auto back = only<DriveTo>(h.send(t += Millis{60'000}, RobotBackInService{RobotId{0}, b}));
-  EXPECT_EQ(back.destination, Destination::kInduction);
+  EXPECT_EQ(back.destination, Destination::kPacking);
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, back.site});
+  EXPECT_THAT(h.ctl.robot(RobotId{0})->cancelled_aboard, ElementsAre(OrderId{0}));
+  const auto home = only<DriveTo>(h.send(t += Millis{15'000}, RobotUnloaded{RobotId{0}}));
+  EXPECT_EQ(home.destination, Destination::kInduction);
+  EXPECT_THAT(h.ctl.robot(RobotId{0})->cancelled_aboard, IsEmpty());
+  EXPECT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kCancelled) << "unloaded, not packed";
 }
 
 // After a restart, an order whose units are in a robot's totes is queued for
@@ -948,13 +957,20 @@ TEST(ControllerOutOfService, AnOrderQueuedForARobotOutOfServiceMayBeCancelled) {
   ASSERT_TRUE(h.try_send(t0 + Millis{2'000}, OrderCancelled{OrderId{0}}, out).ok());
   EXPECT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kCancelled);
   EXPECT_EQ(h.ctl.queued_orders(), 0u);
-  // Back in service, robot 1 parks: it has no order of its own any more.
+  // Its totes hold units of it (why it was robot 1's alone): back in
+  // service, robot 1 unloads them at packing, then parks, with no order of
+  // its own any more.
+  EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, ElementsAre(OrderId{0}));
   const auto back =
       only<DriveTo>(h.send(t0 + Millis{3'000}, RobotBackInService{RobotId{1}, std::nullopt}));
-  EXPECT_EQ(back.destination, Destination::kInduction);
-  const auto arrived = h.send(t0 + Millis{20'000}, RobotArrived{RobotId{1}, back.site});
+  EXPECT_EQ(back.destination, Destination::kPacking);
+  h.send(t0 + Millis{20'000}, RobotArrived{RobotId{1}, back.site});
+  const auto home = only<DriveTo>(h.send(t0 + Millis{30'000}, RobotUnloaded{RobotId{1}}));
+  EXPECT_EQ(home.destination, Destination::kInduction);
+  const auto arrived = h.send(t0 + Millis{50'000}, RobotArrived{RobotId{1}, home.site});
   EXPECT_EQ(only<Park>(arrived).robot, RobotId{1});
   EXPECT_EQ(h.ctl.robot(RobotId{1})->state, RobotState::kParked);
+  EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, IsEmpty());
 }
 
 // An order for one robot (a restart recovering the orders whose units are in

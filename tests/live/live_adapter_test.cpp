@@ -596,9 +596,14 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   EXPECT_EQ((*event)["from"], "picking") << event->dump();
   EXPECT_EQ((*event)["lines_short"], 0) << event->dump();
   EXPECT_FALSE(s.live->cancel_order(order, kWms).ok()) << "cancelled once";
+  // The picked unit is still in its tote: back in service, the robot takes
+  // it to packing, where it is unloaded (the audit log says so).
+  EXPECT_THAT(s.live->robot(gone)->cancelled_aboard, ::testing::ElementsAre(order));
 
   ASSERT_TRUE(s.fleet->bring_back(gone).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kPacking; }));
   ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kIdle; }));
+  EXPECT_THAT(s.live->robot(gone)->cancelled_aboard, ::testing::IsEmpty());
   EXPECT_FALSE(task_of(*s.live, picker).has_value()) << "nothing is left to pick";
   EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
   s.live->stop();
@@ -610,6 +615,13 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   ASSERT_TRUE(stored);
   EXPECT_EQ(stored->state, store::OrderState::kCancelled);
   EXPECT_EQ(stored->robot, gone);
+  auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));
+  ASSERT_TRUE(reopened.ok()) << reopened.error().message;
+  const auto audit = (*reopened)->audit_log(100);
+  ASSERT_TRUE(audit.ok());
+  EXPECT_TRUE(std::any_of(audit->begin(), audit->end(), [](const store::AuditRecord& r) {
+    return r.entry.action == "unload_cancelled" && r.entry.target == "OOS-CANCEL";
+  })) << "no unload_cancelled audit entry";
   ASSERT_EQ(stored->lines.size(), 2u);
   EXPECT_EQ(stored->lines[0].picked_quantity + stored->lines[1].picked_quantity, 2);
 }

@@ -384,8 +384,8 @@ Status Controller::on(const OrderCancelled& e, std::vector<Command>&) {
   OrderRec& rec = orders_[o];
   // An order that a robot out of service holds (on board, or reserved for
   // it by a restart) would wait for that robot for ever if it never came
-  // back: cancelling it is the way out. The units in its totes are then
-  // the site's to put away.
+  // back: cancelling it is the way out. Units of it in the robot's totes
+  // stay there: if it comes back, it unloads them at packing.
   const bool on_robot = on_a_robot(rec.state);
   const int32_t holder = on_robot ? rec.robot : rec.reserved_for;
   const bool holder_out =
@@ -409,6 +409,7 @@ Status Controller::on(const OrderCancelled& e, std::vector<Command>&) {
     RobotRec& robot = robots_[static_cast<uint32_t>(holder)];
     std::vector<uint32_t>& held = on_robot ? robot.orders : robot.reserved;
     held.erase(std::find(held.begin(), held.end(), o));
+    if (holds_units(rec)) robot.cancelled_aboard.push_back(o);
     // Its open lines are no robot's any more (as those of an order cancelled
     // in the queue); `robot` still names the robot that held it.
     for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l)
@@ -807,6 +808,7 @@ Status Controller::on(const RobotUnloaded& e, std::vector<Command>& out) {
       if (lines_[l].state == LineState::kPicked) lines_[l].state = LineState::kPacked;
   }
   robot.orders.clear();
+  robot.cancelled_aboard.clear();
   robot.state = RobotState::kDrivingToInduction;
   robot.site = choose_induction(r, robot.site);
   out.emplace_back(DriveTo{e.robot, SiteId{robot.site}, Destination::kInduction});
@@ -1144,9 +1146,9 @@ Status Controller::on(const RobotBackInService& e, std::vector<Command>& out) {
     return Error{fmt::format("robot_back_in_service: robot {}: site {}: expected a site below {}",
                              r, e.site->value, site_->site_count())};
   if (e.site) robot.site = e.site->value;
-  if (!robot.orders.empty()) {
+  if (!robot.orders.empty() || !robot.cancelled_aboard.empty()) {
     // The open lines of the orders it kept, from where it stands; none: to
-    // packing.
+    // packing, which also takes the units of orders cancelled meanwhile.
     build_stops(robot, robot.site);
     proceed(r, out);
   } else {
@@ -1591,6 +1593,7 @@ std::optional<RobotView> Controller::robot(RobotId id) const {
   view.packing = SiteId{rec.packing};
   view.picker = id_if<PickerId>(rec.claimed_by);
   view.dwell_start = rec.dwell_start;
+  for (uint32_t o : rec.cancelled_aboard) view.cancelled_aboard.push_back(OrderId{o});
   return view;
 }
 

@@ -130,6 +130,10 @@ struct RobotView {
   SiteId packing;                  // the packing station its tour ends at
   std::optional<PickerId> picker;  // walking to it, or picking at it
   Millis dwell_start{0};           // when dwelling or being picked
+  // Orders cancelled while it was out of service with units of them in its
+  // totes: it takes them to packing (first, if it has nothing else) and
+  // they are unloaded there with its order set (RobotUnloaded clears this).
+  std::vector<OrderId> cancelled_aboard;
 };
 
 struct PickerView {

@@ -815,7 +815,19 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
         }
       }
     } else if (const auto* e = std::get_if<ctl::RobotUnloaded>(event)) {
-      if (auto robot = c.robot(e->robot))
+      if (auto robot = c.robot(e->robot)) {
+        // Units of cancelled orders come off with the rest: the packing
+        // station puts them away (the audit log says which).
+        for (OrderId o : robot->cancelled_aboard) {
+          const auto view = c.order(o);
+          const std::string external_id = view ? view->external_id : std::to_string(o.value);
+          persist(store::AuditEntry{epoch, "site", "unload_cancelled", external_id,
+                                    fmt::format("robot {} unloaded the units of the cancelled "
+                                                "order at packing",
+                                                robot_labels_[e->robot.value])});
+          logger_.info("event=cancelled_units_unloaded robot={} order={}",
+                       robot_labels_[e->robot.value], srv::log_value(external_id));
+        }
         for (OrderId o : robot->orders) {
           persist(store::OrderPacked{o, epoch});
           if (auto view = c.order(o)) {
@@ -825,6 +837,7 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
                                                     shorts.units});
           }
         }
+      }
     }
     return;
   }
@@ -1615,6 +1628,7 @@ srv::RobotView LiveSite::robot_view(RobotId id) const {
     view.dwell_started_at = Millis{clock_.epoch_ms(robot->dwell_start)};
   view.orders = robot->orders;
   view.stops_left = static_cast<int>(robot->stops.size());
+  view.cancelled_aboard = robot->cancelled_aboard;
   if (options_.adapter) view.vehicle = options_.adapter->vehicle_link(id);
   view.pause_requested = robot_paused_[id.value];
   const ShownState shown = shown_state(id, robot->state, view.vehicle);

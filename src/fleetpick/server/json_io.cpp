@@ -964,6 +964,8 @@ json to_json(const VehicleLink& v) {
 json to_json(const RobotView& robot) {
   json orders = json::array();
   for (const OrderId id : robot.orders) orders.push_back(id.value);
+  json cancelled = json::array();
+  for (const OrderId id : robot.cancelled_aboard) cancelled.push_back(id.value);
   return {{"robot_id", robot.id.value},
           {"label", robot.label},
           {"state", to_string(robot.state)},
@@ -972,6 +974,7 @@ json to_json(const RobotView& robot) {
           {"dwell_started_at", nullable_timestamp(robot.dwell_started_at)},
           {"orders", std::move(orders)},
           {"stops_left", robot.stops_left},
+          {"cancelled_aboard", std::move(cancelled)},
           {"paused", robot.paused},
           {"pause_requested", robot.pause_requested},
           {"vehicle", robot.vehicle ? to_json(*robot.vehicle) : json(nullptr)}};

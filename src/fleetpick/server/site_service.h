@@ -370,6 +370,9 @@ struct RobotView {
   std::optional<Millis> dwell_started_at;  // while at a stop
   std::vector<OrderId> orders;             // its order set
   int stops_left = 0;
+  // Cancelled orders whose units are still in its totes (controller's
+  // RobotView::cancelled_aboard).
+  std::vector<OrderId> cancelled_aboard;
   // Paused: the server asked for it (pause_requested), or the vehicle says
   // it is (vehicle.paused: e.g. its own pause button, VDA 5050 state.paused).
   bool paused = false;
