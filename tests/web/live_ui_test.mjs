@@ -291,6 +291,8 @@ async function pickerFlow(browser, args) {
     await dash.evaluate((id) => window.__fleetpickDashboard.select(id), robotId);
     const shownState = (await dash.textContent('#robot-state')).trim();
     log(`dashboard: ${firstRobot} left fiducial ${firstStop}; its panel says "${shownState}"`);
+    // The panel's details come from GET /v1/robots/{id}: no cancelled order aboard.
+    await dash.waitForFunction(() => document.querySelector('#robot-cancelled')?.textContent === '–', null, { timeout: LONG });
     await dash.waitForFunction((before) => {
       const now = Object.fromEntries([...document.querySelectorAll('.tile')].map((t) => [t.dataset.kpi, t.querySelector('.k-value').textContent]));
       return now.units_per_hour !== before.units_per_hour;

@@ -553,7 +553,8 @@ function renderRobot() {
         h('dt', { text: 'Stop' }), h('dd', { id: 'robot-stop' }),
         h('dt', { text: 'Dwell' }), h('dd', { id: 'robot-dwell' }),
         h('dt', { text: 'Orders' }), h('dd', { id: 'robot-orders' }),
-        h('dt', { text: 'Stops left' }), h('dd', { id: 'robot-stops-left' })),
+        h('dt', { text: 'Stops left' }), h('dd', { id: 'robot-stops-left' }),
+        h('dt', { text: 'Cancelled orders aboard' }), h('dd', { id: 'robot-cancelled' })),
       h('div', { class: 'row' },
         h('button', { type: 'button', id: 'robot-pause', text: 'Pause', onclick: () => pauseRobot(id, true) }),
         h('button', { type: 'button', id: 'robot-resume', text: 'Resume', onclick: () => pauseRobot(id, false) })),
@@ -570,6 +571,8 @@ function renderRobot() {
   set('robot-dwell', r.dwell_started !== null ? fmtDuration(S.snapshotAt - r.dwell_started) : '–');
   set('robot-orders', d ? (d.orders.join(', ') || '–') : '…');
   set('robot-stops-left', d ? String(d.stops_left) : '…');
+  // Units of orders cancelled while it was out of service: to packing.
+  set('robot-cancelled', d ? (d.cancelled_aboard.join(', ') || '–') : '…');
 }
 
 async function refreshRobotDetail() {
