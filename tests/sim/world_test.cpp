@@ -134,6 +134,14 @@ Order live_order(const SiteModel& site, uint32_t id, size_t first_sku, int lines
   return o;
 }
 
+// A world of submitted orders only (no scenario orders), booked to `horizon`.
+std::unique_ptr<World> submitted_orders_world(const Fixture& f, Millis horizon) {
+  WorldOptions options;
+  options.scenario_orders = false;
+  options.horizon = horizon;
+  return make_world(f, options);
+}
+
 // A world of submitted orders and external robots (1 h), whose commands to
 // the robots go into `sent`.
 std::unique_ptr<World> external_robot_world(const Fixture& f, std::vector<ctl::Command>& sent) {
@@ -186,10 +194,7 @@ Status run_fleet_by_hand(World& world, const std::vector<ctl::Command>& sent,
 TEST(World, SubmittedOrdersWithSparseIdsArePickedAndPacked) {
   const Fixture f = make(simtest::small_scenario());
   ASSERT_TRUE(f.site);
-  WorldOptions options;
-  options.scenario_orders = false;
-  options.horizon = Millis{3 * 3'600'000};
-  auto world = make_world(f, options);
+  auto world = submitted_orders_world(f, Millis{3 * 3'600'000});
   ASSERT_TRUE(world);
   // After a restart only unfinished orders come back: sparse, out of order.
   const std::vector<std::pair<Millis, uint32_t>> plan = {
@@ -232,10 +237,7 @@ TEST(World, OpenOrdersPastDueLeaveTheCountWhenPackedOrCancelled) {
   s.order_server.totes_per_robot = 1;
   const Fixture f = make(s);
   ASSERT_TRUE(f.site);
-  WorldOptions options;
-  options.scenario_orders = false;
-  options.horizon = Millis{4 * 3'600'000};
-  auto world = make_world(f, options);
+  auto world = submitted_orders_world(f, Millis{4 * 3'600'000});
   ASSERT_TRUE(world);
   const auto scanned = [&](Millis at) {
     int64_t late = 0;
