@@ -1496,7 +1496,8 @@ components:
           description: >-
             Orders cancelled while the robot was out of service with units of them in its
             totes: those units are still aboard. Back in service it takes them to packing (at
-            once if it has no other order) and they are unloaded there with its order set; the
+            once if it has no other order, on board or queued for it by a restart) and they are
+            unloaded there with its order set; the
             audit log records each (action unload_cancelled).
         paused:
           type: boolean

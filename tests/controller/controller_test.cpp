@@ -973,6 +973,48 @@ TEST(ControllerOutOfService, AnOrderQueuedForARobotOutOfServiceMayBeCancelled) {
   EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, IsEmpty());
 }
 
+// Robot 1 holds units of two recovered orders (reserved for it by a restart)
+// and loses its link; one of them is cancelled. Back in service it goes to
+// induction for the other, not to packing first: the tour of that order
+// ends at packing, where the cancelled order's units come off too.
+TEST(ControllerOutOfService, CancelledUnitsAboardRideWithTheOrdersItStillHasToTake) {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 2;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(2);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0]}), RobotId{1}});
+  h.send(t0, OrderReceived{make_order(1, {skus[1]}), RobotId{1}});
+  h.send(t0 + Millis{1'000}, RobotOutOfService{RobotId{1}});
+  std::vector<Command> out;
+  ASSERT_TRUE(h.try_send(t0 + Millis{2'000}, OrderCancelled{OrderId{0}}, out).ok());
+  EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, ElementsAre(OrderId{0}));
+  const auto back =
+      only<DriveTo>(h.send(t0 + Millis{3'000}, RobotBackInService{RobotId{1}, std::nullopt}));
+  ASSERT_EQ(back.destination, Destination::kInduction);
+  h.send(t0 + Millis{20'000}, RobotArrived{RobotId{1}, back.site});
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{21'000}, RobotAtInduction{RobotId{1}})),
+              ElementsAre(1u));
+  EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, ElementsAre(OrderId{0}));
+  Millis t = t0 + Millis{36'000};
+  const auto to_stop = only<DriveTo>(h.send(t, InductionDone{RobotId{1}}));
+  EXPECT_EQ(to_stop.destination, Destination::kStop);
+  h.world.picker_site[0] = to_stop.site.value;
+  h.send(t, h.login(0, 0));
+  h.send(t += Millis{20'000}, RobotArrived{RobotId{1}, to_stop.site});
+  h.send(t += Millis{1'000}, PickerArrived{PickerId{0}});
+  ASSERT_TRUE(h.ctl.task(PickerId{0}));
+  const LineId line = h.ctl.task(PickerId{0})->lines.at(0).line;
+  const auto to_packing =
+      only<DriveTo>(h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, line}));
+  EXPECT_EQ(to_packing.destination, Destination::kPacking);
+  h.send(t += Millis{20'000}, RobotArrived{RobotId{1}, to_packing.site});
+  h.send(t += Millis{15'000}, RobotUnloaded{RobotId{1}});
+  EXPECT_EQ(h.ctl.order(OrderId{1})->state, OrderState::kPacked);
+  EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, IsEmpty());
+}
+
 // An order for one robot (a restart recovering the orders whose units are in
 // that robot's totes) is that robot's alone: the robot is called for it even
 // when it is not the longest parked, takes it first at induction, and nobody

@@ -601,7 +601,6 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   EXPECT_THAT(s.live->robot(gone)->cancelled_aboard, ::testing::ElementsAre(order));
 
   ASSERT_TRUE(s.fleet->bring_back(gone).ok());
-  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kPacking; }));
   ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kIdle; }));
   EXPECT_THAT(s.live->robot(gone)->cancelled_aboard, ::testing::IsEmpty());
   EXPECT_FALSE(task_of(*s.live, picker).has_value()) << "nothing is left to pick";

@@ -288,17 +288,19 @@ TEST_F(ListWhileTheStoreLags, TheChangeFeedShowsAnOrderAgainOnceTheStoreHasItsCh
 }
 
 // A follower of a rare state: the feed's cursor passes every change read,
-// the ones in other states too, in windows of the revision index up to the
-// newest change, so the next poll does not read them again. 4,500 orders
-// span two windows (4,096 revisions each); the two cancelled ones are in
-// different windows.
+// the ones in other states too, in windows of the revision index (4,096
+// revisions each) up to the newest change, so the next poll does not read
+// them again. Each new order takes the next revision and the robot's
+// assignment is held back (the lagging store), so 4,095 orders take
+// revisions 1 to 4,095 and a cancel the next: one cancelled order ends
+// the first window exactly (4,096), the other is in the second.
 TEST_F(ListWhileTheStoreLags, AStateFilteredFeedPassesTheChangesInOtherStates) {
   const srv::Caller wms{srv::Role::kWms, "test-wms"};
   std::vector<OrderId> ids;
-  for (int batch = 0; batch < 5; ++batch) {
+  const auto submit_batch = [&](int batch, int count) {
     srv::SubmitOrders request;
     request.idempotency_key = "batch-" + std::to_string(batch);
-    for (int i = 0; i < (batch < 4 ? 1000 : 500); ++i) {
+    for (int i = 0; i < count; ++i) {
       srv::NewOrder& order = request.orders.emplace_back();
       order.external_id = "B" + std::to_string(batch) + "-" + std::to_string(i);
       order.lines.push_back({model_->warehouse().slotting.skus().front(), 1, {}});
@@ -306,17 +308,20 @@ TEST_F(ListWhileTheStoreLags, AStateFilteredFeedPassesTheChangesInOtherStates) {
     auto reply = live_->submit_orders(request, wms);
     ASSERT_TRUE(reply.ok()) << reply.error().message;
     for (const auto& o : reply->orders) ids.push_back(o.id);
-  }
-  ASSERT_EQ(ids.size(), 4500u);
+  };
+  for (int batch = 0; batch < 4; ++batch) submit_batch(batch, 1000);
+  submit_batch(4, 95);
+  ASSERT_EQ(ids.size(), 4095u);
   // The robot holds the first order; the rest are queued and may be cancelled.
-  for (const OrderId id : {ids[10], ids[4400]}) {
-    auto cancelled = live_->cancel_order(id, wms);
-    ASSERT_TRUE(cancelled.ok()) << cancelled.error().message;
-  }
+  ASSERT_TRUE(live_->cancel_order(ids[10], wms).ok());
+  ASSERT_EQ(store_->get(ids[10])->revision, 4096) << "the first window's last revision";
+  submit_batch(5, 500);
+  ASSERT_TRUE(live_->cancel_order(ids[4400], wms).ok());
   submit("LAST");  // the newest change, in another state
   const auto newest = store_->latest_revision();
   ASSERT_TRUE(newest.ok());
-  for (const size_t limit : {size_t{1}, size_t{100}}) {
+  ASSERT_GT(*newest, store_->get(ids[4400])->revision);
+  for (const size_t limit : {size_t{1}, size_t{2}, size_t{100}}) {
     SCOPED_TRACE(limit);
     int64_t from = 0;
     EXPECT_EQ(follow(from, srv::OrderState::kCancelled, limit),
@@ -325,6 +330,12 @@ TEST_F(ListWhileTheStoreLags, AStateFilteredFeedPassesTheChangesInOtherStates) {
     EXPECT_TRUE(follow(from, srv::OrderState::kCancelled, limit).empty());
     EXPECT_EQ(from, *newest);
   }
+  // From inside a window: the rest of the first, then the second.
+  int64_t from = 4'000;
+  EXPECT_EQ(follow(from, srv::OrderState::kCancelled, 100),
+            (std::vector<uint32_t>{ids[10].value, ids[4400].value}));
+  from = 4'096;
+  EXPECT_EQ(follow(from, srv::OrderState::kCancelled, 100), std::vector<uint32_t>{ids[4400].value});
   // A cursor past the newest change stays where it was asked.
   int64_t ahead = *newest + 10;
   EXPECT_TRUE(follow(ahead, srv::OrderState::kCancelled).empty());

@@ -963,7 +963,8 @@ void Controller::dwell_check(uint32_t r, std::vector<Command>& out) {
   // The whole tour, so a skip's detour is what it really adds (the skipped
   // stop goes to the end under skipped_last); only expected_gain reads it.
   tour_legs_m_.clear();
-  if (config_.policy.rule == NextItemRule::kExpectedGain) {
+  if (config_.policy.rule == NextItemRule::kExpectedGain && config_.policy.skipping_enabled &&
+      robot.stops.size() > 1) {
     for (const Stop& from : robot.stops) {
       for (const Stop& to : robot.stops)
         tour_legs_m_.push_back(site_->distance(from.site, to.site));
@@ -1146,9 +1147,12 @@ Status Controller::on(const RobotBackInService& e, std::vector<Command>& out) {
     return Error{fmt::format("robot_back_in_service: robot {}: site {}: expected a site below {}",
                              r, e.site->value, site_->site_count())};
   if (e.site) robot.site = e.site->value;
-  if (!robot.orders.empty() || !robot.cancelled_aboard.empty()) {
+  // Units of orders cancelled meanwhile go to packing first unless it has
+  // orders still to take at induction (reserved for it by a restart, their
+  // units in its totes too): their tour ends at packing anyway.
+  if (!robot.orders.empty() || (!robot.cancelled_aboard.empty() && robot.reserved.empty())) {
     // The open lines of the orders it kept, from where it stands; none: to
-    // packing, which also takes the units of orders cancelled meanwhile.
+    // packing.
     build_stops(robot, robot.site);
     proceed(r, out);
   } else {

@@ -815,7 +815,9 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
         }
       }
     } else if (const auto* e = std::get_if<ctl::RobotUnloaded>(event)) {
-      if (auto robot = c.robot(e->robot)) {
+      // Seen before the controller handles it: only an unload it will take
+      // (at packing) is recorded.
+      if (auto robot = c.robot(e->robot); robot && robot->state == ctl::RobotState::kAtPacking) {
         // Units of cancelled orders come off with the rest: the packing
         // station puts them away (the audit log says which).
         for (OrderId o : robot->cancelled_aboard) {
@@ -1729,6 +1731,10 @@ srv::ServiceResult<std::vector<srv::VisitView>> LiveSite::visits(const srv::Visi
   }
   const auto& visits = world_->books().visits;
   if (query.robot) {
+    if (visits.size() < visits_indexed_) {  // the books were closed (finish())
+      visits_of_robot_.clear();
+      visits_indexed_ = 0;
+    }
     if (visits_of_robot_.size() < robot_labels_.size())
       visits_of_robot_.resize(robot_labels_.size());
     for (; visits_indexed_ < visits.size(); ++visits_indexed_)
