@@ -1000,13 +1000,7 @@ void Controller::dwell_check(uint32_t r, std::vector<Command>& out) {
       stats.push_back(region_stats(items_[i].position, config_.policy.region_radius_m,
                                    items_[i].region_free_area_m2, other_robots_, picker_points_,
                                    active_points_));
-    // expected_gain's score is the time it expects a skip to save (s).
-    std::vector<double> scores = score_candidates(config_.policy, stats);
-    if (config_.policy.rule == NextItemRule::kExpectedGain) {
-      if (auto gains = expected_gains(config_.policy, snapshot, stats)) {
-        for (size_t i = 0; i < scores.size(); ++i) scores[i] = (*gains)[i] / 1000.0;
-      }
-    }
+    const std::vector<double> scores = decision_scores(config_.policy, snapshot, stats);
     for (size_t i = 0; i < scores.size(); ++i)
       asked.decision.candidates.push_back(
           CandidateScore{SiteId{robot.stops[i + 1].site}, scores[i]});

@@ -260,14 +260,23 @@ double expected_picker_wait_after_ms(Point2 at, std::span<const PickerState> pic
   return best;
 }
 
-// The extra driving (m) of skipping to remaining[chosen] under `resequence`:
-// the new sequence's tour from remaining[0] less the current one's, both to
-// the tour's end (legs as DwellSnapshot::tour_legs_m, n = remaining items).
-double tour_detour_m(Resequence resequence, std::span<const double> legs, size_t n, size_t chosen) {
-  const auto leg = [&](size_t from, size_t to) { return legs[from * (n + 1) + to]; };
-  double current = 0;
-  for (size_t k = 0; k + 1 < n; ++k) current += leg(k, k + 1);
-  current += leg(n - 1, n);
+// A leg of DwellSnapshot::tour_legs_m (n = remaining items). The tours
+// below run from remaining[0] to the tour's end (column n).
+double leg_of(std::span<const double> legs, size_t n, size_t from, size_t to) {
+  return legs[from * (n + 1) + to];
+}
+
+// The current sequence's tour.
+double current_tour_m(std::span<const double> legs, size_t n) {
+  double tour = 0;
+  for (size_t k = 0; k + 1 < n; ++k) tour += leg_of(legs, n, k, k + 1);
+  return tour + leg_of(legs, n, n - 1, n);
+}
+
+// The tour after a skip to remaining[chosen] under `resequence`.
+double skipping_tour_m(Resequence resequence, std::span<const double> legs, size_t n,
+                       size_t chosen) {
+  const auto leg = [&](size_t from, size_t to) { return leg_of(legs, n, from, to); };
   double skipping = leg(0, chosen);
   size_t at = chosen;
   if (resequence == Resequence::kReturnAfterChosen) {
@@ -283,8 +292,7 @@ double tour_detour_m(Resequence resequence, std::span<const double> legs, size_t
     skipping += leg(at, 0);
     at = 0;
   }
-  skipping += leg(at, n);
-  return skipping - current;
+  return skipping + leg(at, n);
 }
 
 // Gains (ms) of expected_gain for candidates remaining[1..] into out; false
@@ -302,6 +310,7 @@ bool expected_gains_into(const DwellPolicyDef& def, const DwellSnapshot& snapsho
     for (const double leg : legs)
       if (!std::isfinite(leg) || leg < 0) return false;
   }
+  const double current_tour = legs.empty() ? 0 : current_tour_m(legs, remaining.size());
   const double service_ms = double(snapshot.mean_service_time.count());
   double here = 0;
   if (snapshot.picker_eta) {
@@ -327,10 +336,11 @@ bool expected_gains_into(const DwellPolicyDef& def, const DwellSnapshot& snapsho
     const double there = expected_picker_wait_after_ms(candidate.position, snapshot.picker_states,
                                                        candidate.zone, drive_ms) +
                          queue_ms;
-    const double detour_ms = legs.empty()
-                                 ? 2.0 * drive_ms
-                                 : tour_detour_m(def.resequence, legs, remaining.size(), i + 1) /
-                                       snapshot.robot_speed_mps * 1000.0;
+    const double detour_ms =
+        legs.empty()
+            ? 2.0 * drive_ms
+            : (skipping_tour_m(def.resequence, legs, remaining.size(), i + 1) - current_tour) /
+                  snapshot.robot_speed_mps * 1000.0;
     out[i] = sanitized(here - (detour_ms + there));
   }
   return true;
@@ -569,6 +579,17 @@ std::optional<std::vector<double>> expected_gains(const DwellPolicyDef& def,
   std::vector<double> gains(stats.size());
   if (!expected_gains_into(def, snapshot, stats, gains)) return std::nullopt;
   return gains;
+}
+
+std::vector<double> decision_scores(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
+                                    std::span<const RegionStats> stats) {
+  if (def.rule == NextItemRule::kExpectedGain) {
+    std::vector<double> seconds =
+        expected_gains(def, snapshot, stats).value_or(std::vector<double>(stats.size(), 0.0));
+    for (double& gain : seconds) gain /= 1000.0;
+    return seconds;
+  }
+  return score_candidates(def, stats);
 }
 
 DwellDecision decide(const DwellPolicyDef& def, const DwellSnapshot& snapshot) {

@@ -279,6 +279,12 @@ std::optional<std::vector<double>> expected_gains(const DwellPolicyDef& def,
                                                   const DwellSnapshot& snapshot,
                                                   std::span<const RegionStats> stats);
 
+// The scores a decision weighs each candidate remaining[1..] by, for the
+// record (higher is better): score_candidates() for a region rule; for
+// kExpectedGain its gains in seconds (0 for all if its inputs are missing).
+std::vector<double> decision_scores(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
+                                    std::span<const RegionStats> stats);
+
 // The dwell limit in force: adaptive_max_dwell() if def.adaptive.enabled and
 // a load is given, else def.max_dwell.
 Millis effective_max_dwell(const DwellPolicyDef& def, const std::optional<SiteLoad>& load);

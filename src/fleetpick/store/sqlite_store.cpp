@@ -17,6 +17,7 @@
 #include <fstream>
 #include <limits>
 #include <mutex>
+#include <type_traits>
 #include <utility>
 
 #include "fleetpick/store/group_committer.h"
@@ -257,6 +258,18 @@ class SqliteOrderStore final : public OrderStore, private GroupWriter {
 
   StoreResult<std::vector<StoredOrder>> read_orders(Stmt s,
                                                     const std::function<void(Statement&)>& bind);
+  // What every read shares: a reader's connection and its prepared
+  // statement s, reset after read(connection, statement) returns.
+  template <class Read>
+  std::invoke_result_t<Read&, Connection&, Statement&> read_with(Stmt s, Read&& read) {
+    auto lease = readers_.acquire();
+    if (!lease) return lease.error();
+    Connection& c = **lease;
+    Statement* stmt = c.statement(s, kSql[s]);
+    if (stmt == nullptr) return db_error(c, "preparing a query");
+    StatementUse q(*stmt);
+    return read(c, *q);
+  }
 
   const std::string path_;
   const SqliteOptions options_;
@@ -757,23 +770,19 @@ struct SqliteRow {
 
 StoreResult<std::vector<StoredOrder>> SqliteOrderStore::read_orders(
     Stmt s, const std::function<void(Statement&)>& bind) {
-  auto lease = readers_.acquire();
-  if (!lease) return lease.error();
-  Connection& c = **lease;
-  Statement* stmt = c.statement(s, kSql[s]);
-  if (stmt == nullptr) return db_error(c, "preparing a query");
   // One statement: one consistent snapshot of an order and its lines.
-  StatementUse q(*stmt);
-  bind(*q);
-  SqliteRow row{&*q};
-  int rc = SQLITE_DONE;
-  auto orders = assemble_orders<SqliteRow>(path_, [&]() -> const SqliteRow* {
-    rc = q->step();
-    return rc == SQLITE_ROW ? &row : nullptr;
+  return read_with(s, [&](Connection& c, Statement& q) -> StoreResult<std::vector<StoredOrder>> {
+    bind(q);
+    SqliteRow row{&q};
+    int rc = SQLITE_DONE;
+    auto orders = assemble_orders<SqliteRow>(path_, [&]() -> const SqliteRow* {
+      rc = q.step();
+      return rc == SQLITE_ROW ? &row : nullptr;
+    });
+    if (!orders) return orders.error();
+    if (rc != SQLITE_DONE) return db_error(c, "reading orders");
+    return orders;
   });
-  if (!orders) return orders.error();
-  if (rc != SQLITE_DONE) return db_error(c, "reading orders");
-  return orders;
 }
 
 StoreResult<StoredOrder> SqliteOrderStore::get(OrderId id) {
@@ -829,65 +838,52 @@ StoreResult<std::vector<StoredOrder>> SqliteOrderStore::list_orders(const OrderL
 }
 
 StoreResult<std::vector<AuditRecord>> SqliteOrderStore::audit_log(size_t limit) {
-  auto lease = readers_.acquire();
-  if (!lease) return lease.error();
-  Connection& c = **lease;
-  Statement* stmt = c.statement(kAuditLog, kSql[kAuditLog]);
-  if (stmt == nullptr) return db_error(c, "preparing a query");
-  StatementUse q(*stmt);
-  q->bind(1, static_cast<int64_t>(std::min<size_t>(limit, std::numeric_limits<int64_t>::max())));
-  std::vector<AuditRecord> records;
-  int rc;
-  while ((rc = q->step()) == SQLITE_ROW) {
-    AuditRecord r;
-    r.sequence = q->int64(0);
-    r.entry = AuditEntry{Millis{q->int64(1)}, q->text(2), q->text(3), q->text(4), q->text(5)};
-    records.push_back(std::move(r));
-  }
-  if (rc != SQLITE_DONE) return db_error(c, "reading the audit log");
-  return records;
+  return read_with(
+      kAuditLog, [&](Connection& c, Statement& q) -> StoreResult<std::vector<AuditRecord>> {
+        q.bind(1,
+               static_cast<int64_t>(std::min<size_t>(limit, std::numeric_limits<int64_t>::max())));
+        std::vector<AuditRecord> records;
+        int rc;
+        while ((rc = q.step()) == SQLITE_ROW) {
+          AuditRecord r;
+          r.sequence = q.int64(0);
+          r.entry = AuditEntry{Millis{q.int64(1)}, q.text(2), q.text(3), q.text(4), q.text(5)};
+          records.push_back(std::move(r));
+        }
+        if (rc != SQLITE_DONE) return db_error(c, "reading the audit log");
+        return records;
+      });
 }
 
 StoreResult<std::optional<AuditRecord>> SqliteOrderStore::last_audit(std::string_view action) {
-  auto lease = readers_.acquire();
-  if (!lease) return lease.error();
-  Connection& c = **lease;
-  Statement* stmt = c.statement(kLastAudit, kSql[kLastAudit]);
-  if (stmt == nullptr) return db_error(c, "preparing a query");
-  StatementUse q(*stmt);
-  q->bind(1, action);
-  const int rc = q->step();
-  if (rc == SQLITE_DONE) return std::optional<AuditRecord>{};
-  if (rc != SQLITE_ROW) return db_error(c, "reading the audit log");
-  AuditRecord r;
-  r.sequence = q->int64(0);
-  r.entry = AuditEntry{Millis{q->int64(1)}, q->text(2), q->text(3), q->text(4), q->text(5)};
-  return std::optional<AuditRecord>{std::move(r)};
+  return read_with(
+      kLastAudit, [&](Connection& c, Statement& q) -> StoreResult<std::optional<AuditRecord>> {
+        q.bind(1, action);
+        const int rc = q.step();
+        if (rc == SQLITE_DONE) return std::optional<AuditRecord>{};
+        if (rc != SQLITE_ROW) return db_error(c, "reading the audit log");
+        AuditRecord r;
+        r.sequence = q.int64(0);
+        r.entry = AuditEntry{Millis{q.int64(1)}, q.text(2), q.text(3), q.text(4), q.text(5)};
+        return std::optional<AuditRecord>{std::move(r)};
+      });
 }
 
 StoreResult<OrderCounts> SqliteOrderStore::count_orders() {
-  auto lease = readers_.acquire();
-  if (!lease) return lease.error();
-  Connection& c = **lease;
-  Statement* stmt = c.statement(kCounts, kSql[kCounts]);
-  if (stmt == nullptr) return db_error(c, "preparing a query");
-  StatementUse q(*stmt);
-  OrderCounts counts;
-  int rc;
-  while ((rc = q->step()) == SQLITE_ROW) add_count(counts, q->text(0), q->int64(1));
-  if (rc != SQLITE_DONE) return db_error(c, "counting orders");
-  return counts;
+  return read_with(kCounts, [&](Connection& c, Statement& q) -> StoreResult<OrderCounts> {
+    OrderCounts counts;
+    int rc;
+    while ((rc = q.step()) == SQLITE_ROW) add_count(counts, q.text(0), q.int64(1));
+    if (rc != SQLITE_DONE) return db_error(c, "counting orders");
+    return counts;
+  });
 }
 
 StoreResult<int64_t> SqliteOrderStore::latest_revision() {
-  auto lease = readers_.acquire();
-  if (!lease) return lease.error();
-  Connection& c = **lease;
-  Statement* stmt = c.statement(kLatestRevision, kSql[kLatestRevision]);
-  if (stmt == nullptr) return db_error(c, "preparing a query");
-  StatementUse q(*stmt);
-  if (q->step() != SQLITE_ROW) return db_error(c, "reading the latest revision");
-  return q->int64(0);
+  return read_with(kLatestRevision, [&](Connection& c, Statement& q) -> StoreResult<int64_t> {
+    if (q.step() != SQLITE_ROW) return db_error(c, "reading the latest revision");
+    return q.int64(0);
+  });
 }
 
 StoreStats SqliteOrderStore::stats() const {
