@@ -1015,6 +1015,59 @@ TEST(ControllerOutOfService, CancelledUnitsAboardRideWithTheOrdersItStillHasToTa
   EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, IsEmpty());
 }
 
+// A restart hands over the units of cancelled orders on robots (orders the
+// controller never had). Robot 1, parked with nothing else, drives to
+// packing at once and is given no order set before it unloads them, though
+// an order waits; robot 2 has an order of its own (reserved by the same
+// restart) and goes for it, its tour ending at packing; robot 0, out of
+// service, keeps them until it is back. Anything else is refused.
+TEST(ControllerOutOfService, CancelledUnitsARestartFindsOnARobotAreUnloadedBeforeItLoads) {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 2;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(2);
+  for (uint32_t r = 0; r < 3; ++r) h.send(t0, RobotIdle{RobotId{r}});
+  h.send(t0, RobotOutOfService{RobotId{0}});
+  std::vector<Command> out;
+  const auto refused = [&](Millis at, const Event& e, const std::string& expected) {
+    out.clear();
+    const Status st = h.try_send(at, e, out);
+    ASSERT_FALSE(st.ok()) << expected;
+    EXPECT_THAT(st.error().message, HasSubstr(expected));
+    EXPECT_THAT(out, IsEmpty());
+  };
+  refused(t0, CancelledUnitsAboard{RobotId{7}, {OrderId{50}}}, "robot 7 is unknown");
+  refused(t0, CancelledUnitsAboard{RobotId{1}, {}}, "expected at least one order");
+  h.send(t0, OrderReceived{make_order(0, {skus[0]}), RobotId{2}});  // robot 2 is called for it
+  ASSERT_EQ(h.ctl.robot(RobotId{2})->state, RobotState::kQueuedForInduction);
+
+  EXPECT_THAT(h.send(t0, CancelledUnitsAboard{RobotId{0}, {OrderId{40}}}), IsEmpty());
+  EXPECT_THAT(h.send(t0, CancelledUnitsAboard{RobotId{2}, {OrderId{42}}}), IsEmpty())
+      << "its own order's tour ends at packing";
+  const auto to_packing =
+      only<DriveTo>(h.send(t0, CancelledUnitsAboard{RobotId{1}, {OrderId{41}, OrderId{43}}}));
+  EXPECT_EQ(to_packing.robot, RobotId{1});
+  EXPECT_EQ(to_packing.destination, Destination::kPacking);
+  EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, ElementsAre(OrderId{41}, OrderId{43}));
+  EXPECT_EQ(h.ctl.robot(RobotId{1})->state, RobotState::kDrivingToPacking);
+  // An order of the queue calls nobody: no robot is parked now (robot 2,
+  // called already, will take it with its own).
+  EXPECT_THAT(h.send(t0 + Millis{1'000}, OrderReceived{make_order(1, {skus[1]})}), IsEmpty());
+  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{44}}},
+          "robot 1 is driving_to_packing with no orders");
+
+  h.send(t0 + Millis{20'000}, RobotArrived{RobotId{1}, to_packing.site});
+  const auto to_induction = only<DriveTo>(h.send(t0 + Millis{35'000}, RobotUnloaded{RobotId{1}}));
+  EXPECT_EQ(to_induction.destination, Destination::kInduction);
+  EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, IsEmpty());
+  EXPECT_THAT(h.ctl.robot(RobotId{2})->cancelled_aboard, ElementsAre(OrderId{42}));
+  EXPECT_THAT(h.ctl.robot(RobotId{0})->cancelled_aboard, ElementsAre(OrderId{40}));
+  EXPECT_EQ(only<DriveTo>(h.send(t0 + Millis{36'000}, RobotBackInService{RobotId{0}, std::nullopt}))
+                .destination,
+            Destination::kPacking)
+      << "back, with nothing else aboard";
+}
+
 // An order for one robot (a restart recovering the orders whose units are in
 // that robot's totes) is that robot's alone: the robot is called for it even
 // when it is not the longest parked, takes it first at induction, and nobody

@@ -81,10 +81,27 @@ struct Site {
   Site(int robots, int pickers, sim::PickerMode mode)
       : Site(small_scenario(robots, pickers), mode) {}
   Site(sim::Scenario site_scenario, sim::PickerMode mode) : scenario(std::move(site_scenario)) {
-    const int robots = scenario.robots.count;
     auto built = SiteModel::build(scenario, 1);
     EXPECT_TRUE(built.ok()) << (built.ok() ? "" : built.error().message);
     model = std::move(built).value();
+    start(mode);
+  }
+  ~Site() {
+    events.reset();
+    if (live) live->stop();
+  }
+
+  // Stops the site and starts a new one on the same store, with a new fleet
+  // (every robot in service at induction), as a restarted server would.
+  void restart(sim::PickerMode mode) {
+    events.reset();
+    live->stop();
+    live.reset();
+    start(mode);
+  }
+
+  void start(sim::PickerMode mode) {
+    const int robots = scenario.robots.count;
     ScriptedFleetOptions fleet_options;
     fleet_options.speed_mps = 1.5;
     fleet_options.induction_time = Millis{5'000};
@@ -109,10 +126,6 @@ struct Site {
     events = std::move(sub).value();
     auto started = live->start();
     EXPECT_TRUE(started.ok()) << (started.ok() ? "" : started.error().message);
-  }
-  ~Site() {
-    events.reset();
-    if (live) live->stop();
   }
 
   // Waits on the site's event stream (snapshots every 50 ms) until `done`
@@ -613,7 +626,7 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   const auto stored = stored_after_closing(s, order);
   ASSERT_TRUE(stored);
   EXPECT_EQ(stored->state, store::OrderState::kCancelled);
-  EXPECT_EQ(stored->robot, gone);
+  EXPECT_FALSE(stored->robot.has_value()) << "unloaded: no robot holds units of it";
   auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));
   ASSERT_TRUE(reopened.ok()) << reopened.error().message;
   const auto audit = (*reopened)->audit_log(100);
@@ -623,6 +636,55 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
   })) << "no unload_cancelled audit entry";
   ASSERT_EQ(stored->lines.size(), 2u);
   EXPECT_EQ(stored->lines[0].picked_quantity + stored->lines[1].picked_quantity, 2);
+}
+
+// The units of that cancelled order are still in the robot's totes when the
+// server restarts: the restarted site sends the robot to packing before it
+// loads anything, the unload is audited, and the store no longer names the
+// robot, so a further restart finds nothing aboard.
+TEST(LiveSiteAdapter, CancelledUnitsOnARobotAreUnloadedAfterARestart) {
+  Site s(2, 1, sim::PickerMode::kExternal);
+  const PickerId picker{0};
+  const auto held = order_with_its_first_line_picked(s, picker, "RESTART-CANCEL");
+  ASSERT_TRUE(held);
+  const OrderId order = held->order;
+  const RobotId gone = held->task.robot;
+  ASSERT_TRUE(s.fleet->take_out(gone).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kOffline; }));
+  ASSERT_TRUE(s.live->cancel_order(order, kWms).ok());
+  ASSERT_THAT(s.live->robot(gone)->cancelled_aboard, ::testing::ElementsAre(order));
+
+  s.restart(sim::PickerMode::kExternal);
+  EXPECT_THAT(s.live->robot(gone)->cancelled_aboard, ::testing::ElementsAre(order))
+      << "the restart knows what the totes hold";
+  const OrderId next = s.submit("AFTER-RESTART", s.skus_at_distinct_sites(1));
+  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->cancelled_aboard.empty(); }));
+  const auto view = s.live->order(order);
+  ASSERT_TRUE(view.ok()) << view.error().message;
+  EXPECT_EQ(view->state, srv::OrderState::kCancelled);
+  EXPECT_EQ(view->lines.size(), 2u) << "its view is the store's, with both lines";
+  std::optional<srv::PickTask> task;  // the picker's session was restored
+  ASSERT_TRUE(s.wait_for([&] { return (task = task_of(*s.live, picker)).has_value(); }));
+  ASSERT_TRUE(s.live->confirm_pick(confirmation(picker, task->lines.at(0)), kPicker).ok());
+  ASSERT_TRUE(s.wait_for([&] { return s.packed(next); }));
+  EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
+
+  s.restart(sim::PickerMode::kExternal);
+  EXPECT_THAT(s.live->robot(gone)->cancelled_aboard, ::testing::IsEmpty()) << "unloaded once";
+  const auto stored = stored_after_closing(s, order);
+  ASSERT_TRUE(stored);
+  EXPECT_EQ(stored->state, store::OrderState::kCancelled);
+  EXPECT_FALSE(stored->robot.has_value());
+  auto reopened = store::open_sqlite_store(s.dir.file("orders.db"));
+  ASSERT_TRUE(reopened.ok()) << reopened.error().message;
+  const auto audit = (*reopened)->audit_log(100);
+  ASSERT_TRUE(audit.ok());
+  EXPECT_EQ(std::count_if(audit->begin(), audit->end(),
+                          [](const store::AuditRecord& r) {
+                            return r.entry.action == "unload_cancelled" &&
+                                   r.entry.target == "RESTART-CANCEL";
+                          }),
+            1);
 }
 
 TEST(LiveSiteAdapter, APersonWalkingToARobotThatGoesOutOfServiceIsSentToAnother) {

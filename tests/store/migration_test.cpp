@@ -59,6 +59,21 @@ class StoreOpen : public testing::StoreFolder {
     sqlite3_close(db);
     return value;
   }
+  // SQLite's plan for `sql`: the detail column of each step, one a line.
+  std::string raw_plan(const std::string& sql) {
+    sqlite3* db = nullptr;
+    EXPECT_EQ(sqlite3_open(db_path().c_str(), &db), SQLITE_OK);
+    sqlite3_stmt* stmt = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, ("EXPLAIN QUERY PLAN " + sql).c_str(), -1, &stmt, nullptr),
+              SQLITE_OK)
+        << sqlite3_errmsg(db);
+    std::string plan;
+    while (sqlite3_step(stmt) == SQLITE_ROW)
+      plan += std::string(reinterpret_cast<const char*>(sqlite3_column_text(stmt, 3))) + "\n";
+    sqlite3_finalize(stmt);
+    sqlite3_close(db);
+    return plan;
+  }
   std::string open_error(SqliteOptions options = {}) {
     auto store = open_sqlite_store(db_path(), std::move(options));
     EXPECT_FALSE(store.ok());
@@ -137,6 +152,58 @@ TEST_F(StoreOpen, AVersionOneDatabaseIsUpgradedKeepingItsOrders) {
   EXPECT_EQ((*changed)[1].revision, 3);
   store->close();
   EXPECT_EQ(raw_int("PRAGMA user_version"), sqlite_schema_version());
+}
+
+// Version 6: a cancelled order keeps its robot only while units of it are
+// aboard. Of the orders an older version cancelled with a robot, the one
+// with a unit picked and no unload in the audit log keeps it (a restart has
+// it unloaded); one with nothing picked, or one the log says was unloaded,
+// loses it.
+TEST_F(StoreOpen, AVersionFiveDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard) {
+  std::string v5 = "BEGIN;";
+  for (const SqliteMigration& m : sqlite_migrations())
+    if (m.version <= 5) v5 += m.sql;
+  ASSERT_EQ(sqlite_migrations().at(4).version, 5);
+  v5 += "PRAGMA application_id = " + std::to_string(kSqliteApplicationId) +
+        "; PRAGMA user_version = 5;"
+        "INSERT INTO submissions VALUES (1, 'old-key', 'f', 1000, 0, 3);";
+  // 0 aboard; 1 nothing picked; 2 unloaded (the audit log says so).
+  for (int id = 0; id < 3; ++id)
+    v5 += fmt::format(
+        "INSERT INTO orders(id, external_id, submission_id, priority, received_at, state, robot, "
+        "finished_at, updated_at, revision) VALUES ({0}, 'OLD-{0}', 1, 0, 1000, 'cancelled', "
+        "{1}, 2000, 2000, {2});"
+        "INSERT INTO order_lines(order_id, line_no, sku, quantity, function, picked_quantity) "
+        "VALUES ({0}, 0, 'SKU-9', 2, 'pick', {3});",
+        id, 4 + id, id + 1, id == 1 ? 0 : 1);
+  v5 +=
+      "INSERT INTO audit_log(at, actor, action, target, detail) VALUES (2500, 'site', "
+      "'unload_cancelled', 'OLD-2', '');"
+      "COMMIT;";
+  raw_exec(v5);
+
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  EXPECT_EQ(raw_int("PRAGMA user_version"), sqlite_schema_version());
+  auto loaded = store->load_unfinished();
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  ASSERT_EQ(loaded->size(), 1u);
+  EXPECT_EQ((*loaded)[0].external_id, "OLD-0");
+  EXPECT_EQ((*loaded)[0].robot, RobotId{4});
+  for (uint32_t id : {1u, 2u}) {
+    auto gone = store->get(OrderId{id});
+    ASSERT_TRUE(gone.ok());
+    EXPECT_FALSE(gone->robot.has_value()) << "order " << id;
+    EXPECT_EQ(gone->revision, id + 1) << "the migration renumbers nothing";
+  }
+  // The index of the log by action serves the newest entry of one.
+  auto last = store->last_audit("unload_cancelled");
+  ASSERT_TRUE(last.ok());
+  ASSERT_TRUE(last->has_value());
+  EXPECT_EQ((*last)->entry.target, "OLD-2");
+  store->close();
+  EXPECT_THAT(raw_plan("SELECT seq FROM audit_log WHERE action = 'x' ORDER BY seq DESC LIMIT 1"),
+              HasSubstr("audit_by_action"));
 }
 
 TEST_F(StoreOpen, ADatabaseNewerThanThisBuildIsRefusedNamingBothVersions) {

@@ -517,6 +517,73 @@ TEST_P(StateChanges, AnAssignedOrderMayBeCancelledAFinishedOneMayNot) {
   EXPECT_THAT(packed.error().message, HasSubstr("order 1 is packed: cannot cancel it"));
 }
 
+// A cancelled order's robot says where units of it still are: kept by a
+// cancel only with a unit picked, dropped when that robot unloads them, and
+// such an order is among what a restart loads (its robot must unload them).
+TEST_P(StateChanges, ACancelledOrderKeepsItsRobotOnlyWhileUnitsOfItAreAboard) {
+  const OrderId o0{0}, o1{1}, o2{2};
+  ASSERT_TRUE(record(OrderAssigned{o0, RobotId{2}, Millis{1}}));
+  ASSERT_TRUE(record(LinePicked{o0, 1, PickerId{1}, 1, Millis{2}}));  // 1 of 2
+  ASSERT_TRUE(record(OrderCancelled{o0, Millis{3}}));
+  ASSERT_TRUE(record(OrderAssigned{o1, RobotId{3}, Millis{4}}));
+  ASSERT_TRUE(record(OrderCancelled{o1, Millis{5}}));
+  EXPECT_EQ(order(0).robot, RobotId{2});
+  EXPECT_FALSE(order(1).robot.has_value()) << "nothing of it was picked";
+
+  const auto loaded_ids = [](OrderStore& store) {
+    std::vector<uint32_t> ids;
+    auto loaded = store.load_unfinished();
+    EXPECT_TRUE(loaded.ok()) << loaded.error().message;
+    if (loaded.ok())
+      for (const StoredOrder& o : *loaded) ids.push_back(o.id.value);
+    return ids;
+  };
+  EXPECT_EQ(loaded_ids(*store_), (std::vector<uint32_t>{0, 2, 3, 4}));
+  auto loaded = store_->load_unfinished();
+  ASSERT_TRUE(loaded.ok());
+  const StoredOrder& aboard = loaded->front();
+  EXPECT_EQ(aboard.state, OrderState::kCancelled);
+  EXPECT_EQ(aboard.robot, RobotId{2});
+  ASSERT_EQ(aboard.lines.size(), 2u);
+  EXPECT_EQ(aboard.lines[1].picked_quantity, 1);
+
+  struct Case {
+    OrderEvent event;
+    StoreErrc code;
+    std::string expected;
+  };
+  const std::vector<Case> refused = {
+      {CancelledUnitsUnloaded{o1, Millis{6}}, StoreErrc::kConflict,
+       "order 1 is cancelled with no robot holding units of it: nothing to unload"},
+      {CancelledUnitsUnloaded{o2, Millis{6}}, StoreErrc::kConflict,
+       "order 2 is queued: cannot unload it as cancelled (expected a cancelled order with a "
+       "robot)"},
+      {CancelledUnitsUnloaded{OrderId{99}, Millis{6}}, StoreErrc::kNotFound,
+       "order 99: no such order"},
+  };
+  for (const Case& c : refused) {
+    auto st = record(c.event);
+    ASSERT_FALSE(st.ok()) << c.expected;
+    EXPECT_EQ(st.error().code, c.code) << st.error().message;
+    EXPECT_THAT(st.error().message, HasSubstr(c.expected));
+  }
+
+  const int64_t before = order(0).revision;
+  ASSERT_TRUE(record(CancelledUnitsUnloaded{o0, Millis{7}}));
+  const StoredOrder unloaded = order(0);
+  EXPECT_FALSE(unloaded.robot.has_value());
+  EXPECT_EQ(unloaded.state, OrderState::kCancelled);
+  EXPECT_EQ(unloaded.lines[1].picked_quantity, 1) << "what was picked stays on record";
+  EXPECT_GT(unloaded.revision, before) << "the feed shows the order again";
+  EXPECT_EQ(store_->latest_revision().value(), unloaded.revision);
+  EXPECT_FALSE(record(CancelledUnitsUnloaded{o0, Millis{8}}).ok()) << "unloaded once";
+  EXPECT_EQ(loaded_ids(*store_), (std::vector<uint32_t>{2, 3, 4}));
+  store_->close();
+  auto reopened = open_store();
+  ASSERT_TRUE(reopened);
+  EXPECT_EQ(loaded_ids(*reopened), (std::vector<uint32_t>{2, 3, 4}));
+}
+
 TEST_P(StateChanges, SeveralEventsInOneCallAreAllOrNothing) {
   const OrderId o0{0};
   std::vector<OrderEvent> events = {OrderAssigned{o0, RobotId{1}, Millis{1}},

@@ -249,6 +249,53 @@ TEST_P(PgStore, TheSchemaHasItsOwnNamespaceAndVersion) {
             0);
 }
 
+// Version 3 (as SQLite's 6): of the orders an older version cancelled with a
+// robot, only one with a unit picked and no unload in the audit log keeps
+// it, and the migration numbers no revision twice. The database is made a
+// version-2 one by hand: version 3's indexes dropped, robots put back.
+TEST_P(PgStore, AVersionTwoDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard) {
+  {
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    std::vector<NewOrder> batch;
+    for (int i = 0; i < 3; ++i) batch.push_back(make_order(fmt::format("OLD-{}", i), 1));
+    ASSERT_TRUE(store->submit(make_submission("k", batch)).ok());
+    for (uint32_t i = 0; i < 3; ++i) {
+      ASSERT_TRUE(store->record(OrderAssigned{OrderId{i}, RobotId{4 + i}, Millis{1}}));
+      if (i != 1) {
+        ASSERT_TRUE(store->record(LinePicked{OrderId{i}, 0, PickerId{1}, 1, Millis{2}}));
+      }
+      ASSERT_TRUE(store->record(OrderCancelled{OrderId{i}, Millis{3}}));
+    }
+    ASSERT_TRUE(store->record(AuditEntry{Millis{4}, "site", "unload_cancelled", "OLD-2", ""}));
+  }
+  {
+    pqxx::connection c(uri_);
+    pqxx::nontransaction tx(c);
+    tx.exec(
+        "DROP INDEX fleetpick.orders_units_aboard; DROP INDEX fleetpick.audit_by_action; "
+        "UPDATE fleetpick.orders SET robot = 4 + id WHERE id = 1");
+  }
+  set_schema_version(uri_, 2);
+  auto store = open_store();
+  ASSERT_TRUE(store);
+  auto loaded = store->load_unfinished();
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  ASSERT_EQ(loaded->size(), 1u);
+  EXPECT_EQ((*loaded)[0].external_id, "OLD-0");
+  EXPECT_EQ((*loaded)[0].robot, RobotId{4});
+  EXPECT_FALSE(store->get(OrderId{1})->robot.has_value()) << "nothing of it was picked";
+  EXPECT_FALSE(store->get(OrderId{2})->robot.has_value()) << "unloaded, the audit log says";
+  pqxx::connection c(uri_);
+  pqxx::nontransaction tx(c);
+  EXPECT_EQ(tx.exec("SELECT version FROM fleetpick.schema_version")[0][0].as<int>(),
+            postgres_schema_version());
+  EXPECT_EQ(tx.exec("SELECT count(*) FROM pg_indexes WHERE schemaname = 'fleetpick' AND "
+                    "indexname IN ('orders_units_aboard', 'audit_by_action')")[0][0]
+                .as<int>(),
+            2);
+}
+
 TEST_P(PgStore, OnceTheSchemaExistsAUserThatOnlyReadsAndWritesCanRunTheStore) {
   ASSERT_TRUE(open_store());  // the schema's owner creates it, then closes
   const std::string db = uri_.substr(uri_.rfind('/') + 1);

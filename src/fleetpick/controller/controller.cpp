@@ -19,12 +19,27 @@ namespace {
 // memory a stray id can claim.
 constexpr uint32_t kMaxId = 1u << 26;
 
-constexpr const char* kEventNames[] = {
-    "order_received", "backlog_received",   "order_cancelled",      "order_changed",
-    "robot_idle",     "robot_at_induction", "induction_done",       "robot_arrived",
-    "robot_unloaded", "robot_left",         "picker_logged_in",     "picker_logged_out",
-    "picker_seen",    "picker_arrived",     "stop_served",          "line_confirmed",
-    "line_short",     "timer_fired",        "robot_out_of_service", "robot_back_in_service"};
+constexpr const char* kEventNames[] = {"order_received",
+                                       "backlog_received",
+                                       "order_cancelled",
+                                       "order_changed",
+                                       "robot_idle",
+                                       "robot_at_induction",
+                                       "induction_done",
+                                       "robot_arrived",
+                                       "robot_unloaded",
+                                       "robot_left",
+                                       "picker_logged_in",
+                                       "picker_logged_out",
+                                       "picker_seen",
+                                       "picker_arrived",
+                                       "stop_served",
+                                       "line_confirmed",
+                                       "line_short",
+                                       "timer_fired",
+                                       "robot_out_of_service",
+                                       "robot_back_in_service",
+                                       "cancelled_units_aboard"};
 static_assert(std::size(kEventNames) == std::variant_size_v<Event>);
 
 template <typename E, typename Variant>
@@ -247,8 +262,9 @@ FLEETPICK_HANDLE(LineShort)
 FLEETPICK_HANDLE(TimerFired)
 FLEETPICK_HANDLE(RobotOutOfService)
 FLEETPICK_HANDLE(RobotBackInService)
+FLEETPICK_HANDLE(CancelledUnitsAboard)
 #undef FLEETPICK_HANDLE
-static_assert(std::variant_size_v<Event> == 20, "instantiate handle() for every event type");
+static_assert(std::variant_size_v<Event> == 21, "instantiate handle() for every event type");
 
 Error Controller::unknown_robot(RobotId id, const char* event) {
   return Error{fmt::format("{}: robot {} is unknown (expected a robot reported by robot_idle)",
@@ -1154,6 +1170,28 @@ Status Controller::on(const RobotBackInService& e, std::vector<Command>& out) {
     robot.site = choose_induction(r, robot.site);
     out.emplace_back(DriveTo{e.robot, SiteId{robot.site}, Destination::kInduction});
   }
+  return {};
+}
+
+Status Controller::on(const CancelledUnitsAboard& e, std::vector<Command>& out) {
+  if (!known(e.robot)) return unknown_robot(e.robot, "cancelled_units_aboard");
+  const uint32_t r = e.robot.value;
+  RobotRec& robot = robots_[r];
+  if (e.orders.empty())
+    return Error{fmt::format("cancelled_units_aboard: robot {}: expected at least one order", r)};
+  const bool has_orders = !robot.orders.empty() || !robot.reserved.empty();
+  if (robot.state != RobotState::kParked && robot.state != RobotState::kOutOfService && !has_orders)
+    return Error{
+        fmt::format("cancelled_units_aboard: robot {} is {} with no orders: expected it parked, "
+                    "out of service, or with orders whose tour ends at packing",
+                    r, to_string(robot.state))};
+  for (OrderId o : e.orders) robot.cancelled_aboard.push_back(o.value);
+  if (robot.state != RobotState::kParked || has_orders) return {};
+  // Parked with nothing to take: to packing now, from where it stands (the
+  // nearest station, or by the station rule), and no order set before.
+  idle_robots_.erase(std::find(idle_robots_.begin(), idle_robots_.end(), r));
+  build_stops(robot, robot.site);
+  proceed(r, out);
   return {};
 }
 

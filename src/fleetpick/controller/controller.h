@@ -225,6 +225,7 @@ class Controller {
   Status on(const TimerFired& e, std::vector<Command>& out);
   Status on(const RobotOutOfService& e, std::vector<Command>& out);
   Status on(const RobotBackInService& e, std::vector<Command>& out);
+  Status on(const CancelledUnitsAboard& e, std::vector<Command>& out);
 
   // Orders
   // Appends the slotting index of each line's SKU to `skus`, or returns an

@@ -182,11 +182,24 @@ struct RobotBackInService {
   std::optional<SiteId> site;
 };
 
-using Event =
-    std::variant<OrderReceived, BacklogReceived, OrderCancelled, OrderChanged, RobotIdle,
-                 RobotAtInduction, InductionDone, RobotArrived, RobotUnloaded, RobotLeft,
-                 PickerLoggedIn, PickerLoggedOut, PickerSeen, PickerArrived, StopServed,
-                 LineConfirmed, LineShort, TimerFired, RobotOutOfService, RobotBackInService>;
+// A restart hands over what a robot's totes still hold of orders cancelled
+// before it (the controller need not know those orders): the robot unloads
+// them at packing before it takes orders of the queue. Parked, it drives
+// there at once; with orders on board or queued for it alone, their tour
+// ends there anyway; out of service, it goes once back (as for an order
+// cancelled while it was out). Refused for a robot the controller does not
+// know or one in any other state (it could load orders on top of them), and
+// for no orders.
+struct CancelledUnitsAboard {
+  RobotId robot;
+  std::vector<OrderId> orders;
+};
+
+using Event = std::variant<OrderReceived, BacklogReceived, OrderCancelled, OrderChanged, RobotIdle,
+                           RobotAtInduction, InductionDone, RobotArrived, RobotUnloaded, RobotLeft,
+                           PickerLoggedIn, PickerLoggedOut, PickerSeen, PickerArrived, StopServed,
+                           LineConfirmed, LineShort, TimerFired, RobotOutOfService,
+                           RobotBackInService, CancelledUnitsAboard>;
 
 template <typename T, typename Variant>
 struct IsAlternativeOf : std::false_type {};

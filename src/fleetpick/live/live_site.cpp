@@ -340,7 +340,25 @@ Result<size_t> LiveSite::start() {
     std::vector<const store::StoredOrder*> admit;
     // The robot each order with units in its totes is bound to.
     std::vector<std::optional<RobotId>> bound;
+    // Per robot, the cancelled orders with units in its totes.
+    std::map<uint32_t, std::vector<OrderId>> cancelled_aboard;
     for (store::StoredOrder& order : *unfinished) {
+      if (order.state == store::OrderState::kCancelled) {
+        // Its units are still on its robot (the store drops the robot at
+        // their unload): that robot takes them to packing.
+        if (order.robot && order.robot->value < robot_labels_.size()) {
+          cancelled_aboard[order.robot->value].push_back(order.id);
+          cancelled_aboard_ids_[order.id.value] = order.external_id;
+        } else {
+          logger_.warn(
+              "event=cancelled_aboard_not_restored order={} robot={} detail={}",
+              srv::log_value(order.external_id),
+              order.robot ? std::to_string(order.robot->value) : std::string("none"),
+              srv::log_value("the store says units of this cancelled order are on a robot this "
+                             "site does not have: unload them by hand"));
+        }
+        continue;
+      }
       const bool any_open = std::any_of(
           order.lines.begin(), order.lines.end(),
           [](const store::StoredLine& l) { return l.state == store::LineState::kOpen; });
@@ -383,17 +401,38 @@ Result<size_t> LiveSite::start() {
       if (auto st = store_->record(std::move(corrections)); !st)
         return Error{"order store: " + st.error().message};
     for (const srv::OrderStateChanged& change : announced) recorder_.record(change);
+    // The orders bound to robots first, then what robots hold of cancelled
+    // ones, then the queue's: a robot with cancelled units and no order of
+    // its own must be parked when it is told of them (one the queue had
+    // called to induction would load orders on top of them).
     std::vector<std::string> bound_to;
     for (size_t i = 0; i < admit.size(); ++i) {
+      if (!bound[i]) continue;
       if (auto st = hold_or_admit(*admit[i], bound[i]); !st) return st.error();
-      if (bound[i])
-        bound_to.push_back(
-            fmt::format("{}:{}", admit[i]->id.value, robot_labels_[bound[i]->value]));
+      bound_to.push_back(fmt::format("{}:{}", admit[i]->id.value, robot_labels_[bound[i]->value]));
       ++recovered;
     }
     if (!bound_to.empty())
       logger_.info("event=recovered_on_robots orders={}",
                    srv::log_value(fmt::format("{}", fmt::join(bound_to, ","))));
+    std::vector<std::string> aboard_on;
+    for (auto& [robot, orders] : cancelled_aboard) {
+      for (OrderId o : orders)
+        aboard_on.push_back(
+            fmt::format("{}:{}", cancelled_aboard_ids_[o.value], robot_labels_[robot]));
+      if (Status st = world_->submit(ctl::CancelledUnitsAboard{RobotId{robot}, std::move(orders)});
+          !st)
+        return Error{fmt::format("restoring the cancelled units on robot {}: {}",
+                                 robot_labels_[robot], st.error().message)};
+    }
+    if (!aboard_on.empty())
+      logger_.info("event=cancelled_aboard_restored orders={}",
+                   srv::log_value(fmt::format("{}", fmt::join(aboard_on, ","))));
+    for (size_t i = 0; i < admit.size(); ++i) {
+      if (bound[i]) continue;
+      if (auto st = hold_or_admit(*admit[i], std::nullopt); !st) return st.error();
+      ++recovered;
+    }
   }
   if (recovered > 0) logger_.info("event=recovered orders={}", recovered);
   site_thread_ = std::thread([this] { site_thread(); });
@@ -821,8 +860,15 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
         // Units of cancelled orders come off with the rest: the packing
         // station puts them away (the audit log says which).
         for (OrderId o : robot->cancelled_aboard) {
-          const auto view = c.order(o);
-          const std::string external_id = view ? view->external_id : std::to_string(o.value);
+          std::string external_id = std::to_string(o.value);
+          if (const auto view = c.order(o)) {
+            external_id = view->external_id;
+          } else if (auto it = cancelled_aboard_ids_.find(o.value);
+                     it != cancelled_aboard_ids_.end()) {
+            external_id = std::move(it->second);
+            cancelled_aboard_ids_.erase(it);
+          }
+          persist(store::CancelledUnitsUnloaded{o, epoch});
           persist(store::AuditEntry{epoch, "site", "unload_cancelled", external_id,
                                     fmt::format("robot {} unloaded the units of the cancelled "
                                                 "order at packing",

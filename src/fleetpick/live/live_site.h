@@ -272,6 +272,10 @@ class LiveSite final : public server::SiteService {
   // new OrderAssigned (the store has it), and a further restart still finds
   // their robot.
   std::unordered_set<uint32_t> assigned_in_store_;
+  // The external ids of cancelled orders a restart found units of on a
+  // robot (the controller does not know those orders), for the audit entry
+  // of their unload.
+  std::unordered_map<uint32_t, std::string> cancelled_aboard_ids_;
   // When the store received each order (epoch ms), by dense order id: the
   // controller's own time is its admission (a held order's release, or the
   // server's start for a recovered one), not what the WMS was told.

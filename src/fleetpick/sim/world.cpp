@@ -2246,6 +2246,10 @@ Status World::Impl::submit_typed(const E& e) {
         index_due(*o);
       }
     });
+  } else if constexpr (std::is_same_v<E, ctl::CancelledUnitsAboard>) {
+    // Units of orders cancelled before a restart: not in these books, which
+    // began with it; the robot's trip to packing is booked as it drives.
+    return deliver(e, [] {});
   } else if constexpr (std::is_same_v<E, PickerLoggedIn> || std::is_same_v<E, PickerLoggedOut> ||
                        std::is_same_v<E, PickerSeen> || std::is_same_v<E, PickerArrived> ||
                        std::is_same_v<E, LineConfirmed> || std::is_same_v<E, LineShort> ||

@@ -178,7 +178,15 @@ struct OrderPacked {
   OrderId order;
   Millis at{0};
 };
+// Cancelling an order keeps its robot only if a unit of it was picked: the
+// units are in that robot's totes until it unloads them.
 struct OrderCancelled {
+  OrderId order;
+  Millis at{0};
+};
+// The robot of a cancelled order unloaded its units at packing: the order
+// has no robot any more. Refused unless it is cancelled and has a robot.
+struct CancelledUnitsUnloaded {
   OrderId order;
   Millis at{0};
 };
@@ -202,8 +210,9 @@ struct AuditEntry {
   std::string detail;  // free text, e.g. the request body
 };
 
-using OrderEvent = std::variant<OrderAssigned, OrderUnassigned, LinePicked, LineShort, OrderPacked,
-                                OrderCancelled, PriorityChanged, DueChanged, AuditEntry>;
+using OrderEvent =
+    std::variant<OrderAssigned, OrderUnassigned, LinePicked, LineShort, OrderPacked, OrderCancelled,
+                 CancelledUnitsUnloaded, PriorityChanged, DueChanged, AuditEntry>;
 
 // kDurable: return once committed and synced, with the request's own outcome.
 // kQueued: fire and forget; return once queued (errors: queue full, closed);
@@ -236,7 +245,9 @@ struct StoredOrder {
   std::optional<Millis> release_at;  // NewOrder::release_at
   Millis received_at{0};
   OrderState state = OrderState::kQueued;
-  std::optional<RobotId> robot;       // while assigned
+  // While assigned; once cancelled, the robot whose totes still hold units
+  // of it, until CancelledUnitsUnloaded (none if nothing was picked).
+  std::optional<RobotId> robot;
   std::optional<Millis> assigned_at;  // while assigned
   std::optional<Millis> finished_at;  // packed or cancelled
   std::vector<StoredLine> lines;      // in submitted order
@@ -313,8 +324,11 @@ class OrderStore {
 
   virtual StoreResult<StoredOrder> get(OrderId id) = 0;
   virtual StoreResult<StoredOrder> find_order(std::string_view external_id) = 0;
-  // Every order queued or assigned, by id, with each line's state: what a
-  // restarted server re-queues (or re-syncs with its robot).
+  // Every order queued or assigned, and every cancelled one that still has
+  // a robot (units of it in that robot's totes), by id, with each line's
+  // state: what a restarted server re-queues, re-syncs with its robot, or
+  // has unloaded. Indexed: the cost is that of these orders, not of the
+  // history.
   virtual StoreResult<std::vector<StoredOrder>> load_unfinished() = 0;
   // The first query.limit orders with ids above query.after in one of
   // query.states, by ascending id, with their lines; fewer only when no more
@@ -331,7 +345,8 @@ class OrderStore {
   // The newest `limit` entries, newest first.
   virtual StoreResult<std::vector<AuditRecord>> audit_log(size_t limit) = 0;
   // The newest entry with this action (nullopt: none): how a restarted
-  // server finds the last live change of a setting. Scans the log.
+  // server finds the last live change of a setting. One lookup of an index
+  // of the log by action.
   virtual StoreResult<std::optional<AuditRecord>> last_audit(std::string_view action) = 0;
   // Scans every order (O(all orders ever)): for tests and occasional checks,
   // not for every metrics scrape.

@@ -154,6 +154,23 @@ END $$;
 CREATE TRIGGER lines_revision AFTER UPDATE ON order_lines
   FOR EACH ROW EXECUTE FUNCTION fleetpick.touch_order_of_line();
 )sql"},
+      // As SQLite's version 6. The revision trigger is off for the update:
+      // it numbers rows from max(revision), which one statement does not see
+      // grow, so several rows would take the same number.
+      {3,
+       "a cancelled order keeps its robot only while units of it are aboard (indexed); audit "
+       "entries indexed by action",
+       R"sql(
+ALTER TABLE orders DISABLE TRIGGER orders_revision;
+UPDATE orders SET robot = NULL
+WHERE state = 'cancelled' AND robot IS NOT NULL AND (
+  NOT EXISTS (SELECT 1 FROM order_lines l WHERE l.order_id = orders.id AND l.picked_quantity > 0)
+  OR EXISTS (SELECT 1 FROM audit_log a WHERE a.action = 'unload_cancelled'
+             AND a.target = orders.external_id));
+ALTER TABLE orders ENABLE TRIGGER orders_revision;
+CREATE INDEX orders_units_aboard ON orders(id) WHERE state = 'cancelled' AND robot IS NOT NULL;
+CREATE INDEX audit_by_action ON audit_log(action, seq);
+)sql"},
   };
   return migrations;
 }
@@ -234,9 +251,16 @@ constexpr Prepared kPack{
     "UPDATE orders SET state = 'packed', finished_at = $2, updated_at = $2 "
     "WHERE id = $1 AND state = 'assigned' "
     "AND NOT EXISTS (SELECT 1 FROM order_lines WHERE order_id = $1 AND state = 'open')"};
-constexpr Prepared kCancel{"cancel",
-                           "UPDATE orders SET state = 'cancelled', finished_at = $2, "
-                           "updated_at = $2 WHERE id = $1 AND state IN ('queued', 'assigned')"};
+// The robot stays only with units of the order in its totes.
+constexpr Prepared kCancel{
+    "cancel",
+    "UPDATE orders SET state = 'cancelled', finished_at = $2, updated_at = $2, "
+    "robot = CASE WHEN EXISTS (SELECT 1 FROM order_lines WHERE order_id = $1 "
+    "AND picked_quantity > 0) THEN robot END "
+    "WHERE id = $1 AND state IN ('queued', 'assigned')"};
+constexpr Prepared kUnloadCancelled{"unload_cancelled",
+                                    "UPDATE orders SET robot = NULL, updated_at = $2 "
+                                    "WHERE id = $1 AND state = 'cancelled' AND robot IS NOT NULL"};
 constexpr Prepared kSetPriority{"set_priority",
                                 "UPDATE orders SET priority = $2, updated_at = $3 "
                                 "WHERE id = $1 AND state IN ('queued', 'assigned')"};
@@ -254,19 +278,24 @@ constexpr Prepared kOpenLines{"open_lines",
                               "SELECT string_agg(line_no::text, ', ' ORDER BY line_no) "
                               "FROM order_lines WHERE order_id = $1 AND state = 'open'"};
 constexpr Prepared kWriterStatements[] = {
-    kFindKey,     kOrdersBetween, kInsertSubmission,
-    kInsertOrder, kInsertLines,   kExternalIdOwner,
-    kAssign,      kUnassign,      kPick,
-    kShort,       kPack,          kCancel,
-    kSetPriority, kSetDue,        kInsertAudit,
-    kOrderFacts,  kLineFacts,     kOpenLines,
+    kFindKey,         kOrdersBetween, kInsertSubmission,
+    kInsertOrder,     kInsertLines,   kExternalIdOwner,
+    kAssign,          kUnassign,      kPick,
+    kShort,           kPack,          kCancel,
+    kSetPriority,     kSetDue,        kInsertAudit,
+    kOrderFacts,      kLineFacts,     kOpenLines,
+    kUnloadCancelled,
 };
 
 constexpr const char* kGetById = FLEETPICK_ORDER_COLUMNS "WHERE o.id = $1 ORDER BY l.line_no";
 constexpr const char* kGetByExternalId =
     FLEETPICK_ORDER_COLUMNS "WHERE o.external_id = $1 ORDER BY l.line_no";
-constexpr const char* kUnfinished =
-    FLEETPICK_ORDER_COLUMNS "WHERE o.state IN ('queued', 'assigned') ORDER BY o.id, l.line_no";
+// The cancelled orders whose units are on a robot have an index of their
+// own (v3).
+constexpr const char* kUnfinished = FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders WHERE state IN ('queued', 'assigned') "
+    "UNION ALL SELECT id FROM orders WHERE state = 'cancelled' AND robot IS NOT NULL) "
+    "ORDER BY o.id, l.line_no";
 // The page's ids are chosen first, so that LIMIT counts orders, not lines.
 constexpr const char* kListAll = FLEETPICK_ORDER_COLUMNS
     "WHERE o.id IN (SELECT id FROM orders WHERE id > $1 ORDER BY id LIMIT $2) "
@@ -854,6 +883,8 @@ StoreResult<bool> PostgresOrderStore::apply_guarded(const OrderEvent& event) {
               r = tx.exec_prepared(kPack.name, id, e.at.count());
             } else if constexpr (std::is_same_v<E, OrderCancelled>) {
               r = tx.exec_prepared(kCancel.name, id, e.at.count());
+            } else if constexpr (std::is_same_v<E, CancelledUnitsUnloaded>) {
+              r = tx.exec_prepared(kUnloadCancelled.name, id, e.at.count());
             } else if constexpr (std::is_same_v<E, PriorityChanged>) {
               r = tx.exec_prepared(kSetPriority.name, id, static_cast<int64_t>(e.priority),
                                    e.at.count());

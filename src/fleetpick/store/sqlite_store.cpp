@@ -53,6 +53,7 @@ enum Stmt : size_t {
   kShort,
   kPack,
   kCancel,
+  kUnloadCancelled,
   kSetPriority,
   kSetDue,
   kInsertAudit,
@@ -131,10 +132,16 @@ constexpr const char* kSql[kStmtCount] = {
     " "
     "WHERE id = ?1 AND state = 'assigned' "
     "AND NOT EXISTS (SELECT 1 FROM order_lines WHERE order_id = ?1 AND state = 'open')",
+    // The robot stays only with units of the order in its totes.
     "UPDATE orders SET state = 'cancelled', finished_at = ?2, updated_at = ?2, "
+    "robot = CASE WHEN EXISTS (SELECT 1 FROM order_lines WHERE order_id = ?1 "
+    "AND picked_quantity > 0) THEN robot END, "
     "revision = " FLEETPICK_NEXT_REVISION
     " "
     "WHERE id = ?1 AND state IN ('queued', 'assigned')",
+    "UPDATE orders SET robot = NULL, updated_at = ?2, revision = " FLEETPICK_NEXT_REVISION
+    " "
+    "WHERE id = ?1 AND state = 'cancelled' AND robot IS NOT NULL",
     "UPDATE orders SET priority = ?2, updated_at = ?3, revision = " FLEETPICK_NEXT_REVISION
     " "
     "WHERE id = ?1 AND state IN ('queued', 'assigned')",
@@ -149,8 +156,13 @@ constexpr const char* kSql[kStmtCount] = {
     FLEETPICK_ORDER_COLUMNS "WHERE o.external_id = ?1 ORDER BY l.line_no",
     // The index is named: given orders_by_state (v4) too, SQLite would pick
     // that one for the IN and sort every unfinished order.
-    FLEETPICK_ORDER_SELECT "FROM orders o INDEXED BY orders_unfinished " FLEETPICK_ORDER_JOINS
-                           "WHERE o.state IN ('queued', 'assigned') ORDER BY o.id, l.line_no",
+    // The cancelled orders whose units are on a robot have an index of their
+    // own (v6).
+    FLEETPICK_ORDER_COLUMNS
+    "WHERE o.id IN (SELECT id FROM orders INDEXED BY orders_unfinished "
+    "WHERE state IN ('queued', 'assigned') UNION ALL SELECT id FROM orders "
+    "INDEXED BY orders_units_aboard WHERE state = 'cancelled' AND robot IS NOT NULL) "
+    "ORDER BY o.id, l.line_no",
     // kListAll .. kListInStates: the page's ids are chosen first, so that
     // LIMIT counts orders, not order lines; each names its access path, for
     // the reason above. ?1 after, ?2 limit, ?3.. states.
@@ -705,11 +717,14 @@ StoreResult<bool> SqliteOrderStore::apply_guarded(const OrderEvent& event) {
               s.bind(3, e.at.count());
             };
           } else {
-            // OrderUnassigned, OrderPacked, OrderCancelled: the order and a time.
+            // OrderUnassigned, OrderPacked, OrderCancelled, CancelledUnitsUnloaded:
+            // the order and a time.
             if constexpr (std::is_same_v<E, OrderUnassigned>) {
               stmt = kUnassign;
             } else if constexpr (std::is_same_v<E, OrderPacked>) {
               stmt = kPack;
+            } else if constexpr (std::is_same_v<E, CancelledUnitsUnloaded>) {
+              stmt = kUnloadCancelled;
             } else {
               static_assert(std::is_same_v<E, OrderCancelled>);
               stmt = kCancel;

@@ -252,6 +252,18 @@ StoreError pack_refusal(EventWriter& w, OrderId id) {
                                 id.value, *open)};
 }
 
+StoreError unload_refusal(EventWriter& w, OrderId id) {
+  auto facts = w.order_facts(id);
+  if (!facts) return facts.error();
+  if (!*facts) return no_such_order(id);
+  if ((*facts)->state == "cancelled")
+    return StoreError{StoreErrc::kConflict,
+                      fmt::format("order {} is cancelled with no robot holding units of it: "
+                                  "nothing to unload (expected a cancelled order with a robot)",
+                                  id.value)};
+  return order_refusal(w, id, "unload it as cancelled", "a cancelled order with a robot");
+}
+
 }  // namespace
 
 StoreStatus apply_event(EventWriter& writer, const OrderEvent& event) {
@@ -274,6 +286,8 @@ StoreStatus apply_event(EventWriter& writer, const OrderEvent& event) {
           return pack_refusal(writer, e.order);
         } else if constexpr (std::is_same_v<E, OrderCancelled>) {
           return order_refusal(writer, e.order, "cancel it", "an unfinished order");
+        } else if constexpr (std::is_same_v<E, CancelledUnitsUnloaded>) {
+          return unload_refusal(writer, e.order);
         } else if constexpr (std::is_same_v<E, PriorityChanged>) {
           return order_refusal(writer, e.order, "change its priority", "an unfinished order");
         } else if constexpr (std::is_same_v<E, DueChanged>) {
