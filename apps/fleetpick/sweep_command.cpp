@@ -163,6 +163,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     int replications = 5;
     int threads = 2;
     bool allow_falling_behind = false;
+    bool allow_draining_batteries = false;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--scenario", o->scenario_file,
@@ -171,6 +172,9 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
   cmd->add_flag("--allow-falling-behind", o->allow_falling_behind,
                 "Let a mix whose order queue grows (more orders wait for a robot at the end than "
                 "its fleet carries) pass on its targets alone");
+  cmd->add_flag("--allow-draining-batteries", o->allow_draining_batteries,
+                "With charging.enabled: let a mix whose chargers cannot give back what its fleet "
+                "drains (charger_load > 1) pass on the rest");
   cmd->add_option("--target", o->targets,
                   "KPI>=value or KPI<=value, e.g. units_per_hour>=3000 (repeatable)")
       ->required();
@@ -190,6 +194,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     request.replications = o->replications;
     request.threads = o->threads;
     request.allow_falling_behind = o->allow_falling_behind;
+    request.allow_draining_batteries = o->allow_draining_batteries;
     for (const auto& t : o->targets) {
       auto target = sim::parse_target(t);
       if (!target) {

@@ -475,7 +475,7 @@ std::optional<Balanced> run_without_charges(double per_hour, double per_km, Mill
   EXPECT_TRUE(run.site);
   if (!run.site) return std::nullopt;
   EXPECT_EQ(run.result.charging->charges, 0);
-  const auto balance = energy_balance(s, run.result);
+  const auto balance = energy_balance(run.result);
   EXPECT_TRUE(balance);
   if (!balance) return std::nullopt;
   return Balanced{s, std::move(run.result), *balance};
@@ -518,7 +518,7 @@ TEST(Charging, TheSummaryWarnsWhenTheChargersCannotKeepTheFleetCharged) {
   s.charging.rate_per_hour = 60;
   const auto starved = run_scenario(s);
   ASSERT_TRUE(starved.site);
-  const auto balance = energy_balance(s, starved.result);
+  const auto balance = energy_balance(starved.result);
   ASSERT_TRUE(balance);
   EXPECT_FALSE(balance->lasts());
   const std::string table = summary_table(s, starved.result, compute_kpis(starved.result));
@@ -526,13 +526,23 @@ TEST(Charging, TheSummaryWarnsWhenTheChargersCannotKeepTheFleetCharged) {
       << table;
   EXPECT_EQ(summary_json(s, starved.result, compute_kpis(starved.result))["charging"]["lasts"],
             false);
+  // The KPI sweeps and `size` read: the same load, above 1.
+  EXPECT_DOUBLE_EQ(compute_kpis(starved.result).get("charger_load"), balance->charger_load());
+  EXPECT_GT(compute_kpis(starved.result).get("charger_load"), 1.0);
 
   s.layout.generate.chargers = 4;
   s.charging.drain_per_hour = 2;  // 10 robots: at most 20 %/h by the hour, against 240 %/h
   const auto roomy = run_scenario(s);
   ASSERT_TRUE(roomy.site);
-  ASSERT_TRUE(energy_balance(s, roomy.result)->lasts());
-  EXPECT_LT(energy_balance(s, roomy.result)->charger_load(), kChargersNearTheirLimit);
+  ASSERT_TRUE(energy_balance(roomy.result)->lasts());
+  EXPECT_LT(energy_balance(roomy.result)->charger_load(), kChargersNearTheirLimit);
+  EXPECT_DOUBLE_EQ(compute_kpis(roomy.result).get("charger_load"),
+                   energy_balance(roomy.result)->charger_load());
+  EXPECT_GT(compute_kpis(roomy.result).get("charger_load"), 0.0);
+  s.charging.enabled = false;
+  const auto uncharged = run_scenario(s);
+  EXPECT_FALSE(energy_balance(uncharged.result));
+  EXPECT_EQ(compute_kpis(uncharged.result).get("charger_load"), 0.0) << "no chargers, no load";
   const std::string fine = summary_table(s, roomy.result, compute_kpis(roomy.result));
   EXPECT_EQ(fine.find("warning: the chargers"), std::string::npos) << fine;
   EXPECT_NE(fine.find("Battery balance"), std::string::npos) << fine;

@@ -273,6 +273,38 @@ TEST(BestPoint, OnlyAPointThatKeepsUpInEveryRunIsBest) {
   EXPECT_NE(single.find("(one run: no test of significance)"), std::string::npos) << single;
 }
 
+// Nor is a point whose chargers cannot keep its fleet charged in some
+// replication (charger_load > 1): it loses to one that keeps it charged,
+// and the table marks it.
+TEST(BestPoint, APointWhoseChargersCannotKeepUpIsNotBest) {
+  const size_t u = kpi_index("units_per_hour");
+  const Objective max{u, true};
+  SweepPointResult draining = point_of(u, {900, 910});
+  draining.replications[1].values[kpi_index("charger_load")] = 1.2;
+  SweepPointResult at_the_limit = point_of(u, {100, 110});
+  for (Kpis& k : at_the_limit.replications) k.values[kpi_index("charger_load")] = 1.0;
+  EXPECT_EQ(best_point({draining, at_the_limit}, max).point, 1u) << "a load of 1 lasts";
+
+  SweepResult sweep;
+  sweep.axes = {GridAxis{"robots.count", {"9", "3"}}};
+  sweep.points.resize(2);
+  sweep.points[0].values = {"9"};
+  sweep.points[1].values = {"3"};
+  sweep.results = {draining, at_the_limit};
+  sweep.replications = 2;
+  sweep.objective = max;
+  sweep.best = best_point(sweep.results, max);
+  const std::string table = sweep_table(sweep);
+  EXPECT_NE(table.find("its chargers cannot keep the fleet charged in 50 % of runs"),
+            std::string::npos)
+      << table;
+  EXPECT_NE(table.find("1 of 2 points drain their batteries faster"), std::string::npos) << table;
+  EXPECT_NE(table.find("best: robots.count=3"), std::string::npos) << table;
+  EXPECT_NE(table.find("; the runner-up's chargers cannot keep its fleet charged"),
+            std::string::npos)
+      << table;
+}
+
 TEST(Targets, ParseUnitsAndRejectUnknownKpis) {
   auto t = parse_target("units_per_hour>=3000");
   ASSERT_TRUE(t) << t.error().message;
@@ -419,6 +451,46 @@ TEST_F(SizingFixture, AMixThatFallsBehindItsDemandFails) {
   ASSERT_TRUE(allowed->best);
   EXPECT_EQ(allowed->best->robots, 1);
   EXPECT_EQ(allowed->best->pickers, 1);
+}
+
+// One charger at 30 %/h: fleets above a few robots drain faster than it gives
+// back. Robots are cheap and pickers dear, so the cheapest mix that meets
+// the target and keeps up has many robots and one picker, and its charger
+// cannot keep up. Such a mix fails, and the answer takes a picker more and
+// fewer robots; allowed to drain, the cheaper mix wins again.
+TEST_F(SizingFixture, AMixWhoseChargersCannotKeepItsFleetChargedFails) {
+  scenario.charging.enabled = true;
+  scenario.layout.generate.chargers = 1;
+  scenario.charging.rate_per_hour = 30;
+  auto built = SiteModel::build(scenario, 2);
+  ASSERT_TRUE(built) << built.error().message;
+  site = std::move(built).value();
+  SizingRequest req = unit_cost_request("units_per_hour>=150", {1, 16}, {1, 6}, 2);
+  req.costs = {1, 10};
+  auto r = size_fleet(scenario, *site, req);
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_TRUE(r->best);
+  EXPECT_EQ(r->best->runs_draining, 0);
+  EXPECT_LE(r->best->charger_load_max, 1.0);
+  bool failed_for_draining = false;
+  for (const MixEvaluation& m : r->steps) {
+    EXPECT_EQ(m.pass, m.meets_rest && m.runs_draining == 0) << format_mix(m, req.targets);
+    EXPECT_EQ(m.runs_draining > 0, m.charger_load_max > 1.0) << format_mix(m, req.targets);
+    if (m.meets_rest && m.runs_draining > 0) {
+      failed_for_draining = true;
+      EXPECT_NE(format_mix(m, req.targets).find("its chargers cannot keep the fleet charged in"),
+                std::string::npos);
+    }
+  }
+  EXPECT_TRUE(failed_for_draining);
+
+  req.allow_draining_batteries = true;
+  auto allowed = size_fleet(scenario, *site, req);
+  ASSERT_TRUE(allowed) << allowed.error().message;
+  ASSERT_TRUE(allowed->best);
+  EXPECT_LT(allowed->best->cost_per_hour, r->best->cost_per_hour);
+  EXPECT_GT(allowed->best->runs_draining, 0) << "the cheaper mix is one that drains";
+  EXPECT_GT(allowed->best->robots, r->best->robots);
 }
 
 TEST_F(SizingFixture, ImpossibleTargetGivesNoMix) {

@@ -26,7 +26,8 @@ std::vector<PolicyVariant> standard_policy_variants(const DwellPolicyDef& base) 
       {NextItemRule::kRobotPopulation, "skip to the most robots within R (claim 4)"},
       {NextItemRule::kOperatorPopulation, "skip to the most pickers within R (claim 4)"},
       {NextItemRule::kLiteralRatio, "skip to the highest pickers / robots (claim 5, literal)"},
-      {NextItemRule::kExpectedGain, "skip only when the expected wait here exceeds detour + wait there"},
+      {NextItemRule::kExpectedGain,
+       "skip only when the expected wait here exceeds detour + wait there"},
   };
   for (const auto& [rule, description] : rules) {
     DwellPolicyDef def = base;
@@ -75,7 +76,9 @@ Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel
     outcome.variant = variants[v];
     for (int r = 0; r < replications; ++r) {
       auto& res = *results[v * static_cast<size_t>(replications) + static_cast<size_t>(r)];
-      if (!res) return Error{fmt::format("policy {}, replication {}: {}", variants[v].name, r, res.error().message)};
+      if (!res)
+        return Error{
+            fmt::format("policy {}, replication {}: {}", variants[v].name, r, res.error().message)};
       outcome.replications.push_back(compute_kpis(*res));
       auto dwells = visit_dwells_s(*res);
       outcome.dwell_samples_s.insert(outcome.dwell_samples_s.end(), dwells.begin(), dwells.end());
@@ -84,14 +87,17 @@ Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel
       std::vector<double> values, diffs;
       for (int r = 0; r < replications; ++r) {
         values.push_back(outcome.replications[static_cast<size_t>(r)].values[k]);
-        if (v > 0) diffs.push_back(values.back() - out.policies[0].replications[static_cast<size_t>(r)].values[k]);
+        if (v > 0)
+          diffs.push_back(values.back() -
+                          out.policies[0].replications[static_cast<size_t>(r)].values[k]);
       }
       outcome.kpis.push_back(mean_ci(values));
       outcome.diff_vs_baseline.push_back(v > 0 ? mean_ci(diffs) : MeanCi{});
     }
     out.policies.push_back(std::move(outcome));
   }
-  out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  out.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
 

@@ -34,9 +34,9 @@ MeanCi mean_ci(const std::vector<double>& values);
 struct PolicyOutcome {
   PolicyVariant variant;
   std::vector<Kpis> replications;
-  std::vector<double> dwell_samples_s;  // pooled over replications
-  std::vector<MeanCi> kpis;             // kpi_definitions() order
-  std::vector<MeanCi> diff_vs_baseline; // paired differences to policy 0
+  std::vector<double> dwell_samples_s;   // pooled over replications
+  std::vector<MeanCi> kpis;              // kpi_definitions() order
+  std::vector<MeanCi> diff_vs_baseline;  // paired differences to policy 0
 };
 
 struct CompareResult {

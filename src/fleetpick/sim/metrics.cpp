@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "fleetpick/core/sort.h"
+#include "fleetpick/sim/output.h"
 
 namespace fleetpick::sim {
 
@@ -64,6 +65,8 @@ const std::vector<KpiDef>& kpi_definitions() {
       {"robot_distance_km", "Robot distance driven", "km", false},
       {"orders_waiting", "Orders waiting for a robot at end", "orders", false},
       {"keeps_up", "Keeps up with demand (share of runs)", "share", true},
+      {"charger_load", "Charger load (> 1: the chargers cannot keep the fleet charged)", "share",
+       false},
   };
   return defs;
 }
@@ -109,6 +112,11 @@ int64_t orders_open_at_warm_up(const SimResult& r) {
 
 bool keeps_up(const SimResult& r) {
   return r.saturation || r.orders_waiting_at_end <= r.fleet_order_capacity;
+}
+
+double charger_load(const SimResult& r) {
+  const std::optional<EnergyBalance> balance = energy_balance(r);
+  return balance ? balance->charger_load() : 0.0;
 }
 
 namespace {
@@ -230,6 +238,7 @@ Kpis compute_kpis(const SimResult& r) {
       times.robot_distance_m / 1000.0,
       static_cast<double>(r.orders_waiting_at_end),
       keeps_up(r) ? 1.0 : 0.0,
+      charger_load(r),
   };
   return k;
 }

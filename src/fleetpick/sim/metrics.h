@@ -91,6 +91,12 @@ std::vector<double> order_cycle_times_s(const SimResult& result);
 // orders (SimResult::fleet_order_capacity) waits for a robot at the end;
 // always under orders.saturation, which keeps the queue full on purpose.
 bool keeps_up(const SimResult& result);
+// With charging.enabled, the share of the time the chargers must be busy to
+// give back what the fleet drains (EnergyBalance::charger_load, output.h;
+// > 1: they cannot, and the levels fall shift after shift); 0 without
+// charging. It grows with the robots (each drains by the hour; the
+// chargers' supply does not grow).
+double charger_load(const SimResult& result);
 
 // Orders open at warm_up (RunStats::orders_open_at_warm_up).
 int64_t orders_open_at_warm_up(const SimResult& result);

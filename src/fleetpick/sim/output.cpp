@@ -65,30 +65,28 @@ struct WindowBooks {
 };
 
 WindowBooks window_books(const SimResult& r);
-std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimResult& r,
-                                            const WindowBooks& w);
+std::optional<EnergyBalance> energy_balance(const SimResult& r, const WindowBooks& w);
 
 }  // namespace
 
-std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimResult& r) {
-  return energy_balance(scenario, r, window_books(r));
+std::optional<EnergyBalance> energy_balance(const SimResult& r) {
+  return energy_balance(r, window_books(r));
 }
 
 namespace {
 
 // energy_balance() over books the caller has already taken.
-std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimResult& r,
-                                            const WindowBooks& w) {
+std::optional<EnergyBalance> energy_balance(const SimResult& r, const WindowBooks& w) {
   if (!w.charging || w.window_ms <= 0) return std::nullopt;
   const double hours = w.window_ms / 3.6e6;
   const double robots = r.robots;
   const double chargers = std::min<double>(w.charging->chargers, robots);
-  const double per_robot_hour = scenario.charging.drain_per_hour;
+  const double per_robot_hour = w.charging->drain_per_hour;
   const double by_time = (w.charging->drained - w.charging->drained_by_distance) / hours;
   EnergyBalance b;
   b.drain_per_hour = w.charging->drained / hours;
   // One robot charges at a charger: more chargers than robots give no more.
-  b.supply_per_hour = chargers * scenario.charging.rate_per_hour;
+  b.supply_per_hour = chargers * w.charging->rate_per_hour;
   // A robot on a charger drains nothing by the hour, so with every charger
   // busy (the most that can be given back) the hourly drain is at most
   // (robots - chargers) x drain_per_hour; fewer robots may have been on a
@@ -250,7 +248,7 @@ nlohmann::ordered_json summary_json(const Scenario& scenario, const SimResult& r
         {"queued_at_end_wait_mean_s",
          mean_s(w.charging->queued_at_end_wait_ms, w.charging->queued_at_end)},
         {"lowest_level_pct", w.charging->lowest_level_in_window}};
-    if (const auto balance = energy_balance(scenario, r, w)) {
+    if (const auto balance = energy_balance(r, w)) {
       j["charging"]["drain_pct_per_hour"] = balance->drain_per_hour;
       j["charging"]["drain_pct_per_hour_every_charger_busy"] =
           balance->drain_with_every_charger_busy;
@@ -616,7 +614,7 @@ std::string summary_table(const Scenario& scenario, const SimResult& r, const Kp
     out += fmt::format("  {:<30} {}\n", "Most blocked aisles", worst.empty() ? "none" : worst);
   }
   const WindowBooks w = window_books(r);
-  const auto balance = energy_balance(scenario, r, w);
+  const auto balance = energy_balance(r, w);
   if (w.charging) {
     const double charging_ms = static_cast<double>(w.charging_ms);
     out += fmt::format(

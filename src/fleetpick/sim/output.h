@@ -104,7 +104,7 @@ struct EnergyBalance {
 // From this load on the text summary warns that the chargers are near their
 // limit: as any queue near saturation, robots wait for them for long.
 inline constexpr double kChargersNearTheirLimit = 0.9;
-std::optional<EnergyBalance> energy_balance(const Scenario& scenario, const SimResult& result);
+std::optional<EnergyBalance> energy_balance(const SimResult& result);
 
 // A readable table of the main KPIs for the terminal, headed by the command
 // that ran (`fleetpick simulate: ...`, `fleetpick serve: ...`) and the skip

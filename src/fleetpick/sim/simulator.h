@@ -129,6 +129,10 @@ struct ChargingStats {
   // can stay charged beyond this run (energy_balance, output.h).
   double drained = 0.0;
   double drained_by_distance = 0.0;  // of it, per km driven
+  // The scenario's charging.rate_per_hour and charging.drain_per_hour (%
+  // of one battery per hour), so that the books alone give the balance.
+  double rate_per_hour = 0.0;
+  double drain_per_hour = 0.0;
 };
 
 // The staff of one kind of station (induction.staff / packing.staff > 0;

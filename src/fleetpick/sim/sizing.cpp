@@ -155,20 +155,27 @@ Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
     m.cost_per_hour = mix_cost(request.costs, robots, pickers);
     m.checks = check_targets(request.targets, (*kpis)[0]);
     static const size_t kKeepsUp = kpi_index("keeps_up");
-    for (const Kpis& k : (*kpis)[0]) m.runs_behind += k.values[kKeepsUp] < 1.0 ? 1 : 0;
+    static const size_t kChargerLoad = kpi_index("charger_load");
+    for (const Kpis& k : (*kpis)[0]) {
+      m.runs_behind += k.values[kKeepsUp] < 1.0 ? 1 : 0;
+      m.runs_draining += k.values[kChargerLoad] > 1.0 ? 1 : 0;
+      m.charger_load_max = std::max(m.charger_load_max, k.values[kChargerLoad]);
+    }
     m.runs = static_cast<int>((*kpis)[0].size());
-    m.pass = m.runs_behind == 0 || request.allow_falling_behind;
-    for (const auto& c : m.checks) m.pass = m.pass && c.pass;
+    m.meets_rest = m.runs_behind == 0 || request.allow_falling_behind;
+    for (const auto& c : m.checks) m.meets_rest = m.meets_rest && c.pass;
+    m.pass = m.meets_rest && (m.runs_draining == 0 || request.allow_draining_batteries);
     return m;
   };
+  // Whether the mix meets the rest: what the searches below step on.
   auto evaluate = [&](int robots, int pickers) -> Result<bool> {
-    if (auto it = cache.find({robots, pickers}); it != cache.end()) return it->second.pass;
+    if (auto it = cache.find({robots, pickers}); it != cache.end()) return it->second.meets_rest;
     auto m = run_mix(robots, pickers, reps);
     if (!m) return m.error();
     cache.emplace(std::make_pair(robots, pickers), *m);
     out.steps.push_back(*m);
     if (on_step) on_step(*m);
-    return m->pass;
+    return m->meets_rest;
   };
 
   const CountRange R = request.robots, P = request.pickers;
@@ -212,7 +219,7 @@ Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
     }
     robot_cap = hi;
     const MixEvaluation& m = cache.at({hi, p});
-    if (m.cost_per_hour < best_cost) {
+    if (m.pass && m.cost_per_hour < best_cost) {
       best_cost = m.cost_per_hour;
       out.best = m;
     }
@@ -237,6 +244,10 @@ std::string format_mix(const MixEvaluation& mix, const std::vector<Target>& targ
   }
   if (mix.runs_behind > 0)
     out += fmt::format("  falls behind its demand in {} of {} runs", mix.runs_behind, mix.runs);
+  if (mix.runs_draining > 0)
+    out += fmt::format(
+        "  its chargers cannot keep the fleet charged in {} of {} runs (charger load up to {:.2f})",
+        mix.runs_draining, mix.runs, mix.charger_load_max);
   out += fmt::format("  cost {:.6g}/h  {}", mix.cost_per_hour, mix.pass ? "PASS" : "FAIL");
   return out;
 }

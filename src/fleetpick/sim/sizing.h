@@ -6,6 +6,9 @@
 // A mix must also keep up with its demand in every replication (kpi
 // keeps_up): a site whose queue grows reaches its rates by leaving orders
 // unserved, and would otherwise pass a throughput target it cannot give.
+// With charging.enabled it must also keep its fleet charged in every
+// replication (kpi charger_load <= 1): a run from charged batteries hides a
+// charger bank that cannot give back what the fleet drains.
 //
 // Search (far fewer runs than the full grid): pickers ascending; for each,
 // a binary search for the fewest robots that pass, assuming that adding
@@ -13,7 +16,11 @@
 // is capped by the cheapest mix found so far (cost pruning) and by the
 // answer for one picker fewer (more pickers never need more robots); the
 // walk stops at the first picker count whose cheapest mix already costs
-// more than the best. Every evaluated mix is reported as a step.
+// more than the best. Every evaluated mix is reported as a step. The
+// charger load is the exception to monotonicity: it grows with the robots.
+// So the searches run on the rest (MixEvaluation::meets_rest), and a
+// picker count's fewest robots that meet the rest is its only candidate:
+// if its chargers cannot keep up, more robots would not help.
 // All mixes use replication indices 0..n-1 (common random numbers); the
 // confirming run uses fresh ones, n..2n-1.
 #pragma once
@@ -68,6 +75,14 @@ struct MixEvaluation {
   // more orders waited for a robot at the end than its fleet carries. Such
   // a mix fails whatever its KPIs, unless allowed (SizingRequest).
   int runs_behind = 0, runs = 0;
+  // Replications whose chargers could not keep the fleet charged (kpi
+  // charger_load > 1; charging.enabled only), and the highest load seen.
+  // Such a mix fails whatever its KPIs, unless allowed (SizingRequest).
+  int runs_draining = 0;
+  double charger_load_max = 0;
+  // The targets met, and kept up with the demand (or allowed not to): what
+  // the search's monotonicity holds for. pass adds the charging.
+  bool meets_rest = false;
   bool pass = false;
 };
 
@@ -84,6 +99,9 @@ struct SizingRequest {
   // Let a mix that falls behind its demand pass on its targets alone (a
   // backlog the shift is not meant to clear).
   bool allow_falling_behind = false;
+  // Let a mix whose chargers cannot keep its fleet charged pass on the rest
+  // (a shift that ends before the batteries run down, and charges after).
+  bool allow_draining_batteries = false;
 };
 
 struct SizingResult {

@@ -25,6 +25,21 @@ bool kept_up_in_every_run(const SweepPointResult& point) {
   return point.kpis[kKeepsUp].mean >= 1.0;
 }
 
+// The point's replications whose chargers could not give back what the
+// fleet drained (kpi charger_load > 1; none without charging).
+size_t runs_draining(const SweepPointResult& point) {
+  static const size_t kChargerLoad = kpi_index("charger_load");
+  return static_cast<size_t>(
+      std::count_if(point.replications.begin(), point.replications.end(),
+                    [](const Kpis& k) { return k.values[kChargerLoad] > 1.0; }));
+}
+
+// An answer: it kept up with its demand, and kept its fleet charged, in
+// every replication.
+bool sound(const SweepPointResult& point) {
+  return kept_up_in_every_run(point) && runs_draining(point) == 0;
+}
+
 // Splits on commas outside brackets, braces and quotes.
 std::vector<std::string> split_top_level(std::string_view text) {
   std::vector<std::string> out;
@@ -345,8 +360,10 @@ BestPoint best_point(const std::vector<SweepPointResult>& results, const Objecti
   };
   // A point that falls behind its demand in some replication is no answer:
   // its rates are what it manages, and a backlog's cycle times are cut by
-  // the shift's end. Points that keep up come first.
-  auto kept_up = [&](size_t i) { return kept_up_in_every_run(results[i]); };
+  // the shift's end. Nor is one whose chargers cannot keep its fleet
+  // charged: its rates last only while the batteries do. Sound points come
+  // first.
+  auto kept_up = [&](size_t i) { return sound(results[i]); };
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
     if (kept_up(a) != kept_up(b)) return kept_up(a);
     return value(a) > value(b);
@@ -471,7 +488,7 @@ std::string sweep_table(const SweepResult& result) {
   out += fmt::format("  {:<{}}  {:>24}\n", "point", width,
                      def.key + (result.replications >= 2 ? " (mean ± 95% CI)" : " (one run)"));
   const size_t keeps_up = kpi_index("keeps_up");  // its mean: the share of runs kept up
-  size_t behind = 0;
+  size_t behind = 0, draining = 0;
   for (size_t i = 0; i < labels.size(); ++i) {
     const MeanCi& m = result.results[i].kpis[result.objective.kpi];
     std::string note;
@@ -479,6 +496,12 @@ std::string sweep_table(const SweepResult& result) {
       const double kept = result.results[i].kpis[keeps_up].mean;
       ++behind;
       note = fmt::format("  falls behind its demand in {:.0f} % of runs", 100 * (1 - kept));
+    }
+    if (const size_t n = runs_draining(result.results[i]); n > 0) {
+      ++draining;
+      note += fmt::format("  its chargers cannot keep the fleet charged in {:.0f} % of runs",
+                          100.0 * static_cast<double>(n) /
+                              static_cast<double>(result.results[i].replications.size()));
     }
     out +=
         fmt::format("{} {:<{}}  {:>24}{}\n", i == result.best.point ? "*" : " ", labels[i], width,
@@ -491,17 +514,26 @@ std::string sweep_table(const SweepResult& result) {
         "\n{} of {} points fall behind their demand (more orders wait for a robot at the end than "
         "the fleet carries at once); the best is chosen among those that keep up{}.\n",
         behind, labels.size(), behind == labels.size() ? ", and none does" : "");
+  if (draining > 0)
+    out += fmt::format(
+        "\n{} of {} points drain their batteries faster than their chargers give back (kpi "
+        "charger_load > 1); the best is chosen among those that keep their fleet charged{}.\n",
+        draining, labels.size(), draining == labels.size() ? ", and none does" : "");
   out += fmt::format("\nbest: {}", labels[result.best.point]);
   if (result.best.runner_up && result.replications < 2) {
     out +=
         fmt::format("\n  vs runner-up {}: difference {:+.4g} (one run: no test of significance)\n",
                     labels[*result.best.runner_up], result.best.diff.mean);
   } else if (result.best.runner_up) {
-    const bool runner_up_behind = !kept_up_in_every_run(result.results[*result.best.runner_up]);
+    const SweepPointResult& runner_up = result.results[*result.best.runner_up];
+    const char* runner_up_note =
+        !kept_up_in_every_run(runner_up) ? "; the runner-up falls behind its demand"
+        : runs_draining(runner_up) > 0 ? "; the runner-up's chargers cannot keep its fleet charged"
+                                       : "";
     out += fmt::format("\n  vs runner-up {}: paired difference {:+.4g} ± {:.3g} ({}){}\n",
                        labels[*result.best.runner_up], result.best.diff.mean, result.best.diff.ci95,
                        result.best.significant ? "significant at 95 %" : "not significant at 95 %",
-                       runner_up_behind ? "; the runner-up falls behind its demand" : "");
+                       runner_up_note);
   } else {
     out += " (the only point)\n";
   }

@@ -2035,6 +2035,8 @@ Status World::Impl::init() {
       return Error{"scenario: charging.enabled: the layout has no charging stations"};
     out_.charging = ChargingStats{};
     out_.charging->chargers = static_cast<int>(chargers_.size());
+    out_.charging->rate_per_hour = s_.charging.rate_per_hour;
+    out_.charging->drain_per_hour = s_.charging.drain_per_hour;
   }
   robots_.resize(static_cast<size_t>(s_.robots.count));
   if (s_.traffic.model == TrafficModel::kZones && !external_robots()) build_zones();
