@@ -1016,16 +1016,18 @@ TEST(ControllerOutOfService, CancelledUnitsAboardRideWithTheOrdersItStillHasToTa
 }
 
 // A restart hands over the units of cancelled orders on robots (orders the
-// controller never had). Robot 1, parked with nothing else, drives to
-// packing at once and is given no order set before it unloads them, though
-// an order waits; robot 2 has an order of its own (reserved by the same
-// restart) and goes for it, its tour ending at packing; robot 0, out of
-// service, keeps them until it is back. Anything else is refused.
-TEST(ControllerOutOfService, CancelledUnitsARestartFindsOnARobotAreUnloadedBeforeItLoads) {
+// controller never had); each fills a tote until it is unloaded. Robot 1,
+// parked with nothing else, drives to packing at once though an order
+// waits; robot 2 has an order of its own (reserved by the same restart) and
+// goes for it, taking one queue order fewer, its tour ending at packing;
+// robot 0, out of service, keeps them until it is back. A robot on its way
+// to induction takes them along, and only as many queue orders as it has
+// free totes.
+TEST(ControllerOutOfService, CancelledUnitsARestartFindsOnARobotFillTotesUntilUnloaded) {
   ControllerConfig config = test_config();
   config.totes_per_robot = 2;
   Harness h(config);
-  const auto skus = skus_at_distinct_sites(2);
+  const auto skus = skus_at_distinct_sites(3);
   for (uint32_t r = 0; r < 3; ++r) h.send(t0, RobotIdle{RobotId{r}});
   h.send(t0, RobotOutOfService{RobotId{0}});
   std::vector<Command> out;
@@ -1050,22 +1052,65 @@ TEST(ControllerOutOfService, CancelledUnitsARestartFindsOnARobotAreUnloadedBefor
   EXPECT_EQ(to_packing.destination, Destination::kPacking);
   EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, ElementsAre(OrderId{41}, OrderId{43}));
   EXPECT_EQ(h.ctl.robot(RobotId{1})->state, RobotState::kDrivingToPacking);
-  // An order of the queue calls nobody: no robot is parked now (robot 2,
-  // called already, will take it with its own).
+  // Two queue orders call nobody: no robot is parked.
   EXPECT_THAT(h.send(t0 + Millis{1'000}, OrderReceived{make_order(1, {skus[1]})}), IsEmpty());
-  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{44}}},
-          "robot 1 is driving_to_packing with no orders");
+  EXPECT_THAT(h.send(t0 + Millis{1'000}, OrderReceived{make_order(2, {skus[2]})}), IsEmpty());
+  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{41}}},
+          "robot 1: order 41 is named twice");
+  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{45}, OrderId{45}}},
+          "robot 1: order 45 is named twice");
+  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{1}}},
+          "order 1 ('WMS-1') is queued: expected a cancelled order");
+  // Robot 2's totes: its own order and the cancelled one's. No queue order.
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{2'000}, RobotAtInduction{RobotId{2}})), ElementsAre(0u));
+  EXPECT_EQ(h.ctl.queued_orders(), 2u);
 
   h.send(t0 + Millis{20'000}, RobotArrived{RobotId{1}, to_packing.site});
   const auto to_induction = only<DriveTo>(h.send(t0 + Millis{35'000}, RobotUnloaded{RobotId{1}}));
   EXPECT_EQ(to_induction.destination, Destination::kInduction);
   EXPECT_THAT(h.ctl.robot(RobotId{1})->cancelled_aboard, IsEmpty());
+  // On its way to induction: taken along, one tote filled.
+  EXPECT_THAT(h.send(t0 + Millis{36'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{46}}}),
+              IsEmpty());
+  EXPECT_EQ(only<QueueForInduction>(
+                h.send(t0 + Millis{50'000}, RobotArrived{RobotId{1}, to_induction.site}))
+                .robot,
+            RobotId{1});
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{51'000}, RobotAtInduction{RobotId{1}})), ElementsAre(1u))
+      << "one free tote, one order";
+  EXPECT_EQ(h.ctl.queued_orders(), 1u);
   EXPECT_THAT(h.ctl.robot(RobotId{2})->cancelled_aboard, ElementsAre(OrderId{42}));
   EXPECT_THAT(h.ctl.robot(RobotId{0})->cancelled_aboard, ElementsAre(OrderId{40}));
-  EXPECT_EQ(only<DriveTo>(h.send(t0 + Millis{36'000}, RobotBackInService{RobotId{0}, std::nullopt}))
+  // Back in service with nothing else aboard: to packing, not for order 2.
+  EXPECT_EQ(only<DriveTo>(h.send(t0 + Millis{52'000}, RobotBackInService{RobotId{0}, std::nullopt}))
                 .destination,
-            Destination::kPacking)
-      << "back, with nothing else aboard";
+            Destination::kPacking);
+}
+
+// With every tote filled by units of cancelled orders, a robot called to
+// induction takes nothing: it goes to packing to unload them, and one that
+// finds no work on arriving at induction does too.
+TEST(ControllerOutOfService, ARobotWhoseTotesAllHoldCancelledUnitsUnloadsThemFirst) {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 1;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(1);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0]})});
+  ASSERT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kQueuedForInduction);
+  EXPECT_THAT(h.send(t0, CancelledUnitsAboard{RobotId{0}, {OrderId{9}}}), IsEmpty());
+  const auto to_packing = only<DriveTo>(h.send(t0 + Millis{1'000}, RobotAtInduction{RobotId{0}}));
+  EXPECT_EQ(to_packing.destination, Destination::kPacking);
+  EXPECT_EQ(h.ctl.queued_orders(), 1u) << "the order waits";
+  h.send(t0 + Millis{20'000}, RobotArrived{RobotId{0}, to_packing.site});
+  const auto back = only<DriveTo>(h.send(t0 + Millis{35'000}, RobotUnloaded{RobotId{0}}));
+  EXPECT_EQ(back.destination, Destination::kInduction);
+  EXPECT_EQ(
+      only<QueueForInduction>(h.send(t0 + Millis{50'000}, RobotArrived{RobotId{0}, back.site}))
+          .robot,
+      RobotId{0});
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{51'000}, RobotAtInduction{RobotId{0}})),
+              ElementsAre(0u));
 }
 
 // An order for one robot (a restart recovering the orders whose units are in

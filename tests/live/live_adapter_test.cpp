@@ -639,9 +639,10 @@ TEST(LiveSiteAdapter, AnOrderHeldByARobotOutOfServiceMayBeCancelled) {
 }
 
 // The units of that cancelled order are still in the robot's totes when the
-// server restarts: the restarted site sends the robot to packing before it
-// loads anything, the unload is audited, and the store no longer names the
-// robot, so a further restart finds nothing aboard.
+// server restarts, and an order waits in the queue: the restarted site
+// sends the robot to packing before it loads anything (the other robot
+// takes the order), the unload is audited, and the store no longer names
+// the robot, so a further restart finds nothing aboard.
 TEST(LiveSiteAdapter, CancelledUnitsOnARobotAreUnloadedAfterARestart) {
   Site s(2, 1, sim::PickerMode::kExternal);
   const PickerId picker{0};
@@ -653,12 +654,19 @@ TEST(LiveSiteAdapter, CancelledUnitsOnARobotAreUnloadedAfterARestart) {
   ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->state == srv::RobotState::kOffline; }));
   ASSERT_TRUE(s.live->cancel_order(order, kWms).ok());
   ASSERT_THAT(s.live->robot(gone)->cancelled_aboard, ::testing::ElementsAre(order));
+  const OrderId next = s.submit("BEFORE-RESTART", s.skus_at_distinct_sites(1));
 
   s.restart(sim::PickerMode::kExternal);
   EXPECT_THAT(s.live->robot(gone)->cancelled_aboard, ::testing::ElementsAre(order))
       << "the restart knows what the totes hold";
-  const OrderId next = s.submit("AFTER-RESTART", s.skus_at_distinct_sites(1));
-  ASSERT_TRUE(s.wait_for([&] { return s.live->robot(gone)->cancelled_aboard.empty(); }));
+  // Until the unload, it carries no order (its views sampled as it goes).
+  bool loaded_before_unload = false;
+  ASSERT_TRUE(s.wait_for([&] {
+    const auto robot = s.live->robot(gone);
+    if (!robot->cancelled_aboard.empty() && !robot->orders.empty()) loaded_before_unload = true;
+    return robot->cancelled_aboard.empty();
+  }));
+  EXPECT_FALSE(loaded_before_unload);
   const auto view = s.live->order(order);
   ASSERT_TRUE(view.ok()) << view.error().message;
   EXPECT_EQ(view->state, srv::OrderState::kCancelled);
@@ -667,6 +675,9 @@ TEST(LiveSiteAdapter, CancelledUnitsOnARobotAreUnloadedAfterARestart) {
   ASSERT_TRUE(s.wait_for([&] { return (task = task_of(*s.live, picker)).has_value(); }));
   ASSERT_TRUE(s.live->confirm_pick(confirmation(picker, task->lines.at(0)), kPicker).ok());
   ASSERT_TRUE(s.wait_for([&] { return s.packed(next); }));
+  const auto packed = s.live->order(next);
+  ASSERT_TRUE(packed.ok() && packed->robot.has_value());
+  EXPECT_NE(*packed->robot, gone) << "the other robot took the queued order";
   EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
 
   s.restart(sim::PickerMode::kExternal);

@@ -5,11 +5,13 @@
 // store (before the fix, the assignments made while recovering reached the
 // store before the recovery's own writes, were refused, and the store kept
 // packed orders queued: a second restart picked them again).
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -422,6 +424,50 @@ TEST_F(LiveRestart, TheLastDwellSettingsChangeIsKeptOverARestart) {
   ASSERT_TRUE(site);
   EXPECT_EQ(site->dwell_settings().max_dwell, scenario.max_dwell);
   stop_site(site);
+}
+
+// The store says units of a cancelled order are on a robot this site does
+// not have (the fleet shrank across the restart): the site starts, says so
+// once in the audit log, and the store lets the robot go, so the next
+// start is silent.
+TEST_F(LiveRestart, CancelledUnitsOnARobotTheSiteNoLongerHasAreLeftToTheOperator) {
+  {
+    auto store = open_store();
+    ASSERT_TRUE(store);
+    const auto& skus = model_->warehouse().slotting.skus();
+    store::Submission submission;
+    submission.idempotency_key = "gone-robot";
+    submission.received_at = Millis{1'000};
+    store::NewOrder& order = submission.orders.emplace_back();
+    order.external_id = "ON-ROBOT-9";
+    order.lines.push_back({skus.at(0), 2, LineFunction::kPick});
+    ASSERT_TRUE(store->submit(submission).ok());
+    ASSERT_TRUE(store->record({store::OrderAssigned{OrderId{0}, RobotId{9}, Millis{2'000}},
+                               store::LinePicked{OrderId{0}, 0, PickerId{0}, 1, Millis{3'000}},
+                               store::OrderCancelled{OrderId{0}, Millis{4'000}}}));
+    ASSERT_EQ(store->get(OrderId{0})->robot, RobotId{9});
+  }
+  const auto audited = [&] {
+    auto store = open_store();
+    auto audit = store->audit_log(100);
+    EXPECT_TRUE(audit.ok());
+    return std::count_if(audit->begin(), audit->end(), [](const store::AuditRecord& r) {
+      return r.entry.action == "cancelled_units_not_restored" && r.entry.target == "ON-ROBOT-9";
+    });
+  };
+  for (int restart = 0; restart < 2; ++restart) {
+    auto site = start_site();  // 3 robots: 0..2
+    ASSERT_TRUE(site);
+    for (uint32_t r = 0; r < 3; ++r)
+      EXPECT_THAT(site->robot(RobotId{r})->cancelled_aboard, ::testing::IsEmpty());
+    stop_site(site);
+    EXPECT_EQ(audited(), 1) << "said once, at the first start";
+  }
+  auto store = open_store();
+  EXPECT_FALSE(store->get(OrderId{0})->robot.has_value());
+  EXPECT_EQ(store->get(OrderId{0})->state, store::OrderState::kCancelled);
+  std::lock_guard lock(mu_);
+  EXPECT_THAT(refused_, ::testing::IsEmpty());
 }
 
 // People logged in at the stop are logged in again after it, in their

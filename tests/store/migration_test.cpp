@@ -156,9 +156,10 @@ TEST_F(StoreOpen, AVersionOneDatabaseIsUpgradedKeepingItsOrders) {
 
 // Version 6: a cancelled order keeps its robot only while units of it are
 // aboard. Of the orders an older version cancelled with a robot, the one
-// with a unit picked and no unload in the audit log keeps it (a restart has
-// it unloaded); one with nothing picked, or one the log says was unloaded,
-// loses it.
+// with a unit picked, no unload in the audit log and no order packed by its
+// robot since keeps it (a restart has it unloaded); one with nothing
+// picked, one the log says was unloaded, and one whose robot packed an
+// order after the cancel (emptying its totes) lose it.
 TEST_F(StoreOpen, AVersionFiveDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard) {
   std::string v5 = "BEGIN;";
   for (const SqliteMigration& m : sqlite_migrations())
@@ -166,16 +167,30 @@ TEST_F(StoreOpen, AVersionFiveDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboa
   ASSERT_EQ(sqlite_migrations().at(4).version, 5);
   v5 += "PRAGMA application_id = " + std::to_string(kSqliteApplicationId) +
         "; PRAGMA user_version = 5;"
-        "INSERT INTO submissions VALUES (1, 'old-key', 'f', 1000, 0, 3);";
-  // 0 aboard; 1 nothing picked; 2 unloaded (the audit log says so).
-  for (int id = 0; id < 3; ++id)
+        "INSERT INTO submissions VALUES (1, 'old-key', 'f', 1000, 0, 6);";
+  // 0 aboard (its robot packed order 4 before the cancel); 1 nothing picked;
+  // 2 unloaded (the audit log says so); 3 its robot packed order 5 after.
+  for (int id = 0; id < 6; ++id) {
+    const bool packed = id >= 4;
     v5 += fmt::format(
         "INSERT INTO orders(id, external_id, submission_id, priority, received_at, state, robot, "
-        "finished_at, updated_at, revision) VALUES ({0}, 'OLD-{0}', 1, 0, 1000, 'cancelled', "
-        "{1}, 2000, 2000, {2});"
-        "INSERT INTO order_lines(order_id, line_no, sku, quantity, function, picked_quantity) "
-        "VALUES ({0}, 0, 'SKU-9', 2, 'pick', {3});",
-        id, 4 + id, id + 1, id == 1 ? 0 : 1);
+        "finished_at, updated_at, revision) VALUES ({0}, 'OLD-{0}', 1, 0, 1000, '{1}', {2}, {3}, "
+        "{3}, {4});"
+        "INSERT INTO order_lines(order_id, line_no, sku, quantity, function, picked_quantity, "
+        "state) VALUES ({0}, 0, 'SKU-9', 2, 'pick', {5}, '{6}');",
+        id, packed ? "packed" : "cancelled",
+        id == 4   ? 4
+        : id == 5 ? 7
+                  : 4 + id,
+        id == 4   ? 1500
+        : id == 5 ? 2500
+                  : 2000,
+        id + 1,
+        packed    ? 2
+        : id == 1 ? 0
+                  : 1,
+        packed ? "picked" : "open");
+  }
   v5 +=
       "INSERT INTO audit_log(at, actor, action, target, detail) VALUES (2500, 'site', "
       "'unload_cancelled', 'OLD-2', '');"
@@ -190,7 +205,7 @@ TEST_F(StoreOpen, AVersionFiveDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboa
   ASSERT_EQ(loaded->size(), 1u);
   EXPECT_EQ((*loaded)[0].external_id, "OLD-0");
   EXPECT_EQ((*loaded)[0].robot, RobotId{4});
-  for (uint32_t id : {1u, 2u}) {
+  for (uint32_t id : {1u, 2u, 3u}) {
     auto gone = store->get(OrderId{id});
     ASSERT_TRUE(gone.ok());
     EXPECT_FALSE(gone->robot.has_value()) << "order " << id;

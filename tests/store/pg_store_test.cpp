@@ -250,23 +250,28 @@ TEST_P(PgStore, TheSchemaHasItsOwnNamespaceAndVersion) {
 }
 
 // Version 3 (as SQLite's 6): of the orders an older version cancelled with a
-// robot, only one with a unit picked and no unload in the audit log keeps
-// it, and the migration numbers no revision twice. The database is made a
-// version-2 one by hand: version 3's indexes dropped, robots put back.
+// robot, only one with a unit picked, no unload in the audit log and no
+// order packed by its robot since keeps it, and the migration renumbers no
+// order. The database is made a version-2 one by hand: version 3's indexes
+// dropped, robots put back.
 TEST_P(PgStore, AVersionTwoDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard) {
   {
     auto store = open_store();
     ASSERT_TRUE(store);
     std::vector<NewOrder> batch;
-    for (int i = 0; i < 3; ++i) batch.push_back(make_order(fmt::format("OLD-{}", i), 1));
+    for (int i = 0; i < 5; ++i) batch.push_back(make_order(fmt::format("OLD-{}", i), 1));
     ASSERT_TRUE(store->submit(make_submission("k", batch)).ok());
-    for (uint32_t i = 0; i < 3; ++i) {
+    // Order 4, packed by robot 7 after order 3 was cancelled on it.
+    for (uint32_t i = 0; i < 4; ++i) {
       ASSERT_TRUE(store->record(OrderAssigned{OrderId{i}, RobotId{4 + i}, Millis{1}}));
       if (i != 1) {
         ASSERT_TRUE(store->record(LinePicked{OrderId{i}, 0, PickerId{1}, 1, Millis{2}}));
       }
       ASSERT_TRUE(store->record(OrderCancelled{OrderId{i}, Millis{3}}));
     }
+    ASSERT_TRUE(store->record(OrderAssigned{OrderId{4}, RobotId{7}, Millis{4}}));
+    ASSERT_TRUE(store->record(LinePicked{OrderId{4}, 0, PickerId{1}, 1, Millis{5}}));
+    ASSERT_TRUE(store->record(OrderPacked{OrderId{4}, Millis{6}}));
     ASSERT_TRUE(store->record(AuditEntry{Millis{4}, "site", "unload_cancelled", "OLD-2", ""}));
   }
   {
@@ -275,6 +280,12 @@ TEST_P(PgStore, AVersionTwoDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard)
     tx.exec(
         "DROP INDEX fleetpick.orders_units_aboard; DROP INDEX fleetpick.audit_by_action; "
         "UPDATE fleetpick.orders SET robot = 4 + id WHERE id = 1");
+  }
+  std::vector<int64_t> revisions;
+  {
+    auto before = open_store();
+    ASSERT_TRUE(before);
+    for (uint32_t i = 0; i < 5; ++i) revisions.push_back(before->get(OrderId{i})->revision);
   }
   set_schema_version(uri_, 2);
   auto store = open_store();
@@ -286,6 +297,9 @@ TEST_P(PgStore, AVersionTwoDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard)
   EXPECT_EQ((*loaded)[0].robot, RobotId{4});
   EXPECT_FALSE(store->get(OrderId{1})->robot.has_value()) << "nothing of it was picked";
   EXPECT_FALSE(store->get(OrderId{2})->robot.has_value()) << "unloaded, the audit log says";
+  EXPECT_FALSE(store->get(OrderId{3})->robot.has_value()) << "its robot packed an order since";
+  for (uint32_t i = 0; i < 5; ++i)
+    EXPECT_EQ(store->get(OrderId{i})->revision, revisions[i]) << "order " << i << " renumbered";
   pqxx::connection c(uri_);
   pqxx::nontransaction tx(c);
   EXPECT_EQ(tx.exec("SELECT version FROM fleetpick.schema_version")[0][0].as<int>(),

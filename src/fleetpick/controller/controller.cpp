@@ -500,8 +500,10 @@ void Controller::wake_idle_robots(std::vector<Command>& out) {
   // nobody else.
   size_t reserved_takeable = 0;
   if (reserved_orders_ > 0) {
+    // Units of cancelled orders on such a robot fill totes too.
     for (const RobotRec& robot : robots_)
-      if (robot.state != RobotState::kOutOfService) reserved_takeable += robot.reserved.size();
+      if (robot.state != RobotState::kOutOfService && !robot.reserved.empty())
+        reserved_takeable += robot.reserved.size() + robot.cancelled_aboard.size();
     for (auto it = idle_robots_.begin(); it != idle_robots_.end();) {
       if (robots_[*it].reserved.empty()) {
         ++it;
@@ -536,7 +538,17 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
     return Error{fmt::format("robot_at_induction: robot {} is {}: expected queued_for_induction", r,
                              to_string(robot.state))};
   --induction_queued_;
-  if (pending_.empty() && robot.reserved.empty()) {  // the work went to a robot ahead in the queue
+  // Units of cancelled orders fill totes of their own until unloaded.
+  const size_t free_totes =
+      static_cast<size_t>(config_.totes_per_robot) -
+      std::min(robot.cancelled_aboard.size(), static_cast<size_t>(config_.totes_per_robot));
+  if (robot.reserved.empty() && (pending_.empty() || free_totes == 0)) {
+    if (!robot.cancelled_aboard.empty()) {  // nothing to take: unload them
+      build_stops(robot, robot.site);
+      proceed(r, out);
+      return {};
+    }
+    // The work went to a robot ahead in the queue.
     robot.state = RobotState::kParked;
     idle_robots_.push_back(r);
     out.emplace_back(Park{e.robot});
@@ -553,8 +565,7 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
       orders_[o].reserved_for = -1;
       return o;
     }
-    if (pending_.empty() || robot.orders.size() >= static_cast<size_t>(config_.totes_per_robot))
-      return std::nullopt;
+    if (pending_.empty() || robot.orders.size() >= free_totes) return std::nullopt;
     const uint32_t o = std::get<2>(*pending_.begin());
     pending_.erase(pending_.begin());
     refill_from_backlog();
@@ -764,7 +775,10 @@ Status Controller::on(const RobotArrived& e, std::vector<Command>& out) {
                     robot.site, site_->fiducial(robot.site).value)};
   switch (robot.state) {
     case RobotState::kDrivingToInduction:
-      if (pending_.empty() && robot.reserved.empty()) {
+      if (pending_.empty() && robot.reserved.empty() && !robot.cancelled_aboard.empty()) {
+        build_stops(robot, robot.site);  // nothing to take: unload them first
+        proceed(r, out);
+      } else if (pending_.empty() && robot.reserved.empty()) {
         robot.state = RobotState::kParked;
         idle_robots_.push_back(r);
         out.emplace_back(Park{e.robot});
@@ -1179,14 +1193,26 @@ Status Controller::on(const CancelledUnitsAboard& e, std::vector<Command>& out) 
   RobotRec& robot = robots_[r];
   if (e.orders.empty())
     return Error{fmt::format("cancelled_units_aboard: robot {}: expected at least one order", r)};
-  const bool has_orders = !robot.orders.empty() || !robot.reserved.empty();
-  if (robot.state != RobotState::kParked && robot.state != RobotState::kOutOfService && !has_orders)
-    return Error{
-        fmt::format("cancelled_units_aboard: robot {} is {} with no orders: expected it parked, "
-                    "out of service, or with orders whose tour ends at packing",
-                    r, to_string(robot.state))};
+  for (size_t i = 0; i < e.orders.size(); ++i) {
+    const OrderId o = e.orders[i];
+    const bool twice =
+        std::find(e.orders.begin(), e.orders.begin() + static_cast<std::ptrdiff_t>(i), o) !=
+            e.orders.begin() + static_cast<std::ptrdiff_t>(i) ||
+        std::find(robot.cancelled_aboard.begin(), robot.cancelled_aboard.end(), o.value) !=
+            robot.cancelled_aboard.end();
+    if (twice)
+      return Error{
+          fmt::format("cancelled_units_aboard: robot {}: order {} is named twice", r, o.value)};
+    if (known(o) && orders_[o.value].state != OrderState::kCancelled)
+      return Error{fmt::format(
+          "cancelled_units_aboard: robot {}: order {} ('{}') is {}: expected a cancelled order", r,
+          o.value, orders_[o.value].external_id, to_string(orders_[o.value].state))};
+  }
   for (OrderId o : e.orders) robot.cancelled_aboard.push_back(o.value);
-  if (robot.state != RobotState::kParked || has_orders) return {};
+  // Anywhere but parked it is on its way to a tour (its totes then take
+  // fewer orders: RobotAtInduction), on one, or out of service: the tour
+  // ends at packing, or it goes there once back.
+  if (robot.state != RobotState::kParked || !robot.reserved.empty()) return {};
   // Parked with nothing to take: to packing now, from where it stands (the
   // nearest station, or by the station rule), and no order set before.
   idle_robots_.erase(std::find(idle_robots_.begin(), idle_robots_.end(), r));

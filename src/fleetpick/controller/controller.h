@@ -185,8 +185,9 @@ class Controller {
     bool out_pending = false;        // taken out of service once its stop is served
     uint32_t packing = 0;            // the packing station its order set ends at
     std::vector<uint32_t> reserved;  // orders only it takes, at its next induction
-    // Orders cancelled while it was out of service and held units of them:
-    // their totes still hold those units until it unloads at packing.
+    // Orders cancelled while it was out of service and held units of them
+    // (or handed over by a restart): their totes still hold those units
+    // until it unloads at packing, and take no other order meanwhile.
     std::vector<uint32_t> cancelled_aboard;
   };
   struct PickerRec {

@@ -183,13 +183,15 @@ struct RobotBackInService {
 };
 
 // A restart hands over what a robot's totes still hold of orders cancelled
-// before it (the controller need not know those orders): the robot unloads
-// them at packing before it takes orders of the queue. Parked, it drives
-// there at once; with orders on board or queued for it alone, their tour
-// ends there anyway; out of service, it goes once back (as for an order
-// cancelled while it was out). Refused for a robot the controller does not
-// know or one in any other state (it could load orders on top of them), and
-// for no orders.
+// before it (the controller need not know those orders). Each fills a tote
+// until the robot unloads it at packing: an order set takes that many
+// orders fewer. Parked with no order queued for it alone, the robot drives
+// to packing at once; on its way to induction it goes there instead if no
+// order waits; with orders, their tour ends there; out of service, it goes
+// once back (as for an order cancelled while it was out). Refused for a
+// robot the controller does not know, for no orders, for an order named
+// twice (or already aboard), and for an order it knows that is not
+// cancelled.
 struct CancelledUnitsAboard {
   RobotId robot;
   std::vector<OrderId> orders;

@@ -131,7 +131,8 @@ struct RobotView {
   std::optional<PickerId> picker;  // walking to it, or picking at it
   Millis dwell_start{0};           // when dwelling or being picked
   // Orders cancelled while it was out of service with units of them in its
-  // totes: it takes them to packing (first, if it has no other order on
+  // totes (or handed over so by a restart, CancelledUnitsAboard): each fills
+  // a tote; it takes them to packing (first, if it has no other order on
   // board or reserved for it) and they are unloaded there with its order
   // set (RobotUnloaded clears this).
   std::vector<OrderId> cancelled_aboard;

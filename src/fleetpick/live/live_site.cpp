@@ -350,12 +350,20 @@ Result<size_t> LiveSite::start() {
           cancelled_aboard[order.robot->value].push_back(order.id);
           cancelled_aboard_ids_[order.id.value] = order.external_id;
         } else {
-          logger_.warn(
-              "event=cancelled_aboard_not_restored order={} robot={} detail={}",
-              srv::log_value(order.external_id),
-              order.robot ? std::to_string(order.robot->value) : std::string("none"),
-              srv::log_value("the store says units of this cancelled order are on a robot this "
-                             "site does not have: unload them by hand"));
+          // A robot this site does not have: nobody here can unload them.
+          // Said once, in the log and the audit log; the store lets go.
+          const std::string robot =
+              order.robot ? std::to_string(order.robot->value) : std::string("none");
+          logger_.warn("event=cancelled_aboard_not_restored order={} robot={} detail={}",
+                       srv::log_value(order.external_id), robot,
+                       srv::log_value("units of this cancelled order are on a robot this site "
+                                      "does not have: unload them by hand"));
+          corrections.push_back(store::CancelledUnitsUnloaded{order.id, now});
+          corrections.push_back(store::AuditEntry{
+              now, "site", "cancelled_units_not_restored", order.external_id,
+              fmt::format("robot {} is not on this site: unload the units of the cancelled order "
+                          "by hand",
+                          robot)});
         }
         continue;
       }
@@ -420,10 +428,14 @@ Result<size_t> LiveSite::start() {
       for (OrderId o : orders)
         aboard_on.push_back(
             fmt::format("{}:{}", cancelled_aboard_ids_[o.value], robot_labels_[robot]));
+      // Refused, the site still starts: the store keeps the robot, so the
+      // next start tries again.
       if (Status st = world_->submit(ctl::CancelledUnitsAboard{RobotId{robot}, std::move(orders)});
-          !st)
-        return Error{fmt::format("restoring the cancelled units on robot {}: {}",
-                                 robot_labels_[robot], st.error().message)};
+          !st) {
+        logger_.error("event=cancelled_aboard_refused robot={} detail={}", robot_labels_[robot],
+                      srv::log_value(st.error().message));
+        ++refused_events_;
+      }
     }
     if (!aboard_on.empty())
       logger_.info("event=cancelled_aboard_restored orders={}",

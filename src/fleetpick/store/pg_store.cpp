@@ -154,19 +154,23 @@ END $$;
 CREATE TRIGGER lines_revision AFTER UPDATE ON order_lines
   FOR EACH ROW EXECUTE FUNCTION fleetpick.touch_order_of_line();
 )sql"},
-      // As SQLite's version 6. The revision trigger is off for the update:
-      // it numbers rows from max(revision), which one statement does not see
-      // grow, so several rows would take the same number.
+      // As SQLite's version 6. The revision trigger is off for the update,
+      // so that the migration renumbers nothing (as SQLite's does not): the
+      // feed would otherwise show every order it touches again.
       {3,
        "a cancelled order keeps its robot only while units of it are aboard (indexed); audit "
        "entries indexed by action",
        R"sql(
 ALTER TABLE orders DISABLE TRIGGER orders_revision;
+WITH last_packed AS MATERIALIZED (
+  SELECT robot, max(finished_at) AS at FROM orders WHERE state = 'packed' GROUP BY robot)
 UPDATE orders SET robot = NULL
 WHERE state = 'cancelled' AND robot IS NOT NULL AND (
   NOT EXISTS (SELECT 1 FROM order_lines l WHERE l.order_id = orders.id AND l.picked_quantity > 0)
   OR EXISTS (SELECT 1 FROM audit_log a WHERE a.action = 'unload_cancelled'
-             AND a.target = orders.external_id));
+             AND a.target = orders.external_id)
+  OR EXISTS (SELECT 1 FROM last_packed p WHERE p.robot = orders.robot
+             AND p.at > orders.finished_at));
 ALTER TABLE orders ENABLE TRIGGER orders_revision;
 CREATE INDEX orders_units_aboard ON orders(id) WHERE state = 'cancelled' AND robot IS NOT NULL;
 CREATE INDEX audit_by_action ON audit_log(action, seq);

@@ -81,18 +81,23 @@ CREATE TRIGGER orders_revision_on_line_update AFTER UPDATE ON order_lines BEGIN
 END;
 )sql"},
       // A cancelled order's robot now means units of it are in that robot's
-      // totes (order_store.h). Before, a cancel kept any robot: those with
-      // nothing picked, and those a robot unloaded at packing (the audit log
-      // says so, since session 18's unload_cancelled), lose it here.
+      // totes (order_store.h). Before, a cancel kept any robot. It is dropped
+      // here where nothing was picked, where the audit log has the unload
+      // (unload_cancelled), and where the robot packed an order after the
+      // cancel: a tour ends with every tote emptied at packing.
       {6,
        "a cancelled order keeps its robot only while units of it are aboard (indexed); audit "
        "entries indexed by action",
        R"sql(
+WITH last_packed AS MATERIALIZED (
+  SELECT robot, max(finished_at) AS at FROM orders WHERE state = 'packed' GROUP BY robot)
 UPDATE orders SET robot = NULL
 WHERE state = 'cancelled' AND robot IS NOT NULL AND (
   NOT EXISTS (SELECT 1 FROM order_lines l WHERE l.order_id = orders.id AND l.picked_quantity > 0)
   OR EXISTS (SELECT 1 FROM audit_log a WHERE a.action = 'unload_cancelled'
-             AND a.target = orders.external_id));
+             AND a.target = orders.external_id)
+  OR EXISTS (SELECT 1 FROM last_packed p WHERE p.robot = orders.robot
+             AND p.at > orders.finished_at));
 CREATE INDEX orders_units_aboard ON orders(id) WHERE state = 'cancelled' AND robot IS NOT NULL;
 CREATE INDEX audit_by_action ON audit_log(action, seq);
 )sql"},
