@@ -4,6 +4,7 @@
 // lives in sim/sweep.h and sim/sizing.h.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -152,6 +153,68 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
   });
 }
 
+namespace {
+
+// `size --chargers`: a search per charger count, then the cheapest of all.
+int size_with_chargers(const sim::Scenario& scenario, const sim::SizingRequest& request,
+                       sim::CountRange chargers, int threads) {
+  std::cout << fmt::format(
+      "sizing: chargers {}..{}, robots {}..{}, pickers {}..{}, {} replications per mix, cost "
+      "{}/charger-hour + {}/robot-hour + {}/picker-hour\n",
+      chargers.lo, chargers.hi, request.robots.lo, request.robots.hi, request.pickers.lo,
+      request.pickers.hi, request.replications, request.costs.charger_hour,
+      request.costs.robot_hour, request.costs.picker_hour);
+  const auto start = Clock::now();
+  size_t step = 0;
+  int shown = -1;
+  auto result = sim::size_fleet_and_chargers(
+      scenario, request, chargers, threads, [&](int c, const sim::MixEvaluation& m) {
+        if (c != shown) std::cout << fmt::format("chargers {}:\n", shown = c);
+        std::cout << fmt::format("step {:>3}  {}\n", ++step, sim::format_mix(m, request.targets))
+                  << std::flush;
+      });
+  if (!result) return fail(result.error());
+  const auto elapsed = Clock::now() - start;
+  std::cout << fmt::format("\n  {:>8}  {:>6}  {:>7}  {}\n", "chargers", "robots", "pickers",
+                           "cost/h (chargers + mix)");
+  for (const sim::ChargerCount& c : result->counts) {
+    if (!c.result.best) {
+      std::cout << fmt::format("  {:>8}  {:>6}  {:>7}  no mix meets the targets\n", c.chargers, "-",
+                               "-");
+      continue;
+    }
+    const sim::MixEvaluation& b = *c.result.best;
+    std::cout << fmt::format("  {:>8}  {:>6}  {:>7}  {:.6g} ({:.6g} + {:.6g})\n", c.chargers,
+                             b.robots, b.pickers, *c.total_cost_per_hour,
+                             c.chargers * request.costs.charger_hour, b.cost_per_hour);
+  }
+  size_t mixes = 0;
+  for (const sim::ChargerCount& c : result->counts) mixes += c.result.steps.size();
+  std::cout << fmt::format(
+      "\n  {} charger counts, {} mixes evaluated, {} runs in {} on {} threads\n",
+      result->counts.size(), mixes, result->runs, format_wall_time(elapsed), threads);
+  if (!result->best)
+    return fail(Error{fmt::format(
+        "no mix meets the targets with chargers {}..{}, robots {}..{} and pickers {}..{} (with {} "
+        "replications at 95 % confidence)",
+        chargers.lo, chargers.hi, request.robots.lo, request.robots.hi, request.pickers.lo,
+        request.pickers.hi, request.replications)});
+  const sim::ChargerCount& best = result->counts[*result->best];
+  std::cout << fmt::format("\ncheapest: chargers {}, robots {}, pickers {}, cost {:.6g}/h\n",
+                           best.chargers, best.result.best->robots, best.result.best->pickers,
+                           *best.total_cost_per_hour);
+  std::cout << fmt::format("confirming run (fresh replications {}..{}):\n  {}\n",
+                           request.replications, 2 * request.replications - 1,
+                           sim::format_mix(*best.result.confirmation, request.targets));
+  if (!best.result.confirmation->pass)
+    return fail(
+        Error{"the confirming run does not pass: the mix is marginal; try more "
+              "replications (-n)"});
+  return 0;
+}
+
+}  // namespace
+
 void add_size_command(CLI::App& app, ExitCode& exit_code) {
   auto* cmd = app.add_subcommand(
       "size",
@@ -159,7 +222,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
   struct Options {
     std::string scenario_file;
     std::vector<std::string> sets, targets, costs;
-    std::string robots, pickers;
+    std::string robots, pickers, chargers;
     int replications = 5;
     int threads = 2;
     bool allow_falling_behind = false;
@@ -179,7 +242,11 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
                   "KPI>=value or KPI<=value, e.g. units_per_hour>=3000 (repeatable)")
       ->required();
   cmd->add_option("--cost", o->costs,
-                  "robot_hour=COST and picker_hour=COST (cost per hour of each)");
+                  "robot_hour=COST, picker_hour=COST and charger_hour=COST (cost per hour of "
+                  "each; default 1)");
+  cmd->add_option("--chargers", o->chargers,
+                  "With charging.enabled and a generated layout: size the chargers too, lo..hi "
+                  "(layout.generate.chargers), the cheapest counting charger_hour");
   cmd->add_option("--robots", o->robots,
                   "Robot counts to search, lo..hi (default 1..2x the scenario's)");
   cmd->add_option("--pickers", o->pickers,
@@ -203,7 +270,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
       }
       request.targets.push_back(*target);
     }
-    request.costs = {1.0, 1.0};
+    request.costs = {1.0, 1.0, 1.0};
     for (const auto& c : o->costs) {
       if (auto st = sim::parse_cost(c, request.costs); !st) {
         exit_code.value = usage_error(st.error().message);
@@ -228,6 +295,15 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     request.robots = *robots;
     request.pickers = *pickers;
     warn_about_scenario(*scenario);
+    if (!o->chargers.empty()) {
+      auto chargers = sim::parse_count_range(o->chargers, "--chargers", 1);
+      if (!chargers) {
+        exit_code.value = usage_error(chargers.error().message);
+        return;
+      }
+      exit_code.value = size_with_chargers(*scenario, request, *chargers, o->threads);
+      return;
+    }
     Progress building("building site");
     auto site =
         sim::SiteModel::build(*scenario, o->threads, [&building](double f) { building.update(f); });
@@ -254,12 +330,24 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     if (!result->best) {
       std::cout << fmt::format("\n  {} mixes evaluated, {} runs in {}\n", result->steps.size(),
                                result->runs, format_wall_time(elapsed));
+      // Mixes that met the rest failed on charging alone: say so.
+      const auto on_charging =
+          std::count_if(result->steps.begin(), result->steps.end(),
+                        [](const sim::MixEvaluation& m) { return m.meets_rest && !m.pass; });
+      const std::string charging =
+          on_charging == 0
+              ? ""
+              : fmt::format(
+                    "; {} of them met the rest but their chargers cannot keep the fleet charged "
+                    "(or missed a charger_load target): add chargers (layout.generate.chargers), "
+                    "raise charging.rate_per_hour, or pass --allow-draining-batteries",
+                    on_charging);
       exit_code.value =
           fail(Error{fmt::format("no mix meets the targets within robots {}..{} and pickers {}..{} "
                                  "(with {} replications at 95 % "
-                                 "confidence)",
+                                 "confidence){}",
                                  request.robots.lo, request.robots.hi, request.pickers.lo,
-                                 request.pickers.hi, request.replications)});
+                                 request.pickers.hi, request.replications, charging)});
       return;
     }
     const auto& best = *result->best;
@@ -275,9 +363,13 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
         "\n  {} mixes evaluated of {} in the full grid, {} runs in {} on {} threads\n",
         result->steps.size(), full_grid, result->runs, format_wall_time(elapsed), o->threads);
     if (!confirm.pass) {
-      exit_code.value =
-          fail(Error{"the confirming run does not meet every target: the mix is marginal; try more "
-                     "replications (-n)"});
+      exit_code.value = fail(Error{
+          confirm.meets_rest
+              ? "in the confirming run the chargers cannot keep the fleet charged (or a "
+                "charger_load target fails): the mix is marginal on charging; add chargers or "
+                "try more replications (-n)"
+              : "the confirming run does not meet every target: the mix is marginal; try more "
+                "replications (-n)"});
     }
   });
 }

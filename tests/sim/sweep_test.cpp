@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
 #include <set>
 
 #include "fleetpick/core/csv.h"
@@ -491,6 +493,68 @@ TEST_F(SizingFixture, AMixWhoseChargersCannotKeepItsFleetChargedFails) {
   EXPECT_LT(allowed->best->cost_per_hour, r->best->cost_per_hour);
   EXPECT_GT(allowed->best->runs_draining, 0) << "the cheaper mix is one that drains";
   EXPECT_GT(allowed->best->robots, r->best->robots);
+
+  // A target on the charger load is checked with the charging: the largest
+  // mix fails it, and the search still finds the mixes that meet it.
+  req.allow_draining_batteries = false;
+  req.targets.push_back(*parse_target("charger_load<=0.95"));
+  auto headroom = size_fleet(scenario, *site, req);
+  ASSERT_TRUE(headroom) << headroom.error().message;
+  ASSERT_FALSE(headroom->steps.empty());
+  const MixEvaluation& top = headroom->steps.front();
+  EXPECT_TRUE(top.meets_rest) << format_mix(top, req.targets);
+  EXPECT_FALSE(top.checks[1].pass) << format_mix(top, req.targets);
+  ASSERT_TRUE(headroom->best) << "the charger_load target stopped the search";
+  EXPECT_TRUE(headroom->best->checks[1].pass);
+  EXPECT_LE(headroom->best->checks[1].bound, 0.95);
+  EXPECT_GE(headroom->best->cost_per_hour, r->best->cost_per_hour);
+}
+
+// The chargers sized too: each count's answer is size_fleet's on a site with
+// that many chargers, the cheapest total wins, and the walk stops once the
+// chargers alone (with the cheapest mix) cost as much as the best.
+TEST_F(SizingFixture, SizingTheChargersTooPicksTheCheapestTotal) {
+  scenario.charging.enabled = true;
+  scenario.charging.rate_per_hour = 30;
+  SizingRequest req = unit_cost_request("units_per_hour>=150", {1, 16}, {1, 6}, 2);
+  req.costs = {1, 10, 2};
+  auto r = size_fleet_and_chargers(scenario, req, {1, 8}, 2);
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_TRUE(r->best);
+  ASSERT_GE(r->counts.size(), 2u);
+  double cheapest = std::numeric_limits<double>::infinity();
+  size_t runs = 0;
+  for (size_t i = 0; i < r->counts.size(); ++i) {
+    const ChargerCount& c = r->counts[i];
+    EXPECT_EQ(c.chargers, 1 + static_cast<int>(i));
+    runs += c.result.runs;
+    Scenario s = scenario;
+    s.layout.generate.chargers = c.chargers;
+    auto built = SiteModel::build(s, 2);
+    ASSERT_TRUE(built) << built.error().message;
+    auto alone = size_fleet(s, **built, req);
+    ASSERT_TRUE(alone) << alone.error().message;
+    ASSERT_EQ(alone->best.has_value(), c.result.best.has_value()) << c.chargers;
+    if (!c.result.best) continue;
+    EXPECT_EQ(alone->best->robots, c.result.best->robots) << c.chargers;
+    EXPECT_EQ(alone->best->pickers, c.result.best->pickers) << c.chargers;
+    EXPECT_DOUBLE_EQ(*c.total_cost_per_hour, c.result.best->cost_per_hour + 2.0 * c.chargers);
+    cheapest = std::min(cheapest, *c.total_cost_per_hour);
+  }
+  EXPECT_EQ(r->runs, runs);
+  EXPECT_DOUBLE_EQ(*r->counts[*r->best].total_cost_per_hour, cheapest);
+  EXPECT_EQ(r->counts[*r->best].result.best->runs_draining, 0);
+  // Stopped early: the next count's chargers and the cheapest mix cost as much.
+  if (r->counts.size() < 8u) {
+    const int next = r->counts.back().chargers + 1;
+    EXPECT_GE(2.0 * next + 1 * 1 + 1 * 10, cheapest);
+  }
+
+  Scenario no_charging = scenario;
+  no_charging.charging.enabled = false;
+  auto refused = size_fleet_and_chargers(no_charging, req, {1, 2}, 2);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("expected charging.enabled"), std::string::npos);
 }
 
 TEST_F(SizingFixture, ImpossibleTargetGivesNoMix) {

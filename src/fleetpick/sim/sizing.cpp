@@ -82,11 +82,13 @@ Result<Target> parse_target(const std::string& text) {
 Status parse_cost(const std::string& text, Costs& costs) {
   const size_t eq = text.find('=');
   const std::string key = eq == std::string::npos ? text : text.substr(0, eq);
-  double* field = key == "robot_hour"    ? &costs.robot_hour
-                  : key == "picker_hour" ? &costs.picker_hour
-                                         : nullptr;
+  double* field = key == "robot_hour"     ? &costs.robot_hour
+                  : key == "picker_hour"  ? &costs.picker_hour
+                  : key == "charger_hour" ? &costs.charger_hour
+                                          : nullptr;
   if (eq == std::string::npos || field == nullptr)
-    return Error{fmt::format("--cost {}: expected robot_hour=COST or picker_hour=COST", text)};
+    return Error{fmt::format(
+        "--cost {}: expected robot_hour=COST, picker_hour=COST or charger_hour=COST", text)};
   auto v = parse_number(text.substr(eq + 1));
   if (!v || *v < 0)
     return Error{fmt::format("--cost {}: expected a cost per hour >= 0, got '{}'", text,
@@ -163,8 +165,14 @@ Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
     }
     m.runs = static_cast<int>((*kpis)[0].size());
     m.meets_rest = m.runs_behind == 0 || request.allow_falling_behind;
-    for (const auto& c : m.checks) m.meets_rest = m.meets_rest && c.pass;
-    m.pass = m.meets_rest && (m.runs_draining == 0 || request.allow_draining_batteries);
+    m.pass = m.runs_draining == 0 || request.allow_draining_batteries;
+    // A target on the charger load grows worse with the robots, as the
+    // draining does: it decides the pass, not the searches' steps.
+    for (size_t i = 0; i < m.checks.size(); ++i) {
+      bool& part = request.targets[i].kpi == kChargerLoad ? m.pass : m.meets_rest;
+      part = part && m.checks[i].pass;
+    }
+    m.pass = m.pass && m.meets_rest;
     return m;
   };
   // Whether the mix meets the rest: what the searches below step on.
@@ -228,6 +236,48 @@ Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
     auto confirm = run_mix(out.best->robots, out.best->pickers, fresh);
     if (!confirm) return confirm.error();
     out.confirmation = *confirm;
+  }
+  return out;
+}
+
+Result<ChargerSizingResult> size_fleet_and_chargers(const Scenario& scenario,
+                                                    const SizingRequest& request,
+                                                    CountRange chargers, int build_threads,
+                                                    const ChargerStepFn& on_step) {
+  if (!scenario.charging.enabled)
+    return Error{
+        "--chargers: expected charging.enabled: true (without charging the chargers do "
+        "nothing to size)"};
+  if (scenario.layout.source != LayoutSource::kGenerate)
+    return Error{
+        "--chargers: expected a generated layout (layout.generate): the chargers of a "
+        "layout file or map are the file's"};
+  ChargerSizingResult out;
+  const double cheapest_mix = mix_cost(request.costs, request.robots.lo, request.pickers.lo);
+  double best_total = std::numeric_limits<double>::infinity();
+  for (int c = chargers.lo; c <= chargers.hi; ++c) {
+    const double chargers_cost = c * request.costs.charger_hour;
+    if (chargers_cost + cheapest_mix >= best_total) break;
+    Scenario s = scenario;
+    s.layout.generate.chargers = c;
+    auto site = SiteModel::build(s, build_threads);
+    if (!site) return Error{fmt::format("chargers {}: {}", c, site.error().message)};
+    auto sized = size_fleet(s, **site, request, [&](const MixEvaluation& m) {
+      if (on_step) on_step(c, m);
+    });
+    if (!sized) return Error{fmt::format("chargers {}: {}", c, sized.error().message)};
+    ChargerCount count;
+    count.chargers = c;
+    out.runs += sized->runs;
+    if (sized->best) {
+      count.total_cost_per_hour = sized->best->cost_per_hour + chargers_cost;
+      if (*count.total_cost_per_hour < best_total) {
+        best_total = *count.total_cost_per_hour;
+        out.best = out.counts.size();
+      }
+    }
+    count.result = std::move(sized).value();
+    out.counts.push_back(std::move(count));
   }
   return out;
 }

@@ -11,14 +11,15 @@
 // charger bank that cannot give back what the fleet drains.
 //
 // Search (far fewer runs than the full grid): pickers ascending; for each,
-// a binary search for the fewest robots that pass, assuming that adding
-// robots never makes a target fail (monotonicity). The robot range searched
+// a binary search for the fewest robots that meet the rest (below),
+// assuming that adding robots never makes a target fail (monotonicity). The robot range searched
 // is capped by the cheapest mix found so far (cost pruning) and by the
 // answer for one picker fewer (more pickers never need more robots); the
 // walk stops at the first picker count whose cheapest mix already costs
 // more than the best. Every evaluated mix is reported as a step. The
 // charger load is the exception to monotonicity: it grows with the robots.
-// So the searches run on the rest (MixEvaluation::meets_rest), and a
+// So the searches run on the rest (MixEvaluation::meets_rest: the targets
+// on other KPIs, and keeping up), and a
 // picker count's fewest robots that meet the rest is its only candidate:
 // if its chargers cannot keep up, more robots would not help.
 // All mixes use replication indices 0..n-1 (common random numbers); the
@@ -50,8 +51,10 @@ Result<Target> parse_target(const std::string& text);
 struct Costs {
   double robot_hour = 0;
   double picker_hour = 0;
+  double charger_hour = 0;  // size_fleet_and_chargers only
 };
-// Applies one "robot_hour=C" or "picker_hour=C" (C >= 0) to costs.
+// Applies one "robot_hour=C", "picker_hour=C" or "charger_hour=C" (C >= 0)
+// to costs.
 Status parse_cost(const std::string& text, Costs& costs);
 
 struct CountRange {
@@ -80,8 +83,10 @@ struct MixEvaluation {
   // Such a mix fails whatever its KPIs, unless allowed (SizingRequest).
   int runs_draining = 0;
   double charger_load_max = 0;
-  // The targets met, and kept up with the demand (or allowed not to): what
-  // the search's monotonicity holds for. pass adds the charging.
+  // The targets on KPIs other than charger_load met, and kept up with the
+  // demand (or allowed not to): what the search's monotonicity holds for.
+  // pass adds the charging: no run draining (or allowed) and the targets
+  // on charger_load.
   bool meets_rest = false;
   bool pass = false;
 };
@@ -118,6 +123,30 @@ using SizingStepFn = std::function<void(const MixEvaluation&)>;
 Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
                                 const SizingRequest& request,
                                 const SizingStepFn& on_step = nullptr);
+
+// The chargers sized too (`size --chargers lo..hi`): one size_fleet per
+// charger count of the generated layout (layout.generate.chargers, each its
+// own site), ascending; the cheapest mix of them all counting chargers x
+// charger_hour. The walk stops at the first count whose chargers, with
+// the cheapest mix the ranges allow, cost as much as the best so far.
+struct ChargerCount {
+  int chargers = 0;
+  SizingResult result;
+  // The best mix's cost plus the chargers'; none when no mix passed.
+  std::optional<double> total_cost_per_hour;
+};
+struct ChargerSizingResult {
+  std::vector<ChargerCount> counts;  // in evaluation order (ascending)
+  std::optional<size_t> best;        // index into counts
+  size_t runs = 0;
+};
+using ChargerStepFn = std::function<void(int chargers, const MixEvaluation&)>;
+// REQUIRES: as size_fleet. Errors name the key: charging.enabled off, or a
+// layout that is not generated (its chargers are the file's).
+Result<ChargerSizingResult> size_fleet_and_chargers(const Scenario& scenario,
+                                                    const SizingRequest& request,
+                                                    CountRange chargers, int build_threads,
+                                                    const ChargerStepFn& on_step = nullptr);
 
 // "robots 40, pickers 12: units_per_hour 3012 ± 25 (>= 3000: bound 2991, FAIL) ... cost 1234/h".
 std::string format_mix(const MixEvaluation& mix, const std::vector<Target>& targets);

@@ -509,6 +509,8 @@ std::string sweep_table(const SweepResult& result) {
                                              : fmt::format("{:.6g}", m.mean),
                     note);
   }
+  const bool none_sound = std::none_of(result.results.begin(), result.results.end(),
+                                       [](const SweepPointResult& p) { return sound(p); });
   if (behind > 0)
     out += fmt::format(
         "\n{} of {} points fall behind their demand (more orders wait for a robot at the end than "
@@ -519,6 +521,8 @@ std::string sweep_table(const SweepResult& result) {
         "\n{} of {} points drain their batteries faster than their chargers give back (kpi "
         "charger_load > 1); the best is chosen among those that keep their fleet charged{}.\n",
         draining, labels.size(), draining == labels.size() ? ", and none does" : "");
+  if (none_sound && behind < labels.size() && draining < labels.size())
+    out += "No point both keeps up and keeps its fleet charged.\n";
   out += fmt::format("\nbest: {}", labels[result.best.point]);
   if (result.best.runner_up && result.replications < 2) {
     out +=
