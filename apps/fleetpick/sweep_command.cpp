@@ -158,9 +158,11 @@ namespace {
 // `size --chargers`: a search per charger count, then the cheapest of all.
 int size_with_chargers(const sim::Scenario& scenario, const sim::SizingRequest& request,
                        sim::CountRange chargers, int threads) {
+  if (Status st = sim::check_charger_sizing(scenario); !st) return usage_error(st.error().message);
   std::cout << fmt::format(
       "sizing: chargers {}..{}, robots {}..{}, pickers {}..{}, {} replications per mix, cost "
-      "{}/charger-hour + {}/robot-hour + {}/picker-hour\n",
+      "{}/charger-hour + {}/robot-hour + {}/picker-hour (a step's cost is its mix's, without "
+      "the chargers)\n",
       chargers.lo, chargers.hi, request.robots.lo, request.robots.hi, request.pickers.lo,
       request.pickers.hi, request.replications, request.costs.charger_hour,
       request.costs.robot_hour, request.costs.picker_hour);
@@ -188,28 +190,44 @@ int size_with_chargers(const sim::Scenario& scenario, const sim::SizingRequest& 
                              b.robots, b.pickers, *c.total_cost_per_hour,
                              c.chargers * request.costs.charger_hour, b.cost_per_hour);
   }
+  if (!result->stopped.empty()) std::cout << fmt::format("  {}\n", result->stopped);
   size_t mixes = 0;
   for (const sim::ChargerCount& c : result->counts) mixes += c.result.steps.size();
   std::cout << fmt::format(
       "\n  {} charger counts, {} mixes evaluated, {} runs in {} on {} threads\n",
       result->counts.size(), mixes, result->runs, format_wall_time(elapsed), threads);
-  if (!result->best)
+  if (!result->best) {
+    size_t on_charging = 0;
+    for (const sim::ChargerCount& c : result->counts)
+      on_charging += static_cast<size_t>(
+          std::count_if(c.result.steps.begin(), c.result.steps.end(),
+                        [](const sim::MixEvaluation& m) { return m.meets_rest && !m.pass; }));
     return fail(Error{fmt::format(
         "no mix meets the targets with chargers {}..{}, robots {}..{} and pickers {}..{} (with {} "
-        "replications at 95 % confidence)",
+        "replications at 95 % confidence){}",
         chargers.lo, chargers.hi, request.robots.lo, request.robots.hi, request.pickers.lo,
-        request.pickers.hi, request.replications)});
+        request.pickers.hi, request.replications,
+        on_charging == 0
+            ? ""
+            : fmt::format("; {} mixes met the rest but their chargers cannot keep the fleet "
+                          "charged (or missed a charger_load target): more chargers, a higher "
+                          "charging.rate_per_hour, or --allow-draining-batteries",
+                          on_charging))});
+  }
   const sim::ChargerCount& best = result->counts[*result->best];
   std::cout << fmt::format("\ncheapest: chargers {}, robots {}, pickers {}, cost {:.6g}/h\n",
                            best.chargers, best.result.best->robots, best.result.best->pickers,
                            *best.total_cost_per_hour);
-  std::cout << fmt::format("confirming run (fresh replications {}..{}):\n  {}\n",
+  std::cout << fmt::format("confirming run (fresh replications {}..{}), mix cost only:\n  {}\n",
                            request.replications, 2 * request.replications - 1,
                            sim::format_mix(*best.result.confirmation, request.targets));
   if (!best.result.confirmation->pass)
-    return fail(
-        Error{"the confirming run does not pass: the mix is marginal; try more "
-              "replications (-n)"});
+    return fail(Error{best.result.confirmation->meets_rest
+                          ? "in the confirming run the chargers cannot keep the fleet charged (or "
+                            "a charger_load target fails): the mix is marginal on charging; try "
+                            "more replications (-n)"
+                          : "the confirming run does not pass: the mix is marginal; try more "
+                            "replications (-n)"});
   return 0;
 }
 
@@ -295,6 +313,10 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     request.robots = *robots;
     request.pickers = *pickers;
     warn_about_scenario(*scenario);
+    if (o->chargers.empty() &&
+        std::any_of(o->costs.begin(), o->costs.end(),
+                    [](const std::string& c) { return c.rfind("charger_hour", 0) == 0; }))
+      std::cerr << "warning: --cost charger_hour is read only with --chargers\n";
     if (!o->chargers.empty()) {
       auto chargers = sim::parse_count_range(o->chargers, "--chargers", 1);
       if (!chargers) {

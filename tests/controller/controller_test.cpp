@@ -1055,12 +1055,14 @@ TEST(ControllerOutOfService, CancelledUnitsARestartFindsOnARobotFillTotesUntilUn
   // Two queue orders call nobody: no robot is parked.
   EXPECT_THAT(h.send(t0 + Millis{1'000}, OrderReceived{make_order(1, {skus[1]})}), IsEmpty());
   EXPECT_THAT(h.send(t0 + Millis{1'000}, OrderReceived{make_order(2, {skus[2]})}), IsEmpty());
-  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{41}}},
-          "robot 1: order 41 is named twice");
-  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{45}, OrderId{45}}},
-          "robot 1: order 45 is named twice");
-  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{1}}},
+  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{2}, {OrderId{42}}},
+          "robot 2: order 42 is named twice");
+  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{2}, {OrderId{45}, OrderId{45}}},
+          "robot 2: order 45 is named twice");
+  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{2}, {OrderId{1}}},
           "order 1 ('WMS-1') is queued: expected a cancelled order");
+  refused(t0 + Millis{1'000}, CancelledUnitsAboard{RobotId{1}, {OrderId{44}}},
+          "robot 1 is driving_to_packing: expected it parked, out of service with no order set");
   // Robot 2's totes: its own order and the cancelled one's. No queue order.
   EXPECT_THAT(loaded(h, h.send(t0 + Millis{2'000}, RobotAtInduction{RobotId{2}})), ElementsAre(0u));
   EXPECT_EQ(h.ctl.queued_orders(), 2u);
@@ -1111,6 +1113,52 @@ TEST(ControllerOutOfService, ARobotWhoseTotesAllHoldCancelledUnitsUnloadsThemFir
       RobotId{0});
   EXPECT_THAT(loaded(h, h.send(t0 + Millis{51'000}, RobotAtInduction{RobotId{0}})),
               ElementsAre(0u));
+  std::vector<Command> out;
+  const Status loaded_already =
+      h.try_send(t0 + Millis{52'000}, CancelledUnitsAboard{RobotId{0}, {OrderId{10}}}, out);
+  ASSERT_FALSE(loaded_already.ok());
+  EXPECT_THAT(loaded_already.error().message, HasSubstr("robot 0 is inducting with an order set"));
+}
+
+// A robot called to induction whose totes all hold cancelled units takes no
+// order: the orders it was called for call the next parked robot at once.
+TEST(ControllerOutOfService, OrdersARobotFullOfCancelledUnitsCannotTakeCallAnother) {
+  ControllerConfig config = test_config();
+  config.totes_per_robot = 2;
+  Harness h(config);
+  const auto skus = skus_at_distinct_sites(2);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  EXPECT_EQ(only<QueueForInduction>(h.send(t0, OrderReceived{make_order(0, {skus[0]})})).robot,
+            RobotId{0});
+  EXPECT_THAT(h.send(t0, CancelledUnitsAboard{RobotId{0}, {OrderId{8}, OrderId{9}}}), IsEmpty());
+  EXPECT_THAT(h.send(t0, OrderReceived{make_order(1, {skus[1]})}), IsEmpty())
+      << "robot 0 was called for a full set";
+  const auto at_induction = h.send(t0 + Millis{1'000}, RobotAtInduction{RobotId{0}});
+  EXPECT_EQ(only<DriveTo>(at_induction).destination, Destination::kPacking);
+  EXPECT_EQ(only<QueueForInduction>(at_induction).robot, RobotId{1});
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{2'000}, RobotAtInduction{RobotId{1}})),
+              ElementsAre(0u, 1u));
+}
+
+// A robot on its way to induction with units of a cancelled order, and no
+// order waiting when it arrives: to packing, not parked with them.
+TEST(ControllerOutOfService, ARobotArrivingAtInductionWithCancelledUnitsAndNoWorkUnloadsThem) {
+  Harness h(test_config());
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotOutOfService{RobotId{0}});
+  const auto to_induction =
+      only<DriveTo>(h.send(t0 + Millis{1'000}, RobotBackInService{RobotId{0}, std::nullopt}));
+  ASSERT_EQ(to_induction.destination, Destination::kInduction);
+  EXPECT_THAT(h.send(t0 + Millis{2'000}, CancelledUnitsAboard{RobotId{0}, {OrderId{7}}}),
+              IsEmpty());
+  const auto to_packing =
+      only<DriveTo>(h.send(t0 + Millis{20'000}, RobotArrived{RobotId{0}, to_induction.site}));
+  EXPECT_EQ(to_packing.destination, Destination::kPacking);
+  EXPECT_EQ(h.ctl.robot(RobotId{0})->state, RobotState::kDrivingToPacking);
+  h.send(t0 + Millis{40'000}, RobotArrived{RobotId{0}, to_packing.site});
+  h.send(t0 + Millis{55'000}, RobotUnloaded{RobotId{0}});
+  EXPECT_THAT(h.ctl.robot(RobotId{0})->cancelled_aboard, IsEmpty());
 }
 
 // An order for one robot (a restart recovering the orders whose units are in

@@ -522,33 +522,44 @@ TEST_F(SizingFixture, SizingTheChargersTooPicksTheCheapestTotal) {
   ASSERT_TRUE(r) << r.error().message;
   ASSERT_TRUE(r->best);
   ASSERT_GE(r->counts.size(), 2u);
+  ASSERT_LT(r->counts.size(), 8u) << "this case stops early";
+  EXPECT_NE(r->stopped.find("not searched"), std::string::npos) << r->stopped;
+  // Every count sized on its own: the walk's counts agree, and no count it
+  // left out is cheaper than its answer.
   double cheapest = std::numeric_limits<double>::infinity();
   size_t runs = 0;
-  for (size_t i = 0; i < r->counts.size(); ++i) {
-    const ChargerCount& c = r->counts[i];
-    EXPECT_EQ(c.chargers, 1 + static_cast<int>(i));
-    runs += c.result.runs;
+  for (int chargers = 1; chargers <= 8; ++chargers) {
     Scenario s = scenario;
-    s.layout.generate.chargers = c.chargers;
+    s.layout.generate.chargers = chargers;
     auto built = SiteModel::build(s, 2);
     ASSERT_TRUE(built) << built.error().message;
     auto alone = size_fleet(s, **built, req);
     ASSERT_TRUE(alone) << alone.error().message;
-    ASSERT_EQ(alone->best.has_value(), c.result.best.has_value()) << c.chargers;
+    if (alone->best) cheapest = std::min(cheapest, alone->best->cost_per_hour + 2.0 * chargers);
+    const size_t i = static_cast<size_t>(chargers - 1);
+    if (i >= r->counts.size()) continue;
+    const ChargerCount& c = r->counts[i];
+    EXPECT_EQ(c.chargers, chargers);
+    runs += c.result.runs;
+    ASSERT_EQ(alone->best.has_value(), c.result.best.has_value()) << chargers;
     if (!c.result.best) continue;
-    EXPECT_EQ(alone->best->robots, c.result.best->robots) << c.chargers;
-    EXPECT_EQ(alone->best->pickers, c.result.best->pickers) << c.chargers;
-    EXPECT_DOUBLE_EQ(*c.total_cost_per_hour, c.result.best->cost_per_hour + 2.0 * c.chargers);
-    cheapest = std::min(cheapest, *c.total_cost_per_hour);
+    EXPECT_EQ(alone->best->robots, c.result.best->robots) << chargers;
+    EXPECT_EQ(alone->best->pickers, c.result.best->pickers) << chargers;
+    EXPECT_DOUBLE_EQ(*c.total_cost_per_hour, c.result.best->cost_per_hour + 2.0 * chargers);
   }
   EXPECT_EQ(r->runs, runs);
-  EXPECT_DOUBLE_EQ(*r->counts[*r->best].total_cost_per_hour, cheapest);
+  EXPECT_DOUBLE_EQ(*r->counts[*r->best].total_cost_per_hour, cheapest)
+      << "a count the walk left out is cheaper";
   EXPECT_EQ(r->counts[*r->best].result.best->runs_draining, 0);
-  // Stopped early: the next count's chargers and the cheapest mix cost as much.
-  if (r->counts.size() < 8u) {
-    const int next = r->counts.back().chargers + 1;
-    EXPECT_GE(2.0 * next + 1 * 1 + 1 * 10, cheapest);
-  }
+
+  // More chargers than the layout takes end the walk with what was found.
+  req.costs.charger_hour = 0;
+  auto crowded = size_fleet_and_chargers(scenario, req, {1, 400}, 2);
+  ASSERT_TRUE(crowded) << crowded.error().message;
+  ASSERT_TRUE(crowded->best);
+  EXPECT_LT(crowded->counts.size(), 400u);
+  EXPECT_NE(crowded->stopped.find("the layout does not take"), std::string::npos)
+      << crowded->stopped;
 
   Scenario no_charging = scenario;
   no_charging.charging.enabled = false;

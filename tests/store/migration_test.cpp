@@ -167,29 +167,29 @@ TEST_F(StoreOpen, AVersionFiveDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboa
   ASSERT_EQ(sqlite_migrations().at(4).version, 5);
   v5 += "PRAGMA application_id = " + std::to_string(kSqliteApplicationId) +
         "; PRAGMA user_version = 5;"
-        "INSERT INTO submissions VALUES (1, 'old-key', 'f', 1000, 0, 6);";
-  // 0 aboard (its robot packed order 4 before the cancel); 1 nothing picked;
-  // 2 unloaded (the audit log says so); 3 its robot packed order 5 after.
-  for (int id = 0; id < 6; ++id) {
-    const bool packed = id >= 4;
+        "INSERT INTO submissions VALUES (1, 'old-key', 'f', 1000, 0, 7);";
+  // 0 aboard (its robot packed order 4 before the cancel, and order 6, with
+  // nothing picked, after it: a restart's packing, no tour); 1 nothing
+  // picked; 2 unloaded (the audit log says so); 3 its robot packed order 5
+  // after the cancel.
+  struct Row {
+    const char* state;
+    int robot, finished_at, picked;
+    const char* line_state;
+  };
+  const Row rows[] = {{"cancelled", 4, 2000, 1, "open"}, {"cancelled", 5, 2000, 0, "open"},
+                      {"cancelled", 6, 2000, 1, "open"}, {"cancelled", 7, 2000, 1, "open"},
+                      {"packed", 4, 1500, 2, "picked"},  {"packed", 7, 2500, 2, "picked"},
+                      {"packed", 4, 3000, 0, "short"}};
+  for (int id = 0; id < 7; ++id) {
+    const Row& r = rows[id];
     v5 += fmt::format(
         "INSERT INTO orders(id, external_id, submission_id, priority, received_at, state, robot, "
         "finished_at, updated_at, revision) VALUES ({0}, 'OLD-{0}', 1, 0, 1000, '{1}', {2}, {3}, "
         "{3}, {4});"
         "INSERT INTO order_lines(order_id, line_no, sku, quantity, function, picked_quantity, "
         "state) VALUES ({0}, 0, 'SKU-9', 2, 'pick', {5}, '{6}');",
-        id, packed ? "packed" : "cancelled",
-        id == 4   ? 4
-        : id == 5 ? 7
-                  : 4 + id,
-        id == 4   ? 1500
-        : id == 5 ? 2500
-                  : 2000,
-        id + 1,
-        packed    ? 2
-        : id == 1 ? 0
-                  : 1,
-        packed ? "picked" : "open");
+        id, r.state, r.robot, r.finished_at, id + 1, r.picked, r.line_state);
   }
   v5 +=
       "INSERT INTO audit_log(at, actor, action, target, detail) VALUES (2500, 'site', "

@@ -259,7 +259,7 @@ TEST_P(PgStore, AVersionTwoDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard)
     auto store = open_store();
     ASSERT_TRUE(store);
     std::vector<NewOrder> batch;
-    for (int i = 0; i < 5; ++i) batch.push_back(make_order(fmt::format("OLD-{}", i), 1));
+    for (int i = 0; i < 6; ++i) batch.push_back(make_order(fmt::format("OLD-{}", i), 1));
     ASSERT_TRUE(store->submit(make_submission("k", batch)).ok());
     // Order 4, packed by robot 7 after order 3 was cancelled on it.
     for (uint32_t i = 0; i < 4; ++i) {
@@ -272,6 +272,11 @@ TEST_P(PgStore, AVersionTwoDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard)
     ASSERT_TRUE(store->record(OrderAssigned{OrderId{4}, RobotId{7}, Millis{4}}));
     ASSERT_TRUE(store->record(LinePicked{OrderId{4}, 0, PickerId{1}, 1, Millis{5}}));
     ASSERT_TRUE(store->record(OrderPacked{OrderId{4}, Millis{6}}));
+    // Order 5, packed by robot 4 with nothing picked (no tour): order 0's
+    // units are still aboard robot 4.
+    ASSERT_TRUE(store->record(OrderAssigned{OrderId{5}, RobotId{4}, Millis{7}}));
+    ASSERT_TRUE(store->record(LineShort{OrderId{5}, 0, std::nullopt, "gone", Millis{8}}));
+    ASSERT_TRUE(store->record(OrderPacked{OrderId{5}, Millis{9}}));
     ASSERT_TRUE(store->record(AuditEntry{Millis{4}, "site", "unload_cancelled", "OLD-2", ""}));
   }
   {
@@ -285,7 +290,7 @@ TEST_P(PgStore, AVersionTwoDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard)
   {
     auto before = open_store();
     ASSERT_TRUE(before);
-    for (uint32_t i = 0; i < 5; ++i) revisions.push_back(before->get(OrderId{i})->revision);
+    for (uint32_t i = 0; i < 6; ++i) revisions.push_back(before->get(OrderId{i})->revision);
   }
   set_schema_version(uri_, 2);
   auto store = open_store();
@@ -298,7 +303,7 @@ TEST_P(PgStore, AVersionTwoDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard)
   EXPECT_FALSE(store->get(OrderId{1})->robot.has_value()) << "nothing of it was picked";
   EXPECT_FALSE(store->get(OrderId{2})->robot.has_value()) << "unloaded, the audit log says";
   EXPECT_FALSE(store->get(OrderId{3})->robot.has_value()) << "its robot packed an order since";
-  for (uint32_t i = 0; i < 5; ++i)
+  for (uint32_t i = 0; i < 6; ++i)
     EXPECT_EQ(store->get(OrderId{i})->revision, revisions[i]) << "order " << i << " renumbered";
   pqxx::connection c(uri_);
   pqxx::nontransaction tx(c);

@@ -546,6 +546,7 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
     if (!robot.cancelled_aboard.empty()) {  // nothing to take: unload them
       build_stops(robot, robot.site);
       proceed(r, out);
+      wake_idle_robots(out);  // the queue's orders it was called for
       return {};
     }
     // The work went to a robot ahead in the queue.
@@ -589,6 +590,9 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
   load.orders.reserve(robot.orders.size());
   for (uint32_t o : robot.orders) load.orders.push_back(OrderId{o});
   out.emplace_back(std::move(load));
+  // Totes filled by cancelled units took fewer orders than it was called
+  // for: another robot may be needed for the rest.
+  if (!robot.cancelled_aboard.empty() && !pending_.empty()) wake_idle_robots(out);
   return {};
 }
 
@@ -1193,6 +1197,16 @@ Status Controller::on(const CancelledUnitsAboard& e, std::vector<Command>& out) 
   RobotRec& robot = robots_[r];
   if (e.orders.empty())
     return Error{fmt::format("cancelled_units_aboard: robot {}: expected at least one order", r)};
+  // Not once its totes are loaded: they may all be full.
+  const bool before_loading = robot.state == RobotState::kParked ||
+                              robot.state == RobotState::kOutOfService ||
+                              robot.state == RobotState::kQueuedForInduction ||
+                              robot.state == RobotState::kDrivingToInduction;
+  if (!before_loading || (robot.state == RobotState::kOutOfService && !robot.orders.empty()))
+    return Error{fmt::format(
+        "cancelled_units_aboard: robot {} is {}{}: expected it parked, out of service with no "
+        "order set, queued for induction or driving there (its totes not yet loaded)",
+        r, to_string(robot.state), robot.orders.empty() ? "" : " with an order set")};
   for (size_t i = 0; i < e.orders.size(); ++i) {
     const OrderId o = e.orders[i];
     const bool twice =
@@ -1209,9 +1223,9 @@ Status Controller::on(const CancelledUnitsAboard& e, std::vector<Command>& out) 
           o.value, orders_[o.value].external_id, to_string(orders_[o.value].state))};
   }
   for (OrderId o : e.orders) robot.cancelled_aboard.push_back(o.value);
-  // Anywhere but parked it is on its way to a tour (its totes then take
-  // fewer orders: RobotAtInduction), on one, or out of service: the tour
-  // ends at packing, or it goes there once back.
+  // Called to induction, or on its way there: its totes take fewer orders
+  // (RobotAtInduction), and the tour ends at packing; out of service, it
+  // goes there once back.
   if (robot.state != RobotState::kParked || !robot.reserved.empty()) return {};
   // Parked with nothing to take: to packing now, from where it stands (the
   // nearest station, or by the station rule), and no order set before.

@@ -189,9 +189,10 @@ struct RobotBackInService {
 // to packing at once; on its way to induction it goes there instead if no
 // order waits; with orders, their tour ends there; out of service, it goes
 // once back (as for an order cancelled while it was out). Refused for a
-// robot the controller does not know, for no orders, for an order named
-// twice (or already aboard), and for an order it knows that is not
-// cancelled.
+// robot the controller does not know, one whose totes are loaded already
+// (inducting, on a tour, at packing, or out of service with an order set:
+// they may all be full), for no orders, for an order named twice (or
+// already aboard), and for an order it knows that is not cancelled.
 struct CancelledUnitsAboard {
   RobotId robot;
   std::vector<OrderId> orders;

@@ -425,9 +425,9 @@ Result<size_t> LiveSite::start() {
                    srv::log_value(fmt::format("{}", fmt::join(bound_to, ","))));
     std::vector<std::string> aboard_on;
     for (auto& [robot, orders] : cancelled_aboard) {
+      std::vector<std::string> these;
       for (OrderId o : orders)
-        aboard_on.push_back(
-            fmt::format("{}:{}", cancelled_aboard_ids_[o.value], robot_labels_[robot]));
+        these.push_back(fmt::format("{}:{}", cancelled_aboard_ids_[o.value], robot_labels_[robot]));
       // Refused, the site still starts: the store keeps the robot, so the
       // next start tries again.
       if (Status st = world_->submit(ctl::CancelledUnitsAboard{RobotId{robot}, std::move(orders)});
@@ -435,7 +435,9 @@ Result<size_t> LiveSite::start() {
         logger_.error("event=cancelled_aboard_refused robot={} detail={}", robot_labels_[robot],
                       srv::log_value(st.error().message));
         ++refused_events_;
+        continue;
       }
+      aboard_on.insert(aboard_on.end(), these.begin(), these.end());
     }
     if (!aboard_on.empty())
       logger_.info("event=cancelled_aboard_restored orders={}",

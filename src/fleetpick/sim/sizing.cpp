@@ -240,10 +240,7 @@ Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
   return out;
 }
 
-Result<ChargerSizingResult> size_fleet_and_chargers(const Scenario& scenario,
-                                                    const SizingRequest& request,
-                                                    CountRange chargers, int build_threads,
-                                                    const ChargerStepFn& on_step) {
+Status check_charger_sizing(const Scenario& scenario) {
   if (!scenario.charging.enabled)
     return Error{
         "--chargers: expected charging.enabled: true (without charging the chargers do "
@@ -252,16 +249,36 @@ Result<ChargerSizingResult> size_fleet_and_chargers(const Scenario& scenario,
     return Error{
         "--chargers: expected a generated layout (layout.generate): the chargers of a "
         "layout file or map are the file's"};
+  return {};
+}
+
+Result<ChargerSizingResult> size_fleet_and_chargers(const Scenario& scenario,
+                                                    const SizingRequest& request,
+                                                    CountRange chargers, int build_threads,
+                                                    const ChargerStepFn& on_step) {
+  if (Status st = check_charger_sizing(scenario); !st) return st.error();
   ChargerSizingResult out;
   const double cheapest_mix = mix_cost(request.costs, request.robots.lo, request.pickers.lo);
   double best_total = std::numeric_limits<double>::infinity();
   for (int c = chargers.lo; c <= chargers.hi; ++c) {
     const double chargers_cost = c * request.costs.charger_hour;
-    if (chargers_cost + cheapest_mix >= best_total) break;
+    if (chargers_cost + cheapest_mix >= best_total) {
+      out.stopped = fmt::format(
+          "chargers {}..{} not searched: {} x {:.6g}/h + the cheapest mix in range ({:.6g}/h) "
+          "cost at least the best, {:.6g}/h",
+          c, chargers.hi, c, request.costs.charger_hour, cheapest_mix, best_total);
+      break;
+    }
     Scenario s = scenario;
     s.layout.generate.chargers = c;
     auto site = SiteModel::build(s, build_threads);
-    if (!site) return Error{fmt::format("chargers {}: {}", c, site.error().message)};
+    if (!site) {
+      // More chargers than the layout holds: what was found stands.
+      if (c == chargers.lo) return Error{fmt::format("chargers {}: {}", c, site.error().message)};
+      out.stopped = fmt::format("chargers {}..{} not searched: the layout does not take {}: {}", c,
+                                chargers.hi, c, site.error().message);
+      break;
+    }
     auto sized = size_fleet(s, **site, request, [&](const MixEvaluation& m) {
       if (on_step) on_step(c, m);
     });

@@ -139,7 +139,13 @@ struct ChargerSizingResult {
   std::vector<ChargerCount> counts;  // in evaluation order (ascending)
   std::optional<size_t> best;        // index into counts
   size_t runs = 0;
+  // Why the walk ended before chargers.hi, if it did: the next count could
+  // not beat the best ("chargers 5..8 not searched: ..."), or its layout
+  // does not fit (the error of its site build).
+  std::string stopped;
 };
+// Whether `size --chargers` applies: charging on, a generated layout.
+Status check_charger_sizing(const Scenario& scenario);
 using ChargerStepFn = std::function<void(int chargers, const MixEvaluation&)>;
 // REQUIRES: as size_fleet. Errors name the key: charging.enabled off, or a
 // layout that is not generated (its chargers are the file's).

@@ -522,7 +522,8 @@ std::string sweep_table(const SweepResult& result) {
         "charger_load > 1); the best is chosen among those that keep their fleet charged{}.\n",
         draining, labels.size(), draining == labels.size() ? ", and none does" : "");
   if (none_sound && behind < labels.size() && draining < labels.size())
-    out += "No point both keeps up and keeps its fleet charged.\n";
+    out +=
+        "No point both keeps up and keeps its fleet charged: the best is the best of them all.\n";
   out += fmt::format("\nbest: {}", labels[result.best.point]);
   if (result.best.runner_up && result.replications < 2) {
     out +=

@@ -163,7 +163,10 @@ CREATE TRIGGER lines_revision AFTER UPDATE ON order_lines
        R"sql(
 ALTER TABLE orders DISABLE TRIGGER orders_revision;
 WITH last_packed AS MATERIALIZED (
-  SELECT robot, max(finished_at) AS at FROM orders WHERE state = 'packed' GROUP BY robot)
+  SELECT o.robot, max(o.finished_at) AS at FROM orders o
+  WHERE o.state = 'packed'
+    AND EXISTS (SELECT 1 FROM order_lines l WHERE l.order_id = o.id AND l.picked_quantity > 0)
+  GROUP BY o.robot)
 UPDATE orders SET robot = NULL
 WHERE state = 'cancelled' AND robot IS NOT NULL AND (
   NOT EXISTS (SELECT 1 FROM order_lines l WHERE l.order_id = orders.id AND l.picked_quantity > 0)

@@ -83,14 +83,19 @@ END;
       // A cancelled order's robot now means units of it are in that robot's
       // totes (order_store.h). Before, a cancel kept any robot. It is dropped
       // here where nothing was picked, where the audit log has the unload
-      // (unload_cancelled), and where the robot packed an order after the
-      // cancel: a tour ends with every tote emptied at packing.
+      // (unload_cancelled), and where the robot packed an order with units
+      // after the cancel: a tour ends with every tote emptied at packing
+      // (an order a restart marked packed, with nothing picked, was no
+      // tour).
       {6,
        "a cancelled order keeps its robot only while units of it are aboard (indexed); audit "
        "entries indexed by action",
        R"sql(
 WITH last_packed AS MATERIALIZED (
-  SELECT robot, max(finished_at) AS at FROM orders WHERE state = 'packed' GROUP BY robot)
+  SELECT o.robot, max(o.finished_at) AS at FROM orders o
+  WHERE o.state = 'packed'
+    AND EXISTS (SELECT 1 FROM order_lines l WHERE l.order_id = o.id AND l.picked_quantity > 0)
+  GROUP BY o.robot)
 UPDATE orders SET robot = NULL
 WHERE state = 'cancelled' AND robot IS NOT NULL AND (
   NOT EXISTS (SELECT 1 FROM order_lines l WHERE l.order_id = orders.id AND l.picked_quantity > 0)
