@@ -155,6 +155,33 @@ void add_sweep_command(CLI::App& app, ExitCode& exit_code) {
 
 namespace {
 
+// The end of a "no mix" error: how many evaluated mixes failed on charging
+// alone, and what to change.
+std::string charging_hint(size_t failed_on_charging) {
+  if (failed_on_charging == 0) return "";
+  return fmt::format(
+      "; {} of the mixes met the rest but their chargers cannot keep the fleet charged (or "
+      "missed a charger_load target): add chargers (layout.generate.chargers), raise "
+      "charging.rate_per_hour, or pass --allow-draining-batteries",
+      failed_on_charging);
+}
+
+size_t failed_on_charging(const std::vector<sim::MixEvaluation>& steps) {
+  return static_cast<size_t>(
+      std::count_if(steps.begin(), steps.end(),
+                    [](const sim::MixEvaluation& m) { return m.meets_rest && !m.pass; }));
+}
+
+// The error of a confirming run that did not pass.
+Error marginal(const sim::MixEvaluation& confirm) {
+  return Error{confirm.meets_rest
+                   ? "in the confirming run the chargers cannot keep the fleet charged (or a "
+                     "charger_load target fails): the mix is marginal on charging; add chargers "
+                     "or try more replications (-n)"
+                   : "the confirming run does not meet every target: the mix is marginal; try "
+                     "more replications (-n)"};
+}
+
 // `size --chargers`: a search per charger count, then the cheapest of all.
 int size_with_chargers(const sim::Scenario& scenario, const sim::SizingRequest& request,
                        sim::CountRange chargers, int threads) {
@@ -199,20 +226,12 @@ int size_with_chargers(const sim::Scenario& scenario, const sim::SizingRequest& 
   if (!result->best) {
     size_t on_charging = 0;
     for (const sim::ChargerCount& c : result->counts)
-      on_charging += static_cast<size_t>(
-          std::count_if(c.result.steps.begin(), c.result.steps.end(),
-                        [](const sim::MixEvaluation& m) { return m.meets_rest && !m.pass; }));
+      on_charging += failed_on_charging(c.result.steps);
     return fail(Error{fmt::format(
         "no mix meets the targets with chargers {}..{}, robots {}..{} and pickers {}..{} (with {} "
         "replications at 95 % confidence){}",
         chargers.lo, chargers.hi, request.robots.lo, request.robots.hi, request.pickers.lo,
-        request.pickers.hi, request.replications,
-        on_charging == 0
-            ? ""
-            : fmt::format("; {} mixes met the rest but their chargers cannot keep the fleet "
-                          "charged (or missed a charger_load target): more chargers, a higher "
-                          "charging.rate_per_hour, or --allow-draining-batteries",
-                          on_charging))});
+        request.pickers.hi, request.replications, charging_hint(on_charging))});
   }
   const sim::ChargerCount& best = result->counts[*result->best];
   std::cout << fmt::format("\ncheapest: chargers {}, robots {}, pickers {}, cost {:.6g}/h\n",
@@ -221,13 +240,7 @@ int size_with_chargers(const sim::Scenario& scenario, const sim::SizingRequest& 
   std::cout << fmt::format("confirming run (fresh replications {}..{}), mix cost only:\n  {}\n",
                            request.replications, 2 * request.replications - 1,
                            sim::format_mix(*best.result.confirmation, request.targets));
-  if (!best.result.confirmation->pass)
-    return fail(Error{best.result.confirmation->meets_rest
-                          ? "in the confirming run the chargers cannot keep the fleet charged (or "
-                            "a charger_load target fails): the mix is marginal on charging; try "
-                            "more replications (-n)"
-                          : "the confirming run does not pass: the mix is marginal; try more "
-                            "replications (-n)"});
+  if (!best.result.confirmation->pass) return fail(marginal(*best.result.confirmation));
   return 0;
 }
 
@@ -352,24 +365,12 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     if (!result->best) {
       std::cout << fmt::format("\n  {} mixes evaluated, {} runs in {}\n", result->steps.size(),
                                result->runs, format_wall_time(elapsed));
-      // Mixes that met the rest failed on charging alone: say so.
-      const auto on_charging =
-          std::count_if(result->steps.begin(), result->steps.end(),
-                        [](const sim::MixEvaluation& m) { return m.meets_rest && !m.pass; });
-      const std::string charging =
-          on_charging == 0
-              ? ""
-              : fmt::format(
-                    "; {} of them met the rest but their chargers cannot keep the fleet charged "
-                    "(or missed a charger_load target): add chargers (layout.generate.chargers), "
-                    "raise charging.rate_per_hour, or pass --allow-draining-batteries",
-                    on_charging);
-      exit_code.value =
-          fail(Error{fmt::format("no mix meets the targets within robots {}..{} and pickers {}..{} "
-                                 "(with {} replications at 95 % "
-                                 "confidence){}",
-                                 request.robots.lo, request.robots.hi, request.pickers.lo,
-                                 request.pickers.hi, request.replications, charging)});
+      exit_code.value = fail(Error{
+          fmt::format("no mix meets the targets within robots {}..{} and pickers {}..{} "
+                      "(with {} replications at 95 % "
+                      "confidence){}",
+                      request.robots.lo, request.robots.hi, request.pickers.lo, request.pickers.hi,
+                      request.replications, charging_hint(failed_on_charging(result->steps)))});
       return;
     }
     const auto& best = *result->best;
@@ -384,15 +385,7 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     std::cout << fmt::format(
         "\n  {} mixes evaluated of {} in the full grid, {} runs in {} on {} threads\n",
         result->steps.size(), full_grid, result->runs, format_wall_time(elapsed), o->threads);
-    if (!confirm.pass) {
-      exit_code.value = fail(Error{
-          confirm.meets_rest
-              ? "in the confirming run the chargers cannot keep the fleet charged (or a "
-                "charger_load target fails): the mix is marginal on charging; add chargers or "
-                "try more replications (-n)"
-              : "the confirming run does not meet every target: the mix is marginal; try more "
-                "replications (-n)"});
-    }
+    if (!confirm.pass) exit_code.value = fail(marginal(confirm));
   });
 }
 

@@ -544,8 +544,7 @@ Status Controller::on(const RobotAtInduction& e, std::vector<Command>& out) {
       std::min(robot.cancelled_aboard.size(), static_cast<size_t>(config_.totes_per_robot));
   if (robot.reserved.empty() && (pending_.empty() || free_totes == 0)) {
     if (!robot.cancelled_aboard.empty()) {  // nothing to take: unload them
-      build_stops(robot, robot.site);
-      proceed(r, out);
+      tour_from_here(r, out);
       wake_idle_robots(out);  // the queue's orders it was called for
       return {};
     }
@@ -745,6 +744,11 @@ uint32_t Controller::choose_induction(uint32_t r, uint32_t from) const {
   return static_cast<uint32_t>(sites[choose_station(config_.station_rule, candidates)]);
 }
 
+void Controller::tour_from_here(uint32_t r, std::vector<Command>& out) {
+  build_stops(robots_[r], robots_[r].site);
+  proceed(r, out);
+}
+
 void Controller::proceed(uint32_t r, std::vector<Command>& out) {
   RobotRec& robot = robots_[r];
   if (robot.stops.empty()) {
@@ -780,8 +784,7 @@ Status Controller::on(const RobotArrived& e, std::vector<Command>& out) {
   switch (robot.state) {
     case RobotState::kDrivingToInduction:
       if (pending_.empty() && robot.reserved.empty() && !robot.cancelled_aboard.empty()) {
-        build_stops(robot, robot.site);  // nothing to take: unload them first
-        proceed(r, out);
+        tour_from_here(r, out);  // nothing to take: unload them first
       } else if (pending_.empty() && robot.reserved.empty()) {
         robot.state = RobotState::kParked;
         idle_robots_.push_back(r);
@@ -1179,10 +1182,7 @@ Status Controller::on(const RobotBackInService& e, std::vector<Command>& out) {
   // orders still to take at induction (reserved for it by a restart, their
   // units in its totes too): their tour ends at packing anyway.
   if (!robot.orders.empty() || (!robot.cancelled_aboard.empty() && robot.reserved.empty())) {
-    // The open lines of the orders it kept, from where it stands; none: to
-    // packing.
-    build_stops(robot, robot.site);
-    proceed(r, out);
+    tour_from_here(r, out);  // the open lines of the orders it kept
   } else {
     robot.state = RobotState::kDrivingToInduction;
     robot.site = choose_induction(r, robot.site);
@@ -1230,8 +1230,7 @@ Status Controller::on(const CancelledUnitsAboard& e, std::vector<Command>& out) 
   // Parked with nothing to take: to packing now, from where it stands (the
   // nearest station, or by the station rule), and no order set before.
   idle_robots_.erase(std::find(idle_robots_.begin(), idle_robots_.end(), r));
-  build_stops(robot, robot.site);
-  proceed(r, out);
+  tour_from_here(r, out);
   return {};
 }
 

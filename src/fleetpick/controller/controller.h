@@ -257,6 +257,9 @@ class Controller {
   Status check_line_at_stop(uint32_t p, LineId line, const char* event) const;
   // Robots
   void proceed(uint32_t r, std::vector<Command>& out);
+  // A tour sequenced from where it stands through the open lines of its
+  // orders to packing (no orders: straight there), and on to its first leg.
+  void tour_from_here(uint32_t r, std::vector<Command>& out);
   void arrive_at_stop(uint32_t r, std::vector<Command>& out);
   void dwell_check(uint32_t r, std::vector<Command>& out);
   // Skip: the robot leaves its current stop unserved for `new_sequence`
