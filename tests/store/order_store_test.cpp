@@ -8,6 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <future>
@@ -25,6 +26,7 @@ using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 using testing::make_order;
 using testing::make_submission;
+using ::testing::Not;
 
 class OrderStoreTest : public testing::StoreFixture {};
 
@@ -651,6 +653,57 @@ TEST_P(StateChanges, FireAndForgetWritesLandByFlushAndTheirFailuresAreReported) 
   std::lock_guard lock(mu);
   ASSERT_EQ(background.size(), 1u);
   EXPECT_THAT(background[0], HasSubstr("cannot assign it to robot 2"));
+}
+
+// A queued write was answered "queued", and its caller acted on it (a
+// server that packed the order): a group that fails as a whole (a lock held
+// past busy_timeout, an I/O error) keeps it and tries it again, until it
+// commits or background_retry_for has passed.
+TEST_P(StateChanges, AQueuedWriteWhoseGroupFailsIsTriedAgainUntilItCommits) {
+  store_->close();
+  for (const bool retried : {true, false}) {
+    SCOPED_TRACE(retried ? "retried" : "background_retry_for 0");
+    std::mutex mu;
+    std::vector<std::string> background;
+    std::atomic<int> failures_left{2};
+    StoreOptions options;
+    options.background_retry_for = retried ? Millis{60'000} : Millis{0};
+    options.on_background_error = [&](const StoreError& e) {
+      std::lock_guard lock(mu);
+      background.push_back(e.message);
+    };
+    options.before_commit_for_testing = [&](size_t) -> StoreStatus {
+      if (failures_left.fetch_sub(1) > 0)
+        return StoreError{StoreErrc::kIo, "injected commit failure"};
+      return {};
+    };
+    auto store = open_store(options);
+    ASSERT_TRUE(store);
+    const OrderId order{retried ? 0u : 1u};
+    ASSERT_TRUE(store->record(OrderAssigned{order, RobotId{1}, Millis{1}}, Ack::kQueued));
+    // A flush that shares a failed group fails with it: flush until one
+    // commits (each failure above is one of the two injected).
+    StoreStatus flushed = store->flush();
+    for (int i = 0; i < 4 && !flushed; ++i) flushed = store->flush();
+    ASSERT_TRUE(flushed) << flushed.error().message;
+    const StoreStats stats = store->stats();
+    std::lock_guard lock(mu);
+    ASSERT_FALSE(background.empty());
+    EXPECT_THAT(background[0], HasSubstr("injected commit failure"));
+    if (retried) {
+      EXPECT_EQ(store->get(order)->state, OrderState::kAssigned);
+      EXPECT_EQ(stats.background_retries, 2u);
+      EXPECT_EQ(stats.background_failures, 0u);
+      ASSERT_EQ(background.size(), 2u);
+      EXPECT_THAT(background[1], HasSubstr("tried again"));
+    } else {
+      EXPECT_EQ(store->get(order)->state, OrderState::kQueued) << "dropped";
+      EXPECT_EQ(stats.background_retries, 0u);
+      EXPECT_EQ(stats.background_failures, 1u);
+      EXPECT_THAT(background[0], Not(HasSubstr("tried again")));
+    }
+    store->close();
+  }
 }
 
 TEST_P(StateChanges, AuditEntriesCommitWithTheirChange) {

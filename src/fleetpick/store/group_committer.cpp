@@ -101,13 +101,24 @@ void GroupCommitter::main() {
       }
     }
     space_cv_.notify_all();
-    run_group(group);
+    std::vector<Request> retry = run_group(group);
     group.clear();
     writer_.after_group();
+    if (retry.empty()) {
+      retry_pause_ = Millis{0};
+      continue;
+    }
+    // Back to the head of the queue, in their order, ahead of what came
+    // since; a pause first, so that a lock or an outage can pass.
+    retry_pause_ =
+        retry_pause_ == Millis{0} ? Millis{50} : std::min(retry_pause_ * 2, Millis{2000});
+    std::unique_lock lock(mu_);
+    for (auto it = retry.rbegin(); it != retry.rend(); ++it) queue_.push_front(std::move(*it));
+    work_cv_.wait_for(lock, retry_pause_, [&] { return stopping_; });
   }
 }
 
-void GroupCommitter::run_group(std::vector<Request>& group) {
+std::vector<GroupCommitter::Request> GroupCommitter::run_group(std::vector<Request>& group) {
   struct Outcome {
     std::optional<StoreResult<SubmitResult>> submit;
     StoreStatus status;
@@ -161,15 +172,32 @@ void GroupCommitter::run_group(std::vector<Request>& group) {
 
   // Stats and background errors first: whoever a promise wakes sees them.
   std::vector<StoreError> background_errors;
-  uint64_t requests = 0;
+  std::vector<bool> retried(group.size(), false);
+  uint64_t requests = 0, retries = 0, failures = 0;
+  bool stopping = false;
+  {
+    std::lock_guard lock(mu_);
+    stopping = stopping_;
+  }
+  const auto now = std::chrono::steady_clock::now();
   for (size_t i = 0; i < group.size(); ++i) {
     if (std::holds_alternative<FlushJob>(group[i])) continue;
     ++requests;
-    const auto* rec = std::get_if<RecordJob>(&group[i]);
+    auto* rec = std::get_if<RecordJob>(&group[i]);
     if (rec == nullptr || !rec->detached) continue;
     if (!group_status) {
-      background_errors.push_back(group_status.error());
+      if (!rec->first_failure) rec->first_failure = now;
+      StoreError e = group_status.error();
+      if (!stopping && now - *rec->first_failure < options_.background_retry_for) {
+        retried[i] = true;
+        ++retries;
+        e.message += " (a queued write: kept, and tried again)";
+      } else {
+        ++failures;
+      }
+      background_errors.push_back(std::move(e));
     } else if (!outcomes[i].status) {
+      ++failures;
       background_errors.push_back(outcomes[i].status.error());
     }
   }
@@ -183,13 +211,19 @@ void GroupCommitter::run_group(std::vector<Request>& group) {
     } else if (writes) {
       ++stats_.failed_transactions;
     }
-    stats_.background_failures += background_errors.size();
+    stats_.background_failures += failures;
+    stats_.background_retries += retries;
   }
   if (options_.on_background_error) {
     for (const auto& e : background_errors) options_.on_background_error(e);
   }
 
+  std::vector<Request> retry;
   for (size_t i = 0; i < group.size(); ++i) {
+    if (retried[i]) {
+      retry.push_back(std::move(group[i]));
+      continue;
+    }
     if (auto* submit = std::get_if<SubmitJob>(&group[i])) {
       if (!group_status) {
         submit->done.set_value(group_status.error());
@@ -202,6 +236,7 @@ void GroupCommitter::run_group(std::vector<Request>& group) {
       std::get<FlushJob>(group[i]).done.set_value(group_status);
     }
   }
+  return retry;
 }
 
 StoreResult<SubmitResult> GroupCommitter::apply(const SubmitJob& job) {

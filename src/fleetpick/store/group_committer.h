@@ -18,6 +18,7 @@
 //   it fail with kUnavailable naming the store.
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
@@ -96,6 +97,9 @@ class GroupCommitter {
     std::vector<OrderEvent> events;
     bool detached = false;
     std::promise<StoreStatus> done;
+    // A detached job whose group failed: when it first did (retries go on
+    // until StoreOptions::background_retry_for after it).
+    std::optional<std::chrono::steady_clock::time_point> first_failure;
   };
   struct FlushJob {
     std::promise<StoreStatus> done;
@@ -104,13 +108,15 @@ class GroupCommitter {
 
   StoreStatus enqueue(Request&& request);
   void main();
-  void run_group(std::vector<Request>& group);
+  // Returns the detached jobs of a failed group to be tried again.
+  std::vector<Request> run_group(std::vector<Request>& group);
   StoreResult<SubmitResult> apply(const SubmitJob& job);
 
   const std::string name_;
   const StoreOptions& options_;
   GroupWriter& writer_;
   int64_t next_order_id_ = 0;  // within the current group; committer thread only
+  Millis retry_pause_{0};      // before the next retry; 0 after a group commits
 
   mutable std::mutex mu_;  // queue_, stopping_
   std::condition_variable work_cv_, space_cv_;

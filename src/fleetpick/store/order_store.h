@@ -288,8 +288,11 @@ struct StoreStats {
   uint64_t orders_created = 0;
   uint64_t largest_group = 0;        // requests in the largest group so far
   uint64_t background_failures = 0;  // Ack::kQueued requests that failed
-  uint64_t checkpoints = 0;          // WAL checkpoints (writers wait for them)
-  Millis checkpoint_time{0};         // spent in them, in total
+  // Ack::kQueued requests put back in the queue after their group failed
+  // (StoreOptions::background_retry_for), once per attempt.
+  uint64_t background_retries = 0;
+  uint64_t checkpoints = 0;   // WAL checkpoints (writers wait for them)
+  Millis checkpoint_time{0};  // spent in them, in total
   Millis longest_checkpoint{0};
   // PostgreSQL's writer connection (SQLite's stay 0): losses found, new
   // connections opened after one, attempts that failed (server still down,

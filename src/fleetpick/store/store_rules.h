@@ -40,8 +40,17 @@ struct StoreOptions {
   size_t max_lines_per_order = 1000;
   size_t max_text_bytes = 256;  // idempotency key, external id, sku
 
+  // A group that fails as a whole (the database failed: an I/O error, a
+  // lock held past busy_timeout, a lost connection) fails its callers who
+  // wait, but its Ack::kQueued requests were answered "queued" and their
+  // callers acted on it (a server that has packed the order): they go back
+  // to the head of the queue and are tried again after a pause (50 ms,
+  // doubling up to 2 s) until they commit, or fail as before once this long
+  // has passed since their first failure, or the store closes.
+  Millis background_retry_for{60'000};
   // Failures of Ack::kQueued requests (and SQLite's checkpoints), called on
   // the committer thread: it must not wait for the store (log, count, return).
+  // A failure that will be retried is reported too, saying so.
   std::function<void(const StoreError&)> on_background_error;
   // Tests only: called on the committer thread inside each group's
   // transaction, before COMMIT; an error fails the whole group as a failed
