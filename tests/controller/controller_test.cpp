@@ -1342,5 +1342,158 @@ TEST(ControllerOutOfService, AParkedRobotOutOfServiceIsGivenNoWorkUntilBack) {
             RobotId{0});
 }
 
+// ---------------------------------------------------------------- forget ----
+
+TEST(ControllerForget, APackedOrderIsForgottenAndItsIdStaysUsed) {
+  Harness h(one_tote_config());
+  const auto skus = skus_at_distinct_sites(1);
+  const SiteId a = site_id(skus[0]);
+  h.world.picker_site[0] = a.value;
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.send(t0, OrderReceived{make_order(1, skus)});
+  h.induct(t0, 0);
+  Millis t = t0 + Millis{30'000};
+  h.send(t, RobotArrived{RobotId{0}, a});
+  h.send(t += Millis{5'000}, PickerArrived{PickerId{0}});
+  const LineId line = h.ctl.task(PickerId{0})->lines.at(0).line;
+  std::vector<Command> out;
+  const Status open = h.ctl.forget(OrderId{0});
+  ASSERT_FALSE(open.ok());
+  EXPECT_THAT(open.error().message, HasSubstr("is picking: expected packed or cancelled"));
+  const auto to_packing =
+      only<DriveTo>(h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, line}));
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, to_packing.site});
+  h.send(t += Millis{15'000}, RobotUnloaded{RobotId{0}});
+  ASSERT_EQ(h.ctl.order(OrderId{0})->state, OrderState::kPacked);
+
+  ASSERT_TRUE(h.ctl.forget(OrderId{0}).ok());
+  EXPECT_EQ(h.ctl.order(OrderId{0}), std::nullopt);
+  EXPECT_EQ(h.ctl.line(line), std::nullopt);
+  const Status again = h.ctl.forget(OrderId{0});
+  ASSERT_FALSE(again.ok());
+  EXPECT_THAT(again.error().message, HasSubstr("order 0 is finished and forgotten"));
+  const Status reused = h.try_send(t, OrderReceived{make_order(0, skus)}, out);
+  ASSERT_FALSE(reused.ok());
+  EXPECT_THAT(reused.error().message, HasSubstr("already used by an order that is finished"));
+  const Status cancel = h.try_send(t, OrderCancelled{OrderId{0}}, out);
+  ASSERT_FALSE(cancel.ok());
+  EXPECT_THAT(cancel.error().message, HasSubstr("finished and forgotten"));
+  EXPECT_THAT(out, IsEmpty());
+  // The queued order is untouched, and the robot takes it.
+  EXPECT_EQ(h.ctl.order(OrderId{1})->state, OrderState::kQueued);
+  EXPECT_FALSE(h.ctl.forget(OrderId{1}).ok());
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, h.ctl.robot(RobotId{0})->site});
+  EXPECT_THAT(loaded(h, h.send(t += Millis{30'000}, RobotAtInduction{RobotId{0}})),
+              ElementsAre(1u));
+}
+
+TEST(ControllerForget, TheRecordsOfForgottenOrdersAreFreedChunkByChunk) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(1);
+  constexpr uint32_t kOrders = 1100;  // ids 0..1099: chunks of 512 orders, of 1024 lines
+  for (uint32_t o = 0; o < kOrders; ++o) h.send(t0, OrderReceived{make_order(o, skus)});
+  EXPECT_EQ(h.ctl.order_records_held(), 3u * 512);
+  EXPECT_EQ(h.ctl.line_records_held(), 2u * 1024);
+  for (uint32_t o = 0; o < kOrders; ++o) h.send(t0, OrderCancelled{OrderId{o}});
+  // Out of order, as orders finish: odd ids, then even ones.
+  for (uint32_t o = 1; o < kOrders; o += 2) ASSERT_TRUE(h.ctl.forget(OrderId{o}).ok()) << o;
+  EXPECT_EQ(h.ctl.order_records_held(), 3u * 512);
+  for (uint32_t o = 0; o < kOrders; o += 2) ASSERT_TRUE(h.ctl.forget(OrderId{o}).ok()) << o;
+  // What stays is the chunk whose ids 1100..1535 are still to come.
+  EXPECT_EQ(h.ctl.order_records_held(), 512u);
+  EXPECT_EQ(h.ctl.line_records_held(), 1024u);
+  EXPECT_EQ(h.ctl.queued_orders(), 0u);
+  // A freed id is refused as used; the next one is taken.
+  std::vector<Command> out;
+  EXPECT_FALSE(h.try_send(t0, OrderReceived{make_order(5, skus)}, out).ok());
+  h.send(t0, OrderReceived{make_order(kOrders, skus)});
+  EXPECT_EQ(h.ctl.order(OrderId{kOrders})->state, OrderState::kQueued);
+  EXPECT_EQ(h.ctl.order(OrderId{kOrders})->lines.size(), 1u);
+}
+
+TEST(ControllerForget, ACancelledOrderIsKeptWhileUnitsOfItAreAboard) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(2);
+  const SiteId a = site_id(skus[0]), b = site_id(skus[1]);
+  h.world.picker_site[0] = a.value;
+  h.send(t0, h.login(0, 0));
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, OrderReceived{make_order(0, skus)});
+  h.induct(t0, 0);
+  Millis t = t0 + Millis{30'000};
+  h.send(t, RobotArrived{RobotId{0}, a});
+  h.send(t += Millis{5'000}, PickerArrived{PickerId{0}});
+  const LineId first = h.ctl.task(PickerId{0})->lines.at(0).line;
+  h.send(t += Millis{5'000}, LineConfirmed{PickerId{0}, first});
+  h.send(t += Millis{3'000}, RobotOutOfService{RobotId{0}});
+  h.send(t += Millis{1'000}, OrderCancelled{OrderId{0}});
+  const Status aboard = h.ctl.forget(OrderId{0});
+  ASSERT_FALSE(aboard.ok());
+  EXPECT_THAT(aboard.error().message, HasSubstr("units of it in robot 0's totes"));
+  const auto back = only<DriveTo>(h.send(t += Millis{60'000}, RobotBackInService{RobotId{0}, b}));
+  h.send(t += Millis{30'000}, RobotArrived{RobotId{0}, back.site});
+  h.send(t += Millis{15'000}, RobotUnloaded{RobotId{0}});
+  ASSERT_TRUE(h.ctl.forget(OrderId{0}).ok());
+  EXPECT_EQ(h.ctl.order(OrderId{0}), std::nullopt);
+}
+
+TEST(ControllerForget, ForgottenOrdersInTheBacklogArePassedOver) {
+  Harness h;  // K = 2: the backlog keeps 2 robots x 2 orders queued
+  const auto skus = skus_at_distinct_sites(1);
+  h.send(t0, RobotIdle{RobotId{0}});
+  h.send(t0, RobotIdle{RobotId{1}});
+  for (uint32_t o = 1000; o < 1004; ++o) h.send(t0, OrderReceived{make_order(o, {skus[0]})});
+  BacklogReceived backlog;  // the queue is full: all of it waits
+  for (uint32_t o = 0; o < 520; ++o) backlog.orders.push_back(make_order(o, {skus[0]}));
+  h.send(t0, backlog);
+  EXPECT_EQ(h.ctl.backlog_orders(), 520u);
+  // The backlog's first chunk of ids (0..511) is cancelled and forgotten,
+  // so freed, before the queue reaches it.
+  for (uint32_t o = 0; o < 512; ++o) {
+    h.send(t0, OrderCancelled{OrderId{o}});
+    ASSERT_TRUE(h.ctl.forget(OrderId{o}).ok()) << o;
+  }
+  EXPECT_EQ(h.ctl.order_records_held(), 512u);  // 512..1023: 512..519 and 1000..1003
+  EXPECT_EQ(h.ctl.backlog_orders(), 8u);
+  // Robot 0 takes 1000 and 1001; the queue is refilled from the backlog
+  // past the forgotten orders.
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{1}, RobotAtInduction{RobotId{0}})),
+              ElementsAre(1000u, 1001u));
+  EXPECT_EQ(h.ctl.queued_orders(), 4u);  // 1002, 1003, 512, 513
+  EXPECT_EQ(h.ctl.backlog_orders(), 6u);
+  EXPECT_THAT(loaded(h, h.send(t0 + Millis{2}, RobotAtInduction{RobotId{1}})),
+              ElementsAre(1002u, 1003u));
+}
+
+TEST(ControllerForget, AnIdNeverReceivedIsPassedOverSoItsNeighboursCanBeFreed) {
+  Harness h;
+  const auto skus = skus_at_distinct_sites(1);
+  // Ids 0..511 share a chunk; 7 is an order cancelled before its release.
+  for (uint32_t o = 0; o < 512; ++o)
+    if (o != 7) h.send(t0, OrderReceived{make_order(o, skus)});
+  for (uint32_t o = 0; o < 512; ++o)
+    if (o != 7) {
+      h.send(t0, OrderCancelled{OrderId{o}});
+      ASSERT_TRUE(h.ctl.forget(OrderId{o}).ok()) << o;
+    }
+  EXPECT_EQ(h.ctl.order_records_held(), 512u);  // waits for id 7
+  const Status received = h.ctl.pass_over(OrderId{6});
+  ASSERT_FALSE(received.ok());
+  EXPECT_THAT(received.error().message, HasSubstr("already used for good"));
+  ASSERT_TRUE(h.ctl.pass_over(OrderId{7}).ok());
+  EXPECT_EQ(h.ctl.order_records_held(), 0u);
+  EXPECT_FALSE(h.ctl.pass_over(OrderId{7}).ok());
+  std::vector<Command> out;
+  EXPECT_FALSE(h.try_send(t0, OrderReceived{make_order(7, skus)}, out).ok());
+  // An id received and still open is refused.
+  h.send(t0, OrderReceived{make_order(600, skus)});
+  const Status open = h.ctl.pass_over(OrderId{600});
+  ASSERT_FALSE(open.ok());
+  EXPECT_THAT(open.error().message, HasSubstr("was received"));
+  EXPECT_EQ(h.ctl.order(OrderId{600})->state, OrderState::kQueued);
+}
+
 }  // namespace
 }  // namespace fleetpick::controller

@@ -197,6 +197,74 @@ srv::PickConfirmation confirmation(PickerId picker, const srv::TaskLine& line) {
   return srv::PickConfirmation{picker, line.line, line.bin, line.sku, line.quantity};
 }
 
+// A site that runs for months holds only its open orders: once what
+// finished them is durable, finished orders are forgotten (the controller's
+// records and the site's own) and answered from the store, with the same
+// views but for their line ids. An order cancelled while held for its
+// release never reached the controller: its id is passed over at once.
+TEST(LiveSiteAdapter, FinishedOrdersAreForgottenAndAnsweredFromTheStore) {
+  Site s(2, 2, sim::PickerMode::kSimulated);
+  const auto skus = s.skus_at_distinct_sites(2);
+  std::vector<OrderId> packed;
+  for (int i = 0; i < 4; ++i)
+    packed.push_back(s.submit("RET-" + std::to_string(i), {skus[i % 2], skus[(i + 1) % 2]}));
+  // Two robots with a tote each are busy: the fifth order is queued.
+  const OrderId queued = s.submit("RET-QUEUED", {skus[0]});
+  ASSERT_TRUE(s.live->cancel_order(queued, kWms).ok());
+  srv::SubmitOrders later;
+  later.idempotency_key = "key-RET-HELD";
+  srv::NewOrder& held = later.orders.emplace_back();
+  held.external_id = "RET-HELD";
+  held.lines.push_back(srv::NewOrderLine{skus[1], 1, {}});
+  held.release_at = Millis{s.live->clock().epoch_ms(Millis{0}) + 24 * 3600 * 1000};
+  auto reply = s.live->submit_orders(later, kWms);
+  ASSERT_TRUE(reply.ok()) << reply.error().message;
+  const OrderId held_id = reply->orders.at(0).id;
+  ASSERT_TRUE(s.live->cancel_order(held_id, kWms).ok());
+  ASSERT_TRUE(s.wait_for([&] {
+    return std::all_of(packed.begin(), packed.end(), [&](OrderId o) { return s.packed(o); });
+  })) << "orders not packed in time";
+
+  std::vector<OrderId> finished = packed;
+  finished.push_back(queued);
+  finished.push_back(held_id);
+  const auto view_without_line_ids = [&](OrderId o) {
+    auto view = s.live->order(o);
+    EXPECT_TRUE(view.ok());
+    nlohmann::json j = view.ok() ? srv::to_json(view.value()) : nlohmann::json{};
+    for (auto& line : j["lines"]) line["line_id"] = nullptr;
+    return j;
+  };
+  std::map<uint32_t, nlohmann::json> before;
+  for (OrderId o : finished) before[o.value] = view_without_line_ids(o);
+  const double retired_before = s.gauge("fleetpick_orders_retired_total");
+  // The site's thread may have retired some already (every 10 s).
+  const size_t retired = s.live->retire_finished();
+  EXPECT_EQ(retired_before + static_cast<double>(retired), 5.0) << "4 packed, 1 cancelled";
+  EXPECT_EQ(s.gauge("fleetpick_orders_retired_total"), 5.0);
+  EXPECT_EQ(s.live->retire_finished(), 0u);
+  for (OrderId o : finished) {
+    SCOPED_TRACE(o.value);
+    auto view = s.live->order(o);
+    ASSERT_TRUE(view.ok());
+    for (const srv::OrderLineView& line : view->lines) EXPECT_FALSE(line.id) << "from the store";
+    EXPECT_EQ(view_without_line_ids(o), before[o.value]);
+  }
+  // A forgotten order is finished as before: no cancel, no change.
+  auto cancel = s.live->cancel_order(packed[0], kWms);
+  ASSERT_FALSE(cancel.ok());
+  EXPECT_EQ(cancel.error().kind, srv::ErrorKind::kConflict);
+  srv::OrderUpdate update;
+  update.priority = 5;
+  auto changed = s.live->update_order(packed[1], update, kWms);
+  ASSERT_FALSE(changed.ok());
+  EXPECT_EQ(changed.error().kind, srv::ErrorKind::kConflict);
+  // The site goes on.
+  const OrderId next = s.submit("RET-NEXT", {skus[0], skus[1]});
+  ASSERT_TRUE(s.wait_for([&] { return s.packed(next); }));
+  EXPECT_EQ(s.gauge("fleetpick_refused_events_total"), 0);
+}
+
 TEST(LiveSiteAdapter, OrdersCompleteEndToEndThroughTheAdapter) {
   Site s(3, 2, sim::PickerMode::kSimulated);
   EXPECT_EQ(s.live->site().robots_mode, "scripted");

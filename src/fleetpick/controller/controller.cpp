@@ -202,11 +202,6 @@ Controller::Controller(const SiteModel& site, ControllerConfig config, const Wor
   idle_buckets_.resize(static_cast<size_t>(bucket_columns_) * static_cast<size_t>(bucket_rows_));
 }
 
-void Controller::reserve(size_t orders, size_t lines) {
-  orders_.reserve(orders);
-  lines_.reserve(lines);
-}
-
 Result<Controller> Controller::create(const SiteModel& site, ControllerConfig config,
                                       const WorldView& world) {
   if (auto st = validate(config); !st) return st.error();
@@ -276,7 +271,12 @@ Error Controller::unknown_picker(PickerId id, const char* event) {
       fmt::format("{}: picker {} is unknown (expected a picker that logged in)", event, id.value)};
 }
 
-Error Controller::unknown_order(OrderId id, const char* event) {
+Error Controller::unknown_order(OrderId id, const char* event) const {
+  if (orders_.released(id.value))
+    return Error{fmt::format(
+        "{}: order {} is finished and forgotten (the controller holds only the orders still "
+        "open)",
+        event, id.value)};
   return Error{fmt::format("{}: order {} is unknown", event, id.value)};
 }
 
@@ -285,7 +285,9 @@ Error Controller::unknown_order(OrderId id, const char* event) {
 Status Controller::check_new_id(OrderId id) const {
   if (id.value >= kMaxId)
     return Error{fmt::format("order id {}: expected a dense id below {}", id.value, kMaxId)};
-  if (id.value < orders_.size() && orders_[id.value].known)
+  if (orders_.released(id.value))
+    return Error{fmt::format("order id {}: already used by an order that is finished", id.value)};
+  if (orders_.held(id.value) && orders_[id.value].known)
     return Error{fmt::format("order id {}: already used by order '{}'", id.value,
                              orders_[id.value].external_id)};
   return {};
@@ -314,8 +316,7 @@ Status Controller::resolve_skus(const Order& order, std::vector<uint32_t>& skus)
 void Controller::add_order(const Order& order, const uint32_t* skus, bool backlog,
                            std::optional<uint32_t> for_robot) {
   const uint32_t o = order.id.value;
-  if (o >= orders_.size()) orders_.resize(static_cast<size_t>(o) + 1);
-  OrderRec& rec = orders_[o];
+  OrderRec& rec = orders_.make(o);
   rec.known = true;
   rec.state = OrderState::kQueued;
   rec.in_backlog = backlog;
@@ -385,6 +386,7 @@ void Controller::refill_from_backlog() {
   const size_t want = robot_count_ * static_cast<size_t>(config_.totes_per_robot);
   while (pending_.size() < want && backlog_head_ < backlog_.size()) {
     const uint32_t o = backlog_[backlog_head_++];
+    if (!known(OrderId{o})) continue;  // cancelled and forgotten
     OrderRec& rec = orders_[o];
     if (rec.state == OrderState::kCancelled) continue;
     --backlog_live_;
@@ -392,6 +394,42 @@ void Controller::refill_from_backlog() {
     rec.received = now_;
     pending_.insert({-rec.priority, now_.count(), o});
   }
+}
+
+Status Controller::forget(OrderId id) {
+  if (!known(id)) return unknown_order(id, "forget");
+  OrderRec& rec = orders_[id.value];
+  if (rec.state != OrderState::kPacked && rec.state != OrderState::kCancelled)
+    return Error{fmt::format("forget: order {} ('{}') is {}: expected packed or cancelled",
+                             id.value, rec.external_id, to_string(rec.state))};
+  if (rec.state == OrderState::kCancelled && rec.robot >= 0) {
+    const std::vector<uint32_t>& aboard =
+        robots_[static_cast<uint32_t>(rec.robot)].cancelled_aboard;
+    if (std::find(aboard.begin(), aboard.end(), id.value) != aboard.end())
+      return Error{fmt::format(
+          "forget: order {} ('{}') is cancelled with units of it in robot {}'s totes: expected "
+          "them unloaded first",
+          id.value, rec.external_id, rec.robot)};
+  }
+  std::string().swap(rec.external_id);  // its heap memory goes now, not with the chunk
+  for (uint32_t l = rec.first_line; l < rec.first_line + rec.line_count; ++l) lines_.release(l);
+  orders_.release(id.value);
+  return {};
+}
+
+Status Controller::pass_over(OrderId id) {
+  if (id.value >= kMaxId)
+    return Error{
+        fmt::format("pass_over: order id {}: expected a dense id below {}", id.value, kMaxId)};
+  if (orders_.released(id.value))
+    return Error{fmt::format("pass_over: order {} is already used for good", id.value)};
+  if (known(id))
+    return Error{
+        fmt::format("pass_over: order {} ('{}') was received: expected an id never "
+                    "received",
+                    id.value, orders_[id.value].external_id)};
+  orders_.release(id.value);
+  return {};
 }
 
 Status Controller::on(const OrderCancelled& e, std::vector<Command>&) {
@@ -1540,7 +1578,7 @@ Status Controller::check_line_at_stop(uint32_t p, LineId line, const char* event
   if (picker.state != PickerState::kPicking)
     return Error{
         fmt::format("{}: picker {} is {}: expected picking", event, p, to_string(picker.state))};
-  if (line.value >= lines_.size())
+  if (line.value >= lines_.size() || !lines_.held(line.value))
     return Error{fmt::format("{}: line {} is unknown", event, line.value)};
   const Stop& stop = robots_[static_cast<size_t>(picker.robot)].stops.front();
   if (std::find(stop.lines.begin(), stop.lines.end(), line.value) == stop.lines.end())
@@ -1631,15 +1669,16 @@ void Controller::complete_stop(uint32_t p, std::vector<Command>& out, bool then_
 // ---------------------------------------------------------------- queries ----
 
 std::optional<LineView> Controller::line(LineId id) const {
-  if (id.value >= lines_.size()) return std::nullopt;
+  if (id.value >= lines_.size() || !lines_.held(id.value)) return std::nullopt;
   const LineRec& l = lines_[id.value];
+  if (!known(OrderId{l.order})) return std::nullopt;
   return LineView{id,         l.index,    site_->warehouse().slotting.skus()[l.sku],
                   l.quantity, l.function, SiteId{l.site},
                   l.state,    l.picked};
 }
 
 std::optional<OrderView> Controller::order(OrderId id) const {
-  if (id.value >= orders_.size() || !orders_[id.value].known) return std::nullopt;
+  if (!known(id)) return std::nullopt;
   const OrderRec& rec = orders_[id.value];
   OrderView view;
   view.id = id;

@@ -56,6 +56,7 @@
 #include "fleetpick/controller/protocol.h"
 #include "fleetpick/controller/views.h"
 #include "fleetpick/controller/world_view.h"
+#include "fleetpick/core/chunked_table.h"
 #include "fleetpick/core/result.h"
 #include "fleetpick/dwell/policy.h"
 #include "fleetpick/site/site_model.h"
@@ -104,9 +105,24 @@ class Controller {
   template <EventType E>
   Status handle(Millis now, const E& event, std::vector<Command>& out);
 
-  // A capacity hint: about this many orders and lines will be received (the
-  // tables grow anyway; this saves the regrowth of a known load).
-  void reserve(size_t orders, size_t lines);
+  // Forgets a finished order: packed, or cancelled with no units of it left
+  // in a robot's totes. Afterwards order() and line() know nothing of it,
+  // an event naming it is refused as one naming an unknown order, and its
+  // id stays used (OrderReceived refuses it). Its records are freed with
+  // those of the ids next to theirs, so the controller's memory follows the
+  // orders it still holds, not every order it ever had: what a server that
+  // runs for months needs. An Error, with nothing changed, for an order that
+  // is unknown, already forgotten, or not finished.
+  Status forget(OrderId order);
+  // An id this controller will never receive (an order cancelled before it
+  // was released to the site): used for good, as forget() leaves an id, so
+  // that the records of the ids next to it can be freed. An Error, with
+  // nothing changed, for an id received or already passed over.
+  Status pass_over(OrderId order);
+  // Order and line records allocated now (in chunks of ids), for the
+  // metrics of a long run.
+  size_t order_records_held() const { return orders_.chunks_held() * decltype(orders_)::kChunk; }
+  size_t line_records_held() const { return lines_.chunks_held() * decltype(lines_)::kChunk; }
 
   // ------------------------------------------------------------ queries --
   std::optional<OrderView> order(OrderId order) const;
@@ -294,11 +310,14 @@ class Controller {
 
   bool known(RobotId id) const { return id.value < robots_.size() && robots_[id.value].known; }
   bool known(PickerId id) const { return id.value < pickers_.size() && pickers_[id.value].known; }
-  bool known(OrderId id) const { return id.value < orders_.size() && orders_[id.value].known; }
+  bool known(OrderId id) const {
+    return orders_.held(id.value) && !orders_.released(id.value) && orders_[id.value].known;
+  }
   // The refusal of an event naming an unknown id.
   [[gnu::cold]] static Error unknown_robot(RobotId id, const char* event);
   [[gnu::cold]] static Error unknown_picker(PickerId id, const char* event);
-  [[gnu::cold]] static Error unknown_order(OrderId id, const char* event);
+  // (Or forgotten: the refusal says so.)
+  [[gnu::cold]] Error unknown_order(OrderId id, const char* event) const;
 
   const SiteModel* site_;
   ControllerConfig config_;
@@ -306,8 +325,8 @@ class Controller {
   ZoneMap zones_;
   Millis now_{0};
 
-  std::vector<OrderRec> orders_;  // by OrderId
-  std::vector<LineRec> lines_;    // by LineId
+  ChunkedTable<OrderRec, 9> orders_;  // by OrderId
+  ChunkedTable<LineRec, 10> lines_;   // by LineId
   std::set<QueueKey> pending_;
   size_t reserved_orders_ = 0;     // in RobotRec::reserved, not in pending_
   std::vector<uint32_t> backlog_;  // FIFO from backlog_head_

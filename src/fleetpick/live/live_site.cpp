@@ -496,8 +496,7 @@ void LiveSite::catch_up() {
 }
 
 Status LiveSite::hold_or_admit(const store::StoredOrder& order, std::optional<RobotId> for_robot) {
-  if (order.id.value >= received_at_.size()) received_at_.resize(order.id.value + 1, Millis{0});
-  received_at_[order.id.value] = order.received_at;
+  received_at_.make(order.id.value) = order.received_at;
   if (order.release_at) {
     release_at_[order.id.value] = *order.release_at;
     const Millis release = clock_.site_from_epoch(order.release_at->count());
@@ -509,6 +508,60 @@ Status LiveSite::hold_or_admit(const store::StoredOrder& order, std::optional<Ro
     }
   }
   return admit(order, for_robot);
+}
+
+const LiveSite::StoreLine* LiveSite::store_line_of(LineId line) const {
+  if (!store_line_.held(line.value) || store_line_.released(line.value) ||
+      line.value >= store_line_.size())
+    return nullptr;
+  return &store_line_[line.value];
+}
+
+void LiveSite::pass_over(OrderId order) {
+  received_at_.release(order.value);
+  release_at_.erase(order.value);
+  due_.erase(order.value);
+  if (Status st = world_->pass_over_order(order); !st)
+    logger_.warn("event=order_not_passed_over order={} detail={}", order.value,
+                 srv::log_value(st.error().message));
+}
+
+size_t LiveSite::retire_finished() {
+  std::vector<OrderId> batch;
+  {
+    std::lock_guard lock(mu_);
+    batch.swap(to_forget_);
+  }
+  if (batch.empty()) return 0;
+  // Everything that finished them was queued before this: durable after it,
+  // so that their views from the store are the ones the site showed.
+  if (auto st = store_->flush(); !st) {
+    logger_.warn("event=retire_postponed orders={} detail={}", batch.size(),
+                 srv::log_value(st.error().message));
+    std::lock_guard lock(mu_);
+    to_forget_.insert(to_forget_.begin(), batch.begin(), batch.end());
+    return 0;
+  }
+  std::lock_guard lock(mu_);
+  size_t forgotten = 0;
+  for (OrderId o : batch) {
+    const auto view = world_->controller().order(o);
+    if (!view) continue;  // not the controller's (a restart's handover)
+    if (Status st = world_->forget_order(o); !st) {
+      // Its units still in a robot's totes: at a later round.
+      if (view->state == ctl::OrderState::kCancelled) to_forget_.push_back(o);
+      continue;
+    }
+    for (const ctl::LineView& line : view->lines) store_line_.release(line.id.value);
+    received_at_.release(o.value);
+    release_at_.erase(o.value);
+    due_.erase(o.value);
+    controller_lines_.erase(o.value);
+    short_before_start_.erase(o.value);
+    ++forgotten;
+  }
+  orders_retired_ += forgotten;
+  return forgotten;
 }
 
 void LiveSite::release_held(Millis until) {
@@ -536,8 +589,17 @@ void LiveSite::release_held(Millis until) {
 
 void LiveSite::site_thread() {
   auto next_snapshot = SiteClock::Steady::now();
+  auto next_retire = next_snapshot + options_.retire_interval;
   std::unique_lock lock(mu_);
   while (!stopping_) {
+    if (SiteClock::Steady::now() >= next_retire) {
+      // Without the lock: it waits for the store.
+      lock.unlock();
+      retire_finished();
+      lock.lock();
+      next_retire = SiteClock::Steady::now() + options_.retire_interval;
+      continue;
+    }
     catch_up();
     if (options_.adapter) pump_adapter();
     if (options_.duration && world_->now() >= *options_.duration && !done_) {
@@ -568,7 +630,7 @@ void LiveSite::site_thread() {
       recorder_.record(snapshot);
       next_snapshot = wall_now + options_.snapshot_interval;
     }
-    auto wake_at = next_snapshot;
+    auto wake_at = std::min(next_snapshot, next_retire);
     if (auto next = world_->next_event_time(); next && !done_)
       wake_at = std::min(wake_at, clock_.wall_time(*next));
     if (!held_by_time_.empty() && !done_)
@@ -747,6 +809,7 @@ Status LiveSite::admit(const store::StoredOrder& stored, std::optional<RobotId> 
     recorder_.record(srv::OrderStateChanged{epoch, stored.id, stored.external_id,
                                             srv::OrderState::kQueued, srv::OrderState::kPacked,
                                             short_before.lines, short_before.units});
+    pass_over(stored.id);
     return {};
   }
   if (short_before.lines > 0) short_before_start_[stored.id.value] = short_before;
@@ -760,8 +823,7 @@ Status LiveSite::admit(const store::StoredOrder& stored, std::optional<RobotId> 
                              open.size())};
   for (size_t k = 0; k < open.size(); ++k) {
     const LineId id = view->lines[k].id;
-    if (store_line_.size() <= id.value) store_line_.resize(id.value + 1);
-    store_line_[id.value] = StoreLine{stored.id, open[k]};
+    store_line_.make(id.value) = StoreLine{stored.id, open[k]};
     mapping[open[k]] = id;
   }
   if (open.size() != stored.lines.size()) controller_lines_[stored.id.value] = std::move(mapping);
@@ -844,8 +906,8 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
     // Events are observed before the controller handles them: the state
     // they change is still there to read.
     if (const auto* e = std::get_if<ctl::LineConfirmed>(event)) {
-      if (auto line = c.line(e->line); line && e->line.value < store_line_.size()) {
-        const StoreLine& where = store_line_[e->line.value];
+      if (auto line = c.line(e->line); line && store_line_of(e->line)) {
+        const StoreLine& where = *store_line_of(e->line);
         persist(store::LinePicked{where.order, where.index, e->picker, line->quantity, epoch});
       }
     } else if (const auto* e = std::get_if<ctl::StopServed>(event)) {
@@ -853,8 +915,8 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
         for (const ctl::TaskLine& line : task->lines) {
           if (line.state == ctl::LineState::kPicked || line.state == ctl::LineState::kShort)
             continue;
-          if (line.line.value >= store_line_.size()) continue;
-          const StoreLine& where = store_line_[line.line.value];
+          if (!store_line_of(line.line)) continue;
+          const StoreLine& where = *store_line_of(line.line);
           persist(store::LinePicked{where.order, where.index, e->picker, line.quantity, epoch});
           srv::PickConfirmed pick;
           pick.at = epoch;
@@ -883,6 +945,7 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
             cancelled_aboard_ids_.erase(it);
           }
           persist(store::CancelledUnitsUnloaded{o, epoch});
+          if (c.order(o)) to_forget_.push_back(o);
           persist(store::AuditEntry{epoch, "site", "unload_cancelled", external_id,
                                     fmt::format("robot {} unloaded the units of the cancelled "
                                                 "order at packing",
@@ -892,6 +955,7 @@ void LiveSite::observe(Millis at, const ctl::Event* event, const ctl::Command* c
         }
         for (OrderId o : robot->orders) {
           persist(store::OrderPacked{o, epoch});
+          to_forget_.push_back(o);
           if (auto view = c.order(o)) {
             const ShortCount shorts = finished_short_count(*view);
             recorder_.record(srv::OrderStateChanged{epoch, o, view->external_id, view->state,
@@ -1063,7 +1127,8 @@ std::optional<srv::OrderView> LiveSite::controller_view(OrderId id) const {
     view.due = Millis{clock_.epoch_ms(live->due)};
   view.state = live->state;
   view.robot = live->robot;
-  view.received_at = id.value < received_at_.size() && received_at_[id.value] > Millis{0}
+  view.received_at = received_at_.held(id.value) && !received_at_.released(id.value) &&
+                             received_at_[id.value] > Millis{0}
                          ? received_at_[id.value]
                          : Millis{clock_.epoch_ms(live->received_at)};
   if (const auto it = release_at_.find(id.value); it != release_at_.end())
@@ -1301,6 +1366,7 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
                                               srv::OrderState::kCancelled, shorts.lines,
                                               shorts.units});
       assigned_in_store_.erase(id.value);
+      to_forget_.push_back(id);  // once its units, if any, are unloaded
       cancelled = true;
     } else if (const auto held = held_.find(id.value); held != held_.end()) {
       // Held for its release time: the controller never had it.
@@ -1315,6 +1381,7 @@ srv::ServiceResult<srv::OrderView> LiveSite::cancel_order(OrderId id, const srv:
                                               srv::OrderState::kQueued,
                                               srv::OrderState::kCancelled});
       held_.erase(held);
+      pass_over(id);
       cancelled = true;
     }
   }
@@ -1621,8 +1688,8 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
       !st)
     return conflict(st.error().message);
   const Millis epoch{clock_.epoch_ms(world_->now())};
-  if (report.line.value < store_line_.size()) {
-    const StoreLine& where = store_line_[report.line.value];
+  if (const StoreLine* at = store_line_of(report.line)) {
+    const StoreLine& where = *at;
     std::vector<store::OrderEvent> events;
     if (report.picked_quantity > 0)
       events.push_back(store::LinePicked{where.order, where.index, report.picker,
@@ -2045,6 +2112,15 @@ std::vector<srv::Gauge> LiveSite::gauges() {
       "fleetpick_skips_total", "Stops skipped", {}, static_cast<double>(c.counters().skips)});
   out.push_back(srv::Gauge{
       "fleetpick_site_time_seconds", "Site clock since start", {}, to_seconds(world_->now())});
+  out.push_back(srv::Gauge{"fleetpick_orders_retired_total",
+                           "Finished orders the site no longer holds in memory (read from the "
+                           "store)",
+                           {},
+                           static_cast<double>(orders_retired_)});
+  out.push_back(srv::Gauge{"fleetpick_controller_order_records",
+                           "Order records the controller holds (in chunks of ids)",
+                           {},
+                           static_cast<double>(c.order_records_held())});
   const store::StoreStats stats = store_->stats();
   out.push_back(srv::Gauge{"fleetpick_store_queue_depth",
                            "Store writes queued",

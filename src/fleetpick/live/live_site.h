@@ -45,6 +45,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "fleetpick/core/chunked_table.h"
 #include "fleetpick/live/robot_adapter.h"
 #include "fleetpick/live/site_clock.h"
 #include "fleetpick/server/decisions.h"
@@ -72,6 +73,9 @@ struct LiveOptions {
   // A snapshot event (KPIs, robots, pickers) at this wall-clock interval.
   Millis snapshot_interval{500};
   server::EventHubLimits hub;
+  // How often the site's thread hands the orders finished since to
+  // retire_finished() (wall time).
+  Millis retire_interval{10'000};
   // A real fleet (nullptr: the world simulates the robots). Its
   // robot_count() must be the scenario's robots.count.
   std::unique_ptr<RobotAdapter> adapter;
@@ -99,6 +103,18 @@ class LiveSite final : public server::SiteService {
   // `fleetpick simulate` writes, for the same output files. REQUIRES:
   // stop() was called.
   Result<sim::SimResult> finish();
+
+  // Forgets the orders finished (packed, or cancelled with no unit left in
+  // a totes) since the last call, once the store has made what finished
+  // them durable (it flushes first, without the site's lock): the
+  // controller's records and the site's own (due, release and receive
+  // times, line addresses) are freed, and their views come from the store,
+  // as for orders finished before a restart, with the same content but no
+  // line ids. So the memory these hold follows the open orders, not the
+  // history. The site's thread calls it every retire_interval; returns the
+  // orders forgotten. A cancelled order whose units are still in a robot's
+  // totes waits for the unload.
+  size_t retire_finished();
 
   server::EventHub& hub() { return hub_; }
   const SiteClock& clock() const { return clock_; }
@@ -237,8 +253,17 @@ class LiveSite final : public server::SiteService {
   std::vector<server::RobotState> snapshot_robot_states_;
   std::vector<std::string> site_bay_;  // per site: the first bin's bay, "" if none
   std::vector<int> site_bay_number_;
-  // Per controller LineId: its store address.
-  std::vector<StoreLine> store_line_;
+  // Per controller LineId: its store address (released when its order is
+  // retired).
+  ChunkedTable<StoreLine, 12> store_line_;
+  // Orders finished since the last retire_finished(), to be forgotten.
+  std::vector<OrderId> to_forget_;
+  // An order the controller never had (cancelled while held, packed at a
+  // restart with nothing left): its own records go now.
+  void pass_over(OrderId order);
+  // Its store address while its order is held (REQUIRES: mu_ held).
+  const StoreLine* store_line_of(LineId line) const;
+  uint64_t orders_retired_ = 0;
   // Per order: the controller LineId of each submitted line, if the
   // controller has it (recovered orders only have their open lines).
   std::unordered_map<uint32_t, std::vector<std::optional<LineId>>> controller_lines_;
@@ -279,7 +304,7 @@ class LiveSite final : public server::SiteService {
   // When the store received each order (epoch ms), by dense order id: the
   // controller's own time is its admission (a held order's release, or the
   // server's start for a recovered one), not what the WMS was told.
-  std::vector<Millis> received_at_;
+  ChunkedTable<Millis, 12> received_at_;
   std::vector<bool> people_logged_in_;
   std::vector<std::optional<ZoneId>> people_zone_;
   std::vector<bool> robot_paused_;  // by an operator, through the adapter

@@ -93,6 +93,7 @@ Result<SimResult> simulate(const Scenario& scenario, const SiteModel& site, uint
   WorldOptions options;
   options.replication = replication;
   options.stream_records = records;
+  options.forget_packed_orders = true;
   auto world = World::create(scenario, site, options, progress ? progress : ProgressFn{});
   if (!world) return world.error();
   if (Status st = (*world)->advance_to(scenario.shift); !st) return st.error();

@@ -355,6 +355,7 @@ class World::Impl final : public ctl::WorldView {
   // applied. A refusal is returned (nothing changed).
   template <ctl::EventType E, typename Booked>
   Status deliver(const E& event, Booked&& booked);
+  std::vector<uint32_t> packed_scratch_;  // on_station_done, forget_packed_orders
   // An internal event: a refusal is a bug, kept in failure_.
   template <ctl::EventType E>
   void tell(const E& event) {
@@ -897,7 +898,6 @@ Status World::Impl::load_orders() {
       const size_t expected = expected_generated_orders();
       first_line_.reserve(expected);
       if (!streaming()) out_.orders.reserve(expected);
-      ctl_.reserve(expected, expected * 2);
       return {};
     }
     auto orders = generate_orders(stream, w, s_.shift, seed_);
@@ -912,7 +912,6 @@ Status World::Impl::load_orders() {
     // read_orders_csv checks it; the controller checks it again.
     book_order(orders_[o], orders_[o].release);
   }
-  ctl_.reserve(orders_.size(), lines_.size());
   return {};
 }
 
@@ -1212,9 +1211,15 @@ void World::Impl::on_station_done(uint32_t r) {
     return;
   }
   // Unloaded at packing: the orders are complete.
+  const bool forget = options_.forget_packed_orders && options_.scenario_orders;
+  if (forget) packed_scratch_.assign(robot.orders.begin(), robot.orders.end());
   book_packed(r);
   station_start_next(k);
   tell(ctl::RobotUnloaded{RobotId{r}});
+  // An order the controller did not pack (it refused the unload, which
+  // fails the run) is not forgotten: forget() refuses it.
+  if (forget)
+    for (uint32_t o : packed_scratch_) (void)ctl_.forget(OrderId{o});
 }
 
 void World::Impl::drive(uint32_t r, uint32_t to, ctl::Destination leg) {
@@ -2484,6 +2489,8 @@ std::optional<Millis> World::next_event_time() const { return impl_->next_event_
 Status World::advance_to(Millis t) { return impl_->advance_to(t); }
 Status World::submit(const controller::Event& event) { return impl_->submit(event); }
 const controller::Controller& World::controller() const { return impl_->ctl_; }
+Status World::forget_order(OrderId order) { return impl_->ctl_.forget(order); }
+Status World::pass_over_order(OrderId order) { return impl_->ctl_.pass_over(order); }
 Status World::set_dwell_policy(const DwellPolicyDef& policy) {
   return impl_->ctl_.set_policy(policy);
 }

@@ -122,6 +122,12 @@ struct WorldOptions {
   // decision_nanos(): the controller's own decision latency, for benchmarks
   // and the live server's metrics. Off: no clock is read.
   bool time_decisions = false;
+  // The controller forgets each order once it is packed (Controller::forget),
+  // so that its tables hold only the open orders: a long run's memory stays
+  // flat. Off: controller().order() still answers for packed orders (tests;
+  // the live site, which forgets them once the store has them). Taken only
+  // with scenario_orders (whose book indices are the controller's ids).
+  bool forget_packed_orders = false;
   // Non-null: visit and order records go to this sink as they become final,
   // in file order (sim/records.h), and the books keep only the few still
   // open; finish() returns SimResult::stats instead of the records. It must
@@ -195,6 +201,11 @@ class World final : public controller::WorldView {
   bool robot_charging(RobotId robot) const;
 
   const controller::Controller& controller() const;
+  // Controller::forget and Controller::pass_over: what a server that runs
+  // for months does with the orders it has finished (and the ids of those
+  // it never admitted), once the store has them.
+  Status forget_order(OrderId order);
+  Status pass_over_order(OrderId order);
   // The supervisor's live change of the dwell policy
   // (Controller::set_policy; its Error, and then nothing changed).
   Status set_dwell_policy(const DwellPolicyDef& policy);
