@@ -250,6 +250,51 @@ TEST_F(ListWhileTheStoreLags, AnOrderOnARobotIsListedAsAssignedWhileTheStoreStil
   EXPECT_EQ(list(srv::OrderState::kQueued), std::vector<uint32_t>{waiting.value});
 }
 
+// A picker's 200 means the pick is durable, as an order's 201 does (the
+// units are in a tote: a crash must not send someone to pick them again):
+// with the site's fire-and-forget writes held back, the pick and the short
+// are in the store when their answers come, not some time later.
+TEST_F(ListWhileTheStoreLags, APickAndAShortAreDurableWhenTheirAnswerComes) {
+  const srv::Caller tablet{srv::Role::kPicker, "tablet"};
+  const PickerId person{0};
+  ASSERT_TRUE(live_->log_in(srv::LogIn{person, std::nullopt}, tablet).ok());
+  const OrderId picked = submit("PICKED");
+  const OrderId shorted = submit("SHORTED");
+  const auto task_for = [&](OrderId order) -> std::optional<srv::PickTask> {
+    const auto deadline = steady_clock::now() + std::chrono::seconds(30);
+    while (steady_clock::now() < deadline) {
+      auto next = live_->next_task(person, tablet);
+      if (next.ok())
+        if (const auto* task = std::get_if<srv::PickTask>(&next.value()))
+          if (!task->lines.empty() && task->lines[0].order == order) return *task;
+      events_->next(Millis{100});
+    }
+    return std::nullopt;
+  };
+  const auto first = task_for(picked);
+  ASSERT_TRUE(first) << "no task for the first order";
+  ASSERT_GE(store_->held(), 1u) << "the store does not lag";
+  const srv::TaskLine& line = first->lines.at(0);
+  auto receipt = live_->confirm_pick(
+      srv::PickConfirmation{person, line.line, line.bin, line.sku, line.quantity}, tablet);
+  ASSERT_TRUE(receipt.ok()) << receipt.error().message;
+  EXPECT_EQ(store_->held(), 0u);
+  auto stored = store_->get(picked);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->lines.at(0).state, store::LineState::kPicked);
+  EXPECT_EQ(stored->lines.at(0).picked_quantity, line.quantity);
+
+  const auto second = task_for(shorted);
+  ASSERT_TRUE(second) << "no task for the second order";
+  auto short_receipt = live_->report_short(
+      srv::ShortReport{person, second->lines.at(0).line, 0, "Empty bin"}, tablet);
+  ASSERT_TRUE(short_receipt.ok()) << short_receipt.error().message;
+  stored = store_->get(shorted);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->lines.at(0).state, store::LineState::kShort);
+  EXPECT_EQ(stored->lines.at(0).short_reason, "Empty bin");
+}
+
 // The feed goes by the store's revisions while the views are live: an order
 // the controller has moved on shows under its live state, and once more when
 // the store has the change.

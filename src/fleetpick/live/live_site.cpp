@@ -1598,9 +1598,24 @@ srv::ServiceResult<ctl::Task> LiveSite::current_task(PickerId picker, LineId lin
   return *task;
 }
 
+srv::ServiceResult<srv::PickReceipt> LiveSite::durable(srv::PickReceipt receipt,
+                                                       std::unique_lock<std::mutex>& lock) {
+  lock.unlock();
+  if (auto st = store_->flush(); !st) {
+    logger_.error("event=pick_not_durable line={} detail={}", receipt.line.value,
+                  srv::log_value(st.error().message));
+    ServiceError e = from_store(st.error());
+    e.message =
+        fmt::format("line {}: the pick is taken, but the order store could not make it durable: {}",
+                    receipt.line.value, e.message);
+    return e;
+  }
+  return receipt;
+}
+
 srv::ServiceResult<srv::PickReceipt> LiveSite::confirm_pick(const srv::PickConfirmation& pick,
                                                             const srv::Caller& caller) {
-  std::lock_guard lock(mu_);
+  std::unique_lock lock(mu_);
   catch_up();
   if (auto refused = refuse_other_picker(caller, pick.picker)) return *refused;
   auto task = current_task(pick.picker, pick.line);
@@ -1644,7 +1659,7 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::confirm_pick(const srv::PickConfi
   recorder_.record(event);
   (void)caller;
   wake_.notify_all();
-  return receipt_for(task.value(), pick.line, line.order, srv::LineState::kPicked);
+  return durable(receipt_for(task.value(), pick.line, line.order, srv::LineState::kPicked), lock);
 }
 
 srv::PickReceipt LiveSite::receipt_for(const ctl::Task& task, LineId line, OrderId order,
@@ -1666,7 +1681,7 @@ srv::PickReceipt LiveSite::receipt_for(const ctl::Task& task, LineId line, Order
 
 srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortReport& report,
                                                             const srv::Caller& caller) {
-  std::lock_guard lock(mu_);
+  std::unique_lock lock(mu_);
   catch_up();
   if (auto refused = refuse_other_picker(caller, report.picker)) return *refused;
   auto task = current_task(report.picker, report.line);
@@ -1712,7 +1727,7 @@ srv::ServiceResult<srv::PickReceipt> LiveSite::report_short(const srv::ShortRepo
   recorder_.record(event);
   (void)caller;
   wake_.notify_all();
-  return receipt_for(task.value(), report.line, line.order, srv::LineState::kShort);
+  return durable(receipt_for(task.value(), report.line, line.order, srv::LineState::kShort), lock);
 }
 
 // --------------------------------------------------------------- everyone ----
@@ -2130,6 +2145,15 @@ std::vector<srv::Gauge> LiveSite::gauges() {
                            "Store group commits",
                            {},
                            static_cast<double>(stats.transactions)});
+  out.push_back(srv::Gauge{"fleetpick_store_background_failures_total",
+                           "Queued store writes that failed for good (the database is behind "
+                           "the site)",
+                           {},
+                           static_cast<double>(stats.background_failures)});
+  out.push_back(srv::Gauge{"fleetpick_store_background_retries_total",
+                           "Queued store writes tried again after their group failed",
+                           {},
+                           static_cast<double>(stats.background_retries)});
   out.push_back(srv::Gauge{"fleetpick_refused_events_total",
                            "Events the site could not apply",
                            {},

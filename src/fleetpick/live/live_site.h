@@ -224,6 +224,12 @@ class LiveSite final : public server::SiteService {
   server::PickReceipt receipt_for(const controller::Task& task, LineId line, OrderId order,
                                   server::LineState state) const;
   server::ServiceResult<controller::Task> current_task(PickerId picker, LineId line) const;
+  // A picker's answer is sent once what the pick wrote is durable, as an
+  // order's 201 is: the units are in a tote, and a crash must not send
+  // someone to pick them again. Unlocks `lock` (mu_) to wait for the
+  // store's group commit; the 503 if the store fails, naming the line.
+  server::ServiceResult<server::PickReceipt> durable(server::PickReceipt receipt,
+                                                     std::unique_lock<std::mutex>& lock);
   // A picker token bound to one picker (Caller::picker) may act only for
   // it: the 403 for any other picker of the site, else nothing.
   std::optional<server::ServiceError> refuse_other_picker(const server::Caller& caller,
