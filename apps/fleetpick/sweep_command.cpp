@@ -316,9 +316,15 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
     auto robots = o->robots.empty()
                       ? Result<sim::CountRange>(sim::CountRange{1, 2 * scenario->robots.count})
                       : sim::parse_count_range(o->robots, "--robots", 1);
-    auto pickers = o->pickers.empty()
-                       ? Result<sim::CountRange>(sim::CountRange{1, 2 * scenario->pickers.count})
-                       : sim::parse_count_range(o->pickers, "--pickers", 0);
+    // The default range is 1..2x the scenario's own count, which 0 pickers
+    // cannot give.
+    auto pickers =
+        !o->pickers.empty() ? sim::parse_count_range(o->pickers, "--pickers", 0)
+        : scenario->pickers.count > 0
+            ? Result<sim::CountRange>(sim::CountRange{1, 2 * scenario->pickers.count})
+            : Result<sim::CountRange>(
+                  Error{"the scenario has pickers.count 0, so there is no default --pickers range "
+                        "(1..2x the count): give one, e.g. --pickers 1..10"});
     if (!robots || !pickers) {
       exit_code.value = usage_error(!robots ? robots.error().message : pickers.error().message);
       return;

@@ -204,6 +204,9 @@ Kpis kpis_with(size_t k, double v, bool kept_up = true) {
   Kpis out;
   out.values.assign(kpi_definitions().size(), 0.0);
   out.values[kpi_index("keeps_up")] = kept_up ? 1.0 : 0.0;
+  // Every dwell and cycle time measured something (KpiDef::sample).
+  for (const char* sample : {"visits", "orders_completed", "returns", "units"})
+    out.values[kpi_index(sample)] = 1.0;
   out.values[k] = v;
   return out;
 }
@@ -305,6 +308,32 @@ TEST(BestPoint, APointWhoseChargersCannotKeepUpIsNotBest) {
   EXPECT_NE(table.find("; the runner-up's chargers cannot keep its fleet charged"),
             std::string::npos)
       << table;
+}
+
+// A dwell over no visit is 0, which would beat every real dwell: such a
+// point is no answer.
+TEST(BestPoint, APointWhoseObjectiveHadNothingToMeasureIsNotBest) {
+  const size_t dwell = kpi_index("dwell_mean_s");
+  const Objective min{dwell, false};
+  SweepPointResult idle = point_of(dwell, {0, 5});
+  idle.replications[0].values[kpi_index("visits")] = 0;
+  const SweepPointResult busy = point_of(dwell, {30, 32});
+  EXPECT_EQ(best_point({idle, busy}, min).point, 1u);
+  EXPECT_EQ(best_point({point_of(dwell, {0, 5}), busy}, min).point, 0u) << "measured: it wins";
+
+  SweepResult sweep;
+  sweep.axes = {GridAxis{"pickers.count", {"0", "3"}}};
+  sweep.points.resize(2);
+  sweep.points[0].values = {"0"};
+  sweep.points[1].values = {"3"};
+  sweep.results = {idle, busy};
+  sweep.replications = 2;
+  sweep.objective = min;
+  sweep.best = best_point(sweep.results, min);
+  const std::string table = sweep_table(sweep);
+  EXPECT_NE(table.find("nothing to measure (visits 0) in 50 % of runs"), std::string::npos)
+      << table;
+  EXPECT_NE(table.find("best: pickers.count=3"), std::string::npos) << table;
 }
 
 TEST(Targets, ParseUnitsAndRejectUnknownKpis) {
@@ -428,6 +457,31 @@ SizingRequest unit_cost_request(const std::string& target, CountRange robots, Co
   req.pickers = pickers;
   req.replications = replications;
   return req;
+}
+
+// With no picker no order is packed, so its cycle time is 0 "measured"
+// over nothing: that mix must not meet a cycle-time target (it once was
+// the cheapest answer).
+TEST_F(SizingFixture, AMixThatPacksNoOrderMeetsNoCycleTimeTarget) {
+  scenario.shift = Millis{3600 * 1000};
+  scenario.orders.stream.orders_per_hour = 10;
+  SizingRequest req = unit_cost_request("order_cycle_p95_s<=10min", {1, 4}, {0, 3}, 3);
+  req.costs = {8, 30};
+  auto r = size_fleet(scenario, *site, req);
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_TRUE(r->best);
+  EXPECT_GE(r->best->pickers, 1);
+  int without_pickers = 0;
+  for (const MixEvaluation& m : r->steps) {
+    if (m.pickers > 0) continue;
+    ++without_pickers;
+    EXPECT_EQ(m.checks.at(0).runs_unmeasured, m.runs);
+    EXPECT_FALSE(m.pass);
+    EXPECT_NE(format_mix(m, req.targets).find("nothing to measure (orders_completed 0) in 3 runs"),
+              std::string::npos)
+        << format_mix(m, req.targets);
+  }
+  EXPECT_GT(without_pickers, 0) << "the search never tried 0 pickers";
 }
 
 TEST_F(SizingFixture, AMixThatFallsBehindItsDemandFails) {

@@ -38,22 +38,22 @@ const std::vector<KpiDef>& kpi_definitions() {
       {"units_per_picker_hour", "Units per picker-hour", "units/picker-h", true},
       {"lines_per_hour", "Lines per hour", "lines/h", true},
       {"orders_per_hour", "Orders per hour", "orders/h", true},
-      {"dwell_mean_s", "Mean dwell", "s", false},
-      {"dwell_p50_s", "Dwell p50", "s", false},
-      {"dwell_p90_s", "Dwell p90", "s", false},
-      {"dwell_p95_s", "Dwell p95", "s", false},
-      {"dwell_p99_s", "Dwell p99", "s", false},
-      {"dwell_max_s", "Dwell max", "s", false},
+      {"dwell_mean_s", "Mean dwell", "s", false, "visits"},
+      {"dwell_p50_s", "Dwell p50", "s", false, "visits"},
+      {"dwell_p90_s", "Dwell p90", "s", false, "visits"},
+      {"dwell_p95_s", "Dwell p95", "s", false, "visits"},
+      {"dwell_p99_s", "Dwell p99", "s", false, "visits"},
+      {"dwell_max_s", "Dwell max", "s", false, "visits"},
       {"dwell_total_h", "Total robot dwell", "robot-h", false},
-      {"dwell_h_per_1000_units", "Robot dwell per 1,000 units", "robot-h", false},
+      {"dwell_h_per_1000_units", "Robot dwell per 1,000 units", "robot-h", false, "units"},
       {"skips", "Skips", "visits", false},
       {"returns", "Return visits", "visits", false},
       {"skipped_twice", "Items skipped twice", "items", false},
-      {"return_dwell_mean_s", "Mean dwell on return visits", "s", false},
+      {"return_dwell_mean_s", "Mean dwell on return visits", "s", false, "returns"},
       {"robot_utilisation", "Robot utilisation", "share", true},
       {"picker_utilisation", "Picker utilisation", "share", true},
-      {"order_cycle_mean_s", "Order cycle time, mean", "s", false},
-      {"order_cycle_p95_s", "Order cycle time, p95", "s", false},
+      {"order_cycle_mean_s", "Order cycle time, mean", "s", false, "orders_completed"},
+      {"order_cycle_p95_s", "Order cycle time, p95", "s", false, "orders_completed"},
       {"visits", "Visits", "visits", true},
       {"units", "Units picked", "units", true},
       {"lines", "Lines picked", "lines", true},
@@ -69,6 +69,13 @@ const std::vector<KpiDef>& kpi_definitions() {
        false},
   };
   return defs;
+}
+
+bool measured(const Kpis& kpis, size_t kpi) {
+  const auto& defs = kpi_definitions();
+  if (kpi >= defs.size() || defs[kpi].sample.empty()) return true;
+  const size_t sample = kpi_index(defs[kpi].sample);
+  return sample < kpis.values.size() && kpis.values[sample] > 0;
 }
 
 size_t kpi_index(const std::string& key) {

@@ -34,6 +34,11 @@ struct KpiDef {
   std::string label;
   std::string unit;
   bool higher_is_better = true;
+  // The count KPI whose 0 means this one had nothing to measure (a dwell
+  // over no visit, a cycle time over no packed order): its value, 0, is
+  // then no measurement, and must not pass a target or win a sweep. ""
+  // when the KPI is always measured.
+  std::string sample = {};
 };
 
 // Ordered list of the KPI keys every run reports (the report's kpi_meta).
@@ -41,6 +46,11 @@ const std::vector<KpiDef>& kpi_definitions();
 // The index of a KPI named in code; throws std::out_of_range for an unknown
 // key (a renamed KPI is a bug).
 size_t kpi_index(const std::string& key);
+
+struct Kpis;
+// Whether KPI `kpi` was measured in these values: it has no sample
+// (KpiDef::sample), or its sample is not empty.
+bool measured(const Kpis& kpis, size_t kpi);
 
 struct Kpis {
   std::vector<double> values;  // in kpi_definitions() order

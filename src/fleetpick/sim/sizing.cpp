@@ -118,14 +118,17 @@ std::vector<TargetCheck> check_targets(const std::vector<Target>& targets,
   std::vector<TargetCheck> checks;
   for (const auto& t : targets) {
     std::vector<double> values;
-    for (const auto& r : replications) values.push_back(r.values[t.kpi]);
-    const SampleStats s = sample_stats(values);
     TargetCheck c;
+    for (const auto& r : replications) {
+      values.push_back(r.values[t.kpi]);
+      c.runs_unmeasured += measured(r, t.kpi) ? 0 : 1;
+    }
+    const SampleStats s = sample_stats(values);
     c.value = mean_ci(values);
     const double margin = t95(s.n > 0 ? s.n - 1 : 0) * s.standard_error();
     c.bound = t.at_least ? s.mean - margin : s.mean + margin;
-    c.pass =
-        std::isfinite(c.bound) && (t.at_least ? c.bound >= t.threshold : c.bound <= t.threshold);
+    c.pass = c.runs_unmeasured == 0 && std::isfinite(c.bound) &&
+             (t.at_least ? c.bound >= t.threshold : c.bound <= t.threshold);
     checks.push_back(c);
   }
   return checks;
@@ -304,8 +307,15 @@ std::string format_mix(const MixEvaluation& mix, const std::vector<Target>& targ
   std::string out = fmt::format("robots {:>4}, pickers {:>4}:", mix.robots, mix.pickers);
   for (size_t i = 0; i < targets.size() && i < mix.checks.size(); ++i) {
     const auto& c = mix.checks[i];
+    const KpiDef& def = defs[targets[i].kpi];
+    if (c.runs_unmeasured > 0) {
+      out += fmt::format("  {}: nothing to measure ({} 0) in {} runs (target {} {:.5g}: FAIL)",
+                         def.key, def.sample, c.runs_unmeasured,
+                         targets[i].at_least ? ">=" : "<=", targets[i].threshold);
+      continue;
+    }
     out += fmt::format("  {} {:.5g} ± {:.3g} (target {} {:.5g}, one-sided 95% bound {:.5g}: {})",
-                       defs[targets[i].kpi].key, c.value.mean, c.value.ci95,
+                       def.key, c.value.mean, c.value.ci95,
                        targets[i].at_least ? ">=" : "<=", targets[i].threshold, c.bound,
                        c.pass ? "pass" : "FAIL");
   }

@@ -67,6 +67,10 @@ Result<CountRange> parse_count_range(const std::string& text, const std::string&
 struct TargetCheck {
   MeanCi value;      // two-sided 95 % CI, for display
   double bound = 0;  // the one-sided 95 % bound that is compared
+  // Replications in which the KPI had nothing to measure (KpiDef::sample:
+  // a dwell over no visit, a cycle time over no packed order). Its 0 is no
+  // measurement, so such a check fails whatever the bound.
+  int runs_unmeasured = 0;
   bool pass = false;
 };
 

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <map>
@@ -32,6 +33,13 @@ size_t runs_draining(const SweepPointResult& point) {
   return static_cast<size_t>(
       std::count_if(point.replications.begin(), point.replications.end(),
                     [](const Kpis& k) { return k.values[kChargerLoad] > 1.0; }));
+}
+
+// The point's replications in which KPI `kpi` had nothing to measure (a
+// dwell over no visit: KpiDef::sample); its 0 there is no measurement.
+size_t runs_unmeasured(const SweepPointResult& point, size_t kpi) {
+  return static_cast<size_t>(std::count_if(point.replications.begin(), point.replications.end(),
+                                           [kpi](const Kpis& k) { return !measured(k, kpi); }));
 }
 
 // An answer: it kept up with its demand, and kept its fleet charged, in
@@ -361,9 +369,13 @@ BestPoint best_point(const std::vector<SweepPointResult>& results, const Objecti
   // A point that falls behind its demand in some replication is no answer:
   // its rates are what it manages, and a backlog's cycle times are cut by
   // the shift's end. Nor is one whose chargers cannot keep its fleet
-  // charged: its rates last only while the batteries do. Sound points come
-  // first.
-  auto kept_up = [&](size_t i) { return sound(results[i]); };
+  // charged: its rates last only while the batteries do. Nor is one whose
+  // objective had nothing to measure in some replication (no visit, no
+  // order packed: a 0 that would beat every real dwell or cycle time).
+  // Sound points come first.
+  auto kept_up = [&](size_t i) {
+    return sound(results[i]) && runs_unmeasured(results[i], objective.kpi) == 0;
+  };
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
     if (kept_up(a) != kept_up(b)) return kept_up(a);
     return value(a) > value(b);
@@ -503,6 +515,10 @@ std::string sweep_table(const SweepResult& result) {
                           100.0 * static_cast<double>(n) /
                               static_cast<double>(result.results[i].replications.size()));
     }
+    if (const size_t n = runs_unmeasured(result.results[i], result.objective.kpi); n > 0)
+      note += fmt::format("  nothing to measure ({} 0) in {:.0f} % of runs", def.sample,
+                          100.0 * static_cast<double>(n) /
+                              static_cast<double>(result.results[i].replications.size()));
     out +=
         fmt::format("{} {:<{}}  {:>24}{}\n", i == result.best.point ? "*" : " ", labels[i], width,
                     result.replications >= 2 ? fmt::format("{:.6g} ± {:.3g}", m.mean, m.ci95)
