@@ -170,6 +170,27 @@ TEST(RunSweep, TidyCsvAndOneSitePerLayout) {
   EXPECT_NEAR(sum / 3, r.results[0].kpis[u].mean, 1e-6 * std::max(1.0, sum));
 }
 
+// Seeds are up to 2^63 - 1: two that a double cannot tell apart stay two
+// in the CSV, in the report data's grid numbers and in its scenario block.
+TEST(RunSweep, LargeIntegersAreWrittenExactly) {
+  auto seeds = parse_grid("seed=9007199254740992,9007199254740993");
+  ASSERT_TRUE(seeds);
+  auto points = expand_grid(kSmall, {"shift=5min"}, {*seeds});
+  ASSERT_TRUE(points) << points.error().message;
+  auto r = run_sweep({*seeds}, *points, 1, 1, *parse_objective("units_per_hour"));
+  ASSERT_TRUE(r) << r.error().message;
+  auto table = parse_csv(sweep_csv(*r), "sweep.csv");
+  ASSERT_TRUE(table) << table.error().message;
+  ASSERT_EQ(table->rows.size(), 2u);
+  EXPECT_EQ(table->rows[0].fields[0], "9007199254740992");
+  EXPECT_EQ(table->rows[1].fields[0], "9007199254740993");
+  const auto data = report::sweep_report_data(r->points[1].scenario, *r);
+  EXPECT_EQ(data["points"][1]["numeric"]["seed"].dump(), "9007199254740993");
+  EXPECT_EQ(data["axes"][0]["numeric"].dump(), "[9007199254740992,9007199254740993]");
+  EXPECT_EQ(data["scenario"]["seed"].dump(), "9007199254740993");
+  EXPECT_TRUE(data["scenario"]["robots"]["count"].is_number_integer());
+}
+
 TEST(RunSweep, ByteIdenticalAtAnyThreadCount) {
   const SweepResult one = small_sweep(1);
   const SweepResult two = small_sweep(2);

@@ -2,6 +2,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <map>
 
@@ -33,6 +34,11 @@ json yaml_to_json(const YAML::Node& node) {
       const std::string& s = node.Scalar();
       if (s == "true") return true;
       if (s == "false") return false;
+      // Integers exactly (a seed is up to 2^63 - 1, past a double's 2^53).
+      int64_t i = 0;
+      if (const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), i);
+          ec == std::errc{} && p == s.data() + s.size())
+        return i;
       char* end = nullptr;
       const double d = std::strtod(s.c_str(), &end);
       if (!s.empty() && end == s.c_str() + s.size() && std::isfinite(d)) return d;
@@ -41,6 +47,12 @@ json yaml_to_json(const YAML::Node& node) {
     default:
       return nullptr;
   }
+}
+
+// A grid value as a number: exactly, if its text is an integer.
+json numeric_json(const std::string& text, double numeric) {
+  if (const auto i = sim::exact_integer(text)) return *i;
+  return numeric;
 }
 
 json kpi_meta() {
@@ -302,7 +314,7 @@ json sweep_report_data(const sim::Scenario& scenario, const sim::SweepResult& re
       values.push_back(v);
       json num = nullptr;
       for (const auto& p : result.points)
-        if (p.values[a] == v && p.numeric[a]) num = *p.numeric[a];
+        if (p.values[a] == v && p.numeric[a]) num = numeric_json(v, *p.numeric[a]);
       numeric.push_back(num);
     }
     axes.push_back({{"key", result.axes[a].key}, {"values", values}, {"numeric", numeric}});
@@ -316,7 +328,9 @@ json sweep_report_data(const sim::Scenario& scenario, const sim::SweepResult& re
       pj["values"][result.axes[a].key] = result.points[i].values[a];
     for (size_t a = 0; a < result.axes.size(); ++a)
       pj["numeric"][result.axes[a].key] =
-          result.points[i].numeric[a] ? json(*result.points[i].numeric[a]) : json(nullptr);
+          result.points[i].numeric[a]
+              ? numeric_json(result.points[i].values[a], *result.points[i].numeric[a])
+              : json(nullptr);
     const auto& r = result.results[i];
     for (size_t k = 0; k < defs.size(); ++k)
       pj["kpis"][defs[k].key] = {{"mean", number_or_null(r.kpis[k].mean)},

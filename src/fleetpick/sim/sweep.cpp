@@ -98,6 +98,17 @@ std::optional<double> numeric_value(const KeyDef& def, const std::string& text) 
   return std::nullopt;
 }
 
+}  // namespace
+
+std::optional<int64_t> exact_integer(const std::string& text) {
+  int64_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc{} || end != text.data() + text.size() || text.empty()) return std::nullopt;
+  return v;
+}
+
+namespace {
+
 std::string canonical_text(const KeyDef& def, const Scenario& s) {
   YAML::Emitter e;
   e << YAML::Flow << def.write(s);
@@ -468,9 +479,15 @@ std::string sweep_csv(const SweepResult& result) {
   for (size_t p = 0; p < result.points.size(); ++p) {
     const auto& point = result.points[p];
     for (size_t r = 0; r < result.results[p].replications.size(); ++r) {
-      for (size_t a = 0; a < point.values.size(); ++a)
-        out +=
-            (point.numeric[a] ? number_text(*point.numeric[a]) : csv_escape(point.values[a])) + ",";
+      for (size_t a = 0; a < point.values.size(); ++a) {
+        if (exact_integer(point.values[a]))
+          out += point.values[a];
+        else if (point.numeric[a])
+          out += number_text(*point.numeric[a]);
+        else
+          out += csv_escape(point.values[a]);
+        out += ',';
+      }
       out += std::to_string(r);
       for (double v : result.results[p].replications[r].values) {
         out += ',';

@@ -12,6 +12,7 @@
 //   writes only its own slot; the CSV is byte-identical at any --threads.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
@@ -36,6 +37,11 @@ struct GridAxis {
 // the option text and what was expected; the key must be a scenario key
 // (scenario_schema.h).
 Result<GridAxis> parse_grid(const std::string& spec);
+
+// The value's text as an exact integer, if it is one: what the files write
+// for it (a seed is up to 2^63 - 1, past a double's 2^53, so `numeric`
+// alone would make two seeds one).
+std::optional<int64_t> exact_integer(const std::string& text);
 
 struct SweepPoint {
   std::vector<std::string> values;  // canonical text per axis (as --print-scenario writes it)
