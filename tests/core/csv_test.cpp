@@ -53,6 +53,21 @@ TEST(Csv, BrokenInputsAreRejected) {
   EXPECT_EQ(col.error().message, "m.csv:1: missing column 'pose_x' in header");
 }
 
+TEST(Csv, TextThatIsNotUtf8IsRefusedNamingTheLine) {
+  auto t = parse_csv(
+      "order_id,sku\nSO-1,SKU\xFF"
+      "1\n",
+      "orders.csv");
+  ASSERT_FALSE(t.ok());
+  EXPECT_EQ(t.error().message,
+            "orders.csv:2: column 'sku': expected UTF-8 text, got the byte 0xFF at byte 4 of the "
+            "field");
+  auto header = parse_csv("order_id,s\xC3\n1,2\n", "orders.csv");
+  ASSERT_FALSE(header.ok());
+  EXPECT_EQ(header.error().message, "orders.csv:1: header column 2 is not UTF-8 (byte 0xC3 at 2)");
+  EXPECT_TRUE(parse_csv("order_id,sku\nSO-1,caf\xC3\xA9\n", "orders.csv").ok());
+}
+
 TEST(Csv, EscapeRoundTrips) {
   const std::string text = "v\n" + csv_escape("x,\"y\"") + "\n";
   auto t = parse_csv(text, "r.csv");

@@ -35,7 +35,8 @@ TEST(Scenario, SetOverridesAKey) {
 }
 
 TEST(Scenario, UnknownKeyIsNamedWithFileAndLine) {
-  auto s = apply_scenario_yaml(default_scenario(), "robots:\n  count: 3\n  speeed: 2\n", "site.yaml");
+  auto s =
+      apply_scenario_yaml(default_scenario(), "robots:\n  count: 3\n  speeed: 2\n", "site.yaml");
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.error().message.find("site.yaml:3:3: robots.speeed: unknown key"), std::string::npos)
       << s.error().message;
@@ -69,11 +70,14 @@ TEST(Scenario, WrongTypesAndValuesNameTheKey) {
       {"orders:\n  due_after: 30\n", "orders.due_after: '30' has no unit"},
       {"orders:\n  profile: [{from: 0, factor: 1}, {from: 4, factor: 2}]\n",
        "orders.profile[1].from: '4' has no unit: write 4h, 4min or 4s"},
+      // Bytes that are not UTF-8 (they once crashed the JSON writer later).
+      {"seed: 3\nname: \"\xFF\xFE\"\n", "site.yaml:2:8: expected UTF-8 text, got the byte 0xFF"},
   };
   for (const auto& c : cases) {
     auto s = apply_scenario_yaml(default_scenario(), c.yaml, "site.yaml");
     ASSERT_FALSE(s.ok()) << c.yaml;
-    EXPECT_NE(s.error().message.find(c.expected), std::string::npos) << "got: " << s.error().message;
+    EXPECT_NE(s.error().message.find(c.expected), std::string::npos)
+        << "got: " << s.error().message;
   }
 }
 

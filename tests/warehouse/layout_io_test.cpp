@@ -337,17 +337,17 @@ TEST(LoadLayout, SlottingDescriptionErrorsNameTheLineAndWhatWasExpected) {
             "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
             "UTF-8 text, got a control character (0x0a) at byte 3");
   EXPECT_EQ(with("SKU1,L01001A,5,0.75,bad \xff byte\n"),
-            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
-            "UTF-8 text, got not UTF-8 (byte 0xff at 4)");
+            "slotting.csv:2: column 'description': expected UTF-8 text, got the byte 0xFF at "
+            "byte 5 of the field");
   EXPECT_EQ(with("SKU1,L01001A,5,0.75,cut \xe2\x80\n"),
-            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
-            "UTF-8 text, got not UTF-8 (cut short at byte 4)");
+            "slotting.csv:2: column 'description': expected UTF-8 text, got the byte 0xE2 at "
+            "byte 5 of the field");
   EXPECT_EQ(with("SKU1,L01001A,5,0.75,over \xc0\xaf long\n"),
-            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
-            "UTF-8 text, got not UTF-8 (byte 0xc0 at 5)");
+            "slotting.csv:2: column 'description': expected UTF-8 text, got the byte 0xC0 at "
+            "byte 6 of the field");
   EXPECT_EQ(with("SKU1,L01001A,5,0.75,surrogate \xed\xa0\x80\n"),
-            "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
-            "UTF-8 text, got not UTF-8 (bytes 10..12)");
+            "slotting.csv:2: column 'description': expected UTF-8 text, got the byte 0xED at "
+            "byte 11 of the field");
   EXPECT_EQ(with("SKU1,L01001A,5,0.75," + std::string(257, 'x') + "\n"),
             "slotting.csv:2: column 'description': SKU 'SKU1': description: expected printable "
             "UTF-8 text, got 257 bytes, at most 256");
@@ -376,11 +376,14 @@ TEST(LoadLayout, NonUnitQuaternion) {
 TEST(LoadLayout, CsvNumbersOutsideTheirRangeNameFileLineAndColumn) {
   Folder f;
   f.fiducials = "fiducial_id,x,y,yaw\n1,2,1.5,0\n2,1e300,1.5,0\n";
-  EXPECT_THAT(load_error(f),
-              StartsWith("fiducials.csv:3: column 'x': expected a coordinate (m) in -100000..100000, got 1e+300"));
+  EXPECT_THAT(
+      load_error(f),
+      StartsWith(
+          "fiducials.csv:3: column 'x': expected a coordinate (m) in -100000..100000, got 1e+300"));
   f = Folder{};
   f.fiducials = "fiducial_id,x,y,yaw\n1,2,1.5,0\n2,6,1.5,1e9\n";
-  EXPECT_THAT(load_error(f), StartsWith("fiducials.csv:3: column 'yaw': expected a yaw (rad) in -1000..1000"));
+  EXPECT_THAT(load_error(f),
+              StartsWith("fiducials.csv:3: column 'yaw': expected a yaw (rad) in -1000..1000"));
 }
 
 TEST(LoadLayout, DuplicateYamlKeysAreRefused) {

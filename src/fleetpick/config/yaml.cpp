@@ -6,6 +6,8 @@
 #include <cmath>
 #include <set>
 
+#include "fleetpick/core/text.h"
+
 namespace fleetpick::yaml {
 
 std::string where(std::string_view source, const YAML::Node& node) {
@@ -44,6 +46,11 @@ Status reject_duplicate_keys(std::string_view source, const YAML::Node& node) {
 }  // namespace
 
 Result<YAML::Node> parse(std::string_view text, std::string_view source) {
+  // YAML is Unicode text; yaml-cpp passes any bytes on, and a name that is
+  // not UTF-8 would break the JSON written from it much later.
+  if (const auto bad = invalid_utf8(text))
+    return Error{fmt::format("{}:{}:{}: expected UTF-8 text, got the byte 0x{:02X}", source,
+                             bad->line, bad->column, bad->byte)};
   try {
     YAML::Node doc = YAML::Load(std::string(text));
     if (auto st = reject_duplicate_keys(source, doc); !st) return st.error();

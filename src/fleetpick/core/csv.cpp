@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "fleetpick/core/safe_file.h"
+#include "fleetpick/core/text.h"
 
 namespace fleetpick {
 
@@ -153,11 +154,22 @@ Result<CsvTable> parse_csv(std::string_view text, std::string source,
     if (!table.expected_header.empty() && is_number(table.header[c]))
       return header_error(fmt::format("header column '{}' is a number", table.header[c]));
   }
+  // Names and SKUs end up in JSON, which must be Unicode.
+  for (size_t c = 0; c < table.header.size(); ++c)
+    if (const auto bad = invalid_utf8(table.header[c]))
+      return header_error(fmt::format("header column {} is not UTF-8 (byte 0x{:02X} at {})", c + 1,
+                                      bad->byte, bad->column));
   for (size_t r = 1; r < records.size(); ++r) {
     if (records[r].size() != table.header.size()) {
       return Error{fmt::format("{}:{}: expected {} fields (as in the header), got {}", table.source,
                                record_lines[r], table.header.size(), records[r].size())};
     }
+    for (size_t c = 0; c < records[r].size(); ++c)
+      if (const auto bad = invalid_utf8(records[r][c]))
+        return Error{
+            fmt::format("{}:{}: column '{}': expected UTF-8 text, got the byte 0x{:02X} at byte {} "
+                        "of the field",
+                        table.source, record_lines[r], table.header[c], bad->byte, bad->column)};
     table.rows.push_back(CsvRow{record_lines[r], std::move(records[r])});
   }
   return table;
