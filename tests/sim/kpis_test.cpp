@@ -61,7 +61,7 @@ TEST(Kpis, EveryKeyTheTerminalTableReadsExists) {
 // The small site keeps up with its 240 orders/h (its queue at the end is
 // under one fleet load); with one robot it cannot: the orders waiting at the
 // end are more than the fleet carries, keeps_up is 0 and the table warns.
-// Under saturation the full queue is meant, and the site keeps up.
+// Under saturation nothing waits released, and the site keeps up.
 TEST(KeepsUp, ARunWhoseQueueGrewFallsBehindItsDemand) {
   Scenario s = simtest::small_scenario();
   const simtest::SimRun ok = simtest::run_scenario(s);
@@ -99,11 +99,17 @@ TEST(KeepsUp, ARunWhoseQueueGrewFallsBehindItsDemand) {
   ASSERT_EQ(none.get("orders_completed"), 0.0);
   EXPECT_NE(summary_table(nobody, idle.result, none).find("n/a (none packed)"), std::string::npos);
 
+  // Under saturation an order is released when a robot takes it: the pool
+  // behind is the WMS's backlog, and none of it waits released (it once
+  // counted the whole unreleased pool as waiting, more than were open).
   s.orders.saturation = true;
   const simtest::SimRun saturated = simtest::run_scenario(s);
   ASSERT_TRUE(saturated.site);
-  EXPECT_GT(saturated.result.orders_waiting_at_end, saturated.result.fleet_order_capacity);
-  EXPECT_EQ(compute_kpis(saturated.result).get("keeps_up"), 1.0);
+  const Kpis full = compute_kpis(saturated.result);
+  EXPECT_EQ(saturated.result.orders_waiting_at_end, 0);
+  EXPECT_EQ(full.get("orders_waiting"), 0.0);
+  EXPECT_GT(full.get("orders_open"), 0.0);  // on the robot
+  EXPECT_EQ(full.get("keeps_up"), 1.0);
 }
 
 }  // namespace

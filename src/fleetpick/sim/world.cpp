@@ -2375,7 +2375,12 @@ Result<SimResult> World::Impl::finish() {
   for (auto& row : ts.picker_state_ms) row.resize(bins, 0);
   const Millis saved = horizon_;
   horizon_ = end;
-  out_.orders_waiting_at_end = static_cast<int64_t>(ctl_.queued_orders() + ctl_.backlog_orders());
+  // Under saturation the pool is the WMS's backlog, and an order is
+  // released only when a robot takes it: none waits released.
+  out_.orders_waiting_at_end =
+      options_.scenario_orders && s_.orders.saturation
+          ? 0
+          : static_cast<int64_t>(ctl_.queued_orders() + ctl_.backlog_orders());
   out_.fleet_order_capacity =
       static_cast<int64_t>(robots_.size()) * s_.order_server.totes_per_robot;
   out_.saturation = s_.orders.saturation;
