@@ -4,6 +4,8 @@
 // failures), 2 usage (contradictory or malformed options). Errors go to stderr.
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cstdio>
 #include <filesystem>
@@ -14,6 +16,8 @@
 #include "commands.h"
 #include "fleetpick/core/csv.h"
 #include "fleetpick/routing/routing.h"
+#include "fleetpick/sim/scenario.h"
+#include "fleetpick/sim/scenario_schema.h"
 #include "fleetpick/warehouse/generator.h"
 #include "fleetpick/warehouse/layout_io.h"
 #include "fleetpick/warehouse/render.h"
@@ -166,6 +170,37 @@ struct GenerateOptions {
   std::string out;
 };
 
+// The flags are the scenario's layout.generate keys: the same ranges and
+// cross-checks (the schema's), with the flag named in the message
+// ("--aisle-width: expected a distance in 0.5..50 m, got ...").
+Status check_generate_flags(const LayoutParams& layout) {
+  constexpr std::string_view kPrefix = "layout.generate.";
+  const auto flag_of = [&](std::string message) {
+    const size_t at = message.find(kPrefix);
+    if (at == std::string::npos) return message;
+    size_t end = at + kPrefix.size();
+    while (end < message.size() &&
+           (std::islower(static_cast<unsigned char>(message[end])) || message[end] == '_'))
+      ++end;
+    std::string flag = "--" + message.substr(at + kPrefix.size(), end - at - kPrefix.size());
+    std::replace(flag.begin(), flag.end(), '_', '-');
+    return message.substr(0, at) + flag + message.substr(end);
+  };
+  sim::Scenario scenario = sim::default_scenario();
+  scenario.layout.source = LayoutSource::kGenerate;
+  scenario.layout.generate = layout;
+  sim::ReadContext context;
+  context.source = "layout generate";
+  context.has_marks = false;
+  for (const sim::KeyDef& def : sim::scenario_schema()) {
+    if (!def.path.starts_with(kPrefix)) continue;
+    if (auto st = def.read(context, def.write(scenario), scenario); !st)
+      return Error{flag_of(st.error().message)};
+  }
+  if (auto st = sim::validate_scenario(scenario); !st) return Error{flag_of(st.error().message)};
+  return {};
+}
+
 int run_generate(GenerateOptions& o) {
   for (auto [flag, text, slot] :
        {std::tuple{"--induction-at", &o.induction_at, &o.layout.induction_at},
@@ -189,6 +224,10 @@ int run_generate(GenerateOptions& o) {
   if (o.skus > 0) o.slotting.sku_count = o.skus;
   o.slotting.fast_movers_near_front = !o.random_slotting;
 
+  if (auto st = check_generate_flags(o.layout); !st) {
+    print_error(st.error().message);
+    return kInvalidInput;
+  }
   if (!outputs_ok(check_output_folder("--out", o.out))) return kInvalidInput;
   auto w = generate_layout(o.layout);
   if (!w) {
@@ -326,6 +365,9 @@ void add_layout_command(CLI::App& app, ExitCode& exit_code) {
                 "Middle cross aisle width, m")
       ->capture_default_str();
   g->add_option("--bins-per-face", lp.bins_per_face, "Bins per bay face (1-26, letters A..)")
+      ->capture_default_str();
+  g->add_option("--fiducial-offset", lp.fiducial_offset_m,
+                "Fiducials from the shelf face into the aisle, m (less than half the aisle width)")
       ->capture_default_str();
   g->add_option("--station-zone-depth", lp.station_zone_depth_m,
                 "Depth of the station zone in front, m")

@@ -19,6 +19,7 @@ namespace fleetpick {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 using clitest::CliRun;
 using clitest::slurp;
@@ -282,11 +283,32 @@ TEST_F(LayoutCli, GenerateThenValidateShowExportRender) {
   EXPECT_EQ(loaded->aisles.size(), 3u);
 }
 
+// The flags are the scenario's layout.generate keys, with their ranges and
+// cross-checks, and the messages name the flag. (A 1e9 m aisle was once
+// written, and then refused by every command that read it back.)
 TEST_F(LayoutCli, GenerateRejectsBadParameters) {
-  const CliRun r = run("layout generate --aisles 100 --out " + path("g"));
-  EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("layout.generate.aisles: expected 1..99"));
-  EXPECT_FALSE(std::filesystem::exists(path("g/layout.yaml")));
+  struct Case {
+    std::string flags, message;
+  };
+  const Case cases[] = {
+      {"--aisles 100", "--aisles: expected an integer in 1..99, got '100'"},
+      {"--aisle-width 1e9", "--aisle-width: expected a distance in 0.5..50 m"},
+      {"--bay-width 1e6", "--bay-width: expected a distance in 0.2..10 m"},
+      {"--aisle-width 1.0", "--fiducial-offset: expected less than half the aisle width (0.5 m)"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.flags);
+    const CliRun r = run("layout generate " + c.flags + " --out " + path("g"));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_THAT(r.err, HasSubstr(c.message));
+    EXPECT_THAT(r.err, Not(HasSubstr("layout.generate.")));
+    EXPECT_FALSE(std::filesystem::exists(path("g/layout.yaml")));
+  }
+  // A narrow aisle, with its fiducials nearer the face: generated, and valid.
+  const CliRun narrow =
+      run("layout generate --aisle-width 1.0 --fiducial-offset 0.3 --out " + path("narrow"));
+  ASSERT_EQ(narrow.exit_code, 0) << narrow.err;
+  EXPECT_EQ(run("layout validate " + path("narrow")).exit_code, 0);
 }
 
 }  // namespace
