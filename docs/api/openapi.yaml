@@ -967,7 +967,7 @@ paths:
         loses its oldest events rather than slowing the site: it then gets
         an event `dropped` (DroppedEvent, reason `slow`) before the next
         one, and should rebuild its state from the next snapshot. At most a
-        few streams are served at once (8 by default); more get 503 with
+        few streams are served at once (16 by default, --event-streams); more get 503 with
         Retry-After.
 
         Resume: a client that reconnects with the id of the last event it
@@ -1169,7 +1169,10 @@ components:
       type: string
       minLength: 1
       maxLength: 100
-      description: No control characters.
+      description: >-
+        No control characters (C0, DEL or C1). An identifier (external_id,
+        sku, bin) has no leading or trailing space: it is compared byte for
+        byte, so a padded one would be another order or SKU.
     Quantity:
       type: integer
       minimum: 1

@@ -551,9 +551,11 @@ TEST_F(ListOrdersTest, BadParametersAreNamedWithWhatWasExpectedAndCallNothing) {
       {"limit=", "limit", "got ''"},
       {"external_id=", "external_id",
        "query parameter external_id: expected a string of 1..100 characters without control "
-       "characters, got an empty string"},
+       "characters or leading or trailing spaces, got an empty string"},
       {"external_id=" + std::string(101, 'x'), "external_id", "got 101 characters"},
       {"external_id=SO%0A1", "external_id", "got a control character"},
+      {"external_id=X%C2%85Y", "external_id", "got a control character"},  // C1 NEL
+      {"external_id=%20SO-1%20", "external_id", "got ' SO-1 ' (spaces around it)"},
       {"changed_after=-1", "changed_after",
        "query parameter changed_after: expected a revision: an integer >= 0 (a page's "
        "next_changed_after), got '-1'"},

@@ -101,6 +101,33 @@ TEST(ParseOrder, ReportsEveryProblem) {
   }
 }
 
+// Identifiers are compared byte for byte: a padded external id would be a
+// second order, so it is refused, as a C1 control character is; a short's
+// reason is free text and may end in a space.
+TEST(ParseOrder, AnIdentifierWithSpacesAroundItOrAC1ControlIsRefused) {
+  for (const char* bad : {" SO-1", "SO-1 ", "X\u0085Y"}) {
+    SCOPED_TRACE(bad);
+    const auto order = parse_order(
+        json{{"external_id", bad}, {"lines", json::array({{{"sku", "A"}, {"quantity", 1}}})}});
+    ASSERT_FALSE(order.ok());
+    EXPECT_EQ(order.errors().at(0).name, "/external_id");
+    EXPECT_NE(order.errors()[0].expected.find("without control characters or leading or trailing"),
+              std::string::npos);
+  }
+  const auto sku = parse_order(
+      json{{"external_id", "SO-1"}, {"lines", json::array({{{"sku", "A "}, {"quantity", 1}}})}});
+  ASSERT_FALSE(sku.ok());
+  EXPECT_EQ(sku.errors().at(0).name, "/lines/0/sku");
+  EXPECT_NE(sku.errors()[0].message.find("got 'A ' (spaces around it)"), std::string::npos);
+  EXPECT_TRUE(parse_order(json{{"external_id", "SO 1"},
+                               {"lines", json::array({{{"sku", "A"}, {"quantity", 1}}})}})
+                  .ok())
+      << "a space inside is fine";
+  const auto reason = parse_short(
+      json{{"line_id", 3}, {"picked_quantity", 0}, {"reason", "damaged "}}, PickerId{0});
+  EXPECT_TRUE(reason.ok());
+}
+
 TEST(ParseOrder, LimitsOnLinesAndBatches) {
   json lines = json::array();
   for (size_t i = 0; i <= kMaxLinesPerOrder; ++i) lines.push_back({{"sku", "A"}, {"quantity", 1}});
@@ -234,9 +261,8 @@ TEST(ParseJson, ARepeatedMemberIsAnErrorNamingItsPointer) {
 // Found by fuzz_api_requests: a number beyond every JSON number type made
 // nlohmann throw out_of_range (not parse_error) out of parse_json_body.
 TEST(ParseJson, ANumberTooLargeIsAnErrorWithAShortMessage) {
-  for (const std::string& body :
-       {std::string("{\"quantity\": 1E6744073709551615}"),
-        "[" + std::string(5000, '9') + "E99999999999999999999]"}) {
+  for (const std::string& body : {std::string("{\"quantity\": 1E6744073709551615}"),
+                                  "[" + std::string(5000, '9') + "E99999999999999999999]"}) {
     const auto r = parse_json_body(body);
     ASSERT_FALSE(r.ok()) << body.substr(0, 40);
     EXPECT_NE(r.error().message.find("not valid JSON"), std::string::npos) << r.error().message;

@@ -42,23 +42,36 @@ size_t utf8_length(std::string_view s) {
       s.begin(), s.end(), [](char c) { return (static_cast<unsigned char>(c) & 0xC0) != 0x80; }));
 }
 
+// C0, DEL and C1 (U+0080..U+009F, UTF-8 C2 80..C2 9F).
 bool has_control_character(std::string_view s) {
-  return std::any_of(s.begin(), s.end(), [](char c) {
-    const auto u = static_cast<unsigned char>(c);
-    return u < 0x20 || u == 0x7F;
-  });
+  for (size_t i = 0; i < s.size(); ++i) {
+    const auto u = static_cast<unsigned char>(s[i]);
+    if (u < 0x20 || u == 0x7F) return true;
+    if (u == 0xC2 && i + 1 < s.size() && static_cast<unsigned char>(s[i + 1]) <= 0x9F) return true;
+  }
+  return false;
 }
 
-std::string text_expectation(size_t max_length) {
-  return fmt::format("a string of 1..{} characters without control characters", max_length);
+// Identifiers (external ids, SKUs, bins) are compared byte for byte: a WMS
+// that pads " SO-1 " would get a second order beside "SO-1", so spaces
+// around one are refused. A short pick's reason is free text.
+enum class TextKind { kIdentifier, kFreeText };
+
+std::string text_expectation(size_t max_length, TextKind kind = TextKind::kIdentifier) {
+  return fmt::format("a string of 1..{} characters without control characters{}", max_length,
+                     kind == TextKind::kIdentifier ? " or leading or trailing spaces" : "");
 }
 
 // What is wrong with a text value, as "got ..." names it; nullopt: nothing.
-std::optional<std::string> text_problem(std::string_view s, size_t max_length) {
+std::optional<std::string> text_problem(std::string_view s, size_t max_length,
+                                        TextKind kind = TextKind::kIdentifier) {
   const size_t length = utf8_length(s);
   if (length == 0) return "an empty string";
   if (length > max_length) return fmt::format("{} characters", length);
   if (has_control_character(s)) return "a control character";
+  const auto space = [](char c) { return c == ' '; };
+  if (kind == TextKind::kIdentifier && (space(s.front()) || space(s.back())))
+    return fmt::format("'{}' (spaces around it)", s);
   return std::nullopt;
 }
 
@@ -107,14 +120,15 @@ class Validator {
     return &*it;
   }
 
-  std::optional<std::string> text(const json& v, const std::string& pointer, size_t max_length) {
-    const std::string expect = text_expectation(max_length);
+  std::optional<std::string> text(const json& v, const std::string& pointer, size_t max_length,
+                                  TextKind kind = TextKind::kIdentifier) {
+    const std::string expect = text_expectation(max_length, kind);
     if (!v.is_string()) {
       expected(pointer, expect, v);
       return std::nullopt;
     }
     const auto& s = v.get_ref<const std::string&>();
-    if (const auto problem = text_problem(s, max_length)) {
+    if (const auto problem = text_problem(s, max_length, kind)) {
       add(pointer, fmt::format("expected {}, got {}", expect, *problem), expect);
       return std::nullopt;
     }
@@ -585,7 +599,8 @@ Parsed<ShortReport> parse_short(const json& body, PickerId picker) {
       }
     }
     if (const json* m = check.member(body, "", "reason", true)) {
-      if (auto s = check.text(*m, "/reason", kMaxReasonLength)) report.reason = *s;
+      if (auto s = check.text(*m, "/reason", kMaxReasonLength, TextKind::kFreeText))
+        report.reason = *s;
     }
   }
   if (!check.ok()) return check.take();
