@@ -139,6 +139,12 @@ TEST(ScenarioSchema, MemoryHeavyScenariosAreRefusedWithTheEstimate) {
   auto s = resolve_scenario("", {"orders.rate_per_hour=1000000", "shift=100h"});
   EXPECT_THAT(error_of(s), HasSubstr("orders.rate_per_hour: 1000000 orders/h over a 100h shift "
                                      "release about 9.08e+07 orders"));
+  // Under saturation the pool follows the pickers, not the rate.
+  s = resolve_scenario("", {"orders.saturation=true", "pickers.count=2000", "robots.count=6000",
+                            "shift=8h", "orders.rate_per_hour=1"});
+  EXPECT_THAT(error_of(s), HasSubstr("orders.saturation: the pool for 2000 pickers over a 8h shift "
+                                     "is about"));
+  EXPECT_THAT(error_of(s), HasSubstr("lower pickers.count or shift"));
   s = resolve_scenario("", {"orders.rate_per_hour=200000", "orders.lines_per_order=1000"});
   EXPECT_THAT(error_of(s), HasSubstr("orders.lines_per_order: about"));
   s = resolve_scenario("", {"orders.rate_per_hour=100000", "orders.lines_per_order=20",

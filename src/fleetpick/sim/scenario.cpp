@@ -412,6 +412,13 @@ Status validate_scenario(const Scenario& s) {
         s.orders.saturation ? static_cast<double>(saturation_order_count(s)) : expected_orders(s);
     const double lines = orders * mean_of(s.orders.stream.lines_per_order);
     const double units = lines * mean_of(s.orders.stream.units_per_line);
+    // Under saturation the pool is sized by what the pickers could serve:
+    // orders.rate_per_hour plays no part.
+    if (orders > kMaxOrders && s.orders.saturation)
+      return Error{fmt::format(
+          "orders.saturation: the pool for {} pickers over a {} shift is about {:.3g} orders, over "
+          "the limit of {:.0f}: lower pickers.count or shift, or raise orders.lines_per_order",
+          s.pickers.count, format_duration(s.shift), orders, kMaxOrders)};
     if (orders > kMaxOrders)
       return Error{fmt::format(
           "orders.rate_per_hour: {} orders/h over a {} shift release about {:.3g} orders, over the "
