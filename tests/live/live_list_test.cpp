@@ -250,6 +250,27 @@ TEST_F(ListWhileTheStoreLags, AnOrderOnARobotIsListedAsAssignedWhileTheStoreStil
   EXPECT_EQ(list(srv::OrderState::kQueued), std::vector<uint32_t>{waiting.value});
 }
 
+// The backlog KPI is every acknowledged order not on a robot yet: the
+// queued one and the one held for its release time (it once left the held
+// ones out).
+TEST_F(ListWhileTheStoreLags, TheBacklogCountsOrdersHeldForTheirReleaseTime) {
+  const OrderId on_robot = submit("ON-ROBOT");
+  submit("WAITING");  // one robot with one tote, and nobody picks: it waits
+  srv::SubmitOrders request;
+  request.idempotency_key = "key-HELD";
+  srv::NewOrder& order = request.orders.emplace_back();
+  order.external_id = "HELD";
+  order.lines.push_back({model_->warehouse().slotting.skus().front(), 1, {}});
+  order.release_at = Millis{live_->clock().epoch_ms(Millis{0}) + 24 * 3600 * 1000};
+  ASSERT_TRUE(live_->submit_orders(request, srv::Caller{srv::Role::kWms, "test-wms"}).ok());
+  const auto deadline = steady_clock::now() + std::chrono::seconds(30);
+  while (live_->order(on_robot)->state == srv::OrderState::kQueued) {
+    ASSERT_LT(steady_clock::now(), deadline) << "no robot took the order";
+    events_->next(Millis{100});
+  }
+  EXPECT_EQ(live_->kpis().backlog_orders, 2);
+}
+
 // A picker's 200 means the pick is durable, as an order's 201 does (the
 // units are in a tote: a crash must not send someone to pick them again):
 // with the site's fire-and-forget writes held back, the pick and the short

@@ -1944,7 +1944,8 @@ srv::Kpis LiveSite::kpis_locked() const {
   }
   k.skips_per_hour = static_cast<double>(skips) / hours;
   k.robots_waiting = static_cast<int>(c.waiting_robots());
-  k.backlog_orders = static_cast<int>(c.queued_orders());
+  // Acknowledged and not on a robot yet: queued, or held for a release time.
+  k.backlog_orders = static_cast<int>(c.queued_orders() + held_.size());
   k.late_orders = static_cast<int>(world_->open_orders_past_due(now));
   return k;
 }
