@@ -271,6 +271,39 @@ TEST_F(ListWhileTheStoreLags, TheBacklogCountsOrdersHeldForTheirReleaseTime) {
   EXPECT_EQ(live_->kpis().backlog_orders, 2);
 }
 
+// A PATCH that repeats the current values writes nothing: the order's
+// revision stays, so a change-feed follower does not see it again (it once
+// did, with an audit entry for a change that changed nothing).
+TEST_F(ListWhileTheStoreLags, APatchThatChangesNothingLeavesTheRevisionAlone) {
+  const OrderId on_robot = submit("ON-ROBOT");
+  const OrderId waiting = submit("WAITING");
+  const auto deadline = steady_clock::now() + std::chrono::seconds(30);
+  while (live_->order(on_robot)->state == srv::OrderState::kQueued) {
+    ASSERT_LT(steady_clock::now(), deadline) << "no robot took the order";
+    events_->next(Millis{100});
+  }
+  const srv::Caller wms{srv::Role::kWms, "test-wms"};
+  const auto revision = [&] { return store_->get(waiting)->revision; };
+  srv::OrderUpdate update;
+  update.priority = 3;
+  ASSERT_TRUE(live_->update_order(waiting, update, wms).ok());
+  const int64_t after_change = revision();
+  const size_t audited = store_->audit_log(100)->size();
+  auto again = live_->update_order(waiting, update, wms);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->priority, 3);
+  EXPECT_EQ(revision(), after_change);
+  EXPECT_EQ(store_->audit_log(100)->size(), audited);
+  update.priority.reset();
+  update.clear_due = true;  // it has no due: nothing to clear
+  ASSERT_TRUE(live_->update_order(waiting, update, wms).ok());
+  EXPECT_EQ(revision(), after_change);
+  update.priority = 4;  // one field changes: that one is written
+  ASSERT_TRUE(live_->update_order(waiting, update, wms).ok());
+  EXPECT_GT(revision(), after_change);
+  EXPECT_EQ(store_->get(waiting)->priority, 4);
+}
+
 // A picker's 200 means the pick is durable, as an order's 201 does (the
 // units are in a tote: a crash must not send someone to pick them again):
 // with the site's fire-and-forget writes held back, the pick and the short

@@ -1403,44 +1403,63 @@ srv::ServiceResult<srv::OrderView> LiveSite::update_order(OrderId id,
     std::lock_guard lock(mu_);
     catch_up();
     const Millis epoch{clock_.epoch_ms(world_->now())};
-    std::vector<store::OrderEvent> events;
-    std::optional<Millis> due;
-    if (update.priority) events.push_back(store::PriorityChanged{id, *update.priority, epoch});
-    if (update.due || update.clear_due) {
-      due = update.clear_due ? std::nullopt : update.due;
-      events.push_back(store::DueChanged{id, due, epoch});
-    }
-    events.push_back(
-        store::AuditEntry{epoch, caller.name, "update", fmt::format("order {}", id.value), ""});
     auto live = world_->controller().order(id);
     const auto held = held_.find(id.value);
-    if (!live && held != held_.end()) {
-      // Held for its release time: the change is stored, and the held copy
-      // carries it to the controller then.
-      if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
-      if (update.priority) held->second.priority = *update.priority;
-      if (update.due || update.clear_due) held->second.due = due;
-    } else if (!live) {
-      // Not live: finished before this run, or unknown.
+    if (!live && held == held_.end()) {
+      // Not live: finished (before this run, or forgotten since), or unknown.
       auto stored = store_->get(id);
       if (!stored) return not_found(fmt::format("order {}: no such order", id.value));
       return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
                                   stored->external_id, store::to_string(stored->state)),
                       "an order not packed or cancelled");
+    }
+    if (live &&
+        (live->state == ctl::OrderState::kPacked || live->state == ctl::OrderState::kCancelled))
+      return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
+                                  live->external_id, ctl::to_string(live->state)),
+                      "an order not packed or cancelled");
+    // Only what changes is written: a PATCH that repeats the current values
+    // leaves the order's revision alone, so a change-feed follower does not
+    // see it again for nothing.
+    int current_priority = 0;
+    std::optional<Millis> current_due;
+    if (live) {
+      current_priority = live->priority;
+      if (const auto it = due_.find(id.value); it != due_.end()) current_due = it->second;
     } else {
-      if (live->state == ctl::OrderState::kPacked || live->state == ctl::OrderState::kCancelled)
-        return conflict(fmt::format("order {} ('{}') is {}: it can no longer change", id.value,
-                                    live->external_id, ctl::to_string(live->state)),
-                        "an order not packed or cancelled");
-      ctl::OrderChanged change{id, update.priority, std::nullopt};
-      if (update.due || update.clear_due)
-        change.due = due ? std::max(Millis{1}, clock_.site_from_epoch(due->count())) : Millis{0};
-      if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
-      if (update.due) due_[id.value] = *update.due;
-      if (update.clear_due) due_.erase(id.value);
-      if (Status st = world_->submit(change); !st)
-        logger_.error("event=update_not_applied order={} detail={}", id.value,
-                      srv::log_value(st.error().message));
+      current_priority = held->second.priority;
+      current_due = held->second.due;
+    }
+    const std::optional<Millis> due = update.clear_due ? std::nullopt : update.due;
+    const bool new_priority = update.priority && *update.priority != current_priority;
+    const bool new_due = (update.due || update.clear_due) && due != current_due;
+    if (new_priority || new_due) {
+      std::vector<store::OrderEvent> events;
+      if (new_priority) events.push_back(store::PriorityChanged{id, *update.priority, epoch});
+      if (new_due) events.push_back(store::DueChanged{id, due, epoch});
+      events.push_back(
+          store::AuditEntry{epoch, caller.name, "update", fmt::format("order {}", id.value), ""});
+      if (!live) {
+        // Held for its release time: the change is stored, and the held copy
+        // carries it to the controller then.
+        if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
+        if (new_priority) held->second.priority = *update.priority;
+        if (new_due) held->second.due = due;
+      } else {
+        ctl::OrderChanged change{id, new_priority ? update.priority : std::nullopt, std::nullopt};
+        if (new_due)
+          change.due = due ? std::max(Millis{1}, clock_.site_from_epoch(due->count())) : Millis{0};
+        if (auto st = store_->record(std::move(events)); !st) return from_store(st.error());
+        if (new_due) {
+          if (due)
+            due_[id.value] = *due;
+          else
+            due_.erase(id.value);
+        }
+        if (Status st = world_->submit(change); !st)
+          logger_.error("event=update_not_applied order={} detail={}", id.value,
+                        srv::log_value(st.error().message));
+      }
     }
   }
   return order(id);
