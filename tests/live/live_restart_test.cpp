@@ -614,6 +614,34 @@ TEST_F(LiveCharging, ARobotSentToChargeShowsChargingUntilItIsCharged) {
   stop_site(site);
 }
 
+// At --speed 200 the site clock runs ahead of the wall clock; a restart
+// carries on from the newest time the store holds instead of going back to
+// the wall clock (which once gave orders packed before they were received).
+TEST_F(LiveRestart, TheSiteClockNeverGoesBackAcrossARestart) {
+  auto site = start_site();
+  ASSERT_TRUE(site);
+  const OrderId first = submit(*site, 0);
+  ASSERT_TRUE(wait_for([&] {
+    const auto view = site->order(first);
+    return view.ok() && view->state == srv::OrderState::kPacked;
+  })) << "not packed in time";
+  const Millis packed_at = *site->order(first)->packed_at;
+  const Millis before_stop = site->site().now;
+  ASSERT_GT(before_stop.count(), std::chrono::duration_cast<std::chrono::milliseconds>(
+                                     std::chrono::system_clock::now().time_since_epoch())
+                                     .count())
+      << "the site clock is not ahead of the wall clock: nothing to check";
+  stop_site(site);
+  site = start_site();
+  ASSERT_TRUE(site);
+  EXPECT_GT(site->site().now, packed_at);
+  const OrderId second = submit(*site, 1);
+  const auto view = site->order(second);
+  ASSERT_TRUE(view.ok());
+  EXPECT_GT(view->received_at, packed_at) << "received before the last order was packed";
+  stop_site(site);
+}
+
 // An order held for its release_at is not on the site yet: its lines have
 // no id (not 0, which is another line's), and once it starts its lines get
 // theirs while its received_at stays the submission's, not the release's.

@@ -98,14 +98,54 @@ Millis percentile(std::vector<Millis> values, double q) {
   return values[std::clamp<size_t>(rank, 1, values.size()) - 1];
 }
 
+// The newest time the store holds (ms since the epoch), nullopt if empty:
+// the order changed last (revisions rise in commit order, a line's pick or
+// short included) with its newest stamp, and the newest audit entry (a
+// priority or due change, a cancel, a log-in). Two index lookups.
+Result<std::optional<int64_t>> newest_store_time(store::OrderStore& store) {
+  std::optional<int64_t> newest;
+  const auto take = [&](std::optional<Millis> t) {
+    if (t && (!newest || t->count() > *newest)) newest = t->count();
+  };
+  auto latest = store.latest_revision();
+  if (!latest) return Error{"order store: " + latest.error().message};
+  if (*latest > 0) {
+    store::OrderListQuery query;
+    query.changed_after = *latest - 1;
+    query.limit = 1;
+    auto last = store.list_orders(query);
+    if (!last) return Error{"order store: " + last.error().message};
+    for (const store::StoredOrder& o : *last) {
+      take(o.received_at);
+      take(o.assigned_at);
+      take(o.finished_at);
+      for (const store::StoredLine& l : o.lines) {
+        take(l.picked_at);
+        take(l.short_at);
+      }
+    }
+  }
+  auto audit = store.audit_log(1);
+  if (!audit) return Error{"order store: " + audit.error().message};
+  for (const store::AuditRecord& a : *audit) take(a.entry.at);
+  return newest;
+}
+
 }  // namespace
 
 Result<std::unique_ptr<LiveSite>> LiveSite::create(const sim::Scenario& scenario,
                                                    const SiteModel& site,
                                                    std::unique_ptr<store::OrderStore> store,
                                                    LiveOptions options, spdlog::logger& logger) {
-  auto clock = SiteClock::create(options.speed);
+  auto newest = newest_store_time(*store);
+  if (!newest) return newest.error();
+  auto clock = SiteClock::create(options.speed, *newest);
   if (!clock) return clock.error();
+  if (*newest && clock->epoch_ms(Millis{0}) == **newest + 1)
+    logger.warn(
+        "event=site_clock_continues from={} detail=\"the store's newest time is ahead of the wall "
+        "clock (a run at --speed above 1): the site clock carries on from it\"",
+        **newest + 1);
   if (options.snapshot_interval < Millis{50})
     return Error{"snapshot interval: expected at least 50 ms"};
   if (options.adapter && options.adapter->robot_count() != scenario.robots.count)

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace fleetpick::live {
@@ -9,14 +10,15 @@ namespace fleetpick::live {
 SiteClock::SiteClock(Steady::time_point start, int64_t start_epoch_ms, double speed)
     : start_(start), start_epoch_ms_(start_epoch_ms), speed_(speed) {}
 
-Result<SiteClock> SiteClock::create(double speed) {
+Result<SiteClock> SiteClock::create(double speed, std::optional<int64_t> not_before_epoch_ms) {
   if (!std::isfinite(speed) || speed < kMinSpeed || speed > kMaxSpeed)
     return Error{fmt::format("--speed: expected a factor from {} to {}, got {}", kMinSpeed,
                              kMaxSpeed, speed)};
   const auto epoch = std::chrono::duration_cast<std::chrono::milliseconds>(
                          std::chrono::system_clock::now().time_since_epoch())
                          .count();
-  return SiteClock(Steady::now(), epoch, speed);
+  return SiteClock(Steady::now(),
+                   not_before_epoch_ms ? std::max(epoch, *not_before_epoch_ms + 1) : epoch, speed);
 }
 
 Millis SiteClock::site_time(Steady::time_point at) const {

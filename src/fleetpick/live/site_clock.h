@@ -13,6 +13,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <optional>
 
 #include "fleetpick/core/result.h"
 #include "fleetpick/core/time.h"
@@ -26,7 +27,12 @@ class SiteClock {
   // REQUIRES: speed finite and in [kMinSpeed, kMaxSpeed] (create() checks).
   SiteClock(Steady::time_point start, int64_t start_epoch_ms, double speed);
   // The clock started now; an error names the speed and the allowed range.
-  static Result<SiteClock> create(double speed);
+  // `not_before_epoch_ms`: the newest time the site wrote before (a
+  // restart's store): the clock starts just after it if the wall clock is
+  // behind it, as it is after a run at a speed above 1, so that site time
+  // never goes back across a restart.
+  static Result<SiteClock> create(double speed,
+                                  std::optional<int64_t> not_before_epoch_ms = std::nullopt);
 
   static constexpr double kMinSpeed = 0.01;
   static constexpr double kMaxSpeed = 100000.0;
