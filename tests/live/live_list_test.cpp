@@ -81,6 +81,17 @@ class LaggingStore final : public store::OrderStore {
     std::lock_guard lock(mu_);
     return held_.size();
   }
+  // Holds the queued writes from now on (again).
+  void hold() {
+    std::lock_guard lock(mu_);
+    holding_ = true;
+  }
+  // Loses what is held, as a store that failed them for good would.
+  void lose_held() {
+    std::lock_guard lock(mu_);
+    held_.clear();
+    holding_ = false;
+  }
   // Writes what was held, durably, and stops holding.
   void release() {
     std::vector<std::vector<store::OrderEvent>> held;
@@ -302,6 +313,44 @@ TEST_F(ListWhileTheStoreLags, APatchThatChangesNothingLeavesTheRevisionAlone) {
   ASSERT_TRUE(live_->update_order(waiting, update, wms).ok());
   EXPECT_GT(revision(), after_change);
   EXPECT_EQ(store_->get(waiting)->priority, 4);
+}
+
+// An order is forgotten only once the store has it finished: a packing the
+// store lost would otherwise turn its view back to "assigned" for good. It
+// stays in memory instead, its view the site's.
+TEST_F(ListWhileTheStoreLags, AnOrderWhoseEndTheStoreLostIsNotForgotten) {
+  const srv::Caller tablet{srv::Role::kPicker, "tablet"};
+  const PickerId person{0};
+  ASSERT_TRUE(live_->log_in(srv::LogIn{person, std::nullopt}, tablet).ok());
+  const OrderId order = submit("LOST-PACKING");
+  std::optional<srv::PickTask> task;
+  const auto deadline = steady_clock::now() + std::chrono::seconds(30);
+  while (!task) {
+    ASSERT_LT(steady_clock::now(), deadline) << "no task";
+    auto next = live_->next_task(person, tablet);
+    if (next.ok())
+      if (const auto* t = std::get_if<srv::PickTask>(&next.value())) task = *t;
+    if (!task) events_->next(Millis{100});
+  }
+  const srv::TaskLine& line = task->lines.at(0);
+  ASSERT_TRUE(
+      live_
+          ->confirm_pick(
+              srv::PickConfirmation{person, line.line, line.bin, line.sku, line.quantity}, tablet)
+          .ok());
+  store_->hold();  // the packing to come is held, then lost
+  while (live_->order(order)->state != srv::OrderState::kPacked) {
+    ASSERT_LT(steady_clock::now(), deadline) << "not packed";
+    events_->next(Millis{100});
+  }
+  ASSERT_GE(store_->held(), 1u);
+  store_->lose_held();
+  EXPECT_EQ(live_->retire_finished(), 0u);
+  EXPECT_EQ(store_->get(order)->state, store::OrderState::kAssigned) << "the store lost it";
+  auto view = live_->order(order);
+  ASSERT_TRUE(view.ok());
+  EXPECT_EQ(view->state, srv::OrderState::kPacked);
+  EXPECT_TRUE(view->lines.at(0).id) << "still the site's view";
 }
 
 // A picker's 200 means the pick is durable, as an order's 201 does (the

@@ -148,6 +148,8 @@ Result<std::unique_ptr<LiveSite>> LiveSite::create(const sim::Scenario& scenario
         **newest + 1);
   if (options.snapshot_interval < Millis{50})
     return Error{"snapshot interval: expected at least 50 ms"};
+  if (options.retire_interval < Millis{1000})
+    return Error{"retire interval: expected at least 1 s"};
   if (options.adapter && options.adapter->robot_count() != scenario.robots.count)
     return Error{fmt::format(
         "robots.count: the scenario has {} robots, the {} fleet {}: expected the same number",
@@ -491,18 +493,23 @@ Result<size_t> LiveSite::start() {
   if (recovered > 0) logger_.info("event=recovered orders={}", recovered);
   site_thread_ = std::thread([this] { site_thread(); });
   if (options_.demo_orders) demo_thread_ = std::thread([this] { demo_feed_thread(); });
+  retire_thread_ = std::thread([this] { retire_thread(); });
   return recovered;
 }
 
 void LiveSite::stop() {
   {
     std::lock_guard lock(mu_);
-    if (stopping_ && !site_thread_.joinable() && !demo_thread_.joinable()) return;
+    if (stopping_ && !site_thread_.joinable() && !demo_thread_.joinable() &&
+        !retire_thread_.joinable())
+      return;
     stopping_ = true;
   }
   wake_.notify_all();
+  retire_wake_.notify_all();
   if (demo_thread_.joinable()) demo_thread_.join();
   if (site_thread_.joinable()) site_thread_.join();
+  if (retire_thread_.joinable()) retire_thread_.join();
   hub_.close_all();
   if (auto st = store_->flush(); !st)
     logger_.error("event=store_flush_failed detail={}", srv::log_value(st.error().message));
@@ -566,6 +573,19 @@ void LiveSite::pass_over(OrderId order) {
                  srv::log_value(st.error().message));
 }
 
+// A thread of its own: retiring waits for the store (a flush, reads), which
+// in an outage takes seconds the site's thread must spend on the robots.
+void LiveSite::retire_thread() {
+  std::unique_lock lock(mu_);
+  while (!stopping_) {
+    retire_wake_.wait_for(lock, options_.retire_interval, [this] { return stopping_; });
+    if (stopping_) break;
+    lock.unlock();
+    retire_finished();
+    lock.lock();
+  }
+}
+
 size_t LiveSite::retire_finished() {
   std::vector<OrderId> batch;
   {
@@ -582,9 +602,37 @@ size_t LiveSite::retire_finished() {
     to_forget_.insert(to_forget_.begin(), batch.begin(), batch.end());
     return 0;
   }
+  // Only what the store has finished is forgotten: a write it lost (a full
+  // queue, a refusal, a failure past its retries) would otherwise turn the
+  // order's view back to an older state for good. Such an order stays in
+  // memory, as every order did before this existed.
+  std::vector<OrderId> finished, later;
+  for (size_t i = 0; i < batch.size(); ++i) {
+    const OrderId o = batch[i];
+    auto stored = store_->get(o);
+    if (!stored) {
+      if (stored.error().code == store::StoreErrc::kNotFound) continue;
+      logger_.warn("event=retire_postponed orders={} detail={}", batch.size() - i,
+                   srv::log_value(stored.error().message));
+      later.insert(later.end(), batch.begin() + static_cast<std::ptrdiff_t>(i), batch.end());
+      break;
+    }
+    if (stored->state == store::OrderState::kPacked) {
+      finished.push_back(o);
+    } else if (stored->state == store::OrderState::kCancelled) {
+      // With a robot: its units are aboard until the unload.
+      (stored->robot ? later : finished).push_back(o);
+    } else {
+      logger_.warn(
+          "event=order_kept_in_memory order={} detail=\"finished on the site, {} in the store (a "
+          "write the store lost): its view stays the site's\"",
+          o.value, store::to_string(stored->state));
+    }
+  }
   std::lock_guard lock(mu_);
+  to_forget_.insert(to_forget_.end(), later.begin(), later.end());
   size_t forgotten = 0;
-  for (OrderId o : batch) {
+  for (OrderId o : finished) {
     const auto view = world_->controller().order(o);
     if (!view) continue;  // not the controller's (a restart's handover)
     if (Status st = world_->forget_order(o); !st) {
@@ -629,17 +677,8 @@ void LiveSite::release_held(Millis until) {
 
 void LiveSite::site_thread() {
   auto next_snapshot = SiteClock::Steady::now();
-  auto next_retire = next_snapshot + options_.retire_interval;
   std::unique_lock lock(mu_);
   while (!stopping_) {
-    if (SiteClock::Steady::now() >= next_retire) {
-      // Without the lock: it waits for the store.
-      lock.unlock();
-      retire_finished();
-      lock.lock();
-      next_retire = SiteClock::Steady::now() + options_.retire_interval;
-      continue;
-    }
     catch_up();
     if (options_.adapter) pump_adapter();
     if (options_.duration && world_->now() >= *options_.duration && !done_) {
@@ -670,7 +709,7 @@ void LiveSite::site_thread() {
       recorder_.record(snapshot);
       next_snapshot = wall_now + options_.snapshot_interval;
     }
-    auto wake_at = std::min(next_snapshot, next_retire);
+    auto wake_at = next_snapshot;
     if (auto next = world_->next_event_time(); next && !done_)
       wake_at = std::min(wake_at, clock_.wall_time(*next));
     if (!held_by_time_.empty() && !done_)
@@ -1290,6 +1329,14 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
     // One more than the page needs tells whether more may follow.
     scan.limit = query.limit - page.orders.size() + 1;
     if (newest) scan.changed_through = std::min(*newest, *scan.changed_after + kFeedWindow);
+    // A row read before retire_finished() made an order's end durable is
+    // older than the view the controller gave until it forgot the order:
+    // if an order was forgotten meanwhile, the rows are read again.
+    uint64_t retired_before = 0;
+    {
+      std::lock_guard lock(mu_);
+      retired_before = orders_retired_;
+    }
     auto rows = store_->list_orders(scan);
     if (!rows) return from_store(rows.error());
     std::vector<srv::OrderView> views;
@@ -1298,6 +1345,7 @@ srv::ServiceResult<srv::OrderPage> LiveSite::list_orders(const srv::OrderQuery& 
     size_t used = 0;
     {
       std::lock_guard lock(mu_);
+      if (orders_retired_ != retired_before) continue;
       catch_up();
       for (; used < rows->size() && page.orders.size() + views.size() < query.limit; ++used) {
         const store::StoredOrder& row = (*rows)[used];

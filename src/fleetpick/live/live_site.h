@@ -73,8 +73,8 @@ struct LiveOptions {
   // A snapshot event (KPIs, robots, pickers) at this wall-clock interval.
   Millis snapshot_interval{500};
   server::EventHubLimits hub;
-  // How often the site's thread hands the orders finished since to
-  // retire_finished() (wall time).
+  // How often a thread of the site's hands the orders finished since to
+  // retire_finished() (wall time; at least 1 s).
   Millis retire_interval{10'000};
   // A real fleet (nullptr: the world simulates the robots). Its
   // robot_count() must be the scenario's robots.count.
@@ -111,9 +111,10 @@ class LiveSite final : public server::SiteService {
   // times, line addresses) are freed, and their views come from the store,
   // as for orders finished before a restart, with the same content but no
   // line ids. So the memory these hold follows the open orders, not the
-  // history. The site's thread calls it every retire_interval; returns the
+  // history. A thread of the site's calls it every retire_interval; returns the
   // orders forgotten. A cancelled order whose units are still in a robot's
-  // totes waits for the unload.
+  // totes waits for the unload; one the store does not have finished (a
+  // write it lost) stays in memory, as its view would otherwise go back.
   size_t retire_finished();
 
   server::EventHub& hub() { return hub_; }
@@ -240,6 +241,7 @@ class LiveSite final : public server::SiteService {
 
   void site_thread();
   void demo_feed_thread();
+  void retire_thread();  // retire_finished() every retire_interval
 
   const sim::Scenario& scenario_;
   const SiteModel& site_;
@@ -322,7 +324,8 @@ class LiveSite final : public server::SiteService {
   uint64_t refused_events_ = 0;
   Status world_failure_;
 
-  std::thread site_thread_, demo_thread_;
+  std::thread site_thread_, demo_thread_, retire_thread_;
+  std::condition_variable retire_wake_;  // stop()
 };
 
 }  // namespace fleetpick::live
