@@ -191,6 +191,21 @@ TEST_F(HttpTest, MissingIdempotencyKeyIsAHeaderParameterError) {
   EXPECT_TRUE(site.calls().empty());
 }
 
+// Two credentials on one request (a client bug, or a proxy adding its
+// own): which one speaks is unknown, so neither does (the first was once
+// used silently).
+TEST_F(HttpTest, AnAuthorizationHeaderGivenTwiceIsRefused) {
+  const httplib::Headers second = {{"Authorization", std::string("Bearer ") + Tokens::kViewer}};
+  const HttpReply r =
+      server.request("GET", "/v1/orders", Tokens::kWms, "", "application/json", second);
+  expect_problem(r, 401, "unauthorized");
+  EXPECT_NE(r.json()["detail"].get<std::string>().find("given 2 times; expected once"),
+            std::string::npos)
+      << r.body;
+  EXPECT_NE(r.header("WWW-Authenticate").find("invalid_request"), std::string::npos);
+  EXPECT_EQ(server.request("GET", "/v1/orders", Tokens::kWms).status, 200);
+}
+
 // Two keys on one submission (one route and the batch): which is meant is
 // unknown, so nothing is submitted.
 TEST_F(HttpTest, AnIdempotencyKeyGivenTwiceIsAHeaderParameterError) {

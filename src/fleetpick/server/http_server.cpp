@@ -1083,7 +1083,7 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
       const std::string_view id = d.operation_id;
       spec.any_query = id == "getDashboard" || id == "getPickerScreen";
       std::vector<int>& s = spec.statuses;
-      s.push_back(500);  // the exception handler, and undeclared replies
+      s.push_back(500);                       // the exception handler, and undeclared replies
       if (!spec.any_query) s.push_back(400);  // a query parameter it does not take, or one twice
       if (d.roles != 0) {
         s.push_back(401);
@@ -1164,6 +1164,16 @@ void HttpServer::Impl::route_request(const httplib::Request& req, httplib::Respo
 
   Call call{req, res, spec, std::move(params), Caller{}, json()};
   if (spec.roles != 0) {
+    // Two credentials (a client bug, or a proxy that adds its own): which
+    // one speaks is unknown, so neither does.
+    if (const size_t given = req.get_header_value_count("Authorization"); given > 1) {
+      Problem p = problem(
+          401, fmt::format("the Authorization header is given {} times; expected once", given));
+      p.headers.emplace_back("WWW-Authenticate",
+                             "Bearer realm=\"fleetpick\", error=\"invalid_request\"");
+      write(res, problem_reply(p, req));
+      return;
+    }
     const auto outcome = auth.authenticate(call.header("Authorization"));
     t_trace.fingerprint = outcome.fingerprint;
     if (!outcome.caller) {
