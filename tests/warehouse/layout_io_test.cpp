@@ -324,6 +324,17 @@ TEST(LoadLayout, SlottingDescriptionsArePerSkuAndRoundTrip) {
   EXPECT_NE(plain->slotting, slotting);
 }
 
+// A SKU is compared byte for byte, by the WMS API too, which refuses one
+// with spaces around it: a padded SKU in the slotting could never be
+// ordered, so it is refused there.
+TEST(LoadLayout, ASkuWithSpacesAroundItIsRefused) {
+  Folder f;
+  f.slotting = "sku,bin,quantity,popularity\nSKU1 ,L01001A,5,0.75\n";
+  EXPECT_EQ(load_error(f),
+            "slotting.csv:2: column 'sku': expected a SKU code without leading or trailing "
+            "spaces, got 'SKU1 '");
+}
+
 TEST(LoadLayout, SlottingDescriptionErrorsNameTheLineAndWhatWasExpected) {
   const auto with = [](const std::string& rows) {
     Folder f;

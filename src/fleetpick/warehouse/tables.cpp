@@ -251,6 +251,12 @@ Result<Slotting> slotting_from_csv(const CsvTable& csv, const BinTable& bins,
     if (sku.empty())
       return Error{
           fmt::format("{}:{}: column 'sku': expected a SKU code, got ''", csv.source, row.line)};
+    // As the WMS API takes SKUs (server/json_io): compared byte for byte, so
+    // a padded one could never be ordered.
+    if (sku.front() == ' ' || sku.back() == ' ')
+      return Error{fmt::format(
+          "{}:{}: column 'sku': expected a SKU code without leading or trailing spaces, got '{}'",
+          csv.source, row.line, sku)};
     if (auto code = parse_bin_code(bin); !code)
       return Error{
           fmt::format("{}:{}: column 'bin': {}", csv.source, row.line, code.error().message)};
