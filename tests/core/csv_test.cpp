@@ -66,6 +66,15 @@ TEST(Csv, TextThatIsNotUtf8IsRefusedNamingTheLine) {
   ASSERT_FALSE(header.ok());
   EXPECT_EQ(header.error().message, "orders.csv:1: header column 2 is not UTF-8 (byte 0xC3 at 2)");
   EXPECT_TRUE(parse_csv("order_id,sku\nSO-1,caf\xC3\xA9\n", "orders.csv").ok());
+  // A quoted field over two lines: the byte counts from the field's start.
+  auto quoted = parse_csv("order_id,sku\nSO-1,\"ab\ncd\xFF\"\n", "orders.csv");
+  ASSERT_FALSE(quoted.ok());
+  EXPECT_NE(quoted.error().message.find("at byte 6 of the field"), std::string::npos)
+      << quoted.error().message;
+  // Only EF BB BF is a byte-order mark: another EF lead byte is text.
+  auto not_a_bom = parse_csv("\xEF\xBF\xBDsku\nA\n", "s.csv");
+  ASSERT_TRUE(not_a_bom.ok()) << not_a_bom.error().message;
+  EXPECT_EQ(not_a_bom->header.at(0), "\xEF\xBF\xBDsku");
 }
 
 TEST(Csv, EscapeRoundTrips) {

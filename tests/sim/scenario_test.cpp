@@ -81,6 +81,20 @@ TEST(Scenario, WrongTypesAndValuesNameTheKey) {
   }
 }
 
+// YAML saved as UTF-16 (a byte-order mark, then two bytes a character) is
+// named for what it is.
+TEST(Scenario, AFileInUtf16IsRefusedAsSuch) {
+  const std::string utf16(
+      "\xFF\xFE"
+      "s\0e\0e\0d\0",
+      10);  // "seed"
+  auto s = apply_scenario_yaml(default_scenario(), utf16, "site.yaml");
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().message,
+            "site.yaml:1:1: expected UTF-8 text, got a UTF-16 or UTF-32 byte-order mark: save the "
+            "file as UTF-8");
+}
+
 // A bare 0 is 0 in any unit, and short durations take bare seconds.
 TEST(Scenario, BareZeroAndBareSecondsOfShortKeysAreTaken) {
   auto s = apply_scenario_yaml(

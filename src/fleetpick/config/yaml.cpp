@@ -48,6 +48,12 @@ Status reject_duplicate_keys(std::string_view source, const YAML::Node& node) {
 Result<YAML::Node> parse(std::string_view text, std::string_view source) {
   // YAML is Unicode text; yaml-cpp passes any bytes on, and a name that is
   // not UTF-8 would break the JSON written from it much later.
+  if (text.starts_with("\xFF\xFE") || text.starts_with("\xFE\xFF") ||
+      text.starts_with(std::string_view("\0\0\xFE\xFF", 4)))
+    return Error{fmt::format(
+        "{}:1:1: expected UTF-8 text, got a UTF-16 or UTF-32 byte-order mark: save the file as "
+        "UTF-8",
+        source)};
   if (const auto bad = invalid_utf8(text))
     return Error{fmt::format("{}:{}:{}: expected UTF-8 text, got the byte 0x{:02X}", source,
                              bad->line, bad->column, bad->byte)};

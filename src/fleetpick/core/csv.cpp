@@ -73,7 +73,7 @@ Result<CsvTable> parse_csv(std::string_view text, std::string source,
   size_t line = 1;
   size_t i = 0;
   const size_t n = text.size();
-  if (n >= 3 && static_cast<unsigned char>(text[0]) == 0xEF) i = 3;  // UTF-8 BOM
+  if (text.starts_with("\xEF\xBB\xBF")) i = 3;  // UTF-8 BOM
   while (i < n) {
     std::vector<std::string> fields;
     const size_t record_line = line;
@@ -158,7 +158,7 @@ Result<CsvTable> parse_csv(std::string_view text, std::string source,
   for (size_t c = 0; c < table.header.size(); ++c)
     if (const auto bad = invalid_utf8(table.header[c]))
       return header_error(fmt::format("header column {} is not UTF-8 (byte 0x{:02X} at {})", c + 1,
-                                      bad->byte, bad->column));
+                                      bad->byte, bad->offset + 1));
   for (size_t r = 1; r < records.size(); ++r) {
     if (records[r].size() != table.header.size()) {
       return Error{fmt::format("{}:{}: expected {} fields (as in the header), got {}", table.source,
@@ -166,10 +166,10 @@ Result<CsvTable> parse_csv(std::string_view text, std::string source,
     }
     for (size_t c = 0; c < records[r].size(); ++c)
       if (const auto bad = invalid_utf8(records[r][c]))
-        return Error{
-            fmt::format("{}:{}: column '{}': expected UTF-8 text, got the byte 0x{:02X} at byte {} "
-                        "of the field",
-                        table.source, record_lines[r], table.header[c], bad->byte, bad->column)};
+        return Error{fmt::format(
+            "{}:{}: column '{}': expected UTF-8 text, got the byte 0x{:02X} at byte {} "
+            "of the field",
+            table.source, record_lines[r], table.header[c], bad->byte, bad->offset + 1)};
     table.rows.push_back(CsvRow{record_lines[r], std::move(records[r])});
   }
   return table;

@@ -72,6 +72,7 @@ std::optional<InvalidByte> invalid_utf8(std::string_view text) {
     const size_t n = utf8_sequence(text, i);
     if (n == 0) {
       at.column = i - line_start + 1;
+      at.offset = i;
       at.byte = static_cast<unsigned char>(text[i]);
       return at;
     }

@@ -20,6 +20,7 @@ std::string trim_blanks(std::string_view text);
 // surrogates, nothing above U+10FFFF), nullopt when it is UTF-8 throughout.
 struct InvalidByte {
   size_t line = 1, column = 1;  // 1-based; the column counts bytes
+  size_t offset = 0;            // 0-based, from the start of the text
   unsigned char byte = 0;       // the first byte that is not UTF-8
 };
 std::optional<InvalidByte> invalid_utf8(std::string_view text);
