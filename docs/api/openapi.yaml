@@ -1320,7 +1320,11 @@ components:
       enum: [queued, assigned, picking, picked, packed, cancelled]
     LineState:
       type: string
-      enum: [queued, assigned, picking, picked, short, packed]
+      description: >-
+        cancelled: a line of a cancelled order that was never picked (one
+        picked before the cancel stays picked: its units were unloaded at
+        packing).
+      enum: [queued, assigned, picking, picked, short, packed, cancelled]
     Order:
       type: object
       required: [order_id, external_id, priority, due, state, robot_id, received_at, release_at, packed_at, lines_short, units_short, lines]

@@ -290,6 +290,27 @@ TEST(OrderJson, CountsTheShortLinesAndTheUnitsTheyLacked) {
   EXPECT_EQ(to_json(order)["units_short"], 0);
 }
 
+// A cancelled order's lines never picked read "cancelled", not "queued"
+// (work to come); one picked before the cancel stays picked.
+TEST(OrderJson, ACancelledOrdersUnpickedLinesAreCancelled) {
+  OrderView order;
+  order.state = OrderState::kCancelled;
+  for (const LineState state :
+       {LineState::kQueued, LineState::kAssigned, LineState::kPicked, LineState::kShort}) {
+    OrderLineView& line = order.lines.emplace_back();
+    line.sku = "S";
+    line.state = state;
+    line.quantity = 1;
+  }
+  const json j = to_json(order);
+  EXPECT_EQ(j["lines"][0]["state"], "cancelled");
+  EXPECT_EQ(j["lines"][1]["state"], "cancelled");
+  EXPECT_EQ(j["lines"][2]["state"], "picked");
+  EXPECT_EQ(j["lines"][3]["state"], "short");
+  order.state = OrderState::kQueued;
+  EXPECT_EQ(to_json(order)["lines"][0]["state"], "queued");
+}
+
 TEST(DumpJson, NeverThrowsOnBadUtf8) { EXPECT_EQ(dump_json(json("a\xff")), "\"a\xEF\xBF\xBD\""); }
 
 }  // namespace

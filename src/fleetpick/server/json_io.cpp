@@ -877,11 +877,19 @@ json to_json(const OrderView& order) {
       ++lines_short;
       units_short += line.quantity - line.picked_quantity;
     }
+    // A cancelled order's lines that were never picked will never be: the
+    // controller leaves them queued, which reads as work to come.
+    const bool never_picked = line.state == LineState::kQueued ||
+                              line.state == LineState::kAssigned ||
+                              line.state == LineState::kPicking;
+    const std::string_view state = order.state == OrderState::kCancelled && never_picked
+                                       ? std::string_view("cancelled")
+                                       : to_string(line.state);
     lines.push_back({{"line_id", nullable_id(line.id)},
                      {"sku", line.sku},
                      {"quantity", line.quantity},
                      {"function", to_string(line.function)},
-                     {"state", to_string(line.state)},
+                     {"state", state},
                      {"picked_quantity", line.picked_quantity},
                      {"short_reason",
                       line.state == LineState::kShort ? json(line.short_reason) : json(nullptr)}});
