@@ -128,6 +128,23 @@ TEST(ParseOrder, AnIdentifierWithSpacesAroundItOrAC1ControlIsRefused) {
   EXPECT_TRUE(reason.ok());
 }
 
+// JSON Schema's integer: 3.0 and 3e0 are 3; 2.5 is not an integer.
+TEST(ParseOrder, AnIntegralNumberWrittenWithADecimalPointIsAnInteger) {
+  const auto order = parse_order(json::parse(
+      R"({"external_id":"SO-1","priority":2.0,"lines":[{"sku":"A","quantity":3.0},{"sku":"B","quantity":1e1}]})"));
+  ASSERT_TRUE(order.ok());
+  EXPECT_EQ(order.value().priority, 2);
+  EXPECT_EQ(order.value().lines.at(0).quantity, 3);
+  EXPECT_EQ(order.value().lines.at(1).quantity, 10);
+  for (const char* bad : {"2.5", "1e300", "0.0", "-1.0"}) {
+    SCOPED_TRACE(bad);
+    const auto refused = parse_order(json::parse(
+        std::string(R"({"external_id":"SO-1","lines":[{"sku":"A","quantity":)") + bad + "}]}"));
+    ASSERT_FALSE(refused.ok());
+    EXPECT_EQ(refused.errors().at(0).name, "/lines/0/quantity");
+  }
+}
+
 TEST(ParseOrder, LimitsOnLinesAndBatches) {
   json lines = json::array();
   for (size_t i = 0; i <= kMaxLinesPerOrder; ++i) lines.push_back({{"sku", "A"}, {"quantity", 1}});

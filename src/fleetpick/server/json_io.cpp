@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <cmath>
 #include <initializer_list>
 #include <set>
 
@@ -146,6 +147,13 @@ class Validator {
       }
       const auto value = v.get<int64_t>();
       if (value >= min && value <= max) return value;
+    } else if (v.is_number_float()) {
+      // JSON Schema (OpenAPI 3.1) counts 3.0 as the integer 3: a client
+      // whose numbers are doubles may write it so.
+      const double d = v.get<double>();
+      if (std::isfinite(d) && d == std::floor(d) && d >= static_cast<double>(min) &&
+          d <= static_cast<double>(max))
+        return static_cast<int64_t>(d);
     }
     expected(pointer, expect, v);
     return std::nullopt;
