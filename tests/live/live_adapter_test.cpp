@@ -116,6 +116,9 @@ struct Site {
     options.pickers = mode;
     options.demo_orders = false;
     options.snapshot_interval = Millis{50};
+    // Finished orders are retired when a test says so (retire_finished()),
+    // never by the site's own thread in the middle of one on a slow machine.
+    options.retire_interval = Millis{3'600'000};
     options.adapter = std::move(made).value();
     auto created =
         LiveSite::create(scenario, *model, std::move(store).value(), std::move(options), logger);
@@ -237,10 +240,8 @@ TEST(LiveSiteAdapter, FinishedOrdersAreForgottenAndAnsweredFromTheStore) {
   };
   std::map<uint32_t, nlohmann::json> before;
   for (OrderId o : finished) before[o.value] = view_without_line_ids(o);
-  const double retired_before = s.gauge("fleetpick_orders_retired_total");
-  // The site's thread may have retired some already (every 10 s).
-  const size_t retired = s.live->retire_finished();
-  EXPECT_EQ(retired_before + static_cast<double>(retired), 5.0) << "4 packed, 1 cancelled";
+  EXPECT_EQ(s.gauge("fleetpick_orders_retired_total"), 0.0);
+  EXPECT_EQ(s.live->retire_finished(), 5u) << "4 packed, 1 cancelled";
   EXPECT_EQ(s.gauge("fleetpick_orders_retired_total"), 5.0);
   EXPECT_EQ(s.live->retire_finished(), 0u);
   for (OrderId o : finished) {

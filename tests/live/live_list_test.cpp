@@ -138,6 +138,7 @@ class ListWhileTheStoreLags : public ::testing::Test {
     options.pickers = sim::PickerMode::kExternal;  // nobody logs in: nothing is picked
     options.demo_orders = false;
     options.snapshot_interval = Millis{50};
+    options.retire_interval = Millis{3'600'000};  // only when a test calls retire_finished()
     options.adapter = std::move(fleet).value();
     auto live = LiveSite::create(scenario_, *model_, std::move(store), std::move(options), logger_);
     ASSERT_TRUE(live.ok()) << live.error().message;
