@@ -166,6 +166,16 @@ class ListWhileTheStoreLags : public ::testing::Test {
     EXPECT_TRUE(reply.ok()) << (reply.ok() ? "" : reply.error().message);
     return reply.ok() ? reply->orders.at(0).id : OrderId{0};
   }
+  // Waits (30 s at most) until a robot has taken the order.
+  ::testing::AssertionResult taken_by_a_robot(OrderId order) {
+    const auto deadline = steady_clock::now() + std::chrono::seconds(30);
+    while (live_->order(order)->state == srv::OrderState::kQueued) {
+      if (steady_clock::now() >= deadline)
+        return ::testing::AssertionFailure() << "no robot took order " << order.value;
+      events_->next(Millis{100});
+    }
+    return ::testing::AssertionSuccess();
+  }
   std::string view_of(OrderId id) {
     auto view = live_->order(id);
     EXPECT_TRUE(view.ok());
@@ -237,11 +247,7 @@ class ListWhileTheStoreLags : public ::testing::Test {
 TEST_F(ListWhileTheStoreLags, AnOrderOnARobotIsListedAsAssignedWhileTheStoreStillSaysQueued) {
   const OrderId on_robot = submit("ON-ROBOT");
   const OrderId waiting = submit("WAITING");  // one robot with one tote: it waits
-  const auto deadline = steady_clock::now() + std::chrono::seconds(30);
-  while (live_->order(on_robot)->state == srv::OrderState::kQueued) {
-    ASSERT_LT(steady_clock::now(), deadline) << "no robot took the order";
-    events_->next(Millis{100});
-  }
+  ASSERT_TRUE(taken_by_a_robot(on_robot));
   ASSERT_EQ(live_->order(on_robot)->state, srv::OrderState::kAssigned);
   ASSERT_GE(store_->held(), 1u);
   ASSERT_EQ(store_->get(on_robot)->state, store::OrderState::kQueued) << "the store does not lag";
@@ -275,11 +281,7 @@ TEST_F(ListWhileTheStoreLags, TheBacklogCountsOrdersHeldForTheirReleaseTime) {
   order.lines.push_back({model_->warehouse().slotting.skus().front(), 1, {}});
   order.release_at = Millis{live_->clock().epoch_ms(Millis{0}) + 24 * 3600 * 1000};
   ASSERT_TRUE(live_->submit_orders(request, srv::Caller{srv::Role::kWms, "test-wms"}).ok());
-  const auto deadline = steady_clock::now() + std::chrono::seconds(30);
-  while (live_->order(on_robot)->state == srv::OrderState::kQueued) {
-    ASSERT_LT(steady_clock::now(), deadline) << "no robot took the order";
-    events_->next(Millis{100});
-  }
+  ASSERT_TRUE(taken_by_a_robot(on_robot));
   EXPECT_EQ(live_->kpis().backlog_orders, 2);
 }
 
@@ -289,11 +291,7 @@ TEST_F(ListWhileTheStoreLags, TheBacklogCountsOrdersHeldForTheirReleaseTime) {
 TEST_F(ListWhileTheStoreLags, APatchThatChangesNothingLeavesTheRevisionAlone) {
   const OrderId on_robot = submit("ON-ROBOT");
   const OrderId waiting = submit("WAITING");
-  const auto deadline = steady_clock::now() + std::chrono::seconds(30);
-  while (live_->order(on_robot)->state == srv::OrderState::kQueued) {
-    ASSERT_LT(steady_clock::now(), deadline) << "no robot took the order";
-    events_->next(Millis{100});
-  }
+  ASSERT_TRUE(taken_by_a_robot(on_robot));
   const srv::Caller wms{srv::Role::kWms, "test-wms"};
   const auto revision = [&] { return store_->get(waiting)->revision; };
   srv::OrderUpdate update;
@@ -405,11 +403,7 @@ TEST_F(ListWhileTheStoreLags, APickAndAShortAreDurableWhenTheirAnswerComes) {
 TEST_F(ListWhileTheStoreLags, TheChangeFeedShowsAnOrderAgainOnceTheStoreHasItsChange) {
   const OrderId on_robot = submit("ON-ROBOT");
   const OrderId waiting = submit("WAITING");
-  const auto deadline = steady_clock::now() + std::chrono::seconds(30);
-  while (live_->order(on_robot)->state == srv::OrderState::kQueued) {
-    ASSERT_LT(steady_clock::now(), deadline) << "no robot took the order";
-    events_->next(Millis{100});
-  }
+  ASSERT_TRUE(taken_by_a_robot(on_robot));
   ASSERT_EQ(store_->get(on_robot)->state, store::OrderState::kQueued) << "the store does not lag";
   const int64_t submitted = store_->get(waiting)->revision;
 

@@ -564,10 +564,16 @@ const LiveSite::StoreLine* LiveSite::store_line_of(LineId line) const {
   return &store_line_[line.value];
 }
 
-void LiveSite::pass_over(OrderId order) {
+void LiveSite::drop_order_records(OrderId order) {
   received_at_.release(order.value);
   release_at_.erase(order.value);
   due_.erase(order.value);
+  controller_lines_.erase(order.value);
+  short_before_start_.erase(order.value);
+}
+
+void LiveSite::pass_over(OrderId order) {
+  drop_order_records(order);
   if (Status st = world_->pass_over_order(order); !st)
     logger_.warn("event=order_not_passed_over order={} detail={}", order.value,
                  srv::log_value(st.error().message));
@@ -641,11 +647,7 @@ size_t LiveSite::retire_finished() {
       continue;
     }
     for (const ctl::LineView& line : view->lines) store_line_.release(line.id.value);
-    received_at_.release(o.value);
-    release_at_.erase(o.value);
-    due_.erase(o.value);
-    controller_lines_.erase(o.value);
-    short_before_start_.erase(o.value);
+    drop_order_records(o);
     ++forgotten;
   }
   orders_retired_ += forgotten;

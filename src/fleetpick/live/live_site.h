@@ -269,6 +269,10 @@ class LiveSite final : public server::SiteService {
   // An order the controller never had (cancelled while held, packed at a
   // restart with nothing left): its own records go now.
   void pass_over(OrderId order);
+  // The site's own records of an order it holds no more (REQUIRES: mu_
+  // held): its receive, release and due times, its line map, its shorts
+  // before the start.
+  void drop_order_records(OrderId order);
   // Its store address while its order is held (REQUIRES: mu_ held).
   const StoreLine* store_line_of(LineId line) const;
   uint64_t orders_retired_ = 0;
