@@ -95,6 +95,49 @@ TEST(Scenario, AFileInUtf16IsRefusedAsSuch) {
             "file as UTF-8");
 }
 
+// yaml-cpp alone reads the first document of a file and drops the rest.
+TEST(Scenario, ASecondYamlDocumentIsRefused) {
+  auto s = apply_scenario_yaml(default_scenario(), "seed: 3\n---\nseed: 4\n", "site.yaml");
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().message,
+            "site.yaml:3:1: a second YAML document (after '---'): expected one document per file");
+  // A leading '---', or a trailing one with nothing after it, is one document.
+  auto leading = apply_scenario_yaml(default_scenario(), "---\nseed: 3\n---\n", "site.yaml");
+  ASSERT_TRUE(leading.ok()) << leading.error().message;
+  EXPECT_EQ(leading->seed, 3u);
+}
+
+// A quoted scalar is a string: a count or a switch written so is refused,
+// naming the key; a distance with its unit is text either way.
+TEST(Scenario, AQuotedNumberOrSwitchIsRefused) {
+  auto count = apply_scenario_yaml(default_scenario(), "robots:\n  count: \"12\"\n", "site.yaml");
+  ASSERT_FALSE(count.ok());
+  EXPECT_EQ(count.error().message,
+            "site.yaml:2:10: robots.count: expected an integer in 1..100000, got the quoted "
+            "string \"12\": write it without quotes");
+  auto on = apply_scenario_yaml(default_scenario(), "policy:\n  skipping: 'false'\n", "site.yaml");
+  ASSERT_FALSE(on.ok());
+  EXPECT_NE(on.error().message.find("policy.skipping: expected true or false, got the quoted"),
+            std::string::npos)
+      << on.error().message;
+  auto bare = apply_scenario_yaml(default_scenario(), "policy:\n  radius: \"10\"\n", "site.yaml");
+  EXPECT_FALSE(bare.ok());
+  auto with_unit =
+      apply_scenario_yaml(default_scenario(), "policy:\n  radius: \"12m\"\n", "site.yaml");
+  ASSERT_TRUE(with_unit.ok()) << with_unit.error().message;
+  EXPECT_DOUBLE_EQ(with_unit->policy.region_radius_m, 12.0);
+}
+
+// As a key repeated in a file is, rather than the last one silently winning.
+TEST(Scenario, ARepeatedSetIsRefused) {
+  auto s = resolve_scenario("", {"robots.count=3", "seed=2", "robots.count=5"});
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(
+      s.error().message,
+      "--set robots.count: given twice ('robots.count=3' and 'robots.count=5'): give it once");
+  EXPECT_TRUE(resolve_scenario("", {"robots.count=3", "pickers.count=3"}).ok());
+}
+
 // A bare 0 is 0 in any unit, and short durations take bare seconds.
 TEST(Scenario, BareZeroAndBareSecondsOfShortKeysAreTaken) {
   auto s = apply_scenario_yaml(

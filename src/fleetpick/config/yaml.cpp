@@ -58,7 +58,14 @@ Result<YAML::Node> parse(std::string_view text, std::string_view source) {
     return Error{fmt::format("{}:{}:{}: expected UTF-8 text, got the byte 0x{:02X}", source,
                              bad->line, bad->column, bad->byte)};
   try {
-    YAML::Node doc = YAML::Load(std::string(text));
+    // yaml-cpp's Load reads the first document and drops the rest without a
+    // word: a file that goes on after a "---" would be half read.
+    std::vector<YAML::Node> docs = YAML::LoadAll(std::string(text));
+    for (size_t i = 1; i < docs.size(); ++i)
+      if (!docs[i].IsNull())
+        return error_at(source, docs[i], "",
+                        "a second YAML document (after '---'): expected one document per file");
+    YAML::Node doc = docs.empty() ? YAML::Node(YAML::NodeType::Null) : docs.front();
     if (auto st = reject_duplicate_keys(source, doc); !st) return st.error();
     return doc;
   } catch (const YAML::Exception& e) {

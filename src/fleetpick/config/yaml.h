@@ -23,7 +23,8 @@ Error error_at(std::string_view source, const YAML::Node& node, std::string_view
                std::string_view what);
 
 // Parses a whole document. Syntax errors read "source:line:col: message";
-// a repeated key anywhere reads "source:line:col: key: duplicate key".
+// a repeated key anywhere reads "source:line:col: key: duplicate key"; so
+// does a second document, which yaml-cpp alone would drop.
 Result<YAML::Node> parse(std::string_view text, std::string_view source);
 
 // A short description of what a node holds, for "got ..." in messages.

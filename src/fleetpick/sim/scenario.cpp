@@ -354,6 +354,15 @@ Result<Scenario> resolve_scenario(const std::string& scenario_file,
     s = std::move(loaded).value();
     source = scenario_file;
   }
+  // A repeated key in a file is an error; a repeated --set is too, rather
+  // than the last one silently winning.
+  std::map<std::string, std::string_view> given;
+  for (const auto& assignment : overrides) {
+    const std::string key = assignment.substr(0, assignment.find('='));
+    if (auto [it, fresh] = given.emplace(key, assignment); !fresh)
+      return Error{fmt::format("--set {}: given twice ('{}' and '{}'): give it once", key,
+                               it->second, assignment)};
+  }
   for (const auto& assignment : overrides) {
     auto next = override_unvalidated(s, assignment);
     if (!next) return next.error();

@@ -35,6 +35,17 @@ Result<std::string> scalar_text(const ReadContext& ctx, const YAML::Node& node,
   return node.Scalar();
 }
 
+// A quoted scalar ("12", '12') is a string in YAML, and in the JSON a tool
+// makes of the file: a count or a switch written so is a slip worth naming.
+bool is_quoted(const YAML::Node& node) { return node.IsScalar() && node.Tag() == "!"; }
+
+Error quoted_value(const ReadContext& ctx, const YAML::Node& node, std::string_view key,
+                   std::string_view expected) {
+  return ctx.error(node, key,
+                   fmt::format("expected {}, got the quoted string \"{}\": write it without quotes",
+                               expected, node.Scalar()));
+}
+
 std::string_view trim(std::string_view s) {
   while (!s.empty() && s.front() == ' ') s.remove_prefix(1);
   while (!s.empty() && s.back() == ' ') s.remove_suffix(1);
@@ -118,6 +129,7 @@ KeyDef integer_key(std::string path, Access access, int64_t lo, int64_t hi, std:
     const std::string expected = fmt::format("an integer in {}..{}", lo, hi);
     auto text = scalar_text(ctx, node, key, expected);
     if (!text) return text.error();
+    if (is_quoted(node)) return quoted_value(ctx, node, key, expected);
     std::string_view t = trim(*text);
     if (!t.empty() && t.front() == '+') t.remove_prefix(1);
     int64_t v = 0;
@@ -173,6 +185,8 @@ KeyDef number_key(std::string path, Access access, Dim dim, double lo, double hi
     const std::string expected = fmt::format("{} in {}", type_of(dim), range_text(lo, hi, unit));
     auto text = scalar_text(ctx, node, key, expected);
     if (!text) return text.error();
+    // "10m" is text with a unit, quoted or not; a quoted bare "10" is not.
+    if (is_quoted(node) && to_double(*text)) return quoted_value(ctx, node, key, expected);
     const auto v = to_double_with_unit(*text, units_of(dim));
     if (!v || *v < lo || *v > hi)
       return ctx.error(node, key, fmt::format("expected {}, got '{}'", expected, *text));
@@ -238,6 +252,7 @@ KeyDef bool_key(std::string path, Access access, std::string doc) {
                                   Scenario& s) -> Status {
     auto text = scalar_text(ctx, node, key, "true or false");
     if (!text) return text.error();
+    if (is_quoted(node)) return quoted_value(ctx, node, key, "true or false");
     if (*text == "true" || *text == "yes" || *text == "on") {
       access(s) = true;
     } else if (*text == "false" || *text == "no" || *text == "off") {

@@ -268,6 +268,12 @@ Result<std::vector<SweepPoint>> expand_grid(const std::string& scenario_file,
           "--grid {}: the key is swept twice; give all its values in one --grid", axis.key)};
     const KeyDef* def = find_scenario_key(axis.key);
     if (def == nullptr) return Error{fmt::format("--grid {}: unknown scenario key", axis.key)};
+    for (const auto& set : sets)
+      if (set.substr(0, set.find('=')) == axis.key)
+        return Error{fmt::format(
+            "--grid {}: also given as --set {}; the grid sets the key at every point, so drop "
+            "the --set",
+            axis.key, set)};
     if (axis.values.empty())
       return Error{fmt::format("--grid {}: expected at least one value", axis.key)};
     defs.push_back(def);
