@@ -4,6 +4,7 @@
 // sim/run_folder.h). Logic lives in sim/.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -234,6 +235,11 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
           }
           exit_code.value = usage_error(
               fmt::format("--policies: unknown policy '{}' (expected one of {})", name, names));
+          return;
+        }
+        if (std::count(o->policies.begin(), o->policies.end(), name) > 1) {
+          exit_code.value =
+              usage_error(fmt::format("--policies: '{}' is given twice; name each once", name));
           return;
         }
         if (it != variants.begin()) chosen.push_back(*it);

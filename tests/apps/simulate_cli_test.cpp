@@ -10,10 +10,10 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-
-#include "cli_runner.h"
 #include <sstream>
 #include <string>
+
+#include "cli_runner.h"
 
 namespace fleetpick {
 namespace {
@@ -28,9 +28,10 @@ class SimulateCli : public clitest::CliTest {
  protected:
   void SetUp() override {
     CliTest::SetUp();
-    small_ = write("small.yaml",
-                   "name: cli-small\nshift: 1h\nlayout:\n  generate:\n    aisles: 4\n    bays_per_side: 10\n"
-                   "orders:\n  rate_per_hour: 150\nrobots:\n  count: 6\npickers:\n  count: 2\n");
+    small_ = write(
+        "small.yaml",
+        "name: cli-small\nshift: 1h\nlayout:\n  generate:\n    aisles: 4\n    bays_per_side: 10\n"
+        "orders:\n  rate_per_hour: 150\nrobots:\n  count: 6\npickers:\n  count: 2\n");
   }
   std::filesystem::path file(const std::string& name) const { return dir_ / name; }
   std::string small_;
@@ -46,7 +47,10 @@ TEST_F(SimulateCli, UnknownScenarioKeyNamesFileLineAndKeyAndFails) {
 TEST_F(SimulateCli, BadOverrideAndMissingFileFail) {
   CliRun r = run("simulate --set robots.count=lots");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("--set robots.count=lots: robots.count: expected an integer in 1..100000, got 'lots'"));
+  EXPECT_THAT(
+      r.err,
+      HasSubstr(
+          "--set robots.count=lots: robots.count: expected an integer in 1..100000, got 'lots'"));
   r = run("simulate --scenario " + path("nope.yaml"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err, HasSubstr("nope.yaml: cannot open file"));
@@ -174,7 +178,8 @@ TEST_F(SimulateCli, AnAisleWidthOnALaneEdgeIsWarnedAbout) {
 
 TEST_F(SimulateCli, OutputFilesAreIdenticalAcrossRunsAndThreads) {
   ASSERT_EQ(run("simulate -q --scenario " + small_ + " --out " + path("a")).exit_code, 0);
-  ASSERT_EQ(run("simulate -q --threads 1 --scenario " + small_ + " --out " + path("b")).exit_code, 0);
+  ASSERT_EQ(run("simulate -q --threads 1 --scenario " + small_ + " --out " + path("b")).exit_code,
+            0);
   for (const char* f : {"summary.json", "visits.csv", "orders.csv", "timeseries.csv"}) {
     const std::string a = slurp(file("a") / f);
     EXPECT_FALSE(a.empty()) << f;
@@ -185,8 +190,8 @@ TEST_F(SimulateCli, OutputFilesAreIdenticalAcrossRunsAndThreads) {
 }
 
 TEST_F(SimulateCli, CompareListsPoliciesWithIntervals) {
-  const CliRun r = run("compare -n 2 --policies ratio --policies density --scenario " + small_ + " --out " +
-                       path("cmp"));
+  const CliRun r = run("compare -n 2 --policies ratio --policies density --scenario " + small_ +
+                       " --out " + path("cmp"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("baseline"));
   EXPECT_THAT(r.out, HasSubstr("ratio"));
@@ -197,6 +202,10 @@ TEST_F(SimulateCli, CompareListsPoliciesWithIntervals) {
   const CliRun bad = run("compare --policies fastest --scenario " + small_);
   EXPECT_EQ(bad.exit_code, 2) << bad.err;  // a usage error, as a value CLI11 checks
   EXPECT_THAT(bad.err, HasSubstr("unknown policy 'fastest'"));
+  // A policy named twice would run twice, as two rows of one policy.
+  const CliRun twice = run("compare --policies ratio --policies ratio --scenario " + small_);
+  EXPECT_EQ(twice.exit_code, 2) << twice.err;
+  EXPECT_THAT(twice.err, HasSubstr("--policies: 'ratio' is given twice; name each once"));
 }
 
 // ---------------------------------------------------- usage and flags --

@@ -3,6 +3,7 @@
 // cost parsing, and the size search on a small, short scenario.
 #include "fleetpick/sim/sweep.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -16,6 +17,8 @@
 
 namespace fleetpick::sim {
 namespace {
+
+using ::testing::HasSubstr;
 
 const std::string kSmall = std::string(FLEETPICK_SOURCE_DIR) + "/scenarios/small-site.yaml";
 const std::vector<std::string> kShort = {"shift=30min"};
@@ -115,6 +118,18 @@ TEST(ExpandGrid, BadValueIsReportedBeforeAnyRunNamingKeyAndValue) {
   auto twice = expand_grid(kSmall, kShort, {*a, *a});
   ASSERT_FALSE(twice);
   EXPECT_NE(twice.error().message.find("swept twice"), std::string::npos);
+}
+
+// The grid would override the --set at every point without a word.
+TEST(ExpandGrid, AKeyBothSetAndSweptIsRefused) {
+  auto a = parse_grid("pickers.count=2,3");
+  ASSERT_TRUE(a);
+  auto points = expand_grid(kSmall, {"shift=30min", "pickers.count=4"}, {*a});
+  ASSERT_FALSE(points);
+  EXPECT_EQ(points.error().message,
+            "--grid pickers.count: also given as --set pickers.count=4; the grid sets the key at "
+            "every point, so drop the --set");
+  EXPECT_TRUE(expand_grid(kSmall, {"shift=30min", "robots.count=4"}, {*a}));
 }
 
 TEST(Objective, ParsesDirectionAndListsValidKpis) {
@@ -377,6 +392,25 @@ TEST(Targets, ParseUnitsAndRejectUnknownKpis) {
   EXPECT_FALSE(parse_target("units_per_hour=3000"));
   EXPECT_FALSE(parse_target("units_per_hour>=lots"));
   EXPECT_FALSE(parse_target("order_cycle_p95_s<=soon"));
+}
+
+// A target no run can meet (or every run meets) is a slip in the flag.
+TEST(Targets, ValuesOutsideTheKpisRangeAreRefused) {
+  auto share = parse_target("robot_utilisation>=150");
+  ASSERT_FALSE(share);
+  EXPECT_EQ(share.error().message,
+            "--target robot_utilisation>=150: robot_utilisation is a share: expected a number in "
+            "0..1 (or a percentage such as 80%), got '150'");
+  auto percent = parse_target("picker_utilisation>=80%");
+  ASSERT_TRUE(percent) << percent.error().message;
+  EXPECT_DOUBLE_EQ(percent->threshold, 0.8);
+  EXPECT_DOUBLE_EQ(parse_target("keeps_up>=0.9")->threshold, 0.9);
+  EXPECT_FALSE(parse_target("keeps_up>=101%"));
+  // Charger load past 1 is a fleet the chargers cannot keep up with.
+  EXPECT_DOUBLE_EQ(parse_target("charger_load<=1.5")->threshold, 1.5);
+  auto negative = parse_target("units_per_hour>=-5");
+  ASSERT_FALSE(negative);
+  EXPECT_THAT(negative.error().message, HasSubstr("expected a number >= 0"));
 }
 
 TEST(Targets, OneSidedBound) {

@@ -69,11 +69,25 @@ Result<Target> parse_target(const std::string& text) {
           "--target {}: {} is a time: expected a duration such as 10min, 90s or 600, got '{}'",
           text, key, value)};
     t.threshold = to_seconds(*d);
+  } else if (def.unit == "share") {
+    // A share reads as 0.8 or as 80%; 80 alone is a share of 80, which no
+    // utilisation reaches, so it is refused rather than never met.
+    const bool percent = value.ends_with('%');
+    auto n = parse_number(percent ? trim_blanks(std::string_view(value).substr(0, value.size() - 1))
+                                  : value);
+    const double limit = key == "charger_load" ? std::numeric_limits<double>::max() : 1.0;
+    if (n && percent) *n /= 100;
+    if (!n || *n < 0 || *n > limit)
+      return Error{fmt::format(
+          "--target {}: {} is a share: expected {} (or a percentage such as 80%), got '{}'", text,
+          key, limit == 1.0 ? "a number in 0..1" : "a number >= 0", value)};
+    t.threshold = *n;
   } else {
     auto n = parse_number(value);
-    if (!n)
-      return Error{fmt::format("--target {}: expected a number in {} after the operator, got '{}'",
-                               text, def.unit.empty() ? "the KPI's unit" : def.unit, value)};
+    if (!n || *n < 0)
+      return Error{
+          fmt::format("--target {}: expected a number >= 0 in {} after the operator, got '{}'",
+                      text, def.unit.empty() ? "the KPI's unit" : def.unit, value)};
     t.threshold = *n;
   }
   return t;
