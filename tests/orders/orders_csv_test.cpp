@@ -92,6 +92,23 @@ TEST_F(OrdersCsv, MissingRequiredColumn) {
   }
 }
 
+// An optional column in another case would be an unknown column, ignored
+// with all its values; a required one would be "missing".
+TEST_F(OrdersCsv, AColumnNameInTheWrongCaseIsNamed) {
+  auto r = read("order_id,release_s,sku,quantity,Priority\nA,1,SKU1,1,5\n");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().message, path_ +
+                                   ":1: header column 'Priority': expected 'priority' (column "
+                                   "names are exact, in lower case)");
+  auto required = read("Order_ID,release_s,sku,quantity\nA,1,SKU1,1\n");
+  ASSERT_FALSE(required.ok());
+  EXPECT_NE(required.error().message.find("header column 'Order_ID': expected 'order_id'"),
+            std::string::npos)
+      << required.error().message;
+  // A column of its own (a WMS export has more) is still ignored.
+  EXPECT_TRUE(read("order_id,release_s,sku,quantity,zone\nA,1,SKU1,1,Z1\n").ok());
+}
+
 // A file that starts with data: the first row is read as the header and is
 // reported as what it is, whatever its fields (numbers, repeats, blanks).
 TEST_F(OrdersCsv, NoHeaderRowSaysWhatTheHeaderIs) {

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -58,6 +59,31 @@ bool is_number(std::string_view field) {
   const char* end = field.data() + field.size();
   auto [ptr, ec] = std::from_chars(field.data(), end, value);
   return !field.empty() && ec == std::errc{} && ptr == end;
+}
+
+// The names in "order_id,release_s[,function,priority]".
+std::vector<std::string> expected_column_names(std::string_view expected_header) {
+  std::vector<std::string> names;
+  std::string name;
+  for (const char c : expected_header) {
+    if (c == ',' || c == '[' || c == ']') {
+      if (!name.empty()) names.push_back(std::move(name));
+      name.clear();
+    } else {
+      name += c;
+    }
+  }
+  if (!name.empty()) names.push_back(std::move(name));
+  return names;
+}
+
+bool equal_ignoring_case(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(a[i])) !=
+        std::tolower(static_cast<unsigned char>(b[i])))
+      return false;
+  return true;
 }
 
 }  // namespace
@@ -154,6 +180,14 @@ Result<CsvTable> parse_csv(std::string_view text, std::string source,
     if (!table.expected_header.empty() && is_number(table.header[c]))
       return header_error(fmt::format("header column '{}' is a number", table.header[c]));
   }
+  // Column names are exact: "Priority" beside an expected "priority" would
+  // otherwise be an unknown column, ignored, and its values with it.
+  for (const std::string& expected : expected_column_names(table.expected_header))
+    for (const std::string& h : table.header)
+      if (h != expected && equal_ignoring_case(h, expected))
+        return Error{fmt::format(
+            "{}:1: header column '{}': expected '{}' (column names are exact, in lower case)",
+            table.source, h, expected)};
   // Names and SKUs end up in JSON, which must be Unicode.
   for (size_t c = 0; c < table.header.size(); ++c)
     if (const auto bad = invalid_utf8(table.header[c]))
