@@ -58,6 +58,21 @@ TEST(Kpis, EveryKeyTheTerminalTableReadsExists) {
   EXPECT_GT(k.get("units_per_hour"), 0);
 }
 
+// The header gives the shift in tenths of an hour where that is exact, and
+// as written otherwise: a 90 s run once read "0.0 h shift".
+TEST(Kpis, TheTableHeaderShowsAShortShiftAsWritten) {
+  Scenario s = simtest::small_scenario();
+  s.shift = Millis{90'000};
+  const simtest::SimRun short_run = simtest::run_scenario(s);
+  ASSERT_TRUE(short_run.site);
+  const std::string table = summary_table(s, short_run.result, compute_kpis(short_run.result));
+  EXPECT_NE(table.find("pickers, 90s shift\n"), std::string::npos) << table;
+  s.shift = Millis{30 * 60'000};
+  const simtest::SimRun half = simtest::run_scenario(s);
+  EXPECT_NE(summary_table(s, half.result, compute_kpis(half.result)).find("pickers, 0.5 h shift\n"),
+            std::string::npos);
+}
+
 // The small site keeps up with its 240 orders/h (its queue at the end is
 // under one fleet load); with one robot it cannot: the orders waiting at the
 // end are more than the fleet carries, keeps_up is 0 and the table warns.

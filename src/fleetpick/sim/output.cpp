@@ -542,9 +542,12 @@ std::string dwell_limit_text(const DwellPolicyDef& policy) {
 std::string summary_table(const Scenario& scenario, const SimResult& r, const Kpis& k,
                           std::string_view command) {
   std::string out;
-  out += fmt::format("fleetpick {}: {} (seed {}), {} robots, {} pickers, {:.1f} h shift\n", command,
-                     scenario.name, scenario.seed, r.robots, r.pickers,
-                     to_seconds(r.horizon) / 3600.0);
+  // In tenths of an hour where that is exact; a 90 s shift is no "0.0 h".
+  const std::string shift = r.horizon.count() % 360'000 == 0
+                                ? fmt::format("{:.1f} h", to_seconds(r.horizon) / 3600.0)
+                                : format_duration(r.horizon);
+  out += fmt::format("fleetpick {}: {} (seed {}), {} robots, {} pickers, {} shift\n", command,
+                     scenario.name, scenario.seed, r.robots, r.pickers, shift);
   out += fmt::format(
       "policy: {}\n\n",
       scenario.policy.skipping_enabled
