@@ -283,6 +283,14 @@ TEST_F(ListWhileTheStoreLags, TheBacklogCountsOrdersHeldForTheirReleaseTime) {
   ASSERT_TRUE(live_->submit_orders(request, srv::Caller{srv::Role::kWms, "test-wms"}).ok());
   ASSERT_TRUE(taken_by_a_robot(on_robot));
   EXPECT_EQ(live_->kpis().backlog_orders, 2);
+  // On /metrics the two are apart: one waits for a robot, one for its time.
+  const auto gauge = [&](std::string_view name) {
+    for (const srv::Gauge& g : live_->gauges())
+      if (g.name == name) return g.value;
+    return -1.0;
+  };
+  EXPECT_EQ(gauge("fleetpick_orders_queued"), 1.0);
+  EXPECT_EQ(gauge("fleetpick_orders_held"), 1.0);
 }
 
 // A PATCH that repeats the current values writes nothing: the order's

@@ -165,7 +165,8 @@ TEST_P(OrderStoreTest, AnExternalIdHeldByAnotherSubmissionIsAConflictAndNothingI
   EXPECT_EQ(r.error().code, StoreErrc::kConflict);
   EXPECT_THAT(r.error().message, HasSubstr("orders[1].external_id: 'A' already exists as order 1"));
   EXPECT_EQ(r.error().field, "/orders/1/external_id");
-  EXPECT_THAT(r.error().message, HasSubstr("'k1'"));
+  // Not the other caller's idempotency key: that is its retry token.
+  EXPECT_THAT(r.error().message, Not(HasSubstr("k1")));
   EXPECT_EQ(r.error().expected, "an external_id no other order has");
   EXPECT_EQ(store->find_order("C").error().code, StoreErrc::kNotFound);
   EXPECT_EQ(store->count_orders()->total(), 2);

@@ -2225,6 +2225,10 @@ std::vector<srv::Gauge> LiveSite::gauges() {
                            "Orders waiting for a robot",
                            {},
                            static_cast<double>(c.queued_orders())});
+  out.push_back(srv::Gauge{"fleetpick_orders_held",
+                           "Orders held until their release time",
+                           {},
+                           static_cast<double>(held_.size())});
   out.push_back(srv::Gauge{"fleetpick_robots_waiting",
                            "Robots dwelling without a picker",
                            {},

@@ -270,7 +270,7 @@ StoreResult<SubmitResult> GroupCommitter::apply(const SubmitJob& job) {
     if (!*inserted) {
       auto owner = writer_.external_id_owner(order.external_id);
       if (!owner) return owner.error();
-      return external_id_taken(i, order.external_id, owner->first, owner->second);
+      return external_id_taken(i, order.external_id, owner->first);
     }
     if (auto st = writer_.insert_lines(id, order); !st) return st.error();
     result.orders.push_back(

@@ -177,13 +177,13 @@ StoreError key_reused(const Submission& s, const StoredKey& earlier) {
       "the orders first submitted with this key, or a new key"};
 }
 
-StoreError external_id_taken(size_t index, std::string_view external_id, int64_t owner,
-                             std::string_view owner_key) {
+// The other submission's idempotency key is not named: it is that caller's
+// retry token, and the order id is enough to look the order up.
+StoreError external_id_taken(size_t index, std::string_view external_id, int64_t owner) {
   StoreError error{StoreErrc::kConflict,
-                   fmt::format("orders[{}].external_id: '{}' already exists as order {} "
-                               "(submitted with idempotency key '{}'); nothing of this "
-                               "submission was stored",
-                               index, external_id, owner, owner_key),
+                   fmt::format("orders[{}].external_id: '{}' already exists as order {}; "
+                               "nothing of this submission was stored",
+                               index, external_id, owner),
                    "an external_id no other order has"};
   error.field = fmt::format("/orders/{}/external_id", index);
   return error;

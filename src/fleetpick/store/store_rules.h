@@ -85,8 +85,7 @@ struct StoredKey {
   int64_t order_count = 0;
 };
 StoreError key_reused(const Submission& s, const StoredKey& earlier);
-StoreError external_id_taken(size_t index, std::string_view external_id, int64_t owner,
-                             std::string_view owner_key);
+StoreError external_id_taken(size_t index, std::string_view external_id, int64_t owner);
 StoreError no_ids_left(std::string_view store_name);
 
 // What an order and a line were when a guarded step changed nothing.
