@@ -707,6 +707,56 @@ TEST_P(StateChanges, AQueuedWriteWhoseGroupFailsIsTriedAgainUntilItCommits) {
   }
 }
 
+// A COMMIT whose answer is lost (the connection broke during it) may have
+// committed. The queued write goes back to the queue as after any failure,
+// but the commit marker tells the next group that it is in: a partial pick
+// applied again would pick its unit twice, and a standalone audit entry
+// would be written twice (before the marker, both did on PostgreSQL).
+TEST_P(StateChanges, AQueuedWriteWhoseCommitAnswerWasLostIsNotAppliedTwice) {
+  ASSERT_TRUE(record(OrderAssigned{OrderId{0}, RobotId{1}, Millis{1}}));
+  store_->close();
+  std::mutex mu;
+  std::vector<std::string> background;
+  std::atomic<int> lost_answers{1};
+  StoreOptions options;
+  options.on_background_error = [&](const StoreError& e) {
+    std::lock_guard lock(mu);
+    background.push_back(e.message);
+  };
+  options.after_commit_for_testing = [&](size_t) -> StoreStatus {
+    if (lost_answers.fetch_sub(1) > 0)
+      return StoreError{StoreErrc::kUnavailable, "injected: the COMMIT's answer was lost"};
+    return {};
+  };
+  auto store = open_store(options);
+  ASSERT_TRUE(store);
+  // Line 1 holds 2 units: a second pick of 1 would pass its guard.
+  ASSERT_TRUE(store->record({LinePicked{OrderId{0}, 1, PickerId{3}, 1, Millis{2}},
+                             AuditEntry{Millis{2}, "site", "note", "order 0", "once"}},
+                            Ack::kQueued));
+  StoreStatus flushed = store->flush();
+  for (int i = 0; i < 3 && !flushed; ++i) flushed = store->flush();
+  ASSERT_TRUE(flushed) << flushed.error().message;
+  EXPECT_EQ(store->get(OrderId{0})->lines[1].picked_quantity, 1) << "picked twice";
+  auto log = store->audit_log(10);
+  ASSERT_TRUE(log.ok()) << log.error().message;
+  EXPECT_EQ(std::count_if(log->begin(), log->end(),
+                          [](const auto& a) { return a.entry.action == "note"; }),
+            1);
+  const StoreStats stats = store->stats();
+  EXPECT_EQ(stats.background_retries, 1u);
+  EXPECT_EQ(stats.background_failures, 0u) << "the retry was refused as a conflict";
+  std::lock_guard lock(mu);
+  ASSERT_EQ(background.size(), 1u);
+  EXPECT_THAT(background[0], HasSubstr("injected: the COMMIT's answer was lost"));
+  // The marker survives a restart: the next process's groups number on.
+  store->close();
+  auto again = open_store();
+  ASSERT_TRUE(again);
+  ASSERT_TRUE(again->record(AuditEntry{Millis{3}, "site", "note", "order 0", "after"}));
+  EXPECT_EQ(again->audit_log(10)->size(), log->size() + 1);
+}
+
 TEST_P(StateChanges, AuditEntriesCommitWithTheirChange) {
   auto st = store_->record({OrderCancelled{OrderId{2}, Millis{50}},
                             AuditEntry{Millis{50}, "admin-ann", "cancel", "order 2", "{}"}});

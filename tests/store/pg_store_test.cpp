@@ -284,6 +284,7 @@ TEST_P(PgStore, AVersionTwoDatabaseKeepsTheRobotOnlyOfCancelledUnitsStillAboard)
     pqxx::nontransaction tx(c);
     tx.exec(
         "DROP INDEX fleetpick.orders_units_aboard; DROP INDEX fleetpick.audit_by_action; "
+        "DROP TABLE fleetpick.commit_marker; "  // version 4's
         "UPDATE fleetpick.orders SET robot = 4 + id WHERE id = 1");
   }
   std::vector<int64_t> revisions;

@@ -129,15 +129,21 @@ std::vector<GroupCommitter::Request> GroupCommitter::run_group(std::vector<Reque
   });
   StoreStatus group_status;
   uint64_t created = 0;
+  int64_t group_number = -1;  // given once BEGIN succeeded
+  bool committed = false;     // COMMIT succeeded (even if its answer is then lost)
   if (writes) {
-    auto next = writer_.begin_group();
-    if (next) {
-      next_order_id_ = *next;
+    auto start = writer_.begin_group();
+    if (start) {
+      next_order_id_ = start->next_order_id;
+      group_number = last_group_ = std::max(last_group_, start->committed_group) + 1;
+      settle_unsure_jobs(group, start->committed_group);
     } else {
-      group_status = next.error();
+      group_status = start.error();
     }
     for (size_t i = 0; i < group.size() && group_status; ++i) {
       if (std::holds_alternative<FlushJob>(group[i])) continue;
+      if (const auto* rec = std::get_if<RecordJob>(&group[i]); rec && rec->committed_earlier)
+        continue;  // in the store already: applying it again would double it
       if (group_status = writer_.begin_request(); !group_status) break;
       const int64_t next_before = next_order_id_;
       const StoreError* refused = nullptr;
@@ -166,8 +172,14 @@ std::vector<GroupCommitter::Request> GroupCommitter::run_group(std::vector<Reque
     if (group_status && options_.before_commit_for_testing) {
       group_status = options_.before_commit_for_testing(group.size());
     }
-    if (group_status) group_status = writer_.commit_group();
-    if (!group_status) writer_.rollback_group();
+    if (group_status) {
+      group_status = writer_.commit_group(group_number);
+      committed = group_status.ok();
+    }
+    if (committed && options_.after_commit_for_testing) {
+      group_status = options_.after_commit_for_testing(group.size());
+    }
+    if (!group_status && !committed) writer_.rollback_group();
   }
 
   // Stats and background errors first: whoever a promise wakes sees them.
@@ -184,12 +196,13 @@ std::vector<GroupCommitter::Request> GroupCommitter::run_group(std::vector<Reque
     if (std::holds_alternative<FlushJob>(group[i])) continue;
     ++requests;
     auto* rec = std::get_if<RecordJob>(&group[i]);
-    if (rec == nullptr || !rec->detached) continue;
+    if (rec == nullptr || !rec->detached || rec->committed_earlier) continue;
     if (!group_status) {
       if (!rec->first_failure) rec->first_failure = now;
       StoreError e = group_status.error();
       if (!stopping && now - *rec->first_failure < options_.background_retry_for) {
         retried[i] = true;
+        rec->unsure_group = group_number;
         ++retries;
         e.message += " (a queued write: kept, and tried again)";
       } else {
@@ -231,12 +244,39 @@ std::vector<GroupCommitter::Request> GroupCommitter::run_group(std::vector<Reque
         submit->done.set_value(std::move(*outcomes[i].submit));
       }
     } else if (auto* rec = std::get_if<RecordJob>(&group[i])) {
-      rec->done.set_value(group_status ? outcomes[i].status : group_status);
+      rec->done.set_value(rec->committed_earlier || group_status ? outcomes[i].status
+                                                                 : group_status);
     } else {
       std::get<FlushJob>(group[i]).done.set_value(group_status);
     }
   }
   return retry;
+}
+
+void GroupCommitter::settle_unsure_jobs(std::vector<Request>& group, int64_t committed_group) {
+  // The group numbers only rise, and the first group after a failed one
+  // holds that one's retried jobs (they went back to the head of the
+  // queue): the marker read here is the failed group's, or one before it.
+  // Jobs of the same failed group still queued (more than one group's worth)
+  // are settled now too, before a later commit moves the marker past it.
+  std::vector<int64_t> settled;
+  const auto settle = [&](Request& request) {
+    auto* rec = std::get_if<RecordJob>(&request);
+    if (rec == nullptr || rec->unsure_group < 0) return;
+    if (std::find(settled.begin(), settled.end(), rec->unsure_group) == settled.end())
+      settled.push_back(rec->unsure_group);
+    rec->committed_earlier = committed_group >= rec->unsure_group;
+    rec->unsure_group = -1;
+  };
+  for (Request& request : group) settle(request);
+  if (settled.empty()) return;
+  std::lock_guard lock(mu_);
+  for (Request& request : queue_) {
+    const auto* rec = std::get_if<RecordJob>(&request);
+    if (rec != nullptr &&
+        std::find(settled.begin(), settled.end(), rec->unsure_group) != settled.end())
+      settle(request);
+  }
 }
 
 StoreResult<SubmitResult> GroupCommitter::apply(const SubmitJob& job) {

@@ -37,14 +37,21 @@
 
 namespace fleetpick::store {
 
+// What a group's transaction starts from, read inside it.
+struct GroupStart {
+  int64_t next_order_id = 0;    // max(id) + 1, 0 when empty
+  int64_t committed_group = 0;  // the commit marker: the last group committed
+};
+
 class GroupWriter : public EventWriter {
  public:
-  // BEGIN, and the next free order id (max(id) + 1, 0 when empty).
-  virtual StoreResult<int64_t> begin_group() = 0;
+  // BEGIN, the next free order id and the commit marker.
+  virtual StoreResult<GroupStart> begin_group() = 0;
   virtual StoreStatus begin_request() = 0;  // SAVEPOINT
   virtual StoreStatus undo_request() = 0;   // ROLLBACK TO SAVEPOINT
   virtual StoreStatus end_request() = 0;    // RELEASE SAVEPOINT
-  virtual StoreStatus commit_group() = 0;
+  // Sets the commit marker to `group` (larger than any before), then COMMIT.
+  virtual StoreStatus commit_group(int64_t group) = 0;
   // After a failure anywhere in the group; must leave no transaction open.
   virtual void rollback_group() = 0;
   // Between groups, once the callers are released (SQLite checkpoints here).
@@ -100,6 +107,11 @@ class GroupCommitter {
     // A detached job whose group failed: when it first did (retries go on
     // until StoreOptions::background_retry_for after it).
     std::optional<std::chrono::steady_clock::time_point> first_failure;
+    // The number of the group it was applied in when that group failed: it
+    // may have committed after all (a lost COMMIT answer), which the next
+    // group's commit marker tells; -1 when nothing of it can have committed.
+    int64_t unsure_group = -1;
+    bool committed_earlier = false;  // what the marker told: it is done
   };
   struct FlushJob {
     std::promise<StoreStatus> done;
@@ -111,11 +123,15 @@ class GroupCommitter {
   // Returns the detached jobs of a failed group to be tried again.
   std::vector<Request> run_group(std::vector<Request>& group);
   StoreResult<SubmitResult> apply(const SubmitJob& job);
+  // With the commit marker read at a group's start: settles the jobs of
+  // this group and of the queue whose earlier group's outcome was unknown.
+  void settle_unsure_jobs(std::vector<Request>& group, int64_t committed_group);
 
   const std::string name_;
   const StoreOptions& options_;
   GroupWriter& writer_;
   int64_t next_order_id_ = 0;  // within the current group; committer thread only
+  int64_t last_group_ = 0;     // the last group number given out; committer thread
   Millis retry_pause_{0};      // before the next retry; 0 after a group commits
 
   mutable std::mutex mu_;  // queue_, stopping_

@@ -178,6 +178,15 @@ ALTER TABLE orders ENABLE TRIGGER orders_revision;
 CREATE INDEX orders_units_aboard ON orders(id) WHERE state = 'cancelled' AND robot IS NOT NULL;
 CREATE INDEX audit_by_action ON audit_log(action, seq);
 )sql"},
+      // As SQLite's version 7. A COMMIT whose answer the lost connection
+      // took may have committed: the next group reads this to know.
+      {4, "the commit marker: the number of the last write group committed", R"sql(
+CREATE TABLE commit_marker (
+  id BIGINT PRIMARY KEY CHECK (id = 0),
+  last_group BIGINT NOT NULL CHECK (last_group >= 0)
+);
+INSERT INTO commit_marker VALUES (0, 0);
+)sql"},
   };
   return migrations;
 }
@@ -451,7 +460,7 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
   StoreResult<std::vector<StoredOrder>> read_orders(const char* sql, Args&&... args);
 
   // GroupWriter, on the committer thread.
-  StoreResult<int64_t> begin_group() override;
+  StoreResult<GroupStart> begin_group() override;
   StoreStatus begin_request() override { return exec("SAVEPOINT", "SAVEPOINT request"); }
   StoreStatus undo_request() override {
     return exec("ROLLBACK TO SAVEPOINT", "ROLLBACK TO SAVEPOINT request");
@@ -459,7 +468,7 @@ class PostgresOrderStore final : public OrderStore, private GroupWriter {
   StoreStatus end_request() override {
     return exec("RELEASE SAVEPOINT", "RELEASE SAVEPOINT request");
   }
-  StoreStatus commit_group() override;
+  StoreStatus commit_group(int64_t group) override;
   void rollback_group() override;
   StoreResult<std::optional<StoredKey>> find_key(const std::string& key) override;
   StoreResult<std::vector<SubmittedOrder>> orders_between(int64_t first, int64_t last) override;
@@ -735,13 +744,13 @@ StoreStatus PostgresOrderStore::reconnect() {
   return {};
 }
 
-StoreResult<int64_t> PostgresOrderStore::begin_group() {
+StoreResult<GroupStart> PostgresOrderStore::begin_group() {
   // READ COMMITTED suffices: the table lock makes this the only writer of
   // orders until COMMIT, so max(id) cannot move under the group.
   constexpr const char* kBegin =
       "BEGIN ISOLATION LEVEL READ COMMITTED; SET LOCAL search_path = fleetpick; "
       "SET LOCAL synchronous_commit = on; LOCK TABLE orders IN EXCLUSIVE MODE; "
-      "SELECT coalesce(max(id) + 1, 0) FROM orders";
+      "SELECT coalesce(max(id) + 1, 0), (SELECT last_group FROM commit_marker) FROM orders";
   // A loss found at BEGIN has cost nothing yet: reconnect and try once more.
   for (int attempt = 0;; ++attempt) {
     if (!writer_lost_ && (!writer_ || writer_->backendpid() != writer_pid_)) {
@@ -751,11 +760,13 @@ StoreResult<int64_t> PostgresOrderStore::begin_group() {
     if (writer_lost_) {
       if (auto st = reconnect(); !st) return st.error();
     }
-    StoreResult<int64_t> next = StoreError{};
+    StoreResult<GroupStart> next = StoreError{};
     try {
       tx_ = std::make_unique<pqxx::nontransaction>(*writer_);
-      next = on_writer(
-          "BEGIN", [&](pqxx::nontransaction& tx) { return tx.exec(kBegin)[0][0].as<int64_t>(); });
+      next = on_writer("BEGIN", [&](pqxx::nontransaction& tx) {
+        const pqxx::result r = tx.exec(kBegin);
+        return GroupStart{r[0][0].as<int64_t>(), r[0][1].as<int64_t>()};
+      });
     } catch (const std::exception& e) {
       next = writer_error("BEGIN", e);
     }
@@ -773,8 +784,10 @@ StoreResult<int64_t> PostgresOrderStore::begin_group() {
   }
 }
 
-StoreStatus PostgresOrderStore::commit_group() {
-  auto st = exec("COMMIT", "COMMIT");
+StoreStatus PostgresOrderStore::commit_group(int64_t group) {
+  // One round trip: the marker goes with the COMMIT.
+  const std::string sql = fmt::format("UPDATE commit_marker SET last_group = {}; COMMIT", group);
+  auto st = exec("COMMIT", sql.c_str());
   if (st) tx_.reset();
   return st;
 }

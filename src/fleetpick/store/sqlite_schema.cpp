@@ -106,6 +106,16 @@ WHERE state = 'cancelled' AND robot IS NOT NULL AND (
 CREATE INDEX orders_units_aboard ON orders(id) WHERE state = 'cancelled' AND robot IS NOT NULL;
 CREATE INDEX audit_by_action ON audit_log(action, seq);
 )sql"},
+      // Each group commits its number here, so that the writes of a group
+      // whose COMMIT failed are applied again only if it did not commit.
+      {7, "the commit marker: the number of the last write group committed",
+       R"sql(
+CREATE TABLE commit_marker (
+  id INTEGER PRIMARY KEY CHECK (id = 0),
+  last_group INTEGER NOT NULL CHECK (last_group >= 0)
+);
+INSERT INTO commit_marker VALUES (0, 0);
+)sql"},
   };
   return migrations;
 }

@@ -73,6 +73,7 @@ enum Stmt : size_t {
   kLastAudit,
   kCounts,
   kLatestRevision,
+  kMarkGroup,
   kStmtCount,
 };
 
@@ -96,7 +97,7 @@ constexpr const char* kSql[kStmtCount] = {
     "SAVEPOINT request",
     "RELEASE request",
     "ROLLBACK TO request",
-    "SELECT coalesce(max(id) + 1, 0) FROM orders",
+    "SELECT coalesce(max(id) + 1, 0), (SELECT last_group FROM commit_marker) FROM orders",
     "SELECT fingerprint, received_at, first_order_id, order_count FROM submissions "
     "WHERE idempotency_key = ?1",
     "INSERT INTO submissions(idempotency_key, fingerprint, received_at, first_order_id, "
@@ -196,6 +197,7 @@ constexpr const char* kSql[kStmtCount] = {
     "ORDER BY seq DESC LIMIT 1",
     "SELECT state, count(*) FROM orders GROUP BY state",
     "SELECT coalesce(max(revision), 0) FROM orders",
+    "UPDATE commit_marker SET last_group = ?1",
 };
 #undef FLEETPICK_NEXT_REVISION
 #undef FLEETPICK_ORDER_COLUMNS
@@ -242,11 +244,11 @@ class SqliteOrderStore final : public OrderStore, private GroupWriter {
   void checkpoint_if_due();
 
   // GroupWriter, on the committer thread.
-  StoreResult<int64_t> begin_group() override;
+  StoreResult<GroupStart> begin_group() override;
   StoreStatus begin_request() override { return run_simple(kSavepoint, "SAVEPOINT"); }
   StoreStatus undo_request() override { return run_simple(kRollbackTo, "ROLLBACK TO SAVEPOINT"); }
   StoreStatus end_request() override { return run_simple(kRelease, "RELEASE SAVEPOINT"); }
-  StoreStatus commit_group() override { return run_simple(kCommit, "COMMIT"); }
+  StoreStatus commit_group(int64_t group) override;
   void rollback_group() override;
   void after_group() override { checkpoint_if_due(); }
   StoreResult<std::optional<StoredKey>> find_key(const std::string& key) override;
@@ -536,11 +538,20 @@ StoreStatus SqliteOrderStore::run_simple(Stmt s, std::string_view what) {
   return {};
 }
 
-StoreResult<int64_t> SqliteOrderStore::begin_group() {
+StoreResult<GroupStart> SqliteOrderStore::begin_group() {
   if (auto st = run_simple(kBegin, "BEGIN"); !st) return st.error();
   StatementUse next(ws(kNextOrderId));
   if (next->step() != SQLITE_ROW) return db_error("reading the next order id");
-  return next->int64(0);
+  return GroupStart{next->int64(0), next->int64(1)};
+}
+
+StoreStatus SqliteOrderStore::commit_group(int64_t group) {
+  {
+    StatementUse mark(ws(kMarkGroup));
+    mark->bind(1, group);
+    if (mark->step() != SQLITE_DONE) return db_error("writing the commit marker");
+  }
+  return run_simple(kCommit, "COMMIT");
 }
 
 void SqliteOrderStore::rollback_group() {

@@ -46,7 +46,11 @@ struct StoreOptions {
   // callers acted on it (a server that has packed the order): they go back
   // to the head of the queue and are tried again after a pause (50 ms,
   // doubling up to 2 s) until they commit, or fail as before once this long
-  // has passed since their first failure, or the store closes.
+  // has passed since their first failure, or the store closes. A COMMIT
+  // whose answer was lost (the connection broke during it) may have
+  // committed: every group writes its number in the store (the commit
+  // marker), and the next group reads it back before it applies the
+  // writes again, so a write that did commit is never applied twice.
   Millis background_retry_for{60'000};
   // Failures of Ack::kQueued requests (and SQLite's checkpoints), called on
   // the committer thread: it must not wait for the store (log, count, return).
@@ -56,6 +60,9 @@ struct StoreOptions {
   // transaction, before COMMIT; an error fails the whole group as a failed
   // commit would.
   std::function<StoreStatus(size_t group_requests)> before_commit_for_testing;
+  // Tests only: called after each group's COMMIT succeeded; an error fails
+  // the group as a COMMIT whose answer was lost would (it did commit).
+  std::function<StoreStatus(size_t group_requests)> after_commit_for_testing;
 };
 
 StoreError invalid(std::string message);
