@@ -10,6 +10,7 @@
 #include <mutex>
 #include <set>
 
+#include "fleetpick/controller/controller.h"
 #include "fleetpick/core/csv.h"
 #include "fleetpick/orders/stream.h"
 
@@ -68,6 +69,24 @@ std::optional<std::string> zones_without_pickers_warning(const sim::Scenario& sc
       zones, pickers, unpicked, zones);
 }
 
+std::optional<std::string> zones_without_aisles_warning(const sim::Scenario& scenario) {
+  const int zones = scenario.pickers.zones, aisles = scenario.layout.generate.aisles;
+  if (scenario.pickers.awareness != controller::PickerAwareness::kZone ||
+      scenario.layout.source != LayoutSource::kGenerate || zones <= aisles)
+    return std::nullopt;
+  const std::vector<int> empty = controller::zones_without_aisles(aisles, zones);
+  std::string list;
+  for (size_t i = 0; i < empty.size() && i < 8; ++i)
+    list += fmt::format("{}{}", i ? ", " : "", empty[i]);
+  if (empty.size() > 8) list += fmt::format(" and {} more", empty.size() - 8);
+  return fmt::format(
+      "warning: pickers.zones {} with layout.generate.aisles {} (awareness: zone): zone{} {} "
+      "hold{} no aisle, so the pickers working {} (picker p works zone p mod {}) never pick; "
+      "expected pickers.zones <= {}",
+      zones, aisles, empty.size() == 1 ? "" : "s", list, empty.size() == 1 ? "s" : "",
+      empty.size() == 1 ? "it" : "them", zones, aisles);
+}
+
 std::optional<std::string> aisle_lanes_on_an_edge_warning(const sim::Scenario& scenario) {
   if (scenario.traffic.model != sim::TrafficModel::kZones ||
       scenario.layout.source != LayoutSource::kGenerate)
@@ -109,7 +128,7 @@ void warn_about_scenario(const sim::Scenario& scenario) {
   static std::set<std::string> printed;
   for (const auto& warning :
        {orders_outside_shift_warning(scenario), zones_without_pickers_warning(scenario),
-        aisle_lanes_on_an_edge_warning(scenario)}) {
+        zones_without_aisles_warning(scenario), aisle_lanes_on_an_edge_warning(scenario)}) {
     if (!warning) continue;
     std::lock_guard lock(mu);
     if (printed.insert(*warning).second) std::cerr << *warning << "\n";

@@ -25,6 +25,13 @@ std::optional<std::string> orders_outside_shift_warning(const sim::Scenario& sce
 // naming the keys and the zones without a picker; nullopt otherwise.
 std::optional<std::string> zones_without_pickers_warning(const sim::Scenario& scenario);
 
+// Awareness zone on a generated layout with more zones than aisles: the
+// zones that hold no aisle (controller::zones_without_aisles) have no work,
+// so their pickers never pick. A warning naming those zones; nullopt
+// otherwise (and for a layout from files, whose aisles are known only once
+// it is read).
+std::optional<std::string> zones_without_aisles_warning(const sim::Scenario& scenario);
+
 // traffic.model zones on a generated layout whose aisle width lies within
 // kLaneEdgeShare of a lane below the next lane count (2.9 m with 1.5 m
 // lanes: one lane, where 3.0 m holds two) or above its own (3.0 m with

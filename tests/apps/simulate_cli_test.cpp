@@ -148,6 +148,21 @@ TEST_F(SimulateCli, ZonesWithoutAPickerAreWarnedAbout) {
   EXPECT_EQ(r.err, "");
 }
 
+// More zones than aisles leave zones with no work, whatever the picker
+// count: the 4 aisles in 6 zones fill zones 0, 1, 3, 4 (zone (a-1)*6/4).
+TEST_F(SimulateCli, ZonesWithoutAnAisleAreWarnedAbout) {
+  const std::string base = " --set shift=10min --set pickers.awareness=zone --set pickers.count=6";
+  CliRun r = run("simulate -q --scenario " + small_ + base + " --set pickers.zones=6");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err,
+            "warning: pickers.zones 6 with layout.generate.aisles 4 (awareness: zone): zones 2, 5 "
+            "hold no aisle, so the pickers working them (picker p works zone p mod 6) never pick; "
+            "expected pickers.zones <= 4\n");
+  r = run("simulate -q --scenario " + small_ + base + " --set pickers.zones=4");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+}
+
 // With traffic, an aisle width near a lane edge flips one robot at a time
 // into robots passing: a warning naming both widths; away from it, none.
 TEST_F(SimulateCli, AnAisleWidthOnALaneEdgeIsWarnedAbout) {

@@ -171,7 +171,17 @@ ZoneMap::ZoneMap(const SiteModel& site, int zones) : site_(&site), zones_(std::m
     max_aisle = std::max(max_aisle, site.place(i).aisle);
   aisle_zone_.assign(static_cast<size_t>(max_aisle) + 1, 0);
   for (int a = 1; a <= max_aisle; ++a)
-    aisle_zone_[static_cast<size_t>(a)] = (a - 1) * zones_ / max_aisle;
+    aisle_zone_[static_cast<size_t>(a)] = zone_of_aisle(a, max_aisle, zones_);
+}
+
+std::vector<int> zones_without_aisles(int max_aisle, int zones) {
+  std::vector<bool> held(static_cast<size_t>(std::max(zones, 0)), false);
+  for (int a = 1; a <= max_aisle; ++a)
+    held[static_cast<size_t>(zone_of_aisle(a, max_aisle, zones))] = true;
+  std::vector<int> empty;
+  for (int z = 0; z < zones; ++z)
+    if (!held[static_cast<size_t>(z)]) empty.push_back(z);
+  return empty;
 }
 
 std::optional<ZoneId> ZoneMap::zone_of_site(SiteId site) const {

@@ -65,7 +65,14 @@ namespace fleetpick::controller {
 
 // Pickers' zones: `zones` contiguous blocks of aisle numbers, aisle a in
 // 1..max_aisle in zone (a - 1) * zones / max_aisle. A site outside every
-// aisle (a station, an open floor) is everyone's.
+// aisle (a station, an open floor) is everyone's. With more zones than
+// aisles, some zones hold no aisle (zones_without_aisles).
+inline int zone_of_aisle(int aisle, int max_aisle, int zones) {
+  return (aisle - 1) * zones / max_aisle;
+}
+// The zones in 0..zones-1 that hold none of the aisles 1..max_aisle, in order.
+std::vector<int> zones_without_aisles(int max_aisle, int zones);
+
 class ZoneMap {
  public:
   ZoneMap(const SiteModel& site, int zones);
