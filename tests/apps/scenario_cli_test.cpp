@@ -72,7 +72,7 @@ TEST_F(ScenarioCli, DuplicateKeysAreRefused) {
   const std::string file = write("dup.yaml", "policy:\n  max_dwell: 60s\n  max_dwell: 120s\n");
   const auto r = run("simulate --quiet --scenario " + file);
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr(file + ":3:3: max_dwell: duplicate key"));
+  EXPECT_THAT(r.err, HasSubstr(file + ":3:3: policy.max_dwell: duplicate key"));
 }
 
 TEST_F(ScenarioCli, AFolderOrAnEmptyFileIsAnError) {

@@ -314,8 +314,10 @@ TEST(ValidateNewFields, EachBadFieldIsNamedByItsScenarioKey) {
   d = {};
   d.adaptive.min_dwell = Millis{200'000};
   d.adaptive.max_dwell = Millis{100'000};
-  expect_starts_with(message_of(d),
-                     "adaptive.max_dwell: expected a duration >= adaptive.min_dwell");
+  EXPECT_EQ(message_of(d),
+            "adaptive.max_dwell: expected a duration >= adaptive.min_dwell (200s), got 100s");
+  d.adaptive.min_dwell = Millis{500};
+  EXPECT_EQ(message_of(d), "adaptive.min_dwell: expected a duration in 1s..3600s, got 0.5s");
   d = {};
   d.adaptive.picker_cycle = Millis{0};
   expect_starts_with(message_of(d), "adaptive.picker_cycle: expected");

@@ -73,7 +73,8 @@ TEST(EventQueue, PacksKindAndTargetWithoutLoss) {
 TEST(EventQueue, TimeNeverGoesBackUnderRandomLoad) {
   EventQueue q;
   Rng rng(3);
-  for (int i = 0; i < 1000; ++i) q.schedule(Millis{rng.uniform_int(0, 1000)}, static_cast<uint8_t>(rng.uniform_int(0, 3)), 0, 0);
+  for (int i = 0; i < 1000; ++i)
+    q.schedule(Millis{rng.uniform_int(0, 1000)}, static_cast<uint8_t>(rng.uniform_int(0, 3)), 0, 0);
   Millis last{0};
   int64_t popped = 0;
   while (auto e = q.pop()) {

@@ -158,13 +158,14 @@ TEST(ScenarioSchema, MemoryHeavyScenariosAreRefusedWithTheEstimate) {
 TEST(ScenarioSchema, DuplicateKeysAreRefusedWithBothLines) {
   auto s =
       apply_scenario_yaml(default_scenario(), "robots:\n  count: 3\n  count: 4\n", "site.yaml");
-  EXPECT_THAT(error_of(s), HasSubstr("site.yaml:3:3: count: duplicate key"));
+  EXPECT_THAT(error_of(s),
+              HasSubstr("site.yaml:3:3: robots.count: duplicate key (first given at line 2)"));
   s = apply_scenario_yaml(default_scenario(), "policy:\n  max_dwell: 60s\npolicy:\n  radius: 5\n",
                           "site.yaml");
   EXPECT_THAT(error_of(s), HasSubstr("site.yaml:3:1: policy: duplicate key"));
   s = apply_scenario_yaml(default_scenario(),
                           "induction:\n  time: {dist: fixed, value: 1s, value: 2s}\n", "site.yaml");
-  EXPECT_THAT(error_of(s), HasSubstr("duplicate key"));
+  EXPECT_THAT(error_of(s), HasSubstr("induction.time.value: duplicate key"));
 }
 
 TEST(ScenarioSchema, AFolderOrAnEmptyFileIsNotTheDefault) {

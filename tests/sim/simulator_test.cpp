@@ -19,8 +19,8 @@ using simtest::small_scenario;
 
 std::string all_outputs(const Scenario& s, const SimRun& run) {
   const Kpis k = compute_kpis(run.result);
-  return summary_json(s, run.result, k).dump() + visits_csv(*run.site, run.result) + orders_csv(run.result) +
-         timeseries_csv(run.result) + events_csv(run.result);
+  return summary_json(s, run.result, k).dump() + visits_csv(*run.site, run.result) +
+         orders_csv(run.result) + timeseries_csv(run.result) + events_csv(run.result);
 }
 
 TEST(Simulator, SameScenarioAndSeedGiveIdenticalBytes) {
@@ -38,22 +38,28 @@ void expect_consistent_accounting(const Scenario& s, const SimResult& r) {
   ASSERT_TRUE(check_invariants(r).ok()) << check_invariants(r).error().message;
   const int64_t horizon = r.horizon.count();
   // Every robot and picker is in exactly one state at every instant.
-  EXPECT_EQ(std::accumulate(r.robot_state_ms.begin(), r.robot_state_ms.end(), int64_t{0}), r.robots * horizon);
-  EXPECT_EQ(std::accumulate(r.picker_state_ms.begin(), r.picker_state_ms.end(), int64_t{0}), r.pickers * horizon);
+  EXPECT_EQ(std::accumulate(r.robot_state_ms.begin(), r.robot_state_ms.end(), int64_t{0}),
+            r.robots * horizon);
+  EXPECT_EQ(std::accumulate(r.picker_state_ms.begin(), r.picker_state_ms.end(), int64_t{0}),
+            r.pickers * horizon);
   // A robot being served is exactly a picker picking.
   EXPECT_EQ(r.robot_state_ms[static_cast<size_t>(RobotState::kServed)],
             r.picker_state_ms[static_cast<size_t>(PickerState::kPicking)]);
   // The time series add up to the totals.
   for (int st = 0; st < kRobotStates; ++st) {
     const auto& bins = r.series.robot_state_ms[static_cast<size_t>(st)];
-    EXPECT_EQ(std::accumulate(bins.begin(), bins.end(), int64_t{0}), r.robot_state_ms[static_cast<size_t>(st)]);
+    EXPECT_EQ(std::accumulate(bins.begin(), bins.end(), int64_t{0}),
+              r.robot_state_ms[static_cast<size_t>(st)]);
   }
-  EXPECT_EQ(std::accumulate(r.series.lines.begin(), r.series.lines.end(), int64_t{0}), r.lines_picked);
-  EXPECT_EQ(std::accumulate(r.series.units.begin(), r.series.units.end(), int64_t{0}), r.units_picked);
+  EXPECT_EQ(std::accumulate(r.series.lines.begin(), r.series.lines.end(), int64_t{0}),
+            r.lines_picked);
+  EXPECT_EQ(std::accumulate(r.series.units.begin(), r.series.units.end(), int64_t{0}),
+            r.units_picked);
   // Robot dwell time = the closed visits' dwell + what is still open at the end.
   int64_t closed_dwell = 0, skips = 0;
   for (const auto& v : r.visits) {
-    closed_dwell += std::min(v.dwell_end, r.horizon).count() - std::min(v.arrival, r.horizon).count();
+    closed_dwell +=
+        std::min(v.dwell_end, r.horizon).count() - std::min(v.arrival, r.horizon).count();
     if (!v.served) {
       ++skips;
       EXPECT_EQ(v.dwell(), s.policy.max_dwell) << "a robot leaves exactly at max dwell";
@@ -74,7 +80,8 @@ TEST(Simulator, InvariantsHoldOnEveryShippedScenario) {
     SCOPED_TRACE(file.string());
     auto s = load_scenario_file(file.string());
     ASSERT_TRUE(s.ok()) << s.error().message;
-    if (s->name == "default") s->shift = Millis{3'600'000};  // the full shift is the benchmark's job
+    if (s->name == "default")
+      s->shift = Millis{3'600'000};  // the full shift is the benchmark's job
     const SimRun run = run_scenario(*s);
     ASSERT_TRUE(run.site);
     EXPECT_GT(run.result.lines_picked, 0);
@@ -94,7 +101,9 @@ TEST(Simulator, LittlesLawHoldsForOrders) {
   // Arrival rate and mean time in system, with orders still open at the end
   // counted up to the horizon: then L = lambda * W holds exactly on the window.
   double in_system = 0;
-  for (const auto& o : r.orders) in_system += static_cast<double>((o.packed ? *o.packed : r.horizon).count() - o.release.count());
+  for (const auto& o : r.orders)
+    in_system +=
+        static_cast<double>((o.packed ? *o.packed : r.horizon).count() - o.release.count());
   const double lambda = static_cast<double>(r.orders.size()) / T;
   EXPECT_NEAR(L, lambda * in_system / static_cast<double>(r.orders.size()), 1e-6 * L);
   // And with completed orders only, within sampling error of the end effect.
@@ -110,14 +119,16 @@ TEST(Simulator, UtilisationLawHoldsForPickers) {
   int64_t served = 0;
   for (const auto& v : r.visits)
     if (v.served) {
-      service_ms += static_cast<double>(std::min(v.service_end, r.horizon).count() - v.dwell_end.count());
+      service_ms +=
+          static_cast<double>(std::min(v.service_end, r.horizon).count() - v.dwell_end.count());
       ++served;
     }
   const double T = static_cast<double>(r.horizon.count());
   const double throughput = static_cast<double>(served) / T;
   const double mean_service = service_ms / static_cast<double>(served);
   const double picking_utilisation =
-      static_cast<double>(r.picker_state_ms[static_cast<size_t>(PickerState::kPicking)]) / (r.pickers * T);
+      static_cast<double>(r.picker_state_ms[static_cast<size_t>(PickerState::kPicking)]) /
+      (r.pickers * T);
   // U = X * S / c
   EXPECT_NEAR(picking_utilisation, throughput * mean_service / r.pickers, 1e-9);
   EXPECT_GT(picking_utilisation, 0.05);
@@ -228,7 +239,8 @@ TEST(Saturation, TheBacklogNeverRunsDryAndOnlyTakenOrdersCount) {
   const double T = static_cast<double>(r.horizon.count());
   double in_system = 0;
   for (const auto& o : r.orders)
-    in_system += static_cast<double>((o.packed ? *o.packed : r.horizon).count() - o.release.count());
+    in_system +=
+        static_cast<double>((o.packed ? *o.packed : r.horizon).count() - o.release.count());
   EXPECT_NEAR(r.order_wip_area / T, in_system / T, 1e-6 * in_system / T);
 }
 
@@ -238,8 +250,9 @@ TEST(Saturation, NeedsGeneratedOrders) {
   s.orders.source = OrderSource::kCsv;
   s.orders.csv = "orders.csv";
   ASSERT_FALSE(validate_scenario(s).ok());
-  EXPECT_NE(validate_scenario(s).error().message.find("orders.saturation: needs orders.source poisson"),
-            std::string::npos);
+  EXPECT_NE(
+      validate_scenario(s).error().message.find("orders.saturation: needs orders.source poisson"),
+      std::string::npos);
 }
 
 }  // namespace

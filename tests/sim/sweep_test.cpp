@@ -394,6 +394,17 @@ TEST(Targets, ParseUnitsAndRejectUnknownKpis) {
   EXPECT_FALSE(parse_target("order_cycle_p95_s<=soon"));
 }
 
+// A load just above 1 fails; rounded to 2 decimals it read "1.00".
+TEST(FormatMix, AChargerLoadJustAboveOneReadsAsAboveIt) {
+  MixEvaluation m;
+  m.runs = 3;
+  m.runs_draining = 1;
+  m.charger_load_max = 1.004;
+  EXPECT_THAT(format_mix(m, {}), HasSubstr("in 1 of 3 runs (charger load up to 1.004)"));
+  m.charger_load_max = 1.5;
+  EXPECT_THAT(format_mix(m, {}), HasSubstr("(charger load up to 1.50)"));
+}
+
 // A target no run can meet (or every run meets) is a slip in the flag.
 TEST(Targets, ValuesOutsideTheKpisRangeAreRefused) {
   auto share = parse_target("robot_utilisation>=150");

@@ -4,7 +4,7 @@
 
 #include <charconv>
 #include <cmath>
-#include <set>
+#include <map>
 
 #include "fleetpick/core/text.h"
 
@@ -28,17 +28,28 @@ namespace {
 // yaml-cpp keeps both entries of a repeated key and lookups see the first:
 // a file that says a thing twice is ambiguous, so it is refused. (yaml-cpp
 // bounds the nesting depth while parsing, so this recursion is bounded too.)
-Status reject_duplicate_keys(std::string_view source, const YAML::Node& node) {
+// The message names the key's whole path (robots.count, stations[2].name)
+// and the line of its first use.
+Status reject_duplicate_keys(std::string_view source, const YAML::Node& node,
+                             const std::string& path) {
   if (node.IsMap()) {
-    std::set<std::string> seen;
+    std::map<std::string, YAML::Mark> seen;
     for (const auto& kv : node) {
-      if (kv.first.IsScalar() && !seen.insert(kv.first.Scalar()).second)
-        return error_at(source, kv.first, kv.first.Scalar(), "duplicate key");
-      if (auto st = reject_duplicate_keys(source, kv.second); !st) return st;
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string();
+      if (kv.first.IsScalar()) {
+        if (auto [it, fresh] = seen.emplace(key, kv.first.Mark()); !fresh)
+          return error_at(
+              source, kv.first, join(path, key),
+              it->second.is_null()
+                  ? std::string("duplicate key")
+                  : fmt::format("duplicate key (first given at line {})", it->second.line + 1));
+      }
+      if (auto st = reject_duplicate_keys(source, kv.second, join(path, key)); !st) return st;
     }
   } else if (node.IsSequence()) {
+    size_t i = 0;
     for (const auto& item : node)
-      if (auto st = reject_duplicate_keys(source, item); !st) return st;
+      if (auto st = reject_duplicate_keys(source, item, index(path, i++)); !st) return st;
   }
   return {};
 }
@@ -66,7 +77,7 @@ Result<YAML::Node> parse(std::string_view text, std::string_view source) {
         return error_at(source, docs[i], "",
                         "a second YAML document (after '---'): expected one document per file");
     YAML::Node doc = docs.empty() ? YAML::Node(YAML::NodeType::Null) : docs.front();
-    if (auto st = reject_duplicate_keys(source, doc); !st) return st.error();
+    if (auto st = reject_duplicate_keys(source, doc, ""); !st) return st.error();
     return doc;
   } catch (const YAML::Exception& e) {
     if (e.mark.is_null()) return Error{fmt::format("{}: malformed YAML: {}", source, e.msg)};

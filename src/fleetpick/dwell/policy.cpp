@@ -396,10 +396,15 @@ DwellDecision choose(const DwellPolicyDef& def, const DwellSnapshot& snapshot,
   return choose_by_scores(def, n_remaining, scores);
 }
 
+// In seconds, as the scenario writes durations: 500 ms is "0.5s".
+std::string seconds_text(Millis value) {
+  return fmt::format("{}s", static_cast<double>(value.count()) / 1000.0);
+}
+
 Status check_duration(std::string_view key, Millis value, Millis lo, Millis hi) {
   if (value < lo || value > hi) {
-    return Error{fmt::format("{}: expected a duration in {}s..{}s, got {} ms", key,
-                             lo.count() / 1000, hi.count() / 1000, value.count())};
+    return Error{fmt::format("{}: expected a duration in {}..{}, got {}", key, seconds_text(lo),
+                             seconds_text(hi), seconds_text(value))};
   }
   return Status::Ok();
 }
@@ -490,9 +495,9 @@ Status validate(const DwellPolicyDef& def) {
     return s;
   }
   if (a.min_dwell > a.max_dwell) {
-    return Error{fmt::format(
-        "adaptive.max_dwell: expected a duration >= adaptive.min_dwell ({} ms), got {} ms",
-        a.min_dwell.count(), a.max_dwell.count())};
+    return Error{
+        fmt::format("adaptive.max_dwell: expected a duration >= adaptive.min_dwell ({}), got {}",
+                    seconds_text(a.min_dwell), seconds_text(a.max_dwell))};
   }
   if (Status s = check_duration("adaptive.picker_cycle", a.picker_cycle, kSecond, kHourMs);
       !s.ok()) {

@@ -29,6 +29,16 @@ std::optional<int> parse_int(std::string_view s) {
   return v;
 }
 
+// A value known to exceed `limit`, with enough decimals (2 at least) that
+// it reads as exceeding it: a charger load of 1.004 is "1.004", not "1.00".
+std::string above(double value, double limit) {
+  for (int decimals = 2; decimals < 12; ++decimals) {
+    std::string text = fmt::format("{:.{}f}", value, decimals);
+    if (std::strtod(text.c_str(), nullptr) > limit) return text;
+  }
+  return fmt::format("{}", value);
+}
+
 double mix_cost(const Costs& c, int robots, int pickers) {
   return robots * c.robot_hour + pickers * c.picker_hour;
 }
@@ -337,8 +347,8 @@ std::string format_mix(const MixEvaluation& mix, const std::vector<Target>& targ
     out += fmt::format("  falls behind its demand in {} of {} runs", mix.runs_behind, mix.runs);
   if (mix.runs_draining > 0)
     out += fmt::format(
-        "  its chargers cannot keep the fleet charged in {} of {} runs (charger load up to {:.2f})",
-        mix.runs_draining, mix.runs, mix.charger_load_max);
+        "  its chargers cannot keep the fleet charged in {} of {} runs (charger load up to {})",
+        mix.runs_draining, mix.runs, above(mix.charger_load_max, 1.0));
   out += fmt::format("  cost {:.6g}/h  {}", mix.cost_per_hour, mix.pass ? "PASS" : "FAIL");
   return out;
 }
