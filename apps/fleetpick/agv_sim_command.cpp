@@ -81,7 +81,9 @@ struct AgvSimOptions {
   double velocity = 1.0;
   double speed = 1.0;
   double state_interval = 1.0;
-  std::string pickers = "sim";
+  // The master's trigger: `serve`'s own pickers (simulated or people)
+  // confirm each pick; with both confirming, every pick was confirmed twice.
+  std::string pickers = "master";
   double pick_time = 10.0;
   uint64_t seed = 1;
   double duration = 0;
@@ -670,8 +672,9 @@ void add_agv_sim_command(CLI::App& app, ExitCode& exit_code) {
                   "Seconds of wall time between states (plus one on every change)")
       ->capture_default_str();
   cmd->add_option("--pickers", o.pickers,
-                  "sim: simulated pickers trigger waitForTrigger; master: only the master's "
-                  "fleetpick.trigger instant action does")
+                  "master: only the master's fleetpick.trigger instant action ends a "
+                  "waitForTrigger (serve's pickers confirm); sim: the vehicle's own simulated "
+                  "pickers do (a robot with its own screen)")
       ->capture_default_str();
   cmd->add_option("--pick-time", o.pick_time, "Mean simulated picker time, seconds (exponential)")
       ->capture_default_str();

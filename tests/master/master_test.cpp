@@ -10,6 +10,7 @@
 // order's shape.
 #include "fleetpick/master/master.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/sinks/ringbuffer_sink.h>
@@ -56,6 +57,8 @@ class MasterTest : public ::testing::Test {
     o.mqtt.port = broker_->port();
     o.serials = default_serials(2);
     o.state_timeout = 1'000ms;
+    o.resend_after = resend_after_;
+    o.run_id = "run1";
     auto m = Master::create(*site_, o, logger_);
     ASSERT_TRUE(m.ok()) << m.error().message;
     master_ = std::move(m).value();
@@ -140,6 +143,7 @@ class MasterTest : public ::testing::Test {
     return false;
   }
 
+  std::chrono::milliseconds resend_after_{1'000};
   spdlog::logger logger_{"master-test", std::make_shared<spdlog::sinks::null_sink_mt>()};
   std::unique_ptr<v5::testing::TestBroker> broker_;
   sim::Scenario scenario_;
@@ -197,9 +201,20 @@ TEST(MasterBrokerLink, AnUnreachableBrokerIsLoggedAndSoIsItsComingAndGoing) {
   ASSERT_TRUE(wait_link(true));
   EXPECT_TRUE(logged("event=vda_broker_connected " + broker_name));
   EXPECT_FALSE(logged("event=vda_broker_lost"));
+  const auto unreachable_lines = [&] {
+    int n = 0;
+    for (const std::string& line : sink->last_formatted())
+      n += line.find("event=vda_broker_unreachable") != std::string::npos ? 1 : 0;
+    return n;
+  };
+  const int unreachable_before = unreachable_lines();
   broker->stop(SIGKILL);
   ASSERT_TRUE(wait_link(false));
   EXPECT_TRUE(logged("event=vda_broker_lost " + broker_name));
+  // Lost after being up: unreachable after the grace again (0 here), not
+  // only a minute later, as it once was.
+  master.poll(Millis{0});
+  EXPECT_GT(unreachable_lines(), unreachable_before);
 }
 
 TEST_F(MasterTest, EveryRobotStartsOutAndComesBackWithItsFirstState) {
@@ -237,7 +252,9 @@ TEST_F(MasterTest, AFatalErrorTakesTheRobotOutUntilItClears) {
   fatal.errors.push_back({"laserScannerFailure", {}, std::nullopt, v5::ErrorLevel::kFatal});
   EXPECT_EQ(count<ctl::RobotBackInService>(send_state(fatal, Millis{300})), 0);
   EXPECT_TRUE(listed_out(RobotId{0}));
-  EXPECT_EQ(master_->vehicle_link(RobotId{0})->out_reason, "FATAL error");
+  EXPECT_EQ(master_->vehicle_link(RobotId{0})->out_reason, "FATAL error: laserScannerFailure");
+  EXPECT_TRUE(master_->vehicle_link(RobotId{0})->last_heard.has_value())
+      << "when it was last heard of matters most while it is out";
   ASSERT_EQ(master_->vehicle_link(RobotId{0})->fatal.size(), 1u);
   // Cleared: back.
   EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(3, induction_node()), Millis{400})), 1);
@@ -293,7 +310,7 @@ TEST_F(MasterTest, TheFirstDriveIsAnOrderFromTheRobotsNodeWithARouteLengthAndAWa
   ASSERT_TRUE(got) << "no order reached the vehicle";
   auto order = v5::parse_order(got->payload);
   ASSERT_TRUE(order.ok()) << order.error().message;
-  EXPECT_EQ(order->order_id, "amr-001-T1");
+  EXPECT_EQ(order->order_id, "amr-001-run1-T1");
   ASSERT_GE(order->nodes.size(), 2u);
   EXPECT_EQ(order->nodes[0].node_id, induction_node());
   EXPECT_FALSE(order->nodes[0].node_position->theta.has_value())
@@ -316,6 +333,166 @@ TEST_F(MasterTest, TheFirstDriveIsAnOrderFromTheRobotsNodeWithARouteLengthAndAWa
 // With several packing stations the horizon after the pick stops ends at the
 // one the controller chose for the tour (RoutePlan::packing), here the
 // layout's second, not at the first.
+// Ids carry the run, so a restarted server never sends the ids a vehicle
+// still holds from the last run; an order id of this run the master never
+// sent, or one of an earlier run, is not ours.
+TEST_F(MasterTest, OrdersOfAnotherRunOrNeverSentAreNotOurs) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  (void)send_online(Millis{50});
+  ASSERT_EQ(count<ctl::RobotBackInService>(send_state(state(0, induction_node()), Millis{100})), 1);
+  const SiteId target{static_cast<uint32_t>(site_->site_count() / 2)};
+  master_->apply(Millis{100}, ctl::LoadOrderSet{RobotId{0}, {OrderId{0}}});
+  master_->apply(Millis{100}, ctl::DriveTo{RobotId{0}, target, ctl::Destination::kStop});
+  const auto got = next_order();
+  ASSERT_TRUE(got);
+  const auto order = v5::parse_order(got->payload);
+  ASSERT_TRUE(order.ok());
+  EXPECT_EQ(order->order_id, "amr-001-run1-T1");
+  v5::State taken = state(1, induction_node());
+  taken.order_id = order->order_id;
+  (void)send_state(taken, Millis{200});
+  EXPECT_FALSE(listed_out(RobotId{0}));
+  v5::State invented = state(2, induction_node());
+  invented.order_id = "amr-001-run1-T99";  // never sent: trip 1 is the last
+  (void)send_state(invented, Millis{300});
+  EXPECT_TRUE(listed_out(RobotId{0}));
+  EXPECT_EQ(master_->bad_messages().at("unknown order"), 1u);
+  EXPECT_EQ(master_->vehicle_link(RobotId{0})->out_reason,
+            "it reports order 'amr-001-run1-T99', not ours (amr-001-run1-T1)");
+}
+
+TEST_F(MasterTest, ARobotOnAnotherMapIsOutUntilItIsOnOurs) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  (void)send_online(Millis{50});
+  v5::State elsewhere = state(0, induction_node());
+  elsewhere.agv_position->map_id = "othermap";
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(elsewhere, Millis{100})), 0);
+  EXPECT_EQ(master_->vehicle_link(RobotId{0})->out_reason, "it reports map 'othermap', not 'site'");
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(1, induction_node()), Millis{200})), 1);
+  elsewhere.header.header_id = 2;
+  (void)send_state(elsewhere, Millis{300});
+  EXPECT_TRUE(listed_out(RobotId{0})) << "moved to another map while in service";
+}
+
+// A pick is a wait for a person: a vehicle without waitForTrigger would
+// drive on at once.
+TEST_F(MasterTest, AFactsheetWithoutWaitForTriggerKeepsTheRobotOut) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  (void)send_online(Millis{50});
+  ASSERT_EQ(count<ctl::RobotBackInService>(send_state(state(0, induction_node()), Millis{100})), 1);
+  v5::Factsheet sheet;
+  sheet.header = stamp_.next(v5::Topic::kFactsheet);
+  sheet.agv_actions.push_back({"startPause", {"INSTANT"}, std::nullopt});
+  (void)deliver("uagv/v2/fleetpick/amr-001/factsheet", v5::to_json(sheet).dump(), 0, Millis{150});
+  EXPECT_TRUE(listed_out(RobotId{0}));
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(1, induction_node()), Millis{200})), 0);
+  EXPECT_EQ(master_->vehicle_link(RobotId{0})->out_reason,
+            "its factsheet lists no waitForTrigger action: it cannot wait for a picker");
+  sheet.header = stamp_.next(v5::Topic::kFactsheet);
+  sheet.agv_actions.push_back({"waitForTrigger", {"NODE"}, std::nullopt});
+  (void)deliver("uagv/v2/fleetpick/amr-001/factsheet", v5::to_json(sheet).dump(), 0, Millis{250});
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(2, induction_node()), Millis{300})), 1);
+}
+
+// Refused once, a robot is back with its next state; refused again in a
+// row, it waits (2 s, 4 s, ...) instead of being sent order after order.
+TEST_F(MasterTest, ARobotThatRefusesOrdersInARowWaitsLongerEachTime) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  (void)send_online(Millis{50});
+  uint32_t header = 0;
+  Millis now{100};
+  ASSERT_EQ(count<ctl::RobotBackInService>(send_state(state(header++, induction_node()), now)), 1);
+  const SiteId target{static_cast<uint32_t>(site_->site_count() / 2)};
+  const auto refuse = [&] {
+    (void)master_->out_of_service();
+    master_->apply(now, ctl::LoadOrderSet{RobotId{0}, {OrderId{0}}});
+    master_->apply(now, ctl::DriveTo{RobotId{0}, target, ctl::Destination::kStop});
+    EXPECT_TRUE(next_order());
+    v5::State refused = state(header++, induction_node());
+    refused.errors.push_back({"orderError", {}, "no route", v5::ErrorLevel::kWarning});
+    now += Millis{100};
+    (void)send_state(refused, now);
+    EXPECT_TRUE(listed_out(RobotId{0}));
+  };
+  refuse();
+  now += Millis{100};
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(header++, induction_node()), now)), 1)
+      << "the first refusal: back at once";
+  refuse();
+  EXPECT_THAT(master_->vehicle_link(RobotId{0})->out_reason,
+              ::testing::HasSubstr("(2 refusals in a row: back in 2 s at the earliest)"));
+  now += Millis{100};
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(header++, induction_node()), now)), 0)
+      << "the second in a row: not within 2 s";
+}
+
+TEST_F(MasterTest, AnOversizedMessageIsDroppedAsBad) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  v5::State big = state(0, induction_node());
+  big.errors.push_back({std::string(1'100'000, 'x'), {}, std::nullopt, v5::ErrorLevel::kWarning});
+  EXPECT_TRUE(send_state(big, Millis{100}).empty());
+  EXPECT_EQ(master_->bad_messages().at("oversized message"), 1u);
+  EXPECT_FALSE(master_->vehicle_link(RobotId{0})->in_service);
+}
+
+// Every command not seen taken is due again at once.
+class MasterResendTest : public MasterTest {
+ protected:
+  void SetUp() override {
+    resend_after_ = 0ms;
+    MasterTest::SetUp();
+  }
+};
+
+// A cancel the state lists as running is taken (the vehicle brakes to its
+// next node): sending it again made agv-sim list it again and again.
+TEST_F(MasterResendTest, ACancelTheStateListsIsNotSentAgain) {
+  (void)master_->out_of_service();
+  (void)master_->poll(Millis{0});
+  (void)send_online(Millis{50});
+  uint32_t header = 0;
+  ASSERT_EQ(
+      count<ctl::RobotBackInService>(send_state(state(header++, induction_node()), Millis{100})),
+      1);
+  const SiteId target{static_cast<uint32_t>(site_->site_count() / 2)};
+  master_->apply(Millis{100}, ctl::LoadOrderSet{RobotId{0}, {OrderId{0}}});
+  master_->apply(Millis{100}, ctl::DriveTo{RobotId{0}, target, ctl::Destination::kStop});
+  const auto got = next_order();
+  ASSERT_TRUE(got);
+  const std::string order_id = v5::parse_order(got->payload)->order_id;
+  v5::State driving = state(header++, induction_node());
+  driving.order_id = order_id;
+  driving.driving = true;
+  (void)send_state(driving, Millis{200});
+  master_->apply(Millis{200}, ctl::LeaveStop{RobotId{0}, target, std::nullopt});
+  std::string cancel_id;
+  while (auto m = vehicle_->pop(10s)) {
+    if (!m->topic.ends_with("/instantActions")) continue;
+    const auto actions = v5::parse_instant_actions(m->payload);
+    ASSERT_TRUE(actions.ok());
+    cancel_id = actions->actions.at(0).action_id;
+    break;
+  }
+  ASSERT_TRUE(cancel_id.starts_with("amr-001-run1-c")) << cancel_id;
+  const uint64_t before = master_->resent();
+  v5::State braking = state(header++, induction_node());
+  braking.order_id = order_id;
+  braking.driving = true;
+  braking.action_states.push_back({cancel_id, "cancelOrder", v5::ActionStatus::kRunning, {}});
+  (void)send_state(braking, Millis{300});
+  EXPECT_EQ(master_->resent(), before) << "sent again while the state lists it running";
+  v5::State unlisted = state(header++, induction_node());
+  unlisted.order_id = order_id;
+  unlisted.driving = false;
+  (void)send_state(unlisted, Millis{400});
+  EXPECT_GT(master_->resent(), before) << "a cancel the state does not list may be lost";
+}
+
 TEST_F(MasterTest, TheHorizonEndsAtThePackingStationOfTheTour) {
   ASSERT_EQ(site_->packing_sites().size(), 2u);
   const SiteId chosen{static_cast<uint32_t>(site_->packing_sites()[1])};

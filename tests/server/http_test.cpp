@@ -867,7 +867,8 @@ TEST_F(HttpTest, HealthAndOpenApiArePublic) {
 }
 
 TEST_F(HttpTest, MetricsCountRoutesByTemplateAndShowServiceGauges) {
-  site.set_extra_gauges({{"bad name!", "skipped", {}, 1}});
+  site.set_extra_gauges(
+      {{"bad name!", "skipped", {}, 1}, {"fleetpick_things_total", "Things", {}, 4}});
   for (int i = 0; i < 3; ++i) server.request("GET", "/v1/orders/9", Tokens::kWms);
   server.request("GET", "/v1/nothing", Tokens::kWms);
   const HttpReply r = server.request("GET", "/metrics", Tokens::kViewer);
@@ -888,6 +889,10 @@ TEST_F(HttpTest, MetricsCountRoutesByTemplateAndShowServiceGauges) {
   EXPECT_EQ(r.body.find("# TYPE fleetpick_site_robots gauge"),
             r.body.rfind("# TYPE fleetpick_site_robots gauge"));
   EXPECT_EQ(r.body.find("bad name!"), std::string::npos);
+  // A service's _total is a counter, as Prometheus's rate() expects.
+  EXPECT_NE(r.body.find("# TYPE fleetpick_things_total counter\nfleetpick_things_total 4\n"),
+            std::string::npos)
+      << r.body;
   EXPECT_NE(r.body.find("fleetpick_http_event_streams 0"), std::string::npos);
 }
 

@@ -346,6 +346,8 @@ TEST(AgvSim, CompletesAnOrderWithWaitForTriggerAndSurvivesFaults) {
                                           "1.5",
                                           "--pick-time",
                                           "2",
+                                          "--pickers",
+                                          "sim",  // the vehicle's own pickers trigger
                                           "--state-interval",
                                           "0.2",
                                           "--map-id",

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "fleetpick/vda5050/codec.h"
 #include "fleetpick/vda5050/order_builder.h"
 #include "fleetpick/vda5050/state_tracker.h"
@@ -177,10 +179,18 @@ TEST(VehicleSim, CancelWhileDrivingStopsAtTheNextNode) {
   cancel.actions = {cancel_order("c1")};
   v.on_instant_actions(cancel, Millis{1500});
   EXPECT_EQ(status_of(v.state(), "c1"), ActionStatus::kRunning);
+  // Sent again (QoS 0): the same action, listed once, still running.
+  v.on_instant_actions(cancel, Millis{1500});
+  const auto listed = [&] {
+    const auto& a = v.state().action_states;
+    return std::count_if(a.begin(), a.end(), [](const auto& x) { return x.action_id == "c1"; });
+  };
+  EXPECT_EQ(listed(), 1);
   run(v, Millis{1600}, Millis{5000});
   const State s = v.state();
   EXPECT_EQ(s.last_node_id, "F12");
   EXPECT_EQ(status_of(s, "c1"), ActionStatus::kFinished);
+  EXPECT_EQ(listed(), 1);
   EXPECT_TRUE(s.node_states.empty());
   EXPECT_FALSE(s.driving);
 }

@@ -1883,6 +1883,10 @@ srv::RobotView LiveSite::robot_view(RobotId id) const {
   view.stops_left = static_cast<int>(robot->stops.size());
   view.cancelled_aboard = robot->cancelled_aboard;
   if (options_.adapter) view.vehicle = options_.adapter->vehicle_link(id);
+  // The adapter speaks site time; the view, as every time it shows, the
+  // wall clock (it once showed 1970-01-01T00:10:25Z).
+  if (view.vehicle && view.vehicle->last_heard)
+    view.vehicle->last_heard = Millis{clock_.epoch_ms(*view.vehicle->last_heard)};
   view.pause_requested = robot_paused_[id.value];
   const ShownState shown = shown_state(id, robot->state, view.vehicle);
   view.state = shown.state;

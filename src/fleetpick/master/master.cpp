@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
+#include <charconv>
 #include <cmath>
 #include <limits>
 #include <type_traits>
@@ -70,6 +72,22 @@ Result<std::unique_ptr<Master>> Master::create(const SiteModel& site, MasterOpti
   if (options.state_timeout <= std::chrono::milliseconds{0})
     return Error{"vda5050 master: --vda-state-timeout: expected > 0"};
   if (options.mqtt.client_id.empty()) options.mqtt.client_id = "fleetpick-master";
+  if (options.run_id.empty()) {
+    // Base 36 of the start time: 8 characters until the year 2059.
+    uint64_t ms = static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                            std::chrono::system_clock::now().time_since_epoch())
+                                            .count());
+    do {
+      options.run_id.insert(options.run_id.begin(),
+                            "0123456789abcdefghijklmnopqrstuvwxyz"[ms % 36]);
+      ms /= 36;
+    } while (ms > 0);
+  }
+  if (options.run_id.size() > 16 ||
+      !std::all_of(options.run_id.begin(), options.run_id.end(),
+                   [](char c) { return std::isalnum(static_cast<unsigned char>(c)); }))
+    return Error{fmt::format("vda5050 master: run id '{}': expected 1 to 16 letters and digits",
+                             options.run_id)};
   std::unique_ptr<Master> master(new Master(site, std::move(options), logger));
   if (master->robot_of_serial_.size() != master->vehicles_.size())
     return Error{"vda5050 master: robot serials must be unique"};
@@ -166,7 +184,17 @@ v5::Waypoint Master::waypoint(uint32_t s) const {
 }
 
 std::string Master::next_action_id(Vehicle& v, char kind) {
-  return fmt::format("{}-{}{}", v.serial, kind, ++v.action_counter);
+  return fmt::format("{}-{}-{}{}", v.serial, options_.run_id, kind, ++v.action_counter);
+}
+
+bool Master::is_ours(const Vehicle& v, std::string_view order_id) const {
+  const std::string prefix = fmt::format("{}-{}-T", v.serial, options_.run_id);
+  if (!order_id.starts_with(prefix)) return false;
+  std::string_view rest = order_id.substr(prefix.size());
+  rest = rest.substr(0, rest.find('.'));
+  uint32_t trip = 0;
+  const auto [end, ec] = std::from_chars(rest.data(), rest.data() + rest.size(), trip);
+  return ec == std::errc{} && end == rest.data() + rest.size() && trip <= v.trip;
 }
 
 void Master::bad(const std::string& robot, const std::string& reason, const std::string& detail) {
@@ -366,9 +394,10 @@ void Master::dispatch(RobotId id, Millis now) {
       return;
     }
     v5::OrderSpec spec;
-    spec.order_id = v.order_serial == 0
-                        ? fmt::format("{}-T{}", v.serial, v.trip)
-                        : fmt::format("{}-T{}.{}", v.serial, v.trip, v.order_serial);
+    spec.order_id =
+        v.order_serial == 0
+            ? fmt::format("{}-{}-T{}", v.serial, options_.run_id, v.trip)
+            : fmt::format("{}-{}-T{}.{}", v.serial, options_.run_id, v.trip, v.order_serial);
     ++v.order_serial;
     spec.map_id = options_.map_id;
     spec.start = waypoint(v.at_site.value_or(nearest_site(v.position)));
@@ -416,7 +445,7 @@ void Master::log_broker_link(bool connected) {
     } else {
       link_down_since_ = steady_now;
       logger_.warn("event=vda_broker_lost broker={}", broker);
-      link_down_said_ = steady_now;
+      link_down_said_.reset();  // the grace applies again: unreachable after it
     }
     return;
   }
@@ -488,6 +517,10 @@ void Master::handle(const Received& received, Millis now) {
     return bad(address->serial_number, "unknown robot", m.topic);
   const RobotId id{it->second};
   Vehicle& v = vehicles_[id.value];
+  if (m.payload.size() > options_.max_message_bytes)
+    return bad(v.serial, "oversized message",
+               fmt::format("{}: {} bytes, more than {}", m.topic, m.payload.size(),
+                           options_.max_message_bytes));
   const auto check_header = [&](const v5::Header& h) {
     if (h.serial_number == v.serial && h.manufacturer == options_.manufacturer) return true;
     bad(v.serial, "header names another vehicle",
@@ -522,6 +555,12 @@ void Master::handle(const Received& received, Millis now) {
                                      [](auto& a) { return a.action_type == v5::kWaitForTrigger; });
       logger_.info("event=vda_factsheet robot={} series=\"{}\" speed_max={} waitForTrigger={}",
                    v.serial, f->series_name, f->speed_max, waits ? "yes" : "NOT LISTED");
+      // A pick is a wait at the face until a person confirms it: without
+      // waitForTrigger the vehicle would drive on at once.
+      v.cannot_wait = !waits;
+      if (!waits)
+        take_out(id, "its factsheet lists no waitForTrigger action: it cannot wait for a picker",
+                 received.at);
       return;
     }
     case v5::Topic::kOrder:
@@ -598,11 +637,21 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
     v.tracker.resync();
   }
   v.last_heard = now;
+  v.heard = true;
   v.online = true;  // a vehicle that talks is connected, announced or not
   v.connection = "online";
   if (state->agv_position) v.position = Point2{state->agv_position->x, state->agv_position->y};
+  // Not an event of the tracker's: a state that only moves the vehicle to
+  // another map takes it out all the same.
+  v.wrong_map = state->agv_position && state->agv_position->map_id != options_.map_id;
+  const std::string map_reason =
+      v.wrong_map ? fmt::format("it reports map '{}', not '{}'", state->agv_position->map_id,
+                                options_.map_id)
+                  : "";
   const auto events = v.tracker.fold(*state);
-  if (events.empty() && v.have_state) {
+  // A robot out of service is judged on every state: what keeps it out
+  // (its map, its factsheet, a wait) may have gone without a state event.
+  if (events.empty() && v.have_state && !v.out && !v.wrong_map) {
     // Stale, or only the position moved: but a command it has not taken
     // may be lost.
     resend_lost(v);
@@ -613,15 +662,20 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
     v.at_site = node;
     v.last_node_id = state->last_node_id;
   }
-  if (v.order && state->order_id == v.order->order_id) v.order_seen = true;
+  if (v.order && state->order_id == v.order->order_id) {
+    v.order_seen = true;
+    v.refusals = 0;  // it took one
+  }
   v.driving = state->driving;
   v.paused = state->paused.value_or(false);
   v.battery = state->battery_state.battery_charge;
   v.charging = state->battery_state.charging;
   v.errors = state->errors;
 
-  bool fatal = false;
-  for (const auto& e : state->errors) fatal = fatal || e.error_level == v5::ErrorLevel::kFatal;
+  const v5::VehicleError* fatal_error = nullptr;
+  for (const auto& e : state->errors)
+    if (e.error_level == v5::ErrorLevel::kFatal && fatal_error == nullptr) fatal_error = &e;
+  const bool fatal = fatal_error != nullptr;
   std::optional<std::string> lost;  // why the order we sent is gone
 
   for (const auto& event : events) {
@@ -669,17 +723,27 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
       const auto& type = raised->error.error_type;
       if ((type == "orderError" || type == "orderUpdateError" || type == "noRouteError" ||
            type == "validationError") &&
-          v.goal && v.goal->sent)
+          v.goal && v.goal->sent && !v.out) {
         lost = fmt::format("it refused order {}: {}", v.order ? v.order->order_id : "?",
                            raised->error.error_description.value_or(raised->error.error_type));
+        // The first time at once; then it waits longer for each refusal in
+        // a row, rather than being sent order after order it refuses.
+        ++v.refusals;
+        const auto wait = std::chrono::seconds(
+            v.refusals <= 1 ? 0
+                            : std::min<int64_t>(int64_t{1} << std::min(v.refusals - 1, 9), 300));
+        v.back_not_before = Steady::now() + wait;
+        if (wait.count() > 0)
+          *lost += fmt::format(" ({} refusals in a row: back in {} s at the earliest)", v.refusals,
+                               wait.count());
+      }
     } else if (const auto* changed_order = std::get_if<v5::OrderChanged>(&event)) {
       // A vehicle may lag behind what we sent (an update still on its way,
       // or lost and sent again by resend_lost), and after a cancel it still
       // names the cancelled order: orders of ours are fine. One it does
       // not have any more (it restarted: "") or one of somebody else's
       // means the order we drive it by is gone.
-      const std::string ours_prefix = v.serial + "-T";
-      const bool ours = changed_order->order_id.rfind(ours_prefix, 0) == 0;
+      const bool ours = is_ours(v, changed_order->order_id);
       if (!ours && !v.out) {
         if (!changed_order->order_id.empty())
           bad(v.serial, "unknown order", changed_order->order_id);
@@ -692,11 +756,27 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
     }
   }
 
-  if (fatal && !v.out) take_out(id, "FATAL error", Steady::now());
+  if (fatal) {
+    std::string reason = fmt::format("FATAL error: {}", fatal_error->error_type);
+    if (fatal_error->error_description) reason += ": " + *fatal_error->error_description;
+    if (v.out) {
+      v.out_reason = std::move(reason);  // what keeps it out now
+    } else {
+      take_out(id, std::move(reason), Steady::now());
+    }
+  }
+  if (v.wrong_map) {
+    if (v.out) {
+      if (!fatal) v.out_reason = map_reason;
+    } else {
+      take_out(id, map_reason, Steady::now());
+    }
+  }
   if (lost && !v.out) take_out(id, *lost, Steady::now());
   // Back only once the controller has been told it went out (it handles
   // out_of_service() after this poll's reports).
-  if (v.out && v.online && !fatal && v.out_reported) {
+  if (v.out && v.online && !fatal && !v.wrong_map && !v.cannot_wait && v.out_reported &&
+      Steady::now() >= v.back_not_before) {
     // Back: the controller sends it on to the open lines of the orders it
     // kept, to packing, or to induction; an order it still holds is
     // cancelled by the next dispatch.
@@ -724,7 +804,11 @@ void Master::resend_lost(Vehicle& v) {
     std::lock_guard lock(stats_mu_);
     ++resent_;
   };
-  if (!v.cancel_id.empty() && overdue(v.cancel_sent_at)) {
+  // A cancel the state lists (running: the vehicle brakes to its next
+  // node) is taken; only one it does not list may be lost.
+  const bool cancel_listed = std::any_of(last->action_states.begin(), last->action_states.end(),
+                                         [&](const auto& a) { return a.action_id == v.cancel_id; });
+  if (!v.cancel_id.empty() && !cancel_listed && overdue(v.cancel_sent_at)) {
     logger_.info("event=vda_resend robot={} what=cancelOrder action={}", v.serial, v.cancel_id);
     v.cancel_sent_at = wall;
     send_instant(v, v5::cancel_order(v.cancel_id));
@@ -810,7 +894,9 @@ std::optional<server::VehicleLink> Master::vehicle_link(RobotId robot) const {
     if (e.error_description) text += ": " + *e.error_description;
     (e.error_level == v5::ErrorLevel::kFatal ? link.fatal : link.warnings).push_back(text);
   }
-  if (v.have_state) link.last_heard = v.last_heard;
+  // Kept while it is out: when it was last heard of is what an operator
+  // looking at a robot out of service wants to know.
+  if (v.heard) link.last_heard = v.last_heard;
   return link;
 }
 

@@ -33,6 +33,11 @@
 // (wall time); and while it reports an error of level FATAL. It comes back
 // (RobotBackInService at the node it reports) with its next state once the
 // cause is gone; an order it still holds is cancelled before the next one.
+// It is out as well while its state puts it on another map than
+// MasterOptions::map_id, and while its factsheet lists no waitForTrigger.
+// A vehicle that refuses our orders (an orderError, ...) comes back at
+// once the first time, then after 2 s, 4 s, ... up to 5 min for each
+// refusal in a row, until it takes one.
 // While the master's own broker connection is down nobody is timed out; on
 // reconnect the client resubscribes and the retained connection messages
 // resynchronise every robot.
@@ -83,6 +88,15 @@ struct MasterOptions {
   std::vector<std::string> serials;
   vda5050::ProtocolVersion protocol = vda5050::ProtocolVersion::kV2_1_0;
   std::string map_id = "site";
+  // In every orderId and actionId the master sends ("amr-001-<run>-T3",
+  // "amr-001-<run>-c2"), so that the ids of a restarted server never
+  // repeat those a vehicle still holds from an earlier run (orderUpdateId
+  // is unique per orderId, actionIds are unique). Letters and digits; empty:
+  // the start time, in milliseconds since the epoch, in base 36.
+  std::string run_id;
+  // A message larger than this is a bad message, dropped unread: a state
+  // of a real vehicle is a few kB.
+  size_t max_message_bytes = 1 << 20;
   double allowed_deviation_xy = 0.5;  // metres
   // Site clock rate (serve --speed): timeouts are wall time, reports are
   // stamped in site time.
@@ -177,6 +191,11 @@ class Master final : public live::RobotAdapter {
     bool have_state = false;
     bool out = true;  // until connected with a state
     std::string out_reason = "not connected yet";
+    bool heard = false;        // a state came, in this run
+    bool wrong_map = false;    // its last state's agvPosition is on another map
+    bool cannot_wait = false;  // its factsheet lists no waitForTrigger
+    int refusals = 0;          // orders refused in a row (orderError, ...)
+    std::chrono::steady_clock::time_point back_not_before{};
     bool out_listed = false;    // queued for out_of_service()
     bool out_reported = false;  // out_of_service() returned it: it may come back
     bool order_seen = false;    // its state showed the current order's id
@@ -213,6 +232,8 @@ class Master final : public live::RobotAdapter {
     std::chrono::steady_clock::time_point at;
   };
 
+  // Whether `order_id` is one this run sent the vehicle (up to its trip).
+  bool is_ours(const Vehicle& v, std::string_view order_id) const;
   Master(const SiteModel& site, MasterOptions options, spdlog::logger& logger);
   void on_message(vda5050::MqttMessage message);
   void handle(const Received& received, Millis now);

@@ -11,8 +11,8 @@ namespace fleetpick::server {
 namespace {
 
 constexpr std::array<std::string_view, kEventKindCount> kKindNames = {
-    "snapshot",       "assignment",     "dispatch",    "skip",
-    "pick_confirmed", "short_reported", "robot_state", "order_state", "fleet"};
+    "snapshot",       "assignment",  "dispatch",    "skip", "pick_confirmed",
+    "short_reported", "robot_state", "order_state", "fleet"};
 
 constexpr std::array<std::string_view, 4> kReasonNames = {"slow", "expired", "unknown_id",
                                                           "restarted"};

@@ -153,7 +153,10 @@ std::string HttpMetrics::render(const std::vector<Gauge>& service_gauges, int ev
       if (!header) {
         std::string help = g.help;
         std::replace(help.begin(), help.end(), '\n', ' ');
-        out += fmt::format("# HELP {} {}\n# TYPE {} gauge\n", name, help, name);
+        // Prometheus's naming rule: a _total is a counter (rate() expects
+        // one), whatever the service calls its list.
+        out += fmt::format("# HELP {} {}\n# TYPE {} {}\n", name, help, name,
+                           name.ends_with("_total") ? "counter" : "gauge");
         header = true;
       }
       std::string labels;

@@ -358,7 +358,9 @@ struct VehicleLink {
   bool paused = false;
   std::vector<std::string> warnings;  // errors of level WARNING: "type: description"
   std::vector<std::string> fatal;     // errors of level FATAL
-  std::optional<Millis> last_heard;   // site time of its last state
+  // Its last state: site time from the adapter, ms since the epoch in a
+  // RobotView (as every time the API shows).
+  std::optional<Millis> last_heard;
 };
 
 struct RobotView {

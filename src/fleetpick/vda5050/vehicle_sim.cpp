@@ -197,6 +197,12 @@ bool VehicleSim::on_order(const Order& order, Millis now) {
 
 void VehicleSim::on_instant_actions(const InstantActions& m, Millis now) {
   for (const auto& a : m.actions) {
+    // A command sent again (QoS 0 over a lossy link) is the same action: its
+    // state goes on, not a second entry that never ends.
+    if (std::any_of(actions_.begin(), actions_.end(), [&](const ActionSlot& known) {
+          return known.instant && known.action.action_id == a.action_id;
+        }))
+      continue;
     actions_.push_back({a, ActionStatus::kWaiting, "", true, 0});
     const size_t at = actions_.size() - 1;
     const auto done = [this, at](ActionStatus s, std::string why = "") {
