@@ -1,5 +1,6 @@
 #include "fleetpick/sim/compare.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <iostream>
@@ -68,6 +69,27 @@ TEST(Compare, TheTableShowsIntervalsOnlyWithSeveralReplications) {
   const std::string several = compare_table(*two);
   EXPECT_NE(several.find("2 replications per policy, mean ± 95% CI"), std::string::npos) << several;
   EXPECT_NE(several.find(" ± "), std::string::npos);
+  EXPECT_EQ(several.find("falls behind"), std::string::npos) << "the small site keeps up";
+}
+
+// As simulate warns of a run that falls behind, compare warns of the
+// policies under which the site does: one robot for 240 orders/h.
+TEST(Compare, TheTableWarnsOfPoliciesUnderWhichTheSiteFallsBehind) {
+  Scenario s = simtest::small_scenario();
+  s.shift = Millis{1'800'000};
+  s.robots.count = 1;
+  auto site = SiteModel::build(s);
+  ASSERT_TRUE(site.ok());
+  auto variants = standard_policy_variants(s.policy);
+  variants.resize(2);
+  auto r = compare_policies(s, **site, variants, 2, 1);
+  ASSERT_TRUE(r.ok());
+  const std::string table = compare_table(*r);
+  EXPECT_NE(table.find(fmt::format("warning: the site falls behind its demand under {} (100 % of "
+                                   "runs), {} (100 % of runs)",
+                                   variants[0].name, variants[1].name)),
+            std::string::npos)
+      << table;
 }
 
 // Issue 10's acceptance on the default site: expected_gain is never

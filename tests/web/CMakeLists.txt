@@ -26,12 +26,15 @@ endforeach()
 # apply to it), a short compare of every policy, and the 5 x 5 sweep of
 # max dwell and picker count with 5 replications (issue 10); and 2 hours of
 # the default with aisle traffic in one-lane aisles (lane width 3 m), whose
-# map has the congestion layer.
+# map has the congestion layer. And a sweep every point of which falls behind
+# its demand (1 or 2 robots for the default's 1,500 orders/h): the table
+# marks them and the best point is warned about.
 set(real_cases
   "simulate_default|simulate -q --report"
   "simulate_traffic|simulate -q --set traffic.model=zones --set traffic.lane_width=3m --set shift=2h --report"
   "compare_default|compare -n 2 --set shift=1h --report"
-  "sweep_default|sweep --grid policy.max_dwell=30s,60s,90s,120s,180s --grid pickers.count=10,15,20,25,30 -n 5 --threads 2 --report")
+  "sweep_default|sweep --grid policy.max_dwell=30s,60s,90s,120s,180s --grid pickers.count=10,15,20,25,30 -n 5 --threads 2 --report"
+  "sweep_behind|sweep -q --set shift=30min --grid robots.count=1,2 -n 2 --report")
 foreach(case ${real_cases})
   string(REPLACE "|" ";" parts "${case}")
   list(GET parts 0 name)

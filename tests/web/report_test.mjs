@@ -116,7 +116,8 @@ async function main() {
     check(readyMs <= args.maxMs, `render took ${loads.map((ms) => ms.toFixed(0)).join(', ')} ms (navigation start to __reportReady), limit ${args.maxMs} ms`);
 
     const found = await page.evaluate((ids) => {
-      const info = (el) => ({ id: el.id, points: Number(el.dataset.points ?? '0'), series: (el.dataset.series ?? '').split(' ').filter(Boolean), canvas: !!el.querySelector('canvas'),
+      const info = (el) => ({ id: el.id, points: Number(el.dataset.points ?? '0'), series: (el.dataset.series ?? '').split(' ').filter(Boolean),
+        steps: (el.dataset.steps ?? '').split(' ').filter(Boolean), canvas: !!el.querySelector('canvas'),
         width: el.clientWidth, height: el.clientHeight });
       return {
         required: ids.map((id) => { const el = document.getElementById(id); return el ? info(el) : { id, missing: true }; }),
@@ -142,6 +143,14 @@ async function main() {
       const drawn = [...(found.charts.find((c) => c.id === 'chart-robot-states')?.series ?? [])].sort();
       check(JSON.stringify(drawn) === JSON.stringify(states),
         `the robot-state chart draws ${JSON.stringify(drawn)}, the data lists ${JSON.stringify(states)}`);
+      // A time-series value holds over its interval, [t_s[i], t_s[i] + interval):
+      // ECharts' step 'end' draws a point's value up to the next point ('start'
+      // drew every bin one interval early).
+      for (const id of ['chart-throughput', 'chart-picker-util', 'chart-robot-states']) {
+        const steps = found.charts.find((c) => c.id === id)?.steps ?? [];
+        check(steps.length > 0 && steps.every((s) => s === 'end'),
+          `#${id} draws its intervals with step ${JSON.stringify(steps)}, expected every series 'end'`);
+      }
       const fiducialIds = new Set((data.layout?.fiducials ?? []).map((f) => f.id));
       const heat = (data.fiducial_dwell ?? []).filter((f) => fiducialIds.has(f.fiducial)).length;
       check(found.map?.fiducials === fiducialIds.size,
@@ -171,6 +180,14 @@ async function main() {
       const kpis = (data.kpi_meta ?? []).length;
       const axes = (data.axes ?? []).length;
       check(curves.length > axes, `${curves.length} response charts for ${axes} swept keys`);
+      // A point that fell behind its demand in some run is marked in the
+      // table, and a best that did (then every point did) is warned about.
+      const behind = (data.points ?? []).filter((p) => (p.kpis?.keeps_up?.mean ?? 1) < 1).length;
+      const marked = await page.evaluate(() => [...document.querySelectorAll('#sweep-table tr.behind')].length);
+      check(marked === behind, `the sweep table marks ${marked} points as falling behind, the data has ${behind}`);
+      const bestBehind = ((data.points ?? [])[data.best?.point]?.kpis?.keeps_up?.mean ?? 1) < 1;
+      const warned = await page.evaluate(() => !!document.getElementById('sweep-all-behind'));
+      check(warned === bestBehind, `the best point ${bestBehind ? 'falls' : 'does not fall'} behind, but the warning is ${warned ? 'shown' : 'missing'}`);
       const choices = await page.evaluate(() => [...document.querySelectorAll('select[id^="sweep-select-"]')].map((s) => s.options.length));
       check(choices.length === axes && choices.every((n) => n === kpis),
         `KPI choosers list ${JSON.stringify(choices)} KPIs for ${axes} swept keys, the data has ${kpis}`);

@@ -90,6 +90,10 @@ export function makeChart(el, option) {
   // every series one).
   const ids = [].concat(option.series ?? []).map((s) => s.id);
   if (ids.length && ids.every((id) => typeof id === 'string')) el.dataset.series = ids.join(' ');
+  // How each step series is drawn, for the browser test: an interval's value
+  // holds from its own start ('end': the step comes at the next point).
+  const stepped = [].concat(option.series ?? []).filter((s) => s.step).map((s) => s.step);
+  if (stepped.length) el.dataset.steps = stepped.join(' ');
   charts.push(chart);
   return chart;
 }

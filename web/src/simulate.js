@@ -140,7 +140,7 @@ function throughput(data) {
   later(() => {
     const per = 3600 / ts.interval_s;
     const line = (name, values, axis, color) => ({
-      type: 'line', name, yAxisIndex: axis, step: 'start', showSymbol: false, color,
+      type: 'line', name, yAxisIndex: axis, step: 'end', showSymbol: false, color,
       lineStyle: { width: 2, type: axis ? 'dashed' : 'solid' },
       data: steps(ts, values, per),
     });
@@ -179,7 +179,7 @@ function pickerUtilisation(data) {
       xAxis: axisDefaults('Time into shift (h)', { type: 'value', min: 0, max: endHours(ts), nameGap: 28 }),
       yAxis: axisDefaults('Busy share (%)', { type: 'value', min: 0, max: 100, nameGap: 40 }),
       series: [{
-        type: 'line', name: 'Picker utilisation', step: 'start', showSymbol: false,
+        type: 'line', name: 'Picker utilisation', step: 'end', showSymbol: false,
         color: OKABE_ITO[2], areaStyle: { opacity: 0.15 }, lineStyle: { width: 2 },
         data: steps(ts, ts.picker_utilisation, 100),
         markLine: present(overall) ? {
@@ -206,7 +206,7 @@ function robotStates(data) {
     const total = data.robot_time ?? {};
     const series = STATES.filter(([key]) => rs[key]?.length).map(([key, label, color]) => ({
       type: 'line', id: key, name: present(total[key]) ? `${label} (${(total[key] * 100).toFixed(1)} %)` : label,
-      stack: 'states', step: 'start', showSymbol: false, color, lineStyle: { width: 0 },
+      stack: 'states', step: 'end', showSymbol: false, color, lineStyle: { width: 0 },
       areaStyle: { opacity: 0.9 }, data: steps(ts, rs[key], 100),
     }));
     makeChart(box, {

@@ -23,6 +23,13 @@ function pointLabel(axes, point) {
   return axes.map((a) => `${a.key}=${point?.values?.[a.key] ?? '?'}`).join(', ');
 }
 
+// The share of a point's runs that fell behind their demand (kpi keeps_up:
+// the share that kept up).
+function behindShare(point) {
+  const kept = point?.kpis?.keeps_up?.mean;
+  return present(kept) && kept < 1 ? 1 - kept : 0;
+}
+
 function bestSection(data, axes, points) {
   const best = data.best ?? {};
   const key = data.objective?.kpi;
@@ -40,6 +47,11 @@ function bestSection(data, axes, points) {
     lines.push(h('p', {}, h('b', { text: 'Runner-up: ' }), pointLabel(axes, ru),
       ` — paired difference ${formatValue(d.mean, m.unit, { signed: true })} ± ${formatValue(d.ci95, m.unit, { noUnit: true })}: `,
       h('b', { text: best.significant ? 'significant at 95 %' : 'not significant at 95 % (the two may be equally good)' })));
+  }
+  // Sound points are ranked first: a best that falls behind means all do.
+  if (bp && behindShare(bp) > 0) {
+    lines.push(h('p', { class: 'warning', id: 'sweep-all-behind', text:
+      `Every point falls behind its demand (the best in ${(behindShare(bp) * 100).toFixed(0)} % of runs): more orders wait for a robot at the end than the fleet carries, so these rates are what the site manages, not what was asked of it. Add robots or pickers (fleetpick size) before reading a best point here.` }));
   }
   const box = h('div', { id: 'sweep-best', 'data-points': bp ? '1' : '0' }, lines);
   const n = present(data.replications) ? `${data.replications} replications per point` : 'replications';
@@ -156,10 +168,13 @@ function pointsTable(data, axes, points) {
   const m = metaFor(data, key);
   const rows = points.map((p, i) => {
     const v = p.kpis?.[key];
-    return h('tr', { class: i === data.best?.point ? 'best' : '' },
+    const behind = behindShare(p);
+    const rank = i === data.best?.point ? '★ best' : i === data.best?.runner_up ? 'runner-up' : '';
+    const note = behind > 0 ? `falls behind its demand in ${(behind * 100).toFixed(0)} % of runs` : '';
+    return h('tr', { class: [i === data.best?.point ? 'best' : '', behind > 0 ? 'behind' : ''].filter(Boolean).join(' ') },
       axes.map((a) => h('td', { text: p.values?.[a.key] ?? '' })),
       h('td', { class: 'num', text: `${formatValue(v?.mean, m.unit)} ± ${formatValue(v?.ci95, m.unit, { noUnit: true })}` }),
-      h('td', { text: i === data.best?.point ? '★ best' : i === data.best?.runner_up ? 'runner-up' : '' }));
+      h('td', { text: [rank, note].filter(Boolean).join(' · ') }));
   });
   const table = h('table', { class: 'diff-table', id: 'sweep-table', 'data-points': String(points.length) },
     h('thead', {}, h('tr', {}, axes.map((a) => h('th', { text: a.key })), h('th', { class: 'num', text: m.label }), h('th', { text: '' }))),

@@ -138,6 +138,21 @@ std::string compare_table(const CompareResult& result) {
       out += "\n";
     }
   }
+  // As simulate warns of one run: a policy's rates while the queue grows
+  // are what the site manages, not an answer about the policy.
+  std::string behind;
+  for (const auto& p : result.policies) {
+    const double kept = p.kpis[kpi_index("keeps_up")].mean;
+    if (kept < 1)
+      behind += fmt::format("{}{} ({:.0f} % of runs)", behind.empty() ? "" : ", ", p.variant.name,
+                            100 * (1 - kept));
+  }
+  if (!behind.empty())
+    out += fmt::format(
+        "\nwarning: the site falls behind its demand under {}: more orders wait for a robot at "
+        "the end than its fleet carries, so the queue grew; those rates are what the site "
+        "manages, not what was asked of it (more robots or pickers: fleetpick size)\n",
+        behind);
   return out;
 }
 
