@@ -166,6 +166,14 @@ async function main() {
       }
     }
     if (data.kind === 'compare') {
+      // A KPI whose difference is neither better nor worse in itself
+      // (KpiMeta.judged false: visits, robot utilisation) is never called so.
+      const unjudged = (data.kpi_meta ?? []).filter((m) => m.judged === false).map((m) => m.label);
+      const verdicts = await page.evaluate((labels) => [...document.querySelectorAll('#diff-table tr')]
+        .filter((tr) => labels.includes(tr.querySelector('th')?.textContent))
+        .map((tr) => tr.textContent), unjudged);
+      check(verdicts.length === unjudged.length, `the differences table has ${verdicts.length} rows for the ${unjudged.length} unjudged KPIs`);
+      for (const text of verdicts) check(!/better|worse/.test(text), `an unjudged KPI is called better or worse: ${text}`);
       const kpiCharts = found.charts.filter((c) => c.id.startsWith('chart-kpi-'));
       check(kpiCharts.length > 0, 'no per-KPI bar charts');
       for (const c of kpiCharts) {

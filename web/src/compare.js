@@ -42,7 +42,7 @@ function kpiBars(data, policies) {
     const m = metaFor(data, key);
     const box = h('div', { class: 'fp-chart small', id: `chart-kpi-${key}`, 'data-points': '0' });
     grid.append(h('div', { class: 'multiple' },
-      h('h3', { text: `${m.label} ${m.higher_is_better ? '(higher is better)' : '(lower is better)'}` }), box));
+      h('h3', { text: m.judged === false ? m.label : `${m.label} ${m.higher_is_better ? '(higher is better)' : '(lower is better)'}` }), box));
     later(() => {
       const k = scaleFor(m.unit);
       const names = policies.map((p) => p.name);
@@ -127,6 +127,7 @@ function cdfOverlay(data, policies) {
 function verdict(diff, meta) {
   if (!present(diff?.mean) || !present(diff?.ci95)) return { cls: '', word: '' };
   if (Math.abs(diff.mean) <= diff.ci95 || diff.mean === 0) return { cls: 'same', word: 'no clear difference' };
+  if (meta.judged === false) return { cls: 'neutral', word: diff.mean > 0 ? '▲ higher' : '▼ lower' };
   const better = (diff.mean > 0) === Boolean(meta.higher_is_better);
   return better ? { cls: 'better', word: '▲ better' } : { cls: 'worse', word: '▼ worse' };
 }

@@ -110,7 +110,7 @@ function curvesSection(data, axes, points, i) {
     const m = metaFor(data, key);
     const box = h('div', { class: 'fp-chart small', id: `chart-sweep-${i}-${key}`, 'data-points': '0' });
     grid.append(h('div', { class: 'multiple' },
-      h('h3', { text: `${m.label} ${m.higher_is_better ? '(higher is better)' : '(lower is better)'}` }), box));
+      h('h3', { text: m.judged === false ? m.label : `${m.label} ${m.higher_is_better ? '(higher is better)' : '(lower is better)'}` }), box));
     later(() => drawCurve(box, axis, numeric, m, key, series), `sweep-${i}-${key}`);
   }
   return card;

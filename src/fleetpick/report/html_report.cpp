@@ -166,7 +166,7 @@ class Checker {
       if (const json* k = member(m, p, "key", true)) string(*k, join(p, "key"));
       if (const json* l = member(m, p, "label", true)) string(*l, join(p, "label"));
       opt_string(m, p, "unit");
-      for (std::string_view flag : {"higher_is_better", "headline"}) {
+      for (std::string_view flag : {"higher_is_better", "headline", "judged"}) {
         if (const json* b = member(m, p, flag, false))
           is(*b, join(p, flag), b->is_boolean(), "a boolean");
       }

@@ -57,11 +57,14 @@ json numeric_json(const std::string& text, double numeric) {
 
 json kpi_meta() {
   json meta = json::array();
-  for (const auto& d : sim::kpi_definitions())
-    meta.push_back({{"key", d.key},
-                    {"label", d.label},
-                    {"unit", d.unit},
-                    {"higher_is_better", d.higher_is_better}});
+  for (const auto& d : sim::kpi_definitions()) {
+    json m = {{"key", d.key},
+              {"label", d.label},
+              {"unit", d.unit},
+              {"higher_is_better", d.higher_is_better}};
+    if (!d.judged) m["judged"] = false;
+    meta.push_back(std::move(m));
+  }
   return meta;
 }
 

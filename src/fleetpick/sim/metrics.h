@@ -39,6 +39,11 @@ struct KpiDef {
   // then no measurement, and must not pass a target or win a sweep. ""
   // when the KPI is always measured.
   std::string sample = {};
+  // false: a difference is neither better nor worse in itself, and the
+  // reports do not call it so (more visits can be skip-and-return overhead
+  // for the same units; busier robots can be robots that drive more).
+  // higher_is_better still gives a sweep objective's default direction.
+  bool judged = true;
 };
 
 // Ordered list of the KPI keys every run reports (the report's kpi_meta).
