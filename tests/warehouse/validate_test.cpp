@@ -42,6 +42,31 @@ TEST(ValidateGeometry, GeneratedLayoutsPass) {
   }
 }
 
+// A corridor is the free space between its shelf faces: the traffic model
+// takes its width for lanes. One over a shelf or another aisle, off the
+// map, or an aisle number twice, was accepted (and changed throughput 3x).
+TEST(ValidateGeometry, AisleCorridorsAreFreeSpaceOfTheirOwn) {
+  Warehouse w = small();
+  ASSERT_EQ(w.aisles.size(), 2u);
+  const Rect second = w.aisles[1].corridor;
+  w.aisles[0].corridor = w.aisles[0].corridor.united(second);  // over the shelves between
+  auto s = validate_geometry(w, "site");
+  ASSERT_FALSE(s.ok());
+  EXPECT_THAT(s.error().message, HasSubstr("site: aisle 1's corridor"));
+  EXPECT_THAT(s.error().message, HasSubstr("overlaps shelf"));
+  EXPECT_THAT(s.error().message, HasSubstr("site: aisles 1 and 2 overlap"));
+  w = small();
+  w.aisles[1].corridor.max_y = w.bounds.max_y + 10;
+  EXPECT_THAT(validate_geometry(w, "site").error().message, HasSubstr("aisle 2's corridor ("));
+  EXPECT_THAT(validate_geometry(w, "site").error().message, HasSubstr("leaves the map bounds"));
+  w = small();
+  w.aisles[1].number = 1;
+  EXPECT_THAT(validate_geometry(w, "site").error().message,
+              HasSubstr("site: aisle 1 is given twice"));
+  // Sharing an edge (a corridor ending at a cross aisle, or at a shelf face)
+  // is no overlap: the generated layouts pass (GeneratedLayoutsPass).
+}
+
 TEST(ValidateGeometry, FiducialInsideAShelf) {
   Warehouse w = small();
   move_fiducial(w, 1002, 0.5, 12);  // inside the leftmost single shelf

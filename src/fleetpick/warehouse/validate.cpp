@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <functional>
 #include <map>
 #include <set>
 #include <string>
@@ -53,6 +54,50 @@ std::string blocked_reason(const Warehouse& w, Point2 p) {
   return {};
 }
 
+// Overlap with an area, beyond a millimetre of rounding: corridors and
+// shelves that only share an edge do not overlap.
+bool overlaps(const Rect& a, const Rect& b) {
+  constexpr double kSlack = 1e-3;
+  return std::min(a.max_x, b.max_x) - std::max(a.min_x, b.min_x) > kSlack &&
+         std::min(a.max_y, b.max_y) - std::max(a.min_y, b.min_y) > kSlack;
+}
+
+// An aisle's corridor is the free space between its two shelf faces: the
+// traffic model takes its width for lanes and its length for the queue.
+void check_aisles(const Warehouse& w, const std::function<void(std::string)>& problem) {
+  std::map<int, size_t> first_of;
+  for (size_t i = 0; i < w.aisles.size(); ++i) {
+    const Aisle& a = w.aisles[i];
+    if (a.number < 1) {
+      problem(fmt::format("aisle {}: expected a number >= 1 (as in bin codes)", a.number));
+      continue;
+    }
+    if (!first_of.emplace(a.number, i).second) {
+      problem(fmt::format("aisle {} is given twice", a.number));
+      continue;
+    }
+    const Rect& c = a.corridor;
+    const bool inside = c.min_x >= w.bounds.min_x - 1e-3 && c.min_y >= w.bounds.min_y - 1e-3 &&
+                        c.max_x <= w.bounds.max_x + 1e-3 && c.max_y <= w.bounds.max_y + 1e-3;
+    if (!inside)
+      problem(fmt::format("aisle {}'s corridor {} leaves the map bounds {}", a.number, rect_text(c),
+                          rect_text(w.bounds)));
+    for (auto [rects, what] : {std::pair{&w.shelves, "shelf"}, std::pair{&w.walls, "wall"},
+                               std::pair{&w.obstacles, "obstacle"}}) {
+      for (size_t k = 0; k < rects->size(); ++k)
+        if (overlaps(c, (*rects)[k]))
+          problem(fmt::format(
+              "aisle {}'s corridor {} overlaps {} {} {}: a corridor is the free space between "
+              "its shelf faces",
+              a.number, rect_text(c), what, k + 1, rect_text((*rects)[k])));
+    }
+    for (size_t j = 0; j < i; ++j)
+      if (w.aisles[j].number >= 1 && overlaps(c, w.aisles[j].corridor))
+        problem(fmt::format("aisles {} and {} overlap: {} and {}", w.aisles[j].number, a.number,
+                            rect_text(w.aisles[j].corridor), rect_text(c)));
+  }
+}
+
 }  // namespace
 
 Status validate_geometry(const Warehouse& w, std::string_view source) {
@@ -87,6 +132,7 @@ Status validate_geometry(const Warehouse& w, std::string_view source) {
       problem(fmt::format("SKU '{}' is slotted in bin '{}', which is not in the bin table", e.sku,
                           e.bin));
   }
+  check_aisles(w, problem);
   const auto& fiducials = w.fiducials.all();
   for (size_t i = 0; i < fiducials.size(); ++i) {
     const Point2 p = fiducials[i].pose.position2d();

@@ -5,6 +5,9 @@
 //   - empty fiducial or bin table; no induction or no packing station;
 //   - duplicate station names; a station, bin or slotted bin that refers to an
 //     unknown fiducial or bin;
+//   - an aisle numbered below 1 or twice, or whose corridor leaves the map
+//     bounds, overlaps a shelf, wall or obstacle, or another aisle's corridor
+//     (sharing an edge is no overlap);
 //   - a fiducial outside the map bounds, inside a shelf, wall or obstacle
 //     (edges count as inside), or on an occupied, unknown or missing pixel of
 //     the SLAM raster.
