@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 
+#include "fleetpick/sim/output.h"
 #include "fleetpick/sim/scenario.h"
 
 namespace fleetpick::sim {
@@ -226,6 +227,25 @@ TEST(ScenarioSchema, RelativePathsInAFileResolveAgainstItsFolder) {
   s = apply_override(default_scenario(), "orders.csv=o.csv");  // command line: the current folder
   ASSERT_TRUE(s.ok());
   EXPECT_EQ(s->orders.csv, "o.csv");
+}
+
+// Written back as the file gave them: the same file read from two folders
+// (serev/busy.yaml from /tmp, busy.yaml from /tmp/serev) is one scenario,
+// with one hash and so one run id. It once wrote the resolved path, which
+// moved with the current folder.
+TEST(ScenarioSchema, PathsAreWrittenAsTheFileGaveThem) {
+  const std::string text = "layout:\n  source: folder\n  path: site\n";
+  auto from_above = apply_scenario_yaml(default_scenario(), text, "serev/busy.yaml");
+  auto from_inside = apply_scenario_yaml(default_scenario(), text, "busy.yaml");
+  ASSERT_TRUE(from_above.ok() && from_inside.ok());
+  EXPECT_EQ(from_above->layout.path, "serev/site");  // resolved, for use
+  EXPECT_EQ(scenario_to_yaml(*from_above), scenario_to_yaml(*from_inside));
+  EXPECT_EQ(scenario_sha256(*from_above), scenario_sha256(*from_inside));
+  EXPECT_NE(scenario_to_yaml(*from_above).find("path: site\n"), std::string::npos);
+  // A --set path is the current folder's: on top of a file it is absolute.
+  auto set = apply_override(*from_above, "orders.csv=o.csv");
+  ASSERT_TRUE(set.ok());
+  EXPECT_TRUE(std::filesystem::path(set->orders.csv).is_absolute()) << set->orders.csv;
 }
 
 }  // namespace

@@ -157,6 +157,12 @@ struct Scenario {
   PickerSection pickers;
   DwellPolicyDef policy;
   OutputSection output;
+  // Not a key: the folder of the scenario file whose relative paths were
+  // resolved against it ("" when none was). The paths are kept resolved,
+  // for use; scenario_to_yaml writes them back as the file gave them, so the
+  // written scenario, its hash and a run's id do not depend on the folder
+  // the command ran in.
+  std::string file_dir;
 };
 
 // The embedded default: the default layout, 60 robots, 20 pickers, 8 h, 1500

@@ -280,13 +280,28 @@ KeyDef string_key(std::string path, Access access, bool is_path, std::string doc
     if (!text) return text.error();
     if (text->size() > 4096) return ctx.error(node, key, "expected at most 4096 characters");
     std::string value = *text;
-    if (is_path && !value.empty() && std::filesystem::path(value).is_relative() &&
-        !ctx.base_dir.empty())
-      value = (ctx.base_dir / value).string();
+    if (is_path && !value.empty() && std::filesystem::path(value).is_relative()) {
+      if (!ctx.base_dir.empty()) {
+        value = (ctx.base_dir / value).string();
+        s.file_dir = ctx.base_dir.string();
+      } else if (!s.file_dir.empty()) {
+        // A --set path is the current folder's: written relative to the
+        // file's, it would read as another file.
+        std::error_code ec;
+        const auto absolute = std::filesystem::absolute(value, ec);
+        if (!ec) value = absolute.string();
+      }
+    }
     access(s) = std::move(value);
     return {};
   };
-  k.write = [access](const Scenario& s) { return text_node(access(s)); };
+  k.write = [access, is_path](const Scenario& s) {
+    const std::string& value = access(s);
+    const std::string prefix = s.file_dir + "/";
+    if (is_path && !s.file_dir.empty() && value.starts_with(prefix))
+      return text_node(value.substr(prefix.size()));
+    return text_node(value);
+  };
   return k;
 }
 
