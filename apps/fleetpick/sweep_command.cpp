@@ -374,9 +374,10 @@ void add_size_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = fail(Error{
           fmt::format("no mix meets the targets within robots {}..{} and pickers {}..{} "
                       "(with {} replications at 95 % "
-                      "confidence){}",
+                      "confidence){}{}",
                       request.robots.lo, request.robots.hi, request.pickers.lo, request.pickers.hi,
-                      request.replications, charging_hint(failed_on_charging(result->steps)))});
+                      request.replications, charging_hint(failed_on_charging(result->steps)),
+                      sim::demand_cap_hint(result->steps, request.targets))});
       return;
     }
     const auto& best = *result->best;

@@ -394,6 +394,32 @@ TEST(Targets, ParseUnitsAndRejectUnknownKpis) {
   EXPECT_FALSE(parse_target("order_cycle_p95_s<=soon"));
 }
 
+// A mix that keeps up makes what is ordered: a rate target above it is
+// above the demand, and more robots would not help (size said "no mix
+// meets the targets", which reads as "buy more than the range").
+TEST(DemandCapHint, ARateTargetAboveWhatAKeptUpMixMakesIsNamed) {
+  const std::vector<Target> targets = {*parse_target("units_per_hour>=1300")};
+  MixEvaluation behind;
+  behind.robots = 2;
+  behind.pickers = 1;
+  behind.runs = 3;
+  behind.runs_behind = 3;
+  behind.checks = {TargetCheck{MeanCi{700, 10}, 690, 0, false}};
+  EXPECT_EQ(demand_cap_hint({behind}, targets), "") << "a mix behind its demand says nothing";
+  MixEvaluation kept = behind;
+  kept.robots = 32;
+  kept.pickers = 6;
+  kept.runs_behind = 0;
+  kept.checks = {TargetCheck{MeanCi{1190, 8}, 1184, 0, false}};
+  EXPECT_EQ(demand_cap_hint({behind, kept}, targets),
+            "; robots 32, pickers 6 keep up with the demand in every run and make units_per_hour "
+            "1190, below the target 1300: a site that keeps up makes what is ordered, so no "
+            "fleet reaches more. Raise orders.rate_per_hour (or size under orders.saturation: "
+            "true) to size for a higher rate");
+  const std::vector<Target> dwell = {*parse_target("dwell_mean_s<=10")};
+  EXPECT_EQ(demand_cap_hint({kept}, dwell), "") << "not a rate target";
+}
+
 // A load just above 1 fails; rounded to 2 decimals it read "1.00".
 TEST(FormatMix, AChargerLoadJustAboveOneReadsAsAboveIt) {
   MixEvaluation m;

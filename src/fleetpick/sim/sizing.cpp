@@ -326,6 +326,27 @@ Result<ChargerSizingResult> size_fleet_and_chargers(const Scenario& scenario,
   return out;
 }
 
+std::string demand_cap_hint(const std::vector<MixEvaluation>& steps,
+                            const std::vector<Target>& targets) {
+  const auto& defs = kpi_definitions();
+  for (const MixEvaluation& m : steps) {
+    if (m.runs_behind > 0 || m.runs == 0) continue;
+    for (size_t i = 0; i < targets.size() && i < m.checks.size(); ++i) {
+      const std::string& key = defs[targets[i].kpi].key;
+      const bool rate =
+          key == "units_per_hour" || key == "lines_per_hour" || key == "orders_per_hour";
+      if (!rate || !targets[i].at_least || m.checks[i].pass) continue;
+      return fmt::format(
+          "; robots {}, pickers {} keep up with the demand in every run and make {} {:.5g}, "
+          "below the target {:.5g}: a site that keeps up makes what is ordered, so no fleet "
+          "reaches more. Raise orders.rate_per_hour (or size under orders.saturation: true) to "
+          "size for a higher rate",
+          m.robots, m.pickers, key, m.checks[i].value.mean, targets[i].threshold);
+    }
+  }
+  return "";
+}
+
 std::string format_mix(const MixEvaluation& mix, const std::vector<Target>& targets) {
   const auto& defs = kpi_definitions();
   std::string out = fmt::format("robots {:>4}, pickers {:>4}:", mix.robots, mix.pickers);

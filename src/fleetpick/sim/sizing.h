@@ -123,6 +123,14 @@ struct SizingResult {
 // Called with each evaluated mix, as it is evaluated.
 using SizingStepFn = std::function<void(const MixEvaluation&)>;
 
+// When no mix passed: why more robots or pickers would not help a rate
+// target. A mix that kept up with its demand in every run makes what was
+// ordered, so a units/lines/orders_per_hour target above what it made is
+// above the demand itself. "" when no evaluated mix shows that; else "; ..."
+// naming the mix, the KPI's value and the target, and what to change.
+std::string demand_cap_hint(const std::vector<MixEvaluation>& steps,
+                            const std::vector<Target>& targets);
+
 // REQUIRES: targets non-empty, replications >= 2.
 Result<SizingResult> size_fleet(const Scenario& scenario, const SiteModel& site,
                                 const SizingRequest& request,
