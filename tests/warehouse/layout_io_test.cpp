@@ -394,7 +394,13 @@ TEST(LoadLayout, CsvNumbersOutsideTheirRangeNameFileLineAndColumn) {
   f = Folder{};
   f.fiducials = "fiducial_id,x,y,yaw\n1,2,1.5,0\n2,6,1.5,1e9\n";
   EXPECT_THAT(load_error(f),
-              StartsWith("fiducials.csv:3: column 'yaw': expected a yaw (rad) in -1000..1000"));
+              StartsWith("fiducials.csv:3: column 'yaw': expected a yaw (rad) in -6.2832..6.2832"));
+  // Degrees, the common slip: named, with the radians meant.
+  f = Folder{};
+  f.fiducials = "fiducial_id,x,y,yaw\n1,2,1.5,0\n2,6,1.5,-90\n";
+  EXPECT_EQ(load_error(f),
+            "fiducials.csv:3: column 'yaw': expected a yaw (rad) in -6.2832..6.2832, got -90 (-90 "
+            "looks like degrees: write -1.5708 rad)");
 }
 
 TEST(LoadLayout, DuplicateYamlKeysAreRefused) {

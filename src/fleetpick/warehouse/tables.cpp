@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <numbers>
 #include <unordered_map>
 
 namespace fleetpick {
@@ -14,10 +15,11 @@ namespace {
 // "{}" is fmt's shortest representation that parses back to the same double.
 void append_number(std::string& out, double v) { fmt::format_to(std::back_inserter(out), "{}", v); }
 
-// Coordinates beyond 100 km (and yaw beyond +-1000 rad) are typing errors, not
-// sites: refused with the column named, like any bad number.
+// Coordinates beyond 100 km are typing errors, not sites: refused with the
+// column named, like any bad number. A yaw is radians, one turn either way
+// (0..2 pi and -pi..pi are both common); 90 or 180 is degrees.
 constexpr double kMaxCoordinateM = 100'000;
-constexpr double kMaxYawRad = 1000;
+constexpr double kMaxYawRad = 6.2832;
 constexpr int64_t kMaxBinQuantity = 1'000'000'000;
 constexpr double kMaxPopularity = 1e12;
 
@@ -154,7 +156,12 @@ Result<FiducialTable> fiducials_from_csv(const CsvTable& csv) {
       pose.orientation = Quaternion{v[0], v[1], v[2], v[3]};
     } else if (yaw_col) {
       auto yaw = number_in(csv, row, *yaw_col, -kMaxYawRad, kMaxYawRad, "a yaw (rad)");
-      if (!yaw) return yaw.error();
+      if (!yaw) {
+        const auto written = csv.number(row, *yaw_col);
+        if (!written || std::abs(*written) > 360) return yaw.error();
+        return Error{fmt::format("{} ({} looks like degrees: write {:.6g} rad)",
+                                 yaw.error().message, *written, *written * std::numbers::pi / 180)};
+      }
       pose.orientation = quaternion_from_yaw(*yaw);
     }
     if (auto s = table.add(Fiducial{*id, pose}); !s)
