@@ -189,6 +189,16 @@ TEST(LoadLayout, InlineFiducialsAndBins) {
   EXPECT_NEAR(w->fiducials.pose(FiducialId{3})->yaw(), 1.5, 1e-12);
   EXPECT_EQ(w->bins.fiducial_of("L01001A")->value, 3u);
   EXPECT_EQ(w->name, std::filesystem::path(tmp.path()).filename().string());
+  // A yaw in degrees is named as such, as in fiducials.csv.
+  std::string degrees = f.yaml;
+  degrees.replace(degrees.find("yaw: 1.5"), 8, "yaw: 180");
+  f.yaml = degrees;
+  TempDir tmp2;
+  auto bad = load_layout(f.write(tmp2));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_THAT(bad.error().message,
+              HasSubstr("fiducials[2].yaw: expected radians in -6.2832..6.2832, got 180 (it looks "
+                        "like degrees: write 3.14159)"));
 }
 
 TEST(LoadLayout, DuplicateFiducialIdNamesFileAndLine) {

@@ -5,11 +5,12 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <numbers>
 
+#include "fleetpick/config/yaml.h"
 #include "fleetpick/core/csv.h"
 #include "fleetpick/warehouse/ros_map.h"
 #include "fleetpick/warehouse/tables.h"
-#include "fleetpick/config/yaml.h"
 
 namespace fleetpick {
 
@@ -109,6 +110,15 @@ Result<FiducialTable> inline_fiducials(const std::string& src, const YAML::Node&
     } else if (f["yaw"].IsDefined()) {
       auto yaw = yu::number(src, f["yaw"], yu::join(key, "yaw"));
       if (!yaw) return yaw.error();
+      // As in fiducials.csv: radians, one turn either way; 90 is degrees.
+      if (std::abs(*yaw) > 6.2832)
+        return yu::error_at(
+            src, f["yaw"], yu::join(key, "yaw"),
+            std::abs(*yaw) <= 360
+                ? fmt::format("expected radians in -6.2832..6.2832, got {} (it looks like degrees: "
+                              "write {:.6g})",
+                              *yaw, *yaw * std::numbers::pi / 180)
+                : fmt::format("expected radians in -6.2832..6.2832, got {}", *yaw));
       pose.orientation = quaternion_from_yaw(*yaw);
     }
     if (auto s = table.add(Fiducial{*id, pose}); !s)
