@@ -19,10 +19,24 @@ export function renderCompare(root, data) {
 function colourOf(i) {
   return OKABE_ITO[i % OKABE_ITO.length];
 }
+// Past the palette's 8 colours a policy keeps its colour's turn but is
+// hatched (bars, swatches), so that no two policies look alike.
+const hatched = (i) => i >= OKABE_ITO.length;
+function decalOf(i) {
+  return hatched(i)
+    ? { symbol: 'rect', symbolSize: 1, dashArrayX: [1, 0], dashArrayY: [3, 3], rotation: Math.PI / 4, color: 'rgba(255,255,255,0.75)' }
+    : undefined;
+}
+function swatchStyle(i) {
+  const c = colourOf(i);
+  return hatched(i)
+    ? `background:repeating-linear-gradient(45deg, ${c} 0 3px, #fff 3px 5px); border: 1px solid ${c}`
+    : `background:${c}`;
+}
 
 function policyLegend(data, policies) {
   const list = h('ul', { class: 'policies' }, policies.map((p, i) => h('li', {},
-    h('span', { class: 'swatch', style: `background:${colourOf(i)}` }),
+    h('span', { class: 'swatch', style: swatchStyle(i) }),
     h('b', { text: p.name }), p.name === data.baseline ? ' (baseline)' : '',
     p.description ? ` — ${p.description}` : '')));
   const n = present(data.replications) ? `${data.replications} paired replications` : 'replications';
@@ -48,7 +62,7 @@ function kpiBars(data, policies) {
       const names = policies.map((p) => p.name);
       const bars = policies.map((p, i) => ({
         value: present(p.kpis?.[key]?.mean) ? p.kpis[key].mean * k : null,
-        itemStyle: { color: colourOf(i) },
+        itemStyle: { color: colourOf(i), decal: decalOf(i) },
       }));
       const errs = policies.map((p, i) => {
         const v = p.kpis?.[key];
@@ -68,12 +82,14 @@ function kpiBars(data, policies) {
         },
         xAxis: axisDefaults('', { type: 'category', data: names, axisLabel: { interval: 0, fontSize: 11, color: '#1b1f24', rotate: many ? 40 : 0 } }),
         yAxis: axisDefaults(axisLabel(m.label, m.unit), {
-          type: 'value', nameGap: 44, nameTextStyle: { fontSize: 11 }, max: m.unit === 'share' ? 100 : undefined,
+          // Every KPI is >= 0: an interval that reaches below is cut at 0,
+          // not an axis down to -30 skips.
+          type: 'value', nameGap: 44, nameTextStyle: { fontSize: 11 }, min: 0, max: m.unit === 'share' ? 100 : undefined,
         }),
         series: [
           { type: 'bar', name: m.label, data: bars, barMaxWidth: 48 },
           {
-            type: 'custom', name: '95 % CI', data: errs, z: 10, silent: true, encode: { x: 0, y: [1, 2] },
+            type: 'custom', name: '95 % CI', data: errs, z: 10, silent: true, clip: true, encode: { x: 0, y: [1, 2] },
             renderItem: (params, api) => {
               if (api.value(1) === null || Number.isNaN(api.value(1))) return null;
               const lo = api.coord([api.value(0), api.value(1)]);
@@ -107,15 +123,19 @@ function cdfOverlay(data, policies) {
     noData(box);
     return card;
   }
+  // The legend wraps over rows with many policies: the plot starts below it.
+  const legendRows = Math.ceil(policies.length / 5);
   later(() => makeChart(box, {
-    grid: { left: 64, right: 20, top: 40, bottom: 50 },
+    grid: { left: 64, right: 20, top: 24 + 20 * legendRows, bottom: 50 },
     legend: { top: 4, textStyle: { fontSize: 11 } },
     tooltip: { trigger: 'axis', valueFormatter: (v) => `${v.toFixed(1)} %` },
     xAxis: axisDefaults('Dwell time (s)', { type: 'value', min: 0, nameGap: 28 }),
     yAxis: axisDefaults('Share of visits (%)', { type: 'value', min: 0, max: 100, nameGap: 40 }),
     series: policies.map((p, i) => ({
       type: 'line', name: p.name, step: 'end', showSymbol: false, color: colourOf(i),
-      lineStyle: { width: 2, type: ['solid', 'dashed', 'dotted'][i % 3] },
+      // Colour and dash together tell the 12 curves apart: the dash turns
+      // over with each pass through the palette.
+      lineStyle: { width: 2, type: ['solid', 'dashed', 'dotted'][Math.floor(i / OKABE_ITO.length) % 3] },
       data: (p.dwell_cdf ?? []).map(([s, q]) => [s, q * 100]),
     })),
   }));

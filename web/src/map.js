@@ -225,7 +225,8 @@ export function createWarehouseMap(el, layout, options = {}) {
     });
     rects('aisles', 'Aisle', (layout.aisles ?? []).map((a) => a.corridor), COLORS.aisle, null, 0, 1);
     series.push(...congestionSeries());
-    rects('grid', 'Occupied (map)', gridRects(layout.grid), COLORS.grid, null, 0, 2);
+    // The routing grid's blocked cells: occupied and unknown space alike.
+    rects('grid', 'Blocked (occupied or unknown)', gridRects(layout.grid), COLORS.grid, null, 0, 2);
     rects('shelves', 'Shelf', layout.shelves ?? [], COLORS.shelf, COLORS.shelfEdge, 0.8, 2);
     rects('walls', 'Wall', layout.walls ?? [], COLORS.wall, null, 0, 3);
     rects('obstacles', 'Obstacle', layout.obstacles ?? [], COLORS.obstacle, null, 0, 3);
@@ -301,8 +302,9 @@ export function createWarehouseMap(el, layout, options = {}) {
       animation: false,
       textStyle: { fontFamily: FONT, color: TEXT },
       grid: { left: box.left, top: box.top, width: box.width, height: box.height },
-      xAxis: axisDefaults('x (m)', { type: 'value', min: b.min_x, max: b.max_x, nameGap: 28, splitLine: { show: false } }),
-      yAxis: axisDefaults('y (m)', { type: 'value', min: b.min_y, max: b.max_y, nameGap: 36, splitLine: { show: false } }),
+      // Bounds to the millimetre: an imported map's 9.840000000000003 is no label.
+      xAxis: axisDefaults('x (m)', { type: 'value', min: +b.min_x.toFixed(3), max: +b.max_x.toFixed(3), nameGap: 28, splitLine: { show: false } }),
+      yAxis: axisDefaults('y (m)', { type: 'value', min: +b.min_y.toFixed(3), max: +b.max_y.toFixed(3), nameGap: 36, splitLine: { show: false } }),
       legend: {
         data: legendNames, orient: 'vertical', top: box.top, left: box.left + box.width + SIDE_GAP,
         itemWidth: 14, itemHeight: 10, itemGap: 8, textStyle: { fontSize: 11, color: TEXT }, selectedMode: false,
