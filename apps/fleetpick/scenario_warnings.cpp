@@ -49,9 +49,10 @@ std::optional<std::string> orders_outside_shift_warning(const sim::Scenario& sce
         scenario.orders.csv, sim::format_duration(scenario.shift),
         sim::format_duration(from_seconds(first)), first);
   return fmt::format(
-      "warning: orders.csv {}: {} of its {} orders are released after the shift ({}) and are left "
+      "warning: orders.csv {}: {} of its {} orders {} released after the shift ({}) and {} left "
       "out: the last release is at {} (release_s {}); lengthen shift, or check release_s (seconds)",
-      scenario.orders.csv, after, release_of.size(), sim::format_duration(scenario.shift),
+      scenario.orders.csv, after, release_of.size(), after == 1 ? "is" : "are",
+      sim::format_duration(scenario.shift), after == 1 ? "is" : "are",
       sim::format_duration(from_seconds(last)), last);
 }
 

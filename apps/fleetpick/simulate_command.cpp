@@ -326,8 +326,8 @@ void add_verify_run_command(CLI::App& app, ExitCode& exit_code) {
       exit_code.value = 1;
       return;
     }
-    std::cout << fmt::format("ok: {}: complete {} run {}, {} files as in its manifest\n", *dir,
-                             run->command, run->run_id, run->files);
+    std::cout << fmt::format("ok: {}: complete {} run {}, {} file{} as in its manifest\n", *dir,
+                             run->command, run->run_id, run->files, run->files == 1 ? "" : "s");
   });
 }
 

@@ -125,6 +125,12 @@ TEST_F(SimulateCli, OrdersAllReleasedAfterTheShiftAreWarnedAbout) {
   EXPECT_THAT(r.err, HasSubstr("warning: orders.csv " + some_late +
                                ": 2 of its 3 orders are released after the shift (1h) and are "
                                "left out: the last release is at 2h (release_s 7200)"));
+  const std::string one_late = write("one-late.csv",
+                                     "order_id,release_s,sku,quantity\nA,7200,SKU000001,1\n"
+                                     "B,3599,SKU000002,1\n");
+  r = run("simulate -q --scenario " + write("one-late.yaml", csv_scenario + one_late + "\n"));
+  EXPECT_THAT(r.err, HasSubstr(": 1 of its 2 orders is released after the shift (1h) and is left "
+                               "out"));
   const std::string in_shift = write("in-shift.csv",
                                      "order_id,release_s,sku,quantity\nA,0,SKU000001,1\n"
                                      "B,3599,SKU000002,1\n");

@@ -196,6 +196,13 @@ async function main() {
       const bestBehind = ((data.points ?? [])[data.best?.point]?.kpis?.keeps_up?.mean ?? 1) < 1;
       const warned = await page.evaluate(() => !!document.getElementById('sweep-all-behind'));
       check(warned === bestBehind, `the best point ${bestBehind ? 'falls' : 'does not fall'} behind, but the warning is ${warned ? 'shown' : 'missing'}`);
+      // The scenario table gives a swept key its grid, not the base value
+      // that no point ran with.
+      const params = await page.evaluate(() => Object.fromEntries([...document.querySelectorAll('#params tr')]
+        .map((tr) => [tr.querySelector('th')?.textContent, tr.querySelector('td')?.textContent])));
+      for (const a of data.axes ?? []) {
+        check((params[a.key] ?? '').startsWith('swept: '), `the scenario table shows ${a.key} as ${JSON.stringify(params[a.key])}, not as swept`);
+      }
       const choices = await page.evaluate(() => [...document.querySelectorAll('select[id^="sweep-select-"]')].map((s) => s.options.length));
       check(choices.length === axes && choices.every((n) => n === kpis),
         `KPI choosers list ${JSON.stringify(choices)} KPIs for ${axes} swept keys, the data has ${kpis}`);
