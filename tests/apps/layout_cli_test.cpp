@@ -118,8 +118,9 @@ TEST_F(LayoutCli, FiducialInsideShelf) {
   fiducials_ += "1003,5,6,0\n";
   const CliRun r = run("layout validate " + write_layout());
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("fiducial 1003 at (5.00, 6.00) is inside shelf 2 (4.00, "
-                               "3.00)-(6.00, 9.00), not in free space"));
+  EXPECT_THAT(r.err,
+              HasSubstr("fiducial 1003 (fiducials.csv:6) at (5.00, 6.00) is inside shelf 2 (4.00, "
+                        "3.00)-(6.00, 9.00), not in free space"));
   EXPECT_EQ(r.out, "");
 }
 
@@ -128,7 +129,7 @@ TEST_F(LayoutCli, FiducialInsideWall) {
   fiducials_ += "1003,7.2,5.5,0\n";
   const CliRun r = run("layout validate " + write_layout());
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("fiducial 1003 at (7.20, 5.50) is inside wall 1"));
+  EXPECT_THAT(r.err, HasSubstr("fiducial 1003 (fiducials.csv:6) at (7.20, 5.50) is inside wall 1"));
 }
 
 TEST_F(LayoutCli, UnreachableFiducial) {
@@ -136,8 +137,10 @@ TEST_F(LayoutCli, UnreachableFiducial) {
   fiducials_ += "1003,8.5,10.5,0\n";
   const CliRun r = run("layout validate " + write_layout());
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("fiducial 1003 at (8.50, 10.50) cannot be reached from stations "
-                               "'induction-1', 'packing-1'"));
+  EXPECT_THAT(
+      r.err,
+      HasSubstr("fiducial 1003 (fiducials.csv:6) at (8.50, 10.50) cannot be reached from stations "
+                "'induction-1', 'packing-1'"));
 }
 
 TEST_F(LayoutCli, UnreachableStation) {
@@ -146,8 +149,10 @@ TEST_F(LayoutCli, UnreachableStation) {
   fiducials_ += "3,8.5,10.5,0\n";
   const CliRun r = run("layout validate " + write_layout());
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("fiducial 3 of station 'charging-1' at (8.50, 10.50) cannot be "
-                               "reached"));
+  EXPECT_THAT(
+      r.err,
+      HasSubstr("fiducial 3 (fiducials.csv:6) of station 'charging-1' at (8.50, 10.50) cannot be "
+                "reached"));
 }
 
 TEST_F(LayoutCli, MalformedCsv) {
@@ -196,7 +201,8 @@ TEST_F(LayoutCli, MalformedPgm) {
   write("map/map.pgm", pgm);
   r = run(args);
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("fiducial 1002 at (3.50, 4.20) is on an occupied pixel"));
+  EXPECT_THAT(r.err,
+              HasSubstr("fiducial 1002 (fiducials.csv:5) at (3.50, 4.20) is on an occupied pixel"));
   bins_ = "bin,fiducial_id\nL01001A,1001\n";
   fiducials_ = "fiducial_id,x,y\n1,2,1.5\n2,6,1.5\n1001,1.5,4.2\n";
   write("map/fiducials.csv", fiducials_);

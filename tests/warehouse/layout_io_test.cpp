@@ -167,6 +167,8 @@ TEST(LoadLayout, ReadsAHandWrittenFolder) {
   EXPECT_EQ(w->slotting.bins_of("SKU1")->size(), 2u);
   EXPECT_DOUBLE_EQ(w->slotting.popularity(0), 0.75);
   EXPECT_DOUBLE_EQ(w->pose_of_sku("SKU2")->x, 3.5);
+  // Each fiducial's line, for the messages that name it.
+  EXPECT_THAT(w->origins.fiducials.at(1001), ::testing::EndsWith("fiducials.csv:4"));
 }
 
 TEST(LoadLayout, InlineFiducialsAndBins) {
@@ -187,6 +189,7 @@ TEST(LoadLayout, InlineFiducialsAndBins) {
   EXPECT_EQ(w->fiducials.size(), 3u);
   EXPECT_DOUBLE_EQ(w->fiducials.pose(FiducialId{2})->z, 0.5);
   EXPECT_NEAR(w->fiducials.pose(FiducialId{3})->yaw(), 1.5, 1e-12);
+  EXPECT_THAT(w->origins.fiducials.at(3), ::testing::EndsWith(":5:5"));
   EXPECT_EQ(w->bins.fiducial_of("L01001A")->value, 3u);
   EXPECT_EQ(w->name, std::filesystem::path(tmp.path()).filename().string());
   // A yaw in degrees is named as such, as in fiducials.csv.

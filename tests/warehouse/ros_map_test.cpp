@@ -195,11 +195,12 @@ TEST(RosMap, ImportWithTablesBuildsAWarehouse) {
   EXPECT_DOUBLE_EQ(w->bounds.min_x, -1.5);
   EXPECT_EQ(w->stations.size(), 2u);
   // Fiducial 2 stands on the unknown pixel at column 1, row 0.
-  auto v = validate_geometry(*w, "site");
+  auto v = validate_geometry(*w, tmp.path() + "/site");
   ASSERT_FALSE(v.ok());
-  EXPECT_EQ(v.error().message,
-            "site: fiducial 2 at (-1.35, 2.27) is on unknown space in the map (pixel column 1, "
-            "row 0 from the bottom), not in free space");
+  EXPECT_EQ(v.error().message, tmp.path() +
+                                   "/site: fiducial 2 (fiducials.csv:3) at (-1.35, 2.27) is on "
+                                   "unknown space in the map (pixel column 1, row 0 from the "
+                                   "bottom), not in free space");
   src.bins = tmp.write("site/bins.csv", "bin,fiducial_id\nL01001A,3\n");
   auto bad = import_ros_map(src);
   ASSERT_FALSE(bad.ok());

@@ -67,6 +67,18 @@ TEST(ValidateGeometry, AisleCorridorsAreFreeSpaceOfTheirOwn) {
   // is no overlap: the generated layouts pass (GeneratedLayoutsPass).
 }
 
+// A fiducial read from a table is named with its file and line: the
+// message's source is the layout (or the ROS map's YAML), not the table
+// that holds the mistake.
+TEST(ValidateGeometry, AFiducialIsNamedWithTheLineThatGaveIt) {
+  Warehouse w = small();
+  w.origins.fiducials[1001] = "site/fiducials.csv:4";
+  move_fiducial(w, 1001, -3, 12);
+  EXPECT_THAT(validate_geometry(w, "map.yaml").error().message,
+              HasSubstr("map.yaml: fiducial 1001 (site/fiducials.csv:4) at (-3.00, 12.00) is "
+                        "outside the map bounds"));
+}
+
 TEST(ValidateGeometry, FiducialInsideAShelf) {
   Warehouse w = small();
   move_fiducial(w, 1002, 0.5, 12);  // inside the leftmost single shelf

@@ -67,6 +67,7 @@ Status validate_reachability(const Warehouse& warehouse, const OccupancyGrid& gr
   }
   const auto describe = [&](size_t i) {
     std::string text = fmt::format("fiducial {}", fiducials[i].id.value);
+    text += warehouse.origins.of_fiducial(fiducials[i].id.value, source);
     if (auto it = stations_at.find(i); it != stations_at.end()) {
       for (size_t k = 0; k < it->second.size(); ++k) {
         text += fmt::format("{}'{}'", k == 0 ? " of station " : ", ", it->second[k]->name);

@@ -289,6 +289,9 @@ Result<Warehouse> parse_root(const YAML::Node& root, const std::string& src,
     auto t = inline_fiducials(src, *list);
     if (!t) return t.error();
     w.fiducials = std::move(*t);
+    // In list order, one per entry (inline_fiducials refused the rest).
+    for (size_t i = 0; i < list->size() && i < w.fiducials.size(); ++i)
+      w.origins.fiducials[w.fiducials.all()[i].id.value] = yu::where(src, (*list)[i]);
   }
   std::string bsrc = src + " bins";
   if (files.bins) {

@@ -4,8 +4,24 @@
 
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 
 namespace fleetpick {
+
+std::string RecordOrigins::of_fiducial(uint32_t id, std::string_view source) const {
+  const auto it = fiducials.find(id);
+  if (it == fiducials.end()) return "";
+  std::string_view origin = it->second;
+  const std::string folder = std::string(source) + "/";
+  const std::string beside =
+      std::filesystem::path(std::string(source)).parent_path().string() + "/";
+  if (origin.starts_with(folder)) {
+    origin.remove_prefix(folder.size());
+  } else if (beside.size() > 1 && origin.starts_with(beside)) {
+    origin.remove_prefix(beside.size());
+  }
+  return " (" + std::string(origin) + ")";
+}
 
 namespace {
 

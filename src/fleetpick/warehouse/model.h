@@ -161,6 +161,18 @@ struct RasterMap {
   friend bool operator==(const RasterMap&, const RasterMap&) = default;
 };
 
+// Where each fiducial was given ("site/fiducials.csv:4", "site.yaml:12:5"),
+// for messages that name it; empty for a generated layout. Not part of a
+// model's value: models that differ only here are equal.
+struct RecordOrigins {
+  std::unordered_map<uint32_t, std::string> fiducials;  // by fiducial id
+  friend bool operator==(const RecordOrigins&, const RecordOrigins&) { return true; }
+  // " (fiducials.csv:4)" for a message prefixed with `source` (the layout
+  // folder, or a file beside the table): the folder is not said twice. ""
+  // when the fiducial's origin is not known.
+  std::string of_fiducial(uint32_t id, std::string_view source) const;
+};
+
 struct Warehouse {
   std::string name;
   Rect bounds;  // the map extent, normally from (0,0)
@@ -173,6 +185,7 @@ struct Warehouse {
   BinTable bins;
   std::vector<Station> stations;
   Slotting slotting;
+  RecordOrigins origins;
 
   // The lookup chain, FIG. 8. The first bin holding the SKU is used.
   Result<FiducialId> fiducial_of_sku(std::string_view sku) const;

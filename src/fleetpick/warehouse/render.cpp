@@ -1,7 +1,5 @@
 #include "fleetpick/warehouse/render.h"
 
-#include "fleetpick/core/text.h"
-
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -10,12 +8,12 @@
 #include <tuple>
 #include <vector>
 
+#include "fleetpick/core/text.h"
 #include "fleetpick/warehouse/summary.h"
 
 namespace fleetpick {
 
 namespace {
-
 
 // World (metres) to SVG pixels; y flipped.
 struct View {

@@ -324,6 +324,14 @@ Status import_tables(Warehouse& warehouse, const TableFiles& files) {
     if (!t) return t.error();
     fiducials = std::move(*t);
     fsrc = *files.fiducials;
+    // Each fiducial's line, for validate_geometry's messages (the table
+    // read above has checked every id).
+    warehouse.origins.fiducials.clear();
+    if (const auto id_col = csv->find_column("fiducial_id"))
+      for (const CsvRow& row : csv->rows)
+        if (const auto id = csv->integer(row, *id_col))
+          warehouse.origins.fiducials[static_cast<uint32_t>(*id)] =
+              fmt::format("{}:{}", csv->source, row.line);
   }
   BinTable bins = warehouse.bins;
   std::string bsrc = "the bin table";

@@ -139,6 +139,7 @@ Status validate_geometry(const Warehouse& w, std::string_view source) {
     std::string reason = blocked_reason(w, p);
     if (reason.empty()) continue;
     std::string who = fmt::format("fiducial {}", fiducials[i].id.value);
+    who += w.origins.of_fiducial(fiducials[i].id.value, source);
     if (auto it = stations_at.find(i); it != stations_at.end())
       for (size_t k = 0; k < it->second.size(); ++k)
         who += fmt::format("{}'{}'", k == 0 ? " of station " : ", ", it->second[k]->name);
