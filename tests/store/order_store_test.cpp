@@ -717,44 +717,69 @@ TEST_P(StateChanges, AQueuedWriteWhoseCommitAnswerWasLostIsNotAppliedTwice) {
   store_->close();
   std::mutex mu;
   std::vector<std::string> background;
-  std::atomic<int> lost_answers{1};
+  std::atomic<int> lost_answers{1}, failed_begins{0}, lost_commits{0};
   StoreOptions options;
   options.on_background_error = [&](const StoreError& e) {
     std::lock_guard lock(mu);
     background.push_back(e.message);
   };
   options.after_commit_for_testing = [&](size_t) -> StoreStatus {
-    if (lost_answers.fetch_sub(1) > 0)
+    if (lost_answers.fetch_sub(1) > 0) {
+      failed_begins = 1;  // and the reconnect's first BEGIN fails too
       return StoreError{StoreErrc::kUnavailable, "injected: the COMMIT's answer was lost"};
+    }
     return {};
   };
-  auto store = open_store(options);
-  ASSERT_TRUE(store);
-  // Line 1 holds 2 units: a second pick of 1 would pass its guard.
-  ASSERT_TRUE(store->record({LinePicked{OrderId{0}, 1, PickerId{3}, 1, Millis{2}},
-                             AuditEntry{Millis{2}, "site", "note", "order 0", "once"}},
-                            Ack::kQueued));
-  StoreStatus flushed = store->flush();
-  for (int i = 0; i < 3 && !flushed; ++i) flushed = store->flush();
-  ASSERT_TRUE(flushed) << flushed.error().message;
-  EXPECT_EQ(store->get(OrderId{0})->lines[1].picked_quantity, 1) << "picked twice";
-  auto log = store->audit_log(10);
-  ASSERT_TRUE(log.ok()) << log.error().message;
-  EXPECT_EQ(std::count_if(log->begin(), log->end(),
-                          [](const auto& a) { return a.entry.action == "note"; }),
-            1);
-  const StoreStats stats = store->stats();
-  EXPECT_EQ(stats.background_retries, 1u);
-  EXPECT_EQ(stats.background_failures, 0u) << "the retry was refused as a conflict";
-  std::lock_guard lock(mu);
-  ASSERT_EQ(background.size(), 1u);
-  EXPECT_THAT(background[0], HasSubstr("injected: the COMMIT's answer was lost"));
-  // The marker survives a restart: the next process's groups number on.
-  store->close();
-  auto again = open_store();
+  options.before_begin_for_testing = [&]() -> StoreStatus {
+    if (failed_begins.fetch_sub(1) > 0)
+      return StoreError{StoreErrc::kUnavailable, "injected: BEGIN on a lost connection"};
+    return {};
+  };
+  options.commit_lost_for_testing = [&](size_t) -> StoreStatus {
+    if (lost_commits.fetch_sub(1) > 0)
+      return StoreError{StoreErrc::kUnavailable, "injected: the COMMIT never arrived"};
+    return {};
+  };
+  const auto flush = [](OrderStore& store) {
+    StoreStatus flushed = store.flush();
+    for (int i = 0; i < 4 && !flushed; ++i) flushed = store.flush();
+    return flushed;
+  };
+  {
+    auto store = open_store(options);
+    ASSERT_TRUE(store);
+    // Line 1 holds 2 units: a second pick of 1 would pass its guard.
+    ASSERT_TRUE(store->record({LinePicked{OrderId{0}, 1, PickerId{3}, 1, Millis{2}},
+                               AuditEntry{Millis{2}, "site", "note", "order 0", "once"}},
+                              Ack::kQueued));
+    const StoreStatus flushed = flush(*store);
+    ASSERT_TRUE(flushed) << flushed.error().message;
+    EXPECT_EQ(store->get(OrderId{0})->lines[1].picked_quantity, 1) << "picked twice";
+    auto log = store->audit_log(10);
+    ASSERT_TRUE(log.ok()) << log.error().message;
+    EXPECT_EQ(std::count_if(log->begin(), log->end(),
+                            [](const auto& a) { return a.entry.action == "note"; }),
+              1);
+    const StoreStats stats = store->stats();
+    EXPECT_EQ(stats.background_retries, 2u) << "the lost answer, then the failed BEGIN";
+    EXPECT_EQ(stats.background_failures, 0u) << "the retry was refused as a conflict";
+    std::lock_guard lock(mu);
+    ASSERT_EQ(background.size(), 2u);
+    EXPECT_THAT(background[0], HasSubstr("injected: the COMMIT's answer was lost"));
+    EXPECT_THAT(background[1], HasSubstr("injected: BEGIN on a lost connection"));
+    store->close();
+  }
+  // After a restart the groups number on from the marker: a COMMIT that
+  // never arrived is one that did not commit, and its write is applied
+  // (numbered from 1 again, it would read as committed and be dropped).
+  lost_commits = 1;
+  auto again = open_store(options);
   ASSERT_TRUE(again);
-  ASSERT_TRUE(again->record(AuditEntry{Millis{3}, "site", "note", "order 0", "after"}));
-  EXPECT_EQ(again->audit_log(10)->size(), log->size() + 1);
+  ASSERT_TRUE(again->record(LinePicked{OrderId{0}, 1, PickerId{3}, 1, Millis{3}}, Ack::kQueued));
+  const StoreStatus flushed = flush(*again);
+  ASSERT_TRUE(flushed) << flushed.error().message;
+  EXPECT_EQ(again->get(OrderId{0})->lines[1].picked_quantity, 2) << "the second pick was dropped";
+  EXPECT_EQ(again->stats().background_retries, 1u);
 }
 
 TEST_P(StateChanges, AuditEntriesCommitWithTheirChange) {

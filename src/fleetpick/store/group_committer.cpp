@@ -130,13 +130,23 @@ std::vector<GroupCommitter::Request> GroupCommitter::run_group(std::vector<Reque
   StoreStatus group_status;
   uint64_t created = 0;
   int64_t group_number = -1;  // given once BEGIN succeeded
+  bool commit_sent = false;   // COMMIT was asked for: it may have committed
   bool committed = false;     // COMMIT succeeded (even if its answer is then lost)
   if (writes) {
-    auto start = writer_.begin_group();
+    StoreResult<GroupStart> start = GroupStart{};
+    if (options_.before_begin_for_testing) {
+      if (auto st = options_.before_begin_for_testing(); !st) start = st.error();
+    }
+    if (start) start = writer_.begin_group();
     if (start) {
       next_order_id_ = start->next_order_id;
       group_number = last_group_ = std::max(last_group_, start->committed_group) + 1;
       settle_unsure_jobs(group, start->committed_group);
+      // A refusal inside a group that did commit is that write's outcome.
+      for (size_t i = 0; i < group.size(); ++i)
+        if (auto* rec = std::get_if<RecordJob>(&group[i]); rec && rec->committed_earlier) {
+          if (rec->unsure_refusal) outcomes[i].status = *rec->unsure_refusal;
+        }
     } else {
       group_status = start.error();
     }
@@ -173,8 +183,13 @@ std::vector<GroupCommitter::Request> GroupCommitter::run_group(std::vector<Reque
       group_status = options_.before_commit_for_testing(group.size());
     }
     if (group_status) {
-      group_status = writer_.commit_group(group_number);
-      committed = group_status.ok();
+      commit_sent = true;
+      if (options_.commit_lost_for_testing)
+        group_status = options_.commit_lost_for_testing(group.size());
+      if (group_status) {
+        group_status = writer_.commit_group(group_number);
+        committed = group_status.ok();
+      }
     }
     if (committed && options_.after_commit_for_testing) {
       group_status = options_.after_commit_for_testing(group.size());
@@ -196,13 +211,28 @@ std::vector<GroupCommitter::Request> GroupCommitter::run_group(std::vector<Reque
     if (std::holds_alternative<FlushJob>(group[i])) continue;
     ++requests;
     auto* rec = std::get_if<RecordJob>(&group[i]);
-    if (rec == nullptr || !rec->detached || rec->committed_earlier) continue;
+    if (rec == nullptr || !rec->detached) continue;
+    if (rec->committed_earlier) {
+      // Done in the earlier group: its outcome there (a refusal) is told now.
+      if (!outcomes[i].status) {
+        ++failures;
+        background_errors.push_back(outcomes[i].status.error());
+      }
+      continue;
+    }
     if (!group_status) {
       if (!rec->first_failure) rec->first_failure = now;
       StoreError e = group_status.error();
       if (!stopping && now - *rec->first_failure < options_.background_retry_for) {
         retried[i] = true;
-        rec->unsure_group = group_number;
+        // Only a COMMIT that was sent can have committed: after a failed
+        // BEGIN or statement the job keeps what it knew (an earlier unsure
+        // group, or none).
+        if (commit_sent) {
+          rec->unsure_group = group_number;
+          rec->unsure_refusal.reset();
+          if (!outcomes[i].status) rec->unsure_refusal = outcomes[i].status.error();
+        }
         ++retries;
         e.message += " (a queued write: kept, and tried again)";
       } else {

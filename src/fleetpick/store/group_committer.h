@@ -111,7 +111,8 @@ class GroupCommitter {
     // may have committed after all (a lost COMMIT answer), which the next
     // group's commit marker tells; -1 when nothing of it can have committed.
     int64_t unsure_group = -1;
-    bool committed_earlier = false;  // what the marker told: it is done
+    std::optional<StoreError> unsure_refusal;  // its refusal in that group
+    bool committed_earlier = false;            // what the marker told: it is done
   };
   struct FlushJob {
     std::promise<StoreStatus> done;

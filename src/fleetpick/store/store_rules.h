@@ -60,6 +60,13 @@ struct StoreOptions {
   // transaction, before COMMIT; an error fails the whole group as a failed
   // commit would.
   std::function<StoreStatus(size_t group_requests)> before_commit_for_testing;
+  // Tests only: called before each group's BEGIN; an error fails the group
+  // as a BEGIN on a lost connection would.
+  std::function<StoreStatus()> before_begin_for_testing;
+  // Tests only: called as each group's COMMIT is sent; an error fails the
+  // group as a COMMIT lost before it reached the database would (nothing
+  // committed, the outcome unknown to the store).
+  std::function<StoreStatus(size_t group_requests)> commit_lost_for_testing;
   // Tests only: called after each group's COMMIT succeeded; an error fails
   // the group as a COMMIT whose answer was lost would (it did commit).
   std::function<StoreStatus(size_t group_requests)> after_commit_for_testing;
