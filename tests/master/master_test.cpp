@@ -255,6 +255,8 @@ TEST_F(MasterTest, AFatalErrorTakesTheRobotOutUntilItClears) {
   EXPECT_EQ(master_->vehicle_link(RobotId{0})->out_reason, "FATAL error: laserScannerFailure");
   EXPECT_TRUE(master_->vehicle_link(RobotId{0})->last_heard.has_value())
       << "when it was last heard of matters most while it is out";
+  // A state older than the FATAL one (reordered) says nothing of now.
+  EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(1, induction_node()), Millis{350})), 0);
   ASSERT_EQ(master_->vehicle_link(RobotId{0})->fatal.size(), 1u);
   // Cleared: back.
   EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(3, induction_node()), Millis{400})), 1);
@@ -330,9 +332,6 @@ TEST_F(MasterTest, TheFirstDriveIsAnOrderFromTheRobotsNodeWithARouteLengthAndAWa
   EXPECT_EQ(std::get<ctl::RobotArrived>(events.front().event).site, target);
 }
 
-// With several packing stations the horizon after the pick stops ends at the
-// one the controller chose for the tour (RoutePlan::packing), here the
-// layout's second, not at the first.
 // Ids carry the run, so a restarted server never sends the ids a vehicle
 // still holds from the last run; an order id of this run the master never
 // sent, or one of an earlier run, is not ours.
@@ -366,12 +365,15 @@ TEST_F(MasterTest, ARobotOnAnotherMapIsOutUntilItIsOnOurs) {
   (void)master_->out_of_service();
   (void)master_->poll(Millis{0});
   (void)send_online(Millis{50});
-  v5::State elsewhere = state(0, induction_node());
+  // Its node is the other map's: not an unknown node of ours.
+  v5::State elsewhere = state(0, "X77");
   elsewhere.agv_position->map_id = "othermap";
   EXPECT_EQ(count<ctl::RobotBackInService>(send_state(elsewhere, Millis{100})), 0);
   EXPECT_EQ(master_->vehicle_link(RobotId{0})->out_reason, "it reports map 'othermap', not 'site'");
+  EXPECT_EQ(master_->bad_messages().count("unknown node"), 0u);
   EXPECT_EQ(count<ctl::RobotBackInService>(send_state(state(1, induction_node()), Millis{200})), 1);
-  elsewhere.header.header_id = 2;
+  elsewhere = state(2, induction_node());
+  elsewhere.agv_position->map_id = "othermap";
   (void)send_state(elsewhere, Millis{300});
   EXPECT_TRUE(listed_out(RobotId{0})) << "moved to another map while in service";
 }
@@ -411,8 +413,12 @@ TEST_F(MasterTest, ARobotThatRefusesOrdersInARowWaitsLongerEachTime) {
     (void)master_->out_of_service();
     master_->apply(now, ctl::LoadOrderSet{RobotId{0}, {OrderId{0}}});
     master_->apply(now, ctl::DriveTo{RobotId{0}, target, ctl::Destination::kStop});
-    EXPECT_TRUE(next_order());
+    const auto got = next_order();
+    ASSERT_TRUE(got);
     v5::State refused = state(header++, induction_node());
+    // A vehicle refusing an update still names the order (its id alone
+    // is no sign that it took one).
+    refused.order_id = v5::parse_order(got->payload)->order_id;
     refused.errors.push_back({"orderError", {}, "no route", v5::ErrorLevel::kWarning});
     now += Millis{100};
     (void)send_state(refused, now);
@@ -493,6 +499,9 @@ TEST_F(MasterResendTest, ACancelTheStateListsIsNotSentAgain) {
   EXPECT_GT(master_->resent(), before) << "a cancel the state does not list may be lost";
 }
 
+// With several packing stations the horizon after the pick stops ends at the
+// one the controller chose for the tour (RoutePlan::packing), here the
+// layout's second, not at the first.
 TEST_F(MasterTest, TheHorizonEndsAtThePackingStationOfTheTour) {
   ASSERT_EQ(site_->packing_sites().size(), 2u);
   const SiteId chosen{static_cast<uint32_t>(site_->packing_sites()[1])};

@@ -193,9 +193,9 @@ async function main() {
       const behind = (data.points ?? []).filter((p) => (p.kpis?.keeps_up?.mean ?? 1) < 1).length;
       const marked = await page.evaluate(() => [...document.querySelectorAll('#sweep-table tr.behind')].length);
       check(marked === behind, `the sweep table marks ${marked} points as falling behind, the data has ${behind}`);
-      const bestBehind = ((data.points ?? [])[data.best?.point]?.kpis?.keeps_up?.mean ?? 1) < 1;
+      const allBehind = (data.points ?? []).length > 0 && behind === data.points.length;
       const warned = await page.evaluate(() => !!document.getElementById('sweep-all-behind'));
-      check(warned === bestBehind, `the best point ${bestBehind ? 'falls' : 'does not fall'} behind, but the warning is ${warned ? 'shown' : 'missing'}`);
+      check(warned === allBehind, `${allBehind ? 'every' : 'not every'} point falls behind, but the warning is ${warned ? 'shown' : 'missing'}`);
       // The scenario table gives a swept key its grid, not the base value
       // that no point ran with.
       const params = await page.evaluate(() => Object.fromEntries([...document.querySelectorAll('#params tr')]

@@ -48,8 +48,10 @@ function bestSection(data, axes, points) {
       ` — paired difference ${formatValue(d.mean, m.unit, { signed: true })} ± ${formatValue(d.ci95, m.unit, { noUnit: true })}: `,
       h('b', { text: best.significant ? 'significant at 95 %' : 'not significant at 95 % (the two may be equally good)' })));
   }
-  // Sound points are ranked first: a best that falls behind means all do.
-  if (bp && behindShare(bp) > 0) {
+  // Sound points (kept up, chargers kept up) are ranked first, so a best
+  // that falls behind may beside points that keep up but drain their
+  // chargers: the warning is for when every point falls behind.
+  if (bp && points.length && points.every((p) => behindShare(p) > 0)) {
     lines.push(h('p', { class: 'warning', id: 'sweep-all-behind', text:
       `Every point falls behind its demand (the best in ${(behindShare(bp) * 100).toFixed(0)} % of runs): more orders wait for a robot at the end than the fleet carries, so these rates are what the site manages, not what was asked of it. Add robots or pickers (fleetpick size) before reading a best point here.` }));
   }

@@ -183,6 +183,11 @@ v5::Waypoint Master::waypoint(uint32_t s) const {
                       fiducial.pose.yaw()};
 }
 
+namespace {
+constexpr const char* kCannotWait =
+    "its factsheet lists no waitForTrigger action: it cannot wait for a picker";
+}  // namespace
+
 std::string Master::next_action_id(Vehicle& v, char kind) {
   return fmt::format("{}-{}-{}{}", v.serial, options_.run_id, kind, ++v.action_counter);
 }
@@ -558,9 +563,13 @@ void Master::handle(const Received& received, Millis now) {
       // A pick is a wait at the face until a person confirms it: without
       // waitForTrigger the vehicle would drive on at once.
       v.cannot_wait = !waits;
-      if (!waits)
-        take_out(id, "its factsheet lists no waitForTrigger action: it cannot wait for a picker",
-                 received.at);
+      if (!waits) {
+        if (v.out) {
+          v.out_reason = kCannotWait;  // what keeps it out now
+        } else {
+          take_out(id, kCannotWait, received.at, /*still_talking=*/true);
+        }
+      }
       return;
     }
     case v5::Topic::kOrder:
@@ -593,7 +602,7 @@ void Master::handle_connection(RobotId id, const v5::Connection& c, Millis now,
   take_out(id, std::string(v5::to_string(c.connection_state)), received_at);
 }
 
-void Master::take_out(RobotId id, std::string reason, Steady::time_point at) {
+void Master::take_out(RobotId id, std::string reason, Steady::time_point at, bool still_talking) {
   Vehicle& v = vehicles_[id.value];
   if (v.out) return;
   v.out = true;
@@ -607,7 +616,9 @@ void Master::take_out(RobotId id, std::string reason, Steady::time_point at) {
   v.triggered_wait.clear();
   v.new_order_needed = true;
   v.have_state = false;
-  v.tracker.resync();
+  // A vehicle still talking keeps its header order: a reordered older state
+  // (without the FATAL error) must not bring it back.
+  if (!still_talking) v.tracker.resync();
   if (!v.out_listed) {
     went_out_.push_back(id);
     v.out_listed = true;
@@ -624,8 +635,11 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
       state->header.manufacturer != options_.manufacturer)
     return bad(v.serial, "header names another vehicle",
                fmt::format("{}/{}", state->header.manufacturer, state->header.serial_number));
+  // On another map its nodes are that map's: not an unknown node of ours,
+  // but a robot that cannot take our orders.
+  const bool other_map = state->agv_position && state->agv_position->map_id != options_.map_id;
   std::optional<uint32_t> node;
-  if (!state->last_node_id.empty()) {
+  if (!state->last_node_id.empty() && !other_map) {
     node = site_of_node(state->last_node_id);
     if (!node) return bad(v.serial, "unknown node", state->last_node_id);
   }
@@ -640,15 +654,20 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
   v.heard = true;
   v.online = true;  // a vehicle that talks is connected, announced or not
   v.connection = "online";
+  const uint64_t stale_before = v.tracker.stale();
+  const auto events = v.tracker.fold(*state);
+  // A state older than one already folded (reordered, redelivered) says
+  // nothing of now: not its position, its map or its errors (a FATAL robot
+  // would come back on the state before the error).
+  if (v.tracker.stale() > stale_before) return;
   if (state->agv_position) v.position = Point2{state->agv_position->x, state->agv_position->y};
   // Not an event of the tracker's: a state that only moves the vehicle to
   // another map takes it out all the same.
-  v.wrong_map = state->agv_position && state->agv_position->map_id != options_.map_id;
-  const std::string map_reason =
-      v.wrong_map ? fmt::format("it reports map '{}', not '{}'", state->agv_position->map_id,
-                                options_.map_id)
-                  : "";
-  const auto events = v.tracker.fold(*state);
+  v.wrong_map = other_map;
+  const std::string map_reason = v.wrong_map
+                                     ? fmt::format("it reports map '{}', not '{}'",
+                                                   state->agv_position->map_id, options_.map_id)
+                                     : "";
   // A robot out of service is judged on every state: what keeps it out
   // (its map, its factsheet, a wait) may have gone without a state event.
   if (events.empty() && v.have_state && !v.out && !v.wrong_map) {
@@ -662,10 +681,7 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
     v.at_site = node;
     v.last_node_id = state->last_node_id;
   }
-  if (v.order && state->order_id == v.order->order_id) {
-    v.order_seen = true;
-    v.refusals = 0;  // it took one
-  }
+  if (v.order && state->order_id == v.order->order_id) v.order_seen = true;
   v.driving = state->driving;
   v.paused = state->paused.value_or(false);
   v.battery = state->battery_state.battery_charge;
@@ -677,6 +693,7 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
     if (e.error_level == v5::ErrorLevel::kFatal && fatal_error == nullptr) fatal_error = &e;
   const bool fatal = fatal_error != nullptr;
   std::optional<std::string> lost;  // why the order we sent is gone
+  bool refused = false;             // lost because the vehicle refused it
 
   for (const auto& event : events) {
     if (const auto* reached = std::get_if<v5::NodeReached>(&event)) {
@@ -726,6 +743,7 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
           v.goal && v.goal->sent && !v.out) {
         lost = fmt::format("it refused order {}: {}", v.order ? v.order->order_id : "?",
                            raised->error.error_description.value_or(raised->error.error_type));
+        refused = true;
         // The first time at once; then it waits longer for each refusal in
         // a row, rather than being sent order after order it refuses.
         ++v.refusals;
@@ -762,17 +780,25 @@ void Master::handle_state(RobotId id, const Received& received, Millis now) {
     if (v.out) {
       v.out_reason = std::move(reason);  // what keeps it out now
     } else {
-      take_out(id, std::move(reason), Steady::now());
+      take_out(id, std::move(reason), Steady::now(), /*still_talking=*/true);
     }
   }
   if (v.wrong_map) {
     if (v.out) {
       if (!fatal) v.out_reason = map_reason;
     } else {
-      take_out(id, map_reason, Steady::now());
+      take_out(id, map_reason, Steady::now(), /*still_talking=*/true);
     }
   }
-  if (lost && !v.out) take_out(id, *lost, Steady::now());
+  if (lost && !v.out) take_out(id, *lost, Steady::now(), /*still_talking=*/refused);
+  // It took one: the order and update we sent, with no refusal raised.
+  // (A refused update keeps the orderId, so the id alone is no sign.)
+  if (!lost && v.order && state->order_id == v.order->order_id &&
+      state->order_update_id == v.order->order_update_id)
+    v.refusals = 0;
+  // What keeps it out now, for GET /v1/robots (a FATAL error that cleared
+  // no longer does, if the factsheet still would).
+  if (v.out && !fatal && !v.wrong_map && v.cannot_wait) v.out_reason = kCannotWait;
   // Back only once the controller has been told it went out (it handles
   // out_of_service() after this poll's reports).
   if (v.out && v.online && !fatal && !v.wrong_map && !v.cannot_wait && v.out_reported &&

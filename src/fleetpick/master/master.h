@@ -240,7 +240,12 @@ class Master final : public live::RobotAdapter {
   void handle_state(RobotId id, const Received& received, Millis now);
   void handle_connection(RobotId id, const vda5050::Connection& connection, Millis now,
                          std::chrono::steady_clock::time_point received_at);
-  void take_out(RobotId id, std::string reason, std::chrono::steady_clock::time_point at);
+  // still_talking: its session goes on (a FATAL error, a refusal, its map,
+  // its factsheet), so its states keep their order; otherwise (a lost
+  // connection, silence, an order not ours) it may have restarted, and its
+  // next states are taken afresh.
+  void take_out(RobotId id, std::string reason, std::chrono::steady_clock::time_point at,
+                bool still_talking = false);
   void dispatch(RobotId id, Millis now);
   void resend_lost(Vehicle& v);
   void send_order(Vehicle& v, vda5050::Order order);
