@@ -100,7 +100,7 @@ void add_simulate_command(CLI::App& app, ExitCode& exit_code) {
       return;
     }
     if (o->print_scenario) {
-      std::cout << sim::scenario_to_yaml(*scenario);
+      std::cout << sim::scenario_to_yaml_with_absolute_paths(*scenario);
       return;
     }
     const InputFiles inputs = scenario_inputs(o->scenario.scenario_file, *scenario);

@@ -242,10 +242,21 @@ TEST(ScenarioSchema, PathsAreWrittenAsTheFileGaveThem) {
   EXPECT_EQ(scenario_to_yaml(*from_above), scenario_to_yaml(*from_inside));
   EXPECT_EQ(scenario_sha256(*from_above), scenario_sha256(*from_inside));
   EXPECT_NE(scenario_to_yaml(*from_above).find("path: site\n"), std::string::npos);
-  // A --set path is the current folder's: on top of a file it is absolute.
+  // A --set path is the current folder's: on top of a file it is absolute,
+  // also when the file gave no path of its own.
   auto set = apply_override(*from_above, "orders.csv=o.csv");
   ASSERT_TRUE(set.ok());
   EXPECT_TRUE(std::filesystem::path(set->orders.csv).is_absolute()) << set->orders.csv;
+  auto no_paths = apply_scenario_yaml(default_scenario(), "seed: 2\n", "serev/busy.yaml");
+  ASSERT_TRUE(no_paths.ok());
+  auto set_on_it = apply_override(*no_paths, "orders.csv=o.csv");
+  ASSERT_TRUE(set_on_it.ok());
+  EXPECT_TRUE(std::filesystem::path(set_on_it->orders.csv).is_absolute());
+  // --print-scenario writes absolute paths: loadable from anywhere.
+  const std::string printed = scenario_to_yaml_with_absolute_paths(*from_above);
+  EXPECT_NE(printed.find("path: " + (std::filesystem::current_path() / "serev/site").string()),
+            std::string::npos)
+      << printed;
 }
 
 }  // namespace

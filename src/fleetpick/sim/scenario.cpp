@@ -194,6 +194,9 @@ Status apply_group(const ReadContext& ctx, const YAML::Node& node, const std::st
 Result<Scenario> apply_unvalidated(const Scenario& base, const ReadContext& ctx,
                                    const YAML::Node& node, const std::string& path) {
   Scenario s = base;
+  // Relative paths of this file resolve against its folder, and are
+  // written back relative to it: also those a later --set gives.
+  if (!ctx.base_dir.empty()) s.file_dir = ctx.base_dir.string();
   try {
     if (const KeyDef* key = find_scenario_key(path)) {
       if (auto st = key->read(ctx, node, s); !st) return st.error();
@@ -491,6 +494,19 @@ size_t saturation_order_count(const Scenario& s) {
   const double orders = 1.5 * servable_lines / lines_per_order +
                         static_cast<double>(s.robots.count) * s.order_server.totes_per_robot + 100;
   return static_cast<size_t>(std::min(orders, 1e9));
+}
+
+std::string scenario_to_yaml_with_absolute_paths(const Scenario& scenario) {
+  Scenario s = scenario;
+  s.file_dir.clear();
+  for (std::string* path : {&s.layout.path, &s.layout.fiducials, &s.layout.bins, &s.layout.stations,
+                            &s.layout.slotting_csv, &s.orders.csv}) {
+    if (path->empty()) continue;
+    std::error_code ec;
+    const auto absolute = std::filesystem::absolute(*path, ec);
+    if (!ec) *path = absolute.lexically_normal().string();
+  }
+  return scenario_to_yaml(s);
 }
 
 std::string scenario_to_yaml(const Scenario& scenario) {

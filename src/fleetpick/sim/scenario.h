@@ -184,8 +184,14 @@ Result<Scenario> resolve_scenario(const std::string& scenario_file,
 // sum, the memory a run would need); each key's own type and range is checked
 // when it is read (scenario_schema.h).
 Status validate_scenario(const Scenario& scenario);
-// The fully resolved scenario as YAML (loadable again).
+// The fully resolved scenario as YAML, with paths as the scenario file gave
+// them (Scenario::file_dir): what its hash, a run's id and the reports are
+// made of, the same from any current folder. Loadable again from the
+// scenario file's folder.
 std::string scenario_to_yaml(const Scenario& scenario);
+// The same, with every path absolute: loadable again from anywhere
+// (`--print-scenario`).
+std::string scenario_to_yaml_with_absolute_paths(const Scenario& scenario);
 
 Result<Millis> parse_duration(const std::string& text);
 std::string format_duration(Millis d);
