@@ -129,9 +129,13 @@ function drawCurve(box, axis, numeric, m, key, series) {
   }));
   const errs = series.map((s, si) => ({
     type: 'custom', name: `${s.name} 95 % CI`, silent: true, z: 10, encode: { x: 0, y: [1, 2] },
+    // Every KPI is >= 0 and a share (but the charger load) <= 100 %: an
+    // interval is cut there, so that the axis does not run to -10 s or 101 %.
     data: s.points.map((p, j) => {
       const v = p?.kpis?.[key];
-      return present(v?.mean) ? [xOf(j), (v.mean - (v.ci95 ?? 0)) * k, (v.mean + (v.ci95 ?? 0)) * k] : null;
+      if (!present(v?.mean)) return null;
+      const top = m.unit === 'share' && key !== 'charger_load' ? 100 : Infinity;
+      return [xOf(j), Math.max(0, (v.mean - (v.ci95 ?? 0)) * k), Math.min(top, (v.mean + (v.ci95 ?? 0)) * k)];
     }).filter(Boolean),
     renderItem: (params, api) => {
       const lo = api.coord([api.value(0), api.value(1)]);
