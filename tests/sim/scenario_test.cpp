@@ -105,6 +105,18 @@ TEST(Scenario, ASecondYamlDocumentIsRefused) {
   auto leading = apply_scenario_yaml(default_scenario(), "---\nseed: 3\n---\n", "site.yaml");
   ASSERT_TRUE(leading.ok()) << leading.error().message;
   EXPECT_EQ(leading->seed, 3u);
+  // Content on the marker's line, and after an end marker, is a second one.
+  EXPECT_EQ(
+      apply_scenario_yaml(default_scenario(), "seed: 3\n--- {seed: 4}\n", "s.yaml").error().message,
+      "s.yaml:2:1: a second YAML document (after '---'): expected one document per file");
+  EXPECT_FALSE(apply_scenario_yaml(default_scenario(), "seed: 3\n...\nseed: 4\n", "s.yaml").ok());
+  EXPECT_TRUE(
+      apply_scenario_yaml(default_scenario(), "%YAML 1.2\n---\nseed: 3\n# end\n", "s.yaml").ok());
+  // yaml-cpp's LoadAll never returned on this input (the fuzzers' find).
+  const std::string hang =
+      "{seed: 9, shift: 30min, eed\x13 9, shift: 30min30min, eed\x13 9, shift: 30min, policy: "
+      "{max_dwell: 45s,i sultrue}}\n, policy: {max_dwell: 45s,i sultrue}}\n";
+  EXPECT_FALSE(apply_scenario_yaml(default_scenario(), hang, "s.yaml").ok());
 }
 
 // A quoted scalar is a string: a count or a switch written so is refused,

@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include "fleetpick/core/text.h"
 
@@ -54,6 +55,39 @@ Status reject_duplicate_keys(std::string_view source, const YAML::Node& node,
   return {};
 }
 
+// The line (1-based) where a second document's content starts, if any. A
+// "---" or "..." at the start of a line is a document marker: YAML forbids
+// one inside a document, even inside a quoted scalar, so the text alone
+// tells. A leading "---" (after comments and %directives) opens the first.
+std::optional<size_t> second_document_line(std::string_view text) {
+  bool content = false, after_marker = false;
+  size_t line_no = 0;
+  for (size_t start = 0; start <= text.size();) {
+    const size_t end = std::min(text.find('\n', start), text.size());
+    std::string_view line = text.substr(start, end - start);
+    ++line_no;
+    start = end + 1;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    const bool marker = (line.starts_with("---") || line.starts_with("...")) &&
+                        (line.size() == 3 || line[3] == ' ' || line[3] == '\t');
+    std::string_view rest = marker ? line.substr(3) : line;
+    const size_t first = rest.find_first_not_of(" \t");
+    const bool blank = first == std::string_view::npos || rest[first] == '#' ||
+                       (!content && !after_marker && !marker && rest[first] == '%');
+    if (marker) {
+      if (content) after_marker = true;
+      if (!blank && after_marker) return line_no;  // "--- {a: 1}"
+      if (!blank) content = true;                  // the first: "--- {a: 1}"
+      continue;
+    }
+    if (blank) continue;
+    if (after_marker) return line_no;
+    content = true;
+    if (end == text.size()) break;
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 Result<YAML::Node> parse(std::string_view text, std::string_view source) {
@@ -70,13 +104,14 @@ Result<YAML::Node> parse(std::string_view text, std::string_view source) {
                              bad->line, bad->column, bad->byte)};
   try {
     // yaml-cpp's Load reads the first document and drops the rest without a
-    // word: a file that goes on after a "---" would be half read.
-    std::vector<YAML::Node> docs = YAML::LoadAll(std::string(text));
-    for (size_t i = 1; i < docs.size(); ++i)
-      if (!docs[i].IsNull())
-        return error_at(source, docs[i], "",
-                        "a second YAML document (after '---'): expected one document per file");
-    YAML::Node doc = docs.empty() ? YAML::Node(YAML::NodeType::Null) : docs.front();
+    // word: a file that goes on after a "---" would be half read. (Its
+    // LoadAll would tell, but never returns on some malformed input: the
+    // fuzzers found it.)
+    if (const auto line = second_document_line(text))
+      return Error{fmt::format(
+          "{}:{}:1: a second YAML document (after '---'): expected one document per file", source,
+          *line)};
+    YAML::Node doc = YAML::Load(std::string(text));
     if (auto st = reject_duplicate_keys(source, doc, ""); !st) return st.error();
     return doc;
   } catch (const YAML::Exception& e) {
