@@ -83,7 +83,6 @@ std::optional<size_t> second_document_line(std::string_view text) {
     if (blank) continue;
     if (after_marker) return line_no;
     content = true;
-    if (end == text.size()) break;
   }
   return std::nullopt;
 }

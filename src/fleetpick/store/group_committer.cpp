@@ -284,28 +284,15 @@ std::vector<GroupCommitter::Request> GroupCommitter::run_group(std::vector<Reque
 }
 
 void GroupCommitter::settle_unsure_jobs(std::vector<Request>& group, int64_t committed_group) {
-  // The group numbers only rise, and the first group after a failed one
-  // holds that one's retried jobs (they went back to the head of the
-  // queue): the marker read here is the failed group's, or one before it.
-  // Jobs of the same failed group still queued (more than one group's worth)
-  // are settled now too, before a later commit moves the marker past it.
-  std::vector<int64_t> settled;
-  const auto settle = [&](Request& request) {
+  // The group numbers only rise, and a failed group's retried jobs (at most
+  // one group's worth) went back to the head of the queue: they are all in
+  // the first group after it, whose marker is the failed group's number or
+  // one before it.
+  for (Request& request : group) {
     auto* rec = std::get_if<RecordJob>(&request);
-    if (rec == nullptr || rec->unsure_group < 0) return;
-    if (std::find(settled.begin(), settled.end(), rec->unsure_group) == settled.end())
-      settled.push_back(rec->unsure_group);
+    if (rec == nullptr || rec->unsure_group < 0) continue;
     rec->committed_earlier = committed_group >= rec->unsure_group;
     rec->unsure_group = -1;
-  };
-  for (Request& request : group) settle(request);
-  if (settled.empty()) return;
-  std::lock_guard lock(mu_);
-  for (Request& request : queue_) {
-    const auto* rec = std::get_if<RecordJob>(&request);
-    if (rec != nullptr &&
-        std::find(settled.begin(), settled.end(), rec->unsure_group) != settled.end())
-      settle(request);
   }
 }
 

@@ -125,7 +125,7 @@ class GroupCommitter {
   std::vector<Request> run_group(std::vector<Request>& group);
   StoreResult<SubmitResult> apply(const SubmitJob& job);
   // With the commit marker read at a group's start: settles the jobs of
-  // this group and of the queue whose earlier group's outcome was unknown.
+  // this group whose earlier group's outcome was unknown.
   void settle_unsure_jobs(std::vector<Request>& group, int64_t committed_group);
 
   const std::string name_;
