@@ -18,6 +18,7 @@
 // moves Wq = lambda E[S^2] / (2 (1 - rho)) but leaves Little's law and the
 // utilisation alone), and that a stop's service is the line's time plus one
 // draw of the unit time per unit.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <array>
@@ -166,22 +167,27 @@ double erlang_c_tail(int c, double lambda, double mu, double t_s) {
   return erlang_c_wait(c, lambda, mu) * (c * mu - lambda) * std::exp(-(c * mu - lambda) * t_s);
 }
 
-// With pickers.dispatch: longest_waiting a free picker takes the robot that
-// has waited longest, so the stop is M/M/c FIFO and the whole distribution
-// of the wait is known, not only its mean: each replication's share of
-// served visits that waited longer than t, for t = 0 and 0.5, 1 and 1.5 mean
-// service times, must have a 95 % interval that covers the theory and is
-// narrower than 10 % of it. Twenty replications of 100 h: ten of 30 h left
-// the interval at 2 E[S] (P about 0.05) 23 % of it wide. (With the default nearest dispatch the
-// mean holds, MmcTest, but the order of service and so the tail do not.)
-class MmcFifoTest : public ::testing::TestWithParam<std::tuple<int, double, double>> {};
+// A free picker takes the robot that has waited longest: by rule with
+// pickers.dispatch: longest_waiting, and with the default nearest because
+// the robots at one stop are equally near and a tie goes to the longest
+// waiting. So the stop is M/M/c FIFO and the whole distribution of the wait
+// is known, not only its mean: each replication's share of served visits
+// that waited longer than t, for t = 0 and 0.5, 1 and 1.5 mean service
+// times, must have a 95 % interval that covers the theory and is narrower
+// than 10 % of it. Twenty replications of 100 h: ten of 30 h left the
+// interval at 2 E[S] (P about 0.05) 23 % of it wide. (When nearest broke ties
+// by robot id, the mean held, MmcTest, but the tail did not: P(Wq > 20 s)
+// was 0.2434 for M/M/3 against 0.3552.)
+class MmcFifoTest
+    : public ::testing::TestWithParam<std::tuple<int, double, double, controller::PickerDispatch>> {
+};
 
 TEST_P(MmcFifoTest, WaitTailMatchesErlangC) {
-  const auto [c, mean_service_s, rho] = GetParam();
+  const auto [c, mean_service_s, rho, dispatch] = GetParam();
   const Service service{Exponential{mean_service_s}, 1, Fixed{0}, mean_service_s,
                         2 * mean_service_s * mean_service_s};
   Scenario s = queue_scenario(c, service, rho);
-  s.pickers.dispatch = controller::PickerDispatch::kLongestWaiting;
+  s.pickers.dispatch = dispatch;
   const Plan plan{20, 100, 2.093};
   s.shift = s.warm_up + Millis{plan.hours * 3'600'000};
   auto site = SiteModel::build(s, 2);
@@ -222,9 +228,20 @@ TEST_P(MmcFifoTest, WaitTailMatchesErlangC) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Queues, MmcFifoTest,
-                         ::testing::Values(std::make_tuple(3, 20.0, 0.8),
-                                           std::make_tuple(8, 40.0, 0.85)));
+std::string fifo_case_name(const ::testing::TestParamInfo<MmcFifoTest::ParamType>& info) {
+  const int c = std::get<0>(info.param);
+  const double rho = std::get<2>(info.param);
+  const bool nearest = std::get<3>(info.param) == controller::PickerDispatch::kNearest;
+  return fmt::format("MM{}_rho{:.0f}_{}", c, rho * 100, nearest ? "nearest" : "longest_waiting");
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Queues, MmcFifoTest,
+    ::testing::Values(std::make_tuple(3, 20.0, 0.8, controller::PickerDispatch::kLongestWaiting),
+                      std::make_tuple(8, 40.0, 0.85, controller::PickerDispatch::kLongestWaiting),
+                      std::make_tuple(3, 20.0, 0.8, controller::PickerDispatch::kNearest),
+                      std::make_tuple(8, 40.0, 0.85, controller::PickerDispatch::kNearest)),
+    fifo_case_name);
 
 // Pollaczek-Khinchine: Wq = lambda E[S^2] / (2 (1 - rho)) for M/G/1.
 double pollaczek_khinchine_wait(double lambda, const Service& service) {

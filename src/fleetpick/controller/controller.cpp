@@ -1457,8 +1457,12 @@ void Controller::picker_free(uint32_t p, std::vector<Command>& out) {
     const double key = config_.dispatch == PickerDispatch::kNearest
                            ? picker_distance(p, robots_[r].site)
                            : static_cast<double>(robots_[r].dwell_start.count());
-    // waiting_ is in dwell-start order, so strict < keeps the earliest/lowest on ties.
-    if (key < best_key || (key == best_key && static_cast<int32_t>(r) < best)) {
+    // waiting_ is in (dwell start, id) order, so strict < settles a tie of
+    // distances for the robot that has waited longest: by id instead, the
+    // pickers of a busy face kept serving the low ids while a high id waited
+    // for hours (M/M/10 at rho 0.9: a longest wait of 6,971 s where FIFO gives
+    // about 700 s, and p99 680 s against 252 s).
+    if (key < best_key) {
       best_key = key;
       best = static_cast<int32_t>(r);
     }

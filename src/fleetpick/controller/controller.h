@@ -20,7 +20,8 @@
 //     redirected);
 //   - picker dispatch: a robot arriving at a stop gets the nearest eligible
 //     idle picker; a picker becoming free goes to the nearest (or the
-//     longest-waiting) eligible waiting robot. Eligible: config.awareness.
+//     longest-waiting) eligible waiting robot, of robots equally near the
+//     one that has waited longest. Eligible: config.awareness.
 //   - robots out of service (RobotOutOfService): their orders with no unit
 //     picked go back to the queue; those with a unit picked stay on the
 //     robot (the goods are in its totes) until RobotBackInService, when it
