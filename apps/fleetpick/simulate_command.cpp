@@ -27,6 +27,27 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// A paragraph for the terminal: words joined up to `width` columns a line,
+// the first line led by `lead` and the others indented as far.
+std::string wrap_words(const std::string& text, size_t width, const std::string& lead) {
+  std::string out, line = lead;
+  const std::string indent(lead.size(), ' ');
+  size_t start = 0;
+  while (start < text.size()) {
+    size_t end = text.find(' ', start);
+    if (end == std::string::npos) end = text.size();
+    const std::string word = text.substr(start, end - start);
+    if (line.size() > indent.size() && line.size() + 1 + word.size() > width) {
+      out += line + "\n";
+      line = indent;
+    }
+    if (!word.empty()) line += (line.size() > indent.size() ? " " : "") + word;
+    start = end + 1;
+  }
+  if (line.size() > indent.size()) out += line + "\n";
+  return out;
+}
+
 struct ScenarioOptions {
   std::string scenario_file;
   std::vector<std::string> sets;
@@ -278,6 +299,10 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
     }
     if (!o->quiet) {
       std::cout << sim::compare_table(*result);
+      const sim::SkipVerdict verdict =
+          sim::skip_verdict(*result, {scenario->orders.saturation, scenario->policy.max_dwell});
+      std::cout << "\n" << wrap_words("Does skipping pay here? " + verdict.text, 100, "");
+      for (const std::string& note : verdict.notes) std::cout << wrap_words(note, 100, "  - ");
       std::cout << fmt::format("\n  site built in {}, {} runs in {} on {} threads\n",
                                format_wall_time(build_time),
                                variants.size() * static_cast<size_t>(o->replications),

@@ -220,6 +220,12 @@ TEST_F(SimulateCli, CompareListsPoliciesWithIntervals) {
   ASSERT_EQ(data["policies"].size(), 3u);
   EXPECT_EQ(data["policies"][0]["name"], "baseline");
   EXPECT_TRUE(data["policies"][1]["kpis"]["dwell_mean_s"].contains("ci95"));
+  // The answer compare is run for, after the table, as in compare.json.
+  const std::string text = data["skip_verdict"]["text"].get<std::string>();
+  ASSERT_FALSE(text.empty());
+  EXPECT_THAT(r.out, HasSubstr("\nDoes skipping pay here? " + text.substr(0, text.find(' '))));
+  EXPECT_THAT(r.out, HasSubstr("  - A gain or loss is a paired difference to the baseline"));
+  EXPECT_EQ(data["skip_verdict"]["judgements"].size(), 2u);
   const CliRun bad = run("compare --policies fastest --scenario " + small_);
   EXPECT_EQ(bad.exit_code, 2) << bad.err;  // a usage error, as a value CLI11 checks
   EXPECT_THAT(bad.err, HasSubstr("unknown policy 'fastest'"));

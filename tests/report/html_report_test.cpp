@@ -207,6 +207,12 @@ INSTANTIATE_TEST_SUITE_P(
                    "r.json: key 'dwell.cdf[2]': expected a pair [number, number], got an array"},
         BrokenCase{"UnknownBaseline", "compare.json", json::json_pointer("/baseline"), "none",
                    R"(r.json: key 'baseline': "none" is not the name of a policy)"},
+        BrokenCase{"UnknownSkipAnswer", "compare.json", json::json_pointer("/skip_verdict"),
+                   json{{"answer", "maybe"}, {"text", "?"}},
+                   "r.json: key 'skip_verdict.answer': expected pays, trade_off, costs, "
+                   R"(no_clear_difference or cannot_tell, got "maybe")"},
+        BrokenCase{"MissingSkipText", "compare.json", json::json_pointer("/skip_verdict"),
+                   json{{"answer", "pays"}}, "r.json: key 'skip_verdict.text': missing"},
         BrokenCase{"MissingMean", "compare.json", json::json_pointer("/policies/1/kpis/skips/mean"),
                    nullptr, "r.json: key 'policies[1].kpis.skips.mean': missing"},
         BrokenCase{"NoPolicies", "compare.json", json::json_pointer("/policies"), json::array(),

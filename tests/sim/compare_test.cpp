@@ -127,6 +127,181 @@ TEST(Compare, ExpectedGainIsNeverSignificantlyWorseThanTheBaselineOnTheDefault) 
   EXPECT_GT(result->policies[0].kpis[at("units_per_hour")].mean, 1000.0);
 }
 
+// A comparison made by hand: each policy's KPI means and paired
+// differences as given, every other KPI 0 (the baseline keeps up, and
+// makes 10,000 visits a run).
+struct Figures {
+  std::string name;
+  std::vector<std::pair<std::string, MeanCi>> diffs;
+  double skips = 100;
+};
+CompareResult comparison(const std::vector<Figures>& rules, int replications = 5) {
+  CompareResult r;
+  r.replications = replications;
+  const size_t n = kpi_definitions().size();
+  const auto outcome = [&](const std::string& name) {
+    PolicyOutcome p;
+    p.variant.name = name;
+    p.kpis.assign(n, MeanCi{});
+    p.diff_vs_baseline.assign(n, MeanCi{});
+    p.kpis[kpi_index("units_per_hour")] = {3000, 50};
+    p.kpis[kpi_index("order_cycle_mean_s")] = {300, 5};
+    p.kpis[kpi_index("order_cycle_p95_s")] = {600, 10};
+    p.kpis[kpi_index("dwell_mean_s")] = {50, 1};
+    p.kpis[kpi_index("visits")] = {10'000, 10};
+    p.kpis[kpi_index("keeps_up")] = {1, 0};
+    return p;
+  };
+  r.policies.push_back(outcome("baseline"));
+  for (const Figures& f : rules) {
+    PolicyOutcome p = outcome(f.name);
+    p.kpis[kpi_index("skips")] = {f.skips, 1};
+    for (const auto& [key, d] : f.diffs) p.diff_vs_baseline[kpi_index(key)] = d;
+    r.policies.push_back(std::move(p));
+  }
+  return r;
+}
+
+bool has(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+// The answer and its notes, as the CLI prints them.
+std::string all_of(const SkipVerdict& v) {
+  std::string out = v.text;
+  for (const std::string& note : v.notes) out += "\n" + note;
+  return out;
+}
+
+TEST(SkipVerdict, ARuleThatGainsAndLosesNowherePays) {
+  const auto r =
+      comparison({{"ratio", {{"units_per_hour", {60, 20}}, {"order_cycle_mean_s", {-9, 4}}}},
+                  {"population", {{"units_per_hour", {40, 20}}}},
+                  {"density", {{"units_per_hour", {-90, 20}}}}});
+  const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kPays) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "Yes, skipping pays here: 2 of 3 skip rules")) << all_of(v);
+  // The largest relative gain in units/h leads, with its figures.
+  EXPECT_TRUE(has(v.text,
+                  "The most: ratio, with units/h +60.0 ± 20.0 (+2.0 %) and mean order cycle "
+                  "-9.00 ± 4.00 s (-3.0 %)."))
+      << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "Also population.")) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "density loses on some outcome")) << all_of(v);
+  ASSERT_EQ(v.judgements.size(), 3u);
+  EXPECT_EQ(v.judgements[0].gains,
+            (std::vector<std::string>{"units_per_hour", "order_cycle_mean_s"}));
+  EXPECT_TRUE(v.judgements[0].losses.empty());
+  EXPECT_EQ(v.judgements[2].losses, std::vector<std::string>{"units_per_hour"});
+  EXPECT_EQ(v.outcomes, (std::vector<std::string>{"units_per_hour", "order_cycle_mean_s",
+                                                  "order_cycle_p95_s"}));
+  // Saturated: no "keeps up with the demand" bound.
+  EXPECT_FALSE(has(all_of(v), "keeps up with the demand")) << all_of(v);
+}
+
+TEST(SkipVerdict, AGainBoughtWithALossIsATradeOff) {
+  const auto r =
+      comparison({{"ratio", {{"units_per_hour", {60, 20}}, {"order_cycle_p95_s", {+30, 10}}}}});
+  const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kTradeOff) << all_of(v);
+  EXPECT_TRUE(has(v.text,
+                  "ratio gains units/h +60.0 ± 20.0 (+2.0 %) but loses p95 order cycle "
+                  "+30.0 ± 10.0 s (+5.0 %)."))
+      << all_of(v);
+}
+
+TEST(SkipVerdict, RulesThatOnlyLoseCost) {
+  const auto r = comparison({{"ratio", {{"units_per_hour", {-60, 20}}}},
+                             {"density", {{"units_per_hour", {-120, 20}}}},
+                             {"population", {}}});
+  const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kCosts) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "No, skipping costs here: 2 of 3 skip rules lose")) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "The most: density, with units/h -120 ± 20 (-4.0 %).")) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "The other one makes no clear difference.")) << all_of(v);
+}
+
+// An interval that excludes 0 is not enough: 33 intervals give about 1.6
+// by chance, so a change under 1 % of the baseline counts for nothing.
+TEST(SkipVerdict, ASmallOrUncertainChangeIsNoDifference) {
+  const auto r = comparison({{"ratio", {{"units_per_hour", {29, 5}}}},         // 0.97 %: too small
+                             {"density", {{"units_per_hour", {60, 61}}}},      // CI spans 0
+                             {"population", {{"units_per_hour", {30, 5}}}}});  // 1 %: counts
+  SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kPays) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "1 of 3 skip rules gain")) << all_of(v);
+  EXPECT_TRUE(v.judgements[0].gains.empty());
+  EXPECT_TRUE(v.judgements[1].gains.empty());
+  const auto none = comparison({{"ratio", {{"units_per_hour", {29, 5}}}}}, 3);
+  v = skip_verdict(none, {false, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kNoClearDifference) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "over 3 paired replications")) << all_of(v);
+  // What bounds it: demand-bound throughput, and few replications.
+  EXPECT_TRUE(has(all_of(v), "Every policy keeps up with the demand")) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "3 replications are few")) << all_of(v);
+  // They are notes, apart from the answer.
+  EXPECT_FALSE(has(v.text, "keeps up")) << v.text;
+  EXPECT_EQ(v.notes.front().rfind("A gain or loss is a paired difference", 0), 0u) << all_of(v);
+}
+
+TEST(SkipVerdict, RareSkipsPointToAShorterMaximumDwell) {
+  auto r = comparison({{"ratio", {}, 40}});  // 0.4 % of 10,000 visits
+  SkipVerdict v = skip_verdict(r, {true, Millis{90'000}});
+  EXPECT_TRUE(has(all_of(v), "Skips are rare (at most 40.0 a run, 0.40 % of visits)")) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "policy.max_dwell (90 s)")) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "--grid policy.max_dwell=25s,45s,90s")) << all_of(v);
+  r = comparison({{"ratio", {}, 0}});
+  v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_TRUE(has(all_of(v),
+                  "No rule skipped at all: robots never waited past policy.max_dwell "
+                  "(60 s). A shorter maximum gives skipping more to decide: fleetpick "
+                  "sweep --grid policy.max_dwell=15s,30s,60s."))
+      << all_of(v);
+  r = comparison({{"ratio", {}, 100}});  // 1 %: not rare
+  v = skip_verdict(r, {true, Millis{90'000}});
+  EXPECT_FALSE(has(all_of(v), "Skips are rare")) << all_of(v);
+}
+
+TEST(SkipVerdict, TheDwellCutIsReportedButNotJudged) {
+  const auto r = comparison({{"ratio", {{"dwell_mean_s", {-15, 1}}}}});
+  const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kNoClearDifference) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "cut the mean robot dwell, by up to 15.0 ± 1.0 s (30.0 %, ratio)"))
+      << all_of(v);
+}
+
+TEST(SkipVerdict, OneReplicationOrNoSkipRuleCannotTell) {
+  auto r = comparison({{"ratio", {{"units_per_hour", {60, 0}}}}}, 1);
+  SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kCannotTell);
+  EXPECT_TRUE(has(all_of(v), "Run with -n 5 or more")) << all_of(v);
+  r = comparison({});
+  v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kCannotTell);
+  EXPECT_TRUE(has(all_of(v), "No skip rule was compared")) << all_of(v);
+  EXPECT_EQ(to_string(SkipAnswer::kPays), "pays");
+  EXPECT_EQ(to_string(SkipAnswer::kNoClearDifference), "no_clear_difference");
+}
+
+// End to end on a shipped site where the patent's rules win (zoned pickers:
+// docs/dwell-policy.md), and the report data carries the same verdict.
+TEST(SkipVerdict, ZonedPickersSayThatSkippingPays) {
+  auto s = load_scenario_file(std::string(FLEETPICK_SOURCE_DIR) + "/scenarios/zoned-pickers.yaml");
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  auto site = SiteModel::build(*s, 2);
+  ASSERT_TRUE(site.ok());
+  auto variants = standard_policy_variants(s->policy);
+  variants.resize(5);  // baseline, next_in_sequence, population, density, ratio
+  auto r = compare_policies(*s, **site, variants, 10, 2);
+  ASSERT_TRUE(r.ok());
+  const SkipVerdict v = skip_verdict(*r, {s->orders.saturation, s->policy.max_dwell});
+  EXPECT_EQ(v.answer, SkipAnswer::kPays) << all_of(v);
+  const auto data = report::compare_report_data(*s, **site, *r);
+  EXPECT_EQ(data["skip_verdict"]["answer"], "pays");
+  EXPECT_EQ(data["skip_verdict"]["text"], v.text);
+  EXPECT_EQ(data["skip_verdict"]["notes"], v.notes);
+  EXPECT_EQ(data["skip_verdict"]["judgements"].size(), 4u);
+}
+
 TEST(Compare, MeanCiUsesStudentT) {
   const MeanCi m = mean_ci({1.0, 2.0, 3.0, 4.0, 5.0});
   EXPECT_DOUBLE_EQ(m.mean, 3.0);

@@ -166,6 +166,21 @@ async function main() {
       }
     }
     if (data.kind === 'compare') {
+      // The skip verdict, when the data has one, comes first and says it all.
+      const verdict = await page.evaluate(() => {
+        const card = document.getElementById('skip-verdict');
+        const first = document.querySelector('#app section.card');
+        return card ? { text: card.textContent, first: first === card } : null;
+      });
+      if (data.skip_verdict) {
+        check(verdict !== null, 'the data has a skip verdict, the page shows none');
+        check(verdict?.first, 'the skip verdict is not the first card');
+        for (const part of [data.skip_verdict.text, ...(data.skip_verdict.notes ?? [])]) {
+          check(verdict?.text.includes(part), `the verdict card lacks ${JSON.stringify(part)}`);
+        }
+      } else {
+        check(verdict === null, 'the page shows a skip verdict the data does not have');
+      }
       // A KPI whose difference is neither better nor worse in itself
       // (KpiMeta.judged false: visits, robot utilisation) is never called so.
       const unjudged = (data.kpi_meta ?? []).filter((m) => m.judged === false).map((m) => m.label);

@@ -9,11 +9,29 @@ const scaleFor = (unit) => (unit === 'share' ? 100 : 1);
 
 export function renderCompare(root, data) {
   const policies = data.policies ?? [];
+  if (data.skip_verdict) root.append(skipVerdict(data.skip_verdict));
   root.append(policyLegend(data, policies));
   root.append(kpiBars(data, policies));
   root.append(cdfOverlay(data, policies));
   root.append(diffTable(data, policies));
   root.append(paramsSection(data, { wide: true }));
+}
+
+// The answer the page is for, first: whether skipping pays on this site
+// (sim::skip_verdict; its text carries the figures and what bounds them).
+const ANSWERS = {
+  pays: 'Yes',
+  trade_off: 'It depends',
+  costs: 'No',
+  no_clear_difference: 'No clear difference',
+  cannot_tell: 'Cannot tell',
+};
+function skipVerdict(verdict) {
+  const answer = ANSWERS[verdict.answer] ?? verdict.answer;
+  return h('section', { class: `card verdict-card ${verdict.answer}`, id: 'skip-verdict' },
+    h('h2', {}, 'Does skipping pay here? ', h('span', { class: 'answer', text: answer })),
+    h('p', { text: verdict.text ?? '' }),
+    verdict.notes?.length ? h('ul', { class: 'notes' }, verdict.notes.map((n) => h('li', { text: n }))) : null);
 }
 
 function colourOf(i) {

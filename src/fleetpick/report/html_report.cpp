@@ -347,6 +347,20 @@ class Checker {
         fail("baseline", fmt::format("\"{}\" is not the name of a policy", b->get<std::string>()));
       }
     }
+    if (const json* v = member(d, "", "skip_verdict", false);
+        v != nullptr && object(*v, "skip_verdict")) {
+      if (const json* a = member(*v, "skip_verdict", "answer", true);
+          a != nullptr && string(*a, "skip_verdict.answer")) {
+        static const std::set<std::string> answers = {"pays", "trade_off", "costs",
+                                                      "no_clear_difference", "cannot_tell"};
+        if (!answers.contains(a->get<std::string>()))
+          fail("skip_verdict.answer",
+               fmt::format("expected pays, trade_off, costs, no_clear_difference or cannot_tell, "
+                           "got \"{}\"",
+                           a->get<std::string>()));
+      }
+      if (const json* t = member(*v, "skip_verdict", "text", true)) string(*t, "skip_verdict.text");
+    }
   }
 
   // kind "sweep" (docs/report-data.md): axes, points with per-KPI mean ± CI,
@@ -433,7 +447,6 @@ class Checker {
     }
   }
 };
-
 
 // Replaces the first occurrence; the build checks each marker occurs once.
 void replace_marker(std::string& page, std::string_view marker, std::string_view with) {

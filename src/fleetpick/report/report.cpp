@@ -293,6 +293,16 @@ json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& si
     policies.push_back(pj);
   }
   j["policies"] = policies;
+  const sim::SkipVerdict verdict =
+      sim::skip_verdict(result, {scenario.orders.saturation, scenario.policy.max_dwell});
+  json judgements = json::array();
+  for (const auto& v : verdict.judgements)
+    judgements.push_back({{"policy", v.policy}, {"gains", v.gains}, {"losses", v.losses}});
+  j["skip_verdict"] = {{"answer", sim::to_string(verdict.answer)},
+                       {"text", verdict.text},
+                       {"notes", verdict.notes},
+                       {"outcomes", verdict.outcomes},
+                       {"judgements", judgements}};
   return j;
 }
 

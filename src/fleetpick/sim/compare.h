@@ -7,6 +7,7 @@
 
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "fleetpick/sim/metrics.h"
@@ -55,5 +56,47 @@ Result<CompareResult> compare_policies(const Scenario& scenario, const SiteModel
                                        int threads, const CompareProgressFn& progress = nullptr);
 
 std::string compare_table(const CompareResult& result);
+
+// Whether skipping pays on the compared site: the answer a solution engineer
+// asks `compare` for, judged from the paired differences to the baseline
+// (policies[0], which never skips) of the site's outcomes: units per hour
+// (higher is better) and the order cycle time, mean and p95 (lower is
+// better). A policy gains (loses) on a KPI when the 95 % CI of its paired
+// difference excludes 0 on the better (worse) side. Robot dwell is reported
+// but not judged: skipping cuts it by construction, and what a skip buys
+// with it is exactly what the outcomes measure.
+//   kPays:     some policy gains and loses nowhere;
+//   kTradeOff: none pays, but some policy gains somewhere and loses elsewhere;
+//   kCosts:    none gains anywhere, and some policy loses;
+//   kNoClearDifference: no policy differs on any outcome;
+//   kCannotTell: one replication (no interval), or no skip rule compared.
+enum class SkipAnswer { kPays, kTradeOff, kCosts, kNoClearDifference, kCannotTell };
+std::string_view to_string(SkipAnswer answer);
+
+struct PolicyJudgement {
+  std::string policy;
+  std::vector<std::string> gains, losses;  // outcome KPI keys
+};
+
+struct SkipVerdict {
+  SkipAnswer answer = SkipAnswer::kCannotTell;
+  // The answer in plain words, with the figures that carry it.
+  std::string text;
+  // What it rests on and what bounds it, a sentence each: the rule for a
+  // gain or loss, a demand-bound site, the dwell cut, rare skips, few
+  // replications.
+  std::vector<std::string> notes;
+  std::vector<std::string> outcomes;        // the judged KPI keys
+  std::vector<PolicyJudgement> judgements;  // each compared skip rule, in order
+};
+
+struct SkipVerdictContext {
+  // orders.saturation: an endless backlog, so units/h is the site's
+  // capacity; otherwise a site that keeps up makes what is ordered.
+  bool saturation = false;
+  Millis max_dwell{0};  // the scenario's policy.max_dwell, for the hint
+};
+
+SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& context);
 
 }  // namespace fleetpick::sim
