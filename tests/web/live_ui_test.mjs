@@ -190,6 +190,36 @@ async function pickerFlow(browser, args) {
     check((await picker.textContent('#who')).includes('P'), 'picker: the header does not name the picker');
     await picker.waitForSelector('#no-task-reason', { timeout: LONG });
 
+    // A replacement tablet takes P01 over (the first one died, say): it is
+    // told P01 is logged in on another tablet and offered to log it out
+    // there and in here. (A session is the picker's, not the tablet's: the
+    // first tablet, were it alive, would carry on as P01.) When the spare
+    // logs P01 out, the first tablet says so, in words, and logs in again.
+    const spare = await phone.newPage();
+    const spareWatch = watch(spare, 'spare tablet');
+    spareWatch.expect(409, '/session');
+    await signIn(spare, `${server.url}/picker`, TOKENS.picker);
+    await spare.waitForSelector('#login', { timeout: LONG });
+    await spare.selectOption('#picker-id', '0');
+    await spare.click('#login-button');
+    await spare.waitForSelector('#take-over', { timeout: LONG });
+    const told = await spare.textContent('#message');
+    check(/logged in on another tablet/.test(told), `spare tablet: logging in a logged-in picker says "${told}"`);
+    await spare.click('#take-over');
+    await spare.waitForSelector('#who', { timeout: LONG });
+    pickerWatch.expect(409, '/task');
+    await spare.click('#logout');
+    await spare.waitForSelector('#login', { timeout: LONG });
+    await picker.waitForSelector('#login', { timeout: LONG });
+    const loggedOut = await picker.textContent('#message');
+    check(/You are logged out/.test(loggedOut), `picker: logged out on the other tablet, this one says "${loggedOut}"`);
+    await picker.selectOption('#picker-id', '0');
+    await picker.click('#login-button');
+    await picker.waitForSelector('#no-task-reason', { timeout: LONG });
+    spareWatch.closing = true;
+    await spare.close();
+    log('a spare tablet took P01 over; logged out there, the first tablet said so');
+
     // A tablet whose token is bound to P02 offers P02 alone (it may act for
     // no other picker), and says so, with the zone a supervisor gave P02
     // while logged out. It does not log in: P01 takes the tasks.
@@ -242,15 +272,17 @@ async function pickerFlow(browser, args) {
         firstStop = await dash.evaluate((label) => window.__fleetpickDashboard.robots().find((r) => r.label === label)?.stop, robot);
         check(!!(await picker.textContent('#task-where')).match(/aisle|fiducial/), 'picker: the task does not say where');
       }
+      // A task puts the focus in the scan field: a scanner gun in keyboard
+      // mode types there without a tap.
+      await picker.waitForFunction(() => document.activeElement?.id === 'scan', null, { timeout: LONG });
       if (!wrongDone) {
-        pickerWatch.expect(422, '/picks');
-        await picker.fill('#scan', 'X99999Z');
-        await picker.press('#scan', 'Enter');
-        await picker.fill('#scan', sku);
-        await picker.press('#scan', 'Enter');
-        await picker.waitForFunction(() => document.getElementById('message').textContent.startsWith('Refused'), null, { timeout: LONG });
+        // A wrong bin is refused at once, before the SKU, and names both.
+        await picker.keyboard.type('X99999Z');
+        await picker.keyboard.press('Enter');
+        await picker.waitForFunction(() => document.getElementById('message').textContent.startsWith('Wrong bin'), null, { timeout: LONG });
         const text = await picker.textContent('#message');
-        check(/bin/i.test(text), `picker: the refusal does not name the bin: "${text}"`);
+        check(text.includes('X99999Z') && text.includes(bin), `picker: the refusal does not name both bins: "${text}"`);
+        check((await picker.textContent('#scan-label')).startsWith('Scan the bin'), 'picker: after a wrong bin the screen asks for the SKU');
         check(await picker.getAttribute('#task', 'data-line-id') === lineId, 'picker: a refused scan moved on to another line');
         await picker.screenshot({ path: join(args.artifacts, 'picker-refused.png') });
         log(`wrong scan refused: "${text}"`);
@@ -258,16 +290,22 @@ async function pickerFlow(browser, args) {
       }
       if (!shortDone && lines === 1) {
         await picker.click('#short');
+        // An empty count is asked for, not sent as 0.
+        await picker.fill('#short-found', '');
+        await picker.click('#short-panel button[data-reason="Damaged"]');
+        await picker.waitForFunction(() => document.getElementById('message').textContent.startsWith('Enter the units you found'), null, { timeout: LONG });
         await picker.fill('#short-found', '0');
         await picker.click('#short-panel button[data-reason="Damaged"]');
         await picker.waitForFunction(() => document.getElementById('message').textContent.startsWith('Reported short'), null, { timeout: LONG });
         shortDone = true;
         log(`line ${lineId} reported short`);
       } else {
-        await picker.fill('#scan', bin);
-        await picker.press('#scan', 'Enter');
-        await picker.fill('#scan', sku);
-        await picker.press('#scan', 'Enter');
+        // Scanned as a scanner set to lower case would: the codes match
+        // without regard to case.
+        await picker.keyboard.type(bin.toLowerCase());
+        await picker.keyboard.press('Enter');
+        await picker.keyboard.type(sku);
+        await picker.keyboard.press('Enter');
         await picker.waitForFunction((id) => document.getElementById('message').textContent.startsWith('Picked') ||
           (document.getElementById('message').textContent.startsWith('Refused') && document.getElementById('task').dataset.lineId === id), lineId, { timeout: LONG });
         const text = await picker.textContent('#message');

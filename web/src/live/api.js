@@ -36,15 +36,38 @@ export class ApiError extends Error {
   }
 }
 
-export async function api(method, path, body, extraHeaders = {}) {
+// A call that got no answer: the network failed (status 0), or the server
+// took longer than the call's timeout (status 0, timedOut). Whether the
+// server acted on it is unknown.
+export class NoAnswerError extends Error {
+  constructor(timedOut, cause) {
+    super(timedOut ? 'the server did not answer in time' : `no connection to the server (${cause?.message ?? 'network error'})`);
+    this.status = 0;
+    this.timedOut = timedOut;
+  }
+}
+
+// `timeoutMs`: give up after that long (NoAnswerError); none by default.
+export async function api(method, path, body, extraHeaders = {}, { timeoutMs = 0 } = {}) {
   const headers = { Accept: 'application/json', ...extraHeaders };
   const token = savedToken();
   if (token) headers.Authorization = `Bearer ${token}`;
   if (body !== undefined) headers['Content-Type'] = 'application/json';
-  const res = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
-  if (res.status === 204) return null;
-  const type = res.headers.get('Content-Type') ?? '';
-  const data = type.includes('json') ? await res.json() : await res.text();
+  const controller = timeoutMs > 0 ? new AbortController() : null;
+  const timer = controller ? setTimeout(() => controller.abort(), timeoutMs) : null;
+  let res;
+  let data;
+  try {
+    res = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body), signal: controller?.signal });
+    if (res.status === 204) return null;
+    const type = res.headers.get('Content-Type') ?? '';
+    data = type.includes('json') ? await res.json() : await res.text();
+  } catch (err) {
+    if (err instanceof SyntaxError) throw new ApiError(res?.status ?? 0, { detail: `the server's answer is not JSON (${err.message})` });
+    throw new NoAnswerError(controller?.signal.aborted ?? false, err);
+  } finally {
+    if (timer) clearTimeout(timer);
+  }
   if (!res.ok) throw new ApiError(res.status, typeof data === 'object' ? data : { detail: String(data) });
   return data;
 }

@@ -4,9 +4,17 @@
 // scanner types and ends with Enter; typing works the same). The server
 // checks every scan: a refusal shows its message. "Short" reports a line
 // with fewer units than asked. Made for one thumb on a phone: every control
-// is a large button or field, nothing depends on hover.
+// is a large button or field, nothing depends on hover; the scan field has
+// the focus whenever a scan is due, so a scanner gun in keyboard mode works
+// without a tap. Messages are for the person holding the tablet; the
+// server's own sentence follows in small type, for whoever supports them.
 import './live.css';
 import { api, forgetToken, h, place, savedToken, tokenForm } from './api.js';
+
+// A pick or short gets this long for an answer; after it, the screen says
+// the scan is not confirmed and scanning again retries (a pick that did
+// count answers "done already", which reads as picked).
+const SEND_TIMEOUT_MS = 10000;
 
 const SESSION_KEY = 'fleetpick.picker';
 const POLL_MS = 1500;
@@ -22,12 +30,42 @@ let busy = false;
 let pollTimer = null;
 let shortOpen = false;
 let noTask = null;  // the reply when there is no task: reason and waiting robots
+let connectionLost = false;  // the last task poll got no answer: its message goes when one does
 
-function message(text, kind = 'error') {
+function message(text, kind = 'error', detail = '') {
   const el = document.getElementById('message');
   if (!el) return;
-  el.textContent = text;
+  el.replaceChildren(text, detail ? h('small', { class: 'detail', text: `Server: ${detail}` }) : '');
   el.className = `message ${kind}`;
+}
+
+// What went wrong, in the picker's words.
+function forPicker(err, line = null) {
+  const detail = err.message ?? '';
+  if (err.status === 0) {
+    return err.timedOut ? `No answer from the server in ${SEND_TIMEOUT_MS / 1000} s.` : 'No connection to the server: check the Wi-Fi.';
+  }
+  if (err.status === 401) return 'This tablet is no longer signed in: use another token.';
+  if (err.status === 403 && /^role /.test(detail)) return 'This token cannot log pickers in: ask your supervisor for a picker token.';
+  if (/is not logged in/.test(detail)) return 'You are logged out (on another tablet, or by the supervisor). Log in again.';
+  if (/is logged in already/.test(detail)) return 'This picker is logged in on another tablet.';
+  if (/is (picked|short|packed) already/.test(detail)) return 'This line is done already.';
+  if (/short pick/.test(detail) && line) return `Units found must be 0 to ${line.quantity - 1}.`;
+  if (/scanned bin/.test(detail)) return 'Wrong bin for this line.';
+  if (/scanned SKU/i.test(detail)) return 'Wrong SKU for this line.';
+  if (/not in picker .* task/.test(detail)) return 'This line is no longer your task.';
+  return 'The server did not accept this.';
+}
+
+// Scanned codes compare without regard to case: a scanner set to lower case
+// still scans the right bin.
+function sameCode(a, b) {
+  return a.localeCompare(b, undefined, { sensitivity: 'accent' }) === 0;
+}
+
+function focusScan() {
+  const input = document.getElementById('scan');
+  if (input && !shortOpen && !document.getElementById('scan-form')?.hidden) input.focus();
 }
 
 function currentLine() {
@@ -84,20 +122,37 @@ async function renderLogin(note = '') {
     h('label', { for: 'zone', text: 'Zone' }), zone,
     h('button', { type: 'submit', class: 'primary big', id: 'login-button', text: 'Log in', disabled: offered.length === 0 }),
     h('p', { id: 'message', class: 'message', role: 'alert', text: note }),
-    h('button', { type: 'button', class: 'plain', text: 'Use another token', onclick: () => { forgetToken(); location.reload(); } }));
-  form.addEventListener('submit', async (e) => {
-    e.preventDefault();
+    h('button', { type: 'button', class: 'plain big', id: 'other-token', text: 'Use another token', onclick: () => { forgetToken(); location.reload(); } }));
+  const logIn = async (takeOver) => {
     const id = Number(who.value);
     const body = zone.value === '' ? { zone: null } : { zone: Number(zone.value) };
+    document.getElementById('take-over')?.remove();
     try {
+      // A tablet that died leaves its picker logged in: this one may end
+      // that session and start its own (the robot it was serving waits on).
+      if (takeOver) {
+        await api('DELETE', `/v1/pickers/${id}/session`).catch((err) => {
+          if (err.status !== 409) throw err;  // logged out meanwhile: fine
+        });
+      }
       const session = await api('POST', `/v1/pickers/${id}/session`, body);
       picker = { id, label: session.label, zone: session.zone ?? null };
       sessionStorage.setItem(SESSION_KEY, JSON.stringify(picker));
       renderWork();
       await refresh();
     } catch (err) {
-      message(err.message);
+      message(forPicker(err), 'error', err.message);
+      if (/is logged in already/.test(err.message)) {
+        const label = offered.find((p) => String(p.picker_id) === who.value)?.label ?? 'this picker';
+        document.getElementById('message').after(h('button', {
+          type: 'button', class: 'warn big', id: 'take-over', text: `Log ${label} out there and in here`, onclick: () => logIn(true),
+        }));
+      }
     }
+  };
+  form.addEventListener('submit', (e) => {
+    e.preventDefault();
+    logIn(false);
   });
   app.replaceChildren(form);
 }
@@ -122,6 +177,7 @@ function renderWork() {
       h('button', { type: 'button', class: 'warn big', id: 'short', text: 'Short…', onclick: openShort })),
     h('section', { id: 'short-panel', class: 'card short', hidden: true }));
   renderTask();
+  focusScan();
 }
 
 function renderTask() {
@@ -149,6 +205,7 @@ function renderTask() {
   shortButton.hidden = false;
   const more = task.lines.length - 1;
   box.replaceChildren(
+    h('h1', { class: 'sr-only', text: `Pick at robot ${task.robot_label}` }),
     h('div', { class: 'robot' }, h('span', { class: 'label', text: 'Robot' }), h('span', { class: 'value', id: 'task-robot', text: task.robot_label })),
     h('div', { class: 'where', id: 'task-where', text: place(task.location) }),
     h('div', { class: 'walk', id: 'task-walk', text: task.walk_m > 0.5 ? `${Math.round(task.walk_m)} m walk` : 'You are at the robot' }),
@@ -174,21 +231,28 @@ async function refresh() {
       task = null;
       noTask = reply;
     }
-    if (currentLine()?.line_id !== before) {
+    const changed = currentLine()?.line_id !== before;
+    if (changed) {
       step = 'bin';
       scannedBin = '';
       closeShort();
     }
+    if (connectionLost) {
+      connectionLost = false;
+      message('', 'info');
+    }
     renderTask();
+    if (changed) focusScan();
   } catch (err) {
     if (err.status === 409 || err.status === 404) {
       // Not logged in any more (a server restart, or logged out elsewhere).
       sessionStorage.removeItem(SESSION_KEY);
       picker = null;
-      await renderLogin(err.message);
+      await renderLogin(forPicker(err));
       return;
     }
-    message(err.message);
+    connectionLost = err.status === 0;
+    message(`${forPicker(err)}${connectionLost ? ' Trying again…' : ''}`, 'error', err.status === 0 ? '' : err.message);
   }
   pollTimer = setTimeout(refresh, POLL_MS);
 }
@@ -198,37 +262,71 @@ function stopPolling() {
   pollTimer = null;
 }
 
+function setSending(on) {
+  const button = document.getElementById('scan-button');
+  if (!button) return;
+  button.disabled = on;
+  button.textContent = on ? 'Sending…' : 'Enter';
+}
+
 async function onScan() {
   const input = document.getElementById('scan');
   const value = input.value.trim();
+  if (busy) {
+    // Kept in the field: Enter sends it once the last one is answered.
+    message('Wait: the last scan is still being sent.', 'info');
+    return;
+  }
   input.value = '';
   input.focus();
   const line = currentLine();
-  if (!value || !line || busy) return;
+  if (!value || !line) return;
   if (step === 'bin') {
-    scannedBin = value;
+    if (!sameCode(value, line.bin)) {
+      message(`Wrong bin: you scanned ${value}; this line is in ${line.bin}.`);
+      return;
+    }
+    scannedBin = line.bin;
     step = 'sku';
     message('', 'info');
     renderTask();
     return;
   }
+  if (!sameCode(value, line.sku)) {
+    message(`Wrong SKU: you scanned ${value}; this line is ${line.sku}. Scan the item again.`);
+    return;
+  }
   busy = true;
+  setSending(true);
+  message('Sending…', 'info');
   try {
     await api('POST', `/v1/pickers/${picker.id}/picks`,
-      { line_id: line.line_id, bin: scannedBin, sku: value, quantity: line.quantity });
+      { line_id: line.line_id, bin: scannedBin, sku: line.sku, quantity: line.quantity }, {}, { timeoutMs: SEND_TIMEOUT_MS });
     message(`Picked ${line.quantity} × ${line.sku}`, 'ok');
     task = null;
     step = 'bin';
     scannedBin = '';
     await refresh();
   } catch (err) {
-    // The server's own words: which scan was wrong and what it expected.
-    message(`Refused: ${err.message}`);
-    step = 'bin';
-    scannedBin = '';
-    renderTask();
+    if (err.status === 0) {
+      // Whether it counted is unknown: the SKU step stays, so that the next
+      // scan retries it.
+      message(`Not confirmed: ${forPicker(err)} Scan the SKU again to retry.`);
+    } else if (err.status === 409 && /already/.test(err.message)) {
+      message(`Picked: this line was done already (an earlier scan counted).`, 'ok');
+      task = null;
+      step = 'bin';
+      scannedBin = '';
+      await refresh();
+    } else {
+      message(`Refused: ${forPicker(err, line)}`, 'error', err.message);
+      step = 'bin';
+      scannedBin = '';
+      renderTask();
+    }
   } finally {
     busy = false;
+    setSending(false);
   }
 }
 
@@ -244,29 +342,44 @@ function openShort() {
     h('p', { class: 'sub', text: 'Why?' }),
     h('div', { class: 'reasons' }, REASONS.map((reason) => h('button', {
       type: 'button', class: 'big', 'data-reason': reason, text: reason,
-      onclick: () => reportShort(line, Number(found.value), reason),
+      onclick: () => reportShort(line, found.value, reason),
     }))),
     h('button', { type: 'button', class: 'plain big', id: 'short-cancel', text: 'Back', onclick: closeShort }));
   panel.hidden = false;
 }
 
 function closeShort() {
+  const wasOpen = shortOpen;
   shortOpen = false;
   const panel = document.getElementById('short-panel');
   if (panel) panel.hidden = true;
+  if (wasOpen) focusScan();
 }
 
-async function reportShort(line, found, reason) {
+async function reportShort(line, foundText, reason) {
   if (busy) return;
+  // An empty field is no count: it must not go out as 0.
+  const found = foundText.trim() === '' ? NaN : Number(foundText);
+  if (!Number.isInteger(found) || found < 0 || found >= line.quantity) {
+    message(`Enter the units you found: a whole number from 0 to ${line.quantity - 1}.`);
+    document.getElementById('short-found')?.focus();
+    return;
+  }
   busy = true;
   try {
-    await api('POST', `/v1/pickers/${picker.id}/shorts`, { line_id: line.line_id, picked_quantity: found, reason });
+    await api('POST', `/v1/pickers/${picker.id}/shorts`, { line_id: line.line_id, picked_quantity: found, reason }, {}, { timeoutMs: SEND_TIMEOUT_MS });
     message(`Reported short: ${line.sku} (${found} of ${line.quantity}, ${reason.toLowerCase()})`, 'ok');
     closeShort();
     task = null;
     await refresh();
   } catch (err) {
-    message(`Refused: ${err.message}`);
+    if (err.status === 0) message(`Not confirmed: ${forPicker(err)} Tap the reason again to retry.`);
+    else if (err.status === 409 && /already/.test(err.message)) {
+      message('Reported: this line was done already (an earlier tap counted).', 'ok');
+      closeShort();
+      task = null;
+      await refresh();
+    } else message(`Refused: ${forPicker(err, line)}`, 'error', err.message);
   } finally {
     busy = false;
   }
@@ -278,7 +391,7 @@ async function logOut() {
     await api('DELETE', `/v1/pickers/${picker.id}/session`);
   } catch (err) {
     // Logged out already: fine.
-    if (err.status !== 409) message(err.message);
+    if (err.status !== 409) message(forPicker(err), 'error', err.message);
   }
   sessionStorage.removeItem(SESSION_KEY);
   picker = null;
