@@ -238,9 +238,17 @@ async function pickerFlow(browser, args) {
     tabletWatch.closing = true;
     await tablet.close();
 
+    // An order held for a later release is open before the dashboard opens:
+    // the list starts with it (the open orders), not empty.
+    const held = await apiCall(server, 'wms', 'POST', '/v1/orders',
+      { external_id: 'UI-HELD', release_at: '2099-01-01T00:00:00Z', lines: [{ sku: 'SKU000370', quantity: 1 }] },
+      { 'Idempotency-Key': 'live-ui-test-held' });
+    check(held.status === 201, `POST /v1/orders (held) answered ${held.status}: ${JSON.stringify(held.body)}`);
+
     // The dashboard, signed in as admin (viewer would do; admin also may
     // use the supervisor's controls).
     await signIn(dash, `${server.url}/`, TOKENS.admin);
+    await dash.waitForSelector(`#order-rows tr[data-order="${held.body.order_id}"]`, { timeout: LONG });
     await dash.waitForFunction(() => window.__fleetpickDashboard?.snapshots() >= 2, null, { timeout: LONG });
     const tilesBefore = await tileText(dash);
 
@@ -361,12 +369,45 @@ async function pickerFlow(browser, args) {
     const pauseText = await dash.textContent('#robot-message');
     check(/ paused\.$/.test(pauseText), `dashboard: the pause shows "${pauseText}", expected "<robot> paused."`);
     const pausedState = await dash.textContent('#robot-state');
-    check(/\(paused\)$/.test(pausedState), `dashboard: the paused robot's state reads "${pausedState}", expected "... (paused)"`);
+    check(/^paused$|[^(]\(paused\)$/.test(pausedState), `dashboard: the paused robot's state reads "${pausedState}", expected "paused" or "... (paused)"`);
     const pausedView = await apiCall(server, 'viewer', 'GET', `/v1/robots/${await dash.getAttribute('#robot-detail', 'data-robot')}`);
     check(pausedView.body.paused === true, `the server's view of the paused robot: ${JSON.stringify(pausedView.body)}`);
     await dash.click('#robot-resume');
     await dash.waitForFunction(() => / resumed\.$/.test(document.getElementById('robot-message').textContent), null, { timeout: LONG });
     log(`pause: "${pauseText}", state "${pausedState}", then resumed`);
+
+    // An empty max dwell is refused on the page, in seconds.
+    await dash.fill('#max-dwell', '');
+    await dash.click('#dwell-form button[type=submit]');
+    await dash.waitForFunction(() => /max dwell must be whole seconds from 1 to 3600/.test(document.getElementById('supervisor-message').textContent), null, { timeout: LONG });
+
+    // The held order is found by its WMS number (the server is asked), and
+    // its cancel asks first.
+    await dash.fill('#order-q', 'UI-HELD');
+    await dash.click('#order-search button[type=submit]');
+    await dash.waitForFunction(() => /UI-HELD/.test(document.querySelector('#order-detail h2')?.textContent ?? ''), null, { timeout: LONG });
+    await dash.click('#order-cancel');
+    await dash.click('#order-cancel-yes', { timeout: LONG });
+    await dash.waitForFunction((id) => document.querySelector('#order-detail .message')?.textContent === `Order ${id} cancelled.`, held.body.order_id, { timeout: LONG });
+    const heldAfter = await apiCall(server, 'viewer', 'GET', `/v1/orders/${held.body.order_id}`);
+    check(heldAfter.body.state === 'cancelled', `the held order is ${heldAfter.body.state} after the cancel`);
+    await dash.fill('#order-q', 'NO-SUCH-ORDER');
+    await dash.click('#order-search button[type=submit]');
+    await dash.waitForFunction(() => /No order has the WMS number "NO-SUCH-ORDER"/.test(document.getElementById('order-detail').textContent), null, { timeout: LONG });
+    await dash.fill('#order-q', '');
+    log('the held order was listed at load, found by its WMS number and cancelled after a confirmation');
+
+    // A server that hangs (stopped, its connections open) is not "live":
+    // after 5 s without a snapshot the header says so, and "live" returns
+    // with the next one.
+    server.child.kill('SIGSTOP');
+    try {
+      await dash.waitForFunction(() => /^no data for \d+ s/.test(document.getElementById('stream-status').textContent), null, { timeout: LONG });
+    } finally {
+      server.child.kill('SIGCONT');
+    }
+    await dash.waitForFunction(() => document.getElementById('stream-status').textContent === 'live', null, { timeout: LONG });
+    log('a stopped server showed as "no data for N s", then live again');
 
     // No task: the picker's screen says so and lists waiting robots.
     await picker.waitForSelector('#no-task-reason', { timeout: LONG });

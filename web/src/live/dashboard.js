@@ -66,6 +66,9 @@ const S = {
   robotLabels: [],   // by robot id (GET /v1/robots once; the stream sends ids)
   pickerLabels: [],
   robotDetail: null, // GET /v1/robots/{selected}
+  streamOk: false,   // the event stream is connected
+  stalled: false,    // ... but has sent no snapshot for STALL_MS
+  cancelAsked: null, // the order whose cancel waits for its confirmation
   frames: 0,
   stream: null,
   drawn: 0,
@@ -99,13 +102,49 @@ async function start(site) {
   }
   // fleet: the snapshot in compact columns (FleetEvent), ~20 bytes a robot.
   S.stream = eventStream(['fleet', 'skip', 'order_state', 'assignment'], onEvent, (text, ok) => {
-    const el = document.getElementById('stream-status');
-    el.textContent = text;
-    el.className = `status ${ok ? 'ok' : 'bad'}`;
+    S.streamOk = ok;
+    streamStatus(text, ok);
   });
   requestAnimationFrame(frame);
   setInterval(refreshSelectedOrder, 2000);
   setInterval(refreshRobotDetail, 2000);
+  setInterval(checkStall, 1000);
+  loadOpenOrders();
+}
+
+function streamStatus(text, ok) {
+  const el = document.getElementById('stream-status');
+  if (el.textContent !== text) el.textContent = text;
+  el.className = `status ${ok ? 'ok' : 'bad'}`;
+}
+
+// Snapshots come twice a second: a connected stream that has sent none
+// for STALL_MS is a server that hangs (or a network that holds the
+// connection open), and the screen must not go on saying "live".
+const STALL_MS = 5000;
+function checkStall() {
+  if (!S.streamOk || S.snapshots === 0) return;
+  const quiet = performance.now() - S.snapshotWall;
+  S.stalled = quiet > STALL_MS;
+  if (S.stalled) streamStatus(`no data for ${Math.round(quiet / 1000)} s: the figures and the map are as of then`, false);
+}
+
+// The list starts with the orders not yet packed or cancelled (then the
+// event stream keeps it current): a supervisor opens the page to follow
+// the site's open orders, not only those that change from now on.
+async function loadOpenOrders() {
+  try {
+    for (const state of ['queued', 'assigned', 'picking', 'picked']) {
+      const page = await api('GET', `/v1/orders?state=${state}&limit=500`);
+      for (const o of page.orders) {
+        if (S.orders.has(o.order_id)) continue;  // the stream was first
+        noteOrder(o.order_id, { external_id: o.external_id, state: o.state,
+          robot: o.robot_id === null || o.robot_id === undefined ? undefined : (S.robotLabels[o.robot_id] ?? `#${o.robot_id}`) }, { oldest: true });
+      }
+    }
+  } catch (err) {
+    showError(`The open orders could not be loaded: ${err.message}`);
+  }
 }
 
 function showError(text) {
@@ -132,7 +171,7 @@ function buildPage() {
       h('canvas', { id: 'map-overlay', 'data-robots': '0', 'aria-hidden': 'true' })),
     legend);
   const skipsCard = h('section', { class: 'card' }, h('h2', { text: 'Skips as they happen' }),
-    h('ul', { class: 'feed', id: 'skips', 'aria-live': 'off' }));
+    h('ul', { class: 'feed', id: 'skips', 'aria-live': 'off', tabindex: '0', 'aria-label': 'Skips, newest first' }));
   const alertsCard = h('section', { class: 'card alerts' },
     h('h2', { text: 'Alerts' }),
     h('div', { class: 'row' },
@@ -411,6 +450,10 @@ function onSnapshot(s) {
   S.snapshotAt = Date.parse(s.at);
   S.snapshotWall = wall;
   S.snapshots++;
+  if (S.stalled) {
+    S.stalled = false;
+    streamStatus('live', true);
+  }
   document.getElementById('site-clock').textContent = `site time ${new Date(S.snapshotAt).toISOString().slice(11, 19)} UTC · ×${S.site.speed}`;
   updateTiles();
   updateAlerts();
@@ -566,7 +609,7 @@ function renderRobot() {
     if (el.textContent !== text) el.textContent = text;
   };
   set('robot-title', `Robot ${r.label}`);
-  set('robot-state', d?.paused ? `${r.state} (paused)` : r.state);
+  set('robot-state', d?.paused && r.state !== 'paused' ? `${r.state} (paused)` : r.state);
   set('robot-stop', d ? place(d.current_stop) : (r.stop === null ? '–' : `fiducial ${r.stop}`));
   set('robot-dwell', r.dwell_started !== null ? fmtDuration(S.snapshotAt - r.dwell_started) : '–');
   set('robot-orders', d ? (d.orders.join(', ') || '–') : '…');
@@ -577,18 +620,28 @@ function renderRobot() {
 
 async function refreshRobotDetail() {
   if (S.selectedRobot === null) return;
+  const msg = document.getElementById('robot-message');
   try {
     S.robotDetail = await api('GET', `/v1/robots/${S.selectedRobot}`);
     renderRobot();
+    // A refresh's failure goes with the next answer; an action's message stays.
+    if (msg?.dataset.from === 'refresh') {
+      msg.textContent = '';
+      delete msg.dataset.from;
+    }
   } catch (err) {
-    const msg = document.getElementById('robot-message');
-    if (msg) msg.textContent = err.message;
+    if (!msg) return;
+    msg.textContent = `The robot's details could not be refreshed: ${err.message}`;
+    msg.className = 'message error';
+    msg.dataset.from = 'refresh';
   }
 }
 
 async function pauseRobot(id, pause) {
   const msg = document.getElementById('robot-message');
   const label = S.robotLabels[id] ?? `#${id}`;
+  const before = S.robotDetail?.robot_id === id ? S.robotDetail.paused : undefined;
+  delete msg.dataset.from;
   try {
     const view = await api('POST', `/v1/robots/${id}/${pause ? 'pause' : 'resume'}`);
     // The answer is the robot's view: show "(paused)" at once, not at the
@@ -596,6 +649,11 @@ async function pauseRobot(id, pause) {
     if (S.selectedRobot === id) {
       S.robotDetail = view;
       renderRobot();
+    }
+    if (before === pause) {
+      msg.textContent = `${label} was ${pause ? 'paused' : 'not paused'} already.`;
+      msg.className = 'message';
+      return;
     }
     msg.textContent = `${label} ${pause ? 'paused' : 'resumed'}.`;
     msg.className = 'message ok';
@@ -627,13 +685,22 @@ function supervisorMessage(text, ok) {
 
 function logChange(text) {
   const list = document.getElementById('changes');
-  list.prepend(h('li', { text: `${new Date().toLocaleTimeString()} ${text}` }));
+  // In site time, as the header's clock (at --speed 5 the wall clock is not it).
+  const at = S.snapshots > 0 ? new Date(siteNow()).toISOString().slice(11, 19) : new Date().toISOString().slice(11, 19);
+  list.prepend(h('li', { text: `${at} ${text}` }));
 }
 
 async function applyDwell(e) {
   e.preventDefault();
+  const field = document.getElementById('max-dwell').value.trim();
+  const seconds = field === '' ? NaN : Number(field);
+  if (!Number.isInteger(seconds) || seconds < 1 || seconds > 3600) {
+    supervisorMessage(`Not applied: max dwell must be whole seconds from 1 to 3600${field === '' ? '' : `, not ${field}`}.`, false);
+    return;
+  }
+  supervisorMessage('', true);
   const patch = {
-    max_dwell_ms: Math.round(Number(document.getElementById('max-dwell').value) * 1000),
+    max_dwell_ms: seconds * 1000,
     rule: document.getElementById('rule').value,
     skipping_enabled: document.getElementById('skipping').value === 'true',
   };
@@ -669,11 +736,14 @@ async function applyZone(e) {
 
 // ------------------------------------------------------------- orders --
 
-function noteOrder(id, fields) {
+// `oldest`: an order read from the listing goes behind those the stream
+// brought, so that it does not pass for a change.
+function noteOrder(id, fields, { oldest = false } = {}) {
   const o = S.orders.get(id) ?? { id, external_id: '', state: 'queued', robot: null };
   for (const [k, v] of Object.entries(fields)) if (v !== undefined && v !== '') o[k] = v;
   S.orders.delete(id);
-  S.orders.set(id, o);  // newest last
+  if (oldest) S.orders = new Map([[id, o], ...S.orders]);
+  else S.orders.set(id, o);  // newest last
   while (S.orders.size > 500) S.orders.delete(S.orders.keys().next().value);
   scheduleOrders();
 }
@@ -716,15 +786,35 @@ function renderOrders() {
     return tr;
   });
   S.orderRows = keep;
+  if (!trs.length) {
+    trs.push(h('tr', { class: 'empty' }, h('td', { colspan: '4', text: q
+      ? `No order on this list matches "${q}": Find asks the server by id or WMS number.`
+      : 'No open orders.' })));
+  }
   replaceIfChanged(document.getElementById('order-rows'), trs);
   document.getElementById('order-rows').dataset.count = String(S.orders.size);
 }
 
+// By id (digits) or by the WMS's number, asked of the server: the list
+// holds only open orders and those that changed since the page loaded.
 async function searchOrder(e) {
   e.preventDefault();
   const q = document.getElementById('order-q').value.trim();
-  if (/^\d+$/.test(q)) await showOrder(Number(q));
-  else renderOrders();
+  const box = document.getElementById('order-detail');
+  if (!q) return renderOrders();
+  try {
+    let id = null;
+    const page = await api('GET', `/v1/orders?external_id=${encodeURIComponent(q)}`);
+    if (page.orders.length) id = page.orders[0].order_id;
+    else if (/^\d+$/.test(q)) id = Number(q);
+    if (id === null) {
+      box.replaceChildren(h('p', { class: 'message error', role: 'alert', text: `No order has the WMS number "${q}".` }));
+      return;
+    }
+    await showOrder(id);
+  } catch (err) {
+    box.replaceChildren(h('p', { class: 'message error', role: 'alert', text: err.message }));
+  }
 }
 
 async function showOrder(id) {
@@ -734,7 +824,7 @@ async function showOrder(id) {
 }
 
 async function refreshSelectedOrder() {
-  if (S.selectedOrder === null) return;
+  if (S.selectedOrder === null || S.cancelAsked === S.selectedOrder) return;
   const box = document.getElementById('order-detail');
   let o;
   try {
@@ -755,7 +845,7 @@ async function refreshSelectedOrder() {
         h('td', { text: l.sku }), h('td', { class: 'num', text: String(l.quantity) }),
         h('td', { class: 'num', text: String(l.picked_quantity) }), h('td', { text: l.state }),
         h('td', { text: l.short_reason || '' }))))),
-    h('button', { type: 'button', class: 'warn', id: 'order-cancel', text: 'Cancel order', disabled: !cancellable(o), onclick: () => cancelOrder(o.order_id) }),
+    h('button', { type: 'button', class: 'warn', id: 'order-cancel', text: 'Cancel order…', disabled: !cancellable(o), onclick: () => askCancel(o) }),
     h('p', { class: 'message', role: 'status', 'data-keep': note ? '1' : undefined, text: note }));
 }
 
@@ -770,12 +860,29 @@ function cancellable(o) {
   return o.state === 'queued';
 }
 
+// A cancel cannot be undone: the first click asks, a second within 6 s does it.
+function askCancel(o) {
+  const box = document.getElementById('order-detail');
+  const button = document.getElementById('order-cancel');
+  button.replaceWith(h('span', { class: 'row', id: 'order-cancel-confirm' },
+    h('button', { type: 'button', class: 'warn', id: 'order-cancel-yes', text: `Yes, cancel order ${o.order_id} (${o.external_id})`, onclick: () => cancelOrder(o.order_id) }),
+    h('button', { type: 'button', class: 'plain', id: 'order-cancel-no', text: 'Keep it', onclick: () => { S.cancelAsked = null; refreshSelectedOrder(); } })));
+  S.cancelAsked = o.order_id;
+  setTimeout(() => { if (S.cancelAsked === o.order_id) { S.cancelAsked = null; refreshSelectedOrder(); } }, 6000);
+  box.querySelector('#order-cancel-yes')?.focus();
+}
+
 async function cancelOrder(id) {
   const box = document.getElementById('order-detail');
+  S.cancelAsked = null;
   try {
     await api('POST', `/v1/orders/${id}/cancel`);
     logChange(`Cancelled order ${id}`);
     await refreshSelectedOrder();
+    const msg = box.querySelector('.message');
+    msg.textContent = `Order ${id} cancelled.`;
+    msg.className = 'message ok';
+    msg.dataset.keep = '1';
   } catch (err) {
     const msg = box.querySelector('.message');
     msg.textContent = `Not cancelled: ${err.message}`;
