@@ -5,8 +5,10 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 
@@ -53,6 +55,27 @@ struct ScenarioOptions {
   std::vector<std::string> sets;
   int threads = 2;
 };
+
+// A word for a POSIX shell: as it is when it is plain, else single-quoted.
+std::string shell_word(const std::string& word) {
+  const bool plain = !word.empty() && std::all_of(word.begin(), word.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || std::strchr("_./=:,@%+-", c) != nullptr;
+  });
+  if (plain) return word;
+  std::string quoted = "'";
+  for (const char c : word) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return quoted + "'";
+}
+
+// The arguments that name the run's scenario, for a command printed to run
+// on the same site: "--scenario FILE --set KEY=VALUE ...".
+std::string scenario_arguments(const ScenarioOptions& o) {
+  std::string out;
+  if (!o.scenario_file.empty()) out += "--scenario " + shell_word(o.scenario_file);
+  for (const std::string& set : o.sets)
+    out += (out.empty() ? "" : " ") + ("--set " + shell_word(set));
+  return out;
+}
 
 void add_scenario_options(CLI::App* cmd, ScenarioOptions& o) {
   cmd->add_option("--scenario", o.scenario_file,
@@ -300,15 +323,18 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
     if (!o->quiet) {
       std::cout << sim::compare_table(*result);
       const sim::SkipVerdict verdict =
-          sim::skip_verdict(*result, {scenario->orders.saturation, scenario->policy.max_dwell});
+          sim::skip_verdict(*result, {scenario->orders.saturation, scenario->policy.max_dwell,
+                                      scenario_arguments(o->scenario)});
       std::cout << "\n" << wrap_words("Does skipping pay here? " + verdict.text, 100, "");
       for (const std::string& note : verdict.notes) std::cout << wrap_words(note, 100, "  - ");
+      if (!verdict.command.empty()) std::cout << "\n    " << verdict.command << "\n";
       std::cout << fmt::format("\n  site built in {}, {} runs in {} on {} threads\n",
                                format_wall_time(build_time),
                                variants.size() * static_cast<size_t>(o->replications),
                                format_wall_time(compare_time), o->scenario.threads);
     }
-    const auto data = report::compare_report_data(*scenario, **site, *result);
+    const auto data =
+        report::compare_report_data(*scenario, **site, *result, scenario_arguments(o->scenario));
     if (!o->out.empty()) {
       nlohmann::ordered_json policies = nlohmann::ordered_json::array();
       for (const auto& v : variants) policies.push_back(v.name);

@@ -358,8 +358,8 @@ paths:
               priority: 1
               due: '2025-06-01T17:00:00Z'
               lines:
-                - {sku: SKU-00017, quantity: 2}
-                - {sku: SKU-00342, quantity: 1}
+                - {sku: SKU000017, quantity: 2}
+                - {sku: SKU000342, quantity: 1}
       responses:
         '200':
           description: Submitted before under this key; nothing was created.
@@ -1133,14 +1133,14 @@ components:
             type: urn:fleetpick:problem:mismatch
             title: Scan does not match the task
             status: 422
-            detail: 'scanned SKU SKU-00018, but line 41 is SKU-00017'
+            detail: 'scanned SKU SKU000018, but line 41 is SKU000017'
             instance: /v1/pickers/3/picks
             pointer: /sku
-            expected: SKU-00017
+            expected: SKU000017
             errors:
               - pointer: /sku
-                detail: 'scanned SKU SKU-00018, but line 41 is SKU-00017'
-                expected: SKU-00017
+                detail: 'scanned SKU SKU000018, but line 41 is SKU000017'
+                expected: SKU000017
     Internal:
       description: A fault in the server; the detail is logged, not sent.
       content:

@@ -207,10 +207,23 @@ TEST_F(ServeApi, MalformedOversizeUnknownAndMissing) {
   ASSERT_TRUE(wrong_type);
   EXPECT_EQ(wrong_type->status, 400);
   EXPECT_NE(wrong_type->body.find("/lines/0/quantity"), std::string::npos) << wrong_type->body;
-  auto unknown = c.Post("/v1/orders", submit_headers("unknown-sku"),
-                        order_body("U-1", {{"NO-SUCH-SKU", 1}}).dump(), "application/json");
+  // Every unknown SKU of the order is named in one answer, not only the first.
+  auto unknown = c.Post(
+      "/v1/orders", submit_headers("unknown-sku"),
+      order_body("U-1", {{"NO-SUCH-SKU", 1}, {"SKU000370", 1}, {"SKU-00017", 2}}).dump(),
+      "application/json");
   ASSERT_TRUE(unknown);
   EXPECT_EQ(unknown->status, 422);
+  const json problem = json::parse(unknown->body);
+  ASSERT_EQ(problem["errors"].size(), 2u) << unknown->body;
+  EXPECT_EQ(problem["errors"][0]["pointer"], "/lines/0/sku");
+  EXPECT_EQ(problem["errors"][1]["pointer"], "/lines/2/sku");
+  EXPECT_NE(problem["errors"][1]["detail"].get<std::string>().find("'SKU-00017'"),
+            std::string::npos)
+      << unknown->body;
+  EXPECT_NE(problem["detail"].get<std::string>().find("(and 1 more in errors)"),
+            std::string::npos)
+      << unknown->body;
   auto big =
       c.Post("/v1/orders", submit_headers("big"), std::string(70000, ' '), "application/json");
   ASSERT_TRUE(big);

@@ -3,10 +3,13 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <iostream>
+#include <numbers>
 #include <set>
 
 #include "fleetpick/report/report_data.h"
+#include "fleetpick/sim/stats.h"
 #include "sim_test_util.h"
 
 namespace fleetpick::sim {
@@ -127,66 +130,106 @@ TEST(Compare, ExpectedGainIsNeverSignificantlyWorseThanTheBaselineOnTheDefault) 
   EXPECT_GT(result->policies[0].kpis[at("units_per_hour")].mean, 1000.0);
 }
 
-// A comparison made by hand: each policy's KPI means and paired
-// differences as given, every other KPI 0 (the baseline keeps up, and
-// makes 10,000 visits a run).
+// A comparison made by hand: each replication of the baseline has the same
+// KPI values (3,000 units/h, a 300 s mean and 600 s p95 order cycle, 50 s
+// mean dwell, 10,000 visits, keeping up); a rule's paired differences over
+// its replications have the given mean and sample standard deviation on the
+// KPIs named, and are 0 elsewhere.
+struct Spread {
+  double mean = 0, sd = 0;
+};
 struct Figures {
   std::string name;
-  std::vector<std::pair<std::string, MeanCi>> diffs;
+  std::vector<std::pair<std::string, Spread>> diffs;
   double skips = 100;
+  double keeps_up = 1;
 };
-CompareResult comparison(const std::vector<Figures>& rules, int replications = 5) {
-  CompareResult r;
-  r.replications = replications;
+
+// n values with mean 0 and sample standard deviation 1.
+std::vector<double> standardised(int n) {
+  std::vector<double> z(static_cast<size_t>(n));
+  const double a = n % 2 == 0 ? std::sqrt((n - 1.0) / n) : 1.0;
+  for (int r = 0; r + (n % 2) < n; ++r) z[static_cast<size_t>(r)] = r % 2 == 0 ? a : -a;
+  return z;  // odd n: the last is 0
+}
+
+CompareResult comparison(const std::vector<Figures>& rules, int replications = 10) {
   const size_t n = kpi_definitions().size();
-  const auto outcome = [&](const std::string& name) {
+  std::vector<double> base(n, 0.0);
+  base[kpi_index("units_per_hour")] = 3000;
+  base[kpi_index("order_cycle_mean_s")] = 300;
+  base[kpi_index("order_cycle_p95_s")] = 600;
+  base[kpi_index("dwell_mean_s")] = 50;
+  base[kpi_index("visits")] = 10'000;
+  base[kpi_index("keeps_up")] = 1;
+  const std::vector<double> z = standardised(replications);
+  const auto outcome = [&](const std::string& name, const Figures* f) {
     PolicyOutcome p;
     p.variant.name = name;
-    p.kpis.assign(n, MeanCi{});
-    p.diff_vs_baseline.assign(n, MeanCi{});
-    p.kpis[kpi_index("units_per_hour")] = {3000, 50};
-    p.kpis[kpi_index("order_cycle_mean_s")] = {300, 5};
-    p.kpis[kpi_index("order_cycle_p95_s")] = {600, 10};
-    p.kpis[kpi_index("dwell_mean_s")] = {50, 1};
-    p.kpis[kpi_index("visits")] = {10'000, 10};
-    p.kpis[kpi_index("keeps_up")] = {1, 0};
+    for (int r = 0; r < replications; ++r) {
+      Kpis k{base};
+      if (f != nullptr) {
+        k.values[kpi_index("skips")] = f->skips;
+        k.values[kpi_index("keeps_up")] = f->keeps_up;
+        for (const auto& [key, d] : f->diffs)
+          k.values[kpi_index(key)] += d.mean + d.sd * z[static_cast<size_t>(r)];
+      }
+      p.replications.push_back(k);
+    }
+    for (size_t k = 0; k < n; ++k) {
+      std::vector<double> values, diffs;
+      for (int r = 0; r < replications; ++r) {
+        values.push_back(p.replications[static_cast<size_t>(r)].values[k]);
+        diffs.push_back(values.back() - base[k]);
+      }
+      p.kpis.push_back(mean_ci(values));
+      p.diff_vs_baseline.push_back(mean_ci(diffs));
+    }
     return p;
   };
-  r.policies.push_back(outcome("baseline"));
-  for (const Figures& f : rules) {
-    PolicyOutcome p = outcome(f.name);
-    p.kpis[kpi_index("skips")] = {f.skips, 1};
-    for (const auto& [key, d] : f.diffs) p.diff_vs_baseline[kpi_index(key)] = d;
-    r.policies.push_back(std::move(p));
-  }
+  CompareResult r;
+  r.replications = replications;
+  r.policies.push_back(outcome("baseline", nullptr));
+  for (const Figures& f : rules) r.policies.push_back(outcome(f.name, &f));
   return r;
+}
+
+// The simultaneous half-width of a difference with this sample standard
+// deviation: Bonferroni over `comparisons`, `replications` paired values.
+double simultaneous(double sd, size_t comparisons, int replications = 10) {
+  return t_two_sided(1 - 0.05 / static_cast<double>(comparisons),
+                     static_cast<size_t>(replications - 1)) *
+         sd / std::sqrt(static_cast<double>(replications));
 }
 
 bool has(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
 }
-// The answer and its notes, as the CLI prints them.
+// The answer, its notes and its command, as the CLI prints them.
 std::string all_of(const SkipVerdict& v) {
   std::string out = v.text;
   for (const std::string& note : v.notes) out += "\n" + note;
-  return out;
+  return out + "\n" + v.command;
 }
 
 TEST(SkipVerdict, ARuleThatGainsAndLosesNowherePays) {
   const auto r =
-      comparison({{"ratio", {{"units_per_hour", {60, 20}}, {"order_cycle_mean_s", {-9, 4}}}},
-                  {"population", {{"units_per_hour", {40, 20}}}},
-                  {"density", {{"units_per_hour", {-90, 20}}}}});
+      comparison({{"ratio", {{"units_per_hour", {60, 10}}, {"order_cycle_mean_s", {-9, 2}}}},
+                  {"population", {{"units_per_hour", {40, 10}}}},
+                  {"density", {{"units_per_hour", {-90, 10}}}}});
   const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
   EXPECT_EQ(v.answer, SkipAnswer::kPays) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "Yes, skipping pays here: 2 of 3 skip rules")) << all_of(v);
-  // The largest relative gain in units/h leads, with its figures.
-  EXPECT_TRUE(has(v.text,
-                  "The most: ratio, with units/h +60.0 ± 20.0 (+2.0 %) and mean order cycle "
-                  "-9.00 ± 4.00 s (-3.0 %)."))
+  EXPECT_TRUE(
+      has(v.text, "Yes, skipping pays here: 2 of 3 skip rules gain and lose on no outcome."))
       << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "Also population.")) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "density loses on some outcome")) << all_of(v);
+  // The largest relative gain in units/h leads, with its simultaneous
+  // intervals (9 comparisons).
+  EXPECT_TRUE(has(v.text, fmt::format("The most: ratio, with units/h +60.0 ± {:.1f} (+2.0 %) and "
+                                      "mean order cycle -9.00 ± {:.2f} s (-3.0 %).",
+                                      simultaneous(10, 9), simultaneous(2, 9))))
+      << all_of(v);
+  EXPECT_TRUE(has(v.text, "Also population.")) << all_of(v);
+  EXPECT_TRUE(has(v.text, "density loses on some outcome")) << all_of(v);
   ASSERT_EQ(v.judgements.size(), 3u);
   EXPECT_EQ(v.judgements[0].gains,
             (std::vector<std::string>{"units_per_hour", "order_cycle_mean_s"}));
@@ -194,78 +237,117 @@ TEST(SkipVerdict, ARuleThatGainsAndLosesNowherePays) {
   EXPECT_EQ(v.judgements[2].losses, std::vector<std::string>{"units_per_hour"});
   EXPECT_EQ(v.outcomes, (std::vector<std::string>{"units_per_hour", "order_cycle_mean_s",
                                                   "order_cycle_p95_s"}));
-  // Saturated: no "keeps up with the demand" bound.
+  EXPECT_TRUE(has(all_of(v), "over all 9 comparisons (Bonferroni: each at 99.44 %)")) << all_of(v);
+  // ratio and population: +60 and +40, each ± about 12, cannot be ranked.
+  EXPECT_TRUE(has(all_of(v), "ratio's and population's intervals on units/h overlap")) << all_of(v);
+  // Saturated: no "keeps up with the demand" bound; 10 replications: no
+  // warning about few.
   EXPECT_FALSE(has(all_of(v), "keeps up with the demand")) << all_of(v);
+  EXPECT_FALSE(has(all_of(v), "replications an answer near the line")) << all_of(v);
 }
 
 TEST(SkipVerdict, AGainBoughtWithALossIsATradeOff) {
   const auto r =
-      comparison({{"ratio", {{"units_per_hour", {60, 20}}, {"order_cycle_p95_s", {+30, 10}}}}});
+      comparison({{"ratio", {{"units_per_hour", {60, 10}}, {"order_cycle_p95_s", {+30, 5}}}}});
   const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
   EXPECT_EQ(v.answer, SkipAnswer::kTradeOff) << all_of(v);
-  EXPECT_TRUE(has(v.text,
-                  "ratio gains units/h +60.0 ± 20.0 (+2.0 %) but loses p95 order cycle "
-                  "+30.0 ± 10.0 s (+5.0 %)."))
+  EXPECT_TRUE(has(v.text, fmt::format("ratio gains units/h +60.0 ± {:.1f} (+2.0 %) but loses p95 "
+                                      "order cycle +30.0 ± {:.1f} s (+5.0 %).",
+                                      simultaneous(10, 3), simultaneous(5, 3))))
       << all_of(v);
 }
 
 TEST(SkipVerdict, RulesThatOnlyLoseCost) {
-  const auto r = comparison({{"ratio", {{"units_per_hour", {-60, 20}}}},
-                             {"density", {{"units_per_hour", {-120, 20}}}},
+  const auto r = comparison({{"ratio", {{"units_per_hour", {-60, 10}}}},
+                             {"density", {{"units_per_hour", {-120, 10}}}},
                              {"population", {}}});
   const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
   EXPECT_EQ(v.answer, SkipAnswer::kCosts) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "No, skipping costs here: 2 of 3 skip rules lose")) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "The most: density, with units/h -120 ± 20 (-4.0 %).")) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "The other one makes no clear difference.")) << all_of(v);
+  EXPECT_TRUE(has(v.text, "No, skipping costs here: 2 of 3 skip rules lose")) << all_of(v);
+  EXPECT_TRUE(has(v.text, "The most: density, with units/h -120 ± ")) << all_of(v);
+  EXPECT_TRUE(has(v.text, "The other one makes no clear difference.")) << all_of(v);
+  // Where skipping costs, a shorter maximum dwell is not suggested.
+  EXPECT_TRUE(v.command.empty()) << all_of(v);
 }
 
-// An interval that excludes 0 is not enough: 33 intervals give about 1.6
-// by chance, so a change under 1 % of the baseline counts for nothing.
+// A change under 1 % of the baseline counts for nothing, however sure; and
+// one that the simultaneous interval cannot tell from 0 neither, although
+// its own 95 % interval excludes 0 (the table would mark it).
 TEST(SkipVerdict, ASmallOrUncertainChangeIsNoDifference) {
-  const auto r = comparison({{"ratio", {{"units_per_hour", {29, 5}}}},         // 0.97 %: too small
-                             {"density", {{"units_per_hour", {60, 61}}}},      // CI spans 0
-                             {"population", {{"units_per_hour", {30, 5}}}}});  // 1 %: counts
+  const auto r = comparison({{"ratio", {{"units_per_hour", {29, 2}}}},     // 0.97 %: too small
+                             {"density", {{"units_per_hour", {60, 60}}}},  // not sure at 9 at once
+                             {"population", {{"units_per_hour", {30, 2}}}}});  // 1 %: counts
   SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
+  const MeanCi& alone = r.policies[2].diff_vs_baseline[kpi_index("units_per_hour")];
+  ASSERT_GT(std::abs(alone.mean), alone.ci95) << "density's own 95 % interval excludes 0";
   EXPECT_EQ(v.answer, SkipAnswer::kPays) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "1 of 3 skip rules gain")) << all_of(v);
+  EXPECT_TRUE(has(v.text, "1 of 3 skip rules gains")) << all_of(v);
   EXPECT_TRUE(v.judgements[0].gains.empty());
   EXPECT_TRUE(v.judgements[1].gains.empty());
-  const auto none = comparison({{"ratio", {{"units_per_hour", {29, 5}}}}}, 3);
+  const auto none = comparison({{"ratio", {{"units_per_hour", {29, 2}}}}}, 3);
   v = skip_verdict(none, {false, Millis{60'000}});
   EXPECT_EQ(v.answer, SkipAnswer::kNoClearDifference) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "over 3 paired replications")) << all_of(v);
-  // What bounds it: demand-bound throughput, and few replications.
-  EXPECT_TRUE(has(all_of(v), "Every policy keeps up with the demand")) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "3 replications are few")) << all_of(v);
+  // "No clear difference" names the largest effect seen, not "no effect".
+  EXPECT_TRUE(has(v.text, "over 3 paired replications")) << all_of(v);
+  EXPECT_TRUE(has(v.text, "The largest seen: ratio, units/h +29.0 ± ")) << all_of(v);
+  // What bounds it: demand-bound throughput (no rule moves units/h at
+  // 95 %... here ratio does, so not), and few replications.
+  EXPECT_FALSE(has(all_of(v), "none moves units/h")) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "With 3 replications an answer near the line can turn")) << all_of(v);
   // They are notes, apart from the answer.
-  EXPECT_FALSE(has(v.text, "keeps up")) << v.text;
+  EXPECT_FALSE(has(v.text, "replications an answer")) << v.text;
   EXPECT_EQ(v.notes.front().rfind("A gain or loss is a paired difference", 0), 0u) << all_of(v);
+  const auto flat = comparison({{"ratio", {}}}, 5);
+  v = skip_verdict(flat, {false, Millis{60'000}});
+  EXPECT_TRUE(has(all_of(v), "Every policy keeps up with the demand and none moves units/h"))
+      << all_of(v);
 }
 
-TEST(SkipVerdict, RareSkipsPointToAShorterMaximumDwell) {
+TEST(SkipVerdict, ASiteThatFallsBehindIsSaidToBeUnderResourced) {
+  const auto r = comparison({{"ratio", {{"units_per_hour", {60, 10}}}, 100, 0}});
+  const SkipVerdict v = skip_verdict(r, {false, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kPays) << all_of(v);
+  EXPECT_TRUE(has(v.text, "Yes, skipping pays here as the site is sized now:")) << all_of(v);
+  EXPECT_TRUE(has(all_of(v),
+                  "The site falls behind its demand under ratio: its figures are what "
+                  "an under-resourced site manages"))
+      << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "Size it first (fleetpick size)")) << all_of(v);
+  EXPECT_FALSE(has(all_of(v), "keeps up with the demand")) << all_of(v);
+}
+
+TEST(SkipVerdict, RareSkipsPointToASweepOfShorterMaximumsOnTheSameSite) {
   auto r = comparison({{"ratio", {}, 40}});  // 0.4 % of 10,000 visits
-  SkipVerdict v = skip_verdict(r, {true, Millis{90'000}});
-  EXPECT_TRUE(has(all_of(v), "Skips are rare (at most 40.0 a run, 0.40 % of visits)")) << all_of(v);
+  SkipVerdict v = skip_verdict(r, {false, Millis{90'000}, "--scenario 'my site.yaml' --set a=b"});
+  EXPECT_EQ(v.answer, SkipAnswer::kNoClearDifference) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "Skips are rare (at most 40 a run, 0.4 % of visits)")) << all_of(v);
   EXPECT_TRUE(has(all_of(v), "policy.max_dwell (90 s)")) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "--grid policy.max_dwell=25s,45s,90s")) << all_of(v);
+  EXPECT_EQ(v.command,
+            "fleetpick sweep --scenario 'my site.yaml' --set a=b --grid policy.skipping=false,true "
+            "--grid policy.max_dwell=25s,45s,90s -n 10 --objective order_cycle_mean_s:min");
   r = comparison({{"ratio", {}, 0}});
   v = skip_verdict(r, {true, Millis{60'000}});
   EXPECT_TRUE(has(all_of(v),
                   "No rule skipped at all: robots never waited past policy.max_dwell "
-                  "(60 s). A shorter maximum gives skipping more to decide: fleetpick "
-                  "sweep --grid policy.max_dwell=15s,30s,60s."))
+                  "(60 s)."))
       << all_of(v);
+  // Saturated: the sweep maximises units/h.
+  EXPECT_EQ(v.command,
+            "fleetpick sweep --grid policy.skipping=false,true --grid "
+            "policy.max_dwell=15s,30s,60s -n 10 --objective units_per_hour");
   r = comparison({{"ratio", {}, 100}});  // 1 %: not rare
   v = skip_verdict(r, {true, Millis{90'000}});
   EXPECT_FALSE(has(all_of(v), "Skips are rare")) << all_of(v);
+  EXPECT_TRUE(v.command.empty());
 }
 
 TEST(SkipVerdict, TheDwellCutIsReportedButNotJudged) {
   const auto r = comparison({{"ratio", {{"dwell_mean_s", {-15, 1}}}}});
   const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
   EXPECT_EQ(v.answer, SkipAnswer::kNoClearDifference) << all_of(v);
-  EXPECT_TRUE(has(all_of(v), "cut the mean robot dwell, by up to 15.0 ± 1.0 s (30.0 %, ratio)"))
+  EXPECT_TRUE(has(all_of(v), fmt::format("cut the mean robot dwell, by up to 15.0 ± {:.1f} s "
+                                         "(30.0 %, ratio)",
+                                         simultaneous(1, 3))))
       << all_of(v);
 }
 
@@ -273,11 +355,11 @@ TEST(SkipVerdict, OneReplicationOrNoSkipRuleCannotTell) {
   auto r = comparison({{"ratio", {{"units_per_hour", {60, 0}}}}}, 1);
   SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
   EXPECT_EQ(v.answer, SkipAnswer::kCannotTell);
-  EXPECT_TRUE(has(all_of(v), "Run with -n 5 or more")) << all_of(v);
+  EXPECT_TRUE(has(v.text, "Run with -n 5 or more")) << all_of(v);
   r = comparison({});
   v = skip_verdict(r, {true, Millis{60'000}});
   EXPECT_EQ(v.answer, SkipAnswer::kCannotTell);
-  EXPECT_TRUE(has(all_of(v), "No skip rule was compared")) << all_of(v);
+  EXPECT_TRUE(has(v.text, "No skip rule was compared")) << all_of(v);
   EXPECT_EQ(to_string(SkipAnswer::kPays), "pays");
   EXPECT_EQ(to_string(SkipAnswer::kNoClearDifference), "no_clear_difference");
 }
@@ -299,7 +381,29 @@ TEST(SkipVerdict, ZonedPickersSayThatSkippingPays) {
   EXPECT_EQ(data["skip_verdict"]["answer"], "pays");
   EXPECT_EQ(data["skip_verdict"]["text"], v.text);
   EXPECT_EQ(data["skip_verdict"]["notes"], v.notes);
+  EXPECT_EQ(data["skip_verdict"]["command"], v.command);
   EXPECT_EQ(data["skip_verdict"]["judgements"].size(), 4u);
+}
+
+// Against the printed tables (3 decimals) at 95 % and 90 %, and against the
+// closed forms of 1 and 2 degrees of freedom at Bonferroni-like coverages.
+TEST(StudentT, TwoSidedQuantilesMatchTablesAndClosedForms) {
+  for (size_t df = 1; df <= 30; ++df) {
+    EXPECT_NEAR(t_two_sided(0.95, df), t975(df), 6e-4) << df;
+    EXPECT_NEAR(t_two_sided(0.90, df), t95(df), 6e-4) << df;
+  }
+  for (const double c : {0.5, 0.99, 1 - 0.05 / 33, 1 - 1e-6}) {
+    EXPECT_NEAR(t_two_sided(c, 1), std::tan(std::numbers::pi * c / 2),
+                1e-8 * std::tan(std::numbers::pi * c / 2))
+        << c;
+    EXPECT_NEAR(t_two_sided(c, 2), std::sqrt(2.0) * c / std::sqrt(1 - c * c),
+                1e-8 * std::sqrt(2.0) * c / std::sqrt(1 - c * c))
+        << c;
+  }
+  EXPECT_EQ(t_two_sided(0.95, 0), 0.0);
+  // Wider for more intervals at once, and for fewer degrees of freedom.
+  EXPECT_GT(t_two_sided(1 - 0.05 / 33, 4), t_two_sided(0.95, 4));
+  EXPECT_GT(t_two_sided(1 - 0.05 / 33, 4), t_two_sided(1 - 0.05 / 33, 9));
 }
 
 TEST(Compare, MeanCiUsesStudentT) {

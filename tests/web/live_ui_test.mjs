@@ -386,6 +386,8 @@ async function pickerFlow(browser, args) {
     await dash.fill('#order-q', 'UI-HELD');
     await dash.click('#order-search button[type=submit]');
     await dash.waitForFunction(() => /UI-HELD/.test(document.querySelector('#order-detail h2')?.textContent ?? ''), null, { timeout: LONG });
+    const heldTitle = await dash.textContent('#order-detail h2');
+    check(/queued, held until 2099-01-01 00:00 UTC$/.test(heldTitle), `dashboard: the held order reads "${heldTitle}"`);
     await dash.click('#order-cancel');
     await dash.click('#order-cancel-yes', { timeout: LONG });
     await dash.waitForFunction((id) => document.querySelector('#order-detail .message')?.textContent === `Order ${id} cancelled.`, held.body.order_id, { timeout: LONG });

@@ -175,7 +175,7 @@ async function main() {
       if (data.skip_verdict) {
         check(verdict !== null, 'the data has a skip verdict, the page shows none');
         check(verdict?.first, 'the skip verdict is not the first card');
-        for (const part of [data.skip_verdict.text, ...(data.skip_verdict.notes ?? [])]) {
+        for (const part of [data.skip_verdict.text, ...(data.skip_verdict.notes ?? []), data.skip_verdict.command ?? '']) {
           check(verdict?.text.includes(part), `the verdict card lacks ${JSON.stringify(part)}`);
         }
       } else {

@@ -31,7 +31,8 @@ function skipVerdict(verdict) {
   return h('section', { class: `card verdict-card ${verdict.answer}`, id: 'skip-verdict' },
     h('h2', {}, 'Does skipping pay here? ', h('span', { class: 'answer', text: answer })),
     h('p', { text: verdict.text ?? '' }),
-    verdict.notes?.length ? h('ul', { class: 'notes' }, verdict.notes.map((n) => h('li', { text: n }))) : null);
+    verdict.notes?.length ? h('ul', { class: 'notes' }, verdict.notes.map((n) => h('li', { text: n }))) : null,
+    verdict.command ? h('pre', { class: 'command' }, h('code', { text: verdict.command })) : null);
 }
 
 function colourOf(i) {
@@ -162,8 +163,9 @@ function cdfOverlay(data, policies) {
 
 // Better / worse is judged from higher_is_better and shown as text (▲ ▼ and
 // words), not by colour alone; "no clear difference" when the CI spans 0.
-function verdict(diff, meta) {
-  if (!present(diff?.mean) || !present(diff?.ci95)) return { cls: '', word: '' };
+function verdict(diff, meta, replications) {
+  // One replication has no interval: a "+1 ± 0" is no evidence either way.
+  if (!present(diff?.mean) || !present(diff?.ci95) || (present(replications) && replications < 2)) return { cls: '', word: '' };
   if (Math.abs(diff.mean) <= diff.ci95 || diff.mean === 0) return { cls: 'same', word: 'no clear difference' };
   if (meta.judged === false) return { cls: 'neutral', word: diff.mean > 0 ? '▲ higher' : '▼ lower' };
   const better = (diff.mean > 0) === Boolean(meta.higher_is_better);
@@ -185,7 +187,7 @@ function diffTable(data, policies) {
       h('td', { class: 'num', text: `${formatValue(base?.mean, m.unit)}` }),
       others.map((p) => {
         const d = p.diff_vs_baseline?.[key];
-        const v = verdict(d, m);
+        const v = verdict(d, m, data.replications);
         if (present(d?.mean)) cells++;
         const rel = present(d?.mean) && present(base?.mean) && base.mean !== 0 && m.unit !== 'share'
           ? ` (${d.mean > 0 ? '+' : ''}${((d.mean / base.mean) * 100).toFixed(1)} %)` : '';
@@ -204,6 +206,6 @@ function diffTable(data, policies) {
     h('tbody', {}, rows));
   table.dataset.points = String(cells);
   return h('section', { class: 'card' }, h('h2', { text: 'Differences from the baseline' }),
-    h('p', { class: 'sub', text: 'Mean difference ± 95 % CI over paired replications (common random numbers); relative change in brackets; pp = percentage points.' }),
+    h('p', { class: 'sub', text: 'Mean difference ± 95 % CI over paired replications (common random numbers); relative change in brackets; pp = percentage points. Each mark holds for its comparison alone; the verdict at the top counts a difference only if it holds for all of them at once and is at least 1 %.' }),
     h('div', { class: 'scroll' }, table));
 }

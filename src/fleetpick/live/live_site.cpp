@@ -915,6 +915,7 @@ srv::ServiceResult<srv::SubmitReply> LiveSite::submit_orders(const srv::SubmitOr
                                                              const srv::Caller& caller) {
   // Everything is checked before anything is stored (all or nothing).
   const Slotting& slotting = site_.warehouse().slotting;
+  std::optional<ServiceError> unknown;  // every unknown SKU, the first leading
   store::Submission submission;
   submission.idempotency_key = request.idempotency_key;
   submission.received_at = Millis{clock_.epoch_ms(clock_.now())};
@@ -927,14 +928,20 @@ srv::ServiceResult<srv::SubmitReply> LiveSite::submit_orders(const srv::SubmitOr
     out.release_at = in.release_at;
     for (size_t j = 0; j < in.lines.size(); ++j) {
       const srv::NewOrderLine& line = in.lines[j];
-      if (!slotting.sku_index(line.sku))
-        return ServiceError{ErrorKind::kUnknownSku, fmt::format("/orders/{}/lines/{}/sku", i, j),
-                            fmt::format("order '{}': SKU '{}' is not in the site's slotting",
-                                        in.external_id, line.sku),
-                            "a SKU of the site's slotting table"};
+      if (!slotting.sku_index(line.sku)) {
+        std::string field = fmt::format("/orders/{}/lines/{}/sku", i, j);
+        std::string message = fmt::format("order '{}': SKU '{}' is not in the site's slotting",
+                                          in.external_id, line.sku);
+        if (!unknown)
+          unknown = ServiceError{ErrorKind::kUnknownSku, std::move(field), std::move(message),
+                                 "a SKU of the site's slotting table"};
+        else
+          unknown->also.push_back({std::move(field), std::move(message), unknown->expected});
+      }
       out.lines.push_back(OrderLine{line.sku, line.quantity, line.function});
     }
   }
+  if (unknown) return *std::move(unknown);
   auto result = store_->submit(std::move(submission));
   if (!result) return from_store(result.error());
   srv::SubmitReply reply;

@@ -360,6 +360,7 @@ class Checker {
                            a->get<std::string>()));
       }
       if (const json* t = member(*v, "skip_verdict", "text", true)) string(*t, "skip_verdict.text");
+      opt_string(*v, "skip_verdict", "command");
     }
   }
 

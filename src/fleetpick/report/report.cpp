@@ -274,7 +274,7 @@ json simulate_report_data(const sim::Scenario& scenario, const sim::SiteModel& s
 }
 
 json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& site,
-                         const sim::CompareResult& result) {
+                         const sim::CompareResult& result, const std::string& scenario_args) {
   json j = common(scenario, site, "compare", fmt::format("fleetpick compare: {}", scenario.name));
   j["replications"] = result.replications;
   j["baseline"] = result.policies.empty() ? "" : result.policies[0].variant.name;
@@ -293,14 +293,15 @@ json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& si
     policies.push_back(pj);
   }
   j["policies"] = policies;
-  const sim::SkipVerdict verdict =
-      sim::skip_verdict(result, {scenario.orders.saturation, scenario.policy.max_dwell});
+  const sim::SkipVerdict verdict = sim::skip_verdict(
+      result, {scenario.orders.saturation, scenario.policy.max_dwell, scenario_args});
   json judgements = json::array();
   for (const auto& v : verdict.judgements)
     judgements.push_back({{"policy", v.policy}, {"gains", v.gains}, {"losses", v.losses}});
   j["skip_verdict"] = {{"answer", sim::to_string(verdict.answer)},
                        {"text", verdict.text},
                        {"notes", verdict.notes},
+                       {"command", verdict.command},
                        {"outcomes", verdict.outcomes},
                        {"judgements", judgements}};
   return j;

@@ -413,8 +413,12 @@ struct HttpServer::Impl {
       // The service names fields of the batch form; this route's body is
       // the order itself.
       ServiceError error = reply.error();
-      if (error.field.starts_with("/orders/0")) error.field = error.field.substr(9);
-      if (error.message.starts_with("orders[0].")) error.message = error.message.substr(10);
+      const auto unbatch = [](std::string& field, std::string& message) {
+        if (field.starts_with("/orders/0")) field = field.substr(9);
+        if (message.starts_with("orders[0].")) message = message.substr(10);
+      };
+      unbatch(error.field, error.message);
+      for (ServiceError::Also& also : error.also) unbatch(also.field, also.message);
       return fail(call, error);
     }
     if (reply->orders.size() != 1) {

@@ -98,6 +98,9 @@ Problem problem_from(const ServiceError& error) {
   if (!error.field.empty() || !error.expected.empty()) {
     p.errors.push_back({ParamIn::kBody, error.field, error.message, error.expected});
   }
+  for (const ServiceError::Also& also : error.also)
+    p.errors.push_back({ParamIn::kBody, also.field, also.message, also.expected});
+  if (!error.also.empty()) p.detail += fmt::format(" (and {} more in errors)", error.also.size());
   return p;
 }
 

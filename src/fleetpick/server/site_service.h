@@ -67,6 +67,12 @@ struct ServiceError {
   std::string field;     // JSON pointer into the request, or ""
   std::string message;   // names the entity and what was wrong
   std::string expected;  // what would have been accepted, or ""
+  // Further fields wrong in the same way (each unknown SKU of a batch), so
+  // that one answer names them all: a problem's errors after the first.
+  struct Also {
+    std::string field, message, expected;
+  };
+  std::vector<Also> also = {};
 };
 
 // Either a T or a ServiceError; the shape of core's Result<T>, with the

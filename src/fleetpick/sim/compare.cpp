@@ -6,6 +6,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <span>
 
 #include "fleetpick/sim/records.h"
@@ -188,31 +189,38 @@ constexpr Outcome kOutcomes[] = {
     {"order_cycle_p95_s", "p95 order cycle", " s"},
 };
 // A difference smaller than this share of the baseline is no gain or loss,
-// however narrow its interval: 11 rules x 3 outcomes are 33 intervals, of
-// which about 1.6 exclude 0 by chance at 95 % each, and it is the large
-// ones that decide a site.
+// however sure: it is the large ones that decide a site.
 constexpr double kSmallestChange = 0.01;
 
 // Decimals for a figure and its interval alike, never an exponent:
 // -142 ± 35, 22.2 ± 4.2, 0.77 ± 0.52.
 int decimals_for(double magnitude) { return magnitude >= 100 ? 0 : magnitude >= 10 ? 1 : 2; }
 
-// "units/h -142 ± 35 (-3.9 %)"
-std::string change_text(const PolicyOutcome& p, const PolicyOutcome& baseline, size_t k,
-                        const char* name, const char* unit) {
-  const MeanCi& d = p.diff_vs_baseline[k];
-  const int decimals = decimals_for(std::abs(d.mean));
-  std::string text =
-      fmt::format("{} {:+.{}f} ± {:.{}f}{}", name, d.mean, decimals, d.ci95, decimals, unit);
-  if (const double base = baseline.kpis[k].mean; base != 0)
-    text += fmt::format(" ({:+.1f} %)", 100 * d.mean / std::abs(base));
-  return text;
+// A rule's paired difference to the baseline on one KPI, with its
+// simultaneous interval.
+struct Difference {
+  double mean = 0, half_width = 0, base = 0;
+  bool sure() const { return std::abs(mean) > half_width; }
+  bool counts() const { return sure() && std::abs(mean) >= kSmallestChange * std::abs(base); }
+  double relative() const { return base != 0 ? mean / std::abs(base) : mean; }
+};
+
+Difference difference(const PolicyOutcome& p, const PolicyOutcome& baseline, size_t k,
+                      double coverage) {
+  std::vector<double> diffs;
+  for (size_t r = 0; r < p.replications.size() && r < baseline.replications.size(); ++r)
+    diffs.push_back(p.replications[r].values[k] - baseline.replications[r].values[k]);
+  const SampleStats st = sample_stats(diffs);
+  return {st.mean, t_two_sided(coverage, st.n - 1) * st.standard_error(), baseline.kpis[k].mean};
 }
 
-// Whether the paired difference counts: its 95 % CI excludes 0 and it is
-// at least kSmallestChange of the baseline.
-bool differs(const MeanCi& d, double base) {
-  return std::abs(d.mean) > d.ci95 && std::abs(d.mean) >= kSmallestChange * std::abs(base);
+// "units/h -142 ± 35 (-3.9 %)"
+std::string change_text(const Difference& d, const char* name, const char* unit) {
+  const int decimals = decimals_for(std::abs(d.mean));
+  std::string text =
+      fmt::format("{} {:+.{}f} ± {:.{}f}{}", name, d.mean, decimals, d.half_width, decimals, unit);
+  if (d.base != 0) text += fmt::format(" ({:+.1f} %)", 100 * d.relative());
+  return text;
 }
 
 std::string join_words(const std::vector<std::string>& words, size_t at_most) {
@@ -234,6 +242,7 @@ long long round_to_5(double seconds) {
 
 SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& context) {
   SkipVerdict verdict;
+  constexpr size_t kCount = std::size(kOutcomes);
   for (const Outcome& o : kOutcomes) verdict.outcomes.emplace_back(o.key);
   if (result.policies.size() < 2) {
     verdict.text =
@@ -249,155 +258,208 @@ SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& 
   const auto& defs = kpi_definitions();
   const PolicyOutcome& baseline = result.policies.front();
   const std::span<const PolicyOutcome> rules(result.policies.begin() + 1, result.policies.end());
-  std::array<size_t, std::size(kOutcomes)> kpi_of{};
-  for (size_t i = 0; i < std::size(kOutcomes); ++i) kpi_of[i] = kpi_index(kOutcomes[i].key);
-  // +1 a gain on outcome i, -1 a loss, 0 no difference that counts.
-  const auto judge = [&](const PolicyOutcome& p, size_t i) {
-    const size_t k = kpi_of[i];
-    if (!differs(p.diff_vs_baseline[k], baseline.kpis[k].mean)) return 0;
-    return (p.diff_vs_baseline[k].mean > 0) == defs[k].higher_is_better ? 1 : -1;
+  const size_t compared = rules.size();
+  const size_t comparisons = compared * kCount;
+  const double coverage = 1 - 0.05 / static_cast<double>(comparisons);
+  std::array<size_t, kCount> kpi_of{};
+  for (size_t i = 0; i < kCount; ++i) kpi_of[i] = kpi_index(kOutcomes[i].key);
+  // diffs[rule][outcome]; +1 a gain, -1 a loss, 0 nothing that counts.
+  std::vector<std::array<Difference, kCount>> diffs;
+  for (const PolicyOutcome& p : rules) {
+    auto& row = diffs.emplace_back();
+    for (size_t i = 0; i < kCount; ++i) row[i] = difference(p, baseline, kpi_of[i], coverage);
+  }
+  const auto judge = [&](size_t rule, size_t i) {
+    const Difference& d = diffs[rule][i];
+    if (!d.counts()) return 0;
+    return (d.mean > 0) == defs[kpi_of[i]].higher_is_better ? 1 : -1;
   };
-  // Its gains (sign 1) or losses (sign -1), in words.
-  const auto changes = [&](const PolicyOutcome& p, int sign) {
+  const auto changes = [&](size_t rule, int sign) {
     std::vector<std::string> parts;
-    for (size_t i = 0; i < std::size(kOutcomes); ++i)
-      if (judge(p, i) == sign)
-        parts.push_back(change_text(p, baseline, kpi_of[i], kOutcomes[i].name, kOutcomes[i].unit));
+    for (size_t i = 0; i < kCount; ++i)
+      if (judge(rule, i) == sign)
+        parts.push_back(change_text(diffs[rule][i], kOutcomes[i].name, kOutcomes[i].unit));
     return join_words(parts, parts.size());
   };
-  std::vector<const PolicyOutcome*> pays, trades, costs;
-  for (const PolicyOutcome& p : rules) {
-    PolicyJudgement j{p.variant.name, {}, {}};
-    for (size_t i = 0; i < std::size(kOutcomes); ++i) {
-      if (const int v = judge(p, i); v != 0)
+  std::vector<size_t> pays, trades, costs;
+  for (size_t rule = 0; rule < compared; ++rule) {
+    PolicyJudgement j{rules[rule].variant.name, {}, {}};
+    for (size_t i = 0; i < kCount; ++i) {
+      if (const int v = judge(rule, i); v != 0)
         (v > 0 ? j.gains : j.losses).emplace_back(kOutcomes[i].key);
     }
-    if (!j.gains.empty()) (j.losses.empty() ? pays : trades).push_back(&p);
-    if (j.gains.empty() && !j.losses.empty()) costs.push_back(&p);
+    if (!j.gains.empty()) (j.losses.empty() ? pays : trades).push_back(rule);
+    if (j.gains.empty() && !j.losses.empty()) costs.push_back(rule);
     verdict.judgements.push_back(std::move(j));
   }
-  // Best (worst) first: by the relative change of units/h, then of the mean
-  // order cycle, then of its p95, the first outcome on which two differ
-  // deciding.
-  const auto relative = [&](const PolicyOutcome& p, size_t i) {
-    const size_t k = kpi_of[i];
-    const double base = baseline.kpis[k].mean, d = p.diff_vs_baseline[k].mean;
-    return (defs[k].higher_is_better ? 1 : -1) * (base != 0 ? d / std::abs(base) : d);
+  // How much better a rule does on outcome i, relative to the baseline.
+  const auto better_by = [&](size_t rule, size_t i) {
+    return (defs[kpi_of[i]].higher_is_better ? 1 : -1) * diffs[rule][i].relative();
   };
-  const auto rank = [&](std::vector<const PolicyOutcome*>& list, bool best_first) {
-    std::stable_sort(list.begin(), list.end(), [&](const PolicyOutcome* a, const PolicyOutcome* b) {
-      for (size_t i = 0; i < std::size(kOutcomes); ++i) {
-        const double ra = relative(*a, i), rb = relative(*b, i);
+  // Best (worst) first: by units/h, then the mean order cycle, then its
+  // p95, the first outcome on which two differ deciding.
+  const auto rank = [&](std::vector<size_t>& list, bool best_first) {
+    std::stable_sort(list.begin(), list.end(), [&](size_t a, size_t b) {
+      for (size_t i = 0; i < kCount; ++i) {
+        const double ra = better_by(a, i), rb = better_by(b, i);
         if (ra != rb) return best_first ? ra > rb : ra < rb;
       }
       return false;
     });
   };
-  const auto names = [](const std::vector<const PolicyOutcome*>& list, size_t from) {
+  const auto names = [&](const std::vector<size_t>& list, size_t from) {
     std::vector<std::string> out;
-    for (size_t i = from; i < list.size(); ++i) out.push_back(list[i]->variant.name);
+    for (size_t i = from; i < list.size(); ++i) out.push_back(rules[list[i]].variant.name);
     return out;
   };
   const auto rules_text = [](size_t n) { return n == 1 ? "skip rule" : "skip rules"; };
-  const size_t compared = rules.size();
+  const auto verb = [](size_t n, const char* one, const char* many) { return n == 1 ? one : many; };
+  // Falling behind: the figures are what an under-resourced site manages.
+  const size_t keeps_up = kpi_index("keeps_up");
+  std::vector<std::string> behind;
+  for (const PolicyOutcome& p : result.policies)
+    if (p.kpis[keeps_up].mean < 1) behind.push_back(p.variant.name);
+  const std::string as_sized = behind.empty() ? "" : " as the site is sized now";
   std::string text;
   if (!pays.empty()) {
     verdict.answer = SkipAnswer::kPays;
     rank(pays, true);
     text = fmt::format(
-        "Yes, skipping pays here: {} of {} {} gain and lose on no outcome. The most: {}, with {}.",
-        pays.size(), compared, rules_text(compared), pays.front()->variant.name,
-        changes(*pays.front(), 1));
+        "Yes, skipping pays here{}: {} of {} {} {} and {} on no outcome. The most: {}, with {}.",
+        as_sized, pays.size(), compared, rules_text(compared), verb(pays.size(), "gains", "gain"),
+        verb(pays.size(), "loses", "lose"), rules[pays.front()].variant.name,
+        changes(pays.front(), 1));
     if (pays.size() > 1) text += fmt::format(" Also {}.", join_words(names(pays, 1), 4));
     std::vector<std::string> losing = names(trades, 0);
     for (const std::string& name : names(costs, 0)) losing.push_back(name);
     if (!losing.empty())
       text += fmt::format(" Not every rule does: {} {} on some outcome.", join_words(losing, 4),
-                          losing.size() == 1 ? "loses" : "lose");
+                          verb(losing.size(), "loses", "lose"));
   } else if (!trades.empty()) {
     verdict.answer = SkipAnswer::kTradeOff;
     rank(trades, true);
-    const PolicyOutcome& p = *trades.front();
+    const size_t rule = trades.front();
     text = fmt::format(
-        "It depends on what matters more: no skip rule gains without losing. {} gains {} but "
+        "It depends on what matters more{}: no skip rule gains without losing. {} gains {} but "
         "loses {}.",
-        p.variant.name, changes(p, 1), changes(p, -1));
+        as_sized, rules[rule].variant.name, changes(rule, 1), changes(rule, -1));
     if (trades.size() > 1)
       text += fmt::format(" {} {} likewise.", join_words(names(trades, 1), 4),
-                          trades.size() == 2 ? "trades" : "trade");
+                          verb(trades.size() - 1, "trades", "trade"));
   } else if (!costs.empty()) {
     verdict.answer = SkipAnswer::kCosts;
     rank(costs, false);
     text = fmt::format(
-        "No, skipping costs here: {} of {} {} lose and none gains on any outcome. The most: {}, "
+        "No, skipping costs here{}: {} of {} {} {} and none gains on any outcome. The most: {}, "
         "with {}.",
-        costs.size(), compared, rules_text(compared), costs.front()->variant.name,
-        changes(*costs.front(), -1));
+        as_sized, costs.size(), compared, rules_text(compared), verb(costs.size(), "loses", "lose"),
+        rules[costs.front()].variant.name, changes(costs.front(), -1));
     if (const size_t rest = compared - costs.size(); rest > 0)
       text += rest == 1 ? std::string(" The other one makes no clear difference.")
                         : fmt::format(" The other {} make no clear difference.", rest);
   } else {
     verdict.answer = SkipAnswer::kNoClearDifference;
+    // The largest effect seen, so that "no clear difference" is not read as
+    // "no effect": it may be one the replications cannot yet tell apart.
+    size_t rule = 0, outcome = 0;
+    for (size_t r = 0; r < compared; ++r)
+      for (size_t i = 0; i < kCount; ++i)
+        if (std::abs(diffs[r][i].relative()) > std::abs(diffs[rule][outcome].relative())) {
+          rule = r;
+          outcome = i;
+        }
     text = fmt::format(
-        "No clear difference: no skip rule changes units/h or the order cycle "
-        "(mean, p95) over {} paired replications.",
-        result.replications);
+        "No clear difference: over {} paired replications no skip rule's effect on units/h or "
+        "the order cycle (mean, p95) is both sure and at least {:.0f} %. The largest seen: {}, "
+        "{}.",
+        result.replications, 100 * kSmallestChange, rules[rule].variant.name,
+        change_text(diffs[rule][outcome], kOutcomes[outcome].name, kOutcomes[outcome].unit));
   }
   std::vector<std::string>& notes = verdict.notes;
   notes.push_back(fmt::format(
-      "A gain or loss is a paired difference to the baseline whose 95 % CI excludes 0 and that "
-      "is at least {:.0f} % of the baseline's value.",
-      100 * kSmallestChange));
-  // What bounds the answer.
-  const size_t keeps_up = kpi_index("keeps_up");
-  const bool all_keep_up = std::all_of(result.policies.begin(), result.policies.end(),
-                                       [&](const auto& p) { return p.kpis[keeps_up].mean >= 1; });
-  if (!context.saturation && all_keep_up)
-    notes.emplace_back(
-        "Every policy keeps up with the demand, so units/h is what is ordered: here skipping can "
-        "pay only in the order cycle (orders.saturation: true measures the most the site can "
-        "make).");
-  const size_t dwell = kpi_index("dwell_mean_s");
-  const PolicyOutcome* cut = nullptr;
+      "A gain or loss is a paired difference to the baseline of at least {:.0f} % of the "
+      "baseline's value whose simultaneous 95 % interval over all {} comparisons (Bonferroni: "
+      "each at {:.2f} %) excludes 0. The ± above are those intervals: wider than the table's, "
+      "which holds each comparison alone, so a difference the table marks may not count here.",
+      100 * kSmallestChange, comparisons, 100 * coverage));
+  if (!behind.empty())
+    notes.push_back(fmt::format(
+        "The site falls behind its demand under {}: its figures are what an under-resourced site "
+        "manages, and a difference there can vanish once it is sized. Size it first (fleetpick "
+        "size), then compare at the size you would buy.",
+        behind.size() == result.policies.size() ? std::string("every policy")
+                                                : join_words(behind, 4)));
+  // Units/h is what is ordered only if no rule moves it (a site at its
+  // limit can keep up by the end-of-shift test and still make less).
+  bool units_move = false;
   for (const PolicyOutcome& p : rules) {
-    const MeanCi& d = p.diff_vs_baseline[dwell];
-    if (differs(d, baseline.kpis[dwell].mean) && d.mean < 0 &&
-        (cut == nullptr || d.mean < cut->diff_vs_baseline[dwell].mean))
-      cut = &p;
+    const MeanCi& d = p.diff_vs_baseline[kpi_of[0]];
+    units_move |= std::abs(d.mean) > d.ci95;
   }
-  if (cut != nullptr) {
-    const MeanCi& d = cut->diff_vs_baseline[dwell];
+  if (!context.saturation && behind.empty() && !units_move)
+    notes.emplace_back(
+        "Every policy keeps up with the demand and none moves units/h: the site makes what is "
+        "ordered, so here skipping can pay only in the order cycle (orders.saturation: true "
+        "measures the most the site can make).");
+  const size_t dwell = kpi_index("dwell_mean_s");
+  std::optional<std::pair<size_t, Difference>> cut;
+  for (size_t r = 0; r < compared; ++r) {
+    const Difference d = difference(rules[r], baseline, dwell, coverage);
+    if (d.counts() && d.mean < 0 && (!cut || d.mean < cut->second.mean)) cut.emplace(r, d);
+  }
+  if (cut) {
+    const Difference& d = cut->second;
     const int decimals = decimals_for(std::abs(d.mean));
     notes.push_back(fmt::format(
         "Skipping does cut the mean robot dwell, by up to {:.{}f} ± {:.{}f} s ({:.1f} %, {}): "
         "the wait a skip trades for a drive away and back.",
-        -d.mean, decimals, d.ci95, decimals, 100 * -d.mean / baseline.kpis[dwell].mean,
-        cut->variant.name));
+        -d.mean, decimals, d.half_width, decimals, -100 * d.relative(),
+        rules[cut->first].variant.name));
   }
   const size_t skips = kpi_index("skips"), visits = kpi_index("visits");
   double most_skips = 0;
   for (const PolicyOutcome& p : rules) most_skips = std::max(most_skips, p.kpis[skips].mean);
+  // Shorter maximum dwell: only where skipping has made no difference (it
+  // has had nothing to decide); where it costs, shorter costs more.
   if (const double base_visits = baseline.kpis[visits].mean;
-      base_visits > 0 && most_skips < 0.01 * base_visits) {
+      verdict.answer == SkipAnswer::kNoClearDifference && base_visits > 0 &&
+      most_skips < 0.01 * base_visits) {
     const double max_dwell_s = to_seconds(context.max_dwell);
-    const std::string shorter = fmt::format(
-        "A shorter maximum gives skipping more to decide: fleetpick sweep --grid "
-        "policy.max_dwell={}s,{}s,{:.0f}s.",
-        round_to_5(max_dwell_s / 4), round_to_5(max_dwell_s / 2), max_dwell_s);
+    const bool demand_bound = !context.saturation && behind.empty();
+    const std::string sweep = fmt::format(
+        "fleetpick sweep{}{} --grid policy.skipping=false,true --grid "
+        "policy.max_dwell={}s,{}s,{:.0f}s -n 10 --objective {}",
+        context.scenario_args.empty() ? "" : " ", context.scenario_args,
+        round_to_5(max_dwell_s / 4), round_to_5(max_dwell_s / 2), max_dwell_s,
+        demand_bound ? "order_cycle_mean_s:min" : "units_per_hour");
     notes.push_back(
         most_skips == 0
             ? fmt::format("No rule skipped at all: robots never waited past policy.max_dwell "
-                          "({:.0f} s). {}",
-                          max_dwell_s, shorter)
-            : fmt::format("Skips are rare (at most {:.1f} a run, {:.2f} % of visits): robots "
-                          "seldom wait past policy.max_dwell ({:.0f} s). {}",
-                          most_skips, 100 * most_skips / base_visits, max_dwell_s, shorter));
+                          "({:.0f} s). Whether a shorter maximum pays, with skipping off and on: "
+                          "the sweep below.",
+                          max_dwell_s)
+            : fmt::format("Skips are rare (at most {:.2g} a run, {:.2g} % of visits): robots "
+                          "seldom wait past policy.max_dwell ({:.0f} s). Whether a shorter "
+                          "maximum pays, with skipping off and on: the sweep below.",
+                          most_skips, 100 * most_skips / base_visits, max_dwell_s));
+    verdict.command = sweep;
   }
-  if (result.replications < 5 && verdict.answer != SkipAnswer::kPays &&
-      verdict.answer != SkipAnswer::kCosts)
+  if (verdict.answer == SkipAnswer::kPays && pays.size() > 1) {
+    // The leader and the runner-up on the outcome that ranked them.
+    const size_t a = pays[0], b = pays[1];
+    size_t i = 0;
+    while (i + 1 < kCount && better_by(a, i) == better_by(b, i)) ++i;
+    const Difference &da = diffs[a][i], &db = diffs[b][i];
+    if (std::abs(da.mean - db.mean) <= da.half_width + db.half_width)
+      notes.push_back(fmt::format(
+          "Which rule is best is less sure than that skipping pays: {}'s and {}'s intervals on "
+          "{} overlap.",
+          rules[a].variant.name, rules[b].variant.name, kOutcomes[i].name));
+  }
+  if (result.replications < 10)
     notes.push_back(fmt::format(
-        "{} replications are few: more (-n 10) narrow the intervals, and smaller differences "
-        "would show.",
+        "With {} replications an answer near the line can turn with the seed: confirm it with "
+        "-n 10 or more, or with another seed (--set seed=2).",
         result.replications));
   verdict.text = std::move(text);
   return verdict;

@@ -61,10 +61,14 @@ std::string compare_table(const CompareResult& result);
 // asks `compare` for, judged from the paired differences to the baseline
 // (policies[0], which never skips) of the site's outcomes: units per hour
 // (higher is better) and the order cycle time, mean and p95 (lower is
-// better). A policy gains (loses) on a KPI when the 95 % CI of its paired
-// difference excludes 0 on the better (worse) side. Robot dwell is reported
-// but not judged: skipping cuts it by construction, and what a skip buys
-// with it is exactly what the outcomes measure.
+// better). A policy gains (loses) on an outcome when the difference is at
+// least 1 % of the baseline's value and its simultaneous 95 % interval
+// excludes 0 on the better (worse) side. Simultaneous: Bonferroni over every
+// rule and outcome compared (11 rules x 3 outcomes: each interval at
+// 99.85 %), from the replications' paired differences, so that the about 1.6
+// of 33 per-comparison intervals that exclude 0 by chance do not decide.
+// Robot dwell is reported but not judged: skipping cuts it by construction,
+// and what a skip buys with it is what the outcomes measure.
 //   kPays:     some policy gains and loses nowhere;
 //   kTradeOff: none pays, but some policy gains somewhere and loses elsewhere;
 //   kCosts:    none gains anywhere, and some policy loses;
@@ -80,12 +84,17 @@ struct PolicyJudgement {
 
 struct SkipVerdict {
   SkipAnswer answer = SkipAnswer::kCannotTell;
-  // The answer in plain words, with the figures that carry it.
+  // The answer in plain words, with the figures that carry it (± the
+  // simultaneous intervals).
   std::string text;
   // What it rests on and what bounds it, a sentence each: the rule for a
-  // gain or loss, a demand-bound site, the dwell cut, rare skips, few
-  // replications.
+  // gain or loss, a site that falls behind (its figures are an
+  // under-resourced site's), a demand-bound site, the dwell cut, rare
+  // skips, few replications, leaders that cannot be told apart.
   std::vector<std::string> notes;
+  // A command to run next (a sweep of max dwell with skipping off and on,
+  // on the same site), or "": printed whole, on a line of its own.
+  std::string command;
   std::vector<std::string> outcomes;        // the judged KPI keys
   std::vector<PolicyJudgement> judgements;  // each compared skip rule, in order
 };
@@ -95,6 +104,10 @@ struct SkipVerdictContext {
   // capacity; otherwise a site that keeps up makes what is ordered.
   bool saturation = false;
   Millis max_dwell{0};  // the scenario's policy.max_dwell, for the hint
+  // The scenario arguments of the compare run ("--scenario site.yaml --set
+  // a=b"), so that a suggested command runs on the same site; "" for the
+  // embedded default with no --set.
+  std::string scenario_args = {};
 };
 
 SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& context);

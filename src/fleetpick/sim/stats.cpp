@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <mutex>
+#include <numbers>
 #include <thread>
 
 namespace fleetpick::sim {
@@ -16,6 +17,43 @@ double t975(size_t df) {
   if (df == 0) return 0;
   if (df <= 30) return table[df - 1];
   return 1.96;
+}
+
+namespace {
+
+// P(|T| <= t), T ~ Student t with df >= 1 degrees of freedom.
+double t_central(double t, size_t df) {
+  const double theta = std::atan(t / std::sqrt(static_cast<double>(df)));
+  const double c = std::cos(theta), s = std::sin(theta), c2 = c * c;
+  if (df % 2 == 1) {
+    // (2/pi) (theta + sin(theta) (cos + 2/3 cos^3 + (2*4)/(3*5) cos^5 + ...)), last cos^(df-2).
+    double sum = 0, term = c;
+    for (size_t k = 1; 2 * k + 1 <= df; ++k) {
+      sum += term;
+      term *= c2 * static_cast<double>(2 * k) / static_cast<double>(2 * k + 1);
+    }
+    return 2 / std::numbers::pi * (theta + (df > 1 ? s * sum : 0));
+  }
+  // sin(theta) (1 + 1/2 cos^2 + (1*3)/(2*4) cos^4 + ...), last cos^(df-2).
+  double sum = 0, term = 1;
+  for (size_t k = 0; 2 * k + 2 <= df; ++k) {
+    sum += term;
+    term *= c2 * static_cast<double>(2 * k + 1) / static_cast<double>(2 * k + 2);
+  }
+  return s * sum;
+}
+
+}  // namespace
+
+double t_two_sided(double coverage, size_t df) {
+  if (df == 0 || !(coverage > 0)) return 0;
+  double lo = 0, hi = 1;
+  while (t_central(hi, df) < coverage && hi < 1e12) hi *= 2;
+  for (int i = 0; i < 200 && hi - lo > 1e-10 * hi; ++i) {
+    const double mid = (lo + hi) / 2;
+    (t_central(mid, df) < coverage ? lo : hi) = mid;
+  }
+  return (lo + hi) / 2;
 }
 
 double t95(size_t df) {

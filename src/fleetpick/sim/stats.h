@@ -16,6 +16,13 @@ namespace fleetpick::sim {
 double t975(size_t df);
 // One-sided 95 % (the 0.95 quantile). df = 0 gives 0 (no interval).
 double t95(size_t df);
+// The t with P(|T| <= t) = coverage for Student's T with df degrees of
+// freedom, at any coverage in (0, 1): for intervals at other levels than
+// 95 %, e.g. simultaneous ones (Bonferroni: 1 - 0.05 / m for m intervals).
+// Exact to about 1e-9 (the closed-form series of the t distribution for
+// integer df, Abramowitz & Stegun 26.7.3-4, inverted by bisection); elementary
+// functions only. df = 0 gives 0.
+double t_two_sided(double coverage, size_t df);
 
 struct SampleStats {
   double mean = 0;

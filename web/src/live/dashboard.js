@@ -838,7 +838,7 @@ async function refreshSelectedOrder() {
   const existing = box.querySelector('.message');
   const note = existing?.dataset.keep ? existing.textContent : '';
   box.replaceChildren(
-    h('h2', { text: `Order ${o.order_id} (${o.external_id}): ${o.state}` }),
+    h('h2', { text: `Order ${o.order_id} (${o.external_id}): ${heldUntil(o) ? `queued, held until ${heldUntil(o)}` : o.state}` }),
     h('table', { id: 'order-lines' },
       h('thead', {}, h('tr', {}, ['SKU', 'Qty', 'Picked', 'State', 'Short reason'].map((t) => h('th', { scope: 'col', text: t })))),
       h('tbody', {}, o.lines.map((l) => h('tr', { 'data-state': l.state },
@@ -847,6 +847,15 @@ async function refreshSelectedOrder() {
         h('td', { text: l.short_reason || '' }))))),
     h('button', { type: 'button', class: 'warn', id: 'order-cancel', text: 'Cancel order…', disabled: !cancellable(o), onclick: () => askCancel(o) }),
     h('p', { class: 'message', role: 'status', 'data-keep': note ? '1' : undefined, text: note }));
+}
+
+// A queued order whose release time (release_at, site time) is still to
+// come: the order server does not have it yet.
+function heldUntil(o) {
+  if (o.state !== 'queued' || !o.release_at) return null;
+  const at = Date.parse(o.release_at);
+  if (!(at > siteNow())) return null;
+  return `${new Date(at).toISOString().slice(0, 16).replace('T', ' ')} UTC`;
 }
 
 // The server's rule (POST /v1/orders/{id}/cancel): queued and no robot's, or
