@@ -828,8 +828,9 @@ paths:
       description: |
         zone null is the whole site; a zone the site lacks is 400. A site
         whose pickers are simulated (the twin) keeps the scenario's zones:
-        409. A picker logged in must be idle (else 409); it is logged out
-        and in again to the new zone. One logged out keeps the zone for its
+        409. A picker logged in moves to the new zone at once if idle (and
+        may be sent to a robot waiting there); a busy one finishes its task
+        and takes its next in the new zone. One logged out keeps the zone for its
         next log in, where its tablet offers it (the person may choose
         another). Every change is in the audit log.
       x-fleetpick-roles: [admin]

@@ -208,10 +208,10 @@ TEST_F(ServeApi, MalformedOversizeUnknownAndMissing) {
   EXPECT_EQ(wrong_type->status, 400);
   EXPECT_NE(wrong_type->body.find("/lines/0/quantity"), std::string::npos) << wrong_type->body;
   // Every unknown SKU of the order is named in one answer, not only the first.
-  auto unknown = c.Post(
-      "/v1/orders", submit_headers("unknown-sku"),
-      order_body("U-1", {{"NO-SUCH-SKU", 1}, {"SKU000370", 1}, {"SKU-00017", 2}}).dump(),
-      "application/json");
+  auto unknown =
+      c.Post("/v1/orders", submit_headers("unknown-sku"),
+             order_body("U-1", {{"NO-SUCH-SKU", 1}, {"SKU000370", 1}, {"SKU-00017", 2}}).dump(),
+             "application/json");
   ASSERT_TRUE(unknown);
   EXPECT_EQ(unknown->status, 422);
   const json problem = json::parse(unknown->body);
@@ -221,8 +221,7 @@ TEST_F(ServeApi, MalformedOversizeUnknownAndMissing) {
   EXPECT_NE(problem["errors"][1]["detail"].get<std::string>().find("'SKU-00017'"),
             std::string::npos)
       << unknown->body;
-  EXPECT_NE(problem["detail"].get<std::string>().find("(and 1 more in errors)"),
-            std::string::npos)
+  EXPECT_NE(problem["detail"].get<std::string>().find("(and 1 more in errors)"), std::string::npos)
       << unknown->body;
   auto big =
       c.Post("/v1/orders", submit_headers("big"), std::string(70000, ' '), "application/json");
@@ -417,6 +416,7 @@ TEST_F(ServeApi, PickerFlowWithWrongScanAndShort) {
   const std::string location = res->get_header_value("Location");
   const int64_t order_id = json::parse(res->body)["order_id"];
   int confirmed = 0, shorted = 0, refused = 0;
+  bool rezoned = false;
   // Serve every task this picker gets until our order is done: other
   // tests' orders may come first.
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
@@ -429,6 +429,21 @@ TEST_F(ServeApi, PickerFlowWithWrongScanAndShort) {
     ASSERT_EQ(task->status, 200) << task->body;
     const json next = json::parse(task->body);
     if (next["status"] != "task") continue;
+    if (!rezoned) {
+      // A busy picker's zone may change: it keeps this task (was a 409,
+      // "busy: change the zone when it is idle", which a picker that goes
+      // from robot to robot seldom is).
+      auto zone = c.Put("/v1/pickers/0/zone", bearer(kAdmin), json{{"zone", nullptr}}.dump(),
+                        "application/json");
+      ASSERT_TRUE(zone);
+      EXPECT_EQ(zone->status, 200) << zone->body;
+      EXPECT_NE(json::parse(zone->body)["state"], "idle") << zone->body;
+      auto same = c.Get("/v1/pickers/0/task", bearer(kPicker));
+      ASSERT_TRUE(same);
+      EXPECT_EQ(json::parse(same->body)["task"]["robot_id"], next["task"]["robot_id"])
+          << same->body;
+      rezoned = true;
+    }
     for (const json& line : next["task"]["lines"]) {
       const bool ours = line["order_id"] == order_id;
       if (ours && refused == 0) {

@@ -39,7 +39,8 @@ constexpr const char* kEventNames[] = {"order_received",
                                        "timer_fired",
                                        "robot_out_of_service",
                                        "robot_back_in_service",
-                                       "cancelled_units_aboard"};
+                                       "cancelled_units_aboard",
+                                       "picker_zone_changed"};
 static_assert(std::size(kEventNames) == std::variant_size_v<Event>);
 
 template <typename E, typename Variant>
@@ -268,8 +269,9 @@ FLEETPICK_HANDLE(TimerFired)
 FLEETPICK_HANDLE(RobotOutOfService)
 FLEETPICK_HANDLE(RobotBackInService)
 FLEETPICK_HANDLE(CancelledUnitsAboard)
+FLEETPICK_HANDLE(PickerZoneChanged)
 #undef FLEETPICK_HANDLE
-static_assert(std::variant_size_v<Event> == 21, "instantiate handle() for every event type");
+static_assert(std::variant_size_v<Event> == 22, "instantiate handle() for every event type");
 
 Error Controller::unknown_robot(RobotId id, const char* event) {
   return Error{fmt::format("{}: robot {} is unknown (expected a robot reported by robot_idle)",
@@ -1531,6 +1533,22 @@ Status Controller::on(const PickerLoggedOut& e, std::vector<Command>& out) {
     add_waiting(r);
     robot_needs_help(r, out);
   }
+  return {};
+}
+
+Status Controller::on(const PickerZoneChanged& e, std::vector<Command>& out) {
+  if (!known(e.picker)) return unknown_picker(e.picker, "picker_zone_changed");
+  const uint32_t p = e.picker.value;
+  PickerRec& picker = pickers_[p];
+  if (picker.state == PickerState::kLoggedOut)
+    return Error{fmt::format("picker_zone_changed: picker {} is not logged in", p)};
+  if (static_cast<int>(e.zone.value) >= zones_.zones())
+    return Error{fmt::format("picker_zone_changed: picker {}: zone {}: expected a zone in 0..{}", p,
+                             e.zone.value, zones_.zones() - 1)};
+  picker.zone = static_cast<int>(e.zone.value);
+  // Idle, it may see a robot of its new zone that waits now; busy, the zone
+  // is asked at its next dispatch (picker_free after the task).
+  if (picker.state == PickerState::kIdle) picker_free(p, out);
   return {};
 }
 

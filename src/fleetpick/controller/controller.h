@@ -242,6 +242,7 @@ class Controller {
   Status on(const RobotLeft& e, std::vector<Command>& out);
   Status on(const PickerLoggedIn& e, std::vector<Command>& out);
   Status on(const PickerLoggedOut& e, std::vector<Command>& out);
+  Status on(const PickerZoneChanged& e, std::vector<Command>& out);
   Status on(const PickerSeen& e, std::vector<Command>& out);
   Status on(const PickerArrived& e, std::vector<Command>& out);
   Status on(const StopServed& e, std::vector<Command>& out);

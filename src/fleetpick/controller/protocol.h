@@ -120,6 +120,13 @@ struct PickerLoggedIn {
 struct PickerLoggedOut {
   PickerId picker;
 };
+// A logged-in picker's zone changes (a supervisor's reassignment). A busy
+// picker finishes its task where it is; the new zone decides its next one.
+// An idle picker may be sent at once to a robot waiting in its new zone.
+struct PickerZoneChanged {
+  PickerId picker;
+  ZoneId zone;
+};
 // A position report for an idle picker (a site with a position feed, a
 // picker who walked off by itself, or the simulator's patrolling pickers):
 // it stands at `site` now, and is directed, as when it becomes free, to a
@@ -202,7 +209,7 @@ using Event = std::variant<OrderReceived, BacklogReceived, OrderCancelled, Order
                            RobotAtInduction, InductionDone, RobotArrived, RobotUnloaded, RobotLeft,
                            PickerLoggedIn, PickerLoggedOut, PickerSeen, PickerArrived, StopServed,
                            LineConfirmed, LineShort, TimerFired, RobotOutOfService,
-                           RobotBackInService, CancelledUnitsAboard>;
+                           RobotBackInService, CancelledUnitsAboard, PickerZoneChanged>;
 
 template <typename T, typename Variant>
 struct IsAlternativeOf : std::false_type {};

@@ -2125,14 +2125,9 @@ srv::ServiceResult<srv::PickerView> LiveSite::set_picker_zone(PickerId id,
                               picker_sessions_detail(zone)});
     return picker_view(id);
   }
-  auto view = world_->controller().picker(id);
-  if (view && view->state != ctl::PickerState::kIdle)
-    return conflict(
-        fmt::format("picker {} is busy: change the zone when it is idle", picker_labels_[p]));
-  if (Status st = world_->submit(ctl::PickerLoggedOut{id}); !st)
-    return conflict(st.error().message);
-  if (Status st = world_->submit(ctl::PickerLoggedIn{id, zone.value_or(ZoneId{0}), std::nullopt});
-      !st)
+  // A busy picker finishes its task; the zone decides its next one (a picker
+  // people drive goes from robot to robot, and is seldom idle at all).
+  if (Status st = world_->submit(ctl::PickerZoneChanged{id, zone.value_or(ZoneId{0})}); !st)
     return conflict(st.error().message);
   people_zone_[p] = zone;
   const Millis epoch{clock_.epoch_ms(world_->now())};

@@ -2260,7 +2260,7 @@ Status World::Impl::submit_typed(const E& e) {
   } else if constexpr (std::is_same_v<E, PickerLoggedIn> || std::is_same_v<E, PickerLoggedOut> ||
                        std::is_same_v<E, PickerSeen> || std::is_same_v<E, PickerArrived> ||
                        std::is_same_v<E, LineConfirmed> || std::is_same_v<E, LineShort> ||
-                       std::is_same_v<E, StopServed>) {
+                       std::is_same_v<E, StopServed> || std::is_same_v<E, ctl::PickerZoneChanged>) {
     if (!external())
       return Error{
           "world: picker events come from the simulated pickers on this site (start it "
@@ -2295,6 +2295,8 @@ Status World::Impl::submit_typed(const E& e) {
       return deliver(e, [&] {
         if (picker_rec(p).state == PickerState::kWalking) arrived(p);
       });
+    } else if constexpr (std::is_same_v<E, ctl::PickerZoneChanged>) {
+      return deliver(e, [] {});  // the zone is the controller's alone
     } else {
       return deliver(e, [&] { book_external_service(p); });
     }

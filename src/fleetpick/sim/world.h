@@ -164,7 +164,7 @@ class World final : public controller::WorldView {
   // An external event at now(): OrderReceived (a live order, booked like a
   // released order with release = now()), OrderCancelled, OrderChanged; for
   // PickerMode::kExternal also PickerLoggedIn, PickerLoggedOut, PickerSeen,
-  // PickerArrived, LineConfirmed, LineShort, StopServed; for
+  // PickerArrived, LineConfirmed, LineShort, StopServed, PickerZoneChanged; for
   // RobotMode::kExternal the robot reports listed above. The controller's
   // refusal (or an event this world does not take) comes back as the Error,
   // with nothing changed. The commands are applied before it returns.
