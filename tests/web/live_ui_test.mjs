@@ -251,6 +251,18 @@ async function pickerFlow(browser, args) {
     await dash.waitForSelector(`#order-rows tr[data-order="${held.body.order_id}"]`, { timeout: LONG });
     await dash.waitForFunction(() => window.__fleetpickDashboard?.snapshots() >= 2, null, { timeout: LONG });
     const tilesBefore = await tileText(dash);
+    // The fleet at a glance: robots by state on the legend add up to the
+    // fleet, and the pickers' table lists every picker with the snapshot's state.
+    const glance = await dash.evaluate(() => ({
+      counted: [...document.querySelectorAll('.legend .count')].reduce((n, el) => n + Number(el.textContent), 0),
+      robots: window.__fleetpickDashboard.robots().length,
+      rows: [...document.querySelectorAll('#picker-rows tr')].map((tr) => [tr.children[0].textContent, tr.dataset.state]),
+      summary: document.getElementById('pickers-summary').textContent,
+    }));
+    check(glance.counted === glance.robots, `dashboard: the legend counts ${glance.counted} robots of ${glance.robots}`);
+    check(glance.rows.length === 4 && glance.rows[0][0] === 'P01' && glance.rows[0][1] !== 'logged_out',
+      `dashboard: the pickers' table reads ${JSON.stringify(glance.rows)}`);
+    check(/^1 of 4 logged in$/.test(glance.summary), `dashboard: the pickers' summary reads "${glance.summary}"`);
 
     // (6, first half) An order through the API appears in the order list.
     const submitted = await apiCall(server, 'wms', 'POST', '/v1/orders',
@@ -398,6 +410,12 @@ async function pickerFlow(browser, args) {
     await dash.waitForFunction(() => /No order has the WMS number "NO-SUCH-ORDER"/.test(document.getElementById('order-detail').textContent), null, { timeout: LONG });
     await dash.fill('#order-q', '');
     log('the held order was listed at load, found by its WMS number and cancelled after a confirmation');
+    // Back to the state the docs' screenshot shows: UI-1 chosen, 75 s applied.
+    await dash.click(`#order-rows tr[data-order="${orderId}"] button`);
+    await dash.waitForFunction((id) => document.querySelector('#order-detail h2')?.textContent.startsWith(`Order ${id} `), orderId, { timeout: LONG });
+    await dash.fill('#max-dwell', '75');
+    await dash.click('#dwell-form button[type=submit]');
+    await dash.waitForFunction(() => /applied/.test(document.getElementById('supervisor-message').textContent), null, { timeout: LONG });
 
     // A server that hangs (stopped, its connections open) is not "live":
     // after 5 s without a snapshot the header says so, and "live" returns

@@ -159,7 +159,9 @@ function buildPage() {
       h('div', { class: 'k-unit', text: unit }),
       h('canvas', { class: 'fp-chart spark', id: `spark-${key}`, 'data-points': '0', role: 'img', 'aria-label': `${label}, last hour` }))));
   const legend = h('div', { class: 'legend', 'aria-label': 'Map legend' },
-    STATES.filter(([s]) => s !== 'packing').map(([, c, name]) => h('span', {}, h('i', { style: `background:${c}` }), name)),
+    // With each state, how many robots are in it now: the fleet at a glance.
+    STATES.filter(([s]) => s !== 'packing').map(([s, c, name]) => h('span', {}, h('i', { style: `background:${c}` }), name,
+      ' ', h('b', { class: 'count', id: `count-${s}`, 'data-state': s, text: '–' }))),
     h('span', {}, h('i', { style: `background:#fff;border:3px solid ${AMBER}` }), `dwell ≥ ${AMBER_SHARE * 100} % of max`),
     h('span', {}, h('i', { style: `background:#fff;border:3px solid ${RED}` }), 'dwell past max'),
     h('span', {}, h('i', { style: 'background:#fff;border-radius:0' }), 'picker (line: the robot it heads to)'),
@@ -214,7 +216,7 @@ function buildPage() {
     tiles,
     h('div', { class: 'dash-grid' },
       h('div', { class: 'side' }, mapCard, skipsCard, ordersCard),
-      h('div', { class: 'side' }, alertsCard, robotCard, supervisor)));
+      h('div', { class: 'side' }, alertsCard, robotCard, pickersCard(), supervisor)));
   document.getElementById('dwell-form').addEventListener('submit', applyDwell);
   document.getElementById('zone-form').addEventListener('submit', applyZone);
   document.getElementById('order-search').addEventListener('submit', searchOrder);
@@ -457,6 +459,8 @@ function onSnapshot(s) {
   document.getElementById('site-clock').textContent = `site time ${new Date(S.snapshotAt).toISOString().slice(11, 19)} UTC · ×${S.site.speed}`;
   updateTiles();
   updateAlerts();
+  updateCounts();
+  updatePickers();
   renderRobot();
 }
 
@@ -518,6 +522,50 @@ function spark(canvas, points) {
 }
 
 // ------------------------------------------------------------ alerts --
+
+// Robots by state, on the legend (a station counts induction and packing).
+function updateCounts() {
+  const counts = new Map();
+  for (const r of S.robots) {
+    const s = r.state === 'packing' ? 'inducting' : r.state;
+    counts.set(s, (counts.get(s) ?? 0) + 1);
+  }
+  for (const [s] of STATES) {
+    const el = document.getElementById(`count-${s}`);
+    const text = String(counts.get(s) ?? 0);
+    if (el && el.textContent !== text) el.textContent = text;
+  }
+}
+
+// Who is on shift and what each does: logged in or not, zone, the robot it
+// heads to. Rows are kept per picker and updated in place.
+function pickersCard() {
+  return h('section', { class: 'card', id: 'pickers' },
+    h('h2', {}, 'Pickers ', h('span', { class: 'sub', id: 'pickers-summary' })),
+    h('div', { class: 'orders-table', tabindex: '0', 'aria-label': 'Pickers' }, h('table', {},
+      h('thead', {}, h('tr', {}, ['Picker', 'State', 'Zone', 'Heading to'].map((t) => h('th', { scope: 'col', text: t })))),
+      h('tbody', { id: 'picker-rows' }))));
+}
+
+function updatePickers() {
+  const body = document.getElementById('picker-rows');
+  if (!body) return;
+  while (body.children.length < S.pickers.length) body.append(h('tr', {}, h('th', { scope: 'row' }), h('td'), h('td'), h('td')));
+  while (body.children.length > S.pickers.length) body.lastChild.remove();
+  let on = 0;
+  S.pickers.forEach((p, i) => {
+    const tr = body.children[i];
+    const out = p.state === 'logged_out';
+    if (!out) on++;
+    tr.dataset.state = p.state;
+    const heading = p.heading_to === null ? '–' : (S.robotLabels[p.heading_to] ?? `#${p.heading_to}`);
+    const texts = [p.label, p.state.replaceAll('_', ' '), out ? '–' : (p.zone === null ? 'whole site' : `zone ${p.zone}`), heading];
+    texts.forEach((text, c) => { if (tr.children[c].textContent !== text) tr.children[c].textContent = text; });
+  });
+  const summary = `${on} of ${S.pickers.length} logged in`;
+  const el = document.getElementById('pickers-summary');
+  if (el.textContent !== summary) el.textContent = summary;
+}
 
 function updateAlerts() {
   const box = document.getElementById('alerts');
