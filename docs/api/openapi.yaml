@@ -908,6 +908,26 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '500': {$ref: '#/components/responses/Internal'}
 
+  /v1/kpis/history:
+    get:
+      operationId: getKpiHistory
+      tags: [site]
+      summary: The key figures of the last hour, a point per 5 s of site time
+      description: |
+        Sampled with the snapshots since the server started (empty at first,
+        and again after a restart), oldest first: what a dashboard opened
+        now draws its sparklines from before its event stream adds to them.
+      x-fleetpick-roles: [wms, picker, viewer, admin]
+      responses:
+        '200':
+          description: The samples.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/KpiHistory'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '500': {$ref: '#/components/responses/Internal'}
+
   /v1/settings/dwell:
     get:
       operationId: getDwellSettings
@@ -1610,6 +1630,15 @@ components:
         robots_waiting: {type: integer}
         backlog_orders: {type: integer, description: 'Acknowledged, not yet on a robot.'}
         late_orders: {type: integer, description: 'Open orders past their due time: neither packed nor cancelled.'}
+    KpiHistory:
+      type: object
+      required: [interval_ms, points]
+      properties:
+        interval_ms: {type: integer, description: Site time between two samples (5000).}
+        points:
+          type: array
+          description: At most an hour of samples (720), oldest first.
+          items: {$ref: '#/components/schemas/Kpis'}
     DwellSettings:
       type: object
       required: [skipping_enabled, max_dwell_ms, rule]

@@ -398,6 +398,35 @@ TEST_F(ServeApi, SupervisorRoutesAndTheEventStream) {
   EXPECT_EQ(c.Get("/v1/events")->status, 401);
 }
 
+// A dashboard opened now draws its sparklines from the last hour: samples
+// every 5 s of site time (at --speed 50, 0.1 s), oldest first, each the
+// KPIs of its snapshot.
+TEST_F(ServeApi, TheKpiHistoryHasASampleEveryFiveSecondsOfSiteTime) {
+  auto c = client();
+  json history;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (std::chrono::steady_clock::now() < until) {
+    auto res = c.Get("/v1/kpis/history", bearer(kViewer));
+    ASSERT_TRUE(res);
+    ASSERT_EQ(res->status, 200) << res->body;
+    history = json::parse(res->body);
+    if (history["points"].size() >= 3) break;
+  }
+  EXPECT_EQ(history["interval_ms"], 5000);
+  ASSERT_GE(history["points"].size(), 3u) << history.dump();
+  Millis last{0};
+  for (const json& point : history["points"]) {
+    const Millis at = fleetpick::server::parse_timestamp(point["at"].get<std::string>()).value();
+    if (last.count() > 0) {
+      EXPECT_GE((at - last).count(), 5000) << history.dump();
+    }
+    last = at;
+    EXPECT_EQ(point["window_ms"], 900000);
+    EXPECT_TRUE(point.contains("units_per_hour"));
+  }
+  EXPECT_EQ(c.Get("/v1/kpis/history")->status, 401);
+}
+
 TEST_F(ServeApi, PickerFlowWithWrongScanAndShort) {
   auto c = client();
   auto login = c.Post("/v1/pickers/0/session", bearer(kPicker), json{{"zone", nullptr}}.dump(),

@@ -364,6 +364,20 @@ class RecordingSiteService : public SiteService {
     record("kpis");
     return Kpis{kNow, Millis{900'000}, 420.5, 210.25, Millis{15'500}, Millis{61'000}, 2.0, 1, 7, 0};
   }
+  KpiHistory kpi_history() override {
+    record("kpi_history");
+    Kpis earlier{kNow - Millis{5'000},
+                 Millis{900'000},
+                 400,
+                 200,
+                 Millis{15'000},
+                 Millis{60'000},
+                 2.0,
+                 1,
+                 6,
+                 0};
+    return KpiHistory{Millis{5'000}, {earlier, kpis()}};
+  }
 
   ServiceResult<RobotView> set_robot_paused(RobotId id, bool paused,
                                             const Caller& caller) override {

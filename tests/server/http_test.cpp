@@ -792,6 +792,11 @@ TEST_F(HttpTest, ReadRoutes) {
   EXPECT_EQ(kpis["dwell_p95_ms"], 61000);
   EXPECT_EQ(kpis["window_ms"], 900000);
   EXPECT_DOUBLE_EQ(kpis["units_per_hour"].get<double>(), 420.5);
+  const json history = server.request("GET", "/v1/kpis/history", Tokens::kViewer).json();
+  EXPECT_EQ(history["interval_ms"], 5000);
+  ASSERT_EQ(history["points"].size(), 2u);
+  EXPECT_EQ(history["points"][1], kpis);
+  EXPECT_DOUBLE_EQ(history["points"][0]["units_per_hour"].get<double>(), 400);
   EXPECT_EQ(server.request("GET", "/v1/settings/dwell", Tokens::kViewer).json()["rule"], "ratio");
 }
 

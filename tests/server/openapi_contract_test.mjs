@@ -480,6 +480,9 @@ async function session(c) {
   await c.call('viewer', 'GET', '/v1/pickers', json);
   await c.call('viewer', 'GET', '/v1/pickers/0', json);
   await c.call('viewer', 'GET', '/v1/kpis', json);
+  const history = (await c.call('viewer', 'GET', '/v1/kpis/history', json)).body;
+  if (history?.interval_ms !== 5000 || !Array.isArray(history?.points))
+    fail(`GET /v1/kpis/history: ${JSON.stringify(history)?.slice(0, 200)}, expected samples every 5000 ms`);
   await c.call('viewer', 'GET', '/v1/visits', json);
   await c.call('viewer', 'GET', '/v1/settings/dwell', json);
   await c.call('viewer', 'GET', '/v1/orders', json);

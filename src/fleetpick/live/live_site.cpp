@@ -22,6 +22,10 @@ using srv::ServiceError;
 
 namespace {
 
+// The dashboard's sparklines: a point per 5 s of site time over an hour.
+constexpr Millis kKpiSampleInterval{5'000};
+constexpr Millis kKpiHistorySpan{3'600'000};
+
 // Far enough that a live site never reaches it (about 292 years).
 constexpr Millis kEndless{std::numeric_limits<int64_t>::max() / 4};
 
@@ -692,6 +696,12 @@ void LiveSite::site_thread() {
       srv::SiteSnapshot snapshot;
       snapshot.at = Millis{clock_.epoch_ms(world_->now())};
       snapshot.kpis = kpis_locked();
+      if (world_->now() >= next_kpi_sample_) {
+        kpi_history_.push_back(snapshot.kpis);
+        next_kpi_sample_ = world_->now() + kKpiSampleInterval;
+        while (kpi_history_.front().at < snapshot.kpis.at - kKpiHistorySpan)
+          kpi_history_.pop_front();
+      }
       for (uint32_t r = 0; r < robot_labels_.size(); ++r)
         snapshot.robots.push_back(robot_view(RobotId{r}));
       for (uint32_t p = 0; p < picker_labels_.size(); ++p)
@@ -2074,6 +2084,11 @@ srv::Kpis LiveSite::kpis() {
   std::lock_guard lock(mu_);
   catch_up();
   return kpis_locked();
+}
+
+srv::KpiHistory LiveSite::kpi_history() {
+  std::lock_guard lock(mu_);
+  return srv::KpiHistory{kKpiSampleInterval, {kpi_history_.begin(), kpi_history_.end()}};
 }
 
 srv::ServiceResult<srv::RobotView> LiveSite::set_robot_paused(RobotId id, bool paused,

@@ -35,6 +35,7 @@
 #include <spdlog/spdlog.h>
 
 #include <condition_variable>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -149,6 +150,7 @@ class LiveSite final : public server::SiteService {
   server::ServiceResult<std::vector<server::VisitView>> visits(
       const server::VisitQuery& query) override;
   server::Kpis kpis() override;
+  server::KpiHistory kpi_history() override;
   server::ServiceResult<server::RobotView> set_robot_paused(RobotId id, bool paused,
                                                             const server::Caller& caller) override;
   server::ServiceResult<server::PickerView> set_picker_zone(PickerId id, std::optional<ZoneId> zone,
@@ -259,6 +261,10 @@ class LiveSite final : public server::SiteService {
   std::vector<std::string> robot_labels_, picker_labels_;
   // Each robot's state in the last snapshot, for its robot_state events.
   std::vector<server::RobotState> snapshot_robot_states_;
+  // GET /v1/kpis/history: a snapshot's KPIs every kKpiSampleInterval of site
+  // time, the last hour of them (720 at most).
+  std::deque<server::Kpis> kpi_history_;
+  Millis next_kpi_sample_{0};
   std::vector<std::string> site_bay_;  // per site: the first bin's bay, "" if none
   std::vector<int> site_bay_number_;
   // Per controller LineId: its store address (released when its order is

@@ -608,6 +608,7 @@ struct HttpServer::Impl {
   }
 
   Reply get_kpis(Call&) { return json_reply(200, to_json(service.kpis())); }
+  Reply get_kpi_history(Call&) { return json_reply(200, to_json(service.kpi_history())); }
 
   Reply get_dwell_settings(Call&) { return json_reply(200, to_json(service.dwell_settings())); }
 
@@ -1042,6 +1043,17 @@ const std::vector<HttpServer::Impl::RouteDef>& HttpServer::Impl::route_defs() {
          {},
          {},
          &Impl::get_kpis},
+        {"GET",
+         "/v1/kpis/history",
+         "getKpiHistory",
+         kAnyRole,
+         false,
+         false,
+         false,
+         {200},
+         {},
+         {},
+         &Impl::get_kpi_history},
         {"GET",
          "/v1/settings/dwell",
          "getDwellSettings",

@@ -1053,6 +1053,12 @@ json to_json(const Kpis& kpis) {
           {"late_orders", kpis.late_orders}};
 }
 
+json to_json(const KpiHistory& history) {
+  json points = json::array();
+  for (const Kpis& k : history.points) points.push_back(to_json(k));
+  return {{"interval_ms", history.interval.count()}, {"points", std::move(points)}};
+}
+
 json to_json(const DwellSettings& settings) {
   return {{"skipping_enabled", settings.skipping_enabled},
           {"max_dwell_ms", settings.max_dwell.count()},

@@ -143,6 +143,7 @@ nlohmann::json to_json(const RobotView& robot);
 nlohmann::json to_json(const PickerView& picker);
 nlohmann::json to_json(const VisitView& visit);
 nlohmann::json to_json(const Kpis& kpis);
+nlohmann::json to_json(const KpiHistory& history);
 nlohmann::json to_json(const DwellSettings& settings);
 
 }  // namespace fleetpick::server

@@ -451,6 +451,14 @@ struct Kpis {
   int late_orders = 0;     // past due, neither packed nor cancelled
 };
 
+// The KPIs of the last hour of site time, one sample per `interval` of site
+// time (taken with the snapshots), oldest first: what a dashboard opened now
+// draws its sparklines from. It starts empty with the server.
+struct KpiHistory {
+  Millis interval{5'000};
+  std::vector<Kpis> points;
+};
+
 // ------------------------------------------------------------------ admin --
 
 struct DwellSettings {
@@ -532,6 +540,7 @@ class SiteService {
   // not_found for an unknown robot filter.
   virtual ServiceResult<std::vector<VisitView>> visits(const VisitQuery& query) = 0;
   virtual Kpis kpis() = 0;
+  virtual KpiHistory kpi_history() = 0;
 
   // Admin. set_robot_paused: not_found, conflict (the robot cannot be
   // paused now, or its fleet cannot pause; pausing a paused robot is not an

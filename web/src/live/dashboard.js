@@ -110,6 +110,26 @@ async function start(site) {
   setInterval(refreshRobotDetail, 2000);
   setInterval(checkStall, 1000);
   loadOpenOrders();
+  loadKpiHistory();
+}
+
+// The sparklines start with the server's last hour (GET /v1/kpis/history),
+// not empty; the stream's snapshots add to them.
+async function loadKpiHistory() {
+  let history;
+  try {
+    history = await api('GET', '/v1/kpis/history');
+  } catch (err) {
+    showError(`The key figures' history could not be loaded: ${err.message}`);
+    return;
+  }
+  for (const [key, , , get] of TILES) {
+    const hist = S.history.get(key);
+    const first = hist.length ? hist[0][0] : Infinity;
+    const before = history.points.map((k) => [Date.parse(k.at), get(k)]).filter(([t]) => t < first);
+    hist.unshift(...before);
+    spark(document.getElementById(`spark-${key}`), hist);
+  }
 }
 
 function streamStatus(text, ok) {
