@@ -322,9 +322,9 @@ void add_compare_command(CLI::App& app, ExitCode& exit_code) {
     }
     if (!o->quiet) {
       std::cout << sim::compare_table(*result);
-      const sim::SkipVerdict verdict =
-          sim::skip_verdict(*result, {scenario->orders.saturation, scenario->policy.max_dwell,
-                                      scenario_arguments(o->scenario)});
+      const sim::SkipVerdict verdict = sim::skip_verdict(
+          *result, {scenario->orders.saturation, scenario->policy.max_dwell,
+                    scenario_arguments(o->scenario), scenario->policy.adaptive.enabled});
       std::cout << "\n" << wrap_words("Does skipping pay here? " + verdict.text, 100, "");
       for (const std::string& note : verdict.notes) std::cout << wrap_words(note, 100, "  - ");
       if (!verdict.command.empty()) std::cout << "\n    " << verdict.command << "\n";

@@ -462,11 +462,14 @@ TEST_F(ServeApi, PickerFlowWithWrongScanAndShort) {
       // A busy picker's zone may change: it keeps this task (was a 409,
       // "busy: change the zone when it is idle", which a picker that goes
       // from robot to robot seldom is).
-      auto zone = c.Put("/v1/pickers/0/zone", bearer(kAdmin), json{{"zone", nullptr}}.dump(),
+      // It was logged in to the whole site (zone null); now zone 0, the one
+      // zone of this site.
+      auto zone = c.Put("/v1/pickers/0/zone", bearer(kAdmin), json{{"zone", 0}}.dump(),
                         "application/json");
       ASSERT_TRUE(zone);
       EXPECT_EQ(zone->status, 200) << zone->body;
       EXPECT_NE(json::parse(zone->body)["state"], "idle") << zone->body;
+      EXPECT_EQ(json::parse(zone->body)["zone"], 0) << zone->body;
       auto same = c.Get("/v1/pickers/0/task", bearer(kPicker));
       ASSERT_TRUE(same);
       EXPECT_EQ(json::parse(same->body)["task"]["robot_id"], next["task"]["robot_id"])

@@ -498,38 +498,50 @@ TEST(ControllerPickers, ZonePickersServeOnlyTheirZone) {
   EXPECT_FALSE(h.try_send(t0 + Millis{32'000}, h.login(2, 2), out).ok());
 }
 
+ControllerConfig one_tote_config();  // below, with the stop tests
+
 // A supervisor moves a picker to another zone: idle, it is sent at once to
-// a robot waiting there; busy, it carries on with its task (the zone decides
-// its next). Before, the server logged a busy picker out and in, which the
-// controller refuses while it picks, and a picker people drive is seldom idle.
+// a robot waiting there; busy, it carries on with its task, and the new zone
+// decides its next. Before, the server logged a busy picker out and in,
+// which the controller refuses while it picks, and a picker people drive is
+// seldom idle.
 TEST(ControllerPickers, AZoneChangeAppliesAtOnceWhenIdleAndToTheNextTaskWhenBusy) {
-  ControllerConfig config = test_config();
+  ControllerConfig config = one_tote_config();
   config.awareness = PickerAwareness::kZone;
   config.zones = 2;
   Harness h(config);
   const auto skus = skus_at_distinct_sites(4);  // aisles 1..4: zones 0, 0, 1, 1
-  const SiteId first{static_cast<uint32_t>(site_of(skus[0]))};
+  const auto stop = [&](size_t i) { return SiteId{static_cast<uint32_t>(site_of(skus[i]))}; };
   h.world.picker_site[0] = site_of(skus[3]);
   h.send(t0, h.login(0, 1));
-  h.send(t0, RobotIdle{RobotId{0}});
-  h.send(t0, OrderReceived{make_order(0, {skus[0], skus[3]})});
-  h.induct(t0, 0);
-  EXPECT_THAT(all_of<SendPicker>(h.send(t0 + Millis{30'000}, RobotArrived{RobotId{0}, first})),
-              IsEmpty());
+  for (uint32_t r = 0; r < 3; ++r) h.send(t0, RobotIdle{RobotId{r}});
+  h.send(t0, OrderReceived{make_order(0, {skus[0]})});
+  h.send(t0, OrderReceived{make_order(1, {skus[1]})});
+  h.send(t0, OrderReceived{make_order(2, {skus[3]})});
+  for (uint32_t r = 0; r < 3; ++r) h.induct(t0 + Millis{20'000 * r}, r);
+  Millis t = t0 + Millis{90'000};
+  EXPECT_THAT(all_of<SendPicker>(h.send(t, RobotArrived{RobotId{0}, stop(0)})), IsEmpty());
   // Idle in zone 1 while a zone-0 robot waits: moved to zone 0, it is sent.
   const SendPicker sent =
-      only<SendPicker>(h.send(t0 + Millis{31'000}, PickerZoneChanged{PickerId{0}, ZoneId{0}}));
+      only<SendPicker>(h.send(t += Millis{1'000}, PickerZoneChanged{PickerId{0}, ZoneId{0}}));
   EXPECT_EQ(sent.robot, RobotId{0});
   EXPECT_EQ(h.ctl.picker(PickerId{0})->zone, ZoneId{0});
   // Busy (walking to it): moved back to zone 1, it keeps its task.
-  EXPECT_THAT(h.send(t0 + Millis{32'000}, PickerZoneChanged{PickerId{0}, ZoneId{1}}), IsEmpty());
+  EXPECT_THAT(h.send(t += Millis{1'000}, PickerZoneChanged{PickerId{0}, ZoneId{1}}), IsEmpty());
   EXPECT_EQ(h.ctl.picker(PickerId{0})->state, PickerState::kWalking);
   EXPECT_EQ(h.ctl.picker(PickerId{0})->zone, ZoneId{1});
+  // A zone-0 robot and then a zone-1 robot wait meanwhile; the task done,
+  // its next is the zone-1 robot, though the zone-0 one waited longer.
+  EXPECT_THAT(all_of<SendPicker>(h.send(t += Millis{1'000}, RobotArrived{RobotId{1}, stop(1)})),
+              IsEmpty());
+  EXPECT_THAT(all_of<SendPicker>(h.send(t += Millis{1'000}, RobotArrived{RobotId{2}, stop(3)})),
+              IsEmpty());
+  h.send(t += Millis{1'000}, PickerArrived{PickerId{0}});
+  EXPECT_EQ(only<SendPicker>(h.send(t += Millis{9'000}, StopServed{PickerId{0}})).robot,
+            RobotId{2});
   std::vector<Command> out;
-  EXPECT_FALSE(
-      h.try_send(t0 + Millis{33'000}, PickerZoneChanged{PickerId{0}, ZoneId{2}}, out).ok());
-  EXPECT_FALSE(
-      h.try_send(t0 + Millis{33'000}, PickerZoneChanged{PickerId{1}, ZoneId{0}}, out).ok());
+  EXPECT_FALSE(h.try_send(t, PickerZoneChanged{PickerId{0}, ZoneId{2}}, out).ok());
+  EXPECT_FALSE(h.try_send(t, PickerZoneChanged{PickerId{1}, ZoneId{0}}, out).ok());
 }
 
 TEST(ControllerPickers, AnUnseenRobotGetsAPickerAtTheVisibilityFallback) {

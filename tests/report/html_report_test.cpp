@@ -211,6 +211,9 @@ INSTANTIATE_TEST_SUITE_P(
                    json{{"answer", "maybe"}, {"text", "?"}},
                    "r.json: key 'skip_verdict.answer': expected pays, trade_off, costs, "
                    R"(no_clear_difference or cannot_tell, got "maybe")"},
+        BrokenCase{"SkipNotesNotAList", "compare.json", json::json_pointer("/skip_verdict"),
+                   json{{"answer", "pays"}, {"text", "?"}, {"notes", "one note"}},
+                   "r.json: key 'skip_verdict.notes': expected an array, got a string"},
         BrokenCase{"MissingSkipText", "compare.json", json::json_pointer("/skip_verdict"),
                    json{{"answer", "pays"}}, "r.json: key 'skip_verdict.text': missing"},
         BrokenCase{"MissingMean", "compare.json", json::json_pointer("/policies/1/kpis/skips/mean"),

@@ -153,14 +153,15 @@ std::vector<double> standardised(int n) {
   return z;  // odd n: the last is 0
 }
 
-CompareResult comparison(const std::vector<Figures>& rules, int replications = 10) {
+CompareResult comparison(const std::vector<Figures>& rules, int replications = 10,
+                         double visits = 10'000) {
   const size_t n = kpi_definitions().size();
   std::vector<double> base(n, 0.0);
   base[kpi_index("units_per_hour")] = 3000;
   base[kpi_index("order_cycle_mean_s")] = 300;
   base[kpi_index("order_cycle_p95_s")] = 600;
   base[kpi_index("dwell_mean_s")] = 50;
-  base[kpi_index("visits")] = 10'000;
+  base[kpi_index("visits")] = visits;
   base[kpi_index("keeps_up")] = 1;
   const std::vector<double> z = standardised(replications);
   const auto outcome = [&](const std::string& name, const Figures* f) {
@@ -309,11 +310,42 @@ TEST(SkipVerdict, ASiteThatFallsBehindIsSaidToBeUnderResourced) {
   EXPECT_EQ(v.answer, SkipAnswer::kPays) << all_of(v);
   EXPECT_TRUE(has(v.text, "Yes, skipping pays here as the site is sized now:")) << all_of(v);
   EXPECT_TRUE(has(all_of(v),
-                  "The site falls behind its demand under ratio: its figures are what "
-                  "an under-resourced site manages"))
+                  "The site falls behind its demand under ratio (100 % of runs): those "
+                  "figures are what an under-resourced site manages"))
       << all_of(v);
   EXPECT_TRUE(has(all_of(v), "Size it first (fleetpick size)")) << all_of(v);
   EXPECT_FALSE(has(all_of(v), "keeps up with the demand")) << all_of(v);
+}
+
+// One run in ten behind is a warning, not "as sized now".
+TEST(SkipVerdict, ASiteThatFallsBehindNowAndThenIsNotCalledUnderSized) {
+  const auto r = comparison({{"ratio", {{"units_per_hour", {60, 10}}}, 100, 0.9}});
+  const SkipVerdict v = skip_verdict(r, {false, Millis{60'000}});
+  EXPECT_TRUE(has(v.text, "Yes, skipping pays here: ")) << all_of(v);
+  EXPECT_TRUE(has(all_of(v), "under ratio (10 % of runs)")) << all_of(v);
+}
+
+// The leader is the one that gains most where gains count: a rule whose
+// units/h moves by noise (+0.5, not a gain) does not lead one that cuts the
+// order cycle by 10 %.
+TEST(SkipVerdict, RulesAreRankedOnTheOutcomesThatCount) {
+  const auto r =
+      comparison({{"small", {{"units_per_hour", {0.5, 5}}, {"order_cycle_mean_s", {-6, 1}}}},
+                  {"large", {{"units_per_hour", {0.3, 5}}, {"order_cycle_mean_s", {-30, 1}}}}});
+  const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kPays) << all_of(v);
+  EXPECT_TRUE(has(v.text, "The most: large, with mean order cycle -30.0 ± ")) << all_of(v);
+  EXPECT_FALSE(has(all_of(v), "intervals on units/h overlap")) << all_of(v);
+}
+
+TEST(SkipVerdict, RulesThatRunExactlyAsTheBaselineAreSaidToDoSo) {
+  const auto r = comparison({{"ratio", {}, 0}, {"density", {}, 0}});
+  const SkipVerdict v = skip_verdict(r, {true, Millis{60'000}});
+  EXPECT_EQ(v.answer, SkipAnswer::kNoClearDifference) << all_of(v);
+  EXPECT_TRUE(has(v.text,
+                  "No difference: over 10 paired replications every skip rule gave the "
+                  "baseline's units/h and order cycle exactly."))
+      << all_of(v);
 }
 
 TEST(SkipVerdict, RareSkipsPointToASweepOfShorterMaximumsOnTheSameSite) {
@@ -335,6 +367,14 @@ TEST(SkipVerdict, RareSkipsPointToASweepOfShorterMaximumsOnTheSameSite) {
   EXPECT_EQ(v.command,
             "fleetpick sweep --grid policy.skipping=false,true --grid "
             "policy.max_dwell=15s,30s,60s -n 10 --objective units_per_hour");
+  // Hundreds of skips read as a count, not as 1.5e+02.
+  r = comparison({{"ratio", {}, 150}}, 10, 20'000);
+  v = skip_verdict(r, {true, Millis{90'000}});
+  EXPECT_TRUE(has(all_of(v), "Skips are rare (at most 150 a run, 0.75 % of visits)")) << all_of(v);
+  // An adaptive limit is not max_dwell: no max_dwell sweep then.
+  v = skip_verdict(r, {true, Millis{90'000}, "", true});
+  EXPECT_TRUE(has(all_of(v), "seldom wait past the adaptive limit")) << all_of(v);
+  EXPECT_TRUE(v.command.empty()) << all_of(v);
   r = comparison({{"ratio", {}, 100}});  // 1 %: not rare
   v = skip_verdict(r, {true, Millis{90'000}});
   EXPECT_FALSE(has(all_of(v), "Skips are rare")) << all_of(v);

@@ -179,6 +179,8 @@ function diffTable(data, policies) {
   const keys = (metaKeys.length ? metaKeys : Object.keys(baseline?.kpis ?? {}))
     .filter((k) => policies.some((p) => present(p.kpis?.[k])));
   let cells = 0;
+  // One replication has no interval: "± 0" would claim a certainty it has not.
+  const single = present(data.replications) && data.replications < 2;
   const rows = keys.map((key) => {
     const m = metaFor(data, key);
     const base = baseline?.kpis?.[key];
@@ -194,7 +196,7 @@ function diffTable(data, policies) {
         const pp = m.unit === 'share' ? ' pp' : unitSuffix(m.unit);
         return h('td', { class: `num diff ${v.cls}` },
           h('span', { class: 'value', text: present(d?.mean)
-            ? `${formatValue(d.mean, m.unit, { signed: true, noUnit: true })} ± ${formatValue(d.ci95, m.unit, { noUnit: true })}${pp}`
+            ? `${formatValue(d.mean, m.unit, { signed: true, noUnit: true })}${single ? '' : ` ± ${formatValue(d.ci95, m.unit, { noUnit: true })}`}${pp}`
             : '–' }),
           h('span', { class: 'verdict', text: [rel.trim(), v.word].filter(Boolean).join(' ') }));
       }));
@@ -206,6 +208,6 @@ function diffTable(data, policies) {
     h('tbody', {}, rows));
   table.dataset.points = String(cells);
   return h('section', { class: 'card' }, h('h2', { text: 'Differences from the baseline' }),
-    h('p', { class: 'sub', text: 'Mean difference ± 95 % CI over paired replications (common random numbers); relative change in brackets; pp = percentage points. Each mark holds for its comparison alone; the verdict at the top counts a difference only if it holds for all of them at once and is at least 1 %.' }),
+    h('p', { class: 'sub', text: `Mean difference ± 95 % CI over paired replications (common random numbers); relative change in brackets; pp = percentage points.${data.skip_verdict ? ' Each mark holds for its comparison alone; the verdict at the top counts a difference only if it holds for all of them at once and is at least 1 %.' : ''}` }),
     h('div', { class: 'scroll' }, table));
 }

@@ -1459,8 +1459,9 @@ void Controller::picker_free(uint32_t p, std::vector<Command>& out) {
     const double key = config_.dispatch == PickerDispatch::kNearest
                            ? picker_distance(p, robots_[r].site)
                            : static_cast<double>(robots_[r].dwell_start.count());
-    // waiting_ is in (dwell start, id) order, so strict < settles a tie of
-    // distances for the robot that has waited longest: by id instead, the
+    // waiting_ is in dwell-start order (equal starts in the order the robots
+    // began to wait), so strict < settles a tie of distances for the robot
+    // that has waited longest: by id instead, the
     // pickers of a busy face kept serving the low ids while a high id waited
     // for hours (M/M/10 at rho 0.9: a longest wait of 6,971 s where FIFO gives
     // about 700 s, and p99 680 s against 252 s).

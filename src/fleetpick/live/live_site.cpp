@@ -2148,6 +2148,7 @@ srv::ServiceResult<srv::PickerView> LiveSite::set_picker_zone(PickerId id,
   const Millis epoch{clock_.epoch_ms(world_->now())};
   persist(store::AuditEntry{epoch, caller.name, std::string(kPickerZoneAction), picker_labels_[p],
                             picker_sessions_detail(zone)});
+  wake_.notify_all();  // an idle picker may have been sent to a robot
   return picker_view(id);
 }
 

@@ -361,6 +361,10 @@ class Checker {
       }
       if (const json* t = member(*v, "skip_verdict", "text", true)) string(*t, "skip_verdict.text");
       opt_string(*v, "skip_verdict", "command");
+      if (const json* n = member(*v, "skip_verdict", "notes", false);
+          n != nullptr && array(*n, "skip_verdict.notes")) {
+        for (size_t i = 0; i < n->size(); ++i) string((*n)[i], index("skip_verdict.notes", i));
+      }
     }
   }
 

@@ -293,8 +293,9 @@ json compare_report_data(const sim::Scenario& scenario, const sim::SiteModel& si
     policies.push_back(pj);
   }
   j["policies"] = policies;
-  const sim::SkipVerdict verdict = sim::skip_verdict(
-      result, {scenario.orders.saturation, scenario.policy.max_dwell, scenario_args});
+  const sim::SkipVerdict verdict =
+      sim::skip_verdict(result, {scenario.orders.saturation, scenario.policy.max_dwell,
+                                 scenario_args, scenario.policy.adaptive.enabled});
   json judgements = json::array();
   for (const auto& v : verdict.judgements)
     judgements.push_back({{"policy", v.policy}, {"gains", v.gains}, {"losses", v.losses}});

@@ -201,8 +201,12 @@ int decimals_for(double magnitude) { return magnitude >= 100 ? 0 : magnitude >= 
 struct Difference {
   double mean = 0, half_width = 0, base = 0;
   bool sure() const { return std::abs(mean) > half_width; }
-  bool counts() const { return sure() && std::abs(mean) >= kSmallestChange * std::abs(base); }
-  double relative() const { return base != 0 ? mean / std::abs(base) : mean; }
+  // A baseline of 0 (no order packed, no visit) measured nothing to be
+  // relative to: no change counts, and none ranks.
+  bool counts() const {
+    return base != 0 && sure() && std::abs(mean) >= kSmallestChange * std::abs(base);
+  }
+  double relative() const { return base != 0 ? mean / std::abs(base) : 0; }
 };
 
 Difference difference(const PolicyOutcome& p, const PolicyOutcome& baseline, size_t k,
@@ -292,8 +296,11 @@ SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& 
     if (j.gains.empty() && !j.losses.empty()) costs.push_back(rule);
     verdict.judgements.push_back(std::move(j));
   }
-  // How much better a rule does on outcome i, relative to the baseline.
+  // How much better a rule does on outcome i, relative to the baseline;
+  // 0 where the difference does not count, so that noise on an outcome no
+  // rule gains on does not rank them.
   const auto better_by = [&](size_t rule, size_t i) {
+    if (judge(rule, i) == 0) return 0.0;
     return (defs[kpi_of[i]].higher_is_better ? 1 : -1) * diffs[rule][i].relative();
   };
   // Best (worst) first: by units/h, then the mean order cycle, then its
@@ -316,10 +323,15 @@ SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& 
   const auto verb = [](size_t n, const char* one, const char* many) { return n == 1 ? one : many; };
   // Falling behind: the figures are what an under-resourced site manages.
   const size_t keeps_up = kpi_index("keeps_up");
-  std::vector<std::string> behind;
-  for (const PolicyOutcome& p : result.policies)
-    if (p.kpis[keeps_up].mean < 1) behind.push_back(p.variant.name);
-  const std::string as_sized = behind.empty() ? "" : " as the site is sized now";
+  std::vector<std::string> behind;  // "ratio (30 % of runs)"
+  bool mostly_behind = false;
+  for (const PolicyOutcome& p : result.policies) {
+    const double kept = p.kpis[keeps_up].mean;
+    if (kept >= 1) continue;
+    behind.push_back(fmt::format("{} ({:.0f} % of runs)", p.variant.name, 100 * (1 - kept)));
+    mostly_behind |= kept < 0.5;
+  }
+  const std::string as_sized = mostly_behind ? " as the site is sized now" : "";
   std::string text;
   if (!pays.empty()) {
     verdict.answer = SkipAnswer::kPays;
@@ -361,6 +373,9 @@ SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& 
     verdict.answer = SkipAnswer::kNoClearDifference;
     // The largest effect seen, so that "no clear difference" is not read as
     // "no effect": it may be one the replications cannot yet tell apart.
+    bool identical = true;
+    for (const auto& row : diffs)
+      for (const Difference& d : row) identical &= d.mean == 0 && d.half_width == 0;
     size_t rule = 0, outcome = 0;
     for (size_t r = 0; r < compared; ++r)
       for (size_t i = 0; i < kCount; ++i)
@@ -368,12 +383,18 @@ SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& 
           rule = r;
           outcome = i;
         }
-    text = fmt::format(
-        "No clear difference: over {} paired replications no skip rule's effect on units/h or "
-        "the order cycle (mean, p95) is both sure and at least {:.0f} %. The largest seen: {}, "
-        "{}.",
-        result.replications, 100 * kSmallestChange, rules[rule].variant.name,
-        change_text(diffs[rule][outcome], kOutcomes[outcome].name, kOutcomes[outcome].unit));
+    text = identical
+               ? fmt::format(
+                     "No difference: over {} paired replications every skip rule gave the "
+                     "baseline's units/h and order cycle exactly.",
+                     result.replications)
+               : fmt::format(
+                     "No clear difference: over {} paired replications no skip rule's effect on "
+                     "units/h or the order cycle (mean, p95) is both sure and at least {:.0f} %. "
+                     "The largest seen: {}, {}.",
+                     result.replications, 100 * kSmallestChange, rules[rule].variant.name,
+                     change_text(diffs[rule][outcome], kOutcomes[outcome].name,
+                                 kOutcomes[outcome].unit));
   }
   std::vector<std::string>& notes = verdict.notes;
   notes.push_back(fmt::format(
@@ -384,11 +405,10 @@ SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& 
       100 * kSmallestChange, comparisons, 100 * coverage));
   if (!behind.empty())
     notes.push_back(fmt::format(
-        "The site falls behind its demand under {}: its figures are what an under-resourced site "
-        "manages, and a difference there can vanish once it is sized. Size it first (fleetpick "
-        "size), then compare at the size you would buy.",
-        behind.size() == result.policies.size() ? std::string("every policy")
-                                                : join_words(behind, 4)));
+        "The site falls behind its demand under {}: those figures are what an under-resourced "
+        "site manages, and a difference there can vanish once it is sized. Size it first "
+        "(fleetpick size), then compare at the size you would buy.",
+        join_words(behind, 4)));
   // Units/h is what is ordered only if no rule moves it (a site at its
   // limit can keep up by the end-of-shift test and still make less).
   bool units_move = false;
@@ -423,7 +443,16 @@ SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& 
   // has had nothing to decide); where it costs, shorter costs more.
   if (const double base_visits = baseline.kpis[visits].mean;
       verdict.answer == SkipAnswer::kNoClearDifference && base_visits > 0 &&
-      most_skips < 0.01 * base_visits) {
+      most_skips < 0.01 * base_visits && context.adaptive) {
+    notes.push_back(fmt::format(
+        "Skips are rare (at most {:.{}f} a run): robots seldom wait past the adaptive limit "
+        "(policy.adaptive_max_dwell: true, so policy.max_dwell is not the limit). Whether a "
+        "lower one pays: a fleetpick sweep of policy.adaptive.max_dwell with policy.skipping "
+        "false and true.",
+        most_skips, most_skips >= 10 ? 0 : 1));
+  } else if (const double base_visits = baseline.kpis[visits].mean;
+             verdict.answer == SkipAnswer::kNoClearDifference && base_visits > 0 &&
+             most_skips < 0.01 * base_visits) {
     const double max_dwell_s = to_seconds(context.max_dwell);
     const bool demand_bound = !context.saturation && behind.empty();
     const std::string sweep = fmt::format(
@@ -438,10 +467,11 @@ SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& 
                           "({:.0f} s). Whether a shorter maximum pays, with skipping off and on: "
                           "the sweep below.",
                           max_dwell_s)
-            : fmt::format("Skips are rare (at most {:.2g} a run, {:.2g} % of visits): robots "
+            : fmt::format("Skips are rare (at most {:.{}f} a run, {:.2g} % of visits): robots "
                           "seldom wait past policy.max_dwell ({:.0f} s). Whether a shorter "
                           "maximum pays, with skipping off and on: the sweep below.",
-                          most_skips, 100 * most_skips / base_visits, max_dwell_s));
+                          most_skips, most_skips >= 10 ? 0 : 1, 100 * most_skips / base_visits,
+                          max_dwell_s));
     verdict.command = sweep;
   }
   if (verdict.answer == SkipAnswer::kPays && pays.size() > 1) {

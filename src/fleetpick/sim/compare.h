@@ -108,6 +108,7 @@ struct SkipVerdictContext {
   // a=b"), so that a suggested command runs on the same site; "" for the
   // embedded default with no --set.
   std::string scenario_args = {};
+  bool adaptive = false;  // policy.adaptive.enabled: the limit is not max_dwell
 };
 
 SkipVerdict skip_verdict(const CompareResult& result, const SkipVerdictContext& context);

@@ -14,8 +14,8 @@ const STATES = [
   ['driving', '#0072B2', 'driving'],
   ['waiting', '#CC79A7', 'dwelling'],
   ['picking', '#009E73', 'being served'],
-  ['inducting', '#56B4E9', 'at a station (induction)'],
-  ['packing', '#56B4E9', 'at a station (packing)'],
+  ['inducting', '#56B4E9', 'at a station'],
+  ['packing', '#56B4E9', 'at a station'],
   ['idle', '#9aa3ad', 'idle'],
   ['paused', '#ffffff', 'paused'],
   ['offline', '#000000', 'out of service'],
@@ -26,6 +26,7 @@ const AMBER = '#E69F00';
 const RED = '#D55E00';
 const AMBER_SHARE = 0.8;  // a dwell timer turns amber at 80 % of max dwell
 const SKIP_SHOW_MS = 8000;
+const ORDER_LIST_SIZE = 500;  // orders the list keeps, the newest changes
 const HISTORY_MS = 3_600_000;
 const RULES = ['next_in_sequence', 'population', 'density', 'ratio', 'active_locations', 'weighted',
   'population_then_ratio', 'robot_population', 'operator_population', 'literal_ratio', 'expected_gain'];
@@ -69,6 +70,7 @@ const S = {
   streamOk: false,   // the event stream is connected
   stalled: false,    // ... but has sent no snapshot for STALL_MS
   cancelAsked: null, // the order whose cancel waits for its confirmation
+  cancelTimer: null, // ... until this timer withdraws the question
   frames: 0,
   stream: null,
   drawn: 0,
@@ -152,14 +154,24 @@ function checkStall() {
 // The list starts with the orders not yet packed or cancelled (then the
 // event stream keeps it current): a supervisor opens the page to follow
 // the site's open orders, not only those that change from now on.
+// The list holds 500: the orders on robots are read first and the queued
+// last, so that with a long queue the ones in progress are the ones kept
+// (each read goes behind the others, and the list drops from the back).
 async function loadOpenOrders() {
   try {
-    for (const state of ['queued', 'assigned', 'picking', 'picked']) {
-      const page = await api('GET', `/v1/orders?state=${state}&limit=500`);
-      for (const o of page.orders) {
-        if (S.orders.has(o.order_id)) continue;  // the stream was first
-        noteOrder(o.order_id, { external_id: o.external_id, state: o.state,
-          robot: o.robot_id === null || o.robot_id === undefined ? undefined : (S.robotLabels[o.robot_id] ?? `#${o.robot_id}`) }, { oldest: true });
+    let room = ORDER_LIST_SIZE;
+    for (const state of ['picked', 'picking', 'assigned', 'queued']) {
+      let after = null;
+      while (room > 0) {
+        const page = await api('GET', `/v1/orders?state=${state}&limit=${Math.min(500, room)}${after === null ? '' : `&after=${after}`}`);
+        for (const o of page.orders) {
+          if (S.orders.has(o.order_id)) continue;  // the stream was first
+          room--;
+          noteOrder(o.order_id, { external_id: o.external_id, state: o.state,
+            robot: o.robot_id === null || o.robot_id === undefined ? undefined : (S.robotLabels[o.robot_id] ?? `#${o.robot_id}`) }, { oldest: true });
+        }
+        if (page.next_after === null || !page.orders.length) break;
+        after = page.next_after;
       }
     }
   } catch (err) {
@@ -812,7 +824,7 @@ function noteOrder(id, fields, { oldest = false } = {}) {
   S.orders.delete(id);
   if (oldest) S.orders = new Map([[id, o], ...S.orders]);
   else S.orders.set(id, o);  // newest last
-  while (S.orders.size > 500) S.orders.delete(S.orders.keys().next().value);
+  while (S.orders.size > ORDER_LIST_SIZE) S.orders.delete(S.orders.keys().next().value);
   scheduleOrders();
 }
 
@@ -901,6 +913,8 @@ async function refreshSelectedOrder() {
     box.replaceChildren(h('p', { class: 'message error', role: 'alert', text: err.message }));
     return;
   }
+  // A cancel asked for while this was on its way: its question stays.
+  if (S.cancelAsked === S.selectedOrder) return;
   noteOrder(o.order_id, { external_id: o.external_id, state: o.state,
     robot: o.robot_id === null || o.robot_id === undefined ? undefined : (S.robotLabels[o.robot_id] ?? `#${o.robot_id}`) });
   const existing = box.querySelector('.message');
@@ -943,15 +957,22 @@ function askCancel(o) {
   const button = document.getElementById('order-cancel');
   button.replaceWith(h('span', { class: 'row', id: 'order-cancel-confirm' },
     h('button', { type: 'button', class: 'warn', id: 'order-cancel-yes', text: `Yes, cancel order ${o.order_id} (${o.external_id})`, onclick: () => cancelOrder(o.order_id) }),
-    h('button', { type: 'button', class: 'plain', id: 'order-cancel-no', text: 'Keep it', onclick: () => { S.cancelAsked = null; refreshSelectedOrder(); } })));
+    h('button', { type: 'button', class: 'plain', id: 'order-cancel-no', text: 'Keep it', onclick: () => { clearCancelAsk(); refreshSelectedOrder(); } })));
+  clearCancelAsk();
   S.cancelAsked = o.order_id;
-  setTimeout(() => { if (S.cancelAsked === o.order_id) { S.cancelAsked = null; refreshSelectedOrder(); } }, 6000);
+  S.cancelTimer = setTimeout(() => { clearCancelAsk(); refreshSelectedOrder(); }, 6000);
   box.querySelector('#order-cancel-yes')?.focus();
+}
+
+function clearCancelAsk() {
+  if (S.cancelTimer) clearTimeout(S.cancelTimer);
+  S.cancelTimer = null;
+  S.cancelAsked = null;
 }
 
 async function cancelOrder(id) {
   const box = document.getElementById('order-detail');
-  S.cancelAsked = null;
+  clearCancelAsk();
   try {
     await api('POST', `/v1/orders/${id}/cancel`);
     logChange(`Cancelled order ${id}`);

@@ -31,6 +31,10 @@ let pollTimer = null;
 let shortOpen = false;
 let noTask = null;  // the reply when there is no task: reason and waiting robots
 let connectionLost = false;  // the last task poll got no answer: its message goes when one does
+let notConfirmed = false;  // a pick or short timed out: its message goes when the line changes
+// Bumped by every task poll and every pick or short sent: a poll's reply
+// from before the latest of them is stale (it may show a line just picked).
+let generation = 0;
 
 function message(text, kind = 'error', detail = '') {
   const el = document.getElementById('message');
@@ -60,7 +64,8 @@ function forPicker(err, line = null) {
 // Scanned codes compare without regard to case: a scanner set to lower case
 // still scans the right bin.
 function sameCode(a, b) {
-  return a.localeCompare(b, undefined, { sensitivity: 'accent' }) === 0;
+  // A fixed locale: under Turkish rules "i" is not the lower case of "I".
+  return a.toLocaleUpperCase('en-US') === b.toLocaleUpperCase('en-US');
 }
 
 function focusScan() {
@@ -130,10 +135,23 @@ async function renderLogin(note = '') {
     try {
       // A tablet that died leaves its picker logged in: this one may end
       // that session and start its own (the robot it was serving waits on).
+      // One picking at a robot cannot be logged out: the session is the
+      // picker's, not the tablet's, so this tablet carries on with it.
       if (takeOver) {
+        let picking = false;
         await api('DELETE', `/v1/pickers/${id}/session`).catch((err) => {
-          if (err.status !== 409) throw err;  // logged out meanwhile: fine
+          if (/is picking/.test(err.message)) picking = true;
+          else if (!/is not logged in/.test(err.message)) throw err;  // logged out meanwhile: fine
         });
+        if (picking) {
+          const chosen = offered.find((p) => String(p.picker_id) === who.value);
+          picker = { id, label: chosen?.label ?? `#${id}`, zone: chosen?.zone ?? null };
+          sessionStorage.setItem(SESSION_KEY, JSON.stringify(picker));
+          renderWork();
+          message(`${picker.label} is picking at a robot: carry on here.`, 'info');
+          await refresh();
+          return;
+        }
       }
       const session = await api('POST', `/v1/pickers/${id}/session`, body);
       picker = { id, label: session.label, zone: session.zone ?? null };
@@ -221,8 +239,12 @@ function renderTask() {
 async function refresh() {
   if (!picker) return;
   stopPolling();
+  const mine = ++generation;
   try {
-    const reply = await api('GET', `/v1/pickers/${picker.id}/task`);
+    const reply = await api('GET', `/v1/pickers/${picker.id}/task`, undefined, {}, { timeoutMs: SEND_TIMEOUT_MS });
+    // A pick or a later poll went out meanwhile: this reply may be older
+    // than what it did, and the one that did it polls again.
+    if (mine !== generation) return;
     const before = currentLine()?.line_id;
     if (reply.status === 'task') {
       task = reply.task;
@@ -237,13 +259,17 @@ async function refresh() {
       scannedBin = '';
       closeShort();
     }
-    if (connectionLost) {
+    if (connectionLost || (notConfirmed && changed)) {
+      // The line moved on: whatever the timed-out pick did, "scan again"
+      // no longer applies.
       connectionLost = false;
+      notConfirmed = false;
       message('', 'info');
     }
     renderTask();
     if (changed) focusScan();
   } catch (err) {
+    if (mine !== generation) return;
     if (err.status === 409 || err.status === 404) {
       // Not logged in any more (a server restart, or logged out elsewhere).
       sessionStorage.removeItem(SESSION_KEY);
@@ -297,6 +323,9 @@ async function onScan() {
     return;
   }
   busy = true;
+  generation++;
+  stopPolling();
+  notConfirmed = false;
   setSending(true);
   message('Sending…', 'info');
   try {
@@ -312,6 +341,7 @@ async function onScan() {
       // Whether it counted is unknown: the SKU step stays, so that the next
       // scan retries it.
       message(`Not confirmed: ${forPicker(err)} Scan the SKU again to retry.`);
+      notConfirmed = true;
     } else if (err.status === 409 && /already/.test(err.message)) {
       message(`Picked: this line was done already (an earlier scan counted).`, 'ok');
       task = null;
@@ -327,6 +357,9 @@ async function onScan() {
   } finally {
     busy = false;
     setSending(false);
+    // The polls stopped while it was sent; a refused or unanswered one
+    // starts them again (a confirmed one has polled already).
+    if (!pollTimer && picker) pollTimer = setTimeout(refresh, POLL_MS);
   }
 }
 
@@ -366,6 +399,8 @@ async function reportShort(line, foundText, reason) {
     return;
   }
   busy = true;
+  generation++;
+  stopPolling();
   try {
     await api('POST', `/v1/pickers/${picker.id}/shorts`, { line_id: line.line_id, picked_quantity: found, reason }, {}, { timeoutMs: SEND_TIMEOUT_MS });
     message(`Reported short: ${line.sku} (${found} of ${line.quantity}, ${reason.toLowerCase()})`, 'ok');
@@ -382,6 +417,7 @@ async function reportShort(line, foundText, reason) {
     } else message(`Refused: ${forPicker(err, line)}`, 'error', err.message);
   } finally {
     busy = false;
+    if (!pollTimer && picker) pollTimer = setTimeout(refresh, POLL_MS);
   }
 }
 
