@@ -392,6 +392,32 @@ TEST_F(LiveRestart, ADueBeforeTheStartIsShownAsSubmittedAndKeptOverARestart) {
 
 // A supervisor's live change of the dwell settings outlives a restart: the
 // last one in the store's audit log is applied over the scenario's.
+// A robot the supervisor paused stays paused over a restart; one resumed
+// before it runs.
+TEST_F(LiveRestart, APausedRobotIsPausedAgainAfterARestart) {
+  auto site = start_site();
+  ASSERT_TRUE(site);
+  const srv::Caller admin{srv::Role::kAdmin, "ops"};
+  for (uint32_t r : {1u, 2u}) {
+    auto paused = site->set_robot_paused(RobotId{r}, true, admin);
+    ASSERT_TRUE(paused.ok()) << paused.error().message;
+  }
+  ASSERT_TRUE(site->set_robot_paused(RobotId{2}, false, admin).ok());
+  stop_site(site);
+  for (int restart = 0; restart < 2; ++restart) {
+    site = start_site();
+    ASSERT_TRUE(site);
+    auto one = site->robot(RobotId{1});
+    ASSERT_TRUE(one.ok());
+    EXPECT_TRUE(one->pause_requested) << "restart " << restart;
+    EXPECT_TRUE(one->paused) << "restart " << restart;
+    auto two = site->robot(RobotId{2});
+    ASSERT_TRUE(two.ok());
+    EXPECT_FALSE(two->pause_requested) << "restart " << restart;
+    stop_site(site);
+  }
+}
+
 TEST_F(LiveRestart, TheLastDwellSettingsChangeIsKeptOverARestart) {
   auto site = start_site();
   ASSERT_TRUE(site);

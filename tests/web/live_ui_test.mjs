@@ -181,6 +181,11 @@ async function pickerFlow(browser, args) {
   const pickerWatch = watch(picker, 'picker');
   const dashWatch = watch(dash, 'dashboard');
   try {
+    // A viewer's token opens the site but may not log pickers in: the sign
+    // in says so at once.
+    await signIn(picker, `${server.url}/picker`, TOKENS.viewer);
+    await picker.waitForFunction(() => /viewer token: the picker screen needs a picker token/.test(document.querySelector('#signin .sub')?.textContent ?? ''), null, { timeout: LONG });
+
     // (1) The picker signs in and logs in on a phone-sized screen.
     await signIn(picker, `${server.url}/picker`, TOKENS.picker);
     await picker.waitForSelector('#login', { timeout: LONG });

@@ -364,6 +364,55 @@ Status LiveSite::restore_picker_sessions() {
   return {};
 }
 
+std::string LiveSite::robot_pauses_detail() const {
+  nlohmann::json paused = nlohmann::json::array();
+  for (size_t r = 0; r < robot_paused_.size(); ++r)
+    if (robot_paused_[r]) paused.push_back(robot_labels_[r]);
+  return srv::dump_json({{"paused", std::move(paused)}});
+}
+
+Status LiveSite::restore_robot_pauses() {
+  std::optional<store::AuditRecord> newest;
+  for (std::string_view action : {kPauseAction, kResumeAction}) {
+    auto last = store_->last_audit(action);
+    if (!last) return Error{"order store: " + last.error().message};
+    if (last->has_value() && (!newest || (*last)->sequence > newest->sequence)) newest = **last;
+  }
+  if (!newest) return {};
+  const nlohmann::json detail = nlohmann::json::parse(newest->entry.detail, nullptr, false);
+  if (!detail.is_object() || !detail.contains("paused") || !detail["paused"].is_array()) {
+    // Written by a version that did not keep the set: every robot runs.
+    logger_.warn("event=robot_pauses_not_restored audit_seq={} detail={}", newest->sequence,
+                 srv::log_value(newest->entry.detail));
+    return {};
+  }
+  std::vector<std::string> restored;
+  for (const nlohmann::json& label : detail["paused"]) {
+    const auto it = label.is_string() ? std::find(robot_labels_.begin(), robot_labels_.end(),
+                                                  label.get<std::string>())
+                                      : robot_labels_.end();
+    if (it == robot_labels_.end()) {
+      logger_.warn("event=robot_pause_not_restored robot={} reason={}",
+                   srv::log_value(label.dump()), srv::log_value("the site has no such robot"));
+      continue;
+    }
+    const RobotId id{static_cast<uint32_t>(it - robot_labels_.begin())};
+    RobotAdapter* adapter = options_.adapter.get();
+    if (Status st = adapter ? adapter->pause(id, true) : world_->set_robot_paused(id, true); !st) {
+      logger_.warn("event=robot_pause_not_restored robot={} reason={}", *it,
+                   srv::log_value(st.error().message));
+      continue;
+    }
+    robot_paused_[id.value] = true;
+    restored.push_back(*it);
+  }
+  if (!restored.empty())
+    logger_.info("event=robot_pauses_restored robots={} audit_seq={} at={}",
+                 srv::log_value(fmt::format("{}", fmt::join(restored, ","))), newest->sequence,
+                 srv::format_timestamp(newest->entry.at));
+  return {};
+}
+
 Result<size_t> LiveSite::start() {
   auto unfinished = store_->load_unfinished();
   if (!unfinished) return Error{"order store: " + unfinished.error().message};
@@ -371,6 +420,7 @@ Result<size_t> LiveSite::start() {
     std::lock_guard lock(mu_);
     if (Status st = restore_dwell_settings(); !st) return st.error();
     if (Status st = restore_picker_sessions(); !st) return st.error();
+    if (Status st = restore_robot_pauses(); !st) return st.error();
   }
   size_t recovered = 0;
   {
@@ -2109,8 +2159,8 @@ srv::ServiceResult<srv::RobotView> LiveSite::set_robot_paused(RobotId id, bool p
     return conflict(st.error().message);
   robot_paused_[id.value] = paused;
   const Millis epoch{clock_.epoch_ms(world_->now())};
-  persist(store::AuditEntry{epoch, caller.name, paused ? "pause_robot" : "resume_robot",
-                            robot_labels_[id.value], ""});
+  persist(store::AuditEntry{epoch, caller.name, std::string(paused ? kPauseAction : kResumeAction),
+                            robot_labels_[id.value], robot_pauses_detail()});
   logger_.info("event=robot_{} robot={} by={}", paused ? "paused" : "resumed",
                robot_labels_[id.value], srv::log_value(caller.name));
   wake_.notify_all();

@@ -217,6 +217,15 @@ class LiveSite final : public server::SiteService {
   // if the store fails; an entry this version cannot read, or pickers the
   // site no longer has, are logged and left out.
   Status restore_picker_sessions();
+  // Every pause and resume is audited with the robots paused after it (JSON
+  // detail, "paused": labels): a restart pauses them again, so a robot the
+  // supervisor stopped stays stopped. A robot its fleet cannot pause at the
+  // start (a vehicle not online yet) is logged and left running; an Error
+  // only if the store fails.
+  Status restore_robot_pauses();
+  std::string robot_pauses_detail() const;
+  static constexpr std::string_view kPauseAction = "pause_robot";
+  static constexpr std::string_view kResumeAction = "resume_robot";
   static constexpr std::string_view kLogInAction = "picker_log_in";
   static constexpr std::string_view kLogOutAction = "picker_log_out";
   static constexpr std::string_view kPickerZoneAction = "set_picker_zone";

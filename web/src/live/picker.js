@@ -436,11 +436,23 @@ async function logOut() {
 }
 
 window.__fleetpickPicker = { state: () => ({ picker, task, step, shortOpen }) };
-if (savedToken()) {
-  api('GET', '/v1/site').then(start, () => {
+// A viewer's or the WMS's token opens the site but may not log pickers in:
+// say so at sign in, not at the first log in.
+async function signedIn(siteInfo) {
+  const me = await api('GET', '/v1/me').catch(() => null);
+  if (me && !['picker', 'admin'].includes(me.role)) {
     forgetToken();
-    tokenForm(app, 'fleetpick picker', 'Sign in with your picker token.', start);
+    tokenForm(app, 'fleetpick picker', `That is a ${me.role} token: the picker screen needs a picker token.`, signedIn);
+    return;
+  }
+  await start(siteInfo);
+}
+
+if (savedToken()) {
+  api('GET', '/v1/site').then(signedIn, () => {
+    forgetToken();
+    tokenForm(app, 'fleetpick picker', 'Sign in with your picker token.', signedIn);
   });
 } else {
-  tokenForm(app, 'fleetpick picker', 'Sign in with your picker token.', start);
+  tokenForm(app, 'fleetpick picker', 'Sign in with your picker token.', signedIn);
 }
