@@ -476,11 +476,15 @@ TEST(ControllerPickers, AnArrivingRobotGetsTheNearestIdlePicker) {
   EXPECT_EQ(only<SendPicker>(out).picker, PickerId{1});
 }
 
-TEST(ControllerPickers, ZonePickersServeOnlyTheirZone) {
-  ControllerConfig config = test_config();
+// Pickers aware of their zone only, the aisles split into two zones.
+ControllerConfig two_zones(ControllerConfig config) {
   config.awareness = PickerAwareness::kZone;
   config.zones = 2;
-  Harness h(config);
+  return config;
+}
+
+TEST(ControllerPickers, ZonePickersServeOnlyTheirZone) {
+  Harness h(two_zones(test_config()));
   const auto skus = skus_at_distinct_sites(4);  // aisles 1..4: zones 0, 0, 1, 1
   const SiteId first{static_cast<uint32_t>(site_of(skus[0]))};
   ASSERT_EQ(h.ctl.zones().zone_of_site(first), ZoneId{0});
@@ -506,10 +510,7 @@ ControllerConfig one_tote_config();  // below, with the stop tests
 // which the controller refuses while it picks, and a picker people drive is
 // seldom idle.
 TEST(ControllerPickers, AZoneChangeAppliesAtOnceWhenIdleAndToTheNextTaskWhenBusy) {
-  ControllerConfig config = one_tote_config();
-  config.awareness = PickerAwareness::kZone;
-  config.zones = 2;
-  Harness h(config);
+  Harness h(two_zones(one_tote_config()));
   const auto skus = skus_at_distinct_sites(4);  // aisles 1..4: zones 0, 0, 1, 1
   const auto stop = [&](size_t i) { return SiteId{static_cast<uint32_t>(site_of(skus[i]))}; };
   h.world.picker_site[0] = site_of(skus[3]);
