@@ -121,6 +121,9 @@ function watch(page, name) {
   });
   page.on('pageerror', (err) => failures.push(`${name}: page error: ${err.message}`));
   page.on('requestfailed', (req) => {
+    // While the test holds the server stopped, a tablet's poll may time out
+    // (10 s): that is the screen working, not failing.
+    if (state.serverStopped && req.url().includes('/task')) return;
     if (!state.closing) failures.push(`${name}: failed request: ${req.method()} ${req.url()} (${req.failure()?.errorText})`);
   });
   page.on('response', (res) => {
@@ -425,6 +428,7 @@ async function pickerFlow(browser, args) {
     // A server that hangs (stopped, its connections open) is not "live":
     // after 5 s without a snapshot the header says so, and "live" returns
     // with the next one.
+    pickerWatch.serverStopped = true;
     server.child.kill('SIGSTOP');
     try {
       await dash.waitForFunction(() => /^no data for \d+ s/.test(document.getElementById('stream-status').textContent), null, { timeout: LONG });
@@ -432,6 +436,7 @@ async function pickerFlow(browser, args) {
       server.child.kill('SIGCONT');
     }
     await dash.waitForFunction(() => document.getElementById('stream-status').textContent === 'live', null, { timeout: LONG });
+    pickerWatch.serverStopped = false;
     log('a stopped server showed as "no data for N s", then live again');
 
     // No task: the picker's screen says so and lists waiting robots.
