@@ -102,6 +102,19 @@ Millis percentile(std::vector<Millis> values, double q) {
   return values[std::clamp<size_t>(rank, 1, values.size()) - 1];
 }
 
+// The newest audit entry of any of these actions, nullopt if none: what a
+// restart restores a state from that several actions change.
+Result<std::optional<store::AuditRecord>> newest_audit(
+    store::OrderStore& store, std::initializer_list<std::string_view> actions) {
+  std::optional<store::AuditRecord> newest;
+  for (std::string_view action : actions) {
+    auto last = store.last_audit(action);
+    if (!last) return Error{"order store: " + last.error().message};
+    if (last->has_value() && (!newest || (*last)->sequence > newest->sequence)) newest = **last;
+  }
+  return newest;
+}
+
 // The newest time the store holds (ms since the epoch), nullopt if empty:
 // the order changed last (revisions rise in commit order, a line's pick or
 // short included) with its newest stamp, and the newest audit entry (a
@@ -297,13 +310,10 @@ std::string LiveSite::picker_sessions_detail(std::optional<ZoneId> zone) const {
 
 Status LiveSite::restore_picker_sessions() {
   if (options_.pickers != sim::PickerMode::kExternal) return {};
-  std::optional<store::AuditRecord> newest;
-  for (std::string_view action : {kLogInAction, kLogOutAction, kPickerZoneAction}) {
-    auto last = store_->last_audit(action);
-    if (!last) return Error{"order store: " + last.error().message};
-    if (last->has_value() && (!newest || (*last)->sequence > newest->sequence)) newest = **last;
-  }
-  if (!newest) return {};
+  auto found = newest_audit(*store_, {kLogInAction, kLogOutAction, kPickerZoneAction});
+  if (!found) return found.error();
+  if (!*found) return {};
+  const std::optional<store::AuditRecord>& newest = *found;
   const store::AuditEntry& entry = newest->entry;
   const nlohmann::json detail = nlohmann::json::parse(entry.detail, nullptr, false);
   if (!detail.is_object() || !detail.contains("logged_in") || !detail["logged_in"].is_array()) {
@@ -372,13 +382,10 @@ std::string LiveSite::robot_pauses_detail() const {
 }
 
 Status LiveSite::restore_robot_pauses() {
-  std::optional<store::AuditRecord> newest;
-  for (std::string_view action : {kPauseAction, kResumeAction}) {
-    auto last = store_->last_audit(action);
-    if (!last) return Error{"order store: " + last.error().message};
-    if (last->has_value() && (!newest || (*last)->sequence > newest->sequence)) newest = **last;
-  }
-  if (!newest) return {};
+  auto found = newest_audit(*store_, {kPauseAction, kResumeAction});
+  if (!found) return found.error();
+  if (!*found) return {};
+  const std::optional<store::AuditRecord>& newest = *found;
   const nlohmann::json detail = nlohmann::json::parse(newest->entry.detail, nullptr, false);
   if (!detail.is_object() || !detail.contains("paused") || !detail["paused"].is_array()) {
     // Written by a version that did not keep the set: every robot runs.

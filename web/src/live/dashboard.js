@@ -168,7 +168,7 @@ async function loadOpenOrders() {
           if (S.orders.has(o.order_id)) continue;  // the stream was first
           room--;
           noteOrder(o.order_id, { external_id: o.external_id, state: o.state,
-            robot: o.robot_id === null || o.robot_id === undefined ? undefined : (S.robotLabels[o.robot_id] ?? `#${o.robot_id}`) }, { oldest: true });
+            robot: robotLabelOf(o.robot_id) }, { oldest: true });
         }
         if (page.next_after === null || !page.orders.length) break;
         after = page.next_after;
@@ -816,6 +816,11 @@ async function applyZone(e) {
 
 // ------------------------------------------------------------- orders --
 
+// The label of an order's robot (robot_id), undefined for none.
+function robotLabelOf(id) {
+  return id === null || id === undefined ? undefined : (S.robotLabels[id] ?? `#${id}`);
+}
+
 // `oldest`: an order read from the listing goes behind those the stream
 // brought, so that it does not pass for a change.
 function noteOrder(id, fields, { oldest = false } = {}) {
@@ -916,7 +921,7 @@ async function refreshSelectedOrder() {
   // A cancel asked for while this was on its way: its question stays.
   if (S.cancelAsked === S.selectedOrder) return;
   noteOrder(o.order_id, { external_id: o.external_id, state: o.state,
-    robot: o.robot_id === null || o.robot_id === undefined ? undefined : (S.robotLabels[o.robot_id] ?? `#${o.robot_id}`) });
+    robot: robotLabelOf(o.robot_id) });
   const existing = box.querySelector('.message');
   const note = existing?.dataset.keep ? existing.textContent : '';
   box.replaceChildren(

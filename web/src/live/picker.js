@@ -283,6 +283,12 @@ async function refresh() {
   pollTimer = setTimeout(refresh, POLL_MS);
 }
 
+// After a pick or short, which stopped the polls: poll again unless its
+// refresh already does (or the picker was logged out meanwhile).
+function resumePolling() {
+  if (!pollTimer && picker) pollTimer = setTimeout(refresh, POLL_MS);
+}
+
 function stopPolling() {
   if (pollTimer) clearTimeout(pollTimer);
   pollTimer = null;
@@ -359,7 +365,7 @@ async function onScan() {
     setSending(false);
     // The polls stopped while it was sent; a refused or unanswered one
     // starts them again (a confirmed one has polled already).
-    if (!pollTimer && picker) pollTimer = setTimeout(refresh, POLL_MS);
+    resumePolling();
   }
 }
 
@@ -417,7 +423,7 @@ async function reportShort(line, foundText, reason) {
     } else message(`Refused: ${forPicker(err, line)}`, 'error', err.message);
   } finally {
     busy = false;
-    if (!pollTimer && picker) pollTimer = setTimeout(refresh, POLL_MS);
+    resumePolling();
   }
 }
 
